@@ -1,0 +1,3 @@
+#include "cfg/apply.h"
+
+namespace bvhfit {}  // implementation pending

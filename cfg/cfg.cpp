@@ -1,0 +1,3 @@
+#include "cfg/cfg.h"
+
+namespace bvhfit {}  // implementation pending

@@ -1,0 +1,3 @@
+#include "heuristics/mapping.h"
+
+namespace bvhfit {}  // implementation pending

@@ -1,0 +1,3 @@
+#include "solver/solve.h"
+
+namespace bvhfit {}  // implementation pending

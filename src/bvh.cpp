@@ -1,0 +1,3 @@
+#include "src/bvh.h"
+
+namespace bvhfit {}  // implementation pending

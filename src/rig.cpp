@@ -1,0 +1,3 @@
+#include "src/rig.h"
+
+namespace bvhfit {}  // implementation pending

@@ -1,0 +1,16 @@
+# One GoogleTest executable per tests/*_test.cpp, each registered with ctest.
+include(GoogleTest)
+file(GLOB BVHFIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+get_filename_component(BVHFIT_SHARED_DATASETS "${PROJECT_SOURCE_DIR}/../shared/datasets" ABSOLUTE)
+foreach(source ${BVHFIT_TEST_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source} ${CMAKE_CURRENT_SOURCE_DIR}/test_util.cpp)
+  target_link_libraries(${name} PRIVATE bvhfit_app GTest::gtest GTest::gtest_main GTest::gmock fmt::fmt
+    nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF)
+  target_compile_definitions(${name} PRIVATE
+    BVHFIT_SHARED_DATASETS="${BVHFIT_SHARED_DATASETS}"
+    BVHFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    BVHFIT_CLI="$<TARGET_FILE:bvhfit>")
+  add_dependencies(${name} bvhfit)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+endforeach()

@@ -1,0 +1,35 @@
+# Thin mains over the libraries. CLI11 lives only in the CLI's translation units,
+# which share one precompiled header.
+file(GLOB BVHFIT_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/*.cpp)
+add_library(bvhfit_render STATIC ${BVHFIT_RENDER_SOURCES})
+target_link_libraries(bvhfit_render PUBLIC bvhfit_core bvhfit_cfg PRIVATE PkgConfig::CAIRO GIF::GIF fmt::fmt)
+
+# Everything the subcommands share (helpers for options, exit codes, JSON reports).
+file(GLOB BVHFIT_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
+add_library(bvhfit_app STATIC ${BVHFIT_APP_SOURCES})
+target_link_libraries(bvhfit_app PUBLIC bvhfit_solver bvhfit_render PRIVATE fmt::fmt nlohmann_json::nlohmann_json
+  TinyGLTF::TinyGLTF)
+
+file(GLOB BVHFIT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_executable(bvhfit ${BVHFIT_CLI_SOURCES})
+target_precompile_headers(bvhfit PRIVATE <CLI/CLI.hpp> <string> <vector>)
+target_link_libraries(bvhfit PRIVATE bvhfit_app CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+
+file(GLOB BVHFIT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
+find_package(assimp QUIET)
+if(assimp_FOUND AND BVHFIT_BENCH_SOURCES)
+  add_executable(bvhfit-bench ${BVHFIT_BENCH_SOURCES})
+  target_link_libraries(bvhfit-bench PRIVATE bvhfit_app assimp::assimp fmt::fmt nlohmann_json::nlohmann_json)
+endif()
+
+file(GLOB BVHFIT_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp)
+if(BVHFIT_EVAL_SOURCES)
+  add_executable(bvhfit-eval ${BVHFIT_EVAL_SOURCES})
+  target_link_libraries(bvhfit-eval PRIVATE bvhfit_app fmt::fmt nlohmann_json::nlohmann_json)
+endif()
+
+file(GLOB BVHFIT_GEN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gen/*.cpp)
+if(BVHFIT_GEN_SOURCES)
+  add_executable(bvhfit-gen ${BVHFIT_GEN_SOURCES})
+  target_link_libraries(bvhfit-gen PRIVATE bvhfit_app fmt::fmt)
+endif()

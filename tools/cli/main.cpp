@@ -1,0 +1,30 @@
+#include <CLI/CLI.hpp>
+
+#include "tools/cli/commands.h"
+
+namespace bvhfit::cli {
+int& ExitCode() {
+  static int code = 0;
+  return code;
+}
+}  // namespace bvhfit::cli
+
+int main(int argc, char** argv) {
+  CLI::App app{"bvhfit: retarget BVH motion capture onto any character rig"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "bvhfit 0.1.0");
+  bvhfit::cli::RegisterBvhCommands(app);
+  bvhfit::cli::RegisterApplyCommand(app);
+  bvhfit::cli::RegisterMapCommand(app);
+  bvhfit::cli::RegisterSolveCommands(app);
+  bvhfit::cli::RegisterCheckBatchCommands(app);
+  bvhfit::cli::RegisterRenderCommand(app);
+  bvhfit::cli::RegisterConvertCommand(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;  // usage errors are bad input
+  }
+  return bvhfit::cli::ExitCode();
+}
