@@ -1,0 +1,26 @@
+// bvhfit-bench SECTION [args]: SECTION is parse, solve, batch or all.
+#include <cstdio>
+#include <cstring>
+
+#include "tools/bench/bench.h"
+
+int main(int argc, char** argv) {
+  using namespace bvhfit::bench;
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: bvhfit-bench parse|solve|batch|all [args]\n");
+    return 2;
+  }
+  const Args args(argv + 2, argv + argc);
+  const char* section = argv[1];
+  if (!std::strcmp(section, "parse")) return BenchParse(args);
+  if (!std::strcmp(section, "solve")) return BenchSolve(args);
+  if (!std::strcmp(section, "batch")) return BenchBatch(args);
+  if (!std::strcmp(section, "all")) {
+    int rc = BenchParse(args);
+    rc |= BenchSolve(args);
+    rc |= BenchBatch(args);
+    return rc;
+  }
+  std::fprintf(stderr, "bvhfit-bench: unknown section '%s' (parse, solve, batch, all)\n", section);
+  return 2;
+}
