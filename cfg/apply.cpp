@@ -1,3 +1,125 @@
 #include "cfg/apply.h"
 
-namespace bvhfit {}  // implementation pending
+#include <fmt/format.h>
+
+namespace bvhfit {
+namespace {
+
+// The line that moves the target's root translation, or -1 (see apply.h).
+int RootLine(const RawBvh& source, const Cfg& cfg, bool classic, const std::vector<bool>& mapped) {
+  int best = -1;
+  for (size_t i = 0; i < cfg.lines.size(); ++i) {
+    const int s = cfg.lines[i].source;
+    if (classic) {
+      if (s == 0) return static_cast<int>(i);
+      continue;
+    }
+    bool has_mapped_ancestor = false;
+    for (int a = source.joints[s].parent; a != kNoParent; a = source.joints[a].parent) {
+      if (mapped[a]) {
+        has_mapped_ancestor = true;
+        break;
+      }
+    }
+    if (!has_mapped_ancestor && (best < 0 || s < cfg.lines[best].source)) best = static_cast<int>(i);
+  }
+  return best;
+}
+
+}  // namespace
+
+Status ValidateCfg(const Cfg& cfg, const RawBvh& source, const Rig& target, const std::string& cfg_name) {
+  if (cfg.lines.empty()) {
+    return Status::Error(fmt::format("{}: expected at least one bone line `S;T;(a);(b);(c);(d);` after the comment line",
+                                     cfg_name));
+  }
+  const int num_source = source.num_joints();
+  const int num_target = target.skeleton.size();
+  std::vector<int> driven_by(num_target, -1);
+  for (size_t i = 0; i < cfg.lines.size(); ++i) {
+    const CfgLine& line = cfg.lines[i];
+    if (line.source < 0 || line.source >= num_source) {
+      return Status::AtLocation(cfg_name, line.line_number, 1,
+                                fmt::format("source bone index {} does not exist; expected 0..{} (the BVH has {} joints)",
+                                            line.source, num_source - 1, num_source));
+    }
+    if (line.target < 0 || line.target >= num_target) {
+      return Status::AtLocation(cfg_name, line.line_number, 0,
+                                fmt::format("target node index {} does not exist; expected 0..{} ({} has {} nodes, "
+                                            "see `bvhfit info`)", line.target, num_target - 1, target.path, num_target));
+    }
+    if (driven_by[line.target] >= 0) {
+      const CfgLine& first = cfg.lines[driven_by[line.target]];
+      return Status::AtLocation(cfg_name, line.line_number, 0,
+                                fmt::format("target node {} ({}) is already driven by line {}; expected each target once",
+                                            line.target, target.skeleton.names[line.target], first.line_number));
+    }
+    driven_by[line.target] = static_cast<int>(i);
+  }
+  return Status::Ok();
+}
+
+void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options,
+                std::int64_t frame, std::vector<Transform>* target_local) {
+  const Skeleton& rig = target.skeleton;
+  *target_local = rig.rest_local;
+  std::vector<Transform> source_local;
+  BvhFrameLocal(source, frame, &source_local);
+  std::vector<bool> mapped(source.num_joints(), false);
+  for (const CfgLine& line : cfg.lines) mapped[line.source] = true;
+
+  const Mat3& c = options.target_from_source_axes;
+  for (const CfgLine& line : cfg.lines) {
+    Mat3 r_bvh = source_local[line.source].rotation.toRotationMatrix();
+    if (!options.classic) {
+      for (int a = source.joints[line.source].parent; a != kNoParent && !mapped[a]; a = source.joints[a].parent) {
+        r_bvh = source_local[a].rotation.toRotationMatrix() * r_bvh;
+      }
+    }
+    const Mat3 r = c * r_bvh * c.transpose();
+    const Mat3 d = rig.rest_local[line.target].rotation.toRotationMatrix();
+    const Mat3 f = line.Fix();
+    // F^-1 = F^T: M(c) * M(d) is a product of rotations.
+    const Mat3 local = d * line.Pose() * f * r * f.transpose();
+    (*target_local)[line.target].rotation = Quat(local).normalized();
+  }
+
+  const int root_line = RootLine(source, cfg, options.classic, mapped);
+  if (root_line >= 0) {
+    const CfgLine& line = cfg.lines[root_line];
+    Vec3 p_bvh;
+    if (options.classic) {
+      p_bvh = source_local[0].translation;
+    } else {
+      Transform world_from_bone = source_local[line.source];
+      for (int a = source.joints[line.source].parent; a != kNoParent; a = source.joints[a].parent) {
+        world_from_bone = source_local[a] * world_from_bone;
+      }
+      p_bvh = world_from_bone.translation;
+    }
+    const Vec3 world_position = c * p_bvh * options.scale;
+    Transform world_from_parent = Transform::Identity();
+    std::vector<int> chain;
+    for (int a = rig.parents[line.target]; a != kNoParent; a = rig.parents[a]) chain.push_back(a);
+    for (auto it = chain.rbegin(); it != chain.rend(); ++it) world_from_parent = world_from_parent * (*target_local)[*it];
+    (*target_local)[line.target].translation = world_from_parent.Inverse().Apply(world_position);
+  }
+}
+
+Status ApplyCfg(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options,
+                TargetMotion* out) {
+  if (Status s = ValidateCfg(cfg, source, target, "cfg"); !s) return s;
+  out->num_nodes = target.skeleton.size();
+  out->num_frames = source.num_frames;
+  out->frame_time_s = source.frame_time_s;
+  out->local.clear();
+  out->local.reserve(static_cast<size_t>(out->num_nodes) * static_cast<size_t>(source.num_frames));
+  std::vector<Transform> frame_local;
+  for (std::int64_t f = 0; f < source.num_frames; ++f) {
+    ApplyFrame(source, target, cfg, options, f, &frame_local);
+    out->local.insert(out->local.end(), frame_local.begin(), frame_local.end());
+  }
+  return Status::Ok();
+}
+
+}  // namespace bvhfit

@@ -1,6 +1,24 @@
 // Applying a cfg to a BVH motion, bit-for-bit as Torque's importBvh does:
 //   local_T(frame) = D_T * P * F * R * F^-1,   R = C * Rbvh(frame) * C^T
 // (../shared/docs/cfg-format.md). C is `target_from_source_axes`.
+//
+// Decisions where the spec leaves room (all documented in the spec's terms):
+// - Rotations are 3x3 matrices exactly as Torque builds them (M(a)*M(b), ...); D_T is
+//   the target node's rest local rotation from the rig. Target nodes without a line keep
+//   their rest local transform. Non-root nodes keep their rest translation.
+// - Root translation: Torque REPLACES the root node's translation with C * p_bvh * scale.
+//   The node that receives it is the one driven by the "root line": in classic mode the
+//   line whose source is BVH joint 0 (p_bvh = joint 0's position channels, i.e. its
+//   position in the BVH world); otherwise the line of the mapped source bone that has no
+//   mapped source ancestor (p_bvh = that bone's BVH world position, which is the same
+//   thing when it is joint 0, and follows a dummy root such as Bandai's joint_Root).
+//   C * p_bvh * scale is the node's WORLD position; for a node with ancestors (Armature,
+//   Z_UP, an unmapped BVH root) it is expressed in its parent's space at that frame, so
+//   the world position is exactly C * p_bvh * scale whatever the ancestors do.
+// - Non-classic composition: for a mapped source bone S, Rbvh is the product of the
+//   local rotations of S's unmapped ancestors up to (not including) the nearest mapped
+//   ancestor, times S's own: R(u1) * ... * R(uk) * R(S). With no mapped ancestor, every
+//   ancestor up to the BVH root is composed. `classic` uses R(S) alone, as Torque.
 #pragma once
 
 #include <cstdint>
@@ -38,6 +56,8 @@ Status ValidateCfg(const Cfg& cfg, const RawBvh& source, const Rig& target, cons
 void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options,
                 std::int64_t frame, std::vector<Transform>* target_local);
 
+// Validates (errors name the cfg "cfg"; callers that know the file call ValidateCfg
+// first), then fills every frame.
 Status ApplyCfg(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options,
                 TargetMotion* out);
 

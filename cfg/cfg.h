@@ -38,10 +38,33 @@ struct Cfg {
   std::vector<CfgLine> lines;
 };
 
+// Reads a cfg. The first line is always the comment (Torque skips it whatever it holds).
+// Later lines follow Torque's sscanf shape `%d;%d;(%f,%f,%f);(%f,%f,%f);(%f,%f,%f);(%f,%f,%f);`
+// but spaces/tabs around any token, CRLF endings and a missing final ';' are accepted.
+// Blank lines and lines starting with '#' are skipped. Anything else that does not match
+// is an error "file:line:column: expected ...".
 Status ParseCfg(std::string_view text, const std::string& file_name, Cfg* out);
 Status ReadCfgFile(const std::string& path, Cfg* out);
-// Exactly Torque's sscanf shape, one line per CfgLine, '\n' endings.
+// Exactly Torque's sscanf shape, one line per CfgLine, '\n' endings, angles with
+// kCfgDecimals digits after the point (1e-4 degrees: far below any visible error, and
+// short enough to read). The first line is cfg.comment (newlines flattened; "#" if empty).
+constexpr int kCfgDecimals = 4;
 std::string WriteCfg(const Cfg& cfg);
+
+// What produced a cfg, recorded in its first (comment) line so a reader knows which C
+// and scale the numbers assume.
+struct CfgProvenance {
+  std::string source;                    // source motion (file name)
+  std::string target;                    // target rig (file name)
+  Mat3 target_from_source_axes = Mat3::Identity();  // C
+  double scale = 1.0;                    // target units per source unit
+  std::string tool = "bvhfit";           // who wrote it
+};
+// "# bvhfit cfg; source=walk.bvh; target=Wizard.glb; C=[[-1,0,0],[0,0,1],[0,1,0]] (z-up, Torque); scale=0.01"
+std::string MakeCfgComment(const CfgProvenance& provenance);
+// Reads back what MakeCfgComment wrote (C and scale; names when present). False when the
+// comment is not one of ours (a hand-written cfg): `out` is then untouched.
+bool ParseCfgComment(const std::string& comment, CfgProvenance* out);
 
 // Torque's lookup: `<motion>.cfg` beside `<motion>.bvh`, else `default.cfg` in that
 // folder; empty when neither exists.

@@ -1,3 +1,217 @@
 #include "heuristics/mapping.h"
 
-namespace bvhfit {}  // implementation pending
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "src/io.h"
+
+namespace bvhfit {
+namespace {
+
+std::string Trim(const std::string& s) {
+  const size_t b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return "";
+  const size_t e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
+
+// Position along the spine path of the roles "Spine" and (non-top) "Chest"; the top
+// of the torso (UpperChest, else Chest) pairs with the other top directly.
+struct Torso {
+  int top = -1;
+  std::vector<int> middles;  // ordered by spine position
+};
+
+Torso TorsoOf(const SkeletonRoles& roles) {
+  Torso t;
+  t.top = roles.Find("UpperChest");
+  if (t.top < 0) t.top = roles.Find("Chest");
+  for (const char* r : {"Spine", "Chest"}) {
+    const int j = roles.Find(r);
+    if (j >= 0 && j != t.top) t.middles.push_back(j);
+  }
+  std::sort(t.middles.begin(), t.middles.end(),
+            [&](int a, int b) { return roles.spine_position[a] < roles.spine_position[b]; });
+  return t;
+}
+
+}  // namespace
+
+Status ParseMapOverrides(const std::string& text, const std::string& file_name, std::vector<MapOverride>* out) {
+  out->clear();
+  std::set<std::string> sources, targets;
+  int line_number = 0;
+  size_t start = 0;
+  while (start <= text.size()) {
+    size_t end = text.find('\n', start);
+    if (end == std::string::npos) end = text.size();
+    std::string line = text.substr(start, end - start);
+    ++line_number;
+    start = end + 1;
+    const size_t hash = line.find('#');
+    if (hash != std::string::npos) line = line.substr(0, hash);
+    if (Trim(line).empty()) {
+      if (end == text.size()) break;
+      continue;
+    }
+    const size_t eq = line.find('=');
+    if (eq == std::string::npos) {
+      return Status::AtLocation(file_name, line_number, 1,
+                                "expected 'source_name = target_name' (no '=' on this line)");
+    }
+    MapOverride o;
+    o.source_name = Trim(line.substr(0, eq));
+    o.target_name = Trim(line.substr(eq + 1));
+    o.line_number = line_number;
+    o.file_name = file_name;
+    if (o.source_name.empty()) {
+      return Status::AtLocation(file_name, line_number, 1, "expected a source joint name before '='");
+    }
+    if (o.target_name.empty()) {
+      return Status::AtLocation(file_name, line_number, static_cast<int>(eq) + 2,
+                                "expected a target node name after '='");
+    }
+    if (o.target_name.find('=') != std::string::npos) {
+      return Status::AtLocation(file_name, line_number, static_cast<int>(eq) + 2,
+                                "expected one '=' per line ('source_name = target_name')");
+    }
+    if (!sources.insert(o.source_name).second) {
+      return Status::AtLocation(file_name, line_number, 1,
+                                fmt::format("source joint '{}' is overridden twice", o.source_name));
+    }
+    if (!targets.insert(o.target_name).second) {
+      return Status::AtLocation(file_name, line_number, static_cast<int>(eq) + 2,
+                                fmt::format("target node '{}' is overridden twice", o.target_name));
+    }
+    out->push_back(o);
+    if (end == text.size()) break;
+  }
+  return Status::Ok();
+}
+
+Status ReadMapOverrides(const std::string& path, std::vector<MapOverride>* out) {
+  std::string text;
+  Status st = ReadFileToString(path, &text);
+  if (!st) return st;
+  return ParseMapOverrides(text, path, out);
+}
+
+Status MapSkeletons(const Skeleton& source, const Skeleton& target, const MapOptions& options, Mapping* out) {
+  *out = Mapping();
+  const SkeletonRoles src = AnalyseSkeleton(source);
+  const SkeletonRoles tgt = AnalyseSkeleton(target);
+  std::vector<bool> used_s(source.size(), false), used_t(target.size(), false);
+  std::vector<BonePair> pairs;
+
+  for (const MapOverride& o : options.overrides) {
+    const std::string file = o.file_name.empty() ? "overrides" : o.file_name;
+    const int s = source.Find(o.source_name);
+    const int t = target.Find(o.target_name);
+    if (s < 0) {
+      return Status::AtLocation(file, o.line_number, 0,
+                                fmt::format("unknown source joint '{}' (the source skeleton has no joint of that name)",
+                                            o.source_name));
+    }
+    if (t < 0) {
+      return Status::AtLocation(file, o.line_number, 0,
+                                fmt::format("unknown target node '{}' (the target skeleton has no node of that name)",
+                                            o.target_name));
+    }
+    if (used_s[s] || used_t[t]) {
+      return Status::AtLocation(file, o.line_number, 0,
+                                fmt::format("'{}' or '{}' is already used by an earlier override", o.source_name,
+                                            o.target_name));
+    }
+    used_s[s] = used_t[t] = true;
+    BonePair p;
+    p.source = s;
+    p.target = t;
+    p.role = !tgt.role[t].empty() ? tgt.role[t] : src.role[s];
+    p.confidence = 1.0;
+    p.reason = fmt::format("override ({}:{})", file, o.line_number);
+    pairs.push_back(p);
+  }
+
+  auto add = [&](int s, int t, const std::string& role, const std::string& how) {
+    if (s < 0 || t < 0 || used_s[s] || used_t[t]) return;
+    used_s[s] = used_t[t] = true;
+    BonePair p;
+    p.source = s;
+    p.target = t;
+    p.role = role;
+    p.confidence = std::min(src.confidence[s], tgt.confidence[t]);
+    p.reason = fmt::format("source: {}; target: {}{}", src.reason[s], tgt.reason[t], how);
+    pairs.push_back(p);
+  };
+
+  // The torso: tops pair with each other (where the arms attach), the joints in
+  // between by their relative position along the hips-to-chest path.
+  const Torso ts = TorsoOf(src), tt = TorsoOf(tgt);
+  if (ts.top >= 0 && tt.top >= 0) add(ts.top, tt.top, tgt.role[tt.top], "");
+  {
+    struct Candidate {
+      double distance;
+      int s, t;
+    };
+    std::vector<Candidate> c;
+    for (int s : ts.middles) {
+      for (int t : tt.middles) {
+        const double d = std::abs(src.spine_position[s] - tgt.spine_position[t]);
+        if (d <= 0.45) c.push_back({d, s, t});
+      }
+    }
+    std::sort(c.begin(), c.end(), [](const Candidate& a, const Candidate& b) { return a.distance < b.distance; });
+    std::vector<std::pair<int, int>> chosen;
+    for (const Candidate& k : c) {
+      if (used_s[k.s] || used_t[k.t]) continue;
+      bool crosses = false;  // keep the order along the spine on both sides
+      for (const auto& [s, t] : chosen) {
+        if ((src.spine_position[s] < src.spine_position[k.s]) != (tgt.spine_position[t] < tgt.spine_position[k.t])) {
+          crosses = true;
+        }
+      }
+      if (crosses) continue;
+      chosen.push_back({k.s, k.t});
+      add(k.s, k.t, tgt.role[k.t],
+          fmt::format(" (spine positions {:.2f} and {:.2f} along hips-to-chest)", src.spine_position[k.s],
+                      tgt.spine_position[k.t]));
+    }
+  }
+  for (const HumanoidRole& r : HumanoidProfile()) {
+    if (r.name == "Spine" || r.name == "Chest" || r.name == "UpperChest") continue;
+    add(src.Find(r.name), tgt.Find(r.name), r.name, "");
+  }
+
+  out->source_is_humanoid = src.is_humanoid;
+  out->target_is_humanoid = tgt.is_humanoid;
+  for (const std::string& w : src.warnings) out->warnings.push_back("source: " + w);
+  for (const std::string& w : tgt.warnings) out->warnings.push_back("target: " + w);
+  if (!src.is_humanoid || !tgt.is_humanoid) {
+    const char* which = !src.is_humanoid && !tgt.is_humanoid ? "source and target are"
+                        : !src.is_humanoid                   ? "source is"
+                                                             : "target is";
+    out->warnings.push_back(fmt::format("the {} not humanoid: pairs are name/topology guesses with confidence at "
+                                        "most {:.1f}; check them or give --map overrides",
+                                        which, kNonHumanoidConfidence));
+    for (BonePair& p : pairs) {
+      if (p.reason.rfind("override", 0) == 0) continue;
+      p.confidence = std::min(p.confidence, kNonHumanoidConfidence);
+      p.reason += " [non-humanoid]";
+    }
+  }
+  std::sort(pairs.begin(), pairs.end(), [](const BonePair& a, const BonePair& b) { return a.target < b.target; });
+  out->pairs = std::move(pairs);
+  for (int s = 0; s < source.size(); ++s) {
+    if (!used_s[s]) out->unmapped_source.push_back(s);
+  }
+  for (int t = 0; t < target.size(); ++t) {
+    if (!used_t[t]) out->unmapped_target.push_back(t);
+  }
+  return Status::Ok();
+}
+
+}  // namespace bvhfit

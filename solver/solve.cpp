@@ -1,3 +1,393 @@
+// SolveCfg: reference pose, alignment fit, and the cfg's closed form.
+//
+// The closed form, extended to a reference frame (cfg-format.md "General form").
+//
+// Every source quantity is first taken into target axes: g_X(f) = C G_X(f) C^T is the
+// world rotation of source bone X at frame f. Let S_T be the source bone driving target
+// node T and p the nearest mapped target ancestor of T. The importer applies
+//
+//     local_T(f) = D_T P F R F^-1,   R = g_{S_p}(f)^-1 g_{S_T}(f)
+//
+// (R is the bone's own rotation composed with the skipped bones between S_p and S_T;
+// for the mapped root it is g_{S_T}(f) itself). Unmapped target nodes keep their rest
+// local rotation, so the target world rotation is
+//
+//     Wt_T(f) = Wt_p(f) U D_T P F R F^-1,          U = rest rotations between p and T.
+//
+// What we want: at the reference frame r, every mapped target node sits in its rest
+// world rotation W_T turned by the fitted alignment A_T (that is what makes the limbs
+// point like the source's), and at every other frame it moves with its source bone:
+//
+//     Wt_T(f) = g_{S_T}(f) Q_T   with   Q_T = g_{S_T}(r)^-1 A_T W_T,
+//
+// so Wt_T(r) = A_T W_T. Assume it holds for p (induction from the root, where Wt_p is
+// replaced by I and Q_p by I). Put F = Q_T^-1:
+//
+//     Wt_T(f) = g_{S_p}(f) Q_p U D_T P Q_T^-1 g_{S_p}(f)^-1 g_{S_T}(f) Q_T,
+//
+// which equals g_{S_T}(f) Q_T for every f exactly when Q_p U D_T P Q_T^-1 = I, i.e.
+//
+//     P = D_T^-1 U^-1 Q_p^-1 Q_T.
+//
+// With the zero pose as reference g(r) = I, Q_T = A_T W_T, and this is the spec's
+// F = (A_T W_T)^-1, P = W_T^-1 A_p^-1 A_T W_T (as W_T = W_p U D_T). With a reference
+// frame the source's reference world rotations g(r) are folded into Q, and the cfg is
+// still exact at every frame, not only at r.
+//
+// The mapped root's R: apply composes the rotations of all its unmapped source ancestors
+// (Bandai's dummy joint_Root) into it unless --classic, so g is the full world rotation,
+// and for other nodes R runs up to the nearest mapped source ancestor, which is S_p
+// whenever the mapping keeps the hierarchy (a note says so when it does not).
+// In --classic mode apply ignores skipped source bones; the cfg is then exact only when
+// they do not move (Torque's own limitation).
 #include "solver/solve.h"
 
-namespace bvhfit {}  // implementation pending
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <map>
+
+#include <fmt/format.h>
+
+namespace bvhfit {
+namespace {
+
+int RoleSource(const Mapping& mapping, const std::vector<std::string>& roles) {
+  for (const std::string& role : roles) {
+    for (const BonePair& pair : mapping.pairs) {
+      if (pair.role == role) return pair.source;
+    }
+  }
+  return -1;
+}
+
+double Extent(const std::vector<Vec3>& points) {
+  if (points.empty()) return 0.0;
+  Vec3 lo = points[0], hi = points[0];
+  for (const Vec3& p : points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  return (hi - lo).norm();
+}
+
+std::string FormatMat3(const Mat3& m) {
+  return fmt::format("[[{},{},{}],[{},{},{}],[{},{},{}]]", m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2),
+                     m(2, 0), m(2, 1), m(2, 2));
+}
+
+}  // namespace
+
+Status ParseSourcePose(const std::string& text, SourcePoseKind* kind, std::int64_t* frame) {
+  *frame = 0;
+  if (text == "rest") {
+    *kind = SourcePoseKind::kRest;
+    return Status::Ok();
+  }
+  if (text == "auto") {
+    *kind = SourcePoseKind::kAuto;
+    return Status::Ok();
+  }
+  const std::string prefix = "frame:";
+  if (text.compare(0, prefix.size(), prefix) == 0) {
+    const char* begin = text.data() + prefix.size();
+    const char* end = text.data() + text.size();
+    std::int64_t value = -1;
+    const auto result = std::from_chars(begin, end, value);
+    if (begin != end && result.ec == std::errc() && result.ptr == end && value >= 0) {
+      *kind = SourcePoseKind::kFrame;
+      *frame = value;
+      return Status::Ok();
+    }
+  }
+  return Status::Error(fmt::format("--source-pose: expected rest, frame:N (N >= 0) or auto, got '{}'", text));
+}
+
+SourcePose SourceWorldPose(const RawBvh& source, std::int64_t frame, const Mat3& target_from_source_axes) {
+  const Skeleton skeleton = BvhSkeleton(source);
+  std::vector<Transform> world;
+  if (frame < 0) {
+    world = RestWorld(skeleton);
+  } else {
+    std::vector<Transform> local;
+    BvhFrameLocal(source, frame, &local);
+    LocalToWorld(skeleton, local, &world);
+  }
+  const Quat c(target_from_source_axes);
+  SourcePose pose;
+  pose.world_rotation.reserve(world.size());
+  pose.world_position.reserve(world.size());
+  for (const Transform& t : world) {
+    pose.world_rotation.push_back((c * t.rotation * c.conjugate()).normalized());
+    pose.world_position.push_back(target_from_source_axes * t.translation);
+  }
+  return pose;
+}
+
+bool IsStandingFigure(const std::vector<Vec3>& pos, const Mapping& mapping, std::string* why) {
+  const int hips = RoleSource(mapping, {"Hips"});
+  const int head = RoleSource(mapping, {"Head", "Neck", "UpperChest", "Chest"});
+  const int left = RoleSource(mapping, {"LeftFoot", "LeftLowerLeg", "LeftToes"});
+  const int right = RoleSource(mapping, {"RightFoot", "RightLowerLeg", "RightToes"});
+  const int n = static_cast<int>(pos.size());
+  auto valid = [n](int i) { return i >= 0 && i < n; };
+  if (!valid(hips) || !valid(head) || !valid(left) || !valid(right)) {
+    *why = "the mapping has no hips, head and both legs to test";
+    return false;
+  }
+  const Vec3 up = Vec3::UnitY();  // BVH is Y-up (src/conventions.h)
+  const Vec3 spine = pos[head] - pos[hips];
+  const Vec3 leg_l = pos[left] - pos[hips], leg_r = pos[right] - pos[hips];
+  const double leg = 0.5 * (leg_l.norm() + leg_r.norm());
+  if (spine.norm() < 1e-9 || leg < 1e-9) {
+    *why = "hips, head and feet coincide";
+    return false;
+  }
+  if (spine.dot(up) < 0.7 * spine.norm()) {
+    *why = "the head is not above the hips along +Y";
+    return false;
+  }
+  if (-leg_l.dot(up) < 0.5 * leg_l.norm() || -leg_r.dot(up) < 0.5 * leg_r.norm()) {
+    *why = "the legs do not point down from the hips";
+    return false;
+  }
+  if (std::abs(leg_l.norm() - leg_r.norm()) > 0.25 * leg || std::abs(leg_l.dot(up) - leg_r.dot(up)) > 0.25 * leg) {
+    *why = "the left and right legs are not symmetric";
+    return false;
+  }
+  *why = "standing figure (head above hips, legs down, symmetric)";
+  return true;
+}
+
+std::int64_t ChooseReferenceFrame(const RawBvh& source, const Mapping& mapping, std::string* why) {
+  std::string rest_why;
+  if (IsStandingFigure(SourceWorldPose(source, -1, Mat3::Identity()).world_position, mapping, &rest_why)) {
+    *why = "auto: the zero pose is a " + rest_why;
+    return -1;
+  }
+  const std::int64_t last = std::min<std::int64_t>(source.num_frames, 30);
+  for (std::int64_t f = 0; f < last; ++f) {
+    std::string frame_why;
+    if (IsStandingFigure(SourceWorldPose(source, f, Mat3::Identity()).world_position, mapping, &frame_why)) {
+      *why = fmt::format("auto: the zero pose is not a standing figure ({}); using frame {}", rest_why, f);
+      return f;
+    }
+  }
+  *why = fmt::format("auto: the zero pose is not a standing figure ({}) and no frame among the first {} is; "
+                     "kept the zero pose",
+                     rest_why, last);
+  return -1;
+}
+
+Status SolveCfg(const RawBvh& source, const Rig& target, const Mapping& mapping, const SolveOptions& options,
+                Cfg* cfg, SolveReport* report) {
+  const Skeleton& tskel = target.skeleton;
+  const Skeleton sskel = BvhSkeleton(source);
+  const int num_target = tskel.size();
+  const int num_source = sskel.size();
+  *report = SolveReport{};
+  cfg->lines.clear();
+
+  // Mapping -> per target node its source bone.
+  std::vector<int> source_of(num_target, -1);
+  std::map<int, const BonePair*> pair_of_target;
+  for (const BonePair& pair : mapping.pairs) {
+    if (pair.source < 0 || pair.source >= num_source || pair.target < 0 || pair.target >= num_target) {
+      return Status::Error(fmt::format("solve: mapping pair {} -> {} is out of range", pair.source, pair.target));
+    }
+    if (source_of[pair.target] >= 0) {
+      return Status::Error(fmt::format("solve: target node {} ('{}') is mapped twice", pair.target,
+                                       tskel.names[pair.target]));
+    }
+    source_of[pair.target] = pair.source;
+    pair_of_target[pair.target] = &pair;
+  }
+  if (pair_of_target.empty()) return Status::Error("solve: the mapping pairs no bones");
+  std::vector<bool> source_is_mapped(num_source, false);
+  for (const BonePair& pair : mapping.pairs) source_is_mapped[pair.source] = true;
+
+  // Reference pose.
+  std::int64_t frame = -1;
+  switch (options.source_pose) {
+    case SourcePoseKind::kRest:
+      report->source_pose_used = "rest";
+      break;
+    case SourcePoseKind::kFrame:
+      if (options.reference_frame < 0 || options.reference_frame >= source.num_frames) {
+        return Status::Error(fmt::format("--source-pose frame:{}: the source has {} frames", options.reference_frame,
+                                         source.num_frames));
+      }
+      frame = options.reference_frame;
+      report->source_pose_used = fmt::format("frame:{}", frame);
+      break;
+    case SourcePoseKind::kAuto: {
+      std::string why;
+      frame = ChooseReferenceFrame(source, mapping, &why);
+      report->source_pose_used = (frame < 0 ? std::string("rest") : fmt::format("frame:{}", frame)) + " (" + why + ")";
+      break;
+    }
+  }
+  const SourcePose ref = SourceWorldPose(source, frame, options.target_from_source_axes);
+
+  // Target rest world.
+  const std::vector<Transform> target_world = RestWorld(tskel);
+  std::vector<Vec3> target_pos(num_target);
+  for (int i = 0; i < num_target; ++i) target_pos[i] = target_world[i].translation;
+  const double target_eps = 1e-5 * std::max(Extent(target_pos), 1e-12);
+  const double source_eps = 1e-5 * std::max(Extent(ref.world_position), 1e-12);
+
+  // Mapped nodes in index order (parents first), their nearest mapped ancestors.
+  std::vector<int> mapped;
+  std::vector<int> node_of(num_target, -1);
+  for (int t = 0; t < num_target; ++t) {
+    if (source_of[t] >= 0) node_of[t] = static_cast<int>(mapped.size()), mapped.push_back(t);
+  }
+  std::vector<int> mapped_parent(num_target, -1);  // target index of nearest mapped ancestor
+  for (int t : mapped) {
+    for (int a = tskel.parents[t]; a != kNoParent; a = tskel.parents[a]) {
+      if (source_of[a] >= 0) {
+        mapped_parent[t] = a;
+        break;
+      }
+    }
+  }
+
+  // Source End Sites and children, in target axes at the reference pose.
+  auto source_tips = [&](int s) {
+    std::vector<Vec3> tips;
+    for (int c = s + 1; c < num_source; ++c) {
+      if (sskel.parents[c] == s) tips.push_back(ref.world_position[c]);
+    }
+    for (const Vec3& e : sskel.end_sites[s]) {
+      tips.push_back(ref.world_rotation[s] * (options.target_from_source_axes * e) + ref.world_position[s]);
+    }
+    return tips;
+  };
+  auto target_tips = [&](int t) {
+    std::vector<Vec3> tips;
+    for (int c : tskel.Children(t)) tips.push_back(target_pos[c]);
+    for (const Vec3& e : tskel.end_sites[t]) tips.push_back(target_world[t].Apply(e));
+    return tips;
+  };
+
+  std::vector<AlignmentNode> nodes(mapped.size());
+  for (size_t k = 0; k < mapped.size(); ++k) {
+    const int t = mapped[k];
+    nodes[k].target = t;
+    nodes[k].parent = mapped_parent[t] >= 0 ? node_of[mapped_parent[t]] : -1;
+  }
+  for (int c : mapped) {
+    const int t = mapped_parent[c];
+    if (t < 0) continue;
+    const Vec3 dt = target_pos[c] - target_pos[t];
+    const Vec3 ds = ref.world_position[source_of[c]] - ref.world_position[source_of[t]];
+    if (dt.norm() < target_eps || ds.norm() < source_eps) continue;  // zero-length helper: no direction
+    AlignmentNode& node = nodes[node_of[t]];
+    node.target_dirs.push_back(dt.normalized());
+    node.source_dirs.push_back(ds.normalized());
+  }
+  for (size_t k = 0; k < mapped.size(); ++k) {
+    AlignmentNode& node = nodes[k];
+    if (!node.target_dirs.empty()) continue;
+    const int t = mapped[k];
+    const int s = source_of[t];
+    const std::vector<Vec3> tt = target_tips(t), st = source_tips(s);
+    if (tt.empty() || st.empty()) continue;
+    Vec3 mt = Vec3::Zero(), ms = Vec3::Zero();
+    for (const Vec3& p : tt) mt += p;
+    for (const Vec3& p : st) ms += p;
+    const Vec3 dt = mt / tt.size() - target_pos[t];
+    const Vec3 ds = ms / st.size() - ref.world_position[s];
+    if (dt.norm() < target_eps || ds.norm() < source_eps) continue;
+    node.has_tip = true;
+    node.target_tip_dir = dt.normalized();
+    node.source_tip_dir = ds.normalized();
+  }
+
+  FitOptions fit_options;
+  AlignmentFit fit;
+  if (Status st = FitAlignments(nodes, fit_options, &fit); !st.ok()) return st;
+  // A tip that disagrees wildly with following the parent (several children averaged
+  // on one side, one End Site on the other) is more likely a mismatch than a pose:
+  // refit without it.
+  bool dropped_tip = false;
+  for (size_t k = 0; k < nodes.size(); ++k) {
+    if (!nodes[k].has_tip) continue;
+    const Quat parent_a = nodes[k].parent >= 0 ? fit.world_alignment[nodes[k].parent] : Quat::Identity();
+    if (RadToDeg(DirectionAngle(parent_a * nodes[k].target_tip_dir, nodes[k].source_tip_dir)) > 45.0) {
+      nodes[k].has_tip = false;
+      dropped_tip = true;
+      report->notes.push_back(fmt::format("{}: End Site directions differ by more than 45 degrees; follows its parent",
+                                          tskel.names[mapped[k]]));
+    }
+  }
+  if (dropped_tip) {
+    if (Status st = FitAlignments(nodes, fit_options, &fit); !st.ok()) return st;
+  }
+  report->solve_ms = fit.solve_ms;
+  report->iterations = fit.iterations;
+
+  // Closed form (derivation at the top of this file).
+  std::vector<Quat> q(num_target, Quat::Identity());
+  for (size_t k = 0; k < mapped.size(); ++k) {
+    const int t = mapped[k];
+    q[t] = (ref.world_rotation[source_of[t]].conjugate() * fit.world_alignment[k] * target_world[t].rotation).normalized();
+  }
+  const double snap_budget_deg = 0.002;  // well under the 0.01 degree promise, even down a chain
+  for (size_t k = 0; k < mapped.size(); ++k) {
+    const int t = mapped[k];
+    const int p = mapped_parent[t];
+    Quat u = Quat::Identity();  // rest rotations of unmapped nodes strictly between p and T
+    for (int a = tskel.parents[t]; a != p && a != kNoParent; a = tskel.parents[a]) u = tskel.rest_local[a].rotation * u;
+    const Quat d = tskel.rest_local[t].rotation;
+    const Quat qp = p >= 0 ? q[p] : Quat::Identity();
+    const Quat pose = (d.conjugate() * u.conjugate() * qp.conjugate() * q[t]).normalized();
+    const Quat fix = q[t].conjugate();
+
+    CfgLine line;
+    line.source = source_of[t];
+    line.target = t;
+    const bool has_rest_rotation = AngleBetween(d, Quat::Identity()) > 1e-9;
+    const Mat3 d_inverse = d.conjugate().toRotationMatrix();
+    ReadableEulerPair(pose.toRotationMatrix(), has_rest_rotation ? &d_inverse : nullptr, snap_budget_deg,
+                      &line.pose_a, &line.pose_b);
+    ReadableEulerPair(fix.toRotationMatrix(), nullptr, snap_budget_deg, &line.fix_a, &line.fix_b);
+    cfg->lines.push_back(line);
+
+    const BonePair& pair = *pair_of_target[t];
+    BoneSolveReport bone;
+    bone.source = source_of[t];
+    bone.target = t;
+    bone.source_name = sskel.names[bone.source];
+    bone.target_name = tskel.names[t];
+    bone.role = pair.role;
+    bone.confidence = pair.confidence;
+    bone.residual_deg = fit.residual_deg[k];
+    bone.twist = fit.twist[k];
+    report->bones.push_back(bone);
+
+    if (p >= 0) {
+      // The closed form takes R relative to the source bone of p; apply composes R up to
+      // the nearest mapped source ancestor. Say so when the two differ (a mapping that
+      // crosses branches): that bone's motion is then only approximate.
+      int anchor = -1;
+      for (int a = sskel.parents[source_of[t]]; a != kNoParent; a = sskel.parents[a]) {
+        if (source_is_mapped[a]) {
+          anchor = a;
+          break;
+        }
+      }
+      if (anchor != source_of[p]) {
+        report->notes.push_back(fmt::format("{} -> {}: its nearest mapped source ancestor is not {} (the source of its "
+                                            "mapped target parent); its motion is only approximate",
+                                            bone.source_name, bone.target_name, sskel.names[source_of[p]]));
+      }
+    }
+  }
+
+  cfg->comment = fmt::format("# bvhfit solve: source={} target={} C={} scale={} source-pose={}",
+                             options.source_name.empty() ? "?" : options.source_name,
+                             options.target_name.empty() ? target.path : options.target_name,
+                             FormatMat3(options.target_from_source_axes), options.scale,
+                             frame < 0 ? std::string("rest") : fmt::format("frame:{}", frame));
+  return Status::Ok();
+}
+
+}  // namespace bvhfit

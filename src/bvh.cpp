@@ -1,3 +1,723 @@
 #include "src/bvh.h"
 
-namespace bvhfit {}  // implementation pending
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include <fast_float/fast_float.h>
+#include <fmt/format.h>
+
+#include "src/io.h"
+
+namespace bvhfit {
+namespace {
+
+constexpr std::array<const char*, 9> kChannelNames = {
+    "Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation", "Xscale", "Yscale", "Zscale",
+};
+
+bool IsPosition(BvhChannel c) { return c <= BvhChannel::kZposition; }
+bool IsRotation(BvhChannel c) { return c >= BvhChannel::kXrotation && c <= BvhChannel::kZrotation; }
+int ChannelAxis(BvhChannel c) { return static_cast<int>(c) % 3; }
+
+bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(a[i])) != std::tolower(static_cast<unsigned char>(b[i]))) return false;
+  }
+  return true;
+}
+
+bool ParseChannelName(std::string_view token, BvhChannel* out) {
+  for (size_t i = 0; i < kChannelNames.size(); ++i) {
+    if (EqualsIgnoreCase(token, kChannelNames[i])) {
+      *out = static_cast<BvhChannel>(i);
+      return true;
+    }
+  }
+  return false;
+}
+
+inline bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f'; }
+inline bool IsSpace(char c) { return IsBlank(c) || c == '\n' || c == '\r'; }
+
+// Parses one number at [p, end). Accepts what strtod accepts for decimal numbers, plus a
+// leading '+' (fast_float, like std::from_chars, refuses it). Rejects NaN and infinities.
+// On success *next is just past the number.
+inline bool ParseNumberAt(const char* p, const char* end, double* value, const char** next) {
+  if (p < end && *p == '+') {
+    ++p;
+    if (p < end && *p == '-') return false;
+  }
+  const auto result = fast_float::from_chars(p, end, *value);
+  if (result.ec != std::errc() || !std::isfinite(*value)) return false;
+  *next = result.ptr;
+  return true;
+}
+
+// Scans the hierarchy as whitespace-separated tokens ('{' and '}' stand alone) while
+// tracking line and column. CRLF, LF and lone CR all end a line.
+class Lexer {
+ public:
+  explicit Lexer(std::string_view text)
+      : p_(text.data()), end_(text.data() + text.size()), line_start_(p_) {
+    if (text.size() >= 3 && std::memcmp(p_, "\xEF\xBB\xBF", 3) == 0) {
+      p_ += 3;  // UTF-8 BOM; columns on line 1 still count from the file's first byte
+    }
+  }
+
+  struct Token {
+    std::string_view text;  // empty at end of input
+    int line = 0;
+    int column = 0;
+  };
+
+  Token Next() {
+    SkipSpace();
+    Token t{{}, line_, Column()};
+    if (p_ == end_) return t;
+    const char* start = p_;
+    if (*p_ == '{' || *p_ == '}') {
+      ++p_;
+    } else {
+      while (p_ < end_ && !IsSpace(*p_) && *p_ != '{' && *p_ != '}') ++p_;
+    }
+    t.text = std::string_view(start, static_cast<size_t>(p_ - start));
+    return t;
+  }
+
+  // The rest of the current line up to a '{' (a joint name may contain spaces), trimmed.
+  Token RestOfLineName() {
+    while (p_ < end_ && IsBlank(*p_)) ++p_;
+    Token t{{}, line_, Column()};
+    const char* start = p_;
+    while (p_ < end_ && *p_ != '\n' && *p_ != '\r' && *p_ != '{') ++p_;
+    const char* stop = p_;
+    while (stop > start && IsBlank(stop[-1])) --stop;
+    t.text = std::string_view(start, static_cast<size_t>(stop - start));
+    return t;
+  }
+
+  const char* position() const { return p_; }
+  const char* end() const { return end_; }
+  int line() const { return line_; }
+  const char* line_start() const { return line_start_; }
+
+ private:
+  int Column() const { return static_cast<int>(p_ - line_start_) + 1; }
+  void SkipSpace() {
+    while (p_ < end_) {
+      const char c = *p_;
+      if (c == '\n' || (c == '\r' && (p_ + 1 == end_ || p_[1] != '\n'))) {
+        ++p_;
+        ++line_;
+        line_start_ = p_;
+      } else if (IsSpace(c)) {
+        ++p_;
+      } else {
+        break;
+      }
+    }
+  }
+
+  const char* p_;
+  const char* end_;
+  const char* line_start_;
+  int line_ = 1;
+};
+
+std::string Quoted(std::string_view token) {
+  if (token.empty()) return "end of file";
+  if (token.size() > 40) return fmt::format("'{}...'", token.substr(0, 40));
+  return fmt::format("'{}'", token);
+}
+
+struct OpenBlock {
+  int joint;       // enclosing joint index (for an End Site, the joint it ends)
+  bool end_site;   // true for an End Site block
+  bool saw_offset;
+  bool saw_channels;
+  int line;        // where it was opened
+};
+
+class Parser {
+ public:
+  Parser(std::string_view text, const std::string& file_name, const BvhReadOptions& options, RawBvh* out)
+      : lex_(text), file_(file_name), options_(options), out_(out) {}
+
+  Status Run() {
+    *out_ = RawBvh();
+    if (Status s = ParseHierarchy(); !s) return s;
+    if (Status s = ParseMotionHeader(); !s) return s;
+    if (Status s = ParseFrames(); !s) return s;
+    ResolvePositionMode();
+    return Status::Ok();
+  }
+
+ private:
+  Status Error(const Lexer::Token& t, const std::string& what) const {
+    return Status::AtLocation(file_, t.line, t.column, what);
+  }
+
+  Status ExpectNumber(const char* what, double* value) {
+    const Lexer::Token t = lex_.Next();
+    if (!ParseBvhNumber(t.text, value)) {
+      return Error(t, fmt::format("expected a finite number ({}), found {}", what, Quoted(t.text)));
+    }
+    return Status::Ok();
+  }
+
+  Status ExpectOpenBrace(const char* after) {
+    const Lexer::Token t = lex_.Next();
+    if (t.text != "{") return Error(t, fmt::format("expected '{{' after {}, found {}", after, Quoted(t.text)));
+    return Status::Ok();
+  }
+
+  Status OpenJoint(const Lexer::Token& keyword, int parent) {
+    const Lexer::Token name = lex_.RestOfLineName();
+    if (name.text.empty()) return Error(name, fmt::format("expected a joint name after {}", keyword.text));
+    if (static_cast<int>(stack_.size()) >= options_.max_depth) {
+      return Error(keyword, fmt::format("expected at most {} nested joints; the hierarchy is deeper",
+                                        options_.max_depth));
+    }
+    if (Status s = ExpectOpenBrace(fmt::format("{} {}", keyword.text, name.text).c_str()); !s) return s;
+    BvhJoint joint;
+    joint.name = std::string(name.text);
+    joint.parent = parent;
+    joint.line = keyword.line;
+    out_->joints.push_back(std::move(joint));
+    stack_.push_back(OpenBlock{out_->num_joints() - 1, false, false, false, keyword.line});
+    return Status::Ok();
+  }
+
+  Status ParseHierarchy() {
+    Lexer::Token t = lex_.Next();
+    if (t.text != "HIERARCHY") return Error(t, fmt::format("expected HIERARCHY, found {}", Quoted(t.text)));
+    for (;;) {
+      t = lex_.Next();
+      if (stack_.empty()) {
+        if (t.text == "ROOT") {
+          if (Status s = OpenJoint(t, kNoParent); !s) return s;
+        } else if (t.text == "MOTION" && !out_->joints.empty()) {
+          motion_token_ = t;
+          return Status::Ok();
+        } else if (t.text == "}") {
+          return Error(t, "unbalanced '}': expected ROOT or MOTION");
+        } else {
+          return Error(t, fmt::format("expected {}, found {}", out_->joints.empty() ? "ROOT" : "ROOT or MOTION",
+                                      Quoted(t.text)));
+        }
+        continue;
+      }
+      OpenBlock& block = stack_.back();
+      if (t.text.empty()) {
+        const std::string what = block.end_site ? fmt::format("End Site of {}", out_->joints[block.joint].name)
+                                                : out_->joints[block.joint].name;
+        return Error(t, fmt::format("unexpected end of file: expected '}}' closing {} opened at line {}", what,
+                                    block.line));
+      }
+      if (t.text == "OFFSET") {
+        if (block.saw_offset) return Error(t, "expected one OFFSET per block, found a second");
+        block.saw_offset = true;
+        Vec3 offset;
+        for (int k = 0; k < 3; ++k) {
+          if (Status s = ExpectNumber("OFFSET component", &offset[k]); !s) return s;
+        }
+        BvhJoint& joint = out_->joints[block.joint];
+        if (block.end_site) {
+          joint.end_sites.push_back(offset);
+        } else {
+          joint.offset = offset;
+        }
+      } else if (t.text == "CHANNELS" && !block.end_site) {
+        if (block.saw_channels) return Error(t, "expected one CHANNELS per joint, found a second");
+        block.saw_channels = true;
+        if (Status s = ParseChannels(&out_->joints[block.joint]); !s) return s;
+      } else if (t.text == "JOINT" && !block.end_site) {
+        if (Status s = OpenJoint(t, block.joint); !s) return s;
+      } else if (t.text == "End" && !block.end_site) {
+        const Lexer::Token site = lex_.Next();
+        if (site.text != "Site") return Error(site, fmt::format("expected 'Site' after 'End', found {}", Quoted(site.text)));
+        if (static_cast<int>(stack_.size()) >= options_.max_depth) {
+          return Error(t, fmt::format("expected at most {} nested joints; the hierarchy is deeper", options_.max_depth));
+        }
+        if (Status s = ExpectOpenBrace("End Site"); !s) return s;
+        stack_.push_back(OpenBlock{block.joint, true, false, false, t.line});
+      } else if (t.text == "}") {
+        if (!block.saw_offset) {
+          return Error(t, fmt::format("expected OFFSET in {} opened at line {}",
+                                      block.end_site ? "End Site" : out_->joints[block.joint].name, block.line));
+        }
+        stack_.pop_back();
+      } else if (t.text == "MOTION") {
+        return Error(t, fmt::format("expected '}}' closing {} opened at line {} before MOTION (unbalanced braces)",
+                                    out_->joints[block.joint].name, block.line));
+      } else {
+        return Error(t, fmt::format("expected {}, found {}",
+                                    block.end_site ? "OFFSET or '}'" : "OFFSET, CHANNELS, JOINT, End Site or '}'",
+                                    Quoted(t.text)));
+      }
+    }
+  }
+
+  Status ParseChannels(BvhJoint* joint) {
+    const Lexer::Token count_token = lex_.Next();
+    int count = -1;
+    const char* b = count_token.text.data();
+    const char* e = b + count_token.text.size();
+    const auto r = std::from_chars(b, e, count);
+    if (r.ec != std::errc() || r.ptr != e || count < 0 || count > 9) {
+      return Error(count_token, fmt::format("expected a channel count from 0 to 9, found {}", Quoted(count_token.text)));
+    }
+    joint->first_column = out_->num_columns;
+    unsigned seen = 0;
+    for (int k = 0; k < count; ++k) {
+      const Lexer::Token name = lex_.Next();
+      BvhChannel channel;
+      if (!ParseChannelName(name.text, &channel)) {
+        return Error(name, fmt::format("expected a channel name (Xposition, Yposition, Zposition, Xrotation, "
+                                       "Yrotation, Zrotation, Xscale, Yscale, Zscale), found {}",
+                                       Quoted(name.text)));
+      }
+      const unsigned bit = 1u << static_cast<unsigned>(channel);
+      if (seen & bit) return Error(name, fmt::format("expected each channel once per joint, found {} twice", name.text));
+      seen |= bit;
+      joint->channels.push_back(channel);
+    }
+    out_->num_columns += count;
+    return Status::Ok();
+  }
+
+  // "Frames: N" and "Frame Time: t", allowing "Frames :" and any blanks.
+  Status ExpectLabel(std::string_view word, std::string_view label_with_colon) {
+    const Lexer::Token t = lex_.Next();
+    if (t.text == label_with_colon) return Status::Ok();
+    if (t.text == word) {
+      const Lexer::Token colon = lex_.Next();
+      if (colon.text == ":") return Status::Ok();
+      return Error(colon, fmt::format("expected ':' after {}, found {}", word, Quoted(colon.text)));
+    }
+    return Error(t, fmt::format("expected '{}', found {}", label_with_colon, Quoted(t.text)));
+  }
+
+  Status ParseMotionHeader() {
+    if (Status s = ExpectLabel("Frames", "Frames:"); !s) return s;
+    frames_token_ = lex_.Next();
+    const char* b = frames_token_.text.data();
+    const char* e = b + frames_token_.text.size();
+    std::int64_t declared = -1;
+    const auto r = std::from_chars(b, e, declared);
+    if (frames_token_.text.empty() || r.ec != std::errc() || r.ptr != e || declared < 0) {
+      return Error(frames_token_, fmt::format("expected a non-negative frame count after 'Frames:', found {}",
+                                              Quoted(frames_token_.text)));
+    }
+    out_->declared_frames = declared;
+    const Lexer::Token frame = lex_.Next();
+    if (frame.text != "Frame") return Error(frame, fmt::format("expected 'Frame Time:', found {}", Quoted(frame.text)));
+    if (Status s = ExpectLabel("Time", "Time:"); !s) return s;
+    const Lexer::Token time = lex_.Next();
+    double frame_time = 0.0;
+    if (!ParseBvhNumber(time.text, &frame_time) || !(frame_time > 0.0)) {
+      return Error(time, fmt::format("expected a positive frame time in seconds, found {}", Quoted(time.text)));
+    }
+    out_->frame_time_s = frame_time;
+    return Status::Ok();
+  }
+
+  Status ParseFrames() {
+    const int columns = out_->num_columns;
+    const char* p = lex_.position();
+    const char* const end = lex_.end();
+    const char* line_start = lex_.line_start();
+    int line = lex_.line();
+    const std::int64_t declared = out_->declared_frames;
+    // A frame needs at least 2 bytes per value ("0 " or "0\n"), so the bytes left bound the
+    // frame count. A declared count beyond that bound cannot be a miscount by a few frames.
+    const std::int64_t remaining = static_cast<std::int64_t>(end - p);
+    const std::int64_t max_frames = columns > 0 ? remaining / (2 * static_cast<std::int64_t>(columns)) + 1 : 0;
+    if (columns > 0 && declared > max_frames) {
+      return Error(frames_token_,
+                   fmt::format("expected a frame count the file can hold: 'Frames: {}' declared, but the {} bytes "
+                               "after it hold at most {} frames of {} values",
+                               declared, remaining, max_frames, columns));
+    }
+    std::vector<double>& values = out_->values;
+    values.clear();
+    values.reserve(static_cast<size_t>(std::min(declared, max_frames)) * static_cast<size_t>(columns));
+    std::int64_t frames = 0;
+    while (p < end) {
+      int count = 0;
+      for (;;) {
+        while (p < end && IsBlank(*p)) ++p;
+        if (p == end || *p == '\n' || *p == '\r') break;
+        const int column = static_cast<int>(p - line_start) + 1;
+        if (count == columns) {
+          return Status::AtLocation(file_, line, column,
+                                    fmt::format("expected {} values on frame line {}, found more", columns, frames + 1));
+        }
+        double v;
+        const char* next = nullptr;
+        if (!ParseNumberAt(p, end, &v, &next) || (next < end && !IsSpace(*next))) {
+          const char* token_end = p;
+          while (token_end < end && !IsSpace(*token_end)) ++token_end;
+          return Status::AtLocation(
+              file_, line, column,
+              fmt::format("expected a finite number (value {} of frame line {}), found {}", count + 1, frames + 1,
+                          Quoted(std::string_view(p, static_cast<size_t>(token_end - p)))));
+        }
+        values.push_back(v);
+        ++count;
+        p = next;
+      }
+      if (count != 0) {
+        if (count != columns) {
+          return Status::AtLocation(
+              file_, line, static_cast<int>(p - line_start) + 1,
+              fmt::format("expected {} values on frame line {}, found {}{}", columns, frames + 1, count,
+                          p == end ? " (file truncated?)" : ""));
+        }
+        ++frames;
+      }
+      if (p < end) {
+        if (*p == '\r' && p + 1 < end && p[1] == '\n') ++p;
+        ++p;
+        ++line;
+        line_start = p;
+      }
+    }
+    out_->num_frames = frames;
+    if (frames != declared) {
+      out_->warnings.push_back(fmt::format("{}:{}: 'Frames: {}' but {} complete frame lines follow; using {}", file_,
+                                           frames_token_.line, declared, frames, frames));
+    }
+    return Status::Ok();
+  }
+
+  void ResolvePositionMode() {
+    if (options_.position_mode != PositionMode::kAuto) {
+      out_->position_mode = options_.position_mode;
+      out_->position_mode_detected = false;
+      return;
+    }
+    // Evidence over at most ~1000 evenly spaced frames (enough to tell 0 from OFFSET).
+    const std::int64_t n = out_->num_frames;
+    const std::int64_t stride = std::max<std::int64_t>(1, n / 1000);
+    double sum_replace = 0.0, sum_add = 0.0;
+    bool any = false;
+    for (const BvhJoint& joint : out_->joints) {
+      if (joint.parent == kNoParent) continue;
+      for (size_t k = 0; k < joint.channels.size(); ++k) {
+        if (!IsPosition(joint.channels[k])) continue;
+        const double offset = joint.offset[ChannelAxis(joint.channels[k])];
+        for (std::int64_t f = 0; f < n; f += stride) {
+          const double v = out_->Row(f)[joint.first_column + static_cast<int>(k)];
+          sum_replace += std::abs(v - offset);
+          sum_add += std::abs(v);
+          any = true;
+        }
+      }
+    }
+    out_->position_mode = any && sum_replace < sum_add ? PositionMode::kReplace : PositionMode::kAdd;
+    out_->position_mode_detected = any;
+  }
+
+  Lexer lex_;
+  const std::string& file_;
+  const BvhReadOptions& options_;
+  RawBvh* out_;
+  std::vector<OpenBlock> stack_;
+  Lexer::Token motion_token_;
+  Lexer::Token frames_token_;
+};
+
+// Output buffer that flushes to a FILE* or accumulates into a string.
+class Writer {
+ public:
+  Writer(std::FILE* file, std::string* text) : file_(file), text_(text) {}
+  ~Writer() { Flush(); }
+
+  void Append(std::string_view s) {
+    buffer_.append(s.data(), s.size());
+    if (buffer_.size() > (1u << 16)) Flush();
+  }
+  void Number(double v, int decimals) {
+    char tmp[400];
+    char* stop;
+    if (decimals < 0) {
+      stop = std::to_chars(tmp, tmp + sizeof tmp, v).ptr;
+    } else {
+      stop = std::to_chars(tmp, tmp + sizeof tmp, v, std::chars_format::fixed, decimals).ptr;
+      if (decimals > 0) {
+        while (stop[-1] == '0') --stop;
+        if (stop[-1] == '.') --stop;
+      }
+    }
+    // "-0" (a tiny negative value rounded away, or -0.0 itself) reads as 0: write "0".
+    if (stop - tmp == 2 && tmp[0] == '-' && tmp[1] == '0') {
+      tmp[0] = '0';
+      stop = tmp + 1;
+    }
+    buffer_.append(tmp, static_cast<size_t>(stop - tmp));
+  }
+  void Flush() {
+    if (buffer_.empty()) return;
+    if (file_) {
+      if (std::fwrite(buffer_.data(), 1, buffer_.size(), file_) != buffer_.size()) failed_ = true;
+    } else {
+      text_->append(buffer_);
+    }
+    buffer_.clear();
+  }
+  bool failed() const { return failed_; }
+
+ private:
+  std::FILE* file_;
+  std::string* text_;
+  std::string buffer_;
+  bool failed_ = false;
+};
+
+void WriteIndent(Writer* w, size_t depth) {
+  static const std::string tabs(64, '\t');
+  while (depth > tabs.size()) {
+    w->Append(tabs);
+    depth -= tabs.size();
+  }
+  w->Append(std::string_view(tabs.data(), depth));
+}
+
+void WriteBvhTo(const RawBvh& bvh, const BvhWriteOptions& options, Writer* w) {
+  const int d = options.decimals;
+  w->Append("HIERARCHY\n");
+  std::vector<int> open;  // joints whose '{' is written and '}' is not
+  auto close_top = [&]() {
+    const BvhJoint& joint = bvh.joints[open.back()];
+    for (const Vec3& site : joint.end_sites) {
+      WriteIndent(w, open.size());
+      w->Append("End Site\n");
+      WriteIndent(w, open.size());
+      w->Append("{\n");
+      WriteIndent(w, open.size() + 1);
+      w->Append("OFFSET ");
+      for (int k = 0; k < 3; ++k) {
+        if (k) w->Append(" ");
+        w->Number(site[k], d);
+      }
+      w->Append("\n");
+      WriteIndent(w, open.size());
+      w->Append("}\n");
+    }
+    open.pop_back();
+    WriteIndent(w, open.size());
+    w->Append("}\n");
+  };
+  for (int i = 0; i < bvh.num_joints(); ++i) {
+    const BvhJoint& joint = bvh.joints[i];
+    while (!open.empty() && open.back() != joint.parent) close_top();
+    WriteIndent(w, open.size());
+    w->Append(joint.parent == kNoParent ? "ROOT " : "JOINT ");
+    w->Append(joint.name);
+    w->Append("\n");
+    WriteIndent(w, open.size());
+    w->Append("{\n");
+    open.push_back(i);
+    WriteIndent(w, open.size());
+    w->Append("OFFSET ");
+    for (int k = 0; k < 3; ++k) {
+      if (k) w->Append(" ");
+      w->Number(joint.offset[k], d);
+    }
+    w->Append("\n");
+    WriteIndent(w, open.size());
+    w->Append("CHANNELS ");
+    w->Append(std::to_string(joint.channels.size()));
+    for (BvhChannel c : joint.channels) {
+      w->Append(" ");
+      w->Append(ChannelName(c));
+    }
+    w->Append("\n");
+  }
+  while (!open.empty()) close_top();
+  w->Append("MOTION\nFrames: ");
+  w->Append(std::to_string(bvh.num_frames));
+  w->Append("\nFrame Time: ");
+  w->Number(bvh.frame_time_s, -1);
+  w->Append("\n");
+  for (std::int64_t f = 0; f < bvh.num_frames; ++f) {
+    const double* row = bvh.Row(f);
+    bool first = true;
+    // Columns in joint order (the order this writer declares CHANNELS in).
+    for (const BvhJoint& joint : bvh.joints) {
+      for (size_t k = 0; k < joint.channels.size(); ++k) {
+        if (!first) w->Append(" ");
+        first = false;
+        w->Number(row[joint.first_column + static_cast<int>(k)], d);
+      }
+    }
+    w->Append("\n");
+  }
+}
+
+inline Quat AxisRotationDeg(int axis, double degrees) {
+  const double half = DegToRad(degrees) * 0.5;
+  const double s = std::sin(half);
+  return Quat(std::cos(half), axis == 0 ? s : 0.0, axis == 1 ? s : 0.0, axis == 2 ? s : 0.0);
+}
+
+}  // namespace
+
+const char* ChannelName(BvhChannel channel) { return kChannelNames[static_cast<size_t>(channel)]; }
+
+const char* PositionModeName(PositionMode mode) {
+  switch (mode) {
+    case PositionMode::kAuto: return "auto";
+    case PositionMode::kReplace: return "replace";
+    case PositionMode::kAdd: return "add";
+  }
+  return "?";
+}
+
+bool ParseBvhNumber(std::string_view text, double* value) {
+  if (text.empty()) return false;
+  const char* next = nullptr;
+  return ParseNumberAt(text.data(), text.data() + text.size(), value, &next) && next == text.data() + text.size();
+}
+
+Status ParseBvh(std::string_view text, const std::string& file_name, const BvhReadOptions& options, RawBvh* out) {
+  Parser parser(text, file_name, options, out);
+  return parser.Run();
+}
+
+Status ReadBvhFile(const std::string& path, const BvhReadOptions& options, RawBvh* out) {
+  std::string text;
+  if (Status s = ReadFileToString(path, &text); !s) return s;
+  return ParseBvh(text, path, options, out);
+}
+
+Status WriteBvh(const RawBvh& bvh, const BvhWriteOptions& options, std::FILE* out) {
+  Writer w(out, nullptr);
+  WriteBvhTo(bvh, options, &w);
+  w.Flush();
+  if (w.failed() || std::ferror(out)) return Status::Error("write failed");
+  return Status::Ok();
+}
+
+std::string WriteBvhToString(const RawBvh& bvh, const BvhWriteOptions& options) {
+  std::string text;
+  {
+    Writer w(nullptr, &text);
+    WriteBvhTo(bvh, options, &w);
+  }
+  return text;
+}
+
+Skeleton BvhSkeleton(const RawBvh& bvh) {
+  Skeleton skeleton;
+  for (const BvhJoint& joint : bvh.joints) {
+    Transform rest;
+    rest.translation = joint.offset;
+    const int index = skeleton.Add(joint.name, joint.parent, rest);
+    skeleton.end_sites[index] = joint.end_sites;
+  }
+  return skeleton;
+}
+
+Quat BvhJointRotation(const BvhJoint& joint, const double* row) {
+  Quat q = Quat::Identity();
+  for (size_t k = 0; k < joint.channels.size(); ++k) {
+    const BvhChannel c = joint.channels[k];
+    if (IsRotation(c)) q = q * AxisRotationDeg(ChannelAxis(c), row[joint.first_column + static_cast<int>(k)]);
+  }
+  return q.normalized();
+}
+
+void BvhFrameLocal(const RawBvh& bvh, std::int64_t frame, std::vector<Transform>* parent_from_joint) {
+  const int n = bvh.num_joints();
+  parent_from_joint->resize(static_cast<size_t>(n));
+  const double* row = bvh.num_frames > 0 ? bvh.Row(frame) : nullptr;
+  for (int i = 0; i < n; ++i) {
+    const BvhJoint& joint = bvh.joints[i];
+    Transform& t = (*parent_from_joint)[i];
+    t.translation = joint.offset;
+    t.rotation = Quat::Identity();
+    if (!row) continue;
+    const bool replace = joint.parent == kNoParent || bvh.position_mode == PositionMode::kReplace;
+    for (size_t k = 0; k < joint.channels.size(); ++k) {
+      const BvhChannel c = joint.channels[k];
+      if (!IsPosition(c)) continue;
+      const int axis = ChannelAxis(c);
+      const double v = row[joint.first_column + static_cast<int>(k)];
+      t.translation[axis] = replace ? v : joint.offset[axis] + v;
+    }
+    t.rotation = BvhJointRotation(joint, row);
+  }
+}
+
+void BvhFrameWorld(const RawBvh& bvh, std::int64_t frame, std::vector<Transform>* world_from_joint) {
+  std::vector<Transform> local;
+  BvhFrameLocal(bvh, frame, &local);
+  world_from_joint->resize(local.size());
+  for (size_t i = 0; i < local.size(); ++i) {
+    const int p = bvh.joints[i].parent;
+    (*world_from_joint)[i] = p == kNoParent ? local[i] : (*world_from_joint)[static_cast<size_t>(p)] * local[i];
+  }
+}
+
+std::string UpAxisGuess::Name() const {
+  std::string s = sign > 0 ? "+" : "-";
+  s += static_cast<char>('X' + axis);
+  return s;
+}
+
+UpAxisGuess GuessBvhUpAxis(const RawBvh& bvh) {
+  UpAxisGuess guess;
+  std::vector<Transform> world;
+  BvhFrameWorld(bvh, 0, &world);  // frame 0, or the zero pose when there are no frames
+  auto lower = [](std::string s) {
+    for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return s;
+  };
+  int head = -1;
+  Vec3 feet = Vec3::Zero();
+  int num_feet = 0;
+  for (int i = 0; i < bvh.num_joints(); ++i) {
+    const std::string name = lower(bvh.joints[i].name);
+    if (head < 0 && name.find("head") != std::string::npos) head = i;
+    if (name.find("foot") != std::string::npos || name.find("ankle") != std::string::npos ||
+        name.find("toe") != std::string::npos) {
+      feet += world[i].translation;
+      ++num_feet;
+    }
+  }
+  const char* what = bvh.num_frames > 0 ? "frame 0" : "the zero pose";
+  if (head >= 0 && num_feet > 0) {
+    const Vec3 up = world[head].translation - feet / num_feet;
+    Eigen::Index axis;
+    up.cwiseAbs().maxCoeff(&axis);
+    guess.axis = static_cast<int>(axis);
+    guess.sign = up[axis] >= 0 ? 1 : -1;
+    guess.reason = fmt::format("head above feet in {}", what);
+    return guess;
+  }
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Transform& t : world) {
+    lo = lo.cwiseMin(t.translation);
+    hi = hi.cwiseMax(t.translation);
+  }
+  if (world.empty()) {
+    guess.reason = "no joints; BVH default";
+    return guess;
+  }
+  Eigen::Index axis;
+  (hi - lo).maxCoeff(&axis);
+  guess.axis = static_cast<int>(axis);
+  guess.sign = 1;
+  guess.reason = fmt::format("largest extent in {} (no head/foot names)", what);
+  return guess;
+}
+
+}  // namespace bvhfit

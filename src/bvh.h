@@ -25,6 +25,16 @@ const char* ChannelName(BvhChannel channel);  // "Xposition", ...
 // How position channels on NON-root joints are read. Bandai files repeat the OFFSET in
 // them (replace); MakeHuman files hold a delta near 0 (add). Root position channels are
 // always the root's position (the OFFSET is ignored for the root's motion, as everyone does).
+//
+// Why the root replaces: 10_01 has root OFFSET (-6.31, 38.34, 31.82) and frame 0 root
+// position (23.36, 39.77, -32.10); both Y values are the hip height (the legs are ~38 long),
+// so adding them would float the figure a full leg length above the ground. Assimp's
+// BVHLoader (keyed position components overwrite the node translation) and Blender's importer
+// (positions taken as absolute) read it the same way. Only axes that have a channel are
+// replaced; an axis without a channel keeps its OFFSET component.
+//
+// kAuto decides from the data (ParseBvh): over every non-root position channel it compares
+// sum |value - OFFSET| (small for replace) with sum |value| (small for add); ties go to add.
 enum class PositionMode { kAuto, kReplace, kAdd };
 const char* PositionModeName(PositionMode mode);  // "auto", "replace", "add"
 
@@ -47,7 +57,10 @@ struct RawBvh {
   double frame_time_s = 0.0;
   std::vector<double> values;      // num_frames * num_columns, row-major
   PositionMode position_mode = PositionMode::kAdd;  // resolved (never kAuto after reading)
-  bool position_mode_detected = false;             // true when kAuto decided it
+  // True when kAuto decided it from non-root position channels. False when the caller forced
+  // a mode, or when the file has no non-root position channel (the mode then changes nothing).
+  bool position_mode_detected = false;
+  std::int64_t declared_frames = 0;                // what "Frames:" said (may differ)
   std::vector<std::string> warnings;               // e.g. declared frame count mismatch
 
   int num_joints() const { return static_cast<int>(joints.size()); }
@@ -57,6 +70,9 @@ struct RawBvh {
 
 struct BvhReadOptions {
   PositionMode position_mode = PositionMode::kAuto;
+  // Nesting deeper than this is refused with a located error. Real skeletons nest < 64
+  // levels; the parser itself uses an explicit stack, so this only bounds silly input.
+  int max_depth = 1024;
 };
 
 // Parses BVH text. `file_name` is used only in messages ("file:line:column: expected ...").
@@ -66,7 +82,10 @@ Status ParseBvh(std::string_view text, const std::string& file_name, const BvhRe
 Status ReadBvhFile(const std::string& path, const BvhReadOptions& options, RawBvh* out);
 
 struct BvhWriteOptions {
-  int decimals = 6;  // digits after the point for every value
+  // Digits after the point for every number (OFFSETs and channel values). Trailing zeros
+  // are trimmed ("12.5", "0"), so a value is exact to +-0.5 * 10^-decimals.
+  // A negative value writes the shortest text that reads back to the same double.
+  int decimals = 6;
 };
 // Writes a BVH with the same hierarchy, channel layouts and frame time. Frames are
 // streamed to `out` (no whole-file string is built), so huge files stay within memory.
@@ -83,5 +102,25 @@ void BvhFrameLocal(const RawBvh& bvh, std::int64_t frame, std::vector<Transform>
 
 // The joint's rotation from its channels in one row (identity when it has none).
 Quat BvhJointRotation(const BvhJoint& joint, const double* row);
+
+// world_from_joint of every joint at `frame` (BvhFrameLocal composed down the hierarchy).
+void BvhFrameWorld(const RawBvh& bvh, std::int64_t frame, std::vector<Transform>* world_from_joint);
+
+// Parses one number the way the reader does (optional sign, leading '.', exponents; finite
+// only). Returns false when `text` is not exactly one such number.
+bool ParseBvhNumber(std::string_view text, double* value);
+
+// The up axis the figure stands along: +Y, -Y, +Z, ... ("+Y" = index 1, sign +1). Uses the
+// pose of frame 0 (the zero pose when there are no frames, because some files, e.g. Bandai,
+// have a zero pose that is not a standing figure): the direction from the mean of the
+// foot/ankle/toe joints to the head joint, by name; without such names, the axis of the
+// largest extent. `reason` says which rule decided.
+struct UpAxisGuess {
+  int axis = 1;   // 0 = X, 1 = Y, 2 = Z
+  int sign = 1;   // +1 or -1
+  std::string reason;
+  std::string Name() const;  // "+Y"
+};
+UpAxisGuess GuessBvhUpAxis(const RawBvh& bvh);
 
 }  // namespace bvhfit

@@ -1,3 +1,52 @@
 #include "src/rig.h"
 
-namespace bvhfit {}  // implementation pending
+#include <algorithm>
+#include <cctype>
+
+#include <fmt/format.h>
+
+#include "src/gltf_model.h"
+#include "src/rig_gltf.h"
+
+namespace bvhfit {
+
+Rig RigFromBvh(const RawBvh& bvh, const std::string& path) {
+  Rig rig;
+  rig.path = path;
+  rig.format = "bvh";
+  rig.skeleton = BvhSkeleton(bvh);
+  rig.rest = RestSource::kNode;
+  return rig;
+}
+
+Status LoadRig(const std::string& path, const RigLoadOptions& options, Rig* out) {
+  std::string ext;
+  const size_t dot = path.find_last_of('.');
+  if (dot != std::string::npos) ext = path.substr(dot);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext == ".bvh") {
+    RawBvh bvh;
+    if (Status s = ReadBvhFile(path, BvhReadOptions{}, &bvh); !s) return s;
+    if (bvh.joints.empty()) return Status::Error(fmt::format("{}: the BVH has no joints", path));
+    *out = RigFromBvh(bvh, path);
+    return Status::Ok();
+  }
+  if (IsGltfPath(path)) return LoadGltfRig(path, options, out);
+  return Status::Error(fmt::format("{}: unknown rig format '{}'; expected .bvh, .gltf or .glb", path, ext));
+}
+
+const char* RestSourceName(RestSource rest) { return rest == RestSource::kBind ? "bind" : "node"; }
+
+bool ParseRestSource(const std::string& text, RestSource* out) {
+  if (text == "bind") {
+    *out = RestSource::kBind;
+    return true;
+  }
+  if (text == "node") {
+    *out = RestSource::kNode;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace bvhfit

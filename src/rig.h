@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "src/bvh.h"
 #include "src/skeleton.h"
 #include "src/status.h"
 
@@ -17,6 +18,21 @@ struct RigLoadOptions {
 };
 
 // A rig: the skeleton whose indices a cfg's second column uses (the order `info` prints).
+//
+// glTF rigs hold the chosen skin's joints plus every ancestor of them up to the scene
+// root (Armature, Z_UP, ...), because those ancestors move the joints in world space.
+// Order: depth-first from the scene's root nodes (in `scene.nodes` order), children in
+// each node's `children` order, keeping only those nodes; so parent < index and the
+// world frame of the skeleton is the glTF scene frame.
+//
+// Rest pose of a glTF skin joint with rest == kBind: world_from_joint = M * inverse(IBM),
+// where M is the node-TRS world matrix of the parent of the joint's top-most skin-joint
+// ancestor (the skeleton root's parent space: Z_UP / Armature). That is the space the mesh
+// was bound in whenever node pose and bind pose agree, which this loader's tests check on
+// every such file. Non-joint nodes take their node TRS on top of their parent. Matrices
+// with scale or shear are orthonormalised (SVD, nearest rotation) and keep their
+// translation, so world positions stay exact; a warning says when the scale was not ~1.
+// Without inverseBindMatrices the rest falls back to the node TRS (with a warning).
 struct Rig {
   std::string path;
   std::string format;       // "bvh" or "gltf"
@@ -26,9 +42,21 @@ struct Rig {
   // glTF only: true for skin joints, false for their non-joint ancestors (Armature, Z_UP).
   std::vector<bool> is_skin_joint;
   int skin = -1;            // glTF skin used
+  RestSource rest = RestSource::kNode;  // what the rest pose came from (BVH: kNode, the OFFSETs)
+  // glTF only: the full world matrix (with any scale) of each node at rest, before
+  // orthonormalisation, column vectors. Writers use it to keep scale when driving nodes.
+  std::vector<Eigen::Matrix4d> gltf_rest_world_matrix;
+  std::vector<std::string> warnings;  // orthonormalised matrices, missing IBMs, ...
 };
 
 // Loads by extension (.bvh, .gltf, .glb). Errors name the file and what was wrong.
 Status LoadRig(const std::string& path, const RigLoadOptions& options, Rig* out);
+
+// A BVH skeleton as a rig (rest = OFFSETs, rotations identity).
+Rig RigFromBvh(const RawBvh& bvh, const std::string& path);
+
+const char* RestSourceName(RestSource rest);  // "bind", "node"
+// "bind" / "node"; false otherwise.
+bool ParseRestSource(const std::string& text, RestSource* out);
 
 }  // namespace bvhfit

@@ -1,6 +1,7 @@
 # One GoogleTest executable per tests/*_test.cpp, each registered with ctest.
 include(GoogleTest)
 file(GLOB BVHFIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+find_package(assimp QUIET)  # glTF outputs are loaded back with Assimp (tests/apply_gltf_*)
 get_filename_component(BVHFIT_SHARED_DATASETS "${PROJECT_SOURCE_DIR}/../shared/datasets" ABSOLUTE)
 foreach(source ${BVHFIT_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
@@ -11,6 +12,11 @@ foreach(source ${BVHFIT_TEST_SOURCES})
     BVHFIT_SHARED_DATASETS="${BVHFIT_SHARED_DATASETS}"
     BVHFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     BVHFIT_CLI="$<TARGET_FILE:bvhfit>")
+  target_compile_definitions(${name} PRIVATE BVHFIT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(assimp_FOUND AND name MATCHES "^apply_gltf")
+    target_link_libraries(${name} PRIVATE assimp::assimp)
+    target_compile_definitions(${name} PRIVATE BVHFIT_HAVE_ASSIMP=1)
+  endif()
   add_dependencies(${name} bvhfit)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 endforeach()

@@ -26,4 +26,8 @@ BUILD_DIR=${BVHFIT_BUILD_DIR:-build}
 JOBS=${BVHFIT_JOBS:-$(nproc)}
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release ${BVHFIT_CMAKE_ARGS:-} >/dev/null
 cmake --build "$BUILD_DIR" -j "$JOBS"
+# Khronos glTF-Validator (npm) for the glTF output tests; skipped when already present.
+if [ ! -d "$BUILD_DIR/node_modules-gltf/node_modules/gltf-validator" ] && command -v npm >/dev/null; then
+  npm install --prefix "$BUILD_DIR/node_modules-gltf" gltf-validator >/dev/null || echo "setup: could not install gltf-validator"
+fi
 echo "setup: built $BUILD_DIR/bin/bvhfit"

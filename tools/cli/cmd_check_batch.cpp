@@ -1,9 +1,135 @@
+// `check` (is a hand-tuned cfg right?) and `batch` (retarget a library of clips).
+// Thin wiring of CLI11 options onto tools/app/check.h and tools/app/batch.h.
 #include <CLI/CLI.hpp>
 
+#include <cstdio>
+#include <memory>
+
+#include "solver/solve.h"
+#include "src/io.h"
+#include "tools/app/app.h"
+#include "tools/app/batch.h"
+#include "tools/app/check.h"
 #include "tools/cli/commands.h"
 
 namespace bvhfit::cli {
+namespace {
 
-void RegisterCheckBatchCommands(CLI::App& app) {}
+struct CheckArgs {
+  std::string source, target, cfg;
+  double threshold_deg = 5.0;
+  bool json = false;
+  std::string target_up = "auto";
+  std::string rest = "bind";
+  std::string source_pose = "auto";
+  bool classic = false;
+};
+
+int RunCheck(const CheckArgs& args) {
+  app::CheckOptions options;
+  options.threshold_deg = args.threshold_deg;
+  options.classic = args.classic;
+  if (Status s = ParseSourcePose(args.source_pose, &options.source_pose, &options.reference_frame); !s) {
+    return app::ReportError(s);
+  }
+  RigLoadOptions rig_options;
+  if (!ParseRestSource(args.rest, &rig_options.rest)) {
+    return app::ReportError(Status::Error("--rest " + args.rest + ": expected bind or node"));
+  }
+  RawBvh source;
+  if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, &source); !s) return app::ReportError(s);
+  Rig target;
+  if (Status s = LoadRig(args.target, rig_options, &target); !s) return app::ReportError(s);
+  if (Status s = app::ResolveTargetAxes(args.target_up, target, &options.target_from_source_axes); !s) {
+    return app::ReportError(s);
+  }
+  std::string cfg_text;
+  if (Status s = ReadFileToString(args.cfg, &cfg_text); !s) return app::ReportError(s);
+  app::CheckReport report;
+  report.source_path = args.source;
+  report.target_path = args.target;
+  report.cfg_path = args.cfg;
+  if (Status s = app::CheckCfg(source, target, cfg_text, options, &report); !s) return app::ReportError(s);
+  const std::string text = args.json ? app::CheckReportToJson(report) : app::FormatCheckTable(report);
+  std::fwrite(text.data(), 1, text.size(), stdout);
+  return app::CheckExitCode(report);
+}
+
+struct BatchArgs {
+  app::BatchOptions options;
+  std::string shard;
+  std::string progress = "auto";
+  std::vector<std::string> merge_reports;
+};
+
+int RunBatchCommand(BatchArgs& args) {
+  if (!args.merge_reports.empty()) {
+    if (args.options.output_dir.empty()) return app::ReportError(Status::Error("--merge-reports needs -o MERGED.json"));
+    if (Status s = CheckOutputNotInput(args.options.output_dir, args.merge_reports); !s) return app::ReportError(s);
+    app::BatchReport merged;
+    if (Status s = app::MergeBatchReports(args.merge_reports, &merged); !s) return app::ReportError(s);
+    if (Status s = WriteFileAtomic(args.options.output_dir, app::BatchReportToJson(merged)); !s) {
+      return app::ReportError(s);
+    }
+    const std::string summary = app::FormatBatchSummary(merged);
+    std::fwrite(summary.data(), 1, summary.size(), stdout);
+    return merged.Count("failed") > 0 ? app::kExitCheckFailed : app::kExitOk;
+  }
+  if (args.options.inputs.empty()) return app::ReportError(Status::Error("batch: give INPUTS (files or folders)"));
+  if (!args.shard.empty()) {
+    if (Status s = app::ParseShard(args.shard, &args.options.shard); !s) return app::ReportError(s);
+  }
+  if (args.progress == "auto") {
+    args.options.driver.progress = app::ProgressStyle::kAuto;
+  } else if (args.progress == "bar") {
+    args.options.driver.progress = app::ProgressStyle::kBar;
+  } else if (args.progress == "lines") {
+    args.options.driver.progress = app::ProgressStyle::kLines;
+  } else if (args.progress == "none") {
+    args.options.driver.progress = app::ProgressStyle::kQuiet;
+  } else {
+    return app::ReportError(Status::Error("--progress " + args.progress + ": expected auto, bar, lines or none"));
+  }
+  app::BatchReport report;
+  if (Status s = app::RunBatch(args.options, &report); !s) return app::ReportError(s);
+  const std::string summary = app::FormatBatchSummary(report);
+  std::fwrite(summary.data(), 1, summary.size(), stdout);
+  return report.Count("failed") > 0 ? app::kExitCheckFailed : app::kExitOk;
+}
+
+}  // namespace
+
+void RegisterCheckBatchCommands(CLI::App& app) {
+  auto check = std::make_shared<CheckArgs>();
+  CLI::App* c = app.add_subcommand("check", "Measure how wrong each line of a (hand-tuned) cfg is");
+  c->add_option("SOURCE", check->source, "Source motion (.bvh)")->required();
+  c->add_option("TARGET", check->target, "Target rig (.bvh, .gltf, .glb)")->required();
+  c->add_option("--cfg", check->cfg, "The cfg to check")->required();
+  c->add_option("--threshold", check->threshold_deg, "Degrees: a line's own mean limb error above this fails")->capture_default_str();
+  c->add_flag("--json", check->json, "Print the per-line table as JSON");
+  c->add_option("--target-up", check->target_up, "y, z (Torque) or auto")->capture_default_str();
+  c->add_option("--rest", check->rest, "glTF rest pose: bind or node")->capture_default_str();
+  c->add_option("--source-pose", check->source_pose, "Reference pose of the comparison solve: rest, frame:N, auto")
+      ->capture_default_str();
+  c->add_flag("--classic", check->classic, "Apply exactly as Torque (no composing of unmapped source bones)");
+  c->callback([check]() { ExitCode() = RunCheck(*check); });
+
+  auto batch = std::make_shared<BatchArgs>();
+  CLI::App* b = app.add_subcommand("batch", "Retarget folders of clips onto one or more rigs (see docs/batch.md)");
+  b->add_option("INPUTS", batch->options.inputs, "BVH files and folders (searched recursively)");
+  b->add_option("--target", batch->options.targets, "Target rig; repeat for several (OUTDIR/<rig>/...)");
+  b->add_option("-o,--output", batch->options.output_dir, "Output folder (with --merge-reports: the merged file)")
+      ->required();
+  b->add_option("--jobs", batch->options.driver.jobs, "Worker threads (default: all cores)");
+  b->add_option("--format", batch->options.format, "glb or bvh (default: glb for glTF targets, else bvh)");
+  b->add_flag("--resume", batch->options.resume, "Skip clips whose output is already complete");
+  b->add_option("--shard", batch->shard, "I/N: process only shard I (0-based) of N");
+  b->add_option("--merge-reports", batch->merge_reports, "Join shard reports into -o MERGED.json")->expected(-1);
+  b->add_option("--target-up", batch->options.target_up, "y, z (Torque) or auto")->capture_default_str();
+  b->add_option("--scale", batch->options.scale, "Target units per source unit, or auto")->capture_default_str();
+  b->add_option("--rest", batch->options.rest, "glTF rest pose: bind or node")->capture_default_str();
+  b->add_option("--progress", batch->progress, "auto (bar on a terminal), bar, lines or none")->capture_default_str();
+  b->callback([batch]() { ExitCode() = RunBatchCommand(*batch); });
+}
 
 }  // namespace bvhfit::cli

@@ -1,9 +1,156 @@
+// `render`: pictures of a retarget (tools/render/render.h). Thin wiring of CLI11 options.
 #include <CLI/CLI.hpp>
 
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "cfg/cfg.h"
+#include "src/io.h"
+#include "tools/app/app.h"
+#include "tools/app/batch.h"
 #include "tools/cli/commands.h"
+#include "tools/render/render.h"
 
 namespace bvhfit::cli {
+namespace {
 
-void RegisterRenderCommand(CLI::App& app) {}
+struct RenderArgs {
+  std::string source, second, cfg, output;
+  std::string frames, view = "front", size, target_up = "auto", scale = "auto", rest = "bind";
+  double fps = 0.0;
+  bool classic = false;
+};
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+std::string BaseName(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? path : path.substr(slash + 1);
+}
+
+Status ParseSize(const std::string& text, int* width, int* height) {
+  int w = 0, h = 0;
+  char x = 0, extra = 0;
+  if (std::sscanf(text.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') || w <= 0 || h <= 0) {
+    return Status::Error(fmt::format("--size: expected WxH in pixels (e.g. 1400x560), got '{}'", text));
+  }
+  *width = w;
+  *height = h;
+  return Status::Ok();
+}
+
+int RunRender(const RenderArgs& args) {
+  const std::string out_lower = Lower(args.output);
+  if (!EndsWith(out_lower, ".png") && !EndsWith(out_lower, ".gif")) {
+    return app::ReportError(Status::Error(fmt::format("-o {}: expected a file ending in .png or .gif", args.output)));
+  }
+  std::vector<std::string> inputs = {args.source};
+  if (!args.second.empty()) inputs.push_back(args.second);
+  if (!args.cfg.empty()) inputs.push_back(args.cfg);
+  if (Status s = CheckOutputNotInput(args.output, inputs); !s) return app::ReportError(s);
+
+  render::PictureOptions picture;
+  picture.gif = EndsWith(out_lower, ".gif");
+  picture.gif_fps = args.fps;
+  if (args.fps < 0) return app::ReportError(Status::Error("--fps: expected a positive number"));
+  if (!args.frames.empty()) {
+    if (Status s = render::ParseFrameSelection(args.frames, &picture.frames); !s) return app::ReportError(s);
+  }
+  if (Status s = render::ParseView(args.view, &picture.render.view); !s) return app::ReportError(s);
+  if (!args.size.empty()) {
+    if (Status s = ParseSize(args.size, &picture.render.width_px, &picture.render.height_px); !s) {
+      return app::ReportError(s);
+    }
+  }
+  if (args.target_up == "y") {
+    picture.target_up = render::PictureOptions::TargetUp::kY;
+  } else if (args.target_up == "z") {
+    picture.target_up = render::PictureOptions::TargetUp::kZ;
+  } else if (args.target_up != "auto") {
+    return app::ReportError(Status::Error(fmt::format("--target-up {}: expected y, z or auto", args.target_up)));
+  }
+  picture.source_name = BaseName(args.source);
+
+  RawBvh source;
+  if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, &source); !s) return app::ReportError(s);
+
+  render::Scene scene;
+  if (!args.cfg.empty()) {
+    if (args.second.empty()) return app::ReportError(Status::Error("render: --cfg needs a TARGET rig after SOURCE"));
+    RigLoadOptions rig_options;
+    if (!ParseRestSource(args.rest, &rig_options.rest)) {
+      return app::ReportError(Status::Error("--rest " + args.rest + ": expected bind or node"));
+    }
+    Rig target;
+    if (Status s = LoadRig(args.second, rig_options, &target); !s) return app::ReportError(s);
+    Cfg cfg;
+    if (Status s = ReadCfgFile(args.cfg, &cfg); !s) return app::ReportError(s);
+    ApplyOptions apply;
+    apply.classic = args.classic;
+    // A cfg bvhfit wrote records the C and scale its numbers assume; "auto" takes them.
+    CfgProvenance provenance;
+    const bool recorded = ParseCfgComment(cfg.comment, &provenance);
+    if (args.target_up == "auto" && recorded) {
+      apply.target_from_source_axes = provenance.target_from_source_axes;
+    } else if (Status s = app::ResolveTargetAxes(args.target_up, target, &apply.target_from_source_axes); !s) {
+      return app::ReportError(s);
+    }
+    if (args.scale == "auto" && recorded && provenance.scale > 0) {
+      apply.scale = provenance.scale;
+    } else if (Status s = app::ResolveScale(args.scale, source, target, &apply.scale); !s) {
+      return app::ReportError(s);
+    }
+    picture.target_name = BaseName(args.second);
+    picture.cfg_name = args.cfg;
+    if (Status s = render::BuildRetargetScene(source, target, cfg, apply, picture, &scene); !s) {
+      return app::ReportError(s);
+    }
+    scene.tracks[1].label = fmt::format("target  {}  with {}", BaseName(args.second), BaseName(args.cfg));
+  } else if (!args.second.empty()) {
+    if (!EndsWith(Lower(args.second), ".bvh")) {
+      return app::ReportError(Status::Error(fmt::format(
+          "{}: expected a retargeted .bvh output, or a TARGET rig together with --cfg FILE", args.second)));
+    }
+    RawBvh output;
+    if (Status s = ReadBvhFile(args.second, BvhReadOptions{}, &output); !s) return app::ReportError(s);
+    picture.target_name = BaseName(args.second);
+    if (Status s = render::BuildOutputScene(source, output, picture, &scene); !s) return app::ReportError(s);
+  } else {
+    if (Status s = render::BuildSourceScene(source, picture, &scene); !s) return app::ReportError(s);
+  }
+  if (Status s = render::RenderToFile(scene, picture.render, args.output); !s) return app::ReportError(s);
+  std::printf("wrote %s (%zu frames)\n", args.output.c_str(), scene.frame_numbers.size());
+  return app::kExitOk;
+}
+
+}  // namespace
+
+void RegisterRenderCommand(CLI::App& app) {
+  auto args = std::make_shared<RenderArgs>();
+  CLI::App* c = app.add_subcommand(
+      "render", "Draw source and retargeted target side by side: a PNG contact sheet or a looping GIF");
+  c->add_option("SOURCE", args->source, "Source motion (.bvh)")->required();
+  c->add_option("TARGET", args->second,
+                "Target rig (.bvh, .gltf, .glb) with --cfg, or a retargeted .bvh output without it");
+  c->add_option("--cfg", args->cfg, "Apply this cfg to SOURCE on TARGET and draw both");
+  c->add_option("-o,--output", args->output, "OUT.png (contact sheet) or OUT.gif (animation)")->required();
+  c->add_option("--frames", args->frames, "A:B:STEP, frames A, A+STEP, ... < B (default: 8 across / ~25 fps)");
+  c->add_option("--view", args->view, "front, side, top or three-quarter")->capture_default_str();
+  c->add_option("--size", args->size, "WxH in pixels (default 1400x560 PNG, 720x400 GIF)");
+  c->add_option("--fps", args->fps, "GIF playback rate (default: the clip's, per sampled frame)");
+  c->add_option("--target-up", args->target_up, "y, z (Torque) or auto")->capture_default_str();
+  c->add_option("--scale", args->scale, "Target units per source unit, or auto")->capture_default_str();
+  c->add_option("--rest", args->rest, "glTF rest pose: bind or node")->capture_default_str();
+  c->add_flag("--classic", args->classic, "Apply exactly as Torque (no composing of unmapped source bones)");
+  c->callback([args]() { ExitCode() = RunRender(*args); });
+}
 
 }  // namespace bvhfit::cli

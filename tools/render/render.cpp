@@ -1,2 +1,587 @@
-// Placeholder translation unit until the renderer lands (issue 7).
-namespace bvhfit {}
+// Drawing: the camera, the contact sheet and the GIF panels, rasterised with Cairo.
+#include "tools/render/render.h"
+
+#include <cairo.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <utility>
+
+#include <fmt/format.h>
+
+#include "src/io.h"
+#include "tools/render/render_internal.h"
+
+namespace bvhfit::render {
+namespace {
+
+Vec3 UpVector(UpAxis up) { return up == UpAxis::kY ? Vec3::UnitY() : Vec3::UnitZ(); }
+
+// Splits a joint name into lower-case words at separators, case changes and digits:
+// "LHipJoint" -> l hip joint, "UpperArmR" -> upper arm r, "mixamorig:LeftArm" -> mixamorig left arm.
+std::vector<std::string> NameWords(const std::string& name) {
+  std::vector<std::string> words;
+  std::string current;
+  auto flush = [&] {
+    if (!current.empty()) words.push_back(current);
+    current.clear();
+  };
+  const size_t n = name.size();
+  for (size_t i = 0; i < n; ++i) {
+    const unsigned char c = static_cast<unsigned char>(name[i]);
+    if (!std::isalnum(c)) {
+      flush();
+      continue;
+    }
+    if (!current.empty()) {
+      const unsigned char prev = static_cast<unsigned char>(name[i - 1]);
+      const bool next_lower = i + 1 < n && std::islower(static_cast<unsigned char>(name[i + 1]));
+      if (std::isdigit(c) != std::isdigit(prev)) {
+        flush();
+      } else if (std::isupper(c) && std::islower(prev)) {
+        flush();  // camelCase boundary
+      } else if (std::isupper(c) && std::isupper(prev) && next_lower) {
+        flush();  // "LHip": the last capital of a run starts the next word
+      }
+    }
+    current.push_back(static_cast<char>(std::tolower(c)));
+  }
+  flush();
+  return words;
+}
+
+}  // namespace
+
+Side SideFromName(const std::string& name) {
+  for (const std::string& w : NameWords(name)) {
+    if (w == "left" || w == "l" || w == "lft") return Side::kLeft;
+    if (w == "right" || w == "r" || w == "rt" || w == "rgt") return Side::kRight;
+  }
+  return Side::kCenter;
+}
+
+std::vector<Side> ClassifySides(const Skeleton& skeleton, UpAxis up) {
+  const int n = skeleton.size();
+  std::vector<Side> sides(n, Side::kCenter);
+  bool any_named = false;
+  for (int i = 0; i < n; ++i) {
+    sides[i] = SideFromName(skeleton.names[i]);
+    if (sides[i] != Side::kCenter) {
+      any_named = true;
+    } else if (skeleton.parents[i] != kNoParent) {
+      sides[i] = sides[skeleton.parents[i]];  // fingers, toes, unnamed helpers
+    }
+  }
+  if (any_named || n == 0) return sides;
+
+  // No names to go by: the rest pose is widest across the shoulders (T or A pose), so the
+  // wider horizontal axis is lateral. Joints near the middle stay centre.
+  const std::vector<Vec3> rest = RestWorldPositions(skeleton);
+  const Vec3 up_axis = UpVector(up);
+  Vec3 lo = rest[0], hi = rest[0];
+  for (const Vec3& p : rest) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Vec3 extent = hi - lo;
+  const double height = extent.dot(up_axis);
+  Vec3 lateral = Vec3::UnitX();
+  if (up == UpAxis::kY && extent.z() > extent.x()) lateral = Vec3::UnitZ();
+  if (up == UpAxis::kZ) lateral = extent.y() > extent.x() ? Vec3(Vec3::UnitY()) : Vec3(-Vec3::UnitX());
+  const double middle = rest[0].dot(lateral);
+  const double threshold = 0.03 * std::max(height, extent.maxCoeff());
+  for (int i = 0; i < n; ++i) {
+    const double d = rest[i].dot(lateral) - middle;
+    sides[i] = d > threshold ? Side::kLeft : d < -threshold ? Side::kRight : Side::kCenter;
+  }
+  return sides;
+}
+
+Status ParseView(const std::string& text, View* out) {
+  if (text == "front") *out = View::kFront;
+  else if (text == "side") *out = View::kSide;
+  else if (text == "top") *out = View::kTop;
+  else if (text == "three-quarter") *out = View::kThreeQuarter;
+  else return Status::Error(fmt::format("--view: expected front, side, top or three-quarter, got '{}'", text));
+  return Status::Ok();
+}
+
+const char* ViewName(View view) {
+  switch (view) {
+    case View::kFront: return "front";
+    case View::kSide: return "side";
+    case View::kTop: return "top";
+    case View::kThreeQuarter: return "three-quarter";
+  }
+  return "?";
+}
+
+Status ValidateScene(const Scene& scene) {
+  if (scene.tracks.empty() || scene.tracks.size() > 2) {
+    return Status::Error(fmt::format("render: expected 1 or 2 skeletons, got {}", scene.tracks.size()));
+  }
+  const size_t frames = scene.frame_numbers.size();
+  if (frames == 0) return Status::Error("render: no frames to draw");
+  if (!scene.error_deg.empty() && scene.error_deg.size() != frames) {
+    return Status::Error("render: one error value per frame expected");
+  }
+  for (const Track& track : scene.tracks) {
+    const int n = track.skeleton.size();
+    if (n == 0) return Status::Error(fmt::format("render: '{}' has no joints", track.label));
+    if (track.world_from_joint.size() != frames) {
+      return Status::Error(fmt::format("render: '{}' has {} poses for {} frames", track.label,
+                                       track.world_from_joint.size(), frames));
+    }
+    if (!track.drawn.empty() && static_cast<int>(track.drawn.size()) != n) {
+      return Status::Error(fmt::format("render: '{}': one drawn flag per joint expected", track.label));
+    }
+    if (!track.sides.empty() && static_cast<int>(track.sides.size()) != n) {
+      return Status::Error(fmt::format("render: '{}': one side per joint expected", track.label));
+    }
+    if (!std::isfinite(track.scale) || track.scale <= 0) {
+      return Status::Error(fmt::format("render: '{}': scale must be positive", track.label));
+    }
+    for (size_t f = 0; f < frames; ++f) {
+      if (static_cast<int>(track.world_from_joint[f].size()) != n) {
+        return Status::Error(fmt::format("render: '{}' frame {}: one transform per joint expected", track.label,
+                                         scene.frame_numbers[f]));
+      }
+      for (const Transform& t : track.world_from_joint[f]) {
+        if (!t.translation.allFinite() || !t.rotation.coeffs().allFinite()) {
+          return Status::Error(fmt::format("render: '{}' frame {}: pose is not finite (NaN or infinity)",
+                                           track.label, scene.frame_numbers[f]));
+        }
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+namespace internal {
+
+Prepared Prepare(const Scene& scene, const RenderOptions& options) {
+  Prepared out;
+  const Vec3 up = UpVector(scene.up);
+  const size_t frames = scene.frame_numbers.size();
+
+  for (const Track& track : scene.tracks) {
+    PreparedTrack pt;
+    const Skeleton& sk = track.skeleton;
+    const int n = sk.size();
+    const Mat3 m = track.scale * track.drawing_from_track_axes;
+    pt.sides = track.sides.empty() ? ClassifySides(sk, scene.up) : track.sides;
+    auto drawn = [&](int j) { return track.drawn.empty() || track.drawn[j]; };
+
+    // Point indices: joints first, then End Sites.
+    int root = -1;
+    for (int j = 0; j < n; ++j) {
+      if (!drawn(j)) continue;
+      if (root < 0) root = j;
+      pt.dots.push_back(j);
+      const int p = sk.parents[j];
+      if (p != kNoParent && drawn(p)) pt.bones.push_back(Bone{p, j, pt.sides[j]});
+    }
+    std::vector<std::pair<int, Vec3>> end_sites;  // joint, local offset
+    for (int j = 0; j < n && j < static_cast<int>(sk.end_sites.size()); ++j) {
+      if (!drawn(j)) continue;
+      for (const Vec3& e : sk.end_sites[j]) {
+        pt.bones.push_back(Bone{j, n + static_cast<int>(end_sites.size()), pt.sides[j]});
+        end_sites.emplace_back(j, e);
+      }
+    }
+    if (root < 0) root = 0;
+
+    double up_min = std::numeric_limits<double>::infinity(), up_max = -up_min;
+    for (size_t f = 0; f < frames; ++f) {
+      const std::vector<Transform>& world = track.world_from_joint[f];
+      std::vector<Vec3> pts(n + end_sites.size());
+      for (int j = 0; j < n; ++j) pts[j] = m * world[j].translation;
+      for (size_t e = 0; e < end_sites.size(); ++e) {
+        pts[n + e] = m * world[end_sites[e].first].Apply(end_sites[e].second);
+      }
+      Vec3 shift = Vec3::Zero();
+      if (options.follow_root) shift = pts[root] - up * up.dot(pts[root]);
+      for (Vec3& p : pts) p -= shift;
+      for (int j = 0; j < n; ++j) {
+        if (!drawn(j)) continue;
+        up_min = std::min(up_min, up.dot(pts[j]));
+        up_max = std::max(up_max, up.dot(pts[j]));
+      }
+      for (size_t e = 0; e < end_sites.size(); ++e) {
+        up_min = std::min(up_min, up.dot(pts[n + e]));
+        up_max = std::max(up_max, up.dot(pts[n + e]));
+      }
+      pt.points.push_back(std::move(pts));
+      pt.shift.push_back(shift);
+    }
+    pt.height = std::max(up_max - up_min, 1e-9);
+    // The ground: the drawing axes' zero when the feet are near it (so floating or sinking
+    // shows), else the lowest point of the clip.
+    pt.ground = std::abs(up_min) <= 0.25 * pt.height ? 0.0 : up_min;
+    pt.root = root;
+    pt.num_joints = n;
+    out.tracks.push_back(std::move(pt));
+  }
+
+  // Lateral axis from the target's first drawn pose (its left minus its right), so "front"
+  // looks at the character's face at the start of the clip whatever way the rig faces.
+  Vec3 left = scene.up == UpAxis::kY ? Vec3(Vec3::UnitX()) : Vec3(-Vec3::UnitX());
+  {
+    const PreparedTrack& pt = out.tracks.back();
+    Vec3 sum_left = Vec3::Zero(), sum_right = Vec3::Zero();
+    int num_left = 0, num_right = 0;
+    for (int j : pt.dots) {
+      const Vec3& p = pt.points[0][j];
+      if (pt.sides[j] == Side::kLeft) sum_left += p, ++num_left;
+      if (pt.sides[j] == Side::kRight) sum_right += p, ++num_right;
+    }
+    if (num_left > 0 && num_right > 0) {
+      Vec3 d = sum_left / num_left - sum_right / num_right;
+      d -= up * up.dot(d);
+      if (d.norm() > 1e-9) left = d.normalized();
+    }
+  }
+  const Vec3 forward = left.cross(up);
+  Vec3 toward = forward, hint = up;
+  switch (options.view) {
+    case View::kFront: break;
+    case View::kSide: toward = left; break;
+    case View::kTop: toward = up, hint = -forward; break;
+    case View::kThreeQuarter: {
+      const double elevation = DegToRad(20.0);
+      toward = (std::cos(elevation) * (forward + left).normalized() + std::sin(elevation) * up).normalized();
+      break;
+    }
+  }
+  out.camera.right = hint.cross(toward).normalized();
+  out.camera.up = toward.cross(out.camera.right);
+  out.camera.toward = toward;
+  out.up = up;
+  out.left = left;
+  out.forward = forward;
+
+  // Union bounding box in screen units over every track and frame, with each track's ground
+  // under its root so the ground line is in view.
+  Eigen::Vector2d lo(std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity());
+  Eigen::Vector2d hi = -lo;
+  auto grow = [&](const Vec3& p) {
+    const Eigen::Vector2d s = out.camera.Screen(p);
+    lo = lo.cwiseMin(s);
+    hi = hi.cwiseMax(s);
+  };
+  for (size_t t = 0; t < out.tracks.size(); ++t) {
+    const PreparedTrack& pt = out.tracks[t];
+    for (const std::vector<Vec3>& pts : pt.points) {
+      for (int j : pt.dots) grow(pts[j]);
+      for (size_t k = scene.tracks[t].skeleton.size(); k < pts.size(); ++k) grow(pts[k]);
+      const Vec3 r = pts[pt.root];
+      grow(r - up * (up.dot(r) - pt.ground));
+    }
+  }
+  out.screen_lo = lo;
+  out.screen_hi = hi;
+  double max_height = 0.0;
+  for (const PreparedTrack& pt : out.tracks) max_height = std::max(max_height, pt.height);
+  out.grid_spacing = NiceStep(max_height / 3.0);
+  return out;
+}
+
+double NiceStep(double approx) {
+  if (!(approx > 0) || !std::isfinite(approx)) return 1.0;
+  const double p = std::pow(10.0, std::floor(std::log10(approx)));
+  const double m = approx / p;
+  return (m < 1.5 ? 1.0 : m < 3.5 ? 2.0 : m < 7.5 ? 5.0 : 10.0) * p;
+}
+
+CellFit FitCell(const Prepared& prepared, double x0, double y0, double x1, double y1, double scale) {
+  CellFit fit;
+  const double pad = std::max(3.0, 0.04 * std::min(x1 - x0, y1 - y0));
+  const Eigen::Vector2d size = (prepared.screen_hi - prepared.screen_lo).cwiseMax(1e-9);
+  fit.scale = std::min((x1 - x0 - 2 * pad) / size.x(), (y1 - y0 - 2 * pad) / size.y());
+  fit.scale = scale > 0 ? scale : std::max(fit.scale, 1e-12);
+  fit.screen_mid = 0.5 * (prepared.screen_lo + prepared.screen_hi);
+  fit.px_mid = Eigen::Vector2d(0.5 * (x0 + x1), 0.5 * (y0 + y1));
+  return fit;
+}
+
+void SetColour(cairo_t* cr, const Rgb& c) { cairo_set_source_rgb(cr, c.r, c.g, c.b); }
+
+Rgb SideColour(Side side) {
+  switch (side) {
+    case Side::kLeft: return kLeftColour;
+    case Side::kRight: return kRightColour;
+    case Side::kCenter: return kCenterColour;
+  }
+  return kCenterColour;
+}
+
+void DrawText(cairo_t* cr, const std::string& text, double x, double y, double size, double align_x,
+              const Rgb& colour, bool bold) {
+  cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL,
+                         bold ? CAIRO_FONT_WEIGHT_BOLD : CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, size);
+  cairo_text_extents_t ext;
+  cairo_text_extents(cr, text.c_str(), &ext);
+  SetColour(cr, colour);
+  cairo_move_to(cr, x - align_x * ext.x_advance, y);
+  cairo_show_text(cr, text.c_str());
+}
+
+double TextWidth(cairo_t* cr, const std::string& text, double size, bool bold) {
+  cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL,
+                         bold ? CAIRO_FONT_WEIGHT_BOLD : CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, size);
+  cairo_text_extents_t ext;
+  cairo_text_extents(cr, text.c_str(), &ext);
+  return ext.x_advance;
+}
+
+std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepared, int track, size_t frame,
+                                              double x0, double y0, double x1, double y1, double scale) {
+  const PreparedTrack& pt = prepared.tracks[track];
+  const CellFit fit = FitCell(prepared, x0, y0, x1, y1, scale);
+  const Camera& cam = prepared.camera;
+  auto px = [&](const Vec3& p) { return fit.Pixel(cam.Screen(p)); };
+
+  cairo_save(cr);
+  cairo_rectangle(cr, x0, y0, x1 - x0, y1 - y0);
+  cairo_clip(cr);
+  cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
+
+  // Ground grid, fixed in the world: it moves by the followed root's shift.
+  const std::vector<Vec3>& pts = pt.points[frame];
+  const Vec3& shift = pt.shift[frame];
+  const double s = prepared.grid_spacing;
+  double lmin = 1e300, lmax = -1e300, fmin = 1e300, fmax = -1e300;
+  for (const std::vector<Vec3>& frame_pts : pt.points) {
+    for (int j : pt.dots) {
+      lmin = std::min(lmin, frame_pts[j].dot(prepared.left));
+      lmax = std::max(lmax, frame_pts[j].dot(prepared.left));
+      fmin = std::min(fmin, frame_pts[j].dot(prepared.forward));
+      fmax = std::max(fmax, frame_pts[j].dot(prepared.forward));
+    }
+  }
+  const double margin = std::max(0.5 * pt.height, s);
+  lmin -= margin, lmax += margin, fmin -= margin, fmax += margin;
+  const Vec3 ground = prepared.up * pt.ground;
+  const double shift_l = shift.dot(prepared.left), shift_f = shift.dot(prepared.forward);
+  const double line_px = std::max(1.0, std::min(x1 - x0, y1 - y0) / 300.0);
+  cairo_set_line_width(cr, line_px);
+  SetColour(cr, kGridColour);
+  auto grid_line = [&](const Vec3& a, const Vec3& b) {
+    const Eigen::Vector2d pa = px(a), pb = px(b);
+    if ((pa - pb).norm() < 0.5) return;  // seen edge-on
+    cairo_move_to(cr, pa.x(), pa.y());
+    cairo_line_to(cr, pb.x(), pb.y());
+  };
+  const int max_lines = 200;
+  int lines = 0;
+  for (double k = std::ceil((lmin + shift_l) / s); k * s - shift_l <= lmax && lines < max_lines; ++k, ++lines) {
+    const double l = k * s - shift_l;
+    grid_line(ground + l * prepared.left + fmin * prepared.forward, ground + l * prepared.left + fmax * prepared.forward);
+  }
+  lines = 0;
+  for (double k = std::ceil((fmin + shift_f) / s); k * s - shift_f <= fmax && lines < max_lines; ++k, ++lines) {
+    const double f = k * s - shift_f;
+    grid_line(ground + lmin * prepared.left + f * prepared.forward, ground + lmax * prepared.left + f * prepared.forward);
+  }
+  cairo_stroke(cr);
+  if (prepared.camera.toward.dot(prepared.up) < 0.99) {
+    // The ground edge-on (front, side) or its centre line: a darker line under the feet.
+    SetColour(cr, kGroundColour);
+    cairo_set_line_width(cr, 1.5 * line_px);
+    grid_line(ground + lmin * prepared.left + (0.5 * (fmin + fmax)) * prepared.forward,
+              ground + lmax * prepared.left + (0.5 * (fmin + fmax)) * prepared.forward);
+    cairo_stroke(cr);
+  }
+
+  // Bones far to near, so the near limb is on top.
+  const double cell = std::min(x1 - x0, y1 - y0);
+  const double bone_px = std::clamp(cell / 70.0, 1.6, 5.0);
+  std::vector<std::pair<double, int>> order;
+  for (size_t b = 0; b < pt.bones.size(); ++b) {
+    const double depth = cam.toward.dot(pts[pt.bones[b].from] + pts[pt.bones[b].to]);
+    order.emplace_back(depth, static_cast<int>(b));
+  }
+  std::sort(order.begin(), order.end());
+  cairo_set_line_width(cr, bone_px);
+  for (const auto& [depth, b] : order) {
+    const Bone& bone = pt.bones[b];
+    const Eigen::Vector2d a = px(pts[bone.from]), c = px(pts[bone.to]);
+    SetColour(cr, SideColour(bone.side));
+    cairo_move_to(cr, a.x(), a.y());
+    cairo_line_to(cr, c.x(), c.y());
+    cairo_stroke(cr);
+  }
+  for (int j : pt.dots) {
+    const Eigen::Vector2d a = px(pts[j]);
+    SetColour(cr, SideColour(pt.sides[j]));
+    cairo_arc(cr, a.x(), a.y(), 1.25 * bone_px, 0, 2 * kPi);
+    cairo_fill(cr);
+  }
+  cairo_restore(cr);
+
+  std::vector<Eigen::Vector2d> joints;
+  for (int j = 0; j < pt.num_joints; ++j) joints.push_back(px(pts[j]));
+  return joints;
+}
+
+void DrawLegend(cairo_t* cr, double x_right, double baseline, double font, double grid_spacing) {
+  struct Item {
+    std::string text;
+    Rgb colour;
+  };
+  const Item items[] = {{"left", kLeftColour}, {"right", kRightColour}, {"centre", kCenterColour}};
+  const std::string grid = fmt::format("grid {:g} units", grid_spacing);
+  const double swatch = 0.8 * font, gap = 0.35 * font, space = 1.1 * font;
+  double total = TextWidth(cr, grid, font, false);
+  for (const Item& item : items) total += swatch + gap + TextWidth(cr, item.text, font, false) + space;
+  double x = x_right - total;
+  for (const Item& item : items) {
+    SetColour(cr, item.colour);
+    cairo_rectangle(cr, x, baseline - swatch, swatch, swatch);
+    cairo_fill(cr);
+    x += swatch + gap;
+    DrawText(cr, item.text, x, baseline, font, 0.0, kTextColour, false);
+    x += TextWidth(cr, item.text, font, false) + space;
+  }
+  DrawText(cr, grid, x, baseline, font, 0.0, kFrameNumberColour, false);
+}
+
+std::string ErrorText(double error_deg) {
+  if (!std::isfinite(error_deg)) return "err -";
+  return fmt::format("err {:.1f}\u00b0", error_deg);
+}
+
+}  // namespace internal
+
+namespace {
+
+using internal::DrawText;
+
+cairo_status_t AppendToString(void* closure, const unsigned char* data, unsigned int length) {
+  static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
+  return CAIRO_STATUS_SUCCESS;
+}
+
+struct SurfaceDeleter {
+  void operator()(cairo_surface_t* s) const { cairo_surface_destroy(s); }
+};
+struct ContextDeleter {
+  void operator()(cairo_t* c) const { cairo_destroy(c); }
+};
+
+}  // namespace
+
+Status RenderPngToBytes(const Scene& scene, const RenderOptions& options, std::string* png_bytes,
+                        DrawnGeometry* geometry) {
+  if (Status s = ValidateScene(scene); !s.ok()) return s;
+  const size_t frames = scene.frame_numbers.size();
+  const int rows = static_cast<int>(scene.tracks.size());
+  const int width = options.width_px > 0 ? options.width_px : 1400;
+  const int height = options.height_px > 0 ? options.height_px : (rows == 2 ? 560 : 320);
+  if (width < 64 || height < 64 || width > 16384 || height > 16384) {
+    return Status::Error(fmt::format("--size: {}x{} is outside 64x64 .. 16384x16384", width, height));
+  }
+  const double pad = 6.0;
+  const double cell_w = (width - 2 * pad) / static_cast<double>(frames);
+  if (cell_w < 24.0) {
+    return Status::Error(fmt::format("--frames: {} frames do not fit across {} px (at most {}); use a larger STEP",
+                                     frames, width, static_cast<int>((width - 2 * pad) / 24.0)));
+  }
+  const internal::Prepared prepared = internal::Prepare(scene, options);
+
+  std::unique_ptr<cairo_surface_t, SurfaceDeleter> surface(
+      cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height));
+  std::unique_ptr<cairo_t, ContextDeleter> context(cairo_create(surface.get()));
+  cairo_t* cr = context.get();
+  internal::SetColour(cr, kBackgroundColour);
+  cairo_paint(cr);
+
+  const double font = std::clamp(height / 34.0, 9.0, 16.0);
+  const double small = std::clamp(0.85 * font, 8.0, 14.0);
+  const double title_h = 1.9 * font;
+  DrawText(cr, scene.title, pad, 1.35 * font, font, 0.0, internal::kTextColour, true);
+  internal::DrawLegend(cr, width - pad, 1.35 * font, small, prepared.grid_spacing);
+
+  const bool has_errors = !scene.error_deg.empty();
+  const double row_h = (height - title_h - pad) / rows;
+  const double label_h = 1.5 * font;
+  const double error_band = has_errors ? 1.5 * small : 0.0;
+  // The smallest cell (the target's, above its error line) sets the scale for every cell.
+  const double scale = internal::FitCell(prepared, 0, 0, cell_w, row_h - label_h - 1.2 * small - error_band).scale;
+  if (geometry) {
+    geometry->width_px = width;
+    geometry->height_px = height;
+    geometry->tracks.assign(rows, DrawnTrack());
+  }
+  for (int r = 0; r < rows; ++r) {
+    const double ry0 = title_h + r * row_h, ry1 = ry0 + row_h;
+    const double error_h = error_band;  // every row, so cells match and the camera is shared
+    // Row caption and separator.
+    internal::SetColour(cr, internal::kRuleColour);
+    cairo_set_line_width(cr, 1.0);
+    cairo_move_to(cr, pad, std::floor(ry0) + 0.5);
+    cairo_line_to(cr, width - pad, std::floor(ry0) + 0.5);
+    cairo_stroke(cr);
+    DrawText(cr, scene.tracks[r].label, pad, ry0 + 1.15 * font, font, 0.0, internal::kTextColour, false);
+    const double cy0 = ry0 + label_h, cy1 = ry1 - error_h;
+    if (geometry) {
+      DrawnTrack& dt = geometry->tracks[r];
+      dt.x0 = pad, dt.y0 = cy0, dt.x1 = width - pad, dt.y1 = cy1;
+    }
+    for (size_t f = 0; f < frames; ++f) {
+      const double cx0 = pad + f * cell_w, cx1 = cx0 + cell_w;
+      if (f > 0) {
+        internal::SetColour(cr, internal::kRuleColour);
+        cairo_set_line_width(cr, 1.0);
+        cairo_move_to(cr, std::floor(cx0) + 0.5, cy0);
+        cairo_line_to(cr, std::floor(cx0) + 0.5, ry1);
+        cairo_stroke(cr);
+      }
+      std::vector<Eigen::Vector2d> joints =
+          internal::DrawSkeletonCell(cr, prepared, r, f, cx0, cy0 + 1.2 * small, cx1, cy1, scale);
+      DrawText(cr, fmt::format("f {}", scene.frame_numbers[f]), cx0 + 4, cy0 + small, small, 0.0,
+               internal::kFrameNumberColour, false);
+      if (error_h > 0 && r == rows - 1) {
+        DrawText(cr, internal::ErrorText(scene.error_deg[f]), 0.5 * (cx0 + cx1), ry1 - 0.45 * small, small, 0.5,
+                 internal::kTextColour, false);
+      }
+      if (geometry) geometry->tracks[r].joint_px.push_back(std::move(joints));
+    }
+  }
+  cairo_surface_flush(surface.get());
+  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) {
+    return Status::Error(fmt::format("render: cairo: {}", cairo_status_to_string(cairo_surface_status(surface.get()))));
+  }
+  png_bytes->clear();
+  const cairo_status_t st = cairo_surface_write_to_png_stream(surface.get(), AppendToString, png_bytes);
+  if (st != CAIRO_STATUS_SUCCESS) return Status::Error(fmt::format("render: PNG: {}", cairo_status_to_string(st)));
+  return Status::Ok();
+}
+
+Status RenderToFile(const Scene& scene, const RenderOptions& options, const std::string& path,
+                    DrawnGeometry* geometry) {
+  std::string lower = path;
+  std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
+  auto ends_with = [&](const std::string& suffix) {
+    return lower.size() >= suffix.size() && lower.compare(lower.size() - suffix.size(), suffix.size(), suffix) == 0;
+  };
+  std::string bytes;
+  Status status;
+  if (ends_with(".png")) {
+    status = RenderPngToBytes(scene, options, &bytes, geometry);
+  } else if (ends_with(".gif")) {
+    status = RenderGifToBytes(scene, options, &bytes, geometry);
+  } else {
+    return Status::Error(fmt::format("{}: expected an output ending in .png or .gif", path));
+  }
+  if (!status.ok()) return status;
+  return WriteFileAtomic(path, bytes);
+}
+
+}  // namespace bvhfit::render

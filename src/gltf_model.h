@@ -1,0 +1,35 @@
+// Loading and saving whole glTF 2.0 models with tinygltf, keeping everything the file
+// holds (images stay in their encoded bytes, never decoded and re-encoded). Only .cpp
+// files that really need tinygltf's types include <tiny_gltf.h>; this header only
+// forward-declares them.
+#pragma once
+
+#include <string>
+
+#include <Eigen/Core>
+
+#include "src/status.h"
+
+namespace tinygltf {
+class Model;
+class Node;
+}  // namespace tinygltf
+
+namespace bvhfit {
+
+// True for ".gltf"/".glb" (any case).
+bool IsGltfPath(const std::string& path);
+bool IsGlbPath(const std::string& path);
+
+// Loads .gltf or .glb by extension. Images are kept as their original bytes
+// (Image::as_is), so saving does not re-encode them. Errors name the file.
+Status LoadGltfModel(const std::string& path, tinygltf::Model* model);
+
+// Writes a self-contained file (.glb: one BIN chunk for buffer 0; .gltf: buffers and
+// images as data URIs) through a temporary file renamed into place.
+Status SaveGltfModel(const tinygltf::Model& model, const std::string& path);
+
+// The node's local matrix (its `matrix`, else T * R * S), column vectors.
+Eigen::Matrix4d GltfNodeLocalMatrix(const tinygltf::Node& node);
+
+}  // namespace bvhfit

@@ -1,0 +1,146 @@
+#include "src/rig_measure.h"
+
+#include <algorithm>
+#include <limits>
+
+#include <fmt/format.h>
+
+namespace bvhfit {
+namespace {
+
+std::vector<int> Subtree(const Skeleton& s, int root) {
+  std::vector<int> out{root};
+  for (int i = root + 1; i < s.size(); ++i) {
+    // Depth-first order: a subtree is a contiguous run after its root.
+    int p = s.parents[i];
+    while (p != kNoParent && p > root) p = s.parents[p];
+    if (p == root) out.push_back(i);
+    else break;
+  }
+  return out;
+}
+
+struct PelvisSplit {
+  int pelvis = 0;
+  int upper = -1;           // child subtree root of the upper body
+  std::vector<int> legs;    // child subtree roots of the legs
+};
+
+PelvisSplit SplitAtPelvis(const Skeleton& s) {
+  PelvisSplit split;
+  split.pelvis = FindPelvis(s);
+  size_t best = 0;
+  for (int c : s.Children(split.pelvis)) {
+    const size_t size = Subtree(s, c).size();
+    if (size > best) {
+      best = size;
+      split.upper = c;
+    }
+  }
+  for (int c : s.Children(split.pelvis)) {
+    if (c != split.upper && !s.Children(c).empty()) split.legs.push_back(c);
+  }
+  return split;
+}
+
+}  // namespace
+
+int FindPelvis(const Skeleton& s) {
+  for (int i = 0; i < s.size(); ++i) {
+    int deep = 0;
+    for (int c : s.Children(i)) deep += s.Children(c).empty() ? 0 : 1;
+    if (deep >= 2) return i;
+  }
+  for (int i = 0; i < s.size(); ++i) {
+    if (s.Children(i).size() >= 3) return i;
+  }
+  return 0;
+}
+
+Vec3 GuessUpAxis(const Skeleton& s, std::string* reason) {
+  if (s.size() == 0) return Vec3::UnitY();
+  const std::vector<Vec3> pos = RestWorldPositions(s);
+  const PelvisSplit split = SplitAtPelvis(s);
+  Vec3 up = Vec3::Zero();
+  if (split.upper >= 0 && !split.legs.empty()) {
+    Vec3 upper = Vec3::Zero(), legs = Vec3::Zero();
+    const std::vector<int> up_joints = Subtree(s, split.upper);
+    for (int j : up_joints) upper += pos[j];
+    upper /= static_cast<double>(up_joints.size());
+    int count = 0;
+    for (int leg : split.legs) {
+      for (int j : Subtree(s, leg)) {
+        legs += pos[j];
+        ++count;
+      }
+    }
+    legs /= count;
+    up = upper - legs;
+  }
+  if (up.norm() < 1e-12) {
+    if (reason) *reason = "no pelvis with legs and an upper body found; assuming Y up";
+    return Vec3::UnitY();
+  }
+  int axis = 0;
+  up.cwiseAbs().maxCoeff(&axis);
+  Vec3 out = Vec3::Zero();
+  out[axis] = up[axis] > 0 ? 1.0 : -1.0;
+  if (reason) {
+    *reason = fmt::format("upper body of '{}' lies along {}{} from its legs (direction {:.2f} {:.2f} {:.2f})",
+                          s.names[split.pelvis], up[axis] > 0 ? '+' : '-', "XYZ"[axis], up.x() / up.norm(),
+                          up.y() / up.norm(), up.z() / up.norm());
+  }
+  return out;
+}
+
+Mat3 GuessTargetFromSourceAxes(const Rig& target, std::string* reason) {
+  std::string why;
+  const Vec3 up = GuessUpAxis(target.skeleton, &why);
+  const bool z_up = std::abs(up.z()) > 0.5;
+  if (reason) *reason = fmt::format("{}: {} -> target {}", target.path, why, z_up ? "z-up (Torque C)" : "y-up (identity C)");
+  return z_up ? TorqueZUpFromYUp() : Mat3::Identity();
+}
+
+double EstimateLegLength(const Skeleton& s, const Vec3& up) {
+  if (s.size() == 0) return 0.0;
+  const std::vector<Transform> world = RestWorld(s);
+  const PelvisSplit split = SplitAtPelvis(s);
+  const Vec3 pelvis = world[split.pelvis].translation;
+  double chain_best = 0.0;
+  for (int leg : split.legs) {
+    Vec3 prev = pelvis;
+    int segments = 0;
+    double length = 0.0;
+    for (int j = leg; j != -1 && segments < 3;) {
+      const double d = (world[j].translation - prev).norm();
+      if (d > 1e-9) {
+        length += d;
+        ++segments;
+        prev = world[j].translation;
+      }
+      // Follow the child with the largest subtree (the leg, not a helper twig).
+      int next = -1;
+      size_t best = 0;
+      for (int c : s.Children(j)) {
+        const size_t size = Subtree(s, c).size();
+        if (size > best) {
+          best = size;
+          next = c;
+        }
+      }
+      j = next;
+    }
+    chain_best = std::max(chain_best, length);
+  }
+  double lowest = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < s.size(); ++j) {
+    lowest = std::min(lowest, world[j].translation.dot(up));
+    if (j < static_cast<int>(s.end_sites.size())) {
+      for (const Vec3& e : s.end_sites[j]) lowest = std::min(lowest, world[j].Apply(e).dot(up));
+    }
+  }
+  const double height = pelvis.dot(up) - lowest;
+  return std::max(chain_best, height);
+}
+
+}  // namespace bvhfit

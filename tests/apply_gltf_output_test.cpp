@@ -1,0 +1,296 @@
+// glTF output: the target file itself plus one animation. Read back with tinygltf (the
+// animation evaluated at its keys through the file's own node graph), with Assimp, and
+// checked by the Khronos glTF-Validator (npm gltf-validator, via tools/gltf_validate.js).
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <tiny_gltf.h>
+
+#ifdef BVHFIT_HAVE_ASSIMP
+#include <assimp/cimport.h>
+#include <assimp/scene.h>
+#endif
+
+#include "cfg/apply.h"
+#include "src/gltf_model.h"
+#include "src/quat_io.h"
+#include "src/rig_gltf.h"
+#include "tests/test_util.h"
+#include "tools/app/output.h"
+
+namespace bvhfit {
+namespace {
+
+using Mat4 = Eigen::Matrix4d;
+using testing::SharedDataset;
+
+TargetMotion RandomMotion(const Rig& rig, int frames, int carrier, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0, 1);
+  TargetMotion m;
+  m.num_nodes = rig.skeleton.size();
+  m.num_frames = frames;
+  m.frame_time_s = 1.0 / 30;
+  double extent = 0;
+  for (const Vec3& p : RestWorldPositions(rig.skeleton)) extent = std::max(extent, p.norm());
+  for (int f = 0; f < frames; ++f) {
+    for (int j = 0; j < m.num_nodes; ++j) {
+      Transform t = rig.skeleton.rest_local[j];
+      if (f > 0) {  // frame 0 is the rest pose
+        const Vec3 axis = Vec3(n(rng), n(rng), n(rng)).normalized();
+        t.rotation = (t.rotation * Quat(Eigen::AngleAxisd(0.7 * n(rng), axis))).normalized();
+        if (j == carrier) t.translation += 0.3 * extent * Vec3(n(rng), n(rng), n(rng));
+      }
+      m.local.push_back(t);
+    }
+  }
+  return m;
+}
+
+std::vector<float> ReadFloats(const tinygltf::Model& model, int accessor_index) {
+  const tinygltf::Accessor& a = model.accessors[accessor_index];
+  const tinygltf::BufferView& v = model.bufferViews[a.bufferView];
+  const int components = tinygltf::GetNumComponentsInType(a.type);
+  std::vector<float> out(a.count * components);
+  EXPECT_EQ(a.componentType, TINYGLTF_COMPONENT_TYPE_FLOAT);
+  const size_t stride = v.byteStride ? v.byteStride : components * sizeof(float);
+  for (size_t i = 0; i < a.count; ++i) {
+    std::memcpy(&out[i * components], model.buffers[v.buffer].data.data() + v.byteOffset + a.byteOffset + i * stride,
+                components * sizeof(float));
+  }
+  return out;
+}
+
+// World matrices of every node of the file with animation `anim` at key `key`.
+std::vector<Mat4> EvaluateAtKey(const tinygltf::Model& model, int anim, size_t key) {
+  std::vector<tinygltf::Node> nodes = model.nodes;
+  for (const tinygltf::AnimationChannel& ch : model.animations[anim].channels) {
+    const tinygltf::AnimationSampler& s = model.animations[anim].samplers[ch.sampler];
+    const std::vector<float> v = ReadFloats(model, s.output);
+    tinygltf::Node& node = nodes[ch.target_node];
+    EXPECT_TRUE(node.matrix.empty()) << "animated node " << ch.target_node << " has a matrix";
+    if (ch.target_path == "rotation") node.rotation = {v[key * 4], v[key * 4 + 1], v[key * 4 + 2], v[key * 4 + 3]};
+    if (ch.target_path == "translation") node.translation = {v[key * 3], v[key * 3 + 1], v[key * 3 + 2]};
+    if (ch.target_path == "scale") node.scale = {v[key * 3], v[key * 3 + 1], v[key * 3 + 2]};
+  }
+  std::vector<int> parent(nodes.size(), -1);
+  for (size_t i = 0; i < nodes.size(); ++i) {
+    for (int c : nodes[i].children) parent[c] = static_cast<int>(i);
+  }
+  std::vector<Mat4> world(nodes.size());
+  std::vector<bool> done(nodes.size(), false);
+  std::function<const Mat4&(int)> get = [&](int i) -> const Mat4& {
+    if (!done[i]) {
+      const Mat4 local = GltfNodeLocalMatrix(nodes[i]);
+      world[i] = parent[i] < 0 ? local : Mat4(get(parent[i]) * local);
+      done[i] = true;
+    }
+    return world[i];
+  };
+  for (size_t i = 0; i < nodes.size(); ++i) get(static_cast<int>(i));
+  return world;
+}
+
+std::vector<Mat4> InverseBindMatrices(const tinygltf::Model& model, int skin) {
+  const std::vector<float> v = ReadFloats(model, model.skins[skin].inverseBindMatrices);
+  std::vector<Mat4> out(v.size() / 16);
+  for (size_t k = 0; k < out.size(); ++k) {
+    for (int c = 0; c < 4; ++c) {
+      for (int r = 0; r < 4; ++r) out[k](r, c) = v[k * 16 + c * 4 + r];
+    }
+  }
+  return out;
+}
+
+std::string Shell(const std::string& command, int* exit_code) {
+  std::string out;
+  std::FILE* p = ::popen(command.c_str(), "r");
+  if (!p) return out;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  const int status = ::pclose(p);
+  *exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return out;
+}
+
+std::string ValidatorModules() {
+  for (const std::string& dir : {std::string(BVHFIT_BINARY_DIR) + "/node_modules-gltf/node_modules",
+                                 std::string(BVHFIT_SOURCE_DIR) + "/build/node_modules-gltf/node_modules"}) {
+    if (testing::FileExists(dir + "/gltf-validator/package.json")) return dir;
+  }
+  return "";
+}
+
+// The validator's error count for each file (-1 when it could not say), in one run.
+std::vector<int> ValidatorErrors(const std::vector<std::string>& files, std::string* report) {
+  std::string command = "node '" + testing::SourcePath("tools/gltf_validate.js") + "'";
+  for (const std::string& f : files) command += " '" + f + "'";
+  command += " --modules '" + ValidatorModules() + "' 2>&1";
+  int code = -1;
+  *report = Shell(command, &code);
+  std::vector<int> errors;
+  for (const std::string& f : files) {
+    const size_t at = report->find(f + ": errors=");
+    int n = -1;
+    if (at != std::string::npos) std::sscanf(report->c_str() + at + f.size(), ": errors=%d", &n);
+    errors.push_back(n);
+  }
+  return errors;
+}
+
+struct Case {
+  const char* path;
+  RestSource rest;
+  const char* carrier;
+  const char* out_ext;
+};
+
+const Case kCases[] = {
+    {"gltf/quaternius_cc0/Wizard.glb", RestSource::kBind, "Root", ".glb"},
+    {"gltf/quaternius_cc0/Wizard.glb", RestSource::kNode, "Hips", ".gltf"},
+    {"gltf/quaternius_cc0/RobotExpressive_robot.glb", RestSource::kBind, "Hips", ".glb"},
+    {"gltf/raylib_cc0/girl.glb", RestSource::kBind, "Root", ".glb"},
+    {"gltf/raylib_cc0/greenman.glb", RestSource::kBind, "root", ".glb"},
+    {"gltf/khronos_cesium/CesiumMan_embedded.gltf", RestSource::kBind, "joint_2", ".gltf"},
+    {"gltf/khronos_cesium/RiggedFigure.glb", RestSource::kBind, "torso_joint_1", ".glb"},
+    {"gltf/khronos_cesium/RiggedSimple_embedded.gltf", RestSource::kBind, "Bone", ".glb"},
+    {"gltf/fox_bevy/Fox.glb", RestSource::kBind, "b_Root_00", ".glb"},
+    {"gltf/synthetic_skins/SimpleSkin_bevy.gltf", RestSource::kBind, "joint_1", ".gltf"},
+};
+
+class GltfOutput : public ::testing::Test {
+ protected:
+  testing::TempDir dir_;
+};
+
+TEST_F(GltfOutput, KeepsTheFileAndTheAnimationPlaysTheMotion) {
+  int index = 0;
+  for (const Case& c : kCases) {
+    SCOPED_TRACE(std::string(c.path) + " rest=" + RestSourceName(c.rest));
+    Rig rig;
+    RigLoadOptions options;
+    options.rest = c.rest;
+    ASSERT_TRUE(LoadRig(SharedDataset(c.path), options, &rig).ok());
+    const int carrier = rig.skeleton.Find(c.carrier);
+    ASSERT_GE(carrier, 0);
+    const TargetMotion motion = RandomMotion(rig, 4, carrier, 100 + index);
+    const std::string out = dir_.File("out" + std::to_string(index++) + c.out_ext);
+    const Status s = app::WriteTargetMotion(out, rig, motion, "retargeted");
+    ASSERT_TRUE(s.ok()) << s.message();
+
+    tinygltf::Model in, got;
+    ASSERT_TRUE(LoadGltfModel(SharedDataset(c.path), &in).ok());
+    const Status r = LoadGltfModel(out, &got);
+    ASSERT_TRUE(r.ok()) << r.message();
+    // Everything kept, one animation more.
+    EXPECT_EQ(got.nodes.size(), in.nodes.size());
+    EXPECT_EQ(got.meshes.size(), in.meshes.size());
+    EXPECT_EQ(got.skins.size(), in.skins.size());
+    EXPECT_EQ(got.materials.size(), in.materials.size());
+    EXPECT_EQ(got.textures.size(), in.textures.size());
+    ASSERT_EQ(got.images.size(), in.images.size());
+    for (size_t i = 0; i < in.images.size(); ++i) EXPECT_EQ(got.images[i].image, in.images[i].image) << "image " << i;
+    ASSERT_EQ(got.animations.size(), in.animations.size() + 1);
+    for (size_t i = 0; i < in.animations.size(); ++i) {
+      EXPECT_EQ(got.animations[i].name, in.animations[i].name);
+      EXPECT_EQ(got.animations[i].channels.size(), in.animations[i].channels.size());
+    }
+    const int anim = static_cast<int>(got.animations.size()) - 1;
+    EXPECT_EQ(got.animations[anim].name, "retargeted");
+    for (const tinygltf::AnimationSampler& sampler : got.animations[anim].samplers) {
+      EXPECT_EQ(sampler.interpolation, "LINEAR");
+      EXPECT_EQ(got.accessors[sampler.input].count, 4u);
+    }
+
+    // Key 0 is the rig's rest pose. With the bind pose as rest, every joint's skinning
+    // matrix world * IBM must be one and the same matrix: the mesh shows its bind pose.
+    const std::vector<Mat4> ibm = InverseBindMatrices(got, rig.skin);
+    if (c.rest == RestSource::kBind) {
+      const std::vector<Mat4> world = EvaluateAtKey(got, anim, 0);
+      const tinygltf::Skin& skin = got.skins[rig.skin];
+      const Mat4 first = world[skin.joints[0]] * ibm[0];
+      for (size_t k = 1; k < skin.joints.size(); ++k) {
+        EXPECT_LT((world[skin.joints[k]] * ibm[k] - first).norm(), 2e-4 * (1 + first.norm())) << "joint " << k;
+      }
+    }
+    // Every key: each skin joint's world position and rotation are the motion's.
+    for (size_t key = 0; key < 4; ++key) {
+      const std::vector<Mat4> world = EvaluateAtKey(got, anim, key);
+      std::vector<Transform> local(motion.Frame(key), motion.Frame(key) + motion.num_nodes), expected;
+      LocalToWorld(rig.skeleton, local, &expected);
+      double extent = 1e-9;
+      for (const Transform& t : expected) extent = std::max(extent, t.translation.norm());
+      for (int j = 0; j < rig.skeleton.size(); ++j) {
+        if (!rig.is_skin_joint[j]) continue;
+        const Mat4& w = world[rig.gltf_node[j]];
+        EXPECT_LT((w.block<3, 1>(0, 3) - expected[j].translation).norm(), 1e-4 * extent)
+            << "key " << key << " " << rig.skeleton.names[j];
+        EXPECT_QUAT_NEAR(Quat(NearestRotation(w.block<3, 3>(0, 0))), expected[j].rotation, 1e-3);
+      }
+    }
+  }
+}
+
+TEST_F(GltfOutput, ValidatorFindsNoNewErrorsAndAssimpLoadsIt) {
+  int code = -1;
+  const std::string node = Shell("command -v node", &code);
+  if (code != 0 || node.empty()) GTEST_SKIP() << "node is not installed: the glTF-Validator check cannot run";
+  ASSERT_FALSE(ValidatorModules().empty()) << "gltf-validator is missing: run tools/setup.sh (npm install --prefix "
+                                              "build/node_modules-gltf gltf-validator)";
+  std::vector<std::string> files;
+  int index = 0;
+  for (const Case& c : kCases) {
+    Rig rig;
+    RigLoadOptions options;
+    options.rest = c.rest;
+    ASSERT_TRUE(LoadRig(SharedDataset(c.path), options, &rig).ok());
+    const TargetMotion motion = RandomMotion(rig, 6, rig.skeleton.Find(c.carrier), 7 + index);
+    const std::string out = dir_.File("v" + std::to_string(index++) + c.out_ext);
+    ASSERT_TRUE(app::WriteTargetMotion(out, rig, motion, "walk").ok());
+    files.push_back(SharedDataset(c.path));
+    files.push_back(out);
+  }
+  std::string report;
+  const std::vector<int> errors = ValidatorErrors(files, &report);
+  for (size_t i = 0; i < files.size(); i += 2) {
+    SCOPED_TRACE(files[i]);
+    ASSERT_GE(errors[i], 0) << report;
+    ASSERT_GE(errors[i + 1], 0) << report;
+    // Zero errors; CesiumMan's input already has 210 (non-normalised skin weights, which
+    // the output keeps untouched): the output must not add any.
+    EXPECT_EQ(errors[i + 1], errors[i]) << report;
+    if (files[i].find("CesiumMan") == std::string::npos) {
+      EXPECT_EQ(errors[i + 1], 0) << report;
+    }
+
+#ifdef BVHFIT_HAVE_ASSIMP
+    const aiScene* in_scene = aiImportFile(files[i].c_str(), 0);
+    const aiScene* out_scene = aiImportFile(files[i + 1].c_str(), 0);
+    ASSERT_NE(out_scene, nullptr) << aiGetErrorString();
+    ASSERT_NE(in_scene, nullptr) << aiGetErrorString();
+    EXPECT_EQ(out_scene->mNumMeshes, in_scene->mNumMeshes);
+    EXPECT_EQ(out_scene->mNumAnimations, in_scene->mNumAnimations + 1);
+    bool found = false;
+    for (unsigned a = 0; a < out_scene->mNumAnimations; ++a) {
+      if (std::string(out_scene->mAnimations[a]->mName.C_Str()) == "walk") {
+        found = true;
+        EXPECT_GT(out_scene->mAnimations[a]->mNumChannels, 0u);
+      }
+    }
+    EXPECT_TRUE(found);
+    aiReleaseImport(in_scene);
+    aiReleaseImport(out_scene);
+#else
+    ADD_FAILURE() << "built without Assimp: the Assimp load-back check did not run";
+#endif
+  }
+}
+
+}  // namespace
+}  // namespace bvhfit

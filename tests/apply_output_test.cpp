@@ -1,0 +1,146 @@
+// BVH output of a retargeted motion: the written file, read back by the project's BVH
+// reader (an independent forward implementation of the channels), must put every joint
+// where the motion puts it, and its zero pose must be the rig's rest pose.
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "tests/test_util.h"
+#include "tools/app/output.h"
+
+namespace bvhfit {
+namespace {
+
+using testing::SharedDataset;
+
+// Random poses around the rest pose; node `carrier` (the root line's target) also moves.
+TargetMotion RandomMotion(const Rig& rig, int frames, int carrier, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0, 1);
+  TargetMotion m;
+  m.num_nodes = rig.skeleton.size();
+  m.num_frames = frames;
+  m.frame_time_s = 1.0 / 24;
+  double extent = 0;
+  for (const Vec3& p : RestWorldPositions(rig.skeleton)) extent = std::max(extent, p.norm());
+  for (int f = 0; f < frames; ++f) {
+    for (int j = 0; j < m.num_nodes; ++j) {
+      Transform t = rig.skeleton.rest_local[j];
+      const Vec3 axis = Vec3(n(rng), n(rng), n(rng)).normalized();
+      t.rotation = (t.rotation * Quat(Eigen::AngleAxisd(0.7 * n(rng), axis))).normalized();
+      if (j == carrier) t.translation += 0.3 * extent * Vec3(n(rng), n(rng), n(rng));
+      m.local.push_back(t);
+    }
+  }
+  return m;
+}
+
+std::vector<Transform> MotionWorld(const Rig& rig, const TargetMotion& m, int f) {
+  std::vector<Transform> local(m.Frame(f), m.Frame(f) + m.num_nodes), world;
+  LocalToWorld(rig.skeleton, local, &world);
+  return world;
+}
+
+bool InSubtree(const Skeleton& s, int j, int root) {
+  for (int a = j; a != kNoParent; a = s.parents[a]) {
+    if (a == root) return true;
+  }
+  return false;
+}
+
+TEST(OutputBvh, ZxyEulerRoundTrip) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0, 1);
+  for (int i = 0; i < 1000; ++i) {
+    const Mat3 r = Quat(n(rng), n(rng), n(rng), n(rng)).normalized().toRotationMatrix();
+    const Vec3 zxy = app::ZxyEulerDeg(r);
+    const Mat3 back = (RotZ(DegToRad(zxy[0])) * RotX(DegToRad(zxy[1])) * RotY(DegToRad(zxy[2]))).toRotationMatrix();
+    EXPECT_LT((back - r).norm(), 1e-9);
+  }
+  // Hand value: Rz(90) alone gives z = 90, x = y = 0.
+  const Vec3 z90 = app::ZxyEulerDeg(RotZ(DegToRad(90)).toRotationMatrix());
+  EXPECT_NEAR(z90[0], 90, 1e-9);
+  EXPECT_NEAR(z90[1], 0, 1e-9);
+  EXPECT_NEAR(z90[2], 0, 1e-9);
+}
+
+struct RigCase {
+  const char* path;
+  RestSource rest;
+  const char* carrier;  // node that takes the root translation
+};
+
+TEST(OutputBvh, WrittenFilePlaysTheSameWorldPositions) {
+  const RigCase cases[] = {
+      {"gltf/quaternius_cc0/Wizard.glb", RestSource::kBind, "Root"},
+      {"gltf/quaternius_cc0/Wizard.glb", RestSource::kNode, "Hips"},
+      {"gltf/khronos_cesium/RiggedFigure.glb", RestSource::kBind, "torso_joint_1"},
+      {"gltf/khronos_cesium/CesiumMan_embedded.gltf", RestSource::kBind, "joint_2"},
+      {"gltf/raylib_cc0/girl.glb", RestSource::kBind, "Root"},
+      {"bvh/assimp_cmu/01_01.bvh", RestSource::kNode, "Hips"},
+      {"bvh/bandai_namco/dataset-1_walk_normal_002.bvh", RestSource::kNode, "Hips"},
+  };
+  testing::TempDir dir;
+  for (const RigCase& c : cases) {
+    SCOPED_TRACE(c.path);
+    Rig rig;
+    RigLoadOptions options;
+    options.rest = c.rest;
+    ASSERT_TRUE(LoadRig(SharedDataset(c.path), options, &rig).ok());
+    const int carrier = rig.skeleton.Find(c.carrier);
+    ASSERT_GE(carrier, 0);
+    const TargetMotion motion = RandomMotion(rig, 5, carrier, 17);
+    const std::string out = dir.File("out.bvh");
+    const Status s = app::WriteTargetMotion(out, rig, motion, "random");
+    ASSERT_TRUE(s.ok()) << s.message();
+    RawBvh bvh;
+    const Status r = ReadBvhFile(out, BvhReadOptions{}, &bvh);
+    ASSERT_TRUE(r.ok()) << r.message();
+    ASSERT_EQ(bvh.num_joints(), rig.skeleton.size());
+    ASSERT_EQ(bvh.num_frames, motion.num_frames);
+    EXPECT_NEAR(bvh.frame_time_s, motion.frame_time_s, 1e-6);
+    EXPECT_EQ(bvh.joints[0].channels.size(), 6u);
+    double extent = 1e-9;
+    const std::vector<Vec3> rest = RestWorldPositions(rig.skeleton);
+    for (const Vec3& p : rest) extent = std::max(extent, p.norm());
+    // Zero pose = rest pose (all rest rotations folded into world-aligned offsets).
+    const std::vector<Vec3> zero = RestWorldPositions(BvhSkeleton(bvh));
+    for (int j = 0; j < rig.skeleton.size(); ++j) EXPECT_LT((zero[j] - rest[j]).norm(), 1e-5 * extent) << j;
+    // Every frame: joints in the carrier's subtree sit where the motion puts them (all
+    // joints when the carrier is the root).
+    const Skeleton read = BvhSkeleton(bvh);
+    std::vector<Transform> local, world;
+    for (int f = 0; f < motion.num_frames; ++f) {
+      BvhFrameLocal(bvh, f, &local);
+      LocalToWorld(read, local, &world);
+      const std::vector<Transform> expected = MotionWorld(rig, motion, f);
+      for (int j = 0; j < rig.skeleton.size(); ++j) {
+        if (carrier != 0 && !InSubtree(rig.skeleton, j, carrier)) continue;
+        EXPECT_LT((world[j].translation - expected[j].translation).norm(), 1e-5 * extent)
+            << "frame " << f << " joint " << rig.skeleton.names[j];
+      }
+    }
+  }
+}
+
+TEST(OutputBvh, ErrorsWriteNothing) {
+  testing::TempDir dir;
+  Rig rig;
+  ASSERT_TRUE(LoadRig(SharedDataset("bvh/biovision_classic/example1.bvh"), RigLoadOptions{}, &rig).ok());
+  const TargetMotion motion = RandomMotion(rig, 2, 0, 1);
+  Status s = app::WriteTargetMotion(dir.File("out.fbx"), rig, motion, "x");
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("expected .bvh, .gltf or .glb"), std::string::npos);
+  // glTF output rewrites a glTF target; a BVH target cannot give one.
+  s = app::WriteTargetMotion(dir.File("out.glb"), rig, motion, "x");
+  EXPECT_FALSE(s.ok());
+  EXPECT_FALSE(testing::FileExists(dir.File("out.glb")));
+  TargetMotion empty = motion;
+  empty.num_frames = 0;
+  empty.local.clear();
+  EXPECT_FALSE(app::WriteTargetMotion(dir.File("out.bvh"), rig, empty, "x").ok());
+  EXPECT_FALSE(testing::FileExists(dir.File("out.bvh")));
+}
+
+}  // namespace
+}  // namespace bvhfit

@@ -1,0 +1,228 @@
+// `bvhfit check` on a real pair (CMU Daz-style 02_02 onto RobotExpressive): the solver's
+// own cfg passes, a copy with a few lines turned by 10-40 degrees fails on exactly those
+// lines, and structural problems are reported with their line numbers and exit code 2.
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <set>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "cfg/cfg.h"
+#include "cfg/limb_error.h"
+#include "heuristics/mapping.h"
+#include "solver/solve.h"
+#include "src/bvh.h"
+#include "src/rig.h"
+#include "tests/test_util.h"
+#include "tools/app/batch.h"
+#include "tools/app/check.h"
+
+namespace bvhfit {
+namespace {
+using json = nlohmann::json;
+using ::bvhfit::testing::RunCli;
+using ::bvhfit::testing::SharedDataset;
+using ::bvhfit::testing::TempDir;
+using ::bvhfit::testing::WriteFile;
+
+constexpr double kThresholdDeg = 5.0;
+
+class CheckTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    source_path_ = new std::string(SharedDataset("bvh/makehuman_cmu/02_02_cmu_daz.bvh"));
+    target_path_ = new std::string(SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb"));
+    source_ = new RawBvh;
+    target_ = new Rig;
+    solved_ = new Cfg;
+    ASSERT_TRUE(ReadBvhFile(*source_path_, BvhReadOptions{}, source_).ok());
+    ASSERT_TRUE(LoadRig(*target_path_, RigLoadOptions{}, target_).ok());
+    // The same solve `check` runs for its comparison (auto source pose, auto up axis).
+    Mat3 c;
+    ASSERT_TRUE(app::ResolveTargetAxes("auto", *target_, &c).ok());
+    Mapping mapping;
+    ASSERT_TRUE(MapSkeletons(BvhSkeleton(*source_), target_->skeleton, MapOptions{}, &mapping).ok());
+    SolveOptions options;
+    options.target_from_source_axes = c;
+    options.source_pose = SourcePoseKind::kAuto;
+    SolveReport report;
+    ASSERT_TRUE(SolveCfg(*source_, *target_, mapping, options, solved_, &report).ok());
+    ASSERT_GE(solved_->lines.size(), 10u) << "the pair should map a whole humanoid";
+  }
+  static void TearDownTestSuite() {
+    delete source_path_;
+    delete target_path_;
+    delete source_;
+    delete target_;
+    delete solved_;
+  }
+
+  // Runs `bvhfit check --json` on cfg text; returns the parsed JSON (null on bad output).
+  json Check(const std::string& cfg_text, int* exit_code) {
+    WriteFile(dir_.File("hand.cfg"), cfg_text);
+    const auto r = RunCli({"check", *source_path_, *target_path_, "--cfg", dir_.File("hand.cfg"), "--threshold",
+                           std::to_string(kThresholdDeg), "--json"});
+    *exit_code = r.exit_code;
+    json j = json::parse(r.out, nullptr, false);
+    EXPECT_FALSE(j.is_discarded()) << r.out << r.err;
+    return j;
+  }
+
+  static std::string* source_path_;
+  static std::string* target_path_;
+  static RawBvh* source_;
+  static Rig* target_;
+  static Cfg* solved_;
+  TempDir dir_;
+};
+std::string* CheckTest::source_path_ = nullptr;
+std::string* CheckTest::target_path_ = nullptr;
+RawBvh* CheckTest::source_ = nullptr;
+Rig* CheckTest::target_ = nullptr;
+Cfg* CheckTest::solved_ = nullptr;
+
+TEST_F(CheckTest, SolvedCfgPasses) {
+  int code = -1;
+  const json j = Check(WriteCfg(*solved_), &code);
+  EXPECT_EQ(code, 0) << j.dump(1);
+  ASSERT_EQ(j["lines"].size(), solved_->lines.size());
+  for (const json& line : j["lines"]) {
+    EXPECT_FALSE(line["over"].get<bool>()) << line.dump();
+    // The cfg file rounds angles to 1e-4 degrees; nothing else separates it from the solve.
+    if (line["own_mean_deg"].is_number()) EXPECT_LT(line["own_mean_deg"].get<double>(), 0.05) << line.dump();
+    ASSERT_TRUE(line["solved_delta_deg"].is_number()) << line.dump();
+    EXPECT_LT(line["solved_delta_deg"].get<double>(), 0.05) << line.dump();
+  }
+  for (const json& p : j["problems"]) EXPECT_NE(p["kind"], "role") << p.dump();
+}
+
+TEST_F(CheckTest, FlagsExactlyThePerturbedLines) {
+  std::mt19937 rng(20261214);
+  Cfg hand = *solved_;
+  const int n = static_cast<int>(hand.lines.size());
+  // Which lines to turn: 4 distinct ones at random.
+  std::vector<int> order(n);
+  for (int i = 0; i < n; ++i) order[i] = i;
+  std::shuffle(order.begin(), order.end(), rng);
+  const std::vector<int> perturbed(order.begin(), order.begin() + 4);
+
+  const std::vector<Transform> rest_world = RestWorld(target_->skeleton);
+  const std::vector<CfgLimb> limbs = CfgLimbs(hand, target_->skeleton);
+  std::uniform_real_distribution<double> angle_deg(10.0, 40.0), unit(-1.0, 1.0);
+  std::map<int, double> angle_of_line;  // cfg file line number -> degrees
+  for (int i : perturbed) {
+    CfgLine& line = hand.lines[i];
+    // P' = P * E, so local = D * P * E * F * R * F^-1: at the zero pose every limb of the
+    // line turns by E. E's axis is perpendicular to the line's first limb (in the node's
+    // rest frame): a turn about the limb itself would be twist, which no limb direction
+    // can see (that case is the job of the "vs solved" column).
+    Vec3 axis(unit(rng), unit(rng), unit(rng));
+    for (const CfgLimb& limb : limbs) {
+      if (limb.line != i) continue;
+      const Vec3 limb_in_node = rest_world[line.target].rotation.conjugate() *
+                                (rest_world[limb.target_to].translation - rest_world[limb.target_from].translation);
+      axis -= axis.dot(limb_in_node.normalized()) * limb_in_node.normalized();
+      break;
+    }
+    const double theta = angle_deg(rng);
+    const Mat3 e = Eigen::AngleAxisd(DegToRad(theta), axis.normalized()).toRotationMatrix();
+    const Mat3 want = line.Pose() * e;
+    line.pose_b = TorqueToEuler(TorqueEulerMatrix(line.pose_b) * e);
+    ASSERT_LT(RadToDeg(AngleBetween(Quat(line.Pose()), Quat(want))), 1e-6) << "Euler round trip of line " << i;
+    // Line numbers in the file: the comment is line 1, cfg line k is line k + 2.
+    angle_of_line[i + 2] = theta;
+  }
+  int code = -1;
+  const json j = Check(WriteCfg(hand), &code);
+  EXPECT_EQ(code, 1) << j.dump(1);
+  std::set<int> over, expected;
+  for (const auto& [line, theta] : angle_of_line) expected.insert(line);
+  for (const json& line : j["lines"]) {
+    const int number = line["line"].get<int>();
+    if (line["over"].get<bool>()) over.insert(number);
+    auto it = angle_of_line.find(number);
+    if (it == angle_of_line.end()) continue;
+    // A rotation by theta moves a direction by at most theta; the zero pose compares P,
+    // where the turn is exactly theta.
+    if (line["own_max_deg"].is_number()) EXPECT_LE(line["own_max_deg"].get<double>(), it->second + 0.01) << line.dump();
+    EXPECT_NEAR(line["solved_delta_deg"].get<double>(), it->second, 0.01) << line.dump();
+    EXPECT_FALSE(line["suggested_line"].get<std::string>().empty());
+  }
+  EXPECT_EQ(over, expected) << j.dump(1);
+}
+
+TEST_F(CheckTest, StructuralProblemsWithLineNumbers) {
+  // Lines: 1 comment, 2.. the solved lines, then the bad ones.
+  std::string text = WriteCfg(*solved_);
+  const int first_bad = static_cast<int>(solved_->lines.size()) + 2;
+  const CfgLine& some = solved_->lines[1];
+  text += "garbage\n";                                                       // first_bad
+  text += "1;2;(0,0,0);(0,0\n";                                              // +1
+  text += "999;" + std::to_string(some.target == 0 ? 1 : 0) + ";(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n";  // +2
+  text += std::to_string(some.source) + ";999;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n";                   // +3
+  text += std::to_string(some.source) + ";" + std::to_string(some.target) + ";(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n";  // +4
+  int code = -1;
+  const json j = Check(text, &code);
+  EXPECT_EQ(code, 2) << j.dump(1);
+  std::map<int, std::set<std::string>> kinds;
+  for (const json& p : j["problems"]) kinds[p["line"].get<int>()].insert(p["kind"].get<std::string>());
+  EXPECT_TRUE(kinds[first_bad].count("parse"));
+  EXPECT_TRUE(kinds[first_bad + 1].count("parse"));
+  EXPECT_TRUE(kinds[first_bad + 2].count("source-index"));
+  EXPECT_TRUE(kinds[first_bad + 3].count("target-index"));
+  EXPECT_TRUE(kinds[first_bad + 4].count("duplicate-target"));
+  // Only those lines have structural problems.
+  for (const auto& [line, k] : kinds) {
+    if (line < first_bad) {
+      for (const std::string& kind : k) EXPECT_TRUE(kind == "missing" || kind == "solve") << line << " " << kind;
+    }
+  }
+  // Parse messages name the file and line.
+  for (const json& p : j["problems"]) {
+    if (p["kind"] == "parse") {
+      EXPECT_NE(p["message"].get<std::string>().find("hand.cfg:" + std::to_string(p["line"].get<int>())),
+                std::string::npos)
+          << p.dump();
+    }
+  }
+}
+
+TEST_F(CheckTest, SwappedLegsAreImplausibleRoles) {
+  Cfg hand = *solved_;
+  // Find two lines whose targets the mapping calls LeftUpperLeg / RightUpperLeg.
+  Mapping mapping;
+  ASSERT_TRUE(MapSkeletons(BvhSkeleton(*source_), target_->skeleton, MapOptions{}, &mapping).ok());
+  int left = -1, right = -1;
+  for (size_t i = 0; i < hand.lines.size(); ++i) {
+    for (const BonePair& p : mapping.pairs) {
+      if (p.target != hand.lines[i].target) continue;
+      if (p.role == "LeftUpperLeg") left = static_cast<int>(i);
+      if (p.role == "RightUpperLeg") right = static_cast<int>(i);
+    }
+  }
+  ASSERT_GE(left, 0);
+  ASSERT_GE(right, 0);
+  std::swap(hand.lines[left].source, hand.lines[right].source);
+  int code = -1;
+  const json j = Check(WriteCfg(hand), &code);
+  EXPECT_EQ(code, 1) << j.dump(1);
+  std::set<int> role_lines;
+  for (const json& p : j["problems"]) {
+    if (p["kind"] == "role") role_lines.insert(p["line"].get<int>());
+  }
+  EXPECT_EQ(role_lines, (std::set<int>{left + 2, right + 2}));
+}
+
+TEST(CheckCli, BadInputIsExit2) {
+  TempDir dir;
+  WriteFile(dir.File("x.cfg"), "#\n0;0;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n");
+  const std::string source = SharedDataset("bvh/biovision_classic/example1.bvh");
+  EXPECT_EQ(RunCli({"check", dir.File("missing.bvh"), source, "--cfg", dir.File("x.cfg")}).exit_code, 2);
+  EXPECT_EQ(RunCli({"check", source, source, "--cfg", dir.File("missing.cfg")}).exit_code, 2);
+  EXPECT_EQ(RunCli({"check", source, source}).exit_code, 2);  // --cfg is required
+}
+
+}  // namespace
+}  // namespace bvhfit

@@ -1,0 +1,413 @@
+// The DSQ writer against a reader written here from Torque3D's importSequences /
+// Sequence::read / TSIntegerSet::read (ts/tsShapeOldRead.cpp, tsIntegerSet.cpp), field by
+// field, independent of cfg/dsq.cpp. Rotations are decoded through Torque's own
+// quaternion-to-matrix (m_quatF_set_matF_C, math/mMath_C.cpp), written out below.
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "cfg/dsq.h"
+#include "tests/test_util.h"
+
+namespace bvhfit {
+namespace {
+
+struct DsqIntegerSet {
+  std::int32_t legacy = -1;
+  std::vector<std::uint32_t> words;
+  bool Test(int i) const {
+    const std::size_t w = static_cast<std::size_t>(i) / 32;
+    return w < words.size() && ((words[w] >> (i % 32)) & 1u) != 0;
+  }
+  int Count() const {
+    int c = 0;
+    for (std::uint32_t w : words)
+      for (int b = 0; b < 32; ++b) c += (w >> b) & 1u;
+    return c;
+  }
+};
+
+struct DsqFile {
+  std::int32_t version = 0;
+  std::vector<std::string> node_names;
+  std::int32_t legacy_objects = -1, shape_objects = -1;
+  std::vector<std::array<std::int16_t, 4>> rotations;  // x, y, z, w as stored
+  std::vector<std::array<float, 3>> translations;
+  std::int32_t uniform_scales = -1, aligned_scales = -1, arbitrary_scales = -1, ground_frames = -1;
+  std::int32_t object_states = -1, num_sequences = -1;
+  std::string sequence_name;
+  std::uint32_t flags = 0;
+  std::int32_t num_keyframes = 0;
+  float duration = 0;
+  std::int32_t priority = 0, first_ground_frame = -1, num_ground_frames = -1, base_rotation = -1,
+               base_translation = -1, base_scale = -1, base_object_state = -1, base_decal_state = -1,
+               first_trigger = -1, num_triggers = -1;
+  float tool_begin = -1;
+  DsqIntegerSet rotation_matters, translation_matters, scale_matters, decals, ifls, vis_matters, frame_matters,
+      mat_frame_matters;
+  std::int32_t num_triggers_at_end = -1;
+};
+
+// Little-endian reader that fails the test (and stops) on a short file.
+class Reader {
+ public:
+  explicit Reader(const std::string& bytes) : bytes_(bytes) {}
+  bool ok() const { return ok_; }
+  std::size_t remaining() const { return bytes_.size() - pos_; }
+  std::uint32_t U32() {
+    if (!Need(4)) return 0;
+    std::uint32_t v = 0;
+    for (int i = 3; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(bytes_[pos_ + i]);
+    pos_ += 4;
+    return v;
+  }
+  std::int32_t S32() { return static_cast<std::int32_t>(U32()); }
+  std::int16_t S16() {
+    if (!Need(2)) return 0;
+    const auto lo = static_cast<unsigned char>(bytes_[pos_]);
+    const auto hi = static_cast<unsigned char>(bytes_[pos_ + 1]);
+    pos_ += 2;
+    return static_cast<std::int16_t>(static_cast<std::uint16_t>(lo | (hi << 8)));
+  }
+  float F32() {
+    const std::uint32_t bits = U32();
+    float f;
+    std::memcpy(&f, &bits, 4);
+    return f;
+  }
+  std::string Name() {
+    const std::int32_t n = S32();
+    if (n < 0 || !Need(static_cast<std::size_t>(n))) return {};
+    std::string s = bytes_.substr(pos_, static_cast<std::size_t>(n));
+    pos_ += static_cast<std::size_t>(n);
+    return s;
+  }
+  DsqIntegerSet Set() {
+    DsqIntegerSet set;
+    set.legacy = S32();
+    const std::int32_t n = S32();
+    if (n < 0 || n > 64) {
+      ok_ = false;
+      return set;
+    }
+    for (int i = 0; i < n; ++i) set.words.push_back(U32());
+    return set;
+  }
+
+ private:
+  bool Need(std::size_t n) {
+    if (!ok_ || bytes_.size() - pos_ < n) ok_ = false;
+    return ok_;
+  }
+  const std::string& bytes_;
+  std::size_t pos_ = 0;
+  bool ok_ = true;
+};
+
+// The field order of importSequences for a version > 21 file.
+bool ReadDsq(const std::string& bytes, DsqFile* d) {
+  Reader r(bytes);
+  d->version = r.S32();
+  const std::int32_t num_nodes = r.S32();
+  if (num_nodes < 0 || num_nodes > 100000) return false;
+  for (int i = 0; i < num_nodes && r.ok(); ++i) d->node_names.push_back(r.Name());
+  d->legacy_objects = r.S32();
+  d->shape_objects = r.S32();
+  const std::int32_t num_rot = r.S32();
+  for (int i = 0; i < num_rot && r.ok(); ++i) {
+    std::array<std::int16_t, 4> q;
+    for (auto& c : q) c = r.S16();
+    d->rotations.push_back(q);
+  }
+  const std::int32_t num_trans = r.S32();
+  for (int i = 0; i < num_trans && r.ok(); ++i) {
+    std::array<float, 3> t;
+    for (auto& c : t) c = r.F32();
+    d->translations.push_back(t);
+  }
+  d->uniform_scales = r.S32();
+  d->aligned_scales = r.S32();
+  d->arbitrary_scales = r.S32();
+  d->ground_frames = r.S32();
+  d->object_states = r.S32();
+  d->num_sequences = r.S32();
+  d->sequence_name = r.Name();
+  d->flags = r.U32();
+  d->num_keyframes = r.S32();
+  d->duration = r.F32();
+  d->priority = r.S32();
+  d->first_ground_frame = r.S32();
+  d->num_ground_frames = r.S32();
+  d->base_rotation = r.S32();
+  d->base_translation = r.S32();
+  d->base_scale = r.S32();
+  d->base_object_state = r.S32();
+  d->base_decal_state = r.S32();
+  d->first_trigger = r.S32();
+  d->num_triggers = r.S32();
+  d->tool_begin = r.F32();
+  d->rotation_matters = r.Set();
+  d->translation_matters = r.Set();
+  d->scale_matters = r.Set();
+  d->decals = r.Set();
+  d->ifls = r.Set();
+  d->vis_matters = r.Set();
+  d->frame_matters = r.Set();
+  d->mat_frame_matters = r.Set();
+  d->num_triggers_at_end = r.S32();
+  return r.ok() && r.remaining() == 0;
+}
+
+// Torque's m_quatF_set_matF_C, entry by entry (m[r][c] of a MatrixF, which maps column
+// vectors: its translation sits in column 3). Note m[0][1] = xy + wz: the transpose of the
+// textbook matrix.
+Mat3 TorqueQuatToMatrix(const std::array<std::int16_t, 4>& q16) {
+  const double x = q16[0] / 32767.0, y = q16[1] / 32767.0, z = q16[2] / 32767.0, w = q16[3] / 32767.0;
+  const double xs = x * 2, ys = y * 2, zs = z * 2;
+  const double wx = w * xs, wy = w * ys, wz = w * zs;
+  const double xx = x * xs, xy = x * ys, xz = x * zs, yy = y * ys, yz = y * zs, zz = z * zs;
+  Mat3 m;
+  m(0, 0) = 1 - (yy + zz);
+  m(1, 0) = xy - wz;
+  m(2, 0) = xz + wy;
+  m(0, 1) = xy + wz;
+  m(1, 1) = 1 - (xx + zz);
+  m(2, 1) = yz - wx;
+  m(0, 2) = xz - wy;
+  m(1, 2) = yz + wx;
+  m(2, 2) = 1 - (xx + yy);
+  return m;
+}
+
+Quat RandomRotation(std::mt19937* rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Quat q(n(*rng), n(*rng), n(*rng), n(*rng));
+  return q.normalized();
+}
+
+TargetMotion RandomMotion(int num_nodes, int num_frames, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-50.0, 50.0);
+  TargetMotion m;
+  m.num_nodes = num_nodes;
+  m.num_frames = num_frames;
+  m.frame_time_s = 1.0 / 30.0;
+  for (int f = 0; f < num_frames; ++f) {
+    for (int n = 0; n < num_nodes; ++n) {
+      Transform t;
+      t.rotation = RandomRotation(&rng);
+      // Only the root moves; other nodes keep a fixed bone offset.
+      t.translation = n == 0 ? Vec3(u(rng), u(rng), u(rng)) : Vec3(0.0, 0.0, 1.0 + n);
+      m.local.push_back(t);
+    }
+  }
+  return m;
+}
+
+std::vector<std::string> NodeNames(int n) {
+  std::vector<std::string> names;
+  for (int i = 0; i < n; ++i) names.push_back("Bip01 node" + std::to_string(i));
+  return names;
+}
+
+// Quat16 rounding moves each component by <= 0.5/32767; the decoded (unnormalised)
+// quaternion then gives a matrix within a few 1e-5 of the exact one.
+constexpr double kQuat16MatrixTol = 1.2e-4;
+
+void ExpectDecodesTo(const DsqFile& d, const TargetMotion& m, bool blend) {
+  const int nf = static_cast<int>(m.num_frames);
+  int slot = 0;
+  for (int n = 0; n < m.num_nodes; ++n) {
+    if (!d.rotation_matters.Test(n)) continue;
+    for (int f = 0; f < nf; ++f, ++slot) {
+      ASSERT_LT(slot, static_cast<int>(d.rotations.size()));
+      Mat3 expected = m.Frame(f)[n].rotation.toRotationMatrix();
+      if (blend) expected = m.Frame(0)[n].rotation.toRotationMatrix().transpose() * expected;
+      const Mat3 got = TorqueQuatToMatrix(d.rotations[slot]);
+      EXPECT_LT((got - expected).cwiseAbs().maxCoeff(), kQuat16MatrixTol) << "node " << n << " frame " << f;
+    }
+  }
+  EXPECT_EQ(slot, static_cast<int>(d.rotations.size()));
+}
+
+TEST(DsqWriter, FieldsOfAOneShotSequence) {
+  const TargetMotion m = RandomMotion(4, 37, 1);
+  DsqOptions options;
+  options.sequence_name = "walk";
+  std::string bytes;
+  ASSERT_TRUE(EncodeDsq(NodeNames(4), m, options, &bytes).ok());
+  DsqFile d;
+  ASSERT_TRUE(ReadDsq(bytes, &d)) << "short or overlong file, " << bytes.size() << " bytes";
+  EXPECT_EQ(d.version, 24);
+  EXPECT_EQ(d.node_names, NodeNames(4));
+  EXPECT_EQ(d.legacy_objects, 0);
+  EXPECT_EQ(d.shape_objects, 0);
+  // Every node's rotation, 37 keyframes each; only the root translates.
+  EXPECT_EQ(d.rotations.size(), 4u * 37u);
+  EXPECT_EQ(d.translations.size(), 37u);
+  EXPECT_EQ(d.uniform_scales, 0);
+  EXPECT_EQ(d.aligned_scales, 0);
+  EXPECT_EQ(d.arbitrary_scales, 0);
+  EXPECT_EQ(d.ground_frames, 0);
+  EXPECT_EQ(d.object_states, 0);
+  EXPECT_EQ(d.num_sequences, 1);
+  EXPECT_EQ(d.sequence_name, "walk");
+  EXPECT_EQ(d.flags, 0u);
+  EXPECT_EQ(d.num_keyframes, 37);
+  // One-shot: 36 intervals of 1/30 s = 1.2 s.
+  EXPECT_NEAR(d.duration, 1.2f, 1e-6);
+  EXPECT_EQ(d.priority, 5);
+  EXPECT_EQ(d.first_ground_frame, 0);
+  EXPECT_EQ(d.num_ground_frames, 0);
+  EXPECT_EQ(d.base_rotation, 0);
+  EXPECT_EQ(d.base_translation, 0);
+  EXPECT_EQ(d.base_scale, 0);
+  EXPECT_EQ(d.base_object_state, 0);
+  EXPECT_EQ(d.base_decal_state, 0);
+  EXPECT_EQ(d.first_trigger, 0);
+  EXPECT_EQ(d.num_triggers, 0);
+  EXPECT_EQ(d.tool_begin, 0.0f);
+  // Nodes 0..3 -> one word 0b1111; translation only node 0 -> 0b1.
+  ASSERT_EQ(d.rotation_matters.words.size(), 1u);
+  EXPECT_EQ(d.rotation_matters.words[0], 0xFu);
+  ASSERT_EQ(d.translation_matters.words.size(), 1u);
+  EXPECT_EQ(d.translation_matters.words[0], 0x1u);
+  EXPECT_EQ(d.rotation_matters.legacy, 0);
+  for (const DsqIntegerSet* s : {&d.scale_matters, &d.decals, &d.ifls, &d.vis_matters, &d.frame_matters,
+                                 &d.mat_frame_matters}) {
+    EXPECT_EQ(s->legacy, 0);
+    EXPECT_TRUE(s->words.empty());
+  }
+  EXPECT_EQ(d.num_triggers_at_end, 0);
+  // Size by hand: version 4; node count 4 + 4 names of (4 + 11) ("Bip01 nodeK" is 11 bytes);
+  // two object counts 8; rotations 4 + 4*37 Quat16 of 8; translations 4 + 37 Point3F of 12;
+  // 5 empty arrays 20; sequence count 4; name 4 + 4 ("walk"); 14 scalar fields 56;
+  // two one-word sets 2*(8 + 4); six empty sets 6*8; trigger count 4.
+  const std::size_t expected_size = 4 + (4 + 4 * (4 + 11)) + 8 + (4 + 4 * 37 * 8) + (4 + 37 * 12) + 20 + 4 +
+                                    (4 + 4) + 14 * 4 + 2 * (8 + 4) + 6 * 8 + 4;
+  EXPECT_EQ(bytes.size(), expected_size);
+
+  ExpectDecodesTo(d, m, false);
+  for (int f = 0; f < 37; ++f) {
+    const Vec3& t = m.Frame(f)[0].translation;
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(d.translations[f][k], t[k], 1e-5 * (1 + std::abs(t[k])));
+  }
+}
+
+TEST(DsqWriter, TwoLengthsAndCyclicDuration) {
+  for (int frames : {1, 2, 120}) {
+    const TargetMotion m = RandomMotion(3, frames, 100 + frames);
+    DsqOptions options;
+    options.sequence_name = "run";
+    options.cyclic = true;
+    std::string bytes;
+    ASSERT_TRUE(EncodeDsq(NodeNames(3), m, options, &bytes).ok());
+    DsqFile d;
+    ASSERT_TRUE(ReadDsq(bytes, &d));
+    EXPECT_EQ(d.flags, 16u);  // Cyclic = BIT(4)
+    EXPECT_EQ(d.num_keyframes, frames);
+    EXPECT_EQ(d.rotations.size(), 3u * frames);
+    // Cyclic: the last keyframe blends back to the first over one more frame: N / 30 s.
+    EXPECT_NEAR(d.duration, frames / 30.0, 1e-6);
+    ExpectDecodesTo(d, m, false);
+  }
+}
+
+TEST(DsqWriter, SixtyNodeRig) {
+  const TargetMotion m = RandomMotion(60, 9, 7);
+  DsqOptions options;
+  options.sequence_name = "idle";
+  std::string bytes;
+  ASSERT_TRUE(EncodeDsq(NodeNames(60), m, options, &bytes).ok());
+  DsqFile d;
+  ASSERT_TRUE(ReadDsq(bytes, &d));
+  ASSERT_EQ(d.node_names.size(), 60u);
+  EXPECT_EQ(d.node_names[59], "Bip01 node59");
+  // 60 members: word 0 all 32 bits, word 1 the low 28 bits = 0x0FFFFFFF.
+  ASSERT_EQ(d.rotation_matters.words.size(), 2u);
+  EXPECT_EQ(d.rotation_matters.words[0], 0xFFFFFFFFu);
+  EXPECT_EQ(d.rotation_matters.words[1], 0x0FFFFFFFu);
+  EXPECT_EQ(d.rotation_matters.Count(), 60);
+  EXPECT_EQ(d.rotations.size(), 60u * 9u);
+  ExpectDecodesTo(d, m, false);
+}
+
+TEST(DsqWriter, BlendStoresFramesRelativeToTheFirst) {
+  const TargetMotion m = RandomMotion(5, 6, 3);
+  DsqOptions options;
+  options.sequence_name = "look";
+  options.blend = true;
+  std::string bytes;
+  ASSERT_TRUE(EncodeDsq(NodeNames(5), m, options, &bytes).ok());
+  DsqFile d;
+  ASSERT_TRUE(ReadDsq(bytes, &d));
+  EXPECT_EQ(d.flags, 8u);  // Blend = BIT(3)
+  ExpectDecodesTo(d, m, true);
+  // Frame 0 of every node is the identity: (0,0,0,32767) up to sign.
+  for (int n = 0; n < 5; ++n) EXPECT_EQ(std::abs(d.rotations[n * 6][3]), 32767);
+  // Root translation relative to frame 0: R0^T (t_f - t_0).
+  const Transform& t0 = m.Frame(0)[0];
+  const Vec3 rel = t0.rotation.conjugate() * (m.Frame(4)[0].translation - t0.translation);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(d.translations[4][k], rel[k], 1e-4);
+}
+
+TEST(DsqWriter, NeighbouringKeyframesShareAHemisphere) {
+  // A node turning steadily about z by 40 degrees per frame for 20 frames passes 180.
+  TargetMotion m;
+  m.num_nodes = 1;
+  m.num_frames = 20;
+  m.frame_time_s = 0.1;
+  for (int f = 0; f < 20; ++f) m.local.push_back(Transform{RotZ(DegToRad(40.0 * f)), Vec3::Zero()});
+  DsqOptions options;
+  options.sequence_name = "spin";
+  std::string bytes;
+  ASSERT_TRUE(EncodeDsq({"root"}, m, options, &bytes).ok());
+  DsqFile d;
+  ASSERT_TRUE(ReadDsq(bytes, &d));
+  for (int f = 1; f < 20; ++f) {
+    double dot = 0;
+    for (int k = 0; k < 4; ++k) dot += double(d.rotations[f][k]) * d.rotations[f - 1][k];
+    EXPECT_GT(dot, 0.0) << "frame " << f;
+  }
+  ExpectDecodesTo(d, m, false);
+}
+
+TEST(DsqWriter, RejectsWhatTorqueCannotRead) {
+  const TargetMotion m = RandomMotion(2, 3, 9);
+  std::string bytes;
+  DsqOptions options;
+  options.sequence_name = "";
+  EXPECT_FALSE(EncodeDsq(NodeNames(2), m, options, &bytes).ok());
+  options.sequence_name = std::string(255, 'a');
+  EXPECT_FALSE(EncodeDsq(NodeNames(2), m, options, &bytes).ok());
+  options.sequence_name = "ok";
+  EXPECT_FALSE(EncodeDsq(NodeNames(3), m, options, &bytes).ok());
+  EXPECT_FALSE(EncodeDsq({"a", ""}, m, options, &bytes).ok());
+  TargetMotion empty = m;
+  empty.num_frames = 0;
+  empty.local.clear();
+  EXPECT_FALSE(EncodeDsq(NodeNames(2), empty, options, &bytes).ok());
+}
+
+TEST(DsqWriter, FileIsWrittenAtomicallyAndNamedAfterItsStem) {
+  bvhfit::testing::TempDir dir;
+  const TargetMotion m = RandomMotion(2, 4, 11);
+  const std::string path = dir.File("walk_fast.dsq");
+  ASSERT_TRUE(WriteDsqFile(path, NodeNames(2), m, DsqOptions{}).ok());
+  DsqFile d;
+  ASSERT_TRUE(ReadDsq(bvhfit::testing::ReadFile(path), &d));
+  EXPECT_EQ(d.sequence_name, "walk_fast");
+  // A failing encode leaves no file behind.
+  const std::string bad = dir.File("bad.dsq");
+  EXPECT_FALSE(WriteDsqFile(bad, NodeNames(3), m, DsqOptions{}).ok());
+  EXPECT_FALSE(bvhfit::testing::FileExists(bad));
+}
+
+}  // namespace
+}  // namespace bvhfit

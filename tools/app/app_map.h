@@ -1,0 +1,34 @@
+// The `map` subcommand as a function (the CLI only parses options): which source bone
+// drives which target node (heuristics/mapping.h), as a table or JSON on stdout.
+#pragma once
+
+#include <string>
+
+#include "heuristics/mapping.h"
+#include "src/rig.h"
+#include "src/skeleton.h"
+
+namespace bvhfit::app {
+
+struct MapArgs {
+  std::string source;        // .bvh, .gltf or .glb
+  std::string target;        // .bvh, .gltf or .glb
+  std::string overrides;     // optional `source_name = target_name` file
+  bool json = false;
+  RigLoadOptions rig;        // --rest bind|node, for glTF sides
+};
+
+// Exit codes: 0 mapped; 1 mapped but a side is not a humanoid (the pairs are printed,
+// capped in confidence, and the warning says so); 2 bad input (unreadable file, bad
+// override line, override naming a joint that does not exist).
+// Warnings go to stderr ("bvhfit: warning: ...") and, with --json, into "warnings".
+int RunMap(const MapArgs& args);
+
+// {"pairs":[{"source":i,"source_name":..,"target":j,"target_name":..,"role":..,
+//  "confidence":..,"reason":..}],"unmapped_source":[{"index":i,"name":..}],
+//  "unmapped_target":[{"index":j,"name":..}],"warnings":[..]} (one line).
+std::string MappingJson(const Skeleton& source, const Skeleton& target, const Mapping& mapping);
+// The human-readable table: pairs, then each side's unmapped nodes.
+std::string MappingTable(const Skeleton& source, const Skeleton& target, const Mapping& mapping);
+
+}  // namespace bvhfit::app

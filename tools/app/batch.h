@@ -1,0 +1,160 @@
+// `bvhfit batch`: retarget a folder tree of clips onto one or more rigs.
+//
+// The driver is generic (discovery, sharding, a thread pool, progress, per-clip error
+// isolation, --resume, report.json); RunBatch plugs in the retarget step (cfg lookup as
+// Torque does, else one solve per distinct source skeleton, apply, write, measure).
+// docs/batch.md describes the command, the report and how to shard a cluster job.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "cfg/cfg.h"
+#include "src/bvh.h"
+#include "src/conventions.h"
+#include "src/rig.h"
+#include "src/status.h"
+
+namespace bvhfit::app {
+
+// One clip found on the command line.
+struct BatchInput {
+  std::string path;      // the file to read (the argument joined with `relative`)
+  std::string relative;  // '/'-separated: below the folder argument, or the file's own name
+};
+
+// Files are taken as given; folders are walked recursively for *.bvh (any case), hidden
+// entries (".name") skipped. The result is sorted by `relative` (byte order), so every
+// machine of a cluster sees the same list. Two inputs with the same `relative` (they would
+// write the same output) are an error, as is an argument that does not exist.
+Status DiscoverInputs(const std::vector<std::string>& arguments, std::vector<BatchInput>* out);
+
+// `--shard I/N`: I in [0, N). A clip belongs to shard StableHash64(relative) % N. Hashing
+// the relative path (not the index in the list) keeps a clip in the same shard when other
+// clips are added or removed, so shard reports and --resume stay valid as a library grows.
+struct Shard {
+  int index = 0;
+  int count = 1;
+};
+Status ParseShard(const std::string& text, Shard* out);
+// FNV-1a, 64 bit: fixed by its definition, the same on every platform and run.
+std::uint64_t StableHash64(std::string_view bytes);
+bool InShard(const std::string& relative, const Shard& shard);
+
+// One (clip, target) result. Times in seconds, angles in degrees.
+struct ClipReport {
+  std::string input;        // BatchInput::relative
+  std::string input_path;   // BatchInput::path
+  std::string target;       // the target rig's path as given
+  std::string output;       // relative to the output folder
+  std::string status;       // "ok", "failed" or "skipped" (--resume found it complete)
+  std::int64_t frames = 0;
+  int bones = 0;            // target nodes driven by a cfg line
+  double time_s = 0.0;
+  double limb_error_mean_deg = 0.0;  // over every measured segment and frame
+  double limb_error_max_deg = 0.0;
+  std::string error;        // the message when failed
+  std::string cfg;          // the cfg used: its path, or "<skeleton-hash>.cfg" in the output folder
+  std::string cfg_source;   // "clip" (<motion>.cfg), "default" (default.cfg) or "solved"
+  std::string skeleton;     // the source skeleton key (16 hex digits)
+  // For --resume: the input and cfg as they were when the output was written.
+  std::int64_t input_size = -1;
+  std::int64_t input_mtime_ns = -1;
+  std::int64_t cfg_mtime_ns = -1;
+};
+
+struct BatchReport {
+  std::vector<std::string> targets;
+  std::string format;         // "glb", "bvh", or "" (per target default)
+  Shard shard;
+  std::vector<std::string> merged_from;  // --merge-reports: the files joined
+  std::vector<ClipReport> clips;         // sorted by (input, target)
+  double wall_time_s = 0.0;
+
+  int Count(std::string_view status) const;
+};
+
+std::string BatchReportToJson(const BatchReport& report);
+Status ParseBatchReport(const std::string& text, const std::string& file_name, BatchReport* out);
+Status ReadBatchReport(const std::string& path, BatchReport* out);
+// Joins shard reports: every clip of every report, sorted; a clip present in several keeps
+// the entry of the last report that did work on it (ok/failed over skipped).
+Status MergeBatchReports(const std::vector<std::string>& paths, BatchReport* merged);
+
+// The table printed at the end: counts per status, per target, and the failures.
+std::string FormatBatchSummary(const BatchReport& report);
+
+// ---- The generic driver (tested on its own with a fake step) ----
+
+enum class ProgressStyle { kAuto, kBar, kLines, kQuiet };  // kAuto: bar when stderr is a TTY
+
+struct DriverOptions {
+  int jobs = 0;  // worker threads; 0 = all cores
+  ProgressStyle progress = ProgressStyle::kAuto;
+};
+
+// Runs step(i) for every i in [0, count) on a pool of threads. A step that throws is
+// reported through `on_exception` (its message) and never stops the others. `describe(i)`
+// names task i in progress lines; `status_of(i)` returns "ok"/"failed"/"skipped" after it ran.
+void RunPool(int count, const DriverOptions& options, const std::function<void(int)>& step,
+             const std::function<void(int, const std::string&)>& on_exception,
+             const std::function<std::string(int)>& describe,
+             const std::function<std::string(int)>& status_of);
+
+// ---- bvhfit batch ----
+
+struct BatchOptions {
+  std::vector<std::string> inputs;    // files and folders
+  std::vector<std::string> targets;   // one or more rigs; several => OUTDIR/<rig stem>/...
+  std::string output_dir;
+  std::string format;                 // "glb", "bvh" or "" (glb for glTF targets, else bvh)
+  bool resume = false;
+  Shard shard;
+  std::string target_up = "auto";     // as `apply --target-up`
+  std::string scale = "auto";         // as `apply --scale`
+  std::string rest = "bind";          // as `--rest bind|node`
+  DriverOptions driver;
+};
+
+// The output path of a clip, relative to the output folder: the input's relative path
+// with the extension replaced, under "<rig stem>/" when there are several targets.
+std::string BatchOutputRelative(const std::string& input_relative, const std::string& target,
+                                const std::string& extension, bool several_targets);
+
+// The key of a source skeleton: joint names, parents and OFFSETs rounded to 1e-3 file
+// units, hashed to 16 hex digits. Clips with the same key share one solved cfg.
+std::string SkeletonKey(const std::vector<std::string>& names, const std::vector<int>& parents,
+                        const std::vector<double>& offsets_xyz);
+
+// Runs the batch. The returned Status fails only for bad setup (exit 2: no inputs, a target
+// that does not load, an output folder that cannot be made); clip failures are in `report`.
+// The report is also written to OUTDIR/report.json (report.shard-I-of-N.json with --shard).
+Status RunBatch(const BatchOptions& options, BatchReport* report);
+
+// `--target-up y|z|auto` as `apply` reads it: identity, Torque's C, or the guess from the
+// rig's rest pose (src/rig_measure.h).
+Status ResolveTargetAxes(const std::string& target_up, const Rig& rig, Mat3* target_from_source_axes);
+// `--scale S|auto`: auto = target leg length / source leg length (src/rig_measure.h), 1
+// when either is unknown.
+Status ResolveScale(const std::string& scale, const RawBvh& source, const Rig& rig, double* out);
+
+// Limb-direction error of one retargeted clip (cfg/limb_error.h), degrees: the mean over
+// frames of the per-frame mean over cfg lines, and the largest per-line value of any frame.
+// NaN when the cfg defines no limb.
+struct ClipMeasure {
+  double limb_error_mean_deg = 0.0;
+  double limb_error_max_deg = 0.0;
+};
+// Validates the cfg against both skeletons, applies it, measures it and writes the result
+// atomically to `output_path` (by extension: .glb/.gltf = the target file with the motion
+// added, .bvh = the target skeleton). `scale` as ResolveScale.
+Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const Mat3& target_from_source_axes,
+                          const std::string& scale, const std::string& output_path, ClipMeasure* measure);
+
+// The report's file name in the output folder for this shard.
+std::string BatchReportName(const Shard& shard);
+
+}  // namespace bvhfit::app

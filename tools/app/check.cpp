@@ -1,0 +1,424 @@
+#include "tools/app/check.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "cfg/limb_error.h"
+#include "heuristics/mapping.h"
+#include "src/skeleton.h"
+
+namespace bvhfit::app {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Running mean / max / argmax of a per-frame angle, skipping NaN frames.
+struct Stat {
+  double sum = 0.0, max = -1.0;
+  std::int64_t count = 0, worst = -1;
+  void Add(double v, std::int64_t frame) {
+    if (!std::isfinite(v)) return;
+    sum += v;
+    ++count;
+    if (v > max) {
+      max = v;
+      worst = frame;
+    }
+  }
+  double Mean() const { return count ? sum / count : kNaN; }
+  double Max() const { return count ? max : kNaN; }
+};
+
+// The line's local rotation without D (which both lines of one node share):
+// P * F * R * F^-1 with R = C * Rbvh * C^T.
+Mat3 LineLocal(const CfgLine& line, const Mat3& c, const Mat3& r_bvh) {
+  const Mat3 f = line.Fix();
+  return line.Pose() * f * (c * r_bvh * c.transpose()) * f.transpose();
+}
+
+// Mean over the limbs of the angle between each limb's direction in two poses of the same
+// target (world_from_node, only translations used). NaN when no limb has a length.
+double LimbDeviationDeg(const std::vector<CfgLimb>& limbs, const std::vector<Transform>& a,
+                        const std::vector<Transform>& b) {
+  double sum = 0.0;
+  int n = 0;
+  for (const CfgLimb& limb : limbs) {
+    const Vec3 da = a[limb.target_to].translation - a[limb.target_from].translation;
+    const Vec3 db = b[limb.target_to].translation - b[limb.target_from].translation;
+    if (da.norm() < 1e-9 || db.norm() < 1e-9) continue;
+    sum += RadToDeg(DirectionAngle(da, db));
+    ++n;
+  }
+  return n ? sum / n : kNaN;
+}
+
+double RotationAngleDeg(const Mat3& a, const Mat3& b) { return RadToDeg(AngleBetween(Quat(a), Quat(b))); }
+
+std::string Deg(double v) { return std::isfinite(v) ? fmt::format("{:.3f}", v) : "-"; }
+
+}  // namespace
+
+int CheckReport::OverCount() const {
+  return static_cast<int>(std::count_if(lines.begin(), lines.end(), [](const CheckLine& l) { return l.over; }));
+}
+
+bool CheckReport::HasBadInput() const {
+  return std::any_of(problems.begin(), problems.end(), [](const CheckProblem& p) { return p.bad_input; });
+}
+
+Status ParseCfgLenient(const std::string& text, const std::string& file_name, Cfg* out,
+                       std::vector<CheckProblem>* problems) {
+  out->comment.clear();
+  out->lines.clear();
+  size_t start = 0;
+  int line_number = 0;
+  while (start < text.size()) {
+    size_t end = text.find('\n', start);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(start, end - start);
+    start = end + 1;
+    ++line_number;
+    if (line_number == 1) {
+      out->comment = line;
+      if (!out->comment.empty() && out->comment.back() == '\r') out->comment.pop_back();
+      continue;
+    }
+    // The cfg reader parses this one line at its own line number (blank lines before it
+    // only move the count), so its messages and rules stay the only ones.
+    Cfg one;
+    const Status s = ParseCfg(std::string(static_cast<size_t>(line_number - 1), '\n') + line, file_name, &one);
+    if (!s) {
+      problems->push_back(CheckProblem{line_number, "parse", s.message(), true});
+      continue;
+    }
+    for (CfgLine& l : one.lines) {
+      l.line_number = line_number;
+      out->lines.push_back(l);
+    }
+  }
+  return Status::Ok();
+}
+
+Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_text, const CheckOptions& options,
+                CheckReport* report) {
+  report->threshold_deg = options.threshold_deg;
+  report->frames = source.num_frames;
+  report->lines.clear();
+  report->problems.clear();
+  const std::string cfg_name = report->cfg_path.empty() ? "cfg" : report->cfg_path;
+  Cfg hand;
+  if (Status s = ParseCfgLenient(cfg_text, cfg_name, &hand, &report->problems); !s) return s;
+
+  const Skeleton source_skeleton = BvhSkeleton(source);
+  const int num_source = source.num_joints();
+  const int num_target = target.skeleton.size();
+  auto at = [&](int line_number) { return fmt::format("{}:{}", cfg_name, line_number); };
+
+  // Structure: indices, then duplicates (Torque applies lines in order, so the last wins).
+  std::vector<bool> usable(hand.lines.size(), true);
+  std::map<int, int> last_line_of_target;
+  for (size_t i = 0; i < hand.lines.size(); ++i) {
+    const CfgLine& l = hand.lines[i];
+    if (l.source < 0 || l.source >= num_source) {
+      report->problems.push_back({l.line_number, "source-index",
+                                  fmt::format("{}: source bone index {} is out of range: the source has {} joints (0..{})",
+                                              at(l.line_number), l.source, num_source, num_source - 1),
+                                  true});
+      usable[i] = false;
+    }
+    if (l.target < 0 || l.target >= num_target) {
+      report->problems.push_back({l.line_number, "target-index",
+                                  fmt::format("{}: target node index {} is out of range: the target has {} nodes (0..{})",
+                                              at(l.line_number), l.target, num_target, num_target - 1),
+                                  true});
+      usable[i] = false;
+    }
+    if (!usable[i]) continue;
+    auto it = last_line_of_target.find(l.target);
+    if (it != last_line_of_target.end()) {
+      const CfgLine& earlier = hand.lines[static_cast<size_t>(it->second)];
+      report->problems.push_back(
+          {l.line_number, "duplicate-target",
+           fmt::format("{}: target node {} ({}) is driven twice, also by line {}; Torque keeps the last line",
+                       at(l.line_number), l.target, target.skeleton.names[l.target], earlier.line_number),
+           true});
+      usable[static_cast<size_t>(it->second)] = false;
+    }
+    last_line_of_target[l.target] = static_cast<int>(i);
+  }
+
+  // Roles and the comparison solve.
+  Mapping mapping;
+  std::vector<std::string> source_role(num_source), target_role(num_target);
+  Cfg solved;
+  bool have_solved = false;
+  if (Status s = MapSkeletons(source_skeleton, target.skeleton, MapOptions{}, &mapping); !s) {
+    report->problems.push_back({0, "solve", "mapping failed, no roles and no solved lines: " + s.message(), false});
+  } else {
+    for (const BonePair& pair : mapping.pairs) {
+      if (pair.source >= 0 && pair.source < num_source) source_role[pair.source] = pair.role;
+      if (pair.target >= 0 && pair.target < num_target) target_role[pair.target] = pair.role;
+    }
+    SolveOptions solve_options;
+    solve_options.target_from_source_axes = options.target_from_source_axes;
+    solve_options.source_pose = options.source_pose;
+    solve_options.reference_frame = options.reference_frame;
+    SolveReport solve_report;
+    if (Status s2 = SolveCfg(source, target, mapping, solve_options, &solved, &solve_report); !s2) {
+      report->problems.push_back({0, "solve", "solve failed, no solved lines to compare: " + s2.message(), false});
+    } else {
+      have_solved = true;
+      report->source_pose_used = solve_report.source_pose_used;
+    }
+  }
+  std::map<int, int> solved_line_of_target;
+  if (have_solved) {
+    for (size_t i = 0; i < solved.lines.size(); ++i) solved_line_of_target[solved.lines[i].target] = static_cast<int>(i);
+  }
+
+  // The cfg that is measured: usable lines only (one per target node).
+  Cfg valid;
+  valid.comment = hand.comment;
+  std::vector<size_t> hand_index_of_valid;
+  for (size_t i = 0; i < hand.lines.size(); ++i) {
+    if (!usable[i]) continue;
+    valid.lines.push_back(hand.lines[i]);
+    hand_index_of_valid.push_back(i);
+  }
+  const int num_valid = static_cast<int>(valid.lines.size());
+
+  for (const CfgLine& l : valid.lines) {
+    const std::string& sr = source_role[l.source];
+    const std::string& tr = target_role[l.target];
+    if (!sr.empty() && !tr.empty() && sr != tr) {
+      report->problems.push_back(
+          {l.line_number, "role",
+           fmt::format("{}: source bone {} ({}) looks like {}, but it drives target node {} ({}), which looks like {}",
+                       at(l.line_number), l.source, source_skeleton.names[l.source], sr, l.target,
+                       target.skeleton.names[l.target], tr),
+           false});
+    }
+  }
+  if (have_solved) {
+    std::vector<bool> driven(num_target, false);
+    for (const CfgLine& l : valid.lines) driven[l.target] = true;
+    for (const CfgLine& l : solved.lines) {
+      if (l.target >= 0 && l.target < num_target && !driven[l.target]) {
+        report->problems.push_back(
+            {0, "missing",
+             fmt::format("{}: no line drives target node {} ({}); the solver maps source bone {} ({}) to it", cfg_name,
+                         l.target, target.skeleton.names[l.target], l.source, source_skeleton.names[l.source]),
+             false});
+      }
+    }
+  }
+
+  // Per line: the cfg as applied, and the "own" cfg (solved lines elsewhere).
+  ApplyOptions apply_options;
+  apply_options.target_from_source_axes = options.target_from_source_axes;
+  apply_options.classic = options.classic;
+  const Mat3& c = options.target_from_source_axes;
+
+  struct Own {
+    Cfg cfg;
+    int index = -1;  // of the line under test in cfg.lines
+    std::vector<CfgLimb> limbs;
+  };
+  std::vector<Own> own(num_valid);
+  for (int v = 0; v < num_valid; ++v) {
+    Own& o = own[v];
+    if (!have_solved) continue;
+    o.cfg.comment = solved.comment;
+    for (const CfgLine& l : solved.lines) {
+      if (l.target == valid.lines[v].target) {
+        o.index = static_cast<int>(o.cfg.lines.size());
+        o.cfg.lines.push_back(valid.lines[v]);
+      } else {
+        o.cfg.lines.push_back(l);
+      }
+    }
+    if (o.index < 0) {
+      o.index = static_cast<int>(o.cfg.lines.size());
+      o.cfg.lines.push_back(valid.lines[v]);
+    }
+    for (const CfgLimb& limb : CfgLimbs(o.cfg, target.skeleton)) {
+      if (limb.line == o.index) o.limbs.push_back(limb);
+    }
+  }
+  const std::vector<CfgLimb> applied_limbs = CfgLimbs(valid, target.skeleton);
+
+  std::vector<Stat> applied_stat(num_valid), own_stat(num_valid), source_stat(num_valid);
+  std::vector<double> delta_deg(num_valid, kNaN);
+  // At the zero pose (R = I) the local rotations compare P alone.
+  for (int v = 0; v < num_valid; ++v) {
+    auto it = solved_line_of_target.find(valid.lines[v].target);
+    if (it == solved_line_of_target.end()) continue;
+    delta_deg[v] = RotationAngleDeg(valid.lines[v].Pose(), solved.lines[static_cast<size_t>(it->second)].Pose());
+  }
+
+  std::vector<Transform> source_world, target_local, target_world, solved_world;
+  for (std::int64_t f = 0; f < source.num_frames; ++f) {
+    BvhFrameWorld(source, f, &source_world);
+    if (have_solved) {
+      ApplyFrame(source, target, solved, apply_options, f, &target_local);
+      LocalToWorld(target.skeleton, target_local, &solved_world);
+    }
+    if (num_valid > 0) {
+      ApplyFrame(source, target, valid, apply_options, f, &target_local);
+      LocalToWorld(target.skeleton, target_local, &target_world);
+      const std::vector<double> e = PerLineLimbErrorDeg(valid, applied_limbs, c, source_world, target_world);
+      for (int v = 0; v < num_valid; ++v) applied_stat[v].Add(e[v], f);
+    }
+    for (int v = 0; v < num_valid; ++v) {
+      if (!have_solved) {
+        continue;
+      }
+      Own& o = own[v];
+      if (o.limbs.empty()) continue;
+      ApplyFrame(source, target, o.cfg, apply_options, f, &target_local);
+      LocalToWorld(target.skeleton, target_local, &target_world);
+      source_stat[v].Add(PerLineLimbErrorDeg(o.cfg, o.limbs, c, source_world, target_world)[o.index], f);
+      own_stat[v].Add(LimbDeviationDeg(o.limbs, target_world, solved_world), f);
+    }
+    const double* row = source.Row(f);
+    for (int v = 0; v < num_valid; ++v) {
+      if (!std::isfinite(delta_deg[v])) continue;
+      const CfgLine& mine = valid.lines[v];
+      const CfgLine& theirs = solved.lines[static_cast<size_t>(solved_line_of_target[mine.target])];
+      const Mat3 r_mine = BvhJointRotation(source.joints[mine.source], row).toRotationMatrix();
+      const Mat3 r_theirs = BvhJointRotation(source.joints[theirs.source], row).toRotationMatrix();
+      delta_deg[v] = std::max(delta_deg[v], RotationAngleDeg(LineLocal(mine, c, r_mine), LineLocal(theirs, c, r_theirs)));
+    }
+  }
+
+  for (size_t i = 0; i < hand.lines.size(); ++i) {
+    const CfgLine& l = hand.lines[i];
+    CheckLine out;
+    out.line_number = l.line_number;
+    out.source = l.source;
+    out.target = l.target;
+    if (l.source >= 0 && l.source < num_source) {
+      out.source_name = source_skeleton.names[l.source];
+      out.source_role = source_role[l.source];
+    }
+    if (l.target >= 0 && l.target < num_target) {
+      out.target_name = target.skeleton.names[l.target];
+      out.target_role = target_role[l.target];
+    }
+    out.own_mean_deg = out.own_max_deg = out.source_mean_deg = out.source_max_deg = out.applied_mean_deg = out.applied_max_deg = out.solved_delta_deg = kNaN;
+    const auto v_it = std::find(hand_index_of_valid.begin(), hand_index_of_valid.end(), i);
+    if (v_it != hand_index_of_valid.end()) {
+      const int v = static_cast<int>(v_it - hand_index_of_valid.begin());
+      out.measured = true;
+      out.applied_mean_deg = applied_stat[v].Mean();
+      out.applied_max_deg = applied_stat[v].Max();
+      out.applied_worst_frame = applied_stat[v].worst;
+      // Without a solve there is nothing to isolate the line from: own = applied.
+      const Stat& o = have_solved ? own_stat[v] : applied_stat[v];
+      out.own_mean_deg = o.Mean();
+      out.own_max_deg = o.Max();
+      out.own_worst_frame = o.worst;
+      const Stat& vs_source = have_solved ? source_stat[v] : applied_stat[v];
+      out.source_mean_deg = vs_source.Mean();
+      out.source_max_deg = vs_source.Max();
+      out.solved_delta_deg = delta_deg[v];
+      auto it = solved_line_of_target.find(l.target);
+      if (it != solved_line_of_target.end()) {
+        Cfg one;
+        one.lines.push_back(solved.lines[static_cast<size_t>(it->second)]);
+        const std::string text = WriteCfg(one);
+        const size_t nl = text.find('\n');
+        out.suggested_line = nl == std::string::npos ? text : text.substr(nl + 1);
+        while (!out.suggested_line.empty() && out.suggested_line.back() == '\n') out.suggested_line.pop_back();
+      }
+      out.over = std::isfinite(out.own_mean_deg)       ? out.own_mean_deg > options.threshold_deg
+                 : std::isfinite(out.solved_delta_deg) ? out.solved_delta_deg > options.threshold_deg
+                                                       : false;
+    }
+    report->lines.push_back(out);
+  }
+  std::stable_sort(report->problems.begin(), report->problems.end(),
+                   [](const CheckProblem& a, const CheckProblem& b) { return a.line_number < b.line_number; });
+  return Status::Ok();
+}
+
+int CheckExitCode(const CheckReport& report) {
+  if (report.HasBadInput()) return 2;
+  if (report.OverCount() > 0) return 1;
+  for (const CheckProblem& p : report.problems) {
+    if (p.kind == "role") return 1;
+  }
+  return 0;
+}
+
+std::string FormatCheckTable(const CheckReport& report) {
+  std::string out = fmt::format("check {} on {} -> {}: {} frames, threshold {:.2f} deg{}\n", report.cfg_path,
+                                report.source_path, report.target_path, report.frames, report.threshold_deg,
+                                report.source_pose_used.empty() ? "" : ", solved with source pose " + report.source_pose_used);
+  out += fmt::format("{:>5} {:<22} {:<22} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8}  {}\n", "line", "source", "target",
+                     "own mean", "own max", "worst", "vs src", "applied", "vs solv", "verdict");
+  for (const CheckLine& l : report.lines) {
+    const std::string src = fmt::format("{} {}", l.source, l.source_name);
+    const std::string tgt = fmt::format("{} {}", l.target, l.target_name);
+    const std::string verdict = !l.measured ? "not measured" : l.over ? "OVER" : "ok";
+    out += fmt::format("{:>5} {:<22.22} {:<22.22} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8}  {}\n", l.line_number, src, tgt,
+                       Deg(l.own_mean_deg), Deg(l.own_max_deg),
+                       l.own_worst_frame >= 0 ? std::to_string(l.own_worst_frame) : "-", Deg(l.source_mean_deg),
+                       Deg(l.applied_mean_deg),
+                       Deg(l.solved_delta_deg), verdict);
+    if (l.over && !l.suggested_line.empty()) out += fmt::format("      suggested: {}\n", l.suggested_line);
+  }
+  for (const CheckProblem& p : report.problems) out += fmt::format("{}: {}\n", p.kind, p.message);
+  out += fmt::format("{} of {} lines over {:.2f} deg, {} problems\n", report.OverCount(), report.lines.size(),
+                     report.threshold_deg, report.problems.size());
+  return out;
+}
+
+std::string CheckReportToJson(const CheckReport& report) {
+  using json = nlohmann::json;
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  json j;
+  j["source"] = report.source_path;
+  j["target"] = report.target_path;
+  j["cfg"] = report.cfg_path;
+  j["threshold_deg"] = report.threshold_deg;
+  j["frames"] = report.frames;
+  j["source_pose_used"] = report.source_pose_used;
+  j["exit_code"] = CheckExitCode(report);
+  json lines = json::array();
+  for (const CheckLine& l : report.lines) {
+    lines.push_back({{"line", l.line_number},
+                     {"source", l.source},
+                     {"source_name", l.source_name},
+                     {"source_role", l.source_role},
+                     {"target", l.target},
+                     {"target_name", l.target_name},
+                     {"target_role", l.target_role},
+                     {"measured", l.measured},
+                     {"own_mean_deg", num(l.own_mean_deg)},
+                     {"own_max_deg", num(l.own_max_deg)},
+                     {"own_worst_frame", l.own_worst_frame},
+                     {"source_mean_deg", num(l.source_mean_deg)},
+                     {"source_max_deg", num(l.source_max_deg)},
+                     {"applied_mean_deg", num(l.applied_mean_deg)},
+                     {"applied_max_deg", num(l.applied_max_deg)},
+                     {"applied_worst_frame", l.applied_worst_frame},
+                     {"solved_delta_deg", num(l.solved_delta_deg)},
+                     {"suggested_line", l.suggested_line},
+                     {"over", l.over}});
+  }
+  j["lines"] = lines;
+  json problems = json::array();
+  for (const CheckProblem& p : report.problems) {
+    problems.push_back({{"line", p.line_number}, {"kind", p.kind}, {"message", p.message}, {"bad_input", p.bad_input}});
+  }
+  j["problems"] = problems;
+  return j.dump(2) + "\n";
+}
+
+}  // namespace bvhfit::app

@@ -1,0 +1,107 @@
+// `bvhfit check`: which lines of a (hand-tuned) cfg are wrong, and by how much.
+//
+// Per cfg line, over every frame of the source clip, in degrees (world limb directions as
+// cfg/limb_error.h defines them):
+//  - own error (the verdict): every OTHER line is replaced by the solver's line, so an error
+//    high up the chain (a bad shoulder) is charged to the shoulder alone, not to the elbow
+//    and wrist it carries along in world space; then the angle between each limb of the
+//    line and the same limb under the solved cfg. 0 for the solved line itself, and for a
+//    line that differs by a rotation E, at most angle(E) (exactly that when the limb is
+//    perpendicular to E's axis). Measured against the solved limbs, not the source: where
+//    the two rigs' proportions differ (a chest whose neck and shoulders cannot all point
+//    as the source's do) no line reaches 0 against the source, and that part is not the
+//    line's fault.
+//  - vs source: the same cfg (this line, the rest solved) against the source's limbs.
+//  - applied: the cfg applied as it is, against the source (what a viewer sees).
+//  - vs solved: the largest geodesic angle, over the zero pose and every frame, between the
+//    local rotations the line and the solved line for the same target node produce
+//    (D*P*F*R*F^-1 with each line's own source bone R). Two lines are the same cfg line
+//    exactly when this is 0 (at the zero pose it compares P, over frames F), whatever Euler
+//    numbers they are written with; unlike the limb errors it sees twist. The solved line is
+//    printed as the suggested replacement.
+// A line is over the threshold when its own mean error is; a line without a limb (a leaf
+// such as the head when nothing below it is mapped) is judged by "vs solved" instead.
+// Without a solve (the mapping or solver fails) own error = applied error.
+//
+// Structural problems carry their cfg line numbers: lines that do not parse (all of them),
+// source or target indices out of range, a target node driven twice (Torque applies the
+// last line; `apply` refuses), a source bone whose role (heuristics/mapping.h) differs from
+// the role of the target node it drives.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "cfg/apply.h"
+#include "cfg/cfg.h"
+#include "solver/solve.h"
+#include "src/bvh.h"
+#include "src/rig.h"
+#include "src/status.h"
+
+namespace bvhfit::app {
+
+struct CheckOptions {
+  double threshold_deg = 5.0;
+  Mat3 target_from_source_axes = Mat3::Identity();  // C
+  bool classic = false;                             // as `apply --classic`
+  SourcePoseKind source_pose = SourcePoseKind::kAuto;  // for the comparison solve
+  std::int64_t reference_frame = 0;
+};
+
+// A problem tied to a cfg line (0 for the file as a whole).
+struct CheckProblem {
+  int line_number = 0;
+  std::string kind;     // "parse", "source-index", "target-index", "duplicate-target", "role", "solve", "missing"
+  std::string message;  // "file:line:column: what" for parse errors
+  bool bad_input = false;  // the cfg cannot be applied as it is (`apply` would refuse): exit 2
+};
+
+struct CheckLine {
+  int line_number = 0;
+  int source = -1, target = -1;
+  std::string source_name, target_name;
+  std::string source_role, target_role;  // empty when the heuristics gave none
+  // Limb-direction errors over the frames (see the top of this file); NaN without a limb.
+  double own_mean_deg = 0.0, own_max_deg = 0.0;
+  std::int64_t own_worst_frame = -1;
+  double source_mean_deg = 0.0, source_max_deg = 0.0;
+  double applied_mean_deg = 0.0, applied_max_deg = 0.0;
+  std::int64_t applied_worst_frame = -1;
+  // Versus the solved line of the same target node; NaN when the solver has none.
+  double solved_delta_deg = 0.0;
+  std::string suggested_line;  // the solved line in Torque's shape (WriteCfg), or empty
+  bool measured = false;       // false for lines skipped by a structural problem
+  bool over = false;
+};
+
+struct CheckReport {
+  std::string source_path, target_path, cfg_path;
+  double threshold_deg = 5.0;
+  std::int64_t frames = 0;
+  std::string source_pose_used;  // of the comparison solve
+  std::vector<CheckLine> lines;  // in file order, every line that parsed
+  std::vector<CheckProblem> problems;
+
+  int OverCount() const;
+  bool HasBadInput() const;
+};
+
+// Parses every line on its own so that all bad lines are reported, not only the first.
+// `out` gets the lines that parse; `problems` one "parse" entry per line that does not.
+// The file as a whole failing (unreadable) is the returned Status.
+Status ParseCfgLenient(const std::string& text, const std::string& file_name, Cfg* out,
+                       std::vector<CheckProblem>* problems);
+
+// Loads nothing: the inputs are given. `cfg_text` is the cfg file's contents.
+Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_text, const CheckOptions& options,
+                CheckReport* report);
+
+// 0 every line under the threshold, 1 a line over it or a role problem, 2 bad input.
+int CheckExitCode(const CheckReport& report);
+
+std::string FormatCheckTable(const CheckReport& report);
+std::string CheckReportToJson(const CheckReport& report);
+
+}  // namespace bvhfit::app

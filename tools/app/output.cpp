@@ -1,0 +1,335 @@
+#include "tools/app/output.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cstring>
+
+#include <fmt/format.h>
+#include <tiny_gltf.h>
+
+#include "src/gltf_model.h"
+#include "src/io.h"
+#include "src/quat_io.h"
+#include "src/rig_gltf.h"
+
+namespace bvhfit::app {
+namespace {
+
+using Mat4 = Eigen::Matrix4d;
+
+std::string LowerExtension(const std::string& path) {
+  const size_t dot = path.find_last_of('.');
+  const size_t slash = path.find_last_of('/');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+  std::string ext = path.substr(dot);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext;
+}
+
+Mat4 ToMat4(const Transform& t) {
+  Mat4 m = Mat4::Identity();
+  m.block<3, 3>(0, 0) = t.rotation.toRotationMatrix();
+  m.block<3, 1>(0, 3) = t.translation;
+  return m;
+}
+
+Status CheckMotion(const Rig& rig, const TargetMotion& motion, const std::string& out_path) {
+  if (motion.num_nodes != rig.skeleton.size()) {
+    return Status::Error(fmt::format("{}: the motion has {} nodes but the rig {} has {}", out_path, motion.num_nodes,
+                                     rig.path, rig.skeleton.size()));
+  }
+  if (motion.num_frames < 1) return Status::Error(fmt::format("{}: the motion has no frames; nothing to write", out_path));
+  if (!(motion.frame_time_s > 0)) {
+    return Status::Error(fmt::format("{}: frame time {} s; expected a positive frame time", out_path, motion.frame_time_s));
+  }
+  if (motion.local.size() != static_cast<size_t>(motion.num_nodes) * static_cast<size_t>(motion.num_frames)) {
+    return Status::Error(fmt::format("{}: the motion holds {} transforms for {} frames x {} nodes", out_path,
+                                     motion.local.size(), motion.num_frames, motion.num_nodes));
+  }
+  return Status::Ok();
+}
+
+bool TranslationDiffers(const Vec3& a, const Vec3& b) { return (a - b).norm() > 1e-7 * (1.0 + b.norm()); }
+
+// The first non-root node whose translation the motion changes (the root line's target).
+int TranslationCarrier(const Rig& rig, const TargetMotion& motion) {
+  const Skeleton& s = rig.skeleton;
+  for (int j = 1; j < s.size(); ++j) {
+    for (std::int64_t f = 0; f < motion.num_frames; ++f) {
+      if (TranslationDiffers(motion.Frame(f)[j].translation, s.rest_local[j].translation)) return j;
+    }
+  }
+  return -1;
+}
+
+std::string BvhName(const std::string& name, int index) {
+  if (name.empty()) return fmt::format("node_{}", index);
+  std::string out = name;
+  for (char& c : out) {
+    if (std::isspace(static_cast<unsigned char>(c)) || c == '{' || c == '}') c = '_';
+  }
+  return out;
+}
+
+// --- glTF ---------------------------------------------------------------------------
+
+int AddFloatAccessor(tinygltf::Model* model, const std::vector<float>& values, int type, size_t count,
+                     std::vector<double> min_values = {}, std::vector<double> max_values = {}) {
+  if (model->buffers.empty()) model->buffers.emplace_back();
+  std::vector<unsigned char>& data = model->buffers[0].data;
+  while (data.size() % 4 != 0) data.push_back(0);
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = data.size();
+  view.byteLength = values.size() * sizeof(float);
+  const size_t start = data.size();
+  data.resize(start + view.byteLength);
+  std::memcpy(data.data() + start, values.data(), view.byteLength);
+  model->bufferViews.push_back(view);
+  tinygltf::Accessor accessor;
+  accessor.bufferView = static_cast<int>(model->bufferViews.size()) - 1;
+  accessor.byteOffset = 0;
+  accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  accessor.count = count;
+  accessor.type = type;
+  accessor.minValues = std::move(min_values);
+  accessor.maxValues = std::move(max_values);
+  model->accessors.push_back(accessor);
+  return static_cast<int>(model->accessors.size()) - 1;
+}
+
+void Decompose(const Mat4& m, Vec3* t, Quat* r, Vec3* s) {
+  *t = m.block<3, 1>(0, 3);
+  const Mat3 linear = m.block<3, 3>(0, 0);
+  const Mat3 rotation = NearestRotation(linear);
+  *r = Quat(rotation).normalized();
+  *s = (rotation.transpose() * linear).diagonal();
+}
+
+Vec3 StaticTranslation(const tinygltf::Node& node) {
+  return node.translation.size() == 3 ? Vec3(node.translation[0], node.translation[1], node.translation[2]) : Vec3::Zero();
+}
+Vec3 StaticScale(const tinygltf::Node& node) {
+  return node.scale.size() == 3 ? Vec3(node.scale[0], node.scale[1], node.scale[2]) : Vec3::Ones();
+}
+
+// glTF forbids animating a node that has `matrix`: give it the same transform as TRS.
+void MatrixToTrs(tinygltf::Node* node) {
+  if (node->matrix.size() != 16) return;
+  Vec3 t, s;
+  Quat r;
+  Decompose(GltfNodeLocalMatrix(*node), &t, &r, &s);
+  node->matrix.clear();
+  node->translation = {t.x(), t.y(), t.z()};
+  const auto xyzw = QuatToXyzw(r);
+  node->rotation.assign(xyzw.begin(), xyzw.end());
+  node->scale = {s.x(), s.y(), s.z()};
+}
+
+Status WriteGltf(const std::string& out_path, const Rig& rig, const TargetMotion& motion,
+                 const std::string& animation_name) {
+  if (rig.format != "gltf") {
+    return Status::Error(fmt::format("{}: glTF output needs a glTF target (it adds the animation to that file); the "
+                                     "target {} is {}", out_path, rig.path, rig.format));
+  }
+  tinygltf::Model model;
+  if (Status s = LoadGltfModel(rig.path, &model); !s) return s;
+  const Skeleton& skel = rig.skeleton;
+  const int n = skel.size();
+  for (int j = 0; j < n; ++j) {
+    if (rig.gltf_node[j] < 0 || rig.gltf_node[j] >= static_cast<int>(model.nodes.size())) {
+      return Status::Error(fmt::format("{}: {} changed since it was loaded (node {} is gone)", out_path, rig.path, rig.gltf_node[j]));
+    }
+  }
+
+  // K: the rest scale/shear that the rigid skeleton dropped, in each node's own frame.
+  const std::vector<Transform> rest_world = RestWorld(skel);
+  std::vector<Mat4> residual(n);
+  for (int j = 0; j < n; ++j) residual[j] = ToMat4(rest_world[j]).inverse() * rig.gltf_rest_world_matrix[j];
+
+  std::vector<bool> animated(n, false);
+  for (int j = 0; j < n; ++j) {
+    animated[j] = rig.is_skin_joint[j];
+    for (std::int64_t f = 0; f < motion.num_frames && !animated[j]; ++f) {
+      const Transform& t = motion.Frame(f)[j];
+      animated[j] = AngleBetween(t.rotation, skel.rest_local[j].rotation) > 1e-9 ||
+                    TranslationDiffers(t.translation, skel.rest_local[j].translation);
+    }
+  }
+
+  const size_t frames = static_cast<size_t>(motion.num_frames);
+  std::vector<std::vector<Vec3>> translations(n), scales(n);
+  std::vector<std::vector<Quat>> rotations(n);
+  std::vector<Transform> world;
+  std::vector<Mat4> desired(n);
+  for (std::int64_t f = 0; f < motion.num_frames; ++f) {
+    const std::vector<Transform> local(motion.Frame(f), motion.Frame(f) + n);
+    LocalToWorld(skel, local, &world);
+    for (int j = 0; j < n; ++j) desired[j] = ToMat4(world[j]) * residual[j];
+    for (int j = 0; j < n; ++j) {
+      if (!animated[j]) continue;
+      const int p = skel.parents[j];
+      const Mat4 node_local = p == kNoParent ? desired[j] : Mat4(desired[p].inverse() * desired[j]);
+      Vec3 t, s;
+      Quat r;
+      Decompose(node_local, &t, &r, &s);
+      if (!rotations[j].empty() && rotations[j].back().dot(r) < 0) r.coeffs() *= -1;  // shortest LINEAR path
+      translations[j].push_back(t);
+      rotations[j].push_back(r);
+      scales[j].push_back(s);
+    }
+  }
+
+  std::vector<float> times(frames);
+  for (size_t f = 0; f < frames; ++f) times[f] = static_cast<float>(static_cast<double>(f) * motion.frame_time_s);
+  const int time_accessor = AddFloatAccessor(&model, times, TINYGLTF_TYPE_SCALAR, frames, {times.front()}, {times.back()});
+
+  tinygltf::Animation animation;
+  animation.name = animation_name;
+  auto add_channel = [&](int node, const char* path, const std::vector<float>& values, int type) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = time_accessor;
+    sampler.output = AddFloatAccessor(&model, values, type, frames);
+    sampler.interpolation = "LINEAR";
+    animation.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = static_cast<int>(animation.samplers.size()) - 1;
+    channel.target_node = node;
+    channel.target_path = path;
+    animation.channels.push_back(channel);
+  };
+  for (int j = 0; j < n; ++j) {
+    if (!animated[j]) continue;
+    tinygltf::Node& node = model.nodes[rig.gltf_node[j]];
+    MatrixToTrs(&node);
+    std::vector<float> values;
+    values.reserve(frames * 4);
+    for (const Quat& q : rotations[j]) {
+      const auto xyzw = QuatToXyzw(q.normalized());
+      for (double v : xyzw) values.push_back(static_cast<float>(v));
+    }
+    add_channel(rig.gltf_node[j], "rotation", values, TINYGLTF_TYPE_VEC4);
+    const Vec3 static_t = StaticTranslation(node), static_s = StaticScale(node);
+    bool moves = false, scales_differ = false;
+    for (size_t f = 0; f < frames; ++f) {
+      moves = moves || TranslationDiffers(translations[j][f], static_t);
+      scales_differ = scales_differ || (scales[j][f] - static_s).cwiseAbs().maxCoeff() > 1e-6;
+    }
+    if (moves) {
+      values.clear();
+      for (const Vec3& t : translations[j]) {
+        for (int k = 0; k < 3; ++k) values.push_back(static_cast<float>(t[k]));
+      }
+      add_channel(rig.gltf_node[j], "translation", values, TINYGLTF_TYPE_VEC3);
+    }
+    if (scales_differ) {
+      values.clear();
+      for (const Vec3& s : scales[j]) {
+        for (int k = 0; k < 3; ++k) values.push_back(static_cast<float>(s[k]));
+      }
+      add_channel(rig.gltf_node[j], "scale", values, TINYGLTF_TYPE_VEC3);
+    }
+  }
+  model.animations.push_back(animation);
+  return SaveGltfModel(model, out_path);
+}
+
+}  // namespace
+
+Vec3 ZxyEulerDeg(const Mat3& r) {
+  // R = Rz(z) Rx(x) Ry(y): R(2,1) = sin x, R(2,0) = -cos x sin y, R(2,2) = cos x cos y,
+  // R(0,1) = -sin z cos x, R(1,1) = cos z cos x.
+  const double x = std::asin(std::clamp(r(2, 1), -1.0, 1.0));
+  double y, z;
+  if (std::abs(std::cos(x)) > 1e-12) {
+    y = std::atan2(-r(2, 0), r(2, 2));
+    z = std::atan2(-r(0, 1), r(1, 1));
+  } else {  // gimbal lock: put everything in z, y = 0
+    y = 0.0;
+    z = std::atan2(r(1, 0), r(0, 0));
+  }
+  return Vec3(RadToDeg(z), RadToDeg(x), RadToDeg(y));
+}
+
+Status TargetMotionToBvh(const Rig& rig, const TargetMotion& motion, RawBvh* out) {
+  if (Status s = CheckMotion(rig, motion, rig.path); !s) return s;
+  const Skeleton& skel = rig.skeleton;
+  const int n = skel.size();
+  for (int j = 1; j < n; ++j) {
+    if (skel.parents[j] == kNoParent) {
+      return Status::Error(fmt::format("{}: BVH output needs one root, but node {} ({}) is a second root", rig.path, j,
+                                       skel.names[j]));
+    }
+  }
+  const std::vector<Transform> rest_world = RestWorld(skel);
+  RawBvh bvh;
+  bvh.frame_time_s = motion.frame_time_s;
+  bvh.position_mode = PositionMode::kAdd;
+  int column = 0;
+  for (int j = 0; j < n; ++j) {
+    BvhJoint joint;
+    joint.name = BvhName(skel.names[j], j);
+    joint.parent = skel.parents[j];
+    joint.offset = j == 0 ? rest_world[0].translation
+                          : Vec3(rest_world[j].translation - rest_world[skel.parents[j]].translation);
+    if (j == 0) {
+      joint.channels = {BvhChannel::kXposition, BvhChannel::kYposition, BvhChannel::kZposition,
+                        BvhChannel::kZrotation, BvhChannel::kXrotation, BvhChannel::kYrotation};
+    } else {
+      joint.channels = {BvhChannel::kZrotation, BvhChannel::kXrotation, BvhChannel::kYrotation};
+    }
+    joint.first_column = column;
+    column += static_cast<int>(joint.channels.size());
+    if (j < static_cast<int>(skel.end_sites.size())) {
+      for (const Vec3& e : skel.end_sites[j]) joint.end_sites.push_back(rest_world[j].rotation * e);
+    }
+    if (joint.end_sites.empty() && skel.Children(j).empty()) joint.end_sites.push_back(Vec3::Zero());
+    bvh.joints.push_back(std::move(joint));
+  }
+  bvh.num_columns = column;
+  bvh.num_frames = motion.num_frames;
+  bvh.values.reserve(static_cast<size_t>(column) * static_cast<size_t>(motion.num_frames));
+
+  const int carrier = TranslationCarrier(rig, motion);
+  std::vector<Transform> world;
+  std::vector<Quat> moved(n);  // G = world_rotation(frame) * rest_world_rotation^-1
+  for (std::int64_t f = 0; f < motion.num_frames; ++f) {
+    const std::vector<Transform> local(motion.Frame(f), motion.Frame(f) + n);
+    LocalToWorld(skel, local, &world);
+    Vec3 root = world[0].translation;
+    if (carrier > 0) {
+      root += world[skel.parents[carrier]].rotation * (local[carrier].translation - skel.rest_local[carrier].translation);
+    }
+    for (int j = 0; j < n; ++j) moved[j] = (world[j].rotation * rest_world[j].rotation.conjugate()).normalized();
+    for (int j = 0; j < n; ++j) {
+      if (j == 0) {
+        for (int k = 0; k < 3; ++k) bvh.values.push_back(root[k]);
+      }
+      const Quat channel = j == 0 ? moved[0] : Quat(moved[skel.parents[j]].conjugate() * moved[j]);
+      const Vec3 zxy = ZxyEulerDeg(channel.normalized().toRotationMatrix());
+      for (int k = 0; k < 3; ++k) bvh.values.push_back(zxy[k]);
+    }
+  }
+  *out = std::move(bvh);
+  return Status::Ok();
+}
+
+Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const TargetMotion& motion,
+                         const std::string& animation_name, const OutputOptions& options) {
+  if (Status s = CheckMotion(rig, motion, out_path); !s) return s;
+  const std::string ext = LowerExtension(out_path);
+  if (ext == ".bvh") {
+    RawBvh bvh;
+    if (Status s = TargetMotionToBvh(rig, motion, &bvh); !s) return s;
+    AtomicFile file;
+    if (Status s = file.Open(out_path); !s) return s;
+    BvhWriteOptions write_options;
+    write_options.decimals = options.bvh_decimals;
+    if (Status s = WriteBvh(bvh, write_options, file.stream()); !s) return s;
+    return file.Commit();
+  }
+  if (ext == ".gltf" || ext == ".glb") return WriteGltf(out_path, rig, motion, animation_name);
+  return Status::Error(fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf or .glb", out_path, ext));
+}
+
+}  // namespace bvhfit::app

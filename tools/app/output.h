@@ -1,0 +1,52 @@
+// Writing a retargeted motion (cfg/apply.h TargetMotion) in the format the output path's
+// extension names. Every writer goes through a temporary file renamed into place, so a
+// failed run leaves no output.
+//
+// .bvh: the target's skeleton as a BVH. BVH has no rest rotations, so the joint frames
+//   are world-aligned at rest: OFFSET = rest world position minus the parent's, ROOT
+//   OFFSET = the root's rest world position, and each joint's channels hold
+//   G_parent^-1 * G_joint with G = world_rotation(frame) * rest_world_rotation^-1. The
+//   zero pose is then the rig's rest pose and every joint's world position equals the
+//   motion's. ROOT: 6 channels (Xposition Yposition Zposition Zrotation Xrotation
+//   Yrotation), others ZXY; the source frame time. When the node that carries the root
+//   translation sits below node 0 (Armature, Z_UP), its translation is moved onto the
+//   ROOT position channels as a world offset: its subtree is exact, static helpers
+//   outside it (IK targets, sockets) move along with it.
+// .gltf/.glb: the TARGET FILE ITSELF (rig.path, loaded again with tinygltf) with every
+//   mesh, skin, material, image and animation kept, plus one animation named
+//   `animation_name`: per animated node one LINEAR sampler per path, one key per frame.
+//   Skin joints are always animated (and any other node the motion moves): the rig's
+//   rest may be the bind pose while the node TRS is another pose (Wizard.glb), so the
+//   animation must set every joint's TRS for the skin to show the retargeted pose.
+//   Each node's TRS is A_parent^-1 * A_node with A = world_rigid(frame) * K and
+//   K = rest_world_rigid^-1 * rest_world_matrix (the rest scale/shear the rig dropped,
+//   carried in the joint's own frame), so scaled armatures keep their scale. A scale
+//   channel is written only when that TRS has a scale different from 1. Animated nodes
+//   that used `matrix` get the equivalent TRS (glTF forbids animating a matrix node).
+#pragma once
+
+#include <string>
+
+#include "cfg/apply.h"
+#include "src/rig.h"
+#include "src/status.h"
+
+namespace bvhfit::app {
+
+struct OutputOptions {
+  int bvh_decimals = 6;
+};
+
+// Dispatches on the extension of `out_path`: .bvh, .gltf, .glb (any case). glTF output
+// needs a glTF rig (it rewrites that file). Errors name the output; nothing is written.
+Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const TargetMotion& motion,
+                         const std::string& animation_name, const OutputOptions& options = OutputOptions());
+
+// The BVH that WriteTargetMotion writes, as data (for tests and other writers).
+Status TargetMotionToBvh(const Rig& rig, const TargetMotion& motion, RawBvh* out);
+
+// ZXY intrinsic Euler angles in degrees (R = Rz(z) * Rx(x) * Ry(y)), for BVH channels
+// "Zrotation Xrotation Yrotation". Returns {z, x, y}.
+Vec3 ZxyEulerDeg(const Mat3& r);
+
+}  // namespace bvhfit::app

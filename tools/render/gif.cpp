@@ -1,0 +1,214 @@
+// The looping GIF: each frame drawn with Cairo, mapped onto a fixed palette and encoded
+// with giflib (LZW, NETSCAPE2.0 loop extension, per-frame delay).
+//
+// Palette: the picture uses few inks (text, grid, ground, rules, three side colours) on a
+// white background, and anti-aliasing only blends an ink with the background (or with a
+// neighbouring ink). So the palette is, per ink, a ramp of blends from white to that ink;
+// a pixel maps to the nearest entry through a 32x32x32 lookup table built once.
+#include <cairo.h>
+#include <gif_lib.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "tools/render/render.h"
+#include "tools/render/render_internal.h"
+
+namespace bvhfit::render {
+namespace {
+
+using internal::DrawText;
+
+constexpr int kLevelsPerInk = 36;
+
+struct Palette {
+  std::vector<std::array<std::uint8_t, 3>> colours;  // 256 entries
+  std::vector<std::uint8_t> lut;                     // 32^3, index by 5-bit r,g,b
+};
+
+Palette BuildPalette() {
+  const Rgb inks[] = {internal::kTextColour, internal::kFrameNumberColour, internal::kGridColour,
+                      internal::kGroundColour, internal::kRuleColour, kLeftColour, kRightColour, kCenterColour};
+  Palette p;
+  auto to8 = [](double v) { return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0, 1.0) * 255.0)); };
+  p.colours.push_back({255, 255, 255});
+  for (const Rgb& ink : inks) {
+    for (int level = 1; level <= kLevelsPerInk; ++level) {
+      const double t = static_cast<double>(level) / kLevelsPerInk;
+      p.colours.push_back({to8(1.0 + t * (ink.r - 1.0)), to8(1.0 + t * (ink.g - 1.0)), to8(1.0 + t * (ink.b - 1.0))});
+    }
+  }
+  while (p.colours.size() < 256) p.colours.push_back({0, 0, 0});
+  p.lut.resize(32 * 32 * 32);
+  const int used = 1 + static_cast<int>(std::size(inks)) * kLevelsPerInk;
+  for (int r = 0; r < 32; ++r) {
+    for (int g = 0; g < 32; ++g) {
+      for (int b = 0; b < 32; ++b) {
+        const int cr = r * 255 / 31, cg = g * 255 / 31, cb = b * 255 / 31;
+        int best = 0, best_d = 1 << 30;
+        for (int i = 0; i < used; ++i) {
+          const int dr = cr - p.colours[i][0], dg = cg - p.colours[i][1], db = cb - p.colours[i][2];
+          const int d = 3 * dr * dr + 4 * dg * dg + 2 * db * db;  // rough perceptual weights
+          if (d < best_d) best_d = d, best = i;
+        }
+        p.lut[(r << 10) | (g << 5) | b] = static_cast<std::uint8_t>(best);
+      }
+    }
+  }
+  return p;
+}
+
+int AppendToString(GifFileType* gif, const GifByteType* data, int length) {
+  static_cast<std::string*>(gif->UserData)->append(reinterpret_cast<const char*>(data), length);
+  return length;
+}
+
+Status GifError(const char* what, int code) {
+  return Status::Error(fmt::format("render: GIF {}: {}", what, GifErrorString(code)));
+}
+
+}  // namespace
+
+Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::string* gif_bytes,
+                        DrawnGeometry* geometry) {
+  if (Status s = ValidateScene(scene); !s.ok()) return s;
+  const int panels = static_cast<int>(scene.tracks.size());
+  const int width = options.width_px > 0 ? options.width_px : (panels == 2 ? 720 : 400);
+  const int height = options.height_px > 0 ? options.height_px : 400;
+  if (width < 64 || height < 64 || width > 4096 || height > 4096) {
+    return Status::Error(fmt::format("--size: {}x{} is outside 64x64 .. 4096x4096 for a GIF", width, height));
+  }
+  if (!(scene.gif_frame_time_s > 0) || !std::isfinite(scene.gif_frame_time_s)) {
+    return Status::Error("render: the GIF frame time must be positive");
+  }
+  const internal::Prepared prepared = internal::Prepare(scene, options);
+  const Palette palette = BuildPalette();
+
+  std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
+      cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height), cairo_surface_destroy);
+  std::unique_ptr<cairo_t, decltype(&cairo_destroy)> context(cairo_create(surface.get()), cairo_destroy);
+  cairo_t* cr = context.get();
+  {
+    // Grey anti-aliasing only: sub-pixel colour fringes would fall between palette ramps.
+    cairo_font_options_t* fo = cairo_font_options_create();
+    cairo_font_options_set_antialias(fo, CAIRO_ANTIALIAS_GRAY);
+    cairo_set_font_options(cr, fo);
+    cairo_font_options_destroy(fo);
+  }
+
+  gif_bytes->clear();
+  int error = 0;
+  GifFileType* gif = EGifOpen(gif_bytes, AppendToString, &error);
+  if (!gif) return GifError("open", error);
+  // Closes on every path; EGifCloseFile frees `gif` even when it fails.
+  auto close = [&](Status status) {
+    int close_error = 0;
+    if (EGifCloseFile(gif, &close_error) == GIF_ERROR && status.ok()) status = GifError("close", close_error);
+    return status;
+  };
+  EGifSetGifVersion(gif, true);
+  std::vector<GifColorType> colours(256);
+  for (int i = 0; i < 256; ++i) {
+    colours[i].Red = palette.colours[i][0];
+    colours[i].Green = palette.colours[i][1];
+    colours[i].Blue = palette.colours[i][2];
+  }
+  ColorMapObject* map = GifMakeMapObject(256, colours.data());
+  const int screen_ok = EGifPutScreenDesc(gif, width, height, 8, 0, map);
+  GifFreeMapObject(map);
+  if (screen_ok == GIF_ERROR) return close(GifError("screen", gif->Error));
+
+  // Loop forever: NETSCAPE2.0 application block, sub-block {1, count lo, count hi} with count 0.
+  const GifByteType netscape[] = {'N', 'E', 'T', 'S', 'C', 'A', 'P', 'E', '2', '.', '0'};
+  const GifByteType loop[] = {1, 0, 0};
+  if (EGifPutExtensionLeader(gif, APPLICATION_EXT_FUNC_CODE) == GIF_ERROR ||
+      EGifPutExtensionBlock(gif, sizeof netscape, netscape) == GIF_ERROR ||
+      EGifPutExtensionBlock(gif, sizeof loop, loop) == GIF_ERROR || EGifPutExtensionTrailer(gif) == GIF_ERROR) {
+    return close(GifError("loop extension", gif->Error));
+  }
+
+  const size_t frames = scene.frame_numbers.size();
+  const double font = std::clamp(height / 26.0, 9.0, 15.0);
+  const double small = std::clamp(0.85 * font, 8.0, 13.0);
+  const double title_h = 1.8 * font, label_h = 1.5 * font;
+  const bool has_errors = !scene.error_deg.empty();
+  const double error_h = has_errors ? 1.6 * small : 0.0;
+  const double panel_w = static_cast<double>(width) / panels;
+  if (geometry) {
+    geometry->width_px = width;
+    geometry->height_px = height;
+    geometry->tracks.assign(panels, DrawnTrack());
+  }
+  const double scale = internal::FitCell(prepared, 0, title_h + label_h, panel_w, height - error_h - 2).scale;
+  std::vector<GifByteType> row(width);
+  double clock_s = 0.0;   // GIF delays are in 1/100 s: carry the rounding so long clips keep time
+  int emitted_cs = 0;
+  for (size_t f = 0; f < frames; ++f) {
+    internal::SetColour(cr, kBackgroundColour);
+    cairo_paint(cr);
+    DrawText(cr, scene.title, 6, 1.3 * font, font, 0.0, internal::kTextColour, true);
+    DrawText(cr, fmt::format("frame {}", scene.frame_numbers[f]), width - 6, 1.3 * font, font, 1.0,
+             internal::kTextColour, false);
+    for (int p = 0; p < panels; ++p) {
+      const double x0 = p * panel_w, x1 = x0 + panel_w;
+      const double y0 = title_h + label_h;
+      const double y1 = height - error_h - 2;  // same for every panel: one camera
+      if (p > 0) {
+        internal::SetColour(cr, internal::kRuleColour);
+        cairo_set_line_width(cr, 1.0);
+        cairo_move_to(cr, std::floor(x0) + 0.5, title_h);
+        cairo_line_to(cr, std::floor(x0) + 0.5, height);
+        cairo_stroke(cr);
+      }
+      DrawText(cr, scene.tracks[p].label, x0 + 6, title_h + 1.1 * font, small, 0.0, internal::kTextColour, false);
+      std::vector<Eigen::Vector2d> joints = internal::DrawSkeletonCell(cr, prepared, p, f, x0, y0, x1, y1, scale);
+      if (p == panels - 1 && has_errors) {
+        DrawText(cr, internal::ErrorText(scene.error_deg[f]), 0.5 * (x0 + x1), height - 0.5 * small, small, 0.5,
+                 internal::kTextColour, false);
+      }
+      if (geometry) {
+        DrawnTrack& dt = geometry->tracks[p];
+        dt.x0 = x0, dt.y0 = y0, dt.x1 = x1, dt.y1 = y1;
+        dt.joint_px.push_back(std::move(joints));
+      }
+    }
+    cairo_surface_flush(surface.get());
+
+    clock_s += scene.gif_frame_time_s;
+    const int due_cs = static_cast<int>(std::lround(clock_s * 100.0));
+    const int delay_cs = std::clamp(due_cs - emitted_cs, 2, 65535);  // browsers slow down delays under 2
+    emitted_cs += delay_cs;
+    GraphicsControlBlock gcb;
+    gcb.DisposalMode = DISPOSE_DO_NOT;
+    gcb.UserInputFlag = false;
+    gcb.DelayTime = delay_cs;
+    gcb.TransparentColor = NO_TRANSPARENT_COLOR;
+    GifByteType gcb_bytes[4];
+    EGifGCBToExtension(&gcb, gcb_bytes);
+    if (EGifPutExtension(gif, GRAPHICS_EXT_FUNC_CODE, 4, gcb_bytes) == GIF_ERROR ||
+        EGifPutImageDesc(gif, 0, 0, width, height, false, nullptr) == GIF_ERROR) {
+      return close(GifError("frame", gif->Error));
+    }
+    const unsigned char* data = cairo_image_surface_get_data(surface.get());
+    const int stride = cairo_image_surface_get_stride(surface.get());
+    for (int y = 0; y < height; ++y) {
+      const auto* px = reinterpret_cast<const std::uint32_t*>(data + static_cast<size_t>(y) * stride);
+      for (int x = 0; x < width; ++x) {
+        const std::uint32_t v = px[x];  // RGB24: 0x00RRGGBB in native order
+        const int r = (v >> 19) & 31, g = (v >> 11) & 31, b = (v >> 3) & 31;
+        row[x] = palette.lut[(r << 10) | (g << 5) | b];
+      }
+      if (EGifPutLine(gif, row.data(), width) == GIF_ERROR) return close(GifError("pixels", gif->Error));
+    }
+  }
+  return close(Status::Ok());
+}
+
+}  // namespace bvhfit::render

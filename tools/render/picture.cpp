@@ -1,0 +1,334 @@
+// Pictures from motion files: frame selection, axes, and the scenes `render`, `retarget
+// --picture` and `check --picture` draw.
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "cfg/limb_error.h"
+#include "tools/render/render.h"
+
+namespace bvhfit::render {
+namespace {
+
+constexpr int kSheetFrames = 8;        // automatic frames across a contact sheet
+constexpr double kGifTargetFps = 25.0; // automatic GIF rate (GIF delays are 1/100 s)
+constexpr int kGifMaxFrames = 400;     // automatic cap, keeps a long clip's GIF a few MB
+
+bool ParseInt64(const std::string& text, std::int64_t* out) {
+  if (text.empty()) return false;
+  const char* begin = text.data();
+  const char* end = begin + text.size();
+  if (*begin == '+') ++begin;
+  const auto [ptr, ec] = std::from_chars(begin, end, *out);
+  return ec == std::errc() && ptr == end;
+}
+
+std::string BaseName(const std::string& path) { return std::filesystem::path(path).filename().string(); }
+
+// Height of a scene track over the given poses, measured along `up` in drawing units.
+double TrackHeight(const Skeleton& skeleton, const std::vector<std::vector<Transform>>& poses, const Mat3& m,
+                   UpAxis up) {
+  double height = 0.0;
+  for (const std::vector<Transform>& pose : poses) {
+    std::vector<Vec3> points = PosePoints(skeleton, pose);
+    for (Vec3& p : points) p = m * p;
+    height = std::max(height, HeightAlong(points, up));
+  }
+  return height;
+}
+
+// Keeps the shared camera useful when the two skeletons' sizes disagree wildly (a cfg scale
+// of 1 between inches and metres): draws the source at the target's height and says so.
+// Returns the factor applied (1 when none).
+double MatchSourceHeight(Scene* scene, UpAxis up) {
+  if (scene->tracks.size() != 2) return 1.0;
+  Track& source = scene->tracks[0];
+  const Track& target = scene->tracks[1];
+  const double hs = TrackHeight(source.skeleton, source.world_from_joint, source.scale * source.drawing_from_track_axes, up);
+  const double ht = TrackHeight(target.skeleton, target.world_from_joint, target.scale * target.drawing_from_track_axes, up);
+  if (hs <= 0 || ht <= 0) return 1.0;
+  const double ratio = ht / hs;
+  if (ratio > 1.0 / 3.0 && ratio < 3.0) return 1.0;
+  source.scale *= ratio;
+  return ratio;
+}
+
+// IK controls and pole targets (RobotExpressive's PoleTarget.L) are rig machinery, not
+// body parts: drawn, they are lines from the root to the knees that read as extra limbs.
+bool IsRigHelperName(const std::string& name) {
+  std::string lower;
+  for (char c : name) lower.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
+  for (const char* word : {"pole", "ik_", "_ik", "ik.", ".ik", "ctrl", "control"}) {
+    if (lower.find(word) != std::string::npos) return true;
+  }
+  return lower.rfind("ik", 0) == 0 && name.size() > 2 && std::isupper(static_cast<unsigned char>(name[2]));
+}
+
+}  // namespace
+
+Status ParseFrameSelection(const std::string& text, FrameSelection* out) {
+  FrameSelection sel;
+  std::vector<std::string> parts;
+  size_t start = 0;
+  while (true) {
+    const size_t colon = text.find(':', start);
+    parts.push_back(text.substr(start, colon == std::string::npos ? std::string::npos : colon - start));
+    if (colon == std::string::npos) break;
+    start = colon + 1;
+  }
+  const std::string usage = fmt::format("--frames: expected A:B:STEP (integers, any part may be empty), got '{}'", text);
+  if (parts.size() > 3) return Status::Error(usage);
+  std::int64_t v = 0;
+  if (!parts[0].empty()) {
+    if (!ParseInt64(parts[0], &v)) return Status::Error(usage);
+    sel.first = v;
+  }
+  if (parts.size() == 1) {
+    if (parts[0].empty()) return Status::Error(usage);
+    sel.end = sel.first == -1 ? INT64_MAX : sel.first + 1;  // a single frame
+    sel.step = 1;
+  }
+  if (parts.size() >= 2 && !parts[1].empty()) {
+    if (!ParseInt64(parts[1], &v)) return Status::Error(usage);
+    sel.end = v;
+  }
+  if (parts.size() == 3 && !parts[2].empty()) {
+    if (!ParseInt64(parts[2], &v) || v <= 0) {
+      return Status::Error(fmt::format("--frames: STEP must be a positive integer, got '{}'", parts[2]));
+    }
+    sel.step = v;
+  }
+  *out = sel;
+  return Status::Ok();
+}
+
+Status ResolveFrames(const FrameSelection& selection, std::int64_t num_frames, double frame_time_s, bool png,
+                     std::vector<std::int64_t>* frames) {
+  frames->clear();
+  if (num_frames <= 0) return Status::Error("--frames: the clip has no frames");
+  std::int64_t first = selection.first < 0 ? num_frames + selection.first : selection.first;
+  std::int64_t end = selection.end == INT64_MAX ? num_frames
+                     : selection.end < 0        ? num_frames + selection.end
+                                                : std::min(selection.end, num_frames);
+  if (first < 0 || first >= end) {
+    return Status::Error(fmt::format("--frames: {}:{} selects none of the clip's {} frames (0..{})", selection.first,
+                                     selection.end == INT64_MAX ? std::string() : std::to_string(selection.end),
+                                     num_frames, num_frames - 1));
+  }
+  const std::int64_t span = end - first;
+  if (selection.step > 0) {
+    for (std::int64_t f = first; f < end; f += selection.step) frames->push_back(f);
+  } else if (png) {
+    // Evenly spaced, first and last frame included.
+    const std::int64_t count = std::min<std::int64_t>(kSheetFrames, span);
+    for (std::int64_t i = 0; i < count; ++i) {
+      frames->push_back(count == 1 ? first : first + (i * (span - 1) + (count - 1) / 2) / (count - 1));
+    }
+  } else {
+    const double fps = frame_time_s > 0 ? 1.0 / frame_time_s : 30.0;
+    std::int64_t step = std::max<std::int64_t>(1, std::llround(fps / kGifTargetFps));
+    step = std::max<std::int64_t>(step, (span + kGifMaxFrames - 1) / kGifMaxFrames);
+    for (std::int64_t f = first; f < end; f += step) frames->push_back(f);
+  }
+  return Status::Ok();
+}
+
+std::vector<Vec3> PosePoints(const Skeleton& skeleton, const std::vector<Transform>& world_from_joint) {
+  std::vector<Vec3> out;
+  for (int j = 0; j < skeleton.size() && j < static_cast<int>(world_from_joint.size()); ++j) {
+    out.push_back(world_from_joint[j].translation);
+    if (j < static_cast<int>(skeleton.end_sites.size())) {
+      for (const Vec3& e : skeleton.end_sites[j]) out.push_back(world_from_joint[j].Apply(e));
+    }
+  }
+  return out;
+}
+
+double HeightAlong(const std::vector<Vec3>& points, UpAxis up) {
+  if (points.empty()) return 0.0;
+  const int axis = up == UpAxis::kY ? 1 : 2;
+  double lo = points[0][axis], hi = lo;
+  for (const Vec3& p : points) lo = std::min(lo, p[axis]), hi = std::max(hi, p[axis]);
+  return hi - lo;
+}
+
+UpAxis DetectUpAxis(const std::vector<Vec3>& world_positions) {
+  return HeightAlong(world_positions, UpAxis::kZ) > HeightAlong(world_positions, UpAxis::kY) ? UpAxis::kZ
+                                                                                             : UpAxis::kY;
+}
+
+Mat3 AxesFromTo(UpAxis from, UpAxis to) { return from == to ? Mat3::Identity() : TorqueZUpFromYUp(); }
+
+namespace {
+
+std::vector<Transform> BvhWorld(const RawBvh& bvh, const Skeleton& skeleton, std::int64_t frame);
+
+// The drawing axes: as asked, else where C sends the source's up (its first frame's
+// extents), which is the target's up whenever C is right.
+UpAxis DrawingUp(const RawBvh& source, const Skeleton& source_skeleton, const Mat3& target_from_source_axes,
+                 PictureOptions::TargetUp choice) {
+  if (choice == PictureOptions::TargetUp::kY) return UpAxis::kY;
+  if (choice == PictureOptions::TargetUp::kZ) return UpAxis::kZ;
+  const UpAxis source_up = DetectUpAxis(PosePoints(source_skeleton, BvhWorld(source, source_skeleton, 0)));
+  const Vec3 up = target_from_source_axes * (source_up == UpAxis::kY ? Vec3::UnitY() : Vec3::UnitZ());
+  return std::abs(up.z()) > std::abs(up.y()) ? UpAxis::kZ : UpAxis::kY;
+}
+
+std::vector<Transform> BvhWorld(const RawBvh& bvh, const Skeleton& skeleton, std::int64_t frame) {
+  std::vector<Transform> local, world;
+  BvhFrameLocal(bvh, frame, &local);
+  LocalToWorld(skeleton, local, &world);
+  return world;
+}
+
+}  // namespace
+
+Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                          const PictureOptions& options, Scene* out) {
+  const std::string cfg_name = options.cfg_name.empty() ? "cfg" : options.cfg_name;
+  if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s.ok()) return s;
+  std::vector<std::int64_t> frames;
+  if (Status s = ResolveFrames(options.frames, source.num_frames, source.frame_time_s, !options.gif, &frames);
+      !s.ok()) {
+    return s;
+  }
+  Scene scene;
+  const std::string source_name = options.source_name.empty() ? "source" : options.source_name;
+  const std::string target_name = options.target_name.empty() ? BaseName(target.path) : options.target_name;
+
+  Track src;
+  src.skeleton = BvhSkeleton(source);
+  scene.up = DrawingUp(source, src.skeleton, apply.target_from_source_axes, options.target_up);
+  src.drawing_from_track_axes = apply.target_from_source_axes;
+  src.scale = apply.scale > 0 && std::isfinite(apply.scale) ? apply.scale : 1.0;
+  Track tgt;
+  tgt.skeleton = target.skeleton;
+  tgt.drawn.assign(target.skeleton.size(), true);
+  const bool skin_known = static_cast<int>(target.is_skin_joint.size()) == target.skeleton.size() &&
+                          std::count(target.is_skin_joint.begin(), target.is_skin_joint.end(), true) > 0;
+  for (int j = 0; j < target.skeleton.size(); ++j) {
+    // Not the Armature / Z_UP nodes above the skin, nor IK helpers.
+    tgt.drawn[j] = (!skin_known || target.is_skin_joint[j]) && !IsRigHelperName(target.skeleton.names[j]);
+  }
+  if (std::count(tgt.drawn.begin(), tgt.drawn.end(), true) == 0) tgt.drawn.clear();
+  tgt.label = fmt::format("target  {}  with {}  ({} nodes, {} cfg lines)", target_name, cfg_name,
+                          target.skeleton.size(), cfg.lines.size());
+
+  const std::vector<CfgLimb> limbs = CfgLimbs(cfg, target.skeleton);
+  std::vector<Transform> target_local, target_world;
+  for (std::int64_t f : frames) {
+    const std::vector<Transform> source_world = BvhWorld(source, src.skeleton, f);
+    ApplyFrame(source, target, cfg, apply, f, &target_local);
+    LocalToWorld(target.skeleton, target_local, &target_world);
+    scene.error_deg.push_back(MeanFiniteDeg(
+        PerLineLimbErrorDeg(cfg, limbs, apply.target_from_source_axes, source_world, target_world)));
+    src.world_from_joint.push_back(source_world);
+    tgt.world_from_joint.push_back(target_world);
+    scene.frame_numbers.push_back(f);
+  }
+  const double fps = source.frame_time_s > 0 ? 1.0 / source.frame_time_s : 30.0;
+  const std::int64_t step = frames.size() > 1 ? frames[1] - frames[0] : 1;
+  scene.gif_frame_time_s = options.gif_fps > 0 ? 1.0 / options.gif_fps : step / fps;
+  scene.title = fmt::format("{} -> {}   view {}   {} fps", source_name, target_name, ViewName(options.render.view),
+                            fmt::format("{:g}", std::round(fps * 100) / 100));
+  scene.tracks.push_back(std::move(src));
+  scene.tracks.push_back(std::move(tgt));
+  const double cfg_scale = scene.tracks[0].scale;
+  const double extra = MatchSourceHeight(&scene, scene.up);
+  scene.tracks[0].label =
+      extra == 1.0
+          ? fmt::format("source  {}  ({} joints, drawn at the cfg's scale x{:.3g})", source_name,
+                        scene.tracks[0].skeleton.size(), cfg_scale)
+          : fmt::format("source  {}  ({} joints; cfg scale x{:.3g} would be {:.2g} times the target's height: "
+                        "drawn x{:.3g})",
+                        source_name, scene.tracks[0].skeleton.size(), cfg_scale, 1.0 / extra, scene.tracks[0].scale);
+  *out = std::move(scene);
+  return Status::Ok();
+}
+
+Status BuildOutputScene(const RawBvh& source, const RawBvh& output, const PictureOptions& options, Scene* out) {
+  const std::int64_t num_frames = std::min(source.num_frames, output.num_frames);
+  std::vector<std::int64_t> frames;
+  if (Status s = ResolveFrames(options.frames, num_frames, source.frame_time_s, !options.gif, &frames); !s.ok()) {
+    return s;
+  }
+  Scene scene;
+  Track src, dst;
+  src.skeleton = BvhSkeleton(source);
+  dst.skeleton = BvhSkeleton(output);
+  const UpAxis source_up = DetectUpAxis(PosePoints(src.skeleton, BvhWorld(source, src.skeleton, 0)));
+  if (options.target_up == PictureOptions::TargetUp::kAuto) {
+    scene.up = DetectUpAxis(PosePoints(dst.skeleton, BvhWorld(output, dst.skeleton, 0)));
+  } else {
+    scene.up = options.target_up == PictureOptions::TargetUp::kZ ? UpAxis::kZ : UpAxis::kY;
+  }
+  src.drawing_from_track_axes = AxesFromTo(source_up, scene.up);
+  const std::string source_name = options.source_name.empty() ? "source" : options.source_name;
+  const std::string target_name = options.target_name.empty() ? "output" : options.target_name;
+  src.label = fmt::format("source  {}  ({} joints)", source_name, src.skeleton.size());
+  dst.label = fmt::format("output  {}  ({} joints)", target_name, dst.skeleton.size());
+  for (std::int64_t f : frames) {
+    src.world_from_joint.push_back(BvhWorld(source, src.skeleton, f));
+    dst.world_from_joint.push_back(BvhWorld(output, dst.skeleton, f));
+    scene.frame_numbers.push_back(f);
+  }
+  // No cfg, so no shared length scale: draw both at the output's height.
+  const double hs = TrackHeight(src.skeleton, src.world_from_joint, src.drawing_from_track_axes, scene.up);
+  const double ho = TrackHeight(dst.skeleton, dst.world_from_joint, Mat3::Identity(), scene.up);
+  if (hs > 0 && ho > 0) src.scale = ho / hs;
+  const double fps = source.frame_time_s > 0 ? 1.0 / source.frame_time_s : 30.0;
+  const std::int64_t step = frames.size() > 1 ? frames[1] - frames[0] : 1;
+  scene.gif_frame_time_s = options.gif_fps > 0 ? 1.0 / options.gif_fps : step / fps;
+  scene.title = fmt::format("{} -> {}   view {}", source_name, target_name, ViewName(options.render.view));
+  if (source.num_frames != output.num_frames) {
+    scene.title += fmt::format("   (frames differ: {} vs {})", source.num_frames, output.num_frames);
+  }
+  scene.tracks.push_back(std::move(src));
+  scene.tracks.push_back(std::move(dst));
+  *out = std::move(scene);
+  return Status::Ok();
+}
+
+Status BuildSourceScene(const RawBvh& source, const PictureOptions& options, Scene* out) {
+  std::vector<std::int64_t> frames;
+  if (Status s = ResolveFrames(options.frames, source.num_frames, source.frame_time_s, !options.gif, &frames);
+      !s.ok()) {
+    return s;
+  }
+  Scene scene;
+  Track src;
+  src.skeleton = BvhSkeleton(source);
+  scene.up = DrawingUp(source, src.skeleton, Mat3::Identity(), options.target_up);
+  const std::string source_name = options.source_name.empty() ? "source" : options.source_name;
+  src.label = fmt::format("source  {}  ({} joints)", source_name, src.skeleton.size());
+  for (std::int64_t f : frames) {
+    src.world_from_joint.push_back(BvhWorld(source, src.skeleton, f));
+    scene.frame_numbers.push_back(f);
+  }
+  const double fps = source.frame_time_s > 0 ? 1.0 / source.frame_time_s : 30.0;
+  const std::int64_t step = frames.size() > 1 ? frames[1] - frames[0] : 1;
+  scene.gif_frame_time_s = options.gif_fps > 0 ? 1.0 / options.gif_fps : step / fps;
+  scene.title = fmt::format("{}   view {}   {:g} fps", source_name, ViewName(options.render.view),
+                            std::round(fps * 100) / 100);
+  scene.tracks.push_back(std::move(src));
+  *out = std::move(scene);
+  return Status::Ok();
+}
+
+Status WriteRetargetPicture(const std::string& png_path, const RawBvh& source, const Rig& target, const Cfg& cfg,
+                            const ApplyOptions& options, const PictureOptions& picture) {
+  PictureOptions p = picture;
+  const std::string ext = std::filesystem::path(png_path).extension().string();
+  p.gif = ext == ".gif" || ext == ".GIF";
+  Scene scene;
+  if (Status s = BuildRetargetScene(source, target, cfg, options, p, &scene); !s.ok()) return s;
+  return RenderToFile(scene, p.render, png_path);
+}
+
+}  // namespace bvhfit::render

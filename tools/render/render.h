@@ -1,0 +1,164 @@
+// Pictures of what a retarget did: a PNG contact sheet (one row per skeleton, N frames
+// across) and a looping GIF (the skeletons side by side), drawn with Cairo and encoded
+// with Cairo's PNG writer and giflib.
+//
+// Two layers:
+//  - Drawing (Scene, RenderPng, RenderGif): skeletons plus per-frame world poses, already
+//    sampled. Knows nothing about cfgs.
+//  - Pictures (BuildRetargetScene, WriteRetargetPicture, ...): turn a BVH + rig + cfg (or a
+//    BVH + retargeted BVH) into a Scene, with the per-frame mean limb-direction error.
+//
+// Everything is drawn in the TARGET's axes ("drawing axes", Y-up or Z-up); a track's own
+// coordinates are taken there by `drawing_from_track_axes` and `scale` (for the source:
+// the C of src/conventions.h and the cfg's length scale). Conventions: src/conventions.h.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "cfg/apply.h"
+#include "cfg/cfg.h"
+#include "src/bvh.h"
+#include "src/conventions.h"
+#include "src/rig.h"
+#include "src/skeleton.h"
+#include "src/status.h"
+
+namespace bvhfit::render {
+
+enum class UpAxis { kY, kZ };
+enum class View { kFront, kSide, kTop, kThreeQuarter };
+
+// "front", "side", "top", "three-quarter". Errors name the accepted values.
+Status ParseView(const std::string& text, View* out);
+const char* ViewName(View view);
+
+// Which side of the body a joint is on; bones take the side of their child joint.
+enum class Side : std::uint8_t { kCenter, kLeft, kRight };
+
+// Sides from joint names ("Left*", "*_L", "lThigh", "LHipJoint", "hand.L", "UpperArmR", ...);
+// a joint without a side token inherits its parent's. When no name carries a side, falls
+// back to the rest position: the horizontal axis along which the rest pose is widest is
+// lateral, +X (Y-up) or -X (Z-up, Torque's C flips x) being left.
+std::vector<Side> ClassifySides(const Skeleton& skeleton, UpAxis up);
+// The side a single name announces, kCenter when it names none.
+Side SideFromName(const std::string& name);
+
+// Colours, 0..1 sRGB. Exposed so tests can look for them in the decoded image.
+struct Rgb {
+  double r = 0, g = 0, b = 0;
+};
+constexpr Rgb kLeftColour{0.10, 0.40, 0.85};    // blue
+constexpr Rgb kRightColour{0.85, 0.20, 0.12};   // red
+constexpr Rgb kCenterColour{0.22, 0.22, 0.22};  // near black
+constexpr Rgb kBackgroundColour{1.0, 1.0, 1.0};
+
+// One skeleton and its poses at the sheet's frames.
+struct Track {
+  std::string label;                 // row / panel caption, e.g. "source 01_01.bvh"
+  Skeleton skeleton;
+  std::vector<bool> drawn;           // per joint; empty draws all (glTF: false for Armature)
+  std::vector<Side> sides;           // per joint; empty: ClassifySides(skeleton, scene.up)
+  Mat3 drawing_from_track_axes = Mat3::Identity();  // axis change into the drawing axes
+  double scale = 1.0;                // drawing length units per track length unit
+  // world_from_joint (track axes and units) for every joint, one vector per sheet frame.
+  std::vector<std::vector<Transform>> world_from_joint;
+};
+
+struct Scene {
+  std::string title;
+  std::vector<Track> tracks;                 // 1 or 2: source first, then target
+  std::vector<std::int64_t> frame_numbers;   // clip frame shown in each sheet frame
+  // Mean limb-direction error (degrees) of the last track per sheet frame; empty or NaN
+  // entries write nothing. Written under the target's cells / panel.
+  std::vector<double> error_deg;
+  UpAxis up = UpAxis::kY;                    // of the drawing axes
+  double gif_frame_time_s = 1.0 / 30.0;      // GIF delay per sheet frame
+};
+
+struct RenderOptions {
+  int width_px = 0, height_px = 0;  // 0: a default for the format and row count
+  View view = View::kFront;
+  // Subtract each track's horizontal root position per frame (the grid moves instead), so a
+  // walk stays in its cell. The same camera and scale still serve every cell and track.
+  bool follow_root = true;
+};
+
+// Where things landed in the image, for tests and callers that annotate.
+struct DrawnTrack {
+  double x0 = 0, y0 = 0, x1 = 0, y1 = 0;               // the row (PNG) or panel (GIF), px
+  std::vector<std::vector<Eigen::Vector2d>> joint_px;  // [sheet frame][joint], image px, y down
+};
+struct DrawnGeometry {
+  int width_px = 0, height_px = 0;
+  std::vector<DrawnTrack> tracks;
+};
+
+// Checks the scene (matching sizes, finite poses, 1-2 tracks, at least one frame).
+Status ValidateScene(const Scene& scene);
+
+// The PNG contact sheet. `geometry` (optional) receives the projected joints.
+Status RenderPngToBytes(const Scene& scene, const RenderOptions& options, std::string* png_bytes,
+                        DrawnGeometry* geometry = nullptr);
+// The looping GIF, one GIF frame per sheet frame, delay scene.gif_frame_time_s.
+Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::string* gif_bytes,
+                        DrawnGeometry* geometry = nullptr);
+// By extension (.png or .gif), written atomically.
+Status RenderToFile(const Scene& scene, const RenderOptions& options, const std::string& path,
+                    DrawnGeometry* geometry = nullptr);
+
+// ---- Pictures from motion files ------------------------------------------------------
+
+// `A:B:STEP`, Python-like: frames A, A+STEP, ... < B. Any part may be empty ("::10",
+// "100:", "5:50"); B may be negative (from the end). Without STEP the renderer picks it.
+struct FrameSelection {
+  std::int64_t first = 0;
+  std::int64_t end = INT64_MAX;  // exclusive; negative counts from the clip's end
+  std::int64_t step = 0;         // 0: automatic (PNG: ~8 frames across; GIF: ~25 fps)
+};
+Status ParseFrameSelection(const std::string& text, FrameSelection* out);
+// The clip frames a selection picks. `png` picks the automatic step for a sheet, else for
+// an animation at `frame_time_s`. Errors when nothing is left.
+Status ResolveFrames(const FrameSelection& selection, std::int64_t num_frames, double frame_time_s, bool png,
+                     std::vector<std::int64_t>* frames);
+
+// Up axis of a posed skeleton from its extents: Z when it is taller along Z than along Y.
+UpAxis DetectUpAxis(const std::vector<Vec3>& world_positions);
+// Joint and End Site positions of a pose (world_from_joint per joint).
+std::vector<Vec3> PosePoints(const Skeleton& skeleton, const std::vector<Transform>& world_from_joint);
+// The rotation from `from` axes to `to` axes: identity, or Torque's C (its own inverse).
+Mat3 AxesFromTo(UpAxis from, UpAxis to);
+// Extent along `up` of a set of points (0 when empty).
+double HeightAlong(const std::vector<Vec3>& points, UpAxis up);
+
+struct PictureOptions {
+  FrameSelection frames;
+  RenderOptions render;
+  std::string source_name;  // captions; empty: "source" / the rig's file name
+  std::string target_name;
+  std::string cfg_name;     // also names the cfg in validation messages
+  // Drawing axes (the target's). kAuto: where C takes the source's up (detected from the
+  // extents of its first frame), i.e. the target's up whenever C is right.
+  enum class TargetUp { kAuto, kY, kZ } target_up = TargetUp::kAuto;
+  bool gif = false;                    // picks frames for an animation
+  double gif_fps = 0.0;                // > 0 overrides the clip's rate (GIF delay)
+};
+
+// Source + target with the cfg applied (ApplyFrame), the per-frame mean of
+// PerLineLimbErrorDeg (cfg/limb_error.h) as the error row.
+Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                          const PictureOptions& options, Scene* out);
+// The source alone (one row).
+Status BuildSourceScene(const RawBvh& source, const PictureOptions& options, Scene* out);
+// Source + a retargeted BVH (drawn in the output's axes, scaled to the output's height).
+Status BuildOutputScene(const RawBvh& source, const RawBvh& output, const PictureOptions& options, Scene* out);
+
+// The contact sheet `retarget --picture` and `check --picture` write: validates the cfg,
+// applies it and writes a PNG atomically (8 frames across the clip, front view).
+Status WriteRetargetPicture(const std::string& png_path, const RawBvh& source, const Rig& target, const Cfg& cfg,
+                            const ApplyOptions& options, const PictureOptions& picture = PictureOptions());
+
+}  // namespace bvhfit::render
