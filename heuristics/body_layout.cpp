@@ -141,17 +141,6 @@ void Analyser::BuildCleanTree() {
       depth_[j] = depth_[p] + 1;
     }
   }
-  reach_.assign(n_, 0.0);
-  csize_.assign(n_, 0);
-  for (int j = n_ - 1; j >= 0; --j) {
-    if (!IsClean(j)) continue;
-    csize_[j] += 1;
-    const int p = cparent_[j];
-    if (p >= 0) {
-      csize_[p] += csize_[j];
-      reach_[p] = std::max(reach_[p], reach_[j] + (pos_[j] - pos_[p]).norm());
-    }
-  }
   Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
   bool any = false;
   for (int j = 0; j < n_; ++j) {
@@ -161,6 +150,19 @@ void Analyser::BuildCleanTree() {
     any = true;
   }
   scale_ = any ? std::max((hi - lo).norm(), 1e-9) : 1.0;
+  reach_.assign(n_, 0.0);
+  csize_.assign(n_, 0);
+  for (int j = n_ - 1; j >= 0; --j) {
+    if (!IsClean(j)) continue;
+    // Zero-length joints without a known name do not count: inserted helpers must not
+    // make mirror branches look different.
+    if (!(info_[j].kind == BoneKind::kUnknown && Coincident(j))) csize_[j] += 1;
+    const int p = cparent_[j];
+    if (p >= 0) {
+      csize_[p] += csize_[j];
+      reach_[p] = std::max(reach_[p], reach_[j] + (pos_[j] - pos_[p]).norm());
+    }
+  }
 }
 
 bool Analyser::IsAncestor(int a, int j) const {

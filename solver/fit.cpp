@@ -57,7 +57,7 @@ double AngleDeg(const Vec3& a, const Vec3& b) { return RadToDeg(DirectionAngle(a
 
 // Children whose directions span less than this (second singular value over the first)
 // do not fix the twist: the node gets the minimal-twist prior instead.
-constexpr double kMinSpread = 1e-2;
+constexpr double kMinSpread = 1e-3;
 
 }  // namespace
 
@@ -137,12 +137,14 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
       if (!twist_free[i]) continue;  // several children fix A completely
       const double w = options.twist_prior_weight;
       if (limb[i].norm() > 0.5) {
-        if (node.parent >= 0) {
+        if (node.parent >= 0 && twist_free[node.parent]) {
           problem.AddResidualBlock(TwistPriorCost::Create(limb[i], w), nullptr, blocks[node.parent].wxyz,
                                    blocks[i].wxyz);
         } else {
-          problem.AddResidualBlock(TwistPriorToConstantCost::Create(Quat::Identity(), limb[i], w), nullptr,
-                                   blocks[i].wxyz);
+          // A parent fixed by its own children is the twist reference as it stands (its
+          // closed form): a child whose data fights its prior must not pull it.
+          const Quat reference = node.parent >= 0 ? out->world_alignment[node.parent] : Quat::Identity();
+          problem.AddResidualBlock(TwistPriorToConstantCost::Create(reference, limb[i], w), nullptr, blocks[i].wxyz);
         }
       } else if (node.parent >= 0) {
         problem.AddResidualBlock(FollowParentCost::Create(w), nullptr, blocks[node.parent].wxyz, blocks[i].wxyz);

@@ -68,11 +68,6 @@ double Extent(const std::vector<Vec3>& points) {
   return (hi - lo).norm();
 }
 
-std::string FormatMat3(const Mat3& m) {
-  return fmt::format("[[{},{},{}],[{},{},{}],[{},{},{}]]", m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2),
-                     m(2, 0), m(2, 1), m(2, 2));
-}
-
 }  // namespace
 
 Status ParseSourcePose(const std::string& text, SourcePoseKind* kind, std::int64_t* frame) {
@@ -382,11 +377,12 @@ Status SolveCfg(const RawBvh& source, const Rig& target, const Mapping& mapping,
     }
   }
 
-  cfg->comment = fmt::format("# bvhfit solve: source={} target={} C={} scale={} source-pose={}",
-                             options.source_name.empty() ? "?" : options.source_name,
-                             options.target_name.empty() ? target.path : options.target_name,
-                             FormatMat3(options.target_from_source_axes), options.scale,
-                             frame < 0 ? std::string("rest") : fmt::format("frame:{}", frame));
+  CfgProvenance provenance;
+  provenance.source = options.source_name;
+  provenance.target = options.target_name.empty() ? target.path : options.target_name;
+  provenance.target_from_source_axes = options.target_from_source_axes;
+  provenance.scale = options.scale;
+  cfg->comment = MakeCfgComment(provenance);
   return Status::Ok();
 }
 

@@ -798,7 +798,7 @@ Status AsfAmcToBvh(const AsfSkeleton& skeleton, const AmcMotion& motion, const A
       } else {
         const AsfBone& b = skeleton.bones[s - 1];
         segment_motion(b.dofs, in + motion.bone_first_column[s - 1], &m, &t);
-        local = axis[s - 1].transpose() * m * axis[s - 1];
+        local = axis[s - 1] * m * axis[s - 1].transpose();
         position = axis[s - 1] * t * scale;
       }
       int c = joint.first_column;

@@ -40,6 +40,7 @@ Status CleanBvh(const RawBvh& in, const BvhCleanOptions& options, RawBvh* out, B
     return Status::Error("--epsilon: expected a finite value >= 0");
   }
   *report = BvhCleanReport();
+  report->position_error.assign(in.joints.size(), 0.0);
   const double rounding = 0.5 * std::pow(10.0, -options.decimals);
   const double tolerance = std::max(options.epsilon, rounding);
   const std::int64_t frames = in.num_frames;
@@ -68,6 +69,7 @@ Status CleanBvh(const RawBvh& in, const BvhCleanOptions& options, RawBvh* out, B
         max_error = std::max(max_error, (EffectiveTranslation(in, src, f) - mean).cwiseAbs().maxCoeff());
       }
       dst.offset = mean;
+      report->position_error[j] = max_error;
       if (max_error <= tolerance) {
         ++report->folded_position_joints;
       } else {

@@ -27,6 +27,10 @@ struct BvhCleanReport {
   int folded_position_joints = 0;    // constant position channels moved into OFFSET
   int dropped_varying_position_joints = 0;
   double max_dropped_position_error = 0.0;  // largest |translation - new OFFSET| lost, file units
+  // Per joint: the largest per-axis translation change folding caused (0 where nothing was
+  // folded). A joint's world position can move by at most the sum of these up its chain
+  // (times sqrt(3)), plus rounding.
+  std::vector<double> position_error;
   int dropped_scale_channels = 0;    // scale channels that were 1 on every frame
 };
 

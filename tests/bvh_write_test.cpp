@@ -106,26 +106,33 @@ TEST(BvhWrite, NumberFormatting) {
 // A bound on how far rounding can move joint j: each ancestor a's rotation angles move by at
 // most r (3 channels, so the rotation by at most 3r radians), which moves j by at most
 // 3r * |j - a| <= 3r * L_j, L_j = sum of the chain's local translation lengths; each local
-// translation moves by at most sqrt(3) r. Summed over the chain (depth_j joints).
-TEST(BvhClean, WorldPositionsPreservedOnEveryFrameOfEveryRealFile) {
-  for (const std::string& path : AllFiles()) {
-    RawBvh original;
-    ASSERT_TRUE(ReadBvhFile(path, {}, &original)) << path;
-    BvhCleanOptions options;  // decimals 3, epsilon 1e-6
-    RawBvh cleaned;
-    BvhCleanReport report;
-    ASSERT_TRUE(CleanBvh(original, options, &cleaned, &report)) << path;
-    EXPECT_EQ(report.dropped_varying_position_joints, 0) << path << ": no real file has varying non-root positions";
+// translation moves by at most sqrt(3) r. Summed over the chain (depth_j joints). Position
+// channels that varied and were dropped add their reported per-axis loss (times sqrt(3)).
+// Bandai's Hips (under a dummy root) carries the root motion in non-root position channels:
+// default clean drops and reports it; --keep-positions must then be lossless too.
+void CheckCleanPreservesWorldPositions(const std::string& path, const BvhCleanOptions& options,
+                                       int* varying_joints) {
+  RawBvh original;
+  ASSERT_TRUE(ReadBvhFile(path, {}, &original)) << path;
+  RawBvh cleaned;
+  BvhCleanReport report;
+  ASSERT_TRUE(CleanBvh(original, options, &cleaned, &report)) << path;
+  *varying_joints = report.dropped_varying_position_joints;
+  {
     BvhWriteOptions write;
     write.decimals = options.decimals;
     RawBvh reread;
     const Status s = ParseBvh(WriteBvhToString(cleaned, write), "cleaned.bvh", {}, &reread);
     ASSERT_TRUE(s) << path << ": " << s.message();
     ASSERT_EQ(reread.num_frames, original.num_frames) << path;
-    for (int j = 1; j < reread.num_joints(); ++j) {
+    for (int j = 0; j < reread.num_joints() && !options.keep_positions; ++j) {
+      if (reread.joints[j].parent == kNoParent) continue;
       for (BvhChannel c : reread.joints[j].channels) {
         EXPECT_FALSE(c <= BvhChannel::kZposition) << path << ": non-root joint kept a position channel";
       }
+    }
+    if (options.keep_positions) {
+      EXPECT_EQ(reread.position_mode, original.position_mode) << path;
     }
     const double r = 0.5 * std::pow(10.0, -options.decimals) + options.epsilon;
     const double angle_error = DegToRad(3 * r);
@@ -135,12 +142,13 @@ TEST(BvhClean, WorldPositionsPreservedOnEveryFrameOfEveryRealFile) {
       BvhFrameLocal(original, f, &local);
       BvhFrameWorld(original, f, &world_a);
       BvhFrameWorld(reread, f, &world_b);
-      std::vector<double> chain_length(local.size()), depth(local.size());
+      std::vector<double> chain_length(local.size()), depth(local.size()), dropped(local.size());
       for (int j = 0; j < original.num_joints(); ++j) {
         const int p = original.joints[j].parent;
         chain_length[j] = p == kNoParent ? 0.0 : chain_length[p] + local[j].translation.norm();
         depth[j] = (p == kNoParent ? 0.0 : depth[p]) + 1.0;
-        const double bound = depth[j] * (angle_error * chain_length[j] + std::sqrt(3.0) * r) + 1e-9;
+        dropped[j] = (p == kNoParent ? 0.0 : dropped[p]) + std::sqrt(3.0) * report.position_error[j];
+        const double bound = depth[j] * (angle_error * chain_length[j] + std::sqrt(3.0) * r) + dropped[j] + 1e-9;
         const double error = (world_a[j].translation - world_b[j].translation).norm();
         worst_ratio = std::max(worst_ratio, error / bound);
         if (error > bound) {
@@ -152,8 +160,26 @@ TEST(BvhClean, WorldPositionsPreservedOnEveryFrameOfEveryRealFile) {
     }
     // The bound must not be vacuous: rounding to 3 decimals really moves something somewhere
     // (checked loosely: the worst joint uses a visible part of its bound on multi-frame clips).
-    if (original.num_frames > 10) EXPECT_GT(worst_ratio, 1e-4) << path;
+    if (original.num_frames > 10) {
+      EXPECT_GT(worst_ratio, 1e-4) << path;
+    }
   }
+}
+
+TEST(BvhClean, WorldPositionsPreservedOnEveryFrameOfEveryRealFile) {
+  int files_with_loss = 0;
+  for (const std::string& path : AllFiles()) {
+    int varying = 0;
+    CheckCleanPreservesWorldPositions(path, BvhCleanOptions(), &varying);  // decimals 3, epsilon 1e-6
+    if (varying == 0) continue;
+    ++files_with_loss;
+    EXPECT_NE(path.find("bandai_namco"), std::string::npos) << path << ": unexpected varying non-root positions";
+    BvhCleanOptions keep;
+    keep.keep_positions = true;
+    CheckCleanPreservesWorldPositions(path, keep, &varying);
+    EXPECT_EQ(varying, 0) << path;
+  }
+  EXPECT_EQ(files_with_loss, 5);  // the five Bandai clips, and only those
 }
 
 TEST(BvhClean, FoldsConstantPositionsDropsUnitScalesAndReportsVaryingPositions) {

@@ -456,9 +456,10 @@ Status ResolveScale(const std::string& scale, const RawBvh& source, const Rig& r
   return Status::Ok();
 }
 
-Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const Mat3& target_from_source_axes,
-                          const std::string& scale, const std::string& output_path, ClipMeasure* measure) {
-  if (Status s = ValidateCfg(cfg, source, target, "cfg"); !s) return s;
+Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
+                          const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
+                          ClipMeasure* measure) {
+  if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
   if (Status s = ResolveScale(scale, source, target, &apply.scale); !s) return s;
@@ -719,6 +720,9 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     return *entry;
   };
 
+  auto output_path_of_cfg = [&](const std::string& relative) {
+    return (fs::path(options.output_dir) / relative).string();
+  };
   auto step = [&](int task) {
     const int index = tasks[static_cast<size_t>(task)];
     const BatchInput& input = all[static_cast<size_t>(index)];
@@ -800,8 +804,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         continue;
       }
       ClipMeasure measure;
-      if (Status s = RetargetClipToFile(clip, target.rig, *cfg, target.target_from_source_axes, options.scale,
-                                        output_path, &measure);
+      if (Status s = RetargetClipToFile(clip, target.rig, *cfg, c.cfg_source == "solved" ? output_path_of_cfg(c.cfg) : c.cfg,
+                                        target.target_from_source_axes, options.scale, output_path, &measure);
           !s) {
         c.status = "failed";
         c.error = s.message();

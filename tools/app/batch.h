@@ -151,8 +151,10 @@ struct ClipMeasure {
 // Validates the cfg against both skeletons, applies it, measures it and writes the result
 // atomically to `output_path` (by extension: .glb/.gltf = the target file with the motion
 // added, .bvh = the target skeleton). `scale` as ResolveScale.
-Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const Mat3& target_from_source_axes,
-                          const std::string& scale, const std::string& output_path, ClipMeasure* measure);
+// `cfg_name` names the cfg in messages.
+Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
+                          const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
+                          ClipMeasure* measure);
 
 // The report's file name in the output folder for this shard.
 std::string BatchReportName(const Shard& shard);

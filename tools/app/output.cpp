@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <tiny_gltf.h>
 
+#include "cfg/dsq.h"
 #include "src/gltf_model.h"
 #include "src/io.h"
 #include "src/quat_io.h"
@@ -329,7 +330,14 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
     return file.Commit();
   }
   if (ext == ".gltf" || ext == ".glb") return WriteGltf(out_path, rig, motion, animation_name);
-  return Status::Error(fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf or .glb", out_path, ext));
+  if (ext == ".dsq") {
+    DsqOptions dsq;
+    dsq.sequence_name = animation_name;
+    dsq.cyclic = options.dsq_cyclic;
+    dsq.blend = options.dsq_blend;
+    return WriteDsqFile(out_path, rig.skeleton.names, motion, dsq);
+  }
+  return Status::Error(fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", out_path, ext));
 }
 
 }  // namespace bvhfit::app

@@ -23,6 +23,8 @@
 //   carried in the joint's own frame), so scaled armatures keep their scale. A scale
 //   channel is written only when that TRS has a scale different from 1. Animated nodes
 //   that used `matrix` get the equivalent TRS (glTF forbids animating a matrix node).
+// .dsq: one Torque sequence named `animation_name` over the rig's node names, every
+//   node's local rotation and the root's translation (cfg/dsq.h has the byte layout).
 #pragma once
 
 #include <string>
@@ -35,9 +37,11 @@ namespace bvhfit::app {
 
 struct OutputOptions {
   int bvh_decimals = 6;
+  bool dsq_cyclic = false;  // .dsq: Torque's Cyclic flag (the last frame loops to the first)
+  bool dsq_blend = false;   // .dsq: Torque's Blend flag (keyframes relative to frame 0)
 };
 
-// Dispatches on the extension of `out_path`: .bvh, .gltf, .glb (any case). glTF output
+// Dispatches on the extension of `out_path`: .bvh, .gltf, .glb, .dsq (any case). glTF output
 // needs a glTF rig (it rewrites that file). Errors name the output; nothing is written.
 Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const TargetMotion& motion,
                          const std::string& animation_name, const OutputOptions& options = OutputOptions());

@@ -113,7 +113,6 @@ int RunRender(const RenderArgs& args) {
     if (Status s = render::BuildRetargetScene(source, target, cfg, apply, picture, &scene); !s) {
       return app::ReportError(s);
     }
-    scene.tracks[1].label = fmt::format("target  {}  with {}", BaseName(args.second), BaseName(args.cfg));
   } else if (!args.second.empty()) {
     if (!EndsWith(Lower(args.second), ".bvh")) {
       return app::ReportError(Status::Error(fmt::format(

@@ -167,7 +167,11 @@ Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::s
         cairo_line_to(cr, std::floor(x0) + 0.5, height);
         cairo_stroke(cr);
       }
+      cairo_save(cr);
+      cairo_rectangle(cr, x0, title_h, panel_w - 4, label_h);  // a long caption stops at its panel
+      cairo_clip(cr);
       DrawText(cr, scene.tracks[p].label, x0 + 6, title_h + 1.1 * font, small, 0.0, internal::kTextColour, false);
+      cairo_restore(cr);
       std::vector<Eigen::Vector2d> joints = internal::DrawSkeletonCell(cr, prepared, p, f, x0, y0, x1, y1, scale);
       if (p == panels - 1 && has_errors) {
         DrawText(cr, internal::ErrorText(scene.error_deg[f]), 0.5 * (x0 + x1), height - 0.5 * small, small, 0.5,

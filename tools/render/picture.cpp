@@ -216,9 +216,34 @@ Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cf
     // Not the Armature / Z_UP nodes above the skin, nor IK helpers.
     tgt.drawn[j] = (!skin_known || target.is_skin_joint[j]) && !IsRigHelperName(target.skeleton.names[j]);
   }
+  // The mapped roots (cfg targets with no driven ancestor) carry the root motion: follow the
+  // first, and hide their undriven ancestors (a glTF "Bone" left at the origin while the hips
+  // travel draws as a stretching line).
+  {
+    std::vector<bool> driven(target.skeleton.size(), false);
+    std::vector<bool> source_mapped(src.skeleton.size(), false);
+    for (const CfgLine& line : cfg.lines) driven[line.target] = true, source_mapped[line.source] = true;  // validated
+    bool follow_is_source_root = false;
+    for (const CfgLine& line : cfg.lines) {
+      int a = target.skeleton.parents[line.target];
+      while (a != kNoParent && !driven[a]) a = target.skeleton.parents[a];
+      if (a != kNoParent) continue;
+      // Follow the one that receives the root translation (cfg/apply.h): its source bone
+      // has no mapped source ancestor. RobotExpressive's IK feet are roots too, but static.
+      int s = src.skeleton.parents[line.source];
+      while (s != kNoParent && !source_mapped[s]) s = src.skeleton.parents[s];
+      if (tgt.follow_joint < 0 || (s == kNoParent && !follow_is_source_root)) {
+        tgt.follow_joint = line.target;
+        src.follow_joint = line.source;
+        follow_is_source_root = s == kNoParent;
+      }
+      for (int u = target.skeleton.parents[line.target]; u != kNoParent; u = target.skeleton.parents[u]) {
+        tgt.drawn[u] = false;
+      }
+    }
+  }
   if (std::count(tgt.drawn.begin(), tgt.drawn.end(), true) == 0) tgt.drawn.clear();
-  tgt.label = fmt::format("target  {}  with {}  ({} nodes, {} cfg lines)", target_name, cfg_name,
-                          target.skeleton.size(), cfg.lines.size());
+  tgt.label = fmt::format("target  {}  + {}  ({} lines)", target_name, BaseName(cfg_name), cfg.lines.size());
 
   const std::vector<CfgLimb> limbs = CfgLimbs(cfg, target.skeleton);
   std::vector<Transform> target_local, target_world;
@@ -242,12 +267,11 @@ Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cf
   const double cfg_scale = scene.tracks[0].scale;
   const double extra = MatchSourceHeight(&scene, scene.up);
   scene.tracks[0].label =
-      extra == 1.0
-          ? fmt::format("source  {}  ({} joints, drawn at the cfg's scale x{:.3g})", source_name,
-                        scene.tracks[0].skeleton.size(), cfg_scale)
-          : fmt::format("source  {}  ({} joints; cfg scale x{:.3g} would be {:.2g} times the target's height: "
-                        "drawn x{:.3g})",
-                        source_name, scene.tracks[0].skeleton.size(), cfg_scale, 1.0 / extra, scene.tracks[0].scale);
+      extra == 1.0 ? fmt::format("source  {}  ({} joints, x{:.3g})", source_name, scene.tracks[0].skeleton.size(),
+                                 cfg_scale)
+                   : fmt::format("source  {}  ({} joints, x{:.3g}; the cfg's x{:.3g} is {:.2g}x the target)",
+                                 source_name, scene.tracks[0].skeleton.size(), scene.tracks[0].scale, cfg_scale,
+                                 1.0 / extra);
   *out = std::move(scene);
   return Status::Ok();
 }

@@ -194,6 +194,7 @@ Prepared Prepare(const Scene& scene, const RenderOptions& options) {
       }
     }
     if (root < 0) root = 0;
+    if (track.follow_joint >= 0 && track.follow_joint < n) root = track.follow_joint;
 
     double up_min = std::numeric_limits<double>::infinity(), up_max = -up_min;
     for (size_t f = 0; f < frames; ++f) {
@@ -390,8 +391,8 @@ std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepa
     grid_line(ground + lmin * prepared.left + f * prepared.forward, ground + lmax * prepared.left + f * prepared.forward);
   }
   cairo_stroke(cr);
-  if (prepared.camera.toward.dot(prepared.up) < 0.99) {
-    // The ground edge-on (front, side) or its centre line: a darker line under the feet.
+  if (std::abs(prepared.camera.toward.dot(prepared.up)) < 1e-6) {
+    // The ground seen edge-on (front, side): a darker line under the feet.
     SetColour(cr, kGroundColour);
     cairo_set_line_width(cr, 1.5 * line_px);
     grid_line(ground + lmin * prepared.left + (0.5 * (fmin + fmax)) * prepared.forward,
@@ -401,7 +402,7 @@ std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepa
 
   // Bones far to near, so the near limb is on top.
   const double cell = std::min(x1 - x0, y1 - y0);
-  const double bone_px = std::clamp(cell / 70.0, 1.6, 5.0);
+  const double bone_px = std::clamp(cell / 90.0, 1.6, 4.0);
   std::vector<std::pair<double, int>> order;
   for (size_t b = 0; b < pt.bones.size(); ++b) {
     const double depth = cam.toward.dot(pts[pt.bones[b].from] + pts[pt.bones[b].to]);

@@ -64,6 +64,9 @@ struct Track {
   std::vector<Side> sides;           // per joint; empty: ClassifySides(skeleton, scene.up)
   Mat3 drawing_from_track_axes = Mat3::Identity();  // axis change into the drawing axes
   double scale = 1.0;                // drawing length units per track length unit
+  // The joint whose horizontal motion RenderOptions::follow_root removes (the one carrying
+  // the root motion: hips, not a static glTF root bone); -1: the first drawn joint.
+  int follow_joint = -1;
   // world_from_joint (track axes and units) for every joint, one vector per sheet frame.
   std::vector<std::vector<Transform>> world_from_joint;
 };

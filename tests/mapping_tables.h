@@ -1,0 +1,284 @@
+// Hand-written expected roles for the real rigs in ../shared/datasets, shared by the
+// mapping tests. See tests/mapping_real_test.cpp for how they were written.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "src/rig.h"
+
+namespace bvhfit::mapping_tables {
+
+struct Table {
+  std::string name;                      // short label for messages
+  std::vector<std::string> files;        // relative to ../shared/datasets; same skeleton
+  int spine_joints = 0;                  // spine joints between hips and junction (with a role or not)
+  std::map<std::string, std::string> roles;  // role (or "Junction") -> joint name ("#N" = glTF node N)
+  std::vector<std::string> never;        // helpers/accessories: never in any pair
+};
+
+// Adds LeftX/RightX.
+inline void Sided(Table* t, const std::string& role, const std::string& left, const std::string& right) {
+  t->roles["Left" + role] = left;
+  t->roles["Right" + role] = right;
+}
+
+inline std::vector<Table> Tables() {
+  std::vector<Table> out;
+  {
+    // CMU MotionBuilder-friendly (cgspeed): zero-length LHipJoint/LowerBack/Neck/
+    // LeftShoulder coincide with their parents; LeftShoulder is the clavicle.
+    Table t{"cmu_mb", {"bvh/assimp_cmu/01_01.bvh", "bvh/makehuman_cmu/12_03_cmu_mb.bvh"}, 1, {}, {}};
+    t.roles = {{"Hips", "Hips"}, {"Spine", "Spine"}, {"Junction", "Spine1"}, {"Neck", "Neck"}, {"Head", "Head"}};
+    Sided(&t, "Shoulder", "LeftShoulder", "RightShoulder");
+    Sided(&t, "UpperArm", "LeftArm", "RightArm");
+    Sided(&t, "LowerArm", "LeftForeArm", "RightForeArm");
+    Sided(&t, "Hand", "LeftHand", "RightHand");
+    Sided(&t, "UpperLeg", "LeftUpLeg", "RightUpLeg");
+    Sided(&t, "LowerLeg", "LeftLeg", "RightLeg");
+    Sided(&t, "Foot", "LeftFoot", "RightFoot");
+    Sided(&t, "Toes", "LeftToeBase", "RightToeBase");
+    t.never = {"LHipJoint", "RHipJoint", "LowerBack"};
+    out.push_back(t);
+  }
+  {
+    // CMU Daz/Poser-friendly: lCollar = clavicle, lShldr = upper arm, lButtock is a
+    // pelvis bone above the thigh. Fingers have two joints.
+    Table t{"cmu_daz", {"bvh/makehuman_cmu/02_02_cmu_daz.bvh", "bvh/makehuman_cmu/03_03_cmu_daz_fingers.bvh"}, 1, {}, {}};
+    t.roles = {{"Hips", "hip"}, {"Spine", "abdomen"}, {"Junction", "chest"}, {"Neck", "neck"}, {"Head", "head"},
+               {"LeftEye", "leftEye"}, {"RightEye", "rightEye"}};
+    Sided(&t, "Shoulder", "lCollar", "rCollar");
+    Sided(&t, "UpperArm", "lShldr", "rShldr");
+    Sided(&t, "LowerArm", "lForeArm", "rForeArm");
+    Sided(&t, "Hand", "lHand", "rHand");
+    Sided(&t, "ThumbMetacarpal", "lThumb1", "rThumb1");
+    Sided(&t, "IndexProximal", "lIndex1", "rIndex1");
+    Sided(&t, "LittleIntermediate", "lPinky2", "rPinky2");
+    Sided(&t, "UpperLeg", "lThigh", "rThigh");
+    Sided(&t, "LowerLeg", "lShin", "rShin");
+    Sided(&t, "Foot", "lFoot", "rFoot");
+    t.never = {"lButtock", "rButtock"};
+    out.push_back(t);
+  }
+  {
+    // Biovision-style CMU: LeftCollar = clavicle, LeftShoulder = upper arm, LeftHip =
+    // thigh; CS_BVH is the chest junction above "Chest".
+    Table t{"biovision_cmu", {"bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh", "bvh/biovision_classic/debug.bvh"},
+            1, {}, {}};
+    t.roles = {{"Hips", "Hips"}, {"Spine", "Chest"}, {"Junction", "CS_BVH"}, {"Neck", "Neck"}, {"Head", "Head"}};
+    Sided(&t, "Shoulder", "LeftCollar", "RightCollar");
+    Sided(&t, "UpperArm", "LeftShoulder", "RightShoulder");
+    Sided(&t, "LowerArm", "LeftElbow", "RightElbow");
+    Sided(&t, "Hand", "LeftWrist", "RightWrist");
+    Sided(&t, "UpperLeg", "LeftHip", "RightHip");
+    Sided(&t, "LowerLeg", "LeftKnee", "RightKnee");
+    Sided(&t, "Foot", "LeftAnkle", "RightAnkle");
+    out.push_back(t);
+  }
+  {
+    // The classic Biovision example: the arms hang from "Chest" directly.
+    Table t{"biovision_example", {"bvh/biovision_classic/example1.bvh"}, 0, {}, {}};
+    t.roles = {{"Hips", "Hips"}, {"Junction", "Chest"}, {"Neck", "Neck"}, {"Head", "Head"}};
+    Sided(&t, "Shoulder", "LeftCollar", "RightCollar");
+    Sided(&t, "UpperArm", "LeftUpArm", "RightUpArm");
+    Sided(&t, "LowerArm", "LeftLowArm", "RightLowArm");
+    Sided(&t, "Hand", "LeftHand", "RightHand");
+    Sided(&t, "UpperLeg", "LeftUpLeg", "RightUpLeg");
+    Sided(&t, "LowerLeg", "LeftLowLeg", "RightLowLeg");
+    Sided(&t, "Foot", "LeftFoot", "RightFoot");
+    out.push_back(t);
+  }
+  {
+    Table t{"boxing", {"bvh/assimp_boxing/Boxing_Toes.bvh"}, 1, {}, {}};
+    t.roles = {{"Hips", "Hips"}, {"Spine", "Ab"}, {"Junction", "Chest"}, {"Neck", "Neck"}, {"Head", "Head"}};
+    Sided(&t, "Shoulder", "LeftCollar", "RightCollar");
+    Sided(&t, "UpperArm", "LeftShoulder", "RightShoulder");
+    Sided(&t, "LowerArm", "LeftElbow", "RightElbow");
+    Sided(&t, "Hand", "LeftWrist", "RightWrist");
+    Sided(&t, "UpperLeg", "LeftHip", "RightHip");
+    Sided(&t, "LowerLeg", "LeftKnee", "RightKnee");
+    Sided(&t, "Foot", "LeftAnkle", "RightAnkle");
+    Sided(&t, "Toes", "LeftToes", "RightToes");
+    out.push_back(t);
+  }
+  {
+    // Bandai Namco: dummy root, Shoulder_L = clavicle. The zero pose is not a standing
+    // figure (every bone along local X), so sides can only come from the names.
+    Table t{"bandai",
+            {"bvh/bandai_namco/dataset-1_bow_active_001.bvh", "bvh/bandai_namco/dataset-1_dash_normal_001.bvh",
+             "bvh/bandai_namco/dataset-1_run_normal_001.bvh", "bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
+             "bvh/bandai_namco/dataset-2_wave-left-hand_active_011.bvh"},
+            1, {}, {}};
+    t.roles = {{"Root", "joint_Root"}, {"Hips", "Hips"}, {"Spine", "Spine"}, {"Junction", "Chest"},
+               {"Neck", "Neck"}, {"Head", "Head"}};
+    Sided(&t, "Shoulder", "Shoulder_L", "Shoulder_R");
+    Sided(&t, "UpperArm", "UpperArm_L", "UpperArm_R");
+    Sided(&t, "LowerArm", "LowerArm_L", "LowerArm_R");
+    Sided(&t, "Hand", "Hand_L", "Hand_R");
+    Sided(&t, "UpperLeg", "UpperLeg_L", "UpperLeg_R");
+    Sided(&t, "LowerLeg", "LowerLeg_L", "LowerLeg_R");
+    Sided(&t, "Foot", "Foot_L", "Foot_R");
+    Sided(&t, "Toes", "Toes_L", "Toes_R");
+    out.push_back(t);
+  }
+  {
+    // MakeHuman default 163/173: "root" is where pelvis.L/R (-> legs) and spine05 meet;
+    // upperarm02/lowerarm02/upperleg02/lowerleg02 are second segments; shoulder01 sits
+    // between clavicle and upperarm01. Z-up in three files, Y-up in rigging351.
+    Table t{"makehuman",
+            {"bvh/makehuman_rigs/tpose_default163.bvh", "bvh/makehuman_rigs/benchmark_default163.bvh",
+             "bvh/makehuman_rigs/mh-rigging351-benchmark1.bvh", "bvh/makehuman_rigs/face-poseunits_default163.bvh"},
+            4, {}, {}};
+    t.roles = {{"Hips", "root"}, {"Spine", "spine05"}, {"Junction", "spine01"}, {"Neck", "neck01"},
+               {"Head", "head"}, {"Jaw", "jaw"}, {"LeftEye", "eye.L"}, {"RightEye", "eye.R"}};
+    Sided(&t, "Shoulder", "clavicle.L", "clavicle.R");
+    Sided(&t, "UpperArm", "upperarm01.L", "upperarm01.R");
+    Sided(&t, "LowerArm", "lowerarm01.L", "lowerarm01.R");
+    Sided(&t, "Hand", "wrist.L", "wrist.R");
+    Sided(&t, "ThumbMetacarpal", "finger1-1.L", "finger1-1.R");
+    Sided(&t, "IndexProximal", "finger2-1.L", "finger2-1.R");
+    Sided(&t, "LittleDistal", "finger5-3.L", "finger5-3.R");
+    Sided(&t, "UpperLeg", "upperleg01.L", "upperleg01.R");
+    Sided(&t, "LowerLeg", "lowerleg01.L", "lowerleg01.R");
+    Sided(&t, "Foot", "foot.L", "foot.R");
+    t.never = {"pelvis.L", "pelvis.R", "shoulder01.L", "upperarm02.L", "lowerarm02.R", "upperleg02.L",
+               "lowerleg02.R", "breast.L", "metacarpal1.L"};
+    out.push_back(t);
+  }
+  {
+    // MHX: "__X" dummies above the real X; "Root" is the hips junction and the joint
+    // named "Hips" only carries the legs.
+    Table t{"mhx", {"bvh/makehuman_rigs/walk1_mhx_dummy.bvh"}, 2, {}, {}};
+    t.roles = {{"Hips", "Root"}, {"Spine", "Spine1"}, {"Junction", "Spine3"}, {"Neck", "Neck"},
+               {"Head", "Head"}, {"Jaw", "Jaw"}, {"LeftEye", "Eye_L"}, {"RightEye", "Eye_R"}};
+    Sided(&t, "Shoulder", "Clavicle_L", "Clavicle_R");
+    Sided(&t, "UpperArm", "UpArm_L", "UpArm_R");
+    Sided(&t, "LowerArm", "LoArm_L", "LoArm_R");
+    Sided(&t, "Hand", "Hand_L", "Hand_R");
+    Sided(&t, "ThumbMetacarpal", "Thumb1_L", "Thumb1_R");
+    Sided(&t, "IndexProximal", "Index1_L", "Index1_R");
+    Sided(&t, "LittleDistal", "Pinky3_L", "Pinky3_R");
+    Sided(&t, "UpperLeg", "UpLeg_L", "UpLeg_R");
+    Sided(&t, "LowerLeg", "LoLeg_L", "LoLeg_R");
+    Sided(&t, "Foot", "Foot_L", "Foot_R");
+    Sided(&t, "Toes", "Toe_L", "Toe_R");
+    t.never = {"__Clavicle_L", "__Clavicle_R", "__UpLeg_L", "__Jaw", "__Eye_L", "__Index1_R", "Hips"};
+    out.push_back(t);
+  }
+  {
+    // RobotExpressive: legs branch from "Body"; "Hips" is the first spine joint; the
+    // feet are IK-style children of the root "Bone"; no hand joint.
+    Table t{"robot", {"gltf/quaternius_cc0/RobotExpressive_robot.glb"}, 2, {}, {}};
+    t.roles = {{"Hips", "Body"}, {"Spine", "Hips"}, {"Junction", "Torso"}, {"Neck", "Neck"}, {"Head", "Head"}};
+    Sided(&t, "Shoulder", "Shoulder.L", "Shoulder.R");
+    Sided(&t, "UpperArm", "UpperArm.L", "UpperArm.R");
+    Sided(&t, "LowerArm", "LowerArm.L", "LowerArm.R");
+    Sided(&t, "ThumbMetacarpal", "Thumb.L", "Thumb.R");
+    Sided(&t, "IndexProximal", "Index.L", "Index.R");
+    Sided(&t, "MiddleIntermediate", "Middle2.L", "Middle2.R");
+    Sided(&t, "UpperLeg", "UpperLeg.L", "UpperLeg.R");
+    Sided(&t, "LowerLeg", "LowerLeg.L", "LowerLeg.R");
+    Sided(&t, "Foot", "Foot.L", "Foot.R");
+    t.never = {"PoleTarget.L", "PoleTarget.R", "Palm1.L", "Palm2.R", "RobotArmature"};
+    out.push_back(t);
+  }
+  {
+    // Wizard: as RobotExpressive, plus "Fist.L" (a non-joint node) as the hand, the
+    // thumb beside it under LowerArm, Weapon.R/Staff and ShoulderPads as accessories.
+    Table t{"wizard", {"gltf/quaternius_cc0/Wizard.glb"}, 2, {}, {}};
+    t.roles = {{"Root", "Root"}, {"Hips", "Body"}, {"Spine", "Hips"}, {"Junction", "Torso"},
+               {"Neck", "Neck"}, {"Head", "Head"}};
+    Sided(&t, "Shoulder", "Shoulder.L", "Shoulder.R");
+    Sided(&t, "UpperArm", "UpperArm.L", "UpperArm.R");
+    Sided(&t, "LowerArm", "LowerArm.L", "LowerArm.R");
+    Sided(&t, "Hand", "Fist.L", "Fist.R");
+    Sided(&t, "ThumbMetacarpal", "Thumb1.L", "Thumb1.R");
+    Sided(&t, "UpperLeg", "UpperLeg.L", "UpperLeg.R");
+    Sided(&t, "LowerLeg", "LowerLeg.L", "LowerLeg.R");
+    Sided(&t, "Foot", "Foot.L", "Foot.R");
+    t.never = {"Weapon.R", "PoleTarget.L", "PoleTarget.R", "Fist1.L", "Fist2.R"};
+    out.push_back(t);
+  }
+  {
+    // girl: "Root" is the hips junction; Palm.L is the hand; IK pole/target helpers.
+    Table t{"girl", {"gltf/raylib_cc0/girl.glb"}, 1, {}, {}};
+    t.roles = {{"Hips", "Root"}, {"Spine", "LowerSpine"}, {"Junction", "UpperSpine"}, {"Neck", "Neck"},
+               {"Head", "Head"}};
+    Sided(&t, "Shoulder", "Shoulder.L", "Shoulder.R");
+    Sided(&t, "UpperArm", "UpperArm.L", "UpperArm.R");
+    Sided(&t, "LowerArm", "LowerArm.L", "LowerArm.R");
+    Sided(&t, "Hand", "Palm.L", "Palm.R");
+    Sided(&t, "UpperLeg", "UpperLeg.L", "UpperLeg.R");
+    Sided(&t, "LowerLeg", "LowerLeg.L", "LowerLeg.R");
+    Sided(&t, "Foot", "Foot.L", "Foot.R");
+    t.never = {"IKLegPole.L", "IKLegTarget.L", "IKLegPole.R", "IKLegTarget.R", "Armature"};
+    out.push_back(t);
+  }
+  {
+    // RiggedFigure: numbered chains. arm_joint_*_1 sits 8.8 cm beside the chest centre
+    // (the shoulder socket), then 24.5 cm (upper arm) and 18.6 cm (forearm) to the
+    // wrist: so _1 is the upper arm, not a clavicle. neck_joint_2 is the leaf at the
+    // top of the neck chain: the head. leg_joint_*_5 is the toe.
+    Table t{"rigged_figure", {"gltf/khronos_cesium/RiggedFigure.glb"}, 1, {}, {}};
+    t.roles = {{"Hips", "torso_joint_1"}, {"Spine", "torso_joint_2"}, {"Junction", "torso_joint_3"},
+               {"Neck", "neck_joint_1"}, {"Head", "neck_joint_2"}};
+    Sided(&t, "UpperArm", "arm_joint_L_1", "arm_joint_R_1");
+    Sided(&t, "LowerArm", "arm_joint_L_2", "arm_joint_R_2");
+    Sided(&t, "Hand", "arm_joint_L_3", "arm_joint_R_3");
+    Sided(&t, "UpperLeg", "leg_joint_L_1", "leg_joint_R_1");
+    Sided(&t, "LowerLeg", "leg_joint_L_2", "leg_joint_R_2");
+    Sided(&t, "Foot", "leg_joint_L_3", "leg_joint_R_3");
+    Sided(&t, "Toes", "leg_joint_L_5", "leg_joint_R_5");
+    t.never = {"Z_UP", "Armature"};
+    out.push_back(t);
+  }
+  {
+    // CesiumMan (unnamed joints; "#N" = glTF node N). The same layout as RiggedFigure:
+    // node 2 (hips) has children 11 (spine), 7 and 3 (legs); 12 (chest) has 19 -> 20
+    // (neck, head), 16 -> 17 -> 18 and 13 -> 14 -> 15 (arms). Which side is left, worked
+    // out by hand from the node TRS (node pose, world = Y-up after the root matrix):
+    // toe node 10 is at x = +0.027 and ankle node 9 at x = -0.005, so the figure faces
+    // +X; up is +Y (hips y = 0.68, head y = 1.19); left = up x forward = (0,1,0) x
+    // (1,0,0) = (0,0,-1). Leg node 7 is at z = -0.073 and arm node 16 at z = -0.096:
+    // both on the left. (RiggedFigure agrees: leg_joint_L_1 has local translation
+    // (0.068, 0.004, -0.072) like node 7, arm_joint_L_1 (0.088, ...) like node 16.)
+    Table t{"cesium_man", {"gltf/khronos_cesium/CesiumMan_embedded.gltf"}, 1, {}, {}};
+    t.roles = {{"Hips", "#2"}, {"Spine", "#11"}, {"Junction", "#12"}, {"Neck", "#19"}, {"Head", "#20"}};
+    Sided(&t, "UpperArm", "#16", "#13");
+    Sided(&t, "LowerArm", "#17", "#14");
+    Sided(&t, "Hand", "#18", "#15");
+    Sided(&t, "UpperLeg", "#7", "#3");
+    Sided(&t, "LowerLeg", "#8", "#4");
+    Sided(&t, "Foot", "#9", "#5");
+    Sided(&t, "Toes", "#10", "#6");
+    out.push_back(t);
+  }
+  {
+    // greenman: legs hip_L -> leg_L from "root"; the hands hang from body_low directly
+    // (the arm junction); body_up carries socket_hat 1.02 above it: the head. No
+    // arm chain, no feet.
+    Table t{"greenman", {"gltf/raylib_cc0/greenman.glb"}, 0, {}, {}};
+    t.roles = {{"Hips", "root"}, {"Junction", "body_low"}, {"Head", "body_up"}};
+    Sided(&t, "Hand", "hand_L", "hand_R");
+    Sided(&t, "UpperLeg", "hip_L", "hip_R");
+    Sided(&t, "LowerLeg", "leg_L", "leg_R");
+    t.never = {"socket_hat", "socket_hand_L", "socket_hand_R", "Armature"};
+    out.push_back(t);
+  }
+  return out;
+}
+
+// "#N" names glTF node N (CesiumMan has no joint names); else the exact joint name.
+inline int Resolve(const Rig& rig, const std::string& name) {
+  if (!name.empty() && name[0] == '#') {
+    const int node = std::stoi(name.substr(1));
+    for (size_t i = 0; i < rig.gltf_node.size(); ++i) {
+      if (rig.gltf_node[i] == node) return static_cast<int>(i);
+    }
+    return -1;
+  }
+  return rig.skeleton.Find(name);
+}
+
+}  // namespace bvhfit::mapping_tables

@@ -1,0 +1,106 @@
+#include "tools/app/app_apply.h"
+
+#include <cstdio>
+#include <filesystem>
+
+#include <fmt/format.h>
+
+#include "cfg/apply.h"
+#include "cfg/cfg.h"
+#include "src/io.h"
+#include "tools/app/app.h"
+#include "tools/app/output.h"
+
+namespace bvhfit::app {
+namespace {
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string FormatC(const Mat3& c) {
+  return fmt::format("[[{:g},{:g},{:g}],[{:g},{:g},{:g}],[{:g},{:g},{:g}]]", c(0, 0) + 0.0, c(0, 1) + 0.0,
+                     c(0, 2) + 0.0, c(1, 0) + 0.0, c(1, 1) + 0.0, c(1, 2) + 0.0, c(2, 0) + 0.0, c(2, 1) + 0.0,
+                     c(2, 2) + 0.0);
+}
+
+Status Run(const ApplyArgs& args) {
+  namespace fs = std::filesystem;
+  const std::string out_ext = Lower(fs::path(args.output).extension().string());
+  if (out_ext != ".bvh" && out_ext != ".gltf" && out_ext != ".glb") {
+    return Status::Error(fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf or .glb", args.output, out_ext));
+  }
+  std::string cfg_path = args.cfg;
+  if (cfg_path.empty()) {
+    cfg_path = FindCfgForMotion(args.source);
+    if (cfg_path.empty()) {
+      return Status::Error(fmt::format("{}: no --cfg given and neither <motion>.cfg nor default.cfg beside it; "
+                                       "expected a cfg (see `bvhfit solve`)", args.source));
+    }
+  }
+  if (Status s = CheckOutputNotInput(args.output, {args.source, args.target, cfg_path}); !s) return s;
+
+  RawBvh source;
+  if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, &source); !s) return s;
+  if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
+  Rig rig;
+  if (Status s = LoadRig(args.target, args.rig, &rig); !s) return s;
+  if (out_ext != ".bvh" && rig.format != "gltf") {
+    return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
+                                     "write .bvh instead", args.output, args.target, rig.format));
+  }
+  Cfg cfg;
+  if (Status s = ReadCfgFile(cfg_path, &cfg); !s) return s;
+  if (Status s = ValidateCfg(cfg, source, rig, cfg_path); !s) return s;
+
+  CfgProvenance provenance;
+  const bool recorded = ParseCfgComment(cfg.comment, &provenance);
+  ApplyOptions options;
+  options.classic = args.classic;
+  std::string up_note, scale_note;
+  if (args.target_up.empty() && recorded) {
+    options.target_from_source_axes = provenance.target_from_source_axes;
+    up_note = "C from the cfg's comment line";
+  } else if (Status s = TargetAxesFromOption(args.target_up.empty() ? "auto" : args.target_up, rig,
+                                             &options.target_from_source_axes, &up_note);
+             !s) {
+    return s;
+  }
+  if (args.scale.empty() && recorded) {
+    options.scale = provenance.scale;
+    scale_note = "scale from the cfg's comment line";
+  } else if (Status s = ScaleFromOption(args.scale.empty() ? "auto" : args.scale, source, rig, &options.scale, &scale_note);
+             !s) {
+    return s;
+  }
+
+  TargetMotion motion;
+  if (Status s = ApplyCfg(source, rig, cfg, options, &motion); !s) return s;
+  const std::string animation = fs::path(args.source).stem().string();
+  OutputOptions output_options;
+  output_options.dsq_cyclic = args.cyclic;
+  output_options.dsq_blend = args.blend;
+  if (Status s = WriteTargetMotion(args.output, rig, motion, animation, output_options); !s) return s;
+
+  for (const std::string& w : rig.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
+  for (const std::string& w : source.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
+  std::printf("apply: %s (%lld frames, %.6g fps) onto %s (%d nodes, %s rest) with %s (%zu lines)\n", args.source.c_str(),
+              static_cast<long long>(source.num_frames), 1.0 / source.frame_time_s, args.target.c_str(),
+              rig.skeleton.size(), rig.format == "gltf" ? RestSourceName(rig.rest) : "bvh", cfg_path.c_str(),
+              cfg.lines.size());
+  std::printf("  C = %s (%s)\n", FormatC(options.target_from_source_axes).c_str(), up_note.c_str());
+  std::printf("  scale = %.6g (%s)\n", options.scale, scale_note.c_str());
+  std::printf("  mode = %s\n", options.classic ? "classic (Torque exactly)" : "composed (skipped source bones folded in)");
+  std::printf("  wrote %s (animation \"%s\")\n", args.output.c_str(), animation.c_str());
+  return Status::Ok();
+}
+
+}  // namespace
+
+int RunApply(const ApplyArgs& args) {
+  if (Status s = Run(args); !s) return ReportError(s);
+  return kExitOk;
+}
+
+}  // namespace bvhfit::app

@@ -1,0 +1,195 @@
+#include "tools/app/app_solve.h"
+
+#include <cstdio>
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "src/io.h"
+#include "tools/app/app.h"
+#include "tools/app/output.h"
+
+namespace bvhfit::app {
+namespace {
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string FileName(const std::string& path) { return std::filesystem::path(path).filename().string(); }
+
+// Reads the inputs and chooses C and the scale; nothing is written.
+Status LoadInputs(const SolveArgs& args, RawBvh* source, Rig* rig, MapOptions* map_options, SolveOptions* options,
+                  std::string* up_note, std::string* scale_note) {
+  if (Lower(std::filesystem::path(args.source).extension().string()) != ".bvh") {
+    return Status::Error(fmt::format("{}: expected a .bvh source motion", args.source));
+  }
+  if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, source); !s) return s;
+  if (source->joints.empty()) return Status::Error(fmt::format("{}: the BVH has no joints", args.source));
+  if (Status s = LoadRig(args.target, args.rig, rig); !s) return s;
+  if (!args.map.empty()) {
+    if (Status s = ReadMapOverrides(args.map, &map_options->overrides); !s) return s;
+  }
+  if (Status s = ParseSourcePose(args.source_pose, &options->source_pose, &options->reference_frame); !s) return s;
+  if (Status s = TargetAxesFromOption(args.target_up, *rig, &options->target_from_source_axes, up_note); !s) return s;
+  if (Status s = ScaleFromOption(args.scale, *source, *rig, &options->scale, scale_note); !s) return s;
+  options->source_name = FileName(args.source);
+  options->target_name = FileName(args.target);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status MapAndSolve(const RawBvh& source, const Rig& rig, const MapOptions& map_options, const SolveOptions& options,
+                   SolvedPair* out) {
+  out->options = options;
+  if (Status s = MapSkeletons(BvhSkeleton(source), rig.skeleton, map_options, &out->mapping); !s) return s;
+  if (out->mapping.pairs.empty()) {
+    return Status::Error(fmt::format("{}: no source bone could be mapped to a node of the target (try --map)",
+                                     rig.path));
+  }
+  return SolveCfg(source, rig, out->mapping, options, &out->cfg, &out->report);
+}
+
+Status LoadAndSolve(const SolveArgs& args, SolvedPair* out) {
+  MapOptions map_options;
+  SolveOptions options;
+  if (Status s = LoadInputs(args, &out->source, &out->rig, &map_options, &options, &out->up_note, &out->scale_note);
+      !s) {
+    return s;
+  }
+  return MapAndSolve(out->source, out->rig, map_options, options, out);
+}
+
+std::string SolveSummary(const SolvedPair& solved) {
+  std::string s;
+  s += fmt::format("source pose: {}\n", solved.report.source_pose_used);
+  s += fmt::format("  C = {} \n", solved.up_note);
+  s += fmt::format("  scale = {:.6g} ({})\n", solved.options.scale, solved.scale_note);
+  s += fmt::format("{:>4} {:<22} {:>4} {:<22} {:<16} {:>8} {:>5}  {}\n", "src", "source bone", "tgt", "target node",
+                   "role", "resid°", "conf", "twist");
+  for (const BoneSolveReport& b : solved.report.bones) {
+    s += fmt::format("{:>4} {:<22} {:>4} {:<22} {:<16} {:>8.3f} {:>5.2f}  {}\n", b.source, b.source_name, b.target,
+                     b.target_name, b.role, b.residual_deg, b.confidence, b.twist);
+  }
+  s += fmt::format("{} bones, solve {:.2f} ms ({} iterations)\n", solved.report.bones.size(), solved.report.solve_ms,
+                   solved.report.iterations);
+  for (const std::string& n : solved.report.notes) s += "note: " + n + "\n";
+  return s;
+}
+
+std::string SolveReportJson(const SolvedPair& solved) {
+  nlohmann::json j;
+  j["source"] = solved.options.source_name;
+  j["target"] = solved.options.target_name;
+  j["source_pose"] = solved.report.source_pose_used;
+  const Mat3& c = solved.options.target_from_source_axes;
+  j["C"] = {{c(0, 0), c(0, 1), c(0, 2)}, {c(1, 0), c(1, 1), c(1, 2)}, {c(2, 0), c(2, 1), c(2, 2)}};
+  j["scale"] = solved.options.scale;
+  j["solve_ms"] = solved.report.solve_ms;
+  j["iterations"] = solved.report.iterations;
+  nlohmann::json bones = nlohmann::json::array();
+  for (const BoneSolveReport& b : solved.report.bones) {
+    bones.push_back({{"source", b.source},
+                     {"source_name", b.source_name},
+                     {"target", b.target},
+                     {"target_name", b.target_name},
+                     {"role", b.role},
+                     {"residual_deg", b.residual_deg},
+                     {"twist", b.twist},
+                     {"confidence", b.confidence}});
+  }
+  j["bones"] = bones;
+  j["notes"] = solved.report.notes;
+  j["warnings"] = solved.mapping.warnings;
+  return j.dump(2) + "\n";
+}
+
+std::string CfgPathBeside(const std::string& output) {
+  return std::filesystem::path(output).replace_extension(".cfg").string();
+}
+
+namespace {
+
+Status Solve(const SolveArgs& args) {
+  if (Lower(std::filesystem::path(args.output).extension().string()) != ".cfg") {
+    return Status::Error(fmt::format("{}: expected a .cfg output", args.output));
+  }
+  std::vector<std::string> inputs = {args.source, args.target};
+  if (!args.map.empty()) inputs.push_back(args.map);
+  if (Status s = CheckOutputNotInput(args.output, inputs); !s) return s;
+  if (!args.report.empty()) {
+    if (Status s = CheckOutputNotInput(args.report, inputs); !s) return s;
+  }
+  SolvedPair solved;
+  if (Status s = LoadAndSolve(args, &solved); !s) return s;
+  if (!args.report.empty()) {
+    if (Status s = WriteFileAtomic(args.report, SolveReportJson(solved)); !s) return s;
+  }
+  if (Status s = WriteFileAtomic(args.output, WriteCfg(solved.cfg)); !s) return s;
+  for (const std::string& w : solved.mapping.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
+  std::printf("solve: %s onto %s\n%s", args.source.c_str(), args.target.c_str(), SolveSummary(solved).c_str());
+  std::printf("  wrote %s\n", args.output.c_str());
+  if (!args.report.empty()) std::printf("  wrote %s\n", args.report.c_str());
+  return Status::Ok();
+}
+
+Status Retarget(const SolveArgs& args) {
+  const std::string ext = Lower(std::filesystem::path(args.output).extension().string());
+  if (ext != ".bvh" && ext != ".gltf" && ext != ".glb") {
+    return Status::Error(fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf or .glb", args.output, ext));
+  }
+  const std::string cfg_path = CfgPathBeside(args.output);
+  std::vector<std::string> inputs = {args.source, args.target};
+  if (!args.map.empty()) inputs.push_back(args.map);
+  for (const std::string& out : {args.output, cfg_path, args.report}) {
+    if (out.empty()) continue;
+    if (Status s = CheckOutputNotInput(out, inputs); !s) return s;
+  }
+  SolvedPair solved;
+  if (Status s = LoadAndSolve(args, &solved); !s) return s;
+  if (solved.source.num_frames < 1) {
+    return Status::Error(fmt::format("{}: the BVH has no frames to retarget", args.source));
+  }
+  if (ext != ".bvh" && solved.rig.format != "gltf") {
+    return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
+                                     "write .bvh instead",
+                                     args.output, args.target, solved.rig.format));
+  }
+  ApplyOptions apply;
+  apply.target_from_source_axes = solved.options.target_from_source_axes;
+  apply.scale = solved.options.scale;
+  apply.classic = args.classic;
+  TargetMotion motion;
+  if (Status s = ApplyCfg(solved.source, solved.rig, solved.cfg, apply, &motion); !s) return s;
+  const std::string animation = std::filesystem::path(args.source).stem().string();
+  if (Status s = WriteTargetMotion(args.output, solved.rig, motion, animation); !s) return s;
+  if (Status s = WriteFileAtomic(cfg_path, WriteCfg(solved.cfg)); !s) return s;
+  if (!args.report.empty()) {
+    if (Status s = WriteFileAtomic(args.report, SolveReportJson(solved)); !s) return s;
+  }
+  for (const std::string& w : solved.mapping.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
+  for (const std::string& w : solved.rig.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
+  std::printf("retarget: %s (%lld frames) onto %s\n%s", args.source.c_str(),
+              static_cast<long long>(solved.source.num_frames), args.target.c_str(), SolveSummary(solved).c_str());
+  std::printf("  mode = %s\n", args.classic ? "classic (Torque exactly)" : "composed (skipped source bones folded in)");
+  std::printf("  wrote %s (animation \"%s\")\n  wrote %s\n", args.output.c_str(), animation.c_str(), cfg_path.c_str());
+  if (!args.report.empty()) std::printf("  wrote %s\n", args.report.c_str());
+  return Status::Ok();
+}
+
+}  // namespace
+
+int RunSolve(const SolveArgs& args) {
+  if (Status s = Solve(args); !s) return ReportError(s);
+  return kExitOk;
+}
+
+int RunRetarget(const SolveArgs& args) {
+  if (Status s = Retarget(args); !s) return ReportError(s);
+  return kExitOk;
+}
+
+}  // namespace bvhfit::app

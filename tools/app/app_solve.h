@@ -1,0 +1,61 @@
+// `bvhfit solve` and `bvhfit retarget` as functions (the CLI only parses options):
+// load, map (heuristics/), solve (solver/), and for retarget apply (cfg/) and write.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "cfg/apply.h"
+#include "cfg/cfg.h"
+#include "heuristics/mapping.h"
+#include "solver/solve.h"
+#include "src/bvh.h"
+#include "src/rig.h"
+
+namespace bvhfit::app {
+
+struct SolveArgs {
+  std::string source;              // .bvh
+  std::string target;              // .bvh, .gltf, .glb
+  std::string output;              // solve: OUT.cfg; retarget: OUT.{bvh,gltf,glb} (+ OUT.cfg beside it)
+  std::string report;              // --report R.json (optional)
+  std::string map;                 // --map OVERRIDE.txt (optional)
+  std::string source_pose = "rest";  // rest | frame:N | auto
+  std::string target_up = "auto";    // y | z | auto
+  std::string scale = "auto";        // S | auto
+  RigLoadOptions rig;                // --rest, --skin
+  bool classic = false;              // retarget: Torque exactly
+};
+
+// Everything one solve produced, for the commands, the evaluator and the benchmark.
+struct SolvedPair {
+  RawBvh source;
+  Rig rig;
+  Mapping mapping;
+  SolveOptions options;
+  Cfg cfg;
+  SolveReport report;
+  std::string up_note, scale_note;
+};
+
+// Loads both files, maps and solves. Errors name the file and what was wrong.
+Status LoadAndSolve(const SolveArgs& args, SolvedPair* out);
+// Map + solve on loaded inputs (`c` and `scale` already chosen).
+Status MapAndSolve(const RawBvh& source, const Rig& rig, const MapOptions& map_options, const SolveOptions& options,
+                   SolvedPair* out);
+
+// The per-bone table printed by both commands.
+std::string SolveSummary(const SolvedPair& solved);
+// {"source":..,"target":..,"source_pose":..,"C":[[..]],"scale":..,"solve_ms":..,
+//  "bones":[{"source":i,"source_name":..,"target":j,"target_name":..,"role":..,
+//  "residual_deg":..,"twist":..,"confidence":..}],"notes":[..],"warnings":[..]}
+std::string SolveReportJson(const SolvedPair& solved);
+
+// OUT with its extension replaced by .cfg.
+std::string CfgPathBeside(const std::string& output);
+
+// Exit codes: 0 written, 2 bad input (nothing written).
+int RunSolve(const SolveArgs& args);
+int RunRetarget(const SolveArgs& args);
+
+}  // namespace bvhfit::app
