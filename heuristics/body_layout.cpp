@@ -678,6 +678,17 @@ SkeletonRoles Analyser::Run() {
     }
   } else if (head_ >= 0) {
     SetRole(head_, "Head", kNamedConfidence, fmt::format("name {} ({})", Name(head_), info_[head_].why));
+    // No arm junction: the neck starts at the first joint named like a neck.
+    if (hips_ >= 0 && IsAncestor(hips_, head_)) {
+      std::vector<int> path = PathDown(hips_, head_);
+      path.pop_back();
+      for (size_t i = 0; i < path.size(); ++i) {
+        if (info_[path[i]].kind == BoneKind::kNeck) {
+          neck_path.assign(path.begin() + i, path.end());
+          break;
+        }
+      }
+    }
   }
   {
     int neck = -1;
@@ -730,6 +741,7 @@ SkeletonRoles Analyser::Run() {
     const int top = chest_ >= 0 ? chest_ : head_;
     std::vector<int> path = PathDown(hips_, top);
     if (chest_ < 0 && !path.empty()) path.pop_back();  // the head itself
+    if (chest_ < 0 && !neck_path.empty()) path.resize(path.size() - neck_path.size());
     if (chest_ >= 0 && !path.empty()) path.pop_back();  // the junction
     std::vector<int> spine;
     for (int j : path) {

@@ -156,9 +156,9 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
     solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     solver_options.logging_type = ceres::SILENT;
     solver_options.max_num_iterations = 100;
-    solver_options.function_tolerance = 1e-16;
-    solver_options.gradient_tolerance = 1e-16;
-    solver_options.parameter_tolerance = 1e-14;
+    solver_options.function_tolerance = 1e-12;
+    solver_options.gradient_tolerance = 1e-12;
+    solver_options.parameter_tolerance = 1e-12;
     solver_options.num_threads = 1;
     ceres::Solver::Summary summary;
     const auto start = std::chrono::steady_clock::now();

@@ -244,21 +244,48 @@ Status SolveCfg(const RawBvh& source, const Rig& target, const Mapping& mapping,
     }
   }
 
-  // Source End Sites and children, in target axes at the reference pose.
-  auto source_tips = [&](int s) {
+  // Tips of a leaf: its children and End Sites. A child at the leaf's own position (CMU's
+  // zero-OFFSET LeftFingerBase and LThumb under LeftHand) gives no direction, so its own
+  // children and End Sites stand in for it, as far down as needed.
+  auto source_tips = [&](int leaf) {
     std::vector<Vec3> tips;
-    for (int c = s + 1; c < num_source; ++c) {
-      if (sskel.parents[c] == s) tips.push_back(ref.world_position[c]);
-    }
-    for (const Vec3& e : sskel.end_sites[s]) {
-      tips.push_back(ref.world_rotation[s] * (options.target_from_source_axes * e) + ref.world_position[s]);
+    std::vector<int> stack = {leaf};
+    while (!stack.empty()) {
+      const int s = stack.back();
+      stack.pop_back();
+      for (int c = s + 1; c < num_source; ++c) {
+        if (sskel.parents[c] != s) continue;
+        if ((ref.world_position[c] - ref.world_position[leaf]).norm() > source_eps) {
+          tips.push_back(ref.world_position[c]);
+        } else {
+          stack.push_back(c);
+        }
+      }
+      for (const Vec3& e : sskel.end_sites[s]) {
+        const Vec3 tip = ref.world_rotation[s] * (options.target_from_source_axes * e) + ref.world_position[s];
+        if ((tip - ref.world_position[leaf]).norm() > source_eps) tips.push_back(tip);
+      }
     }
     return tips;
   };
-  auto target_tips = [&](int t) {
+  auto target_tips = [&](int leaf) {
     std::vector<Vec3> tips;
-    for (int c : tskel.Children(t)) tips.push_back(target_pos[c]);
-    for (const Vec3& e : tskel.end_sites[t]) tips.push_back(target_world[t].Apply(e));
+    std::vector<int> stack = {leaf};
+    while (!stack.empty()) {
+      const int t = stack.back();
+      stack.pop_back();
+      for (int c : tskel.Children(t)) {
+        if ((target_pos[c] - target_pos[leaf]).norm() > target_eps) {
+          tips.push_back(target_pos[c]);
+        } else {
+          stack.push_back(c);
+        }
+      }
+      for (const Vec3& e : tskel.end_sites[t]) {
+        const Vec3 tip = target_world[t].Apply(e);
+        if ((tip - target_pos[leaf]).norm() > target_eps) tips.push_back(tip);
+      }
+    }
     return tips;
   };
 

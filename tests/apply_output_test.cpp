@@ -130,7 +130,7 @@ TEST(OutputBvh, ErrorsWriteNothing) {
   const TargetMotion motion = RandomMotion(rig, 2, 0, 1);
   Status s = app::WriteTargetMotion(dir.File("out.fbx"), rig, motion, "x");
   EXPECT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("expected .bvh, .gltf or .glb"), std::string::npos);
+  EXPECT_NE(s.message().find("unknown output format '.fbx'"), std::string::npos);
   // glTF output rewrites a glTF target; a BVH target cannot give one.
   s = app::WriteTargetMotion(dir.File("out.glb"), rig, motion, "x");
   EXPECT_FALSE(s.ok());

@@ -11,6 +11,7 @@
 
 #include "src/asf.h"
 #include "src/bvh.h"
+#include "tests/dsq_reader.h"
 #include "tests/test_util.h"
 
 namespace bvhfit {
@@ -591,6 +592,39 @@ TEST(ConvertCli, WritesTheBvhAndRefusesBadInput) {
   const auto same = RunCli({"convert", dir.File("hand.amc"), "--asf", dir.File("hand.asf"), "-o", dir.File("hand.amc")});
   EXPECT_EQ(same.exit_code, 2);
   EXPECT_EQ(ReadFile(dir.File("hand.amc")), kHandAmc);
+}
+
+TEST(AsfSources, ApplyTakesAnAmcWithItsAsf) {
+  // The hand figure converted to BVH is the target; an identity cfg with C = I and scale 1
+  // makes every node's local rotation the BVH joint's own (Torque's D P F R F^-1 with
+  // D = P = F = I), so the DSQ from the .amc must hold the converted BVH's rotations.
+  TempDir dir;
+  WriteFile(dir.File("hand.asf"), kHandAsf);
+  WriteFile(dir.File("hand.amc"), kHandAmc);
+  const std::string rig = dir.File("rig.bvh");
+  ASSERT_EQ(RunCli({"convert", dir.File("hand.amc"), "--asf", dir.File("hand.asf"), "-o", rig}).exit_code, 0);
+  WriteFile(dir.File("id.cfg"), "# identity\n0;0;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n1;1;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n"
+                                "2;2;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n3;3;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n");
+  const std::string out = dir.File("hand.dsq");
+  const auto r = RunCli({"apply", dir.File("hand.amc"), "--asf", dir.File("hand.asf"), rig, "--cfg", dir.File("id.cfg"),
+                         "--target-up", "y", "--scale", "1", "-o", out});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  RawBvh bvh;
+  ASSERT_TRUE(ReadBvhFile(rig, BvhReadOptions{}, &bvh).ok());
+  bvhfit::testing::DsqFile d;
+  ASSERT_TRUE(bvhfit::testing::ReadDsq(ReadFile(out), &d));
+  EXPECT_EQ(d.sequence_name, "hand");
+  ASSERT_EQ(d.node_names, (std::vector<std::string>{"root", "spine", "head", "lleg"}));
+  ASSERT_EQ(d.num_keyframes, 3);
+  for (int j = 0; j < 4; ++j) {
+    for (int f = 0; f < 3; ++f) {
+      const Mat3 expected = BvhJointRotation(bvh.joints[j], bvh.Row(f)).toRotationMatrix();
+      EXPECT_LT((bvhfit::testing::TorqueQuatToMatrix(d.rotations[j * 3 + f]) - expected).cwiseAbs().maxCoeff(), 1.2e-4);
+    }
+  }
+  // Frame 1's root position (1, 2, 3) from the AMC.
+  EXPECT_NEAR(d.translations[0][0], 1.0, 1e-6);
+  EXPECT_NEAR(d.translations[0][2], 3.0, 1e-6);
 }
 
 }  // namespace

@@ -221,17 +221,21 @@ TEST_F(OutputSafety, DefaultCleanOutputIsBesideTheInput) {
 }
 
 TEST_F(OutputSafety, FailureAfterTheTemporaryFileExistsLeavesNothing) {
-  // -o naming an existing folder: the temporary file is created beside it, then the
-  // rename onto a folder fails. Neither the temp nor anything else may remain.
-  const std::string folder = dir_.File("occupied");
-  fs::create_directory(folder);
+  // -o naming an existing folder (with the right extension, so no early check stops it):
+  // the temporary file is created beside it and written, then the rename onto a folder
+  // fails. Neither the temp nor anything else may remain; for retarget that includes the
+  // OUT.cfg it writes beside OUT (both or neither).
   for (const char* name : kWriters) {
     SCOPED_TRACE(name);
-    const std::vector<std::string> listing = ListDir(dir_.path());
+    TempDir out_dir;
+    const std::string folder = out_dir.File("occupied" + fs::path(OutputName(name)).extension().string());
+    fs::create_directory(folder);
+    const std::vector<std::string> inputs_listing = ListDir(dir_.path());
     const CliResult r = RunCli(Command(name, folder));
     EXPECT_EQ(r.exit_code, 2) << r.err;
-    EXPECT_EQ(ListDir(dir_.path()), listing);
+    EXPECT_EQ(ListDir(out_dir.path()), std::vector<std::string>{fs::path(folder).filename().string()});
     EXPECT_TRUE(fs::is_empty(folder));
+    EXPECT_EQ(ListDir(dir_.path()), inputs_listing);
   }
 }
 

@@ -144,13 +144,83 @@ TEST_F(CheckTest, FlagsExactlyThePerturbedLines) {
     if (line["over"].get<bool>()) over.insert(number);
     auto it = angle_of_line.find(number);
     if (it == angle_of_line.end()) continue;
-    // A rotation by theta moves a direction by at most theta; the zero pose compares P,
-    // where the turn is exactly theta.
-    if (line["own_max_deg"].is_number()) EXPECT_LE(line["own_max_deg"].get<double>(), it->second + 0.01) << line.dump();
-    EXPECT_NEAR(line["solved_delta_deg"].get<double>(), it->second, 0.01) << line.dump();
+    // Against the solved chain, a rotation by theta moves a direction by at most theta.
+    // At the zero pose the local rotations differ by P*E against P: exactly theta, and by
+    // theta at every frame too (P*E*X against P*X). 0.05: the cfg text's 1e-4 degree
+    // rounding plus the solver's snapping budget (0.01 degrees per line).
+    if (line["chain_mean_deg"].is_number()) EXPECT_LE(line["chain_mean_deg"].get<double>(), it->second + 0.05) << line.dump();
+    EXPECT_NEAR(line["solved_delta_deg"].get<double>(), it->second, 0.05) << line.dump();
     EXPECT_FALSE(line["suggested_line"].get<std::string>().empty());
   }
   EXPECT_EQ(over, expected) << j.dump(1);
+}
+
+TEST_F(CheckTest, AcceptsTwistMovedBetweenParentAndChild) {
+  // A valid hand cfg can split twist differently from the solver. Take a line T with one
+  // limb o (in T's rest frame) and re-twist it about o by alpha:
+  //   P_T' = P_T * Rot(o, alpha),  F_T' = Rot(o, -alpha) * F_T
+  // so local_T' = D*P*Rot*Rot^-1*F*R*F^-1*Rot = local_T * Rot(o, alpha): T's limb keeps its
+  // direction in every frame. Each child line c (U = rest rotations of the unmapped nodes
+  // between T and c) makes up for it:
+  //   P_c' = D_c^-1 * U^-1 * Rot(o, -alpha) * U * D_c * P_c
+  // so U * local_c' = Rot(o, -alpha) * U * local_c and the world pose is unchanged.
+  int code = -1;
+  const json base = Check(WriteCfg(*solved_), &code);
+  ASSERT_EQ(code, 0);
+  std::map<int, json> base_by_line;
+  for (const json& l : base["lines"]) base_by_line[l["line"].get<int>()] = l;
+
+  const std::vector<CfgLimb> limbs = CfgLimbs(*solved_, target_->skeleton);
+  const std::vector<Transform> rest_world = RestWorld(target_->skeleton);
+  int chosen = -1;
+  for (size_t i = 0; i < solved_->lines.size() && chosen < 0; ++i) {
+    int count = 0;
+    for (const CfgLimb& limb : limbs) count += limb.line == static_cast<int>(i);
+    if (count == 1) chosen = static_cast<int>(i);
+  }
+  ASSERT_GE(chosen, 0);
+  Cfg hand = *solved_;
+  CfgLine& t_line = hand.lines[chosen];
+  Vec3 o = Vec3::Zero();
+  std::vector<const CfgLimb*> own_limbs;
+  for (const CfgLimb& limb : limbs) {
+    if (limb.line != chosen) continue;
+    o = (rest_world[t_line.target].rotation.conjugate() *
+         (rest_world[limb.target_to].translation - rest_world[limb.target_from].translation))
+            .normalized();
+    own_limbs.push_back(&limb);
+  }
+  const double alpha = DegToRad(30.0);
+  const Mat3 twist = Eigen::AngleAxisd(alpha, o).toRotationMatrix();
+  const Mat3 want_p = t_line.Pose() * twist, want_f = twist.transpose() * t_line.Fix();
+  t_line.pose_b = TorqueToEuler(TorqueEulerMatrix(t_line.pose_b) * twist);
+  t_line.fix_a = TorqueToEuler(twist.transpose() * TorqueEulerMatrix(t_line.fix_a));
+  ASSERT_LT(RadToDeg(AngleBetween(Quat(t_line.Pose()), Quat(want_p))), 1e-6);
+  ASSERT_LT(RadToDeg(AngleBetween(Quat(t_line.Fix()), Quat(want_f))), 1e-6);
+  for (const CfgLimb* limb : own_limbs) {
+    CfgLine& c_line = hand.lines[limb->child_line];
+    Mat3 u = Mat3::Identity();  // rest rotations strictly between T and c, top down
+    for (int a = target_->skeleton.parents[c_line.target]; a != t_line.target; a = target_->skeleton.parents[a]) {
+      u = target_->skeleton.rest_local[a].rotation.toRotationMatrix() * u;
+    }
+    const Mat3 d = target_->skeleton.rest_local[c_line.target].rotation.toRotationMatrix();
+    const Mat3 want = d.transpose() * u.transpose() * twist.transpose() * u * d * c_line.Pose();
+    c_line.pose_a = EulerDeg{};
+    c_line.pose_b = TorqueToEuler(want);
+    ASSERT_LT(RadToDeg(AngleBetween(Quat(c_line.Pose()), Quat(want))), 1e-6);
+  }
+  const json j = Check(WriteCfg(hand), &code);
+  EXPECT_EQ(code, 0) << j.dump(1);
+  for (const json& l : j["lines"]) {
+    EXPECT_FALSE(l["over"].get<bool>()) << l.dump();
+    // The same world motion: the applied errors are those of the solved cfg.
+    const json& b = base_by_line[l["line"].get<int>()];
+    if (b["applied_mean_deg"].is_number()) {
+      EXPECT_NEAR(l["applied_mean_deg"].get<double>(), b["applied_mean_deg"].get<double>(), 0.01) << l.dump();
+    }
+  }
+  // The re-twisted line is a different line (vs solved sees the 30 degrees of twist).
+  EXPECT_NEAR(j["lines"][chosen]["solved_delta_deg"].get<double>(), 30.0, 0.05);
 }
 
 TEST_F(CheckTest, StructuralProblemsWithLineNumbers) {

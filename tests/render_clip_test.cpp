@@ -133,5 +133,42 @@ TEST(RenderClip, CmuOntoRobotExpressiveStaysUpright) {
   EXPECT_GT(CountColour(image, geometry.tracks[1], kRightColour), 100);
 }
 
+TEST(RenderClip, PictureFromFilesTakesTheCfgsRecordedAxesAndScale) {
+  RawBvh source;
+  ASSERT_TRUE(ReadBvhFile(SharedDataset(kCmu), BvhReadOptions{}, &source).ok());
+  Rig self;
+  ASSERT_TRUE(LoadRig(SharedDataset(kCmu), RigLoadOptions{}, &self).ok());
+  Cfg cfg = IdentityCfg(source.num_joints());
+  // No bvhfit comment: the fallback C and the leg-length ratio, 1 for a rig onto itself.
+  ApplyOptions apply = PictureApplyOptions(cfg, source, self, TorqueZUpFromYUp());
+  EXPECT_TRUE(apply.target_from_source_axes.isApprox(TorqueZUpFromYUp()));
+  EXPECT_NEAR(apply.scale, 1.0, 1e-12);
+  // A recorded C and scale win.
+  CfgProvenance provenance;
+  provenance.source = "01_01.bvh";
+  provenance.target = "01_01.bvh";
+  provenance.scale = 0.25;
+  cfg.comment = MakeCfgComment(provenance);
+  apply = PictureApplyOptions(cfg, source, self, TorqueZUpFromYUp());
+  EXPECT_TRUE(apply.target_from_source_axes.isApprox(Mat3::Identity()));
+  EXPECT_NEAR(apply.scale, 0.25, 1e-12);
+
+  bvhfit::testing::TempDir dir;
+  bvhfit::testing::WriteFile(dir.File("id.cfg"), WriteCfg(cfg));
+  const Status written = WriteRetargetPictureFromFiles(dir.File("p.png"), SharedDataset(kCmu), SharedDataset(kCmu),
+                                                       RigLoadOptions{}, dir.File("id.cfg"), false);
+  ASSERT_TRUE(written.ok()) << written.message();
+  Image image;
+  ASSERT_TRUE(DecodePng(bvhfit::testing::ReadFile(dir.File("p.png")), &image));
+  EXPECT_EQ(image.width, 1400);  // defaults for two rows: 1400x560
+  EXPECT_EQ(image.height, 560);
+  // Refused: a picture that names an input, or is neither PNG nor GIF. Nothing written.
+  EXPECT_FALSE(WriteRetargetPictureFromFiles(dir.File("id.cfg"), SharedDataset(kCmu), SharedDataset(kCmu),
+                                             RigLoadOptions{}, dir.File("id.cfg"), false)
+                   .ok());
+  EXPECT_FALSE(CheckPicturePath(dir.File("p.bmp"), {}).ok());
+  EXPECT_TRUE(CheckPicturePath(dir.File("p.GIF"), {}).ok());
+}
+
 }  // namespace
 }  // namespace bvhfit::render

@@ -276,12 +276,13 @@ TEST(RenderGif, HasRequestedFramesSizeDelayAndLoops) {
   // Both side colours are in both panels of a frame (palette within a few levels).
   const ColorMapObject* map = gif->SColorMap;
   ASSERT_NE(map, nullptr);
-  const SavedImage& img = gif->SavedImages[3];
+  const std::vector<GifByteType> frame3 = CompositeGifFrame(gif, 3);
+  EXPECT_EQ(gif->SavedImages[0].ImageDesc.Width, 320) << "the first frame covers the screen";
   for (int p = 0; p < 2; ++p) {
     int left = 0, right = 0;
     for (int y = static_cast<int>(geometry.tracks[p].y0); y < static_cast<int>(geometry.tracks[p].y1); ++y) {
       for (int x = static_cast<int>(geometry.tracks[p].x0); x < static_cast<int>(geometry.tracks[p].x1); ++x) {
-        const GifColorType c = map->Colors[img.RasterBits[y * 320 + x]];
+        const GifColorType c = map->Colors[frame3[y * 320 + x]];
         const std::uint32_t px = (c.Red << 16) | (c.Green << 8) | c.Blue;
         left += Near(px, kLeftColour, 8);
         right += Near(px, kRightColour, 8);

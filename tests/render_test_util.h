@@ -93,4 +93,20 @@ inline GifFileType* SlurpGif(const std::string& bytes, GifReader* reader) {
   return gif;
 }
 
+// The full canvas (palette indices, row-major) after frames 0..k, each drawn in place over
+// the previous ones (the disposal bvhfit writes), as a viewer shows frame k.
+inline std::vector<GifByteType> CompositeGifFrame(const GifFileType* gif, int k) {
+  std::vector<GifByteType> canvas(static_cast<size_t>(gif->SWidth) * gif->SHeight, 0);
+  for (int i = 0; i <= k && i < gif->ImageCount; ++i) {
+    const GifImageDesc& d = gif->SavedImages[i].ImageDesc;
+    for (int y = 0; y < d.Height; ++y) {
+      for (int x = 0; x < d.Width; ++x) {
+        canvas[static_cast<size_t>(d.Top + y) * gif->SWidth + d.Left + x] =
+            gif->SavedImages[i].RasterBits[static_cast<size_t>(y) * d.Width + x];
+      }
+    }
+  }
+  return canvas;
+}
+
 }  // namespace bvhfit::render

@@ -124,7 +124,9 @@ TEST(RigGltf, NamesAndAncestors) {
   EXPECT_EQ(man.skeleton.names[0], "node_0");
   EXPECT_EQ(man.skeleton.names[2], "joint_2");
   for (int i = 0; i < man.skeleton.size(); ++i) {
-    if (man.is_skin_joint[i]) EXPECT_EQ(man.skeleton.names[i], "joint_" + std::to_string(man.gltf_node[i]));
+    if (man.is_skin_joint[i]) {
+      EXPECT_EQ(man.skeleton.names[i], "joint_" + std::to_string(man.gltf_node[i]));
+    }
   }
 }
 

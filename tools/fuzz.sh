@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzz one parser: tools/fuzz.sh TARGET SECONDS   (TARGET: bvh, cfg, map, rig)
+# Fuzz one parser: tools/fuzz.sh TARGET SECONDS   (TARGET: bvh, cfg, map, rig, rig-small)
 # Configures build-fuzz with clang + libFuzzer + ASan/UBSan, builds fuzz_TARGET, seeds a
 # corpus from ../shared/datasets (copies live under build-fuzz, never in the repo) and
 # from tests/fuzz_regressions/TARGET, then fuzzes for SECONDS under `nice -n 19`.
@@ -9,7 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ $# -ne 2 ]; then
-  echo "usage: tools/fuzz.sh bvh|cfg|map|rig SECONDS" >&2
+  echo "usage: tools/fuzz.sh bvh|cfg|map|rig|rig-small SECONDS" >&2
   exit 2
 fi
 TARGET=$1
@@ -18,7 +18,10 @@ case "$TARGET" in
   bvh) MAX_LEN=1048576; DICT=bvh.dict ;;
   cfg) MAX_LEN=262144; DICT=cfg.dict ;;
   map) MAX_LEN=65536; DICT=map.dict ;;
-  rig) MAX_LEN=2097152; DICT=gltf.dict ;;
+  # Real rigs are mostly mesh data and run at ~5 exec/s; rig-small fuzzes the same
+  # harness from the small skins only (plus a GLB made from one), at far higher speed.
+  rig) MAX_LEN=262144; DICT=gltf.dict ;;
+  rig-small) MAX_LEN=16384; DICT=gltf.dict ;;
   *) echo "fuzz.sh: unknown target '$TARGET' (bvh, cfg, map, rig)" >&2; exit 2 ;;
 esac
 DATA=../shared/datasets
@@ -27,7 +30,8 @@ DATA=../shared/datasets
 BUILD=${BVHFIT_FUZZ_BUILD_DIR:-build-fuzz}
 CC=clang CXX=clang++ cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DBVHFIT_FUZZ=ON -DBVHFIT_TESTS=OFF >/dev/null
-nice -n 19 cmake --build "$BUILD" -j1 --target "fuzz_$TARGET"
+HARNESS=${TARGET%-small}
+nice -n 19 cmake --build "$BUILD" -j1 --target "fuzz_$HARNESS"
 
 WORK=$BUILD/fuzz
 SEEDS=$WORK/seeds/$TARGET
@@ -78,13 +82,23 @@ case "$TARGET" in
     done < <(find "$DATA/bvh" -name '*.bvh' | sort)
     printf 'Hips=Root # trailing comment\r\n\t LeftArm  =  UpperArm.L\n\n# only a comment\n' >"$SEEDS/spacing.map"
     ;;
+  rig-small)
+    find "$DATA/gltf" -name '*.gltf' -size -16k -exec cp {} "$SEEDS/" \;
+    # The same small skin as a GLB: 12-byte header, then one JSON chunk padded to 4 bytes.
+    json=$(tr -d '\n' <"$DATA/gltf/synthetic_skins/SimpleSkin_bevy.gltf")
+    while [ $(( ${#json} % 4 )) -ne 0 ]; do json+=" "; done
+    le32() { printf "\\x%02x\\x%02x\\x%02x\\x%02x" $(($1 & 255)) $((($1 >> 8) & 255)) $((($1 >> 16) & 255)) $((($1 >> 24) & 255)); }
+    # shellcheck disable=SC2059
+    { printf 'glTF'; printf "$(le32 2)$(le32 $((20 + ${#json})))$(le32 ${#json})"; printf 'JSON'; printf '%s' "$json"; } \
+      >"$SEEDS/SimpleSkin.glb"
+    ;;
   rig)
     while IFS= read -r f; do
       i=$((i + 1)); cp "$f" "$SEEDS/$i-$(basename "$f")"
     done < <(find "$DATA/gltf" \( -name '*.gltf' -o -name '*.glb' \) -size -"$((MAX_LEN / 1024))"k | sort)
     ;;
 esac
-REGRESSIONS=tests/fuzz_regressions/$TARGET
+REGRESSIONS=tests/fuzz_regressions/$HARNESS
 mkdir -p "$REGRESSIONS"
 
 LOG=$WORK/logs/$TARGET-$(date +%Y%m%d-%H%M%S).log
@@ -94,10 +108,10 @@ if [ "${BVHFIT_FUZZ_FORK:-0}" = 1 ]; then
   FLAGS+=(-fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1)
 fi
 # shellcheck disable=SC2086
-echo "fuzz.sh: $BUILD/bin/fuzz_$TARGET ${FLAGS[*]} ${BVHFIT_FUZZ_ARGS:-} $CORPUS $SEEDS $REGRESSIONS (log $LOG)"
+echo "fuzz.sh: $BUILD/bin/fuzz_$HARNESS ${FLAGS[*]} ${BVHFIT_FUZZ_ARGS:-} $CORPUS $SEEDS $REGRESSIONS (log $LOG)"
 set +e
 # shellcheck disable=SC2086
-nice -n 19 "$BUILD/bin/fuzz_$TARGET" "${FLAGS[@]}" ${BVHFIT_FUZZ_ARGS:-} "$CORPUS" "$SEEDS" "$REGRESSIONS" 2>&1 | tee "$LOG"
+nice -n 19 "$BUILD/bin/fuzz_$HARNESS" "${FLAGS[@]}" ${BVHFIT_FUZZ_ARGS:-} "$CORPUS" "$SEEDS" "$REGRESSIONS" 2>&1 | tee "$LOG"
 rc=${PIPESTATUS[0]}
 set -e
 echo "fuzz.sh: exit $rc; final stats:"

@@ -2,11 +2,13 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <vector>
 
 #include <fmt/format.h>
 
 #include "cfg/apply.h"
 #include "cfg/cfg.h"
+#include "src/asf.h"
 #include "src/io.h"
 #include "tools/app/app.h"
 #include "tools/app/output.h"
@@ -28,8 +30,9 @@ std::string FormatC(const Mat3& c) {
 Status Run(const ApplyArgs& args) {
   namespace fs = std::filesystem;
   const std::string out_ext = Lower(fs::path(args.output).extension().string());
-  if (out_ext != ".bvh" && out_ext != ".gltf" && out_ext != ".glb") {
-    return Status::Error(fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf or .glb", args.output, out_ext));
+  if (out_ext != ".bvh" && out_ext != ".gltf" && out_ext != ".glb" && out_ext != ".dsq") {
+    return Status::Error(
+        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", args.output, out_ext));
   }
   std::string cfg_path = args.cfg;
   if (cfg_path.empty()) {
@@ -39,14 +42,16 @@ Status Run(const ApplyArgs& args) {
                                        "expected a cfg (see `bvhfit solve`)", args.source));
     }
   }
-  if (Status s = CheckOutputNotInput(args.output, {args.source, args.target, cfg_path}); !s) return s;
+  std::vector<std::string> inputs = {args.source, args.target, cfg_path};
+  if (!args.asf.empty()) inputs.push_back(args.asf);
+  if (Status s = CheckOutputNotInput(args.output, inputs); !s) return s;
 
   RawBvh source;
-  if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, &source); !s) return s;
+  if (Status s = ReadMotionSource({args.source}, args.asf, &source); !s) return s;
   if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
   Rig rig;
   if (Status s = LoadRig(args.target, args.rig, &rig); !s) return s;
-  if (out_ext != ".bvh" && rig.format != "gltf") {
+  if ((out_ext == ".gltf" || out_ext == ".glb") && rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
                                      "write .bvh instead", args.output, args.target, rig.format));
   }

@@ -9,7 +9,8 @@
 namespace bvhfit::app {
 
 struct ApplyArgs {
-  std::string source;          // .bvh
+  std::string source;          // .bvh, or .amc (CMU ASF/AMC, src/asf.h)
+  std::string asf;             // --asf SKELETON.asf for an .amc source (else found beside it)
   std::string target;          // .bvh, .gltf, .glb
   std::string cfg;             // empty: Torque's lookup (<motion>.cfg, else default.cfg)
   std::string output;          // .bvh, .gltf, .glb

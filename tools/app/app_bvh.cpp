@@ -13,7 +13,8 @@ namespace bvhfit::app {
 namespace {
 
 namespace fs = std::filesystem;
-using nlohmann::json;
+// ordered_json keeps keys in the order the issue documents ("format" first).
+using json = nlohmann::ordered_json;
 
 json Vec3Json(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
 

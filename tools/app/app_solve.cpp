@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "src/asf.h"
 #include "src/io.h"
 #include "tools/app/app.h"
 #include "tools/app/output.h"
@@ -23,10 +24,11 @@ std::string FileName(const std::string& path) { return std::filesystem::path(pat
 // Reads the inputs and chooses C and the scale; nothing is written.
 Status LoadInputs(const SolveArgs& args, RawBvh* source, Rig* rig, MapOptions* map_options, SolveOptions* options,
                   std::string* up_note, std::string* scale_note) {
-  if (Lower(std::filesystem::path(args.source).extension().string()) != ".bvh") {
-    return Status::Error(fmt::format("{}: expected a .bvh source motion", args.source));
+  const std::string source_ext = Lower(std::filesystem::path(args.source).extension().string());
+  if (source_ext != ".bvh" && source_ext != ".amc") {
+    return Status::Error(fmt::format("{}: expected a .bvh (or CMU .amc) source motion", args.source));
   }
-  if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, source); !s) return s;
+  if (Status s = ReadMotionSource({args.source}, args.asf, source); !s) return s;
   if (source->joints.empty()) return Status::Error(fmt::format("{}: the BVH has no joints", args.source));
   if (Status s = LoadRig(args.target, args.rig, rig); !s) return s;
   if (!args.map.empty()) {
@@ -119,6 +121,7 @@ Status Solve(const SolveArgs& args) {
   }
   std::vector<std::string> inputs = {args.source, args.target};
   if (!args.map.empty()) inputs.push_back(args.map);
+  if (!args.asf.empty()) inputs.push_back(args.asf);
   if (Status s = CheckOutputNotInput(args.output, inputs); !s) return s;
   if (!args.report.empty()) {
     if (Status s = CheckOutputNotInput(args.report, inputs); !s) return s;
@@ -138,12 +141,14 @@ Status Solve(const SolveArgs& args) {
 
 Status Retarget(const SolveArgs& args) {
   const std::string ext = Lower(std::filesystem::path(args.output).extension().string());
-  if (ext != ".bvh" && ext != ".gltf" && ext != ".glb") {
-    return Status::Error(fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf or .glb", args.output, ext));
+  if (ext != ".bvh" && ext != ".gltf" && ext != ".glb" && ext != ".dsq") {
+    return Status::Error(
+        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", args.output, ext));
   }
   const std::string cfg_path = CfgPathBeside(args.output);
   std::vector<std::string> inputs = {args.source, args.target};
   if (!args.map.empty()) inputs.push_back(args.map);
+  if (!args.asf.empty()) inputs.push_back(args.asf);
   for (const std::string& out : {args.output, cfg_path, args.report}) {
     if (out.empty()) continue;
     if (Status s = CheckOutputNotInput(out, inputs); !s) return s;
@@ -153,7 +158,7 @@ Status Retarget(const SolveArgs& args) {
   if (solved.source.num_frames < 1) {
     return Status::Error(fmt::format("{}: the BVH has no frames to retarget", args.source));
   }
-  if (ext != ".bvh" && solved.rig.format != "gltf") {
+  if ((ext == ".gltf" || ext == ".glb") && solved.rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
                                      "write .bvh instead",
                                      args.output, args.target, solved.rig.format));

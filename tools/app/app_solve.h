@@ -15,7 +15,8 @@
 namespace bvhfit::app {
 
 struct SolveArgs {
-  std::string source;              // .bvh
+  std::string source;              // .bvh, or .amc (CMU ASF/AMC, src/asf.h)
+  std::string asf;                 // --asf SKELETON.asf for an .amc source (else found beside it)
   std::string target;              // .bvh, .gltf, .glb
   std::string output;              // solve: OUT.cfg; retarget: OUT.{bvh,gltf,glb} (+ OUT.cfg beside it)
   std::string report;              // --report R.json (optional)

@@ -565,8 +565,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   report->shard = options.shard;
   if (options.targets.empty()) return Status::Error("batch: --target RIG is required");
   if (options.output_dir.empty()) return Status::Error("batch: -o OUTDIR is required");
-  if (!options.format.empty() && options.format != "glb" && options.format != "bvh") {
-    return Status::Error(fmt::format("--format {}: expected glb or bvh", options.format));
+  if (!options.format.empty() && options.format != "glb" && options.format != "bvh" && options.format != "dsq") {
+    return Status::Error(fmt::format("--format {}: expected glb, bvh or dsq", options.format));
   }
   std::vector<BatchInput> all;
   if (Status s = DiscoverInputs(options.inputs, &all); !s) return s;

@@ -110,7 +110,7 @@ struct BatchOptions {
   std::vector<std::string> inputs;    // files and folders
   std::vector<std::string> targets;   // one or more rigs; several => OUTDIR/<rig stem>/...
   std::string output_dir;
-  std::string format;                 // "glb", "bvh" or "" (glb for glTF targets, else bvh)
+  std::string format;                 // "glb", "bvh", "dsq" or "" (glb for glTF targets, else bvh)
   bool resume = false;
   Shard shard;
   std::string target_up = "auto";     // as `apply --target-up`

@@ -6,6 +6,7 @@
 #include <map>
 
 #include <fmt/format.h>
+#include <Eigen/SVD>
 #include <nlohmann/json.hpp>
 
 #include "cfg/limb_error.h"
@@ -55,6 +56,19 @@ double LimbDeviationDeg(const std::vector<CfgLimb>& limbs, const std::vector<Tra
     ++n;
   }
   return n ? sum / n : kNaN;
+}
+
+// The rotation R that best turns unit vectors `from` onto `to` (least squares, Kabsch):
+// the shortest arc for one pair, identity for none.
+Mat3 BestRotation(const std::vector<Vec3>& from, const std::vector<Vec3>& to) {
+  if (from.empty()) return Mat3::Identity();
+  if (from.size() == 1) return Quat::FromTwoVectors(from[0], to[0]).toRotationMatrix();
+  Mat3 h = Mat3::Zero();
+  for (size_t i = 0; i < from.size(); ++i) h += to[i] * from[i].transpose();
+  Eigen::JacobiSVD<Mat3> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 d = Mat3::Identity();
+  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  return svd.matrixU() * d * svd.matrixV().transpose();
 }
 
 double RotationAngleDeg(const Mat3& a, const Mat3& b) { return RadToDeg(AngleBetween(Quat(a), Quat(b))); }
@@ -252,7 +266,16 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
   }
   const std::vector<CfgLimb> applied_limbs = CfgLimbs(valid, target.skeleton);
 
-  std::vector<Stat> applied_stat(num_valid), own_stat(num_valid), source_stat(num_valid);
+  std::vector<Stat> applied_stat(num_valid), chain_stat(num_valid), parent_stat(num_valid);
+  std::vector<int> parent_of(num_valid, -1);
+  std::vector<std::vector<int>> limbs_of(num_valid);
+  for (size_t k = 0; k < applied_limbs.size(); ++k) {
+    parent_of[applied_limbs[k].child_line] = applied_limbs[k].line;
+    limbs_of[applied_limbs[k].line].push_back(static_cast<int>(k));
+  }
+  std::vector<Vec3> limb_target(applied_limbs.size()), limb_source(applied_limbs.size());
+  std::vector<bool> limb_ok(applied_limbs.size());
+  std::vector<Mat3> parent_fix(num_valid);
   std::vector<double> delta_deg(num_valid, kNaN);
   // At the zero pose (R = I) the local rotations compare P alone.
   for (int v = 0; v < num_valid; ++v) {
@@ -273,6 +296,34 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
       LocalToWorld(target.skeleton, target_local, &target_world);
       const std::vector<double> e = PerLineLimbErrorDeg(valid, applied_limbs, c, source_world, target_world);
       for (int v = 0; v < num_valid; ++v) applied_stat[v].Add(e[v], f);
+      // "Given its parent": remove the parent line's own limb error (the rotation that best
+      // turns its applied limbs onto the source's) before measuring the line's limbs.
+      for (size_t k = 0; k < applied_limbs.size(); ++k) {
+        const CfgLimb& limb = applied_limbs[k];
+        limb_target[k] = target_world[limb.target_to].translation - target_world[limb.target_from].translation;
+        limb_source[k] = c * (source_world[limb.source_to].translation - source_world[limb.source_from].translation);
+        limb_ok[k] = limb_target[k].norm() > 1e-9 && limb_source[k].norm() > 1e-9;
+      }
+      for (int v = 0; v < num_valid; ++v) {
+        std::vector<Vec3> from, to;
+        for (int k : limbs_of[v]) {
+          if (!limb_ok[k]) continue;
+          from.push_back(limb_target[k].normalized());
+          to.push_back(limb_source[k].normalized());
+        }
+        parent_fix[v] = BestRotation(from, to);
+      }
+      for (int v = 0; v < num_valid; ++v) {
+        const Mat3 fix = parent_of[v] >= 0 ? parent_fix[parent_of[v]] : Mat3::Identity();
+        double sum = 0.0;
+        int n = 0;
+        for (int k : limbs_of[v]) {
+          if (!limb_ok[k]) continue;
+          sum += RadToDeg(DirectionAngle(fix * limb_target[k], limb_source[k]));
+          ++n;
+        }
+        if (n) parent_stat[v].Add(sum / n, f);
+      }
     }
     for (int v = 0; v < num_valid; ++v) {
       if (!have_solved) {
@@ -282,8 +333,7 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
       if (o.limbs.empty()) continue;
       ApplyFrame(source, target, o.cfg, apply_options, f, &target_local);
       LocalToWorld(target.skeleton, target_local, &target_world);
-      source_stat[v].Add(PerLineLimbErrorDeg(o.cfg, o.limbs, c, source_world, target_world)[o.index], f);
-      own_stat[v].Add(LimbDeviationDeg(o.limbs, target_world, solved_world), f);
+      chain_stat[v].Add(LimbDeviationDeg(o.limbs, target_world, solved_world), f);
     }
     const double* row = source.Row(f);
     for (int v = 0; v < num_valid; ++v) {
@@ -310,7 +360,7 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
       out.target_name = target.skeleton.names[l.target];
       out.target_role = target_role[l.target];
     }
-    out.own_mean_deg = out.own_max_deg = out.source_mean_deg = out.source_max_deg = out.applied_mean_deg = out.applied_max_deg = out.solved_delta_deg = kNaN;
+    out.own_mean_deg = out.own_max_deg = out.chain_mean_deg = out.parent_mean_deg = out.applied_mean_deg = out.applied_max_deg = out.solved_delta_deg = kNaN;
     const auto v_it = std::find(hand_index_of_valid.begin(), hand_index_of_valid.end(), i);
     if (v_it != hand_index_of_valid.end()) {
       const int v = static_cast<int>(v_it - hand_index_of_valid.begin());
@@ -318,14 +368,16 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
       out.applied_mean_deg = applied_stat[v].Mean();
       out.applied_max_deg = applied_stat[v].Max();
       out.applied_worst_frame = applied_stat[v].worst;
-      // Without a solve there is nothing to isolate the line from: own = applied.
-      const Stat& o = have_solved ? own_stat[v] : applied_stat[v];
+      out.chain_mean_deg = chain_stat[v].Mean();
+      out.parent_mean_deg = parent_stat[v].Mean();
+      // The line is as good as the better of the two views (see check.h).
+      const bool chain_wins = std::isfinite(out.chain_mean_deg) &&
+                              (!std::isfinite(out.parent_mean_deg) || out.chain_mean_deg <= out.parent_mean_deg);
+      const Stat& o = chain_wins ? chain_stat[v] : parent_stat[v];
+      out.own_basis = o.count == 0 ? "" : chain_wins ? "solved-chain" : "parent";
       out.own_mean_deg = o.Mean();
       out.own_max_deg = o.Max();
       out.own_worst_frame = o.worst;
-      const Stat& vs_source = have_solved ? source_stat[v] : applied_stat[v];
-      out.source_mean_deg = vs_source.Mean();
-      out.source_max_deg = vs_source.Max();
       out.solved_delta_deg = delta_deg[v];
       auto it = solved_line_of_target.find(l.target);
       if (it != solved_line_of_target.end()) {
@@ -360,15 +412,16 @@ std::string FormatCheckTable(const CheckReport& report) {
   std::string out = fmt::format("check {} on {} -> {}: {} frames, threshold {:.2f} deg{}\n", report.cfg_path,
                                 report.source_path, report.target_path, report.frames, report.threshold_deg,
                                 report.source_pose_used.empty() ? "" : ", solved with source pose " + report.source_pose_used);
-  out += fmt::format("{:>5} {:<22} {:<22} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8}  {}\n", "line", "source", "target",
-                     "own mean", "own max", "worst", "vs src", "applied", "vs solv", "verdict");
+  out += fmt::format("{:>5} {:<22} {:<22} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8} {:>8}  {}\n", "line", "source", "target",
+                     "own mean", "own max", "worst", "chain", "parent", "applied", "vs solv", "verdict");
   for (const CheckLine& l : report.lines) {
     const std::string src = fmt::format("{} {}", l.source, l.source_name);
     const std::string tgt = fmt::format("{} {}", l.target, l.target_name);
     const std::string verdict = !l.measured ? "not measured" : l.over ? "OVER" : "ok";
-    out += fmt::format("{:>5} {:<22.22} {:<22.22} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8}  {}\n", l.line_number, src, tgt,
-                       Deg(l.own_mean_deg), Deg(l.own_max_deg),
-                       l.own_worst_frame >= 0 ? std::to_string(l.own_worst_frame) : "-", Deg(l.source_mean_deg),
+    out += fmt::format("{:>5} {:<22.22} {:<22.22} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8} {:>8}  {}\n", l.line_number, src,
+                       tgt, Deg(l.own_mean_deg), Deg(l.own_max_deg),
+                       l.own_worst_frame >= 0 ? std::to_string(l.own_worst_frame) : "-", Deg(l.chain_mean_deg),
+                       Deg(l.parent_mean_deg),
                        Deg(l.applied_mean_deg),
                        Deg(l.solved_delta_deg), verdict);
     if (l.over && !l.suggested_line.empty()) out += fmt::format("      suggested: {}\n", l.suggested_line);
@@ -403,8 +456,9 @@ std::string CheckReportToJson(const CheckReport& report) {
                      {"own_mean_deg", num(l.own_mean_deg)},
                      {"own_max_deg", num(l.own_max_deg)},
                      {"own_worst_frame", l.own_worst_frame},
-                     {"source_mean_deg", num(l.source_mean_deg)},
-                     {"source_max_deg", num(l.source_max_deg)},
+                     {"own_basis", l.own_basis},
+                     {"chain_mean_deg", num(l.chain_mean_deg)},
+                     {"parent_mean_deg", num(l.parent_mean_deg)},
                      {"applied_mean_deg", num(l.applied_mean_deg)},
                      {"applied_max_deg", num(l.applied_max_deg)},
                      {"applied_worst_frame", l.applied_worst_frame},

@@ -1,27 +1,29 @@
 // `bvhfit check`: which lines of a (hand-tuned) cfg are wrong, and by how much.
 //
 // Per cfg line, over every frame of the source clip, in degrees (world limb directions as
-// cfg/limb_error.h defines them):
-//  - own error (the verdict): every OTHER line is replaced by the solver's line, so an error
-//    high up the chain (a bad shoulder) is charged to the shoulder alone, not to the elbow
-//    and wrist it carries along in world space; then the angle between each limb of the
-//    line and the same limb under the solved cfg. 0 for the solved line itself, and for a
-//    line that differs by a rotation E, at most angle(E) (exactly that when the limb is
-//    perpendicular to E's axis). Measured against the solved limbs, not the source: where
-//    the two rigs' proportions differ (a chest whose neck and shoulders cannot all point
-//    as the source's do) no line reaches 0 against the source, and that part is not the
-//    line's fault.
-//  - vs source: the same cfg (this line, the rest solved) against the source's limbs.
-//  - applied: the cfg applied as it is, against the source (what a viewer sees).
+// cfg/limb_error.h defines them). A line's limbs move with every line above it in world
+// space, so the raw ("applied") error of an elbow also holds the shoulder's mistakes. Two
+// views take that out, and a line's own error is the smaller of the two:
+//  - chain: every OTHER line is replaced by the solver's line, then each limb of the line
+//    is compared with the same limb under the solved cfg. 0 for the solved line itself; a
+//    line that differs by a rotation E moves a limb by at most angle(E) (exactly that when
+//    the limb is perpendicular to E's axis). Against the solved limbs rather than the
+//    source's because where the rigs' proportions differ (a chest whose neck and shoulders
+//    cannot all point as the source's) no line reaches 0 against the source.
+//  - parent: the cfg as applied, against the source's limbs, after turning the line's limbs
+//    by the rotation that best corrects its parent line's limbs (shortest arc for one limb,
+//    Kabsch for several). This one accepts a valid hand cfg that splits twist differently
+//    from the solver (a shoulder with another twist and an elbow that makes up for it),
+//    which the chain view would blame on the elbow.
+// A line is over the threshold when its own mean error is. A line without a limb (a leaf
+// such as the head when nothing below it is mapped) is judged by "vs solved" instead:
 //  - vs solved: the largest geodesic angle, over the zero pose and every frame, between the
 //    local rotations the line and the solved line for the same target node produce
 //    (D*P*F*R*F^-1 with each line's own source bone R). Two lines are the same cfg line
 //    exactly when this is 0 (at the zero pose it compares P, over frames F), whatever Euler
-//    numbers they are written with; unlike the limb errors it sees twist. The solved line is
+//    numbers they are written with; unlike limb errors it sees twist. The solved line is
 //    printed as the suggested replacement.
-// A line is over the threshold when its own mean error is; a line without a limb (a leaf
-// such as the head when nothing below it is mapped) is judged by "vs solved" instead.
-// Without a solve (the mapping or solver fails) own error = applied error.
+// Without a solve (the mapping or solver fails) only the parent view is left.
 //
 // Structural problems carry their cfg line numbers: lines that do not parse (all of them),
 // source or target indices out of range, a target node driven twice (Torque applies the
@@ -66,7 +68,9 @@ struct CheckLine {
   // Limb-direction errors over the frames (see the top of this file); NaN without a limb.
   double own_mean_deg = 0.0, own_max_deg = 0.0;
   std::int64_t own_worst_frame = -1;
-  double source_mean_deg = 0.0, source_max_deg = 0.0;
+  std::string own_basis;        // "solved-chain" or "parent": the view that gave own_*
+  double chain_mean_deg = 0.0;  // the two views' means
+  double parent_mean_deg = 0.0;
   double applied_mean_deg = 0.0, applied_max_deg = 0.0;
   std::int64_t applied_worst_frame = -1;
   // Versus the solved line of the same target node; NaN when the solver has none.

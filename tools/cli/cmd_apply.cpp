@@ -11,7 +11,8 @@ namespace bvhfit::cli {
 void RegisterApplyCommand(CLI::App& app) {
   auto args = std::make_shared<app::ApplyArgs>();
   CLI::App* cmd = app.add_subcommand("apply", "retarget a BVH onto a rig with a classic cfg, exactly as Torque's importer");
-  cmd->add_option("SOURCE", args->source, "source motion (.bvh)")->required();
+  cmd->add_option("SOURCE", args->source, "source motion (.bvh, or CMU .amc with --asf)")->required();
+  cmd->add_option("--asf", args->asf, "the skeleton of an .amc SOURCE (default: <stem>.asf or <subject>.asf beside it)");
   cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb)")->required();
   cmd->add_option("--cfg", args->cfg, "the cfg (default: SOURCE's .cfg, else default.cfg beside it)");
   cmd->add_option("-o,--output", args->output,

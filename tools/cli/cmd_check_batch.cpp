@@ -121,7 +121,7 @@ void RegisterCheckBatchCommands(CLI::App& app) {
   b->add_option("-o,--output", batch->options.output_dir, "Output folder (with --merge-reports: the merged file)")
       ->required();
   b->add_option("--jobs", batch->options.driver.jobs, "Worker threads (default: all cores)");
-  b->add_option("--format", batch->options.format, "glb or bvh (default: glb for glTF targets, else bvh)");
+  b->add_option("--format", batch->options.format, "glb, bvh or dsq (Torque sequence) (default: glb for glTF targets, else bvh)");
   b->add_flag("--resume", batch->options.resume, "Skip clips whose output is already complete");
   b->add_option("--shard", batch->shard, "I/N: process only shard I (0-based) of N");
   b->add_option("--merge-reports", batch->merge_reports, "Join shard reports into -o MERGED.json")->expected(-1);

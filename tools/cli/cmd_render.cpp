@@ -93,21 +93,15 @@ int RunRender(const RenderArgs& args) {
     if (Status s = LoadRig(args.second, rig_options, &target); !s) return app::ReportError(s);
     Cfg cfg;
     if (Status s = ReadCfgFile(args.cfg, &cfg); !s) return app::ReportError(s);
-    ApplyOptions apply;
-    apply.classic = args.classic;
     // A cfg bvhfit wrote records the C and scale its numbers assume; "auto" takes them.
-    CfgProvenance provenance;
-    const bool recorded = ParseCfgComment(cfg.comment, &provenance);
-    if (args.target_up == "auto" && recorded) {
-      apply.target_from_source_axes = provenance.target_from_source_axes;
-    } else if (Status s = app::ResolveTargetAxes(args.target_up, target, &apply.target_from_source_axes); !s) {
-      return app::ReportError(s);
+    Mat3 axes;
+    if (Status s = app::ResolveTargetAxes(args.target_up, target, &axes); !s) return app::ReportError(s);
+    ApplyOptions apply = render::PictureApplyOptions(cfg, source, target, axes);
+    if (args.target_up != "auto") apply.target_from_source_axes = axes;
+    if (args.scale != "auto") {
+      if (Status s = app::ResolveScale(args.scale, source, target, &apply.scale); !s) return app::ReportError(s);
     }
-    if (args.scale == "auto" && recorded && provenance.scale > 0) {
-      apply.scale = provenance.scale;
-    } else if (Status s = app::ResolveScale(args.scale, source, target, &apply.scale); !s) {
-      return app::ReportError(s);
-    }
+    apply.classic = args.classic;
     picture.target_name = BaseName(args.second);
     picture.cfg_name = args.cfg;
     if (Status s = render::BuildRetargetScene(source, target, cfg, apply, picture, &scene); !s) {

@@ -147,7 +147,7 @@ Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::s
     geometry->tracks.assign(panels, DrawnTrack());
   }
   const double scale = internal::FitCell(prepared, 0, title_h + label_h, panel_w, height - error_h - 2).scale;
-  std::vector<GifByteType> row(width);
+  std::vector<GifByteType> indices(static_cast<size_t>(width) * height), previous(indices.size());
   double clock_s = 0.0;   // GIF delays are in 1/100 s: carry the rounding so long clips keep time
   int emitted_cs = 0;
   for (size_t f = 0; f < frames; ++f) {
@@ -189,6 +189,33 @@ Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::s
     const int due_cs = static_cast<int>(std::lround(clock_s * 100.0));
     const int delay_cs = std::clamp(due_cs - emitted_cs, 2, 65535);  // browsers slow down delays under 2
     emitted_cs += delay_cs;
+    // Map to palette indices, then write only the rectangle that changed since the last
+    // frame (frames stay in place: DISPOSE_DO_NOT), which keeps long clips small.
+    const unsigned char* data = cairo_image_surface_get_data(surface.get());
+    const int stride = cairo_image_surface_get_stride(surface.get());
+    for (int y = 0; y < height; ++y) {
+      const auto* px = reinterpret_cast<const std::uint32_t*>(data + static_cast<size_t>(y) * stride);
+      GifByteType* out_row = indices.data() + static_cast<size_t>(y) * width;
+      for (int x = 0; x < width; ++x) {
+        const std::uint32_t v = px[x];  // RGB24: 0x00RRGGBB in native order
+        const int r = (v >> 19) & 31, g = (v >> 11) & 31, b = (v >> 3) & 31;
+        out_row[x] = palette.lut[(r << 10) | (g << 5) | b];
+      }
+    }
+    int rx0 = 0, ry0 = 0, rx1 = width, ry1 = height;  // half-open
+    if (f > 0) {
+      rx0 = width, ry0 = height, rx1 = 0, ry1 = 0;
+      for (int y = 0; y < height; ++y) {
+        const size_t o = static_cast<size_t>(y) * width;
+        for (int x = 0; x < width; ++x) {
+          if (indices[o + x] != previous[o + x]) {
+            rx0 = std::min(rx0, x), rx1 = std::max(rx1, x + 1);
+            ry0 = std::min(ry0, y), ry1 = std::max(ry1, y + 1);
+          }
+        }
+      }
+      if (rx1 <= rx0) rx0 = 0, ry0 = 0, rx1 = 1, ry1 = 1;  // nothing changed: one unchanged pixel
+    }
     GraphicsControlBlock gcb;
     gcb.DisposalMode = DISPOSE_DO_NOT;
     gcb.UserInputFlag = false;
@@ -197,20 +224,14 @@ Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::s
     GifByteType gcb_bytes[4];
     EGifGCBToExtension(&gcb, gcb_bytes);
     if (EGifPutExtension(gif, GRAPHICS_EXT_FUNC_CODE, 4, gcb_bytes) == GIF_ERROR ||
-        EGifPutImageDesc(gif, 0, 0, width, height, false, nullptr) == GIF_ERROR) {
+        EGifPutImageDesc(gif, rx0, ry0, rx1 - rx0, ry1 - ry0, false, nullptr) == GIF_ERROR) {
       return close(GifError("frame", gif->Error));
     }
-    const unsigned char* data = cairo_image_surface_get_data(surface.get());
-    const int stride = cairo_image_surface_get_stride(surface.get());
-    for (int y = 0; y < height; ++y) {
-      const auto* px = reinterpret_cast<const std::uint32_t*>(data + static_cast<size_t>(y) * stride);
-      for (int x = 0; x < width; ++x) {
-        const std::uint32_t v = px[x];  // RGB24: 0x00RRGGBB in native order
-        const int r = (v >> 19) & 31, g = (v >> 11) & 31, b = (v >> 3) & 31;
-        row[x] = palette.lut[(r << 10) | (g << 5) | b];
-      }
-      if (EGifPutLine(gif, row.data(), width) == GIF_ERROR) return close(GifError("pixels", gif->Error));
+    for (int y = ry0; y < ry1; ++y) {
+      GifByteType* line = indices.data() + static_cast<size_t>(y) * width + rx0;
+      if (EGifPutLine(gif, line, rx1 - rx0) == GIF_ERROR) return close(GifError("pixels", gif->Error));
     }
+    previous.swap(indices);
   }
   return close(Status::Ok());
 }

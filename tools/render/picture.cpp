@@ -11,6 +11,8 @@
 #include <fmt/format.h>
 
 #include "cfg/limb_error.h"
+#include "src/io.h"
+#include "src/rig_measure.h"
 #include "tools/render/render.h"
 
 namespace bvhfit::render {
@@ -353,6 +355,53 @@ Status WriteRetargetPicture(const std::string& png_path, const RawBvh& source, c
   Scene scene;
   if (Status s = BuildRetargetScene(source, target, cfg, options, p, &scene); !s.ok()) return s;
   return RenderToFile(scene, p.render, png_path);
+}
+
+Status CheckPicturePath(const std::string& picture_path, const std::vector<std::string>& inputs) {
+  std::string ext = std::filesystem::path(picture_path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext != ".png" && ext != ".gif") {
+    return Status::Error(fmt::format("--picture {}: expected a file ending in .png or .gif", picture_path));
+  }
+  return CheckOutputNotInput(picture_path, inputs);
+}
+
+ApplyOptions PictureApplyOptions(const Cfg& cfg, const RawBvh& source, const Rig& target, const Mat3& fallback_axes) {
+  ApplyOptions apply;
+  apply.target_from_source_axes = fallback_axes;
+  CfgProvenance provenance;
+  const bool recorded = ParseCfgComment(cfg.comment, &provenance);
+  const Mat3& c = provenance.target_from_source_axes;
+  if (recorded && (c * c.transpose() - Mat3::Identity()).norm() < 1e-3 && c.determinant() > 0) {
+    apply.target_from_source_axes = c;
+  }
+  if (recorded && provenance.scale > 0 && std::isfinite(provenance.scale)) {
+    apply.scale = provenance.scale;
+  } else {
+    const Skeleton source_skeleton = BvhSkeleton(source);
+    const double source_leg = EstimateLegLength(source_skeleton, GuessUpAxis(source_skeleton));
+    const double target_leg = EstimateLegLength(target.skeleton, GuessUpAxis(target.skeleton));
+    apply.scale = source_leg > 0 && target_leg > 0 ? target_leg / source_leg : 1.0;
+  }
+  return apply;
+}
+
+Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
+                                     const std::string& rig_path, const RigLoadOptions& rig_options,
+                                     const std::string& cfg_path, bool classic) {
+  if (Status s = CheckPicturePath(picture_path, {source_path, rig_path, cfg_path}); !s.ok()) return s;
+  RawBvh source;
+  if (Status s = ReadBvhFile(source_path, BvhReadOptions{}, &source); !s.ok()) return s;
+  Rig rig;
+  if (Status s = LoadRig(rig_path, rig_options, &rig); !s.ok()) return s;
+  Cfg cfg;
+  if (Status s = ReadCfgFile(cfg_path, &cfg); !s.ok()) return s;
+  ApplyOptions apply = PictureApplyOptions(cfg, source, rig, GuessTargetFromSourceAxes(rig));
+  apply.classic = classic;
+  PictureOptions picture;
+  picture.source_name = BaseName(source_path);
+  picture.cfg_name = cfg_path;
+  return WriteRetargetPicture(picture_path, source, rig, cfg, apply, picture);
 }
 
 }  // namespace bvhfit::render

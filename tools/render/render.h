@@ -164,4 +164,20 @@ Status BuildOutputScene(const RawBvh& source, const RawBvh& output, const Pictur
 Status WriteRetargetPicture(const std::string& png_path, const RawBvh& source, const Rig& target, const Cfg& cfg,
                             const ApplyOptions& options, const PictureOptions& picture = PictureOptions());
 
+// ---- `--picture OUT.png` of `retarget` and `check` ----------------------------------
+
+// Refuses a picture path that is not .png/.gif or names an input (call before any work).
+Status CheckPicturePath(const std::string& picture_path, const std::vector<std::string>& inputs);
+
+// The C and scale a cfg's numbers assume: those its bvhfit comment records (MakeCfgComment;
+// C only when it is a proper rotation), else `fallback_axes` and the leg-length ratio of
+// the two rest skeletons (src/rig_measure.h, what `--scale auto` uses).
+ApplyOptions PictureApplyOptions(const Cfg& cfg, const RawBvh& source, const Rig& target, const Mat3& fallback_axes);
+
+// WriteRetargetPicture on files: loads SOURCE.bvh, the rig and the cfg, takes C and scale
+// from PictureApplyOptions (fallback C: the rig's guessed up, as `--target-up auto`).
+Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
+                                     const std::string& rig_path, const RigLoadOptions& rig_options,
+                                     const std::string& cfg_path, bool classic);
+
 }  // namespace bvhfit::render

@@ -1,0 +1,433 @@
+// bvhfit-eval [--frames N] [--datasets DIR]: accuracy of map + solve + apply.
+//
+// Synthetic cases with ground truth: every target rig is built from a real source
+// skeleton (../shared/datasets BVH), so which target node stands for which source joint
+// is known. Variants: renamed into Unreal-style names, random local axes (same joint
+// positions), another rest pose (A-pose, arms down, a weapon-holding pose), Z-up
+// (Torque's C), scaled, helper nodes inserted, extremities dropped, and all at once.
+// Score: per frame and per scored segment (a target node with a true source joint and its
+// nearest mapped target ancestor; body only, no fingers), the angle in degrees between
+// the retargeted target's world segment and the source's (in target axes). Goal: mean
+// < 0.5 and max < 2 degrees on every synthetic case.
+//
+// Real rigs (RobotExpressive, girl, Wizard, RiggedFigure, CesiumMan) driven by real clips:
+// the same angle over the pipeline's own mapped segments (no ground truth; proportions
+// differ, so a perfect score is not possible where a node has several children).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "cfg/apply.h"
+#include "heuristics/mapping.h"
+#include "solver/solve.h"
+#include "src/bvh.h"
+#include "src/rig.h"
+#include "tools/app/app.h"
+#include "tools/app/app_solve.h"
+
+namespace bvhfit {
+namespace {
+
+struct Stats {
+  std::vector<double> values;
+  void Add(double v) { values.push_back(v); }
+  void Add(const Stats& o) { values.insert(values.end(), o.values.begin(), o.values.end()); }
+  double Mean() const {
+    double s = 0;
+    for (double v : values) s += v;
+    return values.empty() ? 0 : s / values.size();
+  }
+  double Percentile(double p) {
+    if (values.empty()) return 0;
+    std::sort(values.begin(), values.end());
+    return values[std::min(values.size() - 1, static_cast<size_t>(p * values.size()))];
+  }
+  double Max() const { return values.empty() ? 0 : *std::max_element(values.begin(), values.end()); }
+};
+
+bool IsBodyRole(const std::string& role) {
+  // "Root" (a dummy above the hips) is not a limb: the hips' offset from it is a
+  // translation that a rotation-only retarget does not carry.
+  if (role == "Root") return false;
+  for (const char* f : {"Thumb", "Index", "Middle", "Ring", "Little", "Eye", "Jaw"}) {
+    if (role.find(f) != std::string::npos) return false;
+  }
+  return !role.empty();
+}
+
+const std::map<std::string, std::string>& UnrealNames() {
+  static const std::map<std::string, std::string> names = {
+      {"Hips", "pelvis"},          {"Spine", "spine_01"},        {"Chest", "spine_02"},
+      {"UpperChest", "spine_03"},  {"Neck", "neck_01"},          {"Head", "head"},
+      {"LeftShoulder", "clavicle_l"}, {"LeftUpperArm", "upperarm_l"}, {"LeftLowerArm", "lowerarm_l"},
+      {"LeftHand", "hand_l"},      {"RightShoulder", "clavicle_r"}, {"RightUpperArm", "upperarm_r"},
+      {"RightLowerArm", "lowerarm_r"}, {"RightHand", "hand_r"},  {"LeftUpperLeg", "thigh_l"},
+      {"LeftLowerLeg", "calf_l"},  {"LeftFoot", "foot_l"},       {"LeftToes", "ball_l"},
+      {"RightUpperLeg", "thigh_r"}, {"RightLowerLeg", "calf_r"}, {"RightFoot", "foot_r"},
+      {"RightToes", "ball_r"},
+  };
+  return names;
+}
+
+Quat RandomRotation(std::mt19937& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  return Quat(g(rng), g(rng), g(rng), g(rng)).normalized();
+}
+
+struct Variant {
+  std::string name;
+  bool rename = false, reaxes = false, zup = false, helpers = false, drop = false;
+  double scale = 1.0;
+  std::string pose;  // "", "A", "down", "weapon"
+};
+
+// The source's own roles (mapping the source onto itself).
+std::vector<std::string> SourceRoles(const Skeleton& skeleton) {
+  std::vector<std::string> roles(skeleton.size());
+  Mapping self;
+  if (!MapSkeletons(skeleton, skeleton, MapOptions{}, &self)) return roles;
+  for (const BonePair& p : self.pairs) {
+    if (p.source == p.target) roles[p.source] = p.role;
+  }
+  return roles;
+}
+
+struct SyntheticTarget {
+  Rig rig;
+  std::vector<int> truth;  // per target node: the source joint it stands for, or -1
+  Mat3 c = Mat3::Identity();
+};
+
+SyntheticTarget BuildTarget(const RawBvh& source, const std::vector<Vec3>& reference_positions,
+                            const std::vector<std::string>& roles, const Variant& v, std::mt19937& rng) {
+  const Skeleton sskel = BvhSkeleton(source);
+  const int n = sskel.size();
+  std::vector<Vec3> pos = reference_positions;
+  // Another rest pose: turn the arm subtrees about the joint (BVH axes, Y up; the arms
+  // are along +-X in the standing figures here, so a turn about Z lowers them).
+  auto rotate_subtree = [&](int joint, const Quat& delta) {
+    if (joint < 0) return;
+    const Vec3 pivot = pos[joint];
+    for (int d = joint + 1; d < n; ++d) {
+      bool below = false;
+      for (int a = sskel.parents[d]; a != kNoParent; a = sskel.parents[a]) below |= a == joint;
+      if (below) pos[d] = pivot + delta * (pos[d] - pivot);
+    }
+  };
+  auto find_role = [&](const std::string& role) {
+    for (int i = 0; i < n; ++i) {
+      if (roles[i] == role) return i;
+    }
+    return -1;
+  };
+  auto lower_arm = [&](const char* side_role, double degrees) {
+    const int j = find_role(side_role);
+    if (j < 0) return;
+    const int child = [&] {
+      for (int c = j + 1; c < n; ++c) {
+        if (sskel.parents[c] == j && (pos[c] - pos[j]).norm() > 1e-9) return c;
+      }
+      return -1;
+    }();
+    if (child < 0) return;
+    const Vec3 arm = pos[child] - pos[j];
+    const Vec3 down(0, -1, 0);
+    const Vec3 axis = arm.cross(down);
+    if (axis.norm() < 1e-9) return;
+    rotate_subtree(j, Quat(Eigen::AngleAxisd(DegToRad(degrees), axis.normalized())));
+  };
+  if (v.pose == "A") lower_arm("LeftUpperArm", 45), lower_arm("RightUpperArm", 45);
+  if (v.pose == "down") lower_arm("LeftUpperArm", 80), lower_arm("RightUpperArm", 80);
+  if (v.pose == "weapon") {
+    lower_arm("LeftUpperArm", 60), lower_arm("RightUpperArm", 30);
+    const int elbow = find_role("RightLowerArm");
+    if (elbow >= 0) rotate_subtree(elbow, Quat(Eigen::AngleAxisd(DegToRad(-90), Vec3::UnitY())));
+    const int elbow_l = find_role("LeftLowerArm");
+    if (elbow_l >= 0) rotate_subtree(elbow_l, Quat(Eigen::AngleAxisd(DegToRad(70), Vec3::UnitY())));
+  }
+
+  SyntheticTarget out;
+  out.c = v.zup ? TorqueZUpFromYUp() : Mat3::Identity();
+  out.rig.path = "synthetic:" + v.name;
+  out.rig.format = "gltf";
+  Skeleton& t = out.rig.skeleton;
+  std::vector<int> node_of(n, -1);
+  std::vector<Transform> world;
+  auto add = [&](const std::string& name, int parent, const Vec3& p, int truth) {
+    const Quat r = v.reaxes ? RandomRotation(rng) : Quat::Identity();
+    const Transform w{r, p};
+    const Transform local = parent < 0 ? w : world[parent].Inverse() * w;
+    world.push_back(w);
+    out.truth.push_back(truth);
+    return t.Add(name, parent, local);
+  };
+  for (int s = 0; s < n; ++s) {
+    const std::string& role = roles[s];
+    const bool extremity = !IsBodyRole(role) || role.find("Toes") != std::string::npos;
+    bool leaf = true;
+    for (int c = s + 1; c < n; ++c) leaf &= sskel.parents[c] != s;
+    if (v.drop && extremity && (leaf || !role.empty()) && s != 0) {
+      continue;  // dropped: fingers, toes, eyes and role-less leaves (with their descendants)
+    }
+    int parent = -1;
+    bool parent_dropped = false;
+    if (sskel.parents[s] != kNoParent) {
+      parent = node_of[sskel.parents[s]];
+      parent_dropped = parent < 0;
+    }
+    if (parent_dropped) continue;
+    const Vec3 p = out.c * pos[s] * v.scale;
+    std::string name = source.joints[s].name;
+    if (v.rename) {
+      const auto it = UnrealNames().find(role);
+      name = it != UnrealNames().end() ? it->second : fmt::format("bone_{:03d}", s);
+    }
+    if (v.helpers && parent >= 0 && IsBodyRole(role) && (role.find("Arm") != std::string::npos ||
+                                                          role.find("Leg") != std::string::npos)) {
+      parent = add(name + "_twist", parent, 0.5 * (world[parent].translation + p), -1);
+    }
+    node_of[s] = add(name, parent, p, s);
+  }
+  if (v.helpers) {
+    // IK pole targets and a weapon socket: leaves that must be skipped.
+    add("ik_pole_l", 0, world[0].translation + out.c * Vec3(20, 0, 30) * v.scale, -1);
+    add("ik_pole_r", 0, world[0].translation + out.c * Vec3(-20, 0, 30) * v.scale, -1);
+  }
+  return out;
+}
+
+struct CaseResult {
+  std::string name;
+  Stats stats;
+  int segments = 0;
+  std::int64_t frames = 0;
+  int mapped = 0, mapped_right = 0;
+  std::string error;
+  std::string worst;  // the segment with the largest error
+};
+
+// Per frame and segment: angle between target world segment (p -> t) and the source's.
+void Score(const RawBvh& source, const Rig& rig, const Cfg& cfg, const ApplyOptions& apply,
+           const std::vector<std::pair<int, int>>& target_segments,
+           const std::vector<std::pair<int, int>>& source_segments, std::int64_t max_frames, Stats* stats,
+           std::string* worst) {
+  double worst_deg = -1;
+  const Skeleton sskel = BvhSkeleton(source);
+  const std::int64_t step = std::max<std::int64_t>(1, source.num_frames / std::max<std::int64_t>(1, max_frames));
+  std::vector<Transform> tl, tw, sl, sw;
+  for (std::int64_t f = 0; f < source.num_frames; f += step) {
+    ApplyFrame(source, rig, cfg, apply, f, &tl);
+    LocalToWorld(rig.skeleton, tl, &tw);
+    BvhFrameLocal(source, f, &sl);
+    LocalToWorld(sskel, sl, &sw);
+    for (size_t k = 0; k < target_segments.size(); ++k) {
+      const Vec3 dt = tw[target_segments[k].second].translation - tw[target_segments[k].first].translation;
+      const Vec3 ds = apply.target_from_source_axes *
+                      (sw[source_segments[k].second].translation - sw[source_segments[k].first].translation);
+      if (dt.norm() < 1e-9 || ds.norm() < 1e-9) continue;
+      const double deg = RadToDeg(DirectionAngle(dt, ds));
+      stats->Add(deg);
+      if (deg > worst_deg) {
+        worst_deg = deg;
+        *worst = fmt::format("{}->{}", rig.skeleton.names[target_segments[k].first],
+                             rig.skeleton.names[target_segments[k].second]);
+      }
+    }
+  }
+}
+
+CaseResult RunSynthetic(const std::string& source_path, const Variant& v, std::int64_t max_frames) {
+  CaseResult result;
+  result.name = fmt::format("{} / {}", source_path.substr(source_path.find_last_of('/') + 1), v.name);
+  RawBvh source;
+  if (Status s = ReadBvhFile(source_path, BvhReadOptions{}, &source); !s) {
+    result.error = s.message();
+    return result;
+  }
+  const Skeleton sskel = BvhSkeleton(source);
+  const std::vector<std::string> roles = SourceRoles(sskel);
+  Mapping self;
+  for (int i = 0; i < sskel.size(); ++i) {
+    if (!roles[i].empty()) self.pairs.push_back(BonePair{i, i, roles[i], 1.0, "self"});
+  }
+  std::string why;
+  const std::int64_t ref = ChooseReferenceFrame(source, self, &why);
+  const SourcePose pose = SourceWorldPose(source, ref, Mat3::Identity());
+  std::mt19937 rng(7);
+  SyntheticTarget target = BuildTarget(source, pose.world_position, roles, v, rng);
+
+  SolveOptions options;
+  options.source_pose = SourcePoseKind::kAuto;
+  std::string note;
+  if (Status s = app::TargetAxesFromOption("auto", target.rig, &options.target_from_source_axes, &note); !s) {
+    result.error = s.message();
+    return result;
+  }
+  options.scale = v.scale;
+  app::SolvedPair solved;
+  if (Status s = app::MapAndSolve(source, target.rig, MapOptions{}, options, &solved); !s) {
+    result.error = s.message();
+    return result;
+  }
+  if ((options.target_from_source_axes - target.c).norm() > 1e-9) {
+    result.error = "wrong C guessed: " + note;
+  }
+  // Scored segments: target nodes with a true source joint (body roles) whose nearest
+  // mapped ancestor also has one.
+  std::vector<bool> mapped(target.rig.skeleton.size(), false);
+  for (const BonePair& p : solved.mapping.pairs) {
+    mapped[p.target] = true;
+    ++result.mapped;
+    result.mapped_right += target.truth[p.target] == p.source;
+  }
+  std::vector<std::pair<int, int>> tseg, sseg;
+  for (int t = 0; t < target.rig.skeleton.size(); ++t) {
+    if (!mapped[t] || target.truth[t] < 0 || !IsBodyRole(roles[target.truth[t]])) continue;
+    int p = target.rig.skeleton.parents[t];
+    while (p != kNoParent && !mapped[p]) p = target.rig.skeleton.parents[p];
+    if (p == kNoParent || target.truth[p] < 0 || !IsBodyRole(roles[target.truth[p]])) continue;
+    tseg.push_back({p, t});
+    sseg.push_back({target.truth[p], target.truth[t]});
+  }
+  result.segments = static_cast<int>(tseg.size());
+  ApplyOptions apply;
+  apply.target_from_source_axes = options.target_from_source_axes;
+  apply.scale = v.scale;
+  Score(source, target.rig, solved.cfg, apply, tseg, sseg, max_frames, &result.stats, &result.worst);
+  result.frames = std::min<std::int64_t>(source.num_frames, max_frames);
+  return result;
+}
+
+CaseResult RunReal(const std::string& source_path, const std::string& rig_path, std::int64_t max_frames) {
+  CaseResult result;
+  result.name = fmt::format("{} -> {}", source_path.substr(source_path.find_last_of('/') + 1),
+                            rig_path.substr(rig_path.find_last_of('/') + 1));
+  app::SolveArgs args;
+  args.source = source_path;
+  args.target = rig_path;
+  args.source_pose = "auto";
+  app::SolvedPair solved;
+  if (Status s = app::LoadAndSolve(args, &solved); !s) {
+    result.error = s.message();
+    return result;
+  }
+  std::vector<bool> mapped(solved.rig.skeleton.size(), false);
+  std::vector<int> source_of(solved.rig.skeleton.size(), -1);
+  std::vector<std::string> role_of(solved.rig.skeleton.size());
+  for (const BonePair& p : solved.mapping.pairs) {
+    mapped[p.target] = true;
+    source_of[p.target] = p.source;
+    role_of[p.target] = p.role;
+    ++result.mapped;
+  }
+  std::vector<std::pair<int, int>> tseg, sseg;
+  for (int t = 0; t < solved.rig.skeleton.size(); ++t) {
+    if (!mapped[t] || !IsBodyRole(role_of[t])) continue;
+    int p = solved.rig.skeleton.parents[t];
+    while (p != kNoParent && !mapped[p]) p = solved.rig.skeleton.parents[p];
+    if (p == kNoParent || !IsBodyRole(role_of[p])) continue;
+    tseg.push_back({p, t});
+    sseg.push_back({source_of[p], source_of[t]});
+  }
+  result.segments = static_cast<int>(tseg.size());
+  ApplyOptions apply;
+  apply.target_from_source_axes = solved.options.target_from_source_axes;
+  apply.scale = solved.options.scale;
+  Score(solved.source, solved.rig, solved.cfg, apply, tseg, sseg, max_frames, &result.stats, &result.worst);
+  result.frames = std::min<std::int64_t>(solved.source.num_frames, max_frames);
+  return result;
+}
+
+void Print(CaseResult& r) {
+  if (!r.error.empty() && r.stats.values.empty()) {
+    std::printf("%-46s ERROR %s\n", r.name.c_str(), r.error.c_str());
+    return;
+  }
+  std::printf("%-46s %6lld %4d %5d/%-3d %8.3f %8.3f %8.3f  worst %s%s\n", r.name.c_str(),
+              static_cast<long long>(r.frames), r.segments, r.mapped_right, r.mapped, r.stats.Mean(),
+              r.stats.Percentile(0.95), r.stats.Max(), r.worst.c_str(),
+              r.error.empty() ? "" : ("  (" + r.error + ")").c_str());
+}
+
+}  // namespace
+}  // namespace bvhfit
+
+int main(int argc, char** argv) {
+  using namespace bvhfit;
+  std::string datasets = std::getenv("BVHFIT_SHARED_DATASETS") ? std::getenv("BVHFIT_SHARED_DATASETS")
+                                                                : "../shared/datasets";
+  std::int64_t max_frames = 200;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--frames" && i + 1 < argc) {
+      max_frames = std::max(1L, std::atol(argv[++i]));
+    } else if (a == "--datasets" && i + 1 < argc) {
+      datasets = argv[++i];
+    } else {
+      std::fprintf(stderr, "usage: bvhfit-eval [--frames N] [--datasets DIR]\n");
+      return 2;
+    }
+  }
+  const std::vector<std::string> sources = {
+      datasets + "/bvh/assimp_cmu/01_01.bvh",
+      datasets + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh",
+      datasets + "/bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh",
+      datasets + "/bvh/assimp_boxing/Boxing_Toes.bvh",
+      datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
+  };
+  std::vector<Variant> variants = {
+      {"rename", true},
+      {"reaxes", false, true},
+      {"A-pose", false, false, false, false, false, 1.0, "A"},
+      {"arms-down", false, false, false, false, false, 1.0, "down"},
+      {"weapon", false, false, false, false, false, 1.0, "weapon"},
+      {"z-up", false, false, true},
+      {"scale-0.01", false, false, false, false, false, 0.01},
+      {"helpers", false, false, false, true},
+      {"drop", false, false, false, false, true},
+      {"all", true, true, true, true, true, 0.01, "A"},
+  };
+  std::printf("%-46s %6s %4s %9s %8s %8s %8s\n", "synthetic case (source / variant)", "frames", "segs", "map ok",
+              "mean°", "p95°", "max°");
+  Stats overall;
+  int failing = 0;
+  for (const std::string& s : sources) {
+    for (const Variant& v : variants) {
+      CaseResult r = RunSynthetic(s, v, max_frames);
+      Print(r);
+      overall.Add(r.stats);
+      if (!r.error.empty() || r.stats.values.empty() || r.stats.Mean() >= 0.5 || r.stats.Max() >= 2.0) ++failing;
+    }
+  }
+  std::printf("%-46s %6s %4s %9s %8.3f %8.3f %8.3f\n", "synthetic overall", "", "", "", overall.Mean(),
+              overall.Percentile(0.95), overall.Max());
+  std::printf("synthetic cases over the goal (mean >= 0.5 or max >= 2 degrees): %d\n\n", failing);
+
+  const std::vector<std::string> rigs = {
+      datasets + "/gltf/quaternius_cc0/RobotExpressive_robot.glb", datasets + "/gltf/raylib_cc0/girl.glb",
+      datasets + "/gltf/quaternius_cc0/Wizard.glb", datasets + "/gltf/khronos_cesium/RiggedFigure.glb",
+      datasets + "/gltf/khronos_cesium/CesiumMan_embedded.gltf"};
+  const std::vector<std::string> clips = {datasets + "/bvh/assimp_cmu/01_01.bvh",
+                                          datasets + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh",
+                                          datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh"};
+  std::printf("%-46s %6s %4s %9s %8s %8s %8s\n", "real rig (clip -> rig)", "frames", "segs", "mapped", "mean°",
+              "p95°", "max°");
+  Stats real;
+  for (const std::string& rig : rigs) {
+    for (const std::string& clip : clips) {
+      CaseResult r = RunReal(clip, rig, max_frames);
+      Print(r);
+      real.Add(r.stats);
+    }
+  }
+  std::printf("%-46s %6s %4s %9s %8.3f %8.3f %8.3f\n", "real overall", "", "", "", real.Mean(), real.Percentile(0.95),
+              real.Max());
+  return failing == 0 ? 0 : 1;
+}
