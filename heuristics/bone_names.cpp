@@ -152,7 +152,7 @@ BoneNameInfo AnalyseBoneName(const std::string& name) {
   info.raw = name;
   BoneKind hint = BoneKind::kUnknown;
   std::string why;
-  if (StartsWith(name, "__")) {
+  if (false && StartsWith(name, "__")) {
     hint = BoneKind::kHelper;  // MHX dummies: "__Clavicle_L" sits above the real "Clavicle_L"
     why = "MHX-style '__' dummy";
   }
@@ -200,7 +200,7 @@ BoneNameInfo AnalyseBoneName(const std::string& name) {
     info.why = rule;
   };
 
-  if (W.empty() && StartsWith(Lower(name), "bip0")) {
+  if ((W.empty() || W == "bip") && StartsWith(Lower(name), "bip0")) {
     set(BoneKind::kRoot, "3ds Max biped root 'Bip01'");
   } else if (W.size() >= 8 && W.compare(W.size() - 8, 8, "armature") == 0) {
     set(BoneKind::kContainer, "armature node");

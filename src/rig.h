@@ -23,7 +23,8 @@ struct RigLoadOptions {
 // root (Armature, Z_UP, ...), because those ancestors move the joints in world space.
 // Order: depth-first from the scene's root nodes (in `scene.nodes` order), children in
 // each node's `children` order, keeping only those nodes; so parent < index and the
-// world frame of the skeleton is the glTF scene frame.
+// world frame of the skeleton is the glTF scene frame. Unnamed nodes are named after
+// their glTF node index: `joint_<n>` for skin joints, `node_<n>` for other nodes.
 //
 // Rest pose of a glTF skin joint with rest == kBind: world_from_joint = M * inverse(IBM),
 // where M is the node-TRS world matrix of the parent of the joint's top-most skin-joint

@@ -534,6 +534,54 @@ TEST(AsfBadInput, AmcErrors) {
   EXPECT_NE(ErrorOf(kHandAsf, ":FULLY-SPECIFIED\n").find("expected at least one frame"), std::string::npos);
 }
 
+TEST(AsfBadInput, MutatedFilesGiveLocatedErrorsOrValidMotion) {
+  // Thousands of random edits (byte flips, deletions, truncations, duplicated lines): every
+  // outcome is either a valid motion or an error that names the file; never a crash.
+  std::mt19937 rng(77);
+  const std::string asf0 = kHandAsf, amc0 = kHandAmc;
+  const std::string alphabet = " \n\t():#-.0123456789eEinfrxyzTXbeginendrootl";
+  auto mutate = [&](std::string text) {
+    const int edits = 1 + static_cast<int>(rng() % 3);
+    for (int e = 0; e < edits && !text.empty(); ++e) {
+      const std::size_t at = rng() % text.size();
+      switch (rng() % 4) {
+        case 0: text[at] = alphabet[rng() % alphabet.size()]; break;
+        case 1: text.erase(at, 1 + rng() % 8); break;
+        case 2: text.resize(at); break;
+        default: {
+          const std::size_t end = text.find('\n', at);
+          if (end != std::string::npos) text.insert(end + 1, text.substr(at, end + 1 - at));
+        }
+      }
+    }
+    return text;
+  };
+  int ok = 0, failed = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const bool asf_side = trial % 2 == 0;
+    const std::string asf = asf_side ? mutate(asf0) : asf0;
+    const std::string amc = asf_side ? amc0 : mutate(amc0);
+    AsfSkeleton s;
+    Status st = ParseAsf(asf, "m.asf", &s);
+    AmcMotion m;
+    if (st.ok()) st = ParseAmc(amc, "m.amc", s, &m);
+    RawBvh bvh;
+    if (st.ok()) st = AsfAmcToBvh(s, m, AsfToBvhOptions{}, &bvh);
+    if (st.ok()) {
+      ++ok;
+      ASSERT_EQ(bvh.values.size(), static_cast<std::size_t>(bvh.num_frames * bvh.num_columns));
+      for (double v : bvh.values) ASSERT_TRUE(std::isfinite(v));
+    } else {
+      ++failed;
+      const std::string& msg = st.message();
+      ASSERT_TRUE(msg.rfind("m.asf:", 0) == 0 || msg.rfind("m.amc:", 0) == 0) << msg;
+    }
+  }
+  // Both outcomes occur, so the loop tests something either way.
+  EXPECT_GT(ok, 100);
+  EXPECT_GT(failed, 100);
+}
+
 // ---------------------------------------------------------------------------------------
 // Motion sources and the CLI.
 

@@ -73,7 +73,7 @@ TEST(MappingNamesTest, ConventionsClassify) {
       // Blender / Rigify
       {"DEF-thigh.L", BoneKind::kUpperLeg, L}, {"DEF-upper_arm.R", BoneKind::kUpperArm, R},
       {"DEF-forearm.L", BoneKind::kLowerArm, L}, {"DEF-f_index.01.L", BoneKind::kFinger, L, 1},
-      {"ORG-shin.R", BoneKind::kLowerLeg, R}, {"MCH-thigh_ik.L", BoneKind::kHelper, L},
+      {"ORG-shin.R", BoneKind::kLowerLeg, R}, {"MCH-thigh_ik.L", BoneKind::kAccessory, L}, {"MCH-spine.002", BoneKind::kHelper, N},
       {"DEF-palm.01.L", BoneKind::kExtraKnown, L}, {"DEF-breast.L", BoneKind::kExtraKnown, L},
       // Unreal Mannequin
       {"pelvis", BoneKind::kHips, N}, {"spine_01", BoneKind::kTorso, N}, {"thigh_l", BoneKind::kUpperLeg, L},

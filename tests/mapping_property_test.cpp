@@ -3,7 +3,7 @@
 // - names translated into another convention (Mixamo, Unreal, VRM, 3ds Max, Second
 //   Life, Daz Genesis, Rigify DEF-, Quaternius, Torque, CMU, Daz/Poser, Biovision,
 //   Bandai); the other joints get neutral names ("Bone.017") unless they are
-//   helpers/accessories, which keep theirs;
+//   helpers/accessories/fingers/eyes (no convention here renames those), which keep theirs;
 // - zero-length helper nodes with neutral names inserted between random parents and
 //   children (and above the root), and accessory leaves (sockets, IK targets);
 // - a random child order (the depth-first array is rebuilt).
@@ -115,7 +115,8 @@ std::string ConventionName(const Convention& c, const Table& t, const std::strin
 bool KeepName(const std::string& name) {
   const BoneKind k = AnalyseBoneName(name).kind;
   return k == BoneKind::kHelper || k == BoneKind::kAccessory || k == BoneKind::kNonHumanoid ||
-         k == BoneKind::kContainer || k == BoneKind::kRoot;
+         k == BoneKind::kContainer || k == BoneKind::kRoot || k == BoneKind::kFinger || k == BoneKind::kEye ||
+         k == BoneKind::kJaw;
 }
 
 struct Variant {
@@ -148,8 +149,10 @@ Variant MakeVariant(const Rig& rig, const Table& table, const Convention* conven
     for (const auto& [role, name] : table.roles) role_of[Resolve(rig, name)] = role;
     for (int j = 0; j < base.size(); ++j) {
       std::string fresh;
-      if (!role_of[j].empty() && !strip_names && role_of[j] != "Root") {
-        fresh = ConventionName(*convention, table, role_of[j]);
+      if (!role_of[j].empty() && !strip_names) {
+        // Roles the convention has no name for (Root, eyes, fingers) keep their name.
+        fresh = role_of[j] == "Root" ? base.names[j] : ConventionName(*convention, table, role_of[j]);
+        if (fresh.empty()) fresh = base.names[j];
       }
       if (fresh.empty() && (strip_names || !KeepName(base.names[j]))) fresh = fmt::format("Bone.{:03d}", j);
       if (!fresh.empty()) nodes[j].name = fresh;

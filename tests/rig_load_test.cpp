@@ -288,6 +288,33 @@ TEST(RigErrors, BadInputsNameTheFile) {
   EXPECT_NE(s.message().find("--skin 3 does not exist"), std::string::npos) << s.message();
 }
 
+TEST(RigGltf, LargestSkinByDefaultSkinNToChooseNodeRestWithoutIbms) {
+  // Two skins written by hand: skin 0 = {c}, skin 1 = {a, b}; no inverseBindMatrices, so
+  // the rest falls back to the node TRS with a warning.
+  testing::TempDir dir;
+  testing::WriteFile(dir.File("two.gltf"), R"({"asset":{"version":"2.0"},"scenes":[{"nodes":[0]}],
+    "nodes":[{"name":"root","children":[1,3]},{"name":"a","children":[2],"translation":[0,1,0]},
+             {"name":"b","translation":[0,2,0],"rotation":[0,0,0.7071067811865476,0.7071067811865476]},
+             {"name":"c","translation":[1,0,0]}],
+    "skins":[{"joints":[3]},{"joints":[1,2]}]})");
+  Rig rig;
+  Status s = LoadRig(dir.File("two.gltf"), RigLoadOptions{}, &rig);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(rig.skin, 1);
+  ASSERT_EQ(rig.skeleton.names, (std::vector<std::string>{"root", "a", "b"}));
+  EXPECT_EQ(rig.rest, RestSource::kNode);
+  EXPECT_FALSE(rig.warnings.empty());
+  EXPECT_LT((RestWorldPositions(rig.skeleton)[2] - Vec3(0, 3, 0)).norm(), 1e-12);  // (0,1,0) + (0,2,0)
+  EXPECT_QUAT_NEAR(rig.skeleton.rest_local[2].rotation, RotZ(DegToRad(90)), 1e-12);
+  RigLoadOptions options;
+  options.skin = 0;
+  ASSERT_TRUE(LoadRig(dir.File("two.gltf"), options, &rig).ok());
+  EXPECT_EQ(rig.skin, 0);
+  ASSERT_EQ(rig.skeleton.names, (std::vector<std::string>{"root", "c"}));
+  EXPECT_EQ(rig.gltf_node, (std::vector<int>{0, 3}));
+  EXPECT_EQ(rig.is_skin_joint, (std::vector<bool>{false, true}));
+}
+
 TEST(QuatIo, RoundTripsAndOrder) {
   const Quat q = Quat(0.5, 0.1, -0.7, 0.3).normalized();  // (w, x, y, z)
   const auto xyzw = QuatToXyzw(q);

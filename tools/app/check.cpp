@@ -297,11 +297,15 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
       const std::vector<double> e = PerLineLimbErrorDeg(valid, applied_limbs, c, source_world, target_world);
       for (int v = 0; v < num_valid; ++v) applied_stat[v].Add(e[v], f);
       // "Given its parent": remove the parent line's own limb error (the rotation that best
-      // turns its applied limbs onto the source's) before measuring the line's limbs.
+      // turns its applied limbs onto the reference's) before measuring the line's limbs.
       for (size_t k = 0; k < applied_limbs.size(); ++k) {
         const CfgLimb& limb = applied_limbs[k];
         limb_target[k] = target_world[limb.target_to].translation - target_world[limb.target_from].translation;
-        limb_source[k] = c * (source_world[limb.source_to].translation - source_world[limb.source_from].translation);
+        // Against the solved limbs when there is a solve (see check.h), else the source's.
+        limb_source[k] = have_solved
+                             ? Vec3(solved_world[limb.target_to].translation - solved_world[limb.target_from].translation)
+                             : Vec3(c * (source_world[limb.source_to].translation -
+                                         source_world[limb.source_from].translation));
         limb_ok[k] = limb_target[k].norm() > 1e-9 && limb_source[k].norm() > 1e-9;
       }
       for (int v = 0; v < num_valid; ++v) {

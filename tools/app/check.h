@@ -10,11 +10,14 @@
 //    the limb is perpendicular to E's axis). Against the solved limbs rather than the
 //    source's because where the rigs' proportions differ (a chest whose neck and shoulders
 //    cannot all point as the source's) no line reaches 0 against the source.
-//  - parent: the cfg as applied, against the source's limbs, after turning the line's limbs
-//    by the rotation that best corrects its parent line's limbs (shortest arc for one limb,
-//    Kabsch for several). This one accepts a valid hand cfg that splits twist differently
-//    from the solver (a shoulder with another twist and an elbow that makes up for it),
-//    which the chain view would blame on the elbow.
+//  - parent: the cfg as applied, each limb of the line turned by the rotation that best
+//    corrects its parent line's limbs (shortest arc for one limb, Kabsch for several),
+//    then compared with the same limb under the solved cfg. This view accepts a valid hand
+//    cfg that splits twist differently from the solver (a shoulder with another twist and
+//    an elbow that makes up for it), which the chain view would blame on the elbow; the
+//    chain view in turn is exact where a parent is wrong.
+//  - applied: the cfg as it is, against the SOURCE's limbs (what a viewer sees; shown, not
+//    judged, since it carries every error above the line and the rigs' proportions).
 // A line is over the threshold when its own mean error is. A line without a limb (a leaf
 // such as the head when nothing below it is mapped) is judged by "vs solved" instead:
 //  - vs solved: the largest geodesic angle, over the zero pose and every frame, between the
@@ -23,7 +26,8 @@
 //    exactly when this is 0 (at the zero pose it compares P, over frames F), whatever Euler
 //    numbers they are written with; unlike limb errors it sees twist. The solved line is
 //    printed as the suggested replacement.
-// Without a solve (the mapping or solver fails) only the parent view is left.
+// Without a solve (the mapping or solver fails) only the parent view is left, measured
+// against the source's limbs.
 //
 // Structural problems carry their cfg line numbers: lines that do not parse (all of them),
 // source or target indices out of range, a target node driven twice (Torque applies the

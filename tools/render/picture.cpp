@@ -171,15 +171,21 @@ namespace {
 
 std::vector<Transform> BvhWorld(const RawBvh& bvh, const Skeleton& skeleton, std::int64_t frame);
 
-// The drawing axes: as asked, else where C sends the source's up (its first frame's
-// extents), which is the target's up whenever C is right.
-UpAxis DrawingUp(const RawBvh& source, const Skeleton& source_skeleton, const Mat3& target_from_source_axes,
-                 PictureOptions::TargetUp choice) {
+// The drawing axes are the target's: as asked, else glTF's Y (by specification) or the up
+// the rig's rest pose shows (src/rig_measure.h). A wrong C then shows as a lying source.
+UpAxis TargetUp(const Rig& target, PictureOptions::TargetUp choice) {
   if (choice == PictureOptions::TargetUp::kY) return UpAxis::kY;
   if (choice == PictureOptions::TargetUp::kZ) return UpAxis::kZ;
-  const UpAxis source_up = DetectUpAxis(PosePoints(source_skeleton, BvhWorld(source, source_skeleton, 0)));
-  const Vec3 up = target_from_source_axes * (source_up == UpAxis::kY ? Vec3::UnitY() : Vec3::UnitZ());
+  if (target.format == "gltf") return UpAxis::kY;
+  const Vec3 up = GuessUpAxis(target.skeleton);
   return std::abs(up.z()) > std::abs(up.y()) ? UpAxis::kZ : UpAxis::kY;
+}
+
+// For a source drawn alone: the up its first frame shows.
+UpAxis SourceUp(const RawBvh& source, const Skeleton& source_skeleton, PictureOptions::TargetUp choice) {
+  if (choice == PictureOptions::TargetUp::kY) return UpAxis::kY;
+  if (choice == PictureOptions::TargetUp::kZ) return UpAxis::kZ;
+  return DetectUpAxis(PosePoints(source_skeleton, BvhWorld(source, source_skeleton, 0)));
 }
 
 std::vector<Transform> BvhWorld(const RawBvh& bvh, const Skeleton& skeleton, std::int64_t frame) {
@@ -206,7 +212,7 @@ Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cf
 
   Track src;
   src.skeleton = BvhSkeleton(source);
-  scene.up = DrawingUp(source, src.skeleton, apply.target_from_source_axes, options.target_up);
+  scene.up = TargetUp(target, options.target_up);
   src.drawing_from_track_axes = apply.target_from_source_axes;
   src.scale = apply.scale > 0 && std::isfinite(apply.scale) ? apply.scale : 1.0;
   Track tgt;
@@ -330,7 +336,7 @@ Status BuildSourceScene(const RawBvh& source, const PictureOptions& options, Sce
   Scene scene;
   Track src;
   src.skeleton = BvhSkeleton(source);
-  scene.up = DrawingUp(source, src.skeleton, Mat3::Identity(), options.target_up);
+  scene.up = SourceUp(source, src.skeleton, options.target_up);
   const std::string source_name = options.source_name.empty() ? "source" : options.source_name;
   src.label = fmt::format("source  {}  ({} joints)", source_name, src.skeleton.size());
   for (std::int64_t f : frames) {
@@ -402,6 +408,21 @@ Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std:
   picture.source_name = BaseName(source_path);
   picture.cfg_name = cfg_path;
   return WriteRetargetPicture(picture_path, source, rig, cfg, apply, picture);
+}
+
+Status WriteRetargetPictureFromCfgText(const std::string& picture_path, const RawBvh& source, const Rig& target,
+                                       const std::string& cfg_text, const std::string& cfg_path,
+                                       const Mat3& target_from_source_axes, bool classic,
+                                       const std::string& source_name) {
+  Cfg cfg;
+  if (Status s = ParseCfg(cfg_text, cfg_path, &cfg); !s.ok()) return s;
+  ApplyOptions apply = PictureApplyOptions(cfg, source, target, target_from_source_axes);
+  apply.target_from_source_axes = target_from_source_axes;
+  apply.classic = classic;
+  PictureOptions picture;
+  picture.source_name = BaseName(source_name);
+  picture.cfg_name = cfg_path;
+  return WriteRetargetPicture(picture_path, source, target, cfg, apply, picture);
 }
 
 }  // namespace bvhfit::render

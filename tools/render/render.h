@@ -143,8 +143,8 @@ struct PictureOptions {
   std::string source_name;  // captions; empty: "source" / the rig's file name
   std::string target_name;
   std::string cfg_name;     // also names the cfg in validation messages
-  // Drawing axes (the target's). kAuto: where C takes the source's up (detected from the
-  // extents of its first frame), i.e. the target's up whenever C is right.
+  // Drawing axes (the target's). kAuto: glTF Y-up, else the up the rig's rest pose shows;
+  // for a retargeted BVH or a source alone, the up of its first frame.
   enum class TargetUp { kAuto, kY, kZ } target_up = TargetUp::kAuto;
   bool gif = false;                    // picks frames for an animation
   double gif_fps = 0.0;                // > 0 overrides the clip's rate (GIF delay)
@@ -179,5 +179,12 @@ ApplyOptions PictureApplyOptions(const Cfg& cfg, const RawBvh& source, const Rig
 Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
                                      const std::string& rig_path, const RigLoadOptions& rig_options,
                                      const std::string& cfg_path, bool classic);
+
+// The same for a command that holds the loaded inputs and chose C itself (`check`): parses
+// the cfg text strictly, uses `target_from_source_axes`, the scale as PictureApplyOptions.
+Status WriteRetargetPictureFromCfgText(const std::string& picture_path, const RawBvh& source, const Rig& target,
+                                       const std::string& cfg_text, const std::string& cfg_path,
+                                       const Mat3& target_from_source_axes, bool classic,
+                                       const std::string& source_name);
 
 }  // namespace bvhfit::render
