@@ -438,7 +438,7 @@ void Analyser::AssignArmChain(Limb* limb) {
   }
 }
 
-// Unit vector of v with the component along `up` removed; zero when degenerate.
+// v with its component along the unit vector `up` removed (not normalised).
 Vec3 Horizontal(const Vec3& v, const Vec3& up) {
   Vec3 h = v - v.dot(up) * up;
   return h;

@@ -152,7 +152,7 @@ BoneNameInfo AnalyseBoneName(const std::string& name) {
   info.raw = name;
   BoneKind hint = BoneKind::kUnknown;
   std::string why;
-  if (false && StartsWith(name, "__")) {
+  if (StartsWith(name, "__")) {
     hint = BoneKind::kHelper;  // MHX dummies: "__Clavicle_L" sits above the real "Clavicle_L"
     why = "MHX-style '__' dummy";
   }

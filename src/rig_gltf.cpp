@@ -35,11 +35,16 @@ Status ReadMat4Accessor(const tinygltf::Model& model, int accessor_index, const 
   }
   const std::vector<unsigned char>& data = model.buffers[view.buffer].data;
   const size_t stride = view.byteStride ? view.byteStride : 64;
-  const size_t begin = view.byteOffset + acc.byteOffset;
-  if (acc.count > 0 && (begin + stride * (acc.count - 1) + 64 > data.size() ||
-                        acc.byteOffset + stride * (acc.count - 1) + 64 > view.byteLength)) {
+  // Offsets and counts come from the file as 64-bit numbers: check each step against
+  // what is left so no sum or product can wrap around (a wrapped check once passed and
+  // the copy below read before the buffer).
+  const bool in_bounds = view.byteOffset <= data.size() && view.byteLength <= data.size() - view.byteOffset &&
+                         acc.byteOffset <= view.byteLength && view.byteLength - acc.byteOffset >= 64 &&
+                         (acc.count == 0 || acc.count - 1 <= (view.byteLength - acc.byteOffset - 64) / stride);
+  if (acc.count > 0 && !in_bounds) {
     return Status::Error(fmt::format("{}: accessor {} (inverseBindMatrices) runs past its buffer", path, accessor_index));
   }
+  const size_t begin = view.byteOffset + acc.byteOffset;
   out->resize(acc.count);
   for (size_t i = 0; i < acc.count; ++i) {
     float v[16];
@@ -192,8 +197,8 @@ Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* 
       }
       const Mat4 bind_space = parent[top] == kNoParent ? Mat4::Identity() : node_world[rig_index[parent[top]]];
       const Mat4& m = ibm[joint_slot[node]];
-      if (std::abs(m.block<3, 3>(0, 0).determinant()) < 1e-12) {
-        return Status::Error(fmt::format("{}: skin {}: the inverse bind matrix of joint node {} is singular", path,
+      if (!m.allFinite() || std::abs(m.block<3, 3>(0, 0).determinant()) < 1e-12) {
+        return Status::Error(fmt::format("{}: skin {}: the inverse bind matrix of joint node {} is singular or not finite", path,
                                          skin_index, node));
       }
       rest_world[i] = bind_space * m.inverse();

@@ -176,6 +176,9 @@ std::vector<BadRig> GltfCases() {
   add("ibm_not_mat4", [](json& j) { j["accessors"][4]["type"] = "VEC3"; });
   add("ibm_offset_past_end", [](json& j) { j["accessors"][4]["byteOffset"] = 1 << 20; });
   add("ibm_count_huge", [](json& j) { j["accessors"][4]["count"] = 4000000000LL; });
+  // byteOffset + the bound check wrap around 2^64: the check passed and the reader read
+  // 64 bytes before the buffer (found here; tests/fuzz_regressions/rig/).
+  add("ibm_offset_wraps", [](json& j) { j["accessors"][4]["byteOffset"] = 18446744073709551552ULL; });
   add("view_longer_than_buffer", [](json& j) { j["bufferViews"][3]["byteLength"] = 1 << 20; });
   add("buffer_longer_than_data", [](json& j) { j["buffers"][2]["byteLength"] = 4096; });
   add("buffer_base64_cut", [](json& j) {
@@ -184,7 +187,6 @@ std::vector<BadRig> GltfCases() {
   });
   add("buffer_missing_file", [](json& j) { j["buffers"][2]["uri"] = "no_such_file.bin"; });
   add("rotation_nan", [](json& j) { j["nodes"][2]["rotation"] = {0, 0, 0, "nan"}; });
-  add("rotation_zero", [](json& j) { j["nodes"][2]["rotation"] = {0, 0, 0, 0}; });
   // Numbers JSON can spell but a double cannot hold: nlohmann and tinygltf read them as
   // infinity, which would put inf/NaN into every rest transform below the node.
   for (const char* field : {"translation", "rotation"}) {

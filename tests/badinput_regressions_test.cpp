@@ -75,7 +75,10 @@ void ExpectSurvived(const CliResult& r, const std::string& file, const std::stri
   SCOPED_TRACE(what);
   EXPECT_TRUE(r.exit_code == 0 || r.exit_code == 2) << "exit " << r.exit_code << "; stderr: " << r.err.substr(0, 2000);
   EXPECT_EQ(r.err.find("Sanitizer"), std::string::npos) << r.err.substr(0, 2000);
-  if (r.exit_code == 2) EXPECT_NE(r.err.find(file), std::string::npos) << r.err.substr(0, 500);
+  if (r.exit_code == 2) {
+    // The same message rules as the generated corpus (tests/badinput_util.h).
+    ExpectBadInput(r, file, 0, 0, false, what);
+  }
 }
 
 TEST(FuzzRegressions, CliSurvivesEveryInput) {

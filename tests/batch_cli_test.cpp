@@ -83,6 +83,7 @@ class BatchTest : public ::testing::Test {
     CopyClip(SharedDataset("bvh/makehuman_rigs/walk1_mhx_dummy.bvh"), in_ + "/mhx/walk1.bvh");
     good_ = {"bandai/dash.bvh", "classic/example1.bvh", "cmu/01_01.bvh", "cmu/12_03.bvh", "daz/02_02.bvh", "mhx/walk1.bvh"};
     // Corrupt: the hierarchy cut in the middle.
+    fs::create_directories(in_ + "/bad");
     const std::string text = ReadFile(SharedDataset("bvh/biovision_classic/example1.bvh"));
     WriteFile(in_ + "/bad/corrupt.bvh", text.substr(0, text.size() / 5));
     // Unreadable: tests run as root, and root reads a chmod 000 file anyway, so a mode

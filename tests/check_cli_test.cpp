@@ -98,8 +98,10 @@ TEST_F(CheckTest, SolvedCfgPasses) {
   for (const json& p : j["problems"]) EXPECT_NE(p["kind"], "role") << p.dump();
 }
 
-TEST_F(CheckTest, FlagsExactlyThePerturbedLines) {
-  std::mt19937 rng(20261214);
+class CheckPerturbedTest : public CheckTest, public ::testing::WithParamInterface<unsigned> {};
+
+TEST_P(CheckPerturbedTest, FlagsExactlyThePerturbedLines) {
+  std::mt19937 rng(GetParam());
   Cfg hand = *solved_;
   const int n = static_cast<int>(hand.lines.size());
   // Which lines to turn: 4 distinct ones at random.
@@ -154,6 +156,8 @@ TEST_F(CheckTest, FlagsExactlyThePerturbedLines) {
   }
   EXPECT_EQ(over, expected) << j.dump(1);
 }
+
+INSTANTIATE_TEST_SUITE_P(Seeds, CheckPerturbedTest, ::testing::Values(20261214u, 7u, 1234567u));
 
 TEST_F(CheckTest, AcceptsTwistMovedBetweenParentAndChild) {
   // A valid hand cfg can split twist differently from the solver. Take a line T with one

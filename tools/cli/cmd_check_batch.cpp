@@ -11,6 +11,7 @@
 #include "tools/app/batch.h"
 #include "tools/app/check.h"
 #include "tools/cli/commands.h"
+#include "tools/render/render.h"
 
 namespace bvhfit::cli {
 namespace {
@@ -23,9 +24,15 @@ struct CheckArgs {
   std::string rest = "bind";
   std::string source_pose = "auto";
   bool classic = false;
+  std::string picture;  // --picture: the cfg applied as it is (tools/render/render.h)
 };
 
 int RunCheck(const CheckArgs& args) {
+  if (!args.picture.empty()) {
+    if (Status s = render::CheckPicturePath(args.picture, {args.source, args.target, args.cfg}); !s) {
+      return app::ReportError(s);
+    }
+  }
   app::CheckOptions options;
   options.threshold_deg = args.threshold_deg;
   options.classic = args.classic;
@@ -52,6 +59,13 @@ int RunCheck(const CheckArgs& args) {
   if (Status s = app::CheckCfg(source, target, cfg_text, options, &report); !s) return app::ReportError(s);
   const std::string text = args.json ? app::CheckReportToJson(report) : app::FormatCheckTable(report);
   std::fwrite(text.data(), 1, text.size(), stdout);
+  if (!args.picture.empty() && !report.HasBadInput()) {  // a cfg `apply` refuses has no picture
+    if (Status s = render::WriteRetargetPictureFromCfgText(args.picture, source, target, cfg_text, args.cfg,
+                                                           options.target_from_source_axes, args.classic, args.source);
+        !s) {
+      return app::ReportError(s);
+    }
+  }
   return app::CheckExitCode(report);
 }
 
@@ -112,6 +126,7 @@ void RegisterCheckBatchCommands(CLI::App& app) {
   c->add_option("--source-pose", check->source_pose, "Reference pose of the comparison solve: rest, frame:N, auto")
       ->capture_default_str();
   c->add_flag("--classic", check->classic, "Apply exactly as Torque (no composing of unmapped source bones)");
+  c->add_option("--picture", check->picture, "Also write a contact sheet of source and target (OUT.png or .gif)");
   c->callback([check]() { ExitCode() = RunCheck(*check); });
 
   auto batch = std::make_shared<BatchArgs>();

@@ -3,8 +3,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include "tools/app/app.h"
 #include "tools/app/app_solve.h"
 #include "tools/cli/commands.h"
+#include "tools/render/render.h"
 
 namespace bvhfit::cli {
 namespace {
@@ -45,7 +47,22 @@ void RegisterSolveCommands(CLI::App& app) {
         ->required();
     cmd->add_option("--scale", args->scale, "target units per source unit, or auto (leg length ratio, default)");
     cmd->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
-    cmd->callback([args]() { ExitCode() = app::RunRetarget(*args); });
+    // --picture: a by-product drawn from the written cfg (tools/render/render.h); its path is
+    // checked before any work so a bad one writes nothing.
+    auto picture = std::make_shared<std::string>();
+    cmd->add_option("--picture", *picture, "also write a contact sheet of source and result (OUT.png or .gif)");
+    cmd->callback([args, picture]() {
+      const std::string cfg_path = app::CfgPathBeside(args->output);
+      if (!picture->empty()) {
+        const Status s = render::CheckPicturePath(*picture, {args->source, args->target, args->output, cfg_path});
+        if (!s) return void(ExitCode() = app::ReportError(s));
+      }
+      ExitCode() = app::RunRetarget(*args);
+      if (ExitCode() != 0 || picture->empty()) return;
+      const Status s = render::WriteRetargetPictureFromFiles(*picture, args->source, args->target, args->rig,
+                                                             cfg_path, args->classic);
+      if (!s) ExitCode() = app::ReportError(s);
+    });
   }
 }
 

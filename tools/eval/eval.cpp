@@ -10,6 +10,9 @@
 // the retargeted target's world segment and the source's (in target axes). Goal: mean
 // < 0.5 and max < 2 degrees on every synthetic case.
 //
+// --truth-mapping drives the synthetic targets with the true correspondence instead of
+// the mapping heuristics (the solver's accuracy alone).
+//
 // Real rigs (RobotExpressive, girl, Wizard, RiggedFigure, CesiumMan) driven by real clips:
 // the same angle over the pipeline's own mapped segments (no ground truth; proportions
 // differ, so a perfect score is not possible where a node has several children).
@@ -243,7 +246,10 @@ void Score(const RawBvh& source, const Rig& rig, const Cfg& cfg, const ApplyOpti
   }
 }
 
-CaseResult RunSynthetic(const std::string& source_path, const Variant& v, std::int64_t max_frames) {
+// `truth_mapping`: drive every target node that stands for a source joint from that
+// joint (the solver alone, without the mapping heuristics' mistakes or gaps).
+CaseResult RunSynthetic(const std::string& source_path, const Variant& v, std::int64_t max_frames,
+                        bool truth_mapping) {
   CaseResult result;
   result.name = fmt::format("{} / {}", source_path.substr(source_path.find_last_of('/') + 1), v.name);
   RawBvh source;
@@ -272,7 +278,17 @@ CaseResult RunSynthetic(const std::string& source_path, const Variant& v, std::i
   }
   options.scale = v.scale;
   app::SolvedPair solved;
-  if (Status s = app::MapAndSolve(source, target.rig, MapOptions{}, options, &solved); !s) {
+  if (truth_mapping) {
+    for (int t = 0; t < target.rig.skeleton.size(); ++t) {
+      if (target.truth[t] >= 0) {
+        solved.mapping.pairs.push_back(BonePair{target.truth[t], t, roles[target.truth[t]], 1.0, "truth"});
+      }
+    }
+    if (Status s = SolveCfg(source, target.rig, solved.mapping, options, &solved.cfg, &solved.report); !s) {
+      result.error = s.message();
+      return result;
+    }
+  } else if (Status s = app::MapAndSolve(source, target.rig, MapOptions{}, options, &solved); !s) {
     result.error = s.message();
     return result;
   }
@@ -364,14 +380,17 @@ int main(int argc, char** argv) {
   std::string datasets = std::getenv("BVHFIT_SHARED_DATASETS") ? std::getenv("BVHFIT_SHARED_DATASETS")
                                                                 : "../shared/datasets";
   std::int64_t max_frames = 200;
+  bool truth_mapping = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--frames" && i + 1 < argc) {
+    if (a == "--truth-mapping") {
+      truth_mapping = true;
+    } else if (a == "--frames" && i + 1 < argc) {
       max_frames = std::max(1L, std::atol(argv[++i]));
     } else if (a == "--datasets" && i + 1 < argc) {
       datasets = argv[++i];
     } else {
-      std::fprintf(stderr, "usage: bvhfit-eval [--frames N] [--datasets DIR]\n");
+      std::fprintf(stderr, "usage: bvhfit-eval [--frames N] [--datasets DIR] [--truth-mapping]\n");
       return 2;
     }
   }
@@ -382,25 +401,26 @@ int main(int argc, char** argv) {
       datasets + "/bvh/assimp_boxing/Boxing_Toes.bvh",
       datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
   };
-  std::vector<Variant> variants = {
-      {"rename", true},
-      {"reaxes", false, true},
-      {"A-pose", false, false, false, false, false, 1.0, "A"},
-      {"arms-down", false, false, false, false, false, 1.0, "down"},
-      {"weapon", false, false, false, false, false, 1.0, "weapon"},
-      {"z-up", false, false, true},
-      {"scale-0.01", false, false, false, false, false, 0.01},
-      {"helpers", false, false, false, true},
-      {"drop", false, false, false, false, true},
-      {"all", true, true, true, true, true, 0.01, "A"},
-  };
+  std::vector<Variant> variants(10);
+  variants[0].name = "rename", variants[0].rename = true;
+  variants[1].name = "reaxes", variants[1].reaxes = true;
+  variants[2].name = "A-pose", variants[2].pose = "A";
+  variants[3].name = "arms-down", variants[3].pose = "down";
+  variants[4].name = "weapon", variants[4].pose = "weapon";
+  variants[5].name = "z-up", variants[5].zup = true;
+  variants[6].name = "scale-0.01", variants[6].scale = 0.01;
+  variants[7].name = "helpers", variants[7].helpers = true;
+  variants[8].name = "drop", variants[8].drop = true;
+  Variant& all = variants[9];
+  all.name = "all", all.rename = all.reaxes = all.zup = all.helpers = all.drop = true, all.scale = 0.01, all.pose = "A";
+
   std::printf("%-46s %6s %4s %9s %8s %8s %8s\n", "synthetic case (source / variant)", "frames", "segs", "map ok",
               "mean°", "p95°", "max°");
   Stats overall;
   int failing = 0;
   for (const std::string& s : sources) {
     for (const Variant& v : variants) {
-      CaseResult r = RunSynthetic(s, v, max_frames);
+      CaseResult r = RunSynthetic(s, v, max_frames, truth_mapping);
       Print(r);
       overall.Add(r.stats);
       if (!r.error.empty() || r.stats.values.empty() || r.stats.Mean() >= 0.5 || r.stats.Max() >= 2.0) ++failing;

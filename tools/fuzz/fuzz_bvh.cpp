@@ -1,6 +1,7 @@
 // libFuzzer target: ParseBvh on arbitrary bytes, under every position-channel reading.
 // Checks the reader's documented invariants on success so a silent corruption is a
 // finding too, not only a crash.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -49,6 +50,9 @@ extern "C" int BVHFIT_FUZZ_ENTRY(const std::uint8_t* data, std::size_t size) {
     columns += static_cast<int>(joint.channels.size());
   }
   Check(columns == bvh.num_columns);
+  Check(std::isfinite(bvh.frame_time_s) && bvh.frame_time_s > 0.0);
+  for (const double v : bvh.values) Check(std::isfinite(v));
+  for (const BvhJoint& joint : bvh.joints) Check(joint.offset.allFinite());
   // Exercise the consumers of a parsed file on a bounded number of frames: kinematics
   // and the writer must accept anything the reader accepted.
   Skeleton skeleton = BvhSkeleton(bvh);

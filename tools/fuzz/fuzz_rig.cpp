@@ -69,6 +69,8 @@ extern "C" int BVHFIT_FUZZ_ENTRY(const std::uint8_t* data, std::size_t size) {
     }
     for (int j = 0; j < s.size(); ++j) {
       if (s.parents[j] != kNoParent && (s.parents[j] < 0 || s.parents[j] >= j)) std::abort();
+      // A loaded rig never carries inf/NaN: every later stage would turn it into garbage.
+      if (!s.rest_local[j].translation.allFinite() || !s.rest_local[j].rotation.coeffs().allFinite()) std::abort();
     }
     if (!rig.gltf_node.empty() && static_cast<int>(rig.gltf_node.size()) != s.size()) std::abort();
     (void)RestWorld(s);
