@@ -156,7 +156,10 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
     solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     solver_options.logging_type = ceres::SILENT;
     solver_options.max_num_iterations = 100;
-    solver_options.function_tolerance = 1e-12;
+    // Consistent data start at the optimum (closed form) and stop at once. On real rigs
+    // the Huber tails make LM converge only linearly near the end; a relative cost change
+    // of 1e-9 is far below anything visible (angles move by ~1e-5 degrees).
+    solver_options.function_tolerance = 1e-9;
     solver_options.gradient_tolerance = 1e-12;
     solver_options.parameter_tolerance = 1e-12;
     solver_options.num_threads = 1;

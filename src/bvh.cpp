@@ -130,10 +130,11 @@ class Lexer {
   int line_ = 1;
 };
 
+// A token as it may appear in a message: quoted, control and non-ASCII bytes escaped (so
+// a file cannot put ESC sequences or NULs on the terminal), cut after 40 bytes.
 std::string Quoted(std::string_view token) {
   if (token.empty()) return "end of file";
-  if (token.size() > 40) return fmt::format("'{}...'", token.substr(0, 40));
-  return fmt::format("'{}'", token);
+  return "'" + PrintableForMessage(token) + "'";
 }
 
 struct OpenBlock {
@@ -142,6 +143,7 @@ struct OpenBlock {
   bool saw_offset;
   bool saw_channels;
   int line;        // where it was opened
+  bool saw_child = false;  // a JOINT inside it was declared (CHANNELS must come first)
 };
 
 class Parser {
@@ -180,15 +182,17 @@ class Parser {
   Status OpenJoint(const Lexer::Token& keyword, int parent) {
     const Lexer::Token name = lex_.RestOfLineName();
     if (name.text.empty()) return Error(name, fmt::format("expected a joint name after {}", keyword.text));
+    const std::string shown = PrintableForMessage(name.text);
     if (static_cast<int>(stack_.size()) >= options_.max_depth) {
       return Error(keyword, fmt::format("expected at most {} nested joints; the hierarchy is deeper",
                                         options_.max_depth));
     }
-    if (Status s = ExpectOpenBrace(fmt::format("{} {}", keyword.text, name.text).c_str()); !s) return s;
+    if (Status s = ExpectOpenBrace(fmt::format("{} {}", keyword.text, shown).c_str()); !s) return s;
     BvhJoint joint;
     joint.name = std::string(name.text);
     joint.parent = parent;
     joint.line = keyword.line;
+    joint.first_column = out_->num_columns;  // columns follow joint order (CHANNELS precede children)
     out_->joints.push_back(std::move(joint));
     stack_.push_back(OpenBlock{out_->num_joints() - 1, false, false, false, keyword.line});
     return Status::Ok();
@@ -215,8 +219,8 @@ class Parser {
       }
       OpenBlock& block = stack_.back();
       if (t.text.empty()) {
-        const std::string what = block.end_site ? fmt::format("End Site of {}", out_->joints[block.joint].name)
-                                                : out_->joints[block.joint].name;
+        const std::string name = PrintableForMessage(out_->joints[block.joint].name);
+        const std::string what = block.end_site ? fmt::format("End Site of {}", name) : name;
         return Error(t, fmt::format("unexpected end of file: expected '}}' closing {} opened at line {}", what,
                                     block.line));
       }
@@ -235,9 +239,11 @@ class Parser {
         }
       } else if (t.text == "CHANNELS" && !block.end_site) {
         if (block.saw_channels) return Error(t, "expected one CHANNELS per joint, found a second");
+        if (block.saw_child) return Error(t, "expected CHANNELS before the joint's first child JOINT");
         block.saw_channels = true;
         if (Status s = ParseChannels(&out_->joints[block.joint]); !s) return s;
       } else if (t.text == "JOINT" && !block.end_site) {
+        block.saw_child = true;
         if (Status s = OpenJoint(t, block.joint); !s) return s;
       } else if (t.text == "End" && !block.end_site) {
         const Lexer::Token site = lex_.Next();
@@ -250,12 +256,13 @@ class Parser {
       } else if (t.text == "}") {
         if (!block.saw_offset) {
           return Error(t, fmt::format("expected OFFSET in {} opened at line {}",
-                                      block.end_site ? "End Site" : out_->joints[block.joint].name, block.line));
+                                      block.end_site ? "End Site" : PrintableForMessage(out_->joints[block.joint].name),
+                                      block.line));
         }
         stack_.pop_back();
       } else if (t.text == "MOTION") {
         return Error(t, fmt::format("expected '}}' closing {} opened at line {} before MOTION (unbalanced braces)",
-                                    out_->joints[block.joint].name, block.line));
+                                    PrintableForMessage(out_->joints[block.joint].name), block.line));
       } else {
         return Error(t, fmt::format("expected {}, found {}",
                                     block.end_site ? "OFFSET or '}'" : "OFFSET, CHANNELS, JOINT, End Site or '}'",
@@ -284,7 +291,7 @@ class Parser {
                                        Quoted(name.text)));
       }
       const unsigned bit = 1u << static_cast<unsigned>(channel);
-      if (seen & bit) return Error(name, fmt::format("expected each channel once per joint, found {} twice", name.text));
+      if (seen & bit) return Error(name, fmt::format("expected each channel once per joint, found {} twice", Quoted(name.text)));
       seen |= bit;
       joint->channels.push_back(channel);
     }
@@ -579,6 +586,21 @@ const char* PositionModeName(PositionMode mode) {
     case PositionMode::kAdd: return "add";
   }
   return "?";
+}
+
+std::string PrintableForMessage(std::string_view text, size_t max_bytes) {
+  std::string out;
+  const size_t n = std::min(text.size(), max_bytes);
+  for (size_t i = 0; i < n; ++i) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    if (c >= 0x20 && c < 0x7f) {
+      out += static_cast<char>(c);
+    } else {
+      out += fmt::format("\\x{:02x}", c);
+    }
+  }
+  if (text.size() > max_bytes) out += "...";
+  return out;
 }
 
 bool ParseBvhNumber(std::string_view text, double* value) {

@@ -106,6 +106,10 @@ Quat BvhJointRotation(const BvhJoint& joint, const double* row);
 // world_from_joint of every joint at `frame` (BvhFrameLocal composed down the hierarchy).
 void BvhFrameWorld(const RawBvh& bvh, std::int64_t frame, std::vector<Transform>* world_from_joint);
 
+// `text` safe to print in a message or a terminal: bytes outside printable ASCII become
+// \xNN (file names and joint names may hold ESC, NUL or Latin-1), cut after `max_bytes`.
+std::string PrintableForMessage(std::string_view text, size_t max_bytes = 40);
+
 // Parses one number the way the reader does (optional sign, leading '.', exponents; finite
 // only). Returns false when `text` is not exactly one such number.
 bool ParseBvhNumber(std::string_view text, double* value);

@@ -155,7 +155,7 @@ std::vector<BadBvh> FrameValueCases(const std::string& real) {
     t.replace(value, t.find_first_of(" \t", value) - value, "nan");
     cases.push_back(At("offset_nan.bvh", t, LineOf(t, offset)));
   }
-  for (const std::string& ft : {"nan", "inf", "0", "-0.033333", "1e999"}) {
+  for (const std::string ft : {"nan", "inf", "0", "-0.033333", "1e999"}) {
     std::string t = real;
     const size_t pos = t.find("Frame Time:");
     const size_t value = t.find_first_not_of(" \t", pos + 11);
@@ -171,7 +171,7 @@ std::vector<BadBvh> CountCases(const std::string& real) {
   const size_t value = real.find_first_not_of(" \t", frames + 7);
   const size_t value_end = real.find_first_of("\r\n", value);
   const int line = LineOf(real, frames);
-  for (const std::string& n : {"1000000000", "1000000000000", "99999999999999999999999", "-1", "2.5", "", "x"}) {
+  for (const std::string n : {"1000000000", "1000000000000", "99999999999999999999999", "-1", "2.5", "", "x"}) {
     std::string t = real;
     t.replace(value, value_end - value, n);
     // A missing or non-numeric count may be reported on the next line (the reader looked
@@ -181,7 +181,7 @@ std::vector<BadBvh> CountCases(const std::string& real) {
   // CHANNELS counts that lie, including ones a reader might reserve() before checking.
   const size_t channels = real.find("CHANNELS 3", real.find("JOINT"));
   const int channels_line = LineOf(real, channels);
-  for (const std::string& n : {"4", "2", "0x3", "-3", "100000000", "2147483648", "99999999999999999999"}) {
+  for (const std::string n : {"4", "2", "0x3", "-3", "100000000", "2147483648", "99999999999999999999"}) {
     std::string t = real;
     t.replace(channels + 9, 1, n);
     // A count larger than the names present makes the reader meet the next line's keyword.

@@ -219,8 +219,8 @@ std::vector<BadRig> GlbCases() {
   const std::string glb = ReadFile(SharedDataset("gltf/khronos_cesium/RiggedFigure.glb"));
   std::uint32_t json_length = 0;
   std::memcpy(&json_length, glb.data() + 12, 4);  // little-endian host assumed (x86-64)
-  const size_t bin_header = 20 + json_length;
-  for (size_t cut : {size_t{6}, size_t{12}, size_t{20}, 20 + json_length / 2, bin_header, bin_header + 8,
+  const size_t bin_header = 20 + size_t{json_length};
+  for (size_t cut : {size_t{6}, size_t{12}, size_t{20}, size_t{20} + json_length / 2, bin_header, bin_header + 8,
                      bin_header + 8 + (glb.size() - bin_header - 8) / 2, glb.size() - 1}) {
     cases.push_back({"cut_" + std::to_string(cut) + ".glb", glb.substr(0, cut)});
   }
@@ -245,7 +245,7 @@ std::vector<BadRig> GlbCases() {
 }
 
 TEST(BadRigCorpus, TheBaseFilesLoad) {
-  for (const std::string& rel : {"gltf/synthetic_skins/SimpleSkin_bevy.gltf", "gltf/khronos_cesium/RiggedFigure.glb"}) {
+  for (const char* rel : {"gltf/synthetic_skins/SimpleSkin_bevy.gltf", "gltf/khronos_cesium/RiggedFigure.glb"}) {
     const CliResult r = RunCli({"info", SharedDataset(rel)});
     EXPECT_EQ(r.exit_code, 0) << rel << ": " << r.err;
   }
@@ -274,7 +274,7 @@ TEST(BadRigCorpus, BrokenRigAsApplyTargetWritesNothing) {
   json j = json::parse(ReadFile(SharedDataset("gltf/synthetic_skins/SimpleSkin_bevy.gltf")));
   j["nodes"][2]["children"] = {1};
   WriteFile(rig, j.dump());
-  for (const std::string& out : {"out.gltf", "out.bvh"}) {
+  for (const std::string out : {"out.gltf", "out.bvh"}) {
     ExpectBadInput(RunCli({"apply", bvh, rig, "--cfg", cfg, "-o", dir.File(out)}), rig, 0, 0, false, "apply " + out);
   }
   EXPECT_EQ(ListDir(dir.path()), (std::vector<std::string>{"cycle.gltf", "walk.bvh", "walk.cfg"}));

@@ -67,7 +67,9 @@ inline void ExpectBadInput(const CliResult& r, const std::string& path, int line
   EXPECT_TRUE(control == r.err.end()) << "raw control byte 0x" << std::hex
                                       << (control == r.err.end() ? 0 : static_cast<unsigned char>(*control) + 0)
                                       << " in stderr";
-  if (stdout_empty) EXPECT_EQ(r.out, "") << "partial output on stdout";
+  if (stdout_empty) {
+    EXPECT_EQ(r.out, "") << "partial output on stdout";
+  }
   if (line_lo > 0 || line_hi > 0) {
     const int got = MessageLine(r.err, path);
     EXPECT_GE(got, line_lo) << "expected a line in [" << line_lo << ", " << line_hi << "]; stderr: " << r.err;

@@ -353,6 +353,23 @@ TEST(BvhBadInput, AbsurdFrameCount) {
   ExpectErrorAt(Replace(kSmall, "Frames: 2", "Frames: -3"), "17:9:", "expected a non-negative frame count");
 }
 
+TEST(BvhBadInput, MessagesEscapeAndCutWhatTheFileSays) {
+  ExpectErrorAt(Replace(kSmall, "HIERARCHY", std::string("\x1b[2J\0\x07", 6)), "1:1:", "found '\\x1b[2J\\x00\\x07'");
+  const std::string name(3000, 'n');
+  RawBvh bvh;
+  const Status s = Parse(Replace(kSmall, "  JOINT Chest\n  {\n", "  JOINT " + name + "\n"), &bvh);
+  ASSERT_FALSE(s.ok());
+  EXPECT_LT(s.message().size(), 200u) << s.message();
+  EXPECT_NE(s.message().find("nnn..."), std::string::npos) << s.message();
+}
+
+TEST(BvhBadInput, ChannelsAfterAChildJoint) {
+  // Columns follow joint order, so a joint's CHANNELS must precede its children.
+  ExpectErrorAt(Replace(Replace(kSmall, "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n", ""),
+                        "  }\n}\nMOTION", "  }\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n}\nMOTION"),
+                "14:3:", "expected CHANNELS before the joint's first child JOINT");
+}
+
 TEST(BvhBadInput, MissingMotionAndBadHeader) {
   const std::string text(kSmall);
   ExpectErrorAt(text.substr(0, text.find("MOTION")), "16:1:", "expected ROOT or MOTION, found end of file");

@@ -96,6 +96,20 @@ TEST(CliBvh, InfoBadInputExitsTwoAndNamesTheLine) {
   EXPECT_EQ(RunCli({"info", dir.File("missing.bvh")}).exit_code, 2);
 }
 
+TEST(CliBvh, InfoNonUtf8NamesSurvive) {
+  TempDir dir;
+  const std::string file = dir.File("latin1.bvh");
+  WriteFile(file, "HIERARCHY\nROOT H\xe9\x1b[31m\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n}\n"
+                  "MOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n");
+  CliResult r = RunCli({"info", file, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["joints"].size(), 1u);
+  r = RunCli({"info", file});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out.find('\x1b'), std::string::npos) << "an escape sequence reached the terminal";
+  EXPECT_NE(r.out.find("H\\xe9\\x1b[31m"), std::string::npos) << r.out;
+}
+
 TEST(CliBvh, InfoGltfRig) {
   const CliResult r = RunCli({"info", SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb"), "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -18,6 +18,13 @@ using json = nlohmann::ordered_json;
 
 json Vec3Json(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
 
+// Joint names are bytes from the file: invalid UTF-8 (e.g. Latin-1) becomes U+FFFD in JSON
+// instead of making dump() throw.
+std::string DumpJson(const json& j) { return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace); }
+
+// A name for the terminal: control bytes and non-ASCII escaped.
+std::string Shown(const std::string& name) { return PrintableForMessage(name, 1000); }
+
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
@@ -74,7 +81,7 @@ int InfoBvh(const InfoArgs& args) {
                       {"position_mode", PositionModeName(bvh.position_mode)},
                       {"position_mode_detected", bvh.position_mode_detected},
                       {"warnings", warnings}};
-    std::printf("%s\n", out.dump().c_str());
+    std::printf("%s\n", DumpJson(out).c_str());
     return kExitOk;
   }
   int end_sites = 0;
@@ -86,7 +93,7 @@ int InfoBvh(const InfoArgs& args) {
     const BvhJoint& joint = bvh.joints[i];
     std::string channels;
     for (BvhChannel c : joint.channels) channels += std::string(" ") + ChannelName(c);
-    text += fmt::format("{:5} {:6} {} offset({:g}, {:g}, {:g}) channels {}{}\n", i, joint.parent, joint.name,
+    text += fmt::format("{:5} {:6} {} offset({:g}, {:g}, {:g}) channels {}{}\n", i, joint.parent, Shown(joint.name),
                         joint.offset.x(), joint.offset.y(), joint.offset.z(), joint.channels.size(), channels);
   }
   text += fmt::format("frames: {}\n", bvh.num_frames);
@@ -120,7 +127,7 @@ int InfoRig(const InfoArgs& args) {
       joints.push_back(node);
     }
     const json out = {{"format", rig.format}, {"joints", joints}, {"skin", rig.skin}};
-    std::printf("%s\n", out.dump().c_str());
+    std::printf("%s\n", DumpJson(out).c_str());
     return kExitOk;
   }
   std::string text = fmt::format("{}: {}, {} nodes{}\n", args.path, rig.format, sk.size(),
@@ -131,7 +138,7 @@ int InfoRig(const InfoArgs& args) {
     const Quat& q = sk.rest_local[i].rotation;
     const bool helper = i < static_cast<int>(rig.is_skin_joint.size()) && !rig.is_skin_joint[i];
     text += fmt::format("{:5} {:6} {} world({:.5g}, {:.5g}, {:.5g}) rot({:.4f}, {:.4f}, {:.4f}, {:.4f}){}\n", i,
-                        sk.parents[i], sk.names[i], p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(),
+                        sk.parents[i], Shown(sk.names[i]), p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(),
                         helper ? " (not a skin joint)" : "");
   }
   std::fputs(text.c_str(), stdout);
