@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <unordered_map>
 
 #include <fast_float/fast_float.h>
 #include <fmt/format.h>
@@ -146,6 +147,30 @@ struct OpenBlock {
   bool saw_child = false;  // a JOINT inside it was declared (CHANNELS must come first)
 };
 
+// True when `text` is well-formed UTF-8 (no overlongs, surrogates or code points > U+10FFFF).
+bool IsValidUtf8(std::string_view text) {
+  const auto* p = reinterpret_cast<const unsigned char*>(text.data());
+  const auto* const end = p + text.size();
+  while (p < end) {
+    const unsigned c = *p;
+    int extra = 0;
+    unsigned min = 0, code = 0;
+    if (c < 0x80) { ++p; continue; }
+    if ((c & 0xE0) == 0xC0) { extra = 1; min = 0x80; code = c & 0x1F; }
+    else if ((c & 0xF0) == 0xE0) { extra = 2; min = 0x800; code = c & 0x0F; }
+    else if ((c & 0xF8) == 0xF0) { extra = 3; min = 0x10000; code = c & 0x07; }
+    else return false;
+    if (end - p <= extra) return false;
+    for (int i = 1; i <= extra; ++i) {
+      if ((p[i] & 0xC0) != 0x80) return false;
+      code = (code << 6) | (p[i] & 0x3F);
+    }
+    if (code < min || code > 0x10FFFF || (code >= 0xD800 && code <= 0xDFFF)) return false;
+    p += extra + 1;
+  }
+  return true;
+}
+
 class Parser {
  public:
   Parser(std::string_view text, const std::string& file_name, const BvhReadOptions& options, RawBvh* out)
@@ -187,7 +212,22 @@ class Parser {
       return Error(keyword, fmt::format("expected at most {} nested joints; the hierarchy is deeper",
                                         options_.max_depth));
     }
+    // Names go into JSON, glTF and cfg comments, which need UTF-8; a silently repaired
+    // name would no longer match the user's --map file.
+    if (!IsValidUtf8(name.text)) {
+      return Error(name, fmt::format("expected a UTF-8 joint name, found {}", shown));
+    }
+    if (out_->num_joints() >= options_.max_joints) {
+      return Error(keyword, fmt::format("expected at most {} joints; {} is one more", options_.max_joints, shown));
+    }
     if (Status s = ExpectOpenBrace(fmt::format("{} {}", keyword.text, shown).c_str()); !s) return s;
+    // Duplicate names still load (cfg lines address bones by index) but name-based mapping
+    // and --map files cannot tell them apart, so say so.
+    const auto [seen, inserted] = line_of_name_.emplace(std::string(name.text), keyword.line);
+    if (!inserted) {
+      out_->warnings.push_back(fmt::format("{}:{}: duplicate joint name '{}' (first declared at line {})", file_,
+                                           keyword.line, shown, seen->second));
+    }
     BvhJoint joint;
     joint.name = std::string(name.text);
     joint.parent = parent;
@@ -343,10 +383,11 @@ class Parser {
     int line = lex_.line();
     const std::int64_t declared = out_->declared_frames;
     // A frame needs at least 2 bytes per value ("0 " or "0\n"), so the bytes left bound the
-    // frame count. A declared count beyond that bound cannot be a miscount by a few frames.
+    // frame count. A count a little over that bound is a truncated file or a miscount (read
+    // the complete lines and warn); one far beyond it (Frames: 10^12) is not a frame count.
     const std::int64_t remaining = static_cast<std::int64_t>(end - p);
     const std::int64_t max_frames = columns > 0 ? remaining / (2 * static_cast<std::int64_t>(columns)) + 1 : 0;
-    if (columns > 0 && declared > max_frames) {
+    if (columns > 0 && declared > 2 * max_frames + 16) {
       return Error(frames_token_,
                    fmt::format("expected a frame count the file can hold: 'Frames: {}' declared, but the {} bytes "
                                "after it hold at most {} frames of {} values",
@@ -437,6 +478,7 @@ class Parser {
   const BvhReadOptions& options_;
   RawBvh* out_;
   std::vector<OpenBlock> stack_;
+  std::unordered_map<std::string, int> line_of_name_;  // joint name -> line first declared
   Lexer::Token motion_token_;
   Lexer::Token frames_token_;
 };

@@ -73,6 +73,9 @@ struct BvhReadOptions {
   // Nesting deeper than this is refused with a located error. Real skeletons nest < 64
   // levels; the parser itself uses an explicit stack, so this only bounds silly input.
   int max_depth = 1024;
+  // More joints than this are refused: the largest real rig here has 173, and later stages
+  // (mapping, solving) are not meant for tens of thousands.
+  int max_joints = 10000;
 };
 
 // Parses BVH text. `file_name` is used only in messages ("file:line:column: expected ...").

@@ -338,6 +338,7 @@ TEST(BvhParse, HundredThousandDeepHierarchyParsesWithoutRecursion) {
   RawBvh bvh;
   BvhReadOptions options;
   options.max_depth = 200000;
+  options.max_joints = 200000;
   const Status s = Parse(DeepBvh(100000), &bvh, options);
   ASSERT_TRUE(s) << s.message();
   ASSERT_EQ(bvh.num_joints(), 100000);

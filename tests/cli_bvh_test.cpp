@@ -96,18 +96,30 @@ TEST(CliBvh, InfoBadInputExitsTwoAndNamesTheLine) {
   EXPECT_EQ(RunCli({"info", dir.File("missing.bvh")}).exit_code, 2);
 }
 
-TEST(CliBvh, InfoNonUtf8NamesSurvive) {
+TEST(CliBvh, InfoNonUtf8NamesAreRefusedAndControlBytesEscaped) {
   TempDir dir;
-  const std::string file = dir.File("latin1.bvh");
-  WriteFile(file, "HIERARCHY\nROOT H\xe9\x1b[31m\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n}\n"
-                  "MOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n");
-  CliResult r = RunCli({"info", file, "--json"});
+  // Latin-1 'e acute' is not UTF-8: refused with the line, and the message itself must not
+  // carry the raw bytes (or the escape sequence) to the terminal.
+  const std::string latin1 = dir.File("latin1.bvh");
+  WriteFile(latin1, "HIERARCHY\nROOT H\xe9\x1b[31m\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n}\n"
+                    "MOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n");
+  CliResult r = RunCli({"info", latin1, "--json"});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find(latin1 + ":2:"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("UTF-8"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find('\x1b'), std::string::npos) << "an escape sequence reached the terminal";
+  EXPECT_TRUE(r.out.empty());
+  // Valid UTF-8 with a control byte loads; the table escapes it.
+  const std::string escape = dir.File("escape.bvh");
+  WriteFile(escape, "HIERARCHY\nROOT H\x1b[31m\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n}\n"
+                    "MOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n");
+  r = RunCli({"info", escape, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out)["joints"].size(), 1u);
-  r = RunCli({"info", file});
+  r = RunCli({"info", escape});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out.find('\x1b'), std::string::npos) << "an escape sequence reached the terminal";
-  EXPECT_NE(r.out.find("H\\xe9\\x1b[31m"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("H\\x1b[31m"), std::string::npos) << r.out;
 }
 
 TEST(CliBvh, InfoGltfRig) {
