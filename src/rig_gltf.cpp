@@ -1,5 +1,7 @@
 #include "src/rig_gltf.h"
 
+#include <cmath>
+
 #include <algorithm>
 #include <cstring>
 #include <map>
@@ -80,6 +82,42 @@ Mat3 NearestRotation(const Mat3& m, double* scale_deviation) {
   return u * v.transpose();
 }
 
+// References and numbers tinygltf accepts without checking, refused before any use.
+Status ValidateReferences(const std::string& path, const tinygltf::Model& model, int skin_index) {
+  const int num_nodes = static_cast<int>(model.nodes.size());
+  for (size_t s = 0; s < model.scenes.size(); ++s) {
+    for (int n : model.scenes[s].nodes) {
+      if (n < 0 || n >= num_nodes) {
+        return Status::Error(fmt::format("{}: scene {} names node {} that does not exist (0..{})", path, s, n,
+                                         num_nodes - 1));
+      }
+    }
+  }
+  const int skeleton = model.skins[skin_index].skeleton;
+  if (skeleton < -1 || skeleton >= num_nodes) {
+    return Status::Error(fmt::format("{}: skin {}: skeleton node {} does not exist", path, skin_index, skeleton));
+  }
+  for (int i = 0; i < num_nodes; ++i) {
+    const tinygltf::Node& node = model.nodes[i];
+    for (const std::vector<double>* values : {&node.translation, &node.rotation, &node.scale, &node.matrix}) {
+      for (double v : *values) {
+        if (!std::isfinite(v)) {
+          return Status::Error(fmt::format("{}: node {}: expected finite numbers in its transform, found {}", path, i, v));
+        }
+      }
+    }
+  }
+  // A rig file may only read buffers from its own folder (or embedded ones).
+  for (size_t b = 0; b < model.buffers.size(); ++b) {
+    const std::string& uri = model.buffers[b].uri;
+    if (uri.empty() || uri.rfind("data:", 0) == 0) continue;
+    if (uri[0] == '/' || uri.find("..") != std::string::npos || uri.find("://") != std::string::npos) {
+      return Status::Error(fmt::format("{}: buffer {} uri '{}' points outside the rig's folder; refused", path, b, uri));
+    }
+  }
+  return Status::Ok();
+}
+
 Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* out) {
   tinygltf::Model model;
   if (Status s = LoadGltfModel(path, &model); !s) return s;
@@ -101,6 +139,7 @@ Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* 
   }
   const tinygltf::Skin& skin = model.skins[skin_index];
   if (skin.joints.empty()) return Status::Error(fmt::format("{}: skin {} has no joints", path, skin_index));
+  if (Status s = ValidateReferences(path, model, skin_index); !s) return s;
 
   // Parents, refusing nodes with two parents and out-of-range children.
   std::vector<int> parent(num_nodes, kNoParent);
