@@ -16,6 +16,7 @@
 #include "src/bvh.h"
 #include "src/rig.h"
 #include "tests/test_util.h"
+#include "tools/app/app.h"
 #include "tools/app/batch.h"
 #include "tools/app/check.h"
 
@@ -41,7 +42,7 @@ class CheckTest : public ::testing::Test {
     ASSERT_TRUE(LoadRig(*target_path_, RigLoadOptions{}, target_).ok());
     // The same solve `check` runs for its comparison (auto source pose, auto up axis).
     Mat3 c;
-    ASSERT_TRUE(app::ResolveTargetAxes("auto", *target_, &c).ok());
+    ASSERT_TRUE(app::TargetAxesFromOption("auto", *target_, &c).ok());
     Mapping mapping;
     ASSERT_TRUE(MapSkeletons(BvhSkeleton(*source_), target_->skeleton, MapOptions{}, &mapping).ok());
     SolveOptions options;

@@ -1,4 +1,5 @@
 #include "tools/app/batch.h"
+#include "tools/app/app.h"
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -426,43 +427,13 @@ std::string SkeletonKey(const std::vector<std::string>& names, const std::vector
 
 namespace bvhfit::app {
 
-Status ResolveTargetAxes(const std::string& target_up, const Rig& rig, Mat3* target_from_source_axes) {
-  if (target_up == "y") {
-    *target_from_source_axes = Mat3::Identity();
-  } else if (target_up == "z") {
-    *target_from_source_axes = TorqueZUpFromYUp();
-  } else if (target_up == "auto") {
-    *target_from_source_axes = GuessTargetFromSourceAxes(rig);
-  } else {
-    return Status::Error(fmt::format("--target-up {}: expected y, z or auto", target_up));
-  }
-  return Status::Ok();
-}
-
-Status ResolveScale(const std::string& scale, const RawBvh& source, const Rig& rig, double* out) {
-  if (scale == "auto") {
-    const Skeleton source_skeleton = BvhSkeleton(source);
-    const double source_leg = EstimateLegLength(source_skeleton, GuessUpAxis(source_skeleton));
-    const double target_leg = EstimateLegLength(rig.skeleton, GuessUpAxis(rig.skeleton));
-    *out = source_leg > 0.0 && target_leg > 0.0 ? target_leg / source_leg : 1.0;
-    return Status::Ok();
-  }
-  char* end = nullptr;
-  const double v = std::strtod(scale.c_str(), &end);
-  if (scale.empty() || *end != '\0' || !std::isfinite(v) || v <= 0.0) {
-    return Status::Error(fmt::format("--scale {}: expected a positive number or auto", scale));
-  }
-  *out = v;
-  return Status::Ok();
-}
-
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
                           ClipMeasure* measure) {
   if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
-  if (Status s = ResolveScale(scale, source, target, &apply.scale); !s) return s;
+  if (Status s = ScaleFromOption(scale, source, target, &apply.scale); !s) return s;
   TargetMotion motion;
   if (Status s = ApplyCfg(source, target, cfg, apply, &motion); !s) return s;
 
@@ -595,7 +566,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     Target& target = targets[t];
     target.path = options.targets[t];
     if (Status s = LoadRig(target.path, rig_options, &target.rig); !s) return s;
-    if (Status s = ResolveTargetAxes(options.target_up, target.rig, &target.target_from_source_axes); !s) return s;
+    if (Status s = TargetAxesFromOption(options.target_up, target.rig, &target.target_from_source_axes); !s) return s;
     const std::string format = !options.format.empty() ? options.format : target.rig.format == "gltf" ? "glb" : "bvh";
     if (format == "glb" && target.rig.format != "gltf") {
       return Status::Error(fmt::format("--format glb: {} is not a glTF rig; glb output adds the motion to the rig's own "

@@ -134,13 +134,6 @@ std::string SkeletonKey(const std::vector<std::string>& names, const std::vector
 // The report is also written to OUTDIR/report.json (report.shard-I-of-N.json with --shard).
 Status RunBatch(const BatchOptions& options, BatchReport* report);
 
-// `--target-up y|z|auto` as `apply` reads it: identity, Torque's C, or the guess from the
-// rig's rest pose (src/rig_measure.h).
-Status ResolveTargetAxes(const std::string& target_up, const Rig& rig, Mat3* target_from_source_axes);
-// `--scale S|auto`: auto = target leg length / source leg length (src/rig_measure.h), 1
-// when either is unknown.
-Status ResolveScale(const std::string& scale, const RawBvh& source, const Rig& rig, double* out);
-
 // Limb-direction error of one retargeted clip (cfg/limb_error.h), degrees: the mean over
 // frames of the per-frame mean over cfg lines, and the largest per-line value of any frame.
 // NaN when the cfg defines no limb.
@@ -150,7 +143,7 @@ struct ClipMeasure {
 };
 // Validates the cfg against both skeletons, applies it, measures it and writes the result
 // atomically to `output_path` (by extension: .glb/.gltf = the target file with the motion
-// added, .bvh = the target skeleton). `scale` as ResolveScale.
+// added, .bvh = the target skeleton). `scale` as ScaleFromOption (tools/app/app.h).
 // `cfg_name` names the cfg in messages.
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,

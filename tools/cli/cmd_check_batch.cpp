@@ -47,7 +47,7 @@ int RunCheck(const CheckArgs& args) {
   if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, &source); !s) return app::ReportError(s);
   Rig target;
   if (Status s = LoadRig(args.target, rig_options, &target); !s) return app::ReportError(s);
-  if (Status s = app::ResolveTargetAxes(args.target_up, target, &options.target_from_source_axes); !s) {
+  if (Status s = app::TargetAxesFromOption(args.target_up, target, &options.target_from_source_axes); !s) {
     return app::ReportError(s);
   }
   std::string cfg_text;

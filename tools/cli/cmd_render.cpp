@@ -95,11 +95,11 @@ int RunRender(const RenderArgs& args) {
     if (Status s = ReadCfgFile(args.cfg, &cfg); !s) return app::ReportError(s);
     // A cfg bvhfit wrote records the C and scale its numbers assume; "auto" takes them.
     Mat3 axes;
-    if (Status s = app::ResolveTargetAxes(args.target_up, target, &axes); !s) return app::ReportError(s);
+    if (Status s = app::TargetAxesFromOption(args.target_up, target, &axes); !s) return app::ReportError(s);
     ApplyOptions apply = render::PictureApplyOptions(cfg, source, target, axes);
     if (args.target_up != "auto") apply.target_from_source_axes = axes;
     if (args.scale != "auto") {
-      if (Status s = app::ResolveScale(args.scale, source, target, &apply.scale); !s) return app::ReportError(s);
+      if (Status s = app::ScaleFromOption(args.scale, source, target, &apply.scale); !s) return app::ReportError(s);
     }
     apply.classic = args.classic;
     picture.target_name = BaseName(args.second);
