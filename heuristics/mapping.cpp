@@ -39,6 +39,54 @@ Torso TorsoOf(const SkeletonRoles& roles) {
   return t;
 }
 
+// Unpaired joints strictly between joint `child` and its nearest paired ancestor,
+// top-down, and that ancestor (-1 when there is none).
+std::vector<int> UnpairedAbove(const Skeleton& skeleton, const std::vector<bool>& used, int child, int* ancestor) {
+  std::vector<int> path;
+  int a = skeleton.parents[child];
+  while (a != kNoParent && !used[a]) {
+    path.push_back(a);
+    a = skeleton.parents[a];
+  }
+  *ancestor = a;
+  std::reverse(path.begin(), path.end());
+  return path;
+}
+
+// The path's joints grouped by position: a run of joints at one point (a zero-length
+// helper above CMU's zero-length LHipJoint) is one cluster, whose place between the
+// ancestor (0) and the child (1) is by rest length along the path, or by index when
+// the path has no length.
+struct PathCluster {
+  double fraction;
+  std::vector<int> joints;  // top-down
+};
+std::vector<PathCluster> PathClusters(const std::vector<Vec3>& world_position, int ancestor,
+                                      const std::vector<int>& path, int child) {
+  std::vector<double> step;  // length from the previous joint on the path
+  double length = 0.0;
+  int previous = ancestor;
+  for (int j : path) {
+    step.push_back((world_position[j] - world_position[previous]).norm());
+    length += step.back();
+    previous = j;
+  }
+  length += (world_position[child] - world_position[previous]).norm();
+  std::vector<PathCluster> clusters;
+  double along = 0.0;
+  for (size_t i = 0; i < path.size(); ++i) {
+    along += step[i];
+    const bool same_point = i > 0 && step[i] <= 1e-6 * length;  // all one point when length is 0
+    if (same_point) {
+      clusters.back().joints.push_back(path[i]);
+      continue;
+    }
+    const double fraction = length > 0.0 ? along / length : 0.0;
+    clusters.push_back({fraction, {path[i]}});
+  }
+  return clusters;
+}
+
 }  // namespace
 
 Status ParseMapOverrides(const std::string& text, const std::string& file_name, std::vector<MapOverride>* out) {
@@ -184,6 +232,102 @@ Status MapSkeletons(const Skeleton& source, const Skeleton& target, const MapOpt
   for (const HumanoidRole& r : HumanoidProfile()) {
     if (r.name == "Spine" || r.name == "Chest" || r.name == "UpperChest") continue;
     add(src.Find(r.name), tgt.Find(r.name), r.name, "");
+  }
+
+  // Unpaired joints between two paired joints (CMU's LowerBack, LHipJoint and Neck1,
+  // MakeHuman's pelvis.L, a spine joint the other side has no role for): both sides'
+  // joints on the path between the same two pairs pair up in order when the counts
+  // agree, else by where they sit along the path.
+  // They carry rotation in the source: left unpaired, the source's rotation there is
+  // folded into the child, which keeps the child's orientation but not the position
+  // of everything below the helper (the limb swings about the wrong pivot).
+  {
+    std::map<int, int> target_of;  // source -> target, the pairs so far
+    for (const BonePair& p : pairs) target_of[p.source] = p.target;
+    const std::vector<Vec3> spos = RestWorldPositions(source), tpos = RestWorldPositions(target);
+    const std::vector<BonePair> ends = pairs;
+    auto child_counts = [](const Skeleton& sk) {
+      std::vector<int> n(sk.size(), 0);
+      for (int j = 0; j < sk.size(); ++j) {
+        if (sk.parents[j] != kNoParent) ++n[sk.parents[j]];
+      }
+      return n;
+    };
+    const std::vector<int> source_children = child_counts(source), target_children = child_counts(target);
+    for (const BonePair& end : ends) {
+      int sa = -1, ta = -1;
+      const std::vector<int> sp = UnpairedAbove(source, used_s, end.source, &sa);
+      const std::vector<int> tp = UnpairedAbove(target, used_t, end.target, &ta);
+      if (sp.empty() || tp.empty() || sa < 0 || ta < 0) continue;
+      // Only plain chains: a joint with several children (MakeHuman's wrist above five
+      // metacarpals) is shared by several paths and pairing it along one is a guess.
+      auto branches = [](const std::vector<int>& children, const std::vector<int>& path) {
+        return std::any_of(path.begin(), path.end(), [&](int j) { return children[j] != 1; });
+      };
+      if (branches(source_children, sp) || branches(target_children, tp)) continue;
+      auto it = target_of.find(sa);
+      if (it == target_of.end() || it->second != ta) continue;
+      const std::string between = fmt::format("between {} and {}", target.names[ta], target.names[end.target]);
+      std::vector<std::pair<int, int>> chosen;  // indices into sp, tp
+      std::string how;
+      if (sp.size() == tp.size()) {
+        for (size_t i = 0; i < sp.size(); ++i) chosen.push_back({static_cast<int>(i), static_cast<int>(i)});
+        how = fmt::format("of {} {} on both sides", sp.size(), between);
+      } else {
+        // Clusters of the same size at about the same place pair member by member; where
+        // the sizes differ nothing in the cluster pairs, as which joint of a run at one
+        // point stands for which cannot be told (and any choice moves the same pivot).
+        const std::vector<PathCluster> sc = PathClusters(spos, sa, sp, end.source);
+        const std::vector<PathCluster> tc = PathClusters(tpos, ta, tp, end.target);
+        struct Candidate {
+          double distance;
+          int i, k;
+        };
+        std::vector<Candidate> c;
+        for (size_t i = 0; i < sc.size(); ++i) {
+          for (size_t k = 0; k < tc.size(); ++k) {
+            const double d = std::abs(sc[i].fraction - tc[k].fraction);
+            if (d <= 0.2 && sc[i].joints.size() == tc[k].joints.size()) {
+              c.push_back({d, static_cast<int>(i), static_cast<int>(k)});
+            }
+          }
+        }
+        std::stable_sort(c.begin(), c.end(),
+                         [](const Candidate& a, const Candidate& b) { return a.distance < b.distance; });
+        std::vector<std::pair<int, int>> clusters;
+        std::vector<bool> si(sc.size(), false), tk(tc.size(), false);
+        for (const Candidate& k : c) {
+          if (si[k.i] || tk[k.k]) continue;
+          bool crosses = false;  // keep the order along the path on both sides
+          for (const auto& [i, j] : clusters) crosses |= (i < k.i) != (j < k.k);
+          if (crosses) continue;
+          si[k.i] = tk[k.k] = true;
+          clusters.push_back({k.i, k.k});
+        }
+        auto index_in = [](const std::vector<int>& path, int joint) {
+          return static_cast<int>(std::find(path.begin(), path.end(), joint) - path.begin());
+        };
+        for (const auto& [i, k] : clusters) {
+          for (size_t m = 0; m < sc[i].joints.size(); ++m) {
+            chosen.push_back({index_in(sp, sc[i].joints[m]), index_in(tp, tc[k].joints[m])});
+          }
+        }
+        how = fmt::format("of {} (source) and {} (target) {}, paired by position along the path", sp.size(),
+                          tp.size(), between);
+      }
+      const double cap = sp.size() == tp.size() ? kChainConfidence : kChainConfidence - 0.1;
+      for (const auto& [i, k] : chosen) {
+        const int s = sp[i], t = tp[k];
+        used_s[s] = used_t[t] = true;
+        target_of[s] = t;
+        BonePair p;
+        p.source = s;
+        p.target = t;
+        p.confidence = std::min(cap, end.confidence);
+        p.reason = fmt::format("topology: joint {} {}", i + 1, how);
+        pairs.push_back(p);
+      }
+    }
   }
 
   out->source_is_humanoid = src.is_humanoid;

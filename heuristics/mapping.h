@@ -8,6 +8,9 @@
 // chains, and rest world positions give left/right when names do not. Two analysed
 // skeletons are then paired role by role (MapSkeletons).
 //
+// Last, role-less joints that sit between the same two pairs on both sides pair up
+// as chain joints (role "", see kChainConfidence).
+//
 // Where names and topology disagree the decision is:
 // - Trunk junctions (Hips, the arm junction): topology wins. A joint named "Hips"
 //   that is not where the legs meet the spine (Quaternius "Hips" under "Body", MHX
@@ -31,7 +34,7 @@ namespace bvhfit {
 struct BonePair {
   int source = -1;           // source joint index
   int target = -1;           // target node index
-  std::string role;          // canonical humanoid role, e.g. "LeftUpperLeg"
+  std::string role;          // canonical humanoid role, e.g. "LeftUpperLeg"; "" for a chain joint
   double confidence = 0.0;   // 0..1
   std::string reason;        // "name pattern ...", "topology ...", "override"
 };
@@ -67,6 +70,10 @@ Status MapSkeletons(const Skeleton& source, const Skeleton& target, const MapOpt
                     Mapping* out);
 
 constexpr double kNonHumanoidConfidence = 0.3;
+// Role-less joints between two paired joints ("chain joints": CMU's LowerBack,
+// LHipJoint, Neck1) pair by topology with at most this confidence (0.1 less when
+// the two sides have different counts and they pair by position along the path).
+constexpr double kChainConfidence = 0.6;
 
 // The canonical profile: 56 roles in Godot's order, each with its parent role
 // ("" for Root). Fingers: Thumb{Metacarpal,Proximal,Distal}, and

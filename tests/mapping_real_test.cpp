@@ -15,6 +15,7 @@
 // - A role missing from a table means the rig has no such joint (RobotExpressive has
 //   no hand joint: its palms and thumb hang off LowerArm; MakeHuman has toe digits but
 //   no single toe bone; Biovision files end the leg at the ankle).
+#include <algorithm>
 #include <map>
 #include <set>
 #include <string>
@@ -108,7 +109,7 @@ TEST(MappingRealTest, EachRigGetsItsHandWrittenRoles) {
 // The cross product: every rig against every rig (both directions).
 TEST(MappingRealTest, EveryPairMapsSharedRolesAndNothingElse) {
   const std::vector<Loaded>& rigs = AllRigs();
-  int checked_pairs = 0;
+  int checked_pairs = 0, chain_pairs = 0;
   for (const Loaded& a : rigs) {
     for (const Loaded& b : rigs) {
       Mapping m;
@@ -138,9 +139,43 @@ TEST(MappingRealTest, EveryPairMapsSharedRolesAndNothingElse) {
       std::set<int> a_never, b_never;
       for (const std::string& n : a.table->never) a_never.insert(Resolve(a.rig, n));
       for (const std::string& n : b.table->never) b_never.insert(Resolve(b.rig, n));
+      std::map<int, int> target_of;
+      for (const BonePair& p : m.pairs) target_of[p.source] = p.target;
+      auto paired_ancestor = [](const Skeleton& sk, const std::map<int, int>& paired, int j, bool by_key) {
+        for (int a = sk.parents[j]; a != kNoParent; a = sk.parents[a]) {
+          if (by_key ? paired.count(a) > 0 : std::any_of(paired.begin(), paired.end(), [&](const auto& kv) {
+                return kv.second == a;
+              })) {
+            return a;
+          }
+        }
+        return -1;
+      };
       for (const BonePair& p : m.pairs) {
-        EXPECT_EQ(a_never.count(p.source), 0u) << what << ": helper " << a.rig.skeleton.names[p.source] << " mapped";
-        EXPECT_EQ(b_never.count(p.target), 0u) << what << ": helper " << b.rig.skeleton.names[p.target] << " mapped";
+        const bool chain = p.role.empty();
+        if (chain) {
+          // A chain joint (CMU's LowerBack) pairs only with a joint between the same two
+          // pairs: its nearest paired ancestors are a pair. It has no limb role in the
+          // tables; a spine joint may be one (spine joints pair by height, and a rig
+          // with more of them has some the other side has no role for).
+          ++chain_pairs;  // over all rig pairs
+          EXPECT_EQ(p.reason.rfind("topology: joint ", 0), 0u) << what << ": " << p.reason;
+          auto limb_role = [](const std::map<int, std::string>& roles, int j) {
+            auto it = roles.find(j);
+            return it != roles.end() && it->second != "Spine" ? it->second : std::string();
+          };
+          EXPECT_EQ(limb_role(a_role, p.source), "") << what << ": chain pair " << a.rig.skeleton.names[p.source];
+          EXPECT_EQ(limb_role(b_role, p.target), "") << what << ": chain pair " << b.rig.skeleton.names[p.target];
+          const int sa = paired_ancestor(a.rig.skeleton, target_of, p.source, true);
+          const int ta = paired_ancestor(b.rig.skeleton, target_of, p.target, false);
+          ASSERT_GE(sa, 0) << what;
+          EXPECT_EQ(target_of[sa], ta) << what << ": chain pair " << a.rig.skeleton.names[p.source] << " -> "
+                                       << b.rig.skeleton.names[p.target] << " under different pairs";
+          EXPECT_LE(p.confidence, kChainConfidence);
+        } else {
+          EXPECT_EQ(a_never.count(p.source), 0u) << what << ": helper " << a.rig.skeleton.names[p.source] << " mapped";
+          EXPECT_EQ(b_never.count(p.target), 0u) << what << ": helper " << b.rig.skeleton.names[p.target] << " mapped";
+        }
         auto ra = a_role.find(p.source);
         auto rb = b_role.find(p.target);
         if (ra == a_role.end() || rb == b_role.end()) continue;
@@ -155,7 +190,7 @@ TEST(MappingRealTest, EveryPairMapsSharedRolesAndNothingElse) {
       }
       // Every pair has a role from the profile and a confidence in (0, 1].
       for (const BonePair& p : m.pairs) {
-        EXPECT_GE(HumanoidRoleIndex(p.role), 0) << what << ": " << p.role;
+        if (!p.role.empty()) EXPECT_GE(HumanoidRoleIndex(p.role), 0) << what << ": " << p.role;
         EXPECT_GT(p.confidence, 0.0);
         EXPECT_LE(p.confidence, 1.0);
       }
@@ -164,6 +199,7 @@ TEST(MappingRealTest, EveryPairMapsSharedRolesAndNothingElse) {
     }
   }
   EXPECT_GT(checked_pairs, 10000);  // the cross product really ran
+  EXPECT_GT(chain_pairs, 0);        // and the chain-pair checks were exercised
 }
 
 TEST(MappingRealTest, SpinePairsKeepTheirOrderAlongTheSpine) {

@@ -49,7 +49,7 @@ std::string MappingTable(const Skeleton& source, const Skeleton& target, const M
                                 "target name", "role", "conf", "reason");
   for (const BonePair& p : mapping.pairs) {
     out += fmt::format("{:>4} {:<24} {:>4} {:<24} {:<24} {:>5.2f}  {}\n", p.source, source.names[p.source], p.target,
-                       target.names[p.target], p.role, p.confidence, p.reason);
+                       target.names[p.target], p.role.empty() ? "(chain)" : p.role, p.confidence, p.reason);
   }
   auto list = [](const char* title, const Skeleton& sk, const std::vector<int>& joints) {
     std::string s = fmt::format("\nunmapped {} ({}):\n", title, joints.size());

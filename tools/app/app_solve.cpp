@@ -74,7 +74,7 @@ std::string SolveSummary(const SolvedPair& solved) {
                    "role", "resid°", "conf", "twist");
   for (const BoneSolveReport& b : solved.report.bones) {
     s += fmt::format("{:>4} {:<22} {:>4} {:<22} {:<16} {:>8.3f} {:>5.2f}  {}\n", b.source, b.source_name, b.target,
-                     b.target_name, b.role, b.residual_deg, b.confidence, b.twist);
+                     b.target_name, b.role.empty() ? "(chain)" : b.role, b.residual_deg, b.confidence, b.twist);
   }
   s += fmt::format("{} bones, solve {:.2f} ms ({} iterations)\n", solved.report.bones.size(), solved.report.solve_ms,
                    solved.report.iterations);

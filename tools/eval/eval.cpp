@@ -295,8 +295,9 @@ CaseResult RunSynthetic(const std::string& source_path, const Variant& v, std::i
   if ((options.target_from_source_axes - target.c).norm() > 1e-9) {
     result.error = "wrong C guessed: " + note;
   }
-  // Scored segments: target nodes with a true source joint (body roles) whose nearest
-  // mapped ancestor also has one.
+  // Scored segments: target nodes with a true source joint of a body role, from the
+  // nearest mapped ancestor that also has one. Chain joints in between (LowerBack)
+  // are not segment ends, so the segments are the same whether they are mapped or not.
   std::vector<bool> mapped(target.rig.skeleton.size(), false);
   for (const BonePair& p : solved.mapping.pairs) {
     mapped[p.target] = true;
@@ -307,7 +308,8 @@ CaseResult RunSynthetic(const std::string& source_path, const Variant& v, std::i
   for (int t = 0; t < target.rig.skeleton.size(); ++t) {
     if (!mapped[t] || target.truth[t] < 0 || !IsBodyRole(roles[target.truth[t]])) continue;
     int p = target.rig.skeleton.parents[t];
-    while (p != kNoParent && !mapped[p]) p = target.rig.skeleton.parents[p];
+    auto is_end = [&](int n) { return mapped[n] && target.truth[n] >= 0 && IsBodyRole(roles[target.truth[n]]); };
+    while (p != kNoParent && !is_end(p)) p = target.rig.skeleton.parents[p];
     if (p == kNoParent || target.truth[p] < 0 || !IsBodyRole(roles[target.truth[p]])) continue;
     tseg.push_back({p, t});
     sseg.push_back({target.truth[p], target.truth[t]});
