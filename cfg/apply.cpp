@@ -106,6 +106,13 @@ void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const A
   }
 }
 
+int RootTranslationNode(const RawBvh& source, const Cfg& cfg, const ApplyOptions& options) {
+  std::vector<bool> mapped(source.num_joints(), false);
+  for (const CfgLine& line : cfg.lines) mapped[line.source] = true;
+  const int root_line = RootLine(source, cfg, options.classic, mapped);
+  return root_line < 0 ? -1 : cfg.lines[root_line].target;
+}
+
 Status ApplyCfg(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options,
                 TargetMotion* out) {
   if (Status s = ValidateCfg(cfg, source, target, "cfg"); !s) return s;

@@ -56,6 +56,10 @@ Status ValidateCfg(const Cfg& cfg, const RawBvh& source, const Rig& target, cons
 void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options,
                 std::int64_t frame, std::vector<Transform>* target_local);
 
+// The target node whose translation ApplyFrame sets (the root line's target), or -1
+// when no line is the root line. Every other node keeps its rest translation.
+int RootTranslationNode(const RawBvh& source, const Cfg& cfg, const ApplyOptions& options);
+
 // Validates (errors name the cfg "cfg"; callers that know the file call ValidateCfg
 // first), then fills every frame.
 Status ApplyCfg(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options,

@@ -539,7 +539,9 @@ void WriteIndent(Writer* w, size_t depth) {
   w->Append(std::string_view(tabs.data(), depth));
 }
 
-void WriteBvhTo(const RawBvh& bvh, const BvhWriteOptions& options, Writer* w) {
+// `row(f)` gives frame f's bvh.num_columns values.
+void WriteBvhTo(const RawBvh& bvh, std::int64_t num_frames, const std::function<const double*(std::int64_t)>& row,
+                const BvhWriteOptions& options, Writer* w) {
   const int d = options.decimals;
   w->Append("HIERARCHY\n");
   std::vector<int> open;  // joints whose '{' is written and '}' is not
@@ -592,19 +594,19 @@ void WriteBvhTo(const RawBvh& bvh, const BvhWriteOptions& options, Writer* w) {
   }
   while (!open.empty()) close_top();
   w->Append("MOTION\nFrames: ");
-  w->Append(std::to_string(bvh.num_frames));
+  w->Append(std::to_string(num_frames));
   w->Append("\nFrame Time: ");
   w->Number(bvh.frame_time_s, -1);
   w->Append("\n");
-  for (std::int64_t f = 0; f < bvh.num_frames; ++f) {
-    const double* row = bvh.Row(f);
+  for (std::int64_t f = 0; f < num_frames; ++f) {
+    const double* values = row(f);
     bool first = true;
     // Columns in joint order (the order this writer declares CHANNELS in).
     for (const BvhJoint& joint : bvh.joints) {
       for (size_t k = 0; k < joint.channels.size(); ++k) {
         if (!first) w->Append(" ");
         first = false;
-        w->Number(row[joint.first_column + static_cast<int>(k)], d);
+        w->Number(values[joint.first_column + static_cast<int>(k)], d);
       }
     }
     w->Append("\n");
@@ -677,7 +679,20 @@ Status ReadBvhFile(const std::string& path, const BvhReadOptions& options, RawBv
 
 Status WriteBvh(const RawBvh& bvh, const BvhWriteOptions& options, std::FILE* out) {
   Writer w(out, nullptr);
-  WriteBvhTo(bvh, options, &w);
+  WriteBvhTo(bvh, bvh.num_frames, [&](std::int64_t f) { return bvh.Row(f); }, options, &w);
+  w.Flush();
+  if (w.failed() || std::ferror(out)) return Status::Error("write failed");
+  return Status::Ok();
+}
+
+Status WriteBvhRows(const RawBvh& header, std::int64_t num_frames, const BvhRowFunction& row,
+                    const BvhWriteOptions& options, std::FILE* out) {
+  std::vector<double> values(static_cast<size_t>(std::max(0, header.num_columns)));
+  Writer w(out, nullptr);
+  WriteBvhTo(header, num_frames, [&](std::int64_t f) {
+    row(f, values.data());
+    return values.data();
+  }, options, &w);
   w.Flush();
   if (w.failed() || std::ferror(out)) return Status::Error("write failed");
   return Status::Ok();
@@ -687,7 +702,7 @@ std::string WriteBvhToString(const RawBvh& bvh, const BvhWriteOptions& options) 
   std::string text;
   {
     Writer w(nullptr, &text);
-    WriteBvhTo(bvh, options, &w);
+    WriteBvhTo(bvh, bvh.num_frames, [&](std::int64_t f) { return bvh.Row(f); }, options, &w);
   }
   return text;
 }

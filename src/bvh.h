@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -94,6 +95,12 @@ struct BvhWriteOptions {
 // streamed to `out` (no whole-file string is built), so huge files stay within memory.
 Status WriteBvh(const RawBvh& bvh, const BvhWriteOptions& options, std::FILE* out);
 std::string WriteBvhToString(const RawBvh& bvh, const BvhWriteOptions& options);
+// The same file for a motion made one frame at a time: the hierarchy, channels and frame
+// time of `header` (its values are not read) and `num_frames` rows, row f being what
+// `row(f, values)` puts in header.num_columns doubles. Holds one row, never the motion.
+using BvhRowFunction = std::function<void(std::int64_t frame, double* values)>;
+Status WriteBvhRows(const RawBvh& header, std::int64_t num_frames, const BvhRowFunction& row,
+                    const BvhWriteOptions& options, std::FILE* out);
 
 // The rest skeleton: rest rotations identity, translations = OFFSETs, End Sites kept.
 Skeleton BvhSkeleton(const RawBvh& bvh);

@@ -5,7 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include "src/io.h"
 #include "tests/test_util.h"
+#include "tools/app/app.h"
+#include "tools/app/app_solve.h"
 #include "tools/app/output.h"
 
 namespace bvhfit {
@@ -119,6 +122,47 @@ TEST(OutputBvh, WrittenFilePlaysTheSameWorldPositions) {
         EXPECT_LT((world[j].translation - expected[j].translation).norm(), 1e-5 * extent)
             << "frame " << f << " joint " << rig.skeleton.names[j];
       }
+    }
+  }
+}
+
+TEST(OutputBvh, FrameByFrameWriterMatchesTheWholeMotion) {
+  // WriteAppliedMotion makes .bvh rows one frame at a time and takes the translation
+  // carrier from the cfg instead of scanning the motion: the bytes must be those of
+  // ApplyCfg + WriteTargetMotion. Rigs where the carrier is the root (a BVH), below an
+  // armature node (girl, Wizard), and RobotExpressive with its IK feet under the root.
+  const char* rigs[] = {"bvh/makehuman_cmu/02_02_cmu_daz.bvh", "gltf/raylib_cc0/girl.glb",
+                        "gltf/quaternius_cc0/Wizard.glb", "gltf/quaternius_cc0/RobotExpressive_robot.glb"};
+  RawBvh source;
+  ASSERT_TRUE(ReadBvhFile(SharedDataset("bvh/assimp_cmu/01_01.bvh"), BvhReadOptions{}, &source).ok());
+  source.num_frames = 40;  // enough motion, quick
+  source.values.resize(static_cast<size_t>(source.num_columns) * 40);
+  testing::TempDir dir;
+  for (const char* path : rigs) {
+    SCOPED_TRACE(path);
+    Rig rig;
+    ASSERT_TRUE(LoadRig(SharedDataset(path), RigLoadOptions{}, &rig).ok());
+    app::SolvedPair solved;
+    SolveOptions options;
+    std::string note;
+    ASSERT_TRUE(app::TargetAxesFromOption("auto", rig, &options.target_from_source_axes, &note).ok());
+    ASSERT_TRUE(app::MapAndSolve(source, rig, MapOptions{}, options, &solved).ok());
+    for (bool classic : {false, true}) {
+      ApplyOptions apply;
+      apply.target_from_source_axes = options.target_from_source_axes;
+      apply.scale = 0.05;
+      apply.classic = classic;
+      TargetMotion motion;
+      ASSERT_TRUE(ApplyCfg(source, rig, solved.cfg, apply, &motion).ok());
+      const std::string whole = dir.File("whole.bvh"), streamed = dir.File("streamed.bvh");
+      ASSERT_TRUE(app::WriteTargetMotion(whole, rig, motion, "clip").ok());
+      const Status s = app::WriteAppliedMotion(streamed, source, rig, solved.cfg, apply, "clip");
+      ASSERT_TRUE(s.ok()) << s.message();
+      std::string a, b;
+      ASSERT_TRUE(ReadFileToString(whole, &a).ok());
+      ASSERT_TRUE(ReadFileToString(streamed, &b).ok());
+      EXPECT_GT(a.size(), 1000u);
+      EXPECT_TRUE(a == b) << "classic " << classic << ": " << a.size() << " vs " << b.size() << " bytes";
     }
   }
 }

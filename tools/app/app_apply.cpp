@@ -80,13 +80,11 @@ Status Run(const ApplyArgs& args) {
     return s;
   }
 
-  TargetMotion motion;
-  if (Status s = ApplyCfg(source, rig, cfg, options, &motion); !s) return s;
   const std::string animation = fs::path(args.source).stem().string();
   OutputOptions output_options;
   output_options.dsq_cyclic = args.cyclic;
   output_options.dsq_blend = args.blend;
-  if (Status s = WriteTargetMotion(args.output, rig, motion, animation, output_options); !s) return s;
+  if (Status s = WriteAppliedMotion(args.output, source, rig, cfg, options, animation, output_options); !s) return s;
 
   for (const std::string& w : rig.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
   for (const std::string& w : source.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());

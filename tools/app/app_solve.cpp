@@ -167,10 +167,8 @@ Status Retarget(const SolveArgs& args) {
   apply.target_from_source_axes = solved.options.target_from_source_axes;
   apply.scale = solved.options.scale;
   apply.classic = args.classic;
-  TargetMotion motion;
-  if (Status s = ApplyCfg(solved.source, solved.rig, solved.cfg, apply, &motion); !s) return s;
   const std::string animation = std::filesystem::path(args.source).stem().string();
-  if (Status s = WriteTargetMotion(args.output, solved.rig, motion, animation); !s) return s;
+  if (Status s = WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation); !s) return s;
   if (Status s = WriteFileAtomic(cfg_path, WriteCfg(solved.cfg)); !s) return s;
   if (!args.report.empty()) {
     if (Status s = WriteFileAtomic(args.report, SolveReportJson(solved)); !s) return s;

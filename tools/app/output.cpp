@@ -252,8 +252,10 @@ Vec3 ZxyEulerDeg(const Mat3& r) {
   return Vec3(RadToDeg(z), RadToDeg(x), RadToDeg(y));
 }
 
-Status TargetMotionToBvh(const Rig& rig, const TargetMotion& motion, RawBvh* out) {
-  if (Status s = CheckMotion(rig, motion, rig.path); !s) return s;
+namespace {
+
+// The hierarchy of the BVH written for `rig` (see output.h); no values.
+Status RigBvhHeader(const Rig& rig, double frame_time_s, std::int64_t num_frames, RawBvh* out) {
   const Skeleton& skel = rig.skeleton;
   const int n = skel.size();
   for (int j = 1; j < n; ++j) {
@@ -264,7 +266,7 @@ Status TargetMotionToBvh(const Rig& rig, const TargetMotion& motion, RawBvh* out
   }
   const std::vector<Transform> rest_world = RestWorld(skel);
   RawBvh bvh;
-  bvh.frame_time_s = motion.frame_time_s;
+  bvh.frame_time_s = frame_time_s;
   bvh.position_mode = PositionMode::kAdd;
   int column = 0;
   for (int j = 0; j < n; ++j) {
@@ -288,28 +290,67 @@ Status TargetMotionToBvh(const Rig& rig, const TargetMotion& motion, RawBvh* out
     bvh.joints.push_back(std::move(joint));
   }
   bvh.num_columns = column;
-  bvh.num_frames = motion.num_frames;
-  bvh.values.reserve(static_cast<size_t>(column) * static_cast<size_t>(motion.num_frames));
+  bvh.num_frames = num_frames;
+  *out = std::move(bvh);
+  return Status::Ok();
+}
 
-  const int carrier = TranslationCarrier(rig, motion);
-  std::vector<Transform> world;
-  std::vector<Quat> moved(n);  // G = world_rotation(frame) * rest_world_rotation^-1
-  for (std::int64_t f = 0; f < motion.num_frames; ++f) {
-    const std::vector<Transform> local(motion.Frame(f), motion.Frame(f) + n);
-    LocalToWorld(skel, local, &world);
-    Vec3 root = world[0].translation;
-    if (carrier > 0) {
-      root += world[skel.parents[carrier]].rotation * (local[carrier].translation - skel.rest_local[carrier].translation);
+// One frame of the rig (parent_from_joint per node) as that header's channel values:
+// 3 root positions, then Z X Y degrees per node. `carrier`: the non-root node whose
+// translation the motion moves (its change becomes a ROOT offset), or -1.
+class BvhRowMaker {
+ public:
+  BvhRowMaker(const Skeleton& skeleton, int carrier)
+      : skel_(skeleton), rest_world_(RestWorld(skeleton)), carrier_(carrier), moved_(skeleton.size()) {}
+  void Row(const std::vector<Transform>& local, double* row) {
+    const int n = skel_.size();
+    LocalToWorld(skel_, local, &world_);
+    Vec3 root = world_[0].translation;
+    if (carrier_ > 0) {
+      root += world_[skel_.parents[carrier_]].rotation *
+              (local[carrier_].translation - skel_.rest_local[carrier_].translation);
     }
-    for (int j = 0; j < n; ++j) moved[j] = (world[j].rotation * rest_world[j].rotation.conjugate()).normalized();
+    // G = world_rotation(frame) * rest_world_rotation^-1
+    for (int j = 0; j < n; ++j) moved_[j] = (world_[j].rotation * rest_world_[j].rotation.conjugate()).normalized();
+    double* out = row;
+    for (int k = 0; k < 3; ++k) *out++ = root[k];
     for (int j = 0; j < n; ++j) {
-      if (j == 0) {
-        for (int k = 0; k < 3; ++k) bvh.values.push_back(root[k]);
-      }
-      const Quat channel = j == 0 ? moved[0] : Quat(moved[skel.parents[j]].conjugate() * moved[j]);
+      const Quat channel = j == 0 ? moved_[0] : Quat(moved_[skel_.parents[j]].conjugate() * moved_[j]);
       const Vec3 zxy = ZxyEulerDeg(channel.normalized().toRotationMatrix());
-      for (int k = 0; k < 3; ++k) bvh.values.push_back(zxy[k]);
+      for (int k = 0; k < 3; ++k) *out++ = zxy[k];
     }
+  }
+
+ private:
+  const Skeleton& skel_;
+  std::vector<Transform> rest_world_, world_;
+  int carrier_;
+  std::vector<Quat> moved_;
+};
+
+Status WriteBvhFile(const std::string& out_path, const RawBvh& header, std::int64_t num_frames,
+                    const BvhRowFunction& row, const OutputOptions& options) {
+  AtomicFile file;
+  if (Status s = file.Open(out_path); !s) return s;
+  BvhWriteOptions write_options;
+  write_options.decimals = options.bvh_decimals;
+  if (Status s = WriteBvhRows(header, num_frames, row, write_options, file.stream()); !s) {
+    return Status::Error(fmt::format("{}: {}", out_path, s.message()));
+  }
+  return file.Commit();
+}
+
+}  // namespace
+
+Status TargetMotionToBvh(const Rig& rig, const TargetMotion& motion, RawBvh* out) {
+  if (Status s = CheckMotion(rig, motion, rig.path); !s) return s;
+  RawBvh bvh;
+  if (Status s = RigBvhHeader(rig, motion.frame_time_s, motion.num_frames, &bvh); !s) return s;
+  const int n = rig.skeleton.size();
+  bvh.values.resize(static_cast<size_t>(bvh.num_columns) * static_cast<size_t>(motion.num_frames));
+  BvhRowMaker rows(rig.skeleton, TranslationCarrier(rig, motion));
+  for (std::int64_t f = 0; f < motion.num_frames; ++f) {
+    rows.Row(std::vector<Transform>(motion.Frame(f), motion.Frame(f) + n), bvh.Row(f));
   }
   *out = std::move(bvh);
   return Status::Ok();
@@ -320,14 +361,14 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
   if (Status s = CheckMotion(rig, motion, out_path); !s) return s;
   const std::string ext = LowerExtension(out_path);
   if (ext == ".bvh") {
-    RawBvh bvh;
-    if (Status s = TargetMotionToBvh(rig, motion, &bvh); !s) return s;
-    AtomicFile file;
-    if (Status s = file.Open(out_path); !s) return s;
-    BvhWriteOptions write_options;
-    write_options.decimals = options.bvh_decimals;
-    if (Status s = WriteBvh(bvh, write_options, file.stream()); !s) return s;
-    return file.Commit();
+    RawBvh header;
+    if (Status s = RigBvhHeader(rig, motion.frame_time_s, motion.num_frames, &header); !s) return s;
+    BvhRowMaker rows(rig.skeleton, TranslationCarrier(rig, motion));
+    std::vector<Transform> local;
+    return WriteBvhFile(out_path, header, motion.num_frames, [&](std::int64_t f, double* values) {
+      local.assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
+      rows.Row(local, values);
+    }, options);
   }
   if (ext == ".gltf" || ext == ".glb") return WriteGltf(out_path, rig, motion, animation_name);
   if (ext == ".dsq") {
@@ -338,6 +379,30 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
     return WriteDsqFile(out_path, rig.skeleton.names, motion, dsq);
   }
   return Status::Error(fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", out_path, ext));
+}
+
+Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                          const ApplyOptions& apply, const std::string& animation_name, const OutputOptions& options) {
+  if (LowerExtension(out_path) != ".bvh") {
+    TargetMotion motion;
+    if (Status s = ApplyCfg(source, rig, cfg, apply, &motion); !s) return s;
+    return WriteTargetMotion(out_path, rig, motion, animation_name, options);
+  }
+  if (Status s = ValidateCfg(cfg, source, rig, "cfg"); !s) return s;
+  if (source.num_frames < 1) return Status::Error(fmt::format("{}: the motion has no frames; nothing to write", out_path));
+  if (!(source.frame_time_s > 0)) {
+    return Status::Error(fmt::format("{}: frame time {} s; expected a positive frame time", out_path, source.frame_time_s));
+  }
+  RawBvh header;
+  if (Status s = RigBvhHeader(rig, source.frame_time_s, source.num_frames, &header); !s) return s;
+  // ApplyFrame moves only the root line's node; whether it moves in some frame does not
+  // matter to the row (an unmoved carrier adds a zero offset), so no pass over the clip.
+  BvhRowMaker rows(rig.skeleton, RootTranslationNode(source, cfg, apply));
+  std::vector<Transform> local;
+  return WriteBvhFile(out_path, header, source.num_frames, [&](std::int64_t f, double* values) {
+    ApplyFrame(source, rig, cfg, apply, f, &local);
+    rows.Row(local, values);
+  }, options);
 }
 
 }  // namespace bvhfit::app

@@ -46,6 +46,14 @@ struct OutputOptions {
 Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const TargetMotion& motion,
                          const std::string& animation_name, const OutputOptions& options = OutputOptions());
 
+// Applies `cfg` to `source` (cfg/apply.h) and writes the result as WriteTargetMotion
+// would. .bvh output is made and written frame by frame, so memory stays at the source
+// plus one frame however long the clip; glTF and DSQ hold the whole motion (their
+// writers need every frame of a node together).
+Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                          const ApplyOptions& apply, const std::string& animation_name,
+                          const OutputOptions& options = OutputOptions());
+
 // The BVH that WriteTargetMotion writes, as data (for tests and other writers).
 Status TargetMotionToBvh(const Rig& rig, const TargetMotion& motion, RawBvh* out);
 
