@@ -2,9 +2,13 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdint>
+#include <string_view>
+#include <utility>
 #include <sstream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
 
 #include "src/io.h"
@@ -73,6 +77,125 @@ bool EmbedImageBytes(const std::string*, const std::string* filename, const tiny
   return true;
 }
 
+
+// The glTF JSON text: the whole .gltf, or the JSON chunk of a .glb. Empty when the
+// container is broken (tinygltf then says how).
+std::string_view GltfJsonText(const std::string& bytes, bool glb) {
+  if (!glb) return bytes;
+  if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0 || bytes.compare(16, 4, "JSON") != 0) return {};
+  std::uint32_t length = 0;
+  for (int i = 0; i < 4; ++i) length |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[12 + i])) << (8 * i);
+  if (length > bytes.size() - 20) return {};
+  return std::string_view(bytes).substr(20, length);
+}
+
+// What tinygltf 2.7 reads without a word: an index of 2^40 narrowed to int (node 0), an
+// array of numbers with a string in it dropped (identity rotation). Checked here on the
+// JSON itself, for the fields the rig is built from. Messages name the JSON path.
+class GltfJsonCheck {
+ public:
+  GltfJsonCheck(const std::string& path, const nlohmann::json& root) : path_(path), root_(root) {}
+
+  Status Run() {
+    const int nodes = Count("nodes");
+    if (Status s = Each("nodes", [&](const nlohmann::json& node, const std::string& at) -> Status {
+          if (Status s = Indices(node, "children", at, nodes, "nodes"); !s) return s;
+          static const std::pair<const char*, size_t> kVectors[] = {
+              {"translation", 3}, {"rotation", 4}, {"scale", 3}, {"matrix", 16}};
+          for (const auto& [field, n] : kVectors) {
+            if (Status s = Numbers(node, field, n, at); !s) return s;
+          }
+          if (Status s = Index(node, "skin", at, Count("skins"), "skins"); !s) return s;
+          return Index(node, "mesh", at, Count("meshes"), "meshes");
+        });
+        !s) {
+      return s;
+    }
+    if (Status s = Each("skins", [&](const nlohmann::json& skin, const std::string& at) -> Status {
+          if (Status s = Indices(skin, "joints", at, nodes, "nodes"); !s) return s;
+          if (Status s = Index(skin, "skeleton", at, nodes, "nodes"); !s) return s;
+          return Index(skin, "inverseBindMatrices", at, Count("accessors"), "accessors");
+        });
+        !s) {
+      return s;
+    }
+    if (Status s = Each("scenes", [&](const nlohmann::json& scene, const std::string& at) {
+          return Indices(scene, "nodes", at, nodes, "nodes");
+        });
+        !s) {
+      return s;
+    }
+    return Index(root_, "scene", "", Count("scenes"), "scenes");
+  }
+
+ private:
+  int Count(const char* array) const {
+    const auto it = root_.find(array);
+    return it != root_.end() && it->is_array() ? static_cast<int>(it->size()) : 0;
+  }
+  Status Fail(const std::string& at, const std::string& what) const {
+    return Status::Error(fmt::format("{}: {}: {}", path_, at, what));
+  }
+  template <typename Fn>
+  Status Each(const char* array, Fn fn) const {
+    const auto it = root_.find(array);
+    if (it == root_.end()) return Status::Ok();
+    if (!it->is_array()) return Fail(array, "expected an array");
+    for (size_t i = 0; i < it->size(); ++i) {
+      const nlohmann::json& item = (*it)[i];
+      const std::string at = fmt::format("{}[{}]", array, i);
+      if (!item.is_object()) return Fail(at, "expected an object");
+      if (Status s = fn(item, at); !s) return s;
+    }
+    return Status::Ok();
+  }
+  static std::string Kind(const nlohmann::json& v) {
+    return v.is_string() ? "a string" : v.is_boolean() ? "a boolean" : v.is_null() ? "null"
+         : v.is_array() ? "an array" : v.is_object() ? "an object" : v.is_number_float() ? "a fraction" : "a number";
+  }
+  Status IndexValue(const nlohmann::json& v, const std::string& at, int count, const char* array) const {
+    if (!v.is_number_integer()) return Fail(at, fmt::format("expected an index into {}, found {}", array, Kind(v)));
+    const bool negative = v.is_number_unsigned() ? false : v.get<std::int64_t>() < 0;
+    if (negative || (v.is_number_unsigned() ? v.get<std::uint64_t>() >= static_cast<std::uint64_t>(count)
+                                            : v.get<std::int64_t>() >= count)) {
+      return Fail(at, fmt::format("index {} is out of range; expected 0..{} ({} has {} entries)", v.dump(), count - 1,
+                                  array, count));
+    }
+    return Status::Ok();
+  }
+  Status Index(const nlohmann::json& object, const char* field, const std::string& at, int count,
+               const char* array) const {
+    const auto it = object.find(field);
+    if (it == object.end()) return Status::Ok();
+    return IndexValue(*it, at.empty() ? field : at + "." + field, count, array);
+  }
+  Status Indices(const nlohmann::json& object, const char* field, const std::string& at, int count,
+                 const char* array) const {
+    const auto it = object.find(field);
+    if (it == object.end()) return Status::Ok();
+    const std::string where = at + "." + field;
+    if (!it->is_array()) return Fail(where, fmt::format("expected an array of indices into {}", array));
+    for (size_t i = 0; i < it->size(); ++i) {
+      if (Status s = IndexValue((*it)[i], fmt::format("{}[{}]", where, i), count, array); !s) return s;
+    }
+    return Status::Ok();
+  }
+  Status Numbers(const nlohmann::json& object, const char* field, size_t n, const std::string& at) const {
+    const auto it = object.find(field);
+    if (it == object.end()) return Status::Ok();
+    const std::string where = at + "." + field;
+    if (!it->is_array() || it->size() != n) return Fail(where, fmt::format("expected an array of {} numbers", n));
+    for (size_t i = 0; i < n; ++i) {
+      const nlohmann::json& v = (*it)[i];
+      if (!v.is_number()) return Fail(fmt::format("{}[{}]", where, i), "expected a number, found " + Kind(v));
+    }
+    return Status::Ok();
+  }
+
+  const std::string& path_;
+  const nlohmann::json& root_;
+};
+
 }  // namespace
 
 bool IsGltfPath(const std::string& path) {
@@ -90,6 +213,11 @@ Status LoadGltfModel(const std::string& path, tinygltf::Model* model) {
   {
     std::string probe;
     if (Status s = ReadFileToString(path, &probe); !s) return s;  // a clear "cannot open" first
+    // Unparsable JSON is left to tinygltf, whose message says where it broke.
+    const nlohmann::json root = nlohmann::json::parse(GltfJsonText(probe, IsGlbPath(path)), nullptr, false);
+    if (root.is_object()) {
+      if (Status s = GltfJsonCheck(path, root).Run(); !s) return s;
+    }
   }
   if (IsGlbPath(path)) {
     ok = loader.LoadBinaryFromFile(model, &err, &warn, path);

@@ -162,8 +162,9 @@ std::vector<BadRig> GltfCases() {
   add("skin_joint_99", [](json& j) { j["skins"][0]["joints"][1] = 99; });
   add("skin_joint_3", [](json& j) { j["skins"][0]["joints"][1] = 3; });  // one past the end
   add("skin_joint_negative", [](json& j) { j["skins"][0]["joints"][0] = -1; });
-  // Known gap, not asserted: tinygltf 2.7 narrows 1099511627776 to int 0 before bvhfit sees
-  // it, so a skin joint index of 2^40 loads as node 0 (needs a JSON pre-check of our own).
+  // tinygltf 2.7 narrows 2^40 to int 0 (node 0) without a word: our JSON pre-check refuses it.
+  add("skin_joint_2pow40", [](json& j) { j["skins"][0]["joints"][0] = 1099511627776LL; });
+  add("skin_joint_fraction", [](json& j) { j["skins"][0]["joints"][0] = 1.5; });
   add("skin_joint_string", [](json& j) { j["skins"][0]["joints"][0] = "Hips"; });
   add("skin_skeleton_99", [](json& j) { j["skins"][0]["skeleton"] = 99; });
   add("skin_no_joints", [](json& j) { j["skins"][0]["joints"] = json::array(); });
@@ -187,8 +188,10 @@ std::vector<BadRig> GltfCases() {
     j["buffers"][2]["uri"] = uri.substr(0, uri.size() / 2);
   });
   add("buffer_missing_file", [](json& j) { j["buffers"][2]["uri"] = "no_such_file.bin"; });
-  // Known gap, not asserted: tinygltf 2.7 drops a rotation array holding a string ("nan")
-  // and the node loads with identity rotation.
+  // tinygltf 2.7 drops a rotation array holding a string and loads identity: refused.
+  add("rotation_string", [](json& j) { j["nodes"][1]["rotation"] = {0, 0, "nan", 1}; });
+  add("rotation_three", [](json& j) { j["nodes"][1]["rotation"] = {0, 0, 1}; });
+  add("children_string", [](json& j) { j["nodes"][1]["children"] = {"2"}; });
   // Numbers JSON can spell but a double cannot hold: nlohmann and tinygltf read them as
   // infinity, which would put inf/NaN into every rest transform below the node.
   for (const char* field : {"translation", "rotation"}) {
