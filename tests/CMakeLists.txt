@@ -3,16 +3,19 @@ include(GoogleTest)
 file(GLOB BVHFIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 find_package(assimp QUIET)  # glTF outputs are loaded back with Assimp (tests/apply_gltf_*)
 get_filename_component(BVHFIT_SHARED_DATASETS "${PROJECT_SOURCE_DIR}/../shared/datasets" ABSOLUTE)
+# The shared helpers (tests/test_util.h), compiled once for every test.
+add_library(bvhfit_test_util STATIC ${CMAKE_CURRENT_SOURCE_DIR}/test_util.cpp)
+target_link_libraries(bvhfit_test_util PUBLIC bvhfit_app GTest::gtest fmt::fmt)
+target_compile_definitions(bvhfit_test_util PUBLIC
+  BVHFIT_SHARED_DATASETS="${BVHFIT_SHARED_DATASETS}"
+  BVHFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  BVHFIT_CLI="$<TARGET_FILE:bvhfit>"
+  BVHFIT_BINARY_DIR="${PROJECT_BINARY_DIR}")
 foreach(source ${BVHFIT_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
-  add_executable(${name} ${source} ${CMAKE_CURRENT_SOURCE_DIR}/test_util.cpp)
-  target_link_libraries(${name} PRIVATE bvhfit_app GTest::gtest GTest::gtest_main GTest::gmock fmt::fmt
-    nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF)
-  target_compile_definitions(${name} PRIVATE
-    BVHFIT_SHARED_DATASETS="${BVHFIT_SHARED_DATASETS}"
-    BVHFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    BVHFIT_CLI="$<TARGET_FILE:bvhfit>")
-  target_compile_definitions(${name} PRIVATE BVHFIT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE bvhfit_test_util bvhfit_app GTest::gtest GTest::gtest_main GTest::gmock
+    fmt::fmt nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF)
   if(assimp_FOUND AND name MATCHES "^apply_gltf")
     target_link_libraries(${name} PRIVATE assimp::assimp)
     target_compile_definitions(${name} PRIVATE BVHFIT_HAVE_ASSIMP=1)
