@@ -92,7 +92,9 @@ TEST_F(CheckTest, SolvedCfgPasses) {
   for (const json& line : j["lines"]) {
     EXPECT_FALSE(line["over"].get<bool>()) << line.dump();
     // The cfg file rounds angles to 1e-4 degrees; nothing else separates it from the solve.
-    if (line["own_mean_deg"].is_number()) EXPECT_LT(line["own_mean_deg"].get<double>(), 0.05) << line.dump();
+    if (line["own_mean_deg"].is_number()) {
+      EXPECT_LT(line["own_mean_deg"].get<double>(), 0.05) << line.dump();
+    }
     ASSERT_TRUE(line["solved_delta_deg"].is_number()) << line.dump();
     EXPECT_LT(line["solved_delta_deg"].get<double>(), 0.05) << line.dump();
   }
@@ -151,7 +153,9 @@ TEST_P(CheckPerturbedTest, FlagsExactlyThePerturbedLines) {
     // At the zero pose the local rotations differ by P*E against P: exactly theta, and by
     // theta at every frame too (P*E*X against P*X). 0.05: the cfg text's 1e-4 degree
     // rounding plus the solver's snapping budget (0.01 degrees per line).
-    if (line["chain_mean_deg"].is_number()) EXPECT_LE(line["chain_mean_deg"].get<double>(), it->second + 0.05) << line.dump();
+    if (line["chain_mean_deg"].is_number()) {
+      EXPECT_LE(line["chain_mean_deg"].get<double>(), it->second + 0.05) << line.dump();
+    }
     EXPECT_NEAR(line["solved_delta_deg"].get<double>(), it->second, 0.05) << line.dump();
     EXPECT_FALSE(line["suggested_line"].get<std::string>().empty());
   }

@@ -83,7 +83,9 @@ TEST(MappingChainTest, TwistHelperMidwayLeavesTheHipJointPaired) {
   const Skeleton target = InsertAbove(cmu, "LeftUpLeg", "LeftUpLeg_twist", 0.5);
   const std::map<std::string, std::string> got = ChainPairs(cmu, target);
   EXPECT_EQ(got.count("LHipJoint"), 1u);
-  if (got.count("LHipJoint")) EXPECT_EQ(got.at("LHipJoint"), "LHipJoint");
+  if (got.count("LHipJoint")) {
+    EXPECT_EQ(got.at("LHipJoint"), "LHipJoint");
+  }
   for (const auto& [s, t] : got) EXPECT_NE(t, "LeftUpLeg_twist") << s;
   EXPECT_EQ(got.size(), 4u);
 }

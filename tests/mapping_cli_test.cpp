@@ -71,7 +71,9 @@ TEST(MappingCliTest, OverrideFileWinsAndBadOneFailsWithTheLine) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(r.out);
   for (const auto& p : j["pairs"]) {
-    if (p["source_name"] == "LeftUpLeg") EXPECT_EQ(p["target_name"], "UpperLeg.R");
+    if (p["source_name"] == "LeftUpLeg") {
+      EXPECT_EQ(p["target_name"], "UpperLeg.R");
+    }
     if (p["target_name"] == "UpperLeg.L") ADD_FAILURE() << "the guess for UpperLeg.L survived the override";
   }
   const std::string bad = dir.File("bad.txt");

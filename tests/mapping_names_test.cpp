@@ -126,7 +126,9 @@ TEST(MappingNamesTest, ConventionsClassify) {
     const BoneNameInfo info = AnalyseBoneName(c.name);
     EXPECT_EQ(info.kind, c.kind) << c.name << ": got " << BoneKindName(info.kind) << " (" << info.why << ")";
     EXPECT_EQ(info.side, c.side) << c.name;
-    if (c.kind == BoneKind::kFinger) EXPECT_EQ(info.finger, c.finger) << c.name;
+    if (c.kind == BoneKind::kFinger) {
+      EXPECT_EQ(info.finger, c.finger) << c.name;
+    }
   }
 }
 

@@ -264,7 +264,9 @@ TEST(MappingPropertyTest, VariantsKeepTheHandWrittenRoles) {
                                        << roles.reason[j] << ")";
       }
       for (int j = 0; j < v.skeleton.size(); ++j) {
-        if (v.inserted[j]) EXPECT_EQ(roles.role[j], "") << what << ": inserted " << v.skeleton.names[j];
+        if (v.inserted[j]) {
+          EXPECT_EQ(roles.role[j], "") << what << ": inserted " << v.skeleton.names[j];
+        }
       }
       // (b) original <-> variant, both ways.
       for (int direction = 0; direction < 2; ++direction) {

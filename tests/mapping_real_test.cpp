@@ -72,14 +72,14 @@ const std::vector<Loaded>& AllRigs() {
   return rigs;
 }
 
-bool IsJunctionRole(const std::string& role) { return role == "Chest" || role == "UpperChest"; }
-
 TEST(MappingRealTest, TablesResolveToJoints) {
   // Guards the tables themselves: every name must exist in its file.
   for (const Loaded& l : AllRigs()) {
     for (const auto& [role, name] : l.table->roles) {
       EXPECT_GE(Resolve(l.rig, name), 0) << l.label << ": table names missing joint " << name;
-      if (role != "Junction") EXPECT_GE(HumanoidRoleIndex(role), 0) << role;
+      if (role != "Junction") {
+        EXPECT_GE(HumanoidRoleIndex(role), 0) << role;
+      }
     }
   }
 }
@@ -190,7 +190,9 @@ TEST(MappingRealTest, EveryPairMapsSharedRolesAndNothingElse) {
       }
       // Every pair has a role from the profile and a confidence in (0, 1].
       for (const BonePair& p : m.pairs) {
-        if (!p.role.empty()) EXPECT_GE(HumanoidRoleIndex(p.role), 0) << what << ": " << p.role;
+        if (!p.role.empty()) {
+          EXPECT_GE(HumanoidRoleIndex(p.role), 0) << what << ": " << p.role;
+        }
         EXPECT_GT(p.confidence, 0.0);
         EXPECT_LE(p.confidence, 1.0);
       }
@@ -283,7 +285,9 @@ TEST(MappingRealTest, FoxIsReportedAsNotHumanoid) {
   }
   // The tail is never a spine or limb.
   for (int j = 0; j < fox.skeleton.size(); ++j) {
-    if (fox.skeleton.names[j].find("Tail") != std::string::npos) EXPECT_EQ(roles.role[j], "");
+    if (fox.skeleton.names[j].find("Tail") != std::string::npos) {
+      EXPECT_EQ(roles.role[j], "");
+    }
   }
 }
 

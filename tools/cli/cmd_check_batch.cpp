@@ -116,33 +116,35 @@ int RunBatchCommand(BatchArgs& args) {
 void RegisterCheckBatchCommands(CLI::App& app) {
   auto check = std::make_shared<CheckArgs>();
   CLI::App* c = app.add_subcommand("check", "Measure how wrong each line of a (hand-tuned) cfg is");
-  c->add_option("SOURCE", check->source, "Source motion (.bvh)")->required();
-  c->add_option("TARGET", check->target, "Target rig (.bvh, .gltf, .glb)")->required();
-  c->add_option("--cfg", check->cfg, "The cfg to check")->required();
-  c->add_option("--threshold", check->threshold_deg, "Degrees: a line's own mean limb error above this fails")->capture_default_str();
-  c->add_flag("--json", check->json, "Print the per-line table as JSON");
+  c->add_option("SOURCE", check->source, "source motion (.bvh)")->required();
+  c->add_option("TARGET", check->target, "target rig (.bvh, .gltf, .glb)")->required();
+  c->add_option("--cfg", check->cfg, "the cfg to check")->required();
+  c->add_option("--threshold", check->threshold_deg, "degrees: a line's own mean limb error above this fails")->capture_default_str();
+  c->add_flag("--json", check->json, "print the per-line table as JSON");
   c->add_option("--target-up", check->target_up, "y, z (Torque) or auto")->capture_default_str();
-  c->add_option("--rest", check->rest, "glTF rest pose: bind or node")->capture_default_str();
-  c->add_option("--source-pose", check->source_pose, "Reference pose of the comparison solve: rest, frame:N, auto")
+  c->add_option("--rest", check->rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
+      ->transform(CLI::IsMember({"bind", "node"}, CLI::ignore_case));
+  c->add_option("--source-pose", check->source_pose, "reference pose of the comparison solve: rest, frame:N, auto")
       ->capture_default_str();
-  c->add_flag("--classic", check->classic, "Apply exactly as Torque (no composing of unmapped source bones)");
-  c->add_option("--picture", check->picture, "Also write a contact sheet of source and target (OUT.png or .gif)");
+  c->add_flag("--classic", check->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
+  c->add_option("--picture", check->picture, "also write a contact sheet of source and target (OUT.png or .gif)");
   c->callback([check]() { ExitCode() = RunCheck(*check); });
 
   auto batch = std::make_shared<BatchArgs>();
   CLI::App* b = app.add_subcommand("batch", "Retarget folders of clips onto one or more rigs (see docs/batch.md)");
   b->add_option("INPUTS", batch->options.inputs, "BVH files and folders (searched recursively)");
-  b->add_option("--target", batch->options.targets, "Target rig; repeat for several (OUTDIR/<rig>/...)");
-  b->add_option("-o,--output", batch->options.output_dir, "Output folder (with --merge-reports: the merged file)")
+  b->add_option("--target", batch->options.targets, "target rig; repeat for several (OUTDIR/<rig>/...)");
+  b->add_option("-o,--output", batch->options.output_dir, "output folder (with --merge-reports: the merged file)")
       ->required();
-  b->add_option("--jobs", batch->options.driver.jobs, "Worker threads (default: all cores)");
+  b->add_option("--jobs", batch->options.driver.jobs, "worker threads (default: all cores)");
   b->add_option("--format", batch->options.format, "glb, bvh or dsq (Torque sequence) (default: glb for glTF targets, else bvh)");
-  b->add_flag("--resume", batch->options.resume, "Skip clips whose output is already complete");
+  b->add_flag("--resume", batch->options.resume, "skip clips whose output is already complete");
   b->add_option("--shard", batch->shard, "I/N: process only shard I (0-based) of N");
-  b->add_option("--merge-reports", batch->merge_reports, "Join shard reports into -o MERGED.json")->expected(-1);
+  b->add_option("--merge-reports", batch->merge_reports, "join shard reports into -o MERGED.json")->expected(-1);
   b->add_option("--target-up", batch->options.target_up, "y, z (Torque) or auto")->capture_default_str();
-  b->add_option("--scale", batch->options.scale, "Target units per source unit, or auto")->capture_default_str();
-  b->add_option("--rest", batch->options.rest, "glTF rest pose: bind or node")->capture_default_str();
+  b->add_option("--scale", batch->options.scale, "target units per source unit, or auto")->capture_default_str();
+  b->add_option("--rest", batch->options.rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
+      ->transform(CLI::IsMember({"bind", "node"}, CLI::ignore_case));
   b->add_option("--progress", batch->progress, "auto (bar on a terminal), bar, lines or none")->capture_default_str();
   b->callback([batch]() { ExitCode() = RunBatchCommand(*batch); });
 }

@@ -130,19 +130,20 @@ void RegisterRenderCommand(CLI::App& app) {
   auto args = std::make_shared<RenderArgs>();
   CLI::App* c = app.add_subcommand(
       "render", "Draw source and retargeted target side by side: a PNG contact sheet or a looping GIF");
-  c->add_option("SOURCE", args->source, "Source motion (.bvh)")->required();
+  c->add_option("SOURCE", args->source, "source motion (.bvh)")->required();
   c->add_option("TARGET", args->second,
-                "Target rig (.bvh, .gltf, .glb) with --cfg, or a retargeted .bvh output without it");
-  c->add_option("--cfg", args->cfg, "Apply this cfg to SOURCE on TARGET and draw both");
+                "target rig (.bvh, .gltf, .glb) with --cfg, or a retargeted .bvh output without it");
+  c->add_option("--cfg", args->cfg, "apply this cfg to SOURCE on TARGET and draw both");
   c->add_option("-o,--output", args->output, "OUT.png (contact sheet) or OUT.gif (animation)")->required();
   c->add_option("--frames", args->frames, "A:B:STEP, frames A, A+STEP, ... < B (default: 8 across / ~25 fps)");
   c->add_option("--view", args->view, "front, side, top or three-quarter")->capture_default_str();
   c->add_option("--size", args->size, "WxH in pixels (default 1400x560 PNG, 720x400 GIF)");
   c->add_option("--fps", args->fps, "GIF playback rate (default: the clip's, per sampled frame)");
   c->add_option("--target-up", args->target_up, "y, z (Torque) or auto")->capture_default_str();
-  c->add_option("--scale", args->scale, "Target units per source unit, or auto")->capture_default_str();
-  c->add_option("--rest", args->rest, "glTF rest pose: bind or node")->capture_default_str();
-  c->add_flag("--classic", args->classic, "Apply exactly as Torque (no composing of unmapped source bones)");
+  c->add_option("--scale", args->scale, "target units per source unit, or auto")->capture_default_str();
+  c->add_option("--rest", args->rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
+      ->transform(CLI::IsMember({"bind", "node"}, CLI::ignore_case));
+  c->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
   c->callback([args]() { ExitCode() = RunRender(*args); });
 }
 
