@@ -26,6 +26,44 @@ int RootLine(const RawBvh& source, const Cfg& cfg, bool classic, const std::vect
   return best;
 }
 
+// World transform of target node `t` from the locals of this frame.
+Transform WorldOf(const Skeleton& rig, const std::vector<Transform>& local, int t) {
+  Transform world = local[t];
+  for (int a = rig.parents[t]; a != kNoParent; a = rig.parents[a]) world = local[a] * world;
+  return world;
+}
+
+// Detached nodes (apply.h): a driven node whose source bone's nearest mapped ancestor
+// drives a node that is not among its own ancestors (RobotExpressive's Foot.L sits under
+// the root as an IK target while its source LeftFoot hangs below LeftLeg). Without this
+// it keeps its rest place while the leg walks away from it. It is put where it sits at
+// rest relative to that node (the "anchor").
+void PlaceDetachedNodes(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::vector<bool>& mapped,
+                        std::vector<Transform>* target_local) {
+  const Skeleton& rig = target.skeleton;
+  std::vector<int> target_of_source(source.num_joints(), -1);
+  for (const CfgLine& line : cfg.lines) target_of_source[line.source] = line.target;
+  std::vector<Transform> rest_world;
+  for (const CfgLine& line : cfg.lines) {
+    int source_anchor = source.joints[line.source].parent;
+    while (source_anchor != kNoParent && !mapped[source_anchor]) source_anchor = source.joints[source_anchor].parent;
+    if (source_anchor == kNoParent) continue;
+    const int anchor = target_of_source[source_anchor];
+    bool below_anchor = false;
+    for (int a = rig.parents[line.target]; a != kNoParent; a = rig.parents[a]) below_anchor |= a == anchor;
+    if (below_anchor || anchor == line.target) continue;
+    bool anchor_below = false;  // the anchor inside the node's own subtree: leave it be
+    for (int a = rig.parents[anchor]; a != kNoParent; a = rig.parents[a]) anchor_below |= a == line.target;
+    if (anchor_below) continue;
+    if (rest_world.empty()) rest_world = RestWorld(rig);
+    const Vec3 offset = rest_world[anchor].Inverse().Apply(rest_world[line.target].translation);
+    const Vec3 world_position = WorldOf(rig, *target_local, anchor).Apply(offset);
+    const int parent = rig.parents[line.target];
+    const Transform world_from_parent = parent == kNoParent ? Transform::Identity() : WorldOf(rig, *target_local, parent);
+    (*target_local)[line.target].translation = world_from_parent.Inverse().Apply(world_position);
+  }
+}
+
 }  // namespace
 
 Status ValidateCfg(const Cfg& cfg, const RawBvh& source, const Rig& target, const std::string& cfg_name) {
@@ -104,6 +142,7 @@ void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const A
     for (auto it = chain.rbegin(); it != chain.rend(); ++it) world_from_parent = world_from_parent * (*target_local)[*it];
     (*target_local)[line.target].translation = world_from_parent.Inverse().Apply(world_position);
   }
+  if (!options.classic) PlaceDetachedNodes(source, target, cfg, mapped, target_local);
 }
 
 int RootTranslationNode(const RawBvh& source, const Cfg& cfg, const ApplyOptions& options) {
@@ -119,6 +158,7 @@ Status ApplyCfg(const RawBvh& source, const Rig& target, const Cfg& cfg, const A
   out->num_nodes = target.skeleton.size();
   out->num_frames = source.num_frames;
   out->frame_time_s = source.frame_time_s;
+  out->translation_node = RootTranslationNode(source, cfg, options);
   out->local.clear();
   out->local.reserve(static_cast<size_t>(out->num_nodes) * static_cast<size_t>(source.num_frames));
   std::vector<Transform> frame_local;

@@ -19,6 +19,12 @@
 //   local rotations of S's unmapped ancestors up to (not including) the nearest mapped
 //   ancestor, times S's own: R(u1) * ... * R(uk) * R(S). With no mapped ancestor, every
 //   ancestor up to the BVH root is composed. `classic` uses R(S) alone, as Torque.
+// - Detached nodes (non-classic only): a driven node T whose source bone's nearest
+//   mapped ancestor drives a node N that is not an ancestor of T (RobotExpressive's and
+//   Wizard's IK feet under the root, driven by LeftFoot below LeftLeg) would keep its
+//   rest place while the leg moves. Its translation is set so that it stays where it is
+//   at rest relative to N: world(T) = world(N) * rest_world(N)^-1 * rest_world(T).
+//   Torque has no such rule; `classic` leaves such nodes at their rest translation.
 #pragma once
 
 #include <cstdint>
@@ -45,6 +51,9 @@ struct TargetMotion {
   std::int64_t num_frames = 0;
   double frame_time_s = 0.0;
   std::vector<Transform> local;
+  // The node that takes the root translation (RootTranslationNode), or -1 when unknown
+  // (a motion made by hand). Detached nodes move too, so this is not "the node that moves".
+  int translation_node = -1;
   const Transform* Frame(std::int64_t f) const { return local.data() + f * num_nodes; }
 };
 

@@ -52,8 +52,10 @@ Status CheckMotion(const Rig& rig, const TargetMotion& motion, const std::string
 
 bool TranslationDiffers(const Vec3& a, const Vec3& b) { return (a - b).norm() > 1e-7 * (1.0 + b.norm()); }
 
-// The first non-root node whose translation the motion changes (the root line's target).
+// The non-root node that takes the root translation, or -1: the motion says which when
+// it came from a cfg, else the first non-root node whose translation the motion changes.
 int TranslationCarrier(const Rig& rig, const TargetMotion& motion) {
+  if (motion.translation_node >= 0) return motion.translation_node > 0 ? motion.translation_node : -1;
   const Skeleton& s = rig.skeleton;
   for (int j = 1; j < s.size(); ++j) {
     for (std::int64_t f = 0; f < motion.num_frames; ++f) {

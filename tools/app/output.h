@@ -11,7 +11,9 @@
 //   Yrotation), others ZXY; the source frame time. When the node that carries the root
 //   translation sits below node 0 (Armature, Z_UP), its translation is moved onto the
 //   ROOT position channels as a world offset: its subtree is exact, static helpers
-//   outside it (IK targets, sockets) move along with it.
+//   outside it (IK targets, sockets) move along with it. Other nodes keep their rest
+//   OFFSET (BVH gives them no translation channels), so detached nodes (cfg/apply.h,
+//   RobotExpressive's IK feet) follow their anchor in glTF and DSQ output only.
 // .gltf/.glb: the TARGET FILE ITSELF (rig.path, loaded again with tinygltf) with every
 //   mesh, skin, material, image and animation kept, plus one animation named
 //   `animation_name`: per animated node one LINEAR sampler per path, one key per frame.
