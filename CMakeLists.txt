@@ -19,6 +19,11 @@ option(BVHFIT_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer
 option(BVHFIT_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(BVHFIT_TESTS "Build the tests" ON)
 if(BVHFIT_SANITIZE)
+  # Eigen switches to its own aligned allocator under ASan (Memory.h), while libceres,
+  # built without it, uses malloc: Eigen objects made in Ceres and freed here (gradient
+  # checker results) would be freed with the wrong function. glibc and ASan malloc are
+  # 16-byte aligned, which is all Eigen needs here (no AVX flags).
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()

@@ -6,16 +6,22 @@ get_filename_component(BVHFIT_SHARED_DATASETS "${PROJECT_SOURCE_DIR}/../shared/d
 # The shared helpers (tests/test_util.h), compiled once for every test.
 add_library(bvhfit_test_util STATIC ${CMAKE_CURRENT_SOURCE_DIR}/test_util.cpp)
 target_link_libraries(bvhfit_test_util PUBLIC bvhfit_app GTest::gtest fmt::fmt)
-target_compile_definitions(bvhfit_test_util PUBLIC
+# Paths only where they are used, so the other test objects do not depend on where the
+# tree sits (ccache hits across clones).
+set(BVHFIT_TEST_PATHS
   BVHFIT_SHARED_DATASETS="${BVHFIT_SHARED_DATASETS}"
   BVHFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   BVHFIT_CLI="$<TARGET_FILE:bvhfit>"
   BVHFIT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+target_compile_definitions(bvhfit_test_util PRIVATE ${BVHFIT_TEST_PATHS})
 foreach(source ${BVHFIT_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE bvhfit_test_util bvhfit_app GTest::gtest GTest::gtest_main GTest::gmock
     fmt::fmt nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF)
+  if(name MATCHES "^(apply_gltf_output|solver_demo_rig)_test$")  # they look for the glTF validator
+    target_compile_definitions(${name} PRIVATE ${BVHFIT_TEST_PATHS})
+  endif()
   if(assimp_FOUND AND name MATCHES "^apply_gltf")
     target_link_libraries(${name} PRIVATE assimp::assimp)
     target_compile_definitions(${name} PRIVATE BVHFIT_HAVE_ASSIMP=1)
