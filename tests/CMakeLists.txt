@@ -14,6 +14,10 @@ set(BVHFIT_TEST_PATHS
   BVHFIT_CLI="$<TARGET_FILE:bvhfit>"
   BVHFIT_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_compile_definitions(bvhfit_test_util PRIVATE ${BVHFIT_TEST_PATHS})
+# Every test binary and the CLI they run, in one target: `--target bvhfit_tests` builds
+# them in one make run (in parallel), as the sanitizer step of .ci/run does.
+add_custom_target(bvhfit_tests)
+add_dependencies(bvhfit_tests bvhfit)
 foreach(source ${BVHFIT_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
@@ -27,5 +31,6 @@ foreach(source ${BVHFIT_TEST_SOURCES})
     target_compile_definitions(${name} PRIVATE BVHFIT_HAVE_ASSIMP=1)
   endif()
   add_dependencies(${name} bvhfit)
+  add_dependencies(bvhfit_tests ${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 endforeach()
