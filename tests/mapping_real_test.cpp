@@ -140,14 +140,11 @@ TEST(MappingRealTest, EveryPairMapsSharedRolesAndNothingElse) {
       for (const std::string& n : a.table->never) a_never.insert(Resolve(a.rig, n));
       for (const std::string& n : b.table->never) b_never.insert(Resolve(b.rig, n));
       std::map<int, int> target_of;
-      for (const BonePair& p : m.pairs) target_of[p.source] = p.target;
-      auto paired_ancestor = [](const Skeleton& sk, const std::map<int, int>& paired, int j, bool by_key) {
+      std::set<int> paired_targets;
+      for (const BonePair& p : m.pairs) target_of[p.source] = p.target, paired_targets.insert(p.target);
+      auto paired_ancestor = [](const Skeleton& sk, auto is_paired, int j) {
         for (int a = sk.parents[j]; a != kNoParent; a = sk.parents[a]) {
-          if (by_key ? paired.count(a) > 0 : std::any_of(paired.begin(), paired.end(), [&](const auto& kv) {
-                return kv.second == a;
-              })) {
-            return a;
-          }
+          if (is_paired(a)) return a;
         }
         return -1;
       };
@@ -166,8 +163,8 @@ TEST(MappingRealTest, EveryPairMapsSharedRolesAndNothingElse) {
           };
           EXPECT_EQ(limb_role(a_role, p.source), "") << what << ": chain pair " << a.rig.skeleton.names[p.source];
           EXPECT_EQ(limb_role(b_role, p.target), "") << what << ": chain pair " << b.rig.skeleton.names[p.target];
-          const int sa = paired_ancestor(a.rig.skeleton, target_of, p.source, true);
-          const int ta = paired_ancestor(b.rig.skeleton, target_of, p.target, false);
+          const int sa = paired_ancestor(a.rig.skeleton, [&](int j) { return target_of.count(j) > 0; }, p.source);
+          const int ta = paired_ancestor(b.rig.skeleton, [&](int j) { return paired_targets.count(j) > 0; }, p.target);
           ASSERT_GE(sa, 0) << what;
           EXPECT_EQ(target_of[sa], ta) << what << ": chain pair " << a.rig.skeleton.names[p.source] << " -> "
                                        << b.rig.skeleton.names[p.target] << " under different pairs";

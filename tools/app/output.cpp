@@ -34,15 +34,21 @@ Mat4 ToMat4(const Transform& t) {
   return m;
 }
 
+// Frames to write at all: a count and a frame time (shared by both write paths).
+Status CheckFrames(std::int64_t num_frames, double frame_time_s, const std::string& out_path) {
+  if (num_frames < 1) return Status::Error(fmt::format("{}: the motion has no frames; nothing to write", out_path));
+  if (!(frame_time_s > 0)) {
+    return Status::Error(fmt::format("{}: frame time {} s; expected a positive frame time", out_path, frame_time_s));
+  }
+  return Status::Ok();
+}
+
 Status CheckMotion(const Rig& rig, const TargetMotion& motion, const std::string& out_path) {
   if (motion.num_nodes != rig.skeleton.size()) {
     return Status::Error(fmt::format("{}: the motion has {} nodes but the rig {} has {}", out_path, motion.num_nodes,
                                      rig.path, rig.skeleton.size()));
   }
-  if (motion.num_frames < 1) return Status::Error(fmt::format("{}: the motion has no frames; nothing to write", out_path));
-  if (!(motion.frame_time_s > 0)) {
-    return Status::Error(fmt::format("{}: frame time {} s; expected a positive frame time", out_path, motion.frame_time_s));
-  }
+  if (Status s = CheckFrames(motion.num_frames, motion.frame_time_s, out_path); !s) return s;
   if (motion.local.size() != static_cast<size_t>(motion.num_nodes) * static_cast<size_t>(motion.num_frames)) {
     return Status::Error(fmt::format("{}: the motion holds {} transforms for {} frames x {} nodes", out_path,
                                      motion.local.size(), motion.num_frames, motion.num_nodes));
@@ -391,10 +397,7 @@ Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, con
     return WriteTargetMotion(out_path, rig, motion, animation_name, options);
   }
   if (Status s = ValidateCfg(cfg, source, rig, "cfg"); !s) return s;
-  if (source.num_frames < 1) return Status::Error(fmt::format("{}: the motion has no frames; nothing to write", out_path));
-  if (!(source.frame_time_s > 0)) {
-    return Status::Error(fmt::format("{}: frame time {} s; expected a positive frame time", out_path, source.frame_time_s));
-  }
+  if (Status s = CheckFrames(source.num_frames, source.frame_time_s, out_path); !s) return s;
   RawBvh header;
   if (Status s = RigBvhHeader(rig, source.frame_time_s, source.num_frames, &header); !s) return s;
   // ApplyFrame moves only the root line's node; whether it moves in some frame does not

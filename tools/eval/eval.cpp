@@ -310,7 +310,7 @@ CaseResult RunSynthetic(const std::string& source_path, const Variant& v, std::i
     int p = target.rig.skeleton.parents[t];
     auto is_end = [&](int n) { return mapped[n] && target.truth[n] >= 0 && IsBodyRole(roles[target.truth[n]]); };
     while (p != kNoParent && !is_end(p)) p = target.rig.skeleton.parents[p];
-    if (p == kNoParent || target.truth[p] < 0 || !IsBodyRole(roles[target.truth[p]])) continue;
+    if (p == kNoParent) continue;
     tseg.push_back({p, t});
     sseg.push_back({target.truth[p], target.truth[t]});
   }
