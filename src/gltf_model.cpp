@@ -17,14 +17,6 @@
 namespace bvhfit {
 namespace {
 
-std::string LowerExtension(const std::string& path) {
-  const size_t dot = path.find_last_of('.');
-  const size_t slash = path.find_last_of('/');
-  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
-  std::string ext = path.substr(dot);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return ext;
-}
 
 // Keeps the encoded bytes instead of decoding: bvhfit never looks at pixels, and a
 // decode + re-encode would change (and usually grow) every texture.
@@ -197,6 +189,15 @@ class GltfJsonCheck {
 };
 
 }  // namespace
+
+std::string LowerExtension(const std::string& path) {
+  const size_t dot = path.find_last_of('.');
+  const size_t slash = path.find_last_of('/');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+  std::string ext = path.substr(dot);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext;
+}
 
 bool IsGltfPath(const std::string& path) {
   const std::string ext = LowerExtension(path);

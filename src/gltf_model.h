@@ -17,6 +17,10 @@ class Node;
 
 namespace bvhfit {
 
+// The file name's extension with its dot, lower case (".glb"), or "" when it has none.
+// Output writers dispatch on it too.
+std::string LowerExtension(const std::string& path);
+
 // True for ".gltf"/".glb" (any case).
 bool IsGltfPath(const std::string& path);
 bool IsGlbPath(const std::string& path);

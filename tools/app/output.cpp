@@ -18,15 +18,6 @@ namespace {
 
 using Mat4 = Eigen::Matrix4d;
 
-std::string LowerExtension(const std::string& path) {
-  const size_t dot = path.find_last_of('.');
-  const size_t slash = path.find_last_of('/');
-  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
-  std::string ext = path.substr(dot);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return ext;
-}
-
 Mat4 ToMat4(const Transform& t) {
   Mat4 m = Mat4::Identity();
   m.block<3, 3>(0, 0) = t.rotation.toRotationMatrix();
