@@ -659,22 +659,9 @@ Status ParseBvh(std::string_view text, const std::string& file_name, const BvhRe
 }
 
 Status ReadBvhFile(const std::string& path, const BvhReadOptions& options, RawBvh* out) {
-  std::string text;
-  // One read into a buffer sized from the file (regular files); ReadFileToString otherwise.
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  bool read = false;
-  if (f && std::fseek(f, 0, SEEK_END) == 0) {
-    const long size = std::ftell(f);
-    if (size >= 0 && std::fseek(f, 0, SEEK_SET) == 0) {
-      text.resize(static_cast<size_t>(size));
-      read = std::fread(text.data(), 1, text.size(), f) == text.size() && std::fgetc(f) == EOF;
-    }
-  }
-  if (f) std::fclose(f);
-  if (!read) {
-    if (Status s = ReadFileToString(path, &text); !s) return s;
-  }
-  return ParseBvh(text, path, options, out);
+  FileBytes bytes;
+  if (Status s = ReadFileBytes(path, &bytes); !s) return s;
+  return ParseBvh(bytes.view(), path, options, out);
 }
 
 Status WriteBvh(const RawBvh& bvh, const BvhWriteOptions& options, std::FILE* out) {

@@ -1,11 +1,14 @@
 #include "src/io.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <new>
 #include <random>
 
 #include <fmt/format.h>
@@ -13,19 +16,101 @@
 namespace bvhfit {
 namespace fs = std::filesystem;
 
-Status ReadFileToString(const std::string& path, std::string* out) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) return Status::Error(fmt::format("{}: is a directory, expected a file", path));
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) return Status::Error(fmt::format("{}: cannot open for reading: {}", path, std::strerror(errno)));
-  out->clear();
-  char buffer[1 << 16];
-  size_t n;
-  while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) out->append(buffer, n);
-  const bool failed = std::ferror(f);
-  std::fclose(f);
-  if (failed) return Status::Error(fmt::format("{}: read error", path));
+namespace {
+
+// What a non-regular file is, for the message.
+const char* FileKind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO (named pipe)";
+  if (S_ISCHR(mode) || S_ISBLK(mode)) return "a device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
+}
+
+std::string OpenFailure(const std::string& path, int error) {
+  if (error == ENOENT) return fmt::format("{}: no such file", path);
+  if (error == ELOOP) return fmt::format("{}: cannot open: a loop of symbolic links", path);
+  return fmt::format("{}: cannot open for reading: {}", path, std::strerror(error));
+}
+
+// Opens a regular input file; *size is its size at that moment. stat() first, so a device
+// or FIFO is never opened (opening one can block or have side effects); fstat() again after
+// the open, so a swap between the two calls is caught too.
+Status OpenRegularInput(const std::string& path, int* fd_out, size_t* size) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0) return Status::Error(OpenFailure(path, errno));
+  if (!S_ISREG(st.st_mode)) {
+    return Status::Error(fmt::format("{}: is {}, expected a regular file", path, FileKind(st.st_mode)));
+  }
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
+  if (fd < 0) return Status::Error(OpenFailure(path, errno));
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    return Status::Error(fmt::format("{}: changed while being opened; expected a regular file", path));
+  }
+  *fd_out = fd;
+  *size = static_cast<size_t>(st.st_size);
   return Status::Ok();
+}
+
+// Reads exactly `size` bytes (the size at open); a file that shrank meanwhile is an error.
+Status ReadExactly(const std::string& path, int fd, char* data, size_t size) {
+  size_t done = 0;
+  while (done < size) {
+    const ssize_t n = ::read(fd, data + done, size - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) return Status::Error(fmt::format("{}: read error: {}", path, std::strerror(errno)));
+    if (n == 0) return Status::Error(fmt::format("{}: the file shrank while it was read", path));
+    done += static_cast<size_t>(n);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status CheckInputFile(const std::string& path) {
+  int fd = -1;
+  size_t size = 0;
+  if (Status s = OpenRegularInput(path, &fd, &size); !s) return s;
+  ::close(fd);
+  return Status::Ok();
+}
+
+Status ReadFileToString(const std::string& path, std::string* out) {
+  int fd = -1;
+  size_t size = 0;
+  if (Status s = OpenRegularInput(path, &fd, &size); !s) return s;
+  out->resize(size);
+  Status s = ReadExactly(path, fd, out->data(), size);
+  ::close(fd);
+  if (!s) out->clear();
+  return s;
+}
+
+Status ReadFileBytes(const std::string& path, FileBytes* out) {
+  int fd = -1;
+  size_t size = 0;
+  if (Status s = OpenRegularInput(path, &fd, &size); !s) return s;
+  out->data.reset(new (std::nothrow) char[size > 0 ? size : 1]);
+  out->size = 0;
+  if (!out->data) {
+    ::close(fd);
+    return Status::Error(fmt::format("{}: not enough memory to read {} bytes", path, size));
+  }
+  Status s = ReadExactly(path, fd, out->data.get(), size);
+  ::close(fd);
+  if (s) out->size = size;
+  return s;
+}
+
+Status ReadFilePrefix(const std::string& path, size_t max_bytes, std::string* out) {
+  int fd = -1;
+  size_t size = 0;
+  if (Status s = OpenRegularInput(path, &fd, &size); !s) return s;
+  out->resize(std::min(size, max_bytes));
+  Status s = ReadExactly(path, fd, out->data(), out->size());
+  ::close(fd);
+  return s;
 }
 
 bool SameFile(const std::string& a, const std::string& b) {
@@ -44,14 +129,23 @@ Status CheckOutputNotInput(const std::string& output, const std::vector<std::str
 }
 
 AtomicFile::~AtomicFile() {
-  if (file_) {
-    std::fclose(file_);
-    std::remove(temp_path_.c_str());
-  }
+  if (file_) std::fclose(file_);
+  if (file_ || finished_) std::remove(temp_path_.c_str());
+}
+
+std::string WriteFailure(const std::string& path) {
+  const int error = errno;
+  if (error == 0) return fmt::format("{}: write failed", path);
+  return fmt::format("{}: write failed: {}", path, std::strerror(error));
 }
 
 Status AtomicFile::Open(const std::string& path) {
   path_ = path;
+  // Renaming onto a directory fails only at the end, after the work is done: refuse it now.
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+    return Status::Error(fmt::format("{}: cannot write the output there: it is {}", path, FileKind(st.st_mode)));
+  }
   const fs::path p(path);
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   std::random_device rd;
@@ -72,16 +166,27 @@ Status AtomicFile::Open(const std::string& path) {
   return Status::Error(fmt::format("{}: cannot create output: {}", path, std::strerror(errno)));
 }
 
-Status AtomicFile::Commit() {
+Status AtomicFile::Finish() {
   if (!file_) return Status::Error(fmt::format("{}: output was not opened", path_));
+  errno = 0;
   bool failed = std::fflush(file_) != 0 || std::ferror(file_);
   if (!failed) failed = ::fsync(::fileno(file_)) != 0;
+  const int error = errno;
   failed = (std::fclose(file_) != 0) || failed;
   file_ = nullptr;
   if (failed) {
+    if (error != 0) errno = error;
+    const std::string why = WriteFailure(path_);
     std::remove(temp_path_.c_str());
-    return Status::Error(fmt::format("{}: write failed: {}", path_, std::strerror(errno)));
+    return Status::Error(why);
   }
+  finished_ = true;
+  return Status::Ok();
+}
+
+Status AtomicFile::Publish() {
+  if (!finished_) return Status::Error(fmt::format("{}: output was not finished", path_));
+  finished_ = false;
   if (std::rename(temp_path_.c_str(), path_.c_str()) != 0) {
     const std::string why = std::strerror(errno);
     std::remove(temp_path_.c_str());
@@ -90,13 +195,19 @@ Status AtomicFile::Commit() {
   return Status::Ok();
 }
 
+Status StageFileAtomic(const std::string& path, const std::string& contents, AtomicFile* file) {
+  if (Status s = file->Open(path); !s) return s;
+  errno = 0;
+  if (!contents.empty() && std::fwrite(contents.data(), 1, contents.size(), file->stream()) != contents.size()) {
+    return Status::Error(WriteFailure(path));
+  }
+  return file->Finish();
+}
+
 Status WriteFileAtomic(const std::string& path, const std::string& contents) {
   AtomicFile file;
-  if (Status s = file.Open(path); !s) return s;
-  if (!contents.empty() && std::fwrite(contents.data(), 1, contents.size(), file.stream()) != contents.size()) {
-    return Status::Error(fmt::format("{}: write failed", path));
-  }
-  return file.Commit();
+  if (Status s = StageFileAtomic(path, contents, &file); !s) return s;
+  return file.Publish();
 }
 
 }  // namespace bvhfit

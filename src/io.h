@@ -4,6 +4,8 @@
 #pragma once
 
 #include <cstdio>
+#include <memory>
+#include <string_view>
 #include <string>
 #include <vector>
 
@@ -11,7 +13,22 @@
 
 namespace bvhfit {
 
+// Inputs are regular files only (links followed): a directory, FIFO, socket or device
+// (/dev/zero, /dev/urandom) is refused before a byte is read, so no input can hang a run or
+// read without end. A read takes exactly the size the file had when it was opened.
+Status CheckInputFile(const std::string& path);
 Status ReadFileToString(const std::string& path, std::string* out);
+
+// The bytes of a whole input file in one allocation that is never zero-filled first
+// (the parser reads every byte anyway; see issue 16's profile).
+struct FileBytes {
+  std::unique_ptr<char[]> data;
+  size_t size = 0;
+  std::string_view view() const { return std::string_view(data.get(), size); }
+};
+Status ReadFileBytes(const std::string& path, FileBytes* out);
+// At most max_bytes from the start of a regular file (hierarchy look-ups).
+Status ReadFilePrefix(const std::string& path, size_t max_bytes, std::string* out);
 
 // True when both paths name the same existing file (or the same normalised path).
 bool SameFile(const std::string& a, const std::string& b);
@@ -29,15 +46,28 @@ class AtomicFile {
   Status Open(const std::string& path);
   std::FILE* stream() { return file_; }
   // Flushes, fsyncs, closes and renames the temporary file onto the destination.
-  Status Commit();
+  Status Commit() {
+    if (Status s = Finish(); !s) return s;
+    return Publish();
+  }
+  // The two halves of Commit, for commands whose outputs succeed or fail together:
+  // Finish every output (data durable under its temporary name), then Publish each.
+  Status Finish();
+  Status Publish();
 
  private:
   std::string path_;
   std::string temp_path_;
   std::FILE* file_ = nullptr;
+  bool finished_ = false;  // closed, temporary file still to be renamed
 };
 
 // Whole-buffer convenience over AtomicFile.
 Status WriteFileAtomic(const std::string& path, const std::string& contents);
+// Open + write + Finish: the caller publishes it once every output of the command is ready.
+Status StageFileAtomic(const std::string& path, const std::string& contents, AtomicFile* file);
+
+// "write failed: No space left on device" from errno after a failed write or close.
+std::string WriteFailure(const std::string& path);
 
 }  // namespace bvhfit

@@ -178,8 +178,7 @@ std::string DerivedOutputPath(const std::string& input, const std::string& suffi
 }
 
 int RunInfo(const InfoArgs& args) {
-  std::error_code ec;
-  if (!fs::exists(args.path, ec)) return ReportError(Status::Error(fmt::format("{}: no such file", args.path)));
+  if (Status s = CheckInputFile(args.path); !s) return ReportError(s);
   return IsBvhPath(args.path) ? InfoBvh(args) : InfoRig(args);
 }
 

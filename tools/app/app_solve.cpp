@@ -128,10 +128,18 @@ Status Solve(const SolveArgs& args) {
   }
   SolvedPair solved;
   if (Status s = LoadAndSolve(args, &solved); !s) return s;
+  AtomicFile cfg_file, report_file;
+  if (Status s = StageFileAtomic(args.output, WriteCfg(solved.cfg), &cfg_file); !s) return s;
   if (!args.report.empty()) {
-    if (Status s = WriteFileAtomic(args.report, SolveReportJson(solved)); !s) return s;
+    if (Status s = StageFileAtomic(args.report, SolveReportJson(solved), &report_file); !s) return s;
   }
-  if (Status s = WriteFileAtomic(args.output, WriteCfg(solved.cfg)); !s) return s;
+  if (Status s = cfg_file.Publish(); !s) return s;
+  if (!args.report.empty()) {
+    if (Status s = report_file.Publish(); !s) {
+      std::remove(args.output.c_str());
+      return s;
+    }
+  }
   for (const std::string& w : solved.mapping.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
   std::printf("solve: %s onto %s\n%s", args.source.c_str(), args.target.c_str(), SolveSummary(solved).c_str());
   std::printf("  wrote %s\n", args.output.c_str());
@@ -168,10 +176,19 @@ Status Retarget(const SolveArgs& args) {
   apply.scale = solved.options.scale;
   apply.classic = args.classic;
   const std::string animation = std::filesystem::path(args.source).stem().string();
-  if (Status s = WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation); !s) return s;
-  if (Status s = WriteFileAtomic(cfg_path, WriteCfg(solved.cfg)); !s) return s;
+  // The outputs succeed or fail together: the small ones are made durable under temporary
+  // names first, the animation is written, then they are renamed into place.
+  AtomicFile cfg_file, report_file;
+  if (Status s = StageFileAtomic(cfg_path, WriteCfg(solved.cfg), &cfg_file); !s) return s;
   if (!args.report.empty()) {
-    if (Status s = WriteFileAtomic(args.report, SolveReportJson(solved)); !s) return s;
+    if (Status s = StageFileAtomic(args.report, SolveReportJson(solved), &report_file); !s) return s;
+  }
+  if (Status s = WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation); !s) return s;
+  Status published = cfg_file.Publish();
+  if (published && !args.report.empty()) published = report_file.Publish();
+  if (!published) {
+    std::remove(args.output.c_str());
+    return published;
   }
   for (const std::string& w : solved.mapping.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
   for (const std::string& w : solved.rig.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());

@@ -493,6 +493,7 @@ std::string KeyOf(const RawBvh& bvh) {
 // The hierarchy of a BVH without its frames: reads up to the MOTION keyword and parses that
 // with "Frames: 0", so a skeleton key costs a few KB of reading, not the whole clip.
 Status ReadBvhHierarchy(const std::string& path, RawBvh* out) {
+  if (Status s = CheckInputFile(path); !s) return s;  // a FIFO would block the fopen below
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) return Status::Error(fmt::format("{}: cannot open for reading: {}", path, std::strerror(errno)));
   std::string text;
