@@ -171,6 +171,148 @@ bool IsValidUtf8(std::string_view text) {
   return true;
 }
 
+// Reads frame lines, whole or in chunks that end at a line end. Every line is validated;
+// rows are kept when options.max_stored_frames allows (else every frame_stride-th).
+class FrameScanner {
+ public:
+  FrameScanner(const std::string& file, const BvhReadOptions& options, int first_line, std::int64_t remaining_bytes,
+               const Lexer::Token& frames_token, RawBvh* out)
+      : file_(file), options_(options), line_(first_line), remaining_(remaining_bytes),
+        frames_token_(frames_token), out_(out) {}
+
+  Status Start() {
+    const int columns = out_->num_columns;
+    const std::int64_t declared = out_->declared_frames;
+    // A frame needs at least 2 bytes per value ("0 " or "0\n"), so the bytes left bound the
+    // frame count. A count a little over that bound is a truncated file or a miscount (read
+    // the complete lines and warn); one far beyond it (Frames: 10^12) is not a frame count.
+    const std::int64_t max_frames = columns > 0 ? remaining_ / (2 * static_cast<std::int64_t>(columns)) + 1 : 0;
+    if (columns > 0 && declared > 2 * max_frames + 16) {
+      return Status::AtLocation(file_, frames_token_.line, frames_token_.column,
+                                fmt::format("expected a frame count the file can hold: 'Frames: {}' declared, but "
+                                            "the {} bytes after it hold at most {} frames of {} values",
+                                            declared, remaining_, max_frames, columns));
+    }
+    std::int64_t rows = std::min(declared, max_frames);
+    if (options_.max_stored_frames > 0) {
+      out_->frame_stride = std::max<std::int64_t>(1, rows / options_.max_stored_frames);
+      rows = std::min<std::int64_t>(rows, 2 * options_.max_stored_frames + 1);
+    }
+    out_->values.clear();
+    out_->values.reserve(static_cast<size_t>(rows) * static_cast<size_t>(columns));
+    return Status::Ok();
+  }
+
+  // [p, end) holds whole lines (the last may lack its line end only when at_eof).
+  Status Scan(const char* p, const char* end, const char* line_start, bool at_eof) {
+    const int columns = out_->num_columns;
+    std::vector<double>& values = out_->values;
+    while (p < end) {
+      int count = 0;
+      for (;;) {
+        while (p < end && IsBlank(*p)) ++p;
+        if (p == end || *p == '\n' || *p == '\r') break;
+        const int column = static_cast<int>(p - line_start) + 1;
+        if (count == columns) {
+          return Status::AtLocation(file_, line_, column,
+                                    fmt::format("expected {} values on frame line {}, found more", columns, frames_ + 1));
+        }
+        double v;
+        const char* next = nullptr;
+        if (!ParseNumberAt(p, end, &v, &next) || (next < end && !IsSpace(*next))) {
+          const char* token_end = p;
+          while (token_end < end && !IsSpace(*token_end)) ++token_end;
+          return Status::AtLocation(
+              file_, line_, column,
+              fmt::format("expected a finite number (value {} of frame line {}), found {}", count + 1, frames_ + 1,
+                          Quoted(std::string_view(p, static_cast<size_t>(token_end - p)))));
+        }
+        values.push_back(v);
+        ++count;
+        p = next;
+      }
+      if (count != 0) {
+        if (count != columns) {
+          return Status::AtLocation(
+              file_, line_, static_cast<int>(p - line_start) + 1,
+              fmt::format("expected {} values on frame line {}, found {}{}", columns, frames_ + 1, count,
+                          p == end && at_eof ? " (file truncated?)" : ""));
+        }
+        if (frames_ % out_->frame_stride != 0) values.resize(values.size() - static_cast<size_t>(columns));
+        ++frames_;
+        if (options_.max_stored_frames > 0 && out_->num_stored_frames() > 2 * options_.max_stored_frames) Thin();
+      }
+      if (p < end) {
+        if (*p == '\r' && p + 1 < end && p[1] == '\n') ++p;
+        ++p;
+        ++line_;
+        line_start = p;
+      }
+    }
+    return Status::Ok();
+  }
+
+  void Finish() {
+    out_->num_frames = frames_;
+    if (frames_ != out_->declared_frames) {
+      out_->warnings.push_back(fmt::format("{}:{}: 'Frames: {}' but {} complete frame lines follow; using {}", file_,
+                                           frames_token_.line, out_->declared_frames, frames_, frames_));
+    }
+  }
+
+ private:
+  // Keeps every other stored row: the stride doubles, memory stays bounded whatever the
+  // frame count (a 'Frames:' line that says too few cannot grow the sample).
+  void Thin() {
+    const size_t columns = static_cast<size_t>(out_->num_columns);
+    std::vector<double>& values = out_->values;
+    const size_t rows = values.size() / columns;
+    size_t kept = 0;
+    for (size_t r = 0; r < rows; r += 2, ++kept) {
+      std::copy_n(values.begin() + static_cast<std::ptrdiff_t>(r * columns), columns,
+                  values.begin() + static_cast<std::ptrdiff_t>(kept * columns));
+    }
+    values.resize(kept * columns);
+    out_->frame_stride *= 2;
+  }
+
+  const std::string& file_;
+  const BvhReadOptions& options_;
+  int line_;
+  std::int64_t remaining_;
+  Lexer::Token frames_token_;
+  RawBvh* out_;
+  std::int64_t frames_ = 0;
+};
+
+void ResolvePositionMode(const BvhReadOptions& options_, RawBvh* out_) {
+  if (options_.position_mode != PositionMode::kAuto) {
+    out_->position_mode = options_.position_mode;
+    out_->position_mode_detected = false;
+    return;
+  }
+  // Evidence over at most ~1000 evenly spaced frames (enough to tell 0 from OFFSET).
+  const std::int64_t n = out_->num_stored_frames();
+  const std::int64_t stride = std::max<std::int64_t>(1, n / 1000);
+  double sum_replace = 0.0, sum_add = 0.0;
+  bool any = false;
+  for (const BvhJoint& joint : out_->joints) {
+    if (joint.parent == kNoParent) continue;
+    for (size_t k = 0; k < joint.channels.size(); ++k) {
+      if (!IsPosition(joint.channels[k])) continue;
+      const double offset = joint.offset[ChannelAxis(joint.channels[k])];
+      for (std::int64_t f = 0; f < n; f += stride) {
+        const double v = out_->Row(f)[joint.first_column + static_cast<int>(k)];
+        sum_replace += std::abs(v - offset);
+        sum_add += std::abs(v);
+        any = true;
+      }
+    }
+  }
+  out_->position_mode = any && sum_replace < sum_add ? PositionMode::kReplace : PositionMode::kAdd;
+  out_->position_mode_detected = any;
+}
+
 class Parser {
  public:
   Parser(std::string_view text, const std::string& file_name, const BvhReadOptions& options, RawBvh* out)
@@ -181,7 +323,7 @@ class Parser {
     if (Status s = ParseHierarchy(); !s) return s;
     if (Status s = ParseMotionHeader(); !s) return s;
     if (Status s = ParseFrames(); !s) return s;
-    ResolvePositionMode();
+    ResolvePositionMode(options_, out_);
     return Status::Ok();
   }
 
@@ -376,103 +518,25 @@ class Parser {
   }
 
   Status ParseFrames() {
-    const int columns = out_->num_columns;
-    const char* p = lex_.position();
-    const char* const end = lex_.end();
-    const char* line_start = lex_.line_start();
-    int line = lex_.line();
-    const std::int64_t declared = out_->declared_frames;
-    // A frame needs at least 2 bytes per value ("0 " or "0\n"), so the bytes left bound the
-    // frame count. A count a little over that bound is a truncated file or a miscount (read
-    // the complete lines and warn); one far beyond it (Frames: 10^12) is not a frame count.
-    const std::int64_t remaining = static_cast<std::int64_t>(end - p);
-    const std::int64_t max_frames = columns > 0 ? remaining / (2 * static_cast<std::int64_t>(columns)) + 1 : 0;
-    if (columns > 0 && declared > 2 * max_frames + 16) {
-      return Error(frames_token_,
-                   fmt::format("expected a frame count the file can hold: 'Frames: {}' declared, but the {} bytes "
-                               "after it hold at most {} frames of {} values",
-                               declared, remaining, max_frames, columns));
-    }
-    std::vector<double>& values = out_->values;
-    values.clear();
-    values.reserve(static_cast<size_t>(std::min(declared, max_frames)) * static_cast<size_t>(columns));
-    std::int64_t frames = 0;
-    while (p < end) {
-      int count = 0;
-      for (;;) {
-        while (p < end && IsBlank(*p)) ++p;
-        if (p == end || *p == '\n' || *p == '\r') break;
-        const int column = static_cast<int>(p - line_start) + 1;
-        if (count == columns) {
-          return Status::AtLocation(file_, line, column,
-                                    fmt::format("expected {} values on frame line {}, found more", columns, frames + 1));
-        }
-        double v;
-        const char* next = nullptr;
-        if (!ParseNumberAt(p, end, &v, &next) || (next < end && !IsSpace(*next))) {
-          const char* token_end = p;
-          while (token_end < end && !IsSpace(*token_end)) ++token_end;
-          return Status::AtLocation(
-              file_, line, column,
-              fmt::format("expected a finite number (value {} of frame line {}), found {}", count + 1, frames + 1,
-                          Quoted(std::string_view(p, static_cast<size_t>(token_end - p)))));
-        }
-        values.push_back(v);
-        ++count;
-        p = next;
-      }
-      if (count != 0) {
-        if (count != columns) {
-          return Status::AtLocation(
-              file_, line, static_cast<int>(p - line_start) + 1,
-              fmt::format("expected {} values on frame line {}, found {}{}", columns, frames + 1, count,
-                          p == end ? " (file truncated?)" : ""));
-        }
-        ++frames;
-      }
-      if (p < end) {
-        if (*p == '\r' && p + 1 < end && p[1] == '\n') ++p;
-        ++p;
-        ++line;
-        line_start = p;
-      }
-    }
-    out_->num_frames = frames;
-    if (frames != declared) {
-      out_->warnings.push_back(fmt::format("{}:{}: 'Frames: {}' but {} complete frame lines follow; using {}", file_,
-                                           frames_token_.line, declared, frames, frames));
-    }
+    FrameScanner scanner(file_, options_, lex_.line(), static_cast<std::int64_t>(lex_.end() - lex_.position()),
+                         frames_token_, out_);
+    if (Status s = scanner.Start(); !s) return s;
+    if (Status s = scanner.Scan(lex_.position(), lex_.end(), lex_.line_start(), true); !s) return s;
+    scanner.Finish();
     return Status::Ok();
   }
 
-  void ResolvePositionMode() {
-    if (options_.position_mode != PositionMode::kAuto) {
-      out_->position_mode = options_.position_mode;
-      out_->position_mode_detected = false;
-      return;
-    }
-    // Evidence over at most ~1000 evenly spaced frames (enough to tell 0 from OFFSET).
-    const std::int64_t n = out_->num_frames;
-    const std::int64_t stride = std::max<std::int64_t>(1, n / 1000);
-    double sum_replace = 0.0, sum_add = 0.0;
-    bool any = false;
-    for (const BvhJoint& joint : out_->joints) {
-      if (joint.parent == kNoParent) continue;
-      for (size_t k = 0; k < joint.channels.size(); ++k) {
-        if (!IsPosition(joint.channels[k])) continue;
-        const double offset = joint.offset[ChannelAxis(joint.channels[k])];
-        for (std::int64_t f = 0; f < n; f += stride) {
-          const double v = out_->Row(f)[joint.first_column + static_cast<int>(k)];
-          sum_replace += std::abs(v - offset);
-          sum_add += std::abs(v);
-          any = true;
-        }
-      }
-    }
-    out_->position_mode = any && sum_replace < sum_add ? PositionMode::kReplace : PositionMode::kAdd;
-    out_->position_mode_detected = any;
+ public:
+  // For the chunked reader: the header alone (hierarchy, Frames, Frame Time).
+  Status RunHeader() {
+    *out_ = RawBvh();
+    if (Status s = ParseHierarchy(); !s) return s;
+    return ParseMotionHeader();
   }
+  const Lexer& lexer() const { return lex_; }
+  const Lexer::Token& frames_token() const { return frames_token_; }
 
+ private:
   Lexer lex_;
   const std::string& file_;
   const BvhReadOptions& options_;
@@ -658,7 +722,71 @@ Status ParseBvh(std::string_view text, const std::string& file_name, const BvhRe
   return parser.Run();
 }
 
+namespace {
+
+// Summaries (max_stored_frames > 0) read the file in chunks: memory stays at the header
+// plus one chunk plus the sample, whatever the file's size, and every line is still
+// validated exactly as a whole read would.
+Status ReadBvhChunked(const std::string& path, const BvhReadOptions& options, RawBvh* out) {
+  constexpr size_t kChunk = 1 << 20;
+  InputStream in;
+  if (Status s = in.Open(path); !s) return s;
+  std::string text;
+  // The header: grow the prefix until it parses with its last token (Frame Time) complete.
+  size_t header_end = 0;
+  int first_line = 0;
+  size_t line_start = 0;
+  Lexer::Token frames_token;
+  std::string last_error;
+  for (size_t want = 64 << 10;; want *= 2) {
+    if (Status s = in.ReadMore(want - std::min(want, text.size()), &text); !s) return s;
+    Parser parser(text, path, options, out);
+    Status header = parser.RunHeader();
+    const bool complete = parser.lexer().position() < parser.lexer().end();
+    if (header && (complete || in.at_eof())) {
+      header_end = static_cast<size_t>(parser.lexer().position() - text.data());
+      first_line = parser.lexer().line();
+      line_start = static_cast<size_t>(parser.lexer().line_start() - text.data());
+      frames_token = parser.frames_token();
+      break;
+    }
+    // A fault the cut made moves when the prefix grows; one that stays is the file's.
+    if (!header && header.message() == last_error) return header;
+    if (in.at_eof()) return header;
+    last_error = header.message();
+  }
+  FrameScanner scanner(path, options, first_line, static_cast<std::int64_t>(in.size() - header_end), frames_token,
+                       out);
+  if (Status s = scanner.Start(); !s) return s;
+  // The frame section, chunk by chunk; a partial last line is carried to the next chunk.
+  // The carry starts at the header's last line so columns on it count as in a whole read.
+  std::string carry = text.substr(line_start);
+  size_t scan_from = header_end - line_start;
+  text.clear();
+  text.shrink_to_fit();
+  for (;;) {
+    if (Status s = in.ReadMore(kChunk, &carry); !s) return s;
+    const bool eof = in.at_eof();
+    const size_t cut = eof ? carry.size() : carry.rfind('\n');
+    if (cut == std::string::npos || cut < scan_from) continue;  // no line end yet: read on
+    const size_t stop = eof ? cut : cut + 1;
+    if (Status s = scanner.Scan(carry.data() + scan_from, carry.data() + stop, carry.data(), eof); !s) return s;
+    if (eof) break;
+    carry.erase(0, stop);
+    scan_from = 0;
+  }
+  scanner.Finish();
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status ReadBvhFile(const std::string& path, const BvhReadOptions& options, RawBvh* out) {
+  if (options.max_stored_frames > 0) {
+    Status s = ReadBvhChunked(path, options, out);
+    if (s) ResolvePositionMode(options, out);
+    return s;
+  }
   FileBytes bytes;
   if (Status s = ReadFileBytes(path, &bytes); !s) return s;
   return ParseBvh(bytes.view(), path, options, out);

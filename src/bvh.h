@@ -64,7 +64,14 @@ struct RawBvh {
   std::int64_t declared_frames = 0;                // what "Frames:" said (may differ)
   std::vector<std::string> warnings;               // e.g. declared frame count mismatch
 
+  // 1 after a whole read. A summary read (BvhReadOptions::max_stored_frames) keeps only
+  // frames 0, frame_stride, 2 * frame_stride, ...: Row(k) is then frame k * frame_stride.
+  std::int64_t frame_stride = 1;
+
   int num_joints() const { return static_cast<int>(joints.size()); }
+  std::int64_t num_stored_frames() const {
+    return num_columns > 0 ? static_cast<std::int64_t>(values.size()) / num_columns : num_frames;
+  }
   const double* Row(std::int64_t frame) const { return values.data() + frame * num_columns; }
   double* Row(std::int64_t frame) { return values.data() + frame * num_columns; }
 };
@@ -77,6 +84,10 @@ struct BvhReadOptions {
   // More joints than this are refused: the largest real rig here has 173, and later stages
   // (mapping, solving) are not meant for tens of thousands.
   int max_joints = 10000;
+  // 0 keeps every frame. N > 0 reads a summary: every line is still validated, but only
+  // about N evenly spaced frames (frame 0 always) are kept, and the file is read in chunks,
+  // so memory does not grow with the file (`info`).
+  std::int64_t max_stored_frames = 0;
 };
 
 // Parses BVH text. `file_name` is used only in messages ("file:line:column: expected ...").

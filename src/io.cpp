@@ -103,6 +103,24 @@ Status ReadFileBytes(const std::string& path, FileBytes* out) {
   return s;
 }
 
+InputStream::~InputStream() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+Status InputStream::Open(const std::string& path) {
+  path_ = path;
+  return OpenRegularInput(path, &fd_, &size_);
+}
+
+Status InputStream::ReadMore(size_t max_bytes, std::string* out) {
+  const size_t n = std::min(max_bytes, size_ - done_);
+  const size_t old_size = out->size();
+  out->resize(old_size + n);
+  if (Status s = ReadExactly(path_, fd_, out->data() + old_size, n); !s) return s;
+  done_ += n;
+  return Status::Ok();
+}
+
 Status ReadFilePrefix(const std::string& path, size_t max_bytes, std::string* out) {
   int fd = -1;
   size_t size = 0;

@@ -27,6 +27,26 @@ struct FileBytes {
   std::string_view view() const { return std::string_view(data.get(), size); }
 };
 Status ReadFileBytes(const std::string& path, FileBytes* out);
+// A regular input file read front to back in pieces, bounded by its size at open.
+class InputStream {
+ public:
+  InputStream() = default;
+  InputStream(const InputStream&) = delete;
+  InputStream& operator=(const InputStream&) = delete;
+  ~InputStream();
+  Status Open(const std::string& path);
+  // Appends up to max_bytes to *out; at_eof() once the size at open has been read.
+  Status ReadMore(size_t max_bytes, std::string* out);
+  bool at_eof() const { return done_ == size_; }
+  size_t size() const { return size_; }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+  size_t size_ = 0;
+  size_t done_ = 0;
+};
+
 // At most max_bytes from the start of a regular file (hierarchy look-ups).
 Status ReadFilePrefix(const std::string& path, size_t max_bytes, std::string* out);
 

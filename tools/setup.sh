@@ -8,7 +8,7 @@ PACKAGES=(
   build-essential cmake pkg-config ccache
   libeigen3-dev libceres-dev libglm-dev libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev libfmt-dev nlohmann-json3-dev libtinygltf-dev libfast-float-dev
-  libassimp-dev libcairo2-dev libgif-dev
+  libassimp-dev assimp-utils libcairo2-dev libgif-dev
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

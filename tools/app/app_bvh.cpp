@@ -48,6 +48,7 @@ int InfoBvh(const InfoArgs& args) {
   RawBvh bvh;
   BvhReadOptions options;
   options.position_mode = args.position_mode;
+  options.max_stored_frames = 1000;  // info validates every line but prints only a summary
   if (Status s = ReadBvhFile(args.path, options, &bvh); !s) return ReportError(s);
   for (const std::string& w : bvh.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
   const std::vector<Vec3> rest_world = RestWorldPositions(BvhSkeleton(bvh));

@@ -13,4 +13,20 @@ int BenchParse(const Args& args);   // BVH parse MB/s: bvhfit vs Assimp     (ben
 int BenchSolve(const Args& args);   // solve time per pair, retarget bone-frames/s (bench_solve.cpp)
 int BenchBatch(const Args& args);   // batch clips/s and bone-frames/s      (bench_batch.cpp)
 
+// A whole command as a user waits for it: wall and CPU seconds (user + system) and peak
+// RSS of a child process, from wait4's rusage (bench_process.cpp).
+struct ProcessRun {
+  int exit_code = -1;  // -1: could not start, or killed by a signal
+  double wall_s = 0.0;
+  double cpu_s = 0.0;
+  double peak_rss_bytes = 0.0;
+};
+ProcessRun RunProcess(const std::vector<std::string>& argv);
+// The best (least CPU) of `reps` runs.
+ProcessRun BestOf(int reps, const std::vector<std::string>& argv);
+// A sibling executable of this binary (build/bin/NAME).
+std::string SiblingBinary(const std::string& name);
+// NAME when it is on PATH, else "".
+std::string FindOnPath(const std::string& name);
+
 }  // namespace bvhfit::bench

@@ -151,8 +151,25 @@ int BenchParse(const Args& args) {
     }
     best_assimp = std::min(best_assimp, Seconds(t0, t1));
   }
+  // The whole command, as a user waits for it: `bvhfit info` against `assimp info`
+  // (Debian's assimp-utils), process start, file read and every line validated included.
+  const ProcessRun info = BestOf(reps, {SiblingBinary("bvhfit"), "info", path});
+  const std::string assimp_cli = FindOnPath("assimp");
+  const ProcessRun assimp_info = assimp_cli.empty() ? ProcessRun() : BestOf(reps, {assimp_cli, "info", path});
   std::remove(path.c_str());
   ::rmdir(dir_template);
+
+  std::printf("  whole command: bvhfit info %.3f s CPU, %.3f s wall, peak RSS %.2fx the file (goal <= 1.1x)%s\n",
+              info.cpu_s, info.wall_s, info.peak_rss_bytes / static_cast<double>(bytes),
+              info.exit_code == 0 ? "" : " [FAILED]");
+  if (assimp_cli.empty()) {
+    std::printf("  whole command: assimp info not measured: no `assimp` on PATH (Debian package assimp-utils)\n");
+  } else {
+    std::printf("  whole command: assimp info %.3f s CPU, %.3f s wall%s\n", assimp_info.cpu_s, assimp_info.wall_s,
+                assimp_info.exit_code == 0 ? "" : " [FAILED]");
+    std::printf("  whole command ratio %.1fx CPU, %.1fx wall (goal >= 5x, aim 15x)\n", assimp_info.cpu_s / info.cpu_s,
+                assimp_info.wall_s / info.wall_s);
+  }
 
   const double bvhfit_mbs = mb / cpu_bvhfit, assimp_mbs = mb / cpu_assimp;
   std::printf("  bvhfit  %8.1f MB/s CPU  (%.3f s CPU, %.3f s wall = %.1f MB/s, %lld frames)\n", bvhfit_mbs,
