@@ -112,6 +112,12 @@ int BenchParse(const Args& args) {
   std::printf("parse: %s repeated to %.1f MB (%lld frames), best of %d, file read included\n", source.c_str(), mb,
               static_cast<long long>(frames), reps);
 
+  // The whole command, as a user waits for it: `bvhfit info` against `assimp info`
+  // (Debian's assimp-utils), process start, file read and every line validated included.
+  // Measured first: a forked child's peak RSS includes what this process holds at fork.
+  const ProcessRun info = BestOf(reps, {SiblingBinary("bvhfit"), "info", path});
+  const std::string assimp_cli = FindOnPath("assimp");
+  const ProcessRun assimp_info = assimp_cli.empty() ? ProcessRun() : BestOf(reps, {assimp_cli, "info", path});
   double best_bvhfit = 1e300, cpu_bvhfit = 1e300;
   std::int64_t bvhfit_frames = 0;
   for (int r = 0; r < reps; ++r) {
@@ -151,11 +157,6 @@ int BenchParse(const Args& args) {
     }
     best_assimp = std::min(best_assimp, Seconds(t0, t1));
   }
-  // The whole command, as a user waits for it: `bvhfit info` against `assimp info`
-  // (Debian's assimp-utils), process start, file read and every line validated included.
-  const ProcessRun info = BestOf(reps, {SiblingBinary("bvhfit"), "info", path});
-  const std::string assimp_cli = FindOnPath("assimp");
-  const ProcessRun assimp_info = assimp_cli.empty() ? ProcessRun() : BestOf(reps, {assimp_cli, "info", path});
   std::remove(path.c_str());
   ::rmdir(dir_template);
 
