@@ -2,7 +2,8 @@
 # which share one precompiled header.
 file(GLOB BVHFIT_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/*.cpp)
 add_library(bvhfit_render STATIC ${BVHFIT_RENDER_SOURCES})
-target_link_libraries(bvhfit_render PUBLIC bvhfit_core bvhfit_cfg PRIVATE PkgConfig::CAIRO GIF::GIF fmt::fmt)
+target_link_libraries(bvhfit_render PUBLIC bvhfit_core bvhfit_cfg PRIVATE PkgConfig::CAIRO GIF::GIF fmt::fmt
+  TinyGLTF::TinyGLTF)
 
 # Everything the subcommands share (helpers for options, exit codes, JSON reports).
 file(GLOB BVHFIT_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)

@@ -11,6 +11,7 @@ mkdir -p "$OUT"
 # The main job: map + solve + apply the walk onto the shipped demo rig (A-pose, non-aligned
 # local axes; `build/bin/bvhfit-gen rig -o datasets/demo_rig.gltf` regenerates it).
 "$BIN" retarget datasets/walk_cmu31.bvh datasets/demo_rig.gltf -o "$OUT/walk_on_demo_rig.glb"
-# The picture in the README (docs/demo.png is a copy of it): the walk above, the rig below.
+# The picture in the README (docs/demo.png is a copy of it): the walk above, the rig's skinned
+# mesh below (render --mesh).
 "$BIN" render datasets/walk_cmu31.bvh datasets/demo_rig.gltf --cfg "$OUT/walk_on_demo_rig.cfg" \
-  -o "$OUT/demo.png" --size 1200x440 --view three-quarter
+  -o "$OUT/demo.png" --size 1200x440 --view three-quarter --mesh

@@ -12,6 +12,10 @@ using Args = std::vector<std::string>;  // the arguments after the section name
 int BenchParse(const Args& args);   // BVH parse MB/s: bvhfit vs Assimp     (bench_parse.cpp)
 int BenchSolve(const Args& args);   // solve time per pair, retarget bone-frames/s (bench_solve.cpp)
 int BenchBatch(const Args& args);   // batch clips/s and bone-frames/s      (bench_batch.cpp)
+int BenchRender(const Args& args);  // render --mesh ms per frame           (bench_render.cpp)
+
+// ../shared/datasets beside the project ($BVHFIT_SHARED_DATASETS overrides).
+std::string SharedDatasetsDir();
 
 // A whole command as a user waits for it: wall and CPU seconds (user + system) and peak
 // RSS of a child process, from wait4's rusage (bench_process.cpp).

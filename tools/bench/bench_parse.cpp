@@ -64,7 +64,9 @@ Status MakeRepeatedFile(const std::string& source, double megabytes, const std::
 
 // ../shared/datasets beside the project: $BVHFIT_SHARED_DATASETS, else found from the
 // working folder (the project root) or from the binary (build/bin/bvhfit-bench).
-std::string SharedDatasets() {
+}  // namespace
+
+std::string SharedDatasetsDir() {
   if (const char* env = std::getenv("BVHFIT_SHARED_DATASETS")) return env;
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -77,10 +79,8 @@ std::string SharedDatasets() {
   return "../shared/datasets";
 }
 
-}  // namespace
-
 int BenchParse(const Args& args) {
-  std::string source = SharedDatasets() + "/bvh/assimp_cmu/01_03.bvh";
+  std::string source = SharedDatasetsDir() + "/bvh/assimp_cmu/01_03.bvh";
   double megabytes = 30.0;
   int reps = 3;
   for (size_t i = 0; i < args.size(); ++i) {

@@ -21,17 +21,12 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-std::string SharedDatasets() {
-  const char* env = std::getenv("BVHFIT_SHARED_DATASETS");
-  return env ? env : "../shared/datasets";
-}
-
 }  // namespace
 
 int BenchSolve(const Args& args) {
   app::SolveArgs solve_args;
-  solve_args.source = SharedDatasets() + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh";
-  solve_args.target = SharedDatasets() + "/gltf/quaternius_cc0/RobotExpressive_robot.glb";
+  solve_args.source = SharedDatasetsDir() + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh";
+  solve_args.target = SharedDatasetsDir() + "/gltf/quaternius_cc0/RobotExpressive_robot.glb";
   solve_args.source_pose = "auto";
   if (args.size() == 2) {
     solve_args.source = args[0];

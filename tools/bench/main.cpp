@@ -1,4 +1,4 @@
-// bvhfit-bench SECTION [args]: SECTION is parse, solve, batch or all.
+// bvhfit-bench SECTION [args]: SECTION is parse, solve, batch, render or all.
 #include <cstdio>
 #include <cstring>
 
@@ -7,7 +7,7 @@
 int main(int argc, char** argv) {
   using namespace bvhfit::bench;
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bvhfit-bench parse|solve|batch|all [args]\n");
+    std::fprintf(stderr, "usage: bvhfit-bench parse|solve|batch|render|all [args]\n");
     return 2;
   }
   const Args args(argv + 2, argv + argc);
@@ -15,12 +15,14 @@ int main(int argc, char** argv) {
   if (!std::strcmp(section, "parse")) return BenchParse(args);
   if (!std::strcmp(section, "solve")) return BenchSolve(args);
   if (!std::strcmp(section, "batch")) return BenchBatch(args);
+  if (!std::strcmp(section, "render")) return BenchRender(args);
   if (!std::strcmp(section, "all")) {
     int rc = BenchParse(args);
     rc |= BenchSolve(args);
     rc |= BenchBatch(args);
+    rc |= BenchRender(args);
     return rc;
   }
-  std::fprintf(stderr, "bvhfit-bench: unknown section '%s' (parse, solve, batch, all)\n", section);
+  std::fprintf(stderr, "bvhfit-bench: unknown section '%s' (parse, solve, batch, render, all)\n", section);
   return 2;
 }

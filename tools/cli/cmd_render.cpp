@@ -22,6 +22,7 @@ struct RenderArgs {
   std::string frames, view = "front", size, target_up = "auto", scale = "auto", rest = "bind";
   double fps = 0.0;
   bool classic = false;
+  bool mesh = false;
 };
 
 std::string Lower(std::string s) {
@@ -60,6 +61,10 @@ int RunRender(const RenderArgs& args) {
   render::PictureOptions picture;
   picture.gif = EndsWith(out_lower, ".gif");
   picture.gif_fps = args.fps;
+  picture.mesh = args.mesh;
+  if (args.mesh && args.cfg.empty()) {
+    return app::ReportError(Status::Error("render --mesh: needs a glTF TARGET rig and --cfg (the mesh is the rig's)"));
+  }
   if (args.fps < 0) return app::ReportError(Status::Error("--fps: expected a positive number"));
   if (!args.frames.empty()) {
     if (Status s = render::ParseFrameSelection(args.frames, &picture.frames); !s) return app::ReportError(s);
@@ -144,6 +149,7 @@ void RegisterRenderCommand(CLI::App& app) {
   c->add_option("--rest", args->rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
       ->transform(CLI::IsMember({"bind", "node"}, CLI::ignore_case));
   c->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
+  c->add_flag("--mesh", args->mesh, "draw the target's skinned mesh (glTF), flat shaded, on its rest floor");
   c->callback([args]() { ExitCode() = RunRender(*args); });
 }
 

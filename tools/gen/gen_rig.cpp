@@ -5,7 +5,8 @@
 // 45 degrees down), the character facing +Z, Y up, metres; and NON-ALIGNED local axes:
 // every joint's rest world rotation is a deterministic pseudo-random rotation, with the
 // same joint positions, so a cfg that ignored rest rotations would be visibly wrong. A
-// box per bone (each vertex weighted fully to its joint) makes it a valid skinned glTF.
+// box per bone (each vertex weighted fully to its joint, wound outward, coloured by side)
+// makes it a valid skinned glTF that `render --mesh` can draw.
 #include <tiny_gltf.h>
 
 #include <cmath>
@@ -146,12 +147,22 @@ int GenRig(const Args& args) {
   for (int i = 1; i < n; ++i) model.nodes[joints[i].parent].children.push_back(i);
 
   // One box per joint, along the segment to its first child (or a small cube at a leaf),
-  // in the bind pose, fully weighted to that joint.
+  // in the bind pose, fully weighted to that joint; thicker for the torso and the legs, so
+  // `render --mesh` shows a body. Three primitives: left, right and centre parts in the
+  // stick colours of tools/render.
   std::vector<float> positions;
   std::vector<std::uint16_t> joint_ids;
   std::vector<float> weights;
-  std::vector<std::uint16_t> indices;
+  std::vector<std::uint16_t> indices[3];  // centre, left, right
   Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
+  auto half_width = [](const std::string& name) {
+    if (name == "pelvis" || name.rfind("spine", 0) == 0) return 0.09;
+    if (name == "head") return 0.08;
+    if (name.rfind("thigh", 0) == 0) return 0.06;
+    if (name.rfind("calf", 0) == 0 || name.rfind("foot", 0) == 0) return 0.045;
+    if (name.rfind("neck", 0) == 0 || name.rfind("upperarm", 0) == 0) return 0.04;
+    return 0.03;
+  };
   for (int i = 1; i < n; ++i) {
     int child = -1;
     for (int c = i + 1; c < n; ++c) {
@@ -161,24 +172,36 @@ int GenRig(const Args& args) {
       }
     }
     const Vec3 a = joints[i].world_position;
-    const Vec3 b = child >= 0 ? joints[child].world_position : a + Vec3(0, 0.05, 0.03);
+    const Vec3 b = child >= 0 ? joints[child].world_position
+                              : a + (joints[i].name == "head" ? Vec3(0, 0.2, 0.02) : Vec3(0, 0.05, 0.03));
     const Vec3 axis = (b - a).normalized();
     const Vec3 helper = std::abs(axis.y()) < 0.9 ? Vec3::UnitY() : Vec3::UnitX();
-    const Vec3 u = axis.cross(helper).normalized() * 0.03, v = axis.cross(u).normalized() * 0.03;
+    const double w = half_width(joints[i].name);
+    const Vec3 u = axis.cross(helper).normalized() * w, v = axis.cross(u).normalized() * w;
     const std::uint16_t first = static_cast<std::uint16_t>(positions.size() / 3);
+    Vec3 corners[8];
     for (int corner = 0; corner < 8; ++corner) {
       const Vec3 p = ((corner & 1) ? b : a) + ((corner & 2) ? u : -u) + ((corner & 4) ? v : -v);
+      corners[corner] = p;
       for (int k = 0; k < 3; ++k) positions.push_back(static_cast<float>(p[k]));
       lo = lo.cwiseMin(p.cast<float>().cast<double>());
       hi = hi.cwiseMax(p.cast<float>().cast<double>());
       joint_ids.insert(joint_ids.end(), {static_cast<std::uint16_t>(i), 0, 0, 0});
       weights.insert(weights.end(), {1.0f, 0.0f, 0.0f, 0.0f});
     }
-    // 12 triangles; the winding is not checked (no material asks for back-face culling).
+    const std::string& name = joints[i].name;
+    const int group = name.size() > 2 && name.compare(name.size() - 2, 2, "_l") == 0   ? 1
+                      : name.size() > 2 && name.compare(name.size() - 2, 2, "_r") == 0 ? 2
+                                                                                         : 0;
+    // 12 triangles, wound counter-clockwise seen from outside (glTF's front faces).
+    const Vec3 centre = 0.5 * (a + b);
     const int faces[12][3] = {{0, 1, 3}, {0, 3, 2}, {4, 6, 7}, {4, 7, 5}, {0, 4, 5}, {0, 5, 1},
                               {2, 3, 7}, {2, 7, 6}, {0, 2, 6}, {0, 6, 4}, {1, 5, 7}, {1, 7, 3}};
     for (const auto& f : faces) {
-      for (int k = 0; k < 3; ++k) indices.push_back(static_cast<std::uint16_t>(first + f[k]));
+      const Vec3 normal = (corners[f[1]] - corners[f[0]]).cross(corners[f[2]] - corners[f[0]]);
+      const bool outward = normal.dot(corners[f[0]] - centre) > 0;
+      const int order[3] = {f[0], outward ? f[1] : f[2], outward ? f[2] : f[1]};
+      for (int k : order) indices[group].push_back(static_cast<std::uint16_t>(first + k));
     }
   }
   const size_t num_vertices = positions.size() / 3;
@@ -188,8 +211,11 @@ int GenRig(const Args& args) {
                                      num_vertices, TINYGLTF_TARGET_ARRAY_BUFFER);
   const int weights_acc = AddAccessor(model, weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, num_vertices,
                                       TINYGLTF_TARGET_ARRAY_BUFFER);
-  const int index_acc = AddAccessor(model, indices, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR,
-                                    indices.size(), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+  int index_acc[3];
+  for (int g = 0; g < 3; ++g) {
+    index_acc[g] = AddAccessor(model, indices[g], TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR,
+                               indices[g].size(), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+  }
   // inverseBindMatrices: the inverse of each joint's rest world matrix, column-major.
   std::vector<float> ibm;
   for (int i = 0; i < n; ++i) {
@@ -203,15 +229,25 @@ int GenRig(const Args& args) {
   }
   const int ibm_acc = AddAccessor(model, ibm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, n, 0);
 
-  tinygltf::Primitive primitive;
-  primitive.attributes["POSITION"] = pos_acc;
-  primitive.attributes["JOINTS_0"] = joints_acc;
-  primitive.attributes["WEIGHTS_0"] = weights_acc;
-  primitive.indices = index_acc;
-  primitive.mode = TINYGLTF_MODE_TRIANGLES;
   tinygltf::Mesh mesh;
   mesh.name = "demo_body";
-  mesh.primitives.push_back(primitive);
+  const char* material_names[3] = {"centre", "left", "right"};
+  const std::vector<double> colours[3] = {{0.62, 0.62, 0.60, 1.0}, {0.25, 0.50, 0.90, 1.0}, {0.90, 0.35, 0.25, 1.0}};
+  for (int g = 0; g < 3; ++g) {
+    tinygltf::Material material;
+    material.name = material_names[g];
+    material.pbrMetallicRoughness.baseColorFactor = colours[g];
+    material.pbrMetallicRoughness.metallicFactor = 0.0;
+    model.materials.push_back(material);
+    tinygltf::Primitive primitive;
+    primitive.attributes["POSITION"] = pos_acc;
+    primitive.attributes["JOINTS_0"] = joints_acc;
+    primitive.attributes["WEIGHTS_0"] = weights_acc;
+    primitive.indices = index_acc[g];
+    primitive.material = g;
+    primitive.mode = TINYGLTF_MODE_TRIANGLES;
+    mesh.primitives.push_back(primitive);
+  }
   model.meshes.push_back(mesh);
 
   tinygltf::Skin skin;

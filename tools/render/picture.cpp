@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "src/io.h"
 #include "src/rig_measure.h"
 #include "tools/render/render.h"
+#include "tools/render/mesh.h"
 
 namespace bvhfit::render {
 namespace {
@@ -251,6 +253,11 @@ Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cf
     }
   }
   if (std::count(tgt.drawn.begin(), tgt.drawn.end(), true) == 0) tgt.drawn.clear();
+  if (options.mesh) {
+    auto mesh = std::make_shared<SkinnedMesh>();
+    if (Status s = LoadSkinnedMesh(target, mesh.get()); !s.ok()) return s;
+    tgt.mesh = std::move(mesh);
+  }
   tgt.label = fmt::format("target  {}  + {}  ({} lines)", target_name, BaseName(cfg_name), cfg.lines.size());
 
   const std::vector<CfgLimb> limbs = CfgLimbs(cfg, target.skeleton);

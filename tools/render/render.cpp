@@ -15,6 +15,7 @@
 
 #include "src/io.h"
 #include "tools/render/render_internal.h"
+#include "tools/render/mesh.h"
 
 namespace bvhfit::render {
 namespace {
@@ -219,10 +220,27 @@ Prepared Prepare(const Scene& scene, const RenderOptions& options) {
       pt.points.push_back(std::move(pts));
       pt.shift.push_back(shift);
     }
+    double rest_floor = std::numeric_limits<double>::infinity();
+    if (track.mesh) {
+      pt.mesh = track.mesh.get();
+      std::vector<Vec3> skinned;
+      for (size_t f = 0; f < frames; ++f) {
+        SkinVertices(*track.mesh, track.world_from_joint[f], &skinned);
+        for (Vec3& v : skinned) {
+          v = m * v - pt.shift[f];
+          up_min = std::min(up_min, up.dot(v));
+          up_max = std::max(up_max, up.dot(v));
+        }
+        pt.mesh_points.push_back(skinned);
+      }
+      for (const Vec3& v : track.mesh->rest_positions) rest_floor = std::min(rest_floor, up.dot(m * v));
+    }
     pt.height = std::max(up_max - up_min, 1e-9);
     // The ground: the drawing axes' zero when the feet are near it (so floating or sinking
-    // shows), else the lowest point of the clip.
+    // shows), else the lowest point of the clip. A mesh stands on its rest floor, so feet
+    // that sink below it show as sinking.
     pt.ground = std::abs(up_min) <= 0.25 * pt.height ? 0.0 : up_min;
+    if (std::isfinite(rest_floor)) pt.ground = rest_floor;
     pt.root = root;
     pt.num_joints = n;
     out.tracks.push_back(std::move(pt));
@@ -276,6 +294,9 @@ Prepared Prepare(const Scene& scene, const RenderOptions& options) {
   };
   for (size_t t = 0; t < out.tracks.size(); ++t) {
     const PreparedTrack& pt = out.tracks[t];
+    for (const std::vector<Vec3>& pts : pt.mesh_points) {
+      for (const Vec3& v : pts) grow(v);
+    }
     for (const std::vector<Vec3>& pts : pt.points) {
       for (int j : pt.dots) grow(pts[j]);
       for (size_t k = scene.tracks[t].skeleton.size(); k < pts.size(); ++k) grow(pts[k]);
@@ -341,6 +362,47 @@ double TextWidth(cairo_t* cr, const std::string& text, double size, bool bold) {
   return ext.x_advance;
 }
 
+// Flat-shaded triangles, back faces culled, far to near (painter's order). One light from
+// over the camera's shoulder; no antialiasing, so shared edges leave no seams.
+template <typename ToPixel>
+void DrawMesh(cairo_t* cr, const Prepared& prepared, const SkinnedMesh& mesh, const std::vector<Vec3>& points,
+              const ToPixel& px) {
+  const Vec3 light = (prepared.camera.toward + 0.6 * prepared.up + 0.3 * prepared.camera.right).normalized();
+  struct Face {
+    double depth;
+    int triangle;
+    double shade;
+  };
+  std::vector<Face> faces;
+  faces.reserve(mesh.triangles.size());
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const std::array<int, 3>& tri = mesh.triangles[t];
+    const Vec3& a = points[tri[0]];
+    const Vec3 normal = (points[tri[1]] - a).cross(points[tri[2]] - a);
+    const double facing = normal.dot(prepared.camera.toward);
+    if (!(facing > 0)) continue;  // back face, or seen edge-on
+    const double n = normal.norm();
+    const double depth = prepared.camera.toward.dot(a + points[tri[1]] + points[tri[2]]);
+    faces.push_back(Face{depth, static_cast<int>(t), 0.35 + 0.65 * std::max(0.0, normal.dot(light) / n)});
+  }
+  std::sort(faces.begin(), faces.end(), [](const Face& x, const Face& y) { return x.depth < y.depth; });
+  const cairo_antialias_t antialias = cairo_get_antialias(cr);
+  cairo_set_antialias(cr, CAIRO_ANTIALIAS_NONE);
+  for (const Face& face : faces) {
+    const std::array<int, 3>& tri = mesh.triangles[face.triangle];
+    const std::array<float, 3>& rgb = mesh.triangle_rgb[face.triangle];
+    cairo_set_source_rgb(cr, std::min(1.0, rgb[0] * face.shade), std::min(1.0, rgb[1] * face.shade),
+                         std::min(1.0, rgb[2] * face.shade));
+    const Eigen::Vector2d a = px(points[tri[0]]), b = px(points[tri[1]]), c = px(points[tri[2]]);
+    cairo_move_to(cr, a.x(), a.y());
+    cairo_line_to(cr, b.x(), b.y());
+    cairo_line_to(cr, c.x(), c.y());
+    cairo_close_path(cr);
+    cairo_fill(cr);
+  }
+  cairo_set_antialias(cr, antialias);
+}
+
 std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepared, int track, size_t frame,
                                               double x0, double y0, double x1, double y1, double scale) {
   const PreparedTrack& pt = prepared.tracks[track];
@@ -398,6 +460,14 @@ std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepa
     grid_line(ground + lmin * prepared.left + (0.5 * (fmin + fmax)) * prepared.forward,
               ground + lmax * prepared.left + (0.5 * (fmin + fmax)) * prepared.forward);
     cairo_stroke(cr);
+  }
+
+  if (pt.mesh) {
+    DrawMesh(cr, prepared, *pt.mesh, pt.mesh_points[frame], px);
+    cairo_restore(cr);
+    std::vector<Eigen::Vector2d> joints;
+    for (int j = 0; j < pt.num_joints; ++j) joints.push_back(px(pts[j]));
+    return joints;
   }
 
   // Bones far to near, so the near limb is on top.

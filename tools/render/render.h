@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -57,8 +58,13 @@ constexpr Rgb kCenterColour{0.22, 0.22, 0.22};  // near black
 constexpr Rgb kBackgroundColour{1.0, 1.0, 1.0};
 
 // One skeleton and its poses at the sheet's frames.
+struct SkinnedMesh;  // tools/render/mesh.h
+
 struct Track {
   std::string label;                 // row / panel caption, e.g. "source 01_01.bvh"
+  // When set, the track is drawn as this skinned mesh (posed from world_from_joint, flat
+  // shaded) instead of sticks, with the ground at the mesh's rest floor.
+  std::shared_ptr<const SkinnedMesh> mesh;
   Skeleton skeleton;
   std::vector<bool> drawn;           // per joint; empty draws all (glTF: false for Armature)
   std::vector<Side> sides;           // per joint; empty: ClassifySides(skeleton, scene.up)
@@ -147,6 +153,7 @@ struct PictureOptions {
   // for a retargeted BVH or a source alone, the up of its first frame.
   enum class TargetUp { kAuto, kY, kZ } target_up = TargetUp::kAuto;
   bool gif = false;                    // picks frames for an animation
+  bool mesh = false;                   // draw the target's skinned mesh (glTF rigs)
   double gif_fps = 0.0;                // > 0 overrides the clip's rate (GIF delay)
 };
 

@@ -35,6 +35,8 @@ struct PreparedTrack {
   double ground = 0.0;                    // up coordinate of the ground plane
   int root = 0;
   int num_joints = 0;
+  const SkinnedMesh* mesh = nullptr;       // drawn instead of bones when set
+  std::vector<std::vector<Vec3>> mesh_points;  // [frame][vertex], drawing axes, shifted
 };
 
 // Orthographic camera: screen x = right . p, screen y = up . p (y up), depth = toward . p.

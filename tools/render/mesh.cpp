@@ -1,0 +1,271 @@
+#include "tools/render/mesh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <map>
+
+#include <fmt/format.h>
+#include <tiny_gltf.h>
+
+#include "src/gltf_model.h"
+
+namespace bvhfit::render {
+namespace {
+
+Eigen::Matrix4d ToMatrix(const Transform& t) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = t.rotation.toRotationMatrix();
+  m.topRightCorner<3, 1>() = t.translation;
+  return m;
+}
+
+size_t ComponentBytes(int type) {
+  switch (type) {
+    case TINYGLTF_COMPONENT_TYPE_BYTE:
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
+    case TINYGLTF_COMPONENT_TYPE_SHORT:
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+    case TINYGLTF_COMPONENT_TYPE_INT:
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+    case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
+    default: return 0;
+  }
+}
+
+double ReadComponent(const unsigned char* p, int type, bool normalized) {
+  switch (type) {
+    case TINYGLTF_COMPONENT_TYPE_BYTE: {
+      const double v = static_cast<double>(*reinterpret_cast<const std::int8_t*>(p));
+      return normalized ? std::max(v / 127.0, -1.0) : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return normalized ? *p / 255.0 : *p;
+    case TINYGLTF_COMPONENT_TYPE_SHORT: {
+      std::int16_t v;
+      std::memcpy(&v, p, 2);
+      return normalized ? std::max(v / 32767.0, -1.0) : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+      std::uint16_t v;
+      std::memcpy(&v, p, 2);
+      return normalized ? v / 65535.0 : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+      std::uint32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_INT: {
+      std::int32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    default: {
+      float v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+  }
+}
+
+// count x components values of an accessor, every byte range checked against its buffer.
+Status ReadAccessor(const tinygltf::Model& model, const std::string& path, int index, int components,
+                    std::vector<double>* out) {
+  const std::string what = fmt::format("{}: accessors[{}]", path, index);
+  if (index < 0 || index >= static_cast<int>(model.accessors.size())) {
+    return Status::Error(fmt::format("{}: accessor {} does not exist", path, index));
+  }
+  const tinygltf::Accessor& a = model.accessors[index];
+  if (a.sparse.isSparse) return Status::Error(what + ": sparse accessors are not read by --mesh");
+  if (tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type)) != components) {
+    return Status::Error(fmt::format("{}: expected {} components per element", what, components));
+  }
+  const size_t component = ComponentBytes(a.componentType);
+  if (component == 0) return Status::Error(what + ": unknown componentType");
+  out->assign(a.count * static_cast<size_t>(components), 0.0);
+  if (a.bufferView < 0) return Status::Ok();  // all zeros, as the spec says
+  if (a.bufferView >= static_cast<int>(model.bufferViews.size())) return Status::Error(what + ": no such bufferView");
+  const tinygltf::BufferView& view = model.bufferViews[a.bufferView];
+  if (view.buffer < 0 || view.buffer >= static_cast<int>(model.buffers.size())) {
+    return Status::Error(what + ": no such buffer");
+  }
+  const std::vector<unsigned char>& data = model.buffers[view.buffer].data;
+  const size_t element = component * static_cast<size_t>(components);
+  const size_t stride = view.byteStride > 0 ? view.byteStride : element;
+  const size_t start = view.byteOffset + a.byteOffset;
+  if (a.count > 0) {
+    const size_t last = start + (a.count - 1) * stride + element;
+    if (last > data.size() || last > view.byteOffset + view.byteLength || stride < element) {
+      return Status::Error(what + ": data lies outside its bufferView or buffer");
+    }
+  }
+  for (size_t i = 0; i < a.count; ++i) {
+    const unsigned char* p = data.data() + start + i * stride;
+    for (int c = 0; c < components; ++c) {
+      (*out)[i * components + c] = ReadComponent(p + c * component, a.componentType, a.normalized);
+    }
+  }
+  return Status::Ok();
+}
+
+int Attribute(const tinygltf::Primitive& primitive, const char* name) {
+  const auto it = primitive.attributes.find(name);
+  return it == primitive.attributes.end() ? -1 : it->second;
+}
+
+// Appends one vertex set (POSITION, JOINTS_0 and WEIGHTS_0 accessors) to the mesh.
+Status AppendVertices(const tinygltf::Model& model, const std::string& path, const std::vector<int>& rig_of_skin_joint,
+                      int pos, int jnt, int wgt, SkinnedMesh* out, size_t* count) {
+  std::vector<double> positions, joints, weights;
+  if (Status s = ReadAccessor(model, path, pos, 3, &positions); !s) return s;
+  if (Status s = ReadAccessor(model, path, jnt, 4, &joints); !s) return s;
+  if (Status s = ReadAccessor(model, path, wgt, 4, &weights); !s) return s;
+  const size_t n = positions.size() / 3;
+  if (joints.size() / 4 != n || weights.size() / 4 != n) {
+    return Status::Error(fmt::format("{}: accessors[{}]: a skinned primitive's POSITION, JOINTS_0 and WEIGHTS_0 "
+                                     "differ in count", path, pos));
+  }
+  for (size_t v = 0; v < n; ++v) {
+    out->bind_positions.emplace_back(static_cast<float>(positions[3 * v]), static_cast<float>(positions[3 * v + 1]),
+                                     static_cast<float>(positions[3 * v + 2]));
+    std::array<int, 4> j = {0, 0, 0, 0};
+    std::array<float, 4> w = {0, 0, 0, 0};
+    float sum = 0;
+    for (int k = 0; k < 4; ++k) {
+      const double skin_joint = joints[4 * v + k];
+      const int r = skin_joint >= 0 && skin_joint < static_cast<double>(rig_of_skin_joint.size())
+                        ? rig_of_skin_joint[static_cast<size_t>(skin_joint)]
+                        : -1;
+      const double weight = weights[4 * v + k];
+      if (r < 0 || !(weight > 0)) continue;
+      j[k] = r;
+      w[k] = static_cast<float>(weight);
+      sum += w[k];
+    }
+    if (sum > 0) {
+      for (float& x : w) x /= sum;
+    }
+    out->joints.push_back(j);
+    out->weights.push_back(w);
+  }
+  *count = n;
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status LoadSkinnedMesh(const Rig& rig, SkinnedMesh* out) {
+  *out = SkinnedMesh();
+  if (rig.format != "gltf" || rig.skin < 0) {
+    return Status::Error(fmt::format("{}: --mesh needs a glTF rig with a skin", rig.path));
+  }
+  tinygltf::Model model;
+  if (Status s = LoadGltfModel(rig.path, &model); !s) return s;
+  if (rig.skin >= static_cast<int>(model.skins.size())) return Status::Error(rig.path + ": the rig's skin is gone");
+  const tinygltf::Skin& skin = model.skins[rig.skin];
+
+  std::vector<int> rig_of_node(model.nodes.size(), -1);
+  for (size_t j = 0; j < rig.gltf_node.size(); ++j) {
+    const int node = rig.gltf_node[j];
+    if (node >= 0 && node < static_cast<int>(rig_of_node.size())) rig_of_node[node] = static_cast<int>(j);
+  }
+  std::vector<double> ibm;
+  if (skin.inverseBindMatrices >= 0) {
+    if (Status s = ReadAccessor(model, rig.path, skin.inverseBindMatrices, 16, &ibm); !s) return s;
+    if (ibm.size() < skin.joints.size() * 16) {
+      return Status::Error(fmt::format("{}: skins[{}]: fewer inverseBindMatrices than joints", rig.path, rig.skin));
+    }
+  }
+  const std::vector<Transform> rest = RestWorld(rig.skeleton);
+  out->joint_from_bind.assign(rig.skeleton.size(), Eigen::Matrix4d::Identity());
+  std::vector<int> rig_of_skin_joint(skin.joints.size(), -1);
+  for (size_t i = 0; i < skin.joints.size(); ++i) {
+    const int node = skin.joints[i];
+    const int r = node >= 0 && node < static_cast<int>(rig_of_node.size()) ? rig_of_node[node] : -1;
+    if (r < 0) continue;
+    rig_of_skin_joint[i] = r;
+    Eigen::Matrix4d inverse_bind = Eigen::Matrix4d::Identity();
+    if (!ibm.empty()) inverse_bind = Eigen::Map<const Eigen::Matrix4d>(ibm.data() + 16 * i);  // column-major
+    const Eigen::Matrix4d rest_full = r < static_cast<int>(rig.gltf_rest_world_matrix.size())
+                                          ? rig.gltf_rest_world_matrix[r]
+                                          : ToMatrix(rest[r]);
+    out->joint_from_bind[r] = ToMatrix(rest[r].Inverse()) * rest_full * inverse_bind;
+  }
+
+  // Primitives often share one vertex set (one per material): read each set once.
+  std::map<std::array<int, 3>, std::pair<int, size_t>> vertex_sets;  // accessors -> first vertex, count
+  for (const tinygltf::Node& node : model.nodes) {
+    if (node.mesh < 0 || node.skin != rig.skin || node.mesh >= static_cast<int>(model.meshes.size())) continue;
+    for (const tinygltf::Primitive& primitive : model.meshes[node.mesh].primitives) {
+      const int mode = primitive.mode < 0 ? TINYGLTF_MODE_TRIANGLES : primitive.mode;
+      const int pos = Attribute(primitive, "POSITION");
+      const int jnt = Attribute(primitive, "JOINTS_0");
+      const int wgt = Attribute(primitive, "WEIGHTS_0");
+      if (mode != TINYGLTF_MODE_TRIANGLES || pos < 0 || jnt < 0 || wgt < 0) continue;
+      std::array<float, 3> rgb = {0.8f, 0.8f, 0.8f};
+      if (primitive.material >= 0 && primitive.material < static_cast<int>(model.materials.size())) {
+        const std::vector<double>& f = model.materials[primitive.material].pbrMetallicRoughness.baseColorFactor;
+        if (f.size() >= 3) rgb = {static_cast<float>(f[0]), static_cast<float>(f[1]), static_cast<float>(f[2])};
+      }
+      const auto known = vertex_sets.find({pos, jnt, wgt});
+      int base = static_cast<int>(out->bind_positions.size());
+      size_t n = 0;
+      if (known != vertex_sets.end()) {
+        base = known->second.first;
+        n = known->second.second;
+      } else if (Status s = AppendVertices(model, rig.path, rig_of_skin_joint, pos, jnt, wgt, out, &n); !s) {
+        return s;
+      }
+      vertex_sets[{pos, jnt, wgt}] = {base, n};
+      std::vector<double> indices;
+      if (primitive.indices >= 0) {
+        if (Status s = ReadAccessor(model, rig.path, primitive.indices, 1, &indices); !s) return s;
+      } else {
+        for (size_t i = 0; i < n; ++i) indices.push_back(static_cast<double>(i));
+      }
+      for (size_t t = 0; t + 2 < indices.size(); t += 3) {
+        std::array<int, 3> tri;
+        bool ok = true;
+        for (int k = 0; k < 3; ++k) {
+          const double index = indices[t + k];
+          ok = ok && index >= 0 && index < static_cast<double>(n);
+          tri[k] = base + static_cast<int>(index);
+        }
+        if (!ok) {
+          return Status::Error(fmt::format("{}: accessors[{}]: a triangle index is past the primitive's vertices",
+                                           rig.path, primitive.indices));
+        }
+        out->triangles.push_back(tri);
+        out->triangle_rgb.push_back(rgb);
+      }
+    }
+  }
+  if (out->triangles.empty()) {
+    return Status::Error(fmt::format("{}: --mesh found no triangles skinned with skins[{}]", rig.path, rig.skin));
+  }
+  SkinVertices(*out, rest, &out->rest_positions);
+  return Status::Ok();
+}
+
+void SkinVertices(const SkinnedMesh& mesh, const std::vector<Transform>& world_from_joint,
+                  std::vector<Vec3>* positions) {
+  std::vector<Eigen::Matrix4d> joint(world_from_joint.size());
+  for (size_t j = 0; j < world_from_joint.size() && j < mesh.joint_from_bind.size(); ++j) {
+    joint[j] = ToMatrix(world_from_joint[j]) * mesh.joint_from_bind[j];
+  }
+  positions->resize(mesh.bind_positions.size());
+  for (size_t v = 0; v < mesh.bind_positions.size(); ++v) {
+    const Eigen::Vector4d p(mesh.bind_positions[v].x(), mesh.bind_positions[v].y(), mesh.bind_positions[v].z(), 1.0);
+    Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+    double total = 0;
+    for (int k = 0; k < 4; ++k) {
+      const float w = mesh.weights[v][k];
+      if (w <= 0) continue;
+      sum += static_cast<double>(w) * (joint[mesh.joints[v][k]] * p);
+      total += w;
+    }
+    (*positions)[v] = total > 0 ? Vec3(sum.head<3>()) : Vec3(p.head<3>());
+  }
+}
+
+}  // namespace bvhfit::render
