@@ -1,16 +1,21 @@
 #include "src/gltf_model.h"
 
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cstdint>
+#include <limits>
+#include <map>
+#include <sstream>
 #include <string_view>
 #include <utility>
-#include <sstream>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
 
+#include "src/bvh.h"  // PrintableForMessage
+#include "src/gltf_check.h"
 #include "src/io.h"
 #include "src/quat_io.h"
 
@@ -18,12 +23,16 @@ namespace bvhfit {
 namespace {
 
 
-// Keeps the encoded bytes instead of decoding: bvhfit never looks at pixels, and a
-// decode + re-encode would change (and usually grow) every texture.
-bool KeepImageBytes(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
-                    const unsigned char* bytes, int size, void*) {
-  image->image.assign(bytes, bytes + size);
-  image->as_is = true;
+// Never decodes: bvhfit does not look at pixels. Only an image embedded as a data: uri
+// keeps its encoded bytes (they exist nowhere else, and SaveGltfModel writes them back
+// as they were); an image in a bufferView stays there, and an external image file is
+// never read (its uri is kept as written).
+bool KeepEmbeddedImageBytes(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
+                            const unsigned char* bytes, int size, void*) {
+  if (image->bufferView < 0 && image->uri.empty() && bytes && size > 0) {
+    image->image.assign(bytes, bytes + size);
+    image->as_is = true;
+  }
   return true;
 }
 
@@ -70,123 +79,88 @@ bool EmbedImageBytes(const std::string*, const std::string* filename, const tiny
 }
 
 
-// The glTF JSON text: the whole .gltf, or the JSON chunk of a .glb. Empty when the
-// container is broken (tinygltf then says how).
-std::string_view GltfJsonText(const std::string& bytes, bool glb) {
-  if (!glb) return bytes;
-  if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0 || bytes.compare(16, 4, "JSON") != 0) return {};
-  std::uint32_t length = 0;
-  for (int i = 0; i < 4; ++i) length |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[12 + i])) << (8 * i);
-  if (length > bytes.size() - 20) return {};
-  return std::string_view(bytes).substr(20, length);
+// tinygltf's file access, limited to the buffer files the checks let through: it asks
+// for `folder/<its decoding of the uri>` and gets the file that the check resolved
+// (links followed, inside the rig's folder). Images are never read (their uris are
+// kept as written), nothing is written, and no path is shell-expanded (tinygltf's
+// default ExpandFilePath runs wordexp).
+struct RigFiles {
+  std::map<std::string, std::string> buffer_files;  // tinygltf's path -> resolved path
+};
+
+bool RigFileExists(const std::string& path, void* user) {
+  return static_cast<const RigFiles*>(user)->buffer_files.count(path) > 0;
+}
+std::string KeepPath(const std::string& path, void*) { return path; }
+bool ReadRigFile(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
+  const auto& files = static_cast<const RigFiles*>(user)->buffer_files;
+  const auto it = files.find(path);
+  if (it == files.end()) {
+    if (err) *err = "not a buffer file of this rig";
+    return false;
+  }
+  std::string bytes;
+  if (Status s = ReadFileToString(it->second, &bytes); !s) {
+    if (err) *err = s.message();
+    return false;
+  }
+  out->assign(bytes.begin(), bytes.end());
+  return true;
+}
+bool RefuseWrite(std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
+  if (err) *err = "bvhfit does not let tinygltf write files";
+  return false;
 }
 
-// What tinygltf 2.7 reads without a word: an index of 2^40 narrowed to int (node 0), an
-// array of numbers with a string in it dropped (identity rotation). Checked here on the
-// JSON itself, for the fields the rig is built from. Messages name the JSON path.
-class GltfJsonCheck {
- public:
-  GltfJsonCheck(const std::string& path, const nlohmann::json& root) : path_(path), root_(root) {}
+std::string FolderOf(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
 
-  Status Run() {
-    const int nodes = Count("nodes");
-    if (Status s = Each("nodes", [&](const nlohmann::json& node, const std::string& at) -> Status {
-          if (Status s = Indices(node, "children", at, nodes, "nodes"); !s) return s;
-          static const std::pair<const char*, size_t> kVectors[] = {
-              {"translation", 3}, {"rotation", 4}, {"scale", 3}, {"matrix", 16}};
-          for (const auto& [field, n] : kVectors) {
-            if (Status s = Numbers(node, field, n, at); !s) return s;
-          }
-          if (Status s = Index(node, "skin", at, Count("skins"), "skins"); !s) return s;
-          return Index(node, "mesh", at, Count("meshes"), "meshes");
-        });
-        !s) {
-      return s;
-    }
-    if (Status s = Each("skins", [&](const nlohmann::json& skin, const std::string& at) -> Status {
-          if (Status s = Indices(skin, "joints", at, nodes, "nodes"); !s) return s;
-          if (Status s = Index(skin, "skeleton", at, nodes, "nodes"); !s) return s;
-          return Index(skin, "inverseBindMatrices", at, Count("accessors"), "accessors");
-        });
-        !s) {
-      return s;
-    }
-    if (Status s = Each("scenes", [&](const nlohmann::json& scene, const std::string& at) {
-          return Indices(scene, "nodes", at, nodes, "nodes");
-        });
-        !s) {
-      return s;
-    }
-    return Index(root_, "scene", "", Count("scenes"), "scenes");
-  }
+// tinygltf's JoinPath, so that the keys match the paths it asks for.
+std::string JoinLikeTinygltf(const std::string& folder, const std::string& name) {
+  if (folder.empty()) return name;
+  return folder.back() == '/' ? folder + name : folder + "/" + name;
+}
 
- private:
-  int Count(const char* array) const {
-    const auto it = root_.find(array);
-    return it != root_.end() && it->is_array() ? static_cast<int>(it->size()) : 0;
-  }
-  Status Fail(const std::string& at, const std::string& what) const {
-    return Status::Error(fmt::format("{}: {}: {}", path_, at, what));
-  }
-  template <typename Fn>
-  Status Each(const char* array, Fn fn) const {
-    const auto it = root_.find(array);
-    if (it == root_.end()) return Status::Ok();
-    if (!it->is_array()) return Fail(array, "expected an array");
-    for (size_t i = 0; i < it->size(); ++i) {
-      const nlohmann::json& item = (*it)[i];
-      const std::string at = fmt::format("{}[{}]", array, i);
-      if (!item.is_object()) return Fail(at, "expected an object");
-      if (Status s = fn(item, at); !s) return s;
+// Every external uri resolved: buffers must be regular files inside the folder; images
+// must not lead outside (they are never read). Messages quote only the uri, never what
+// lies outside the folder (whether it exists, its size).
+Status ResolveExternalFiles(const std::string& path, const std::string& folder, const GltfJsonFacts& facts,
+                            RigFiles* files) {
+  for (const GltfExternalUri& u : facts.external) {
+    const std::string where = fmt::format("{}: {}s[{}].uri '{}'", path, u.kind, u.index, PrintableForMessage(u.uri, 80));
+    std::string real;
+    const UriPlace place = ResolveInFolder(folder, u.relative_path, &real);
+    if (place == UriPlace::kOutside) {
+      return Status::Error(where + " goes through a link that does not stay in the rig's folder; refused (only files "
+                                   "in the rig's folder are read)");
     }
-    return Status::Ok();
-  }
-  static std::string Kind(const nlohmann::json& v) {
-    return v.is_string() ? "a string" : v.is_boolean() ? "a boolean" : v.is_null() ? "null"
-         : v.is_array() ? "an array" : v.is_object() ? "an object" : v.is_number_float() ? "a fraction" : "a number";
-  }
-  Status IndexValue(const nlohmann::json& v, const std::string& at, int count, const char* array) const {
-    if (!v.is_number_integer()) return Fail(at, fmt::format("expected an index into {}, found {}", array, Kind(v)));
-    const bool negative = v.is_number_unsigned() ? false : v.get<std::int64_t>() < 0;
-    if (negative || (v.is_number_unsigned() ? v.get<std::uint64_t>() >= static_cast<std::uint64_t>(count)
-                                            : v.get<std::int64_t>() >= count)) {
-      return Fail(at, fmt::format("index {} is out of range; expected 0..{} ({} has {} entries)", v.dump(), count - 1,
-                                  array, count));
+    if (std::string(u.kind) == "image") continue;
+    if (place == UriPlace::kMissing) return Status::Error(where + ": no such file in the rig's folder");
+    struct stat st {};
+    if (::stat(real.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
+      return Status::Error(where + ": not a regular file; expected the buffer's bytes");
     }
-    return Status::Ok();
-  }
-  Status Index(const nlohmann::json& object, const char* field, const std::string& at, int count,
-               const char* array) const {
-    const auto it = object.find(field);
-    if (it == object.end()) return Status::Ok();
-    return IndexValue(*it, at.empty() ? field : at + "." + field, count, array);
-  }
-  Status Indices(const nlohmann::json& object, const char* field, const std::string& at, int count,
-                 const char* array) const {
-    const auto it = object.find(field);
-    if (it == object.end()) return Status::Ok();
-    const std::string where = at + "." + field;
-    if (!it->is_array()) return Fail(where, fmt::format("expected an array of indices into {}", array));
-    for (size_t i = 0; i < it->size(); ++i) {
-      if (Status s = IndexValue((*it)[i], fmt::format("{}[{}]", where, i), count, array); !s) return s;
+    const std::string key = JoinLikeTinygltf(folder, u.tinygltf_decoded);
+    const auto [it, added] = files->buffer_files.emplace(key, real);
+    if (!added && it->second != real) {
+      return Status::Error(where + ": tinygltf would read it as the same file as another buffer's uri; rename one");
     }
-    return Status::Ok();
   }
-  Status Numbers(const nlohmann::json& object, const char* field, size_t n, const std::string& at) const {
-    const auto it = object.find(field);
-    if (it == object.end()) return Status::Ok();
-    const std::string where = at + "." + field;
-    if (!it->is_array() || it->size() != n) return Fail(where, fmt::format("expected an array of {} numbers", n));
-    for (size_t i = 0; i < n; ++i) {
-      const nlohmann::json& v = (*it)[i];
-      if (!v.is_number()) return Fail(fmt::format("{}[{}]", where, i), "expected a number, found " + Kind(v));
-    }
-    return Status::Ok();
-  }
+  return Status::Ok();
+}
 
-  const std::string& path_;
-  const nlohmann::json& root_;
-};
+// A GLB whose BIN chunk is longer than its buffer's declared byteLength, with views in
+// that tail (published VRM files): tinygltf copied only byteLength bytes; take the chunk.
+void ReadChunkTails(const GlbChunks& glb, const GltfJsonFacts& facts, tinygltf::Model* model) {
+  for (int b : facts.buffers_reading_chunk_tail) {
+    if (b >= 0 && b < static_cast<int>(model->buffers.size())) {
+      model->buffers[b].data.assign(glb.bin.begin(), glb.bin.end());
+    }
+  }
+}
 
 }  // namespace
 
@@ -199,41 +173,53 @@ std::string LowerExtension(const std::string& path) {
   return ext;
 }
 
-bool IsGltfPath(const std::string& path) {
+bool IsGltfPath(const std::string& path) { return IsGlbPath(path) || LowerExtension(path) == ".gltf"; }
+// VRM 0.x and 1.0 files are GLBs (glTF 2.0 binaries with VRM extensions).
+bool IsGlbPath(const std::string& path) {
   const std::string ext = LowerExtension(path);
-  return ext == ".gltf" || ext == ".glb";
+  return ext == ".glb" || ext == ".vrm";
 }
-bool IsGlbPath(const std::string& path) { return LowerExtension(path) == ".glb"; }
 
-Status LoadGltfModel(const std::string& path, tinygltf::Model* model) {
-  tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(&KeepImageBytes, nullptr);
-  std::string err, warn;
+Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings) {
   *model = tinygltf::Model();
-  bool ok = false;
-  {
-    std::string probe;
-    if (Status s = ReadFileToString(path, &probe); !s) return s;  // a clear "cannot open" first
-    // Unparsable JSON is left to tinygltf, whose message says where it broke.
-    const nlohmann::json root = nlohmann::json::parse(GltfJsonText(probe, IsGlbPath(path)), nullptr, false);
-    if (root.is_object()) {
-      if (Status s = GltfJsonCheck(path, root).Run(); !s) return s;
-    }
+  const bool glb = IsGlbPath(path);
+  if (!IsGltfPath(path)) return Status::Error(fmt::format("{}: expected a .gltf, .glb or .vrm file", path));
+  std::string bytes;
+  if (Status s = ReadFileToString(path, &bytes); !s) return s;
+  if (bytes.size() > std::numeric_limits<unsigned int>::max()) {
+    return Status::Error(fmt::format("{}: {} bytes; glTF files of 4 GiB or more are not supported", path, bytes.size()));
   }
-  if (IsGlbPath(path)) {
-    ok = loader.LoadBinaryFromFile(model, &err, &warn, path);
-  } else if (LowerExtension(path) == ".gltf") {
-    ok = loader.LoadASCIIFromFile(model, &err, &warn, path);
-  } else {
-    return Status::Error(fmt::format("{}: expected a .gltf or .glb file", path));
+  // Every check that needs no file beyond this one runs before tinygltf sees the bytes.
+  GlbChunks chunks;
+  if (glb) {
+    if (Status s = SplitGlb(path, bytes, &chunks); !s) return s;
   }
+  GltfJsonFacts facts;
+  if (Status s = CheckGltfJson(path, glb ? chunks.json : std::string_view(bytes), glb ? &chunks : nullptr, &facts); !s) {
+    return s;
+  }
+  const std::string folder = FolderOf(path);
+  RigFiles files;
+  if (Status s = ResolveExternalFiles(path, folder, facts, &files); !s) return s;
+
+  tinygltf::TinyGLTF loader;
+  loader.SetImageLoader(&KeepEmbeddedImageBytes, nullptr);
+  loader.SetFsCallbacks(tinygltf::FsCallbacks{&RigFileExists, &KeepPath, &ReadRigFile, &RefuseWrite, &files});
+  std::string err, warn;
+  const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
+  const unsigned int size = static_cast<unsigned int>(bytes.size());
+  const bool ok = glb ? loader.LoadBinaryFromMemory(model, &err, &warn, data, size, folder)
+                      : loader.LoadASCIIFromString(model, &err, &warn, bytes.data(), size, folder);
   if (!ok) {
     while (!err.empty() && (err.back() == '\n' || err.back() == '\r')) err.pop_back();
     for (char& c : err) {
       if (c == '\n') c = ';';
     }
-    return Status::Error(fmt::format("{}: not a readable glTF 2.0 file: {}", path, err.empty() ? "unknown error" : err));
+    return Status::Error(fmt::format("{}: not a readable glTF 2.0 file: {}", path,
+                                     err.empty() ? "unknown error" : PrintableForMessage(err, 400)));
   }
+  if (glb) ReadChunkTails(chunks, facts, model);
+  if (warnings) warnings->insert(warnings->end(), facts.warnings.begin(), facts.warnings.end());
   return Status::Ok();
 }
 

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -21,13 +22,17 @@ namespace bvhfit {
 // Output writers dispatch on it too.
 std::string LowerExtension(const std::string& path);
 
-// True for ".gltf"/".glb" (any case).
+// The one list of glTF extensions: ".gltf", and the binaries ".glb" and ".vrm" (VRM 0.x
+// and 1.0 are GLBs), any case.
 bool IsGltfPath(const std::string& path);
 bool IsGlbPath(const std::string& path);
 
-// Loads .gltf or .glb by extension. Images are kept as their original bytes
-// (Image::as_is), so saving does not re-encode them. Errors name the file.
-Status LoadGltfModel(const std::string& path, tinygltf::Model* model);
+// Loads .gltf or .glb/.vrm by extension, after the checks of src/gltf_check.h. External
+// buffers are read only from the file's own folder (links resolved); external images are
+// never read and keep their uri; images embedded as data: uris keep their original
+// bytes (Image::as_is), so saving does not re-encode them. Errors name the file;
+// `warnings` (optional) gets what was tolerated.
+Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings = nullptr);
 
 // Writes a self-contained file (.glb: one BIN chunk for buffer 0; .gltf: buffers and
 // images as data URIs) through a temporary file renamed into place.

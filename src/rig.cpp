@@ -1,8 +1,5 @@
 #include "src/rig.h"
 
-#include <algorithm>
-#include <cctype>
-
 #include <fmt/format.h>
 
 #include "src/gltf_model.h"
@@ -20,10 +17,7 @@ Rig RigFromBvh(const RawBvh& bvh, const std::string& path) {
 }
 
 Status LoadRig(const std::string& path, const RigLoadOptions& options, Rig* out) {
-  std::string ext;
-  const size_t dot = path.find_last_of('.');
-  if (dot != std::string::npos) ext = path.substr(dot);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  const std::string ext = LowerExtension(path);
   if (ext == ".bvh") {
     RawBvh bvh;
     if (Status s = ReadBvhFile(path, BvhReadOptions{}, &bvh); !s) return s;
@@ -32,7 +26,8 @@ Status LoadRig(const std::string& path, const RigLoadOptions& options, Rig* out)
     return Status::Ok();
   }
   if (IsGltfPath(path)) return LoadGltfRig(path, options, out);
-  return Status::Error(fmt::format("{}: unknown rig format '{}'; expected .bvh, .gltf or .glb", path, ext));
+  return Status::Error(fmt::format("{}: unknown rig format '{}'; expected .bvh, .gltf, .glb or .vrm", path,
+                                   PrintableForMessage(ext)));
 }
 
 const char* RestSourceName(RestSource rest) { return rest == RestSource::kBind ? "bind" : "node"; }

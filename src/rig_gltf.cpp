@@ -10,6 +10,8 @@
 #include <fmt/format.h>
 #include <tiny_gltf.h>
 
+#include "src/bvh.h"  // PrintableForMessage
+#include "src/gltf_check.h"
 #include "src/gltf_model.h"
 
 namespace bvhfit {
@@ -82,6 +84,8 @@ Mat3 NearestRotation(const Mat3& m, double* scale_deviation) {
   return u * v.transpose();
 }
 
+namespace {
+
 // References and numbers tinygltf accepts without checking, refused before any use.
 Status ValidateReferences(const std::string& path, const tinygltf::Model& model, int skin_index) {
   const int num_nodes = static_cast<int>(model.nodes.size());
@@ -107,81 +111,103 @@ Status ValidateReferences(const std::string& path, const tinygltf::Model& model,
       }
     }
   }
-  // A rig file may only read buffers from its own folder (or embedded ones).
-  for (size_t b = 0; b < model.buffers.size(); ++b) {
-    const std::string& uri = model.buffers[b].uri;
-    if (uri.empty() || uri.rfind("data:", 0) == 0) continue;
-    if (uri[0] == '/' || uri.find("..") != std::string::npos || uri.find("://") != std::string::npos) {
-      return Status::Error(fmt::format("{}: buffer {} uri '{}' points outside the rig's folder; refused", path, b, uri));
+  return Status::Ok();
+}
+
+int ChooseSkin(const tinygltf::Model& model, int requested) {
+  if (requested >= 0) return requested;
+  int skin_index = 0;  // the largest skin; the first one on a tie
+  for (int i = 1; i < static_cast<int>(model.skins.size()); ++i) {
+    if (model.skins[i].joints.size() > model.skins[skin_index].joints.size()) skin_index = i;
+  }
+  return skin_index;
+}
+
+std::string NodeLabel(const tinygltf::Model& model, int node) {
+  const std::string& name = model.nodes[node].name;
+  return name.empty() ? fmt::format("node {}", node) : fmt::format("node {} ({})", node, PrintableForMessage(name));
+}
+
+// Each node's parent, refusing nodes with two parents and out-of-range children.
+Status Parents(const std::string& path, const tinygltf::Model& model, std::vector<int>* parent) {
+  const int num_nodes = static_cast<int>(model.nodes.size());
+  parent->assign(num_nodes, kNoParent);
+  for (int i = 0; i < num_nodes; ++i) {
+    for (int c : model.nodes[i].children) {
+      if (c < 0 || c >= num_nodes) return Status::Error(fmt::format("{}: node {} has a child {} that does not exist", path, i, c));
+      if ((*parent)[c] != kNoParent) {
+        return Status::Error(fmt::format("{}: node {} is a child of both node {} and node {}; expected a tree", path, c,
+                                         (*parent)[c], i));
+      }
+      (*parent)[c] = i;
     }
   }
   return Status::Ok();
 }
 
-Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* out) {
-  tinygltf::Model model;
-  if (Status s = LoadGltfModel(path, &model); !s) return s;
-  const int num_nodes = static_cast<int>(model.nodes.size());
-  if (model.skins.empty()) {
-    return Status::Error(fmt::format("{}: expected a skinned glTF (a skin with joints); this file has {} nodes and no "
-                                     "skin", path, num_nodes));
-  }
-  int skin_index = options.skin;
-  if (skin_index >= static_cast<int>(model.skins.size())) {
-    return Status::Error(fmt::format("{}: --skin {} does not exist; the file has {} skin(s), 0..{}", path, skin_index,
-                                     model.skins.size(), model.skins.size() - 1));
-  }
-  if (skin_index < 0) {
-    skin_index = 0;  // the largest skin; the first one on a tie
-    for (int i = 1; i < static_cast<int>(model.skins.size()); ++i) {
-      if (model.skins[i].joints.size() > model.skins[skin_index].joints.size()) skin_index = i;
-    }
-  }
+// The skin's joints and every ancestor of them (`keep`), each node's number of levels
+// from its root (a root is level 1), refusing cycles and rigs deeper than kMaxGltfLevels.
+// Each node is walked once: a walk stops at the first node whose level is known.
+struct KeptNodes {
+  std::vector<bool> is_joint, keep;
+  std::vector<int> joint_slot;  // index into skin.joints (and the IBM array), -1 for other nodes
+};
+Status KeepJointsAndAncestors(const std::string& path, const tinygltf::Model& model, int skin_index,
+                              const std::vector<int>& parent, KeptNodes* out) {
   const tinygltf::Skin& skin = model.skins[skin_index];
-  if (skin.joints.empty()) return Status::Error(fmt::format("{}: skin {} has no joints", path, skin_index));
-  if (Status s = ValidateReferences(path, model, skin_index); !s) return s;
-
-  // Parents, refusing nodes with two parents and out-of-range children.
-  std::vector<int> parent(num_nodes, kNoParent);
-  for (int i = 0; i < num_nodes; ++i) {
-    for (int c : model.nodes[i].children) {
-      if (c < 0 || c >= num_nodes) return Status::Error(fmt::format("{}: node {} has a child {} that does not exist", path, i, c));
-      if (parent[c] != kNoParent) {
-        return Status::Error(fmt::format("{}: node {} is a child of both node {} and node {}; expected a tree", path, c,
-                                         parent[c], i));
-      }
-      parent[c] = i;
-    }
-  }
-  std::vector<bool> is_joint(num_nodes, false), keep(num_nodes, false);
-  std::vector<int> joint_slot(num_nodes, -1);  // index into skin.joints (and the IBM array)
+  const int num_nodes = static_cast<int>(model.nodes.size());
+  out->is_joint.assign(num_nodes, false);
+  out->keep.assign(num_nodes, false);
+  out->joint_slot.assign(num_nodes, -1);
+  std::vector<int> level(num_nodes, 0);  // 0: not known yet
+  std::vector<bool> on_walk(num_nodes, false);
+  std::vector<int> walk;
   for (size_t k = 0; k < skin.joints.size(); ++k) {
     const int j = skin.joints[k];
     if (j < 0 || j >= num_nodes) return Status::Error(fmt::format("{}: skin {} names node {} that does not exist", path, skin_index, j));
-    if (is_joint[j]) return Status::Error(fmt::format("{}: skin {} lists node {} twice", path, skin_index, j));
-    is_joint[j] = true;
-    joint_slot[j] = static_cast<int>(k);
-    int steps = 0;
-    for (int n = j; n != kNoParent; n = parent[n]) {
-      keep[n] = true;
-      if (++steps > num_nodes) return Status::Error(fmt::format("{}: node {} is its own ancestor; expected a tree", path, j));
+    if (out->is_joint[j]) return Status::Error(fmt::format("{}: skin {} lists node {} twice", path, skin_index, j));
+    out->is_joint[j] = true;
+    out->joint_slot[j] = static_cast<int>(k);
+    walk.clear();
+    int n = j;
+    for (; n != kNoParent && level[n] == 0; n = parent[n]) {
+      if (on_walk[n]) return Status::Error(fmt::format("{}: node {} is its own ancestor; expected a tree", path, n));
+      on_walk[n] = true;
+      walk.push_back(n);
+    }
+    int above = n == kNoParent ? 0 : level[n];
+    for (auto it = walk.rbegin(); it != walk.rend(); ++it) {
+      level[*it] = ++above;
+      out->keep[*it] = true;
+      on_walk[*it] = false;
+    }
+    if (level[j] > kMaxGltfLevels) {
+      return Status::Error(fmt::format("{}: skin {}: joint {} is {} levels below its root; expected at most {} (the rig "
+                                       "limit, as for BVH)", path, skin_index, NodeLabel(model, j), level[j],
+                                       kMaxGltfLevels));
     }
   }
+  return Status::Ok();
+}
 
-  // Depth-first order from the scene roots (scene.nodes order), then any other root.
+// Depth-first order from the scene roots (scene.nodes order), then any other root.
+std::vector<int> DepthFirstOrder(const tinygltf::Model& model, const std::vector<int>& parent,
+                                 const std::vector<bool>& keep) {
+  const int num_nodes = static_cast<int>(model.nodes.size());
   std::vector<int> roots;
-  const int scene = model.defaultScene >= 0 && model.defaultScene < static_cast<int>(model.scenes.size()) ? model.defaultScene : 0;
-  if (scene < static_cast<int>(model.scenes.size())) {
-    for (int n : model.scenes[scene].nodes) {
-      if (n >= 0 && n < num_nodes && keep[n] && parent[n] == kNoParent &&
-          std::find(roots.begin(), roots.end(), n) == roots.end()) {
-        roots.push_back(n);
-      }
+  std::vector<bool> is_listed_root(num_nodes, false);
+  auto add_root = [&](int n) {
+    if (n >= 0 && n < num_nodes && keep[n] && parent[n] == kNoParent && !is_listed_root[n]) {
+      is_listed_root[n] = true;
+      roots.push_back(n);
     }
+  };
+  const int scenes = static_cast<int>(model.scenes.size());
+  const int scene = model.defaultScene >= 0 && model.defaultScene < scenes ? model.defaultScene : 0;
+  if (scene < scenes) {
+    for (int n : model.scenes[scene].nodes) add_root(n);
   }
-  for (int n = 0; n < num_nodes; ++n) {
-    if (keep[n] && parent[n] == kNoParent && std::find(roots.begin(), roots.end(), n) == roots.end()) roots.push_back(n);
-  }
+  for (int n = 0; n < num_nodes; ++n) add_root(n);
   std::vector<int> order;
   std::vector<int> stack(roots.rbegin(), roots.rend());
   while (!stack.empty()) {
@@ -193,19 +219,72 @@ Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* 
       if (keep[*it]) stack.push_back(*it);
     }
   }
+  return order;
+}
+
+// A rest matrix the rig can be built from: finite, and no direction squashed to nothing.
+// The 3x3 part's singular values tell; ratios below 1e-9 are a zero scale in practice.
+const char* DegenerateMatrix(const Mat4& m) {
+  if (!m.allFinite()) return "is not finite (its numbers overflow when multiplied down the hierarchy)";
+  const Vec3 s = Eigen::JacobiSVD<Mat3>(m.block<3, 3>(0, 0)).singularValues();
+  if (!(s[0] > 0) || s[2] <= 1e-9 * s[0]) return "is singular (it squashes a direction to nothing)";
+  return nullptr;
+}
+
+// What is wrong with a node whose rest world matrix came out degenerate: its own
+// transform when that is the cause, else the product with its ancestors.
+std::string DescribeDegenerate(const tinygltf::Model& model, int node, const char* problem) {
+  const tinygltf::Node& n = model.nodes[node];
+  const Mat4 local = GltfNodeLocalMatrix(n);
+  std::string own;
+  if (n.matrix.size() == 16 && DegenerateMatrix(local)) {
+    own = "its matrix is singular";
+  } else if (n.scale.size() == 3 && DegenerateMatrix(local)) {
+    own = fmt::format("its scale [{}, {}, {}] has a zero component", n.scale[0], n.scale[1], n.scale[2]);
+  }
+  if (own.empty()) return fmt::format("its rest world matrix {}", problem);
+  return own + ", so its rest transform (and every node below it) collapses";
+}
+
+}  // namespace
+
+Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* out) {
+  Rig rig;
+  tinygltf::Model model;
+  if (Status s = LoadGltfModel(path, &model, &rig.warnings); !s) return s;
+  const int num_nodes = static_cast<int>(model.nodes.size());
+  if (model.skins.empty()) {
+    return Status::Error(fmt::format("{}: expected a skinned glTF (a skin with joints); this file has {} nodes and no "
+                                     "skin", path, num_nodes));
+  }
+  if (options.skin >= static_cast<int>(model.skins.size())) {
+    return Status::Error(fmt::format("{}: --skin {} does not exist; the file has {} skin(s), 0..{}", path, options.skin,
+                                     model.skins.size(), model.skins.size() - 1));
+  }
+  const int skin_index = ChooseSkin(model, options.skin);
+  const tinygltf::Skin& skin = model.skins[skin_index];
+  if (skin.joints.empty()) return Status::Error(fmt::format("{}: skin {} has no joints", path, skin_index));
+  if (Status s = ValidateReferences(path, model, skin_index); !s) return s;
+
+  std::vector<int> parent;
+  if (Status s = Parents(path, model, &parent); !s) return s;
+  KeptNodes kept;
+  if (Status s = KeepJointsAndAncestors(path, model, skin_index, parent, &kept); !s) return s;
+  const std::vector<int> order = DepthFirstOrder(model, parent, kept.keep);
 
   // Node-TRS world matrices (full affine) of every kept node, in order.
-  std::map<int, int> rig_index;
+  std::vector<int> rig_index(num_nodes, -1);
   for (size_t i = 0; i < order.size(); ++i) rig_index[order[i]] = static_cast<int>(i);
   const int n = static_cast<int>(order.size());
+  std::vector<int> rig_parent(n, kNoParent);
   std::vector<Mat4> node_world(n), rest_world(n);
   for (int i = 0; i < n; ++i) {
     const int node = order[i];
+    rig_parent[i] = parent[node] == kNoParent ? kNoParent : rig_index[parent[node]];
     const Mat4 local = GltfNodeLocalMatrix(model.nodes[node]);
-    node_world[i] = parent[node] == kNoParent ? local : Mat4(node_world[rig_index[parent[node]]] * local);
+    node_world[i] = rig_parent[i] == kNoParent ? local : Mat4(node_world[rig_parent[i]] * local);
   }
 
-  Rig rig;
   rig.path = path;
   rig.format = "gltf";
   rig.skin = skin_index;
@@ -224,18 +303,21 @@ Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* 
       }
     }
   }
+  // The top-most skin joint at or above each kept node (-1: none), parents first.
+  std::vector<int> top_joint(n, -1);
+  for (int i = 0; i < n; ++i) {
+    const int p = rig_parent[i];
+    top_joint[i] = p != kNoParent && top_joint[p] >= 0 ? top_joint[p] : (kept.is_joint[order[i]] ? i : -1);
+  }
   for (int i = 0; i < n; ++i) {
     const int node = order[i];
-    const int p = parent[node] == kNoParent ? -1 : rig_index[parent[node]];
-    if (rig.rest == RestSource::kBind && is_joint[node]) {
+    const int p = rig_parent[i];
+    if (rig.rest == RestSource::kBind && kept.is_joint[node]) {
       // The skeleton root's parent space: the node world of the parent of the top-most
       // skin joint above (or at) this one.
-      int top = node;
-      for (int a = parent[node]; a != kNoParent; a = parent[a]) {
-        if (is_joint[a]) top = a;
-      }
-      const Mat4 bind_space = parent[top] == kNoParent ? Mat4::Identity() : node_world[rig_index[parent[top]]];
-      const Mat4& m = ibm[joint_slot[node]];
+      const int top_parent = rig_parent[top_joint[i]];
+      const Mat4 bind_space = top_parent == kNoParent ? Mat4::Identity() : node_world[top_parent];
+      const Mat4& m = ibm[kept.joint_slot[node]];
       if (!m.allFinite() || std::abs(m.block<3, 3>(0, 0).determinant()) < 1e-12) {
         return Status::Error(fmt::format("{}: skin {}: the inverse bind matrix of joint node {} is singular or not finite", path,
                                          skin_index, node));
@@ -243,6 +325,15 @@ Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* 
       rest_world[i] = bind_space * m.inverse();
     } else {
       rest_world[i] = p < 0 ? node_world[i] : Mat4(rest_world[p] * GltfNodeLocalMatrix(model.nodes[node]));
+    }
+    // Parents come first, so the first degenerate node in order is where it starts.
+    if (const char* problem = DegenerateMatrix(rest_world[i])) {
+      return Status::Error(fmt::format("{}: {}: {}; expected an invertible rest transform (--rest {}{})", path,
+                                       NodeLabel(model, node), DescribeDegenerate(model, node, problem),
+                                       RestSourceName(rig.rest),
+                                       rig.rest == RestSource::kNode && skin.inverseBindMatrices >= 0
+                                           ? "; --rest bind takes the rest from the inverse bind matrices instead"
+                                           : ""));
     }
   }
 
@@ -256,12 +347,12 @@ Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* 
                                          "orthonormalised, translation kept", path, node, model.nodes[node].name, deviation));
     }
     std::string name = model.nodes[node].name;
-    if (name.empty()) name = fmt::format("{}_{}", is_joint[node] ? "joint" : "node", node);
-    const int p = parent[node] == kNoParent ? kNoParent : rig_index[parent[node]];
+    if (name.empty()) name = fmt::format("{}_{}", kept.is_joint[node] ? "joint" : "node", node);
+    const int p = rig_parent[i];
     const Transform local = p == kNoParent ? rigid_world[i] : rigid_world[p].Inverse() * rigid_world[i];
     rig.skeleton.Add(name, p, local);
     rig.gltf_node.push_back(node);
-    rig.is_skin_joint.push_back(is_joint[node]);
+    rig.is_skin_joint.push_back(kept.is_joint[node]);
     rig.gltf_rest_world_matrix.push_back(rest_world[i]);
   }
   *out = std::move(rig);

@@ -28,6 +28,9 @@
 #define BVHFIT_FUZZ_ENTRY FuzzRigOne
 #include "tools/fuzz/fuzz_rig.cpp"
 #undef BVHFIT_FUZZ_ENTRY
+#define BVHFIT_FUZZ_ENTRY FuzzGltfJsonOne
+#include "tools/fuzz/fuzz_gltf_json.cpp"
+#undef BVHFIT_FUZZ_ENTRY
 
 namespace bvhfit::testing {
 namespace {
@@ -61,7 +64,7 @@ void ReplayHarness(const std::string& target, Harness harness) {
 
 TEST(FuzzRegressions, ThereAreInputsToReplay) {
   size_t n = 0;
-  for (const char* target : {"bvh", "cfg", "map", "rig"}) n += Inputs(target).size();
+  for (const char* target : {"bvh", "cfg", "map", "rig", "gltf_json"}) n += Inputs(target).size();
   EXPECT_GT(n, 0u) << "tests/fuzz_regressions is empty or missing";
 }
 
@@ -69,6 +72,11 @@ TEST(FuzzRegressions, HarnessBvh) { ReplayHarness("bvh", FuzzBvhOne); }
 TEST(FuzzRegressions, HarnessCfg) { ReplayHarness("cfg", FuzzCfgOne); }
 TEST(FuzzRegressions, HarnessMap) { ReplayHarness("map", FuzzMapOne); }
 TEST(FuzzRegressions, HarnessRig) { ReplayHarness("rig", FuzzRigOne); }
+// The glTF pre-check target replays its own inputs and the rig inputs (same file kinds).
+TEST(FuzzRegressions, HarnessGltfJson) {
+  ReplayHarness("gltf_json", FuzzGltfJsonOne);
+  ReplayHarness("rig", FuzzGltfJsonOne);
+}
 
 // Exit 0 or 2, and a 2 comes with the usual message naming the file.
 void ExpectSurvived(const CliResult& r, const std::string& file, const std::string& what) {
@@ -96,7 +104,9 @@ TEST(FuzzRegressions, CliSurvivesEveryInput) {
   for (const std::string& file : Inputs("map")) {
     ExpectSurvived(RunCli({"map", example, example, "--map", file}), file, "map " + file);
   }
-  for (const std::string& file : Inputs("rig")) {
+  std::vector<std::string> rigs = Inputs("rig");
+  for (const std::string& file : Inputs("gltf_json")) rigs.push_back(file);
+  for (const std::string& file : rigs) {
     // The loader picks the format by extension: give the bytes the one the harness used.
     const std::string bytes = ReadFile(file);
     const std::string copy = dir.File(bytes.rfind("glTF", 0) == 0 ? "rig.glb" : "rig.gltf");

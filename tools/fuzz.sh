@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzz one parser: tools/fuzz.sh TARGET SECONDS   (TARGET: bvh, cfg, map, rig, rig-small)
+# Fuzz one parser: tools/fuzz.sh TARGET SECONDS   (TARGET: bvh, cfg, map, rig, rig-small, gltf_json)
 # Configures build-fuzz with clang + libFuzzer + ASan/UBSan, builds fuzz_TARGET, seeds a
 # corpus from ../shared/datasets (copies live under build-fuzz, never in the repo) and
 # from tests/fuzz_regressions/TARGET, then fuzzes for SECONDS under `nice -n 19`.
@@ -9,7 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ $# -ne 2 ]; then
-  echo "usage: tools/fuzz.sh bvh|cfg|map|rig|rig-small SECONDS" >&2
+  echo "usage: tools/fuzz.sh bvh|cfg|map|rig|rig-small|gltf_json SECONDS" >&2
   exit 2
 fi
 TARGET=$1
@@ -22,7 +22,10 @@ case "$TARGET" in
   # harness from the small skins only (plus a GLB made from one), at far higher speed.
   rig) MAX_LEN=262144; DICT=gltf.dict ;;
   rig-small) MAX_LEN=16384; DICT=gltf.dict ;;
-  *) echo "fuzz.sh: unknown target '$TARGET' (bvh, cfg, map, rig)" >&2; exit 2 ;;
+  # The pre-checks only (src/gltf_check.h: GLB container, JSON nesting, fields, uris): no
+  # file access, so fast; seeded as rig-small, with .gltf files up to 64 KB.
+  gltf_json) MAX_LEN=65536; DICT=gltf.dict ;;
+  *) echo "fuzz.sh: unknown target '$TARGET' (bvh, cfg, map, rig, rig-small, gltf_json)" >&2; exit 2 ;;
 esac
 DATA=../shared/datasets
 [ -d "$DATA" ] || { echo "fuzz.sh: $DATA is missing (seeds come from it)" >&2; exit 1; }
@@ -82,8 +85,8 @@ case "$TARGET" in
     done < <(find "$DATA/bvh" -name '*.bvh' | sort)
     printf 'Hips=Root # trailing comment\r\n\t LeftArm  =  UpperArm.L\n\n# only a comment\n' >"$SEEDS/spacing.map"
     ;;
-  rig-small)
-    find "$DATA/gltf" -name '*.gltf' -size -16k -exec cp {} "$SEEDS/" \;
+  rig-small|gltf_json)
+    find "$DATA/gltf" -name '*.gltf' -size -"$((MAX_LEN / 1024))"k -exec cp {} "$SEEDS/" \;
     # The same small skin as a GLB: 12-byte header, then one JSON chunk padded to 4 bytes.
     json=$(tr -d '\n' <"$DATA/gltf/synthetic_skins/SimpleSkin_bevy.gltf")
     while [ $(( ${#json} % 4 )) -ne 0 ]; do json+=" "; done

@@ -13,7 +13,7 @@ foreach(lib bvhfit_core bvhfit_cfg bvhfit_heuristics)
 endforeach()
 
 # name -> library it exercises
-set(BVHFIT_FUZZ_TARGETS bvh:bvhfit_core cfg:bvhfit_cfg map:bvhfit_heuristics rig:bvhfit_core)
+set(BVHFIT_FUZZ_TARGETS bvh:bvhfit_core cfg:bvhfit_cfg map:bvhfit_heuristics rig:bvhfit_core gltf_json:bvhfit_core)
 foreach(entry ${BVHFIT_FUZZ_TARGETS})
   string(REPLACE ":" ";" parts ${entry})
   list(GET parts 0 name)
