@@ -280,6 +280,13 @@ class GltfJsonCheck {
     if (!uri.is_string()) return Fail(at + ".uri", "expected a string, found " + Kind(uri));
     const std::string& text = uri.get_ref<const std::string&>();
     if (tinygltf::IsDataURI(text)) return Status::Ok();  // embedded: decoded by tinygltf, size-checked
+    if (text.rfind("data:", 0) == 0) {
+      // Embedded, in a media type tinygltf 2.7 does not decode (image/webp, ...): it
+      // would look for a file of that name. An image keeps the uri as written.
+      if (std::string(kind) == "image") return Status::Ok();
+      return Fail(at + ".uri", "a data: uri that is not base64 application/octet-stream or application/gltf-buffer; "
+                               "expected one of those (or a file name)");
+    }
     GltfExternalUri external;
     if (Status s = CheckExternalUri(path_, kind, index, text, &external); !s) return s;
     facts_->external.push_back(std::move(external));

@@ -34,8 +34,9 @@ bool IsGlbPath(const std::string& path);
 // `warnings` (optional) gets what was tolerated.
 Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings = nullptr);
 
-// Writes a self-contained file (.glb: one BIN chunk for buffer 0; .gltf: buffers and
-// images as data URIs) through a temporary file renamed into place.
+// Writes the model (.glb: one BIN chunk for buffer 0; .gltf: buffers as data URIs) through
+// a temporary file renamed into place. Images embedded in the input (data: uris, buffer
+// views) stay embedded; external image uris are written as they were (never read).
 Status SaveGltfModel(const tinygltf::Model& model, const std::string& path);
 
 // The node's local matrix (its `matrix`, else T * R * S), column vectors.

@@ -240,7 +240,9 @@ std::string DescribeDegenerate(const tinygltf::Model& model, int node, const cha
   if (n.matrix.size() == 16 && DegenerateMatrix(local)) {
     own = "its matrix is singular";
   } else if (n.scale.size() == 3 && DegenerateMatrix(local)) {
-    own = fmt::format("its scale [{}, {}, {}] has a zero component", n.scale[0], n.scale[1], n.scale[2]);
+    const bool zero = n.scale[0] == 0 || n.scale[1] == 0 || n.scale[2] == 0;
+    own = fmt::format("its scale [{}, {}, {}] has a {} component", n.scale[0], n.scale[1], n.scale[2],
+                      zero ? "zero" : "near-zero");
   }
   if (own.empty()) return fmt::format("its rest world matrix {}", problem);
   return own + ", so its rest transform (and every node below it) collapses";

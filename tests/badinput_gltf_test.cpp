@@ -296,8 +296,7 @@ TEST(GlbHeader, AJsonChunkLengthOneShortIsBlamedOnTheJsonChunk) {
   const std::string glb = ReadFile(SharedDataset("gltf/khronos_cesium/RiggedFigure.glb"));
   std::string s = glb;
   const std::uint32_t json_length = ReadU32(s, 12);
-  s[12] = static_cast<char>(json_length - 1);  // low byte; the length is a multiple of 4
-  ASSERT_EQ(ReadU32(s, 12), json_length - 1);
+  for (int i = 0; i < 4; ++i) s[12 + i] = static_cast<char>(((json_length - 1) >> (8 * i)) & 0xFF);
   const std::string path = dir.File("short.glb");
   WriteFile(path, s);
   const CliResult r = RunCli({"info", path});
