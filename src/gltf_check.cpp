@@ -502,6 +502,18 @@ Status CheckGltfJson(const std::string& path, std::string_view json, const GlbCh
   } catch (const nlohmann::json::parse_error& e) {
     const std::size_t at = e.byte > 0 ? std::min<std::size_t>(e.byte - 1, json.size()) : 0;
     return JsonError(path, json, at, byte_base, "not valid JSON: " + ParseErrorWhat(e.what()));
+  } catch (const nlohmann::json::exception& e) {
+    // "number overflow parsing '1e999'" (out_of_range 406) gives no position: find the number.
+    const std::string what = e.what();
+    const std::size_t open = what.find('\''), close = what.rfind('\'');
+    const std::string token = open < close ? what.substr(open + 1, close - open - 1) : "";
+    const std::size_t at = token.empty() ? std::string_view::npos : json.find(token);
+    const std::size_t prefix_end = what.find("] ");
+    const std::string message =
+        "not valid JSON: " + ParseErrorWhat(prefix_end == std::string::npos ? what : what.substr(prefix_end + 2)) +
+        "; expected numbers a double can hold";
+    if (at == std::string_view::npos) return Status::Error(fmt::format("{}: {}", path, message));
+    return JsonError(path, json, at, byte_base, message);
   }
   if (!root.is_object()) return Status::Error(fmt::format("{}: expected a JSON object at the top level", path));
   return GltfJsonCheck(path, root, glb, facts).Run();

@@ -22,7 +22,6 @@
 namespace bvhfit {
 namespace {
 
-
 // Never decodes: bvhfit does not look at pixels. Only an image embedded as a data: uri
 // keeps its encoded bytes (they exist nowhere else, and SaveGltfModel writes them back
 // as they were); an image in a bufferView stays there, and an external image file is
@@ -63,9 +62,9 @@ std::string Base64(const std::vector<unsigned char>& data) {
   return out;
 }
 
-// Images that came from a URI (data: or an external file) are written back as a data URI
-// of their original bytes, so the output is self-contained wherever it is written.
-// Images in a bufferView are not passed here by tinygltf (they stay in their bufferView).
+// Images that came from a data: uri are written back as a data uri of their original
+// bytes. External images (never read, so without bytes) keep their uri as written;
+// images in a bufferView are not passed here by tinygltf (they stay in their bufferView).
 bool EmbedImageBytes(const std::string*, const std::string* filename, const tinygltf::Image* image, bool,
                      std::string* out_uri, void*) {
   if (!image->as_is || image->image.empty()) return false;  // keep the original uri
@@ -77,7 +76,6 @@ bool EmbedImageBytes(const std::string*, const std::string* filename, const tiny
   *out_uri = "data:" + mime + ";base64," + Base64(image->image);
   return true;
 }
-
 
 // tinygltf's file access, limited to the buffer files the checks let through: it asks
 // for `folder/<its decoding of the uri>` and gets the file that the check resolved
