@@ -126,7 +126,7 @@ std::string JoinLikeTinygltf(const std::string& folder, const std::string& name)
 // must not lead outside (they are never read). Messages quote only the uri, never what
 // lies outside the folder (whether it exists, its size).
 Status ResolveExternalFiles(const std::string& path, const std::string& folder, const GltfJsonFacts& facts,
-                            RigFiles* files) {
+                            RigFiles* files, std::vector<std::string>* external_files) {
   for (const GltfExternalUri& u : facts.external) {
     const std::string where = fmt::format("{}: {}s[{}].uri '{}'", path, u.kind, u.index, PrintableForMessage(u.uri, 80));
     std::string real;
@@ -135,6 +135,7 @@ Status ResolveExternalFiles(const std::string& path, const std::string& folder, 
       return Status::Error(where + " goes through a link that does not stay in the rig's folder; refused (only files "
                                    "in the rig's folder are read)");
     }
+    if (place == UriPlace::kInside && external_files) external_files->push_back(real);
     if (std::string(u.kind) == "image") continue;
     if (place == UriPlace::kMissing) return Status::Error(where + ": no such file in the rig's folder");
     struct stat st {};
@@ -178,7 +179,8 @@ bool IsGlbPath(const std::string& path) {
   return ext == ".glb" || ext == ".vrm";
 }
 
-Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings) {
+Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings,
+                     std::vector<std::string>* external_files) {
   *model = tinygltf::Model();
   const bool glb = IsGlbPath(path);
   if (!IsGltfPath(path)) return Status::Error(fmt::format("{}: expected a .gltf, .glb or .vrm file", path));
@@ -198,7 +200,7 @@ Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vecto
   }
   const std::string folder = FolderOf(path);
   RigFiles files;
-  if (Status s = ResolveExternalFiles(path, folder, facts, &files); !s) return s;
+  if (Status s = ResolveExternalFiles(path, folder, facts, &files, external_files); !s) return s;
 
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&KeepEmbeddedImageBytes, nullptr);

@@ -31,8 +31,10 @@ bool IsGlbPath(const std::string& path);
 // buffers are read only from the file's own folder (links resolved); external images are
 // never read and keep their uri; images embedded as data: uris keep their original
 // bytes (Image::as_is), so saving does not re-encode them. Errors name the file;
-// `warnings` (optional) gets what was tolerated.
-Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings = nullptr);
+// `warnings` (optional) gets what was tolerated; `external_files` (optional) the real
+// paths of the buffer and image files the model refers to (outputs must never replace them).
+Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings = nullptr,
+                     std::vector<std::string>* external_files = nullptr);
 
 // Writes the model (.glb: one BIN chunk for buffer 0; .gltf: buffers as data URIs) through
 // a temporary file renamed into place. Images embedded in the input (data: uris, buffer

@@ -48,6 +48,9 @@ struct Rig {
   // orthonormalisation, column vectors. Writers use it to keep scale when driving nodes.
   std::vector<Eigen::Matrix4d> gltf_rest_world_matrix;
   std::vector<std::string> warnings;  // orthonormalised matrices, missing IBMs, ...
+  // Every file besides `path` that the rig is made of (a .gltf's buffer and image files):
+  // a command's outputs must not replace any of them.
+  std::vector<std::string> files;
 };
 
 // Loads by extension (.bvh, .gltf, .glb). Errors name the file and what was wrong.

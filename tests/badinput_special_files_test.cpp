@@ -13,6 +13,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "src/io.h"
 #include "tests/badinput_util.h"
@@ -114,6 +115,70 @@ TEST(BadInputSpecialFiles, RetargetOutputsSucceedOrFailTogether) {
                               "--report", out.File("report.json")});
   EXPECT_EQ(t.exit_code, 2) << t.err;
   EXPECT_EQ(ListDir(out.path()), (std::vector<std::string>{"report.json", "walk.cfg"}));
+}
+
+// Base64 as in data: uris (RFC 4648), for moving the demo rig's buffer into a file.
+std::string DecodeBase64(const std::string& text) {
+  auto value = [](char c) -> int {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    return c == '+' ? 62 : c == '/' ? 63 : -1;
+  };
+  std::string out;
+  int bits = 0, buffer = 0;
+  for (char c : text) {
+    const int v = value(c);
+    if (v < 0) continue;
+    buffer = (buffer << 6) | v;
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out += static_cast<char>((buffer >> bits) & 0xFF);
+    }
+  }
+  return out;
+}
+
+// The demo rig with its buffer in a separate file named `buffer_name` (item 9: a command
+// must not write an output over a file the rig is made of).
+std::string RigWithExternalBuffer(const TempDir& dir, const std::string& buffer_name) {
+  nlohmann::json rig = nlohmann::json::parse(ReadFile(SourcePath("datasets/demo_rig.gltf")));
+  const std::string uri = rig["buffers"][0]["uri"];
+  WriteFile(dir.File(buffer_name), DecodeBase64(uri.substr(uri.find(',') + 1)));
+  rig["buffers"][0]["uri"] = buffer_name;
+  WriteFile(dir.File("rig.gltf"), rig.dump());
+  return dir.File("rig.gltf");
+}
+
+TEST(BadInputSpecialFiles, OutputsNeverReplaceTheRigsBufferFiles) {
+  const std::string walk = SourcePath("datasets/walk_cmu31.bvh");
+  {
+    TempDir dir;
+    const std::string rig = RigWithExternalBuffer(dir, "out.cfg");
+    const std::string before = ReadFile(dir.File("out.cfg"));
+    ASSERT_EQ(RunCli({"info", rig}).exit_code, 0) << "the rig with its external buffer must load";
+    const CliResult r = RunCli({"retarget", walk, rig, "-o", dir.File("out.glb")});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("out.cfg"), std::string::npos) << r.err;
+    EXPECT_EQ(ReadFile(dir.File("out.cfg")), before) << "the rig's buffer was overwritten";
+    EXPECT_EQ(ListDir(dir.path()), (std::vector<std::string>{"out.cfg", "rig.gltf"}));
+  }
+  {
+    TempDir dir;
+    const std::string rig = RigWithExternalBuffer(dir, "pic.png");
+    const std::string before = ReadFile(dir.File("pic.png"));
+    const CliResult solve = RunCli({"solve", walk, rig, "-o", dir.File("walk.cfg"), "--report", dir.File("pic.png")});
+    EXPECT_EQ(solve.exit_code, 2) << solve.err;
+    ASSERT_EQ(RunCli({"solve", walk, rig, "-o", dir.File("walk.cfg")}).exit_code, 0);
+    const CliResult render = RunCli({"render", walk, rig, "--cfg", dir.File("walk.cfg"), "-o", dir.File("pic.png")});
+    EXPECT_EQ(render.exit_code, 2) << render.err;
+    const CliResult check = RunCli({"check", walk, rig, "--cfg", dir.File("walk.cfg"), "--picture", dir.File("pic.png")});
+    EXPECT_EQ(check.exit_code, 2) << check.err;
+    const CliResult apply = RunCli({"apply", walk, rig, "--cfg", dir.File("walk.cfg"), "-o", dir.File("pic.png")});
+    EXPECT_EQ(apply.exit_code, 2) << apply.err;
+    EXPECT_EQ(ReadFile(dir.File("pic.png")), before) << "the rig's buffer was overwritten";
+  }
 }
 
 // A write that fails says why. RLIMIT_FSIZE makes the kernel refuse a write past the limit

@@ -51,6 +51,7 @@ Status Run(const ApplyArgs& args) {
   if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
   Rig rig;
   if (Status s = LoadRig(args.target, args.rig, &rig); !s) return s;
+  if (Status s = CheckOutputNotInput(args.output, rig.files); !s) return s;  // the rig's buffers and images
   if ((out_ext == ".gltf" || out_ext == ".glb") && rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
                                      "write .bvh instead", args.output, args.target, rig.format));

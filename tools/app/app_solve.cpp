@@ -128,6 +128,10 @@ Status Solve(const SolveArgs& args) {
   }
   SolvedPair solved;
   if (Status s = LoadAndSolve(args, &solved); !s) return s;
+  for (const std::string& out : {args.output, args.report}) {  // the rig's buffers and images too
+    if (out.empty()) continue;
+    if (Status s = CheckOutputNotInput(out, solved.rig.files); !s) return s;
+  }
   AtomicFile cfg_file, report_file;
   if (Status s = StageFileAtomic(args.output, WriteCfg(solved.cfg), &cfg_file); !s) return s;
   if (!args.report.empty()) {
@@ -163,6 +167,10 @@ Status Retarget(const SolveArgs& args) {
   }
   SolvedPair solved;
   if (Status s = LoadAndSolve(args, &solved); !s) return s;
+  for (const std::string& out : {args.output, cfg_path, args.report}) {  // the rig's buffers and images too
+    if (out.empty()) continue;
+    if (Status s = CheckOutputNotInput(out, solved.rig.files); !s) return s;
+  }
   if (solved.source.num_frames < 1) {
     return Status::Error(fmt::format("{}: the BVH has no frames to retarget", args.source));
   }

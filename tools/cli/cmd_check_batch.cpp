@@ -47,6 +47,9 @@ int RunCheck(const CheckArgs& args) {
   if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, &source); !s) return app::ReportError(s);
   Rig target;
   if (Status s = LoadRig(args.target, rig_options, &target); !s) return app::ReportError(s);
+  if (!args.picture.empty()) {
+    if (Status s = CheckOutputNotInput(args.picture, target.files); !s) return app::ReportError(s);
+  }
   if (Status s = app::TargetAxesFromOption(args.target_up, target, &options.target_from_source_axes); !s) {
     return app::ReportError(s);
   }

@@ -96,6 +96,7 @@ int RunRender(const RenderArgs& args) {
     }
     Rig target;
     if (Status s = LoadRig(args.second, rig_options, &target); !s) return app::ReportError(s);
+    if (Status s = CheckOutputNotInput(args.output, target.files); !s) return app::ReportError(s);
     Cfg cfg;
     if (Status s = ReadCfgFile(args.cfg, &cfg); !s) return app::ReportError(s);
     // A cfg bvhfit wrote records the C and scale its numbers assume; "auto" takes them.

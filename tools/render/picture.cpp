@@ -407,6 +407,7 @@ Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std:
   if (Status s = ReadBvhFile(source_path, BvhReadOptions{}, &source); !s.ok()) return s;
   Rig rig;
   if (Status s = LoadRig(rig_path, rig_options, &rig); !s.ok()) return s;
+  if (Status s = CheckOutputNotInput(picture_path, rig.files); !s.ok()) return s;
   Cfg cfg;
   if (Status s = ReadCfgFile(cfg_path, &cfg); !s.ok()) return s;
   ApplyOptions apply = PictureApplyOptions(cfg, source, rig, GuessTargetFromSourceAxes(rig));
