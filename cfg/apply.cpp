@@ -135,7 +135,7 @@ void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const A
       }
       p_bvh = world_from_bone.translation;
     }
-    const Vec3 world_position = c * p_bvh * options.scale;
+    const Vec3 world_position = c * p_bvh * options.scale + options.root_offset;
     Transform world_from_parent = Transform::Identity();
     std::vector<int> chain;
     for (int a = rig.parents[line.target]; a != kNoParent; a = rig.parents[a]) chain.push_back(a);

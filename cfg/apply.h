@@ -42,6 +42,9 @@ struct ApplyOptions {
   // Torque exactly: unmapped source bones between mapped ones are ignored. When false,
   // their rotations are composed into the next mapped descendant.
   bool classic = false;
+  // Added to the root line's world position (target units and axes): the floor
+  // correction of `--floor source` (tools/app/app.h FloorFromOption). Torque has none.
+  Vec3 root_offset = Vec3::Zero();
 };
 
 // The retargeted motion on the target rig: parent_from_joint for every target node and

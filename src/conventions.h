@@ -14,6 +14,8 @@
 //   "Zrotation Xrotation Yrotation" give R = Rz * Rx * Ry.
 // - Up axis: BVH and glTF are Y-up. A target may be Z-up (Torque). The axis change C
 //   is an explicit rotation `target_from_source_axes` passed to whoever needs it.
+//   A Z-up source BVH is turned Y-up once, right after reading (YUpFromZUp below,
+//   src/bvh_axes.h `--source-up`); everything after that sees a Y-up source.
 // - Skeletons are depth-first arrays: parent < index, kNoParent = -1 for roots.
 #pragma once
 
@@ -77,6 +79,17 @@ inline Mat3 TorqueZUpFromYUp() {
         0, 0, 1,
         0, 1, 0;
   return c;
+}
+
+// A Z-up BVH source (Blender, MakeHuman MHX) to Y-up: -90 degrees about X,
+// (x,y,z) -> (x, z, -y). +Z up becomes +Y up and Blender's -Y forward becomes +Z, glTF's
+// forward (the same change Blender's own glTF exporter makes).
+inline Mat3 YUpFromZUp() {
+  Mat3 u;
+  u << 1, 0, 0,
+       0, 0, 1,
+       0, -1, 0;
+  return u;
 }
 
 }  // namespace bvhfit

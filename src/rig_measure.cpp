@@ -144,3 +144,74 @@ double EstimateLegLength(const Skeleton& s, const Vec3& up) {
 }
 
 }  // namespace bvhfit
+
+namespace bvhfit {
+namespace {
+
+bool IsAncestor(const Skeleton& s, int ancestor, int joint) {
+  for (int a = s.parents[joint]; a != kNoParent; a = s.parents[a]) {
+    if (a == ancestor) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+double MedianSegmentLength(const Skeleton& s, const std::vector<Transform>& world) {
+  std::vector<double> lengths;
+  for (int j = 0; j < s.size(); ++j) {
+    const int p = s.parents[j];
+    if (p == kNoParent) continue;
+    const double d = (world[j].translation - world[p].translation).norm();
+    if (d > 1e-9) lengths.push_back(d);
+  }
+  if (lengths.empty()) return 0.0;
+  std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
+  return lengths[lengths.size() / 2];
+}
+
+Vec3 LeafBoneTail(const Skeleton& s, const std::vector<Transform>& world, int joint, std::string* how) {
+  const Vec3 head = world[joint].translation;
+  if (joint < static_cast<int>(s.end_sites.size()) && !s.end_sites[joint].empty()) {
+    if (how) *how = "End Site";
+    return world[joint].Apply(s.end_sites[joint].front());
+  }
+  const int parent = s.parents[joint];
+  const Vec3 own_y = world[joint].rotation * Vec3::UnitY();
+  Vec3 axis = own_y;
+  double parent_length = 0.0;
+  if (parent != kNoParent) {
+    const Vec3 from_parent = head - world[parent].translation;
+    parent_length = from_parent.norm();
+    const Vec3 parent_y = world[parent].rotation * Vec3::UnitY();
+    if (parent_length > 1e-9 && parent_y.dot(from_parent / parent_length) < std::cos(DegToRad(25.0))) {
+      axis = from_parent / parent_length;  // the rig does not aim bones along +Y
+    }
+  }
+  if (parent_length > 1e-9) {
+    int best = -1;
+    double best_angle = DegToRad(25.0);
+    for (int k = 0; k < s.size(); ++k) {
+      if (k == joint || IsAncestor(s, joint, k) || IsAncestor(s, k, joint)) continue;
+      const Vec3 v = world[k].translation - head;
+      const double along = v.dot(axis);
+      if (along < 0.2 * parent_length || along > 2.0 * parent_length) continue;
+      const double angle = DirectionAngle(v, axis);
+      if (angle < best_angle) {
+        best_angle = angle;
+        best = k;
+      }
+    }
+    if (best >= 0) {
+      if (how) *how = fmt::format("detached node '{}' at the bone's end", s.names[best]);
+      return world[best].translation;
+    }
+    if (how) *how = "bone axis, parent's length";
+    return head + axis * parent_length;
+  }
+  const double median = MedianSegmentLength(s, world);
+  if (how) *how = median > 0 ? "bone axis, the rig's median length" : "no length";
+  return head + axis * median;
+}
+
+}  // namespace bvhfit

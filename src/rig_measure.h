@@ -33,3 +33,38 @@ Mat3 GuessTargetFromSourceAxes(const Rig& target, std::string* reason = nullptr)
 double EstimateLegLength(const Skeleton& skeleton, const Vec3& up);
 
 }  // namespace bvhfit
+
+namespace bvhfit {
+
+// The rig's floor at rest: the lowest height along `up` (rig world units) of what stands
+// on the ground. glTF rigs with a mesh skinned by the rig's skin: its lowest vertex (every
+// POSITION of every primitive of the nodes using that skin), placed in the bind space the
+// loader uses for the rest pose (the world of the top-most skin joint's parent; with
+// `--rest node` too, where node and bind pose may differ). Quantized or sparse POSITION
+// accessors count with the corners of their min/max box. Otherwise (BVH rigs, no skinned
+// mesh) the lowest joint or End Site. `what` says which was used.
+double RestFloorHeight(const Rig& rig, const Vec3& up, std::string* what = nullptr);
+
+// The lowest joint or End Site along `up` of world poses `world` of `skeleton`.
+double LowestJointHeight(const Skeleton& skeleton, const std::vector<Transform>& world, const Vec3& up);
+
+}  // namespace bvhfit
+
+namespace bvhfit {
+
+// Where leaf `joint` ends at rest, as a world position (its bone's real length), for End
+// Sites and tails: the file's End Site (BVH rigs); else a node that is neither in the
+// joint's subtree nor an ancestor and sits ahead of the joint along the bone axis, within
+// 25 degrees and 0.2..2 parent lengths (a detached IK foot or hand node at the bone's end,
+// RobotExpressive's Foot.L after LowerLeg.L); else the bone axis with the parent's segment
+// length (a neighbour), else the rig's median segment length. The bone axis is the
+// joint's local +Y (the glTF/Blender bone convention) when the parent's +Y points at the
+// joint (the rig follows that convention), else the parent -> joint direction. `how`
+// (optional) names the rule. Returns the joint's own position when nothing gives a length.
+Vec3 LeafBoneTail(const Skeleton& skeleton, const std::vector<Transform>& rest_world, int joint,
+                  std::string* how = nullptr);
+
+// The median non-zero parent -> joint distance of `world`; 0 when there is none.
+double MedianSegmentLength(const Skeleton& skeleton, const std::vector<Transform>& world);
+
+}  // namespace bvhfit

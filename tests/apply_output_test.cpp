@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "src/io.h"
+#include "src/rig_measure.h"
 #include "tests/test_util.h"
 #include "tools/app/app.h"
 #include "tools/app/app_solve.h"
@@ -42,13 +43,6 @@ std::vector<Transform> MotionWorld(const Rig& rig, const TargetMotion& m, int f)
   std::vector<Transform> local(m.Frame(f), m.Frame(f) + m.num_nodes), world;
   LocalToWorld(rig.skeleton, local, &world);
   return world;
-}
-
-bool InSubtree(const Skeleton& s, int j, int root) {
-  for (int a = j; a != kNoParent; a = s.parents[a]) {
-    if (a == root) return true;
-  }
-  return false;
 }
 
 TEST(OutputBvh, ZxyEulerRoundTrip) {
@@ -97,32 +91,85 @@ TEST(OutputBvh, WrittenFilePlaysTheSameWorldPositions) {
     const Status s = app::WriteTargetMotion(out, rig, motion, "random");
     ASSERT_TRUE(s.ok()) << s.message();
     RawBvh bvh;
-    const Status r = ReadBvhFile(out, BvhReadOptions{}, &bvh);
+    BvhReadOptions read_options;
+    read_options.position_mode = PositionMode::kReplace;  // what Blender, three.js and Assimp do
+    const Status r = ReadBvhFile(out, read_options, &bvh);
     ASSERT_TRUE(r.ok()) << r.message();
-    ASSERT_EQ(bvh.num_joints(), rig.skeleton.size());
     ASSERT_EQ(bvh.num_frames, motion.num_frames);
     EXPECT_NEAR(bvh.frame_time_s, motion.frame_time_s, 1e-6);
     EXPECT_EQ(bvh.joints[0].channels.size(), 6u);
+    // The BVH root is the hips side: containers above it are folded into it, so every
+    // rig node but those ancestors is a BVH joint (by name), and none is left out.
+    const int root = rig.format == "gltf" ? FindPelvis(rig.skeleton) : 0;
+    EXPECT_EQ(bvh.joints[0].name, rig.skeleton.names[root]);
+    std::vector<int> node_of(bvh.num_joints(), -1);
+    for (int i = 0; i < bvh.num_joints(); ++i) {
+      for (int j = 0; j < rig.skeleton.size(); ++j) {
+        if (rig.skeleton.names[j] == bvh.joints[i].name) node_of[i] = j;
+      }
+      ASSERT_GE(node_of[i], 0) << bvh.joints[i].name;
+    }
+    int ancestors = 0;
+    for (int a = rig.skeleton.parents[root]; a != kNoParent; a = rig.skeleton.parents[a]) ++ancestors;
+    EXPECT_EQ(bvh.num_joints(), rig.skeleton.size() - ancestors);
     double extent = 1e-9;
     const std::vector<Vec3> rest = RestWorldPositions(rig.skeleton);
     for (const Vec3& p : rest) extent = std::max(extent, p.norm());
     // Zero pose = rest pose (all rest rotations folded into world-aligned offsets).
     const std::vector<Vec3> zero = RestWorldPositions(BvhSkeleton(bvh));
-    for (int j = 0; j < rig.skeleton.size(); ++j) EXPECT_LT((zero[j] - rest[j]).norm(), 1e-5 * extent) << j;
-    // Every frame: joints in the carrier's subtree sit where the motion puts them (all
-    // joints when the carrier is the root).
+    for (int i = 0; i < bvh.num_joints(); ++i) {
+      EXPECT_LT((zero[i] - rest[node_of[i]]).norm(), 1e-5 * extent) << bvh.joints[i].name;
+    }
+    // Every frame: every joint sits where the motion puts it, also nodes outside the
+    // carrier's subtree (IK targets under a container), which get position channels.
     const Skeleton read = BvhSkeleton(bvh);
     std::vector<Transform> local, world;
     for (int f = 0; f < motion.num_frames; ++f) {
       BvhFrameLocal(bvh, f, &local);
       LocalToWorld(read, local, &world);
       const std::vector<Transform> expected = MotionWorld(rig, motion, f);
-      for (int j = 0; j < rig.skeleton.size(); ++j) {
-        if (carrier != 0 && !InSubtree(rig.skeleton, j, carrier)) continue;
-        EXPECT_LT((world[j].translation - expected[j].translation).norm(), 1e-5 * extent)
-            << "frame " << f << " joint " << rig.skeleton.names[j];
+      for (int i = 0; i < bvh.num_joints(); ++i) {
+        EXPECT_LT((world[i].translation - expected[node_of[i]].translation).norm(), 1e-5 * extent)
+            << "frame " << f << " joint " << bvh.joints[i].name;
       }
     }
+  }
+}
+
+TEST(OutputBvh, EndSitesHaveTheBonesLength) {
+  // Blender warns about (and draws nothing for) zero-length End Sites: every leaf gets its
+  // bone's real length. RobotExpressive's LowerLeg has no child joint; the detached IK
+  // Foot node marks where it ends, so its End Site points there.
+  for (const char* path : {"gltf/quaternius_cc0/RobotExpressive_robot.glb", "gltf/raylib_cc0/girl.glb",
+                           "gltf/khronos_cesium/CesiumMan_embedded.gltf", "gltf/quaternius_cc0/Wizard.glb"}) {
+    SCOPED_TRACE(path);
+    Rig rig;
+    ASSERT_TRUE(LoadRig(SharedDataset(path), RigLoadOptions{}, &rig).ok());
+    const TargetMotion motion = RandomMotion(rig, 2, -1, 3);
+    RawBvh bvh;
+    ASSERT_TRUE(app::TargetMotionToBvh(rig, motion, &bvh).ok());
+    const double median = MedianSegmentLength(rig.skeleton, RestWorld(rig.skeleton));
+    int sites = 0;
+    for (const BvhJoint& j : bvh.joints) {
+      for (const Vec3& e : j.end_sites) {
+        EXPECT_GT(e.norm(), 0.05 * median) << j.name;
+        ++sites;
+      }
+    }
+    EXPECT_GT(sites, 4);
+  }
+  Rig robot;
+  ASSERT_TRUE(LoadRig(SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb"), RigLoadOptions{}, &robot).ok());
+  RawBvh bvh;
+  ASSERT_TRUE(app::TargetMotionToBvh(robot, RandomMotion(robot, 1, -1, 4), &bvh).ok());
+  const std::vector<Vec3> rest = RestWorldPositions(robot.skeleton);
+  const int shin = robot.skeleton.Find("LowerLeg.L"), foot = robot.skeleton.Find("Foot.L");
+  ASSERT_GE(shin, 0);
+  ASSERT_GE(foot, 0);
+  for (const BvhJoint& j : bvh.joints) {
+    if (j.name != "LowerLeg.L") continue;
+    ASSERT_EQ(j.end_sites.size(), 1u);
+    EXPECT_LT((rest[shin] + j.end_sites[0] - rest[foot]).norm(), 1e-6);
   }
 }
 

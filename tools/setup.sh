@@ -30,4 +30,13 @@ cmake --build "$BUILD_DIR" -j "$JOBS"
 if [ ! -d "$BUILD_DIR/node_modules-gltf/node_modules/gltf-validator" ] && command -v npm >/dev/null; then
   npm install --prefix "$BUILD_DIR/node_modules-gltf" gltf-validator >/dev/null || echo "setup: could not install gltf-validator"
 fi
+# three.js (npm, pinned) for the real-client check tests/js/three_check.mjs (client_three_test).
+THREE_VERSION=0.187.0
+if [ ! -f "$BUILD_DIR/node_modules-three/node_modules/three/package.json" ] ||
+   ! grep -q "\"version\": \"$THREE_VERSION\"" "$BUILD_DIR/node_modules-three/node_modules/three/package.json"; then
+  if command -v npm >/dev/null; then
+    npm install --no-audit --no-fund --prefix "$BUILD_DIR/node_modules-three" "three@$THREE_VERSION" >/dev/null ||
+      echo "setup: could not install three@$THREE_VERSION (client_three_test will skip)"
+  fi
+fi
 echo "setup: built $BUILD_DIR/bin/bvhfit"

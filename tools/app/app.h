@@ -4,6 +4,8 @@
 
 #include <string>
 
+#include "cfg/apply.h"
+#include "cfg/cfg.h"
 #include "src/bvh.h"
 #include "src/rig.h"
 #include "src/status.h"
@@ -28,5 +30,16 @@ Status TargetAxesFromOption(const std::string& target_up, const Rig& rig, Mat3* 
 // when a leg cannot be measured.
 Status ScaleFromOption(const std::string& scale, const RawBvh& source, const Rig& rig, double* target_per_source,
                        std::string* note = nullptr);
+
+// `--floor source|none` for applying `cfg`: source (default) sets apply->root_offset so
+// the target's feet stand where the source's stand: offset = (h_t - scale * h_s) along
+// the target's up (GuessUpAxis), h = the root line's node height above that side's rest
+// floor. h_s: the root line's source bone above the lowest source joint or End Site in the
+// source's standing pose (ChooseReferenceFrame: the zero pose, else the first standing
+// frame); h_t: the root line's target node above RestFloorHeight (the lowest skinned
+// vertex, src/rig_measure.h). none: the plain scaled root (Torque's). Needs
+// apply->scale and target_from_source_axes already chosen; `note` says what was measured.
+Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                       ApplyOptions* apply, std::string* note = nullptr);
 
 }  // namespace bvhfit::app

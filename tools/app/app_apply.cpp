@@ -9,6 +9,7 @@
 #include "cfg/apply.h"
 #include "cfg/cfg.h"
 #include "src/asf.h"
+#include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
 #include "tools/app/output.h"
@@ -49,6 +50,8 @@ Status Run(const ApplyArgs& args) {
   RawBvh source;
   if (Status s = ReadMotionSource({args.source}, args.asf, &source); !s) return s;
   if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
+  std::string source_up_note;
+  if (Status s = ApplySourceUp(args.source_up, &source, &source_up_note); !s) return s;
   Rig rig;
   if (Status s = LoadRig(args.target, args.rig, &rig); !s) return s;
   if ((out_ext == ".gltf" || out_ext == ".glb") && rig.format != "gltf") {
@@ -80,6 +83,8 @@ Status Run(const ApplyArgs& args) {
     return s;
   }
 
+  std::string floor_note;
+  if (Status s = FloorFromOption(args.floor, source, rig, cfg, &options, &floor_note); !s) return s;
   const std::string animation = fs::path(args.source).stem().string();
   OutputOptions output_options;
   output_options.dsq_cyclic = args.cyclic;
@@ -92,9 +97,11 @@ Status Run(const ApplyArgs& args) {
               static_cast<long long>(source.num_frames), 1.0 / source.frame_time_s, args.target.c_str(),
               rig.skeleton.size(), rig.format == "gltf" ? RestSourceName(rig.rest) : "bvh", cfg_path.c_str(),
               cfg.lines.size());
+  std::printf("  source up: %s\n", source_up_note.c_str());
   std::printf("  C = %s (%s)\n", FormatC(options.target_from_source_axes).c_str(), up_note.c_str());
   std::printf("  scale = %.6g (%s)\n", options.scale, scale_note.c_str());
   std::printf("  mode = %s\n", options.classic ? "classic (Torque exactly)" : "composed (skipped source bones folded in)");
+  std::printf("  floor: %s\n", floor_note.c_str());
   std::printf("  wrote %s (animation \"%s\")\n", args.output.c_str(), animation.c_str());
   return Status::Ok();
 }

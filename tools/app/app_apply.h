@@ -18,6 +18,8 @@ struct ApplyArgs {
   std::string target_up;
   // "S" or "auto"; empty: the scale recorded in a bvhfit cfg's comment line, else auto.
   std::string scale;
+  std::string source_up = "auto";  // y | z | auto (src/bvh_axes.h ApplySourceUp)
+  std::string floor = "source";    // source | none (tools/app/app.h FloorFromOption)
   bool classic = false;        // Torque exactly: skipped source bones are not composed
   RigLoadOptions rig;          // --rest, --skin
   bool cyclic = false;         // .dsq output: Torque's Cyclic flag

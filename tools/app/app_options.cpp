@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include "heuristics/mapping.h"
+#include "solver/solve.h"
 #include "src/rig_measure.h"
 #include "tools/app/app.h"
 
@@ -51,6 +53,59 @@ Status ScaleFromOption(const std::string& scale, const RawBvh& source, const Rig
   }
   *out = v;
   if (note) *note = fmt::format("--scale {:.6g}", v);
+  return Status::Ok();
+}
+
+Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                       ApplyOptions* apply, std::string* note) {
+  apply->root_offset = Vec3::Zero();
+  if (floor == "none") {
+    if (note) *note = "--floor none: the plain scaled root";
+    return Status::Ok();
+  }
+  if (floor != "source") return Status::Error(fmt::format("--floor {}: expected source or none", floor));
+  const int target_root = RootTranslationNode(source, cfg, *apply);
+  int source_root = -1;
+  for (const CfgLine& line : cfg.lines) {
+    if (line.target == target_root) source_root = line.source;
+  }
+  if (target_root < 0 || source_root < 0 || source_root >= source.num_joints()) {
+    if (note) *note = "--floor source: no root line, nothing to correct";
+    return Status::Ok();
+  }
+  const Skeleton source_skeleton = BvhSkeleton(source);
+  Mapping mapping;
+  std::string pose_why = "the zero pose (no mapping to test a standing frame)";
+  std::int64_t frame = -1;
+  if (MapSkeletons(source_skeleton, rig.skeleton, MapOptions{}, &mapping).ok()) {
+    frame = ChooseReferenceFrame(source, mapping, &pose_why);
+  }
+  std::vector<Transform> source_world;
+  if (frame >= 0) {
+    BvhFrameWorld(source, frame, &source_world);
+  } else {
+    source_world = RestWorld(source_skeleton);
+  }
+  const Vec3 source_up = Vec3::UnitY();  // the source is Y-up after --source-up (src/conventions.h)
+  const double h_source = source_world[source_root].translation.dot(source_up) -
+                          LowestJointHeight(source_skeleton, source_world, source_up);
+  const Vec3 target_up = GuessUpAxis(rig.skeleton);
+  std::string floor_what;
+  const double target_floor = RestFloorHeight(rig, target_up, &floor_what);
+  const double h_target = RestWorld(rig.skeleton)[target_root].translation.dot(target_up) - target_floor;
+  if (!std::isfinite(h_source) || !std::isfinite(h_target)) {
+    if (note) *note = "--floor source: a floor could not be measured; the plain scaled root";
+    return Status::Ok();
+  }
+  const double correction = h_target - apply->scale * h_source;
+  apply->root_offset = correction * target_up;
+  if (note) {
+    *note = fmt::format("--floor source: target '{}' {:.6g} above its floor ({}), source '{}' {:.6g} x scale {:.6g} = "
+                        "{:.6g} above its floor ({}); root moved {:+.6g} along the target's up",
+                        rig.skeleton.names[target_root], h_target, floor_what, source.joints[source_root].name,
+                        h_source, apply->scale, apply->scale * h_source,
+                        frame >= 0 ? fmt::format("frame {}", frame) : std::string("zero pose"), correction);
+  }
   return Status::Ok();
 }
 

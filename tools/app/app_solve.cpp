@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "src/asf.h"
+#include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
 #include "tools/app/output.h"
@@ -23,13 +24,14 @@ std::string FileName(const std::string& path) { return std::filesystem::path(pat
 
 // Reads the inputs and chooses C and the scale; nothing is written.
 Status LoadInputs(const SolveArgs& args, RawBvh* source, Rig* rig, MapOptions* map_options, SolveOptions* options,
-                  std::string* up_note, std::string* scale_note) {
+                  std::string* up_note, std::string* scale_note, std::string* source_up_note) {
   const std::string source_ext = Lower(std::filesystem::path(args.source).extension().string());
   if (source_ext != ".bvh" && source_ext != ".amc") {
     return Status::Error(fmt::format("{}: expected a .bvh (or CMU .amc) source motion", args.source));
   }
   if (Status s = ReadMotionSource({args.source}, args.asf, source); !s) return s;
   if (source->joints.empty()) return Status::Error(fmt::format("{}: the BVH has no joints", args.source));
+  if (Status s = ApplySourceUp(args.source_up, source, source_up_note); !s) return s;
   if (Status s = LoadRig(args.target, args.rig, rig); !s) return s;
   if (!args.map.empty()) {
     if (Status s = ReadMapOverrides(args.map, &map_options->overrides); !s) return s;
@@ -58,7 +60,8 @@ Status MapAndSolve(const RawBvh& source, const Rig& rig, const MapOptions& map_o
 Status LoadAndSolve(const SolveArgs& args, SolvedPair* out) {
   MapOptions map_options;
   SolveOptions options;
-  if (Status s = LoadInputs(args, &out->source, &out->rig, &map_options, &options, &out->up_note, &out->scale_note);
+  if (Status s = LoadInputs(args, &out->source, &out->rig, &map_options, &options, &out->up_note, &out->scale_note,
+                            &out->source_up_note);
       !s) {
     return s;
   }
@@ -68,6 +71,7 @@ Status LoadAndSolve(const SolveArgs& args, SolvedPair* out) {
 std::string SolveSummary(const SolvedPair& solved) {
   std::string s;
   s += fmt::format("source pose: {}\n", solved.report.source_pose_used);
+  if (!solved.source_up_note.empty()) s += fmt::format("  source up: {}\n", solved.source_up_note);
   s += fmt::format("  C = {} \n", solved.up_note);
   s += fmt::format("  scale = {:.6g} ({})\n", solved.options.scale, solved.scale_note);
   s += fmt::format("{:>4} {:<22} {:>4} {:<22} {:<16} {:>8} {:>5}  {}\n", "src", "source bone", "tgt", "target node",
@@ -87,6 +91,7 @@ std::string SolveReportJson(const SolvedPair& solved) {
   j["source"] = solved.options.source_name;
   j["target"] = solved.options.target_name;
   j["source_pose"] = solved.report.source_pose_used;
+  j["source_up"] = solved.source_up_note;
   const Mat3& c = solved.options.target_from_source_axes;
   j["C"] = {{c(0, 0), c(0, 1), c(0, 2)}, {c(1, 0), c(1, 1), c(1, 2)}, {c(2, 0), c(2, 1), c(2, 2)}};
   j["scale"] = solved.options.scale;
@@ -167,6 +172,8 @@ Status Retarget(const SolveArgs& args) {
   apply.target_from_source_axes = solved.options.target_from_source_axes;
   apply.scale = solved.options.scale;
   apply.classic = args.classic;
+  std::string floor_note;
+  if (Status s = FloorFromOption(args.floor, solved.source, solved.rig, solved.cfg, &apply, &floor_note); !s) return s;
   const std::string animation = std::filesystem::path(args.source).stem().string();
   if (Status s = WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation); !s) return s;
   if (Status s = WriteFileAtomic(cfg_path, WriteCfg(solved.cfg)); !s) return s;
@@ -178,6 +185,7 @@ Status Retarget(const SolveArgs& args) {
   std::printf("retarget: %s (%lld frames) onto %s\n%s", args.source.c_str(),
               static_cast<long long>(solved.source.num_frames), args.target.c_str(), SolveSummary(solved).c_str());
   std::printf("  mode = %s\n", args.classic ? "classic (Torque exactly)" : "composed (skipped source bones folded in)");
+  std::printf("  floor: %s\n", floor_note.c_str());
   std::printf("  wrote %s (animation \"%s\")\n  wrote %s\n", args.output.c_str(), animation.c_str(), cfg_path.c_str());
   if (!args.report.empty()) std::printf("  wrote %s\n", args.report.c_str());
   return Status::Ok();

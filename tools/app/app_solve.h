@@ -23,6 +23,8 @@ struct SolveArgs {
   std::string map;                 // --map OVERRIDE.txt (optional)
   std::string source_pose = "rest";  // rest | frame:N | auto
   std::string target_up = "auto";    // y | z | auto
+  std::string source_up = "auto";    // y | z | auto (src/bvh_axes.h ApplySourceUp)
+  std::string floor = "source";      // retarget: source | none (app.h FloorFromOption)
   std::string scale = "auto";        // S | auto
   RigLoadOptions rig;                // --rest, --skin
   bool classic = false;              // retarget: Torque exactly
@@ -36,7 +38,7 @@ struct SolvedPair {
   SolveOptions options;
   Cfg cfg;
   SolveReport report;
-  std::string up_note, scale_note;
+  std::string up_note, scale_note, source_up_note;
 };
 
 // Loads both files, maps and solves. Errors name the file and what was wrong.

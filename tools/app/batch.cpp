@@ -29,6 +29,7 @@
 #include "cfg/limb_error.h"
 #include "heuristics/mapping.h"
 #include "solver/solve.h"
+#include "src/bvh_axes.h"
 #include "src/io.h"
 #include "src/rig_measure.h"
 #include "tools/app/output.h"
@@ -429,11 +430,12 @@ namespace bvhfit::app {
 
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
-                          ClipMeasure* measure) {
+                          ClipMeasure* measure, const std::string& floor) {
   if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
   if (Status s = ScaleFromOption(scale, source, target, &apply.scale); !s) return s;
+  if (Status s = FloorFromOption(floor, source, target, cfg, &apply); !s) return s;
   TargetMotion motion;
   if (Status s = ApplyCfg(source, target, cfg, apply, &motion); !s) return s;
 
@@ -659,7 +661,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         if (static_cast<int>(i) == input_index) {
           reference = &clip;
         } else if (ReadBvhFile(all[i].path, BvhReadOptions{}, &reference_storage).ok() &&
-                   KeyOf(reference_storage) == key) {
+                   KeyOf(reference_storage) == key &&
+                   ApplySourceUp(options.source_up, &reference_storage).ok()) {
           reference = &reference_storage;
         } else {
           continue;
@@ -738,7 +741,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     const auto clip_start = std::chrono::steady_clock::now();
     RawBvh clip;
     if (Status s = ReadBvhFile(input.path, BvhReadOptions{}, &clip); !s) return fail_rest(s.message());
-    const std::string key = KeyOf(clip);
+    const std::string key = KeyOf(clip);  // of the file as written, as the hierarchy-only keys above
+    if (Status s = ApplySourceUp(options.source_up, &clip); !s) return fail_rest(s.message());
     Cfg found;
     if (!clip_cfg.empty()) {
       if (Status s = ReadCfgFile(clip_cfg, &found); !s) return fail_rest(s.message());
@@ -776,7 +780,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       }
       ClipMeasure measure;
       if (Status s = RetargetClipToFile(clip, target.rig, *cfg, c.cfg_source == "solved" ? output_path_of_cfg(c.cfg) : c.cfg,
-                                        target.target_from_source_axes, options.scale, output_path, &measure);
+                                        target.target_from_source_axes, options.scale, output_path, &measure,
+                                        options.floor);
           !s) {
         c.status = "failed";
         c.error = s.message();

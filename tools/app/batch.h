@@ -114,6 +114,8 @@ struct BatchOptions {
   bool resume = false;
   Shard shard;
   std::string target_up = "auto";     // as `apply --target-up`
+  std::string source_up = "auto";     // as `apply --source-up` (after the skeleton key is taken)
+  std::string floor = "source";       // as `apply --floor`
   std::string scale = "auto";         // as `apply --scale`
   std::string rest = "bind";          // as `--rest bind|node`
   DriverOptions driver;
@@ -144,10 +146,10 @@ struct ClipMeasure {
 // Validates the cfg against both skeletons, applies it, measures it and writes the result
 // atomically to `output_path` (by extension: .glb/.gltf = the target file with the motion
 // added, .bvh = the target skeleton). `scale` as ScaleFromOption (tools/app/app.h).
-// `cfg_name` names the cfg in messages.
+// `cfg_name` names the cfg in messages. `floor` as FloorFromOption.
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
-                          ClipMeasure* measure);
+                          ClipMeasure* measure, const std::string& floor = "source");
 
 // The report's file name in the output folder for this shard.
 std::string BatchReportName(const Shard& shard);

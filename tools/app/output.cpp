@@ -12,6 +12,7 @@
 #include "src/io.h"
 #include "src/quat_io.h"
 #include "src/rig_gltf.h"
+#include "src/rig_measure.h"
 
 namespace bvhfit::app {
 namespace {
@@ -49,17 +50,19 @@ Status CheckMotion(const Rig& rig, const TargetMotion& motion, const std::string
 
 bool TranslationDiffers(const Vec3& a, const Vec3& b) { return (a - b).norm() > 1e-7 * (1.0 + b.norm()); }
 
-// The non-root node that takes the root translation, or -1: the motion says which when
-// it came from a cfg, else the first non-root node whose translation the motion changes.
-int TranslationCarrier(const Rig& rig, const TargetMotion& motion) {
-  if (motion.translation_node >= 0) return motion.translation_node > 0 ? motion.translation_node : -1;
+// Nodes whose local translation the motion changes in some frame (the root translation
+// carrier, detached nodes), plus the node the motion names as the carrier.
+std::vector<bool> MovingNodes(const Rig& rig, const TargetMotion& motion) {
   const Skeleton& s = rig.skeleton;
-  for (int j = 1; j < s.size(); ++j) {
-    for (std::int64_t f = 0; f < motion.num_frames; ++f) {
-      if (TranslationDiffers(motion.Frame(f)[j].translation, s.rest_local[j].translation)) return j;
+  std::vector<bool> moving(s.size(), false);
+  if (motion.translation_node >= 0 && motion.translation_node < s.size()) moving[motion.translation_node] = true;
+  for (std::int64_t f = 0; f < motion.num_frames; ++f) {
+    const Transform* frame = motion.Frame(f);
+    for (int j = 0; j < s.size(); ++j) {
+      if (!moving[j] && TranslationDiffers(frame[j].translation, s.rest_local[j].translation)) moving[j] = true;
     }
   }
-  return -1;
+  return moving;
 }
 
 std::string BvhName(const std::string& name, int index) {
@@ -253,28 +256,75 @@ Vec3 ZxyEulerDeg(const Mat3& r) {
 
 namespace {
 
-// The hierarchy of the BVH written for `rig` (see output.h); no values.
-Status RigBvhHeader(const Rig& rig, double frame_time_s, std::int64_t num_frames, RawBvh* out) {
-  const Skeleton& skel = rig.skeleton;
-  const int n = skel.size();
-  for (int j = 1; j < n; ++j) {
-    if (skel.parents[j] == kNoParent) {
-      return Status::Error(fmt::format("{}: BVH output needs one root, but node {} ({}) is a second root", rig.path, j,
-                                       skel.names[j]));
-    }
+// The BVH written for a rig (output.h): which rig node each BVH joint is, its BVH parent,
+// and which non-root joints get position channels.
+struct BvhLayout {
+  std::vector<int> node;     // BVH joint -> rig node
+  std::vector<int> parent;   // BVH joint -> BVH parent joint, kNoParent for the root
+  std::vector<bool> moves;   // non-root joints with position channels
+};
+
+bool IsAncestorOrSelf(const Skeleton& s, int ancestor, int joint) {
+  for (int a = joint; a != kNoParent; a = s.parents[a]) {
+    if (a == ancestor) return true;
   }
+  return false;
+}
+
+// The BVH root: glTF rigs start at the hips side (FindPelvis), so containers above it
+// (Armature, Z_UP, RobotExpressive's floor-level Bone) are folded into the root's world
+// channels instead of being drawn as a bone from the floor; BVH rigs keep their own root.
+int BvhRootNode(const Rig& rig) { return rig.format == "gltf" ? FindPelvis(rig.skeleton) : 0; }
+
+// `moving`: rig nodes whose translation the motion changes (the root translation carrier,
+// detached nodes). Nodes outside the root's subtree (IK targets and poles under a dropped
+// container) become children of the root; they and every moving node inside get position
+// channels, because a fixed OFFSET would keep them at their rest place relative to their
+// BVH parent.
+BvhLayout MakeBvhLayout(const Rig& rig, const std::vector<bool>& moving) {
+  const Skeleton& s = rig.skeleton;
+  const int root = BvhRootNode(rig);
+  std::vector<int> bvh_of(s.size(), -1);
+  BvhLayout layout;
+  auto add = [&](int node, int bvh_parent, bool moves) {
+    bvh_of[node] = static_cast<int>(layout.node.size());
+    layout.node.push_back(node);
+    layout.parent.push_back(bvh_parent);
+    layout.moves.push_back(moves);
+  };
+  for (int j = root; j < s.size(); ++j) {  // depth-first: the subtree follows its root
+    if (!IsAncestorOrSelf(s, root, j)) break;
+    add(j, j == root ? kNoParent : bvh_of[s.parents[j]], j != root && moving[j]);
+  }
+  for (int j = 0; j < s.size(); ++j) {
+    if (bvh_of[j] >= 0 || IsAncestorOrSelf(s, j, root)) continue;
+    const int p = s.parents[j];
+    const bool top = p == kNoParent || bvh_of[p] < 0;
+    add(j, top ? 0 : bvh_of[p], top || moving[j]);
+  }
+  return layout;
+}
+
+// The hierarchy of the BVH written for `rig` (see output.h); no values.
+Status RigBvhHeader(const Rig& rig, const BvhLayout& layout, double frame_time_s, std::int64_t num_frames,
+                    RawBvh* out) {
+  const Skeleton& skel = rig.skeleton;
   const std::vector<Transform> rest_world = RestWorld(skel);
+  const double helper_length = 0.5 * MedianSegmentLength(skel, rest_world);
+  std::vector<bool> has_children(layout.node.size(), false);
+  for (size_t i = 1; i < layout.node.size(); ++i) has_children[layout.parent[i]] = true;
   RawBvh bvh;
   bvh.frame_time_s = frame_time_s;
-  bvh.position_mode = PositionMode::kAdd;
+  bvh.position_mode = PositionMode::kReplace;
   int column = 0;
-  for (int j = 0; j < n; ++j) {
+  for (size_t i = 0; i < layout.node.size(); ++i) {
+    const int j = layout.node[i];
     BvhJoint joint;
     joint.name = BvhName(skel.names[j], j);
-    joint.parent = skel.parents[j];
-    joint.offset = j == 0 ? rest_world[0].translation
-                          : Vec3(rest_world[j].translation - rest_world[skel.parents[j]].translation);
-    if (j == 0) {
+    joint.parent = layout.parent[i];
+    joint.offset = i == 0 ? rest_world[j].translation
+                          : Vec3(rest_world[j].translation - rest_world[layout.node[layout.parent[i]]].translation);
+    if (i == 0 || layout.moves[i]) {
       joint.channels = {BvhChannel::kXposition, BvhChannel::kYposition, BvhChannel::kZposition,
                         BvhChannel::kZrotation, BvhChannel::kXrotation, BvhChannel::kYrotation};
     } else {
@@ -285,7 +335,13 @@ Status RigBvhHeader(const Rig& rig, double frame_time_s, std::int64_t num_frames
     if (j < static_cast<int>(skel.end_sites.size())) {
       for (const Vec3& e : skel.end_sites[j]) joint.end_sites.push_back(rest_world[j].rotation * e);
     }
-    if (joint.end_sites.empty() && skel.Children(j).empty()) joint.end_sites.push_back(Vec3::Zero());
+    if (joint.end_sites.empty() && !has_children[i]) {
+      // The bone's real length (Blender draws a zero-length End Site as a warning): a
+      // helper that moves on its own (IK target, pole) gets a short stub along its +Y.
+      const Vec3 tail = layout.moves[i] ? Vec3(rest_world[j].Apply(Vec3(0, helper_length, 0)))
+                                        : LeafBoneTail(skel, rest_world, j);
+      joint.end_sites.push_back(tail - rest_world[j].translation);
+    }
     bvh.joints.push_back(std::move(joint));
   }
   bvh.num_columns = column;
@@ -294,27 +350,30 @@ Status RigBvhHeader(const Rig& rig, double frame_time_s, std::int64_t num_frames
   return Status::Ok();
 }
 
-// One frame of the rig (parent_from_joint per node) as that header's channel values:
-// 3 root positions, then Z X Y degrees per node. `carrier`: the non-root node whose
-// translation the motion moves (its change becomes a ROOT offset), or -1.
+// One frame of the rig (parent_from_joint per node) as that header's channel values: per
+// BVH joint its positions (root and moving joints, in the BVH parent's frame) then Z X Y
+// degrees. Rotation channels hold G_parent^-1 * G_joint, G = world_rotation(frame) *
+// rest_world_rotation^-1.
 class BvhRowMaker {
  public:
-  BvhRowMaker(const Skeleton& skeleton, int carrier)
-      : skel_(skeleton), rest_world_(RestWorld(skeleton)), carrier_(carrier), moved_(skeleton.size()) {}
+  BvhRowMaker(const Skeleton& skeleton, BvhLayout layout)
+      : skel_(skeleton), layout_(std::move(layout)), rest_world_(RestWorld(skeleton)), moved_(skeleton.size()) {}
   void Row(const std::vector<Transform>& local, double* row) {
-    const int n = skel_.size();
     LocalToWorld(skel_, local, &world_);
-    Vec3 root = world_[0].translation;
-    if (carrier_ > 0) {
-      root += world_[skel_.parents[carrier_]].rotation *
-              (local[carrier_].translation - skel_.rest_local[carrier_].translation);
+    for (int j = 0; j < skel_.size(); ++j) {
+      moved_[j] = (world_[j].rotation * rest_world_[j].rotation.conjugate()).normalized();
     }
-    // G = world_rotation(frame) * rest_world_rotation^-1
-    for (int j = 0; j < n; ++j) moved_[j] = (world_[j].rotation * rest_world_[j].rotation.conjugate()).normalized();
     double* out = row;
-    for (int k = 0; k < 3; ++k) *out++ = root[k];
-    for (int j = 0; j < n; ++j) {
-      const Quat channel = j == 0 ? moved_[0] : Quat(moved_[skel_.parents[j]].conjugate() * moved_[j]);
+    for (size_t i = 0; i < layout_.node.size(); ++i) {
+      const int j = layout_.node[i];
+      const int p = i == 0 ? -1 : layout_.node[layout_.parent[i]];
+      if (i == 0) {
+        for (int k = 0; k < 3; ++k) *out++ = world_[j].translation[k];
+      } else if (layout_.moves[i]) {
+        const Vec3 position = moved_[p].conjugate() * (world_[j].translation - world_[p].translation);
+        for (int k = 0; k < 3; ++k) *out++ = position[k];
+      }
+      const Quat channel = i == 0 ? moved_[j] : Quat(moved_[p].conjugate() * moved_[j]);
       const Vec3 zxy = ZxyEulerDeg(channel.normalized().toRotationMatrix());
       for (int k = 0; k < 3; ++k) *out++ = zxy[k];
     }
@@ -322,8 +381,8 @@ class BvhRowMaker {
 
  private:
   const Skeleton& skel_;
+  BvhLayout layout_;
   std::vector<Transform> rest_world_, world_;
-  int carrier_;
   std::vector<Quat> moved_;
 };
 
@@ -344,10 +403,11 @@ Status WriteBvhFile(const std::string& out_path, const RawBvh& header, std::int6
 Status TargetMotionToBvh(const Rig& rig, const TargetMotion& motion, RawBvh* out) {
   if (Status s = CheckMotion(rig, motion, rig.path); !s) return s;
   RawBvh bvh;
-  if (Status s = RigBvhHeader(rig, motion.frame_time_s, motion.num_frames, &bvh); !s) return s;
+  const BvhLayout layout = MakeBvhLayout(rig, MovingNodes(rig, motion));
+  if (Status s = RigBvhHeader(rig, layout, motion.frame_time_s, motion.num_frames, &bvh); !s) return s;
   const int n = rig.skeleton.size();
   bvh.values.resize(static_cast<size_t>(bvh.num_columns) * static_cast<size_t>(motion.num_frames));
-  BvhRowMaker rows(rig.skeleton, TranslationCarrier(rig, motion));
+  BvhRowMaker rows(rig.skeleton, layout);
   for (std::int64_t f = 0; f < motion.num_frames; ++f) {
     rows.Row(std::vector<Transform>(motion.Frame(f), motion.Frame(f) + n), bvh.Row(f));
   }
@@ -361,8 +421,9 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
   const std::string ext = LowerExtension(out_path);
   if (ext == ".bvh") {
     RawBvh header;
-    if (Status s = RigBvhHeader(rig, motion.frame_time_s, motion.num_frames, &header); !s) return s;
-    BvhRowMaker rows(rig.skeleton, TranslationCarrier(rig, motion));
+    const BvhLayout layout = MakeBvhLayout(rig, MovingNodes(rig, motion));
+    if (Status s = RigBvhHeader(rig, layout, motion.frame_time_s, motion.num_frames, &header); !s) return s;
+    BvhRowMaker rows(rig.skeleton, layout);
     std::vector<Transform> local;
     return WriteBvhFile(out_path, header, motion.num_frames, [&](std::int64_t f, double* values) {
       local.assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
@@ -389,12 +450,24 @@ Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, con
   }
   if (Status s = ValidateCfg(cfg, source, rig, "cfg"); !s) return s;
   if (Status s = CheckFrames(source.num_frames, source.frame_time_s, out_path); !s) return s;
-  RawBvh header;
-  if (Status s = RigBvhHeader(rig, source.frame_time_s, source.num_frames, &header); !s) return s;
-  // ApplyFrame moves only the root line's node; whether it moves in some frame does not
-  // matter to the row (an unmoved carrier adds a zero offset), so no pass over the clip.
-  BvhRowMaker rows(rig.skeleton, RootTranslationNode(source, cfg, apply));
+  // Which nodes move is a property of the rig and the cfg (the root line's node, detached
+  // nodes), so a few frames spread over the clip find them without a pass over it.
+  const Skeleton& skel = rig.skeleton;
+  std::vector<bool> moving(skel.size(), false);
+  const int carrier = RootTranslationNode(source, cfg, apply);
+  if (carrier >= 0) moving[carrier] = true;
   std::vector<Transform> local;
+  constexpr int kSamples = 8;
+  for (int k = 0; k < kSamples; ++k) {
+    ApplyFrame(source, rig, cfg, apply, (source.num_frames - 1) * k / (kSamples - 1), &local);
+    for (int j = 0; j < skel.size(); ++j) {
+      moving[j] = moving[j] || TranslationDiffers(local[j].translation, skel.rest_local[j].translation);
+    }
+  }
+  const BvhLayout layout = MakeBvhLayout(rig, moving);
+  RawBvh header;
+  if (Status s = RigBvhHeader(rig, layout, source.frame_time_s, source.num_frames, &header); !s) return s;
+  BvhRowMaker rows(skel, layout);
   return WriteBvhFile(out_path, header, source.num_frames, [&](std::int64_t f, double* values) {
     ApplyFrame(source, rig, cfg, apply, f, &local);
     rows.Row(local, values);

@@ -21,6 +21,13 @@ void RegisterApplyCommand(CLI::App& app) {
   cmd->add_option("--target-up", args->target_up,
                   "y (C = identity), z (Torque's C) or auto (guess from the rig); default: the cfg's recorded C, else auto")
       ->check(CLI::IsMember({"y", "z", "auto"}));
+  cmd->add_option("--source-up", args->source_up,
+                  "the source's up axis: y, z (turned Y-up first) or auto (head above feet in frame 0, as `info`)")
+      ->check(CLI::IsMember({"y", "z", "auto"}))
+      ->capture_default_str();
+  cmd->add_option("--floor", args->floor, "source (default: the target's feet stand where the source's stand, root height corrected from each side's rest floor) or none (the plain scaled root, as Torque)")
+      ->check(CLI::IsMember({"source", "none"}))
+      ->capture_default_str();
   cmd->add_option("--scale", args->scale,
                   "target units per source unit, or auto (leg length ratio); default: the cfg's recorded scale, else auto");
   cmd->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");

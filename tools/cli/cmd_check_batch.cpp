@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "solver/solve.h"
+#include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
 #include "tools/app/batch.h"
@@ -21,6 +22,7 @@ struct CheckArgs {
   double threshold_deg = 5.0;
   bool json = false;
   std::string target_up = "auto";
+  std::string source_up = "auto";
   std::string rest = "bind";
   std::string source_pose = "auto";
   bool classic = false;
@@ -45,6 +47,7 @@ int RunCheck(const CheckArgs& args) {
   }
   RawBvh source;
   if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, &source); !s) return app::ReportError(s);
+  if (Status s = ApplySourceUp(args.source_up, &source); !s) return app::ReportError(s);
   Rig target;
   if (Status s = LoadRig(args.target, rig_options, &target); !s) return app::ReportError(s);
   if (Status s = app::TargetAxesFromOption(args.target_up, target, &options.target_from_source_axes); !s) {
@@ -122,6 +125,9 @@ void RegisterCheckBatchCommands(CLI::App& app) {
   c->add_option("--threshold", check->threshold_deg, "degrees: a line's own mean limb error above this fails")->capture_default_str();
   c->add_flag("--json", check->json, "print the per-line table as JSON");
   c->add_option("--target-up", check->target_up, "y, z (Torque) or auto")->capture_default_str();
+  c->add_option("--source-up", check->source_up, "the source's up axis: y, z (turned Y-up first) or auto (head above feet in frame 0, as `info`)")
+      ->check(CLI::IsMember({"y", "z", "auto"}))
+      ->capture_default_str();
   c->add_option("--rest", check->rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
       ->transform(CLI::IsMember({"bind", "node"}, CLI::ignore_case));
   c->add_option("--source-pose", check->source_pose, "reference pose of the comparison solve: rest, frame:N, auto")
@@ -142,6 +148,12 @@ void RegisterCheckBatchCommands(CLI::App& app) {
   b->add_option("--shard", batch->shard, "I/N: process only shard I (0-based) of N");
   b->add_option("--merge-reports", batch->merge_reports, "join shard reports into -o MERGED.json")->expected(-1);
   b->add_option("--target-up", batch->options.target_up, "y, z (Torque) or auto")->capture_default_str();
+  b->add_option("--source-up", batch->options.source_up, "the source's up axis: y, z (turned Y-up first) or auto (head above feet in frame 0, as `info`)")
+      ->check(CLI::IsMember({"y", "z", "auto"}))
+      ->capture_default_str();
+  b->add_option("--floor", batch->options.floor, "source (default: the target's feet stand where the source's stand, root height corrected from each side's rest floor) or none (the plain scaled root, as Torque)")
+      ->check(CLI::IsMember({"source", "none"}))
+      ->capture_default_str();
   b->add_option("--scale", batch->options.scale, "target units per source unit, or auto")->capture_default_str();
   b->add_option("--rest", batch->options.rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
       ->transform(CLI::IsMember({"bind", "node"}, CLI::ignore_case));

@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "cfg/cfg.h"
+#include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
 #include "tools/app/batch.h"
@@ -20,6 +21,7 @@ namespace {
 struct RenderArgs {
   std::string source, second, cfg, output;
   std::string frames, view = "front", size, target_up = "auto", scale = "auto", rest = "bind";
+  std::string source_up = "auto";
   double fps = 0.0;
   bool classic = false;
 };
@@ -81,6 +83,7 @@ int RunRender(const RenderArgs& args) {
 
   RawBvh source;
   if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, &source); !s) return app::ReportError(s);
+  if (Status s = ApplySourceUp(args.source_up, &source); !s) return app::ReportError(s);
 
   render::Scene scene;
   if (!args.cfg.empty()) {
@@ -141,6 +144,9 @@ void RegisterRenderCommand(CLI::App& app) {
   c->add_option("--fps", args->fps, "GIF playback rate (default: the clip's, per sampled frame)");
   c->add_option("--target-up", args->target_up, "y, z (Torque) or auto")->capture_default_str();
   c->add_option("--scale", args->scale, "target units per source unit, or auto")->capture_default_str();
+  c->add_option("--source-up", args->source_up, "the source's up axis: y, z (turned Y-up first) or auto (head above feet in frame 0, as `info`)")
+      ->check(CLI::IsMember({"y", "z", "auto"}))
+      ->capture_default_str();
   c->add_option("--rest", args->rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
       ->transform(CLI::IsMember({"bind", "node"}, CLI::ignore_case));
   c->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");

@@ -22,6 +22,10 @@ void AddCommonOptions(CLI::App* cmd, app::SolveArgs* args) {
                   "a standing figure, else a frame)");
   cmd->add_option("--target-up", args->target_up, "y (C = identity), z (Torque's C) or auto (guess from the rig)")
       ->check(CLI::IsMember({"y", "z", "auto"}));
+  cmd->add_option("--source-up", args->source_up,
+                  "the source's up axis: y, z (turned Y-up first) or auto (head above feet in frame 0, as `info`)")
+      ->check(CLI::IsMember({"y", "z", "auto"}))
+      ->capture_default_str();
   const std::map<std::string, RestSource> rests = {{"bind", RestSource::kBind}, {"node", RestSource::kNode}};
   cmd->add_option("--rest", args->rig.rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
       ->transform(CLI::CheckedTransformer(rests, CLI::ignore_case));
@@ -47,6 +51,9 @@ void RegisterSolveCommands(CLI::App& app) {
         ->required();
     cmd->add_option("--scale", args->scale, "target units per source unit, or auto (leg length ratio, default)");
     cmd->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
+    cmd->add_option("--floor", args->floor, "source (default: the target's feet stand where the source's stand, root height corrected from each side's rest floor) or none (the plain scaled root, as Torque)")
+        ->check(CLI::IsMember({"source", "none"}))
+        ->capture_default_str();
     // --picture: a by-product drawn from the written cfg (tools/render/render.h); its path is
     // checked before any work so a bad one writes nothing.
     auto picture = std::make_shared<std::string>();
@@ -60,7 +67,7 @@ void RegisterSolveCommands(CLI::App& app) {
       ExitCode() = app::RunRetarget(*args);
       if (ExitCode() != 0 || picture->empty()) return;
       const Status s = render::WriteRetargetPictureFromFiles(*picture, args->source, args->target, args->rig,
-                                                             cfg_path, args->classic);
+                                                             cfg_path, args->classic, args->source_up);
       if (!s) ExitCode() = app::ReportError(s);
     });
   }

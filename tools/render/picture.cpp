@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "cfg/limb_error.h"
+#include "src/bvh_axes.h"
 #include "src/io.h"
 #include "src/rig_measure.h"
 #include "tools/render/render.h"
@@ -394,10 +395,11 @@ ApplyOptions PictureApplyOptions(const Cfg& cfg, const RawBvh& source, const Rig
 
 Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
                                      const std::string& rig_path, const RigLoadOptions& rig_options,
-                                     const std::string& cfg_path, bool classic) {
+                                     const std::string& cfg_path, bool classic, const std::string& source_up) {
   if (Status s = CheckPicturePath(picture_path, {source_path, rig_path, cfg_path}); !s.ok()) return s;
   RawBvh source;
   if (Status s = ReadBvhFile(source_path, BvhReadOptions{}, &source); !s.ok()) return s;
+  if (Status s = ApplySourceUp(source_up, &source); !s.ok()) return s;
   Rig rig;
   if (Status s = LoadRig(rig_path, rig_options, &rig); !s.ok()) return s;
   Cfg cfg;

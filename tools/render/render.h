@@ -178,7 +178,8 @@ ApplyOptions PictureApplyOptions(const Cfg& cfg, const RawBvh& source, const Rig
 // from PictureApplyOptions (fallback C: the rig's guessed up, as `--target-up auto`).
 Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
                                      const std::string& rig_path, const RigLoadOptions& rig_options,
-                                     const std::string& cfg_path, bool classic);
+                                     const std::string& cfg_path, bool classic,
+                                     const std::string& source_up = "auto");
 
 // The same for a command that holds the loaded inputs and chose C itself (`check`): parses
 // the cfg text strictly, uses `target_from_source_axes`, the scale as PictureApplyOptions.

@@ -1,0 +1,221 @@
+// A real-client check of bvhfit's glTF output, independent of bvhfit's C++ code: loads
+// the retargeted .glb with three.js's GLTFLoader and the source .bvh with its BVHLoader,
+// plays both with AnimationMixer at the same times and measures world-space segment
+// directions itself.
+//
+//   node three_check.mjs --three DIR --source SRC.bvh --glb OUT.glb --map MAP.json
+//        [--animation NAME] [--samples 40] [--source-rotate-x DEG] [--upright ROLE:ROLE]
+//
+// DIR holds node_modules/three (tools/setup.sh installs a pinned version there). MAP.json
+// is `bvhfit map SRC TARGET --json`. Segments: for every mapped pair (s, t) whose source
+// joint s has exactly one nearest mapped descendant s' (a chain, not a branching joint
+// such as the hips, whose child directions depend on the proportions of each body), the
+// segment s -> s' in the source against t -> t' in the target, both as world positions
+// (t' may be a detached node, RobotExpressive's IK feet). --source-rotate-x turns the
+// source's world about X first (a Z-up source: -90). --upright Hips:Neck also reports
+// the angle from +Y of the target nodes the map gives those roles (lying: ~90). Prints one JSON object:
+// {"pairs":[{"source":..,"target":..,"mean":..,"p95":..,"max":..}],"mean":..,
+//  "upright":{"mean":..,"max":..},"floor":{"min_leg":..,"rest_floor":..,"leg":..},"times":N}
+// floor.min_leg: the lowest skinned vertex over the sampled times minus its height as
+// loaded (the rest floor), in target leg lengths (the Hips-role node's rest height above
+// that floor); negative = below the floor.
+// Angles in degrees. Images in the .glb are dropped before parsing (no DOM in Node:
+// texture decoding is not what is checked).
+import fs from 'node:fs';
+import path from 'node:path';
+import { pathToFileURL } from 'node:url';
+
+function parseArgs(argv) {
+  const args = { samples: 40, sourceRotateX: 0 };
+  for (let i = 2; i < argv.length; i += 2) {
+    const key = argv[i], value = argv[i + 1];
+    if (value === undefined) throw new Error(`${key}: missing value`);
+    if (key === '--three') args.three = value;
+    else if (key === '--source') args.source = value;
+    else if (key === '--glb') args.glb = value;
+    else if (key === '--map') args.map = value;
+    else if (key === '--animation') args.animation = value;
+    else if (key === '--samples') args.samples = Number(value);
+    else if (key === '--source-rotate-x') args.sourceRotateX = Number(value);
+    else if (key === '--upright') args.upright = value.split(':');
+    else throw new Error(`unknown option ${key}`);
+  }
+  for (const k of ['three', 'source', 'glb', 'map']) if (!args[k]) throw new Error(`--${k} is required`);
+  return args;
+}
+
+// The GLB with images, textures and samplers removed and materials emptied, so that
+// GLTFLoader never needs an image decoder.
+function glbWithoutImages(bytes) {
+  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  if (view.getUint32(0, true) !== 0x46546c67) throw new Error('not a GLB file');
+  let offset = 12, json = null, bin = null;
+  while (offset + 8 <= bytes.byteLength) {
+    const length = view.getUint32(offset, true), type = view.getUint32(offset + 4, true);
+    const chunk = bytes.subarray(offset + 8, offset + 8 + length);
+    if (type === 0x4e4f534a) json = JSON.parse(new TextDecoder().decode(chunk));
+    else if (type === 0x004e4942) bin = chunk;
+    offset += 8 + length;
+  }
+  if (!json) throw new Error('GLB without a JSON chunk');
+  delete json.images;
+  delete json.textures;
+  delete json.samplers;
+  if (json.materials) json.materials = json.materials.map((m) => ({ name: m.name }));
+  const textureExtension = (e) => e.startsWith('KHR_texture') || e.startsWith('EXT_texture') || e.startsWith('KHR_materials');
+  if (json.extensionsUsed) json.extensionsUsed = json.extensionsUsed.filter((e) => !textureExtension(e));
+  if (json.extensionsRequired) json.extensionsRequired = json.extensionsRequired.filter((e) => !textureExtension(e));
+  const pad = (n) => (n + 3) & ~3;
+  const jsonBytes = new TextEncoder().encode(JSON.stringify(json));
+  const jsonLength = pad(jsonBytes.length), binLength = bin ? pad(bin.length) : 0;
+  const total = 12 + 8 + jsonLength + (bin ? 8 + binLength : 0);
+  const out = new Uint8Array(total);
+  const o = new DataView(out.buffer);
+  o.setUint32(0, 0x46546c67, true);
+  o.setUint32(4, 2, true);
+  o.setUint32(8, total, true);
+  o.setUint32(12, jsonLength, true);
+  o.setUint32(16, 0x4e4f534a, true);
+  out.fill(0x20, 20, 20 + jsonLength);
+  out.set(jsonBytes, 20);
+  if (bin) {
+    const b = 20 + jsonLength;
+    o.setUint32(b, binLength, true);
+    o.setUint32(b + 4, 0x004e4942, true);
+    out.set(bin, b + 8);
+  }
+  return out.buffer;
+}
+
+function stats(values) {
+  const sorted = [...values].sort((a, b) => a - b);
+  const mean = values.reduce((s, v) => s + v, 0) / values.length;
+  const p95 = sorted[Math.min(sorted.length - 1, Math.floor(0.95 * (sorted.length - 1) + 0.5))];
+  return { mean, p95, max: sorted[sorted.length - 1] };
+}
+
+async function main() {
+  const args = parseArgs(process.argv);
+  const threeRoot = path.resolve(args.three, 'node_modules', 'three');
+  const THREE = await import(pathToFileURL(path.join(threeRoot, 'build', 'three.module.js')).href);
+  const { GLTFLoader } = await import(pathToFileURL(path.join(threeRoot, 'examples/jsm/loaders/GLTFLoader.js')).href);
+  const { BVHLoader } = await import(pathToFileURL(path.join(threeRoot, 'examples/jsm/loaders/BVHLoader.js')).href);
+
+  const map = JSON.parse(fs.readFileSync(args.map, 'utf8'));
+  const bvh = new BVHLoader().parse(fs.readFileSync(args.source, 'utf8'));
+  const sourceRoot = new THREE.Group();
+  sourceRoot.add(bvh.skeleton.bones[0]);
+  sourceRoot.rotation.x = THREE.MathUtils.degToRad(args.sourceRotateX);
+  const gltf = await new Promise((resolve, reject) => {
+    new GLTFLoader().parse(glbWithoutImages(fs.readFileSync(args.glb)), '', resolve, reject);
+  });
+  const scene = gltf.scene;
+  const wanted = args.animation ?? path.basename(args.source).replace(/\.[^.]*$/, '');
+  const clip = gltf.animations.find((a) => a.name === wanted);
+  if (!clip) throw new Error(`${args.glb}: no animation named '${wanted}' (has: ${gltf.animations.map((a) => a.name).join(', ')})`);
+
+  // Node lookup by name; three renames nothing it loads from BVH, and GLTFLoader keeps
+  // node names but sanitises them (PropertyBinding.sanitizeNodeName) only for bindings.
+  const sourceBone = new Map();
+  sourceRoot.traverse((o) => { if (o.isBone && !sourceBone.has(o.name)) sourceBone.set(o.name, o); });
+  const targetNode = new Map();
+  scene.traverse((o) => {
+    if (!targetNode.has(o.name)) targetNode.set(o.name, o);
+    const original = gltf.parser.associations.get(o);
+    if (original && original.nodes !== undefined) targetNode.set(`#${original.nodes}`, o);
+  });
+  const sanitized = (name) => THREE.PropertyBinding.sanitizeNodeName(name);
+  const findTarget = (name) => targetNode.get(name) ?? targetNode.get(sanitized(name));
+
+  // Segments from the mapping: a source joint's nearest mapped descendants.
+  const pairs = map.pairs.filter((p) => sourceBone.has(p.source_name) && findTarget(p.target_name));
+  const mappedSource = new Map(pairs.map((p) => [p.source_name, p]));
+  const nearestMapped = (bone) => {
+    const out = [];
+    for (const child of bone.children) {
+      if (!child.isBone) continue;
+      if (mappedSource.has(child.name)) out.push(mappedSource.get(child.name));
+      else out.push(...nearestMapped(child));
+    }
+    return out;
+  };
+  const segments = [];
+  for (const p of pairs) {
+    const below = nearestMapped(sourceBone.get(p.source_name));
+    if (below.length === 1) segments.push({ from: p, to: below[0], angles: [] });
+  }
+
+  const sourceMixer = new THREE.AnimationMixer(sourceRoot);
+  sourceMixer.clipAction(bvh.clip).play();
+  const targetMixer = new THREE.AnimationMixer(scene);
+
+  // The target's rest floor: its lowest skinned vertex as loaded (before any animation).
+  const skinned = [];
+  scene.traverse((o) => { if (o.isSkinnedMesh) skinned.push(o); });
+  const lowestVertex = () => {
+    let lowest = Infinity;
+    const v = new THREE.Vector3();
+    for (const mesh of skinned) {
+      const count = mesh.geometry.attributes.position.count;
+      const step = Math.max(1, Math.floor(count / 4000));
+      for (let i = 0; i < count; i += step) {
+        mesh.getVertexPosition(i, v);
+        v.applyMatrix4(mesh.matrixWorld);
+        lowest = Math.min(lowest, v.y);
+      }
+    }
+    return lowest;
+  };
+  scene.updateMatrixWorld(true);
+  const restFloor = skinned.length ? lowestVertex() : NaN;
+  const hipsPair = map.pairs.find((p) => p.role === 'Hips');
+  const hips = hipsPair ? findTarget(hipsPair.target_name) : null;
+  const restHips = hips ? hips.getWorldPosition(new THREE.Vector3()).y : NaN;
+  const leg = restHips - restFloor;
+  targetMixer.clipAction(clip).play();
+
+  const duration = Math.min(bvh.clip.duration, clip.duration);
+  const samples = Math.max(2, args.samples);
+  const upright = [];
+  const floors = [];
+  const a = new THREE.Vector3(), b = new THREE.Vector3(), c = new THREE.Vector3(), d = new THREE.Vector3();
+  for (let k = 0; k < samples; ++k) {
+    const t = (duration * k) / (samples - 1) * 0.999;
+    sourceMixer.setTime(t);
+    targetMixer.setTime(t);
+    sourceRoot.updateMatrixWorld(true);
+    scene.updateMatrixWorld(true);
+    for (const s of segments) {
+      sourceBone.get(s.to.source_name).getWorldPosition(b).sub(sourceBone.get(s.from.source_name).getWorldPosition(a));
+      findTarget(s.to.target_name).getWorldPosition(d).sub(findTarget(s.from.target_name).getWorldPosition(c));
+      if (b.lengthSq() > 0 && d.lengthSq() > 0) s.angles.push(THREE.MathUtils.radToDeg(b.angleTo(d)));
+    }
+    if (args.upright) {
+      const [from, to] = args.upright.map((role) => {
+        const pair = map.pairs.find((p) => p.role === role);
+        return pair ? findTarget(pair.target_name) : undefined;
+      });
+      if (!from || !to) throw new Error(`--upright ${args.upright.join(':')}: the map has no such roles`);
+      to.getWorldPosition(b).sub(from.getWorldPosition(a));
+      upright.push(THREE.MathUtils.radToDeg(b.angleTo(new THREE.Vector3(0, 1, 0))));
+    }
+    if (skinned.length && leg > 0) floors.push((lowestVertex() - restFloor) / leg);
+  }
+  const out = { times: samples, pairs: [] };
+  let sum = 0;
+  for (const s of segments) {
+    if (!s.angles.length) continue;
+    const st = stats(s.angles);
+    out.pairs.push({ source: `${s.from.source_name}->${s.to.source_name}`, target: `${s.from.target_name}->${s.to.target_name}`, ...st });
+    sum += st.mean;
+  }
+  out.mean = out.pairs.length ? sum / out.pairs.length : null;
+  if (upright.length) out.upright = stats(upright);
+  if (floors.length) out.floor = { min_leg: Math.min(...floors), rest_floor: restFloor, leg };
+  process.stdout.write(JSON.stringify(out) + '\n');
+}
+
+main().catch((e) => {
+  process.stderr.write(`three_check: ${e && e.message ? e.message : e}\n`);
+  process.exit(2);
+});
