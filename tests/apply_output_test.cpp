@@ -115,10 +115,15 @@ TEST(OutputBvh, WrittenFilePlaysTheSameWorldPositions) {
     double extent = 1e-9;
     const std::vector<Vec3> rest = RestWorldPositions(rig.skeleton);
     for (const Vec3& p : rest) extent = std::max(extent, p.norm());
-    // Zero pose = rest pose (all rest rotations folded into world-aligned offsets).
+    // Zero pose = rest pose relative to the root (rest rotations folded into world-aligned
+    // offsets; the root and joints with position channels have OFFSET 0 0 0).
     const std::vector<Vec3> zero = RestWorldPositions(BvhSkeleton(bvh));
-    for (int i = 0; i < bvh.num_joints(); ++i) {
-      EXPECT_LT((zero[i] - rest[node_of[i]]).norm(), 1e-5 * extent) << bvh.joints[i].name;
+    for (int i = 1; i < bvh.num_joints(); ++i) {
+      bool rigid = true;
+      for (int a = i; a > 0; a = bvh.joints[a].parent) rigid = rigid && bvh.joints[a].channels.size() == 3;
+      if (bvh.joints[i].channels.size() == 6) EXPECT_EQ(bvh.joints[i].offset, Vec3::Zero()) << bvh.joints[i].name;
+      if (!rigid) continue;
+      EXPECT_LT((zero[i] - (rest[node_of[i]] - rest[node_of[0]])).norm(), 1e-5 * extent) << bvh.joints[i].name;
     }
     // Every frame: every joint sits where the motion puts it, also nodes outside the
     // carrier's subtree (IK targets under a container), which get position channels.

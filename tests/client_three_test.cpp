@@ -8,6 +8,7 @@
 // meant to be tightened as the fit improves. BrokenCfgFails shows they can fail.
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <regex>
 #include <string>
@@ -15,7 +16,13 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#ifdef BVHFIT_HAVE_ASSIMP
+#include <assimp/cimport.h>
+#include <assimp/scene.h>
+#endif
 
+#include "src/bvh.h"
+#include "src/skeleton.h"
 #include "tests/test_util.h"
 
 namespace bvhfit {
@@ -131,11 +138,151 @@ const char* kZUpWalk = "bvh/makehuman_rigs/walk1_mhx_dummy.bvh";
 const char* kRobot = "gltf/quaternius_cc0/RobotExpressive_robot.glb";
 const char* kGirl = "gltf/raylib_cc0/girl.glb";
 const char* kCesium = "gltf/khronos_cesium/CesiumMan_embedded.gltf";
+const char* kBandaiWalk = "bvh/bandai_namco/dataset-1_walk_normal_002.bvh";
+
+// Limits: the largest per-pair mean and p95 measured on this branch plus a margin
+// (degrees), and the average of pair means plus a margin. RobotExpressive's shins are 21
+// degrees off (LowerLeg -> its detached IK Foot): the fit's known gap, being worked on.
+struct Limits {
+  double pair_mean, pair_p95, average;
+};
+// Measured on this branch (three.js 0.187.0, 40 times): robot max pair mean 21.12, p95
+// 21.13, average 3.66; girl 5.38 / 9.21 / 0.45; CesiumMan 5.38 / 9.21 / 0.45 (Neck ->
+// Head across CMU's unmapped Neck1); Z-up walk on the robot 23.31 / 23.55 / 2.45.
+constexpr Limits kRobotLimits{24, 25, 4.5};
+constexpr Limits kGirlLimits{7, 12, 1.0};
+constexpr Limits kCesiumLimits{7, 12, 1.0};
+constexpr Limits kZUpLimits{26, 27, 3.5};
+// Bandai walk -> CesiumMan, lowest skinned vertex against the rest floor in leg lengths:
+// -0.228 mean / -0.240 lowest with the plain scaled root, -0.144 / -0.156 with --floor
+// source. The rest is the feet's orientation (toes dip), not the root height.
+constexpr double kFloorMeanLimit = -0.18, kFloorLowestLimit = -0.19;
 
 TEST_F(ThreeClient, CmuOntoRobotExpressive) {
-  const CheckResult r = Retarget(SharedDataset(kCmu), SharedDataset(kRobot));
-  ExpectPairs(r, BVHFIT_THREE_ROBOT_MEAN, BVHFIT_THREE_ROBOT_P95, BVHFIT_THREE_ROBOT_AVERAGE);
+  ExpectPairs(Retarget(SharedDataset(kCmu), SharedDataset(kRobot)), kRobotLimits.pair_mean, kRobotLimits.pair_p95,
+              kRobotLimits.average);
 }
+
+TEST_F(ThreeClient, CmuOntoGirl) {
+  ExpectPairs(Retarget(SharedDataset(kCmu), SharedDataset(kGirl)), kGirlLimits.pair_mean, kGirlLimits.pair_p95,
+              kGirlLimits.average);
+}
+
+TEST_F(ThreeClient, CmuOntoCesiumMan) {
+  ExpectPairs(Retarget(SharedDataset(kCmu), SharedDataset(kCesium)), kCesiumLimits.pair_mean, kCesiumLimits.pair_p95,
+              kCesiumLimits.average);
+}
+
+TEST_F(ThreeClient, ZUpWalkOntoRobotStandsUpright) {
+  // The MHX walk is Z-up (`info`: +Z). Before --source-up the robot lay on its back:
+  // hips -> neck 98-102 degrees from +Y in every frame. three.js turns the source itself
+  // here (-90 about X) to compare directions.
+  const CheckResult r = Retarget(SharedDataset(kZUpWalk), SharedDataset(kRobot), {},
+                                 {"--upright", "Hips:Neck", "--source-rotate-x", "-90"});
+  ASSERT_TRUE(r.json.contains("upright")) << r.log;
+  std::printf("  hips -> neck from +Y: mean %.2f max %.2f deg\n", r.json["upright"]["mean"].get<double>(),
+              r.json["upright"]["max"].get<double>());
+  EXPECT_LT(r.json["upright"]["max"].get<double>(), 15.0);
+  ExpectPairs(r, kZUpLimits.pair_mean, kZUpLimits.pair_p95, kZUpLimits.average);
+}
+
+TEST_F(ThreeClient, BandaiWalkFeetOnTheFloor) {
+  // Bandai -> CesiumMan sank (lowest skinned vertex 0.23 leg lengths under the rest floor
+  // on average, three.js measuring); --floor source (the default) lifts the root by the
+  // difference of the two rest heights.
+  const CheckResult r = Retarget(SharedDataset(kBandaiWalk), SharedDataset(kCesium));
+  ASSERT_TRUE(r.json.contains("floor")) << r.log;
+  const double mean = r.json["floor"]["mean_leg"].get<double>(), low = r.json["floor"]["min_leg"].get<double>();
+  std::printf("  lowest skinned vertex vs the rest floor: mean %.3f, lowest %.3f leg lengths\n", mean, low);
+  EXPECT_GT(mean, kFloorMeanLimit);
+  EXPECT_GT(low, kFloorLowestLimit);
+  const CheckResult plain = Retarget(SharedDataset(kBandaiWalk), SharedDataset(kCesium), {"--floor", "none"});
+  ASSERT_TRUE(plain.json.contains("floor")) << plain.log;
+  EXPECT_LT(plain.json["floor"]["mean_leg"].get<double>(), mean - 0.02) << "--floor none keeps the plain scaled root";
+}
+
+TEST_F(ThreeClient, BrokenCfgFails) {
+  // The limits can fail: the thigh's line turned 40 degrees further makes its segment
+  // (and the ones below it) miss by about that much.
+  const std::string source = SharedDataset(kCmu), target = SharedDataset(kGirl);
+  const std::string cfg = dir_.File("girl.cfg"), broken = dir_.File("broken.cfg"), glb = dir_.File("broken.glb");
+  ASSERT_EQ(RunCli({"solve", source, target, "-o", cfg}).exit_code, 0);
+  const std::string map = MapFile(source, target);
+  int thigh = -1;
+  const nlohmann::json mapping = nlohmann::json::parse(testing::ReadFile(map));
+  for (const nlohmann::json& p : mapping["pairs"]) {
+    if (p["role"] == "LeftUpperLeg") thigh = p["source"];
+  }
+  ASSERT_GE(thigh, 0);
+  std::string text = testing::ReadFile(cfg);
+  const std::regex line("(^|\n)(" + std::to_string(thigh) + ";[0-9]+;)\\([^)]*\\)");
+  ASSERT_TRUE(std::regex_search(text, line)) << text;
+  text = std::regex_replace(text, line, "$1$2(40.0000,0.0000,0.0000)", std::regex_constants::format_first_only);
+  testing::WriteFile(broken, text);
+  const testing::CliResult r = RunCli({"apply", source, target, "--cfg", broken, "-o", glb});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const CheckResult check = Check(source, glb, map);
+  double worst = 0;
+  for (const nlohmann::json& p : check.json["pairs"]) worst = std::max(worst, p["mean"].get<double>());
+  std::printf("  worst pair mean with the broken line: %.2f deg\n", worst);
+  EXPECT_GT(worst, kGirlLimits.pair_mean) << check.log;
+  EXPECT_GT(worst, 20.0) << check.log;
+}
+
+#ifdef BVHFIT_HAVE_ASSIMP
+// World position of node `name` at animation key `key`, composing Assimp's own node
+// transforms and animation channels (what an Assimp-based client shows).
+bool AssimpWorldPosition(const aiScene* scene, const std::string& name, unsigned key, Vec3* out) {
+  const aiNode* node = scene->mRootNode->FindNode(name.c_str());
+  if (!node || scene->mNumAnimations == 0) return false;
+  const aiAnimation* anim = scene->mAnimations[0];
+  aiMatrix4x4 world;
+  for (const aiNode* n = node; n; n = n->mParent) {
+    aiMatrix4x4 local = n->mTransformation;
+    for (unsigned c = 0; c < anim->mNumChannels; ++c) {
+      const aiNodeAnim* ch = anim->mChannels[c];
+      if (std::string(ch->mNodeName.C_Str()) != n->mName.C_Str()) continue;
+      const aiVector3D p = ch->mPositionKeys[std::min(key, ch->mNumPositionKeys - 1)].mValue;
+      const aiQuaternion q = ch->mRotationKeys[std::min(key, ch->mNumRotationKeys - 1)].mValue;
+      local = aiMatrix4x4(aiVector3D(1, 1, 1), q, p);
+    }
+    world = local * world;
+  }
+  *out = Vec3(world.a4, world.b4, world.c4);
+  return true;
+}
+
+TEST(BvhOutputClients, AssimpPlaysEveryJointWhereBvhfitPutsIt) {
+  // RobotExpressive's IK feet and pole targets sit under a container above the hips: in
+  // the .bvh they are children of the root with position channels. Assimp's BVH importer
+  // must place them (and every other joint) where bvhfit's own reader does.
+  TempDir dir;
+  const std::string out = dir.File("robot.bvh");
+  const testing::CliResult r = RunCli({"retarget", SharedDataset(kCmu), SharedDataset(kRobot), "-o", out});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  RawBvh bvh;
+  BvhReadOptions options;
+  options.position_mode = PositionMode::kReplace;
+  ASSERT_TRUE(ReadBvhFile(out, options, &bvh).ok());
+  const Skeleton skeleton = BvhSkeleton(bvh);
+  const aiScene* scene = aiImportFile(out.c_str(), 0);
+  ASSERT_NE(scene, nullptr) << aiGetErrorString();
+  int moving = 0;
+  for (const BvhJoint& j : bvh.joints) moving += j.parent != kNoParent && j.channels.size() == 6 ? 1 : 0;
+  EXPECT_GE(moving, 2) << "the IK feet have position channels";
+  std::vector<Transform> local, world;
+  for (std::int64_t f : {std::int64_t{0}, bvh.num_frames / 3, bvh.num_frames - 1}) {
+    BvhFrameLocal(bvh, f, &local);
+    LocalToWorld(skeleton, local, &world);
+    for (int j = 0; j < bvh.num_joints(); ++j) {
+      Vec3 p;
+      ASSERT_TRUE(AssimpWorldPosition(scene, bvh.joints[j].name, static_cast<unsigned>(f), &p)) << bvh.joints[j].name;
+      EXPECT_LT((p - world[j].translation).norm(), 1e-3) << "frame " << f << " " << bvh.joints[j].name;
+    }
+  }
+  aiReleaseImport(scene);
+}
+#endif
 
 }  // namespace
 }  // namespace bvhfit

@@ -164,8 +164,17 @@ TEST(Floor, RestFloorIsTheLowestSkinnedVertex) {
   std::string what;
   const double floor = RestFloorHeight(girl, Vec3::UnitY(), &what);
   EXPECT_NEAR(floor, LowestVertexY(path, girl.skin, girl.skeleton.rest_local[armature].translation), 1e-6) << what;
-  // The lowest joint sits above the soles: the joint floor would sink the feet.
-  EXPECT_LT(floor, LowestJointHeight(girl.skeleton, RestWorld(girl.skeleton), Vec3::UnitY()) - 1e-3);
+  // The body's lowest joint (the pelvis subtree's) sits above the soles: a joint floor
+  // would sink the feet.
+  const int pelvis = FindPelvis(girl.skeleton);
+  const std::vector<Transform> rest = RestWorld(girl.skeleton);
+  double lowest_body_joint = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < girl.skeleton.size(); ++j) {
+    bool body = false;
+    for (int a = j; a != kNoParent && !body; a = girl.skeleton.parents[a]) body = a == pelvis;
+    if (body) lowest_body_joint = std::min(lowest_body_joint, rest[j].translation.y());
+  }
+  EXPECT_LT(floor, lowest_body_joint - 1e-3);
 }
 
 // Applies solved.cfg to the source with `floor`; the target root node's world height in

@@ -16,9 +16,9 @@
 // the angle from +Y of the target nodes the map gives those roles (lying: ~90). Prints one JSON object:
 // {"pairs":[{"source":..,"target":..,"mean":..,"p95":..,"max":..}],"mean":..,
 //  "upright":{"mean":..,"max":..},"floor":{"min_leg":..,"rest_floor":..,"leg":..},"times":N}
-// floor.min_leg: the lowest skinned vertex over the sampled times minus its height as
-// loaded (the rest floor), in target leg lengths (the Hips-role node's rest height above
-// that floor); negative = below the floor.
+// floor.min_leg / mean_leg: per sampled time the lowest skinned vertex minus its height
+// as loaded (the rest floor), in target leg lengths (the Hips-role node's rest height
+// above that floor), lowest and mean over the times; negative = below the floor.
 // Angles in degrees. Images in the .glb are dropped before parsing (no DOM in Node:
 // texture decoding is not what is checked).
 import fs from 'node:fs';
@@ -125,7 +125,13 @@ async function main() {
     if (original && original.nodes !== undefined) targetNode.set(`#${original.nodes}`, o);
   });
   const sanitized = (name) => THREE.PropertyBinding.sanitizeNodeName(name);
-  const findTarget = (name) => targetNode.get(name) ?? targetNode.get(sanitized(name));
+  // bvhfit names unnamed glTF nodes joint_<n> / node_<n> after their node index.
+  const findTarget = (name) => {
+    const found = targetNode.get(name) ?? targetNode.get(sanitized(name));
+    if (found) return found;
+    const m = /^(?:joint|node)_(\d+)$/.exec(name);
+    return m ? targetNode.get(`#${m[1]}`) : undefined;
+  };
 
   // Segments from the mapping: a source joint's nearest mapped descendants.
   const pairs = map.pairs.filter((p) => sourceBone.has(p.source_name) && findTarget(p.target_name));
@@ -211,7 +217,10 @@ async function main() {
   }
   out.mean = out.pairs.length ? sum / out.pairs.length : null;
   if (upright.length) out.upright = stats(upright);
-  if (floors.length) out.floor = { min_leg: Math.min(...floors), rest_floor: restFloor, leg };
+  if (floors.length) {
+    out.floor = { min_leg: Math.min(...floors), mean_leg: floors.reduce((a, v) => a + v, 0) / floors.length,
+                  rest_floor: restFloor, leg };
+  }
   process.stdout.write(JSON.stringify(out) + '\n');
 }
 

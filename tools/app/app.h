@@ -34,8 +34,8 @@ Status ScaleFromOption(const std::string& scale, const RawBvh& source, const Rig
 // `--floor source|none` for applying `cfg`: source (default) sets apply->root_offset so
 // the target's feet stand where the source's stand: offset = (h_t - scale * h_s) along
 // the target's up (GuessUpAxis), h = the root line's node height above that side's rest
-// floor. h_s: the root line's source bone above the lowest source joint or End Site in the
-// source's standing pose (ChooseReferenceFrame: the zero pose, else the first standing
+// floor. h_s: the root line's source bone above the lowest joint or End Site of its
+// subtree (a dummy root at the origin is no foot) in the source's standing pose (ChooseReferenceFrame: the zero pose, else the first standing
 // frame); h_t: the root line's target node above RestFloorHeight (the lowest skinned
 // vertex, src/rig_measure.h). none: the plain scaled root (Torque's). Needs
 // apply->scale and target_from_source_axes already chosen; `note` says what was measured.

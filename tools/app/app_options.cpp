@@ -86,9 +86,20 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
   } else {
     source_world = RestWorld(source_skeleton);
   }
+  // The source's floor: the lowest joint or End Site of the root bone's subtree (the body;
+  // a dummy root at the origin, as Bandai's joint_Root, is not a foot).
   const Vec3 source_up = Vec3::UnitY();  // the source is Y-up after --source-up (src/conventions.h)
+  Skeleton body = source_skeleton;
+  for (int j = 0; j < body.size(); ++j) {
+    bool inside = false;
+    for (int a = j; a != kNoParent && !inside; a = body.parents[a]) inside = a == source_root;
+    if (!inside) {
+      source_world[j] = source_world[source_root];
+      body.end_sites[j].clear();
+    }
+  }
   const double h_source = source_world[source_root].translation.dot(source_up) -
-                          LowestJointHeight(source_skeleton, source_world, source_up);
+                          LowestJointHeight(body, source_world, source_up);
   const Vec3 target_up = GuessUpAxis(rig.skeleton);
   std::string floor_what;
   const double target_floor = RestFloorHeight(rig, target_up, &floor_what);

@@ -322,8 +322,12 @@ Status RigBvhHeader(const Rig& rig, const BvhLayout& layout, double frame_time_s
     BvhJoint joint;
     joint.name = BvhName(skel.names[j], j);
     joint.parent = layout.parent[i];
-    joint.offset = i == 0 ? rest_world[j].translation
-                          : Vec3(rest_world[j].translation - rest_world[layout.node[layout.parent[i]]].translation);
+    // Joints with position channels get OFFSET 0 0 0: three.js's BVHLoader adds the
+    // channels to the OFFSET, Blender and Assimp replace the OFFSET with them; with a zero
+    // OFFSET both readings are the same place.
+    joint.offset = i == 0 || layout.moves[i]
+                       ? Vec3::Zero()
+                       : Vec3(rest_world[j].translation - rest_world[layout.node[layout.parent[i]]].translation);
     if (i == 0 || layout.moves[i]) {
       joint.channels = {BvhChannel::kXposition, BvhChannel::kYposition, BvhChannel::kZposition,
                         BvhChannel::kZrotation, BvhChannel::kXrotation, BvhChannel::kYrotation};

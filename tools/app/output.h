@@ -3,17 +3,26 @@
 // failed run leaves no output.
 //
 // .bvh: the target's skeleton as a BVH. BVH has no rest rotations, so the joint frames
-//   are world-aligned at rest: OFFSET = rest world position minus the parent's, ROOT
-//   OFFSET = the root's rest world position, and each joint's channels hold
-//   G_parent^-1 * G_joint with G = world_rotation(frame) * rest_world_rotation^-1. The
-//   zero pose is then the rig's rest pose and every joint's world position equals the
-//   motion's. ROOT: 6 channels (Xposition Yposition Zposition Zrotation Xrotation
-//   Yrotation), others ZXY; the source frame time. When the node that carries the root
-//   translation sits below node 0 (Armature, Z_UP), its translation is moved onto the
-//   ROOT position channels as a world offset: its subtree is exact, static helpers
-//   outside it (IK targets, sockets) move along with it. Other nodes keep their rest
-//   OFFSET (BVH gives them no translation channels), so detached nodes (cfg/apply.h,
-//   RobotExpressive's IK feet) follow their anchor in glTF and DSQ output only.
+//   are world-aligned at rest: OFFSET = rest world position minus the parent's, and each
+//   joint's rotation channels hold G_parent^-1 * G_joint with G = world_rotation(frame) *
+//   rest_world_rotation^-1; every joint's world position equals the motion's. The ROOT is
+//   the skeleton's hips side (glTF rigs: FindPelvis, src/rig_measure.h; BVH rigs: their
+//   own root): containers above it (Armature, Z_UP, RobotExpressive's floor-level Bone)
+//   are not written, their transform is folded into the ROOT's world channels, so no
+//   extra bone runs from the floor to the hips. Nodes outside the ROOT's subtree (IK
+//   targets and poles under a container) become its children, and they and every other
+//   node whose translation the motion changes (detached nodes, a carrier below the ROOT)
+//   get position channels: Xposition Yposition Zposition Zrotation Xrotation Yrotation,
+//   the position in the BVH parent's frame. Re-parenting them under the bone they follow
+//   without position channels would only be right while they stay rigidly there; position
+//   channels are right whatever the motion does, and three.js's BVHLoader, Blender's and
+//   Assimp's importers all read position channels on any joint. Those joints and the
+//   ROOT have OFFSET 0 0 0, because three.js adds the channels to the OFFSET while
+//   Blender and Assimp replace it; so the zero pose is the rest pose relative to the
+//   ROOT. Leaves get End Sites with the bone's real length (LeafBoneTail: the detached
+//   node at the bone's end, else a neighbour's length along the bone axis; joints with
+//   position channels a stub of half the median bone along their +Y), never 0 0 0.
+//   Others rotate ZXY; the source frame time.
 // .gltf/.glb: the TARGET FILE ITSELF (rig.path, loaded again with tinygltf) with every
 //   mesh, skin, material, image and animation kept, plus one animation named
 //   `animation_name`: per animated node one LINEAR sampler per path, one key per frame.
