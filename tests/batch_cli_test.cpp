@@ -15,6 +15,7 @@
 
 #include "src/bvh.h"
 #include "src/rig.h"
+#include "src/rig_measure.h"
 #include "tests/test_util.h"
 #include "tools/app/batch.h"
 
@@ -228,7 +229,12 @@ TEST_F(BatchTest, ShardsMergeIntoTheWholeAndCfgBesideAClipWins) {
     RawBvh output;
     EXPECT_TRUE(ReadBvhFile(out + "/" + c["output"].get<std::string>(), BvhReadOptions{}, &output).ok());
     EXPECT_EQ(output.num_frames, c["frames"].get<std::int64_t>());
-    EXPECT_EQ(output.num_joints(), robot_.skeleton.size());
+    // Containers above the hips are folded into the BVH root (tools/app/output.h).
+    int containers = 0;
+    for (int a = robot_.skeleton.parents[FindPelvis(robot_.skeleton)]; a != kNoParent; a = robot_.skeleton.parents[a]) {
+      ++containers;
+    }
+    EXPECT_EQ(output.num_joints(), robot_.skeleton.size() - containers);
   }
 }
 
