@@ -56,6 +56,40 @@ Status ScaleFromOption(const std::string& scale, const RawBvh& source, const Rig
   return Status::Ok();
 }
 
+namespace {
+
+// The root line's source bone height above the source's floor in its standing pose
+// (ChooseReferenceFrame: the zero pose, else the first standing frame). The floor is the
+// lowest joint or End Site of that bone's subtree: a dummy root at the origin (Bandai's
+// joint_Root) is not a foot. `pose` names the pose used.
+double SourceRootAboveFloor(const RawBvh& source, const Rig& rig, int source_root, std::string* pose) {
+  const Skeleton skeleton = BvhSkeleton(source);
+  Mapping mapping;
+  std::int64_t frame = -1;
+  std::string why;
+  if (MapSkeletons(skeleton, rig.skeleton, MapOptions{}, &mapping).ok()) frame = ChooseReferenceFrame(source, mapping, &why);
+  std::vector<Transform> world;
+  if (frame >= 0) {
+    BvhFrameWorld(source, frame, &world);
+  } else {
+    world = RestWorld(skeleton);
+  }
+  *pose = frame >= 0 ? fmt::format("frame {}", frame) : std::string("zero pose");
+  Skeleton body = skeleton;
+  for (int j = 0; j < body.size(); ++j) {
+    bool inside = false;
+    for (int a = j; a != kNoParent && !inside; a = body.parents[a]) inside = a == source_root;
+    if (!inside) {  // counts as the root bone itself, never lower
+      world[j] = world[source_root];
+      body.end_sites[j].clear();
+    }
+  }
+  const Vec3 up = Vec3::UnitY();  // the source is Y-up after --source-up (src/conventions.h)
+  return world[source_root].translation.dot(up) - LowestJointHeight(body, world, up);
+}
+
+}  // namespace
+
 Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                        ApplyOptions* apply, std::string* note) {
   apply->root_offset = Vec3::Zero();
@@ -73,37 +107,11 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
     if (note) *note = "--floor source: no root line, nothing to correct";
     return Status::Ok();
   }
-  const Skeleton source_skeleton = BvhSkeleton(source);
-  Mapping mapping;
-  std::string pose_why = "the zero pose (no mapping to test a standing frame)";
-  std::int64_t frame = -1;
-  if (MapSkeletons(source_skeleton, rig.skeleton, MapOptions{}, &mapping).ok()) {
-    frame = ChooseReferenceFrame(source, mapping, &pose_why);
-  }
-  std::vector<Transform> source_world;
-  if (frame >= 0) {
-    BvhFrameWorld(source, frame, &source_world);
-  } else {
-    source_world = RestWorld(source_skeleton);
-  }
-  // The source's floor: the lowest joint or End Site of the root bone's subtree (the body;
-  // a dummy root at the origin, as Bandai's joint_Root, is not a foot).
-  const Vec3 source_up = Vec3::UnitY();  // the source is Y-up after --source-up (src/conventions.h)
-  Skeleton body = source_skeleton;
-  for (int j = 0; j < body.size(); ++j) {
-    bool inside = false;
-    for (int a = j; a != kNoParent && !inside; a = body.parents[a]) inside = a == source_root;
-    if (!inside) {
-      source_world[j] = source_world[source_root];
-      body.end_sites[j].clear();
-    }
-  }
-  const double h_source = source_world[source_root].translation.dot(source_up) -
-                          LowestJointHeight(body, source_world, source_up);
+  std::string pose, floor_what;
+  const double h_source = SourceRootAboveFloor(source, rig, source_root, &pose);
   const Vec3 target_up = GuessUpAxis(rig.skeleton);
-  std::string floor_what;
-  const double target_floor = RestFloorHeight(rig, target_up, &floor_what);
-  const double h_target = RestWorld(rig.skeleton)[target_root].translation.dot(target_up) - target_floor;
+  const double h_target =
+      RestWorld(rig.skeleton)[target_root].translation.dot(target_up) - RestFloorHeight(rig, target_up, &floor_what);
   if (!std::isfinite(h_source) || !std::isfinite(h_target)) {
     if (note) *note = "--floor source: a floor could not be measured; the plain scaled root";
     return Status::Ok();
@@ -114,8 +122,7 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
     *note = fmt::format("--floor source: target '{}' {:.6g} above its floor ({}), source '{}' {:.6g} x scale {:.6g} = "
                         "{:.6g} above its floor ({}); root moved {:+.6g} along the target's up",
                         rig.skeleton.names[target_root], h_target, floor_what, source.joints[source_root].name,
-                        h_source, apply->scale, apply->scale * h_source,
-                        frame >= 0 ? fmt::format("frame {}", frame) : std::string("zero pose"), correction);
+                        h_source, apply->scale, apply->scale * h_source, pose, correction);
   }
   return Status::Ok();
 }
