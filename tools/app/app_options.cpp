@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include "heuristics/mapping.h"
+#include "solver/solve.h"
 #include "src/rig_measure.h"
 #include "tools/app/app.h"
 
@@ -51,6 +53,77 @@ Status ScaleFromOption(const std::string& scale, const RawBvh& source, const Rig
   }
   *out = v;
   if (note) *note = fmt::format("--scale {:.6g}", v);
+  return Status::Ok();
+}
+
+namespace {
+
+// The root line's source bone height above the source's floor in its standing pose
+// (ChooseReferenceFrame: the zero pose, else the first standing frame). The floor is the
+// lowest joint or End Site of that bone's subtree: a dummy root at the origin (Bandai's
+// joint_Root) is not a foot. `pose` names the pose used.
+double SourceRootAboveFloor(const RawBvh& source, const Rig& rig, int source_root, std::string* pose) {
+  const Skeleton skeleton = BvhSkeleton(source);
+  Mapping mapping;
+  std::int64_t frame = -1;
+  std::string why;
+  if (MapSkeletons(skeleton, rig.skeleton, MapOptions{}, &mapping).ok()) frame = ChooseReferenceFrame(source, mapping, &why);
+  std::vector<Transform> world;
+  if (frame >= 0) {
+    BvhFrameWorld(source, frame, &world);
+  } else {
+    world = RestWorld(skeleton);
+  }
+  *pose = frame >= 0 ? fmt::format("frame {}", frame) : std::string("zero pose");
+  Skeleton body = skeleton;
+  for (int j = 0; j < body.size(); ++j) {
+    bool inside = false;
+    for (int a = j; a != kNoParent && !inside; a = body.parents[a]) inside = a == source_root;
+    if (!inside) {  // counts as the root bone itself, never lower
+      world[j] = world[source_root];
+      body.end_sites[j].clear();
+    }
+  }
+  const Vec3 up = Vec3::UnitY();  // the source is Y-up after --source-up (src/conventions.h)
+  return world[source_root].translation.dot(up) - LowestJointHeight(body, world, up);
+}
+
+}  // namespace
+
+Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                       ApplyOptions* apply, std::string* note) {
+  apply->root_offset = Vec3::Zero();
+  if (floor == "none") {
+    if (note) *note = "--floor none: the plain scaled root";
+    return Status::Ok();
+  }
+  if (floor != "source") return Status::Error(fmt::format("--floor {}: expected source or none", floor));
+  const int target_root = RootTranslationNode(source, cfg, *apply);
+  int source_root = -1;
+  for (const CfgLine& line : cfg.lines) {
+    if (line.target == target_root) source_root = line.source;
+  }
+  if (target_root < 0 || source_root < 0 || source_root >= source.num_joints()) {
+    if (note) *note = "--floor source: no root line, nothing to correct";
+    return Status::Ok();
+  }
+  std::string pose, floor_what;
+  const double h_source = SourceRootAboveFloor(source, rig, source_root, &pose);
+  const Vec3 target_up = GuessUpAxis(rig.skeleton);
+  const double h_target =
+      RestWorld(rig.skeleton)[target_root].translation.dot(target_up) - RestFloorHeight(rig, target_up, &floor_what);
+  if (!std::isfinite(h_source) || !std::isfinite(h_target)) {
+    if (note) *note = "--floor source: a floor could not be measured; the plain scaled root";
+    return Status::Ok();
+  }
+  const double correction = h_target - apply->scale * h_source;
+  apply->root_offset = correction * target_up;
+  if (note) {
+    *note = fmt::format("--floor source: target '{}' {:.6g} above its floor ({}), source '{}' {:.6g} x scale {:.6g} = "
+                        "{:.6g} above its floor ({}); root moved {:+.6g} along the target's up",
+                        rig.skeleton.names[target_root], h_target, floor_what, source.joints[source_root].name,
+                        h_source, apply->scale, apply->scale * h_source, pose, correction);
+  }
   return Status::Ok();
 }
 
