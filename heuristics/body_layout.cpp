@@ -52,6 +52,58 @@ const char* const kFingerNames[5] = {"Thumb", "Index", "Middle", "Ring", "Little
 const char* const kThumbSegments[3] = {"Metacarpal", "Proximal", "Distal"};
 const char* const kFingerSegments[3] = {"Proximal", "Intermediate", "Distal"};
 
+bool IsLegKind(BoneKind k);
+bool IsArmKind(BoneKind k);
+
+// The best assignment of limb parts to chain joints that keeps the parts' order down
+// the chain (a lower-leg joint can never sit above the upper leg). options[i] lists
+// (part order, score) for chain joint i; returns the part order per joint, -1 for
+// none. Of equal totals the one using earlier joints wins (twist/segment duplicates
+// below the first joint of a part lose).
+std::vector<int> OrderedParts(const std::vector<std::vector<std::pair<int, double>>>& options, int part_count) {
+  const int n = static_cast<int>(options.size());
+  constexpr double kLater = 1e-6;  // per joint index: prefer earlier joints on ties
+  const double kNone = -1e300;
+  // best[i][p]: best total using joints [0, i) and parts [0, p).
+  std::vector<std::vector<double>> best(n + 1, std::vector<double>(part_count + 1, kNone));
+  std::vector<std::vector<int>> from(n + 1, std::vector<int>(part_count + 1, 0));  // 0 skip joint, 1 skip part, 2 take
+  for (int p = 0; p <= part_count; ++p) best[0][p] = 0.0;
+  for (int i = 1; i <= n; ++i) {
+    best[i][0] = 0.0;
+    for (int p = 1; p <= part_count; ++p) {
+      double b = best[i - 1][p];
+      int f = 0;
+      if (best[i][p - 1] > b) {
+        b = best[i][p - 1];
+        f = 1;
+      }
+      for (const auto& [part, score] : options[i - 1]) {
+        if (part != p - 1 || best[i - 1][p - 1] <= kNone) continue;
+        const double take = best[i - 1][p - 1] + score - kLater * (i - 1);
+        if (take > b + 1e-12) {
+          b = take;
+          f = 2;
+        }
+      }
+      best[i][p] = b;
+      from[i][p] = f;
+    }
+  }
+  std::vector<int> out(n, -1);
+  for (int i = n, p = part_count; i > 0 && p > 0;) {
+    if (from[i][p] == 2) {
+      out[i - 1] = p - 1;
+      --i;
+      --p;
+    } else if (from[i][p] == 1) {
+      --p;
+    } else {
+      --i;
+    }
+  }
+  return out;
+}
+
 struct Limb {
   bool is_arm = false;
   int root = -1;              // first clean joint of the branch below its junction
@@ -65,7 +117,7 @@ struct Limb {
 
 class Analyser {
  public:
-  explicit Analyser(const Skeleton& skeleton) : sk_(skeleton), n_(skeleton.size()) {}
+  Analyser(const Skeleton& skeleton, const SkeletonHints& hints) : sk_(skeleton), hints_(hints), n_(skeleton.size()) {}
 
   SkeletonRoles Run();
 
@@ -86,8 +138,20 @@ class Analyser {
   void ResolveSides(Limb* a, Limb* b, const char* what);
   void SetRole(int j, const std::string& role, double confidence, const std::string& reason);
   std::string Name(int j) const { return "'" + sk_.names[j] + "'"; }
+  bool NotSkinned(int j) const {
+    return j < static_cast<int>(hints_.is_skin_joint.size()) && !hints_.is_skin_joint[j];
+  }
+  // How much a name candidate is worth against others of the same part: control-style
+  // names and nodes that are not skin joints lose against skinned, plain names.
+  double CandidateWeight(int j) const {
+    return (info_[j].control ? 0.25 : 1.0) * (NotSkinned(j) ? 0.5 : 1.0);
+  }
+  void AssignPalmAsHand(Limb* limb);
+  void ApplyLabels();
+  void FillEvidence();
 
   const Skeleton& sk_;
+  const SkeletonHints& hints_;
   const int n_;
   std::vector<BoneNameInfo> info_;
   std::vector<Vec3> pos_;
@@ -119,13 +183,32 @@ void Analyser::BuildCleanTree() {
   info_.resize(n_);
   excluded_.assign(n_, false);
   skip_self_.assign(n_, false);
+  const NameAffixes affixes = DetectCommonAffixes(sk_.names);
+  for (int j = 0; j < n_; ++j) info_[j] = AnalyseBoneName(sk_.names[j], affixes);
+  // Body parts named below each joint: an accessory/control name above the body (a
+  // "root_ctrl" above the hips) is skipped itself, not with its subtree.
+  std::vector<int> body_below(n_, 0);
+  std::vector<bool> skinned_below(n_, false);
+  for (int j = n_ - 1; j >= 0; --j) {
+    const BoneKind k = info_[j].kind;
+    const bool body = k == BoneKind::kHips || k == BoneKind::kTorso || k == BoneKind::kNeck ||
+                      k == BoneKind::kHead || IsLegKind(k) || IsArmKind(k);
+    const int p = sk_.parents[j];
+    if (p == kNoParent) continue;
+    body_below[p] += body_below[j] + (body ? 1 : 0);
+    skinned_below[p] = skinned_below[p] || skinned_below[j] || !NotSkinned(j);
+  }
   for (int j = 0; j < n_; ++j) {
-    info_[j] = AnalyseBoneName(sk_.names[j]);
     const BoneKind k = info_[j].kind;
     const int p = sk_.parents[j];
     if (p != kNoParent && excluded_[p]) excluded_[j] = true;
-    if (k == BoneKind::kAccessory || k == BoneKind::kNonHumanoid) excluded_[j] = true;
+    if (k == BoneKind::kAccessory || k == BoneKind::kNonHumanoid) {
+      if (body_below[j] >= 3) skip_self_[j] = true;
+      else excluded_[j] = true;
+    }
     if (k == BoneKind::kHelper || k == BoneKind::kContainer) skip_self_[j] = true;
+    // Not a skin joint and no skin joint below: a control or scene node, not a body bone.
+    if (NotSkinned(j) && !skinned_below[j]) skip_self_[j] = true;
   }
   pos_ = RestWorldPositions(sk_);
   cparent_.assign(n_, -1);
@@ -236,7 +319,10 @@ int Analyser::NamedAnchor(bool arm, BoneSide side) const {
     int best = -1;
     for (int j = 0; j < n_; ++j) {
       if (!IsClean(j) || info_[j].kind != kind || info_[j].side != side) continue;
-      if (best < 0 || depth_[j] < depth_[best]) best = j;
+      if (best < 0 || CandidateWeight(j) > CandidateWeight(best) ||
+          (CandidateWeight(j) == CandidateWeight(best) && depth_[j] < depth_[best])) {
+        best = j;
+      }
     }
     if (best >= 0) return best;
   }
@@ -316,19 +402,40 @@ void Analyser::AssignLegChain(Limb* limb) {
     }
   }
   if (named) {
-    const BoneKind kinds[kPartCount] = {BoneKind::kUpperLeg, BoneKind::kLowerLeg, BoneKind::kFoot, BoneKind::kToes};
-    for (int part = 0; part < kPartCount; ++part) {
-      for (int j : c) {
-        if (info_[j].kind != kinds[part]) continue;
-        if (limb->part[part] < 0) {
-          limb->part[part] = j;
-          limb->part_confidence[part] = kNamedConfidence;
-          limb->part_reason[part] = fmt::format("name {} ({})", Name(j), info_[j].why);
-        } else {
-          out_.reason[j] = fmt::format("second joint named like {} below {}: a segment/twist, no role",
-                                       kLegParts[part], Name(limb->part[part]));
-        }
+    // Part order down the leg = the part index. A bare "leg" is the shin (CMU
+    // "LeftLeg") unless a knee below takes the shin: then it names the hip joint.
+    std::vector<std::vector<std::pair<int, double>>> options(c.size());
+    for (size_t i = 0; i < c.size(); ++i) {
+      const int j = c[i];
+      const double w = CandidateWeight(j);
+      switch (info_[j].kind) {
+        case BoneKind::kUpperLeg: options[i] = {{kPartUpper, 2.0 * w}}; break;
+        case BoneKind::kLowerLeg:
+          options[i] = info_[j].weak ? std::vector<std::pair<int, double>>{{kPartLower, 1.5 * w}, {kPartUpper, 1.0 * w}}
+                                     : std::vector<std::pair<int, double>>{{kPartLower, 2.0 * w}};
+          break;
+        case BoneKind::kFoot: options[i] = {{kPartEnd, 2.0 * w}}; break;
+        case BoneKind::kToes: options[i] = {{kPartExtra, 2.0 * w}}; break;
+        default: break;
       }
+    }
+    const std::vector<int> parts = OrderedParts(options, kPartCount);
+    for (size_t i = 0; i < c.size(); ++i) {
+      const int j = c[i], part = parts[i];
+      if (part < 0) {
+        if (!options[i].empty()) {
+          out_.reason[j] = fmt::format("named like {} but a joint above already has that part, or it would break "
+                                       "the order of the leg: a segment/twist, no role",
+                                       BoneKindName(info_[j].kind));
+        }
+        continue;
+      }
+      limb->part[part] = j;
+      const bool moved = info_[j].kind == BoneKind::kLowerLeg && part == kPartUpper;
+      limb->part_confidence[part] = moved ? kResolvedConfidence : kNamedConfidence;
+      limb->part_reason[part] =
+          moved ? fmt::format("name {} names the hip joint (a lower-leg joint sits below it): the upper leg", Name(j))
+                : fmt::format("name {} ({})", Name(j), info_[j].why);
     }
     return;
   }
@@ -366,50 +473,59 @@ void Analyser::AssignArmChain(Limb* limb) {
     if (IsArmKind(k) && k != BoneKind::kArmGeneric) named = true;
   }
   if (named) {
-    const BoneKind kinds[kPartCount] = {BoneKind::kUpperArm, BoneKind::kLowerArm, BoneKind::kHand,
-                                        BoneKind::kShoulder};
-    for (int part = 0; part < kPartCount; ++part) {
-      for (int j : c) {
-        if (info_[j].kind != kinds[part]) continue;
-        if (limb->part[part] < 0) {
-          limb->part[part] = j;
-          limb->part_confidence[part] = kNamedConfidence;
-          limb->part_reason[part] = fmt::format("name {} ({})", Name(j), info_[j].why);
-        } else {
-          out_.reason[j] = fmt::format("second joint named like {} below {}: a segment/twist, no role",
-                                       kArmParts[part], Name(limb->part[part]));
-        }
+    // Order down the arm: shoulder girdle, upper arm, lower arm, hand. "Shoulder" is
+    // the clavicle (CMU, Mixamo, Bandai, Quaternius) unless a collar sits above it or
+    // no upper arm below it: then the upper arm (Biovision, Second Life, "Left
+    // shoulder" above "Left elbow").
+    const int order_of_part[kPartCount] = {1, 2, 3, 0};
+    const int part_of_order[kPartCount] = {kPartExtra, kPartUpper, kPartLower, kPartEnd};
+    std::vector<std::vector<std::pair<int, double>>> options(c.size());
+    for (size_t i = 0; i < c.size(); ++i) {
+      const int j = c[i];
+      const double w = CandidateWeight(j);
+      auto o = [&](int part, double score) { return std::pair<int, double>(order_of_part[part], score * w); };
+      switch (info_[j].kind) {
+        case BoneKind::kShoulder: options[i] = {o(kPartExtra, 2.0)}; break;
+        case BoneKind::kShoulderAmbiguous: options[i] = {o(kPartUpper, 1.0), o(kPartExtra, 0.9)}; break;
+        case BoneKind::kUpperArm: options[i] = {o(kPartUpper, 2.0)}; break;
+        case BoneKind::kLowerArm: options[i] = {o(kPartLower, 2.0)}; break;
+        case BoneKind::kHand: options[i] = {o(kPartEnd, 2.0)}; break;
+        default: break;
       }
     }
-    // "Shoulder": the clavicle (CMU, Mixamo, Bandai, Quaternius) unless a collar sits
-    // above it, then the upper arm (Biovision LeftCollar/LeftShoulder, Second Life).
-    for (int j : c) {
-      if (info_[j].kind != BoneKind::kShoulderAmbiguous) continue;
-      const int collar = limb->part[kPartExtra];
-      const int upper = limb->part[kPartUpper];
-      const bool collar_above = collar >= 0 && IsAncestor(collar, j);
-      const bool upper_below = upper >= 0 && IsAncestor(j, upper);
-      int part = -1;
-      std::string why;
-      if (collar_above && !upper_below && upper < 0) {
-        part = kPartUpper;
-        why = fmt::format("'shoulder' below the collar {}: the upper arm", Name(collar));
-      } else if (!collar_above && collar < 0 && upper_below) {
-        part = kPartExtra;
-        why = fmt::format("'shoulder' above the upper arm {}: the clavicle", Name(upper));
-      } else if (!collar_above && collar < 0 && upper < 0) {
-        const int lower = limb->part[kPartLower];
-        part = lower >= 0 && IsAncestor(j, lower) ? kPartUpper : kPartExtra;
-        why = part == kPartUpper ? "'shoulder' directly above the lower arm: the upper arm"
-                                 : "'shoulder' without an arm below: the clavicle";
-      }
-      if (part < 0) {
-        out_.reason[j] = "'shoulder' between the collar and the upper arm: no role";
+    std::vector<int> orders = OrderedParts(options, kPartCount);
+    bool arm_below[kPartCount] = {false, false, false, false};
+    for (int order : orders) {
+      if (order >= 0) arm_below[part_of_order[order]] = true;
+    }
+    for (size_t i = 0; i < c.size(); ++i) {
+      const int j = c[i];
+      if (orders[i] < 0) {
+        if (options[i].empty()) continue;
+        out_.reason[j] = info_[j].kind == BoneKind::kShoulderAmbiguous
+                             ? "'shoulder' between the collar and the upper arm: no role"
+                             : fmt::format("named like {} but a joint above already has that part, or it would "
+                                           "break the order of the arm: a segment/twist, no role",
+                                           BoneKindName(info_[j].kind));
         continue;
       }
+      int part = part_of_order[orders[i]];
+      std::string why;
+      if (info_[j].kind == BoneKind::kShoulderAmbiguous) {
+        // Nothing below to make it the upper arm: the clavicle.
+        if (part == kPartUpper && !arm_below[kPartLower] && !arm_below[kPartEnd] && !arm_below[kPartExtra]) {
+          part = kPartExtra;
+        }
+        why = part == kPartExtra ? "'shoulder' above the upper arm, or without an arm below: the clavicle"
+              : arm_below[kPartExtra] ? "'shoulder' below the collar: the upper arm"
+                                      : "'shoulder' directly above the lower arm: the upper arm";
+        limb->part_confidence[part] = kResolvedConfidence;
+        limb->part_reason[part] = fmt::format("name {} ({})", Name(j), why);
+      } else {
+        limb->part_confidence[part] = kNamedConfidence;
+        limb->part_reason[part] = fmt::format("name {} ({})", Name(j), info_[j].why);
+      }
       limb->part[part] = j;
-      limb->part_confidence[part] = kResolvedConfidence;
-      limb->part_reason[part] = fmt::format("name {} ({})", Name(j), why);
     }
     return;
   }
@@ -421,11 +537,28 @@ void Analyser::AssignArmChain(Limb* limb) {
   }
   if (cand.empty()) return;
   size_t hand = cand.size() - 1;
+  bool branches = false;
   for (size_t i = 0; i < cand.size(); ++i) {
     if (cchildren_[cand[i]].size() >= 2) {
       hand = i;
+      branches = true;
       break;
     }
+  }
+  // No branching joint (one finger bone, or none): the upper arm starts the longest
+  // pair of consecutive segments (upper arm + forearm), the hand ends it.
+  if (!branches && cand.size() >= 4) {
+    auto seg = [&](size_t i) { return i + 1 < cand.size() ? (pos_[cand[i + 1]] - pos_[cand[i]]).norm() : 0.0; };
+    size_t upper = 0;
+    double best_sum = -1.0;
+    for (size_t i = 0; i + 2 < cand.size(); ++i) {
+      const double sum = seg(i) + seg(i + 1);
+      if (sum > best_sum + 1e-9 * scale_) {
+        upper = i;
+        best_sum = sum;
+      }
+    }
+    hand = upper + 2;
   }
   const int order[kPartCount] = {kPartEnd, kPartLower, kPartUpper, kPartExtra};
   for (int k = 0; k < kPartCount && static_cast<int>(hand) - k >= 0; ++k) {
@@ -436,6 +569,41 @@ void Analyser::AssignArmChain(Limb* limb) {
     limb->part_reason[part] = k == 0 ? "topology: first branching joint (or leaf) of the arm chain"
                                      : fmt::format("topology: arm chain position {} above the hand", k);
   }
+}
+
+// A lower arm without a hand whose children are palm/metacarpal bones each carrying a
+// finger (RobotExpressive's Palm1..3): the palm of the middle finger (else the one
+// nearest to it) continues the hand.
+void Analyser::AssignPalmAsHand(Limb* limb) {
+  const int lower = limb->part[kPartLower];
+  if (limb->part[kPartEnd] >= 0 || lower < 0) return;
+  int best = -1, best_distance = 99;
+  for (int child : cchildren_[lower]) {
+    // An unnamed zero-length joint above the palm (a grouping or offset node) stands
+    // for the palm below it.
+    int c = child;
+    while (info_[c].kind == BoneKind::kUnknown && cchildren_[c].size() == 1 &&
+           (Coincident(c) || Coincident(cchildren_[c][0]))) {
+      c = cchildren_[c][0];
+    }
+    if (info_[c].kind == BoneKind::kFinger) continue;  // the thumb beside the palms
+    int finger = -1;
+    for (int j = c + 1; j < n_ && finger < 0; ++j) {
+      if (IsClean(j) && info_[j].kind == BoneKind::kFinger && IsAncestor(c, j)) finger = info_[j].finger;
+    }
+    if (finger < 0) continue;
+    const int distance = std::abs(finger - 2);
+    if (distance < best_distance) {
+      best = c;
+      best_distance = distance;
+    }
+  }
+  if (best < 0) return;
+  limb->part[kPartEnd] = best;
+  limb->part_confidence[kPartEnd] = kResolvedConfidence;
+  limb->part_reason[kPartEnd] =
+      fmt::format("{} continues the lower arm toward the {} finger (no hand joint): the hand", Name(best),
+                  best_distance == 0 ? "middle" : "nearest");
 }
 
 // v with its component along the unit vector `up` removed (not normalised).
@@ -564,6 +732,7 @@ SkeletonRoles Analyser::Run() {
   out_.confidence.assign(n_, 0.0);
   out_.reason.assign(n_, "");
   out_.spine_position.assign(n_, -1.0);
+  out_.neck_position.assign(n_, -1.0);
   if (n_ == 0) {
     out_.is_humanoid = false;
     out_.warnings.push_back("not a humanoid: the skeleton is empty");
@@ -606,11 +775,28 @@ SkeletonRoles Analyser::Run() {
   const bool have_legs = named_legs || topo_legs;
   const bool have_arms = named_arms || topo_arms;
 
-  // Head: named, else the end of the central branch above the arm junction.
-  for (int j = 0; j < n_; ++j) {
-    if (!IsClean(j) || info_[j].kind != BoneKind::kHead) continue;
-    if (have_arms && (IsAncestor(arm_anchor[0], j) || IsAncestor(arm_anchor[1], j))) continue;
-    if (head_ < 0 || depth_[j] < depth_[head_]) head_ = j;
+  // Head: named, else the end of the central branch above the arm junction. Of
+  // several named heads (a "HEAD" control beside the real head) the one above the arm
+  // junction wins, then plain skinned names, then the shallowest, then the one not in
+  // capitals (controls are often all-caps).
+  {
+    const int arms_meet = have_arms ? Lca({arm_anchor[0], arm_anchor[1]}) : -1;
+    auto all_caps = [&](int j) {
+      const std::string& name = sk_.names[j];
+      return std::none_of(name.begin(), name.end(), [](char ch) { return std::islower(static_cast<unsigned char>(ch)); });
+    };
+    auto better = [&](int a, int b) {  // a better head than b
+      const bool ua = arms_meet >= 0 && IsAncestor(arms_meet, a), ub = arms_meet >= 0 && IsAncestor(arms_meet, b);
+      if (ua != ub) return ua;
+      if (CandidateWeight(a) != CandidateWeight(b)) return CandidateWeight(a) > CandidateWeight(b);
+      if (depth_[a] != depth_[b]) return depth_[a] < depth_[b];
+      return !all_caps(a) && all_caps(b);
+    };
+    for (int j = 0; j < n_; ++j) {
+      if (!IsClean(j) || info_[j].kind != BoneKind::kHead) continue;
+      if (have_arms && (IsAncestor(arm_anchor[0], j) || IsAncestor(arm_anchor[1], j))) continue;
+      if (head_ < 0 || better(j, head_)) head_ = j;
+    }
   }
   if (have_arms) {
     chest_ = head_ >= 0 ? Lca({arm_anchor[0], arm_anchor[1], head_}) : Lca({arm_anchor[0], arm_anchor[1]});
@@ -691,11 +877,28 @@ SkeletonRoles Analyser::Run() {
     }
   }
   {
+    // Where the neck bone really starts: a zero-length neck joint (CMU's "Neck" at
+    // "Spine1") loses to a named neck joint with length ("Neck1").
     int neck = -1;
     for (int j : neck_path) {
-      if (info_[j].kind == BoneKind::kNeck) {
-        neck = j;
-        break;
+      if (info_[j].kind != BoneKind::kNeck) continue;
+      if (neck < 0 || (Coincident(neck) && !Coincident(j))) neck = j;
+      if (!Coincident(neck)) break;
+    }
+    // Positions along the chest-to-head path, for pairing by geometry.
+    const int from = chest_ >= 0 ? chest_ : (neck_path.empty() ? -1 : cparent_[neck_path.front()]);
+    if (from >= 0 && head_ >= 0 && !neck_path.empty()) {
+      double total = 0.0;
+      std::vector<double> along;
+      int prev = from;
+      for (int j : neck_path) {
+        total += (pos_[j] - pos_[prev]).norm();
+        along.push_back(total);
+        prev = j;
+      }
+      total += (pos_[head_] - pos_[prev]).norm();
+      for (size_t i = 0; i < neck_path.size(); ++i) {
+        out_.neck_position[neck_path[i]] = total > 0 ? along[i] / total : 0.0;
       }
     }
     if (neck >= 0) {
@@ -804,8 +1007,12 @@ SkeletonRoles Analyser::Run() {
     std::vector<int> below = MainPath(anchor);
     limb->chain = above;
     limb->chain.insert(limb->chain.end(), below.begin() + 1, below.end());
-    if (arm) AssignArmChain(limb);
-    else AssignLegChain(limb);
+    if (arm) {
+      AssignArmChain(limb);
+      AssignPalmAsHand(limb);
+    } else {
+      AssignLegChain(limb);
+    }
   };
   if (have_legs) {
     for (int s = 0; s < 2; ++s) build_limb(&legs_[s], false, leg_anchor[s], hips_);
@@ -911,7 +1118,88 @@ SkeletonRoles Analyser::Run() {
     out_.is_humanoid = false;
     out_.warnings.push_back("not a humanoid: no pair of legs or arms found");
   }
+  ApplyLabels();
+  FillEvidence();
   return out_;
+}
+
+// Labels from the file (VRM humanBones) are ground truth: each takes its role from
+// whichever joint guessed it, and the trunk positions follow the labelled joints.
+void Analyser::ApplyLabels() {
+  if (hints_.humanoid_label.empty()) return;
+  int labelled = 0;
+  for (int j = 0; j < n_ && j < static_cast<int>(hints_.humanoid_label.size()); ++j) {
+    const std::string& label = hints_.humanoid_label[j];
+    if (label.empty()) continue;
+    const std::string role = RoleOfVrmLabel(label, hints_.label_source);
+    if (role.empty()) {
+      out_.warnings.push_back(fmt::format("{}: {} label '{}' is not a humanoid bone this profile knows; ignored",
+                                          Name(j), hints_.label_source, label));
+      continue;
+    }
+    ++labelled;
+    for (int k = 0; k < n_; ++k) {
+      if (k == j || out_.role[k] != role) continue;
+      out_.warnings.push_back(fmt::format("{} looked like {} but the {} label puts {} on {}: label kept", Name(k), role,
+                                          hints_.label_source, role, Name(j)));
+      out_.role[k].clear();
+      out_.confidence[k] = 0.0;
+      out_.reason[k] = fmt::format("no role: the {} label gives {} to {}", hints_.label_source, role, Name(j));
+    }
+    if (!out_.role[j].empty() && out_.role[j] != role) {
+      out_.warnings.push_back(fmt::format("{}: names and topology say {}, its {} label says {}: label kept", Name(j),
+                                          out_.role[j], hints_.label_source, label));
+    }
+    out_.role[j] = role;
+    out_.confidence[j] = 1.0;
+    out_.reason[j] = fmt::format("{} label {}", hints_.label_source, label);
+  }
+  if (labelled == 0) return;
+  // Spine and neck positions along the labelled trunk.
+  auto path_fractions = [&](int from, int to, std::vector<double>* positions) {
+    std::vector<int> path;
+    int j = sk_.parents[to];
+    for (; j != kNoParent && j != from; j = sk_.parents[j]) path.push_back(j);
+    if (j != from) return;  // `to` is not below `from`
+    std::reverse(path.begin(), path.end());
+    path.push_back(to);
+    double total = 0.0;
+    std::vector<double> along;
+    int prev = from;
+    for (int j : path) {
+      total += (pos_[j] - pos_[prev]).norm();
+      along.push_back(total);
+      prev = j;
+    }
+    for (size_t i = 0; i < path.size(); ++i) (*positions)[path[i]] = total > 0 ? along[i] / total : 1.0;
+  };
+  const int hips = out_.Find("Hips");
+  int top = out_.Find("UpperChest");
+  if (top < 0) top = out_.Find("Chest");
+  const int head = out_.Find("Head");
+  if (hips >= 0 && top >= 0) {
+    out_.spine_position.assign(n_, -1.0);
+    path_fractions(hips, top, &out_.spine_position);
+  }
+  if (top >= 0 && head >= 0) {
+    out_.neck_position.assign(n_, -1.0);
+    path_fractions(top, head, &out_.neck_position);
+    out_.neck_position[head] = -1.0;
+  }
+  if (hips >= 0 && out_.Find("LeftUpperLeg") >= 0 && out_.Find("RightUpperLeg") >= 0) out_.is_humanoid = true;
+}
+
+void Analyser::FillEvidence() {
+  out_.evidence.assign(n_, JointEvidence());
+  for (int j = 0; j < n_; ++j) {
+    JointEvidence& e = out_.evidence[j];
+    if (j < static_cast<int>(hints_.humanoid_label.size())) e.label = hints_.humanoid_label[j];
+    if (info_[j].kind != BoneKind::kUnknown) e.name = fmt::format("{} ({})", BoneKindName(info_[j].kind), info_[j].why);
+    e.affix_stripped = info_[j].affix_stripped;
+    e.skin = hints_.is_skin_joint.empty() ? "unknown" : NotSkinned(j) ? "not a joint" : "joint";
+    const int p = sk_.parents[j];
+    e.zero_length = p != kNoParent && (pos_[j] - pos_[p]).norm() < kCoincidentFraction * scale_;
+  }
 }
 
 }  // namespace
@@ -923,8 +1211,12 @@ int SkeletonRoles::Find(const std::string& role_name) const {
   return -1;
 }
 
-SkeletonRoles AnalyseSkeleton(const Skeleton& skeleton) { return Analyser(skeleton).Run(); }
+SkeletonRoles AnalyseSkeleton(const Skeleton& skeleton, const SkeletonHints& hints) {
+  return Analyser(skeleton, hints).Run();
+}
 
-std::vector<std::string> AssignRoles(const Skeleton& skeleton) { return AnalyseSkeleton(skeleton).role; }
+std::vector<std::string> AssignRoles(const Skeleton& skeleton, const SkeletonHints& hints) {
+  return AnalyseSkeleton(skeleton, hints).role;
+}
 
 }  // namespace bvhfit

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cctype>
 #include <initializer_list>
+#include <map>
+#include <set>
 
 namespace bvhfit {
 namespace {
@@ -85,7 +87,74 @@ std::string StripPrefixes(std::string name, BoneKind* kind_hint, std::string* wh
   return name;
 }
 
+// Words a one-letter side may be glued to ("lhip", "rhand", "lknee").
+bool IsGluedBodyWord(const std::string& w) {
+  static const char* const kWords[] = {
+      "hip", "thigh", "upleg", "leg", "knee", "shin", "calf", "ankle", "foot", "toe", "toes", "ball",
+      "shoulder", "collar", "clavicle", "arm", "uparm", "upperarm", "forearm", "lowerarm", "elbow", "wrist",
+      "hand", "eye", "thumb", "index", "middle", "pinky", "buttock", "shldr", "palm", "fist", "finger"};
+  for (const char* k : kWords) {
+    if (w == k) return true;
+  }
+  return false;
+}
+
+// Positions where a name may be cut: after a separator, at a camelCase or letter/digit
+// change. Returns cut positions in (0, size).
+std::vector<size_t> TokenBoundaries(const std::string& name) {
+  std::vector<size_t> cuts;
+  auto sep = [](char c) { return !IsAlpha(c) && !IsDigit(c); };
+  for (size_t i = 1; i < name.size(); ++i) {
+    const char a = name[i - 1], b = name[i];
+    if ((sep(a) && !sep(b)) || (!sep(a) && sep(b)) || (IsLower(a) && IsUpper(b)) ||
+        (!sep(a) && !sep(b) && IsDigit(a) != IsDigit(b))) {
+      cuts.push_back(i);
+    }
+  }
+  return cuts;
+}
+
+// An affix may be cut when it names no body part and no side.
+bool AffixCarriesNothing(const std::string& affix) {
+  int alnum = 0, alpha = 0;
+  for (char c : affix) {
+    alnum += IsAlpha(c) || IsDigit(c) ? 1 : 0;
+    alpha += IsAlpha(c) ? 1 : 0;
+  }
+  if (alnum < 2 || alpha < 1) return false;
+  const BoneNameInfo info = AnalyseBoneName(affix);
+  if (info.side != BoneSide::kNone) return false;
+  return info.kind == BoneKind::kUnknown || info.kind == BoneKind::kContainer || info.kind == BoneKind::kRoot;
+}
+
 }  // namespace
+
+NameAffixes DetectCommonAffixes(const std::vector<std::string>& names) {
+  NameAffixes out;
+  if (names.size() < 3) return out;
+  std::map<std::string, int> prefixes, suffixes;
+  for (const std::string& name : names) {
+    std::set<std::string> p, q;
+    for (size_t cut : TokenBoundaries(name)) {
+      p.insert(name.substr(0, cut));
+      q.insert(name.substr(cut));
+    }
+    for (const std::string& a : p) ++prefixes[a];
+    for (const std::string& a : q) ++suffixes[a];
+  }
+  auto pick = [&](const std::map<std::string, int>& counts) {
+    std::string best;
+    for (const auto& [affix, count] : counts) {
+      if (2 * count <= static_cast<int>(names.size()) || count < 3) continue;
+      if (affix.size() <= best.size() || !AffixCarriesNothing(affix)) continue;
+      best = affix;
+    }
+    return best;
+  };
+  out.prefix = pick(prefixes);
+  out.suffix = pick(suffixes);
+  return out;
+}
 
 const char* BoneKindName(BoneKind kind) {
   switch (kind) {
@@ -170,6 +239,9 @@ BoneNameInfo AnalyseBoneName(const std::string& name) {
     } else if (t == "r" || t == "right" || t == "rt") {
       side = BoneSide::kRight;
       t.clear();
+    } else if (t.size() >= 4 && (t[0] == 'l' || t[0] == 'r') && IsGluedBodyWord(t.substr(1))) {
+      side = t[0] == 'l' ? BoneSide::kLeft : BoneSide::kRight;  // "lhip", "rhand"
+      t = t.substr(1);
     } else if (t.size() > 4 && StartsWith(t, "left")) {
       side = BoneSide::kLeft;
       t = t.substr(4);
@@ -221,11 +293,15 @@ BoneNameInfo AnalyseBoneName(const std::string& name) {
     set(BoneKind::kNonHumanoid, "non-humanoid part");
   } else if (Has(T, {"metacarpal", "metatarsal", "metatarsals", "carpal", "breast", "tongue", "teeth", "tooth",
                      "eyebrow", "brow", "lid", "eyelid", "lip", "cheek", "nose", "ear", "oris", "levator",
-                     "risorius", "temporalis", "oculi", "orbicularis", "special", "face", "fingers",
+                     "risorius", "temporalis", "oculi", "orbicularis", "special", "face",
                      "fingerbase", "skull"}) || W == "fingerbase" ||
              (W == "palm" && !info.numbers.empty()) ||
              ((W == "toe" || W == "toes") && info.numbers.size() >= 2)) {
     set(BoneKind::kExtraKnown, "known non-profile bone");
+  } else if (W == "fingers" && info.numbers.empty()) {
+    // CMU's "LFingers": one bone for all four fingers, which moves as the middle one.
+    set(BoneKind::kFinger, "one bone for all fingers (the middle finger)");
+    info.finger = 2;
   } else if (Has(T, {"thumb", "index", "pointer", "middle", "mid", "ring", "pinky", "pinkie", "little"}) ||
              (Has(T, {"finger"}) && !info.numbers.empty())) {
     set(BoneKind::kFinger, "finger name");
@@ -289,6 +365,35 @@ BoneNameInfo AnalyseBoneName(const std::string& name) {
              StartsWith(W, "spine") || StartsWith(W, "abdomen") || StartsWith(W, "chest")) {
     set(BoneKind::kTorso, "spine/chest/abdomen/torso");
   }
+  info.weak = info.kind == BoneKind::kLowerLeg && W == "leg";
+  info.control = Has(T, {"ik", "ctrl", "ctl", "control", "controller", "pole", "target", "master", "handle",
+                         "locator", "driver", "mch"}) ||
+                 W.find("ctrl") != std::string::npos || W.find("pole") != std::string::npos ||
+                 StartsWith(Lower(name), "mch-");
+  return info;
+}
+
+BoneNameInfo AnalyseBoneName(const std::string& name, const NameAffixes& affixes) {
+  std::string rest = name;
+  std::string cut;
+  if (!affixes.prefix.empty() && rest.size() > affixes.prefix.size() && StartsWith(rest, affixes.prefix)) {
+    // Known tool prefixes with their own meaning (MCH-, J_Sec_) keep theirs when they
+    // already cut as much.
+    BoneKind hint = BoneKind::kUnknown;
+    std::string why;
+    if (StripPrefixes(rest, &hint, &why).size() > rest.size() - affixes.prefix.size()) {
+      rest = rest.substr(affixes.prefix.size());
+      cut = affixes.prefix;
+    }
+  }
+  if (!affixes.suffix.empty() && rest.size() > affixes.suffix.size() &&
+      rest.compare(rest.size() - affixes.suffix.size(), affixes.suffix.size(), affixes.suffix) == 0) {
+    rest = rest.substr(0, rest.size() - affixes.suffix.size());
+    cut += cut.empty() ? affixes.suffix : " and " + affixes.suffix;
+  }
+  BoneNameInfo info = AnalyseBoneName(rest);
+  info.raw = name;
+  info.affix_stripped = cut;
   return info;
 }
 

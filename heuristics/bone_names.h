@@ -52,11 +52,30 @@ struct BoneNameInfo {
   BoneKind kind = BoneKind::kUnknown;
   int finger = -1;                  // 0 thumb, 1 index, 2 middle, 3 ring, 4 little
   std::string why;                  // the rule that decided the kind, for reasons
+  std::string affix_stripped;       // the skeleton-wide prefix/suffix cut before matching ("" none)
+  // The word may name the joint above the part its kind says: a bare "leg" is the shin
+  // in CMU ("LeftLeg") but the hip joint, so the thigh, in joint-named rigs ("Left leg"
+  // above "Left knee"). Chains may move it one part up (heuristics/body_layout.cpp).
+  bool weak = false;
+  // Control-style name (IK, CTRL, pole, target, MASTER, handle, locator): loses against
+  // any other candidate for the same part.
+  bool control = false;
 };
+
+// A prefix and suffix that most names of one skeleton share ("mixamorig:", "J_Bip_",
+// "CC_Base_", "Bip01 ", "_Armature", "_jnt", "_bind"): cut at a token boundary, shared
+// by more than half of at least three names, carrying no anatomy and no side.
+struct NameAffixes {
+  std::string prefix;
+  std::string suffix;
+};
+NameAffixes DetectCommonAffixes(const std::vector<std::string>& names);
 
 // Splits camelCase, '_', '.', '-', ' ', ':' and letter/digit boundaries; lower-cases.
 std::vector<std::string> TokenizeBoneName(const std::string& name);
 
 BoneNameInfo AnalyseBoneName(const std::string& name);
+// As above after cutting `affixes` (when the name carries them and something is left).
+BoneNameInfo AnalyseBoneName(const std::string& name, const NameAffixes& affixes);
 
 }  // namespace bvhfit

@@ -150,8 +150,12 @@ Status ReadMapOverrides(const std::string& path, std::vector<MapOverride>* out) 
 
 Status MapSkeletons(const Skeleton& source, const Skeleton& target, const MapOptions& options, Mapping* out) {
   *out = Mapping();
-  const SkeletonRoles src = AnalyseSkeleton(source);
-  const SkeletonRoles tgt = AnalyseSkeleton(target);
+  const SkeletonRoles src = AnalyseSkeleton(source, options.source_hints);
+  const SkeletonRoles tgt = AnalyseSkeleton(target, options.target_hints);
+  auto evidence = [&](BonePair* p) {
+    p->source_evidence = src.evidence[p->source];
+    p->target_evidence = tgt.evidence[p->target];
+  };
   std::vector<bool> used_s(source.size(), false), used_t(target.size(), false);
   std::vector<BonePair> pairs;
 
@@ -181,6 +185,7 @@ Status MapSkeletons(const Skeleton& source, const Skeleton& target, const MapOpt
     p.role = !tgt.role[t].empty() ? tgt.role[t] : src.role[s];
     p.confidence = 1.0;
     p.reason = fmt::format("override ({}:{})", file, o.line_number);
+    evidence(&p);
     pairs.push_back(p);
   }
 
@@ -191,8 +196,15 @@ Status MapSkeletons(const Skeleton& source, const Skeleton& target, const MapOpt
     p.source = s;
     p.target = t;
     p.role = role;
-    p.confidence = std::min(src.confidence[s], tgt.confidence[t]);
+    // A role-less joint chosen by geometry over the role holder of its side (the neck)
+    // counts as a chain joint.
+    const double cs = src.role[s].empty() ? kChainConfidence : src.confidence[s];
+    const double ct = tgt.role[t].empty() ? kChainConfidence : tgt.confidence[t];
+    p.confidence = std::min(cs, ct);
     p.reason = fmt::format("source: {}; target: {}{}", src.reason[s], tgt.reason[t], how);
+    evidence(&p);
+    // "how" is " (positions ...)" when geometry chose the pair.
+    if (how.size() > 2 && how.compare(0, 2, " (") == 0) p.geometry = how.substr(2, how.size() - 3);
     pairs.push_back(p);
   };
 
@@ -229,8 +241,56 @@ Status MapSkeletons(const Skeleton& source, const Skeleton& target, const MapOpt
                       tgt.spine_position[k.t]));
     }
   }
+  // The neck: of the joints between the arm junction and the head on each side, the
+  // two that sit at the most similar place along that path (CMU's zero-length "Neck"
+  // loses to "Neck1" halfway up); zero-length joints only when a side has no other.
+  {
+    auto candidates = [](const SkeletonRoles& r) {
+      std::vector<int> all, with_length;
+      for (size_t j = 0; j < r.neck_position.size(); ++j) {
+        if (r.neck_position[j] < 0) continue;
+        all.push_back(static_cast<int>(j));
+        if (!r.evidence[j].zero_length) with_length.push_back(static_cast<int>(j));
+      }
+      // A labelled neck is the neck.
+      for (int j : all) {
+        if (r.role[j] == "Neck" && !r.evidence[j].label.empty()) return std::vector<int>{j};
+      }
+      return with_length.empty() ? all : with_length;
+    };
+    const int sn = src.Find("Neck"), tn = tgt.Find("Neck");
+    int best_s = sn, best_t = tn;
+    if (sn >= 0 && tn >= 0) {
+      double best = 1e300;
+      for (int s : candidates(src)) {
+        for (int t : candidates(tgt)) {
+          const double d = std::abs(src.neck_position[s] - tgt.neck_position[t]);
+          if (d < best - 1e-9) {
+            best = d;
+            best_s = s;
+            best_t = t;
+          }
+        }
+      }
+      // The names' proposal stands unless geometry clearly prefers another pair.
+      const double named = std::abs(src.neck_position[sn] - tgt.neck_position[tn]);
+      if (src.neck_position[sn] >= 0 && tgt.neck_position[tn] >= 0 && !src.evidence[sn].zero_length &&
+          !tgt.evidence[tn].zero_length && named <= best + 0.1) {
+        best_s = sn;
+        best_t = tn;
+      }
+    }
+    if (best_s >= 0 && best_t >= 0) {
+      const std::string how =
+          src.neck_position[best_s] < 0 || tgt.neck_position[best_t] < 0
+              ? std::string()
+              : fmt::format(" (neck positions {:.2f} and {:.2f} along chest-to-head)", src.neck_position[best_s],
+                            tgt.neck_position[best_t]);
+      add(best_s, best_t, "Neck", how);
+    }
+  }
   for (const HumanoidRole& r : HumanoidProfile()) {
-    if (r.name == "Spine" || r.name == "Chest" || r.name == "UpperChest") continue;
+    if (r.name == "Spine" || r.name == "Chest" || r.name == "UpperChest" || r.name == "Neck") continue;
     add(src.Find(r.name), tgt.Find(r.name), r.name, "");
   }
 
@@ -325,6 +385,7 @@ Status MapSkeletons(const Skeleton& source, const Skeleton& target, const MapOpt
         p.target = t;
         p.confidence = std::min(cap, end.confidence);
         p.reason = fmt::format("topology: joint {} {}", i + 1, how);
+        evidence(&p);
         pairs.push_back(p);
       }
     }

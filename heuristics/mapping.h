@@ -26,10 +26,35 @@
 #include <utility>
 #include <vector>
 
+#include "src/rig.h"
+#include "src/rig_measure.h"
 #include "src/skeleton.h"
 #include "src/status.h"
 
 namespace bvhfit {
+
+// What a rig file says about its joints besides names and the rest pose. Every
+// non-empty vector has one entry per joint; empty means "not known" (BVH sources).
+struct SkeletonHints {
+  // Humanoid labels the file gives (VRM humanBones), "" for none; ground truth.
+  std::vector<std::string> humanoid_label;
+  std::string label_source;          // "VRM 0.x" or "VRM 1.0" (decides the thumb names)
+  std::vector<bool> is_skin_joint;   // glTF: a joint of the skin (false: a node above them)
+};
+// The hints a loaded rig carries (labels, skin membership).
+SkeletonHints HintsFromRig(const Rig& rig);
+// The profile role of a VRM humanoid bone name ("leftUpperLeg" -> "LeftUpperLeg"; VRM
+// 0.x thumbs are one segment further out: 0.x Proximal = 1.0 Metacarpal), "" if none.
+std::string RoleOfVrmLabel(const std::string& label, const std::string& label_source);
+
+// What decided one side of a pair, for `map --json`.
+struct JointEvidence {
+  std::string label;          // the file's humanoid label ("" none)
+  std::string name;           // the name rule ("upper arm/arm/shldr"; "" when the name said nothing)
+  std::string affix_stripped; // skeleton-wide prefix/suffix cut before matching
+  std::string skin;           // "joint", "not a joint" or "unknown" (BVH)
+  bool zero_length = false;   // coincides with its parent at rest
+};
 
 struct BonePair {
   int source = -1;           // source joint index
@@ -37,6 +62,8 @@ struct BonePair {
   std::string role;          // canonical humanoid role, e.g. "LeftUpperLeg"; "" for a chain joint
   double confidence = 0.0;   // 0..1
   std::string reason;        // "name pattern ...", "topology ...", "override"
+  JointEvidence source_evidence, target_evidence;
+  std::string geometry;      // the positions that chose among candidates ("" none)
 };
 
 struct Mapping {
@@ -60,6 +87,7 @@ Status ParseMapOverrides(const std::string& text, const std::string& file_name, 
 
 struct MapOptions {
   std::vector<MapOverride> overrides;  // win over every guess
+  SkeletonHints source_hints, target_hints;  // labels win over every guess but overrides
 };
 
 // Fails only for overrides naming joints that do not exist (or naming one twice).
@@ -93,6 +121,10 @@ struct SkeletonRoles {
   // Position along the hips-to-chest path (0 at the hips, 1 at the arm junction) for
   // the spine joints, -1 elsewhere. MapSkeletons pairs spine joints by it.
   std::vector<double> spine_position;
+  // Position along the chest-to-head path (0 at the arm junction, 1 at the head) of the
+  // joints between them, -1 elsewhere. MapSkeletons pairs the neck by it.
+  std::vector<double> neck_position;
+  std::vector<JointEvidence> evidence;
   std::vector<std::string> warnings;
   bool is_humanoid = true;
   bool geometry_usable = false;  // rest pose is a coherent standing pose
@@ -105,10 +137,15 @@ struct SkeletonRoles {
   int Find(const std::string& role_name) const;
 };
 
-SkeletonRoles AnalyseSkeleton(const Skeleton& skeleton);
+SkeletonRoles AnalyseSkeleton(const Skeleton& skeleton, const SkeletonHints& hints = {});
 
 // The role of each joint ("" for none), e.g. for the solver to find hips, head and
 // arms when detecting a standing pose.
-std::vector<std::string> AssignRoles(const Skeleton& skeleton);
+std::vector<std::string> AssignRoles(const Skeleton& skeleton, const SkeletonHints& hints = {});
+
+// The pelvis, upper body and legs as these roles put them, for the rest-pose measures
+// (up axis, leg length: src/rig_measure.h), so that every command measures the body it
+// maps. pelvis = -1 when the roles have no hips with a leg and an upper body.
+BodyParts BodyPartsOf(const Skeleton& skeleton, const SkeletonRoles& roles);
 
 }  // namespace bvhfit

@@ -48,6 +48,10 @@ struct Rig {
   // orthonormalisation, column vectors. Writers use it to keep scale when driving nodes.
   std::vector<Eigen::Matrix4d> gltf_rest_world_matrix;
   std::vector<std::string> warnings;  // orthonormalised matrices, missing IBMs, ...
+  // Humanoid labels the file gives its nodes (VRM humanBones: "hips", "leftUpperLeg"),
+  // one per skeleton joint, "" for none; empty when the file has none.
+  std::vector<std::string> humanoid_label;
+  std::string humanoid_label_source;  // "VRM 0.x" or "VRM 1.0"
 };
 
 // Loads by extension (.bvh, .gltf, .glb). Errors name the file and what was wrong.

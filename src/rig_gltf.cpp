@@ -11,6 +11,7 @@
 #include <tiny_gltf.h>
 
 #include "src/gltf_model.h"
+#include "src/rig_labels.h"
 
 namespace bvhfit {
 namespace {
@@ -264,6 +265,7 @@ Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* 
     rig.is_skin_joint.push_back(is_joint[node]);
     rig.gltf_rest_world_matrix.push_back(rest_world[i]);
   }
+  ReadHumanoidLabels(model, path, &rig);
   *out = std::move(rig);
   return Status::Ok();
 }

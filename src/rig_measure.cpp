@@ -26,8 +26,14 @@ struct PelvisSplit {
   std::vector<int> legs;    // child subtree roots of the legs
 };
 
-PelvisSplit SplitAtPelvis(const Skeleton& s) {
+PelvisSplit SplitAtPelvis(const Skeleton& s, const BodyParts& parts) {
   PelvisSplit split;
+  if (parts.pelvis >= 0 && parts.pelvis < s.size() && parts.upper >= 0 && !parts.legs.empty()) {
+    split.pelvis = parts.pelvis;
+    split.upper = parts.upper;
+    split.legs = parts.legs;
+    return split;
+  }
   split.pelvis = FindPelvis(s);
   size_t best = 0;
   for (int c : s.Children(split.pelvis)) {
@@ -57,10 +63,12 @@ int FindPelvis(const Skeleton& s) {
   return 0;
 }
 
-Vec3 GuessUpAxis(const Skeleton& s, std::string* reason) {
+Vec3 GuessUpAxis(const Skeleton& s, std::string* reason) { return GuessUpAxis(s, BodyParts{}, reason); }
+
+Vec3 GuessUpAxis(const Skeleton& s, const BodyParts& parts, std::string* reason) {
   if (s.size() == 0) return Vec3::UnitY();
   const std::vector<Vec3> pos = RestWorldPositions(s);
-  const PelvisSplit split = SplitAtPelvis(s);
+  const PelvisSplit split = SplitAtPelvis(s, parts);
   Vec3 up = Vec3::Zero();
   if (split.upper >= 0 && !split.legs.empty()) {
     Vec3 upper = Vec3::Zero(), legs = Vec3::Zero();
@@ -94,17 +102,23 @@ Vec3 GuessUpAxis(const Skeleton& s, std::string* reason) {
 }
 
 Mat3 GuessTargetFromSourceAxes(const Rig& target, std::string* reason) {
+  return GuessTargetFromSourceAxes(target, BodyParts{}, reason);
+}
+
+Mat3 GuessTargetFromSourceAxes(const Rig& target, const BodyParts& parts, std::string* reason) {
   std::string why;
-  const Vec3 up = GuessUpAxis(target.skeleton, &why);
+  const Vec3 up = GuessUpAxis(target.skeleton, parts, &why);
   const bool z_up = std::abs(up.z()) > 0.5;
   if (reason) *reason = fmt::format("{}: {} -> target {}", target.path, why, z_up ? "z-up (Torque C)" : "y-up (identity C)");
   return z_up ? TorqueZUpFromYUp() : Mat3::Identity();
 }
 
-double EstimateLegLength(const Skeleton& s, const Vec3& up) {
+double EstimateLegLength(const Skeleton& s, const Vec3& up) { return EstimateLegLength(s, BodyParts{}, up); }
+
+double EstimateLegLength(const Skeleton& s, const BodyParts& parts, const Vec3& up) {
   if (s.size() == 0) return 0.0;
   const std::vector<Transform> world = RestWorld(s);
-  const PelvisSplit split = SplitAtPelvis(s);
+  const PelvisSplit split = SplitAtPelvis(s, parts);
   const Vec3 pelvis = world[split.pelvis].translation;
   double chain_best = 0.0;
   for (int leg : split.legs) {

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "src/rig.h"
 #include "src/skeleton.h"
@@ -16,6 +17,19 @@ namespace bvhfit {
 // The pelvis as above; when no joint qualifies, the first joint with three or more
 // children, else joint 0.
 int FindPelvis(const Skeleton& skeleton);
+
+// Where the pelvis, the upper body and the legs are when something better than the
+// topology rule above found them (the mapping's roles, heuristics/mapping.h
+// BodyPartsOf), so that map, solve and retarget measure the body they map. Subtree
+// roots; pelvis -1 means "not known": the functions below then use FindPelvis.
+struct BodyParts {
+  int pelvis = -1;
+  int upper = -1;
+  std::vector<int> legs;
+};
+Vec3 GuessUpAxis(const Skeleton& skeleton, const BodyParts& parts, std::string* reason = nullptr);
+Mat3 GuessTargetFromSourceAxes(const Rig& target, const BodyParts& parts, std::string* reason = nullptr);
+double EstimateLegLength(const Skeleton& skeleton, const BodyParts& parts, const Vec3& up);
 
 // The principal axis (+-X, +-Y or +-Z) nearest to "up" in the rest pose: from the centroid
 // of the legs' joints to the centroid of the upper body's joints (head above hips).

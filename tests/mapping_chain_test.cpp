@@ -59,7 +59,8 @@ Skeleton InsertAbove(const Skeleton& s, const std::string& child, const std::str
 TEST(MappingChainTest, CmuOntoItselfPairsEveryChainJoint) {
   const Skeleton cmu = Cmu();
   const std::map<std::string, std::string> want = {
-      {"LowerBack", "LowerBack"}, {"LHipJoint", "LHipJoint"}, {"RHipJoint", "RHipJoint"}, {"Neck1", "Neck1"}};
+      {"LowerBack", "LowerBack"}, {"LHipJoint", "LHipJoint"}, {"RHipJoint", "RHipJoint"}, {"Neck", "Neck"},
+      {"LeftFingerBase", "LeftFingerBase"}, {"RightFingerBase", "RightFingerBase"}};
   EXPECT_EQ(ChainPairs(cmu, cmu), want);
 }
 
@@ -68,12 +69,14 @@ TEST(MappingChainTest, ReasonNamesThePathEnds) {
   Mapping m;
   ASSERT_TRUE(MapSkeletons(cmu, cmu, MapOptions{}, &m).ok());
   for (const BonePair& p : m.pairs) {
-    if (cmu.names[p.source] == "Neck1") {
-      EXPECT_EQ(p.reason, "topology: joint 1 of 1 between Neck and Head on both sides");
+    // CMU's zero-length Neck sits between the arm junction and Neck1, where the neck
+    // bone starts (the Neck role).
+    if (cmu.names[p.source] == "Neck") {
+      EXPECT_EQ(p.reason, "topology: joint 1 of 1 between Spine1 and Neck1 on both sides");
       return;
     }
   }
-  ADD_FAILURE() << "Neck1 not paired";
+  ADD_FAILURE() << "Neck not paired";
 }
 
 TEST(MappingChainTest, TwistHelperMidwayLeavesTheHipJointPaired) {
@@ -87,7 +90,7 @@ TEST(MappingChainTest, TwistHelperMidwayLeavesTheHipJointPaired) {
     EXPECT_EQ(got.at("LHipJoint"), "LHipJoint");
   }
   for (const auto& [s, t] : got) EXPECT_NE(t, "LeftUpLeg_twist") << s;
-  EXPECT_EQ(got.size(), 4u);
+  EXPECT_EQ(got.size(), 6u);
 }
 
 TEST(MappingChainTest, ZeroLengthHelperBesideAZeroLengthJointIsAmbiguous) {
@@ -111,7 +114,7 @@ TEST(MappingChainTest, BranchingJointOnThePathPairsNothingThere) {
   target.Add("socket_back", target.Find("LowerBack"), socket);
   const std::map<std::string, std::string> got = ChainPairs(cmu, target);
   EXPECT_EQ(got.count("LowerBack"), 0u);
-  EXPECT_EQ(got.count("Neck1"), 1u);
+  EXPECT_EQ(got.count("Neck"), 1u);
   EXPECT_EQ(got.count("LHipJoint"), 1u);
 }
 

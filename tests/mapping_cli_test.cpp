@@ -42,8 +42,9 @@ TEST(MappingCliTest, JsonHasExactlyTheDocumentedShape) {
   for (const auto& p : j["pairs"]) {
     std::set<std::string> pk;
     for (auto it = p.begin(); it != p.end(); ++it) pk.insert(it.key());
+    // The original keys keep their meaning; "evidence" is added.
     EXPECT_EQ(pk, (std::set<std::string>{"source", "source_name", "target", "target_name", "role", "confidence",
-                                         "reason"}));
+                                         "reason", "evidence"}));
     if (p["source_name"] == "LeftUpLeg") {
       // example1.bvh: LeftUpLeg is joint 12 (Hips, Chest, Neck, Head, 4 left arm,
       // 4 right arm joints come first); girl.glb: UpperLeg.L.

@@ -40,7 +40,7 @@ TEST(MappingNamesTest, ConventionsClassify) {
       {"LowerBack", BoneKind::kTorso, N}, {"Spine1", BoneKind::kTorso, N}, {"Neck1", BoneKind::kNeck, N},
       {"LeftShoulder", BoneKind::kShoulderAmbiguous, L}, {"LeftArm", BoneKind::kUpperArm, L},
       {"LeftForeArm", BoneKind::kLowerArm, L}, {"RThumb", BoneKind::kFinger, R, 0},
-      {"LeftHandIndex1", BoneKind::kFinger, L, 1}, {"LFingers", BoneKind::kExtraKnown, L},
+      {"LeftHandIndex1", BoneKind::kFinger, L, 1}, {"LFingers", BoneKind::kFinger, L, 2},
       // CMU Daz/Poser
       {"hip", BoneKind::kHips, N}, {"abdomen", BoneKind::kTorso, N}, {"lThigh", BoneKind::kUpperLeg, L},
       {"rShldr", BoneKind::kUpperArm, R}, {"lCollar", BoneKind::kShoulder, L}, {"lForeArm", BoneKind::kLowerArm, L},

@@ -123,6 +123,7 @@ TEST(MappingRealTest, EveryPairMapsSharedRolesAndNothingElse) {
         auto it = b.table->roles.find(role);
         if (it == b.table->roles.end()) continue;
         if (role == "Spine" && (a.table->spine_joints != 1 || b.table->spine_joints != 1)) continue;
+        if (role == "Neck" && (a.table->neck_joints != 1 || b.table->neck_joints != 1)) continue;
         const int s = Resolve(a.rig, a_name), t = Resolve(b.rig, it->second);
         ASSERT_GE(s, 0);
         ASSERT_GE(t, 0);

@@ -16,6 +16,10 @@ struct Table {
   int spine_joints = 0;                  // spine joints between hips and junction (with a role or not)
   std::map<std::string, std::string> roles;  // role (or "Junction") -> joint name ("#N" = glTF node N)
   std::vector<std::string> never;        // helpers/accessories: never in any pair
+  // Joints between the arm junction and the head that are named like a neck. With
+  // more than one, the neck pairs with the one at the most similar place along the
+  // chest-to-head path (geometry decides, heuristics/mapping.cpp), not by name.
+  int neck_joints = 1;
 };
 
 // Adds LeftX/RightX.
@@ -28,9 +32,10 @@ inline std::vector<Table> Tables() {
   std::vector<Table> out;
   {
     // CMU MotionBuilder-friendly (cgspeed): zero-length LHipJoint/LowerBack/Neck/
-    // LeftShoulder coincide with their parents; LeftShoulder is the clavicle.
+    // LeftShoulder coincide with their parents; LeftShoulder is the clavicle. The neck
+    // bone starts at Neck1 (Neck has no length), so Neck1 is the Neck.
     Table t{"cmu_mb", {"bvh/assimp_cmu/01_01.bvh", "bvh/makehuman_cmu/12_03_cmu_mb.bvh"}, 1, {}, {}};
-    t.roles = {{"Hips", "Hips"}, {"Spine", "Spine"}, {"Junction", "Spine1"}, {"Neck", "Neck"}, {"Head", "Head"}};
+    t.roles = {{"Hips", "Hips"}, {"Spine", "Spine"}, {"Junction", "Spine1"}, {"Neck", "Neck1"}, {"Head", "Head"}};
     Sided(&t, "Shoulder", "LeftShoulder", "RightShoulder");
     Sided(&t, "UpperArm", "LeftArm", "RightArm");
     Sided(&t, "LowerArm", "LeftForeArm", "RightForeArm");
@@ -144,6 +149,7 @@ inline std::vector<Table> Tables() {
     Sided(&t, "Foot", "foot.L", "foot.R");
     t.never = {"pelvis.L", "pelvis.R", "shoulder01.L", "upperarm02.L", "lowerarm02.R", "upperleg02.L",
                "lowerleg02.R", "breast.L", "metacarpal1.L"};
+    t.neck_joints = 3;  // neck01, neck02, neck03
     out.push_back(t);
   }
   {
@@ -168,19 +174,21 @@ inline std::vector<Table> Tables() {
   }
   {
     // RobotExpressive: legs branch from "Body"; "Hips" is the first spine joint; the
-    // feet are IK-style children of the root "Bone"; no hand joint.
+    // feet are IK-style children of the root "Bone"; no hand joint: Palm1..3 hang off
+    // LowerArm, one per finger, and Palm2 (the middle finger's) continues the hand.
     Table t{"robot", {"gltf/quaternius_cc0/RobotExpressive_robot.glb"}, 2, {}, {}};
     t.roles = {{"Hips", "Body"}, {"Spine", "Hips"}, {"Junction", "Torso"}, {"Neck", "Neck"}, {"Head", "Head"}};
     Sided(&t, "Shoulder", "Shoulder.L", "Shoulder.R");
     Sided(&t, "UpperArm", "UpperArm.L", "UpperArm.R");
     Sided(&t, "LowerArm", "LowerArm.L", "LowerArm.R");
+    Sided(&t, "Hand", "Palm2.L", "Palm2.R");
     Sided(&t, "ThumbMetacarpal", "Thumb.L", "Thumb.R");
     Sided(&t, "IndexProximal", "Index.L", "Index.R");
     Sided(&t, "MiddleIntermediate", "Middle2.L", "Middle2.R");
     Sided(&t, "UpperLeg", "UpperLeg.L", "UpperLeg.R");
     Sided(&t, "LowerLeg", "LowerLeg.L", "LowerLeg.R");
     Sided(&t, "Foot", "Foot.L", "Foot.R");
-    t.never = {"PoleTarget.L", "PoleTarget.R", "Palm1.L", "Palm2.R", "RobotArmature"};
+    t.never = {"PoleTarget.L", "PoleTarget.R", "Palm1.L", "Palm3.R", "RobotArmature"};
     out.push_back(t);
   }
   {

@@ -23,6 +23,21 @@ std::string MappingJson(const Skeleton& source, const Skeleton& target, const Ma
     o["role"] = p.role;
     o["confidence"] = std::round(p.confidence * 1000.0) / 1000.0;
     o["reason"] = p.reason;
+    // What decided the pair, per side; added keys only, the ones above keep their meaning.
+    auto side = [](const JointEvidence& e) {
+      OrderedJson j;
+      j["label"] = e.label;
+      j["name"] = e.name;
+      j["affix_stripped"] = e.affix_stripped;
+      j["skin"] = e.skin;
+      j["zero_length"] = e.zero_length;
+      return j;
+    };
+    OrderedJson evidence;
+    evidence["source"] = side(p.source_evidence);
+    evidence["target"] = side(p.target_evidence);
+    evidence["geometry"] = p.geometry;
+    o["evidence"] = std::move(evidence);
     pairs.push_back(std::move(o));
   }
   auto unmapped = [](const Skeleton& sk, const std::vector<int>& joints) {
@@ -66,6 +81,8 @@ int RunMap(const MapArgs& args) {
   if (Status s = LoadRig(args.source, args.rig, &source); !s) return ReportError(s);
   if (Status s = LoadRig(args.target, args.rig, &target); !s) return ReportError(s);
   MapOptions options;
+  options.source_hints = HintsFromRig(source);
+  options.target_hints = HintsFromRig(target);
   if (!args.overrides.empty()) {
     if (Status s = ReadMapOverrides(args.overrides, &options.overrides); !s) return ReportError(s);
   }

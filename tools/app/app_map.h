@@ -25,8 +25,11 @@ struct MapArgs {
 int RunMap(const MapArgs& args);
 
 // {"pairs":[{"source":i,"source_name":..,"target":j,"target_name":..,"role":..,
-//  "confidence":..,"reason":..}],"unmapped_source":[{"index":i,"name":..}],
-//  "unmapped_target":[{"index":j,"name":..}],"warnings":[..]} (one line).
+//  "confidence":..,"reason":..,"evidence":{"source":E,"target":E,"geometry":".."}}],
+//  "unmapped_source":[{"index":i,"name":..}],
+//  "unmapped_target":[{"index":j,"name":..}],"warnings":[..]} (one line). E is one side's
+// evidence: {"label": VRM label or "", "name": the name rule or "", "affix_stripped":
+// the skeleton-wide affix cut, "skin": "joint"|"not a joint"|"unknown", "zero_length"}.
 std::string MappingJson(const Skeleton& source, const Skeleton& target, const Mapping& mapping);
 // The human-readable table: pairs, then each side's unmapped nodes.
 std::string MappingTable(const Skeleton& source, const Skeleton& target, const Mapping& mapping);

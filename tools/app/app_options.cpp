@@ -4,10 +4,19 @@
 
 #include <fmt/format.h>
 
+#include "heuristics/mapping.h"
 #include "src/rig_measure.h"
 #include "tools/app/app.h"
 
 namespace bvhfit::app {
+namespace {
+
+// The body as `map` sees it (the same roles), for the up axis and the leg length.
+BodyParts RigBodyParts(const Skeleton& skeleton, const SkeletonHints& hints) {
+  return BodyPartsOf(skeleton, AnalyseSkeleton(skeleton, hints));
+}
+
+}  // namespace
 
 Status TargetAxesFromOption(const std::string& target_up, const Rig& rig, Mat3* c, std::string* note) {
   std::string why;
@@ -19,7 +28,7 @@ Status TargetAxesFromOption(const std::string& target_up, const Rig& rig, Mat3* 
     why = "--target-up z: C = Torque's (x,y,z) -> (-x,z,y)";
   } else if (target_up == "auto") {
     std::string reason;
-    *c = GuessTargetFromSourceAxes(rig, &reason);
+    *c = GuessTargetFromSourceAxes(rig, RigBodyParts(rig.skeleton, HintsFromRig(rig)), &reason);
     why = "--target-up auto: " + reason;
   } else {
     return Status::Error(fmt::format("--target-up {}: expected y, z or auto", target_up));
@@ -31,8 +40,11 @@ Status TargetAxesFromOption(const std::string& target_up, const Rig& rig, Mat3* 
 Status ScaleFromOption(const std::string& scale, const RawBvh& source, const Rig& rig, double* out, std::string* note) {
   if (scale == "auto") {
     const Skeleton source_skeleton = BvhSkeleton(source);
-    const double source_leg = EstimateLegLength(source_skeleton, GuessUpAxis(source_skeleton));
-    const double target_leg = EstimateLegLength(rig.skeleton, GuessUpAxis(rig.skeleton));
+    const BodyParts source_parts = RigBodyParts(source_skeleton, SkeletonHints{});
+    const BodyParts target_parts = RigBodyParts(rig.skeleton, HintsFromRig(rig));
+    const double source_leg =
+        EstimateLegLength(source_skeleton, source_parts, GuessUpAxis(source_skeleton, source_parts));
+    const double target_leg = EstimateLegLength(rig.skeleton, target_parts, GuessUpAxis(rig.skeleton, target_parts));
     if (!(source_leg > 0.0) || !(target_leg > 0.0)) {
       *out = 1.0;
       if (note) *note = "--scale auto: a leg length could not be measured; scale 1 (pass --scale S)";

@@ -47,7 +47,11 @@ Status LoadInputs(const SolveArgs& args, RawBvh* source, Rig* rig, MapOptions* m
 Status MapAndSolve(const RawBvh& source, const Rig& rig, const MapOptions& map_options, const SolveOptions& options,
                    SolvedPair* out) {
   out->options = options;
-  if (Status s = MapSkeletons(BvhSkeleton(source), rig.skeleton, map_options, &out->mapping); !s) return s;
+  MapOptions with_hints = map_options;  // the rig's labels and skin, as `map` uses them
+  if (with_hints.target_hints.humanoid_label.empty() && with_hints.target_hints.is_skin_joint.empty()) {
+    with_hints.target_hints = HintsFromRig(rig);
+  }
+  if (Status s = MapSkeletons(BvhSkeleton(source), rig.skeleton, with_hints, &out->mapping); !s) return s;
   if (out->mapping.pairs.empty()) {
     return Status::Error(fmt::format("{}: no source bone could be mapped to a node of the target (try --map)",
                                      rig.path));

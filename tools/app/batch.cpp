@@ -671,7 +671,9 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         reference_name = all[input_index].relative;
       }
       Mapping mapping;
-      if (Status s = MapSkeletons(BvhSkeleton(*reference), target.rig.skeleton, MapOptions{}, &mapping); !s) {
+      MapOptions map_options;
+      map_options.target_hints = HintsFromRig(target.rig);
+      if (Status s = MapSkeletons(BvhSkeleton(*reference), target.rig.skeleton, map_options, &mapping); !s) {
         entry->status = s;
         return;
       }

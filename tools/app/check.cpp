@@ -171,7 +171,9 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
   std::vector<std::string> source_role(num_source), target_role(num_target);
   Cfg solved;
   bool have_solved = false;
-  if (Status s = MapSkeletons(source_skeleton, target.skeleton, MapOptions{}, &mapping); !s) {
+  MapOptions map_options;
+  map_options.target_hints = HintsFromRig(target);
+  if (Status s = MapSkeletons(source_skeleton, target.skeleton, map_options, &mapping); !s) {
     report->problems.push_back({0, "solve", "mapping failed, no roles and no solved lines: " + s.message(), false});
   } else {
     for (const BonePair& pair : mapping.pairs) {
