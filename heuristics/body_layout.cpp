@@ -411,8 +411,14 @@ void Analyser::AssignLegChain(Limb* limb) {
       switch (info_[j].kind) {
         case BoneKind::kUpperLeg: options[i] = {{kPartUpper, 2.0 * w}}; break;
         case BoneKind::kLowerLeg:
-          options[i] = info_[j].weak ? std::vector<std::pair<int, double>>{{kPartLower, 1.5 * w}, {kPartUpper, 1.0 * w}}
-                                     : std::vector<std::pair<int, double>>{{kPartLower, 2.0 * w}};
+          if (!info_[j].weak) {
+            options[i] = {{kPartLower, 2.0 * w}};
+          } else if (cparent_[j] == hips_) {
+            // A bare "leg" hanging from the pelvis starts at the hip: the upper leg.
+            options[i] = {{kPartUpper, 1.5 * w}, {kPartLower, 1.0 * w}};
+          } else {
+            options[i] = {{kPartLower, 1.5 * w}, {kPartUpper, 1.0 * w}};
+          }
           break;
         case BoneKind::kFoot: options[i] = {{kPartEnd, 2.0 * w}}; break;
         case BoneKind::kToes: options[i] = {{kPartExtra, 2.0 * w}}; break;
@@ -434,7 +440,9 @@ void Analyser::AssignLegChain(Limb* limb) {
       const bool moved = info_[j].kind == BoneKind::kLowerLeg && part == kPartUpper;
       limb->part_confidence[part] = moved ? kResolvedConfidence : kNamedConfidence;
       limb->part_reason[part] =
-          moved ? fmt::format("name {} names the hip joint (a lower-leg joint sits below it): the upper leg", Name(j))
+          moved ? fmt::format("name {} names the hip joint (it hangs from the pelvis, or a knee sits below it): the "
+                              "upper leg",
+                              Name(j))
                 : fmt::format("name {} ({})", Name(j), info_[j].why);
     }
     return;
