@@ -32,6 +32,28 @@ struct Case {
 
 constexpr BoneSide L = BoneSide::kLeft, R = BoneSide::kRight, N = BoneSide::kNone;
 
+TEST(MappingNamesTest, ShortSidesGluedToABodyWord) {
+  // "lhip"/"rknee" read as side + word; "ring", "root", "leg" are words, not sides.
+  EXPECT_EQ(AnalyseBoneName("lhip").side, BoneSide::kLeft);
+  EXPECT_EQ(AnalyseBoneName("lhip").kind, BoneKind::kUpperLeg);
+  EXPECT_EQ(AnalyseBoneName("rknee").side, BoneSide::kRight);
+  EXPECT_EQ(AnalyseBoneName("rknee").kind, BoneKind::kLowerLeg);
+  EXPECT_EQ(AnalyseBoneName("lwrist").kind, BoneKind::kHand);
+  EXPECT_EQ(AnalyseBoneName("ring1").side, BoneSide::kNone);
+  EXPECT_EQ(AnalyseBoneName("root").side, BoneSide::kNone);
+  EXPECT_EQ(AnalyseBoneName("leg").side, BoneSide::kNone);
+}
+
+TEST(MappingNamesTest, WeakAndControlNames) {
+  EXPECT_TRUE(AnalyseBoneName("Left leg").weak);       // the hip joint in MMD, the shin in CMU
+  EXPECT_FALSE(AnalyseBoneName("Left knee").weak);
+  EXPECT_FALSE(AnalyseBoneName("LeftLowerLeg").weak);
+  EXPECT_TRUE(AnalyseBoneName("MASTER").control);
+  EXPECT_TRUE(AnalyseBoneName("root_ctrl").control);
+  EXPECT_TRUE(AnalyseBoneName("IK_foot.L").control);
+  EXPECT_FALSE(AnalyseBoneName("Head").control);
+}
+
 TEST(MappingNamesTest, ConventionsClassify) {
   const std::vector<Case> cases = {
       // CMU MotionBuilder-friendly

@@ -125,6 +125,27 @@ GeneratedRig Generate(const std::function<std::string(const std::string&)>& name
   return out;
 }
 
+// Core roles right over every generated rig of this binary; printed (and held to the
+// issue's 98%) when the tests end.
+struct Tally {
+  int right = 0, total = 0;
+};
+Tally& Accuracy() {
+  static Tally tally;
+  return tally;
+}
+class AccuracyReport : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    const Tally& t = Accuracy();
+    if (t.total == 0) return;
+    std::printf("core roles right over the generated rig classes: %d / %d (%.1f%%)\n", t.right, t.total,
+                100.0 * t.right / t.total);
+    EXPECT_GE(100 * t.right, 98 * t.total);
+  }
+};
+::testing::Environment* const kAccuracyReport = ::testing::AddGlobalTestEnvironment(new AccuracyReport);
+
 // Core roles the analysis got right, and a message listing the wrong ones.
 int CoreRolesRight(const GeneratedRig& rig, const SkeletonRoles& roles, std::string* wrong) {
   int right = 0;
@@ -145,6 +166,8 @@ void ExpectAllCoreRoles(const std::string& what, const GeneratedRig& rig, bool u
   const SkeletonRoles roles = AnalyseSkeleton(rig.skeleton, use_hints ? rig.hints : SkeletonHints{});
   std::string wrong;
   const int right = CoreRolesRight(rig, roles, &wrong);
+  Accuracy().right += right;
+  Accuracy().total += static_cast<int>(CoreRoles().size());
   EXPECT_EQ(right, static_cast<int>(CoreRoles().size())) << what << ":\n" << wrong;
   EXPECT_TRUE(roles.is_humanoid) << what;
 }
@@ -433,6 +456,8 @@ void ExpectLabelledRigMapsByLabels(const std::string& what, const GeneratedRig& 
   const SkeletonRoles roles = AnalyseSkeleton(loaded.skeleton, hints);
   for (const std::string& role : CoreRoles()) {
     const int want = loaded.skeleton.Find(rig.skeleton.names[rig.joint_of_role.at(role)]);
+    ++Accuracy().total;
+    Accuracy().right += roles.Find(role) == want && want >= 0 ? 1 : 0;
     EXPECT_EQ(roles.Find(role), want) << what << ": " << role;
     if (want >= 0) {
       EXPECT_EQ(roles.reason[want], (vrm1 ? "VRM 1.0 label " : "VRM 0.x label ") + LowerFirst(role)) << what;
@@ -484,25 +509,6 @@ TEST(MappingWildTest, MalformedVrmLabelsWarnAndLoad) {
   EXPECT_EQ(warnings, 2);
   ASSERT_FALSE(loaded.humanoid_label.empty());
   EXPECT_EQ(loaded.humanoid_label[loaded.skeleton.Find("Spine")], "spine");
-}
-
-// Accuracy over every generated class, the number the report quotes.
-TEST(MappingWildTest, CoreRoleAccuracyOverTheClasses) {
-  std::vector<std::pair<std::string, GeneratedRig>> rigs;
-  for (const char* p : {"mixamorig:", "DEF-", "CC_Base_", "Bip01 ", "Root_", "Hero_"}) {
-    rigs.push_back({std::string("prefix ") + p, Generate([&](const std::string& r) { return std::string(p) + MixamoName(r); })});
-  }
-  for (const char* s : {"_Armature", "_jnt", "_bind"}) {
-    rigs.push_back({std::string("suffix ") + s, Generate([&](const std::string& r) { return MixamoName(r) + s; })});
-  }
-  int right = 0, total = 0;
-  for (const auto& [what, rig] : rigs) {
-    std::string wrong;
-    right += CoreRolesRight(rig, AnalyseSkeleton(rig.skeleton, rig.hints), &wrong);
-    total += static_cast<int>(CoreRoles().size());
-  }
-  std::printf("core roles right over %zu affix rigs: %d / %d\n", rigs.size(), right, total);
-  EXPECT_GE(right, total * 98 / 100);
 }
 
 }  // namespace
