@@ -25,6 +25,7 @@
 //    Then geometry gives sides to unnamed limbs and checks named ones; a coherent
 //    pose whose spine is far from opposite the legs (a quadruped) is non-humanoid.
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <functional>
 #include <set>
@@ -147,6 +148,7 @@ class Analyser {
     return (info_[j].control ? 0.25 : 1.0) * (NotSkinned(j) ? 0.5 : 1.0);
   }
   void AssignPalmAsHand(Limb* limb);
+  int NamedHead(const int* arm_anchor) const;
   void ApplyLabels();
   void FillEvidence();
 
@@ -582,6 +584,32 @@ void Analyser::AssignArmChain(Limb* limb) {
 // A lower arm without a hand whose children are palm/metacarpal bones each carrying a
 // finger (RobotExpressive's Palm1..3): the palm of the middle finger (else the one
 // nearest to it) continues the hand.
+// Of several joints named like a head (a "HEAD" control beside the real head) the
+// one above where the arms meet wins, then plain skinned names, then the shallowest,
+// then the one not in capitals (controls are often all-caps). arm_anchor: the two
+// arm anchors, or null when the arms are not known. -1 when nothing is named a head.
+int Analyser::NamedHead(const int* arm_anchor) const {
+  const int arms_meet = arm_anchor != nullptr ? Lca({arm_anchor[0], arm_anchor[1]}) : -1;
+  auto all_caps = [&](int j) {
+    const std::string& name = sk_.names[j];
+    return std::none_of(name.begin(), name.end(), [](char ch) { return std::islower(static_cast<unsigned char>(ch)); });
+  };
+  auto better = [&](int a, int b) {  // a is a better head than b
+    const bool ua = arms_meet >= 0 && IsAncestor(arms_meet, a), ub = arms_meet >= 0 && IsAncestor(arms_meet, b);
+    if (ua != ub) return ua;
+    if (CandidateWeight(a) != CandidateWeight(b)) return CandidateWeight(a) > CandidateWeight(b);
+    if (depth_[a] != depth_[b]) return depth_[a] < depth_[b];
+    return !all_caps(a) && all_caps(b);
+  };
+  int head = -1;
+  for (int j = 0; j < n_; ++j) {
+    if (!IsClean(j) || info_[j].kind != BoneKind::kHead) continue;
+    if (arm_anchor != nullptr && (IsAncestor(arm_anchor[0], j) || IsAncestor(arm_anchor[1], j))) continue;
+    if (head < 0 || better(j, head)) head = j;
+  }
+  return head;
+}
+
 void Analyser::AssignPalmAsHand(Limb* limb) {
   const int lower = limb->part[kPartLower];
   if (limb->part[kPartEnd] >= 0 || lower < 0) return;
@@ -783,29 +811,8 @@ SkeletonRoles Analyser::Run() {
   const bool have_legs = named_legs || topo_legs;
   const bool have_arms = named_arms || topo_arms;
 
-  // Head: named, else the end of the central branch above the arm junction. Of
-  // several named heads (a "HEAD" control beside the real head) the one above the arm
-  // junction wins, then plain skinned names, then the shallowest, then the one not in
-  // capitals (controls are often all-caps).
-  {
-    const int arms_meet = have_arms ? Lca({arm_anchor[0], arm_anchor[1]}) : -1;
-    auto all_caps = [&](int j) {
-      const std::string& name = sk_.names[j];
-      return std::none_of(name.begin(), name.end(), [](char ch) { return std::islower(static_cast<unsigned char>(ch)); });
-    };
-    auto better = [&](int a, int b) {  // a better head than b
-      const bool ua = arms_meet >= 0 && IsAncestor(arms_meet, a), ub = arms_meet >= 0 && IsAncestor(arms_meet, b);
-      if (ua != ub) return ua;
-      if (CandidateWeight(a) != CandidateWeight(b)) return CandidateWeight(a) > CandidateWeight(b);
-      if (depth_[a] != depth_[b]) return depth_[a] < depth_[b];
-      return !all_caps(a) && all_caps(b);
-    };
-    for (int j = 0; j < n_; ++j) {
-      if (!IsClean(j) || info_[j].kind != BoneKind::kHead) continue;
-      if (have_arms && (IsAncestor(arm_anchor[0], j) || IsAncestor(arm_anchor[1], j))) continue;
-      if (head_ < 0 || better(j, head_)) head_ = j;
-    }
-  }
+  // Head: named, else the end of the central branch above the arm junction.
+  head_ = NamedHead(have_arms ? arm_anchor : nullptr);
   if (have_arms) {
     chest_ = head_ >= 0 ? Lca({arm_anchor[0], arm_anchor[1], head_}) : Lca({arm_anchor[0], arm_anchor[1]});
     if (chest_ == arm_anchor[0] || chest_ == arm_anchor[1]) chest_ = -1;

@@ -9,6 +9,7 @@
 // is right when every core role (hips, spine, chest, neck, head, shoulders, upper and
 // lower arms, hands, upper and lower legs, feet, toes) sits on the joint the
 // template put there.
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <string>
@@ -424,6 +425,19 @@ std::string GltfJson(const GeneratedRig& rig, const std::string& extensions) {
       roots, nodes, joints, extensions);
 }
 
+// The same JSON as a binary glTF (a VRM file is such a GLB): header, one JSON chunk
+// padded with spaces to four bytes, no BIN chunk.
+std::string GlbOf(std::string json) {
+  while (json.size() % 4 != 0) json += ' ';
+  auto u32 = [](uint32_t v) {
+    std::string b(4, '\0');
+    for (int i = 0; i < 4; ++i) b[i] = static_cast<char>((v >> (8 * i)) & 0xff);
+    return b;
+  };
+  const uint32_t total = 12 + 8 + static_cast<uint32_t>(json.size());
+  return "glTF" + u32(2) + u32(total) + u32(static_cast<uint32_t>(json.size())) + "JSON" + json;
+}
+
 std::string LowerFirst(std::string s) {
   s[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(s[0])));
   return s;
@@ -443,24 +457,28 @@ std::string VrmExtension(const GeneratedRig& rig, bool vrm1) {
               : "\"VRM\":{\"humanoid\":{\"humanBones\":[" + bones + "]}}";
 }
 
-void ExpectLabelledRigMapsByLabels(const std::string& what, const GeneratedRig& rig, bool vrm1) {
+void ExpectLabelledRigMapsByLabels(const std::string& what_base, const GeneratedRig& rig, bool vrm1) {
   TempDir dir;
-  const std::string path = dir.File("avatar.gltf");
-  WriteFile(path, GltfJson(rig, VrmExtension(rig, vrm1)));
-  Rig loaded;
-  const Status st = LoadRig(path, RigLoadOptions{RestSource::kNode, -1}, &loaded);
-  ASSERT_TRUE(st) << st.message();
-  ASSERT_EQ(loaded.humanoid_label.size(), static_cast<size_t>(loaded.skeleton.size())) << what;
-  EXPECT_EQ(loaded.humanoid_label_source, vrm1 ? "VRM 1.0" : "VRM 0.x");
-  const SkeletonHints hints = HintsFromRig(loaded);
-  const SkeletonRoles roles = AnalyseSkeleton(loaded.skeleton, hints);
-  for (const std::string& role : CoreRoles()) {
-    const int want = loaded.skeleton.Find(rig.skeleton.names[rig.joint_of_role.at(role)]);
-    ++Accuracy().total;
-    Accuracy().right += roles.Find(role) == want && want >= 0 ? 1 : 0;
-    EXPECT_EQ(roles.Find(role), want) << what << ": " << role;
-    if (want >= 0) {
-      EXPECT_EQ(roles.reason[want], (vrm1 ? "VRM 1.0 label " : "VRM 0.x label ") + LowerFirst(role)) << what;
+  for (const char* file : {"avatar.gltf", "avatar.glb"}) {
+    const std::string what = what_base + " (" + file + ")";
+    const std::string path = dir.File(file);
+    const std::string json = GltfJson(rig, VrmExtension(rig, vrm1));
+    WriteFile(path, std::string(file).find(".glb") != std::string::npos ? GlbOf(json) : json);
+    Rig loaded;
+    const Status st = LoadRig(path, RigLoadOptions{RestSource::kNode, -1}, &loaded);
+    ASSERT_TRUE(st) << what << ": " << st.message();
+    ASSERT_EQ(loaded.humanoid_label.size(), static_cast<size_t>(loaded.skeleton.size())) << what;
+    EXPECT_EQ(loaded.humanoid_label_source, vrm1 ? "VRM 1.0" : "VRM 0.x");
+    const SkeletonHints hints = HintsFromRig(loaded);
+    const SkeletonRoles roles = AnalyseSkeleton(loaded.skeleton, hints);
+    for (const std::string& role : CoreRoles()) {
+      const int want = loaded.skeleton.Find(rig.skeleton.names[rig.joint_of_role.at(role)]);
+      ++Accuracy().total;
+      Accuracy().right += roles.Find(role) == want && want >= 0 ? 1 : 0;
+      EXPECT_EQ(roles.Find(role), want) << what << ": " << role;
+      if (want >= 0) {
+        EXPECT_EQ(roles.reason[want], (vrm1 ? "VRM 1.0 label " : "VRM 0.x label ") + LowerFirst(role)) << what;
+      }
     }
   }
 }
