@@ -1,7 +1,8 @@
 // AnalyseSkeleton: the humanoid role of every joint of one skeleton.
 //
 // Steps (each a function below):
-// 1. Names -> kinds (bone_names.cpp). Helpers (Nub/End, twist, "__" dummies, CMU
+// 1. Names -> kinds (bone_names.cpp), after cutting a prefix/suffix most names share
+//    (DetectCommonAffixes: "mixamorig:", "CC_Base_", "_Armature", "_jnt"). Helpers (Nub/End, twist, "__" dummies, CMU
 //    HipJoint) are skipped but their children kept; accessories (IK poles/targets,
 //    sockets, weapons, pads, staffs) and tails are dropped with their subtrees. The
 //    rest is the "clean tree".
@@ -12,10 +13,14 @@
 // 3. Trunk. Hips = lowest common ancestor of both legs and the upper body; the arm
 //    junction ("chest") = lowest common ancestor of both arms and the head. Spine
 //    roles go along the path between them, the neck and head above the junction.
-// 4. Chains. Inside a limb, names decide (twist/segment duplicates lose to the
-//    first joint); without names, positions decide: the upper leg starts the
-//    longest pair of consecutive segments (thigh + shin), the hand is the first
-//    branching joint or the leaf of the arm.
+// 4. Chains. Inside a limb, names decide, in chain order (OrderedParts: a lower-leg
+//    joint can never sit above the upper leg, so "Left leg" above "Left knee" is the
+//    thigh; twist/segment duplicates lose to the first joint; control-style names and
+//    non-skin nodes lose to plain skinned ones); without names, positions decide: the
+//    upper leg starts the longest pair of consecutive segments (thigh + shin), the
+//    hand is the first branching joint of the arm, else the end of the longest pair
+//    (upper arm + forearm). A lower arm without a hand continues into the palm of
+//    the middle finger (RobotExpressive's Palm2).
 // 5. Geometry. up = hips -> head (or chest). forward from the toes (foot -> toe),
 //    else foot end sites, else the knee bend, else the eyes, each projected
 //    perpendicular to up. left = up x forward (right-handed frames; the character's
@@ -24,6 +29,8 @@
 //    legs point the same way (within 45 degrees) and opposite to up (within 50).
 //    Then geometry gives sides to unnamed limbs and checks named ones; a coherent
 //    pose whose spine is far from opposite the legs (a quadruped) is non-humanoid.
+// 6. Labels. Humanoid labels from the file (VRM humanBones) replace every guess and
+//    give the reason ("VRM 1.0 label leftUpperLeg"); a contradicted guess warns.
 #include <algorithm>
 #include <cctype>
 #include <cmath>
