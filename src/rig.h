@@ -51,6 +51,10 @@ struct Rig {
   // Every file besides `path` that the rig is made of (a .gltf's buffer and image files):
   // a command's outputs must not replace any of them.
   std::vector<std::string> files;
+  // Humanoid labels the file gives its nodes (VRM humanBones: "hips", "leftUpperLeg"),
+  // one per skeleton joint, "" for none; empty when the file has none.
+  std::vector<std::string> humanoid_label;
+  std::string humanoid_label_source;  // "VRM 0.x" or "VRM 1.0"
 };
 
 // Loads by extension (.bvh, .gltf, .glb). Errors name the file and what was wrong.

@@ -13,6 +13,7 @@
 #include "src/bvh.h"  // PrintableForMessage
 #include "src/gltf_check.h"
 #include "src/gltf_model.h"
+#include "src/rig_labels.h"
 
 namespace bvhfit {
 namespace {
@@ -357,6 +358,7 @@ Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* 
     rig.is_skin_joint.push_back(kept.is_joint[node]);
     rig.gltf_rest_world_matrix.push_back(rest_world[i]);
   }
+  ReadHumanoidLabels(model, path, &rig);
   *out = std::move(rig);
   return Status::Ok();
 }

@@ -32,6 +32,28 @@ struct Case {
 
 constexpr BoneSide L = BoneSide::kLeft, R = BoneSide::kRight, N = BoneSide::kNone;
 
+TEST(MappingNamesTest, ShortSidesGluedToABodyWord) {
+  // "lhip"/"rknee" read as side + word; "ring", "root", "leg" are words, not sides.
+  EXPECT_EQ(AnalyseBoneName("lhip").side, BoneSide::kLeft);
+  EXPECT_EQ(AnalyseBoneName("lhip").kind, BoneKind::kUpperLeg);
+  EXPECT_EQ(AnalyseBoneName("rknee").side, BoneSide::kRight);
+  EXPECT_EQ(AnalyseBoneName("rknee").kind, BoneKind::kLowerLeg);
+  EXPECT_EQ(AnalyseBoneName("lwrist").kind, BoneKind::kHand);
+  EXPECT_EQ(AnalyseBoneName("ring1").side, BoneSide::kNone);
+  EXPECT_EQ(AnalyseBoneName("root").side, BoneSide::kNone);
+  EXPECT_EQ(AnalyseBoneName("leg").side, BoneSide::kNone);
+}
+
+TEST(MappingNamesTest, WeakAndControlNames) {
+  EXPECT_TRUE(AnalyseBoneName("Left leg").weak);       // the hip joint in MMD, the shin in CMU
+  EXPECT_FALSE(AnalyseBoneName("Left knee").weak);
+  EXPECT_FALSE(AnalyseBoneName("LeftLowerLeg").weak);
+  EXPECT_TRUE(AnalyseBoneName("MASTER").control);
+  EXPECT_TRUE(AnalyseBoneName("root_ctrl").control);
+  EXPECT_TRUE(AnalyseBoneName("IK_foot.L").control);
+  EXPECT_FALSE(AnalyseBoneName("Head").control);
+}
+
 TEST(MappingNamesTest, ConventionsClassify) {
   const std::vector<Case> cases = {
       // CMU MotionBuilder-friendly
@@ -40,7 +62,7 @@ TEST(MappingNamesTest, ConventionsClassify) {
       {"LowerBack", BoneKind::kTorso, N}, {"Spine1", BoneKind::kTorso, N}, {"Neck1", BoneKind::kNeck, N},
       {"LeftShoulder", BoneKind::kShoulderAmbiguous, L}, {"LeftArm", BoneKind::kUpperArm, L},
       {"LeftForeArm", BoneKind::kLowerArm, L}, {"RThumb", BoneKind::kFinger, R, 0},
-      {"LeftHandIndex1", BoneKind::kFinger, L, 1}, {"LFingers", BoneKind::kExtraKnown, L},
+      {"LeftHandIndex1", BoneKind::kFinger, L, 1}, {"LFingers", BoneKind::kFinger, L, 2},
       // CMU Daz/Poser
       {"hip", BoneKind::kHips, N}, {"abdomen", BoneKind::kTorso, N}, {"lThigh", BoneKind::kUpperLeg, L},
       {"rShldr", BoneKind::kUpperArm, R}, {"lCollar", BoneKind::kShoulder, L}, {"lForeArm", BoneKind::kLowerArm, L},
