@@ -179,17 +179,27 @@ Status ParseCfg(std::string_view text, const std::string& file_name, Cfg* out) {
     std::string_view line = text.substr(start, end - start);
     start = end + 1;
     ++line_number;
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     if (line_number == 1) {
+      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
       out->comment = std::string(line);
       continue;
     }
-    const size_t first = line.find_first_not_of(" \t");
-    if (first == std::string_view::npos || line[first] == '#') continue;
     CfgLine parsed;
-    if (Status s = ParseLine(line, file_name, line_number, &parsed); !s) return s;
-    out->lines.push_back(parsed);
+    bool is_bone_line = false;
+    if (Status s = ParseCfgBodyLine(line, file_name, line_number, &parsed, &is_bone_line); !s) return s;
+    if (is_bone_line) out->lines.push_back(parsed);
   }
+  return Status::Ok();
+}
+
+Status ParseCfgBodyLine(std::string_view line, const std::string& file_name, int line_number, CfgLine* out,
+                        bool* is_bone_line) {
+  *is_bone_line = false;
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  const size_t first = line.find_first_not_of(" \t");
+  if (first == std::string_view::npos || line[first] == '#') return Status::Ok();
+  if (Status s = ParseLine(line, file_name, line_number, out); !s) return s;
+  *is_bone_line = true;
   return Status::Ok();
 }
 

@@ -44,6 +44,11 @@ struct Cfg {
 // Blank lines and lines starting with '#' are skipped. Anything else that does not match
 // is an error "file:line:column: expected ...".
 Status ParseCfg(std::string_view text, const std::string& file_name, Cfg* out);
+// One line after the comment line (without its '\n'), read exactly as ParseCfg reads it at
+// 1-based `line_number`: `*is_bone_line` is false for blank and '#' lines. For readers
+// that report every bad line (`check`) without re-reading the lines before it.
+Status ParseCfgBodyLine(std::string_view line, const std::string& file_name, int line_number, CfgLine* out,
+                        bool* is_bone_line);
 Status ReadCfgFile(const std::string& path, Cfg* out);
 // Exactly Torque's sscanf shape, one line per CfgLine, '\n' endings, angles with
 // kCfgDecimals digits after the point (1e-4 degrees: far below any visible error, and

@@ -10,6 +10,8 @@
 
 #include <fmt/format.h>
 
+#include "src/temp_registry.h"
+
 namespace bvhfit {
 namespace fs = std::filesystem;
 
@@ -48,6 +50,7 @@ AtomicFile::~AtomicFile() {
     std::fclose(file_);
     std::remove(temp_path_.c_str());
   }
+  UnregisterTempFile(temp_slot_);
 }
 
 Status AtomicFile::Open(const std::string& path) {
@@ -65,6 +68,7 @@ Status AtomicFile::Open(const std::string& path) {
         std::remove(temp_path_.c_str());
         break;
       }
+      temp_slot_ = RegisterTempFile(temp_path_);  // removed on SIGINT/SIGTERM (src/temp_registry.h)
       return Status::Ok();
     }
     if (errno != EEXIST) break;
@@ -78,6 +82,10 @@ Status AtomicFile::Commit() {
   if (!failed) failed = ::fsync(::fileno(file_)) != 0;
   failed = (std::fclose(file_) != 0) || failed;
   file_ = nullptr;
+  struct Forget {  // the temporary is renamed or removed below, whichever way Commit returns
+    int& slot;
+    ~Forget() { UnregisterTempFile(slot); slot = -1; }
+  } forget{temp_slot_};
   if (failed) {
     std::remove(temp_path_.c_str());
     return Status::Error(fmt::format("{}: write failed: {}", path_, std::strerror(errno)));

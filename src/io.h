@@ -35,6 +35,7 @@ class AtomicFile {
   std::string path_;
   std::string temp_path_;
   std::FILE* file_ = nullptr;
+  int temp_slot_ = -1;  // src/temp_registry.h
 };
 
 // Whole-buffer convenience over AtomicFile.

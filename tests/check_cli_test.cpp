@@ -2,6 +2,7 @@
 // own cfg passes, a copy with a few lines turned by 10-40 degrees fails on exactly those
 // lines, and structural problems are reported with their line numbers and exit code 2.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <random>
 #include <set>
@@ -292,6 +293,70 @@ TEST_F(CheckTest, SwappedLegsAreImplausibleRoles) {
     if (p["kind"] == "role") role_lines.insert(p["line"].get<int>());
   }
   EXPECT_EQ(role_lines, (std::set<int>{left + 2, right + 2}));
+}
+
+// Issue 15 item 13: a cfg without a bone line is what `apply` refuses (exit 2, on stderr);
+// a missing line is a problem the check found (exit 1); counts are singular when one.
+TEST(CheckCli, EmptyCfgIsBadInputAndSaysSoOnStderr) {
+  TempDir dir;
+  const std::string source = SharedDataset("bvh/biovision_classic/example1.bvh");
+  const std::vector<std::string> empties = {"", "# only the comment line\n", "\r\r\r\r", "#\n\n# a comment\n  \n"};
+  for (const std::string& text : empties) {
+    WriteFile(dir.File("e.cfg"), text);
+    const auto r = RunCli({"check", source, source, "--cfg", dir.File("e.cfg")});
+    EXPECT_EQ(r.exit_code, 2) << ::testing::PrintToString(text) << r.out;
+    EXPECT_NE(r.err.find("e.cfg: expected at least one bone line"), std::string::npos) << r.err;
+    EXPECT_EQ(r.out.find(" 1 problems"), std::string::npos) << r.out;
+  }
+}
+
+TEST_F(CheckTest, MissingLineIsExit1WithSingularCount) {
+  Cfg hand = *solved_;
+  hand.lines.pop_back();
+  WriteFile(dir_.File("hand.cfg"), WriteCfg(hand));
+  const auto r = RunCli({"check", *source_path_, *target_path_, "--cfg", dir_.File("hand.cfg")});
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_NE(r.out.find("missing: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(", 1 problem\n"), std::string::npos) << r.out;
+}
+
+// Item 18: parse errors (exit 2) go to stderr, with file and line.
+TEST_F(CheckTest, ParseErrorsGoToStderr) {
+  std::string text = WriteCfg(*solved_);
+  const int bad_line = static_cast<int>(solved_->lines.size()) + 2;
+  text += "garbage\n";
+  WriteFile(dir_.File("hand.cfg"), text);
+  const auto r = RunCli({"check", *source_path_, *target_path_, "--cfg", dir_.File("hand.cfg"), "--json"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("hand.cfg:" + std::to_string(bad_line) + ":"), std::string::npos) << r.err;
+  EXPECT_FALSE(json::parse(r.out, nullptr, false).is_discarded()) << "stdout stays the JSON report";
+}
+
+// Item 14: check's time was quadratic in the number of lines (80k blank lines: 18-26 s).
+TEST_F(CheckTest, TimeIsLinearInTheLineCount) {
+  app::CheckOptions options;
+  ASSERT_TRUE(app::TargetAxesFromOption("auto", *target_, &options.target_from_source_axes).ok());
+  const std::string cfg = WriteCfg(*solved_);
+  auto time_of = [&](const std::string& text, app::CheckReport* report) {
+    report->cfg_path = "big.cfg";
+    const auto start = std::chrono::steady_clock::now();
+    EXPECT_TRUE(app::CheckCfg(*source_, *target_, text, options, report).ok());
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  app::CheckReport small, big;
+  const double small_s = time_of(cfg, &small);
+  constexpr int kFiller = 100000;
+  std::string text = cfg;
+  for (int i = 0; i < kFiller; ++i) text += i % 2 ? "\n" : "# note\n";
+  text += "garbage\n";
+  const double big_s = time_of(text, &big);
+  // Linear: ~10 ms for the filler; quadratic took tens of seconds.
+  EXPECT_LT(big_s - small_s, 3.0) << small_s << " s without the filler, " << big_s << " s with it";
+  const int last = static_cast<int>(solved_->lines.size()) + 1 + kFiller + 1;
+  ASSERT_FALSE(big.problems.empty());
+  EXPECT_EQ(big.problems.back().line_number, last);
+  EXPECT_EQ(big.problems.back().message.rfind("big.cfg:" + std::to_string(last) + ":", 0), 0u) << big.problems.back().message;
+  EXPECT_EQ(big.lines.size(), small.lines.size());
 }
 
 TEST(CheckCli, BadInputIsExit2) {

@@ -49,6 +49,8 @@ static std::string Slurp(int fd) {
   return s;
 }
 
+std::string CliPath() { return BVHFIT_CLI; }
+
 CliResult RunCli(const std::vector<std::string>& args) {
   CliResult result;
   char out_template[] = "/tmp/bvhfit_cli_outXXXXXX";

@@ -37,6 +37,8 @@ struct CliResult {
 };
 // Runs build/bin/bvhfit with `args` (each passed as one argument, no shell parsing).
 CliResult RunCli(const std::vector<std::string>& args);
+// The path of build/bin/bvhfit (for tests that start it in the background).
+std::string CliPath();
 
 bool FileExists(const std::string& path);
 std::string ReadFile(const std::string& path);

@@ -1,6 +1,7 @@
 #include "tools/app/batch.h"
 #include "tools/app/app.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -30,7 +31,9 @@
 #include "heuristics/mapping.h"
 #include "solver/solve.h"
 #include "src/io.h"
+#include "src/temp_registry.h"
 #include "src/rig_measure.h"
+#include "src/skeleton.h"
 #include "tools/app/output.h"
 
 namespace bvhfit::app {
@@ -52,8 +55,19 @@ bool IsHidden(const fs::path& p) {
 
 }  // namespace
 
-Status DiscoverInputs(const std::vector<std::string>& arguments, std::vector<BatchInput>* out) {
+Status DiscoverInputs(const std::vector<std::string>& arguments, std::vector<BatchInput>* out,
+                      std::vector<SkippedFile>* not_clips) {
   out->clear();
+  if (not_clips) not_clips->clear();
+  // A regular file or a dangling link is a clip; anything else (FIFO, socket, device) is
+  // listed and never opened: opening a FIFO blocks until a writer appears.
+  auto add = [&](const fs::path& path, const std::string& relative, const fs::file_status& followed) {
+    if (fs::exists(followed) && !fs::is_regular_file(followed)) {
+      if (not_clips) not_clips->push_back(SkippedFile{path.string(), relative, "not a regular file"});
+      return;
+    }
+    out->push_back(BatchInput{path.string(), relative});
+  };
   for (const std::string& argument : arguments) {
     std::error_code ec;
     // symlink_status first: a dangling symlink is still an input (it fails when read, and
@@ -77,11 +91,17 @@ Status DiscoverInputs(const std::vector<std::string>& arguments, std::vector<Bat
         std::error_code type_ec;
         if (it->is_directory(type_ec)) continue;
         if (!HasBvhExtension(p)) continue;
-        out->push_back(BatchInput{p.string(), fs::path(p).lexically_relative(argument).generic_string()});
+        add(p, fs::path(p).lexically_relative(argument).generic_string(), it->status(type_ec));
       }
     } else {
-      out->push_back(BatchInput{argument, fs::path(argument).filename().generic_string()});
+      std::error_code type_ec;
+      add(argument, fs::path(argument).filename().generic_string(), fs::status(argument, type_ec));
     }
+  }
+  if (not_clips) {
+    std::sort(not_clips->begin(), not_clips->end(), [](const SkippedFile& a, const SkippedFile& b) {
+      return std::tie(a.relative, a.path) < std::tie(b.relative, b.path);
+    });
   }
   std::sort(out->begin(), out->end(),
             [](const BatchInput& a, const BatchInput& b) { return std::tie(a.relative, a.path) < std::tie(b.relative, b.path); });
@@ -121,6 +141,8 @@ std::uint64_t StableHash64(std::string_view bytes) {
   return h;
 }
 
+std::string HashHex(std::string_view bytes) { return fmt::format("{:016x}", StableHash64(bytes)); }
+
 bool InShard(const std::string& relative, const Shard& shard) {
   return shard.count <= 1 || StableHash64(relative) % static_cast<std::uint64_t>(shard.count) ==
                                  static_cast<std::uint64_t>(shard.index);
@@ -133,6 +155,10 @@ int BatchReport::Count(std::string_view status) const {
 std::string BatchReportName(const Shard& shard) {
   if (shard.count <= 1) return "report.json";
   return fmt::format("report.shard-{}-of-{}.json", shard.index, shard.count);
+}
+
+std::string BatchShardLockName(const Shard& shard) {
+  return fmt::format(".bvhfit-batch.shard-{}-of-{}.lock", shard.index, shard.count);
 }
 
 // ---- JSON ----
@@ -162,6 +188,10 @@ json ClipToJson(const ClipReport& c) {
   j["cfg"] = c.cfg;
   j["cfg_source"] = c.cfg_source;
   j["skeleton"] = c.skeleton;
+  j["input_hash"] = c.input_hash;
+  j["cfg_hash"] = c.cfg_hash;
+  j["rig_hash"] = c.rig_hash;
+  j["options"] = c.options;
   j["input_size"] = c.input_size;
   j["input_mtime_ns"] = c.input_mtime_ns;
   j["cfg_mtime_ns"] = c.cfg_mtime_ns;
@@ -184,10 +214,55 @@ ClipReport ClipFromJson(const json& j) {
   c.cfg = j.value("cfg", "");
   c.cfg_source = j.value("cfg_source", "");
   c.skeleton = j.value("skeleton", "");
+  c.input_hash = j.value("input_hash", "");
+  c.cfg_hash = j.value("cfg_hash", "");
+  c.rig_hash = j.value("rig_hash", "");
+  c.options = j.value("options", "");
   c.input_size = j.value("input_size", std::int64_t{-1});
   c.input_mtime_ns = j.value("input_mtime_ns", std::int64_t{-1});
   c.cfg_mtime_ns = j.value("cfg_mtime_ns", std::int64_t{-1});
   return c;
+}
+
+// 1-based line and column of byte `offset` (0-based) in `text`.
+std::pair<int, int> LineColumnOf(const std::string& text, size_t offset) {
+  int line = 1, column = 1;
+  const size_t end = std::min(offset, text.size());
+  for (size_t i = 0; i < end; ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  return {line, column};
+}
+
+// The offset of the first '[' or '{' (outside strings) that opens level max_depth + 1,
+// npos when the text never nests that deep.
+size_t JsonDepthExceededAt(const std::string& text, int max_depth) {
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (escaped) {
+        escaped = false;
+      } else if (c == '\\') {
+        escaped = true;
+      } else if (c == '"') {
+        in_string = false;
+      }
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > max_depth) return i;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return std::string::npos;
 }
 
 void SortClips(std::vector<ClipReport>* clips) {
@@ -219,17 +294,43 @@ std::string BatchReportToJson(const BatchReport& report) {
   json clips = json::array();
   for (const ClipReport& c : report.clips) clips.push_back(ClipToJson(c));
   j["clips"] = clips;
+  json skipped_files = json::array();
+  for (const SkippedFile& f : report.skipped_files) {
+    skipped_files.push_back({{"input", f.relative}, {"input_path", f.path}, {"reason", f.reason}});
+  }
+  j["skipped_files"] = skipped_files;
   return j.dump(2) + "\n";
 }
 
 Status ParseBatchReport(const std::string& text, const std::string& file_name, BatchReport* out) {
-  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded() || !j.is_object()) return Status::Error(fmt::format("{}: not a JSON object", file_name));
+  // nlohmann's parser recurses per level: a report is 4 deep, so a deep file is refused
+  // before it can exhaust the stack.
+  constexpr int kMaxDepth = 64;
+  if (const size_t at = JsonDepthExceededAt(text, kMaxDepth); at != std::string::npos) {
+    const auto [line, column] = LineColumnOf(text, at);
+    return Status::AtLocation(file_name, line, column,
+                              fmt::format("nested deeper than {} levels; expected a bvhfit batch report", kMaxDepth));
+  }
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    // e.byte: 1-based offset of the byte the parser stopped at (past the end when cut short).
+    const auto [line, column] = LineColumnOf(text, e.byte > 0 ? e.byte - 1 : 0);
+    const std::string what = e.what();
+    const size_t syntax = what.find("syntax error");
+    return Status::AtLocation(file_name, line, column,
+                              fmt::format("expected a whole bvhfit batch report (JSON): {}",
+                                          syntax == std::string::npos ? what : what.substr(syntax)));
+  }
+  if (!j.is_object()) return Status::AtLocation(file_name, 1, 1, "expected a JSON object (a bvhfit batch report)");
   if (j.value("tool", "") != "bvhfit batch" || !j.contains("clips") || !j["clips"].is_array()) {
     return Status::Error(fmt::format("{}: expected a bvhfit batch report (\"tool\": \"bvhfit batch\", \"clips\": [...])",
                                      file_name));
   }
   *out = BatchReport();
+  const char* where = "the header";
+  size_t index = 0;
   try {
     if (j.contains("targets")) out->targets = j["targets"].get<std::vector<std::string>>();
     out->format = j.value("format", "");
@@ -239,12 +340,32 @@ Status ParseBatchReport(const std::string& text, const std::string& file_name, B
     }
     if (j.contains("merged_from")) out->merged_from = j["merged_from"].get<std::vector<std::string>>();
     out->wall_time_s = NumberOr(j, "wall_time_s", 0.0);
+    where = "clips";
     for (const json& c : j["clips"]) {
-      if (!c.is_object()) return Status::Error(fmt::format("{}: every entry of \"clips\" must be an object", file_name));
+      if (!c.is_object()) {
+        return Status::Error(fmt::format("{}: \"clips\"[{}]: expected an object (one entry per clip and target)",
+                                         file_name, index));
+      }
       out->clips.push_back(ClipFromJson(c));
+      ++index;
+    }
+    where = "skipped_files";
+    index = 0;
+    if (j.contains("skipped_files")) {
+      for (const json& f : j["skipped_files"]) {
+        out->skipped_files.push_back(
+            SkippedFile{f.value("input_path", ""), f.value("input", ""), f.value("reason", "")});
+        ++index;
+      }
     }
   } catch (const json::exception& e) {
-    return Status::Error(fmt::format("{}: malformed report: {}", file_name, e.what()));
+    const std::string what = e.what();
+    const size_t bracket = what.find("] ");
+    const std::string why = bracket == std::string::npos ? what : what.substr(bracket + 2);
+    if (std::string_view(where) == "the header") {
+      return Status::Error(fmt::format("{}: malformed report header: {}", file_name, why));
+    }
+    return Status::Error(fmt::format("{}: \"{}\"[{}]: malformed entry: {}", file_name, where, index, why));
   }
   return Status::Ok();
 }
@@ -266,6 +387,11 @@ Status MergeBatchReports(const std::vector<std::string>& paths, BatchReport* mer
     for (const std::string& t : part.targets) targets.insert(t);
     merged->wall_time_s = std::max(merged->wall_time_s, part.wall_time_s);  // shards run side by side
     merged->merged_from.push_back(path);
+    for (SkippedFile& f : part.skipped_files) {
+      const bool seen = std::any_of(merged->skipped_files.begin(), merged->skipped_files.end(),
+                                    [&](const SkippedFile& g) { return g.path == f.path; });
+      if (!seen) merged->skipped_files.push_back(std::move(f));
+    }
     for (ClipReport& c : part.clips) {
       auto key = std::make_pair(c.input, c.target);
       auto it = by_key.find(key);
@@ -274,6 +400,9 @@ Status MergeBatchReports(const std::vector<std::string>& paths, BatchReport* mer
       }
     }
   }
+  std::sort(merged->skipped_files.begin(), merged->skipped_files.end(), [](const SkippedFile& a, const SkippedFile& b) {
+    return std::tie(a.relative, a.path) < std::tie(b.relative, b.path);
+  });
   merged->targets.assign(targets.begin(), targets.end());
   for (auto& [key, clip] : by_key) merged->clips.push_back(std::move(clip));
   SortClips(&merged->clips);
@@ -315,6 +444,7 @@ std::string FormatBatchSummary(const BatchReport& report) {
   for (const ClipReport& c : report.clips) {
     if (c.status == "failed") out += fmt::format("FAILED {} -> {}: {}\n", c.input, fs::path(c.target).filename().string(), c.error);
   }
+  for (const SkippedFile& f : report.skipped_files) out += fmt::format("NOT READ {}: {}\n", f.path, f.reason);
   return out;
 }
 
@@ -492,18 +622,26 @@ std::string KeyOf(const RawBvh& bvh) {
 
 // The hierarchy of a BVH without its frames: reads up to the MOTION keyword and parses that
 // with "Frames: 0", so a skeleton key costs a few KB of reading, not the whole clip.
+// Opened non-blocking and checked to be a regular file: a clip swapped for a FIFO after
+// the folder walk must not block the run.
 Status ReadBvhHierarchy(const std::string& path, RawBvh* out) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) return Status::Error(fmt::format("{}: cannot open for reading: {}", path, std::strerror(errno)));
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) return Status::Error(fmt::format("{}: cannot open for reading: {}", path, std::strerror(errno)));
+  struct stat st;
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    return Status::Error(fmt::format("{}: not a regular file", path));
+  }
   std::string text;
   char buffer[1 << 14];
-  size_t n, motion = std::string::npos;
-  while (motion == std::string::npos && (n = std::fread(buffer, 1, sizeof buffer, f)) > 0) {
+  ssize_t n;
+  size_t motion = std::string::npos;
+  while (motion == std::string::npos && (n = ::read(fd, buffer, sizeof buffer)) > 0) {
     const size_t from = text.size() > 8 ? text.size() - 8 : 0;
-    text.append(buffer, n);
+    text.append(buffer, static_cast<size_t>(n));
     motion = text.find("MOTION", from);
   }
-  std::fclose(f);
+  ::close(fd);
   if (motion == std::string::npos) return ReadBvhFile(path, BvhReadOptions{}, out);  // let the parser say what is wrong
   text.resize(motion);
   text += "MOTION\nFrames: 0\nFrame Time: 0.0333333\n";
@@ -516,6 +654,8 @@ struct Target {
   Mat3 target_from_source_axes = Mat3::Identity();
   std::string extension;  // ".glb" or ".bvh"
   std::string subdir;     // "" or "<rig stem>/" with several targets
+  std::string hash;       // HashHex of the rig file
+  std::string options;    // BatchOptionsKey
 };
 
 // One solved cfg per (target, source skeleton key), solved once and shared by the workers.
@@ -524,9 +664,152 @@ struct SolvedCfg {
   Status status;
   Cfg cfg;
   std::string file;  // relative to the output folder
+  std::string hash;  // HashHex of the cfg file as written (or found and reused)
 };
 
+// The files a run reads, to refuse any output that would land on one of them: by device
+// and inode when the output exists (hard links, symlinks), else by canonical path.
+class InputFiles {
+ public:
+  void Add(const std::string& path, const std::string& what) {
+    struct stat st;
+    if (::stat(path.c_str(), &st) == 0) by_id_.emplace(std::make_pair(st.st_dev, st.st_ino), Describe(path, what));
+    std::error_code ec;
+    const fs::path canonical = fs::weakly_canonical(path, ec);
+    if (!ec) by_path_.emplace(canonical.string(), Describe(path, what));
+  }
+  // Empty when `output` is no input, else a message naming the input.
+  std::string Clash(const std::string& output) const {
+    struct stat st;
+    if (::stat(output.c_str(), &st) == 0) {
+      auto it = by_id_.find({st.st_dev, st.st_ino});
+      if (it != by_id_.end()) return Message(output, it->second);
+    }
+    std::error_code ec;
+    const fs::path canonical = fs::weakly_canonical(output, ec);
+    if (!ec) {
+      auto it = by_path_.find(canonical.string());
+      if (it != by_path_.end()) return Message(output, it->second);
+    }
+    return "";
+  }
+
+ private:
+  static std::string Describe(const std::string& path, const std::string& what) {
+    return what.empty() ? path : fmt::format("{} ({})", path, what);
+  }
+  static std::string Message(const std::string& output, const std::string& input) {
+    return fmt::format("{}: output would overwrite the input {}; choose another -o", output, input);
+  }
+  std::map<std::pair<dev_t, ino_t>, std::string> by_id_;
+  std::map<std::string, std::string> by_path_;
+};
+
+// The run's hold on OUTDIR (kBatchLockName). Released when the object goes or the process
+// ends, whatever ends it.
+class OutdirLock {
+ public:
+  OutdirLock() = default;
+  OutdirLock(const OutdirLock&) = delete;
+  OutdirLock& operator=(const OutdirLock&) = delete;
+  ~OutdirLock() {
+    for (int fd : fds_) ::close(fd);
+  }
+
+  // F_WRLCK (alone) or F_RDLCK (shared with other shards) on all of `path`.
+  Status Take(const std::string& path, short kind, const std::string& output_dir) {
+    const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) return Status::Error(fmt::format("{}: cannot create the batch lock: {}", path, std::strerror(errno)));
+    struct flock lock;
+    std::memset(&lock, 0, sizeof lock);
+    lock.l_type = kind;
+    lock.l_whence = SEEK_SET;
+    if (::fcntl(fd, F_SETLK, &lock) == 0) {
+      fds_.push_back(fd);
+      return Status::Ok();
+    }
+    const int error = errno;
+    std::string holder = "another process";
+    struct flock probe;
+    std::memset(&probe, 0, sizeof probe);
+    probe.l_type = kind;
+    probe.l_whence = SEEK_SET;
+    if (::fcntl(fd, F_GETLK, &probe) == 0 && probe.l_type != F_UNLCK && probe.l_pid > 0) {
+      holder = fmt::format("pid {}", probe.l_pid);
+    }
+    ::close(fd);
+    if (error == EACCES || error == EAGAIN) {
+      return Status::Error(fmt::format(
+          "{}: another bvhfit batch ({}) is writing into {}; wait for it to finish or choose another -o (the lock "
+          "goes away with that process, even after kill -9; shards of one job use --shard I/N and run side by side)",
+          path, holder, output_dir));
+    }
+    return Status::Error(fmt::format("{}: cannot lock the output folder: {}", path, std::strerror(error)));
+  }
+
+ private:
+  std::vector<int> fds_;
+};
+
+// "<16 hex digits>.cfg": a solved cfg's name.
+bool IsSolvedCfgName(const std::string& name) {
+  if (name.size() != 16 + 4 || name.compare(16, 4, ".cfg") != 0) return false;
+  return std::all_of(name.begin(), name.begin() + 16, [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
+}
+
+// Removes the temporary files (src/temp_registry.h names) an interrupted earlier run left
+// for outputs this run owns: `owned` maps a folder to the output names in it; in the
+// folders of `cfg_folders` solved cfg names count as owned too. Returns how many.
+int RemoveStaleTemps(const std::map<std::string, std::set<std::string>>& owned, const std::set<std::string>& cfg_folders) {
+  int removed = 0;
+  std::set<std::string> folders;
+  for (const auto& [folder, names] : owned) folders.insert(folder);
+  folders.insert(cfg_folders.begin(), cfg_folders.end());
+  for (const std::string& folder : folders) {
+    std::error_code ec;
+    fs::directory_iterator it(folder, ec);
+    if (ec) continue;  // not made yet: nothing stale in it
+    const auto names = owned.find(folder);
+    const bool cfgs = cfg_folders.count(folder) > 0;
+    for (; it != fs::directory_iterator(); it.increment(ec)) {
+      if (ec) break;
+      const std::string output = OutputNameOfTemp(it->path().filename().string());
+      if (output.empty()) continue;
+      const bool mine = (names != owned.end() && names->second.count(output)) || (cfgs && IsSolvedCfgName(output));
+      std::error_code type_ec;
+      if (!mine || !fs::is_regular_file(it->symlink_status(type_ec))) continue;
+      if (fs::remove(it->path(), type_ec)) ++removed;
+    }
+  }
+  return removed;
+}
+
 }  // namespace
+
+std::string BatchOptionsKey(const BatchOptions& options, const std::string& extension) {
+  return fmt::format("format={};target_up={};scale={};rest={}", extension, options.target_up, options.scale, options.rest);
+}
+
+Status CheckFiniteWorldPositions(const RawBvh& bvh, const std::string& file_name) {
+  auto bad = [&](int joint, const std::string& when) {
+    return Status::Error(fmt::format(
+        "{}: joint {} ({}) {}: its world position overflows (OFFSETs and positions summed along the chain are not "
+        "finite, or their squared length is not); expected values whose sums stay below about 1e154",
+        file_name, joint, bvh.joints[static_cast<size_t>(joint)].name, when));
+  };
+  const std::vector<Vec3> rest = RestWorldPositions(BvhSkeleton(bvh));
+  for (size_t j = 0; j < rest.size(); ++j) {
+    if (!std::isfinite(rest[j].squaredNorm())) return bad(static_cast<int>(j), "at rest");
+  }
+  std::vector<Transform> world;
+  for (std::int64_t f = 0; f < bvh.num_frames; ++f) {
+    BvhFrameWorld(bvh, f, &world);
+    for (size_t j = 0; j < world.size(); ++j) {
+      if (!std::isfinite(world[j].translation.squaredNorm())) return bad(static_cast<int>(j), fmt::format("in frame {}", f));
+    }
+  }
+  return Status::Ok();
+}
 
 Status RunBatch(const BatchOptions& options, BatchReport* report) {
   const auto start = std::chrono::steady_clock::now();
@@ -540,7 +823,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     return Status::Error(fmt::format("--format {}: expected glb, bvh or dsq", options.format));
   }
   std::vector<BatchInput> all;
-  if (Status s = DiscoverInputs(options.inputs, &all); !s) return s;
+  if (Status s = DiscoverInputs(options.inputs, &all, &report->skipped_files); !s) return s;
   if (all.empty()) return Status::Error("batch: no .bvh clips found in the inputs");
 
   // Outputs never land on or among the inputs: an OUTDIR inside an input folder would also
@@ -575,30 +858,93 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     }
     target.extension = "." + format;
     if (targets.size() > 1) target.subdir = fs::path(target.path).stem().string() + "/";
+    std::string bytes;
+    if (Status s = ReadFileToString(target.path, &bytes); !s) return s;
+    target.hash = HashHex(bytes);
+    target.options = BatchOptionsKey(options, target.extension);
   }
+
+  // Everything this run reads; no output may land on any of it.
+  InputFiles inputs;
+  std::vector<std::string> clip_cfg_of(all.size());
+  for (size_t i = 0; i < all.size(); ++i) {
+    inputs.Add(all[i].path, "");
+    clip_cfg_of[i] = FindCfgForMotion(all[i].path);
+    if (!clip_cfg_of[i].empty()) inputs.Add(clip_cfg_of[i], "the cfg of " + all[i].relative);
+  }
+  for (const Target& target : targets) inputs.Add(target.path, "the target rig");
+
   fs::create_directories(options.output_dir, ec);
   if (!fs::is_directory(options.output_dir)) {
     return Status::Error(fmt::format("-o {}: cannot create the output folder: {}", options.output_dir, ec.message()));
   }
+  const fs::path out_dir(options.output_dir);
+  const std::string report_path = (out_dir / BatchReportName(options.shard)).string();
+  const std::string journal_path = (out_dir / ("." + BatchReportName(options.shard) + ".journal")).string();
+  const std::string lock_path = (out_dir / kBatchLockName).string();
+  const std::string shard_lock_path = (out_dir / BatchShardLockName(options.shard)).string();
+  const bool sharded = options.shard.count > 1;
+  for (const std::string& path : {report_path, journal_path, lock_path, shard_lock_path}) {
+    if (const std::string clash = inputs.Clash(path); !clash.empty()) return Status::Error(clash);
+  }
+  // One run per OUTDIR (per shard with --shard): a second run would share the journal and
+  // the report (docs/batch.md "Concurrent runs").
+  OutdirLock lock;
+  if (Status s = lock.Take(lock_path, sharded ? F_RDLCK : F_WRLCK, options.output_dir); !s) return s;
+  if (sharded) {
+    if (Status s = lock.Take(shard_lock_path, F_WRLCK, options.output_dir); !s) return s;
+  }
+
+  std::vector<int> tasks;
+  for (int i = 0; i < static_cast<int>(all.size()); ++i) {
+    if (InShard(all[i].relative, options.shard)) tasks.push_back(i);
+  }
+  const size_t num_targets = targets.size();
+
+  // Temporary files an earlier run left when it was killed (kill -9 runs no handler), for
+  // the outputs this run owns. Under the lock no other run writes them; solved cfgs are
+  // shared by shards, so only a run without --shard takes theirs.
+  {
+    std::map<std::string, std::set<std::string>> owned;
+    std::set<std::string> cfg_folders;
+    auto own = [&](const fs::path& path) { owned[path.parent_path().string()].insert(path.filename().string()); };
+    own(report_path);
+    for (int index : tasks) {
+      for (const Target& target : targets) {
+        own(out_dir / BatchOutputRelative(all[static_cast<size_t>(index)].relative, target.path, target.extension,
+                                          num_targets > 1));
+      }
+    }
+    if (!sharded) {
+      for (const Target& target : targets) cfg_folders.insert((out_dir / target.subdir).parent_path().string());
+    }
+    if (const int removed = RemoveStaleTemps(owned, cfg_folders); removed > 0) {
+      std::fprintf(stderr, "batch: removed %d temporary file%s left by an interrupted run\n", removed,
+                   removed == 1 ? "" : "s");
+    }
+  }
 
   // Previous results, for --resume: the last report of this shard, then its journal (the
   // clips an interrupted run finished after that report).
-  const std::string report_path = (fs::path(options.output_dir) / BatchReportName(options.shard)).string();
-  const std::string journal_path =
-      (fs::path(options.output_dir) / ("." + BatchReportName(options.shard) + ".journal")).string();
   std::map<std::pair<std::string, std::string>, ClipReport> previous;
+  std::string journal_text;
   if (options.resume) {
     BatchReport old;
-    if (fs::exists(report_path) && ReadBatchReport(report_path, &old).ok()) {
+    if (fs::exists(report_path)) {
+      // Reports appear only by rename, so a damaged one was damaged by something else:
+      // say so rather than silently redoing (or keeping) everything.
+      if (Status s = ReadBatchReport(report_path, &old); !s) {
+        return Status::Error(s.message() + " (--resume reads this report to skip finished clips; remove it to redo "
+                                           "every clip)");
+      }
       for (ClipReport& c : old.clips) previous[{c.input, c.target}] = std::move(c);
     }
-    std::string journal;
-    if (ReadFileToString(journal_path, &journal).ok()) {
+    if (ReadFileToString(journal_path, &journal_text).ok()) {
       size_t at = 0;
-      while (at < journal.size()) {
-        size_t end = journal.find('\n', at);
-        if (end == std::string::npos) break;  // a torn last line: that clip is redone
-        const json j = json::parse(journal.substr(at, end - at), nullptr, false);
+      while (at < journal_text.size()) {
+        size_t end = journal_text.find('\n', at);
+        if (end == std::string::npos) break;  // a torn last line (killed mid-write): that clip is redone
+        const json j = json::parse(journal_text.substr(at, end - at), nullptr, false);
         at = end + 1;
         if (j.is_object()) {
           ClipReport c = ClipFromJson(j);
@@ -608,14 +954,34 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     }
   }
   std::FILE* journal = std::fopen(journal_path.c_str(), options.resume ? "ab" : "wb");
+  // A torn last line gets its own line, so what this run appends parses.
+  if (journal && !journal_text.empty() && journal_text.back() != '\n') std::fputc('\n', journal);
   std::mutex journal_mutex;
 
-  std::vector<int> tasks;
-  for (int i = 0; i < static_cast<int>(all.size()); ++i) {
-    if (InShard(all[i].relative, options.shard)) tasks.push_back(i);
-  }
-  const size_t num_targets = targets.size();
   std::vector<std::vector<ClipReport>> results(tasks.size(), std::vector<ClipReport>(num_targets));
+
+  // Solved cfgs an earlier run wrote, with what they were solved for: reused on --resume only
+  // when the rig, the options and the file's bytes are the same.
+  std::map<std::string, const ClipReport*> solved_provenance;
+  for (const auto& [key, c] : previous) {
+    if (c.cfg_source == "solved" && (c.status == "ok" || c.status == "skipped") && !c.cfg_hash.empty()) {
+      solved_provenance[c.cfg] = &c;
+    }
+  }
+  std::mutex outdir_hash_mutex;
+  std::map<std::string, std::string> outdir_hash;  // relative path in OUTDIR -> HashHex ("" unreadable)
+  auto hash_in_outdir = [&](const std::string& relative) {
+    {
+      std::lock_guard<std::mutex> lock_guard(outdir_hash_mutex);
+      auto it = outdir_hash.find(relative);
+      if (it != outdir_hash.end()) return it->second;
+    }
+    std::string bytes, hash;
+    if (ReadFileToString((out_dir / relative).string(), &bytes).ok()) hash = HashHex(bytes);
+    std::lock_guard<std::mutex> lock_guard(outdir_hash_mutex);
+    outdir_hash[relative] = hash;
+    return hash;
+  };
 
   // Skeleton keys of every clip (the whole list, not this shard's share), read lazily the
   // first time a clip needs a solve: the reference clip of a key is the first clip in sorted
@@ -636,7 +1002,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   auto get_solved = [&](size_t t, const std::string& key, int input_index, const RawBvh& clip) -> SolvedCfg& {
     SolvedCfg* entry;
     {
-      std::lock_guard<std::mutex> lock(solved_mutex);
+      std::lock_guard<std::mutex> lock_guard(solved_mutex);
       auto& slot = solved[{t, key}];
       if (!slot) slot = std::make_unique<SolvedCfg>();
       entry = slot.get();
@@ -644,10 +1010,20 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     std::call_once(entry->once, [&]() {
       const Target& target = targets[t];
       entry->file = target.subdir + key + ".cfg";
-      const std::string cfg_path = (fs::path(options.output_dir) / entry->file).string();
-      if (options.resume && fs::exists(cfg_path)) {
-        entry->status = ReadCfgFile(cfg_path, &entry->cfg);
-        if (entry->status.ok()) return;
+      const std::string cfg_path = (out_dir / entry->file).string();
+      if (const std::string clash = inputs.Clash(cfg_path); !clash.empty()) {
+        entry->status = Status::Error(clash);
+        return;
+      }
+      auto made = solved_provenance.find(entry->file);
+      if (options.resume && made != solved_provenance.end() && made->second->rig_hash == target.hash &&
+          made->second->options == target.options) {
+        std::string text;
+        if (ReadFileToString(cfg_path, &text).ok() && HashHex(text) == made->second->cfg_hash &&
+            ParseCfg(text, cfg_path, &entry->cfg).ok()) {
+          entry->hash = made->second->cfg_hash;
+          return;
+        }
       }
       ensure_keys();
       // The first clip in sorted order with this skeleton that reads.
@@ -659,7 +1035,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         if (static_cast<int>(i) == input_index) {
           reference = &clip;
         } else if (ReadBvhFile(all[i].path, BvhReadOptions{}, &reference_storage).ok() &&
-                   KeyOf(reference_storage) == key) {
+                   KeyOf(reference_storage) == key &&
+                   CheckFiniteWorldPositions(reference_storage, all[i].path).ok()) {
           reference = &reference_storage;
         } else {
           continue;
@@ -685,22 +1062,30 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         entry->status = s;
         return;
       }
-      fs::create_directories(fs::path(cfg_path).parent_path(), ec);
-      entry->status = WriteFileAtomic(cfg_path, WriteCfg(entry->cfg));
+      std::error_code dir_ec;
+      fs::create_directories(fs::path(cfg_path).parent_path(), dir_ec);
+      const std::string text = WriteCfg(entry->cfg);
+      entry->hash = HashHex(text);
+      entry->status = WriteFileAtomic(cfg_path, text);
     });
     return *entry;
   };
 
-  auto output_path_of_cfg = [&](const std::string& relative) {
-    return (fs::path(options.output_dir) / relative).string();
-  };
+  auto output_path_of_cfg = [&](const std::string& relative) { return (out_dir / relative).string(); };
   auto step = [&](int task) {
     const int index = tasks[static_cast<size_t>(task)];
     const BatchInput& input = all[static_cast<size_t>(index)];
     std::vector<ClipReport>& out = results[static_cast<size_t>(task)];
     const std::int64_t input_size = SizeOf(input.path), input_mtime = MtimeNs(input.path);
-    const std::string clip_cfg = FindCfgForMotion(input.path);
+    const std::string& clip_cfg = clip_cfg_of[static_cast<size_t>(index)];
     const std::int64_t cfg_mtime = clip_cfg.empty() ? -1 : MtimeNs(clip_cfg);
+    // The bytes are read first: their hash says whether an earlier output still holds.
+    std::string text;
+    const Status read = ReadFileToString(input.path, &text);
+    const std::string input_hash = read.ok() ? HashHex(text) : "";
+    std::string cfg_text;
+    const Status cfg_read = clip_cfg.empty() ? Status::Ok() : ReadFileToString(clip_cfg, &cfg_text);
+    const std::string cfg_hash = !clip_cfg.empty() && cfg_read.ok() ? HashHex(cfg_text) : "";
     bool all_done = true;
     for (size_t t = 0; t < num_targets; ++t) {
       ClipReport& c = out[t];
@@ -711,17 +1096,26 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       c.input_size = input_size;
       c.input_mtime_ns = input_mtime;
       c.cfg_mtime_ns = cfg_mtime;
+      c.input_hash = input_hash;
+      c.rig_hash = targets[t].hash;
+      c.options = targets[t].options;
       // Complete = the output exists (it only appears by rename, so it is whole) and an
-      // earlier run recorded it as done from the same input and cfg.
+      // earlier run recorded it as done from the same clip, cfg, rig and options.
       auto it = previous.find({c.input, c.target});
-      if (options.resume && it != previous.end() && (it->second.status == "ok" || it->second.status == "skipped") &&
-          it->second.output == c.output && it->second.input_size == input_size &&
-          it->second.input_mtime_ns == input_mtime && it->second.cfg_mtime_ns == cfg_mtime &&
-          fs::exists(fs::path(options.output_dir) / c.output)) {
-        c = it->second;
-        c.status = "skipped";
-        c.time_s = 0.0;
-        continue;
+      if (options.resume && it != previous.end()) {
+        const ClipReport& p = it->second;
+        const bool same_cfg = !clip_cfg.empty()
+                                  ? p.cfg == clip_cfg && !cfg_hash.empty() && p.cfg_hash == cfg_hash
+                                  : p.cfg_source == "solved" && !p.cfg_hash.empty() && hash_in_outdir(p.cfg) == p.cfg_hash;
+        if ((p.status == "ok" || p.status == "skipped") && p.output == c.output && !input_hash.empty() &&
+            p.input_hash == input_hash && p.rig_hash == c.rig_hash && p.options == c.options && same_cfg &&
+            fs::exists(out_dir / c.output)) {
+          c = p;
+          c.input_path = input.path;
+          c.status = "skipped";
+          c.time_s = 0.0;
+          continue;
+        }
       }
       all_done = false;
     }
@@ -736,12 +1130,20 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       }
     };
     const auto clip_start = std::chrono::steady_clock::now();
+    if (!read) return fail_rest(read.message());
     RawBvh clip;
-    if (Status s = ReadBvhFile(input.path, BvhReadOptions{}, &clip); !s) return fail_rest(s.message());
+    {
+      const Status parsed = ParseBvh(text, input.path, BvhReadOptions{}, &clip);
+      std::string().swap(text);  // the text is not needed past here; a long clip holds its size twice
+      if (!parsed) return fail_rest(parsed.message());
+    }
+    // Before any solve or apply: a clip whose world positions overflow fails alone.
+    if (Status s = CheckFiniteWorldPositions(clip, input.path); !s) return fail_rest(s.message());
     const std::string key = KeyOf(clip);
     Cfg found;
     if (!clip_cfg.empty()) {
-      if (Status s = ReadCfgFile(clip_cfg, &found); !s) return fail_rest(s.message());
+      if (!cfg_read) return fail_rest(cfg_read.message());
+      if (Status s = ParseCfg(cfg_text, clip_cfg, &found); !s) return fail_rest(s.message());
     }
     const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - clip_start).count();
 
@@ -756,10 +1158,12 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       if (!clip_cfg.empty()) {
         c.cfg = clip_cfg;
         c.cfg_source = fs::path(clip_cfg).filename() == "default.cfg" ? "default" : "clip";
+        c.cfg_hash = cfg_hash;
       } else {
         SolvedCfg& s = get_solved(t, key, index, clip);
         c.cfg = s.file;
         c.cfg_source = "solved";
+        c.cfg_hash = s.hash;
         if (!s.status.ok()) {
           c.status = "failed";
           c.error = "solve: " + s.status.message();
@@ -768,10 +1172,10 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         cfg = &s.cfg;
       }
       c.bones = static_cast<int>(cfg->lines.size());
-      const std::string output_path = (fs::path(options.output_dir) / c.output).string();
-      if (Status s = CheckOutputNotInput(output_path, {input.path}); !s) {
+      const std::string output_path = (out_dir / c.output).string();
+      if (const std::string clash = inputs.Clash(output_path); !clash.empty()) {
         c.status = "failed";
-        c.error = s.message();
+        c.error = clash;
         continue;
       }
       ClipMeasure measure;
@@ -789,7 +1193,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
                  read_s / static_cast<double>(num_targets);
     }
     if (journal) {
-      std::lock_guard<std::mutex> lock(journal_mutex);
+      std::lock_guard<std::mutex> lock_guard(journal_mutex);
       for (const ClipReport& c : out) {
         if (c.status == "skipped") continue;
         const std::string line = ClipToJson(c).dump() + "\n";
@@ -824,7 +1228,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   SortClips(&report->clips);
   report->wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (Status s = WriteFileAtomic(report_path, BatchReportToJson(*report)); !s) return s;
-  // The report now holds every entry the journal had.
+  // The report now holds every entry the journal had; under the lock no other run shares it.
   std::remove(journal_path.c_str());
   return Status::Ok();
 }

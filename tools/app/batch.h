@@ -26,11 +26,22 @@ struct BatchInput {
   std::string relative;  // '/'-separated: below the folder argument, or the file's own name
 };
 
+// A *.bvh name that is not a clip: a FIFO, socket or device (after following links). It is
+// never opened (a FIFO would block the run forever) and is listed in the report.
+struct SkippedFile {
+  std::string path;
+  std::string relative;
+  std::string reason;  // "not a regular file"
+};
+
 // Files are taken as given; folders are walked recursively for *.bvh (any case), hidden
 // entries (".name") skipped. The result is sorted by `relative` (byte order), so every
 // machine of a cluster sees the same list. Two inputs with the same `relative` (they would
-// write the same output) are an error, as is an argument that does not exist.
-Status DiscoverInputs(const std::vector<std::string>& arguments, std::vector<BatchInput>* out);
+// write the same output) are an error, as is an argument that does not exist. Only regular
+// files (after following links) and dangling links (they fail when read, as a clip) are
+// inputs; other *.bvh names go to `not_clips` (when given), sorted by `relative`.
+Status DiscoverInputs(const std::vector<std::string>& arguments, std::vector<BatchInput>* out,
+                      std::vector<SkippedFile>* not_clips = nullptr);
 
 // `--shard I/N`: I in [0, N). A clip belongs to shard StableHash64(relative) % N. Hashing
 // the relative path (not the index in the list) keeps a clip in the same shard when other
@@ -43,6 +54,8 @@ Status ParseShard(const std::string& text, Shard* out);
 // FNV-1a, 64 bit: fixed by its definition, the same on every platform and run.
 std::uint64_t StableHash64(std::string_view bytes);
 bool InShard(const std::string& relative, const Shard& shard);
+// StableHash64 as 16 lowercase hex digits.
+std::string HashHex(std::string_view bytes);
 
 // One (clip, target) result. Times in seconds, angles in degrees.
 struct ClipReport {
@@ -60,7 +73,15 @@ struct ClipReport {
   std::string cfg;          // the cfg used: its path, or "<skeleton-hash>.cfg" in the output folder
   std::string cfg_source;   // "clip" (<motion>.cfg), "default" (default.cfg) or "solved"
   std::string skeleton;     // the source skeleton key (16 hex digits)
-  // For --resume: the input and cfg as they were when the output was written.
+  // What the output was made from, for --resume (it redoes an output when any differs):
+  // content hashes (HashHex: FNV-1a 64 of the bytes) of the clip, of the cfg used (the
+  // clip's own / default.cfg, or the solved cfg as written) and of the target rig file, and
+  // the options that change the output (BatchOptionsKey). "" = unknown (always redone).
+  std::string input_hash;
+  std::string cfg_hash;
+  std::string rig_hash;
+  std::string options;
+  // Informational (earlier versions compared these).
   std::int64_t input_size = -1;
   std::int64_t input_mtime_ns = -1;
   std::int64_t cfg_mtime_ns = -1;
@@ -72,12 +93,15 @@ struct BatchReport {
   Shard shard;
   std::vector<std::string> merged_from;  // --merge-reports: the files joined
   std::vector<ClipReport> clips;         // sorted by (input, target)
+  std::vector<SkippedFile> skipped_files;  // *.bvh names that are not clips, sorted
   double wall_time_s = 0.0;
 
   int Count(std::string_view status) const;
 };
 
 std::string BatchReportToJson(const BatchReport& report);
+// Errors name the file: "file:line:column: ..." for JSON that does not parse (a truncated
+// report), "file: \"clips\"[i]: ..." for an entry of the wrong shape.
 Status ParseBatchReport(const std::string& text, const std::string& file_name, BatchReport* out);
 Status ReadBatchReport(const std::string& path, BatchReport* out);
 // Joins shard reports: every clip of every report, sorted; a clip present in several keeps
@@ -151,5 +175,21 @@ Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cf
 
 // The report's file name in the output folder for this shard.
 std::string BatchReportName(const Shard& shard);
+
+// OUTDIR's lock (docs/batch.md "Concurrent runs"): a run without --shard holds a write lock
+// on OUTDIR/.bvhfit-batch.lock; a --shard I/N run holds a read lock on it (shards of one job
+// run side by side) and a write lock on OUTDIR/.bvhfit-batch.shard-I-of-N.lock. POSIX record
+// locks (fcntl): the kernel drops them when the process ends, kill -9 included, and a
+// refused run is told the holder's pid.
+constexpr const char* kBatchLockName = ".bvhfit-batch.lock";
+std::string BatchShardLockName(const Shard& shard);
+
+// The options that change a clip's output, as recorded in ClipReport::options.
+std::string BatchOptionsKey(const BatchOptions& options, const std::string& extension);
+
+// Every joint's world position, at rest and in every frame, is finite with a finite squared
+// length (a solve and the writers compute with both): OFFSETs of 1e308 are each finite but
+// their sum along a chain is not. The error names the file, joint and frame.
+Status CheckFiniteWorldPositions(const RawBvh& bvh, const std::string& file_name);
 
 }  // namespace bvhfit::app

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <string_view>
 
 #include <fmt/format.h>
 #include <Eigen/SVD>
@@ -73,6 +74,9 @@ Mat3 BestRotation(const std::vector<Vec3>& from, const std::vector<Vec3>& to) {
 
 double RotationAngleDeg(const Mat3& a, const Mat3& b) { return RadToDeg(AngleBetween(Quat(a), Quat(b))); }
 
+// "1 line", "0 lines", "2 lines".
+std::string Plural(size_t n, const char* noun) { return fmt::format("{} {}{}", n, noun, n == 1 ? "" : "s"); }
+
 std::string Deg(double v) { return std::isfinite(v) ? fmt::format("{:.3f}", v) : "-"; }
 
 }  // namespace
@@ -94,26 +98,23 @@ Status ParseCfgLenient(const std::string& text, const std::string& file_name, Cf
   while (start < text.size()) {
     size_t end = text.find('\n', start);
     if (end == std::string::npos) end = text.size();
-    const std::string line = text.substr(start, end - start);
+    const std::string_view line = std::string_view(text).substr(start, end - start);
     start = end + 1;
     ++line_number;
     if (line_number == 1) {
-      out->comment = line;
+      out->comment = std::string(line);
       if (!out->comment.empty() && out->comment.back() == '\r') out->comment.pop_back();
       continue;
     }
-    // The cfg reader parses this one line at its own line number (blank lines before it
-    // only move the count), so its messages and rules stay the only ones.
-    Cfg one;
-    const Status s = ParseCfg(std::string(static_cast<size_t>(line_number - 1), '\n') + line, file_name, &one);
-    if (!s) {
+    // The cfg reader's own rules and messages, one line at a time at its own line number
+    // (linear in the file: no re-reading of the lines before it).
+    CfgLine parsed;
+    bool is_bone_line = false;
+    if (const Status s = ParseCfgBodyLine(line, file_name, line_number, &parsed, &is_bone_line); !s) {
       problems->push_back(CheckProblem{line_number, "parse", s.message(), true});
       continue;
     }
-    for (CfgLine& l : one.lines) {
-      l.line_number = line_number;
-      out->lines.push_back(l);
-    }
+    if (is_bone_line) out->lines.push_back(parsed);
   }
   return Status::Ok();
 }
@@ -127,6 +128,15 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
   const std::string cfg_name = report->cfg_path.empty() ? "cfg" : report->cfg_path;
   Cfg hand;
   if (Status s = ParseCfgLenient(cfg_text, cfg_name, &hand, &report->problems); !s) return s;
+  // Empty, comment-only or CR-only (no '\n': all one comment line): `apply` refuses it.
+  const bool any_parse_problem = std::any_of(report->problems.begin(), report->problems.end(),
+                                             [](const CheckProblem& p) { return p.kind == "parse"; });
+  if (hand.lines.empty() && !any_parse_problem) {
+    report->problems.push_back(
+        {0, "empty",
+         fmt::format("{}: expected at least one bone line `S;T;(a);(b);(c);(d);` after the comment line", cfg_name),
+         true});
+  }
 
   const Skeleton source_skeleton = BvhSkeleton(source);
   const int num_source = source.num_joints();
@@ -198,11 +208,11 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
   // The cfg that is measured: usable lines only (one per target node).
   Cfg valid;
   valid.comment = hand.comment;
-  std::vector<size_t> hand_index_of_valid;
+  std::vector<int> valid_index_of_hand(hand.lines.size(), -1);
   for (size_t i = 0; i < hand.lines.size(); ++i) {
     if (!usable[i]) continue;
+    valid_index_of_hand[i] = static_cast<int>(valid.lines.size());
     valid.lines.push_back(hand.lines[i]);
-    hand_index_of_valid.push_back(i);
   }
   const int num_valid = static_cast<int>(valid.lines.size());
 
@@ -365,9 +375,8 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
       out.target_role = target_role[l.target];
     }
     out.own_mean_deg = out.own_max_deg = out.chain_mean_deg = out.parent_mean_deg = out.applied_mean_deg = out.applied_max_deg = out.solved_delta_deg = kNaN;
-    const auto v_it = std::find(hand_index_of_valid.begin(), hand_index_of_valid.end(), i);
-    if (v_it != hand_index_of_valid.end()) {
-      const int v = static_cast<int>(v_it - hand_index_of_valid.begin());
+    if (valid_index_of_hand[i] >= 0) {
+      const int v = valid_index_of_hand[i];
       out.measured = true;
       out.applied_mean_deg = applied_stat[v].Mean();
       out.applied_max_deg = applied_stat[v].Max();
@@ -405,10 +414,9 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
 
 int CheckExitCode(const CheckReport& report) {
   if (report.HasBadInput()) return 2;
-  if (report.OverCount() > 0) return 1;
-  for (const CheckProblem& p : report.problems) {
-    if (p.kind == "role") return 1;
-  }
+  // Any problem (a role mismatch, a node the solver drives that no line does, a comparison
+  // that could not be solved) is something the check found: the README's exit 1.
+  if (report.OverCount() > 0 || !report.problems.empty()) return 1;
   return 0;
 }
 
@@ -431,8 +439,8 @@ std::string FormatCheckTable(const CheckReport& report) {
     if (l.over && !l.suggested_line.empty()) out += fmt::format("      suggested: {}\n", l.suggested_line);
   }
   for (const CheckProblem& p : report.problems) out += fmt::format("{}: {}\n", p.kind, p.message);
-  out += fmt::format("{} of {} lines over {:.2f} deg, {} problems\n", report.OverCount(), report.lines.size(),
-                     report.threshold_deg, report.problems.size());
+  out += fmt::format("{} of {} over {:.2f} deg, {}\n", report.OverCount(), Plural(report.lines.size(), "line"),
+                     report.threshold_deg, Plural(report.problems.size(), "problem"));
   return out;
 }
 

@@ -59,7 +59,8 @@ struct CheckOptions {
 // A problem tied to a cfg line (0 for the file as a whole).
 struct CheckProblem {
   int line_number = 0;
-  std::string kind;     // "parse", "source-index", "target-index", "duplicate-target", "role", "solve", "missing"
+  std::string kind;     // "parse", "source-index", "target-index", "duplicate-target", "role", "solve", "missing",
+                        // "empty" (no bone line at all)
   std::string message;  // "file:line:column: what" for parse errors
   bool bad_input = false;  // the cfg cannot be applied as it is (`apply` would refuse): exit 2
 };
@@ -106,7 +107,9 @@ Status ParseCfgLenient(const std::string& text, const std::string& file_name, Cf
 Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_text, const CheckOptions& options,
                 CheckReport* report);
 
-// 0 every line under the threshold, 1 a line over it or a role problem, 2 bad input.
+// 0 every line under the threshold and no problem, 1 a line over it or any problem that is
+// not bad input (role, missing line, no comparison solve), 2 bad input (a problem whose
+// `bad_input` is set: what `apply` refuses).
 int CheckExitCode(const CheckReport& report);
 
 std::string FormatCheckTable(const CheckReport& report);

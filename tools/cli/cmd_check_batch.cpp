@@ -59,6 +59,10 @@ int RunCheck(const CheckArgs& args) {
   if (Status s = app::CheckCfg(source, target, cfg_text, options, &report); !s) return app::ReportError(s);
   const std::string text = args.json ? app::CheckReportToJson(report) : app::FormatCheckTable(report);
   std::fwrite(text.data(), 1, text.size(), stdout);
+  // Bad input (exit 2) is an error like any command's: on stderr as well, where scripts look.
+  for (const app::CheckProblem& p : report.problems) {
+    if (p.bad_input) std::fprintf(stderr, "bvhfit: %s\n", p.message.c_str());
+  }
   if (!args.picture.empty() && !report.HasBadInput()) {  // a cfg `apply` refuses has no picture
     if (Status s = render::WriteRetargetPictureFromCfgText(args.picture, source, target, cfg_text, args.cfg,
                                                            options.target_from_source_axes, args.classic, args.source);

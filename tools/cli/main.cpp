@@ -1,5 +1,6 @@
 #include <CLI/CLI.hpp>
 
+#include "src/temp_registry.h"
 #include "tools/cli/commands.h"
 
 namespace bvhfit::cli {
@@ -10,6 +11,8 @@ int& ExitCode() {
 }  // namespace bvhfit::cli
 
 int main(int argc, char** argv) {
+  // Ctrl-C, kill, a scheduler's SIGTERM: no `.NAME.tmpXXXXXXXX` left behind.
+  bvhfit::InstallTempFileCleanupOnSignals();
   CLI::App app{"bvhfit: retarget BVH motion capture onto any character rig"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "bvhfit 0.1.0");
