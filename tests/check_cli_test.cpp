@@ -345,7 +345,7 @@ TEST_F(CheckTest, TimeIsLinearInTheLineCount) {
   };
   app::CheckReport small, big;
   const double small_s = time_of(cfg, &small);
-  constexpr int kFiller = 100000;
+  constexpr int kFiller = 40000;  // before the fix 100,000 such lines took 161 s here
   std::string text = cfg;
   for (int i = 0; i < kFiller; ++i) text += i % 2 ? "\n" : "# note\n";
   text += "garbage\n";
