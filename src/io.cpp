@@ -60,7 +60,16 @@ Status AtomicFile::Open(const std::string& path) {
   std::random_device rd;
   for (int attempt = 0; attempt < 16; ++attempt) {
     temp_path_ = (dir / fmt::format(".{}.tmp{:08x}", p.filename().string(), rd())).string();
+    // Registered before it exists, so a signal at any moment after the file appears removes
+    // it (src/temp_registry.h); unlinking a name that is not there yet is harmless.
+    temp_slot_ = RegisterTempFile(temp_path_);
     const int fd = ::open(temp_path_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd < 0) {
+      const int open_errno = errno;
+      UnregisterTempFile(temp_slot_);  // not ours (EEXIST) or not made
+      temp_slot_ = -1;
+      errno = open_errno;
+    }
     if (fd >= 0) {
       file_ = ::fdopen(fd, "wb");
       if (!file_) {
@@ -68,7 +77,6 @@ Status AtomicFile::Open(const std::string& path) {
         std::remove(temp_path_.c_str());
         break;
       }
-      temp_slot_ = RegisterTempFile(temp_path_);  // removed on SIGINT/SIGTERM (src/temp_registry.h)
       return Status::Ok();
     }
     if (errno != EEXIST) break;

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -112,11 +113,18 @@ bool WaitFor(pid_t pid, double seconds, int* status) {
   return false;
 }
 
-// Polls until a temporary file appears below `root` (the child is writing an output).
-bool WaitForTemp(const std::string& root, pid_t pid, double seconds) {
+// Polls until a temporary file of output `name` that is not in `stale` appears below
+// `root` (the child is writing it).
+bool WaitForTemp(const std::string& root, const std::string& name, const std::vector<std::string>& stale, pid_t pid,
+                 double seconds) {
   const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
   while (std::chrono::steady_clock::now() < until) {
-    if (!Temps(root).empty()) return true;
+    for (const std::string& temp : Temps(root)) {
+      if (IsTempNameOf(fs::path(temp).filename().string(), name) &&
+          std::find(stale.begin(), stale.end(), temp) == stale.end()) {
+        return true;
+      }
+    }
     siginfo_t info{};
     // Finished first (peeked at, not reaped: the caller waits for it).
     if (::waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 && info.si_pid == pid) {
@@ -355,10 +363,12 @@ class BatchSignalTest : public BatchReliabilityTest {
     // written frame by frame as it is made).
     WriteClip(in_ + "/long.bvh", 2, 1.0, 10000);  // example1 has 2 frames: 20,000
   }
-  // Starts a batch, waits until it writes a temporary, sends `signal_number`.
+  // Starts a batch (--resume), waits until it writes a temporary, sends `signal_number`.
   void InterruptMidWrite(int signal_number, int* status) {
-    const pid_t pid = Spawn({"batch", in_, "--target", rig_, "-o", out_, "--jobs", "1", "--progress", "none"});
-    ASSERT_TRUE(WaitForTemp(out_, pid, 60.0)) << "the run never wrote a temporary file (too fast?)";
+    const std::vector<std::string> stale = Temps(out_);  // an earlier kill -9's
+    const pid_t pid =
+        Spawn({"batch", in_, "--target", rig_, "-o", out_, "--jobs", "1", "--progress", "none", "--resume"});
+    ASSERT_TRUE(WaitForTemp(out_, "long.bvh", stale, pid, 60.0)) << "the run never wrote long.bvh's temporary (too fast?)";
     ::kill(pid, signal_number);
     ASSERT_TRUE(WaitFor(pid, 30.0, status));
   }
@@ -385,7 +395,24 @@ TEST_F(BatchSignalTest, TermAndIntRemoveTemporariesAndResumeRemovesStaleOnes) {
   EXPECT_NE(resumed.err.find("removed"), std::string::npos) << resumed.err;
   for (const std::string& t : stale) EXPECT_FALSE(fs::exists(t)) << t;
   EXPECT_TRUE(fs::exists(foreign));
-  EXPECT_EQ(ClipsByInput(ReadJson(out_ + "/report.json"))["long.bvh"]["status"], "ok");
+  const auto clips = ClipsByInput(ReadJson(out_ + "/report.json"));
+  EXPECT_EQ(clips.at("long.bvh")["status"], "ok");
+  // a.bvh (sorted before long.bvh, --jobs 1) was finished before the kill: the journal says so.
+  EXPECT_EQ(clips.at("a.bvh")["status"], "skipped");
+}
+
+// A journal line torn by kill -9 must not swallow the line the next run appends after it.
+TEST_F(BatchSignalTest, JournalLineAfterATornOneIsKept) {
+  int status = 0;
+  InterruptMidWrite(SIGKILL, &status);
+  const std::string journal = out_ + "/.report.json.journal";
+  ASSERT_TRUE(fs::exists(journal));
+  WriteFile(journal, ReadFile(journal) + "{\"input\": \"sub/b.bv");  // torn: no newline
+  WriteClip(in_ + "/a.bvh", 2, 1.25);  // changed: the next run redoes it and journals it
+  InterruptMidWrite(SIGKILL, &status);
+  const auto resumed = RunCli(Batch({"--resume"}));
+  EXPECT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(ClipsByInput(ReadJson(out_ + "/report.json")).at("a.bvh")["status"], "skipped");
 }
 
 // The hook itself: AtomicFile registers its temporary; the handler's cleanup removes it.

@@ -849,6 +849,15 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     Target& target = targets[t];
     target.path = options.targets[t];
     if (Status s = LoadRig(target.path, rig_options, &target.rig); !s) return s;
+    // Every solve uses the rig: one that overflows would fail every clip, so it is bad setup.
+    const std::vector<Vec3> rest = RestWorldPositions(target.rig.skeleton);
+    for (size_t j = 0; j < rest.size(); ++j) {
+      if (!std::isfinite(rest[j].squaredNorm())) {
+        return Status::Error(fmt::format("{}: node {} ({}): its rest world position overflows; expected positions "
+                                         "below about 1e154",
+                                         target.path, j, target.rig.skeleton.names[j]));
+      }
+    }
     if (Status s = TargetAxesFromOption(options.target_up, target.rig, &target.target_from_source_axes); !s) return s;
     const std::string format = !options.format.empty() ? options.format : target.rig.format == "gltf" ? "glb" : "bvh";
     if (format == "glb" && target.rig.format != "gltf") {
