@@ -198,6 +198,16 @@ TEST_F(BatchReliabilityTest, OverflowingClipFailsAloneAndTheRunGoesOn) {
   }
 }
 
+// The rig is used by every clip: one whose rest overflows is bad setup (exit 2), not one
+// abort or N identical failures.
+TEST_F(BatchReliabilityTest, RigWhoseRestOverflowsIsBadSetup) {
+  WriteClip(rig_, 1, 1e308 / 18.65);
+  const auto run = RunCli(Batch());
+  EXPECT_EQ(run.exit_code, 2) << run.out << run.err;
+  EXPECT_NE(run.err.find("rig.bvh"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(out_ + "/a.bvh"));
+}
+
 TEST(CheckFiniteWorldPositions, FindsTheJointAndFrameThatOverflow) {
   RawBvh bvh;
   ASSERT_TRUE(ReadBvhFile(SharedDataset("bvh/biovision_classic/example1.bvh"), BvhReadOptions{}, &bvh).ok());
