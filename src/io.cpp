@@ -13,6 +13,8 @@
 
 #include <fmt/format.h>
 
+#include "src/temp_registry.h"
+
 namespace bvhfit {
 namespace fs = std::filesystem;
 
@@ -149,6 +151,7 @@ Status CheckOutputNotInput(const std::string& output, const std::vector<std::str
 AtomicFile::~AtomicFile() {
   if (file_) std::fclose(file_);
   if (file_ || finished_) std::remove(temp_path_.c_str());
+  UnregisterTempFile(temp_slot_);
 }
 
 std::string WriteFailure(const std::string& path) {
@@ -169,7 +172,16 @@ Status AtomicFile::Open(const std::string& path) {
   std::random_device rd;
   for (int attempt = 0; attempt < 16; ++attempt) {
     temp_path_ = (dir / fmt::format(".{}.tmp{:08x}", p.filename().string(), rd())).string();
+    // Registered before it exists, so a signal at any moment after the file appears removes
+    // it (src/temp_registry.h); unlinking a name that is not there yet is harmless.
+    temp_slot_ = RegisterTempFile(temp_path_);
     const int fd = ::open(temp_path_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd < 0) {
+      const int open_errno = errno;
+      UnregisterTempFile(temp_slot_);  // not ours (EEXIST) or not made
+      temp_slot_ = -1;
+      errno = open_errno;
+    }
     if (fd >= 0) {
       file_ = ::fdopen(fd, "wb");
       if (!file_) {
@@ -196,15 +208,21 @@ Status AtomicFile::Finish() {
     if (error != 0) errno = error;
     const std::string why = WriteFailure(path_);
     std::remove(temp_path_.c_str());
+    UnregisterTempFile(temp_slot_);
+    temp_slot_ = -1;
     return Status::Error(why);
   }
-  finished_ = true;
+  finished_ = true;  // still registered: a signal before Publish removes it
   return Status::Ok();
 }
 
 Status AtomicFile::Publish() {
   if (!finished_) return Status::Error(fmt::format("{}: output was not finished", path_));
   finished_ = false;
+  struct Forget {  // the temporary is renamed or removed below, whichever way this returns
+    int& slot;
+    ~Forget() { UnregisterTempFile(slot); slot = -1; }
+  } forget{temp_slot_};
   if (std::rename(temp_path_.c_str(), path_.c_str()) != 0) {
     const std::string why = std::strerror(errno);
     std::remove(temp_path_.c_str());

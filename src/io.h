@@ -80,6 +80,7 @@ class AtomicFile {
   std::string temp_path_;
   std::FILE* file_ = nullptr;
   bool finished_ = false;  // closed, temporary file still to be renamed
+  int temp_slot_ = -1;  // src/temp_registry.h
 };
 
 // Whole-buffer convenience over AtomicFile.
