@@ -4,10 +4,12 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 
 #include <fmt/format.h>
 
 #include "src/io.h"
+#include "src/numeric.h"
 
 namespace bvhfit {
 namespace {
@@ -135,6 +137,10 @@ Status EncodeDsq(const std::vector<std::string>& node_names, const TargetMotion&
     for (std::int64_t f = 0; f < num_frames; ++f) {
       // Torque's quaternion for rotation X is the standard one of X^T: the conjugate.
       Quat torque = keyframe(f, n).rotation.normalized().conjugate();
+      if (!torque.coeffs().allFinite()) {
+        return Status::Error(fmt::format("dsq: node {} ('{}') at frame {}: its rotation is not finite", n,
+                                         node_names[n], f));
+      }
       // q and -q are the same rotation; keep neighbours in one hemisphere so Torque's
       // linear-then-normalise interpolation takes the short way.
       if (torque.dot(previous) < 0.0) torque.coeffs() = -torque.coeffs();
@@ -149,6 +155,13 @@ Status EncodeDsq(const std::vector<std::string>& node_names, const TargetMotion&
   for (int n : tracks.translation_nodes) {
     for (std::int64_t f = 0; f < num_frames; ++f) {
       const Vec3 t = keyframe(f, n).translation;
+      if (!FitsFloat32(t.x()) || !FitsFloat32(t.y()) || !FitsFloat32(t.z())) {
+        return Status::Error(fmt::format("dsq: node {} ('{}') at frame {}: its translation ({:g}, {:g}, {:g}) does not "
+                                         "fit Torque's F32 (magnitude at most {:g}); expected the source's positions "
+                                         "times the scale within that range",
+                                         n, node_names[n], f, t.x(), t.y(), t.z(),
+                                         static_cast<double>(std::numeric_limits<float>::max())));
+      }
       w.F32(t.x());
       w.F32(t.y());
       w.F32(t.z());
@@ -167,6 +180,10 @@ Status EncodeDsq(const std::vector<std::string>& node_names, const TargetMotion&
   if (options.blend) flags |= kDsqFlagBlend;
   const double intervals = options.cyclic ? static_cast<double>(num_frames)
                                           : static_cast<double>(std::max<std::int64_t>(1, num_frames - 1));
+  if (!FitsFloat32(intervals * motion.frame_time_s)) {
+    return Status::Error(fmt::format("dsq: the duration {:g} s does not fit Torque's F32",
+                                     intervals * motion.frame_time_s));
+  }
   w.U32(flags);
   w.S32(static_cast<std::int32_t>(num_frames));
   w.F32(intervals * motion.frame_time_s);  // duration, seconds

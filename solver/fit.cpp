@@ -59,6 +59,15 @@ double AngleDeg(const Vec3& a, const Vec3& b) { return RadToDeg(DirectionAngle(a
 // do not fix the twist: the node gets the minimal-twist prior instead.
 constexpr double kMinSpread = 1e-3;
 
+// Ceres aborts (a CHECK, not an error) on a NaN residual or parameter: every input
+// direction must be finite before it gets there.
+bool DirectionsAreFinite(const AlignmentNode& node) {
+  auto unit = [](const Vec3& d) { return d.allFinite(); };
+  for (const Vec3& d : node.target_dirs) if (!unit(d)) return false;
+  for (const Vec3& d : node.source_dirs) if (!unit(d)) return false;
+  return !node.has_tip || (unit(node.target_tip_dir) && unit(node.source_tip_dir));
+}
+
 }  // namespace
 
 Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& options, AlignmentFit* out) {
@@ -72,6 +81,10 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
     if (nodes[i].parent >= i) return Status::Error(fmt::format("fit: node {} has parent {} (must be < index)", i, nodes[i].parent));
     if (nodes[i].target_dirs.size() != nodes[i].source_dirs.size()) {
       return Status::Error(fmt::format("fit: node {} has unmatched direction lists", i));
+    }
+    if (!DirectionsAreFinite(nodes[i])) {
+      return Status::Error(fmt::format("fit: node {} (target {}) has a direction that is not finite (NaN or infinite)",
+                                       i, nodes[i].target));
     }
   }
 

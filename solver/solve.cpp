@@ -68,6 +68,33 @@ double Extent(const std::vector<Vec3>& points) {
   return (hi - lo).norm();
 }
 
+// The solve squares lengths and divides by them: a pose whose positions overflow (each
+// OFFSET finite, their sum not) would reach Ceres as NaN. Readers bound their numbers
+// (BvhReadOptions::max_world_extent); this refuses what still got through, by name.
+Status CheckFinitePoses(const SourcePose& source, const std::string& pose_name, const Skeleton& source_skeleton,
+                        const std::vector<Transform>& target_world, const Skeleton& target_skeleton,
+                        const std::string& target_path) {
+  constexpr double kMaxExtent = 1e150;  // squares and products of two stay finite
+  auto fits = [&](const Vec3& p) { return p.allFinite() && p.cwiseAbs().maxCoeff() <= kMaxExtent; };
+  for (size_t i = 0; i < source.world_position.size(); ++i) {
+    if (!fits(source.world_position[i]) || !source.world_rotation[i].coeffs().allFinite()) {
+      return Status::Error(fmt::format("solve: source joint {} ('{}') in pose {} is at ({:g}, {:g}, {:g}); expected "
+                                       "finite world positions within {:g}",
+                                       i, source_skeleton.names[i], pose_name, source.world_position[i].x(),
+                                       source.world_position[i].y(), source.world_position[i].z(), kMaxExtent));
+    }
+  }
+  for (size_t i = 0; i < target_world.size(); ++i) {
+    if (!fits(target_world[i].translation) || !target_world[i].rotation.coeffs().allFinite()) {
+      const Vec3& p = target_world[i].translation;
+      return Status::Error(fmt::format("{}: node {} ('{}') rests at ({:g}, {:g}, {:g}); expected finite world "
+                                       "positions within {:g}",
+                                       target_path, i, target_skeleton.names[i], p.x(), p.y(), p.z(), kMaxExtent));
+    }
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status ParseSourcePose(const std::string& text, SourcePoseKind* kind, std::int64_t* frame) {
@@ -225,6 +252,7 @@ Status SolveCfg(const RawBvh& source, const Rig& target, const Mapping& mapping,
   const std::vector<Transform> target_world = RestWorld(tskel);
   std::vector<Vec3> target_pos(num_target);
   for (int i = 0; i < num_target; ++i) target_pos[i] = target_world[i].translation;
+  if (Status s = CheckFinitePoses(ref, report->source_pose_used, sskel, target_world, tskel, target.path); !s) return s;
   const double target_eps = 1e-5 * std::max(Extent(target_pos), 1e-12);
   const double source_eps = 1e-5 * std::max(Extent(ref.world_position), 1e-12);
 

@@ -179,6 +179,7 @@ class Parser {
   Status Run() {
     *out_ = RawBvh();
     if (Status s = ParseHierarchy(); !s) return s;
+    if (Status s = CheckHierarchyExtent(); !s) return s;
     if (Status s = ParseMotionHeader(); !s) return s;
     if (Status s = ParseFrames(); !s) return s;
     ResolvePositionMode();
@@ -272,6 +273,7 @@ class Parser {
           if (Status s = ExpectNumber("OFFSET component", &offset[k]); !s) return s;
         }
         BvhJoint& joint = out_->joints[block.joint];
+        offsets_.push_back(OffsetAt{block.joint, block.end_site, offset, t.line, t.column});
         if (block.end_site) {
           joint.end_sites.push_back(offset);
         } else {
@@ -368,8 +370,10 @@ class Parser {
     if (Status s = ExpectLabel("Time", "Time:"); !s) return s;
     const Lexer::Token time = lex_.Next();
     double frame_time = 0.0;
-    if (!ParseBvhNumber(time.text, &frame_time) || !(frame_time > 0.0)) {
-      return Error(time, fmt::format("expected a positive frame time in seconds, found {}", Quoted(time.text)));
+    if (!ParseBvhNumber(time.text, &frame_time) || !(frame_time >= options_.min_frame_time_s) ||
+        !(frame_time <= options_.max_frame_time_s)) {
+      return Error(time, fmt::format("expected a positive frame time from {:g} to {:g} seconds, found {}",
+                                     options_.min_frame_time_s, options_.max_frame_time_s, Quoted(time.text)));
     }
     out_->frame_time_s = frame_time;
     return Status::Ok();
@@ -428,6 +432,12 @@ class Parser {
               fmt::format("expected {} values on frame line {}, found {}{}", columns, frames + 1, count,
                           p == end ? " (file truncated?)" : ""));
         }
+        if (!position_columns_.empty()) {
+          const double* row = values.data() + values.size() - columns;
+          double reach = max_static_reach_;
+          for (int c : position_columns_) reach += std::abs(row[c]);
+          if (!(reach <= options_.max_world_extent)) return RowExtentError(row, frames, line, reach);
+        }
         ++frames;
       }
       if (p < end) {
@@ -443,6 +453,62 @@ class Parser {
                                            frames_token_.line, declared, frames, frames));
     }
     return Status::Ok();
+  }
+
+  static std::string Magnitude(double v) {
+    return std::isfinite(v) ? fmt::format("{:.3g}", v) : std::string("more than 1.8e+308");
+  }
+
+  // Bounds every world position of the rest pose (OFFSETs and End Sites summed down each
+  // chain, |x| + |y| + |z| per step) by options_.max_world_extent, naming the first OFFSET
+  // in file order whose bound exceeds it. Keeps the largest bound for the frame check,
+  // and which columns hold position channels.
+  Status CheckHierarchyExtent() {
+    const int n = out_->num_joints();
+    std::vector<double> reach(static_cast<size_t>(n), 0.0);
+    for (int i = 0; i < n; ++i) {
+      const BvhJoint& joint = out_->joints[i];
+      reach[i] = (joint.parent == kNoParent ? 0.0 : reach[joint.parent]) + joint.offset.cwiseAbs().sum();
+    }
+    for (const OffsetAt& o : offsets_) {
+      const double r = o.end_site ? reach[o.joint] + o.offset.cwiseAbs().sum() : reach[o.joint];
+      max_static_reach_ = std::max(max_static_reach_, r);
+      if (!(r <= options_.max_world_extent)) {
+        return Status::AtLocation(
+            file_, o.line, o.column,
+            fmt::format("OFFSETs from the root to {}'{}' add up to {} (sum of |components|); expected at most {:g}, "
+                        "so that world positions, lengths and their squares stay finite",
+                        o.end_site ? "the End Site of " : "", PrintableForMessage(out_->joints[o.joint].name),
+                        Magnitude(r), options_.max_world_extent));
+      }
+    }
+    for (const BvhJoint& joint : out_->joints) {
+      for (size_t k = 0; k < joint.channels.size(); ++k) {
+        if (IsPosition(joint.channels[k])) position_columns_.push_back(joint.first_column + static_cast<int>(k));
+      }
+    }
+    return Status::Ok();
+  }
+
+  // A frame whose position values (with the rest OFFSETs) may put a joint farther from the
+  // origin than options_.max_world_extent; names the largest value.
+  Status RowExtentError(const double* row, std::int64_t frame, int line, double reach) const {
+    int worst = position_columns_.front();
+    for (int c : position_columns_) {
+      if (!(std::abs(row[c]) <= std::abs(row[worst]))) worst = c;
+    }
+    std::string what = fmt::format("column {}", worst + 1);
+    for (const BvhJoint& joint : out_->joints) {
+      const int k = worst - joint.first_column;
+      if (k >= 0 && k < static_cast<int>(joint.channels.size())) {
+        what = fmt::format("'{}' {}", PrintableForMessage(joint.name), ChannelName(joint.channels[k]));
+      }
+    }
+    return Status::AtLocation(
+        file_, line, 0,
+        fmt::format("frame {} (frame line {}): {} = {:g} puts joints up to {} from the origin (position values plus "
+                    "OFFSETs); expected at most {:g}, so that world positions, lengths and their squares stay finite",
+                    frame, frame + 1, what, row[worst], Magnitude(reach), options_.max_world_extent));
   }
 
   void ResolvePositionMode() {
@@ -481,6 +547,15 @@ class Parser {
   std::unordered_map<std::string, int> line_of_name_;  // joint name -> line first declared
   Lexer::Token motion_token_;
   Lexer::Token frames_token_;
+  struct OffsetAt {  // one OFFSET as read, for CheckHierarchyExtent's message
+    int joint;
+    bool end_site;
+    Vec3 offset;
+    int line, column;
+  };
+  std::vector<OffsetAt> offsets_;
+  double max_static_reach_ = 0.0;      // largest rest-pose bound over joints and End Sites
+  std::vector<int> position_columns_;  // columns of every position channel, root included
 };
 
 // Output buffer that flushes to a FILE* or accumulates into a string.

@@ -77,6 +77,17 @@ struct BvhReadOptions {
   // More joints than this are refused: the largest real rig here has 173, and later stages
   // (mapping, solving) are not meant for tens of thousands.
   int max_joints = 10000;
+  // Frame times outside [min, max] seconds are refused where "Frame Time:" says them:
+  // 1e-6 s (1 MHz) is far above any capture rate and keeps fps and key times finite;
+  // 3600 s (one frame an hour) keeps durations printable and within float32 for glTF.
+  double min_frame_time_s = 1e-6;
+  double max_frame_time_s = 3600.0;
+  // Every world position the file can produce (OFFSETs summed down a chain, End Sites,
+  // position channel values at any frame) must lie within this distance of the origin.
+  // Each number may be finite while their sum or square is not (OFFSET 1e308 twice);
+  // below 1e150, lengths, their squares and products of two stay finite in double. The
+  // check uses a bound (the sum of |components| along each chain), so it never misses.
+  double max_world_extent = 1e150;
 };
 
 // Parses BVH text. `file_name` is used only in messages ("file:line:column: expected ...").

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <cstdint>
 #include <string_view>
 #include <utility>
@@ -248,6 +251,99 @@ Status SaveGltfModel(const tinygltf::Model& model_in, const std::string& path) {
     return Status::Error(fmt::format("{}: tinygltf could not serialise the model", path));
   }
   return WriteFileAtomic(path, stream.str());
+}
+
+namespace {
+
+void PutU32(std::uint32_t v, unsigned char* out) {
+  for (int i = 0; i < 4; ++i) out[i] = static_cast<unsigned char>((v >> (8 * i)) & 0xff);
+}
+std::uint32_t GetU32(const char* p) {
+  std::uint32_t v = 0;
+  for (int i = 3; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(p[i]);
+  return v;
+}
+
+// Buffer 0 of `model` as the BIN chunk of a GLB, written from where it is. The JSON
+// is tinygltf's for the model with that buffer emptied, its byteLength then set to the
+// real size: the text tinygltf makes from the whole model (same serialiser, same key
+// order, numbers re-dumped exactly), and the container laid out as tinygltf lays it.
+Status SaveGlbInPlace(tinygltf::Model* model, const std::string& path) {
+  std::vector<unsigned char> bin;
+  std::string uri;
+  std::swap(bin, model->buffers[0].data);
+  std::swap(uri, model->buffers[0].uri);  // buffer 0 becomes the BIN chunk
+  std::ostringstream stream;
+  bool serialised = false;
+  {
+    tinygltf::TinyGLTF writer;
+    writer.SetImageWriter(&EmbedImageBytes, nullptr);
+    serialised = writer.WriteGltfSceneToStream(model, stream, /*prettyPrint=*/false, /*writeBinary=*/true);
+  }
+  std::swap(bin, model->buffers[0].data);
+  std::swap(uri, model->buffers[0].uri);
+  if (!serialised) return Status::Error(fmt::format("{}: tinygltf could not serialise the model", path));
+  const std::vector<unsigned char>& data = model->buffers[0].data;
+  const std::string empty_glb = stream.str();
+  if (empty_glb.size() < 20) return Status::Error(fmt::format("{}: tinygltf wrote no GLB header", path));
+  std::string_view json_text(empty_glb.data() + 20, std::min<size_t>(GetU32(empty_glb.data() + 12), empty_glb.size() - 20));
+  while (!json_text.empty() && json_text.back() == ' ') json_text.remove_suffix(1);  // chunk padding
+  nlohmann::json root = nlohmann::json::parse(json_text, nullptr, false);
+  if (!root.is_object() || !root.contains("buffers") || !root["buffers"].is_array() || root["buffers"].empty()) {
+    return Status::Error(fmt::format("{}: tinygltf wrote a JSON chunk without buffers", path));
+  }
+  root["buffers"][0]["byteLength"] = data.size();
+  const std::string json = root.dump();
+  const std::uint64_t json_padded = (json.size() + 3) / 4 * 4;
+  const std::uint64_t bin_padded = (static_cast<std::uint64_t>(data.size()) + 3) / 4 * 4;
+  const std::uint64_t total = 12 + 8 + json_padded + (data.empty() ? 0 : 8 + bin_padded);
+  if (total > 0xFFFFFFFFull) {
+    return Status::Error(fmt::format("{}: the GLB would be {} bytes; a GLB holds at most 4294967295 (its length is "
+                                     "32 bits); write a shorter clip or .bvh",
+                                     path, total));
+  }
+  unsigned char header[20];
+  std::memcpy(header, "glTF", 4);
+  PutU32(2, header + 4);
+  PutU32(static_cast<std::uint32_t>(total), header + 8);
+  PutU32(static_cast<std::uint32_t>(json_padded), header + 12);
+  PutU32(0x4E4F534A, header + 16);  // "JSON"
+  const std::string json_pad(json_padded - json.size(), ' ');
+  unsigned char bin_header[8];
+  PutU32(static_cast<std::uint32_t>(bin_padded), bin_header);
+  PutU32(0x004E4942, bin_header + 4);  // "BIN\0"
+  const unsigned char zeros[4] = {0, 0, 0, 0};
+  AtomicFile file;
+  if (Status s = file.Open(path); !s) return s;
+  std::FILE* out = file.stream();
+  bool ok = std::fwrite(header, 1, sizeof header, out) == sizeof header &&
+            std::fwrite(json.data(), 1, json.size(), out) == json.size() &&
+            std::fwrite(json_pad.data(), 1, json_pad.size(), out) == json_pad.size();
+  if (ok && !data.empty()) {
+    ok = std::fwrite(bin_header, 1, sizeof bin_header, out) == sizeof bin_header &&
+         std::fwrite(data.data(), 1, data.size(), out) == data.size() &&
+         std::fwrite(zeros, 1, bin_padded - data.size(), out) == bin_padded - data.size();
+  }
+  if (!ok) return Status::Error(fmt::format("{}: write failed: {}", path, std::strerror(errno)));
+  return file.Commit();
+}
+
+}  // namespace
+
+Status SaveGltfModelInPlace(tinygltf::Model* model, const std::string& path) {
+  if (!IsGlbPath(path) || model->buffers.empty()) {
+    // .gltf: buffers become data URIs in the text, which tinygltf builds from the model
+    // itself (no copy of the model first, as SaveGltfModel needs for .glb).
+    if (IsGlbPath(path)) return SaveGltfModel(*model, path);
+    tinygltf::TinyGLTF writer;
+    writer.SetImageWriter(&EmbedImageBytes, nullptr);
+    std::ostringstream stream;
+    if (!writer.WriteGltfSceneToStream(model, stream, /*prettyPrint=*/true, /*writeBinary=*/false)) {
+      return Status::Error(fmt::format("{}: tinygltf could not serialise the model", path));
+    }
+    return WriteFileAtomic(path, stream.str());
+  }
+  return SaveGlbInPlace(model, path);
 }
 
 Eigen::Matrix4d GltfNodeLocalMatrix(const tinygltf::Node& node) {

@@ -33,6 +33,13 @@ Status LoadGltfModel(const std::string& path, tinygltf::Model* model);
 // images as data URIs) through a temporary file renamed into place.
 Status SaveGltfModel(const tinygltf::Model& model, const std::string& path);
 
+// The same file as SaveGltfModel, byte for byte, without copying the buffers: for .glb
+// the bytes of buffer 0 go from model->buffers[0].data straight to the BIN chunk (the
+// JSON chunk is made without them and given their byteLength), so writing a large
+// animation needs no memory beyond the model. `model` is unchanged on return. Refuses a
+// .glb over 4 GiB (the container's 32-bit length) before writing anything.
+Status SaveGltfModelInPlace(tinygltf::Model* model, const std::string& path);
+
 // The node's local matrix (its `matrix`, else T * R * S), column vectors.
 Eigen::Matrix4d GltfNodeLocalMatrix(const tinygltf::Node& node);
 

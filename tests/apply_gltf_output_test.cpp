@@ -144,6 +144,154 @@ std::vector<int> ValidatorErrors(const std::vector<std::string>& files, std::str
   return errors;
 }
 
+
+// --- The writer before it streamed, as the oracle for byte identity -----------------
+// The glTF writer as it was when it held the whole motion (double TRS per node and
+// frame, float vectors appended to buffer 0, tinygltf's own GLB serialiser): the
+// streamed writer must give the same file, byte for byte.
+
+void ReferenceDecompose(const Mat4& m, Vec3* t, Quat* r, Vec3* s) {
+  *t = m.block<3, 1>(0, 3);
+  const Mat3 linear = m.block<3, 3>(0, 0);
+  const Mat3 rotation = NearestRotation(linear);
+  *r = Quat(rotation).normalized();
+  *s = (rotation.transpose() * linear).diagonal();
+}
+
+Mat4 ReferenceToMat4(const Transform& t) {
+  Mat4 m = Mat4::Identity();
+  m.block<3, 3>(0, 0) = t.rotation.toRotationMatrix();
+  m.block<3, 1>(0, 3) = t.translation;
+  return m;
+}
+
+bool ReferenceTranslationDiffers(const Vec3& a, const Vec3& b) { return (a - b).norm() > 1e-7 * (1.0 + b.norm()); }
+
+int ReferenceAddFloats(tinygltf::Model* model, const std::vector<float>& values, int type, size_t count,
+                       std::vector<double> min_values = {}, std::vector<double> max_values = {}) {
+  if (model->buffers.empty()) model->buffers.emplace_back();
+  std::vector<unsigned char>& data = model->buffers[0].data;
+  while (data.size() % 4 != 0) data.push_back(0);
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = data.size();
+  view.byteLength = values.size() * sizeof(float);
+  data.resize(data.size() + view.byteLength);
+  std::memcpy(data.data() + view.byteOffset, values.data(), view.byteLength);
+  model->bufferViews.push_back(view);
+  tinygltf::Accessor accessor;
+  accessor.bufferView = static_cast<int>(model->bufferViews.size()) - 1;
+  accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  accessor.count = count;
+  accessor.type = type;
+  accessor.minValues = std::move(min_values);
+  accessor.maxValues = std::move(max_values);
+  model->accessors.push_back(accessor);
+  return static_cast<int>(model->accessors.size()) - 1;
+}
+
+Status ReferenceWriteGltf(const std::string& out_path, const Rig& rig, const TargetMotion& motion,
+                          const std::string& animation_name) {
+  tinygltf::Model model;
+  if (Status s = LoadGltfModel(rig.path, &model); !s) return s;
+  const Skeleton& skel = rig.skeleton;
+  const int n = skel.size();
+  const std::vector<Transform> rest_world = RestWorld(skel);
+  std::vector<Mat4> residual(n);
+  for (int j = 0; j < n; ++j) residual[j] = ReferenceToMat4(rest_world[j]).inverse() * rig.gltf_rest_world_matrix[j];
+  std::vector<bool> animated(n, false);
+  for (int j = 0; j < n; ++j) {
+    animated[j] = rig.is_skin_joint[j];
+    for (std::int64_t f = 0; f < motion.num_frames && !animated[j]; ++f) {
+      const Transform& t = motion.Frame(f)[j];
+      animated[j] = AngleBetween(t.rotation, skel.rest_local[j].rotation) > 1e-9 ||
+                    ReferenceTranslationDiffers(t.translation, skel.rest_local[j].translation);
+    }
+  }
+  const size_t frames = static_cast<size_t>(motion.num_frames);
+  std::vector<std::vector<Vec3>> translations(n), scales(n);
+  std::vector<std::vector<Quat>> rotations(n);
+  std::vector<Transform> world;
+  std::vector<Mat4> desired(n);
+  for (std::int64_t f = 0; f < motion.num_frames; ++f) {
+    const std::vector<Transform> local(motion.Frame(f), motion.Frame(f) + n);
+    LocalToWorld(skel, local, &world);
+    for (int j = 0; j < n; ++j) desired[j] = ReferenceToMat4(world[j]) * residual[j];
+    for (int j = 0; j < n; ++j) {
+      if (!animated[j]) continue;
+      const int p = skel.parents[j];
+      const Mat4 node_local = p == kNoParent ? desired[j] : Mat4(desired[p].inverse() * desired[j]);
+      Vec3 t, s;
+      Quat r;
+      ReferenceDecompose(node_local, &t, &r, &s);
+      if (!rotations[j].empty() && rotations[j].back().dot(r) < 0) r.coeffs() *= -1;
+      translations[j].push_back(t);
+      rotations[j].push_back(r);
+      scales[j].push_back(s);
+    }
+  }
+  std::vector<float> times(frames);
+  for (size_t f = 0; f < frames; ++f) times[f] = static_cast<float>(static_cast<double>(f) * motion.frame_time_s);
+  const int time_accessor = ReferenceAddFloats(&model, times, TINYGLTF_TYPE_SCALAR, frames, {times.front()}, {times.back()});
+  tinygltf::Animation animation;
+  animation.name = animation_name;
+  auto add_channel = [&](int node, const char* path, const std::vector<float>& values, int type) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = time_accessor;
+    sampler.output = ReferenceAddFloats(&model, values, type, frames);
+    sampler.interpolation = "LINEAR";
+    animation.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = static_cast<int>(animation.samplers.size()) - 1;
+    channel.target_node = node;
+    channel.target_path = path;
+    animation.channels.push_back(channel);
+  };
+  for (int j = 0; j < n; ++j) {
+    if (!animated[j]) continue;
+    tinygltf::Node& node = model.nodes[rig.gltf_node[j]];
+    if (node.matrix.size() == 16) {
+      Vec3 t, s;
+      Quat r;
+      ReferenceDecompose(GltfNodeLocalMatrix(node), &t, &r, &s);
+      node.matrix.clear();
+      node.translation = {t.x(), t.y(), t.z()};
+      const auto xyzw = QuatToXyzw(r);
+      node.rotation.assign(xyzw.begin(), xyzw.end());
+      node.scale = {s.x(), s.y(), s.z()};
+    }
+    std::vector<float> values;
+    for (const Quat& q : rotations[j]) {
+      for (double v : QuatToXyzw(q.normalized())) values.push_back(static_cast<float>(v));
+    }
+    add_channel(rig.gltf_node[j], "rotation", values, TINYGLTF_TYPE_VEC4);
+    const Vec3 static_t = node.translation.size() == 3 ? Vec3(node.translation[0], node.translation[1], node.translation[2])
+                                                       : Vec3::Zero();
+    const Vec3 static_s = node.scale.size() == 3 ? Vec3(node.scale[0], node.scale[1], node.scale[2]) : Vec3::Ones();
+    bool moves = false, scales_differ = false;
+    for (size_t f = 0; f < frames; ++f) {
+      moves = moves || ReferenceTranslationDiffers(translations[j][f], static_t);
+      scales_differ = scales_differ || (scales[j][f] - static_s).cwiseAbs().maxCoeff() > 1e-6;
+    }
+    if (moves) {
+      values.clear();
+      for (const Vec3& t : translations[j]) {
+        for (int k = 0; k < 3; ++k) values.push_back(static_cast<float>(t[k]));
+      }
+      add_channel(rig.gltf_node[j], "translation", values, TINYGLTF_TYPE_VEC3);
+    }
+    if (scales_differ) {
+      values.clear();
+      for (const Vec3& sc : scales[j]) {
+        for (int k = 0; k < 3; ++k) values.push_back(static_cast<float>(sc[k]));
+      }
+      add_channel(rig.gltf_node[j], "scale", values, TINYGLTF_TYPE_VEC3);
+    }
+  }
+  model.animations.push_back(animation);
+  return SaveGltfModel(model, out_path);
+}
+
 struct Case {
   const char* path;
   RestSource rest;
@@ -235,6 +383,96 @@ TEST_F(GltfOutput, KeepsTheFileAndTheAnimationPlaysTheMotion) {
       }
     }
   }
+}
+
+TEST_F(GltfOutput, StreamedWriterGivesTheFileTheWholeMotionWriterGave) {
+  // Every rig of kCases (bind and node rest, .glb and .gltf, matrix nodes, scaled
+  // armatures), and each rig again with a scale on one node so that scale channels and
+  // the SVD path of the scale test are covered.
+  int index = 0;
+  for (const Case& c : kCases) {
+    SCOPED_TRACE(std::string(c.path) + " rest=" + RestSourceName(c.rest) + " " + c.out_ext);
+    Rig rig;
+    RigLoadOptions options;
+    options.rest = c.rest;
+    ASSERT_TRUE(LoadRig(SharedDataset(c.path), options, &rig).ok());
+    const TargetMotion motion = RandomMotion(rig, 7, rig.skeleton.Find(c.carrier), 300 + index);
+    const std::string got = dir_.File("streamed" + std::to_string(index) + c.out_ext);
+    const std::string want = dir_.File("reference" + std::to_string(index++) + c.out_ext);
+    const Status s = app::WriteTargetMotion(got, rig, motion, "clip");
+    ASSERT_TRUE(s.ok()) << s.message();
+    ASSERT_TRUE(ReferenceWriteGltf(want, rig, motion, "clip").ok());
+    const std::string got_bytes = testing::ReadFile(got), want_bytes = testing::ReadFile(want);
+    ASSERT_GT(want_bytes.size(), 1000u);
+    EXPECT_TRUE(got_bytes == want_bytes) << "sizes " << got_bytes.size() << " and " << want_bytes.size();
+  }
+}
+
+TEST_F(GltfOutput, InPlaceSaveIsTinygltfsFileByteForByte) {
+  // SaveGltfModelInPlace (the BIN chunk from the model's buffer, JSON made without it)
+  // against tinygltf's whole-model serialiser, on every rig, to .glb and .gltf, with an
+  // odd-sized buffer (BIN padding) and the model left as it was.
+  int index = 0;
+  for (const Case& c : kCases) {
+    for (const char* ext : {".glb", ".gltf"}) {
+      SCOPED_TRACE(std::string(c.path) + ext);
+      tinygltf::Model model;
+      ASSERT_TRUE(LoadGltfModel(SharedDataset(c.path), &model).ok());
+      if (index % 2 == 1 && !model.buffers.empty()) model.buffers[0].data.push_back(7);
+      const tinygltf::Model before = model;
+      const std::string got = dir_.File("inplace" + std::to_string(index) + ext);
+      const std::string want = dir_.File("tinygltf" + std::to_string(index++) + ext);
+      ASSERT_TRUE(SaveGltfModelInPlace(&model, got).ok());
+      ASSERT_TRUE(SaveGltfModel(model, want).ok());
+      EXPECT_TRUE(testing::ReadFile(got) == testing::ReadFile(want));
+      EXPECT_TRUE(model.buffers == before.buffers) << "the model's buffers changed";
+      tinygltf::Model reloaded;
+      EXPECT_TRUE(LoadGltfModel(got, &reloaded).ok());
+    }
+  }
+}
+
+TEST_F(GltfOutput, KeyTimesThatDoNotIncreaseInFloat32AreRefused) {
+  // A hand-made motion bypasses the BVH reader's frame time bounds: 1e-320 s makes every
+  // key time 0 in float32, 1e300 s overflows it. Neither may give a file.
+  Rig rig;
+  ASSERT_TRUE(LoadRig(SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb"), RigLoadOptions{}, &rig).ok());
+  for (double frame_time : {1e-320, 1e300}) {
+    SCOPED_TRACE(frame_time);
+    TargetMotion motion = RandomMotion(rig, 3, rig.skeleton.Find("Hips"), 5);
+    motion.frame_time_s = frame_time;
+    const std::string out = dir_.File("times.glb");
+    const Status s = app::WriteTargetMotion(out, rig, motion, "clip");
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message().find(out), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find("frame 1"), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find("float32"), std::string::npos) << s.message();
+    EXPECT_FALSE(testing::FileExists(out));
+  }
+}
+
+TEST_F(GltfOutput, ValuesBeyondFloat32AreRefusedNamingNodeAndFrame) {
+  // Finite doubles a float32 cannot hold (the root 1e41 from the origin) would be
+  // written as Infinity; the writers refuse them, naming the node and frame.
+  Rig rig;
+  ASSERT_TRUE(LoadRig(SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb"), RigLoadOptions{}, &rig).ok());
+  const int hips = rig.skeleton.Find("Hips");
+  ASSERT_GE(hips, 0);
+  TargetMotion motion = RandomMotion(rig, 4, hips, 9);
+  motion.local[2 * motion.num_nodes + hips].translation.x() = 1e41;
+  for (const char* ext : {".glb", ".gltf", ".dsq"}) {
+    SCOPED_TRACE(ext);
+    const std::string out = dir_.File(std::string("huge") + ext);
+    const Status s = app::WriteTargetMotion(out, rig, motion, "clip");
+    EXPECT_FALSE(s.ok());
+    EXPECT_NE(s.message().find(out), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find("'Hips'"), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find("frame 2"), std::string::npos) << s.message();
+    EXPECT_FALSE(testing::FileExists(out));
+  }
+  // Just inside float32: written.
+  motion.local[2 * motion.num_nodes + hips].translation.x() = 3e38;
+  EXPECT_TRUE(app::WriteTargetMotion(dir_.File("large.glb"), rig, motion, "clip").ok());
 }
 
 TEST_F(GltfOutput, ValidatorFindsNoNewErrorsAndAssimpLoadsIt) {

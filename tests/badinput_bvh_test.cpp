@@ -21,6 +21,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <random>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -155,12 +156,69 @@ std::vector<BadBvh> FrameValueCases(const std::string& real) {
     t.replace(value, t.find_first_of(" \t", value) - value, "nan");
     cases.push_back(At("offset_nan.bvh", t, LineOf(t, offset)));
   }
-  for (const std::string ft : {"nan", "inf", "0", "-0.033333", "1e999"}) {
+  // Finite but out of range (1e-6 .. 3600 s): 1e-320 made every glTF key time 0 and
+  // "inf fps"; 1e300 made a 300-digit duration and null glTF min/max.
+  for (const std::string ft : {"nan", "inf", "0", "-0.033333", "1e999", "1e-320", "1e300", "9.9e-7", "3600.5"}) {
     std::string t = real;
     const size_t pos = t.find("Frame Time:");
     const size_t value = t.find_first_not_of(" \t", pos + 11);
     t.replace(value, t.find_first_of("\r\n", value) - value, ft);
     cases.push_back(At("frame_time_" + ft + ".bvh", t, LineOf(t, pos)));
+  }
+  return cases;
+}
+
+// The text with the OFFSET values of the joint declared by `joint_line` (e.g. "JOINT
+// Chest") replaced by `values`; *line is set to that OFFSET's line.
+std::string WithOffset(const std::string& text, const std::string& joint_line, const std::string& values, int* line) {
+  std::string t = text;
+  const size_t offset = t.find("OFFSET", t.find(joint_line));
+  t.replace(offset, t.find('\n', offset) - offset, "OFFSET " + values);
+  *line = LineOf(t, offset);
+  return t;
+}
+
+// Numbers each finite whose sums are not (or exceed the world extent bound, 1e150):
+// OFFSETs down a chain, an End Site, root and non-root position values in a frame.
+std::vector<BadBvh> NumericRangeCases(const std::string& real) {
+  std::vector<BadBvh> cases;
+  int line = 0;
+  {  // 1e308 twice down one chain (the issue's file): each finite, their sum is not;
+     // the first is already beyond the bound
+    std::string t = WithOffset(real, "JOINT Chest", "0 1e308 0", &line);
+    const int first = line;
+    t = WithOffset(t, "JOINT Neck", "0 1e308 0", &line);
+    cases.push_back(At("offset_chain_overflow.bvh", t, first));
+  }
+  {  // each within the bound, their sum down the chain not: the second is named
+    std::string t = WithOffset(real, "JOINT Chest", "0 8e149 0", &line);
+    t = WithOffset(t, "JOINT Neck", "0 -8e149 0", &line);
+    cases.push_back(At("offset_chain_sum.bvh", t, line));
+  }
+  {  // one OFFSET whose length overflows when squared
+    const std::string t = WithOffset(real, "JOINT LeftHand", "1e200 1e200 1e200", &line);
+    cases.push_back(At("offset_1e200.bvh", t, line));
+  }
+  {  // just above the bound
+    const std::string t = WithOffset(real, "JOINT Head", "0 1.1e150 0", &line);
+    cases.push_back(At("offset_above_bound.bvh", t, line));
+  }
+  {  // an End Site beyond a chain within the bound
+    std::string t = WithOffset(real, "JOINT Head", "0 8e149 0", &line);
+    const size_t site = t.find("OFFSET", t.find("End Site", t.find("JOINT Head")));
+    t.replace(site, t.find('\n', site) - site, "OFFSET 0 8e149 0");
+    cases.push_back(At("end_site_overflow.bvh", t, LineOf(t, site)));
+  }
+  // The root position in a frame (value 0: Xposition) and a rotation-only joint's
+  // neighbour: 1e308 and 1e151 both go beyond the bound.
+  for (int row : {0, 1}) {
+    for (const std::string v : {"1e308", "-1e151"}) {
+      const size_t start = FrameRowStart(real, row);
+      const auto [b, e] = ValueRange(real, start, 0);
+      std::string t = real;
+      t.replace(b, e - b, v);
+      cases.push_back(At("root_position_" + v + "_row" + std::to_string(row) + ".bvh", t, LineOf(t, start)));
+    }
   }
   return cases;
 }
@@ -323,6 +381,75 @@ TEST_F(BadBvhCorpus, CutAtARowBoundaryLoadsTheCompleteRowsWithAWarning) {
 
 TEST_F(BadBvhCorpus, FrameRowsShortLongAndNonFinite) {
   for (const BadBvh& c : FrameValueCases(real_)) Check(c);
+}
+
+TEST_F(BadBvhCorpus, NumbersWhoseSumsOrSquaresOverflow) {
+  for (const BadBvh& c : NumericRangeCases(real_)) Check(c);
+}
+
+TEST_F(BadBvhCorpus, NumbersWithinTheBoundsLoad) {
+  // The edges of the ranges load: OFFSETs and positions near 1e100, frame times 1e-6 and 3600 s.
+  int line = 0;
+  std::string t = WithOffset(real_, "JOINT Chest", "0 1e100 0", &line);
+  const size_t start = FrameRowStart(t, 1);
+  const auto [b, e] = ValueRange(t, start, 0);
+  t.replace(b, e - b, "-1e100");
+  for (const std::string ft : {"0.000001", "3600"}) {
+    SCOPED_TRACE(ft);
+    std::string u = t;
+    const size_t pos = u.find("Frame Time:");
+    const size_t value = u.find_first_not_of(" \t", pos + 11);
+    u.replace(value, u.find_first_of("\r\n", value) - value, ft);
+    TempDir dir;
+    WriteFile(dir.File("in_range.bvh"), u);
+    const CliResult r = RunCli({"info", dir.File("in_range.bvh")});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+  }
+}
+
+// The solver and the writers behind the reader: a file the reader refuses never gets
+// to Ceres (it aborted with exit 134 before), for solve, retarget and batch alike.
+TEST_F(BadBvhCorpus, OverflowingOffsetsStopBeforeTheSolver) {
+  int line = 0, second = 0;
+  std::string t = WithOffset(real_, "JOINT Chest", "0 1e308 0", &line);
+  t = WithOffset(t, "JOINT Neck", "0 1e308 0", &second);
+  TempDir dir;
+  const std::string path = dir.File("overflow.bvh");
+  WriteFile(path, t);
+  const std::string bvh_target = SharedDataset("bvh/biovision_classic/example1.bvh");
+  const std::string glb_target = SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb");
+  ExpectBadInput(RunCli({"solve", path, bvh_target, "-o", dir.File("out.cfg")}), path, line, line, false, "solve");
+  ExpectBadInput(RunCli({"retarget", path, bvh_target, "-o", dir.File("out.bvh")}), path, line, line, false,
+                 "retarget .bvh");
+  ExpectBadInput(RunCli({"retarget", path, glb_target, "-o", dir.File("out.glb")}), path, line, line, false,
+                 "retarget .glb");
+  EXPECT_EQ(ListDir(dir.path()), std::vector<std::string>{"overflow.bvh"});
+}
+
+TEST_F(BadBvhCorpus, ValuesBeyondFloat32AreRefusedByFloatOutputs) {
+  // Root Xposition 1e41 at frame 1: within the reader's bound (a double holds it, and
+  // .bvh output writes it), but glTF and DSQ store float32 and would write Infinity.
+  const size_t start = FrameRowStart(real_, 1);
+  const auto [b, e] = ValueRange(real_, start, 0);
+  std::string t = real_;
+  t.replace(b, e - b, "1e41");
+  TempDir dir;
+  const std::string path = dir.File("far.bvh");
+  WriteFile(path, t);
+  const std::string glb_target = SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb");
+  for (const std::string ext : {".glb", ".gltf", ".dsq"}) {
+    SCOPED_TRACE(ext);
+    const std::string out = dir.File("out" + ext);
+    const CliResult r = RunCli({"retarget", path, glb_target, "-o", out, "--scale", "1"});
+    ExpectBadInput(r, out, 0, 0, false, "retarget " + ext);
+    // Names the node (which one moves farthest first depends on the rig's detached
+    // IK feet) and the frame, and the number type.
+    EXPECT_TRUE(std::regex_search(r.err, std::regex("node [0-9]+ \\('[^']+'\\) at frame 1:"))) << r.err;
+    EXPECT_TRUE(r.err.find("float32") != std::string::npos || r.err.find("F32") != std::string::npos) << r.err;
+  }
+  EXPECT_EQ(ListDir(dir.path()), std::vector<std::string>{"far.bvh"});
+  const CliResult r = RunCli({"retarget", path, glb_target, "-o", dir.File("out.bvh"), "--scale", "1"});
+  EXPECT_EQ(r.exit_code, 0) << ".bvh output holds doubles: " << r.err;
 }
 
 TEST_F(BadBvhCorpus, LyingCounts) {

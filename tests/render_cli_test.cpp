@@ -100,6 +100,16 @@ TEST(RenderCli, GifHasRequestedFramesAndDelay) {
   ASSERT_EQ(DGifSavedExtensionToGCB(gif, 3, &gcb), GIF_OK);
   EXPECT_EQ(gcb.DelayTime, 5);
   DGifCloseFile(gif, &error);
+
+  // The fastest rate a GIF plays, 50 fps: 2/100 s per frame.
+  r = RunCli({"render", Cmu(), "-o", dir.File("c.gif"), "--frames", "0:60:6", "--size", "200x200", "--fps", "50"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  bytes = ReadFile(dir.File("c.gif"));
+  gif = SlurpGif(bytes, &reader);
+  ASSERT_NE(gif, nullptr);
+  ASSERT_EQ(DGifSavedExtensionToGCB(gif, 3, &gcb), GIF_OK);
+  EXPECT_EQ(gcb.DelayTime, 2);
+  DGifCloseFile(gif, &error);
 }
 
 TEST(RenderCli, BadInputExitsTwoAndWritesNothing) {
@@ -128,6 +138,14 @@ TEST(RenderCli, BadInputExitsTwoAndWritesNothing) {
       {{"render", Cmu(), robot, "-o", out}, "--cfg"},
       {{"render", Cmu(), Cmu(), "--cfg", dir.File("id.cfg"), "--target-up", "w", "-o", out}, "--target-up"},
       {{"render", Cmu(), "-o", out, "--frames", "0:2752:1"}, "--frames"},  // 2752 cells do not fit
+      // GIF rates: not a number, not positive, or beyond what GIF delays (1/100 s) play.
+      {{"render", Cmu(), "-o", dir.File("out.gif"), "--fps", "0"}, "--fps"},
+      {{"render", Cmu(), "-o", dir.File("out.gif"), "--fps", "nan"}, "--fps"},
+      {{"render", Cmu(), "-o", dir.File("out.gif"), "--fps", "inf"}, "--fps"},
+      {{"render", Cmu(), "-o", dir.File("out.gif"), "--fps", "-5"}, "--fps"},
+      {{"render", Cmu(), "-o", dir.File("out.gif"), "--fps", "51"}, "--fps"},
+      {{"render", Cmu(), "-o", dir.File("out.gif"), "--fps", "1e9"}, "--fps"},
+      {{"render", Cmu(), "-o", dir.File("out.gif"), "--fps", "0.001"}, "--fps"},
   };
   for (const Case& c : cases) {
     const CliResult r = RunCli(c.args);
@@ -137,6 +155,7 @@ TEST(RenderCli, BadInputExitsTwoAndWritesNothing) {
     EXPECT_NE(r.err.find(c.expect), std::string::npos) << joined << "\n" << r.err;
     EXPECT_FALSE(FileExists(out)) << joined;
     EXPECT_FALSE(FileExists(dir.File("out.jpg"))) << joined;
+    EXPECT_FALSE(FileExists(dir.File("out.gif"))) << joined;
   }
   // -o naming an input is refused and the input stays as it was.
   const std::string before = ReadFile(dir.File("copy.bvh"));

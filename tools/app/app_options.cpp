@@ -39,6 +39,11 @@ Status ScaleFromOption(const std::string& scale, const RawBvh& source, const Rig
       return Status::Ok();
     }
     *out = target_leg / source_leg;
+    if (!std::isfinite(*out) || !(*out > 0.0)) {  // a leg of 1e-300 against one of 1e10
+      return Status::Error(fmt::format("--scale auto: target leg {:g} ({}) / source leg {:g} is not a finite positive "
+                                       "scale; expected legs in comparable units, or pass --scale S",
+                                       target_leg, rig.path, source_leg));
+    }
     if (note) {
       *note = fmt::format("--scale auto: target leg {:.6g} / source leg {:.6g} = {:.6g}", target_leg, source_leg, *out);
     }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cctype>
 #include <cstring>
+#include <functional>
+#include <limits>
 
 #include <fmt/format.h>
 #include <tiny_gltf.h>
@@ -10,6 +12,7 @@
 #include "cfg/dsq.h"
 #include "src/gltf_model.h"
 #include "src/io.h"
+#include "src/numeric.h"
 #include "src/quat_io.h"
 #include "src/rig_gltf.h"
 
@@ -73,37 +76,25 @@ std::string BvhName(const std::string& name, int index) {
 
 // --- glTF ---------------------------------------------------------------------------
 
-int AddFloatAccessor(tinygltf::Model* model, const std::vector<float>& values, int type, size_t count,
-                     std::vector<double> min_values = {}, std::vector<double> max_values = {}) {
-  if (model->buffers.empty()) model->buffers.emplace_back();
-  std::vector<unsigned char>& data = model->buffers[0].data;
-  while (data.size() % 4 != 0) data.push_back(0);
-  tinygltf::BufferView view;
-  view.buffer = 0;
-  view.byteOffset = data.size();
-  view.byteLength = values.size() * sizeof(float);
-  const size_t start = data.size();
-  data.resize(start + view.byteLength);
-  std::memcpy(data.data() + start, values.data(), view.byteLength);
-  model->bufferViews.push_back(view);
-  tinygltf::Accessor accessor;
-  accessor.bufferView = static_cast<int>(model->bufferViews.size()) - 1;
-  accessor.byteOffset = 0;
-  accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  accessor.count = count;
-  accessor.type = type;
-  accessor.minValues = std::move(min_values);
-  accessor.maxValues = std::move(max_values);
-  model->accessors.push_back(accessor);
-  return static_cast<int>(model->accessors.size()) - 1;
-}
-
 void Decompose(const Mat4& m, Vec3* t, Quat* r, Vec3* s) {
   *t = m.block<3, 1>(0, 3);
   const Mat3 linear = m.block<3, 3>(0, 0);
   const Mat3 rotation = NearestRotation(linear);
   *r = Quat(rotation).normalized();
   *s = (rotation.transpose() * linear).diagonal();
+}
+
+// Whether the scale Decompose finds in `linear` differs from `reference` by more than
+// 1e-6 on some axis. A linear part with |L^T L - I| < 1e-7 entrywise and det > 0 has
+// singular values within 3e-7 of 1, so its scale cannot differ from a reference of 1:
+// the answer without the SVD that the common rigid case would otherwise pay per frame.
+bool ScaleDiffers(const Mat3& linear, const Vec3& reference) {
+  if (reference == Vec3::Ones() && linear.determinant() > 0 &&
+      (linear.transpose() * linear - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-7) {
+    return false;
+  }
+  const Mat3 rotation = NearestRotation(linear);
+  return ((rotation.transpose() * linear).diagonal() - reference).cwiseAbs().maxCoeff() > 1e-6;
 }
 
 Vec3 StaticTranslation(const tinygltf::Node& node) {
@@ -126,11 +117,67 @@ void MatrixToTrs(tinygltf::Node* node) {
   node->scale = {s.x(), s.y(), s.z()};
 }
 
-Status WriteGltf(const std::string& out_path, const Rig& rig, const TargetMotion& motion,
-                 const std::string& animation_name) {
+// Frame f of the motion (parent_from_joint per target node), made when asked, so the
+// glTF writer can take two passes over a long clip without holding it.
+using TargetFrames = std::function<void(std::int64_t frame, std::vector<Transform>* local)>;
+
+// Each node's glTF local matrix at one frame: A_parent^-1 * A_node, A = world * K.
+class GltfNodeMatrices {
+ public:
+  GltfNodeMatrices(const Skeleton& skeleton, const std::vector<Mat4>& residual)
+      : skel_(skeleton), residual_(residual), desired_(residual.size()) {}
+  void SetFrame(const std::vector<Transform>& local) {
+    LocalToWorld(skel_, local, &world_);
+    for (size_t j = 0; j < desired_.size(); ++j) desired_[j] = ToMat4(world_[j]) * residual_[j];
+  }
+  Mat4 NodeLocal(int j) const {
+    const int p = skel_.parents[j];
+    return p == kNoParent ? desired_[j] : Mat4(desired_[p].inverse() * desired_[j]);
+  }
+
+ private:
+  const Skeleton& skel_;
+  const std::vector<Mat4>& residual_;
+  std::vector<Transform> world_;
+  std::vector<Mat4> desired_;
+};
+
+// Where one animated node's floats go in buffer 0 (kNone: that channel is not written).
+struct GltfNodeChannels {
+  static constexpr size_t kNone = static_cast<size_t>(-1);
+  int joint = -1;
+  size_t rotation = kNone, translation = kNone, scale = kNone;
+};
+
+// Stores `v` as a float32 at `at`, or says it does not fit.
+bool PutFloat(double v, unsigned char* at) {
+  if (!FitsFloat32(v)) return false;
+  const float f = static_cast<float>(v);
+  std::memcpy(at, &f, sizeof f);
+  return true;
+}
+
+// The rig's file with one more animation, made in two passes over the frames: the
+// first finds which nodes and channels move (so every accessor's place in buffer 0 is
+// known), the second puts each frame's floats straight into buffer 0. Nothing else
+// holds the motion; SaveGltfModelInPlace then writes buffer 0 without copying it.
+Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_frames, double frame_time_s,
+                 const TargetFrames& frames, const std::string& animation_name) {
   if (rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output needs a glTF target (it adds the animation to that file); the "
                                      "target {} is {}", out_path, rig.path, rig.format));
+  }
+  // Key times are float32 and must increase: a frame time too small for the clip's
+  // length collapses neighbouring keys, a huge one overflows.
+  float previous_time = 0.0f;
+  for (std::int64_t f = 0; f < num_frames; ++f) {
+    const double t = static_cast<double>(f) * frame_time_s;
+    if (!FitsFloat32(t) || (f > 0 && !(static_cast<float>(t) > previous_time))) {
+      return Status::Error(fmt::format("{}: frame {}: key time {:g} s (frame time {:g} s) {}; glTF needs key times "
+                                       "that increase in float32", out_path, f, t, frame_time_s,
+                                       FitsFloat32(t) ? "equals the previous key in float32" : "does not fit float32"));
+    }
+    previous_time = static_cast<float>(t);
   }
   tinygltf::Model model;
   if (Status s = LoadGltfModel(rig.path, &model); !s) return s;
@@ -146,50 +193,136 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, const TargetMotion
   const std::vector<Transform> rest_world = RestWorld(skel);
   std::vector<Mat4> residual(n);
   for (int j = 0; j < n; ++j) residual[j] = ToMat4(rest_world[j]).inverse() * rig.gltf_rest_world_matrix[j];
-
-  std::vector<bool> animated(n, false);
+  // Each node's TRS where the animation leaves it alone (a matrix node's as MatrixToTrs gives it).
+  std::vector<Vec3> static_t(n), static_s(n);
   for (int j = 0; j < n; ++j) {
-    animated[j] = rig.is_skin_joint[j];
-    for (std::int64_t f = 0; f < motion.num_frames && !animated[j]; ++f) {
-      const Transform& t = motion.Frame(f)[j];
-      animated[j] = AngleBetween(t.rotation, skel.rest_local[j].rotation) > 1e-9 ||
-                    TranslationDiffers(t.translation, skel.rest_local[j].translation);
+    const tinygltf::Node& node = model.nodes[rig.gltf_node[j]];
+    if (node.matrix.size() == 16) {
+      Quat r;
+      Decompose(GltfNodeLocalMatrix(node), &static_t[j], &r, &static_s[j]);
+    } else {
+      static_t[j] = StaticTranslation(node);
+      static_s[j] = StaticScale(node);
     }
   }
 
-  const size_t frames = static_cast<size_t>(motion.num_frames);
-  std::vector<std::vector<Vec3>> translations(n), scales(n);
-  std::vector<std::vector<Quat>> rotations(n);
-  std::vector<Transform> world;
-  std::vector<Mat4> desired(n);
-  for (std::int64_t f = 0; f < motion.num_frames; ++f) {
-    const std::vector<Transform> local(motion.Frame(f), motion.Frame(f) + n);
-    LocalToWorld(skel, local, &world);
-    for (int j = 0; j < n; ++j) desired[j] = ToMat4(world[j]) * residual[j];
+  // Pass 1: animated nodes (skin joints, and any node the motion moves), and which of
+  // them translate or scale away from their static TRS.
+  std::vector<char> animated(n), moves(n, 0), scales_differ(n, 0);
+  for (int j = 0; j < n; ++j) animated[j] = rig.is_skin_joint[j];
+  GltfNodeMatrices matrices(skel, residual);
+  std::vector<Transform> local;
+  for (std::int64_t f = 0; f < num_frames; ++f) {
+    frames(f, &local);
     for (int j = 0; j < n; ++j) {
-      if (!animated[j]) continue;
-      const int p = skel.parents[j];
-      const Mat4 node_local = p == kNoParent ? desired[j] : Mat4(desired[p].inverse() * desired[j]);
+      if (animated[j]) continue;
+      animated[j] = AngleBetween(local[j].rotation, skel.rest_local[j].rotation) > 1e-9 ||
+                    TranslationDiffers(local[j].translation, skel.rest_local[j].translation);
+    }
+    matrices.SetFrame(local);
+    for (int j = 0; j < n; ++j) {
+      if (moves[j] && scales_differ[j]) continue;
+      const Mat4 m = matrices.NodeLocal(j);
+      if (!moves[j]) moves[j] = TranslationDiffers(m.block<3, 1>(0, 3), static_t[j]);
+      if (!scales_differ[j]) scales_differ[j] = ScaleDiffers(m.block<3, 3>(0, 0), static_s[j]);
+    }
+  }
+
+  // Layout of buffer 0: the rig's bytes, padding to 4, key times, then per animated node
+  // its rotation, translation and scale keys (each a multiple of 4 bytes).
+  if (model.buffers.empty()) model.buffers.emplace_back();
+  std::vector<unsigned char>& data = model.buffers[0].data;
+  const size_t count = static_cast<size_t>(num_frames);
+  size_t end = (data.size() + 3) / 4 * 4;
+  const size_t times_at = end;
+  end += count * sizeof(float);
+  std::vector<GltfNodeChannels> nodes;
+  for (int j = 0; j < n; ++j) {
+    if (!animated[j]) continue;
+    GltfNodeChannels c;
+    c.joint = j;
+    c.rotation = end;
+    end += count * 4 * sizeof(float);
+    if (moves[j]) c.translation = end, end += count * 3 * sizeof(float);
+    if (scales_differ[j]) c.scale = end, end += count * 3 * sizeof(float);
+    nodes.push_back(c);
+  }
+  constexpr size_t kMaxBuffer = 0xFFFFFFFFu;  // a GLB's 32-bit length; also bounds the .gltf's data URI
+  if (end > kMaxBuffer) {
+    return Status::Error(fmt::format("{}: the animation needs {} bytes ({} frames x {} animated nodes); glTF output "
+                                     "holds at most {} (the GLB's 32-bit length); write a shorter clip or .bvh",
+                                     out_path, end, num_frames, nodes.size(), kMaxBuffer));
+  }
+  data.resize(end);
+
+  // Pass 2: the floats, frame by frame, into their places.
+  std::vector<Quat> previous(n, Quat::Identity());
+  for (std::int64_t f = 0; f < num_frames; ++f) {
+    frames(f, &local);
+    matrices.SetFrame(local);
+    const size_t frame = static_cast<size_t>(f);
+    PutFloat(static_cast<double>(f) * frame_time_s, data.data() + times_at + frame * sizeof(float));
+    for (const GltfNodeChannels& c : nodes) {
+      const int j = c.joint;
       Vec3 t, s;
       Quat r;
-      Decompose(node_local, &t, &r, &s);
-      if (!rotations[j].empty() && rotations[j].back().dot(r) < 0) r.coeffs() *= -1;  // shortest LINEAR path
-      translations[j].push_back(t);
-      rotations[j].push_back(r);
-      scales[j].push_back(s);
+      Decompose(matrices.NodeLocal(j), &t, &r, &s);
+      if (f > 0 && previous[j].dot(r) < 0) r.coeffs() *= -1;  // shortest LINEAR path
+      previous[j] = r;
+      const auto xyzw = QuatToXyzw(r.normalized());
+      bool fits = true;
+      for (int k = 0; k < 4; ++k) fits = PutFloat(xyzw[k], data.data() + c.rotation + (frame * 4 + k) * sizeof(float)) && fits;
+      const char* what = "rotation";
+      const Vec3* bad = nullptr;
+      if (fits && c.translation != GltfNodeChannels::kNone) {
+        for (int k = 0; k < 3; ++k) fits = PutFloat(t[k], data.data() + c.translation + (frame * 3 + k) * sizeof(float)) && fits;
+        if (!fits) what = "translation", bad = &t;
+      }
+      if (fits && c.scale != GltfNodeChannels::kNone) {
+        for (int k = 0; k < 3; ++k) fits = PutFloat(s[k], data.data() + c.scale + (frame * 3 + k) * sizeof(float)) && fits;
+        if (!fits) what = "scale", bad = &s;
+      }
+      if (!fits) {
+        return Status::Error(fmt::format(
+            "{}: node {} ('{}') at frame {}: its {} {} does not fit glTF's float32 (magnitude at most {:g}); expected "
+            "the source's positions times the scale within that range", out_path, j, skel.names[j], f, what,
+            bad ? fmt::format("({:g}, {:g}, {:g})", bad->x(), bad->y(), bad->z())
+                : fmt::format("({:g}, {:g}, {:g}, {:g})", xyzw[0], xyzw[1], xyzw[2], xyzw[3]),
+            static_cast<double>(std::numeric_limits<float>::max())));
+      }
     }
   }
 
-  std::vector<float> times(frames);
-  for (size_t f = 0; f < frames; ++f) times[f] = static_cast<float>(static_cast<double>(f) * motion.frame_time_s);
-  const int time_accessor = AddFloatAccessor(&model, times, TINYGLTF_TYPE_SCALAR, frames, {times.front()}, {times.back()});
-
+  // Accessors, samplers and channels in the order of buffer 0.
+  auto add_accessor = [&](size_t byte_offset, size_t byte_length, int type, std::vector<double> min_values,
+                          std::vector<double> max_values) {
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = byte_offset;
+    view.byteLength = byte_length;
+    model.bufferViews.push_back(view);
+    tinygltf::Accessor accessor;
+    accessor.bufferView = static_cast<int>(model.bufferViews.size()) - 1;
+    accessor.byteOffset = 0;
+    accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    accessor.count = count;
+    accessor.type = type;
+    accessor.minValues = std::move(min_values);
+    accessor.maxValues = std::move(max_values);
+    model.accessors.push_back(accessor);
+    return static_cast<int>(model.accessors.size()) - 1;
+  };
+  float first_time = 0.0f, last_time = 0.0f;
+  std::memcpy(&first_time, data.data() + times_at, sizeof(float));
+  std::memcpy(&last_time, data.data() + times_at + (count - 1) * sizeof(float), sizeof(float));
+  const int time_accessor = add_accessor(times_at, count * sizeof(float), TINYGLTF_TYPE_SCALAR, {first_time}, {last_time});
   tinygltf::Animation animation;
   animation.name = animation_name;
-  auto add_channel = [&](int node, const char* path, const std::vector<float>& values, int type) {
+  auto add_channel = [&](int node, const char* path, size_t byte_offset, int components) {
     tinygltf::AnimationSampler sampler;
     sampler.input = time_accessor;
-    sampler.output = AddFloatAccessor(&model, values, type, frames);
+    sampler.output = add_accessor(byte_offset, count * components * sizeof(float),
+                                  components == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, {}, {});
     sampler.interpolation = "LINEAR";
     animation.samplers.push_back(sampler);
     tinygltf::AnimationChannel channel;
@@ -198,40 +331,15 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, const TargetMotion
     channel.target_path = path;
     animation.channels.push_back(channel);
   };
-  for (int j = 0; j < n; ++j) {
-    if (!animated[j]) continue;
-    tinygltf::Node& node = model.nodes[rig.gltf_node[j]];
-    MatrixToTrs(&node);
-    std::vector<float> values;
-    values.reserve(frames * 4);
-    for (const Quat& q : rotations[j]) {
-      const auto xyzw = QuatToXyzw(q.normalized());
-      for (double v : xyzw) values.push_back(static_cast<float>(v));
-    }
-    add_channel(rig.gltf_node[j], "rotation", values, TINYGLTF_TYPE_VEC4);
-    const Vec3 static_t = StaticTranslation(node), static_s = StaticScale(node);
-    bool moves = false, scales_differ = false;
-    for (size_t f = 0; f < frames; ++f) {
-      moves = moves || TranslationDiffers(translations[j][f], static_t);
-      scales_differ = scales_differ || (scales[j][f] - static_s).cwiseAbs().maxCoeff() > 1e-6;
-    }
-    if (moves) {
-      values.clear();
-      for (const Vec3& t : translations[j]) {
-        for (int k = 0; k < 3; ++k) values.push_back(static_cast<float>(t[k]));
-      }
-      add_channel(rig.gltf_node[j], "translation", values, TINYGLTF_TYPE_VEC3);
-    }
-    if (scales_differ) {
-      values.clear();
-      for (const Vec3& s : scales[j]) {
-        for (int k = 0; k < 3; ++k) values.push_back(static_cast<float>(s[k]));
-      }
-      add_channel(rig.gltf_node[j], "scale", values, TINYGLTF_TYPE_VEC3);
-    }
+  for (const GltfNodeChannels& c : nodes) {
+    const int node = rig.gltf_node[c.joint];
+    MatrixToTrs(&model.nodes[node]);
+    add_channel(node, "rotation", c.rotation, 4);
+    if (c.translation != GltfNodeChannels::kNone) add_channel(node, "translation", c.translation, 3);
+    if (c.scale != GltfNodeChannels::kNone) add_channel(node, "scale", c.scale, 3);
   }
   model.animations.push_back(animation);
-  return SaveGltfModel(model, out_path);
+  return SaveGltfModelInPlace(&model, out_path);
 }
 
 }  // namespace
@@ -369,7 +477,12 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
       rows.Row(local, values);
     }, options);
   }
-  if (ext == ".gltf" || ext == ".glb") return WriteGltf(out_path, rig, motion, animation_name);
+  if (ext == ".gltf" || ext == ".glb") {
+    return WriteGltf(out_path, rig, motion.num_frames, motion.frame_time_s,
+                     [&](std::int64_t f, std::vector<Transform>* local) {
+                       local->assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
+                     }, animation_name);
+  }
   if (ext == ".dsq") {
     DsqOptions dsq;
     dsq.sequence_name = animation_name;
@@ -382,7 +495,15 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
 
 Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                           const ApplyOptions& apply, const std::string& animation_name, const OutputOptions& options) {
-  if (LowerExtension(out_path) != ".bvh") {
+  const std::string ext = LowerExtension(out_path);
+  if (ext == ".gltf" || ext == ".glb") {
+    if (Status s = ValidateCfg(cfg, source, rig, "cfg"); !s) return s;
+    if (Status s = CheckFrames(source.num_frames, source.frame_time_s, out_path); !s) return s;
+    return WriteGltf(out_path, rig, source.num_frames, source.frame_time_s,
+                     [&](std::int64_t f, std::vector<Transform>* local) { ApplyFrame(source, rig, cfg, apply, f, local); },
+                     animation_name);
+  }
+  if (ext != ".bvh") {
     TargetMotion motion;
     if (Status s = ApplyCfg(source, rig, cfg, apply, &motion); !s) return s;
     return WriteTargetMotion(out_path, rig, motion, animation_name, options);

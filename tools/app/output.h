@@ -50,8 +50,15 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
 
 // Applies `cfg` to `source` (cfg/apply.h) and writes the result as WriteTargetMotion
 // would. .bvh output is made and written frame by frame, so memory stays at the source
-// plus one frame however long the clip; glTF and DSQ hold the whole motion (their
-// writers need every frame of a node together).
+// plus one frame however long the clip. glTF output is made in two passes over the
+// frames (which channels move, then their floats straight into the file's buffer), so
+// memory is the source plus the output's buffer once (the .glb is written from it
+// without a copy). DSQ holds the whole motion (its writer needs every frame of a node
+// together).
+//
+// Numbers: a value that does not fit the output's number type (glTF and DSQ store
+// float32) is refused naming the node and frame; so are glTF key times that do not
+// increase in float32 (a frame time too small for the clip's length).
 Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                           const ApplyOptions& apply, const std::string& animation_name,
                           const OutputOptions& options = OutputOptions());

@@ -21,8 +21,15 @@ struct RenderArgs {
   std::string source, second, cfg, output;
   std::string frames, view = "front", size, target_up = "auto", scale = "auto", rest = "bind";
   double fps = 0.0;
+  bool fps_given = false;  // --fps appeared (0 is then an error, not "the clip's rate")
   bool classic = false;
 };
+
+// GIF delays are whole 1/100 s and players slow delays under 2/100 s down (the writer
+// clamps to 2), so 50 fps is the fastest rate a GIF plays; the slowest, 65535/100 s a
+// frame, is far below any use: 0.01 fps (100 s a frame) is the floor.
+constexpr double kMinGifFps = 0.01;
+constexpr double kMaxGifFps = 50.0;
 
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -59,8 +66,12 @@ int RunRender(const RenderArgs& args) {
 
   render::PictureOptions picture;
   picture.gif = EndsWith(out_lower, ".gif");
-  picture.gif_fps = args.fps;
-  if (args.fps < 0) return app::ReportError(Status::Error("--fps: expected a positive number"));
+  if (args.fps_given && !(args.fps >= kMinGifFps && args.fps <= kMaxGifFps)) {
+    return app::ReportError(Status::Error(fmt::format(
+        "--fps {}: expected a rate from {:g} to {:g} frames per second (GIF delays are whole 1/100 s, and players "
+        "slow down delays under 2/100 s)", args.fps, kMinGifFps, kMaxGifFps)));
+  }
+  picture.gif_fps = args.fps_given ? args.fps : 0.0;
   if (!args.frames.empty()) {
     if (Status s = render::ParseFrameSelection(args.frames, &picture.frames); !s) return app::ReportError(s);
   }
@@ -138,13 +149,16 @@ void RegisterRenderCommand(CLI::App& app) {
   c->add_option("--frames", args->frames, "A:B:STEP, frames A, A+STEP, ... < B (default: 8 across / ~25 fps)");
   c->add_option("--view", args->view, "front, side, top or three-quarter")->capture_default_str();
   c->add_option("--size", args->size, "WxH in pixels (default 1400x560 PNG, 720x400 GIF)");
-  c->add_option("--fps", args->fps, "GIF playback rate (default: the clip's, per sampled frame)");
+  CLI::Option* fps = c->add_option("--fps", args->fps, "GIF playback rate, 0.01..50 (default: the clip's, per sampled frame)");
   c->add_option("--target-up", args->target_up, "y, z (Torque) or auto")->capture_default_str();
   c->add_option("--scale", args->scale, "target units per source unit, or auto")->capture_default_str();
   c->add_option("--rest", args->rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
       ->transform(CLI::IsMember({"bind", "node"}, CLI::ignore_case));
   c->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
-  c->callback([args]() { ExitCode() = RunRender(*args); });
+  c->callback([args, fps]() {
+    args->fps_given = fps->count() > 0;
+    ExitCode() = RunRender(*args);
+  });
 }
 
 }  // namespace bvhfit::cli
