@@ -386,9 +386,9 @@ TEST_F(GltfOutput, KeepsTheFileAndTheAnimationPlaysTheMotion) {
 }
 
 TEST_F(GltfOutput, StreamedWriterGivesTheFileTheWholeMotionWriterGave) {
-  // Every rig of kCases (bind and node rest, .glb and .gltf, matrix nodes, scaled
-  // armatures), and each rig again with a scale on one node so that scale channels and
-  // the SVD path of the scale test are covered.
+  // Every rig of kCases: bind and node rest, .glb and .gltf, matrix nodes, and rigs whose
+  // rest scales give scale channels (Wizard, girl), so both answers of the writer's
+  // bounded scale test and its SVD fallback are compared against the whole-motion writer.
   int index = 0;
   for (const Case& c : kCases) {
     SCOPED_TRACE(std::string(c.path) + " rest=" + RestSourceName(c.rest) + " " + c.out_ext);

@@ -85,16 +85,24 @@ void Decompose(const Mat4& m, Vec3* t, Quat* r, Vec3* s) {
 }
 
 // Whether the scale Decompose finds in `linear` differs from `reference` by more than
-// 1e-6 on some axis. A linear part with |L^T L - I| < 1e-7 entrywise and det > 0 has
-// singular values within 3e-7 of 1, so its scale cannot differ from a reference of 1:
-// the answer without the SVD that the common rigid case would otherwise pay per frame.
+// 1e-6 on some axis, decided from a bound when the bound settles it, so the common
+// rigid case pays no SVD per frame. That scale is diag(P), P = V S V^T the polar factor
+// (det > 0), so |s_k - 1| <= max_i |sigma_i - 1| = |sigma_i^2 - 1| / (sigma_i + 1), and
+// sigma_i^2 - 1 are the eigenvalues of E = L^T L - I, at most its largest absolute row
+// sum; with that sum under 0.01, sigma_i + 1 > 1.99, so |s_k - 1| <= 0.51 * sum.
 bool ScaleDiffers(const Mat3& linear, const Vec3& reference) {
-  if (reference == Vec3::Ones() && linear.determinant() > 0 &&
-      (linear.transpose() * linear - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-7) {
-    return false;
+  constexpr double kTolerance = 1e-6;  // the writer's "scale differs" threshold
+  if (linear.determinant() > 0) {
+    const double row_sum = (linear.transpose() * linear - Mat3::Identity()).cwiseAbs().rowwise().sum().maxCoeff();
+    if (row_sum < 0.01) {
+      const double bound = 0.51 * row_sum + 1e-12;  // + rounding of the SVD's own answer
+      const Vec3 off = (reference - Vec3::Ones()).cwiseAbs();
+      if ((off.array() + bound).maxCoeff() < kTolerance) return false;
+      if ((off.array() - bound).maxCoeff() > kTolerance) return true;
+    }
   }
   const Mat3 rotation = NearestRotation(linear);
-  return ((rotation.transpose() * linear).diagonal() - reference).cwiseAbs().maxCoeff() > 1e-6;
+  return ((rotation.transpose() * linear).diagonal() - reference).cwiseAbs().maxCoeff() > kTolerance;
 }
 
 Vec3 StaticTranslation(const tinygltf::Node& node) {
