@@ -628,6 +628,15 @@ TEST(ConvertCli, WritesTheBvhAndRefusesBadInput) {
   RawBvh bvh60;
   ASSERT_TRUE(ReadBvhFile(out2, BvhReadOptions{}, &bvh60).ok());
   EXPECT_NEAR(bvh60.frame_time_s, 1.0 / 60.0, 1e-6);
+  // Rates whose frame time the BVH reader would refuse (1e-6 .. 3600 s) are refused here,
+  // so convert never writes a BVH that does not read back.
+  for (const std::string fps : {"1e7", "1e-300", "0", "nan"}) {
+    const std::string far_out = dir.File("far.bvh");
+    const auto far = RunCli({"convert", dir.File("hand.amc"), "--asf", dir.File("hand.asf"), "--fps", fps, "-o", far_out});
+    EXPECT_EQ(far.exit_code, 2) << fps << ": " << far.err;
+    EXPECT_NE(far.err.find("--fps"), std::string::npos) << far.err;
+    EXPECT_FALSE(FileExists(far_out)) << fps;
+  }
 
   // A bad ASF: exit 2, a located message, no output file.
   WriteFile(dir.File("bad.asf"), Replace(kHandAsf, "dof rz", "dof rq"));

@@ -13,8 +13,13 @@
 namespace bvhfit::app {
 
 int RunConvert(const ConvertArgs& args) {
-  if (!(args.fps > 0) || !std::isfinite(args.fps)) {
-    return ReportError(Status::Error(fmt::format("--fps must be positive, got {}", args.fps)));
+  // The BVH written must read back: its frame time within the reader's bounds.
+  const BvhReadOptions bounds;
+  if (!(args.fps > 0) || !std::isfinite(args.fps) || !(1.0 / args.fps >= bounds.min_frame_time_s) ||
+      !(1.0 / args.fps <= bounds.max_frame_time_s)) {
+    return ReportError(Status::Error(fmt::format("--fps {}: expected a rate from {:g} to {:g} frames per second",
+                                                 args.fps, 1.0 / bounds.max_frame_time_s,
+                                                 1.0 / bounds.min_frame_time_s)));
   }
   std::vector<std::string> inputs = args.inputs;
   if (!args.asf.empty()) inputs.push_back(args.asf);
