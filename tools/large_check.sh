@@ -41,11 +41,12 @@ run() {  # NAME ARGS...
   local log=$DIR/large_time_$name.txt
   local rc=0
   nice -n 19 /usr/bin/time -v "$BIN" "$@" >"$DIR/large_out_$name.txt" 2>"$log" || rc=$?
-  local kb wall
+  local kb wall cpu
   kb=$(awk -F': ' '/Maximum resident set size/ { print $2 }' "$log")
   wall=$(awk -F': ' '/Elapsed \(wall clock\)/ { print $2 }' "$log")
-  printf 'large_check: %-9s exit %d  wall %s  peak RSS %.0f MiB = %.2f x file\n' "$name" "$rc" "$wall" \
-    "$(echo "$kb / 1024" | bc -l)" "$(echo "$kb * 1024 / $size" | bc -l)"
+  cpu=$(awk -F': ' '/User time|System time/ { s += $2 } END { print s }' "$log")
+  printf 'large_check: %-12s exit %d  wall %s  cpu %.1f s  peak RSS %.0f MiB = %.2f x file\n' "$name" "$rc" "$wall" \
+    "$cpu" "$(echo "$kb / 1024" | bc -l)" "$(echo "$kb * 1024 / $size" | bc -l)"
   if [ "$rc" != 0 ]; then grep -v '^\s' "$log" | head -5 | sed 's/^/large_check:   /'; fi
   rm -f "$DIR"/large_out_*.bvh "$DIR"/large_out_*.glb "$DIR"/large_out_*.cfg
 }
