@@ -220,8 +220,16 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
   for (int j = 0; j < n; ++j) animated[j] = rig.is_skin_joint[j];
   GltfNodeMatrices matrices(skel, residual);
   std::vector<Transform> local;
+  // A clip of ordinary length keeps pass 1's frames for pass 2 (the second apply costs
+  // more than this memory); a long one makes them again, so memory stays the buffer's.
+  constexpr size_t kFrameCacheBytes = size_t{64} << 20;
+  const bool cache_frames =
+      static_cast<double>(num_frames) * n * sizeof(Transform) <= static_cast<double>(kFrameCacheBytes);
+  std::vector<Transform> cached;
+  if (cache_frames) cached.reserve(static_cast<size_t>(num_frames) * static_cast<size_t>(n));
   for (std::int64_t f = 0; f < num_frames; ++f) {
     frames(f, &local);
+    if (cache_frames) cached.insert(cached.end(), local.begin(), local.end());
     for (int j = 0; j < n; ++j) {
       if (animated[j]) continue;
       animated[j] = AngleBetween(local[j].rotation, skel.rest_local[j].rotation) > 1e-9 ||
@@ -266,7 +274,11 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
   // Pass 2: the floats, frame by frame, into their places.
   std::vector<Quat> previous(n, Quat::Identity());
   for (std::int64_t f = 0; f < num_frames; ++f) {
-    frames(f, &local);
+    if (cache_frames) {
+      local.assign(cached.begin() + f * n, cached.begin() + (f + 1) * n);
+    } else {
+      frames(f, &local);
+    }
     matrices.SetFrame(local);
     const size_t frame = static_cast<size_t>(f);
     PutFloat(static_cast<double>(f) * frame_time_s, data.data() + times_at + frame * sizeof(float));

@@ -53,7 +53,8 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
 // plus one frame however long the clip. glTF output is made in two passes over the
 // frames (which channels move, then their floats straight into the file's buffer), so
 // memory is the source plus the output's buffer once (the .glb is written from it
-// without a copy). DSQ holds the whole motion (its writer needs every frame of a node
+// without a copy); a clip whose transforms fit in 64 MiB keeps them between the passes
+// instead of applying the cfg twice. DSQ holds the whole motion (its writer needs every frame of a node
 // together).
 //
 // Numbers: a value that does not fit the output's number type (glTF and DSQ store
