@@ -408,6 +408,20 @@ TEST_F(GltfOutput, StreamedWriterGivesTheFileTheWholeMotionWriterGave) {
   }
 }
 
+TEST_F(GltfOutput, LongClipMadeTwiceGivesTheSameFile) {
+  // Past the writer's 64 MiB frame cache, pass 2 makes every frame again instead of
+  // keeping pass 1's: the file must not change.
+  Rig rig;
+  ASSERT_TRUE(LoadRig(SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb"), RigLoadOptions{}, &rig).ok());
+  const int frames = static_cast<int>((size_t{64} << 20) / (sizeof(Transform) * rig.skeleton.size())) + 2;
+  const TargetMotion motion = RandomMotion(rig, frames, rig.skeleton.Find("Hips"), 77);
+  const std::string got = dir_.File("long.glb"), want = dir_.File("long_reference.glb");
+  const Status s = app::WriteTargetMotion(got, rig, motion, "long");
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_TRUE(ReferenceWriteGltf(want, rig, motion, "long").ok());
+  EXPECT_TRUE(testing::ReadFile(got) == testing::ReadFile(want));
+}
+
 TEST_F(GltfOutput, InPlaceSaveIsTinygltfsFileByteForByte) {
   // SaveGltfModelInPlace (the BIN chunk from the model's buffer, JSON made without it)
   // against tinygltf's whole-model serialiser, on every rig, to .glb and .gltf, with an
