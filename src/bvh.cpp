@@ -171,14 +171,25 @@ bool IsValidUtf8(std::string_view text) {
   return true;
 }
 
+std::string Magnitude(double v) {
+  return std::isfinite(v) ? fmt::format("{:.3g}", v) : std::string("more than 1.8e+308");
+}
+
 // Reads frame lines, whole or in chunks that end at a line end. Every line is validated;
 // rows are kept when options.max_stored_frames allows (else every frame_stride-th).
 class FrameScanner {
  public:
+  // `max_static_reach`: the rest pose's largest world-position bound (Parser::CheckHierarchyExtent).
   FrameScanner(const std::string& file, const BvhReadOptions& options, int first_line, std::int64_t remaining_bytes,
-               const Lexer::Token& frames_token, RawBvh* out)
+               const Lexer::Token& frames_token, double max_static_reach, RawBvh* out)
       : file_(file), options_(options), line_(first_line), remaining_(remaining_bytes),
-        frames_token_(frames_token), out_(out) {}
+        frames_token_(frames_token), max_static_reach_(max_static_reach), out_(out) {
+    for (const BvhJoint& joint : out_->joints) {
+      for (size_t k = 0; k < joint.channels.size(); ++k) {
+        if (IsPosition(joint.channels[k])) position_columns_.push_back(joint.first_column + static_cast<int>(k));
+      }
+    }
+  }
 
   Status Start() {
     const int columns = out_->num_columns;
@@ -238,6 +249,12 @@ class FrameScanner {
               fmt::format("expected {} values on frame line {}, found {}{}", columns, frames_ + 1, count,
                           p == end && at_eof ? " (file truncated?)" : ""));
         }
+        if (!position_columns_.empty()) {
+          const double* row = values.data() + values.size() - columns;
+          double reach = max_static_reach_;
+          for (int c : position_columns_) reach += std::abs(row[c]);
+          if (!(reach <= options_.max_world_extent)) return RowExtentError(row, frames_, reach);
+        }
         if (frames_ % out_->frame_stride != 0) values.resize(values.size() - static_cast<size_t>(columns));
         ++frames_;
         if (options_.max_stored_frames > 0 && out_->num_stored_frames() > 2 * options_.max_stored_frames) Thin();
@@ -276,11 +293,34 @@ class FrameScanner {
     out_->frame_stride *= 2;
   }
 
+  // A frame whose position values (with the rest OFFSETs) may put a joint farther from the
+  // origin than options_.max_world_extent; names the largest value.
+  Status RowExtentError(const double* row, std::int64_t frame, double reach) const {
+    int worst = position_columns_.front();
+    for (int c : position_columns_) {
+      if (!(std::abs(row[c]) <= std::abs(row[worst]))) worst = c;
+    }
+    std::string what = fmt::format("column {}", worst + 1);
+    for (const BvhJoint& joint : out_->joints) {
+      const int k = worst - joint.first_column;
+      if (k >= 0 && k < static_cast<int>(joint.channels.size())) {
+        what = fmt::format("'{}' {}", PrintableForMessage(joint.name), ChannelName(joint.channels[k]));
+      }
+    }
+    return Status::AtLocation(
+        file_, line_, 0,
+        fmt::format("frame {} (frame line {}): {} = {:g} puts joints up to {} from the origin (position values plus "
+                    "OFFSETs); expected at most {:g}, so that world positions, lengths and their squares stay finite",
+                    frame, frame + 1, what, row[worst], Magnitude(reach), options_.max_world_extent));
+  }
+
   const std::string& file_;
   const BvhReadOptions& options_;
   int line_;
   std::int64_t remaining_;
   Lexer::Token frames_token_;
+  double max_static_reach_;
+  std::vector<int> position_columns_;  // columns of every position channel, root included
   RawBvh* out_;
   std::int64_t frames_ = 0;
 };
@@ -321,6 +361,7 @@ class Parser {
   Status Run() {
     *out_ = RawBvh();
     if (Status s = ParseHierarchy(); !s) return s;
+    if (Status s = CheckHierarchyExtent(); !s) return s;
     if (Status s = ParseMotionHeader(); !s) return s;
     if (Status s = ParseFrames(); !s) return s;
     ResolvePositionMode(options_, out_);
@@ -414,6 +455,7 @@ class Parser {
           if (Status s = ExpectNumber("OFFSET component", &offset[k]); !s) return s;
         }
         BvhJoint& joint = out_->joints[block.joint];
+        offsets_.push_back(OffsetAt{block.joint, block.end_site, offset, t.line, t.column});
         if (block.end_site) {
           joint.end_sites.push_back(offset);
         } else {
@@ -510,8 +552,10 @@ class Parser {
     if (Status s = ExpectLabel("Time", "Time:"); !s) return s;
     const Lexer::Token time = lex_.Next();
     double frame_time = 0.0;
-    if (!ParseBvhNumber(time.text, &frame_time) || !(frame_time > 0.0)) {
-      return Error(time, fmt::format("expected a positive frame time in seconds, found {}", Quoted(time.text)));
+    if (!ParseBvhNumber(time.text, &frame_time) || !(frame_time >= options_.min_frame_time_s) ||
+        !(frame_time <= options_.max_frame_time_s)) {
+      return Error(time, fmt::format("expected a positive frame time from {:g} to {:g} seconds, found {}",
+                                     options_.min_frame_time_s, options_.max_frame_time_s, Quoted(time.text)));
     }
     out_->frame_time_s = frame_time;
     return Status::Ok();
@@ -519,7 +563,7 @@ class Parser {
 
   Status ParseFrames() {
     FrameScanner scanner(file_, options_, lex_.line(), static_cast<std::int64_t>(lex_.end() - lex_.position()),
-                         frames_token_, out_);
+                         frames_token_, max_static_reach_, out_);
     if (Status s = scanner.Start(); !s) return s;
     if (Status s = scanner.Scan(lex_.position(), lex_.end(), lex_.line_start(), true); !s) return s;
     scanner.Finish();
@@ -531,8 +575,39 @@ class Parser {
   Status RunHeader() {
     *out_ = RawBvh();
     if (Status s = ParseHierarchy(); !s) return s;
+    if (Status s = CheckHierarchyExtent(); !s) return s;
     return ParseMotionHeader();
   }
+
+ private:
+  // Bounds every world position of the rest pose (OFFSETs and End Sites summed down each
+  // chain, |x| + |y| + |z| per step) by options_.max_world_extent, naming the first OFFSET
+  // in file order whose bound exceeds it. Keeps the largest bound for the frame check,
+  // and which columns hold position channels.
+  Status CheckHierarchyExtent() {
+    const int n = out_->num_joints();
+    std::vector<double> reach(static_cast<size_t>(n), 0.0);
+    for (int i = 0; i < n; ++i) {
+      const BvhJoint& joint = out_->joints[i];
+      reach[i] = (joint.parent == kNoParent ? 0.0 : reach[joint.parent]) + joint.offset.cwiseAbs().sum();
+    }
+    for (const OffsetAt& o : offsets_) {
+      const double r = o.end_site ? reach[o.joint] + o.offset.cwiseAbs().sum() : reach[o.joint];
+      max_static_reach_ = std::max(max_static_reach_, r);
+      if (!(r <= options_.max_world_extent)) {
+        return Status::AtLocation(
+            file_, o.line, o.column,
+            fmt::format("OFFSETs from the root to {}'{}' add up to {} (sum of |components|); expected at most {:g}, "
+                        "so that world positions, lengths and their squares stay finite",
+                        o.end_site ? "the End Site of " : "", PrintableForMessage(out_->joints[o.joint].name),
+                        Magnitude(r), options_.max_world_extent));
+      }
+    }
+    return Status::Ok();
+  }
+
+ public:
+  double max_static_reach() const { return max_static_reach_; }
   const Lexer& lexer() const { return lex_; }
   const Lexer::Token& frames_token() const { return frames_token_; }
 
@@ -545,6 +620,14 @@ class Parser {
   std::unordered_map<std::string, int> line_of_name_;  // joint name -> line first declared
   Lexer::Token motion_token_;
   Lexer::Token frames_token_;
+  struct OffsetAt {  // one OFFSET as read, for CheckHierarchyExtent's message
+    int joint;
+    bool end_site;
+    Vec3 offset;
+    int line, column;
+  };
+  std::vector<OffsetAt> offsets_;
+  double max_static_reach_ = 0.0;  // largest rest-pose bound over joints and End Sites
 };
 
 // Output buffer that flushes to a FILE* or accumulates into a string.
@@ -738,6 +821,7 @@ Status ReadBvhChunked(const std::string& path, const BvhReadOptions& options, Ra
   size_t line_start = 0;
   Lexer::Token frames_token;
   std::string last_error;
+  double max_static_reach = 0.0;
   for (size_t want = 64 << 10;; want *= 2) {
     if (Status s = in.ReadMore(want - std::min(want, text.size()), &text); !s) return s;
     Parser parser(text, path, options, out);
@@ -748,6 +832,7 @@ Status ReadBvhChunked(const std::string& path, const BvhReadOptions& options, Ra
       first_line = parser.lexer().line();
       line_start = static_cast<size_t>(parser.lexer().line_start() - text.data());
       frames_token = parser.frames_token();
+      max_static_reach = parser.max_static_reach();
       break;
     }
     // A fault the cut made moves when the prefix grows; one that stays is the file's.
@@ -756,7 +841,7 @@ Status ReadBvhChunked(const std::string& path, const BvhReadOptions& options, Ra
     last_error = header.message();
   }
   FrameScanner scanner(path, options, first_line, static_cast<std::int64_t>(in.size() - header_end), frames_token,
-                       out);
+                       max_static_reach, out);
   if (Status s = scanner.Start(); !s) return s;
   // The frame section, chunk by chunk; a partial last line is carried to the next chunk.
   // The carry starts at the header's last line so columns on it count as in a whole read.
