@@ -107,12 +107,26 @@ void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const A
   for (const CfgLine& line : cfg.lines) mapped[line.source] = true;
 
   const Mat3& c = options.target_from_source_axes;
+  std::vector<Quat> source_world_rotation;
+  std::vector<int> source_of_target;
+  if (!options.classic) {
+    source_world_rotation.resize(source_local.size());
+    for (size_t j = 0; j < source_local.size(); ++j) {
+      const int p = source.joints[j].parent;
+      source_world_rotation[j] = p == kNoParent ? source_local[j].rotation
+                                                : (source_world_rotation[p] * source_local[j].rotation).normalized();
+    }
+    source_of_target.assign(rig.size(), -1);
+    for (const CfgLine& line : cfg.lines) source_of_target[line.target] = line.source;
+  }
   for (const CfgLine& line : cfg.lines) {
     Mat3 r_bvh = source_local[line.source].rotation.toRotationMatrix();
     if (!options.classic) {
-      for (int a = source.joints[line.source].parent; a != kNoParent && !mapped[a]; a = source.joints[a].parent) {
-        r_bvh = source_local[a].rotation.toRotationMatrix() * r_bvh;
-      }
+      // R relative to the source bone of the nearest mapped TARGET ancestor (apply.h).
+      int anchor = -1;
+      for (int a = rig.parents[line.target]; a != kNoParent && anchor < 0; a = rig.parents[a]) anchor = source_of_target[a];
+      const Quat anchor_world = anchor < 0 ? Quat::Identity() : source_world_rotation[anchor];
+      r_bvh = (anchor_world.conjugate() * source_world_rotation[line.source]).toRotationMatrix();
     }
     const Mat3 r = c * r_bvh * c.transpose();
     const Mat3 d = rig.rest_local[line.target].rotation.toRotationMatrix();

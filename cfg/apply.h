@@ -15,10 +15,14 @@
 //   C * p_bvh * scale is the node's WORLD position; for a node with ancestors (Armature,
 //   Z_UP, an unmapped BVH root) it is expressed in its parent's space at that frame, so
 //   the world position is exactly C * p_bvh * scale whatever the ancestors do.
-// - Non-classic composition: for a mapped source bone S, Rbvh is the product of the
-//   local rotations of S's unmapped ancestors up to (not including) the nearest mapped
-//   ancestor, times S's own: R(u1) * ... * R(uk) * R(S). With no mapped ancestor, every
-//   ancestor up to the BVH root is composed. `classic` uses R(S) alone, as Torque.
+// - Non-classic composition: for the line S -> T, Rbvh is S's rotation relative to the
+//   source bone S_p that drives T's nearest mapped TARGET ancestor: G(S_p)^-1 * G(S) (world
+//   rotations of this frame); with no mapped target ancestor, G(S) (every source ancestor
+//   composed). When the mapping keeps the hierarchy this is the product of the local
+//   rotations of S's unmapped ancestors up to S_p, times S's own, R(u1) * ... * R(uk) * R(S);
+//   it is also what the solver's closed form assumes when it does not (a detached IK foot
+//   under the target's root, driven by LeftFoot below LeftLeg, then turns with the whole
+//   body as its source does). `classic` uses R(S) alone, as Torque.
 // - Detached nodes (non-classic only): a driven node T whose source bone's nearest
 //   mapped ancestor drives a node N that is not an ancestor of T (RobotExpressive's and
 //   Wizard's IK feet under the root, driven by LeftFoot below LeftLeg) would keep its

@@ -80,12 +80,34 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
   // already the optimum; Ceres then only polishes inconsistent real rigs.
   std::vector<bool> twist_free(n, true);
   std::vector<Vec3> limb(n, Vec3::Zero());  // the direction a twist-free node's twist is about
+  std::vector<bool> has_twist_reference(n, false);
+  std::vector<Quat> twist_reference(n, Quat::Identity());
   for (int i = 0; i < n; ++i) {
     const AlignmentNode& node = nodes[i];
     const Quat parent_alignment = node.parent >= 0 ? out->world_alignment[node.parent] : Quat::Identity();
     const int k = static_cast<int>(node.target_dirs.size());
     double spread = 0.0;
     Quat a = parent_alignment;
+    if (node.has_frame) {
+      out->world_alignment[i] = node.frame_alignment.normalized();
+      out->twist[i] = "body frame (side and up, exact)";
+      twist_free[i] = false;
+      continue;
+    }
+    if (k == 1 && node.twist_target_dirs.size() >= 2 &&
+        node.twist_target_dirs.size() == node.twist_source_dirs.size()) {
+      double twist_spread = 0.0;
+      const Quat base = Kabsch(node.twist_target_dirs, node.twist_source_dirs, &twist_spread);
+      if (twist_spread > kMinSpread) {
+        a = ShortestArcFrom(base, node.target_dirs[0], node.source_dirs[0]);
+        limb[i] = node.target_dirs[0];
+        has_twist_reference[i] = true;
+        twist_reference[i] = base;
+        out->twist[i] = fmt::format("mean of {} children, twist from their spread", node.twist_target_dirs.size());
+        out->world_alignment[i] = a;
+        continue;
+      }
+    }
     if (k >= 2) a = Kabsch(node.target_dirs, node.source_dirs, &spread);
     if (k >= 2 && spread > kMinSpread) {
       out->twist[i] = fmt::format("children ({} mapped)", k);
@@ -126,6 +148,10 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
     for (int i = 0; i < n; ++i) {
       const AlignmentNode& node = nodes[i];
       problem.AddParameterBlock(blocks[i].wxyz, 4, &manifold);
+      if (node.has_frame) {
+        problem.SetParameterBlockConstant(blocks[i].wxyz);  // exact: nothing to refine
+        continue;
+      }
       for (size_t j = 0; j < node.target_dirs.size(); ++j) {
         problem.AddResidualBlock(DirectionCost::Create(node.target_dirs[j], node.source_dirs[j], 1.0),
                                  new ceres::HuberLoss(options.huber_scale), blocks[i].wxyz);
@@ -136,7 +162,10 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
       }
       if (!twist_free[i]) continue;  // several children fix A completely
       const double w = options.twist_prior_weight;
-      if (limb[i].norm() > 0.5) {
+      if (has_twist_reference[i]) {
+        problem.AddResidualBlock(TwistPriorToConstantCost::Create(twist_reference[i], limb[i], w), nullptr,
+                                 blocks[i].wxyz);
+      } else if (limb[i].norm() > 0.5) {
         if (node.parent >= 0 && twist_free[node.parent]) {
           problem.AddResidualBlock(TwistPriorCost::Create(limb[i], w), nullptr, blocks[node.parent].wxyz,
                                    blocks[i].wxyz);

@@ -42,6 +42,8 @@
 // they do not move (Torque's own limitation).
 #include "solver/solve.h"
 
+#include "cfg/bone_measure.h"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -59,13 +61,6 @@ int RoleSource(const Mapping& mapping, const std::vector<std::string>& roles) {
     }
   }
   return -1;
-}
-
-double Extent(const std::vector<Vec3>& points) {
-  if (points.empty()) return 0.0;
-  Vec3 lo = points[0], hi = points[0];
-  for (const Vec3& p : points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
-  return (hi - lo).norm();
 }
 
 }  // namespace
@@ -223,16 +218,11 @@ Status SolveCfg(const RawBvh& source, const Rig& target, const Mapping& mapping,
 
   // Target rest world.
   const std::vector<Transform> target_world = RestWorld(tskel);
-  std::vector<Vec3> target_pos(num_target);
-  for (int i = 0; i < num_target; ++i) target_pos[i] = target_world[i].translation;
-  const double target_eps = 1e-5 * std::max(Extent(target_pos), 1e-12);
-  const double source_eps = 1e-5 * std::max(Extent(ref.world_position), 1e-12);
 
   // Mapped nodes in index order (parents first), their nearest mapped ancestors.
   std::vector<int> mapped;
-  std::vector<int> node_of(num_target, -1);
   for (int t = 0; t < num_target; ++t) {
-    if (source_of[t] >= 0) node_of[t] = static_cast<int>(mapped.size()), mapped.push_back(t);
+    if (source_of[t] >= 0) mapped.push_back(t);
   }
   std::vector<int> mapped_parent(num_target, -1);  // target index of nearest mapped ancestor
   for (int t : mapped) {
@@ -244,107 +234,71 @@ Status SolveCfg(const RawBvh& source, const Rig& target, const Mapping& mapping,
     }
   }
 
-  // Tips of a leaf: its children and End Sites. A child at the leaf's own position (CMU's
-  // zero-OFFSET LeftFingerBase and LThumb under LeftHand) gives no direction, so its own
-  // children and End Sites stand in for it, as far down as needed.
-  auto source_tips = [&](int leaf) {
-    std::vector<Vec3> tips;
-    std::vector<int> stack = {leaf};
-    while (!stack.empty()) {
-      const int s = stack.back();
-      stack.pop_back();
-      for (int c = s + 1; c < num_source; ++c) {
-        if (sskel.parents[c] != s) continue;
-        if ((ref.world_position[c] - ref.world_position[leaf]).norm() > source_eps) {
-          tips.push_back(ref.world_position[c]);
-        } else {
-          stack.push_back(c);
-        }
-      }
-      for (const Vec3& e : sskel.end_sites[s]) {
-        const Vec3 tip = ref.world_rotation[s] * (options.target_from_source_axes * e) + ref.world_position[s];
-        if ((tip - ref.world_position[leaf]).norm() > source_eps) tips.push_back(tip);
-      }
-    }
-    return tips;
-  };
-  auto target_tips = [&](int leaf) {
-    std::vector<Vec3> tips;
-    std::vector<int> stack = {leaf};
-    while (!stack.empty()) {
-      const int t = stack.back();
-      stack.pop_back();
-      for (int c : tskel.Children(t)) {
-        if ((target_pos[c] - target_pos[leaf]).norm() > target_eps) {
-          tips.push_back(target_pos[c]);
-        } else {
-          stack.push_back(c);
-        }
-      }
-      for (const Vec3& e : tskel.end_sites[t]) {
-        const Vec3 tip = target_world[t].Apply(e);
-        if ((tip - target_pos[leaf]).norm() > target_eps) tips.push_back(tip);
-      }
-    }
-    return tips;
-  };
+  // What the fit aligns is what cfg/bone_measure.h measures: per pair a body frame
+  // (branching nodes) or one segment direction (every other bone), target at rest against
+  // the source in its reference pose.
+  BoneMeasureInput measure_input;
+  measure_input.source = &sskel;
+  measure_input.target = &tskel;
+  if (frame >= 0) {
+    BvhFrameWorld(source, frame, &measure_input.source_reference_world);
+  } else {
+    measure_input.source_reference_world = RestWorld(sskel);
+  }
+  measure_input.target_rest_world = target_world;
+  measure_input.target_from_source_axes = options.target_from_source_axes;
+  for (int t : mapped) measure_input.pairs.push_back(MeasuredPair{source_of[t], t, pair_of_target[t]->role});
+  const std::vector<BoneMeasureSpec> specs = BuildBoneMeasures(measure_input);
 
+  // The fit runs over the SOURCE tree (parents first in BVH order), so that a detached
+  // target node (an IK foot under the root) takes its twist from the bone its source
+  // hangs below, not from the root.
+  std::vector<int> fit_order(mapped.size());
+  for (size_t k = 0; k < mapped.size(); ++k) fit_order[k] = static_cast<int>(k);
+  std::stable_sort(fit_order.begin(), fit_order.end(),
+                   [&](int a, int b) { return source_of[mapped[a]] < source_of[mapped[b]]; });
+  std::vector<int> fit_index_of_source(num_source, -1);
+  for (size_t i = 0; i < fit_order.size(); ++i) fit_index_of_source[source_of[mapped[fit_order[i]]]] = static_cast<int>(i);
   std::vector<AlignmentNode> nodes(mapped.size());
-  for (size_t k = 0; k < mapped.size(); ++k) {
-    const int t = mapped[k];
-    nodes[k].target = t;
-    nodes[k].parent = mapped_parent[t] >= 0 ? node_of[mapped_parent[t]] : -1;
-  }
-  for (int c : mapped) {
-    const int t = mapped_parent[c];
-    if (t < 0) continue;
-    const Vec3 dt = target_pos[c] - target_pos[t];
-    const Vec3 ds = ref.world_position[source_of[c]] - ref.world_position[source_of[t]];
-    if (dt.norm() < target_eps || ds.norm() < source_eps) continue;  // zero-length helper: no direction
-    AlignmentNode& node = nodes[node_of[t]];
-    node.target_dirs.push_back(dt.normalized());
-    node.source_dirs.push_back(ds.normalized());
-  }
-  for (size_t k = 0; k < mapped.size(); ++k) {
-    AlignmentNode& node = nodes[k];
-    if (!node.target_dirs.empty()) continue;
-    const int t = mapped[k];
-    const int s = source_of[t];
-    const std::vector<Vec3> tt = target_tips(t), st = source_tips(s);
-    if (tt.empty() || st.empty()) continue;
-    Vec3 mt = Vec3::Zero(), ms = Vec3::Zero();
-    for (const Vec3& p : tt) mt += p;
-    for (const Vec3& p : st) ms += p;
-    const Vec3 dt = mt / tt.size() - target_pos[t];
-    const Vec3 ds = ms / st.size() - ref.world_position[s];
-    if (dt.norm() < target_eps || ds.norm() < source_eps) continue;
-    node.has_tip = true;
-    node.target_tip_dir = dt.normalized();
-    node.source_tip_dir = ds.normalized();
+  for (size_t i = 0; i < fit_order.size(); ++i) {
+    const int k = fit_order[i];
+    const BoneMeasureSpec& spec = specs[k];
+    AlignmentNode& node = nodes[i];
+    node.target = mapped[k];
+    for (int a = sskel.parents[spec.source]; a != kNoParent; a = sskel.parents[a]) {
+      if (fit_index_of_source[a] >= 0) {
+        node.parent = fit_index_of_source[a];
+        break;
+      }
+    }
+    if (spec.kind == BoneMeasureKind::kBodyFrame) {
+      node.has_frame = true;
+      node.frame_alignment = (spec.source_reference_frame * spec.target_rest_frame.conjugate()).normalized();
+    } else if (spec.kind == BoneMeasureKind::kSegment) {
+      node.target_dirs = {spec.target_rest_dir};
+      node.source_dirs = {spec.source_reference_dir};
+      node.twist_target_dirs = spec.target_rest_child_dirs;
+      node.twist_source_dirs = spec.source_reference_child_dirs;
+    } else {
+      report->notes.push_back(fmt::format("{}: not measured ({}); follows its parent", tskel.names[mapped[k]], spec.how));
+    }
   }
 
   FitOptions fit_options;
+  AlignmentFit fit_in_source_order;
+  if (Status st = FitAlignments(nodes, fit_options, &fit_in_source_order); !st.ok()) return st;
   AlignmentFit fit;
-  if (Status st = FitAlignments(nodes, fit_options, &fit); !st.ok()) return st;
-  // A tip that disagrees wildly with following the parent (several children averaged
-  // on one side, one End Site on the other) is more likely a mismatch than a pose:
-  // refit without it.
-  bool dropped_tip = false;
-  for (size_t k = 0; k < nodes.size(); ++k) {
-    if (!nodes[k].has_tip) continue;
-    const Quat parent_a = nodes[k].parent >= 0 ? fit.world_alignment[nodes[k].parent] : Quat::Identity();
-    if (RadToDeg(DirectionAngle(parent_a * nodes[k].target_tip_dir, nodes[k].source_tip_dir)) > 45.0) {
-      nodes[k].has_tip = false;
-      dropped_tip = true;
-      report->notes.push_back(fmt::format("{}: End Site directions differ by more than 45 degrees; follows its parent",
-                                          tskel.names[mapped[k]]));
-    }
+  fit.world_alignment.resize(mapped.size());
+  fit.residual_deg.resize(mapped.size());
+  fit.twist.resize(mapped.size());
+  for (size_t i = 0; i < fit_order.size(); ++i) {
+    fit.world_alignment[fit_order[i]] = fit_in_source_order.world_alignment[i];
+    fit.residual_deg[fit_order[i]] = fit_in_source_order.residual_deg[i];
+    fit.twist[fit_order[i]] = fit_in_source_order.twist[i] + " [" + specs[fit_order[i]].how + "]";
   }
-  if (dropped_tip) {
-    if (Status st = FitAlignments(nodes, fit_options, &fit); !st.ok()) return st;
-  }
-  report->solve_ms = fit.solve_ms;
-  report->iterations = fit.iterations;
+  report->reference_frame = frame;
+  report->solve_ms = fit_in_source_order.solve_ms;
+  report->iterations = fit_in_source_order.iterations;
 
   // Closed form (derivation at the top of this file).
   std::vector<Quat> q(num_target, Quat::Identity());
@@ -398,7 +352,8 @@ Status SolveCfg(const RawBvh& source, const Rig& target, const Mapping& mapping,
       }
       if (anchor != source_of[p]) {
         report->notes.push_back(fmt::format("{} -> {}: its nearest mapped source ancestor is not {} (the source of its "
-                                            "mapped target parent); its motion is only approximate",
+                                            "mapped target parent); composed apply follows it exactly, --classic "
+                                            "(Torque) only approximately",
                                             bone.source_name, bone.target_name, sskel.names[source_of[p]]));
       }
     }

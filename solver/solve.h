@@ -35,6 +35,7 @@ struct BoneSolveReport {
 struct SolveReport {
   std::vector<BoneSolveReport> bones;
   std::string source_pose_used;  // "rest" or "frame:N", with the reason when auto chose
+  std::int64_t reference_frame = -1;  // the source pose the fit used (-1 = the zero pose)
   std::vector<std::string> notes;
   double solve_ms = 0.0;         // wall time of the Ceres solve
   int iterations = 0;
@@ -74,6 +75,14 @@ struct AlignmentNode {
   std::vector<Vec3> source_dirs;   // the matching source segments
   bool has_tip = false;            // leaf: End Site / unmapped child direction on both sides
   Vec3 target_tip_dir = Vec3::Zero(), source_tip_dir = Vec3::Zero();
+  // A body frame (cfg/bone_measure.h) fixes A completely: A = frame_alignment, exactly,
+  // whatever the children say (their directions belong to two different bodies).
+  bool has_frame = false;
+  Quat frame_alignment = Quat::Identity();
+  // Directions that fix only the twist left free by a single target_dir (several mapped
+  // children whose mean is the measured direction): A = shortest arc from their Kabsch
+  // rotation onto target_dirs[0] -> source_dirs[0].
+  std::vector<Vec3> twist_target_dirs, twist_source_dirs;
 };
 
 struct AlignmentFit {

@@ -1,7 +1,7 @@
 // Detached nodes (cfg/apply.h): RobotExpressive's feet are IK targets under the root,
 // driven by LeftFoot/RightFoot which hang below the source's LeftLeg/RightLeg. Composed
-// apply keeps each foot where it is at rest relative to the lower leg; classic apply
-// (Torque) leaves it at its rest translation.
+// apply keeps each foot where it is at rest relative to the lower leg and turns it as its
+// source bone turns in world space; classic apply (Torque) leaves it at its rest translation.
 #include <gtest/gtest.h>
 
 #include "cfg/apply.h"
@@ -61,6 +61,38 @@ TEST(ApplyDetached, IkFeetFollowTheLowerLegs) {
     EXPECT_GT(max_travel, rest_gap) << side;
   }
   EXPECT_GT(checked, 20);
+}
+
+// Orientation, the other half of following (issue 13: the feet kept facing +Z while the
+// body turned): the IK foot's world rotation changes exactly as its source bone's does,
+// C * G_S(f) * G_S(0)^-1 * C^T, whatever the body around it does.
+TEST(ApplyDetached, IkFeetTurnWithTheirSourceBone) {
+  Case c;
+  Load(&c);
+  const Skeleton& rig = c.rig.skeleton;
+  const Quat cq(c.apply.target_from_source_axes);
+  std::vector<Transform> local, world, world0, source_world, source_world0;
+  ApplyFrame(c.source, c.rig, c.solved.cfg, c.apply, 0, &local);
+  LocalToWorld(rig, local, &world0);
+  BvhFrameWorld(c.source, 0, &source_world0);
+  double max_source_turn_deg = 0.0;
+  for (const char* side : {"L", "R"}) {
+    const int foot = rig.Find(std::string("Foot.") + side);
+    const int source_foot = BvhSkeleton(c.source).Find(std::string(side[0] == 'L' ? "Left" : "Right") + "Foot");
+    ASSERT_GE(foot, 0);
+    ASSERT_GE(source_foot, 0);
+    for (std::int64_t f = 0; f < c.source.num_frames; f += 11) {
+      ApplyFrame(c.source, c.rig, c.solved.cfg, c.apply, f, &local);
+      LocalToWorld(rig, local, &world);
+      BvhFrameWorld(c.source, f, &source_world);
+      const Quat target_change = world[foot].rotation * world0[foot].rotation.conjugate();
+      const Quat source_change =
+          cq * source_world[source_foot].rotation * source_world0[source_foot].rotation.conjugate() * cq.conjugate();
+      EXPECT_QUAT_NEAR(target_change, source_change, DegToRad(1e-6)) << side << " frame " << f;
+      max_source_turn_deg = std::max(max_source_turn_deg, RadToDeg(AngleBetween(source_change, Quat::Identity())));
+    }
+  }
+  EXPECT_GT(max_source_turn_deg, 30.0);  // the clip really turns the feet
 }
 
 TEST(ApplyDetached, ClassicLeavesThemAtRest) {

@@ -1,5 +1,6 @@
 #include "tools/app/app_solve.h"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -18,6 +19,9 @@ std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
 }
+
+// The measure samples at most this many frames (evenly spaced) of a clip.
+constexpr std::int64_t kMeasureFrames = 2000;
 
 std::string FileName(const std::string& path) { return std::filesystem::path(path).filename().string(); }
 
@@ -65,16 +69,72 @@ Status LoadAndSolve(const SolveArgs& args, SolvedPair* out) {
   return MapAndSolve(out->source, out->rig, map_options, options, out);
 }
 
+std::vector<MeasuredPair> MeasuredPairs(const Mapping& mapping) {
+  std::vector<MeasuredPair> pairs;
+  for (const BonePair& p : mapping.pairs) pairs.push_back(MeasuredPair{p.source, p.target, p.role});
+  return pairs;
+}
+
+std::vector<MeasuredPair> MeasuredPairsForCfg(const Skeleton& source, const Skeleton& target, const Cfg& cfg) {
+  Mapping mapping;
+  std::vector<std::string> role_of_target(target.size());
+  if (MapSkeletons(source, target, MapOptions{}, &mapping)) {
+    for (const BonePair& p : mapping.pairs) {
+      if (p.target >= 0 && p.target < target.size()) role_of_target[p.target] = p.role;
+    }
+  }
+  std::vector<MeasuredPair> pairs;
+  for (const CfgLine& line : cfg.lines) {
+    const bool in_range = line.target >= 0 && line.target < target.size();
+    pairs.push_back(MeasuredPair{line.source, line.target, in_range ? role_of_target[line.target] : ""});
+  }
+  return pairs;
+}
+
+Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved) {
+  ApplyOptions apply;
+  apply.target_from_source_axes = solved->options.target_from_source_axes;
+  apply.scale = solved->options.scale;
+  apply.classic = classic;
+  const std::int64_t step = std::max<std::int64_t>(1, (solved->source.num_frames + max_frames - 1) / max_frames);
+  return MeasureRetarget(solved->source, solved->rig, solved->cfg, apply, MeasuredPairs(solved->mapping),
+                         solved->report.reference_frame, step, &solved->measure);
+}
+
+namespace {
+
+// The measure of one bone for the table: "mean/max" or why it has none.
+std::string BoneMeasureText(const SolvedPair& solved, int target) {
+  const BoneMeasureStats& m = solved.measure;
+  for (size_t i = 0; i < m.specs.size(); ++i) {
+    if (m.specs[i].target != target) continue;
+    if (m.specs[i].kind == BoneMeasureKind::kNotMeasured) return "not measured";
+    if (m.bones[i].frames == 0) return "no length";
+    return fmt::format("{:.2f}/{:.2f}", m.bones[i].mean_deg, m.bones[i].max_deg);
+  }
+  return "";
+}
+
+nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+}  // namespace
+
 std::string SolveSummary(const SolvedPair& solved) {
   std::string s;
   s += fmt::format("source pose: {}\n", solved.report.source_pose_used);
   s += fmt::format("  C = {} \n", solved.up_note);
   s += fmt::format("  scale = {:.6g} ({})\n", solved.options.scale, solved.scale_note);
-  s += fmt::format("{:>4} {:<22} {:>4} {:<22} {:<16} {:>8} {:>5}  {}\n", "src", "source bone", "tgt", "target node",
-                   "role", "resid°", "conf", "twist");
+  const bool measured = !solved.measure.specs.empty();
+  s += fmt::format("{:>4} {:<22} {:>4} {:<22} {:<16} {:>8} {:>5} {:>13}  {}\n", "src", "source bone", "tgt",
+                   "target node", "role", "resid°", "conf", measured ? "mean/max°" : "", "twist");
   for (const BoneSolveReport& b : solved.report.bones) {
-    s += fmt::format("{:>4} {:<22} {:>4} {:<22} {:<16} {:>8.3f} {:>5.2f}  {}\n", b.source, b.source_name, b.target,
-                     b.target_name, b.role.empty() ? "(chain)" : b.role, b.residual_deg, b.confidence, b.twist);
+    s += fmt::format("{:>4} {:<22} {:>4} {:<22} {:<16} {:>8.3f} {:>5.2f} {:>13}  {}\n", b.source, b.source_name,
+                     b.target, b.target_name, b.role.empty() ? "(chain)" : b.role, b.residual_deg, b.confidence,
+                     measured ? BoneMeasureText(solved, b.target) : "", b.twist);
+  }
+  if (measured) {
+    s += FormatMeasureLine(solved.measure) + "\n";
+    for (const std::string& n : solved.measure.not_measured) s += "not measured: " + n + "\n";
   }
   s += fmt::format("{} bones, solve {:.2f} ms ({} iterations)\n", solved.report.bones.size(), solved.report.solve_ms,
                    solved.report.iterations);
@@ -92,18 +152,40 @@ std::string SolveReportJson(const SolvedPair& solved) {
   j["scale"] = solved.options.scale;
   j["solve_ms"] = solved.report.solve_ms;
   j["iterations"] = solved.report.iterations;
+  const BoneMeasureStats& m = solved.measure;
   nlohmann::json bones = nlohmann::json::array();
   for (const BoneSolveReport& b : solved.report.bones) {
-    bones.push_back({{"source", b.source},
-                     {"source_name", b.source_name},
-                     {"target", b.target},
-                     {"target_name", b.target_name},
-                     {"role", b.role},
-                     {"residual_deg", b.residual_deg},
-                     {"twist", b.twist},
-                     {"confidence", b.confidence}});
+    nlohmann::json bone = {{"source", b.source},
+                           {"source_name", b.source_name},
+                           {"target", b.target},
+                           {"target_name", b.target_name},
+                           {"role", b.role},
+                           {"residual_deg", b.residual_deg},
+                           {"twist", b.twist},
+                           {"confidence", b.confidence}};
+    for (size_t i = 0; i < m.specs.size(); ++i) {
+      if (m.specs[i].target != b.target) continue;
+      const char* kind = m.specs[i].kind == BoneMeasureKind::kSegment     ? "segment"
+                         : m.specs[i].kind == BoneMeasureKind::kBodyFrame ? "body-frame"
+                                                                           : "not-measured";
+      bone["measure"] = {{"kind", kind},
+                         {"how", m.specs[i].how},
+                         {"mean_deg", Number(m.bones[i].mean_deg)},
+                         {"max_deg", Number(m.bones[i].max_deg)},
+                         {"worst_frame", m.bones[i].worst_frame}};
+    }
+    bones.push_back(bone);
   }
   j["bones"] = bones;
+  if (!m.specs.empty()) {
+    j["measure"] = {{"mean_deg", Number(m.mean_deg)},
+                    {"p95_deg", Number(m.p95_deg)},
+                    {"max_deg", Number(m.max_deg)},
+                    {"frames", m.frames},
+                    {"hips_change_max_deg", Number(m.hips_change_max_deg)},
+                    {"hips_change_frames_over_5", m.hips_change_frames_over_5},
+                    {"not_measured", m.not_measured}};
+  }
   j["notes"] = solved.report.notes;
   j["warnings"] = solved.mapping.warnings;
   return j.dump(2) + "\n";
@@ -128,6 +210,7 @@ Status Solve(const SolveArgs& args) {
   }
   SolvedPair solved;
   if (Status s = LoadAndSolve(args, &solved); !s) return s;
+  if (Status s = MeasureSolved(false, kMeasureFrames, &solved); !s) return s;
   if (!args.report.empty()) {
     if (Status s = WriteFileAtomic(args.report, SolveReportJson(solved)); !s) return s;
   }
@@ -169,6 +252,7 @@ Status Retarget(const SolveArgs& args) {
   apply.classic = args.classic;
   const std::string animation = std::filesystem::path(args.source).stem().string();
   if (Status s = WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation); !s) return s;
+  if (Status s = MeasureSolved(args.classic, kMeasureFrames, &solved); !s) return s;
   if (Status s = WriteFileAtomic(cfg_path, WriteCfg(solved.cfg)); !s) return s;
   if (!args.report.empty()) {
     if (Status s = WriteFileAtomic(args.report, SolveReportJson(solved)); !s) return s;

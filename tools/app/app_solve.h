@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "cfg/apply.h"
+#include "cfg/bone_measure.h"
 #include "cfg/cfg.h"
 #include "heuristics/mapping.h"
 #include "solver/solve.h"
@@ -37,7 +38,19 @@ struct SolvedPair {
   Cfg cfg;
   SolveReport report;
   std::string up_note, scale_note;
+  // The measure (cfg/bone_measure.h) of the solved cfg as applied; empty specs until
+  // MeasureSolved ran.
+  BoneMeasureStats measure;
 };
+
+// The mapping's pairs as the measure takes them.
+std::vector<MeasuredPair> MeasuredPairs(const Mapping& mapping);
+// A (hand-made) cfg's lines as the measure takes them: each with the role the mapping
+// heuristics give its target node (empty when they give none, or fail).
+std::vector<MeasuredPair> MeasuredPairsForCfg(const Skeleton& source, const Skeleton& target, const Cfg& cfg);
+// Applies the solved cfg (composed unless `classic`) at up to `max_frames` evenly spaced
+// frames and fills solved->measure.
+Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved);
 
 // Loads both files, maps and solves. Errors name the file and what was wrong.
 Status LoadAndSolve(const SolveArgs& args, SolvedPair* out);
@@ -45,11 +58,13 @@ Status LoadAndSolve(const SolveArgs& args, SolvedPair* out);
 Status MapAndSolve(const RawBvh& source, const Rig& rig, const MapOptions& map_options, const SolveOptions& options,
                    SolvedPair* out);
 
-// The per-bone table printed by both commands.
+// The per-bone table printed by both commands (with the measure when it ran).
 std::string SolveSummary(const SolvedPair& solved);
 // {"source":..,"target":..,"source_pose":..,"C":[[..]],"scale":..,"solve_ms":..,
 //  "bones":[{"source":i,"source_name":..,"target":j,"target_name":..,"role":..,
-//  "residual_deg":..,"twist":..,"confidence":..}],"notes":[..],"warnings":[..]}
+//  "residual_deg":..,"twist":..,"confidence":..,"measure":{"kind":..,"how":..,"mean_deg":..,"max_deg":..,
+//  "worst_frame":..}}],"measure":{"mean_deg":..,"p95_deg":..,"max_deg":..,"frames":..,
+//  "hips_change_max_deg":..,"not_measured":[..]},"notes":[..],"warnings":[..]}  (null = not measured)
 std::string SolveReportJson(const SolvedPair& solved);
 
 // OUT with its extension replaced by .cfg.

@@ -9,6 +9,7 @@
 #include <Eigen/SVD>
 #include <nlohmann/json.hpp>
 
+#include "cfg/bone_measure.h"
 #include "cfg/limb_error.h"
 #include "heuristics/mapping.h"
 #include "src/skeleton.h"
@@ -171,6 +172,7 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
   std::vector<std::string> source_role(num_source), target_role(num_target);
   Cfg solved;
   bool have_solved = false;
+  std::int64_t measure_reference_frame = -1;  // the comparison solve's source pose
   if (Status s = MapSkeletons(source_skeleton, target.skeleton, MapOptions{}, &mapping); !s) {
     report->problems.push_back({0, "solve", "mapping failed, no roles and no solved lines: " + s.message(), false});
   } else {
@@ -188,6 +190,7 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
     } else {
       have_solved = true;
       report->source_pose_used = solve_report.source_pose_used;
+      measure_reference_frame = solve_report.reference_frame;
     }
   }
   std::map<int, int> solved_line_of_target;
@@ -205,6 +208,21 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
     hand_index_of_valid.push_back(i);
   }
   const int num_valid = static_cast<int>(valid.lines.size());
+
+  // The applied view is the one measure (cfg/bone_measure.h): every line's bone, leaves
+  // and body frames included, against the source's.
+  BoneMeasureInput measure_input;
+  measure_input.source = &source_skeleton;
+  measure_input.target = &target.skeleton;
+  if (measure_reference_frame >= 0) {
+    BvhFrameWorld(source, measure_reference_frame, &measure_input.source_reference_world);
+  } else {
+    measure_input.source_reference_world = RestWorld(source_skeleton);
+  }
+  measure_input.target_rest_world = RestWorld(target.skeleton);
+  measure_input.target_from_source_axes = options.target_from_source_axes;
+  for (const CfgLine& l : valid.lines) measure_input.pairs.push_back(MeasuredPair{l.source, l.target, target_role[l.target]});
+  const std::vector<BoneMeasureSpec> applied_specs = BuildBoneMeasures(measure_input);
 
   for (const CfgLine& l : valid.lines) {
     const std::string& sr = source_role[l.source];
@@ -294,7 +312,8 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
     if (num_valid > 0) {
       ApplyFrame(source, target, valid, apply_options, f, &target_local);
       LocalToWorld(target.skeleton, target_local, &target_world);
-      const std::vector<double> e = PerLineLimbErrorDeg(valid, applied_limbs, c, source_world, target_world);
+      std::vector<double> e;
+      BoneErrorsDeg(applied_specs, c, source_world, target_world, &e);
       for (int v = 0; v < num_valid; ++v) applied_stat[v].Add(e[v], f);
       // "Given its parent": remove the parent line's own limb error (the rotation that best
       // turns its applied limbs onto the reference's) before measuring the line's limbs.

@@ -16,8 +16,9 @@
 //    cfg that splits twist differently from the solver (a shoulder with another twist and
 //    an elbow that makes up for it), which the chain view would blame on the elbow; the
 //    chain view in turn is exact where a parent is wrong.
-//  - applied: the cfg as it is, against the SOURCE's limbs (what a viewer sees; shown, not
-//    judged, since it carries every error above the line and the rigs' proportions).
+//  - applied: the cfg as it is, judged by the one measure of cfg/bone_measure.h (the line's
+//    bone against the source's: leaves by their tail, hips and chest by their body frame;
+//    what a viewer sees; shown, not judged, since it carries every error above the line).
 // A line is over the threshold when its own mean error is. A line without a limb (a leaf
 // such as the head when nothing below it is mapped) is judged by "vs solved" instead:
 //  - vs solved: the largest geodesic angle, over the zero pose and every frame, between the

@@ -10,6 +10,7 @@
 #include "cfg/cfg.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/app_solve.h"
 #include "tools/app/batch.h"
 #include "tools/cli/commands.h"
 #include "tools/render/render.h"
@@ -104,6 +105,7 @@ int RunRender(const RenderArgs& args) {
     apply.classic = args.classic;
     picture.target_name = BaseName(args.second);
     picture.cfg_name = args.cfg;
+    picture.measure_pairs = app::MeasuredPairsForCfg(BvhSkeleton(source), target.skeleton, cfg);
     if (Status s = render::BuildRetargetScene(source, target, cfg, apply, picture, &scene); !s) {
       return app::ReportError(s);
     }

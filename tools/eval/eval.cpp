@@ -28,6 +28,7 @@
 #include <fmt/format.h>
 
 #include "cfg/apply.h"
+#include "cfg/bone_measure.h"
 #include "heuristics/mapping.h"
 #include "solver/solve.h"
 #include "src/bvh.h"
@@ -323,10 +324,18 @@ CaseResult RunSynthetic(const std::string& source_path, const Variant& v, std::i
   return result;
 }
 
-CaseResult RunReal(const std::string& source_path, const std::string& rig_path, std::int64_t max_frames) {
-  CaseResult result;
-  result.name = fmt::format("{} -> {}", source_path.substr(source_path.find_last_of('/') + 1),
-                            rig_path.substr(rig_path.find_last_of('/') + 1));
+// A real pair: the pipeline's own mapping, judged by the one measure (cfg/bone_measure.h)
+// over every mapped bone.
+struct RealResult {
+  std::string clip, rig;
+  BoneMeasureStats stats;
+  std::string error;
+};
+
+RealResult RunReal(const std::string& source_path, const std::string& rig_path, std::int64_t max_frames) {
+  RealResult result;
+  result.clip = source_path.substr(source_path.find_last_of('/') + 1);
+  result.rig = rig_path.substr(rig_path.find_last_of('/') + 1);
   app::SolveArgs args;
   args.source = source_path;
   args.target = rig_path;
@@ -336,30 +345,15 @@ CaseResult RunReal(const std::string& source_path, const std::string& rig_path, 
     result.error = s.message();
     return result;
   }
-  std::vector<bool> mapped(solved.rig.skeleton.size(), false);
-  std::vector<int> source_of(solved.rig.skeleton.size(), -1);
-  std::vector<std::string> role_of(solved.rig.skeleton.size());
-  for (const BonePair& p : solved.mapping.pairs) {
-    mapped[p.target] = true;
-    source_of[p.target] = p.source;
-    role_of[p.target] = p.role;
-    ++result.mapped;
-  }
-  std::vector<std::pair<int, int>> tseg, sseg;
-  for (int t = 0; t < solved.rig.skeleton.size(); ++t) {
-    if (!mapped[t] || !IsBodyRole(role_of[t])) continue;
-    int p = solved.rig.skeleton.parents[t];
-    while (p != kNoParent && !mapped[p]) p = solved.rig.skeleton.parents[p];
-    if (p == kNoParent || !IsBodyRole(role_of[p])) continue;
-    tseg.push_back({p, t});
-    sseg.push_back({source_of[p], source_of[t]});
-  }
-  result.segments = static_cast<int>(tseg.size());
   ApplyOptions apply;
   apply.target_from_source_axes = solved.options.target_from_source_axes;
   apply.scale = solved.options.scale;
-  Score(solved.source, solved.rig, solved.cfg, apply, tseg, sseg, max_frames, &result.stats, &result.worst);
-  result.frames = std::min<std::int64_t>(solved.source.num_frames, max_frames);
+  const std::int64_t step = std::max<std::int64_t>(1, solved.source.num_frames / std::max<std::int64_t>(1, max_frames));
+  if (Status s = MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, app::MeasuredPairs(solved.mapping),
+                                 solved.report.reference_frame, step, &result.stats);
+      !s) {
+    result.error = s.message();
+  }
   return result;
 }
 
@@ -433,23 +427,51 @@ int main(int argc, char** argv) {
   std::printf("synthetic cases over the goal (mean >= 0.5 or max >= 2 degrees): %d\n\n", failing);
 
   const std::vector<std::string> rigs = {
-      datasets + "/gltf/quaternius_cc0/RobotExpressive_robot.glb", datasets + "/gltf/raylib_cc0/girl.glb",
-      datasets + "/gltf/quaternius_cc0/Wizard.glb", datasets + "/gltf/khronos_cesium/RiggedFigure.glb",
-      datasets + "/gltf/khronos_cesium/CesiumMan_embedded.gltf"};
+      datasets + "/gltf/quaternius_cc0/RobotExpressive_robot.glb", datasets + "/gltf/quaternius_cc0/Wizard.glb",
+      datasets + "/gltf/raylib_cc0/girl.glb", datasets + "/gltf/khronos_cesium/CesiumMan_embedded.gltf",
+      datasets + "/gltf/khronos_cesium/RiggedFigure.glb"};
   const std::vector<std::string> clips = {datasets + "/bvh/assimp_cmu/01_01.bvh",
                                           datasets + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh",
-                                          datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh"};
-  std::printf("%-46s %6s %4s %9s %8s %8s %8s\n", "real rig (clip -> rig)", "frames", "segs", "mapped", "mean°",
-              "p95°", "max°");
-  Stats real;
-  for (const std::string& rig : rigs) {
-    for (const std::string& clip : clips) {
-      CaseResult r = RunReal(clip, rig, max_frames);
-      Print(r);
-      real.Add(r.stats);
+                                          datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
+                                          datasets + "/bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh",
+                                          datasets + "/bvh/makehuman_cmu/12_03_cmu_mb.bvh"};
+  std::printf("real rigs: every mapped bone's world direction (body frame for hips/chest) against the source's, "
+              "degrees; hips = max hips rotation change vs the source's\n");
+  std::printf("%-32s %-28s %7s %7s %7s %7s  %s\n", "clip", "rig", "mean°", "p95°", "max°", "hips°", "worst bone / not measured");
+  int pairs_over = 0, hips_flips = 0, twelve = 0;
+  double twelve_sum = 0.0;
+  for (size_t r = 0; r < rigs.size(); ++r) {
+    for (size_t c = 0; c < clips.size(); ++c) {
+      RealResult res = RunReal(clips[c], rigs[r], max_frames);
+      if (!res.error.empty()) {
+        std::printf("%-32s %-28s ERROR %s\n", res.clip.c_str(), res.rig.c_str(), res.error.c_str());
+        ++pairs_over;
+        continue;
+      }
+      const BoneMeasureStats& st = res.stats;
+      int unmeasured = 0;
+      for (const BoneMeasureSpec& spec : st.specs) unmeasured += spec.kind == BoneMeasureKind::kNotMeasured;
+      std::printf("%-32s %-28s %7.2f %7.2f %7.2f %7s  %s; %d bones not measured\n", res.clip.c_str(), res.rig.c_str(),
+                  st.mean_deg, st.p95_deg, st.max_deg,
+                  std::isfinite(st.hips_change_max_deg) ? fmt::format("{:.2f}", st.hips_change_max_deg).c_str() : "n/a",
+                  st.worst_bone.c_str(), unmeasured);
+      for (const BoneMeasureSpec& spec : st.specs) {
+        if (spec.kind == BoneMeasureKind::kNotMeasured) {
+          std::printf("    not measured: %s\n", spec.how.c_str());
+        }
+      }
+      const bool over = !std::isfinite(st.mean_deg) || st.mean_deg >= 2.0 || st.p95_deg >= 8.0;
+      pairs_over += over;
+      hips_flips += !(st.hips_change_max_deg <= 5.0);
+      if (r < 4 && c < 3 && std::isfinite(st.mean_deg)) twelve_sum += st.mean_deg, ++twelve;
     }
   }
-  std::printf("%-46s %6s %4s %9s %8.3f %8.3f %8.3f\n", "real overall", "", "", "", real.Mean(), real.Percentile(0.95),
-              real.Max());
+  std::printf("12-pair average ({CMU 01_01, Daz 02_02, Bandai walk} x {RobotExpressive, Wizard, girl, CesiumMan}): "
+              "%.3f deg over %d pairs (goal < 1)\n",
+              twelve ? twelve_sum / twelve : std::nan(""), twelve);
+  std::printf("pairs over the goal (mean >= 2 or p95 >= 8 deg): %d of %zu; hips change over 5 deg (or not measured): "
+              "%d\n",
+              pairs_over, rigs.size() * clips.size(), hips_flips);
+  std::printf("not measured by this build: lowest skinned vertex height, planted-foot slide\n");
   return failing == 0 ? 0 : 1;
 }

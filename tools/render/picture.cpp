@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 
+#include "cfg/bone_measure.h"
 #include "cfg/limb_error.h"
 #include "src/io.h"
 #include "src/rig_measure.h"
@@ -253,14 +254,26 @@ Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cf
   if (std::count(tgt.drawn.begin(), tgt.drawn.end(), true) == 0) tgt.drawn.clear();
   tgt.label = fmt::format("target  {}  + {}  ({} lines)", target_name, BaseName(cfg_name), cfg.lines.size());
 
-  const std::vector<CfgLimb> limbs = CfgLimbs(cfg, target.skeleton);
+  BoneMeasureInput measure;
+  const Skeleton source_skeleton = BvhSkeleton(source);
+  measure.source = &source_skeleton;
+  measure.target = &target.skeleton;
+  measure.source_reference_world = RestWorld(source_skeleton);
+  measure.target_rest_world = RestWorld(target.skeleton);
+  measure.target_from_source_axes = apply.target_from_source_axes;
+  measure.pairs = options.measure_pairs;
+  if (measure.pairs.empty()) {
+    for (const CfgLine& line : cfg.lines) measure.pairs.push_back(MeasuredPair{line.source, line.target, ""});
+  }
+  const std::vector<BoneMeasureSpec> specs = BuildBoneMeasures(measure);
   std::vector<Transform> target_local, target_world;
+  std::vector<double> bone_errors;
   for (std::int64_t f : frames) {
     const std::vector<Transform> source_world = BvhWorld(source, src.skeleton, f);
     ApplyFrame(source, target, cfg, apply, f, &target_local);
     LocalToWorld(target.skeleton, target_local, &target_world);
-    scene.error_deg.push_back(MeanFiniteDeg(
-        PerLineLimbErrorDeg(cfg, limbs, apply.target_from_source_axes, source_world, target_world)));
+    BoneErrorsDeg(specs, apply.target_from_source_axes, source_world, target_world, &bone_errors);
+    scene.error_deg.push_back(MeanFiniteDeg(bone_errors));
     src.world_from_joint.push_back(source_world);
     tgt.world_from_joint.push_back(target_world);
     scene.frame_numbers.push_back(f);

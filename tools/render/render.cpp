@@ -454,7 +454,7 @@ void DrawLegend(cairo_t* cr, double x_right, double baseline, double font, doubl
 }
 
 std::string ErrorText(double error_deg) {
-  if (!std::isfinite(error_deg)) return "err -";
+  if (!std::isfinite(error_deg)) return "err not measured";
   return fmt::format("err {:.1f}\u00b0", error_deg);
 }
 

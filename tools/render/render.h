@@ -13,6 +13,8 @@
 // the C of src/conventions.h and the cfg's length scale). Conventions: src/conventions.h.
 #pragma once
 
+#include "cfg/bone_measure.h"
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -148,10 +150,13 @@ struct PictureOptions {
   enum class TargetUp { kAuto, kY, kZ } target_up = TargetUp::kAuto;
   bool gif = false;                    // picks frames for an animation
   double gif_fps = 0.0;                // > 0 overrides the clip's rate (GIF delay)
+  // The pairs (with roles) the per-cell number measures (cfg/bone_measure.h); empty: the
+  // cfg's lines without roles (segments only, no body frames).
+  std::vector<MeasuredPair> measure_pairs;
 };
 
-// Source + target with the cfg applied (ApplyFrame), the per-frame mean of
-// PerLineLimbErrorDeg (cfg/limb_error.h) as the error row.
+// Source + target with the cfg applied (ApplyFrame), the per-frame mean of the bone
+// measure (cfg/bone_measure.h, source reference = its zero pose) as the error row.
 Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                           const PictureOptions& options, Scene* out);
 // The source alone (one row).

@@ -1,0 +1,487 @@
+#include "cfg/bone_measure.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+namespace bvhfit {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double Extent(const std::vector<Transform>& world) {
+  if (world.empty()) return 0.0;
+  Vec3 lo = world[0].translation, hi = lo;
+  for (const Transform& t : world) lo = lo.cwiseMin(t.translation), hi = hi.cwiseMax(t.translation);
+  return (hi - lo).norm();
+}
+
+bool IsDescendant(const Skeleton& s, int node, int ancestor) {
+  for (int a = s.parents[node]; a != kNoParent; a = s.parents[a]) {
+    if (a == ancestor) return true;
+  }
+  return false;
+}
+
+int Depth(const Skeleton& s, int node) {
+  int d = 0;
+  for (int a = s.parents[node]; a != kNoParent; a = s.parents[a]) ++d;
+  return d;
+}
+
+// Children of `joint` at a distance, with zero-length children (CMU's LeftFingerBase at
+// the hand) replaced by their own, as far down as needed. World positions.
+std::vector<int> EffectiveChildren(const Skeleton& s, const std::vector<Transform>& world, int joint, double eps) {
+  std::vector<int> out, stack = s.Children(joint);
+  while (!stack.empty()) {
+    const int c = stack.back();
+    stack.pop_back();
+    if ((world[c].translation - world[joint].translation).norm() > eps) {
+      out.push_back(c);
+    } else {
+      for (int g : s.Children(c)) stack.push_back(g);
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// A frame from a side (x) and an up (y) direction; false when they are (nearly) parallel
+// or either has no length.
+bool MakeFrame(const Vec3& side, const Vec3& up, Quat* frame) {
+  if (side.norm() < 1e-12 || up.norm() < 1e-12) return false;
+  const Vec3 x = side.normalized();
+  const Vec3 y_raw = up.normalized() - x * x.dot(up.normalized());
+  if (y_raw.norm() < std::sin(DegToRad(20.0))) return false;
+  const Vec3 y = y_raw.normalized();
+  Mat3 m;
+  m.col(0) = x, m.col(1) = y, m.col(2) = x.cross(y);
+  *frame = Quat(m).normalized();
+  return true;
+}
+
+const std::vector<std::string>& UpRoles() {
+  static const std::vector<std::string> roles = {"Neck", "Head", "UpperChest", "Chest", "Spine"};
+  return roles;
+}
+
+struct Sides {
+  const BoneMeasureInput& in;
+  std::vector<int> target_of_source, source_of_target;
+  std::vector<int> source_mapped_parent;  // nearest mapped source ancestor (source index)
+  std::vector<int> target_mapped_parent;  // nearest mapped target ancestor (target index)
+  double source_eps = 0, target_eps = 0;
+  bool target_along_y = false;
+
+  Vec3 SourcePos(int s) const { return in.target_from_source_axes * in.source_reference_world[s].translation; }
+  Vec3 TargetPos(int t) const { return in.target_rest_world[t].translation; }
+  // A world point (target axes) as a point fixed to source joint s.
+  JointPoint SourceLocal(int s, const Vec3& world_target_axes) const {
+    const Vec3 p = in.target_from_source_axes.transpose() * world_target_axes;
+    return JointPoint{s, in.source_reference_world[s].Inverse().Apply(p)};
+  }
+  JointPoint TargetLocal(int t, const Vec3& world) const {
+    return JointPoint{t, in.target_rest_world[t].Inverse().Apply(world)};
+  }
+  Vec3 SourcePoint(const JointPoint& p) const {
+    return in.target_from_source_axes * in.source_reference_world[p.joint].Apply(p.local);
+  }
+  Vec3 TargetPoint(const JointPoint& p) const { return in.target_rest_world[p.joint].Apply(p.local); }
+};
+
+bool TryBodyFrame(const Sides& sd, int index, BoneMeasureSpec* spec) {
+  const BoneMeasureInput& in = sd.in;
+  const Skeleton& ts = *in.target;
+  const int t = spec->target, s = spec->source;
+  // The shallowest Left*/Right* pair whose lowest common mapped ancestor is T.
+  int best_left = -1, best_right = -1, best_depth = 1 << 30;
+  for (size_t l = 0; l < in.pairs.size(); ++l) {
+    const std::string& role = in.pairs[l].role;
+    if (role.rfind("Left", 0) != 0 || role.size() <= 4) continue;
+    const std::string right_role = "Right" + role.substr(4);
+    for (size_t r = 0; r < in.pairs.size(); ++r) {
+      if (in.pairs[r].role != right_role) continue;
+      const int tl = in.pairs[l].target, tr = in.pairs[r].target;
+      int lca = ts.parents[tl];
+      while (lca != kNoParent && !(tr == lca || IsDescendant(ts, tr, lca))) lca = ts.parents[lca];
+      while (lca != kNoParent && sd.source_of_target[lca] < 0) lca = ts.parents[lca];
+      if (lca != t) continue;
+      const int depth = Depth(ts, tl) + Depth(ts, tr) - 2 * Depth(ts, t);
+      if (depth < best_depth) best_depth = depth, best_left = static_cast<int>(l), best_right = static_cast<int>(r);
+    }
+  }
+  if (best_left < 0) return false;
+  int up = -1;
+  for (const std::string& role : UpRoles()) {
+    for (size_t u = 0; u < in.pairs.size() && up < 0; ++u) {
+      if (in.pairs[u].role == role && IsDescendant(ts, in.pairs[u].target, t)) up = static_cast<int>(u);
+    }
+    if (up >= 0) break;
+  }
+  if (up < 0) return false;
+  const MeasuredPair &pl = in.pairs[best_left], &pr = in.pairs[best_right], &pu = in.pairs[up];
+  Quat ft, fs;
+  if (!MakeFrame(sd.TargetPos(pl.target) - sd.TargetPos(pr.target), sd.TargetPos(pu.target) - sd.TargetPos(t), &ft) ||
+      !MakeFrame(sd.SourcePos(pl.source) - sd.SourcePos(pr.source), sd.SourcePos(pu.source) - sd.SourcePos(s), &fs)) {
+    return false;
+  }
+  (void)index;
+  spec->kind = BoneMeasureKind::kBodyFrame;
+  spec->how = fmt::format("body frame: side {} -> {}, up {}", ts.names[pr.target], ts.names[pl.target],
+                          ts.names[pu.target]);
+  spec->target_rest_frame = ft;
+  spec->source_reference_frame = fs;
+  spec->target_bone_from_frame = (in.target_rest_world[t].rotation.conjugate() * ft).normalized();
+  const Quat c(in.target_from_source_axes);
+  spec->source_bone_from_frame = (in.source_reference_world[s].rotation.conjugate() * c.conjugate() * fs).normalized();
+  return true;
+}
+
+// Case 3 of the header, target side: the tail point fixed to T, or false.
+bool TargetOwnTail(const Sides& sd, int t, JointPoint* tail, std::string* how) {
+  const Skeleton& ts = *sd.in.target;
+  const std::vector<Transform>& w = sd.in.target_rest_world;
+  const std::vector<int> kids = EffectiveChildren(ts, w, t, sd.target_eps);
+  const Vec3 head = w[t].translation;
+  const Vec3 axis_y = w[t].rotation * Vec3::UnitY();
+  if (kids.size() == 1) {
+    *tail = sd.TargetLocal(t, w[kids[0]].translation);
+    *how = "child " + ts.names[kids[0]];
+    return true;
+  }
+  if (kids.size() > 1) {
+    if (sd.target_along_y) {
+      int best = -1;
+      double best_deg = 15.0;
+      for (int k : kids) {
+        const double deg = RadToDeg(DirectionAngle(w[k].translation - head, axis_y));
+        if (deg < best_deg) best_deg = deg, best = k;
+      }
+      if (best >= 0) {
+        *tail = sd.TargetLocal(t, w[best].translation);
+        *how = "child " + ts.names[best] + " (along local +Y)";
+        return true;
+      }
+    }
+    Vec3 mean = Vec3::Zero();
+    for (int k : kids) mean += w[k].translation;
+    mean /= static_cast<double>(kids.size());
+    if ((mean - head).norm() <= sd.target_eps) return false;
+    *tail = sd.TargetLocal(t, mean);
+    *how = fmt::format("mean of {} children", kids.size());
+    return true;
+  }
+  if (!ts.end_sites[t].empty()) {
+    Vec3 mean = Vec3::Zero();
+    for (const Vec3& e : ts.end_sites[t]) mean += e;
+    mean /= static_cast<double>(ts.end_sites[t].size());
+    if (mean.norm() > sd.target_eps) {
+      *tail = JointPoint{t, mean};
+      *how = "End Site";
+      return true;
+    }
+  }
+  if (sd.target_along_y) {
+    const int p = ts.parents[t];
+    const double length = p == kNoParent ? 1.0 : std::max((head - w[p].translation).norm(), sd.target_eps * 10);
+    *tail = JointPoint{t, Vec3(0, length, 0)};
+    *how = "local +Y axis (Blender's glTF convention)";
+    return true;
+  }
+  return false;
+}
+
+// Case 3, source side.
+bool SourceOwnTail(const Sides& sd, int s, JointPoint* tail, std::string* how) {
+  const Skeleton& ss = *sd.in.source;
+  const std::vector<Transform>& w = sd.in.source_reference_world;
+  const std::vector<int> kids = EffectiveChildren(ss, w, s, sd.source_eps / 1.0);
+  if (!kids.empty()) {
+    Vec3 mean = Vec3::Zero();
+    for (int k : kids) mean += w[k].translation;
+    mean /= static_cast<double>(kids.size());
+    if ((mean - w[s].translation).norm() > sd.source_eps) {
+      tail->joint = s;
+      tail->local = w[s].Inverse().Apply(mean);
+      *how = kids.size() == 1 ? "child " + ss.names[kids[0]] : fmt::format("mean of {} children", kids.size());
+      return true;
+    }
+  }
+  if (!ss.end_sites[s].empty()) {
+    Vec3 mean = Vec3::Zero();
+    for (const Vec3& e : ss.end_sites[s]) mean += e;
+    mean /= static_cast<double>(ss.end_sites[s].size());
+    if (mean.norm() > sd.source_eps) {
+      *tail = JointPoint{s, mean};
+      *how = "End Site";
+      return true;
+    }
+  }
+  return false;
+}
+
+void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
+  const BoneMeasureInput& in = sd.in;
+  const Skeleton& ss = *in.source;
+  const int s = spec->source, t = spec->target;
+  // Mapped bones below S in the source tree.
+  std::vector<const MeasuredPair*> below;
+  for (const MeasuredPair& p : in.pairs) {
+    if (p.source >= 0 && p.source < ss.size() && sd.source_mapped_parent[p.source] == s &&
+        sd.source_of_target[p.target] == p.source) {
+      below.push_back(&p);
+    }
+  }
+  const Vec3 head_t = sd.TargetPos(t), head_s = sd.SourcePos(s);
+  auto finish = [&](const JointPoint& tt, const JointPoint& st, const std::string& how) {
+    const Vec3 dt = sd.TargetPoint(tt) - head_t, ds = sd.SourcePoint(st) - head_s;
+    if (dt.norm() <= sd.target_eps || ds.norm() <= sd.source_eps) return false;
+    spec->kind = BoneMeasureKind::kSegment;
+    spec->target_tail = tt, spec->source_tail = st;
+    spec->target_rest_dir = dt.normalized(), spec->source_reference_dir = ds.normalized();
+    spec->how = how;
+    return true;
+  };
+  if (below.size() == 1) {
+    bool chain = true;  // every joint from S down to the mapped one has a single child
+    for (int a = ss.parents[below[0]->source]; a != kNoParent && chain; a = ss.parents[a]) {
+      chain = ss.Children(a).size() == 1;
+      if (a == s) break;
+    }
+    // The source side is the bone itself: S to its own child joint, which moves with S.
+    // Through an unmapped joint that rotates (CMU's Neck1 between Neck and Head) the
+    // mapped child does not, and composed apply folds that rotation into the child.
+    const int first = ss.Children(s).empty() ? -1 : ss.Children(s)[0];
+    JointPoint source_tail{below[0]->source, Vec3::Zero()};
+    if (first >= 0 && first != below[0]->source &&
+        (in.source_reference_world[first].translation - in.source_reference_world[s].translation).norm() > sd.source_eps) {
+      source_tail = JointPoint{s, in.source->rest_local[first].translation};
+    }
+    if (chain && finish(JointPoint{below[0]->target, Vec3::Zero()}, source_tail,
+                        "mapped child " + in.target->names[below[0]->target])) {
+      return;
+    }
+  } else if (below.size() > 1) {
+    Vec3 mt = Vec3::Zero(), ms = Vec3::Zero();
+    std::vector<Vec3> cdt, cds;
+    for (const MeasuredPair* p : below) {
+      const Vec3 dt = sd.TargetPos(p->target) - head_t, ds = sd.SourcePos(p->source) - head_s;
+      mt += sd.TargetPos(p->target), ms += sd.SourcePos(p->source);
+      if (dt.norm() > sd.target_eps && ds.norm() > sd.source_eps) cdt.push_back(dt.normalized()), cds.push_back(ds.normalized());
+    }
+    mt /= static_cast<double>(below.size()), ms /= static_cast<double>(below.size());
+    if (finish(sd.TargetLocal(t, mt), sd.SourceLocal(s, ms), fmt::format("mean of {} mapped children", below.size()))) {
+      spec->target_rest_child_dirs = cdt, spec->source_reference_child_dirs = cds;
+      return;
+    }
+  }
+  JointPoint tt, st;
+  std::string how_t, how_s;
+  const bool has_t = TargetOwnTail(sd, t, &tt, &how_t);
+  const bool has_s = SourceOwnTail(sd, s, &st, &how_s);
+  if (has_t && has_s && finish(tt, st, "target " + how_t + ", source " + how_s)) return;
+  spec->kind = BoneMeasureKind::kNotMeasured;
+  if (!has_t) {
+    spec->how = "no tail on the target: no child joint, no End Site, and the rig's local +Y is not its bone axis";
+  } else if (!has_s) {
+    spec->how = "no tail on the source: no child joint and no End Site";
+  } else {
+    spec->how = "the tail has no length";
+  }
+}
+
+}  // namespace
+
+bool BonesAlongLocalY(const Skeleton& skeleton, const std::vector<Transform>& rest_world) {
+  const double eps = 1e-6 * std::max(Extent(rest_world), 1e-12);
+  int total = 0, along = 0;
+  for (int j = 0; j < skeleton.size(); ++j) {
+    const std::vector<int> kids = EffectiveChildren(skeleton, rest_world, j, eps);
+    if (kids.size() != 1) continue;
+    ++total;
+    const Vec3 d = rest_world[kids[0]].translation - rest_world[j].translation;
+    along += RadToDeg(DirectionAngle(d, rest_world[j].rotation * Vec3::UnitY())) < 5.0;
+  }
+  return total >= 3 && along >= 0.8 * total;
+}
+
+std::vector<BoneMeasureSpec> BuildBoneMeasures(const BoneMeasureInput& in) {
+  const int ns = in.source->size(), nt = in.target->size();
+  Sides sd{in, std::vector<int>(ns, -1), std::vector<int>(nt, -1), std::vector<int>(ns, -1), std::vector<int>(nt, -1)};
+  std::vector<bool> valid(in.pairs.size(), false);
+  for (size_t i = 0; i < in.pairs.size(); ++i) {
+    const MeasuredPair& p = in.pairs[i];
+    valid[i] = p.source >= 0 && p.source < ns && p.target >= 0 && p.target < nt &&
+               static_cast<int>(in.source_reference_world.size()) == ns &&
+               static_cast<int>(in.target_rest_world.size()) == nt;
+    if (!valid[i] || sd.source_of_target[p.target] >= 0 || sd.target_of_source[p.source] >= 0) continue;
+    sd.source_of_target[p.target] = p.source;
+    sd.target_of_source[p.source] = p.target;
+  }
+  for (int s = 0; s < ns; ++s) {
+    for (int a = in.source->parents[s]; a != kNoParent; a = in.source->parents[a]) {
+      if (sd.target_of_source[a] >= 0) {
+        sd.source_mapped_parent[s] = a;
+        break;
+      }
+    }
+  }
+  for (int t = 0; t < nt; ++t) {
+    for (int a = in.target->parents[t]; a != kNoParent; a = in.target->parents[a]) {
+      if (sd.source_of_target[a] >= 0) {
+        sd.target_mapped_parent[t] = a;
+        break;
+      }
+    }
+  }
+  sd.source_eps = 1e-5 * std::max(Extent(in.source_reference_world), 1e-12);
+  sd.target_eps = 1e-5 * std::max(Extent(in.target_rest_world), 1e-12);
+  if (static_cast<int>(in.target_rest_world.size()) == nt) sd.target_along_y = BonesAlongLocalY(*in.target, in.target_rest_world);
+
+  std::vector<BoneMeasureSpec> specs(in.pairs.size());
+  for (size_t i = 0; i < in.pairs.size(); ++i) {
+    BoneMeasureSpec& spec = specs[i];
+    spec.source = in.pairs[i].source, spec.target = in.pairs[i].target, spec.role = in.pairs[i].role;
+    if (!valid[i]) {
+      spec.how = "the pair's indices are out of range";
+      continue;
+    }
+    if (sd.source_of_target[spec.target] != spec.source) {
+      spec.how = "the target node is driven by another pair";
+      continue;
+    }
+    if (TryBodyFrame(sd, static_cast<int>(i), &spec)) continue;
+    BuildSegment(sd, &spec);
+  }
+  return specs;
+}
+
+void BoneErrorsDeg(const std::vector<BoneMeasureSpec>& specs, const Mat3& c, const std::vector<Transform>& sw,
+                   const std::vector<Transform>& tw, std::vector<double>* errors_deg) {
+  errors_deg->assign(specs.size(), kNaN);
+  const Quat cq(c);
+  const int ns = static_cast<int>(sw.size()), nt = static_cast<int>(tw.size());
+  for (size_t i = 0; i < specs.size(); ++i) {
+    const BoneMeasureSpec& spec = specs[i];
+    if (spec.kind == BoneMeasureKind::kNotMeasured || spec.source >= ns || spec.target >= nt) continue;
+    if (spec.kind == BoneMeasureKind::kBodyFrame) {
+      const Quat ft = tw[spec.target].rotation * spec.target_bone_from_frame;
+      const Quat fs = cq * sw[spec.source].rotation * spec.source_bone_from_frame;
+      (*errors_deg)[i] = RadToDeg(AngleBetween(ft, fs));
+      continue;
+    }
+    if (spec.target_tail.joint >= nt || spec.source_tail.joint >= ns) continue;
+    const Vec3 dt = tw[spec.target_tail.joint].Apply(spec.target_tail.local) - tw[spec.target].translation;
+    const Vec3 ds = c * (sw[spec.source_tail.joint].Apply(spec.source_tail.local) - sw[spec.source].translation);
+    if (dt.norm() < 1e-12 || ds.norm() < 1e-12) continue;
+    (*errors_deg)[i] = RadToDeg(DirectionAngle(dt, ds));
+  }
+}
+
+int HipsSpecIndex(const std::vector<BoneMeasureSpec>& specs) {
+  for (size_t i = 0; i < specs.size(); ++i) {
+    if (specs[i].role == "Hips") return static_cast<int>(i);
+  }
+  return -1;
+}
+
+double HipsChangeDeg(const BoneMeasureSpec& hips, const Mat3& c, const std::vector<Transform>& source_first,
+                     const std::vector<Transform>& target_first, const std::vector<Transform>& source_now,
+                     const std::vector<Transform>& target_now) {
+  const Quat cq(c);
+  const Quat target_change = target_now[hips.target].rotation * target_first[hips.target].rotation.conjugate();
+  const Quat source_change =
+      cq * source_now[hips.source].rotation * source_first[hips.source].rotation.conjugate() * cq.conjugate();
+  return RadToDeg(AngleBetween(target_change, source_change));
+}
+
+Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                       const std::vector<MeasuredPair>& pairs, std::int64_t reference_frame, std::int64_t step,
+                       BoneMeasureStats* out) {
+  *out = BoneMeasureStats{};
+  if (Status st = ValidateCfg(cfg, source, target, "cfg"); !st) return st;
+  step = std::max<std::int64_t>(1, step);
+  const Skeleton sskel = BvhSkeleton(source);
+  BoneMeasureInput in;
+  in.source = &sskel;
+  in.target = &target.skeleton;
+  if (reference_frame >= 0 && reference_frame < source.num_frames) {
+    BvhFrameWorld(source, reference_frame, &in.source_reference_world);
+  } else {
+    in.source_reference_world = RestWorld(sskel);
+  }
+  in.target_rest_world = RestWorld(target.skeleton);
+  in.target_from_source_axes = apply.target_from_source_axes;
+  in.pairs = pairs;
+  out->specs = BuildBoneMeasures(in);
+  const int hips = HipsSpecIndex(out->specs);
+  out->bones.assign(out->specs.size(), BoneMeasureStats::Bone{});
+  std::vector<double> sum(out->specs.size(), 0.0), all;
+  std::vector<Transform> local, tw, sw, tw_first, sw_first;
+  std::vector<double> e;
+  double hips_max = hips >= 0 ? 0.0 : kNaN;
+  for (std::int64_t f = 0; f < source.num_frames; f += step) {
+    ApplyFrame(source, target, cfg, apply, f, &local);
+    LocalToWorld(target.skeleton, local, &tw);
+    BvhFrameWorld(source, f, &sw);
+    if (f == 0) tw_first = tw, sw_first = sw;
+    BoneErrorsDeg(out->specs, apply.target_from_source_axes, sw, tw, &e);
+    for (size_t i = 0; i < e.size(); ++i) {
+      if (!std::isfinite(e[i])) continue;
+      BoneMeasureStats::Bone& b = out->bones[i];
+      sum[i] += e[i];
+      ++b.frames;
+      if (!(b.max_deg >= e[i])) b.max_deg = e[i], b.worst_frame = f;
+      all.push_back(e[i]);
+    }
+    if (hips >= 0) {
+      const double h = HipsChangeDeg(out->specs[hips], apply.target_from_source_axes, sw_first, tw_first, sw, tw);
+      hips_max = std::max(hips_max, h);
+      out->hips_change_frames_over_5 += h > 5.0;
+    }
+    ++out->frames;
+  }
+  out->hips_change_max_deg = hips_max;
+  double worst = -1;
+  for (size_t i = 0; i < out->bones.size(); ++i) {
+    BoneMeasureStats::Bone& b = out->bones[i];
+    const BoneMeasureSpec& spec = out->specs[i];
+    if (b.frames > 0) b.mean_deg = sum[i] / static_cast<double>(b.frames);
+    if (spec.kind == BoneMeasureKind::kNotMeasured) {
+      out->not_measured.push_back(fmt::format("{}: {}", spec.target >= 0 && spec.target < target.skeleton.size()
+                                                            ? target.skeleton.names[spec.target]
+                                                            : std::to_string(spec.target),
+                                              spec.how));
+    }
+    if (b.frames > 0 && b.max_deg > worst) worst = b.max_deg, out->worst_bone = target.skeleton.names[spec.target];
+  }
+  if (hips < 0) out->not_measured.push_back("hips rotation change: no pair has the Hips role");
+  out->not_measured.push_back("lowest skinned vertex height: not computed by this build");
+  out->not_measured.push_back("planted-foot slide: not computed by this build");
+  if (!all.empty()) {
+    double total = 0;
+    for (double v : all) total += v;
+    out->mean_deg = total / static_cast<double>(all.size());
+    std::sort(all.begin(), all.end());
+    out->p95_deg = all[std::min(all.size() - 1, static_cast<size_t>(0.95 * static_cast<double>(all.size())))];
+    out->max_deg = all.back();
+  }
+  return Status::Ok();
+}
+
+std::string FormatMeasureLine(const BoneMeasureStats& stats) {
+  int measured = 0;
+  for (const BoneMeasureStats::Bone& b : stats.bones) measured += b.frames > 0;
+  if (!std::isfinite(stats.mean_deg)) return "bone directions: not measured (no bone has a tail)";
+  std::string line = fmt::format("bone directions: mean {:.2f}, p95 {:.2f}, max {:.2f} deg over {} bones x {} frames",
+                                 stats.mean_deg, stats.p95_deg, stats.max_deg, measured, stats.frames);
+  if (std::isfinite(stats.hips_change_max_deg)) {
+    line += fmt::format("; hips rotation change vs source max {:.2f} deg", stats.hips_change_max_deg);
+  } else {
+    line += "; hips rotation change: not measured (no Hips)";
+  }
+  return line;
+}
+
+}  // namespace bvhfit

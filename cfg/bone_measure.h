@@ -1,0 +1,140 @@
+// The one measure of a retarget (issue 13): for every mapped target bone, its direction in
+// world space against the direction of the source bone that drives it, in degrees, in the
+// target's axes. The fit (solver/) aligns exactly what this measures.
+//
+// What "a bone's direction" is, per mapped pair (S -> T), decided once from the rest (target)
+// and reference (source) poses:
+//  - Body frame (branching nodes: hips, chest). T is the lowest mapped node above a mapped
+//    Left*/Right* pair of the same role (both hips, both shoulders). Its frame: x from the
+//    right to the left joint of that pair, y toward the spine's top (the first mapped of
+//    Neck, Head, UpperChest, Chest, Spine below it) made perpendicular to x, z = x cross y.
+//    This does not depend on proportions (how far the hip joints sit below the pelvis
+//    node), unlike directions to each child. The frame is fixed to the bone: per frame it
+//    is world_rotation(bone) * bone_from_frame, on both sides.
+//  - Segment (every other bone): head = the joint, tail =
+//      1. the one mapped bone below it in the SOURCE tree, when the source reaches it through
+//         joints with a single child (thigh -> shin, shin -> foot even when the target's foot
+//         is a detached IK node under the root: its world position is what a viewer sees);
+//      2. several such mapped bones: the mean of their positions, on each side;
+//      3. otherwise each side on its own: the source's next joint along a single-child
+//         chain, else the mean of its children, else its End Sites; the target's only child,
+//         else the child along its local +Y (see below), else the mean of its children,
+//         else its End Sites, else its local +Y axis.
+//    Local +Y counts as the bone axis only on rigs that follow Blender's glTF convention
+//    (most single-child bones point +Y at their child); elsewhere a leaf without a child
+//    or End Site is not measured, and says so.
+// The hips rotation change: per frame, the angle between the target hips' world rotation
+// change since the first frame and the source hips' (a flip shows as ~180).
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "cfg/apply.h"
+#include "cfg/cfg.h"
+#include "src/bvh.h"
+#include "src/conventions.h"
+#include "src/rig.h"
+#include "src/skeleton.h"
+
+namespace bvhfit {
+
+// One mapped pair the measure judges (role from heuristics/mapping.h; may be empty).
+struct MeasuredPair {
+  int source = -1, target = -1;
+  std::string role;
+};
+
+// A point fixed to a joint: world_from_joint * local (local in the joint's own frame; for
+// the source in the source's axes).
+struct JointPoint {
+  int joint = -1;
+  Vec3 local = Vec3::Zero();
+};
+
+enum class BoneMeasureKind { kSegment, kBodyFrame, kNotMeasured };
+
+struct BoneMeasureSpec {
+  int source = -1, target = -1;
+  std::string role;
+  BoneMeasureKind kind = BoneMeasureKind::kNotMeasured;
+  std::string how;  // what the tail or frame is, or why the bone is not measured
+  // kSegment.
+  JointPoint target_tail, source_tail;
+  // kBodyFrame: the frame in the bone's own frame (source: source axes).
+  Quat target_bone_from_frame = Quat::Identity(), source_bone_from_frame = Quat::Identity();
+  // The same quantities where the fit aligns them: the target at rest, the source in its
+  // reference pose (target axes). Unit directions; frames as rotations (columns x, y, z).
+  Vec3 target_rest_dir = Vec3::Zero(), source_reference_dir = Vec3::Zero();
+  Quat target_rest_frame = Quat::Identity(), source_reference_frame = Quat::Identity();
+  // Case 2 of a segment (several mapped bones below): the directions to each, which fix
+  // the twist the mean direction leaves free. Same frames as the *_dir above.
+  std::vector<Vec3> target_rest_child_dirs, source_reference_child_dirs;
+};
+
+struct BoneMeasureInput {
+  const Skeleton* source = nullptr;  // BvhSkeleton(source)
+  const Skeleton* target = nullptr;
+  std::vector<Transform> source_reference_world;  // world_from_joint, source axes
+  std::vector<Transform> target_rest_world;       // world_from_node, target axes
+  Mat3 target_from_source_axes = Mat3::Identity();  // C
+  std::vector<MeasuredPair> pairs;
+};
+
+// One spec per pair, in the order of input.pairs. Pairs out of range are kNotMeasured.
+std::vector<BoneMeasureSpec> BuildBoneMeasures(const BoneMeasureInput& input);
+
+// Does the rig follow Blender's glTF convention (a bone's local +Y points at its child)?
+// True when at least 3 bones have exactly one child and 80% of them point +Y at it (5 deg).
+bool BonesAlongLocalY(const Skeleton& skeleton, const std::vector<Transform>& rest_world);
+
+// Degrees per spec for one frame; NaN for kNotMeasured and for a segment that has no
+// length in this frame on either side. world_from_joint of every joint.
+void BoneErrorsDeg(const std::vector<BoneMeasureSpec>& specs, const Mat3& target_from_source_axes,
+                   const std::vector<Transform>& source_world, const std::vector<Transform>& target_world,
+                   std::vector<double>* errors_deg);
+
+// The spec whose role is "Hips", else -1.
+int HipsSpecIndex(const std::vector<BoneMeasureSpec>& specs);
+
+// Angle (degrees) between the hips' world rotation change from `first` to `now` on the
+// target and on the source (source rotations taken into target axes).
+double HipsChangeDeg(const BoneMeasureSpec& hips, const Mat3& target_from_source_axes,
+                     const std::vector<Transform>& source_first, const std::vector<Transform>& target_first,
+                     const std::vector<Transform>& source_now, const std::vector<Transform>& target_now);
+
+// Over frames: per bone and overall. Values in degrees; NaN where nothing was measured.
+struct BoneMeasureStats {
+  struct Bone {
+    double mean_deg = std::numeric_limits<double>::quiet_NaN();
+    double max_deg = std::numeric_limits<double>::quiet_NaN();
+    std::int64_t worst_frame = -1;
+    std::int64_t frames = 0;  // frames where it was measured
+  };
+  std::vector<BoneMeasureSpec> specs;
+  std::vector<Bone> bones;  // one per spec
+  std::int64_t frames = 0;
+  double mean_deg = std::numeric_limits<double>::quiet_NaN();  // over every bone and frame
+  double p95_deg = std::numeric_limits<double>::quiet_NaN();
+  double max_deg = std::numeric_limits<double>::quiet_NaN();
+  std::string worst_bone;
+  // Hips rotation change against the source's; NaN when no pair has the Hips role.
+  double hips_change_max_deg = std::numeric_limits<double>::quiet_NaN();
+  std::int64_t hips_change_frames_over_5 = 0;
+  // Listed, never shown as 0: bones without a tail, and the measures of issue 13 this
+  // build does not compute (lowest vertex height, planted-foot slide).
+  std::vector<std::string> not_measured;
+};
+
+// Applies `cfg` at every `step`-th frame (step >= 1) and measures. The source's reference
+// pose is its zero pose when reference_frame < 0.
+Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                       const std::vector<MeasuredPair>& pairs, std::int64_t reference_frame, std::int64_t step,
+                       BoneMeasureStats* out);
+
+// "mean 1.23, p95 4.56, max 7.89 deg over N bones x M frames; hips change max X deg".
+std::string FormatMeasureLine(const BoneMeasureStats& stats);
+
+}  // namespace bvhfit
