@@ -72,7 +72,7 @@ struct Sides {
   std::vector<int> source_mapped_parent;  // nearest mapped source ancestor (source index)
   std::vector<int> target_mapped_parent;  // nearest mapped target ancestor (target index)
   double source_eps = 0, target_eps = 0;
-  bool target_along_y = false;
+  Vec3 target_bone_axis = Vec3::Zero();  // LocalBoneAxis of the target, zero when none
 
   Vec3 SourcePos(int s) const { return in.target_from_source_axes * in.source_reference_world[s].translation; }
   Vec3 TargetPos(int t) const { return in.target_rest_world[t].translation; }
@@ -144,23 +144,29 @@ bool TargetOwnTail(const Sides& sd, int t, JointPoint* tail, std::string* how) {
   const std::vector<Transform>& w = sd.in.target_rest_world;
   const std::vector<int> kids = EffectiveChildren(ts, w, t, sd.target_eps);
   const Vec3 head = w[t].translation;
-  const Vec3 axis_y = w[t].rotation * Vec3::UnitY();
+  const bool has_axis = sd.target_bone_axis.norm() > 0.5;
+  const Vec3 axis_world = w[t].rotation * sd.target_bone_axis;
+  const std::string axis_name = sd.target_bone_axis == Vec3::UnitY()
+                                    ? "local +Y axis (Blender's glTF convention)"
+                                    : fmt::format("local ({:g}, {:g}, {:g}) axis (the rig's bone axis)",
+                                                  sd.target_bone_axis.x(), sd.target_bone_axis.y(),
+                                                  sd.target_bone_axis.z());
   if (kids.size() == 1) {
     *tail = sd.TargetLocal(t, w[kids[0]].translation);
     *how = "child " + ts.names[kids[0]];
     return true;
   }
   if (kids.size() > 1) {
-    if (sd.target_along_y) {
+    if (has_axis) {
       int best = -1;
       double best_deg = 15.0;
       for (int k : kids) {
-        const double deg = RadToDeg(DirectionAngle(w[k].translation - head, axis_y));
+        const double deg = RadToDeg(DirectionAngle(w[k].translation - head, axis_world));
         if (deg < best_deg) best_deg = deg, best = k;
       }
       if (best >= 0) {
         *tail = sd.TargetLocal(t, w[best].translation);
-        *how = "child " + ts.names[best] + " (along local +Y)";
+        *how = "child " + ts.names[best] + " (along the bone axis)";
         return true;
       }
     }
@@ -182,11 +188,11 @@ bool TargetOwnTail(const Sides& sd, int t, JointPoint* tail, std::string* how) {
       return true;
     }
   }
-  if (sd.target_along_y) {
+  if (has_axis) {
     const int p = ts.parents[t];
     const double length = p == kNoParent ? 1.0 : std::max((head - w[p].translation).norm(), sd.target_eps * 10);
-    *tail = JointPoint{t, Vec3(0, length, 0)};
-    *how = "local +Y axis (Blender's glTF convention)";
+    *tail = JointPoint{t, sd.target_bone_axis * length};
+    *how = axis_name;
     return true;
   }
   return false;
@@ -283,7 +289,8 @@ void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
   if (has_t && has_s && finish(tt, st, "target " + how_t + ", source " + how_s)) return;
   spec->kind = BoneMeasureKind::kNotMeasured;
   if (!has_t) {
-    spec->how = "no tail on the target: no child joint, no End Site, and the rig's local +Y is not its bone axis";
+    spec->how = "no tail on the target: no child joint, no End Site, and the rig has no local bone axis (no local "
+                "axis points at the child of most single-child bones)";
   } else if (!has_s) {
     spec->how = "no tail on the source: no child joint and no End Site";
   } else {
@@ -293,17 +300,25 @@ void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
 
 }  // namespace
 
-bool BonesAlongLocalY(const Skeleton& skeleton, const std::vector<Transform>& rest_world) {
+Vec3 LocalBoneAxis(const Skeleton& skeleton, const std::vector<Transform>& rest_world) {
   const double eps = 1e-6 * std::max(Extent(rest_world), 1e-12);
-  int total = 0, along = 0;
+  const Vec3 axes[6] = {Vec3::UnitY(), -Vec3::UnitY(), Vec3::UnitX(), -Vec3::UnitX(), Vec3::UnitZ(), -Vec3::UnitZ()};
+  int total = 0, along[6] = {0, 0, 0, 0, 0, 0};
   for (int j = 0; j < skeleton.size(); ++j) {
     const std::vector<int> kids = EffectiveChildren(skeleton, rest_world, j, eps);
     if (kids.size() != 1) continue;
     ++total;
     const Vec3 d = rest_world[kids[0]].translation - rest_world[j].translation;
-    along += RadToDeg(DirectionAngle(d, rest_world[j].rotation * Vec3::UnitY())) < 5.0;
+    for (int a = 0; a < 6; ++a) along[a] += RadToDeg(DirectionAngle(d, rest_world[j].rotation * axes[a])) < 5.0;
   }
-  return total >= 3 && along >= 0.8 * total;
+  for (int a = 0; a < 6; ++a) {
+    if (total >= 3 && along[a] >= 0.8 * total) return axes[a];
+  }
+  return Vec3::Zero();
+}
+
+bool BonesAlongLocalY(const Skeleton& skeleton, const std::vector<Transform>& rest_world) {
+  return LocalBoneAxis(skeleton, rest_world) == Vec3::UnitY();
 }
 
 std::vector<BoneMeasureSpec> BuildBoneMeasures(const BoneMeasureInput& in) {
@@ -337,7 +352,7 @@ std::vector<BoneMeasureSpec> BuildBoneMeasures(const BoneMeasureInput& in) {
   }
   sd.source_eps = 1e-5 * std::max(Extent(in.source_reference_world), 1e-12);
   sd.target_eps = 1e-5 * std::max(Extent(in.target_rest_world), 1e-12);
-  if (static_cast<int>(in.target_rest_world.size()) == nt) sd.target_along_y = BonesAlongLocalY(*in.target, in.target_rest_world);
+  if (static_cast<int>(in.target_rest_world.size()) == nt) sd.target_bone_axis = LocalBoneAxis(*in.target, in.target_rest_world);
 
   std::vector<BoneMeasureSpec> specs(in.pairs.size());
   for (size_t i = 0; i < in.pairs.size(); ++i) {

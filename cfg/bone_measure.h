@@ -15,14 +15,16 @@
 //      1. the one mapped bone below it in the SOURCE tree, when the source reaches it through
 //         joints with a single child (thigh -> shin, shin -> foot even when the target's foot
 //         is a detached IK node under the root: its world position is what a viewer sees);
+//         the source side is the bone itself, S to its own child joint (CMU's Neck -> Neck1
+//         for Neck -> Head: Neck1 turns, and composed apply gives its turn to the Head);
 //      2. several such mapped bones: the mean of their positions, on each side;
 //      3. otherwise each side on its own: the source's next joint along a single-child
 //         chain, else the mean of its children, else its End Sites; the target's only child,
-//         else the child along its local +Y (see below), else the mean of its children,
-//         else its End Sites, else its local +Y axis.
-//    Local +Y counts as the bone axis only on rigs that follow Blender's glTF convention
-//    (most single-child bones point +Y at their child); elsewhere a leaf without a child
-//    or End Site is not measured, and says so.
+//         else the child along its bone axis (see below), else the mean of its children,
+//         else its End Sites, else its local bone axis.
+//    The bone axis is the local axis most single-child bones point along at their child
+//    (LocalBoneAxis: +Y on Blender's glTF exports); on a rig without one, a leaf without a
+//    child or End Site is not measured, and says so.
 // The hips rotation change: per frame, the angle between the target hips' world rotation
 // change since the first frame and the source hips' (a flip shows as ~180).
 #pragma once
@@ -86,8 +88,11 @@ struct BoneMeasureInput {
 // One spec per pair, in the order of input.pairs. Pairs out of range are kNotMeasured.
 std::vector<BoneMeasureSpec> BuildBoneMeasures(const BoneMeasureInput& input);
 
-// Does the rig follow Blender's glTF convention (a bone's local +Y points at its child)?
-// True when at least 3 bones have exactly one child and 80% of them point +Y at it (5 deg).
+// The rig's bone axis: the local axis (+-X, +-Y, +-Z) that points at the child (within
+// 5 deg) of at least 80% of the bones with exactly one child (at least 3 of them); zero
+// when no axis does. Blender's glTF export gives +Y; other exporters their own axis.
+Vec3 LocalBoneAxis(const Skeleton& skeleton, const std::vector<Transform>& rest_world);
+// LocalBoneAxis(...) == +Y (Blender's glTF convention).
 bool BonesAlongLocalY(const Skeleton& skeleton, const std::vector<Transform>& rest_world);
 
 // Degrees per spec for one frame; NaN for kNotMeasured and for a segment that has no

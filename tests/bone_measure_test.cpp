@@ -1,7 +1,7 @@
 // The one measure (cfg/bone_measure.h) and the fit that aligns it, on small rigs whose
 // answers are worked out by hand: a robot-like target whose hip joints sit ABOVE the pelvis
 // node and whose "Hips" child points down and back (RobotExpressive's layout), a shin whose
-// end is marked only by a detached IK foot, and leaves measured along local +Y.
+// end is marked only by a detached IK foot, and leaves measured along the rig's local bone axis.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -180,7 +180,7 @@ ROOT Root
 MOTION
 Frames: 1
 Frame Time: 0.033333
-0 0 0 0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0
+0 0 0 0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0  0 0 0
 )";
 
 struct Pair {
@@ -192,7 +192,8 @@ struct Pair {
 void LoadPair(Pair* p) {
   ASSERT_TRUE(ParseBvh(kSource, "source.bvh", BvhReadOptions{}, &p->source).ok());
   RawBvh robot_bvh;
-  ASSERT_TRUE(ParseBvh(kRobot, "robot.bvh", BvhReadOptions{}, &robot_bvh).ok());
+  const Status parsed = ParseBvh(kRobot, "robot.bvh", BvhReadOptions{}, &robot_bvh);
+  ASSERT_TRUE(parsed.ok()) << parsed.message();
   p->robot = RigFromBvh(robot_bvh, "robot.bvh");
   const Skeleton s = BvhSkeleton(p->source);
   const Skeleton& t = p->robot.skeleton;
@@ -292,7 +293,7 @@ TEST(BoneMeasure, ExactAnglesOfKnownPoses) {
   }
 }
 
-TEST(BoneMeasure, LeavesAlongLocalYOnlyOnBlenderStyleRigs) {
+TEST(BoneMeasure, LeavesAlongTheRigsBoneAxisOnlyWhenItHasOne) {
   // A chain of 4 nodes whose local +Y points at the child, then a leaf with no child.
   Skeleton along_y;
   along_y.end_sites.clear();
@@ -301,11 +302,20 @@ TEST(BoneMeasure, LeavesAlongLocalYOnlyOnBlenderStyleRigs) {
     local.translation = i == 0 ? Vec3::Zero() : Vec3(0, 1, 0);
     along_y.Add("n" + std::to_string(i), i - 1, local);
   }
-  Skeleton along_x = along_y;  // the same positions along +X, identity rotations
+  Skeleton along_x = along_y;  // the same chain along +X, identity rotations: axis +X
   for (int i = 1; i < 5; ++i) along_x.rest_local[i].translation = Vec3(1, 0, 0);
-  const std::vector<Transform> wy = RestWorld(along_y), wx = RestWorld(along_x);
+  Skeleton no_axis = along_x;  // each node turned its own way about Z: no common axis
+  for (int i = 0; i < 5; ++i) no_axis.rest_local[i].rotation = Quat(Eigen::AngleAxisd(DegToRad(50.0 * i), Vec3::UnitZ()));
+  // Keep the positions of along_x: a node's offset is in its parent's turned frame.
+  for (int i = 1; i < 5; ++i) {
+    no_axis.rest_local[i].translation =
+        Quat(Eigen::AngleAxisd(DegToRad(-50.0 * (i - 1) * i / 2.0 + 0.0), Vec3::UnitZ())) * Vec3(1, 0, 0);
+  }
+  const std::vector<Transform> wy = RestWorld(along_y), wx = RestWorld(along_x), wn = RestWorld(no_axis);
   EXPECT_TRUE(BonesAlongLocalY(along_y, wy));
   EXPECT_FALSE(BonesAlongLocalY(along_x, wx));
+  EXPECT_EQ(LocalBoneAxis(along_x, wx), Vec3::UnitX());
+  EXPECT_EQ(LocalBoneAxis(no_axis, wn), Vec3::Zero());
 
   // Source: the same chain along +Y with an End Site on the leaf.
   Skeleton source = along_y;
@@ -326,18 +336,18 @@ TEST(BoneMeasure, LeavesAlongLocalYOnlyOnBlenderStyleRigs) {
   EXPECT_NEAR(e[4], 40.0, 1e-9);
   EXPECT_NEAR(e[2], 0.0, 1e-9);
 
-  // Along +X the leaf's +Y is not its bone: listed as not measured, never 0.
+  // Without a common bone axis the leaf has no tail: listed as not measured, never 0.
   Skeleton source_x = along_x;
   source_x.end_sites.assign(5, {});
   source_x.end_sites[4] = {Vec3(1, 0, 0)};
   in.source = &source_x;
-  in.target = &along_x;
+  in.target = &no_axis;
   in.source_reference_world = RestWorld(source_x);
-  in.target_rest_world = wx;
+  in.target_rest_world = wn;
   const std::vector<BoneMeasureSpec> specs_x = BuildBoneMeasures(in);
   EXPECT_EQ(specs_x[4].kind, BoneMeasureKind::kNotMeasured);
-  EXPECT_NE(specs_x[4].how.find("+Y"), std::string::npos) << specs_x[4].how;
-  BoneErrorsDeg(specs_x, Mat3::Identity(), in.source_reference_world, wx, &e);
+  EXPECT_NE(specs_x[4].how.find("bone axis"), std::string::npos) << specs_x[4].how;
+  BoneErrorsDeg(specs_x, Mat3::Identity(), in.source_reference_world, wn, &e);
   EXPECT_TRUE(std::isnan(e[4]));
 }
 
@@ -365,7 +375,8 @@ TEST(BoneMeasureFit, RobotLayoutIsExactAndUpright) {
   }
   EXPECT_LT(stats.hips_change_max_deg, 1e-6);
   // Frame 1 bends the left knee 40 deg: the IK foot is at the shin's end and has turned
-  // with it (composed apply, cfg/apply.h).
+  // with it since frame 0 (composed apply, cfg/apply.h).
+  const std::vector<Transform> world0 = world;
   ApplyFrame(p.source, p.robot, cfg, ApplyOptions{}, 1, &local);
   LocalToWorld(t, local, &world);
   const std::vector<Transform> rest = RestWorld(t);
@@ -374,7 +385,7 @@ TEST(BoneMeasureFit, RobotLayoutIsExactAndUpright) {
   EXPECT_LT((world[foot].translation - world[shin].Apply(in_shin)).norm(), 1e-9);
   const Quat expected_turn = Quat(Eigen::AngleAxisd(DegToRad(30), Vec3::UnitY())) *
                              Quat(Eigen::AngleAxisd(DegToRad(40), Vec3::UnitX()));
-  EXPECT_QUAT_NEAR(world[foot].rotation * rest[foot].rotation.conjugate(), expected_turn, 1e-9);
+  EXPECT_QUAT_NEAR(world[foot].rotation * world0[foot].rotation.conjugate(), expected_turn, 1e-9);
 }
 
 }  // namespace

@@ -329,6 +329,7 @@ CaseResult RunSynthetic(const std::string& source_path, const Variant& v, std::i
 struct RealResult {
   std::string clip, rig;
   BoneMeasureStats stats;
+  std::vector<std::string> target_names;
   std::string error;
 };
 
@@ -345,6 +346,7 @@ RealResult RunReal(const std::string& source_path, const std::string& rig_path, 
     result.error = s.message();
     return result;
   }
+  result.target_names = solved.rig.skeleton.names;
   ApplyOptions apply;
   apply.target_from_source_axes = solved.options.target_from_source_axes;
   apply.scale = solved.options.scale;
@@ -457,7 +459,8 @@ int main(int argc, char** argv) {
                   st.worst_bone.c_str(), unmeasured);
       for (const BoneMeasureSpec& spec : st.specs) {
         if (spec.kind == BoneMeasureKind::kNotMeasured) {
-          std::printf("    not measured: %s\n", spec.how.c_str());
+          std::printf("    not measured: %s (%s): %s\n", res.target_names[spec.target].c_str(), spec.role.c_str(),
+                      spec.how.c_str());
         }
       }
       const bool over = !std::isfinite(st.mean_deg) || st.mean_deg >= 2.0 || st.p95_deg >= 8.0;
