@@ -50,7 +50,7 @@ std::vector<int> EffectiveChildren(const Skeleton& s, const std::vector<Transfor
 // A frame from a side (x) and an up (y) direction; false when they are (nearly) parallel
 // or either has no length.
 bool MakeFrame(const Vec3& side, const Vec3& up, Quat* frame) {
-  if (side.norm() < 1e-12 || up.norm() < 1e-12) return false;
+  if (side.norm() < 1e-3 * up.norm() || up.norm() < 1e-3 * side.norm() || side.norm() < 1e-12) return false;
   const Vec3 x = side.normalized();
   const Vec3 y_raw = up.normalized() - x * x.dot(up.normalized());
   if (y_raw.norm() < std::sin(DegToRad(20.0))) return false;
@@ -90,12 +90,17 @@ struct Sides {
   Vec3 TargetPoint(const JointPoint& p) const { return in.target_rest_world[p.joint].Apply(p.local); }
 };
 
-bool TryBodyFrame(const Sides& sd, int index, BoneMeasureSpec* spec) {
+bool TryBodyFrame(const Sides& sd, BoneMeasureSpec* spec) {
   const BoneMeasureInput& in = sd.in;
   const Skeleton& ts = *in.target;
   const int t = spec->target, s = spec->source;
-  // The shallowest Left*/Right* pair whose lowest common mapped ancestor is T.
-  int best_left = -1, best_right = -1, best_depth = 1 << 30;
+  // Left*/Right* pairs whose lowest common mapped ancestor is T, shallowest first: the
+  // hips' thighs; the chest's clavicles, else its upper arms (CMU's clavicles start at
+  // one point, which gives no side).
+  struct Side {
+    int depth, left, right;
+  };
+  std::vector<Side> sides;
   for (size_t l = 0; l < in.pairs.size(); ++l) {
     const std::string& role = in.pairs[l].role;
     if (role.rfind("Left", 0) != 0 || role.size() <= 4) continue;
@@ -107,35 +112,39 @@ bool TryBodyFrame(const Sides& sd, int index, BoneMeasureSpec* spec) {
       while (lca != kNoParent && !(tr == lca || IsDescendant(ts, tr, lca))) lca = ts.parents[lca];
       while (lca != kNoParent && sd.source_of_target[lca] < 0) lca = ts.parents[lca];
       if (lca != t) continue;
-      const int depth = Depth(ts, tl) + Depth(ts, tr) - 2 * Depth(ts, t);
-      if (depth < best_depth) best_depth = depth, best_left = static_cast<int>(l), best_right = static_cast<int>(r);
+      sides.push_back(Side{Depth(ts, tl) + Depth(ts, tr) - 2 * Depth(ts, t), static_cast<int>(l), static_cast<int>(r)});
     }
   }
-  if (best_left < 0) return false;
-  int up = -1;
+  std::stable_sort(sides.begin(), sides.end(), [](const Side& a, const Side& b) { return a.depth < b.depth; });
+  std::vector<int> ups;  // up points in role order
   for (const std::string& role : UpRoles()) {
-    for (size_t u = 0; u < in.pairs.size() && up < 0; ++u) {
-      if (in.pairs[u].role == role && IsDescendant(ts, in.pairs[u].target, t)) up = static_cast<int>(u);
+    for (size_t u = 0; u < in.pairs.size(); ++u) {
+      if (in.pairs[u].role == role && IsDescendant(ts, in.pairs[u].target, t)) ups.push_back(static_cast<int>(u));
     }
-    if (up >= 0) break;
   }
-  if (up < 0) return false;
-  const MeasuredPair &pl = in.pairs[best_left], &pr = in.pairs[best_right], &pu = in.pairs[up];
-  Quat ft, fs;
-  if (!MakeFrame(sd.TargetPos(pl.target) - sd.TargetPos(pr.target), sd.TargetPos(pu.target) - sd.TargetPos(t), &ft) ||
-      !MakeFrame(sd.SourcePos(pl.source) - sd.SourcePos(pr.source), sd.SourcePos(pu.source) - sd.SourcePos(s), &fs)) {
-    return false;
+  for (const Side& side : sides) {
+    for (int up : ups) {
+      const MeasuredPair &pl = in.pairs[side.left], &pr = in.pairs[side.right], &pu = in.pairs[up];
+      Quat ft, fs;
+      if (!MakeFrame(sd.TargetPos(pl.target) - sd.TargetPos(pr.target), sd.TargetPos(pu.target) - sd.TargetPos(t),
+                     &ft) ||
+          !MakeFrame(sd.SourcePos(pl.source) - sd.SourcePos(pr.source), sd.SourcePos(pu.source) - sd.SourcePos(s),
+                     &fs)) {
+        continue;
+      }
+      spec->kind = BoneMeasureKind::kBodyFrame;
+      spec->how = fmt::format("body frame: side {} -> {}, up {}", ts.names[pr.target], ts.names[pl.target],
+                              ts.names[pu.target]);
+      spec->target_rest_frame = ft;
+      spec->source_reference_frame = fs;
+      spec->target_bone_from_frame = (in.target_rest_world[t].rotation.conjugate() * ft).normalized();
+      const Quat c(in.target_from_source_axes);
+      spec->source_bone_from_frame =
+          (in.source_reference_world[s].rotation.conjugate() * c.conjugate() * fs).normalized();
+      return true;
+    }
   }
-  (void)index;
-  spec->kind = BoneMeasureKind::kBodyFrame;
-  spec->how = fmt::format("body frame: side {} -> {}, up {}", ts.names[pr.target], ts.names[pl.target],
-                          ts.names[pu.target]);
-  spec->target_rest_frame = ft;
-  spec->source_reference_frame = fs;
-  spec->target_bone_from_frame = (in.target_rest_world[t].rotation.conjugate() * ft).normalized();
-  const Quat c(in.target_from_source_axes);
-  spec->source_bone_from_frame = (in.source_reference_world[s].rotation.conjugate() * c.conjugate() * fs).normalized();
-  return true;
+  return false;
 }
 
 // Case 3 of the header, target side: the tail point fixed to T, or false.
@@ -250,22 +259,22 @@ void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
     return true;
   };
   if (below.size() == 1) {
-    bool chain = true;  // every joint from S down to the mapped one has a single child
-    for (int a = ss.parents[below[0]->source]; a != kNoParent && chain; a = ss.parents[a]) {
-      chain = ss.Children(a).size() == 1;
-      if (a == s) break;
+    // The mapped bone below is the tail unless the source reaches it through an unmapped
+    // joint that branches (CMU's LeftHand, on the way from LeftForeArm to LThumb) while the
+    // target has a child of its own off the path to it (RobotExpressive's palms beside the
+    // thumb): then both sides' own next joints (the wrists) are the tail (case 3).
+    bool branches_below = false;
+    for (int a = ss.parents[below[0]->source]; a != kNoParent && a != s; a = ss.parents[a]) {
+      branches_below |= ss.Children(a).size() > 1;
     }
-    // The source side is the bone itself: S to its own child joint, which moves with S.
-    // Through an unmapped joint that rotates (CMU's Neck1 between Neck and Head) the
-    // mapped child does not, and composed apply folds that rotation into the child.
-    const int first = ss.Children(s).empty() ? -1 : ss.Children(s)[0];
-    JointPoint source_tail{below[0]->source, Vec3::Zero()};
-    if (first >= 0 && first != below[0]->source &&
-        (in.source_reference_world[first].translation - in.source_reference_world[s].translation).norm() > sd.source_eps) {
-      source_tail = JointPoint{s, in.source->rest_local[first].translation};
+    bool target_side_child = false;
+    const Skeleton& ts = *in.target;
+    for (int c : EffectiveChildren(ts, in.target_rest_world, t, sd.target_eps)) {
+      target_side_child |= c != below[0]->target && !IsDescendant(ts, below[0]->target, c);
     }
-    if (chain && finish(JointPoint{below[0]->target, Vec3::Zero()}, source_tail,
-                        "mapped child " + in.target->names[below[0]->target])) {
+    if (!(branches_below && target_side_child) &&
+        finish(JointPoint{below[0]->target, Vec3::Zero()}, JointPoint{below[0]->source, Vec3::Zero()},
+               "mapped child " + in.target->names[below[0]->target])) {
       return;
     }
   } else if (below.size() > 1) {
@@ -366,7 +375,7 @@ std::vector<BoneMeasureSpec> BuildBoneMeasures(const BoneMeasureInput& in) {
       spec.how = "the target node is driven by another pair";
       continue;
     }
-    if (TryBodyFrame(sd, static_cast<int>(i), &spec)) continue;
+    if (TryBodyFrame(sd, &spec)) continue;
     BuildSegment(sd, &spec);
   }
   return specs;

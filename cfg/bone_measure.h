@@ -12,11 +12,11 @@
 //    node), unlike directions to each child. The frame is fixed to the bone: per frame it
 //    is world_rotation(bone) * bone_from_frame, on both sides.
 //  - Segment (every other bone): head = the joint, tail =
-//      1. the one mapped bone below it in the SOURCE tree, when the source reaches it through
-//         joints with a single child (thigh -> shin, shin -> foot even when the target's foot
-//         is a detached IK node under the root: its world position is what a viewer sees);
-//         the source side is the bone itself, S to its own child joint (CMU's Neck -> Neck1
-//         for Neck -> Head: Neck1 turns, and composed apply gives its turn to the Head);
+//      1. the one mapped bone below it in the SOURCE tree (thigh -> shin, shin -> foot even
+//         when the target's foot is a detached IK node under the root: its world position
+//         is what a viewer sees), unless the source reaches it through an unmapped joint
+//         that branches while the target has a child off the path to it (forearm -> hand
+//         -> thumb against a robot's palms beside its thumb): then case 3;
 //      2. several such mapped bones: the mean of their positions, on each side;
 //      3. otherwise each side on its own: the source's next joint along a single-child
 //         chain, else the mean of its children, else its End Sites; the target's only child,

@@ -88,7 +88,8 @@ TEST(ApplyDetached, IkFeetTurnWithTheirSourceBone) {
       const Quat target_change = world[foot].rotation * world0[foot].rotation.conjugate();
       const Quat source_change =
           cq * source_world[source_foot].rotation * source_world0[source_foot].rotation.conjugate() * cq.conjugate();
-      EXPECT_QUAT_NEAR(target_change, source_change, DegToRad(1e-6)) << side << " frame " << f;
+      // Within the cfg's Euler rounding (snapped to 0.002 deg, solver/solve.h).
+      EXPECT_QUAT_NEAR(target_change, source_change, DegToRad(0.01)) << side << " frame " << f;
       max_source_turn_deg = std::max(max_source_turn_deg, RadToDeg(AngleBetween(source_change, Quat::Identity())));
     }
   }

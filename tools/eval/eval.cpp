@@ -13,9 +13,12 @@
 // --truth-mapping drives the synthetic targets with the true correspondence instead of
 // the mapping heuristics (the solver's accuracy alone).
 //
-// Real rigs (RobotExpressive, girl, Wizard, RiggedFigure, CesiumMan) driven by real clips:
-// the same angle over the pipeline's own mapped segments (no ground truth; proportions
-// differ, so a perfect score is not possible where a node has several children).
+// Real rigs: the 5x5 table of issue 13 (RobotExpressive, Wizard, girl, CesiumMan,
+// RiggedFigure x CMU 01_01, Daz 02_02, Bandai walk, Biovision 10_01, MakeHuman 12_03),
+// judged by the one measure of cfg/bone_measure.h over every mapped bone (leaves by their
+// tail, hips and chest by their body frame), plus the hips rotation change against the
+// source's; the 12-pair average of the issue's anchor; bones without a tail are listed.
+// Goal: every pair mean < 2 and p95 < 8 degrees, 12-pair average < 1, hips within 5.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -43,17 +46,18 @@ struct Stats {
   std::vector<double> values;
   void Add(double v) { values.push_back(v); }
   void Add(const Stats& o) { values.insert(values.end(), o.values.begin(), o.values.end()); }
+  // NaN when nothing was measured (printed as "nan", never as 0).
   double Mean() const {
     double s = 0;
     for (double v : values) s += v;
-    return values.empty() ? 0 : s / values.size();
+    return values.empty() ? std::nan("") : s / values.size();
   }
   double Percentile(double p) {
-    if (values.empty()) return 0;
+    if (values.empty()) return std::nan("");
     std::sort(values.begin(), values.end());
     return values[std::min(values.size() - 1, static_cast<size_t>(p * values.size()))];
   }
-  double Max() const { return values.empty() ? 0 : *std::max_element(values.begin(), values.end()); }
+  double Max() const { return values.empty() ? std::nan("") : *std::max_element(values.begin(), values.end()); }
 };
 
 bool IsBodyRole(const std::string& role) {
