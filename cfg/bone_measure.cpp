@@ -272,9 +272,19 @@ void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
     for (int c : EffectiveChildren(ts, in.target_rest_world, t, sd.target_eps)) {
       target_side_child |= c != below[0]->target && !IsDescendant(ts, below[0]->target, c);
     }
+    bool turns_between = false;
+    for (int a = ss.parents[below[0]->source]; a != kNoParent && a != s; a = ss.parents[a]) {
+      turns_between |= a < static_cast<int>(in.source_turns.size()) && in.source_turns[a];
+    }
+    JointPoint source_tail{below[0]->source, Vec3::Zero()};
+    const std::vector<int> own = EffectiveChildren(ss, in.source_reference_world, s, sd.source_eps);
+    if (turns_between && !branches_below && own.size() == 1) {
+      source_tail = JointPoint{s, in.source_reference_world[s].Inverse().Apply(in.source_reference_world[own[0]].translation)};
+    }
     if (!(branches_below && target_side_child) &&
-        finish(JointPoint{below[0]->target, Vec3::Zero()}, JointPoint{below[0]->source, Vec3::Zero()},
-               "mapped child " + in.target->names[below[0]->target])) {
+        finish(JointPoint{below[0]->target, Vec3::Zero()}, source_tail,
+               "mapped child " + in.target->names[below[0]->target] +
+                   (source_tail.joint == s ? " (source: its own child " + ss.names[own[0]] + ", which turns)" : ""))) {
       return;
     }
   } else if (below.size() > 1) {
@@ -308,6 +318,22 @@ void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
 }
 
 }  // namespace
+
+std::vector<bool> SourceJointsThatTurn(const RawBvh& source) {
+  const int n = source.num_joints();
+  std::vector<bool> turns(n, false);
+  if (source.num_frames < 2) return turns;
+  std::vector<Transform> first, now;
+  BvhFrameLocal(source, 0, &first);
+  const std::int64_t step = std::max<std::int64_t>(1, source.num_frames / 2000);
+  for (std::int64_t f = step; f < source.num_frames; f += step) {
+    BvhFrameLocal(source, f, &now);
+    for (int j = 0; j < n; ++j) {
+      if (!turns[j] && RadToDeg(AngleBetween(now[j].rotation, first[j].rotation)) > 0.01) turns[j] = true;
+    }
+  }
+  return turns;
+}
 
 Vec3 LocalBoneAxis(const Skeleton& skeleton, const std::vector<Transform>& rest_world) {
   const double eps = 1e-6 * std::max(Extent(rest_world), 1e-12);
@@ -438,6 +464,7 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
   in.target_rest_world = RestWorld(target.skeleton);
   in.target_from_source_axes = apply.target_from_source_axes;
   in.pairs = pairs;
+  in.source_turns = SourceJointsThatTurn(source);
   out->specs = BuildBoneMeasures(in);
   const int hips = HipsSpecIndex(out->specs);
   out->bones.assign(out->specs.size(), BoneMeasureStats::Bone{});

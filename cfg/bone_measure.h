@@ -16,7 +16,10 @@
 //         when the target's foot is a detached IK node under the root: its world position
 //         is what a viewer sees), unless the source reaches it through an unmapped joint
 //         that branches while the target has a child off the path to it (forearm -> hand
-//         -> thumb against a robot's palms beside its thumb): then case 3;
+//         -> thumb against a robot's palms beside its thumb): then case 3. When the joints
+//         between turn in the clip (CMU's Neck1 between Neck and Head), the source side is
+//         the bone itself, S to its own child joint: composed apply gives their turn to
+//         the child, so no rotation of S could follow S -> Head;
 //      2. several such mapped bones: the mean of their positions, on each side;
 //      3. otherwise each side on its own: the source's next joint along a single-child
 //         chain, else the mean of its children, else its End Sites; the target's only child,
@@ -83,7 +86,14 @@ struct BoneMeasureInput {
   std::vector<Transform> target_rest_world;       // world_from_node, target axes
   Mat3 target_from_source_axes = Mat3::Identity();  // C
   std::vector<MeasuredPair> pairs;
+  // Per source joint: does its local rotation change over the clip (SourceJointsThatTurn)?
+  // Empty: none does.
+  std::vector<bool> source_turns;
 };
+
+// Per joint of the BVH: whether its local rotation differs (by more than 0.01 deg) from
+// frame 0 at any of up to 2000 evenly spaced frames.
+std::vector<bool> SourceJointsThatTurn(const RawBvh& source);
 
 // One spec per pair, in the order of input.pairs. Pairs out of range are kNotMeasured.
 std::vector<BoneMeasureSpec> BuildBoneMeasures(const BoneMeasureInput& input);

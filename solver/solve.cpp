@@ -248,6 +248,7 @@ Status SolveCfg(const RawBvh& source, const Rig& target, const Mapping& mapping,
   measure_input.target_rest_world = target_world;
   measure_input.target_from_source_axes = options.target_from_source_axes;
   for (int t : mapped) measure_input.pairs.push_back(MeasuredPair{source_of[t], t, pair_of_target[t]->role});
+  measure_input.source_turns = SourceJointsThatTurn(source);
   const std::vector<BoneMeasureSpec> specs = BuildBoneMeasures(measure_input);
 
   // The fit runs over the SOURCE tree (parents first in BVH order), so that a detached

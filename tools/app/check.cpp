@@ -221,6 +221,7 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
   }
   measure_input.target_rest_world = RestWorld(target.skeleton);
   measure_input.target_from_source_axes = options.target_from_source_axes;
+  measure_input.source_turns = SourceJointsThatTurn(source);
   for (const CfgLine& l : valid.lines) measure_input.pairs.push_back(MeasuredPair{l.source, l.target, target_role[l.target]});
   const std::vector<BoneMeasureSpec> applied_specs = BuildBoneMeasures(measure_input);
 

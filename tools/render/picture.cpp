@@ -262,6 +262,7 @@ Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cf
   measure.target_rest_world = RestWorld(target.skeleton);
   measure.target_from_source_axes = apply.target_from_source_axes;
   measure.pairs = options.measure_pairs;
+  measure.source_turns = SourceJointsThatTurn(source);
   if (measure.pairs.empty()) {
     for (const CfgLine& line : cfg.lines) measure.pairs.push_back(MeasuredPair{line.source, line.target, ""});
   }
