@@ -34,6 +34,35 @@ TEST(SolveCli, WritesACfgAndAReport) {
   EXPECT_NE(r.out.find("upperarm_l"), std::string::npos) << r.out;  // the per-bone summary
 }
 
+// The one measure (cfg/bone_measure.h) in the report and the summary: every bone says
+// how it is judged, the leaves included; a bone without a tail says so with null, never 0.
+TEST(SolveCli, ReportAndSummaryCarryTheBoneMeasure) {
+  TempDir dir;
+  const auto r = RunCli({"retarget", kCmu, SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb"), "-o",
+                         dir.File("robot.glb"), "--report", dir.File("r.json")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json report = nlohmann::json::parse(testing::ReadFile(dir.File("r.json")));
+  ASSERT_TRUE(report.contains("measure"));
+  EXPECT_LT(report["measure"]["mean_deg"].get<double>(), 2.0);
+  EXPECT_LE(report["measure"]["hips_change_max_deg"].get<double>(), 5.0);
+  int body_frames = 0;
+  for (const auto& bone : report["bones"]) {
+    ASSERT_TRUE(bone.contains("measure")) << bone.dump();
+    const std::string kind = bone["measure"]["kind"].get<std::string>();
+    body_frames += kind == "body-frame";
+    if (kind == "not-measured") {
+      EXPECT_TRUE(bone["measure"]["mean_deg"].is_null()) << bone.dump();
+    } else {
+      EXPECT_LT(bone["measure"]["max_deg"].get<double>(), 8.0) << bone.dump();
+    }
+    // The shins end at the detached IK feet: measured, not "follows its parent".
+    if (bone["role"] == "LeftLowerLeg") EXPECT_EQ(kind, "segment") << bone.dump();
+  }
+  EXPECT_EQ(body_frames, 2);  // hips and chest
+  EXPECT_NE(r.out.find("bone directions: mean"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("not measured: planted-foot slide"), std::string::npos) << r.out;
+}
+
 TEST(RetargetCli, WritesTheMotionAndTheCfgBesideIt) {
   TempDir dir;
   const auto r = RunCli({"retarget", kCmu, SourcePath("datasets/demo_rig.gltf"), "-o", dir.File("walk.glb"),
