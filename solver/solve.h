@@ -1,5 +1,8 @@
 // The Ceres fit: per mapped target node a world alignment rotation A, turned into the
-// classic cfg's closed form (../shared/docs/cfg-format.md).
+// classic cfg's closed form (../shared/docs/cfg-format.md). A aligns what the one measure
+// (cfg/bone_measure.h) judges: a body frame exactly for branching nodes (hips, chest), else
+// the bone's tail direction with the minimal twist from the bone above it in the SOURCE
+// tree (so a detached IK foot twists with the shin, not the root).
 #pragma once
 
 #include <cstdint>
