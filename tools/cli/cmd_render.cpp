@@ -11,6 +11,7 @@
 #include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/app_solve.h"
 #include "tools/app/batch.h"
 #include "tools/cli/commands.h"
 #include "tools/render/render.h"
@@ -124,6 +125,7 @@ int RunRender(const RenderArgs& args) {
     apply.classic = args.classic;
     picture.target_name = BaseName(args.second);
     picture.cfg_name = args.cfg;
+    picture.measure_pairs = app::MeasuredPairsForCfg(BvhSkeleton(source), target.skeleton, cfg);
     if (Status s = render::BuildRetargetScene(source, target, cfg, apply, picture, &scene); !s) {
       return app::ReportError(s);
     }
