@@ -147,6 +147,17 @@ bool TryBodyFrame(const Sides& sd, BoneMeasureSpec* spec) {
   return false;
 }
 
+// True when the target node has a tail made of geometry (a child joint or an End Site),
+// not only a local-axis convention.
+bool HasGeometricTail(const Sides& sd, int t) {
+  const Skeleton& ts = *sd.in.target;
+  if (!EffectiveChildren(ts, sd.in.target_rest_world, t, sd.target_eps).empty()) return true;
+  for (const Vec3& e : ts.end_sites[t]) {
+    if (e.norm() > sd.target_eps) return true;
+  }
+  return false;
+}
+
 // Case 3 of the header, target side: the tail point fixed to T, or false.
 bool TargetOwnTail(const Sides& sd, int t, JointPoint* tail, std::string* how) {
   const Skeleton& ts = *sd.in.target;
@@ -305,9 +316,18 @@ void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
   std::string how_t, how_s;
   const bool has_t = TargetOwnTail(sd, t, &tt, &how_t);
   const bool has_s = SourceOwnTail(sd, s, &st, &how_s);
-  if (has_t && has_s && finish(tt, st, "target " + how_t + ", source " + how_s)) return;
+  // A target leaf whose only tail is its local axis (no child joint, no End Site) is not
+  // aimed along the source's tail: the axis is an exporter's convention, not the bone's
+  // anatomy (RobotExpressive's IK feet point their +Y along the floor while a source foot
+  // points from the ankle down to the toes, so aiming one at the other dips the toes into
+  // the floor). It keeps its rest relation to its parent and turns as the source bone turns.
+  const bool axis_only = has_t && !HasGeometricTail(sd, t);
+  if (has_t && has_s && !axis_only && finish(tt, st, "target " + how_t + ", source " + how_s)) return;
   spec->kind = BoneMeasureKind::kNotMeasured;
-  if (!has_t) {
+  if (axis_only && has_s) {
+    spec->how = "leaf with no child joint and no End Site on the target (only its " + how_t +
+                "): turned with its source bone at its rest relation to its parent, not aimed; no tail to measure";
+  } else if (!has_t) {
     spec->how = "no tail on the target: no child joint, no End Site, and the rig has no local bone axis (no local "
                 "axis points at the child of most single-child bones)";
   } else if (!has_s) {

@@ -328,12 +328,17 @@ TEST(BoneMeasure, LeavesAlongTheRigsBoneAxisOnlyWhenItHasOne) {
   in.target_rest_world = wy;
   for (int i = 0; i < 5; ++i) in.pairs.push_back(MeasuredPair{i, i, ""});
   const std::vector<BoneMeasureSpec> specs = BuildBoneMeasures(in);
-  ASSERT_EQ(specs[4].kind, BoneMeasureKind::kSegment) << specs[4].how;
+  // A leaf whose only tail is the axis convention is not aimed (an IK foot's +Y lies along
+  // the floor while the source foot points down to the toes): it keeps its rest relation
+  // to its parent, and is listed as not measured with that reason, never as 0.
+  ASSERT_EQ(specs[4].kind, BoneMeasureKind::kNotMeasured) << specs[4].how;
+  EXPECT_NE(specs[4].how.find("not aimed"), std::string::npos) << specs[4].how;
+  ASSERT_EQ(specs[3].kind, BoneMeasureKind::kSegment) << specs[3].how;  // it has a child: measured
   std::vector<Transform> posed = wy;
   posed[4].rotation = Quat(Eigen::AngleAxisd(DegToRad(40), Vec3::UnitX()));
   std::vector<double> e;
   BoneErrorsDeg(specs, Mat3::Identity(), in.source_reference_world, posed, &e);
-  EXPECT_NEAR(e[4], 40.0, 1e-9);
+  EXPECT_TRUE(std::isnan(e[4]));
   EXPECT_NEAR(e[2], 0.0, 1e-9);
 
   // Without a common bone axis the leaf has no tail: listed as not measured, never 0.

@@ -7,7 +7,9 @@
 
 #include <cmath>
 
+#include "cfg/apply.h"
 #include "cfg/bone_measure.h"
+#include "src/skeleton.h"
 #include "tests/test_util.h"
 #include "tools/app/app_solve.h"
 
@@ -74,6 +76,7 @@ TEST(SolverRealRigs, QuaterniusIkFeetFollowTheShinEndAndTheFoot) {
     const BoneMeasureStats& m = solved.measure;
     const Skeleton& t = solved.rig.skeleton;
     int shins = 0, feet = 0;
+    std::vector<int> feet_nodes;
     for (size_t i = 0; i < m.specs.size(); ++i) {
       const BoneMeasureSpec& spec = m.specs[i];
       const std::string& role = spec.role;
@@ -86,13 +89,38 @@ TEST(SolverRealRigs, QuaterniusIkFeetFollowTheShinEndAndTheFoot) {
         ++shins;
       }
       if (role == "LeftFoot" || role == "RightFoot") {
-        ASSERT_NE(spec.kind, BoneMeasureKind::kNotMeasured) << rig << " " << spec.how;
-        EXPECT_LT(m.bones[i].mean_deg, 2.0) << rig << " " << t.names[spec.target] << " " << spec.how;
+        // The IK foot has no tail but its +Y, which lies along the floor: not aimed at the
+        // source's ankle-to-toe direction (that dipped the toes into the floor), listed.
+        EXPECT_EQ(spec.kind, BoneMeasureKind::kNotMeasured) << rig << " " << spec.how;
+        EXPECT_NE(spec.how.find("not aimed"), std::string::npos) << spec.how;
+        feet_nodes.push_back(spec.target);
         ++feet;
       }
     }
     EXPECT_EQ(shins, 2) << rig;
     EXPECT_EQ(feet, 2) << rig;
+    // In the source's reference pose (its zero pose here) each foot is turned from its rest
+    // exactly as its shin is: it keeps its rest relation to the leg, flat when the shin
+    // stands as at rest. Aiming its +Y at the source's foot turned it by the foot's slant.
+    ASSERT_EQ(solved.report.reference_frame, -1) << "01_01's reference is its zero pose";
+    RawBvh zero = solved.source;
+    zero.num_frames = 1;
+    zero.values.assign(static_cast<size_t>(zero.num_columns), 0.0);
+    ApplyOptions apply;
+    apply.target_from_source_axes = solved.options.target_from_source_axes;
+    apply.scale = solved.options.scale;
+    std::vector<Transform> local, world;
+    ApplyFrame(zero, solved.rig, solved.cfg, apply, 0, &local);
+    LocalToWorld(t, local, &world);
+    const std::vector<Transform> rest = RestWorld(t);
+    for (int foot : feet_nodes) {
+      const std::string side = t.names[foot].substr(t.names[foot].size() - 2);  // ".L" / ".R"
+      const int shin = t.Find("LowerLeg" + side);
+      ASSERT_GE(shin, 0) << rig;
+      const Quat foot_turn = world[foot].rotation * rest[foot].rotation.conjugate();
+      const Quat shin_turn = world[shin].rotation * rest[shin].rotation.conjugate();
+      EXPECT_LT(RadToDeg(AngleBetween(foot_turn, shin_turn)), 0.05) << rig << " " << t.names[foot];
+    }
   }
 }
 
