@@ -140,37 +140,37 @@ const char* kGirl = "gltf/raylib_cc0/girl.glb";
 const char* kCesium = "gltf/khronos_cesium/CesiumMan_embedded.gltf";
 const char* kBandaiWalk = "bvh/bandai_namco/dataset-1_walk_normal_002.bvh";
 
-// Limits: the largest per-pair mean and p95 measured on this branch plus a margin
-// (degrees), and the average of pair means plus a margin. RobotExpressive's shins are 21
-// degrees off (LowerLeg -> its detached IK Foot): the fit's known gap, being worked on.
+// Limits: issue 13's goal, as three.js measures it: every pair's segment means under 2
+// degrees and p95 under 8, the average of a pair's segment means under 1. Measured with
+// three.js 0.187.0 at 40 times on the 12 pairs below: every segment mean at most 0.03
+// degrees (segments whose two target nodes sit at one point at rest are listed as skipped).
 struct Limits {
   double pair_mean, pair_p95, average;
 };
-// Measured on this branch (three.js 0.187.0, 40 times): robot max pair mean 21.12, p95
-// 21.13, average 3.66; girl 5.38 / 9.21 / 0.45; CesiumMan 5.38 / 9.21 / 0.45 (Neck ->
-// Head across CMU's unmapped Neck1); Z-up walk on the robot 23.31 / 23.55 / 2.45.
-constexpr Limits kRobotLimits{24, 25, 4.5};
-constexpr Limits kGirlLimits{7, 12, 1.0};
-constexpr Limits kCesiumLimits{7, 12, 1.0};
-constexpr Limits kZUpLimits{26, 27, 3.5};
+constexpr Limits kGoal{2.0, 8.0, 1.0};
+// The Z-up walk onto the robot: the same goal for the segments, upright within 15 degrees
+// (measured: mean 3.0, max 4.75; before --source-up the robot lay at 98-102).
+constexpr Limits kZUpLimits = kGoal;
 // Bandai walk -> CesiumMan, lowest skinned vertex against the rest floor in leg lengths:
 // -0.228 mean / -0.240 lowest with the plain scaled root, -0.144 / -0.156 with --floor
-// source. The rest is the feet's orientation (toes dip), not the root height.
+// source. Issue 13's goal (no lower than -0.07) is not reached: these limits only keep
+// what --floor source gained.
 constexpr double kFloorMeanLimit = -0.18, kFloorLowestLimit = -0.19;
 
-TEST_F(ThreeClient, CmuOntoRobotExpressive) {
-  ExpectPairs(Retarget(SharedDataset(kCmu), SharedDataset(kRobot)), kRobotLimits.pair_mean, kRobotLimits.pair_p95,
-              kRobotLimits.average);
-}
-
-TEST_F(ThreeClient, CmuOntoGirl) {
-  ExpectPairs(Retarget(SharedDataset(kCmu), SharedDataset(kGirl)), kGirlLimits.pair_mean, kGirlLimits.pair_p95,
-              kGirlLimits.average);
-}
-
-TEST_F(ThreeClient, CmuOntoCesiumMan) {
-  ExpectPairs(Retarget(SharedDataset(kCmu), SharedDataset(kCesium)), kCesiumLimits.pair_mean, kCesiumLimits.pair_p95,
-              kCesiumLimits.average);
+// Issue 13's 12 pairs: {CMU 01_01, Daz 02_02, Bandai walk} x {RobotExpressive, Wizard,
+// girl, CesiumMan}.
+TEST_F(ThreeClient, TwelvePairsMeetTheGoal) {
+  const char* clips[] = {kCmu, "bvh/makehuman_cmu/02_02_cmu_daz.bvh", kBandaiWalk};
+  const char* rigs[] = {kRobot, "gltf/quaternius_cc0/Wizard.glb", kGirl, kCesium};
+  for (const char* clip : clips) {
+    for (const char* rig : rigs) {
+      SCOPED_TRACE(std::string(clip) + " -> " + rig);
+      const CheckResult r = Retarget(SharedDataset(clip), SharedDataset(rig));
+      ASSERT_TRUE(r.json.is_object() && r.json.contains("pairs")) << r.log;
+      EXPECT_GE(r.json["pairs"].size(), 8u) << "too few segments measured: " << r.log;
+      ExpectPairs(r, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
+    }
+  }
 }
 
 TEST_F(ThreeClient, ZUpWalkOntoRobotStandsUpright) {
@@ -225,7 +225,7 @@ TEST_F(ThreeClient, BrokenCfgFails) {
   double worst = 0;
   for (const nlohmann::json& p : check.json["pairs"]) worst = std::max(worst, p["mean"].get<double>());
   std::printf("  worst pair mean with the broken line: %.2f deg\n", worst);
-  EXPECT_GT(worst, kGirlLimits.pair_mean) << check.log;
+  EXPECT_GT(worst, kGoal.pair_mean) << check.log;
   EXPECT_GT(worst, 20.0) << check.log;
 }
 

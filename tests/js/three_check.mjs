@@ -14,7 +14,7 @@
 // (t' may be a detached node, RobotExpressive's IK feet). --source-rotate-x turns the
 // source's world about X first (a Z-up source: -90). --upright Hips:Neck also reports
 // the angle from +Y of the target nodes the map gives those roles (lying: ~90). Prints one JSON object:
-// {"pairs":[{"source":..,"target":..,"mean":..,"p95":..,"max":..}],"mean":..,
+// {"pairs":[{"source":..,"target":..,"mean":..,"p95":..,"max":..}],"skipped":[{"target":..,"why":..}],"mean":..,
 //  "upright":{"mean":..,"max":..},"floor":{"min_leg":..,"rest_floor":..,"leg":..},"times":N}
 // floor.min_leg / mean_leg: per sampled time the lowest skinned vertex minus its height
 // as loaded (the rest floor), in target leg lengths (the Hips-role node's rest height
@@ -178,6 +178,22 @@ async function main() {
   const hips = hipsPair ? findTarget(hipsPair.target_name) : null;
   const restHips = hips ? hips.getWorldPosition(new THREE.Vector3()).y : NaN;
   const leg = restHips - restFloor;
+  // A segment whose two target nodes sit at one point at rest (a thumb hanging from the
+  // forearm at the wrist, beside the hand) has no direction: listed as skipped, not scored.
+  let size = 0;
+  const p0 = new THREE.Vector3(), p1 = new THREE.Vector3();
+  for (const s of segments) {
+    findTarget(s.to.target_name).getWorldPosition(p1).sub(findTarget(s.from.target_name).getWorldPosition(p0));
+    s.restLength = p1.length();
+    size = Math.max(size, s.restLength);
+  }
+  for (const s of segments) {
+    if (!(s.restLength > 1e-4 * size)) s.skip = 'the two target nodes sit at one point at rest: no direction';
+    // From the source's root (Bandai's dummy joint_Root at the origin) to the hips is the
+    // root motion's vector, and --floor lifts one end of it: not a limb.
+    const from = sourceBone.get(s.from.source_name);
+    if (!(from.parent && from.parent.isBone)) s.skip = 'starts at the source root: the root-to-hips vector is root motion';
+  }
   targetMixer.clipAction(clip).play();
 
   const duration = Math.min(bvh.clip.duration, clip.duration);
@@ -192,6 +208,7 @@ async function main() {
     sourceRoot.updateMatrixWorld(true);
     scene.updateMatrixWorld(true);
     for (const s of segments) {
+      if (s.skip) continue;
       sourceBone.get(s.to.source_name).getWorldPosition(b).sub(sourceBone.get(s.from.source_name).getWorldPosition(a));
       findTarget(s.to.target_name).getWorldPosition(d).sub(findTarget(s.from.target_name).getWorldPosition(c));
       if (b.lengthSq() > 0 && d.lengthSq() > 0) s.angles.push(THREE.MathUtils.radToDeg(b.angleTo(d)));
@@ -207,9 +224,13 @@ async function main() {
     }
     if (skinned.length && leg > 0) floors.push((lowestVertex() - restFloor) / leg);
   }
-  const out = { times: samples, pairs: [] };
+  const out = { times: samples, pairs: [], skipped: [] };
   let sum = 0;
   for (const s of segments) {
+    if (s.skip) {
+      out.skipped.push({ target: `${s.from.target_name}->${s.to.target_name}`, why: s.skip });
+      continue;
+    }
     if (!s.angles.length) continue;
     const st = stats(s.angles);
     out.pairs.push({ source: `${s.from.source_name}->${s.to.source_name}`, target: `${s.from.target_name}->${s.to.target_name}`, ...st });
