@@ -31,6 +31,7 @@
 #include "heuristics/mapping.h"
 #include "solver/solve.h"
 #include "src/bvh_axes.h"
+#include "src/gltf_check.h"
 #include "src/io.h"
 #include "src/temp_registry.h"
 #include "src/rig_measure.h"
@@ -240,32 +241,6 @@ std::pair<int, int> LineColumnOf(const std::string& text, size_t offset) {
   return {line, column};
 }
 
-// The offset of the first '[' or '{' (outside strings) that opens level max_depth + 1,
-// npos when the text never nests that deep.
-size_t JsonDepthExceededAt(const std::string& text, int max_depth) {
-  int depth = 0;
-  bool in_string = false, escaped = false;
-  for (size_t i = 0; i < text.size(); ++i) {
-    const char c = text[i];
-    if (in_string) {
-      if (escaped) {
-        escaped = false;
-      } else if (c == '\\') {
-        escaped = true;
-      } else if (c == '"') {
-        in_string = false;
-      }
-    } else if (c == '"') {
-      in_string = true;
-    } else if (c == '[' || c == '{') {
-      if (++depth > max_depth) return i;
-    } else if (c == ']' || c == '}') {
-      --depth;
-    }
-  }
-  return std::string::npos;
-}
-
 void SortClips(std::vector<ClipReport>* clips) {
   std::stable_sort(clips->begin(), clips->end(), [](const ClipReport& a, const ClipReport& b) {
     return std::tie(a.input, a.target) < std::tie(b.input, b.target);
@@ -307,11 +282,7 @@ Status ParseBatchReport(const std::string& text, const std::string& file_name, B
   // nlohmann's parser recurses per level: a report is 4 deep, so a deep file is refused
   // before it can exhaust the stack.
   constexpr int kMaxDepth = 64;
-  if (const size_t at = JsonDepthExceededAt(text, kMaxDepth); at != std::string::npos) {
-    const auto [line, column] = LineColumnOf(text, at);
-    return Status::AtLocation(file_name, line, column,
-                              fmt::format("nested deeper than {} levels; expected a bvhfit batch report", kMaxDepth));
-  }
+  if (Status s = CheckJsonDepth(file_name, text, kMaxDepth); !s) return s;
   json j;
   try {
     j = json::parse(text);
