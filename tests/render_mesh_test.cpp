@@ -215,5 +215,34 @@ TEST(RenderMesh, RealRigsLoadTheirMeshesAndSkinTheRestPose) {
   }
 }
 
+// The GIF's fixed palette has a ramp per ink; a mesh's own colours get ramps too, so a
+// green mesh stays green (before, it fell onto the nearest grey or side-colour ramp).
+TEST(RenderMesh, GifKeepsTheMeshColours) {
+  const Rig rig = DemoRig();
+  const std::vector<Transform> rest = RestWorld(rig.skeleton);
+  Scene scene = TwoPoseScene(rig, rest, rest);
+  auto green = std::make_shared<SkinnedMesh>(*scene.tracks[0].mesh);
+  for (auto& rgb : green->triangle_rgb) rgb = {0.1f, 0.8f, 0.1f};
+  scene.tracks[0].mesh = green;
+  RenderOptions options;
+  options.width_px = 320, options.height_px = 320;
+  std::string gif_bytes;
+  ASSERT_TRUE(RenderGifToBytes(scene, options, &gif_bytes).ok());
+  GifReader reader;
+  GifFileType* gif = SlurpGif(gif_bytes, &reader);
+  ASSERT_NE(gif, nullptr);
+  const ColorMapObject* map = gif->SColorMap ? gif->SColorMap : gif->SavedImages[0].ImageDesc.ColorMap;
+  ASSERT_NE(map, nullptr);
+  const std::vector<GifByteType> canvas = CompositeGifFrame(gif, 0);
+  int green_pixels = 0;
+  for (GifByteType index : canvas) {
+    const GifColorType& c = map->Colors[index];
+    green_pixels += c.Green > c.Red + 80 && c.Green > c.Blue + 80;
+  }
+  int error = 0;
+  DGifCloseFile(gif, &error);
+  EXPECT_GT(green_pixels, 500) << "the mesh lost its colour in the GIF palette";
+}
+
 }  // namespace
 }  // namespace bvhfit::render

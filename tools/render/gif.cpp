@@ -19,6 +19,7 @@
 #include <fmt/format.h>
 
 #include "tools/render/render.h"
+#include "tools/render/mesh.h"
 #include "tools/render/render_internal.h"
 
 namespace bvhfit::render {
@@ -26,14 +27,18 @@ namespace {
 
 using internal::DrawText;
 
-constexpr int kLevelsPerInk = 36;
+// 8 inks x 16 levels + white leave 127 entries for the shades of skinned meshes.
+constexpr int kLevelsPerInk = 16;
+constexpr int kMeshColours = 7, kShadesPerMeshColour = 18;
 
 struct Palette {
-  std::vector<std::array<std::uint8_t, 3>> colours;  // 256 entries
+  std::vector<std::array<std::uint8_t, 3>> colours;  // at most 256 entries
   std::vector<std::uint8_t> lut;                     // 32^3, index by 5-bit r,g,b
 };
 
-Palette BuildPalette() {
+// The inks' ramps, then (for `render --mesh`) a ramp of flat-shading levels for each of up
+// to kMeshColours distinct material colours, so a mesh keeps its colours in the GIF.
+Palette BuildPalette(const Scene& scene) {
   const Rgb inks[] = {internal::kTextColour, internal::kFrameNumberColour, internal::kGridColour,
                       internal::kGroundColour, internal::kRuleColour, kLeftColour, kRightColour, kCenterColour};
   Palette p;
@@ -45,9 +50,24 @@ Palette BuildPalette() {
       p.colours.push_back({to8(1.0 + t * (ink.r - 1.0)), to8(1.0 + t * (ink.g - 1.0)), to8(1.0 + t * (ink.b - 1.0))});
     }
   }
+  std::vector<std::array<float, 3>> mesh_colours;
+  for (const Track& track : scene.tracks) {
+    if (!track.mesh) continue;
+    for (const std::array<float, 3>& c : track.mesh->triangle_rgb) {
+      if (mesh_colours.size() < kMeshColours && std::find(mesh_colours.begin(), mesh_colours.end(), c) == mesh_colours.end()) {
+        mesh_colours.push_back(c);
+      }
+    }
+  }
+  for (const std::array<float, 3>& c : mesh_colours) {
+    for (int level = 0; level < kShadesPerMeshColour; ++level) {
+      const double shade = 0.3 + 0.7 * level / (kShadesPerMeshColour - 1);  // DrawMesh shades 0.35 .. 1
+      p.colours.push_back({to8(c[0] * shade), to8(c[1] * shade), to8(c[2] * shade)});
+    }
+  }
+  const int used = static_cast<int>(p.colours.size());
   while (p.colours.size() < 256) p.colours.push_back({0, 0, 0});
   p.lut.resize(32 * 32 * 32);
-  const int used = 1 + static_cast<int>(std::size(inks)) * kLevelsPerInk;
   for (int r = 0; r < 32; ++r) {
     for (int g = 0; g < 32; ++g) {
       for (int b = 0; b < 32; ++b) {
@@ -89,7 +109,7 @@ Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::s
     return Status::Error("render: the GIF frame time must be positive");
   }
   const internal::Prepared prepared = internal::Prepare(scene, options);
-  const Palette palette = BuildPalette();
+  const Palette palette = BuildPalette(scene);
 
   std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
       cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height), cairo_surface_destroy);
