@@ -155,28 +155,11 @@ class OutsideFiles : public ::testing::Test {
     // bvhfit's own loader is not needed; the base64 is decoded here.
     rig_ = DemoRig();
     const std::string uri = rig_["buffers"][0]["uri"];
-    WriteFile(Dir("a/rig/demo.bin"), Base64Decode(uri.substr(uri.find(',') + 1)));
+    WriteFile(Dir("a/rig/demo.bin"), DecodeBase64(uri.substr(uri.find(',') + 1)));
     rig_["buffers"][0]["uri"] = "demo.bin";
   }
   std::string Dir(const std::string& relative) const { return root_.File(relative); }
   std::string RigPath() const { return Dir("a/rig/rig.gltf"); }
-
-  static std::string Base64Decode(const std::string& in) {
-    std::string out;
-    int bits = 0, value = 0;
-    for (char c : in) {
-      const char* alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-      const char* p = std::strchr(alphabet, c);
-      if (c == '=' || !p) break;
-      value = (value << 6) | static_cast<int>(p - alphabet);
-      bits += 6;
-      if (bits >= 8) {
-        bits -= 8;
-        out.push_back(static_cast<char>((value >> bits) & 0xFF));
-      }
-    }
-    return out;
-  }
 
   // Writes the rig with `edit` applied and retargets onto it into ROOT/out/.
   CliResult Retarget(const std::function<void(json&)>& edit) {

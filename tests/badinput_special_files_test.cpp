@@ -117,29 +117,6 @@ TEST(BadInputSpecialFiles, RetargetOutputsSucceedOrFailTogether) {
   EXPECT_EQ(ListDir(out.path()), (std::vector<std::string>{"report.json", "walk.cfg"}));
 }
 
-// Base64 as in data: uris (RFC 4648), for moving the demo rig's buffer into a file.
-std::string DecodeBase64(const std::string& text) {
-  auto value = [](char c) -> int {
-    if (c >= 'A' && c <= 'Z') return c - 'A';
-    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
-    if (c >= '0' && c <= '9') return c - '0' + 52;
-    return c == '+' ? 62 : c == '/' ? 63 : -1;
-  };
-  std::string out;
-  int bits = 0, buffer = 0;
-  for (char c : text) {
-    const int v = value(c);
-    if (v < 0) continue;
-    buffer = (buffer << 6) | v;
-    bits += 6;
-    if (bits >= 8) {
-      bits -= 8;
-      out += static_cast<char>((buffer >> bits) & 0xFF);
-    }
-  }
-  return out;
-}
-
 // The demo rig with its buffer in a separate file named `buffer_name` (item 9: a command
 // must not write an output over a file the rig is made of).
 std::string RigWithExternalBuffer(const TempDir& dir, const std::string& buffer_name) {

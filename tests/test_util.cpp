@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -107,6 +108,23 @@ void WriteFile(const std::string& path, const std::string& contents) {
                                        << RadToDeg(tolerance_rad) << " deg): a=(w " << a.w() << ", " << a.x() << ", "
                                        << a.y() << ", " << a.z() << ") b=(w " << b.w() << ", " << b.x() << ", "
                                        << b.y() << ", " << b.z() << ")";
+}
+
+std::string DecodeBase64(const std::string& text) {
+  static const char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  unsigned bits = 0, value = 0;
+  for (char c : text) {
+    const char* p = c == '\0' ? nullptr : std::strchr(kAlphabet, c);
+    if (!p) break;
+    value = ((value << 6) | static_cast<unsigned>(p - kAlphabet)) & 0xFFFFu;  // only the bits not yet written
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out.push_back(static_cast<char>((value >> bits) & 0xFFu));
+    }
+  }
+  return out;
 }
 
 }  // namespace bvhfit::testing

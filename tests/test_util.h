@@ -41,6 +41,8 @@ CliResult RunCli(const std::vector<std::string>& args);
 std::string CliPath();
 
 bool FileExists(const std::string& path);
+// Base64 (RFC 4648, as in glTF data: uris): the bytes; stops at '=' or a foreign byte.
+std::string DecodeBase64(const std::string& text);
 std::string ReadFile(const std::string& path);
 void WriteFile(const std::string& path, const std::string& contents);
 
