@@ -107,17 +107,7 @@ std::vector<Mat4> InverseBindMatrices(const tinygltf::Model& model, int skin) {
   return out;
 }
 
-std::string Shell(const std::string& command, int* exit_code) {
-  std::string out;
-  std::FILE* p = ::popen(command.c_str(), "r");
-  if (!p) return out;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int status = ::pclose(p);
-  *exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return out;
-}
+std::string Shell(const std::string& command, int* exit_code) { return testing::RunShell(command, exit_code); }
 
 std::string ValidatorModules() {
   for (const std::string& dir : {std::string(BVHFIT_BINARY_DIR) + "/node_modules-gltf/node_modules",

@@ -32,17 +32,7 @@ using testing::RunCli;
 using testing::SharedDataset;
 using testing::TempDir;
 
-std::string Shell(const std::string& command, int* exit_code) {
-  std::string out;
-  std::FILE* p = ::popen(command.c_str(), "r");
-  if (!p) return out;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int status = ::pclose(p);
-  *exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return out;
-}
+std::string Shell(const std::string& command, int* exit_code) { return testing::RunShell(command, exit_code); }
 
 std::string Quote(const std::string& s) { return "'" + std::regex_replace(s, std::regex("'"), "'\\''") + "'"; }
 

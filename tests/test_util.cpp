@@ -110,6 +110,19 @@ void WriteFile(const std::string& path, const std::string& contents) {
                                        << b.y() << ", " << b.z() << ")";
 }
 
+std::string RunShell(const std::string& command, int* exit_code) {
+  std::string out;
+  *exit_code = -1;
+  std::FILE* p = ::popen(command.c_str(), "r");
+  if (!p) return out;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  const int status = ::pclose(p);
+  *exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return out;
+}
+
 std::string DecodeBase64(const std::string& text) {
   static const char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;

@@ -35,6 +35,8 @@ struct CliResult {
   std::string out;  // stdout
   std::string err;  // stderr
 };
+// Runs `command` through /bin/sh; stdout, and *exit_code (-1 when it did not exit).
+std::string RunShell(const std::string& command, int* exit_code);
 // Runs build/bin/bvhfit with `args` (each passed as one argument, no shell parsing).
 CliResult RunCli(const std::vector<std::string>& args);
 // The path of build/bin/bvhfit (for tests that start it in the background).
