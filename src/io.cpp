@@ -123,16 +123,6 @@ Status InputStream::ReadMore(size_t max_bytes, std::string* out) {
   return Status::Ok();
 }
 
-Status ReadFilePrefix(const std::string& path, size_t max_bytes, std::string* out) {
-  int fd = -1;
-  size_t size = 0;
-  if (Status s = OpenRegularInput(path, &fd, &size); !s) return s;
-  out->resize(std::min(size, max_bytes));
-  Status s = ReadExactly(path, fd, out->data(), out->size());
-  ::close(fd);
-  return s;
-}
-
 bool SameFile(const std::string& a, const std::string& b) {
   std::error_code ec;
   if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);

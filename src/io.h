@@ -47,8 +47,6 @@ class InputStream {
   size_t done_ = 0;
 };
 
-// At most max_bytes from the start of a regular file (hierarchy look-ups).
-Status ReadFilePrefix(const std::string& path, size_t max_bytes, std::string* out);
 
 // True when both paths name the same existing file (or the same normalised path).
 bool SameFile(const std::string& a, const std::string& b);

@@ -598,23 +598,15 @@ std::string KeyOf(const RawBvh& bvh) {
 // Opened non-blocking and checked to be a regular file: a clip swapped for a FIFO after
 // the folder walk must not block the run.
 Status ReadBvhHierarchy(const std::string& path, RawBvh* out) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
-  if (fd < 0) return Status::Error(fmt::format("{}: cannot open for reading: {}", path, std::strerror(errno)));
-  struct stat st;
-  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    ::close(fd);
-    return Status::Error(fmt::format("{}: not a regular file", path));
-  }
+  InputStream in;  // regular files only: a FIFO or device is refused before it is read
+  if (Status s = in.Open(path); !s) return s;
   std::string text;
-  char buffer[1 << 14];
-  ssize_t n;
   size_t motion = std::string::npos;
-  while (motion == std::string::npos && (n = ::read(fd, buffer, sizeof buffer)) > 0) {
+  while (motion == std::string::npos && !in.at_eof()) {
     const size_t from = text.size() > 8 ? text.size() - 8 : 0;
-    text.append(buffer, static_cast<size_t>(n));
+    if (Status s = in.ReadMore(1 << 14, &text); !s) return s;
     motion = text.find("MOTION", from);
   }
-  ::close(fd);
   if (motion == std::string::npos) return ReadBvhFile(path, BvhReadOptions{}, out);  // let the parser say what is wrong
   text.resize(motion);
   text += "MOTION\nFrames: 0\nFrame Time: 0.0333333\n";
