@@ -10,6 +10,7 @@
 
 #include "src/io.h"
 #include "src/numeric.h"
+#include "src/torque_names.h"
 
 namespace bvhfit {
 namespace {
@@ -70,76 +71,106 @@ std::string FileStem(const std::string& path) {
   return base;
 }
 
+bool DiffersFromDefault(const Vec3& t, const Vec3& shape_default) {
+  return (t - shape_default).norm() > 1e-6 * (1.0 + shape_default.norm());
+}
+
 }  // namespace
 
-DsqTracks ChooseDsqTracks(const TargetMotion& motion) {
+Status DsqNodesForRig(const Rig& rig, std::vector<DsqNode>* nodes) {
+  TorqueShape shape;
+  if (Status s = TorqueShapeOfRig(rig, &shape); !s) return s;
+  std::vector<Transform> defaults;
+  if (Status s = TorqueDefaultLocal(rig, &defaults); !s) return s;
+  nodes->clear();
+  for (const TorqueShapeNode& n : shape.nodes) {  // the shape's order
+    if (n.rig_node < 0) continue;
+    nodes->push_back(DsqNode{n.rig_node, n.name, defaults[n.rig_node]});
+  }
+  if (nodes->empty()) {
+    return Status::Error(fmt::format("{}: none of the rig's nodes is a node of the shape Torque loads from it", rig.path));
+  }
+  return Status::Ok();
+}
+
+DsqTracks ChooseDsqTracks(const std::vector<DsqNode>& nodes, const TargetMotion& motion) {
   DsqTracks tracks;
-  for (int n = 0; n < motion.num_nodes; ++n) {
-    tracks.rotation_nodes.push_back(n);
-    bool moves = n == 0;
-    for (std::int64_t f = 1; f < motion.num_frames && !moves; ++f) {
-      const Vec3 d = motion.Frame(f)[n].translation - motion.Frame(0)[n].translation;
-      moves = d.cwiseAbs().maxCoeff() > 1e-6;
+  for (int s = 0; s < static_cast<int>(nodes.size()); ++s) {
+    const int n = nodes[s].motion_node;
+    tracks.rotation_nodes.push_back(s);
+    bool moves = n == motion.translation_node;
+    for (std::int64_t f = 0; f < motion.num_frames && !moves; ++f) {
+      moves = DiffersFromDefault(motion.Frame(f)[n].translation, nodes[s].shape_default.translation);
     }
-    if (moves) tracks.translation_nodes.push_back(n);
+    if (moves) tracks.translation_nodes.push_back(s);
   }
   return tracks;
 }
 
-Status EncodeDsq(const std::vector<std::string>& node_names, const TargetMotion& motion,
-                 const DsqOptions& options, std::string* bytes) {
-  if (static_cast<int>(node_names.size()) != motion.num_nodes) {
-    return Status::Error(fmt::format("dsq: {} node names for a motion of {} nodes", node_names.size(),
-                                     motion.num_nodes));
+Status EncodeDsq(const std::vector<DsqNode>& nodes, const TargetMotion& motion, const DsqOptions& options,
+                 std::string* bytes) {
+  const int num_slots = static_cast<int>(nodes.size());
+  if (num_slots < 1 || num_slots > kDsqMaxNodes) {
+    return Status::Error(fmt::format("dsq: a sequence holds 1..{} nodes, this one has {}", kDsqMaxNodes, num_slots));
   }
-  if (motion.num_nodes < 1 || motion.num_nodes > kDsqMaxNodes) {
-    return Status::Error(fmt::format("dsq: a sequence holds 1..{} nodes, this rig has {}", kDsqMaxNodes,
-                                     motion.num_nodes));
+  std::vector<bool> used(static_cast<size_t>(std::max(0, motion.num_nodes)), false);
+  for (int s = 0; s < num_slots; ++s) {
+    const int n = nodes[s].motion_node;
+    if (n < 0 || n >= motion.num_nodes || used[n]) {
+      return Status::Error(fmt::format("dsq: sequence node {} ('{}') names motion node {}; expected a distinct node "
+                                       "0..{}", s, nodes[s].name, n, motion.num_nodes - 1));
+    }
+    used[n] = true;
+    if (nodes[s].name.empty() || nodes[s].name.size() >= 255) {
+      return Status::Error(fmt::format("dsq: node {} name '{}' must be 1..254 bytes (TSShape::readName)", s,
+                                       nodes[s].name));
+    }
   }
   if (motion.num_frames < 1) return Status::Error("dsq: the motion has no frames");
+  if (motion.local.size() != static_cast<size_t>(motion.num_nodes) * static_cast<size_t>(motion.num_frames)) {
+    return Status::Error(fmt::format("dsq: the motion holds {} transforms for {} frames x {} nodes",
+                                     motion.local.size(), motion.num_frames, motion.num_nodes));
+  }
   if (!(motion.frame_time_s > 0.0) || !std::isfinite(motion.frame_time_s)) {
     return Status::Error(fmt::format("dsq: frame time {} s is not positive", motion.frame_time_s));
   }
+  // Two keyframes at least (dsq.h: Torque reads the keyframe after the current one).
+  const std::int64_t num_keyframes = std::max<std::int64_t>(2, motion.num_frames);
   // Torque stores keyframe offsets as S32 and counts of rotations * keyframes likewise.
-  if (motion.num_frames * motion.num_nodes > INT32_MAX / 8) {
+  if (num_keyframes * num_slots > INT32_MAX / 8) {
     return Status::Error(fmt::format("dsq: {} frames x {} nodes is too large for Torque's S32 counts",
-                                     motion.num_frames, motion.num_nodes));
-  }
-  for (std::size_t i = 0; i < node_names.size(); ++i) {
-    if (node_names[i].empty() || node_names[i].size() >= 255) {
-      return Status::Error(fmt::format("dsq: node {} name '{}' must be 1..254 bytes (TSShape::readName)", i,
-                                       node_names[i]));
-    }
+                                     motion.num_frames, num_slots));
   }
   if (options.sequence_name.empty() || options.sequence_name.size() >= 255) {
     return Status::Error(fmt::format("dsq: sequence name '{}' must be 1..254 bytes", options.sequence_name));
   }
 
-  const DsqTracks tracks = ChooseDsqTracks(motion);
-  const std::int64_t num_frames = motion.num_frames;
-  // The keyframe as stored: the local transform, or for blends relative to frame 0.
-  auto keyframe = [&](std::int64_t f, int n) {
-    const Transform& t = motion.Frame(f)[n];
+  const DsqTracks tracks = ChooseDsqTracks(nodes, motion);
+  // The keyframe as stored: the local transform (a one-frame motion repeats its frame),
+  // or for blends relative to frame 0.
+  auto keyframe = [&](std::int64_t k, int slot) {
+    const int n = nodes[slot].motion_node;
+    const Transform& t = motion.Frame(std::min(k, motion.num_frames - 1))[n];
     return options.blend ? motion.Frame(0)[n].Inverse() * t : t;
   };
 
   bytes->clear();
   LeWriter w(bytes);
   w.S32(kDsqVersion);
-  w.S32(motion.num_nodes);
-  for (const std::string& name : node_names) w.Name(name);
+  w.S32(num_slots);
+  for (const DsqNode& node : nodes) w.Name(node.name);
   w.S32(0);  // legacy object count
   w.S32(0);  // objects in the exporting shape (we export no meshes)
 
-  w.S32(static_cast<std::int32_t>(tracks.rotation_nodes.size() * num_frames));
-  for (int n : tracks.rotation_nodes) {
+  w.S32(static_cast<std::int32_t>(tracks.rotation_nodes.size() * num_keyframes));
+  for (int slot : tracks.rotation_nodes) {
     Quat previous = Quat::Identity();
-    for (std::int64_t f = 0; f < num_frames; ++f) {
+    for (std::int64_t k = 0; k < num_keyframes; ++k) {
       // Torque's quaternion for rotation X is the standard one of X^T: the conjugate.
-      Quat torque = keyframe(f, n).rotation.normalized().conjugate();
+      Quat torque = keyframe(k, slot).rotation.normalized().conjugate();
       if (!torque.coeffs().allFinite()) {
-        return Status::Error(fmt::format("dsq: node {} ('{}') at frame {}: its rotation is not finite", n,
-                                         node_names[n], f));
+        return Status::Error(fmt::format("dsq: node {} ('{}') at frame {}: its rotation is not finite", slot,
+                                         nodes[slot].name, k));
       }
       // q and -q are the same rotation; keep neighbours in one hemisphere so Torque's
       // linear-then-normalise interpolation takes the short way.
@@ -151,15 +182,15 @@ Status EncodeDsq(const std::vector<std::string>& node_names, const TargetMotion&
       w.S16(QuatComponentToS16(torque.w()));
     }
   }
-  w.S32(static_cast<std::int32_t>(tracks.translation_nodes.size() * num_frames));
-  for (int n : tracks.translation_nodes) {
-    for (std::int64_t f = 0; f < num_frames; ++f) {
-      const Vec3 t = keyframe(f, n).translation;
+  w.S32(static_cast<std::int32_t>(tracks.translation_nodes.size() * num_keyframes));
+  for (int slot : tracks.translation_nodes) {
+    for (std::int64_t k = 0; k < num_keyframes; ++k) {
+      const Vec3 t = keyframe(k, slot).translation;
       if (!FitsFloat32(t.x()) || !FitsFloat32(t.y()) || !FitsFloat32(t.z())) {
         return Status::Error(fmt::format("dsq: node {} ('{}') at frame {}: its translation ({:g}, {:g}, {:g}) does not "
                                          "fit Torque's F32 (magnitude at most {:g}); expected the source's positions "
                                          "times the scale within that range",
-                                         n, node_names[n], f, t.x(), t.y(), t.z(),
+                                         slot, nodes[slot].name, k, t.x(), t.y(), t.z(),
                                          static_cast<double>(std::numeric_limits<float>::max())));
       }
       w.F32(t.x());
@@ -178,6 +209,8 @@ Status EncodeDsq(const std::vector<std::string>& node_names, const TargetMotion&
   std::uint32_t flags = 0;
   if (options.cyclic) flags |= kDsqFlagCyclic;
   if (options.blend) flags |= kDsqFlagBlend;
+  // The duration is the source's: N frame times when cyclic, N - 1 (at least one) when not.
+  const std::int64_t num_frames = motion.num_frames;
   const double intervals = options.cyclic ? static_cast<double>(num_frames)
                                           : static_cast<double>(std::max<std::int64_t>(1, num_frames - 1));
   if (!FitsFloat32(intervals * motion.frame_time_s)) {
@@ -185,7 +218,7 @@ Status EncodeDsq(const std::vector<std::string>& node_names, const TargetMotion&
                                      intervals * motion.frame_time_s));
   }
   w.U32(flags);
-  w.S32(static_cast<std::int32_t>(num_frames));
+  w.S32(static_cast<std::int32_t>(num_keyframes));
   w.F32(intervals * motion.frame_time_s);  // duration, seconds
   w.S32(options.priority);
   w.S32(0);  // firstGroundFrame
@@ -210,12 +243,12 @@ Status EncodeDsq(const std::vector<std::string>& node_names, const TargetMotion&
   return Status::Ok();
 }
 
-Status WriteDsqFile(const std::string& path, const std::vector<std::string>& node_names,
-                    const TargetMotion& motion, const DsqOptions& options) {
+Status WriteDsqFile(const std::string& path, const std::vector<DsqNode>& nodes, const TargetMotion& motion,
+                    const DsqOptions& options) {
   DsqOptions named = options;
   if (named.sequence_name.empty()) named.sequence_name = FileStem(path);
   std::string bytes;
-  Status status = EncodeDsq(node_names, motion, named, &bytes);
+  Status status = EncodeDsq(nodes, motion, named, &bytes);
   if (!status.ok()) return Status::Error(path + ": " + status.message());
   return WriteFileAtomic(path, bytes);
 }

@@ -1,6 +1,11 @@
 // Torque DSQ output: one sequence per file, in the byte layout of Torque3D's
 // TSShape::exportSequence (ts/tsShapeOldRead.cpp) with saveOldFormat, i.e. version 24,
 // which every importSequences since TGE 1.5 accepts (it reads versions 19..smVersion).
+// Always version 24, with the nodes in the shape's order and only nodes the shape has
+// (DsqNodesForRig): that one file imports the same in TGE/TSE (smVersion 24, which
+// refuse newer files) and Torque3D (which reads every version from 19 up to its own, with this
+// layout and these flags, and maps nodes by name, so the order costs it nothing). A newer version number
+// would only add files old engines refuse, so there is no option for it.
 //
 // Layout (all little-endian; S32/U32 4 bytes, S16 2 bytes, F32 IEEE-754 single):
 //   S32 version (24)
@@ -29,6 +34,7 @@
 #include <vector>
 
 #include "cfg/apply.h"
+#include "src/rig.h"
 #include "src/status.h"
 
 namespace bvhfit {
@@ -53,23 +59,47 @@ struct DsqOptions {
   int priority = 5;  // AppSequence::getPriority's default
 };
 
-// Which node tracks the file stores. Rotations: every node (the TargetMotion gives a local
-// rotation for each). Translations: node 0 (the root, as Torque's importer animates) and any
-// other node whose translation moves by more than 1e-6 target units during the motion
-// (a glTF rig whose skinned root sits under an Armature node).
+// One node of the sequence: the motion node it carries, its name in Torque's shape, and
+// the local transform the shape holds for it (Torque keeps that wherever the sequence has
+// no track for the node).
+struct DsqNode {
+  int motion_node = 0;
+  std::string name;
+  Transform shape_default;  // parent_from_node, target units
+};
+
+// The sequence's nodes for `rig`: every rig node that Torque's shape of the same file has
+// (src/torque_names.h), under Torque's names and in the shape's node order, with the
+// shape's node TRS as default. Shape order matters to TGE/TSE (DSQ version 24 and below):
+// their importSequences remaps which nodes a sequence animates but copies the keyframe
+// arrays as stored, so keyframes land on the right nodes only when the file's nodes are
+// in the shape's order; and they refuse a file naming a node the shape does not have.
+// Torque3D maps every keyframe by name and reads either. Rig nodes the shape lacks (a
+// glTF node outside the scene assimp loads) cannot be animated in Torque and are left out.
+Status DsqNodesForRig(const Rig& rig, std::vector<DsqNode>* nodes);
+
+// Which node tracks the file stores, as indices into the DsqNode list. Rotations: every
+// node. Translations: the motion's root-translation carrier (motion.translation_node,
+// the node the cfg's root line moves; the same node the .bvh and .glb outputs move) and
+// every node whose translation differs from its shape default in some frame by more
+// than 1e-6 of (1 + its length): Torque takes a node without a translation track from
+// the shape, which is the file's node TRS, not the rig's rest when that came from the
+// bind pose.
 struct DsqTracks {
   std::vector<int> rotation_nodes;
   std::vector<int> translation_nodes;
 };
-DsqTracks ChooseDsqTracks(const TargetMotion& motion);
+DsqTracks ChooseDsqTracks(const std::vector<DsqNode>& nodes, const TargetMotion& motion);
 
 // Encodes `motion` (parent_from_joint per node and frame, target units, the rig's axes)
-// for the nodes named `node_names` (the rig's order; motion.num_nodes entries).
-Status EncodeDsq(const std::vector<std::string>& node_names, const TargetMotion& motion,
-                 const DsqOptions& options, std::string* bytes);
+// for `nodes`, in their order. A one-frame motion gets two identical keyframes: Torque's
+// playback (TSThread::selectKeyframes) always reads the keyframe after the current one,
+// and its own loader gives sequences under two keyframes no animated nodes.
+Status EncodeDsq(const std::vector<DsqNode>& nodes, const TargetMotion& motion, const DsqOptions& options,
+                 std::string* bytes);
 
 // EncodeDsq, then an atomic write to `path`. An empty sequence_name becomes the file's stem.
-Status WriteDsqFile(const std::string& path, const std::vector<std::string>& node_names,
-                    const TargetMotion& motion, const DsqOptions& options);
+Status WriteDsqFile(const std::string& path, const std::vector<DsqNode>& nodes, const TargetMotion& motion,
+                    const DsqOptions& options);
 
 }  // namespace bvhfit

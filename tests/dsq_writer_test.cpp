@@ -52,21 +52,35 @@ std::vector<std::string> NodeNames(int n) {
   return names;
 }
 
+// The sequence's nodes in motion order; each shape default is RandomMotion's fixed bone
+// offset (the root's is the origin, which its random translation never equals).
+std::vector<DsqNode> Nodes(int n) {
+  std::vector<DsqNode> nodes;
+  const std::vector<std::string> names = NodeNames(n);
+  for (int i = 0; i < n; ++i) {
+    nodes.push_back(DsqNode{i, names[i], Transform{Quat::Identity(), i == 0 ? Vec3::Zero() : Vec3(0.0, 0.0, 1.0 + i)}});
+  }
+  return nodes;
+}
+
 // Quat16 rounding moves each component by <= 0.5/32767; the decoded (unnormalised)
 // quaternion then gives a matrix within a few 1e-5 of the exact one.
 constexpr double kQuat16MatrixTol = 1.2e-4;
 
+// Keyframe k of node n holds frame min(k, N - 1): a one-frame motion has two keyframes.
 void ExpectDecodesTo(const DsqFile& d, const TargetMotion& m, bool blend) {
-  const int nf = static_cast<int>(m.num_frames);
+  const int nk = d.num_keyframes;
+  ASSERT_EQ(nk, std::max<int>(2, static_cast<int>(m.num_frames)));
   int slot = 0;
   for (int n = 0; n < m.num_nodes; ++n) {
     if (!d.rotation_matters.Test(n)) continue;
-    for (int f = 0; f < nf; ++f, ++slot) {
+    for (int k = 0; k < nk; ++k, ++slot) {
+      const int f = std::min(k, static_cast<int>(m.num_frames) - 1);
       ASSERT_LT(slot, static_cast<int>(d.rotations.size()));
       Mat3 expected = m.Frame(f)[n].rotation.toRotationMatrix();
       if (blend) expected = m.Frame(0)[n].rotation.toRotationMatrix().transpose() * expected;
       const Mat3 got = TorqueQuatToMatrix(d.rotations[slot]);
-      EXPECT_LT((got - expected).cwiseAbs().maxCoeff(), kQuat16MatrixTol) << "node " << n << " frame " << f;
+      EXPECT_LT((got - expected).cwiseAbs().maxCoeff(), kQuat16MatrixTol) << "node " << n << " keyframe " << k;
     }
   }
   EXPECT_EQ(slot, static_cast<int>(d.rotations.size()));
@@ -77,7 +91,7 @@ TEST(DsqWriter, FieldsOfAOneShotSequence) {
   DsqOptions options;
   options.sequence_name = "walk";
   std::string bytes;
-  ASSERT_TRUE(EncodeDsq(NodeNames(4), m, options, &bytes).ok());
+  ASSERT_TRUE(EncodeDsq(Nodes(4), m, options, &bytes).ok());
   DsqFile d;
   ASSERT_TRUE(ReadDsq(bytes, &d)) << "short or overlong file, " << bytes.size() << " bytes";
   EXPECT_EQ(d.version, 24);
@@ -143,12 +157,14 @@ TEST(DsqWriter, TwoLengthsAndCyclicDuration) {
     options.sequence_name = "run";
     options.cyclic = true;
     std::string bytes;
-    ASSERT_TRUE(EncodeDsq(NodeNames(3), m, options, &bytes).ok());
+    ASSERT_TRUE(EncodeDsq(Nodes(3), m, options, &bytes).ok());
     DsqFile d;
     ASSERT_TRUE(ReadDsq(bytes, &d));
     EXPECT_EQ(d.flags, 16u);  // Cyclic = BIT(4)
-    EXPECT_EQ(d.num_keyframes, frames);
-    EXPECT_EQ(d.rotations.size(), 3u * frames);
+    // A one-frame motion gets two identical keyframes (Torque reads keyframe 1 too).
+    const int keyframes = std::max(2, frames);
+    EXPECT_EQ(d.num_keyframes, keyframes);
+    EXPECT_EQ(d.rotations.size(), 3u * keyframes);
     // Cyclic: the last keyframe blends back to the first over one more frame: N / 30 s.
     EXPECT_NEAR(d.duration, frames / 30.0, 1e-6);
     ExpectDecodesTo(d, m, false);
@@ -160,7 +176,7 @@ TEST(DsqWriter, SixtyNodeRig) {
   DsqOptions options;
   options.sequence_name = "idle";
   std::string bytes;
-  ASSERT_TRUE(EncodeDsq(NodeNames(60), m, options, &bytes).ok());
+  ASSERT_TRUE(EncodeDsq(Nodes(60), m, options, &bytes).ok());
   DsqFile d;
   ASSERT_TRUE(ReadDsq(bytes, &d));
   ASSERT_EQ(d.node_names.size(), 60u);
@@ -180,7 +196,7 @@ TEST(DsqWriter, BlendStoresFramesRelativeToTheFirst) {
   options.sequence_name = "look";
   options.blend = true;
   std::string bytes;
-  ASSERT_TRUE(EncodeDsq(NodeNames(5), m, options, &bytes).ok());
+  ASSERT_TRUE(EncodeDsq(Nodes(5), m, options, &bytes).ok());
   DsqFile d;
   ASSERT_TRUE(ReadDsq(bytes, &d));
   EXPECT_EQ(d.flags, 8u);  // Blend = BIT(3)
@@ -203,7 +219,7 @@ TEST(DsqWriter, NeighbouringKeyframesShareAHemisphere) {
   DsqOptions options;
   options.sequence_name = "spin";
   std::string bytes;
-  ASSERT_TRUE(EncodeDsq({"root"}, m, options, &bytes).ok());
+  ASSERT_TRUE(EncodeDsq({DsqNode{0, "root", Transform{}}}, m, options, &bytes).ok());
   DsqFile d;
   ASSERT_TRUE(ReadDsq(bytes, &d));
   for (int f = 1; f < 20; ++f) {
@@ -219,30 +235,109 @@ TEST(DsqWriter, RejectsWhatTorqueCannotRead) {
   std::string bytes;
   DsqOptions options;
   options.sequence_name = "";
-  EXPECT_FALSE(EncodeDsq(NodeNames(2), m, options, &bytes).ok());
+  EXPECT_FALSE(EncodeDsq(Nodes(2), m, options, &bytes).ok());
   options.sequence_name = std::string(255, 'a');
-  EXPECT_FALSE(EncodeDsq(NodeNames(2), m, options, &bytes).ok());
+  EXPECT_FALSE(EncodeDsq(Nodes(2), m, options, &bytes).ok());
   options.sequence_name = "ok";
-  EXPECT_FALSE(EncodeDsq(NodeNames(3), m, options, &bytes).ok());
-  EXPECT_FALSE(EncodeDsq({"a", ""}, m, options, &bytes).ok());
+  EXPECT_FALSE(EncodeDsq(Nodes(3), m, options, &bytes).ok());  // node 2 is not in the motion
+  std::vector<DsqNode> unnamed = Nodes(2);
+  unnamed[1].name = "";
+  EXPECT_FALSE(EncodeDsq(unnamed, m, options, &bytes).ok());
+  std::vector<DsqNode> twice = Nodes(2);
+  twice[1].motion_node = 0;
+  EXPECT_FALSE(EncodeDsq(twice, m, options, &bytes).ok());
+  EXPECT_FALSE(EncodeDsq({}, m, options, &bytes).ok());
   TargetMotion empty = m;
   empty.num_frames = 0;
   empty.local.clear();
-  EXPECT_FALSE(EncodeDsq(NodeNames(2), empty, options, &bytes).ok());
+  EXPECT_FALSE(EncodeDsq(Nodes(2), empty, options, &bytes).ok());
 }
 
 TEST(DsqWriter, FileIsWrittenAtomicallyAndNamedAfterItsStem) {
   bvhfit::testing::TempDir dir;
   const TargetMotion m = RandomMotion(2, 4, 11);
   const std::string path = dir.File("walk_fast.dsq");
-  ASSERT_TRUE(WriteDsqFile(path, NodeNames(2), m, DsqOptions{}).ok());
+  ASSERT_TRUE(WriteDsqFile(path, Nodes(2), m, DsqOptions{}).ok());
   DsqFile d;
   ASSERT_TRUE(ReadDsq(bvhfit::testing::ReadFile(path), &d));
   EXPECT_EQ(d.sequence_name, "walk_fast");
   // A failing encode leaves no file behind.
   const std::string bad = dir.File("bad.dsq");
-  EXPECT_FALSE(WriteDsqFile(bad, NodeNames(3), m, DsqOptions{}).ok());
+  EXPECT_FALSE(WriteDsqFile(bad, Nodes(3), m, DsqOptions{}).ok());
   EXPECT_FALSE(bvhfit::testing::FileExists(bad));
+}
+
+TEST(DsqWriter, OneFrameSourceGivesTwoIdenticalKeyframes) {
+  const TargetMotion m = RandomMotion(3, 1, 21);
+  for (bool cyclic : {false, true}) {
+    DsqOptions options;
+    options.sequence_name = "pose";
+    options.cyclic = cyclic;
+    std::string bytes;
+    ASSERT_TRUE(EncodeDsq(Nodes(3), m, options, &bytes).ok());
+    DsqFile d;
+    ASSERT_TRUE(ReadDsq(bytes, &d));
+    ASSERT_EQ(d.num_keyframes, 2);
+    ASSERT_EQ(d.rotations.size(), 3u * 2u);
+    ASSERT_EQ(d.translations.size(), 2u);  // the root's
+    for (int n = 0; n < 3; ++n) EXPECT_EQ(d.rotations[n * 2], d.rotations[n * 2 + 1]) << "node " << n;
+    EXPECT_EQ(d.translations[0], d.translations[1]);
+    // One frame time, as before: the pose holds for one frame.
+    EXPECT_NEAR(d.duration, 1.0 / 30.0, 1e-7);
+    ExpectDecodesTo(d, m, false);
+  }
+}
+
+TEST(DsqWriter, TranslationTracksWhereTheMotionLeavesTheShapeDefault) {
+  // Node 1 keeps a translation that is not its shape default in every frame (a bind-pose
+  // rest that differs from the node TRS); node 2 keeps its default; node 3 is the cfg's
+  // root-translation carrier but stands still; node 0 moves.
+  TargetMotion m = RandomMotion(4, 5, 31);
+  m.translation_node = 3;
+  std::vector<DsqNode> nodes = Nodes(4);
+  nodes[1].shape_default.translation = Vec3(0.0, 0.6, 2.0);  // the motion holds (0, 0, 2)
+  DsqOptions options;
+  options.sequence_name = "stand";
+  std::string bytes;
+  ASSERT_TRUE(EncodeDsq(nodes, m, options, &bytes).ok());
+  DsqFile d;
+  ASSERT_TRUE(ReadDsq(bytes, &d));
+  EXPECT_TRUE(d.translation_matters.Test(0));
+  EXPECT_TRUE(d.translation_matters.Test(1));
+  EXPECT_FALSE(d.translation_matters.Test(2));
+  EXPECT_TRUE(d.translation_matters.Test(3));
+  ASSERT_EQ(d.translations.size(), 3u * 5u);
+  // Node-major: node 1's track follows node 0's five keyframes.
+  for (int f = 0; f < 5; ++f) {
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(d.translations[5 + f][k], m.Frame(f)[1].translation[k], 1e-6);
+      EXPECT_NEAR(d.translations[10 + f][k], m.Frame(f)[3].translation[k], 1e-6);
+    }
+  }
+}
+
+TEST(DsqWriter, NodesInTheGivenOrderUnderTheGivenNames) {
+  // The shape's order is not the motion's: slot s carries motion node order[s].
+  const TargetMotion m = RandomMotion(3, 4, 41);
+  const std::vector<DsqNode> nodes = {DsqNode{2, "nodes[2]", Transform{Quat::Identity(), Vec3(0, 0, 3)}},
+                                      DsqNode{0, "Hips", Transform{}},
+                                      DsqNode{1, "TorsoB", Transform{Quat::Identity(), Vec3(0, 0, 2)}}};
+  DsqOptions options;
+  options.sequence_name = "order";
+  std::string bytes;
+  ASSERT_TRUE(EncodeDsq(nodes, m, options, &bytes).ok());
+  DsqFile d;
+  ASSERT_TRUE(ReadDsq(bytes, &d));
+  EXPECT_EQ(d.node_names, (std::vector<std::string>{"nodes[2]", "Hips", "TorsoB"}));
+  for (int s = 0; s < 3; ++s) {
+    for (int f = 0; f < 4; ++f) {
+      const Mat3 expected = m.Frame(f)[nodes[s].motion_node].rotation.toRotationMatrix();
+      EXPECT_LT((TorqueQuatToMatrix(d.rotations[s * 4 + f]) - expected).cwiseAbs().maxCoeff(), kQuat16MatrixTol);
+    }
+  }
+  // Only the root (slot 1) leaves its default.
+  EXPECT_EQ(d.translation_matters.Count(), 1);
+  EXPECT_TRUE(d.translation_matters.Test(1));
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "src/io.h"
+#include "src/torque_names.h"
 #include "tools/app/app.h"
 
 namespace bvhfit::app {
@@ -146,6 +147,58 @@ int InfoRig(const InfoArgs& args) {
   return kExitOk;
 }
 
+// `info --torque-names`: the node list of the shape Torque builds from the file, with
+// the names a DSQ for it must use (src/torque_names.h has the rules).
+int InfoTorqueNames(const InfoArgs& args) {
+  Rig rig;
+  if (Status s = LoadRig(args.path, args.rig, &rig); !s) return ReportError(s);
+  TorqueShape shape;
+  if (Status s = TorqueShapeOfRig(rig, &shape); !s) return ReportError(s);
+  int rig_nodes_in_shape = 0;
+  for (const TorqueShapeNode& n : shape.nodes) rig_nodes_in_shape += n.rig_node >= 0 ? 1 : 0;
+  if (args.json) {
+    json nodes = json::array();
+    for (size_t i = 0; i < shape.nodes.size(); ++i) {
+      const TorqueShapeNode& n = shape.nodes[i];
+      nodes.push_back({{"index", i},
+                       {"name", n.name},
+                       {"assimp_name", n.assimp_name},
+                       {"parent", n.parent},
+                       // The cfg index of the node (the rig's order), null for shape nodes the rig does not hold.
+                       {"rig_index", n.rig_node >= 0 ? json(n.rig_node) : json(nullptr)}});
+    }
+    json rig_names = json::array();
+    for (int r = 0; r < rig.skeleton.size(); ++r) {
+      const int t = shape.node_of_rig[r];
+      rig_names.push_back({{"rig_index", r},
+                           {"name", rig.skeleton.names[r]},
+                           {"torque_index", t >= 0 ? json(t) : json(nullptr)},
+                           {"torque_name", t >= 0 ? json(shape.nodes[t].name) : json(nullptr)}});
+    }
+    const json out = {{"format", rig.format}, {"torque_nodes", nodes}, {"rig_nodes", rig_names}};
+    std::printf("%s\n", DumpJson(out).c_str());
+    return kExitOk;
+  }
+  std::string text = fmt::format(
+      "{}: Torque's shape of this file (Torque3D's assimp loader): {} nodes, {} of them the rig's {} nodes\n",
+      args.path, shape.nodes.size(), rig_nodes_in_shape, rig.skeleton.size());
+  text += "torque_index parent torque_name (assimp_name) rig_index\n";
+  for (size_t i = 0; i < shape.nodes.size(); ++i) {
+    const TorqueShapeNode& n = shape.nodes[i];
+    const std::string renamed = n.assimp_name != n.name ? fmt::format(" (assimp: '{}')", Shown(n.assimp_name)) : "";
+    const std::string rig_part = n.rig_node >= 0 ? fmt::format("rig {}", n.rig_node) : "not a rig node";
+    text += fmt::format("{:5} {:6} {}{} {}\n", i, n.parent, Shown(n.name), renamed, rig_part);
+  }
+  for (int r = 0; r < rig.skeleton.size(); ++r) {
+    if (shape.node_of_rig[r] < 0) {
+      text += fmt::format("rig node {} '{}' is not in Torque's shape (outside the scene assimp loads): a DSQ cannot "
+                          "animate it\n", r, Shown(rig.skeleton.names[r]));
+    }
+  }
+  std::fputs(text.c_str(), stdout);
+  return kExitOk;
+}
+
 std::uintmax_t FileSize(const std::string& path) {
   std::error_code ec;
   const std::uintmax_t size = fs::file_size(path, ec);
@@ -180,6 +233,7 @@ std::string DerivedOutputPath(const std::string& input, const std::string& suffi
 
 int RunInfo(const InfoArgs& args) {
   if (Status s = CheckInputFile(args.path); !s) return ReportError(s);
+  if (args.torque_names) return InfoTorqueNames(args);
   return IsBvhPath(args.path) ? InfoBvh(args) : InfoRig(args);
 }
 

@@ -22,6 +22,8 @@ struct InfoArgs {
   bool json = false;
   PositionMode position_mode = PositionMode::kAuto;  // BVH only
   RigLoadOptions rig;                                // glTF only
+  // Print the nodes of the shape Torque builds from the file, with the names a DSQ must use.
+  bool torque_names = false;
 };
 // BVH: joints (index, name, parent, OFFSET, channels, rest world position), frames, frame
 // time, duration, up-axis guess, position mode. Other rigs: nodes via LoadRig.

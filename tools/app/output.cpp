@@ -573,7 +573,9 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
     dsq.sequence_name = animation_name;
     dsq.cyclic = options.dsq_cyclic;
     dsq.blend = options.dsq_blend;
-    return WriteDsqFile(out_path, rig.skeleton.names, motion, dsq);
+    std::vector<DsqNode> nodes;
+    if (Status s = DsqNodesForRig(rig, &nodes); !s) return Status::Error(fmt::format("{}: {}", out_path, s.message()));
+    return WriteDsqFile(out_path, nodes, motion, dsq);
   }
   return Status::Error(fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", out_path, ext));
 }

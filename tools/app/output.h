@@ -34,8 +34,11 @@
 //   carried in the joint's own frame), so scaled armatures keep their scale. A scale
 //   channel is written only when that TRS has a scale different from 1. Animated nodes
 //   that used `matrix` get the equivalent TRS (glTF forbids animating a matrix node).
-// .dsq: one Torque sequence named `animation_name` over the rig's node names, every
-//   node's local rotation and the root's translation (cfg/dsq.h has the byte layout).
+// .dsq: one Torque sequence named `animation_name` over the rig's nodes as Torque names
+//   them when it loads the same target (src/torque_names.h), in Torque's node order:
+//   every node's local rotation, and the translation of the root-translation carrier and
+//   of every node whose translation differs from the file's node TRS (cfg/dsq.h has the
+//   byte layout and the rules).
 #pragma once
 
 #include <string>

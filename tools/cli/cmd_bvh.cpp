@@ -31,6 +31,8 @@ void RegisterBvhCommands(CLI::App& app) {
   info_cmd->add_option("--rest", info->rig.rest, "glTF rest pose: bind (inverseBindMatrices) or node (TRS)")
       ->transform(CLI::CheckedTransformer(rests, CLI::ignore_case));
   info_cmd->add_option("--skin", info->rig.skin, "glTF skin index (default: the largest)");
+  info_cmd->add_flag("--torque-names", info->torque_names,
+                     "list the nodes of the shape Torque builds from the file, under the names a .dsq uses");
   info_cmd->callback([info]() { ExitCode() = app::RunInfo(*info); });
 
   auto clean = std::make_shared<app::CleanArgs>();
