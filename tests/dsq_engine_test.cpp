@@ -3,6 +3,7 @@
 // node defaults): every track must land on the bone it animates, and the pose Torque
 // shows must be the motion's, on every shared rig.
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <functional>
 #include <random>
@@ -256,6 +257,7 @@ void ExpectTorqueShowsTheMotion(const Written& w, const std::string& label) {
     }
   }
   EXPECT_LE(worst, 1e-3) << label << ": world error " << worst << " of the rig's size at " << worst_node;
+  std::printf("%s: worst world error %.2g of the rig's size (%s)\n", label.c_str(), worst, worst_node.c_str());
 }
 
 TEST(DsqEngine, TorqueShowsTheMotionOnEverySharedRig) {
@@ -368,6 +370,18 @@ TEST(DsqEngine, RootMotionIsTheSameInBvhGlbAndDsqOfOneCfg) {
       }
     }
     ASSERT_FALSE(torque_name.empty());
+    // The shape's root (RobotArmature, joint_Root) stands still: no translation track on
+    // it, so Torque keeps the root translation its loader gave the shape (computeBounds'
+    // adjustCenter/adjustFloor move root-level nodes, and a track would undo that).
+    {
+      DsqFile d;
+      ASSERT_TRUE(ReadDsq(ReadFile(base + ".dsq"), &d));
+      for (size_t i = 0; i < d.node_names.size(); ++i) {
+        if (testing::EngineFindNode(shape, d.node_names[i]) == 0) {
+          EXPECT_FALSE(d.translation_matters.Test(static_cast<int>(i))) << d.node_names[i];
+        }
+      }
+    }
     // The .bvh's root is the hips for glTF rigs (containers folded in); a BVH rig keeps its joints.
     const std::vector<Vec3> from_bvh =
         BvhJointTrack(base + ".bvh", gltf ? std::string() : rig.skeleton.names[pelvis]);

@@ -340,5 +340,28 @@ TEST(DsqWriter, NodesInTheGivenOrderUnderTheGivenNames) {
   EXPECT_TRUE(d.translation_matters.Test(1));
 }
 
+TEST(DsqWriter, RigNodesOutsideTorquesShapeAreLeftOutAndTheRestKeepTheShapesOrder) {
+  // Scene 0 holds nodes 0 and 1 (unnamed, one root: no "ROOT"); node 2 is a root outside
+  // the scene, which the rig keeps but assimp never loads.
+  bvhfit::testing::TempDir dir;
+  Rig rig;
+  rig.format = "gltf";
+  rig.path = dir.File("outside.gltf");
+  bvhfit::testing::WriteFile(rig.path, R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+      "nodes": [{"children": [1], "translation": [0, 1, 0]}, {"name": "Hips"}, {"name": "Pole"}]})");
+  rig.skeleton.Add("joint_0", kNoParent, Transform{Quat::Identity(), Vec3(0, 1, 0)});
+  rig.skeleton.Add("Hips", 0, Transform{});
+  rig.skeleton.Add("Pole", kNoParent, Transform{});
+  rig.gltf_node = {0, 1, 2};
+  std::vector<DsqNode> nodes;
+  ASSERT_TRUE(DsqNodesForRig(rig, &nodes).ok());
+  ASSERT_EQ(nodes.size(), 2u);
+  EXPECT_EQ(nodes[0].name, "nodes[0]");
+  EXPECT_EQ(nodes[0].motion_node, 0);
+  EXPECT_EQ(nodes[0].shape_default.translation, Vec3(0, 1, 0));
+  EXPECT_EQ(nodes[1].name, "Hips");
+  EXPECT_EQ(nodes[1].motion_node, 1);
+}
+
 }  // namespace
 }  // namespace bvhfit
