@@ -169,8 +169,9 @@ Status EncodeDsq(const std::vector<DsqNode>& nodes, const TargetMotion& motion, 
       // Torque's quaternion for rotation X is the standard one of X^T: the conjugate.
       Quat torque = keyframe(k, slot).rotation.normalized().conjugate();
       if (!torque.coeffs().allFinite()) {
-        return Status::Error(fmt::format("dsq: node {} ('{}') at frame {}: its rotation is not finite", slot,
-                                         nodes[slot].name, k));
+        return Status::Error(fmt::format("dsq: node {} ('{}') at frame {}: its rotation is not finite",
+                                         nodes[slot].motion_node, nodes[slot].name,
+                                         std::min(k, motion.num_frames - 1)));
       }
       // q and -q are the same rotation; keep neighbours in one hemisphere so Torque's
       // linear-then-normalise interpolation takes the short way.
@@ -190,7 +191,8 @@ Status EncodeDsq(const std::vector<DsqNode>& nodes, const TargetMotion& motion, 
         return Status::Error(fmt::format("dsq: node {} ('{}') at frame {}: its translation ({:g}, {:g}, {:g}) does not "
                                          "fit Torque's F32 (magnitude at most {:g}); expected the source's positions "
                                          "times the scale within that range",
-                                         slot, nodes[slot].name, k, t.x(), t.y(), t.z(),
+                                         nodes[slot].motion_node, nodes[slot].name,
+                                         std::min(k, motion.num_frames - 1), t.x(), t.y(), t.z(),
                                          static_cast<double>(std::numeric_limits<float>::max())));
       }
       w.F32(t.x());
