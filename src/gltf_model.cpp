@@ -180,7 +180,7 @@ bool IsGltfPath(const std::string& path) { return IsGlbPath(path) || LowerExtens
 // VRM 0.x and 1.0 files are GLBs (glTF 2.0 binaries with VRM extensions).
 bool IsGlbPath(const std::string& path) {
   const std::string ext = LowerExtension(path);
-  return ext == ".glb" || ext == ".vrm";
+  return ext == ".glb" || ext == ".vrm" || ext == ".vrma";
 }
 
 Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings,

@@ -22,8 +22,8 @@ namespace bvhfit {
 // Output writers dispatch on it too.
 std::string LowerExtension(const std::string& path);
 
-// The one list of glTF extensions: ".gltf", and the binaries ".glb" and ".vrm" (VRM 0.x
-// and 1.0 are GLBs), any case.
+// The one list of glTF extensions: ".gltf", and the binaries ".glb", ".vrm" (VRM 0.x
+// and 1.0 are GLBs) and ".vrma" (VRM Animation, tools/app/output_vrma.h), any case.
 bool IsGltfPath(const std::string& path);
 bool IsGlbPath(const std::string& path);
 

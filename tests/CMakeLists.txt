@@ -23,7 +23,7 @@ foreach(source ${BVHFIT_TEST_SOURCES})
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE bvhfit_test_util bvhfit_app GTest::gtest GTest::gtest_main GTest::gmock
     fmt::fmt nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF)
-  if(name MATCHES "^(apply_gltf_output|solver_demo_rig|client_three)_test$")  # they look for node modules
+  if(name MATCHES "^(apply_gltf_output|solver_demo_rig|client_three|client_vrma)_test$")  # they look for node modules
     target_compile_definitions(${name} PRIVATE ${BVHFIT_TEST_PATHS})
   endif()
   if(assimp_FOUND AND name MATCHES "^(apply_gltf|client_three)")
@@ -31,6 +31,9 @@ foreach(source ${BVHFIT_TEST_SOURCES})
     target_compile_definitions(${name} PRIVATE BVHFIT_HAVE_ASSIMP=1)
   endif()
   add_dependencies(${name} bvhfit)
+  if(name STREQUAL "client_vrma_test" AND TARGET bvhfit-gen)  # it makes its avatar with bvhfit-gen vrm
+    add_dependencies(${name} bvhfit-gen)
+  endif()
   add_dependencies(bvhfit_tests ${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 endforeach()

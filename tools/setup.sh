@@ -39,4 +39,17 @@ if [ ! -f "$BUILD_DIR/node_modules-three/node_modules/three/package.json" ] ||
       echo "setup: could not install three@$THREE_VERSION (client_three_test will skip)"
   fi
 fi
+# three-vrm and three-vrm-animation (npm, pinned, with the same three) for the VRM Animation
+# client check tests/js/vrma_check.mjs (client_vrma_test).
+VRM_VERSION=3.5.5
+VRM_DIR="$BUILD_DIR/node_modules-vrm"
+if [ ! -f "$VRM_DIR/node_modules/@pixiv/three-vrm-animation/package.json" ] ||
+   ! grep -q "\"version\": \"$VRM_VERSION\"" "$VRM_DIR/node_modules/@pixiv/three-vrm-animation/package.json" ||
+   ! grep -q "\"version\": \"$THREE_VERSION\"" "$VRM_DIR/node_modules/three/package.json" 2>/dev/null; then
+  if command -v npm >/dev/null; then
+    npm install --no-audit --no-fund --prefix "$VRM_DIR" "three@$THREE_VERSION" "@pixiv/three-vrm@$VRM_VERSION" \
+      "@pixiv/three-vrm-animation@$VRM_VERSION" >/dev/null ||
+      echo "setup: could not install @pixiv/three-vrm-animation@$VRM_VERSION (client_vrma_test will skip)"
+  fi
+fi
 echo "setup: built $BUILD_DIR/bin/bvhfit"

@@ -5,12 +5,58 @@
 
 #include <fmt/format.h>
 
+#include <filesystem>
+
 #include "src/asf.h"
 #include "src/bvh.h"
+#include "src/bvh_axes.h"
+#include "src/gltf_model.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/output_vrma.h"
 
 namespace bvhfit::app {
+namespace {
+
+// `--metres-per-unit S|auto` (0 = auto).
+Status ParseMetresPerUnit(const std::string& text, double* out) {
+  if (text == "auto") {
+    *out = 0.0;
+    return Status::Ok();
+  }
+  double v = 0.0;
+  if (!ParseBvhNumber(text, &v) || !(v > 0)) {
+    return Status::Error(fmt::format("--metres-per-unit {}: expected a positive number or auto", text));
+  }
+  *out = v;
+  return Status::Ok();
+}
+
+// SOURCE (.bvh, .amc) to OUT.vrma.
+int ConvertToVrma(const ConvertArgs& args, const MotionSourceOptions& source_options) {
+  VrmaOptions options;
+  if (Status s = ParseMetresPerUnit(args.metres_per_unit, &options.metres_per_unit); !s) return ReportError(s);
+  RawBvh bvh;
+  if (Status s = ReadMotionSource(args.inputs, args.asf, source_options, &bvh); !s) return ReportError(s);
+  std::string source_path = args.inputs.front();  // the motion, not its skeleton
+  for (const std::string& in : args.inputs) {
+    if (LowerExtension(in) != ".asf") source_path = in;
+  }
+  if (bvh.joints.empty()) return ReportError(Status::Error(fmt::format("{}: the BVH has no joints", source_path)));
+  std::string up_note;
+  if (Status s = ApplySourceUp(args.source_up, &bvh, &up_note); !s) return ReportError(s);
+  VrmaRig rig;
+  if (Status s = BuildVrmaRig(bvh, source_path, options, &rig); !s) return ReportError(s);
+  const std::string name = std::filesystem::path(source_path).stem().string();
+  if (Status s = WriteVrma(args.output, bvh, rig, name); !s) return ReportError(s);
+  std::printf("%s: VRM Animation of %s, %zu humanoid bones, %lld frames at %.6g fps\n", args.output.c_str(),
+              source_path.c_str(), rig.bones.size(), static_cast<long long>(bvh.num_frames), 1.0 / bvh.frame_time_s);
+  if (!up_note.empty()) std::printf("  %s\n", up_note.c_str());
+  std::printf("%s", VrmaSummary(bvh, rig).c_str());
+  return kExitOk;
+}
+
+}  // namespace
 
 int RunConvert(const ConvertArgs& args) {
   // The BVH written must read back: its frame time within the reader's bounds.
@@ -28,6 +74,7 @@ int RunConvert(const ConvertArgs& args) {
   options.asf.frame_time_s = 1.0 / args.fps;
   options.asf.length_scale = args.scale;
   options.asf.cmu_metres = args.cmu_metres;
+  if (LowerExtension(args.output) == ".vrma") return ConvertToVrma(args, options);
   RawBvh bvh;
   if (Status s = ReadMotionSource(args.inputs, args.asf, options, &bvh); !s) return ReportError(s);
   AtomicFile file;

@@ -1,4 +1,4 @@
-// bvhfit-gen walk|rig [args]
+// bvhfit-gen walk|rig|vrm [args]
 #include <cstdio>
 #include <cstring>
 
@@ -7,12 +7,13 @@
 int main(int argc, char** argv) {
   using namespace bvhfit::gen;
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bvhfit-gen walk|rig [-o OUT] [args]\n");
+    std::fprintf(stderr, "usage: bvhfit-gen walk|rig|vrm [-o OUT] [args]\n");
     return 2;
   }
   const Args args(argv + 2, argv + argc);
   if (!std::strcmp(argv[1], "walk")) return GenWalk(args);
   if (!std::strcmp(argv[1], "rig")) return GenRig(args);
-  std::fprintf(stderr, "bvhfit-gen: unknown generator '%s' (walk, rig)\n", argv[1]);
+  if (!std::strcmp(argv[1], "vrm")) return GenVrm(args);
+  std::fprintf(stderr, "bvhfit-gen: unknown generator '%s' (walk, rig, vrm)\n", argv[1]);
   return 2;
 }

@@ -1,0 +1,257 @@
+// `bvhfit convert SOURCE -o OUT.vrma` (tools/app/output_vrma.h): the file reads back through
+// the project's glTF loader as a VRM Animation (VRMC_vrm_animation 1.0): every humanBones
+// node exists, the required bones are there and the eyes are not, node rests have identity
+// rotation and no scale, the rest is the VRM T-pose (arms along +-X, legs along -Y, spine
+// along +Y, the hips above the floor), rotations are unit quaternions, only the hips are
+// translated; and forward kinematics of the file's keys gives the source's world segment
+// directions, for a T-pose source (CMU) and sources whose rest is not one (Daz, Bandai).
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <tiny_gltf.h>
+
+#include "src/bvh.h"
+#include "src/bvh_axes.h"
+#include "src/gltf_model.h"
+#include "src/quat_io.h"
+#include "tests/test_util.h"
+#include "tools/app/output_vrma.h"
+
+namespace bvhfit {
+namespace {
+
+using testing::RunCli;
+using testing::SharedDataset;
+using testing::TempDir;
+
+std::vector<float> ReadFloats(const tinygltf::Model& model, int accessor_index) {
+  const tinygltf::Accessor& a = model.accessors[accessor_index];
+  const tinygltf::BufferView& v = model.bufferViews[a.bufferView];
+  const int components = tinygltf::GetNumComponentsInType(a.type);
+  std::vector<float> out(a.count * components);
+  EXPECT_EQ(a.componentType, TINYGLTF_COMPONENT_TYPE_FLOAT);
+  const size_t stride = v.byteStride ? v.byteStride : components * sizeof(float);
+  for (size_t i = 0; i < a.count; ++i) {
+    std::memcpy(&out[i * components], model.buffers[v.buffer].data.data() + v.byteOffset + a.byteOffset + i * stride,
+                components * sizeof(float));
+  }
+  return out;
+}
+
+// The file's humanBones: VRM bone name -> node index.
+std::map<std::string, int> HumanBones(const tinygltf::Model& model) {
+  std::map<std::string, int> out;
+  const auto it = model.extensions.find("VRMC_vrm_animation");
+  if (it == model.extensions.end()) return out;
+  const tinygltf::Value& bones = it->second.Get("humanoid").Get("humanBones");
+  for (const std::string& key : bones.Keys()) out[key] = bones.Get(key).Get("node").GetNumberAsInt();
+  return out;
+}
+
+struct Vrma {
+  tinygltf::Model model;
+  std::map<std::string, int> bones;
+  std::vector<int> parent;                 // per node
+  std::vector<std::vector<float>> rotation;  // per node: xyzw per key (empty: not animated)
+  std::vector<float> hips_translation;     // xyz per key
+  size_t keys = 0;
+};
+
+// Converts `source` and reads the result back; fails the test when either step fails.
+void ConvertAndRead(const std::string& source, const TempDir& dir, Vrma* out,
+                    const std::vector<std::string>& extra = {}) {
+  const std::string path = dir.File("out.vrma");
+  std::vector<std::string> args = {"convert", source, "-o", path};
+  args.insert(args.end(), extra.begin(), extra.end());
+  const testing::CliResult r = RunCli(args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(LoadGltfModel(path, &out->model).ok());
+  out->bones = HumanBones(out->model);
+  const tinygltf::Model& m = out->model;
+  out->parent.assign(m.nodes.size(), -1);
+  for (size_t i = 0; i < m.nodes.size(); ++i) {
+    for (int c : m.nodes[i].children) out->parent[c] = static_cast<int>(i);
+  }
+  out->rotation.assign(m.nodes.size(), {});
+  ASSERT_EQ(m.animations.size(), 1u);
+  for (const tinygltf::AnimationChannel& ch : m.animations[0].channels) {
+    const tinygltf::AnimationSampler& s = m.animations[0].samplers[ch.sampler];
+    EXPECT_EQ(s.interpolation, "LINEAR");
+    out->keys = m.accessors[s.input].count;
+    if (ch.target_path == "rotation") out->rotation[ch.target_node] = ReadFloats(m, s.output);
+    if (ch.target_path == "translation") {
+      EXPECT_EQ(ch.target_node, out->bones["hips"]) << "only the hips may be translated";
+      out->hips_translation = ReadFloats(m, s.output);
+    }
+    EXPECT_NE(ch.target_path, "scale");
+  }
+}
+
+Vec3 NodeTranslation(const tinygltf::Node& n) {
+  return n.translation.empty() ? Vec3::Zero() : Vec3(n.translation[0], n.translation[1], n.translation[2]);
+}
+
+// Rest world positions of the nodes (rest rotations are identity, checked separately).
+std::vector<Vec3> RestPositions(const Vrma& v) {
+  std::vector<Vec3> p(v.model.nodes.size(), Vec3::Zero());
+  for (size_t i = 0; i < p.size(); ++i) {  // parents come first in bvhfit's files
+    const int parent = v.parent[i];
+    EXPECT_LT(parent, static_cast<int>(i));
+    p[i] = (parent >= 0 ? p[parent] : Vec3::Zero()) + NodeTranslation(v.model.nodes[i]);
+  }
+  return p;
+}
+
+double AngleDeg(const Vec3& a, const Vec3& b) { return RadToDeg(DirectionAngle(a, b)); }
+
+// The structure every .vrma must have, and a T-pose rest.
+void ExpectValidVrma(const Vrma& v) {
+  const tinygltf::Model& m = v.model;
+  EXPECT_NE(std::find(m.extensionsUsed.begin(), m.extensionsUsed.end(), "VRMC_vrm_animation"), m.extensionsUsed.end());
+  EXPECT_EQ(m.extensions.at("VRMC_vrm_animation").Get("specVersion").Get<std::string>(), "1.0");
+  EXPECT_FALSE(m.extensions.at("VRMC_vrm_animation").Has("expressions"));
+  EXPECT_FALSE(m.extensions.at("VRMC_vrm_animation").Has("lookAt"));
+  for (const std::string& required : app::RequiredVrmBones()) EXPECT_EQ(v.bones.count(required), 1u) << required;
+  EXPECT_EQ(v.bones.count("leftEye") + v.bones.count("rightEye"), 0u) << "the spec forbids eye bones";
+  std::set<int> nodes;
+  for (const auto& [label, node] : v.bones) {
+    ASSERT_GE(node, 0) << label;
+    ASSERT_LT(node, static_cast<int>(m.nodes.size())) << label;
+    EXPECT_TRUE(nodes.insert(node).second) << label << " shares node " << node;
+    const tinygltf::Node& n = m.nodes[node];
+    EXPECT_TRUE(n.rotation.empty() && n.scale.empty() && n.matrix.empty()) << label << ": rest must be identity";
+    EXPECT_FALSE(v.rotation[node].empty()) << label << " has no rotation track";
+  }
+  ASSERT_GT(v.keys, 1u);
+  ASSERT_EQ(v.hips_translation.size(), v.keys * 3) << "hips translation missing";
+  for (size_t i = 0; i < v.rotation.size(); ++i) {
+    for (size_t k = 0; k + 3 < v.rotation[i].size(); k += 4) {
+      const double norm = std::sqrt(v.rotation[i][k] * v.rotation[i][k] + v.rotation[i][k + 1] * v.rotation[i][k + 1] +
+                                    v.rotation[i][k + 2] * v.rotation[i][k + 2] +
+                                    v.rotation[i][k + 3] * v.rotation[i][k + 3]);
+      ASSERT_NEAR(norm, 1.0, 1e-5) << "node " << i << " key " << k / 4;
+    }
+  }
+  // The VRM T-pose: hips above the floor, the chains along the axes.
+  const std::vector<Vec3> p = RestPositions(v);
+  auto at = [&](const std::string& label) { return p[v.bones.at(label)]; };
+  EXPECT_GT(at("hips").y(), 0.3);
+  EXPECT_LT(at("hips").y(), 2.0);
+  const struct {
+    const char* from;
+    const char* to;
+    Vec3 direction;
+  } chains[] = {{"leftUpperArm", "leftLowerArm", Vec3::UnitX()},   {"leftLowerArm", "leftHand", Vec3::UnitX()},
+                {"rightUpperArm", "rightLowerArm", -Vec3::UnitX()}, {"rightLowerArm", "rightHand", -Vec3::UnitX()},
+                {"leftUpperLeg", "leftLowerLeg", -Vec3::UnitY()},   {"leftLowerLeg", "leftFoot", -Vec3::UnitY()},
+                {"rightUpperLeg", "rightLowerLeg", -Vec3::UnitY()}, {"rightLowerLeg", "rightFoot", -Vec3::UnitY()},
+                {"spine", "head", Vec3::UnitY()},                   {"rightUpperLeg", "leftUpperLeg", Vec3::UnitX()}};
+  for (const auto& c : chains) {
+    EXPECT_LT(AngleDeg(at(c.to) - at(c.from), c.direction), 1e-3) << c.from << " -> " << c.to;
+  }
+}
+
+// Forward kinematics of the file's keys against the source's world segments along the
+// chains (a bone other than the hips with one child bone, to that child), at a spread of
+// keys; returns the largest angle in degrees.
+double MaxSegmentErrorDeg(const Vrma& v, const std::string& source_path) {
+  RawBvh bvh;
+  EXPECT_TRUE(ReadBvhFile(source_path, BvhReadOptions{}, &bvh).ok());
+  EXPECT_TRUE(ApplySourceUp("auto", &bvh).ok());
+  EXPECT_EQ(static_cast<size_t>(bvh.num_frames), v.keys);
+  const Skeleton skeleton = BvhSkeleton(bvh);
+  const size_t n = v.model.nodes.size();
+  std::vector<int> joint(n, -1);
+  for (size_t i = 0; i < n; ++i) joint[i] = skeleton.Find(v.model.nodes[i].name);
+  const int hips = v.bones.at("hips");
+  double worst = 0.0;
+  std::vector<Transform> world;
+  int measured = 0;
+  for (size_t key = 0; key < v.keys; key += std::max<size_t>(1, v.keys / 25)) {
+    BvhFrameWorld(bvh, static_cast<std::int64_t>(key), &world);
+    std::vector<Quat> rotation(n, Quat::Identity());
+    for (size_t i = 0; i < n; ++i) {
+      const std::vector<float>& r = v.rotation[i];
+      const Quat local = r.empty() ? Quat::Identity()
+                                   : QuatFromXyzw(r[key * 4], r[key * 4 + 1], r[key * 4 + 2], r[key * 4 + 3]);
+      rotation[i] = v.parent[i] >= 0 ? rotation[v.parent[i]] * local : local;
+    }
+    for (size_t c = 0; c < n; ++c) {
+      const int p = v.parent[c];
+      if (p < 0 || p == hips || v.model.nodes[p].children.size() != 1 || joint[p] < 0 || joint[c] < 0) continue;
+      const Vec3 source = world[joint[c]].translation - world[joint[p]].translation;
+      const Vec3 vrma = rotation[p] * NodeTranslation(v.model.nodes[c]);
+      if (source.norm() < 1e-6 || vrma.norm() < 1e-9) continue;
+      worst = std::max(worst, AngleDeg(source, vrma));
+      ++measured;
+    }
+  }
+  EXPECT_GT(measured, 100);
+  return worst;
+}
+
+TEST(VrmaOutput, CmuTPoseSourceReadsBackAsVrmAnimation) {
+  TempDir dir;
+  Vrma v;
+  ConvertAndRead(SharedDataset("bvh/assimp_cmu/01_01.bvh"), dir, &v);
+  ExpectValidVrma(v);
+  EXPECT_LT(MaxSegmentErrorDeg(v, SharedDataset("bvh/assimp_cmu/01_01.bvh")), 0.01);
+}
+
+TEST(VrmaOutput, APoseSourcesAreBroughtToTheTPose) {
+  for (const char* source : {"bvh/makehuman_cmu/02_02_cmu_daz.bvh", "bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
+                             "bvh/makehuman_cmu/03_03_cmu_daz_fingers.bvh"}) {
+    SCOPED_TRACE(source);
+    TempDir dir;
+    Vrma v;
+    ConvertAndRead(SharedDataset(source), dir, &v);
+    ExpectValidVrma(v);
+    EXPECT_LT(MaxSegmentErrorDeg(v, SharedDataset(source)), 0.01);
+  }
+}
+
+TEST(VrmaOutput, MetresPerUnitScalesTheHumanoid) {
+  const std::string source = SharedDataset("bvh/assimp_cmu/01_01.bvh");
+  TempDir dir_a, dir_b;
+  Vrma a, b;
+  ConvertAndRead(source, dir_a, &a, {"--metres-per-unit", "0.01"});
+  ConvertAndRead(source, dir_b, &b, {"--metres-per-unit", "0.02"});
+  const double ha = RestPositions(a)[a.bones.at("hips")].y(), hb = RestPositions(b)[b.bones.at("hips")].y();
+  EXPECT_GT(ha, 0);
+  EXPECT_NEAR(hb / ha, 2.0, 1e-6);
+  ASSERT_EQ(a.hips_translation.size(), b.hips_translation.size());
+  EXPECT_NEAR(b.hips_translation[1] / a.hips_translation[1], 2.0, 1e-5);
+}
+
+TEST(VrmaOutput, NonHumanoidIsRefusedWithoutOutput) {
+  TempDir dir;
+  const std::string bvh = dir.File("chain.bvh");
+  testing::WriteFile(bvh,
+                     "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n JOINT b\n {\n"
+                     "  OFFSET 0 1 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 1 0\n  }\n"
+                     " }\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n0 0 0 0 0 0\n0 10 0 0 0 0\n");
+  const std::string out = dir.File("chain.vrma");
+  const testing::CliResult r = RunCli({"convert", bvh, "-o", out});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(bvh), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("hips"), std::string::npos) << r.err;
+  EXPECT_FALSE(testing::FileExists(out));
+}
+
+TEST(VrmaOutput, BadMetresPerUnitIsRefused) {
+  TempDir dir;
+  const std::string out = dir.File("out.vrma");
+  const testing::CliResult r =
+      RunCli({"convert", SharedDataset("bvh/assimp_cmu/01_01.bvh"), "-o", out, "--metres-per-unit", "-1"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--metres-per-unit"), std::string::npos) << r.err;
+  EXPECT_FALSE(testing::FileExists(out));
+}
+
+}  // namespace
+}  // namespace bvhfit
