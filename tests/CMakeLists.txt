@@ -23,7 +23,7 @@ foreach(source ${BVHFIT_TEST_SOURCES})
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE bvhfit_test_util bvhfit_app GTest::gtest GTest::gtest_main GTest::gmock
     fmt::fmt nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF)
-  if(name MATCHES "^(apply_gltf_output|solver_demo_rig|client_three|client_vrma)_test$")  # they look for node modules
+  if(name MATCHES "^(apply_gltf_output|solver_demo_rig|client_three|client_vrma|vrma_output)_test$")  # they look for node modules
     target_compile_definitions(${name} PRIVATE ${BVHFIT_TEST_PATHS})
   endif()
   if(assimp_FOUND AND name MATCHES "^(apply_gltf|client_three)")

@@ -46,29 +46,41 @@ class VrmaClient : public ::testing::Test {
       GTEST_SKIP() << "npm @pixiv/three-vrm-animation, @pixiv/three-vrm or three is not installed (tools/setup.sh puts "
                       "them in build/node_modules-vrm): the VRM Animation client check cannot run";
     }
-    avatar_ = dir_.File("avatar.vrm");
-    const std::string gen = std::string(BVHFIT_BINARY_DIR) + "/bin/bvhfit-gen";
-    const std::string log = testing::RunShell(Quote(gen) + " vrm -o " + Quote(avatar_) + " 2>&1", &code);
-    ASSERT_EQ(code, 0) << log;
+    avatar_ = Avatar("avatar.vrm", "");
   }
 
-  // convert SOURCE -o N.vrma (with `extra`), then the client check against `check_source`.
-  nlohmann::json ConvertAndCheck(const std::string& source, const std::vector<std::string>& extra = {},
-                                 const std::string& check_source = "") {
-    const std::string vrma = dir_.File("out" + std::to_string(count_++) + ".vrma");
-    std::vector<std::string> args = {"convert", source, "-o", vrma};
-    args.insert(args.end(), extra.begin(), extra.end());
+  // Runs bvhfit with `args` (which write `vrma`), then the client check of `vrma` on `avatar`.
+  nlohmann::json RunAndCheck(const std::vector<std::string>& args, const std::string& source, const std::string& vrma,
+                             const std::string& avatar) {
     const testing::CliResult r = RunCli(args);
     EXPECT_EQ(r.exit_code, 0) << r.err;
     const std::string command = "node " + Quote(testing::SourcePath("tests/js/vrma_check.mjs")) + " --modules " +
-                                Quote(modules_) + " --source " + Quote(check_source.empty() ? source : check_source) +
-                                " --vrma " + Quote(vrma) + " --vrm " + Quote(avatar_);
+                                Quote(modules_) + " --source " + Quote(source) + " --vrma " + Quote(vrma) +
+                                " --vrm " + Quote(avatar);
     int code = -1;
     const std::string log = testing::RunShell(command + " 2>&1", &code);
     EXPECT_EQ(code, 0) << log;
     nlohmann::json json = nlohmann::json::parse(log, nullptr, false);
     EXPECT_TRUE(json.is_object() && json.contains("pairs")) << log;
     return json.is_object() ? json : nlohmann::json::object();
+  }
+
+  // convert SOURCE -o N.vrma (with `extra`), then the client check on the full avatar.
+  nlohmann::json ConvertAndCheck(const std::string& source, const std::vector<std::string>& extra = {}) {
+    const std::string vrma = dir_.File("out" + std::to_string(count_++) + ".vrma");
+    std::vector<std::string> args = {"convert", source, "-o", vrma};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return RunAndCheck(args, source, vrma, avatar_);
+  }
+
+  // An avatar from `bvhfit-gen vrm` with `extra` options.
+  std::string Avatar(const std::string& name, const std::string& extra) {
+    const std::string path = dir_.File(name);
+    const std::string gen = std::string(BVHFIT_BINARY_DIR) + "/bin/bvhfit-gen";
+    int code = -1;
+    const std::string log = testing::RunShell(Quote(gen) + " vrm " + extra + " -o " + Quote(path) + " 2>&1", &code);
+    EXPECT_EQ(code, 0) << log;
+    return path;
   }
 
   // Prints the table; every segment's mean under `mean_limit_deg`.
@@ -110,6 +122,23 @@ TEST_F(VrmaClient, SegmentsFollowTheSource) {
     EXPECT_GT(r["hips"]["min_height"].get<double>(), 0.2 * r["hips"]["rest_height"].get<double>());
     EXPECT_LT(r["hips"]["max_height"].get<double>(), 2.0 * r["hips"]["rest_height"].get<double>());
   }
+}
+
+// `retarget SOURCE AVATAR.vrm -o OUT.vrma` keeps only the avatar's bones, so an avatar
+// without chest, upper chest and shoulders plays the clip right; the full .vrma of `convert`
+// does not play right on it (three-vrm-animation drops the tracks of bones the avatar lacks,
+// and their children then turn from the wrong parent), which is why the target is used.
+TEST_F(VrmaClient, RetargetOntoAMinimalAvatarKeepsItsBonesOnly) {
+  const std::string source = SharedDataset("bvh/assimp_cmu/01_01.bvh");
+  const std::string minimal = Avatar("minimal.vrm", "--minimal");
+  const std::string fitted = dir_.File("fitted.vrma");
+  const nlohmann::json r = RunAndCheck({"retarget", source, minimal, "-o", fitted}, source, fitted, minimal);
+  ExpectSegments(r, 1.0);
+  const std::string full = dir_.File("full.vrma");
+  const nlohmann::json f = RunAndCheck({"convert", source, "-o", full}, source, full, minimal);
+  ASSERT_TRUE(f.contains("mean") && f["mean"].is_number()) << f.dump();
+  std::printf("  the full .vrma on the minimal avatar: average of segment means %.3f deg\n", f["mean"].get<double>());
+  EXPECT_GT(f["mean"].get<double>(), 2.0);
 }
 
 // The check can fail: a .vrma made with the wrong up axis (the figure lying down) is far off.

@@ -228,6 +228,27 @@ TEST(VrmaOutput, MetresPerUnitScalesTheHumanoid) {
   EXPECT_NEAR(b.hips_translation[1] / a.hips_translation[1], 2.0, 1e-5);
 }
 
+// The Khronos glTF-Validator (an independent reader) finds no error and no warning.
+TEST(VrmaOutput, GltfValidatorAcceptsIt) {
+  int code = -1;
+  const std::string node = testing::RunShell("command -v node 2>/dev/null", &code);
+  if (code != 0 || node.empty()) GTEST_SKIP() << "node is not installed: the glTF-Validator check cannot run";
+  std::string modules;
+  for (const std::string& dir : {std::string(BVHFIT_BINARY_DIR) + "/node_modules-gltf/node_modules",
+                                 std::string(BVHFIT_SOURCE_DIR) + "/build/node_modules-gltf/node_modules"}) {
+    if (testing::FileExists(dir + "/gltf-validator/package.json")) modules = dir;
+  }
+  if (modules.empty()) GTEST_SKIP() << "npm gltf-validator is not installed (tools/setup.sh): the check cannot run";
+  TempDir dir;
+  const std::string out = dir.File("out.vrma");
+  const testing::CliResult r = RunCli({"convert", SharedDataset("bvh/makehuman_cmu/03_03_cmu_daz_fingers.bvh"), "-o", out});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string report = testing::RunShell(
+      "node '" + testing::SourcePath("tools/gltf_validate.js") + "' '" + out + "' --modules '" + modules + "' 2>&1", &code);
+  EXPECT_EQ(code, 0) << report;
+  EXPECT_NE(report.find("errors=0 warnings=0"), std::string::npos) << report;
+}
+
 TEST(VrmaOutput, NonHumanoidIsRefusedWithoutOutput) {
   TempDir dir;
   const std::string bvh = dir.File("chain.bvh");

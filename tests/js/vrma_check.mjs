@@ -117,7 +117,7 @@ async function main() {
     if (!both(from)) continue;
     const to = tails.find((t) => sourceName.has(t));
     if (!to) {
-      if (from.endsWith('Hand')) skipped.push({ segment: from, why: 'no middle finger: the hand has no T-pose axis' });
+      if (from.endsWith('Hand')) skipped.push({ segment: from, why: 'the .vrma has no middle finger: nothing fixes the hand axis' });
       continue;
     }
     if (!both(to)) {

@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <filesystem>
 
@@ -11,6 +12,7 @@
 #include "src/bvh.h"
 #include "src/bvh_axes.h"
 #include "src/gltf_model.h"
+#include "heuristics/mapping.h"
 #include "src/io.h"
 #include "tools/app/app.h"
 #include "tools/app/output_vrma.h"
@@ -57,6 +59,54 @@ int ConvertToVrma(const ConvertArgs& args, const MotionSourceOptions& source_opt
 }
 
 }  // namespace
+
+Status RetargetToVrma(const std::vector<std::string>& source, const std::string& asf, const std::string& target,
+                      const RigLoadOptions& rig_options, const std::string& source_up, const std::string& output) {
+  std::vector<std::string> inputs = source;
+  inputs.push_back(target);
+  if (!asf.empty()) inputs.push_back(asf);
+  if (Status s = CheckOutputNotInput(output, inputs); !s) return s;
+  Rig rig;
+  if (Status s = LoadRig(target, rig_options, &rig); !s) return s;
+  if (Status s = CheckOutputNotInput(output, rig.files); !s) return s;
+  VrmaOptions options;
+  std::vector<std::string> avatar_labels;
+  for (const std::string& label : rig.humanoid_label) {
+    const std::string role = RoleOfVrmLabel(label, rig.humanoid_label_source);
+    if (role.empty()) continue;
+    options.only_roles.push_back(role);
+    avatar_labels.push_back(VrmLabelOfRole(role));
+  }
+  if (options.only_roles.empty()) {
+    return Status::Error(fmt::format("{}: a .vrma output is checked against a VRM avatar, but this target has no VRM "
+                                     "humanBones; write it with `bvhfit convert SOURCE -o {}`",
+                                     target, output));
+  }
+  RawBvh bvh;
+  if (Status s = ReadMotionSource(source, asf, &bvh); !s) return s;
+  if (bvh.joints.empty()) return Status::Error(fmt::format("{}: the BVH has no joints", source.front()));
+  std::string up_note;
+  if (Status s = ApplySourceUp(source_up, &bvh, &up_note); !s) return s;
+  VrmaRig vrma;
+  if (Status s = BuildVrmaRig(bvh, source.front(), options, &vrma); !s) return s;
+  if (Status s = WriteVrma(output, bvh, vrma, std::filesystem::path(source.front()).stem().string()); !s) return s;
+  std::printf("%s: VRM Animation of %s for %s (%s), %zu humanoid bones, %lld frames\n", output.c_str(),
+              source.front().c_str(), target.c_str(), rig.humanoid_label_source.c_str(), vrma.bones.size(),
+              static_cast<long long>(bvh.num_frames));
+  if (!up_note.empty()) std::printf("  %s\n", up_note.c_str());
+  std::printf("%s", VrmaSummary(bvh, vrma).c_str());
+  std::vector<std::string> undriven;
+  for (const std::string& label : avatar_labels) {
+    bool driven = false;
+    for (const VrmaBone& b : vrma.bones) driven = driven || b.label == label;
+    if (!driven && label != "leftEye" && label != "rightEye") undriven.push_back(label);
+  }
+  if (!undriven.empty()) {
+    std::printf("  the source has no joint for the avatar's %s (they keep their rest)\n",
+                fmt::format("{}", fmt::join(undriven, ", ")).c_str());
+  }
+  return Status::Ok();
+}
 
 int RunConvert(const ConvertArgs& args) {
   // The BVH written must read back: its frame time within the reader's bounds.

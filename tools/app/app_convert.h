@@ -5,6 +5,9 @@
 #include <string>
 #include <vector>
 
+#include "src/rig.h"
+#include "src/status.h"
+
 namespace bvhfit::app {
 
 struct ConvertArgs {
@@ -20,5 +23,12 @@ struct ConvertArgs {
 };
 // Prints a one-line summary to stdout; errors to stderr. Returns an exit code (app.h).
 int RunConvert(const ConvertArgs& args);
+
+// `retarget SOURCE AVATAR.vrm -o OUT.vrma`: the VRM Animation of SOURCE (as `convert`), with
+// only the humanoid bones the avatar has (its VRM humanBones; a target without them is
+// refused), so that it plays on that avatar as the source moves; prints the avatar's bones
+// the clip does not drive. No cfg: a VRM Animation needs none. Nothing is written on error.
+Status RetargetToVrma(const std::vector<std::string>& source, const std::string& asf, const std::string& target,
+                      const RigLoadOptions& rig_options, const std::string& source_up, const std::string& output);
 
 }  // namespace bvhfit::app

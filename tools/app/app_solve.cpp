@@ -11,6 +11,7 @@
 #include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/app_convert.h"
 #include "tools/app/output.h"
 
 namespace bvhfit::app {
@@ -245,9 +246,10 @@ Status Solve(const SolveArgs& args) {
 
 Status Retarget(const SolveArgs& args) {
   const std::string ext = Lower(std::filesystem::path(args.output).extension().string());
+  if (ext == ".vrma") return RetargetToVrma({args.source}, args.asf, args.target, args.rig, args.source_up, args.output);
   if (ext != ".bvh" && ext != ".gltf" && ext != ".glb" && ext != ".dsq") {
     return Status::Error(
-        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", args.output, ext));
+        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb, .dsq or .vrma", args.output, ext));
   }
   const std::string cfg_path = CfgPathBeside(args.output);
   std::vector<std::string> inputs = {args.source, args.target};

@@ -16,14 +16,14 @@
 #include "src/skeleton.h"
 
 namespace bvhfit::app {
-namespace {
 
-// VRM 1.0 bone names are the profile's roles with a lower-case first letter.
 std::string VrmLabelOfRole(const std::string& role) {
   std::string label = role;
   if (!label.empty()) label[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(label[0])));
   return label;
 }
+
+namespace {
 
 bool StartsWith(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
 bool EndsWith(const std::string& s, const std::string& suffix) {
@@ -288,6 +288,15 @@ Status BuildVrmaRig(const RawBvh& source, const std::string& source_path, const 
     return Status::Error(fmt::format("{}: no joint was recognised as the VRM humanoid bone(s) {} that a VRM Animation "
                                      "needs",
                                      source_path, fmt::join(missing, ", ")));
+  }
+  if (!options.only_roles.empty()) {
+    const std::vector<std::string>& required = RequiredVrmBones();
+    for (size_t r = 0; r < profile.size(); ++r) {
+      const bool wanted = std::find(options.only_roles.begin(), options.only_roles.end(), profile[r].name) !=
+                          options.only_roles.end();
+      const bool needed = std::find(required.begin(), required.end(), VrmLabelOfRole(profile[r].name)) != required.end();
+      if (!wanted && !needed) joint_of_role[r] = -1;
+    }
   }
   VrmaRig rig;
   std::vector<int> bone_of_role(profile.size(), -1);

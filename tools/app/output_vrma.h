@@ -70,7 +70,15 @@ struct VrmaOptions {
   // 0: auto: the length unit (m, dm, cm, mm, inch) that makes the hips a human 0.6..1.3 m
   // high, nearest 0.95 m; else the scale that makes them 0.95 m.
   double metres_per_unit = 0.0;
+  // Non-empty: only these profile roles ("LeftUpperArm") become bones, besides the ones VRM
+  // requires: a VRM avatar's own bones (`retarget SOURCE AVATAR.vrm -o OUT.vrma`), so that no
+  // bone's key is relative to a parent the avatar lacks (clients drop such tracks, and a
+  // child of a dropped bone would turn from the wrong parent).
+  std::vector<std::string> only_roles;
 };
+
+// The VRM 1.0 bone name of a profile role (heuristics/mapping.h): "LeftUpperArm" -> "leftUpperArm".
+std::string VrmLabelOfRole(const std::string& role);
 
 // The VRM humanoid bones VRMC_vrm requires; a .vrma without one of them is refused.
 const std::vector<std::string>& RequiredVrmBones();

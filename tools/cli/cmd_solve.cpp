@@ -47,7 +47,8 @@ void RegisterSolveCommands(CLI::App& app) {
     auto args = std::make_shared<app::SolveArgs>();
     CLI::App* cmd = app.add_subcommand("retarget", "map + solve + apply: SOURCE's motion on TARGET, and OUT.cfg beside OUT");
     AddCommonOptions(cmd, args.get());
-    cmd->add_option("-o,--output", args->output, "output .bvh, .gltf, .glb (glTF: the target file plus the motion) or .dsq (Torque sequence)")
+    cmd->add_option("-o,--output", args->output, "output .bvh, .gltf, .glb (glTF: the target file plus the motion), .dsq (Torque sequence) or .vrma (VRM "
+                    "Animation for a VRM TARGET, its bones only; no cfg)")
         ->required();
     cmd->add_option("--scale", args->scale, "target units per source unit, or auto (leg length ratio, default)");
     cmd->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");

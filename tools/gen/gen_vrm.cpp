@@ -1,15 +1,21 @@
-// bvhfit-gen vrm -o OUT.vrm: a VRM 1.0 avatar for the VRM Animation client check
+// bvhfit-gen vrm [--minimal] -o OUT.vrm: a VRM 1.0 avatar for the VRM Animation client check
 // (tests/js/vrma_check.mjs): the whole VRM humanoid (torso with chest and upper chest,
 // shoulders, five fingers of three bones, toes, no eyes or jaw) in the VRM T-pose (facing
 // +Z, left = +X, arms along X, legs along -Y, fingers along the arm), metres, with
 // proportions unlike any BVH here and NON-ALIGNED local axes (every node's rest world
 // rotation pseudo-random, positions kept), so that an animation only plays right through
-// the normalized humanoid the VRM libraries build. `VRMC_vrm` carries humanoid.humanBones
-// and the required meta. Nodes only: no mesh (the check measures bones).
+// the normalized humanoid the VRM libraries build. --minimal keeps only the bones VRM
+// requires and the neck (no chest, upper chest, shoulders, fingers or toes), as many
+// avatars are made. `VRMC_vrm` carries humanoid.humanBones
+// and the required meta. A skin over every bone and a thin triangle per bone (weighted
+// fully to it) make it a skinned VRM that every bvhfit command loads as a rig.
 #include <tiny_gltf.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <random>
 #include <sstream>
 #include <string>
@@ -69,6 +75,24 @@ std::vector<AvatarBone> AvatarBones() {
   return b;
 }
 
+// The bones VRM requires plus the neck, each under its nearest kept ancestor.
+std::vector<AvatarBone> MinimalBones(const std::vector<AvatarBone>& all) {
+  const std::vector<std::string> kept = {"hips",          "spine",         "neck",          "head",
+                                         "leftUpperArm",  "leftLowerArm",  "leftHand",      "rightUpperArm",
+                                         "rightLowerArm", "rightHand",     "leftUpperLeg",  "leftLowerLeg",
+                                         "leftFoot",      "rightUpperLeg", "rightLowerLeg", "rightFoot"};
+  std::vector<int> index(all.size(), -1);
+  std::vector<AvatarBone> out;
+  for (size_t i = 0; i < all.size(); ++i) {
+    if (std::find(kept.begin(), kept.end(), all[i].label) == kept.end()) continue;
+    int p = all[i].parent;
+    while (p >= 0 && index[p] < 0) p = all[p].parent;
+    index[i] = static_cast<int>(out.size());
+    out.push_back({all[i].label, p < 0 ? -1 : index[p], all[i].world_position});
+  }
+  return out;
+}
+
 // Deterministic on every platform (no std distributions): Shoemake's uniform quaternion.
 Quat PseudoRandomRotation(std::mt19937& rng) {
   auto uniform = [&rng]() { return (rng() + 0.5) / 4294967296.0; };
@@ -77,6 +101,93 @@ Quat PseudoRandomRotation(std::mt19937& rng) {
   return Quat(c * std::cos(2 * kPi * u3), a * std::sin(2 * kPi * u2), a * std::cos(2 * kPi * u2),
               c * std::sin(2 * kPi * u3))
       .normalized();
+}
+
+template <typename T>
+int AddAccessor(tinygltf::Model* model, const std::vector<T>& data, int component_type, int type, size_t count,
+                int target, const std::vector<double>& min = {}, const std::vector<double>& max = {}) {
+  tinygltf::Buffer& buffer = model->buffers[0];
+  while (buffer.data.size() % 4 != 0) buffer.data.push_back(0);
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = buffer.data.size();
+  view.byteLength = data.size() * sizeof(T);
+  if (target) view.target = target;
+  buffer.data.resize(view.byteOffset + view.byteLength);
+  std::memcpy(buffer.data.data() + view.byteOffset, data.data(), view.byteLength);
+  model->bufferViews.push_back(view);
+  tinygltf::Accessor accessor;
+  accessor.bufferView = static_cast<int>(model->bufferViews.size()) - 1;
+  accessor.componentType = component_type;
+  accessor.type = type;
+  accessor.count = count;
+  accessor.minValues = min;
+  accessor.maxValues = max;
+  model->accessors.push_back(accessor);
+  return static_cast<int>(model->accessors.size()) - 1;
+}
+
+// A skin over bones 0..n-1 (bind pose = the T-pose) and one thin triangle per bone, from
+// it toward its first child (or up a little at a leaf), on a mesh node at the scene root.
+void AddSkinnedMesh(const std::vector<AvatarBone>& bones, const std::vector<Quat>& world_rotation,
+                    tinygltf::Model* model) {
+  const int n = static_cast<int>(bones.size());
+  std::vector<float> positions, weights, ibm;
+  std::vector<std::uint16_t> joints, indices;
+  Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
+  for (int i = 0; i < n; ++i) {
+    Vec3 end = bones[i].world_position + Vec3(0, 0.03, 0);
+    for (int c = i + 1; c < n; ++c) {
+      if (bones[c].parent == i) {
+        end = bones[c].world_position;
+        break;
+      }
+    }
+    const Vec3 a = bones[i].world_position;
+    for (const Vec3& p : {a, end, Vec3(a + Vec3(0, 0, 0.02))}) {
+      for (int k = 0; k < 3; ++k) positions.push_back(static_cast<float>(p[k]));
+      lo = lo.cwiseMin(p.cast<float>().cast<double>());
+      hi = hi.cwiseMax(p.cast<float>().cast<double>());
+      joints.insert(joints.end(), {static_cast<std::uint16_t>(i), 0, 0, 0});
+      weights.insert(weights.end(), {1.0f, 0.0f, 0.0f, 0.0f});
+      indices.push_back(static_cast<std::uint16_t>(indices.size()));
+    }
+    Eigen::Matrix4d world = Eigen::Matrix4d::Identity();
+    world.block<3, 3>(0, 0) = world_rotation[i].toRotationMatrix();
+    world.block<3, 1>(0, 3) = a;
+    const Eigen::Matrix4d inverse = world.inverse();
+    for (int col = 0; col < 4; ++col) {
+      for (int row = 0; row < 4; ++row) ibm.push_back(static_cast<float>(inverse(row, col)));
+    }
+  }
+  const size_t vertices = positions.size() / 3;
+  tinygltf::Primitive primitive;
+  primitive.attributes["POSITION"] = AddAccessor(model, positions, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
+                                                 vertices, TINYGLTF_TARGET_ARRAY_BUFFER, {lo.x(), lo.y(), lo.z()},
+                                                 {hi.x(), hi.y(), hi.z()});
+  primitive.attributes["JOINTS_0"] = AddAccessor(model, joints, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+                                                 TINYGLTF_TYPE_VEC4, vertices, TINYGLTF_TARGET_ARRAY_BUFFER);
+  primitive.attributes["WEIGHTS_0"] = AddAccessor(model, weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4,
+                                                  vertices, TINYGLTF_TARGET_ARRAY_BUFFER);
+  primitive.indices = AddAccessor(model, indices, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR,
+                                  indices.size(), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+  primitive.mode = TINYGLTF_MODE_TRIANGLES;
+  tinygltf::Mesh mesh;
+  mesh.name = "avatar_body";
+  mesh.primitives.push_back(primitive);
+  model->meshes.push_back(mesh);
+  tinygltf::Skin skin;
+  skin.name = "avatar_skin";
+  skin.inverseBindMatrices =
+      AddAccessor(model, ibm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, static_cast<size_t>(n), 0);
+  skin.skeleton = 0;
+  for (int i = 0; i < n; ++i) skin.joints.push_back(i);
+  model->skins.push_back(skin);
+  tinygltf::Node node;
+  node.name = "avatar_body";
+  node.mesh = 0;
+  node.skin = 0;
+  model->nodes.push_back(node);
 }
 
 tinygltf::Value VrmExtension(const std::vector<AvatarBone>& bones) {
@@ -99,20 +210,23 @@ tinygltf::Value VrmExtension(const std::vector<AvatarBone>& bones) {
 
 int GenVrm(const Args& args) {
   std::string out;
+  bool minimal = false;
   for (size_t i = 0; i < args.size(); ++i) {
     if ((args[i] == "-o" || args[i] == "--output") && i + 1 < args.size()) {
       out = args[++i];
+    } else if (args[i] == "--minimal") {
+      minimal = true;
     } else {
-      std::fprintf(stderr, "bvhfit-gen vrm: unknown argument '%s' (usage: bvhfit-gen vrm -o OUT.vrm)\n",
+      std::fprintf(stderr, "bvhfit-gen vrm: unknown argument '%s' (usage: bvhfit-gen vrm [--minimal] -o OUT.vrm)\n",
                    args[i].c_str());
       return 2;
     }
   }
   if (out.empty()) {
-    std::fprintf(stderr, "usage: bvhfit-gen vrm -o OUT.vrm\n");
+    std::fprintf(stderr, "usage: bvhfit-gen vrm [--minimal] -o OUT.vrm\n");
     return 2;
   }
-  const std::vector<AvatarBone> bones = AvatarBones();
+  const std::vector<AvatarBone> bones = minimal ? MinimalBones(AvatarBones()) : AvatarBones();
   const int n = static_cast<int>(bones.size());
   std::mt19937 rng(20261215);
   std::vector<Quat> world_rotation(n);
@@ -134,9 +248,11 @@ int GenVrm(const Args& args) {
     model.nodes.push_back(node);
   }
   for (int i = 1; i < n; ++i) model.nodes[bones[i].parent].children.push_back(i);
+  model.buffers.emplace_back();
+  AddSkinnedMesh(bones, world_rotation, &model);
   tinygltf::Scene scene;
   scene.name = "avatar";
-  scene.nodes = {0};
+  scene.nodes = {0, n};
   model.scenes.push_back(scene);
   model.defaultScene = 0;
   model.extensionsUsed.push_back("VRMC_vrm");
