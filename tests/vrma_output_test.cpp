@@ -156,9 +156,29 @@ void ExpectValidVrma(const Vrma& v) {
   }
 }
 
+// The segments the VRM T-pose fixes, as (bone, candidates for the next bone of its chain).
+std::vector<std::pair<std::string, std::vector<std::string>>> ChainSegments() {
+  std::vector<std::pair<std::string, std::vector<std::string>>> out;
+  const std::vector<std::string> torso = {"spine", "chest", "upperChest", "neck", "head"};
+  for (size_t i = 0; i + 1 < torso.size(); ++i) out.push_back({torso[i], {torso.begin() + i + 1, torso.end()}});
+  for (const std::string side : {"left", "right"}) {
+    out.push_back({side + "Shoulder", {side + "UpperArm"}});
+    out.push_back({side + "UpperArm", {side + "LowerArm"}});
+    out.push_back({side + "LowerArm", {side + "Hand"}});
+    out.push_back({side + "Hand", {side + "MiddleProximal"}});
+    for (const std::string finger : {"Index", "Middle", "Ring", "Little"}) {
+      out.push_back({side + finger + "Proximal", {side + finger + "Intermediate"}});
+      out.push_back({side + finger + "Intermediate", {side + finger + "Distal"}});
+    }
+    out.push_back({side + "UpperLeg", {side + "LowerLeg"}});
+    out.push_back({side + "LowerLeg", {side + "Foot"}});
+  }
+  return out;
+}
+
 // Forward kinematics of the file's keys against the source's world segments along the
-// chains (a bone other than the hips with one child bone, to that child), at a spread of
-// keys; returns the largest angle in degrees.
+// chains the T-pose fixes (each bone to the next bone of its chain), at a spread of keys;
+// returns the largest angle in degrees.
 double MaxSegmentErrorDeg(const Vrma& v, const std::string& source_path) {
   RawBvh bvh;
   EXPECT_TRUE(ReadBvhFile(source_path, BvhReadOptions{}, &bvh).ok());
@@ -166,32 +186,38 @@ double MaxSegmentErrorDeg(const Vrma& v, const std::string& source_path) {
   EXPECT_EQ(static_cast<size_t>(bvh.num_frames), v.keys);
   const Skeleton skeleton = BvhSkeleton(bvh);
   const size_t n = v.model.nodes.size();
-  std::vector<int> joint(n, -1);
-  for (size_t i = 0; i < n; ++i) joint[i] = skeleton.Find(v.model.nodes[i].name);
-  const int hips = v.bones.at("hips");
-  double worst = 0.0;
-  std::vector<Transform> world;
-  int measured = 0;
-  for (size_t key = 0; key < v.keys; key += std::max<size_t>(1, v.keys / 25)) {
-    BvhFrameWorld(bvh, static_cast<std::int64_t>(key), &world);
-    std::vector<Quat> rotation(n, Quat::Identity());
-    for (size_t i = 0; i < n; ++i) {
-      const std::vector<float>& r = v.rotation[i];
-      const Quat local = r.empty() ? Quat::Identity()
-                                   : QuatFromXyzw(r[key * 4], r[key * 4 + 1], r[key * 4 + 2], r[key * 4 + 3]);
-      rotation[i] = v.parent[i] >= 0 ? rotation[v.parent[i]] * local : local;
-    }
-    for (size_t c = 0; c < n; ++c) {
-      const int p = v.parent[c];
-      if (p < 0 || p == hips || v.model.nodes[p].children.size() != 1 || joint[p] < 0 || joint[c] < 0) continue;
-      const Vec3 source = world[joint[c]].translation - world[joint[p]].translation;
-      const Vec3 vrma = rotation[p] * NodeTranslation(v.model.nodes[c]);
-      if (source.norm() < 1e-6 || vrma.norm() < 1e-9) continue;
-      worst = std::max(worst, AngleDeg(source, vrma));
-      ++measured;
+  std::vector<std::pair<int, int>> segments;  // node pairs
+  for (const auto& [from, tails] : ChainSegments()) {
+    if (!v.bones.count(from)) continue;
+    for (const std::string& to : tails) {
+      if (!v.bones.count(to)) continue;
+      segments.push_back({v.bones.at(from), v.bones.at(to)});
+      break;
     }
   }
-  EXPECT_GT(measured, 100);
+  EXPECT_GE(segments.size(), 12u);
+  double worst = 0.0;
+  std::vector<Transform> world;
+  for (size_t key = 0; key < v.keys; key += std::max<size_t>(1, v.keys / 25)) {
+    BvhFrameWorld(bvh, static_cast<std::int64_t>(key), &world);
+    std::vector<Transform> node_world(n);  // FK of the file: rest translations, keyed rotations
+    for (size_t i = 0; i < n; ++i) {
+      const std::vector<float>& r = v.rotation[i];
+      Transform local;
+      local.translation = NodeTranslation(v.model.nodes[i]);
+      if (!r.empty()) local.rotation = QuatFromXyzw(r[key * 4], r[key * 4 + 1], r[key * 4 + 2], r[key * 4 + 3]);
+      node_world[i] = v.parent[i] >= 0 ? node_world[v.parent[i]] * local : local;
+    }
+    for (const auto& [from, to] : segments) {
+      const int a = skeleton.Find(v.model.nodes[from].name), b = skeleton.Find(v.model.nodes[to].name);
+      EXPECT_GE(a, 0);
+      EXPECT_GE(b, 0);
+      if (a < 0 || b < 0) continue;
+      const Vec3 source = world[b].translation - world[a].translation;
+      const Vec3 vrma = node_world[to].translation - node_world[from].translation;
+      worst = std::max(worst, AngleDeg(source, vrma));
+    }
+  }
   return worst;
 }
 
