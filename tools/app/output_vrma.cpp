@@ -265,43 +265,50 @@ const std::vector<std::string>& RequiredVrmBones() {
   return kRequired;
 }
 
-Status BuildVrmaRig(const RawBvh& source, const std::string& source_path, const VrmaOptions& options,
-                    VrmaRig* out) {
-  if (source.num_frames < 1) return Status::Error(fmt::format("{}: the motion has no frames; nothing to write", source_path));
-  const Skeleton skeleton = BvhSkeleton(source);
+namespace {
+
+// The source joint of each profile role that becomes a bone (-1: none), from the mapping
+// heuristics' roles; errors name the VRM bones that VRM requires and were not found.
+Status FindHumanoidJoints(const Skeleton& skeleton, const std::string& source_path, const VrmaOptions& options,
+                          std::vector<int>* joint_of_role) {
   const SkeletonRoles roles = AnalyseSkeleton(skeleton);
   const std::vector<HumanoidRole>& profile = HumanoidProfile();
-  std::vector<int> joint_of_role(profile.size(), -1);
+  joint_of_role->assign(profile.size(), -1);
   for (size_t r = 0; r < profile.size(); ++r) {
     const std::string& name = profile[r].name;
     // The eyes are lookAt's (the spec forbids them as bones); Root is not a VRM bone.
     if (name == "Root" || EndsWith(name, "Eye")) continue;
-    joint_of_role[r] = roles.Find(name);
+    (*joint_of_role)[r] = roles.Find(name);
   }
+  const std::vector<std::string>& required = RequiredVrmBones();
   std::vector<std::string> missing;
-  for (const std::string& label : RequiredVrmBones()) {
+  for (const std::string& label : required) {
     std::string role = label;
     role[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(role[0])));
-    if (joint_of_role[HumanoidRoleIndex(role)] < 0) missing.push_back(label);
+    if ((*joint_of_role)[HumanoidRoleIndex(role)] < 0) missing.push_back(label);
   }
   if (!missing.empty()) {
     return Status::Error(fmt::format("{}: no joint was recognised as the VRM humanoid bone(s) {} that a VRM Animation "
                                      "needs",
                                      source_path, fmt::join(missing, ", ")));
   }
-  if (!options.only_roles.empty()) {
-    const std::vector<std::string>& required = RequiredVrmBones();
-    for (size_t r = 0; r < profile.size(); ++r) {
-      const bool wanted = std::find(options.only_roles.begin(), options.only_roles.end(), profile[r].name) !=
-                          options.only_roles.end();
-      const bool needed = std::find(required.begin(), required.end(), VrmLabelOfRole(profile[r].name)) != required.end();
-      if (!wanted && !needed) joint_of_role[r] = -1;
-    }
+  if (options.only_roles.empty()) return Status::Ok();
+  for (size_t r = 0; r < profile.size(); ++r) {
+    const std::vector<std::string>& only = options.only_roles;
+    const bool wanted = std::find(only.begin(), only.end(), profile[r].name) != only.end();
+    const bool needed = std::find(required.begin(), required.end(), VrmLabelOfRole(profile[r].name)) != required.end();
+    if (!wanted && !needed) (*joint_of_role)[r] = -1;
   }
-  VrmaRig rig;
+  return Status::Ok();
+}
+
+// The bones in profile order (parents first), each under its nearest present VRM parent;
+// `role_of_bone` gets each bone's profile role.
+std::vector<VrmaBone> NestBones(const std::vector<int>& joint_of_role, std::vector<std::string>* role_of_bone) {
+  const std::vector<HumanoidRole>& profile = HumanoidProfile();
+  std::vector<VrmaBone> bones;
   std::vector<int> bone_of_role(profile.size(), -1);
-  std::vector<std::string> role_of_bone;
-  for (size_t r = 0; r < profile.size(); ++r) {  // profile order: parents first
+  for (size_t r = 0; r < profile.size(); ++r) {
     if (joint_of_role[r] < 0) continue;
     VrmaBone b;
     b.label = VrmLabelOfRole(profile[r].name);
@@ -312,10 +319,24 @@ Status BuildVrmaRig(const RawBvh& source, const std::string& source_path, const 
         break;
       }
     }
-    bone_of_role[r] = static_cast<int>(rig.bones.size());
-    rig.bones.push_back(b);
-    role_of_bone.push_back(profile[r].name);
+    bone_of_role[r] = static_cast<int>(bones.size());
+    bones.push_back(b);
+    role_of_bone->push_back(profile[r].name);
   }
+  return bones;
+}
+
+}  // namespace
+
+Status BuildVrmaRig(const RawBvh& source, const std::string& source_path, const VrmaOptions& options,
+                    VrmaRig* out) {
+  if (source.num_frames < 1) return Status::Error(fmt::format("{}: the motion has no frames; nothing to write", source_path));
+  const Skeleton skeleton = BvhSkeleton(source);
+  std::vector<int> joint_of_role;
+  if (Status s = FindHumanoidJoints(skeleton, source_path, options, &joint_of_role); !s) return s;
+  VrmaRig rig;
+  std::vector<std::string> role_of_bone;
+  rig.bones = NestBones(joint_of_role, &role_of_bone);
   const std::vector<Vec3> rest = RestWorldPositions(skeleton);
   auto joint = [&](const char* role) { return joint_of_role[HumanoidRoleIndex(role)]; };
   Quat hips_frame;
