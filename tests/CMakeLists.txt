@@ -31,7 +31,7 @@ foreach(source ${BVHFIT_TEST_SOURCES})
     target_compile_definitions(${name} PRIVATE BVHFIT_HAVE_ASSIMP=1)
   endif()
   add_dependencies(${name} bvhfit)
-  if(name STREQUAL "client_vrma_test" AND TARGET bvhfit-gen)  # it makes its avatar with bvhfit-gen vrm
+  if(name MATCHES "^(client_vrma|vrma_output)_test$" AND TARGET bvhfit-gen)  # they make avatars with bvhfit-gen vrm
     add_dependencies(${name} bvhfit-gen)
   endif()
   add_dependencies(bvhfit_tests ${name})

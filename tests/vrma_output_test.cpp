@@ -275,6 +275,47 @@ TEST(VrmaOutput, GltfValidatorAcceptsIt) {
   EXPECT_NE(report.find("errors=0 warnings=0"), std::string::npos) << report;
 }
 
+// `retarget SOURCE AVATAR.vrm -o OUT.vrma`: the bones are the avatar's (bvhfit-gen vrm
+// --minimal: no chest, upper chest, shoulders, fingers or toes) that the source has, and
+// each is nested under the nearest of them.
+TEST(VrmaOutput, RetargetKeepsOnlyTheAvatarsBones) {
+  TempDir dir;
+  const std::string avatar = dir.File("minimal.vrm");
+  int code = -1;
+  const std::string log = testing::RunShell(
+      "'" + std::string(BVHFIT_BINARY_DIR) + "/bin/bvhfit-gen' vrm --minimal -o '" + avatar + "' 2>&1", &code);
+  ASSERT_EQ(code, 0) << log;
+  const std::string source = SharedDataset("bvh/assimp_cmu/01_01.bvh");
+  const std::string out = dir.File("fitted.vrma");
+  const testing::CliResult r = RunCli({"retarget", source, avatar, "-o", out});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(testing::FileExists(dir.File("fitted.cfg"))) << "a VRM Animation needs no cfg";
+  Vrma v;
+  ASSERT_TRUE(LoadGltfModel(out, &v.model).ok());
+  std::set<std::string> labels;
+  for (const auto& [label, node] : HumanBones(v.model)) labels.insert(label);
+  const std::set<std::string> expected = {"hips",         "spine",         "neck",          "head",
+                                          "leftUpperArm", "leftLowerArm",  "leftHand",      "rightUpperArm",
+                                          "rightLowerArm", "rightHand",    "leftUpperLeg",  "leftLowerLeg",
+                                          "leftFoot",     "rightUpperLeg", "rightLowerLeg", "rightFoot"};
+  EXPECT_EQ(labels, expected);
+  const std::map<std::string, int> bones = HumanBones(v.model);
+  const std::vector<int>& spine_children = v.model.nodes[bones.at("spine")].children;
+  EXPECT_NE(std::find(spine_children.begin(), spine_children.end(), bones.at("leftUpperArm")), spine_children.end())
+      << "the upper arm hangs from the spine when there is no shoulder or chest";
+}
+
+TEST(VrmaOutput, RetargetOntoARigWithoutVrmLabelsIsRefused) {
+  TempDir dir;
+  const std::string out = dir.File("out.vrma");
+  const std::string rig = testing::SourcePath("datasets/demo_rig.gltf");
+  const testing::CliResult r = RunCli({"retarget", SharedDataset("bvh/assimp_cmu/01_01.bvh"), rig, "-o", out});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(rig), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("VRM humanBones"), std::string::npos) << r.err;
+  EXPECT_FALSE(testing::FileExists(out));
+}
+
 TEST(VrmaOutput, NonHumanoidIsRefusedWithoutOutput) {
   TempDir dir;
   const std::string bvh = dir.File("chain.bvh");

@@ -505,7 +505,9 @@ Status WriteVrma(const std::string& out_path, const RawBvh& source, const VrmaRi
                "rotation");
   }
   AddChannel(&model, input, AddAccessor(&model, hips, TINYGLTF_TYPE_VEC3, 3, false), 0, "translation");
-  return SaveGltfModel(model, out_path);
+  // Written from the model's buffer without a copy (a long clip's keys are most of the file);
+  // refuses a file over the GLB's 4 GiB before writing.
+  return SaveGltfModelInPlace(&model, out_path);
 }
 
 std::string VrmaSummary(const RawBvh& source, const VrmaRig& rig) {
