@@ -51,12 +51,12 @@ class VrmaClient : public ::testing::Test {
 
   // Runs bvhfit with `args` (which write `vrma`), then the client check of `vrma` on `avatar`.
   nlohmann::json RunAndCheck(const std::vector<std::string>& args, const std::string& source, const std::string& vrma,
-                             const std::string& avatar) {
+                             const std::string& avatar, const std::string& check_extra = "") {
     const testing::CliResult r = RunCli(args);
     EXPECT_EQ(r.exit_code, 0) << r.err;
     const std::string command = "node " + Quote(testing::SourcePath("tests/js/vrma_check.mjs")) + " --modules " +
                                 Quote(modules_) + " --source " + Quote(source) + " --vrma " + Quote(vrma) +
-                                " --vrm " + Quote(avatar);
+                                " --vrm " + Quote(avatar) + " " + check_extra;
     int code = -1;
     const std::string log = testing::RunShell(command + " 2>&1", &code);
     EXPECT_EQ(code, 0) << log;
@@ -139,6 +139,15 @@ TEST_F(VrmaClient, RetargetOntoAMinimalAvatarKeepsItsBonesOnly) {
   ASSERT_TRUE(f.contains("mean") && f["mean"].is_number()) << f.dump();
   std::printf("  the full .vrma on the minimal avatar: average of segment means %.3f deg\n", f["mean"].get<double>());
   EXPECT_GT(f["mean"].get<double>(), 2.0);
+}
+
+// A Z-up source (MakeHuman's default rig, A-pose, 163 joints with fingers) is turned Y-up
+// first; the client turns the BVH the same way to compare.
+TEST_F(VrmaClient, ZUpSourceIsTurnedUpright) {
+  const std::string source = SharedDataset("bvh/makehuman_rigs/benchmark_default163.bvh");
+  const std::string vrma = dir_.File("zup.vrma");
+  const nlohmann::json r = RunAndCheck({"convert", source, "-o", vrma}, source, vrma, avatar_, "--source-rotate-x -90");
+  ExpectSegments(r, 1.0);
 }
 
 // The check can fail: a .vrma made with the wrong up axis (the figure lying down) is far off.
