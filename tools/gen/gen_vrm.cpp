@@ -1,0 +1,276 @@
+// bvhfit-gen vrm [--minimal] -o OUT.vrm: a VRM 1.0 avatar for the VRM Animation client check
+// (tests/js/vrma_check.mjs): the whole VRM humanoid (torso with chest and upper chest,
+// shoulders, five fingers of three bones, toes, no eyes or jaw) in the VRM T-pose (facing
+// +Z, left = +X, arms along X, legs along -Y, fingers along the arm), metres, with
+// proportions unlike any BVH here and NON-ALIGNED local axes (every node's rest world
+// rotation pseudo-random, positions kept), so that an animation only plays right through
+// the normalized humanoid the VRM libraries build. --minimal keeps only the bones VRM
+// requires and the neck (no chest, upper chest, shoulders, fingers or toes), as many
+// avatars are made. `VRMC_vrm` carries humanoid.humanBones
+// and the required meta. A skin over every bone and a thin triangle per bone (weighted
+// fully to it) make it a skinned VRM that every bvhfit command loads as a rig.
+#include <tiny_gltf.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "src/conventions.h"
+#include "src/io.h"
+#include "tools/gen/gen.h"
+
+namespace bvhfit::gen {
+namespace {
+
+struct AvatarBone {
+  std::string label;  // VRM 1.0 humanoid bone name, also the node name
+  int parent;
+  Vec3 world_position;  // metres, T-pose
+};
+
+std::vector<AvatarBone> AvatarBones() {
+  std::vector<AvatarBone> b = {
+      {"hips", -1, {0, 0.92, 0.01}},      {"spine", 0, {0, 1.03, 0.01}},    {"chest", 1, {0, 1.17, 0.01}},
+      {"upperChest", 2, {0, 1.30, 0.01}}, {"neck", 3, {0, 1.44, 0.01}},     {"head", 4, {0, 1.53, 0.01}},
+  };
+  for (int side = 0; side < 2; ++side) {
+    const double x = side == 0 ? 1.0 : -1.0;
+    const std::string s = side == 0 ? "left" : "right";
+    const int base = static_cast<int>(b.size());
+    const double y = 1.40, z = 0.0;
+    b.push_back({s + "Shoulder", 3, {0.03 * x, y, z}});
+    b.push_back({s + "UpperArm", base, {0.15 * x, y, z}});
+    b.push_back({s + "LowerArm", base + 1, {0.42 * x, y, z}});
+    b.push_back({s + "Hand", base + 2, {0.66 * x, y, z}});
+    const int hand = base + 3;
+    const int thumb = static_cast<int>(b.size());
+    b.push_back({s + "ThumbMetacarpal", hand, {0.68 * x, y - 0.01, 0.03}});
+    b.push_back({s + "ThumbProximal", thumb, {0.71 * x, y - 0.01, 0.05}});
+    b.push_back({s + "ThumbDistal", thumb + 1, {0.73 * x, y - 0.01, 0.07}});
+    const char* fingers[] = {"Index", "Middle", "Ring", "Little"};
+    const double finger_z[] = {0.02, 0.0, -0.02, -0.04};  // the middle finger on the hand's axis
+    for (int f = 0; f < 4; ++f) {
+      const int first = static_cast<int>(b.size());
+      const std::string name = s + fingers[f];
+      b.push_back({name + "Proximal", hand, {0.75 * x, y, finger_z[f]}});
+      b.push_back({name + "Intermediate", first, {0.79 * x, y, finger_z[f]}});
+      b.push_back({name + "Distal", first + 1, {0.82 * x, y, finger_z[f]}});
+    }
+  }
+  for (int side = 0; side < 2; ++side) {
+    const double x = side == 0 ? 1.0 : -1.0;
+    const std::string s = side == 0 ? "left" : "right";
+    const int base = static_cast<int>(b.size());
+    b.push_back({s + "UpperLeg", 0, {0.08 * x, 0.87, 0.01}});
+    b.push_back({s + "LowerLeg", base, {0.08 * x, 0.48, 0.01}});
+    b.push_back({s + "Foot", base + 1, {0.08 * x, 0.07, 0.01}});
+    b.push_back({s + "Toes", base + 2, {0.08 * x, 0.01, 0.13}});
+  }
+  return b;
+}
+
+// The bones VRM requires plus the neck, each under its nearest kept ancestor.
+std::vector<AvatarBone> MinimalBones(const std::vector<AvatarBone>& all) {
+  const std::vector<std::string> kept = {"hips",          "spine",         "neck",          "head",
+                                         "leftUpperArm",  "leftLowerArm",  "leftHand",      "rightUpperArm",
+                                         "rightLowerArm", "rightHand",     "leftUpperLeg",  "leftLowerLeg",
+                                         "leftFoot",      "rightUpperLeg", "rightLowerLeg", "rightFoot"};
+  std::vector<int> index(all.size(), -1);
+  std::vector<AvatarBone> out;
+  for (size_t i = 0; i < all.size(); ++i) {
+    if (std::find(kept.begin(), kept.end(), all[i].label) == kept.end()) continue;
+    int p = all[i].parent;
+    while (p >= 0 && index[p] < 0) p = all[p].parent;
+    index[i] = static_cast<int>(out.size());
+    out.push_back({all[i].label, p < 0 ? -1 : index[p], all[i].world_position});
+  }
+  return out;
+}
+
+// Deterministic on every platform (no std distributions): Shoemake's uniform quaternion.
+Quat PseudoRandomRotation(std::mt19937& rng) {
+  auto uniform = [&rng]() { return (rng() + 0.5) / 4294967296.0; };
+  const double u1 = uniform(), u2 = uniform(), u3 = uniform();
+  const double a = std::sqrt(1 - u1), c = std::sqrt(u1);
+  return Quat(c * std::cos(2 * kPi * u3), a * std::sin(2 * kPi * u2), a * std::cos(2 * kPi * u2),
+              c * std::sin(2 * kPi * u3))
+      .normalized();
+}
+
+template <typename T>
+int AddAccessor(tinygltf::Model* model, const std::vector<T>& data, int component_type, int type, size_t count,
+                int target, const std::vector<double>& min = {}, const std::vector<double>& max = {}) {
+  tinygltf::Buffer& buffer = model->buffers[0];
+  while (buffer.data.size() % 4 != 0) buffer.data.push_back(0);
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = buffer.data.size();
+  view.byteLength = data.size() * sizeof(T);
+  if (target) view.target = target;
+  buffer.data.resize(view.byteOffset + view.byteLength);
+  std::memcpy(buffer.data.data() + view.byteOffset, data.data(), view.byteLength);
+  model->bufferViews.push_back(view);
+  tinygltf::Accessor accessor;
+  accessor.bufferView = static_cast<int>(model->bufferViews.size()) - 1;
+  accessor.componentType = component_type;
+  accessor.type = type;
+  accessor.count = count;
+  accessor.minValues = min;
+  accessor.maxValues = max;
+  model->accessors.push_back(accessor);
+  return static_cast<int>(model->accessors.size()) - 1;
+}
+
+// A skin over bones 0..n-1 (bind pose = the T-pose) and one thin triangle per bone, from
+// it toward its first child (or up a little at a leaf), on a mesh node at the scene root.
+void AddSkinnedMesh(const std::vector<AvatarBone>& bones, const std::vector<Quat>& world_rotation,
+                    tinygltf::Model* model) {
+  const int n = static_cast<int>(bones.size());
+  std::vector<float> positions, weights, ibm;
+  std::vector<std::uint16_t> joints, indices;
+  Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
+  for (int i = 0; i < n; ++i) {
+    Vec3 end = bones[i].world_position + Vec3(0, 0.03, 0);
+    for (int c = i + 1; c < n; ++c) {
+      if (bones[c].parent == i) {
+        end = bones[c].world_position;
+        break;
+      }
+    }
+    const Vec3 a = bones[i].world_position;
+    for (const Vec3& p : {a, end, Vec3(a + Vec3(0, 0, 0.02))}) {
+      for (int k = 0; k < 3; ++k) positions.push_back(static_cast<float>(p[k]));
+      lo = lo.cwiseMin(p.cast<float>().cast<double>());
+      hi = hi.cwiseMax(p.cast<float>().cast<double>());
+      joints.insert(joints.end(), {static_cast<std::uint16_t>(i), 0, 0, 0});
+      weights.insert(weights.end(), {1.0f, 0.0f, 0.0f, 0.0f});
+      indices.push_back(static_cast<std::uint16_t>(indices.size()));
+    }
+    Eigen::Matrix4d world = Eigen::Matrix4d::Identity();
+    world.block<3, 3>(0, 0) = world_rotation[i].toRotationMatrix();
+    world.block<3, 1>(0, 3) = a;
+    const Eigen::Matrix4d inverse = world.inverse();
+    for (int col = 0; col < 4; ++col) {
+      for (int row = 0; row < 4; ++row) ibm.push_back(static_cast<float>(inverse(row, col)));
+    }
+  }
+  const size_t vertices = positions.size() / 3;
+  tinygltf::Primitive primitive;
+  primitive.attributes["POSITION"] = AddAccessor(model, positions, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
+                                                 vertices, TINYGLTF_TARGET_ARRAY_BUFFER, {lo.x(), lo.y(), lo.z()},
+                                                 {hi.x(), hi.y(), hi.z()});
+  primitive.attributes["JOINTS_0"] = AddAccessor(model, joints, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+                                                 TINYGLTF_TYPE_VEC4, vertices, TINYGLTF_TARGET_ARRAY_BUFFER);
+  primitive.attributes["WEIGHTS_0"] = AddAccessor(model, weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4,
+                                                  vertices, TINYGLTF_TARGET_ARRAY_BUFFER);
+  primitive.indices = AddAccessor(model, indices, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR,
+                                  indices.size(), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+  primitive.mode = TINYGLTF_MODE_TRIANGLES;
+  tinygltf::Mesh mesh;
+  mesh.name = "avatar_body";
+  mesh.primitives.push_back(primitive);
+  model->meshes.push_back(mesh);
+  tinygltf::Skin skin;
+  skin.name = "avatar_skin";
+  skin.inverseBindMatrices =
+      AddAccessor(model, ibm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, static_cast<size_t>(n), 0);
+  skin.skeleton = 0;
+  for (int i = 0; i < n; ++i) skin.joints.push_back(i);
+  model->skins.push_back(skin);
+  tinygltf::Node node;
+  node.name = "avatar_body";
+  node.mesh = 0;
+  node.skin = 0;
+  model->nodes.push_back(node);
+}
+
+tinygltf::Value VrmExtension(const std::vector<AvatarBone>& bones) {
+  using Object = tinygltf::Value::Object;
+  Object human_bones;
+  for (size_t i = 0; i < bones.size(); ++i) {
+    human_bones[bones[i].label] = tinygltf::Value(Object{{"node", tinygltf::Value(static_cast<int>(i))}});
+  }
+  const Object meta = {
+      {"name", tinygltf::Value(std::string("bvhfit test avatar"))},
+      {"authors", tinygltf::Value(tinygltf::Value::Array{tinygltf::Value(std::string("bvhfit-gen"))})},
+      {"licenseUrl", tinygltf::Value(std::string("https://vrm.dev/licenses/1.0/"))},
+  };
+  return tinygltf::Value(Object{{"specVersion", tinygltf::Value(std::string("1.0"))},
+                                {"meta", tinygltf::Value(meta)},
+                                {"humanoid", tinygltf::Value(Object{{"humanBones", tinygltf::Value(human_bones)}})}});
+}
+
+}  // namespace
+
+int GenVrm(const Args& args) {
+  std::string out;
+  bool minimal = false;
+  for (size_t i = 0; i < args.size(); ++i) {
+    if ((args[i] == "-o" || args[i] == "--output") && i + 1 < args.size()) {
+      out = args[++i];
+    } else if (args[i] == "--minimal") {
+      minimal = true;
+    } else {
+      std::fprintf(stderr, "bvhfit-gen vrm: unknown argument '%s' (usage: bvhfit-gen vrm [--minimal] -o OUT.vrm)\n",
+                   args[i].c_str());
+      return 2;
+    }
+  }
+  if (out.empty()) {
+    std::fprintf(stderr, "usage: bvhfit-gen vrm [--minimal] -o OUT.vrm\n");
+    return 2;
+  }
+  const std::vector<AvatarBone> bones = minimal ? MinimalBones(AvatarBones()) : AvatarBones();
+  const int n = static_cast<int>(bones.size());
+  std::mt19937 rng(20261215);
+  std::vector<Quat> world_rotation(n);
+  for (int i = 0; i < n; ++i) world_rotation[i] = PseudoRandomRotation(rng);
+
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = "bvhfit-gen vrm";
+  for (int i = 0; i < n; ++i) {
+    tinygltf::Node node;
+    node.name = bones[i].label;
+    const int p = bones[i].parent;
+    const Quat parent_rotation = p < 0 ? Quat::Identity() : world_rotation[p];
+    const Vec3 parent_position = p < 0 ? Vec3::Zero() : bones[p].world_position;
+    const Quat local_rotation = (parent_rotation.conjugate() * world_rotation[i]).normalized();
+    const Vec3 local_translation = parent_rotation.conjugate() * (bones[i].world_position - parent_position);
+    node.rotation = {local_rotation.x(), local_rotation.y(), local_rotation.z(), local_rotation.w()};  // glTF: x,y,z,w
+    node.translation = {local_translation.x(), local_translation.y(), local_translation.z()};
+    model.nodes.push_back(node);
+  }
+  for (int i = 1; i < n; ++i) model.nodes[bones[i].parent].children.push_back(i);
+  model.buffers.emplace_back();
+  AddSkinnedMesh(bones, world_rotation, &model);
+  tinygltf::Scene scene;
+  scene.name = "avatar";
+  scene.nodes = {0, n};
+  model.scenes.push_back(scene);
+  model.defaultScene = 0;
+  model.extensionsUsed.push_back("VRMC_vrm");
+  model.extensions["VRMC_vrm"] = VrmExtension(bones);
+
+  tinygltf::TinyGLTF writer;
+  std::ostringstream bytes;
+  if (!writer.WriteGltfSceneToStream(&model, bytes, /*prettyPrint=*/false, /*writeBinary=*/true)) {
+    std::fprintf(stderr, "bvhfit-gen vrm: could not serialise the VRM\n");
+    return 2;
+  }
+  if (Status s = WriteFileAtomic(out, bytes.str()); !s) {
+    std::fprintf(stderr, "bvhfit-gen vrm: %s\n", s.message().c_str());
+    return 2;
+  }
+  std::printf("bvhfit-gen vrm: wrote %s (VRM 1.0, %d humanoid bones, T-pose, non-aligned local axes)\n", out.c_str(),
+              n);
+  return 0;
+}
+
+}  // namespace bvhfit::gen
