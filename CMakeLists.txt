@@ -40,6 +40,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 find_package(GIF REQUIRED)
 
+include(GNUInstallDirs)
 # Layers, one way: src <- cfg, src <- heuristics <- solver; tools are thin mains.
 add_subdirectory(src)
 add_subdirectory(cfg)
@@ -49,6 +50,11 @@ add_subdirectory(tools)
 if(BVHFIT_FUZZ)
   add_subdirectory(tools/fuzz)
 endif()
+# `cmake --install build --prefix P`: the static libraries, include/bvhfit, the CLI, the
+# CMake package bvhfit::bvhfit and bvhfit.pc (tools/install/).
+add_subdirectory(tools/install)
+# The Python module (tools/python/), when Python 3 and pybind11 are found.
+add_subdirectory(tools/python)
 
 if(BVHFIT_TESTS)
   enable_testing()

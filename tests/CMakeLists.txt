@@ -23,7 +23,7 @@ foreach(source ${BVHFIT_TEST_SOURCES})
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE bvhfit_test_util bvhfit_app GTest::gtest GTest::gtest_main GTest::gmock
     fmt::fmt nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF)
-  if(name MATCHES "^(apply_gltf_output|solver_demo_rig|client_three)_test$")  # they look for node modules
+  if(name MATCHES "^(apply_gltf_output|solver_demo_rig|client_three|install)_test$")  # node modules; the build tree
     target_compile_definitions(${name} PRIVATE ${BVHFIT_TEST_PATHS})
   endif()
   if(assimp_FOUND AND name MATCHES "^(apply_gltf|client_three)")
@@ -34,3 +34,26 @@ foreach(source ${BVHFIT_TEST_SOURCES})
   add_dependencies(bvhfit_tests ${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 endforeach()
+
+# The Python module's pytest suite (tests/python/), with the interpreter the module was
+# built for. Without the module or pytest the test is reported as skipped, with the reason.
+set(BVHFIT_PYTEST_ENV "BVHFIT_SHARED_DATASETS=${BVHFIT_SHARED_DATASETS}" "BVHFIT_CLI=$<TARGET_FILE:bvhfit>"
+  "PYTHONPATH=${BVHFIT_PYTHON_DIR}" "PYTHONDONTWRITEBYTECODE=1")
+if(BVHFIT_PYTHON_MODULE)
+  execute_process(COMMAND ${BVHFIT_PYTHON_EXECUTABLE} -c "import pytest, numpy" RESULT_VARIABLE pytest_missing
+    OUTPUT_QUIET ERROR_QUIET)
+endif()
+if(BVHFIT_PYTHON_MODULE AND NOT pytest_missing)
+  add_test(NAME python_pytest COMMAND ${BVHFIT_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+    ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_pytest PROPERTIES ENVIRONMENT "${BVHFIT_PYTEST_ENV}" TIMEOUT 600)
+  add_dependencies(bvhfit_tests bvhfit_python)
+else()
+  if(NOT BVHFIT_PYTHON_MODULE)
+    set(reason "the Python module was not built (Python 3 development files or pybind11 missing)")
+  else()
+    set(reason "${BVHFIT_PYTHON_EXECUTABLE} cannot import pytest and numpy (Debian: python3-pytest python3-numpy)")
+  endif()
+  add_test(NAME python_pytest COMMAND ${CMAKE_COMMAND} -E echo "python_pytest skipped: ${reason}")
+  set_tests_properties(python_pytest PROPERTIES SKIP_REGULAR_EXPRESSION "python_pytest skipped")
+endif()

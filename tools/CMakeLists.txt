@@ -10,6 +10,11 @@ file(GLOB BVHFIT_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*
 add_library(bvhfit_app STATIC ${BVHFIT_APP_SOURCES})
 target_link_libraries(bvhfit_app PUBLIC bvhfit_solver bvhfit_render PRIVATE fmt::fmt nlohmann_json::nlohmann_json
   TinyGLTF::TinyGLTF)
+# The public API (include/bvhfit/bvhfit.h) is implemented here, over the app layer (app/api.cpp).
+target_include_directories(bvhfit_app PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/app/api.cpp PROPERTIES
+  COMPILE_DEFINITIONS BVHFIT_VERSION_STRING="${PROJECT_VERSION}")
 
 file(GLOB BVHFIT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(bvhfit ${BVHFIT_CLI_SOURCES})
@@ -21,6 +26,9 @@ find_package(assimp QUIET)
 if(assimp_FOUND AND BVHFIT_BENCH_SOURCES)
   add_executable(bvhfit-bench ${BVHFIT_BENCH_SOURCES})
   target_link_libraries(bvhfit-bench PRIVATE bvhfit_app assimp::assimp fmt::fmt nlohmann_json::nlohmann_json)
+  # `bench apply` runs tools/python/bench_apply.py from the source tree.
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_apply.cpp PROPERTIES
+    COMPILE_DEFINITIONS BVHFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
 file(GLOB BVHFIT_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp)

@@ -28,6 +28,63 @@ std::string FormatC(const Mat3& c) {
                      c(2, 2) + 0.0);
 }
 
+}  // namespace
+
+Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                          ApplyOptions* options, std::string* up_note, std::string* scale_note,
+                          std::string* floor_note) {
+  CfgProvenance provenance;
+  const bool recorded = ParseCfgComment(cfg.comment, &provenance);
+  options->classic = args.classic;
+  if (args.target_up.empty() && recorded) {
+    options->target_from_source_axes = provenance.target_from_source_axes;
+    if (up_note) *up_note = "C from the cfg's comment line";
+  } else if (Status s = TargetAxesFromOption(args.target_up.empty() ? "auto" : args.target_up, rig,
+                                             &options->target_from_source_axes, up_note);
+             !s) {
+    return s;
+  }
+  if (args.scale.empty() && recorded) {
+    options->scale = provenance.scale;
+    if (scale_note) *scale_note = "scale from the cfg's comment line";
+  } else if (Status s = ScaleFromOption(args.scale.empty() ? "auto" : args.scale, source, rig, &options->scale, scale_note);
+             !s) {
+    return s;
+  }
+
+  if (Status s = FloorFromOption(args.floor, source, rig, cfg, options, floor_note); !s) return s;
+  return Status::Ok();
+}
+
+Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                    const std::string& cfg_name, AppliedOutput* out) {
+  namespace fs = std::filesystem;
+  const std::string out_ext = Lower(fs::path(args.output).extension().string());
+  if (out_ext != ".bvh" && out_ext != ".gltf" && out_ext != ".glb" && out_ext != ".dsq") {
+    return Status::Error(
+        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", args.output, out_ext));
+  }
+  if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
+  if (Status s = CheckOutputNotInput(args.output, rig.files); !s) return s;  // the rig's buffers and images
+  if ((out_ext == ".gltf" || out_ext == ".glb") && rig.format != "gltf") {
+    return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
+                                     "write .bvh instead", args.output, args.target, rig.format));
+  }
+  if (Status s = ValidateCfg(cfg, source, rig, cfg_name); !s) return s;
+  if (Status s = ChooseApplyOptions(args, source, rig, cfg, &out->options, &out->up_note, &out->scale_note,
+                                    &out->floor_note);
+      !s) {
+    return s;
+  }
+  out->animation = args.animation.empty() ? fs::path(args.source).stem().string() : args.animation;
+  OutputOptions output_options;
+  output_options.dsq_cyclic = args.cyclic;
+  output_options.dsq_blend = args.blend;
+  return WriteAppliedMotion(args.output, source, rig, cfg, out->options, out->animation, output_options);
+}
+
+namespace {
+
 Status Run(const ApplyArgs& args) {
   namespace fs = std::filesystem;
   const std::string out_ext = Lower(fs::path(args.output).extension().string());
@@ -54,43 +111,13 @@ Status Run(const ApplyArgs& args) {
   if (Status s = ApplySourceUp(args.source_up, &source, &source_up_note); !s) return s;
   Rig rig;
   if (Status s = LoadRig(args.target, args.rig, &rig); !s) return s;
-  if (Status s = CheckOutputNotInput(args.output, rig.files); !s) return s;  // the rig's buffers and images
-  if ((out_ext == ".gltf" || out_ext == ".glb") && rig.format != "gltf") {
-    return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
-                                     "write .bvh instead", args.output, args.target, rig.format));
-  }
   Cfg cfg;
   if (Status s = ReadCfgFile(cfg_path, &cfg); !s) return s;
-  if (Status s = ValidateCfg(cfg, source, rig, cfg_path); !s) return s;
-
-  CfgProvenance provenance;
-  const bool recorded = ParseCfgComment(cfg.comment, &provenance);
-  ApplyOptions options;
-  options.classic = args.classic;
-  std::string up_note, scale_note;
-  if (args.target_up.empty() && recorded) {
-    options.target_from_source_axes = provenance.target_from_source_axes;
-    up_note = "C from the cfg's comment line";
-  } else if (Status s = TargetAxesFromOption(args.target_up.empty() ? "auto" : args.target_up, rig,
-                                             &options.target_from_source_axes, &up_note);
-             !s) {
-    return s;
-  }
-  if (args.scale.empty() && recorded) {
-    options.scale = provenance.scale;
-    scale_note = "scale from the cfg's comment line";
-  } else if (Status s = ScaleFromOption(args.scale.empty() ? "auto" : args.scale, source, rig, &options.scale, &scale_note);
-             !s) {
-    return s;
-  }
-
-  std::string floor_note;
-  if (Status s = FloorFromOption(args.floor, source, rig, cfg, &options, &floor_note); !s) return s;
-  const std::string animation = fs::path(args.source).stem().string();
-  OutputOptions output_options;
-  output_options.dsq_cyclic = args.cyclic;
-  output_options.dsq_blend = args.blend;
-  if (Status s = WriteAppliedMotion(args.output, source, rig, cfg, options, animation, output_options); !s) return s;
+  AppliedOutput applied;
+  if (Status s = WriteApplied(args, source, rig, cfg, cfg_path, &applied); !s) return s;
+  const ApplyOptions& options = applied.options;
+  const std::string& animation = applied.animation;
+  const std::string &up_note = applied.up_note, &scale_note = applied.scale_note, &floor_note = applied.floor_note;
 
   for (const std::string& w : rig.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
   for (const std::string& w : source.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());

@@ -4,7 +4,11 @@
 
 #include <string>
 
+#include "cfg/apply.h"
+#include "cfg/cfg.h"
+#include "src/bvh.h"
 #include "src/rig.h"
+#include "src/status.h"
 
 namespace bvhfit::app {
 
@@ -24,7 +28,27 @@ struct ApplyArgs {
   RigLoadOptions rig;          // --rest, --skin
   bool cyclic = false;         // .dsq output: Torque's Cyclic flag
   bool blend = false;          // .dsq output: Torque's Blend flag
+  std::string animation;       // the animation's name; empty: the source file's stem
 };
+
+// The apply options of `args` for loaded inputs: C and scale (from the cfg's comment line
+// when `args` leaves them empty and the cfg records them), classic, and the floor offset.
+// Each note (optional) says what was chosen and why.
+Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                          ApplyOptions* options, std::string* up_note = nullptr, std::string* scale_note = nullptr,
+                          std::string* floor_note = nullptr);
+
+// What WriteApplied chose, for the summary.
+struct AppliedOutput {
+  ApplyOptions options;
+  std::string up_note, scale_note, floor_note;
+  std::string animation;
+};
+// The half of `apply` after the inputs are loaded (`source` already turned Y-up): checks
+// the output (format; not one of the rig's files; glTF output needs a glTF rig), validates
+// the cfg (errors name `cfg_name`), chooses the options and writes args.output.
+Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                    const std::string& cfg_name, AppliedOutput* out);
 
 // Prints a summary (C, scale and why; frames; output) to stdout, warnings and errors to
 // stderr. Returns kExitOk, or kExitBadInput with no output file written.

@@ -21,34 +21,41 @@ std::string Lower(std::string s) {
   return s;
 }
 
-// The measure samples at most this many frames (evenly spaced) of a clip.
-constexpr std::int64_t kMeasureFrames = 2000;
-
 std::string FileName(const std::string& path) { return std::filesystem::path(path).filename().string(); }
 
 // Reads the inputs and chooses C and the scale; nothing is written.
 Status LoadInputs(const SolveArgs& args, RawBvh* source, Rig* rig, MapOptions* map_options, SolveOptions* options,
                   std::string* up_note, std::string* scale_note, std::string* source_up_note) {
-  const std::string source_ext = Lower(std::filesystem::path(args.source).extension().string());
-  if (source_ext != ".bvh" && source_ext != ".amc") {
-    return Status::Error(fmt::format("{}: expected a .bvh (or CMU .amc) source motion", args.source));
-  }
-  if (Status s = ReadMotionSource({args.source}, args.asf, source); !s) return s;
-  if (source->joints.empty()) return Status::Error(fmt::format("{}: the BVH has no joints", args.source));
-  if (Status s = ApplySourceUp(args.source_up, source, source_up_note); !s) return s;
+  if (Status s = LoadSolveSource(args.source, args.asf, args.source_up, source, source_up_note); !s) return s;
   if (Status s = LoadRig(args.target, args.rig, rig); !s) return s;
   if (!args.map.empty()) {
     if (Status s = ReadMapOverrides(args.map, &map_options->overrides); !s) return s;
   }
+  return ChooseSolveOptions(args, *source, *rig, options, up_note, scale_note);
+}
+
+}  // namespace
+
+Status LoadSolveSource(const std::string& path, const std::string& asf, const std::string& source_up, RawBvh* source,
+                       std::string* source_up_note) {
+  const std::string source_ext = Lower(std::filesystem::path(path).extension().string());
+  if (source_ext != ".bvh" && source_ext != ".amc") {
+    return Status::Error(fmt::format("{}: expected a .bvh (or CMU .amc) source motion", path));
+  }
+  if (Status s = ReadMotionSource({path}, asf, source); !s) return s;
+  if (source->joints.empty()) return Status::Error(fmt::format("{}: the BVH has no joints", path));
+  return ApplySourceUp(source_up, source, source_up_note);
+}
+
+Status ChooseSolveOptions(const SolveArgs& args, const RawBvh& source, const Rig& rig, SolveOptions* options,
+                          std::string* up_note, std::string* scale_note) {
   if (Status s = ParseSourcePose(args.source_pose, &options->source_pose, &options->reference_frame); !s) return s;
-  if (Status s = TargetAxesFromOption(args.target_up, *rig, &options->target_from_source_axes, up_note); !s) return s;
-  if (Status s = ScaleFromOption(args.scale, *source, *rig, &options->scale, scale_note); !s) return s;
+  if (Status s = TargetAxesFromOption(args.target_up, rig, &options->target_from_source_axes, up_note); !s) return s;
+  if (Status s = ScaleFromOption(args.scale, source, rig, &options->scale, scale_note); !s) return s;
   options->source_name = FileName(args.source);
   options->target_name = FileName(args.target);
   return Status::Ok();
 }
-
-}  // namespace
 
 Status MapAndSolve(const RawBvh& source, const Rig& rig, const MapOptions& map_options, const SolveOptions& options,
                    SolvedPair* out) {

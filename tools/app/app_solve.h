@@ -50,10 +50,19 @@ std::vector<MeasuredPair> MeasuredPairs(const Mapping& mapping);
 // A (hand-made) cfg's lines as the measure takes them: each with the role the mapping
 // heuristics give its target node (empty when they give none, or fail).
 std::vector<MeasuredPair> MeasuredPairsForCfg(const Skeleton& source, const Skeleton& target, const Cfg& cfg);
+// solve and retarget measure at most this many frames (evenly spaced) of a clip.
+constexpr std::int64_t kMeasureFrames = 2000;
 // Applies the solved cfg (composed unless `classic`) at up to `max_frames` evenly spaced
 // frames and fills solved->measure.
 Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved);
 
+// The source as solve and retarget read it: a .bvh or .amc (else an error), with joints,
+// turned Y-up by `source_up` (src/bvh_axes.h ApplySourceUp).
+Status LoadSolveSource(const std::string& path, const std::string& asf, const std::string& source_up, RawBvh* source,
+                       std::string* source_up_note);
+// The solve options of `args` (source pose, C, scale, file names) for loaded inputs.
+Status ChooseSolveOptions(const SolveArgs& args, const RawBvh& source, const Rig& rig, SolveOptions* options,
+                          std::string* up_note, std::string* scale_note);
 // Loads both files, maps and solves. Errors name the file and what was wrong.
 Status LoadAndSolve(const SolveArgs& args, SolvedPair* out);
 // Map + solve on loaded inputs (`c` and `scale` already chosen).

@@ -13,6 +13,7 @@ int BenchParse(const Args& args);   // BVH parse MB/s: bvhfit vs Assimp     (ben
 int BenchSolve(const Args& args);   // solve time per pair, retarget bone-frames/s (bench_solve.cpp)
 int BenchBatch(const Args& args);   // batch clips/s and bone-frames/s      (bench_batch.cpp)
 int BenchRender(const Args& args);  // render --mesh ms per frame           (bench_render.cpp)
+int BenchApply(const Args& args);   // apply frames/s: C++, API, Python     (bench_apply.cpp)
 
 // ../shared/datasets beside the project ($BVHFIT_SHARED_DATASETS overrides).
 std::string SharedDatasetsDir();

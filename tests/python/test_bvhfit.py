@@ -1,0 +1,120 @@
+# The Python module gives what the CLI gives: the same cfg, mapping, check report and
+# output files, frames as numpy arrays, and the CLI's error messages as bvhfit.Error.
+import json
+
+import numpy as np
+import pytest
+
+import bvhfit
+
+SOURCE = "bvh/assimp_cmu/01_01.bvh"
+TARGET = "gltf/quaternius_cc0/RobotExpressive_robot.glb"
+
+
+@pytest.fixture(scope="module")
+def solved(shared):
+    src = bvhfit.load_bvh(shared(SOURCE))
+    rig = bvhfit.load_rig(shared(TARGET))
+    m = bvhfit.map(src, rig)
+    cfg = bvhfit.solve(src, rig, m)
+    return src, rig, m, cfg
+
+
+def test_solve_gives_the_cli_cfg_and_report(solved, shared, cli, tmp_path):
+    src, rig, m, cfg = solved
+    r = cli("solve", shared(SOURCE), shared(TARGET), "-o", str(tmp_path / "cli.cfg"),
+            "--report", str(tmp_path / "cli.json"))
+    assert r.returncode == 0, r.stderr
+    assert cfg.text == (tmp_path / "cli.cfg").read_text()
+    cfg.write(str(tmp_path / "py.cfg"))
+    assert (tmp_path / "py.cfg").read_text() == cfg.text
+    report = cfg.report
+    expected = json.loads((tmp_path / "cli.json").read_text())
+    for d in (report, expected):
+        d.pop("solve_ms")  # wall time
+    assert report == expected
+    assert len(cfg) == len(report["bones"]) > 10
+
+
+def test_map_is_the_cli_mapping(solved, shared, cli):
+    src, rig, m, _ = solved
+    r = cli("map", shared(SOURCE), shared(TARGET), "--json")
+    assert r.returncode in (0, 1), r.stderr
+    assert m.to_dict() == json.loads(r.stdout)
+    assert m.pairs[0]["source_name"] == src.joint_names[m.pairs[0]["source"]]
+    assert m.pairs[0]["target_name"] == rig.node_names[m.pairs[0]["target"]]
+
+
+def test_apply_fills_numpy_arrays(solved):
+    src, rig, _, cfg = solved
+    frames = bvhfit.apply(src, rig, cfg)
+    rot, tr = frames["rotations"], frames["translations"]
+    assert rot.shape == (src.num_frames, len(rig.node_names), 4)
+    assert tr.shape == (src.num_frames, len(rig.node_names), 3)
+    assert rot.dtype == np.float64
+    np.testing.assert_allclose(np.linalg.norm(rot, axis=2), 1.0, atol=1e-9)
+    node = frames["translation_node"]
+    assert 0 <= node < len(rig.node_names)
+    np.testing.assert_array_equal(frames["root_translation"], tr[:, node, :])
+    assert np.ptp(frames["root_translation"], axis=0).max() > 0.1  # the walk moves
+    # A slice is the same numbers as the whole.
+    part = bvhfit.apply(src, rig, cfg, first=100, count=7)
+    np.testing.assert_array_equal(part["rotations"], rot[100:107])
+    with pytest.raises(bvhfit.Error, match="expected a range within"):
+        bvhfit.apply(src, rig, cfg, first=src.num_frames, count=1)
+
+
+def test_write_is_the_cli_apply(solved, shared, cli, tmp_path):
+    src, rig, _, cfg = solved
+    cfg.write(str(tmp_path / "walk.cfg"))
+    r = cli("apply", shared(SOURCE), shared(TARGET), "--cfg", str(tmp_path / "walk.cfg"),
+            "-o", str(tmp_path / "cli.bvh"))
+    assert r.returncode == 0, r.stderr
+    bvhfit.write(src, rig, cfg, str(tmp_path / "py.bvh"))
+    assert (tmp_path / "py.bvh").read_bytes() == (tmp_path / "cli.bvh").read_bytes()
+    with pytest.raises(bvhfit.Error, match="unknown output format"):
+        bvhfit.write(src, rig, cfg, str(tmp_path / "out.txt"))
+    assert not (tmp_path / "out.txt").exists()
+
+
+def test_check_is_the_cli_check(solved, shared, cli, tmp_path):
+    src, rig, _, cfg = solved
+    cfg.write(str(tmp_path / "walk.cfg"))
+    r = cli("check", shared(SOURCE), shared(TARGET), "--cfg", str(tmp_path / "walk.cfg"), "--json")
+    report = bvhfit.check(src, rig, str(tmp_path / "walk.cfg"))
+    assert report.pop("exit_code") == r.returncode
+    assert report == json.loads(r.stdout)
+
+
+def test_bad_bvh_is_a_parse_error_with_the_cli_message(shared, cli, tmp_path):
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 zero\n")
+    with pytest.raises(bvhfit.ParseError) as info:
+        bvhfit.load_bvh(str(bad))
+    e = info.value
+    assert isinstance(e, bvhfit.Error)
+    assert (e.file, e.line) == (str(bad), 4) and e.column > 0
+    r = cli("solve", str(bad), shared(TARGET), "-o", str(tmp_path / "out.cfg"))
+    assert r.returncode == 2
+    assert r.stderr == f"bvhfit: {e}\n"
+    assert e.message == str(e)
+
+
+def test_other_errors(solved, shared, tmp_path):
+    src, rig, _, _ = solved
+    with pytest.raises(bvhfit.Error) as info:
+        bvhfit.load_rig(str(tmp_path / "missing.glb"))
+    assert info.value.file == str(tmp_path / "missing.glb") and info.value.line == 0
+    assert not isinstance(info.value, bvhfit.ParseError)
+    with pytest.raises(bvhfit.ParseError) as info:
+        bvhfit.parse_cfg("# c\n0;0;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n1;2;(0,x,0)\n", "hand.cfg")
+    assert (info.value.file, info.value.line) == ("hand.cfg", 3)
+    with pytest.raises(bvhfit.Error, match="MapOptions.overrides"):
+        bvhfit.map(src, rig, overrides={"NoSuchBone": rig.node_names[0]})
+    # A cfg `apply` refuses is bad input for check too: the error, and the report with it.
+    hand = tmp_path / "hand.cfg"
+    hand.write_text("# c\n0;99999;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n")
+    with pytest.raises(bvhfit.Error) as info:
+        bvhfit.check(src, rig, str(hand))
+    assert info.value.report["exit_code"] == 2
+    assert info.value.file == str(hand)

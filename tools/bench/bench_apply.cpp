@@ -1,0 +1,137 @@
+// bvhfit-bench apply [SOURCE.bvh TARGET]: applying a solved cfg to every frame, in frames
+// per second (best of several runs): ApplyCfg (what `apply` runs), the public API's
+// ApplyFrames into a caller-owned array (include/bvhfit/bvhfit.h), and, when the Python
+// module is built (build/python), bvhfit.apply from Python (tools/python/bench_apply.py),
+// with its ratio to ApplyCfg (goal: at least 0.8). Default: CMU 01_01 (2752 frames) onto
+// RobotExpressive.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "bvhfit/bvhfit.h"
+#include "cfg/apply.h"
+#include "tools/app/app_solve.h"
+#include "tools/bench/bench.h"
+
+namespace bvhfit::bench {
+namespace {
+
+constexpr int kRepeats = 7;
+
+template <typename F>
+double BestSeconds(F&& run) {
+  double best = 1e300;
+  for (int i = 0; i < kRepeats; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    if (!run()) return -1.0;
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+  return best;
+}
+
+// frames_per_s printed by tools/python/bench_apply.py, or -1 (with the reason on stderr).
+double PythonFramesPerSecond(const std::string& source, const std::string& target) {
+  namespace fs = std::filesystem;
+  const fs::path build = fs::path(SiblingBinary("bvhfit")).parent_path().parent_path();
+  const fs::path script = fs::path(BVHFIT_SOURCE_DIR) / "tools/python/bench_apply.py";
+  bool have_module = false;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(build / "python", ec)) {
+    if (e.path().filename().string().rfind("bvhfit", 0) == 0 && e.path().extension() == ".so") have_module = true;
+  }
+  if (!have_module) {
+    std::fprintf(stderr, "apply: Python not measured: no module in %s/python (pybind11 not found?)\n",
+                 build.c_str());
+    return -1.0;
+  }
+  const char* python = std::getenv("BVHFIT_PYTHON");
+  const std::string interpreter = python ? python : fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string command = "PYTHONPATH='" + (build / "python").string() + "' '" + interpreter + "' '" +
+                              script.string() + "' '" + source + "' '" + target + "'";
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return -1.0;
+  std::string out;
+  char buffer[512];
+  while (std::fgets(buffer, sizeof buffer, pipe)) out += buffer;
+  const int rc = pclose(pipe);
+  std::fputs(out.c_str(), stdout);
+  const size_t at = out.find("frames_per_s ");
+  if (rc != 0 || at == std::string::npos) {
+    std::fprintf(stderr, "apply: Python not measured: %s failed\n", script.c_str());
+    return -1.0;
+  }
+  return std::atof(out.c_str() + at + 13);
+}
+
+}  // namespace
+
+int BenchApply(const Args& args) {
+  std::string source = SharedDatasetsDir() + "/bvh/assimp_cmu/01_01.bvh";
+  std::string target = SharedDatasetsDir() + "/gltf/quaternius_cc0/RobotExpressive_robot.glb";
+  if (args.size() == 2) {
+    source = args[0];
+    target = args[1];
+  } else if (!args.empty()) {
+    std::fprintf(stderr, "usage: bvhfit-bench apply [SOURCE.bvh TARGET]\n");
+    return 2;
+  }
+  namespace api = bvhfit::api;
+  api::Source src;
+  api::Rig rig;
+  api::Mapping mapping;
+  api::Solution solution;
+  api::ApplyPlan plan;
+  for (const api::Status& s : {api::LoadSource(source, {}, &src), api::LoadRig(target, {}, &rig)}) {
+    if (!s) {
+      std::fprintf(stderr, "bvhfit-bench apply: %s\n", s.message.c_str());
+      return 2;
+    }
+  }
+  if (api::Status s = api::Map(src, rig, {}, &mapping); !s) return std::fprintf(stderr, "%s\n", s.message.c_str()), 2;
+  if (api::Status s = api::Solve(src, rig, mapping, {}, &solution); !s) {
+    return std::fprintf(stderr, "%s\n", s.message.c_str()), 2;
+  }
+  if (api::Status s = api::PrepareApply(src, rig, solution.cfg, {}, &plan); !s) {
+    return std::fprintf(stderr, "%s\n", s.message.c_str()), 2;
+  }
+  // The same inputs through the library, as `apply` holds them.
+  app::SolveArgs solve_args;
+  solve_args.source = source;
+  solve_args.target = target;
+  app::SolvedPair solved;
+  if (Status s = app::LoadAndSolve(solve_args, &solved); !s) return std::fprintf(stderr, "%s\n", s.message().c_str()), 2;
+  ApplyOptions options;
+  options.target_from_source_axes = solved.options.target_from_source_axes;
+  options.scale = solved.options.scale;
+
+  const std::int64_t frames = plan.num_frames();
+  const double cpp_s = BestSeconds([&] {
+    TargetMotion motion;
+    return ApplyCfg(solved.source, solved.rig, solved.cfg, options, &motion).ok();
+  });
+  std::vector<double> rotations(static_cast<size_t>(frames) * plan.num_nodes() * 4);
+  std::vector<double> translations(static_cast<size_t>(frames) * plan.num_nodes() * 3);
+  const double api_s = BestSeconds([&] {
+    return api::ApplyFrames(plan, 0, frames, rotations.data(), translations.data()).ok();
+  });
+  if (cpp_s <= 0 || api_s <= 0) return 2;
+  const double cpp_fps = frames / cpp_s, api_fps = frames / api_s;
+  std::printf("apply: %s (%lld frames) onto %s (%d nodes), best of %d\n", source.c_str(),
+              static_cast<long long>(frames), target.c_str(), plan.num_nodes(), kRepeats);
+  std::printf("  C++ ApplyCfg:        %10.1f frames/s (%.3f ms)\n", cpp_fps, cpp_s * 1e3);
+  std::printf("  C++ api ApplyFrames: %10.1f frames/s (%.3f ms), %.2fx ApplyCfg\n", api_fps, api_s * 1e3,
+              api_fps / cpp_fps);
+  const double py_fps = PythonFramesPerSecond(source, target);
+  if (py_fps > 0) {
+    std::printf("  Python bvhfit.apply: %10.1f frames/s, %.2fx ApplyCfg (goal >= 0.80)\n", py_fps, py_fps / cpp_fps);
+  } else {
+    std::printf("  Python bvhfit.apply: not measured (see above)\n");
+  }
+  return 0;
+}
+
+}  // namespace bvhfit::bench
