@@ -71,8 +71,11 @@ TEST_F(ApiTest, MapIsTheCliMapping) {
 }
 
 TEST_F(ApiTest, ApplyFramesEqualsApplyCfg) {
+  // The cfg as a file holds it (4 decimals), on both sides.
+  api::Cfg written;
+  ASSERT_TRUE(api::ParseCfg(api::CfgText(solution_.cfg), "walk.cfg", &written));
   api::ApplyPlan plan;
-  const api::Status prepared = api::PrepareApply(source_, rig_, solution_.cfg, {}, &plan);
+  const api::Status prepared = api::PrepareApply(source_, rig_, written, {}, &plan);
   ASSERT_TRUE(prepared) << prepared.message;
   ASSERT_EQ(plan.num_nodes(), rig_.num_nodes());
   ASSERT_EQ(plan.num_frames(), source_.num_frames());
@@ -117,13 +120,13 @@ TEST_F(ApiTest, WriteOutputIsTheCliApply) {
   const CliResult cli =
       RunCli({"apply", source_path_, target_path_, "--cfg", dir_.File("walk.cfg"), "-o", dir_.File("cli.bvh")});
   ASSERT_EQ(cli.exit_code, 0) << cli.err;
-  const api::Status written = api::WriteOutput(source_, rig_, solution_.cfg, {}, dir_.File("api.bvh"));
+  api::Cfg read;  // what `apply --cfg` reads
+  ASSERT_TRUE(api::ReadCfgFile(dir_.File("walk.cfg"), &read));
+  const api::Status written = api::WriteOutput(source_, rig_, read, {}, dir_.File("api.bvh"));
   ASSERT_TRUE(written) << written.message;
   EXPECT_TRUE(ReadFile(dir_.File("api.bvh")) == ReadFile(dir_.File("cli.bvh")));
   // An output that would replace an input is refused, and the input is untouched.
   const std::string before = ReadFile(dir_.File("walk.cfg"));
-  api::Cfg read;
-  ASSERT_TRUE(api::ReadCfgFile(dir_.File("walk.cfg"), &read));
   const api::Status refused = api::WriteOutput(source_, rig_, read, {}, source_path_);
   EXPECT_FALSE(refused);
   const api::Status bad_ext = api::WriteOutput(source_, rig_, read, {}, dir_.File("out.txt"));

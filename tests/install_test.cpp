@@ -13,7 +13,7 @@ namespace {
 std::string Quote(const std::string& s) { return "'" + s + "'"; }
 
 // Runs `command`, expecting exit 0; the output on failure.
-::testing::AssertionResult Run(const std::string& command) {
+::testing::AssertionResult RunOk(const std::string& command) {
   int code = -1;
   const std::string out = RunShell(command + " 2>&1", &code);
   if (code == 0) return ::testing::AssertionSuccess();
@@ -25,7 +25,7 @@ class InstallTest : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new TempDir();
     prefix_ = dir_->File("prefix");
-    installed_ = Run("cmake --install " + Quote(BVHFIT_BINARY_DIR) + " --prefix " + Quote(prefix_));
+    installed_ = RunOk("cmake --install " + Quote(BVHFIT_BINARY_DIR) + " --prefix " + Quote(prefix_));
   }
   static void TearDownTestSuite() {
     delete dir_;
@@ -38,8 +38,8 @@ class InstallTest : public ::testing::Test {
     const std::string source = SharedDataset("bvh/assimp_cmu/01_01.bvh");
     const std::string target = SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb");
     const std::string work = dir_->File(::testing::UnitTest::GetInstance()->current_test_info()->name());
-    ASSERT_TRUE(Run("mkdir -p " + Quote(work)));
-    ASSERT_TRUE(Run(Quote(consumer) + " " + Quote(source) + " " + Quote(target) + " " + Quote(work + "/api.cfg") +
+    ASSERT_TRUE(RunOk("mkdir -p " + Quote(work)));
+    ASSERT_TRUE(RunOk(Quote(consumer) + " " + Quote(source) + " " + Quote(target) + " " + Quote(work + "/api.cfg") +
                     " " + Quote(work + "/api.bvh")));
     const CliResult solve = RunCli({"solve", source, target, "-o", work + "/cli.cfg"});
     ASSERT_EQ(solve.exit_code, 0) << solve.err;
@@ -85,23 +85,23 @@ TEST_F(InstallTest, InstallsLibrariesHeadersCliAndPackages) {
   RunShell(Quote(prefix_ + "/bin/bvhfit") + " --help >/dev/null 2>&1", &code);
   EXPECT_EQ(code, 0);
   // The public header needs nothing but the standard library.
-  EXPECT_TRUE(Run("echo '#include <bvhfit/bvhfit.h>' | c++ -std=c++17 -fsyntax-only -x c++ -I" +
+  EXPECT_TRUE(RunOk("echo '#include <bvhfit/bvhfit.h>' | c++ -std=c++17 -fsyntax-only -x c++ -I" +
                   Quote(prefix_ + "/include") + " -"));
 }
 
 TEST_F(InstallTest, CMakeConsumerMatchesCli) {
   if (!FileExists(SharedDataset("bvh/assimp_cmu/01_01.bvh"))) GTEST_SKIP() << "no ../shared/datasets";
   const std::string build = dir_->File("consumer-cmake");
-  ASSERT_TRUE(Run("cmake -S " + Quote(SourcePath("tests/consumer")) + " -B " + Quote(build) +
+  ASSERT_TRUE(RunOk("cmake -S " + Quote(SourcePath("tests/consumer")) + " -B " + Quote(build) +
                   " -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=" + Quote(prefix_)));
-  ASSERT_TRUE(Run("cmake --build " + Quote(build)));
+  ASSERT_TRUE(RunOk("cmake --build " + Quote(build)));
   ExpectSameAsCli(build + "/bvhfit_consumer");
 }
 
 TEST_F(InstallTest, PkgConfigConsumerMatchesCli) {
   if (!FileExists(SharedDataset("bvh/assimp_cmu/01_01.bvh"))) GTEST_SKIP() << "no ../shared/datasets";
   const std::string exe = dir_->File("consumer-pkgconfig");
-  ASSERT_TRUE(Run("c++ -std=c++17 -O2 " + Quote(SourcePath("tests/consumer/consumer.cpp")) + " -o " + Quote(exe) +
+  ASSERT_TRUE(RunOk("c++ -std=c++17 -O2 " + Quote(SourcePath("tests/consumer/consumer.cpp")) + " -o " + Quote(exe) +
                   " $(PKG_CONFIG_PATH=" + Quote(prefix_ + "/lib/pkgconfig") + " pkg-config --cflags --libs bvhfit)"));
   ExpectSameAsCli(exe);
 }

@@ -1,6 +1,6 @@
 // Retargets SOURCE onto TARGET with the installed public API only:
 //   bvhfit_consumer SOURCE TARGET OUT.cfg OUT.{bvh,gltf,glb,dsq}
-// writes the solved cfg and the applied motion, and prints a checksum of the applied frames
+// writes the solved cfg, then applies it as read back (as `solve` then `apply` do), and prints a checksum of the applied frames
 // (ApplyFrames into a caller-owned array). Errors: the CLI's message on stderr, exit 2.
 #include <cstdio>
 #include <vector>
@@ -29,8 +29,10 @@ int main(int argc, char** argv) {
   if (api::Status s = api::Map(source, rig, {}, &mapping); !s) return Fail(s);
   if (api::Status s = api::Solve(source, rig, mapping, {}, &solution); !s) return Fail(s);
   if (api::Status s = api::WriteCfgFile(argv[3], solution.cfg, {argv[1], argv[2]}); !s) return Fail(s);
-  if (api::Status s = api::WriteOutput(source, rig, solution.cfg, {}, argv[4]); !s) return Fail(s);
-  if (api::Status s = api::PrepareApply(source, rig, solution.cfg, {}, &plan); !s) return Fail(s);
+  api::Cfg cfg;  // read back, as `bvhfit apply --cfg` reads it
+  if (api::Status s = api::ReadCfgFile(argv[3], &cfg); !s) return Fail(s);
+  if (api::Status s = api::WriteOutput(source, rig, cfg, {}, argv[4]); !s) return Fail(s);
+  if (api::Status s = api::PrepareApply(source, rig, cfg, {}, &plan); !s) return Fail(s);
   // One frame at a time into one caller-owned buffer, as an engine would at load time.
   std::vector<double> rotations(static_cast<size_t>(plan.num_nodes()) * 4);
   double sum = 0.0;

@@ -70,7 +70,8 @@ def test_write_is_the_cli_apply(solved, shared, cli, tmp_path):
     r = cli("apply", shared(SOURCE), shared(TARGET), "--cfg", str(tmp_path / "walk.cfg"),
             "-o", str(tmp_path / "cli.bvh"))
     assert r.returncode == 0, r.stderr
-    bvhfit.write(src, rig, cfg, str(tmp_path / "py.bvh"))
+    read = bvhfit.read_cfg(str(tmp_path / "walk.cfg"))  # what `apply --cfg` reads
+    bvhfit.write(src, rig, read, str(tmp_path / "py.bvh"))
     assert (tmp_path / "py.bvh").read_bytes() == (tmp_path / "cli.bvh").read_bytes()
     with pytest.raises(bvhfit.Error, match="unknown output format"):
         bvhfit.write(src, rig, cfg, str(tmp_path / "out.txt"))
@@ -82,7 +83,7 @@ def test_check_is_the_cli_check(solved, shared, cli, tmp_path):
     cfg.write(str(tmp_path / "walk.cfg"))
     r = cli("check", shared(SOURCE), shared(TARGET), "--cfg", str(tmp_path / "walk.cfg"), "--json")
     report = bvhfit.check(src, rig, str(tmp_path / "walk.cfg"))
-    assert report.pop("exit_code") == r.returncode
+    assert report["exit_code"] == r.returncode == 0
     assert report == json.loads(r.stdout)
 
 

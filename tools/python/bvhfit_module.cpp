@@ -328,11 +328,10 @@ PYBIND11_MODULE(bvhfit, m) {
           s = api::CheckCfgFile(source, rig, py::str(cfg), o, &result);
         }
         py::object report = result.json.empty() ? py::object(py::none()) : JsonLoads(result.json);
-        if (!report.is_none()) report["exit_code"] = result.exit_code;
         if (!s) Raise(s, report);
         return report;
       },
       py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("threshold") = 5.0, py::arg("target_up") = "auto",
       py::arg("source_pose") = "auto", py::arg("classic") = false,
-      "checks a cfg (a Cfg or a path) as `bvhfit check --json`; the dict has the command's exit_code");
+      "checks a cfg (a Cfg or a path): the dict `bvhfit check --json` prints (with the command's exit_code)");
 }
