@@ -62,6 +62,17 @@ def test_apply_fills_numpy_arrays(solved):
     np.testing.assert_array_equal(part["rotations"], rot[100:107])
     with pytest.raises(bvhfit.Error, match="expected a range within"):
         bvhfit.apply(src, rig, cfg, first=src.num_frames, count=1)
+    # A prepared plan fills caller-owned arrays, one frame at a time if need be.
+    plan = bvhfit.prepare_apply(src, rig, cfg)
+    assert (plan.num_frames, plan.num_nodes) == rot.shape[:2]
+    buffer = np.zeros((1, plan.num_nodes, 4))
+    for f in (0, 1234, plan.num_frames - 1):
+        plan.apply_into(f, buffer)
+        np.testing.assert_array_equal(buffer[0], rot[f])
+    with pytest.raises(bvhfit.Error, match="writable C-contiguous float64"):
+        plan.apply_into(0, np.zeros((1, plan.num_nodes, 4), dtype=np.float32))
+    with pytest.raises(bvhfit.Error, match="writable C-contiguous float64"):
+        plan.apply_into(0, np.zeros((1, plan.num_nodes, 3)))
 
 
 def test_write_is_the_cli_apply(solved, shared, cli, tmp_path):

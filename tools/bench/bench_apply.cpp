@@ -33,8 +33,13 @@ double BestSeconds(F&& run) {
   return best;
 }
 
-// frames_per_s printed by tools/python/bench_apply.py, or -1 (with the reason on stderr).
-double PythonFramesPerSecond(const std::string& source, const std::string& target) {
+struct PythonRates {
+  double frames_per_s = -1.0;        // plan.apply: the frames alone
+  double whole_frames_per_s = -1.0;  // bvhfit.apply: prepare_apply + frames
+};
+
+// What tools/python/bench_apply.py prints; -1 (with the reason on stderr) when it did not run.
+PythonRates PythonFramesPerSecond(const std::string& source, const std::string& target) {
   namespace fs = std::filesystem;
   const fs::path build = fs::path(SiblingBinary("bvhfit")).parent_path().parent_path();
   const fs::path script = fs::path(BVHFIT_SOURCE_DIR) / "tools/python/bench_apply.py";
@@ -46,25 +51,29 @@ double PythonFramesPerSecond(const std::string& source, const std::string& targe
   if (!have_module) {
     std::fprintf(stderr, "apply: Python not measured: no module in %s/python (pybind11 not found?)\n",
                  build.c_str());
-    return -1.0;
+    return {};
   }
   const char* python = std::getenv("BVHFIT_PYTHON");
   const std::string interpreter = python ? python : fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
   const std::string command = "PYTHONPATH='" + (build / "python").string() + "' '" + interpreter + "' '" +
                               script.string() + "' '" + source + "' '" + target + "'";
   FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return -1.0;
+  if (!pipe) return {};
   std::string out;
   char buffer[512];
   while (std::fgets(buffer, sizeof buffer, pipe)) out += buffer;
   const int rc = pclose(pipe);
   std::fputs(out.c_str(), stdout);
-  const size_t at = out.find("frames_per_s ");
-  if (rc != 0 || at == std::string::npos) {
+  const size_t at = out.find(" frames_per_s ");
+  const size_t whole_at = out.find(" whole_frames_per_s ");
+  if (rc != 0 || at == std::string::npos || whole_at == std::string::npos) {
     std::fprintf(stderr, "apply: Python not measured: %s failed\n", script.c_str());
-    return -1.0;
+    return {};
   }
-  return std::atof(out.c_str() + at + 13);
+  PythonRates rates;
+  rates.frames_per_s = std::atof(out.c_str() + at + 14);
+  rates.whole_frames_per_s = std::atof(out.c_str() + whole_at + 20);
+  return rates;
 }
 
 }  // namespace
@@ -118,18 +127,28 @@ int BenchApply(const Args& args) {
   const double api_s = BestSeconds([&] {
     return api::ApplyFrames(plan, 0, frames, rotations.data(), translations.data()).ok();
   });
-  if (cpp_s <= 0 || api_s <= 0) return 2;
+  const double prepared_s = BestSeconds([&] {  // what bvhfit.apply does: prepare, then every frame
+    api::ApplyPlan p;
+    return api::PrepareApply(src, rig, solution.cfg, {}, &p).ok() &&
+           api::ApplyFrames(p, 0, frames, rotations.data(), translations.data()).ok();
+  });
+  if (cpp_s <= 0 || api_s <= 0 || prepared_s <= 0) return 2;
   const double cpp_fps = frames / cpp_s, api_fps = frames / api_s;
   std::printf("apply: %s (%lld frames) onto %s (%d nodes), best of %d\n", source.c_str(),
               static_cast<long long>(frames), target.c_str(), plan.num_nodes(), kRepeats);
   std::printf("  C++ ApplyCfg:        %10.1f frames/s (%.3f ms)\n", cpp_fps, cpp_s * 1e3);
   std::printf("  C++ api ApplyFrames: %10.1f frames/s (%.3f ms), %.2fx ApplyCfg\n", api_fps, api_s * 1e3,
               api_fps / cpp_fps);
-  const double py_fps = PythonFramesPerSecond(source, target);
-  if (py_fps > 0) {
-    std::printf("  Python bvhfit.apply: %10.1f frames/s, %.2fx ApplyCfg (goal >= 0.80)\n", py_fps, py_fps / cpp_fps);
+  const double prepared_fps = frames / prepared_s;
+  std::printf("  C++ api PrepareApply + ApplyFrames: %10.1f frames/s (%.3f ms)\n", prepared_fps, prepared_s * 1e3);
+  const PythonRates py = PythonFramesPerSecond(source, target);
+  if (py.frames_per_s > 0) {
+    std::printf("  Python plan.apply:   %10.1f frames/s, %.2fx ApplyCfg (goal >= 0.80)\n", py.frames_per_s,
+                py.frames_per_s / cpp_fps);
+    std::printf("  Python bvhfit.apply: %10.1f frames/s, %.2fx C++ PrepareApply + ApplyFrames (goal >= 0.80)\n",
+                py.whole_frames_per_s, py.whole_frames_per_s / prepared_fps);
   } else {
-    std::printf("  Python bvhfit.apply: not measured (see above)\n");
+    std::printf("  Python: not measured (see above)\n");
   }
   return 0;
 }

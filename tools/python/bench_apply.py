@@ -2,7 +2,8 @@
 """bvhfit.apply throughput from Python against the C++ apply (bvhfit-bench apply).
 
 usage: bench_apply.py SOURCE TARGET [REPEATS]
-Prints frames/s of bvhfit.apply (whole clip into numpy arrays), best of REPEATS runs.
+Prints frames/s of plan.apply (frames only) and of bvhfit.apply (prepare_apply + frames),
+whole clip into numpy arrays, best of REPEATS runs.
 The C++ side is `bvhfit-bench apply`, which runs this script and prints the ratio.
 """
 import sys
@@ -23,14 +24,21 @@ def main():
     except bvhfit.Error as e:
         print(f"bench_apply: {e}", file=sys.stderr)
         return 2
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        frames = bvhfit.apply(src, rig, cfg)
-        best = min(best, time.perf_counter() - start)
-    n = frames["rotations"].shape[0]
-    print(f"python apply: {n} frames x {frames['rotations'].shape[1]} nodes, best {best * 1e3:.3f} ms, "
-          f"frames_per_s {n / best:.1f}")
+    def best_of(run):
+        best = float("inf")
+        for _ in range(repeats):
+            start = time.perf_counter()
+            result = run()
+            best = min(best, time.perf_counter() - start)
+        return best, result
+
+    whole_s, frames = best_of(lambda: bvhfit.apply(src, rig, cfg))
+    plan = bvhfit.prepare_apply(src, rig, cfg)
+    plan_s, _ = best_of(lambda: plan.apply())
+    n, nodes = frames["rotations"].shape[:2]
+    # Two lines the C++ bench reads: the frames alone, and prepare + frames.
+    print(f"python plan.apply: {n} frames x {nodes} nodes, best {plan_s * 1e3:.3f} ms, frames_per_s {n / plan_s:.1f}")
+    print(f"python bvhfit.apply (prepare + frames): best {whole_s * 1e3:.3f} ms, whole_frames_per_s {n / whole_s:.1f}")
     return 0
 
 

@@ -76,12 +76,16 @@ py::dict PairDict(const api::BonePair& p) {
   return d;
 }
 
-// The frames of one apply: numpy arrays filled by ApplyFrames without the GIL.
-py::dict Apply(const api::Source& source, const api::Rig& rig, const PyCfg& cfg, const py::object& target_up,
-               const py::object& scale, const std::string& floor, bool classic, std::int64_t first,
-               std::int64_t count) {
+api::ApplyPlan Prepare(const api::Source& source, const api::Rig& rig, const PyCfg& cfg, const py::object& target_up,
+                       const py::object& scale, const std::string& floor, bool classic) {
   api::ApplyPlan plan;
   Throw(api::PrepareApply(source, rig, cfg.cfg, ApplyOptionsOf(target_up, scale, floor, classic), &plan));
+  return plan;
+}
+
+// Frames [first, first + count) of a prepared apply: numpy arrays filled by ApplyFrames
+// without the GIL.
+py::dict ApplyPlanFrames(const api::ApplyPlan& plan, std::int64_t first, std::int64_t count) {
   if (count < 0) count = plan.num_frames() - first;
   const py::ssize_t frames = count > 0 ? static_cast<py::ssize_t>(count) : 0;
   const py::ssize_t nodes = plan.num_nodes();
@@ -96,23 +100,65 @@ py::dict Apply(const api::Source& source, const api::Rig& rig, const PyCfg& cfg,
   }
   Throw(status);
   const int root = plan.translation_node();
-  py::array_t<double> root_translation({frames, py::ssize_t{3}});
-  auto rt = root_translation.mutable_unchecked<2>();
-  auto tr = translations.unchecked<3>();
-  for (py::ssize_t f = 0; f < frames; ++f) {
-    for (py::ssize_t a = 0; a < 3; ++a) rt(f, a) = root >= 0 ? tr(f, root, a) : 0.0;
+  py::object root_translation = py::none();
+  if (root >= 0) {
+    py::array_t<double> rt_array({frames, py::ssize_t{3}});
+    auto rt = rt_array.mutable_unchecked<2>();
+    auto tr = translations.unchecked<3>();
+    for (py::ssize_t f = 0; f < frames; ++f) {
+      for (py::ssize_t a = 0; a < 3; ++a) rt(f, a) = tr(f, root, a);
+    }
+    root_translation = rt_array;
   }
   py::dict out;
   out["rotations"] = rotations;          // (frames, nodes, 4) local x, y, z, w
   out["translations"] = translations;    // (frames, nodes, 3) local, target units
-  out["root_translation"] = root >= 0 ? py::object(root_translation) : py::object(py::none());
+  out["root_translation"] = root_translation;  // (frames, 3), None when no node takes it
   out["translation_node"] = root;
-  out["node_names"] = rig.node_names();
   out["first_frame"] = first;
   out["frame_time_s"] = plan.frame_time_s();
   out["scale"] = plan.scale();
   out["notes"] = plan.notes();
   return out;
+}
+
+using CArray = py::array_t<double, py::array::c_style>;
+
+// `object` as a writable C-contiguous float64 array of shape (frames, nodes, width)
+// without a copy (a copy would be filled instead of the caller's array).
+CArray OutputArray(const py::object& object, const api::ApplyPlan& plan, py::ssize_t width, const char* name) {
+  const std::string expected = std::string(name) + ": expected a writable C-contiguous float64 numpy array of shape " +
+                               "(frames, " + std::to_string(plan.num_nodes()) + ", " + std::to_string(width) + ")";
+  if (!py::isinstance<CArray>(object)) Raise(api::Status{expected, "", 0, 0});
+  CArray a = py::reinterpret_borrow<CArray>(object);
+  if (!a.writeable() || a.ndim() != 3 || a.shape(1) != plan.num_nodes() || a.shape(2) != width) {
+    Raise(api::Status{expected, "", 0, 0});
+  }
+  return a;
+}
+
+// Into caller-owned arrays (reused across calls, as an engine fills its buffers):
+// rotations (n, nodes, 4) and translations (n, nodes, 3) or None, n frames from `first`.
+void ApplyPlanInto(const api::ApplyPlan& plan, std::int64_t first, const py::object& rotations_obj,
+                   const py::object& translations_obj) {
+  CArray rotations = OutputArray(rotations_obj, plan, 4, "rotations");
+  double* t = nullptr;
+  CArray translations;
+  if (!translations_obj.is_none()) {
+    translations = OutputArray(translations_obj, plan, 3, "translations");
+    if (translations.shape(0) != rotations.shape(0)) {
+      Raise(api::Status{"translations: expected as many frames as rotations", "", 0, 0});
+    }
+    t = translations.mutable_data();
+  }
+  double* r = rotations.mutable_data();
+  const std::int64_t count = rotations.shape(0);
+  api::Status status;
+  {
+    py::gil_scoped_release release;
+    status = api::ApplyFrames(plan, first, count, r, t);
+  }
+  Throw(status);
 }
 
 }  // namespace
@@ -283,7 +329,27 @@ PYBIND11_MODULE(bvhfit, m) {
         return c;
       },
       py::arg("text"), py::arg("name") = "cfg");
-  m.def("apply", &Apply, py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("target_up") = py::none(),
+  py::class_<api::ApplyPlan>(m, "ApplyPlan", "A validated apply (C, scale, floor chosen); frames on demand")
+      .def_property_readonly("num_frames", &api::ApplyPlan::num_frames)
+      .def_property_readonly("num_nodes", &api::ApplyPlan::num_nodes)
+      .def_property_readonly("frame_time_s", &api::ApplyPlan::frame_time_s)
+      .def_property_readonly("translation_node", &api::ApplyPlan::translation_node)
+      .def_property_readonly("scale", &api::ApplyPlan::scale)
+      .def_property_readonly("notes", &api::ApplyPlan::notes)
+      .def("apply", &ApplyPlanFrames, py::arg("first") = 0, py::arg("count") = -1,
+           "frames [first, first+count) as bvhfit.apply returns them")
+      .def("apply_into", &ApplyPlanInto, py::arg("first"), py::arg("rotations"), py::arg("translations") = py::none(),
+           "fills caller-owned float64 arrays (frames, nodes, 4) and (frames, nodes, 3) from frame `first`");
+  m.def("prepare_apply", &Prepare, py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("target_up") = py::none(),
+        py::arg("scale") = py::none(), py::arg("floor") = "source", py::arg("classic") = false,
+        "validates the cfg and chooses C, scale and floor once (as `bvhfit apply`)");
+  m.def(
+      "apply",
+      [](const api::Source& source, const api::Rig& rig, const PyCfg& cfg, const py::object& target_up,
+         const py::object& scale, const std::string& floor, bool classic, std::int64_t first, std::int64_t count) {
+        return ApplyPlanFrames(Prepare(source, rig, cfg, target_up, scale, floor, classic), first, count);
+      },
+      py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("target_up") = py::none(),
         py::arg("scale") = py::none(), py::arg("floor") = "source", py::arg("classic") = false,
         py::arg("first") = 0, py::arg("count") = -1,
         "the cfg applied to frames [first, first+count): dict of numpy arrays rotations (frames, nodes, 4; "
