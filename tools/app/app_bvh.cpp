@@ -6,8 +6,11 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "src/bvh_axes.h"
+#include "src/contacts.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/app_feet.h"
 
 namespace bvhfit::app {
 namespace {
@@ -44,7 +47,47 @@ std::string PositionModeText(const RawBvh& bvh) {
                      bvh.position_mode_detected ? "detected from the data" : "forced by --position-mode");
 }
 
+// The contacts of the whole motion for `info --contacts`.
+Status InfoContacts(const InfoArgs& args, SourceContacts* out) {
+  RawBvh whole;
+  BvhReadOptions options;
+  options.position_mode = args.position_mode;
+  if (Status s = ReadBvhFile(args.path, options, &whole); !s) return s;
+  if (Status s = ApplySourceUp("auto", &whole); !s) return s;
+  if (Status s = FindSourceContacts(whole, FindSourceLegs(whole), out); !s) {
+    return Status::Error(fmt::format("{}: {}", args.path, s.message()));
+  }
+  return Status::Ok();
+}
+
+json ContactsJson(const SourceContacts& c) {
+  json feet = json::array();
+  auto intervals = [](const std::vector<ContactInterval>& v) {
+    json a = json::array();
+    for (const ContactInterval& i : v) a.push_back(json::array({i.first, i.last}));
+    return a;
+  };
+  for (const FootContacts& f : c.feet) {
+    feet.push_back({{"name", f.name},
+                    {"ankle_joint", f.foot.ankle.joint},
+                    {"toe_joint", f.foot.toe.joint >= 0 ? json(f.foot.toe.joint) : json(nullptr)},
+                    {"ankle", intervals(f.ankle)},
+                    {"toe", f.foot.toe.joint >= 0 ? intervals(f.toe) : json(nullptr)}});
+  }
+  return {{"floor_height", c.floor_height},
+          {"leg_length", c.leg_length},
+          {"height_leg_lengths", c.thresholds.height_leg_lengths},
+          {"speed_leg_lengths_per_s", c.thresholds.speed_leg_lengths_per_s},
+          {"release_factor", c.thresholds.release_factor},
+          {"min_duration_s", c.thresholds.min_duration_s},
+          {"feet", feet}};
+}
+
 int InfoBvh(const InfoArgs& args) {
+  SourceContacts contacts;
+  if (args.contacts) {
+    if (Status s = InfoContacts(args, &contacts); !s) return ReportError(s);
+  }
   RawBvh bvh;
   BvhReadOptions options;
   options.position_mode = args.position_mode;
@@ -82,7 +125,9 @@ int InfoBvh(const InfoArgs& args) {
                       {"position_mode", PositionModeName(bvh.position_mode)},
                       {"position_mode_detected", bvh.position_mode_detected},
                       {"warnings", warnings}};
-    std::printf("%s\n", DumpJson(out).c_str());
+    json with_contacts = out;
+    if (args.contacts) with_contacts["contacts"] = ContactsJson(contacts);
+    std::printf("%s\n", DumpJson(with_contacts).c_str());
     return kExitOk;
   }
   int end_sites = 0;
@@ -102,6 +147,7 @@ int InfoBvh(const InfoArgs& args) {
   text += fmt::format("duration: {:.4f} s (frames x frame time)\n", duration_s);
   text += fmt::format("up axis (guess): {} ({})\n", up.Name(), up.reason);
   text += fmt::format("position mode: {}\n", PositionModeText(bvh));
+  if (args.contacts) text += FormatContacts(contacts);
   std::fputs(text.c_str(), stdout);
   return kExitOk;
 }
@@ -179,6 +225,10 @@ std::string DerivedOutputPath(const std::string& input, const std::string& suffi
 }
 
 int RunInfo(const InfoArgs& args) {
+  if (args.contacts && !IsBvhPath(args.path)) {
+    return ReportError(Status::Error(fmt::format("{}: --contacts lists the foot contacts of a motion; expected a .bvh",
+                                                 args.path)));
+  }
   if (Status s = CheckInputFile(args.path); !s) return ReportError(s);
   return IsBvhPath(args.path) ? InfoBvh(args) : InfoRig(args);
 }

@@ -20,6 +20,9 @@ std::string DerivedOutputPath(const std::string& input, const std::string& suffi
 struct InfoArgs {
   std::string path;
   bool json = false;
+  // BVH only: also the foot contacts per foot (src/contacts.h; reads every frame, and
+  // turns a Z-up source Y-up first as --source-up auto does).
+  bool contacts = false;
   PositionMode position_mode = PositionMode::kAuto;  // BVH only
   RigLoadOptions rig;                                // glTF only
 };

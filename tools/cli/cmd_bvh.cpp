@@ -26,6 +26,8 @@ void RegisterBvhCommands(CLI::App& app) {
   CLI::App* info_cmd = app.add_subcommand("info", "list the joints (cfg indices), frames and frame time of a BVH or rig");
   info_cmd->add_option("FILE", info->path, "a .bvh, .gltf or .glb file")->required();
   info_cmd->add_flag("--json", info->json, "print one JSON object");
+  info_cmd->add_flag("--contacts", info->contacts,
+                     "BVH: also list when each foot (ankle, toe) is planted (reads every frame)");
   AddPositionModeOption(info_cmd, &info->position_mode);
   const std::map<std::string, RestSource> rests = {{"bind", RestSource::kBind}, {"node", RestSource::kNode}};
   info_cmd->add_option("--rest", info->rig.rest, "glTF rest pose: bind (inverseBindMatrices) or node (TRS)")

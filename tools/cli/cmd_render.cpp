@@ -11,6 +11,7 @@
 #include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/app_feet.h"
 #include "tools/app/app_solve.h"
 #include "tools/app/batch.h"
 #include "tools/cli/commands.h"
@@ -101,6 +102,9 @@ int RunRender(const RenderArgs& args) {
   RawBvh source;
   if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, &source); !s) return app::ReportError(s);
   if (Status s = ApplySourceUp(args.source_up, &source); !s) return app::ReportError(s);
+  // Planted feet are marked when the source has feet to find; a motion without is drawn as is.
+  SourceContacts contacts;
+  if (app::FindSourceContacts(source, app::FindSourceLegs(source), &contacts).ok()) picture.contacts = &contacts;
 
   render::Scene scene;
   if (!args.cfg.empty()) {

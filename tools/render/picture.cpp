@@ -201,6 +201,15 @@ std::vector<Transform> BvhWorld(const RawBvh& bvh, const Skeleton& skeleton, std
 
 }  // namespace
 
+// The ankle joints of the feet planted at `frame`.
+static std::vector<int> PlantedJoints(const SourceContacts& contacts, std::int64_t frame) {
+  std::vector<int> joints;
+  for (const FootContacts& foot : contacts.feet) {
+    if (InContact(foot.planted(), frame)) joints.push_back(foot.foot.ankle.joint);
+  }
+  return joints;
+}
+
 Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                           const PictureOptions& options, Scene* out) {
   const std::string cfg_name = options.cfg_name.empty() ? "cfg" : options.cfg_name;
@@ -286,6 +295,7 @@ Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cf
     src.world_from_joint.push_back(source_world);
     tgt.world_from_joint.push_back(target_world);
     scene.frame_numbers.push_back(f);
+    if (options.contacts) src.planted.push_back(PlantedJoints(*options.contacts, f));
   }
   const double fps = source.frame_time_s > 0 ? 1.0 / source.frame_time_s : 30.0;
   const std::int64_t step = frames.size() > 1 ? frames[1] - frames[0] : 1;
@@ -364,6 +374,7 @@ Status BuildSourceScene(const RawBvh& source, const PictureOptions& options, Sce
   for (std::int64_t f : frames) {
     src.world_from_joint.push_back(BvhWorld(source, src.skeleton, f));
     scene.frame_numbers.push_back(f);
+    if (options.contacts) src.planted.push_back(PlantedJoints(*options.contacts, f));
   }
   const double fps = source.frame_time_s > 0 ? 1.0 / source.frame_time_s : 30.0;
   const std::int64_t step = frames.size() > 1 ? frames[1] - frames[0] : 1;

@@ -171,6 +171,7 @@ Prepared Prepare(const Scene& scene, const RenderOptions& options) {
 
   for (const Track& track : scene.tracks) {
     PreparedTrack pt;
+    pt.planted = track.planted;
     const Skeleton& sk = track.skeleton;
     const int n = sk.size();
     const Mat3 m = track.scale * track.drawing_from_track_axes;
@@ -493,6 +494,15 @@ std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepa
     SetColour(cr, SideColour(pt.sides[j]));
     cairo_arc(cr, a.x(), a.y(), 1.25 * bone_px, 0, 2 * kPi);
     cairo_fill(cr);
+  }
+  if (frame < pt.planted.size()) {
+    SetColour(cr, kPlantedColour);
+    for (int j : pt.planted[frame]) {
+      const Vec3 on_ground = pts[j] + (pt.ground - pts[j].dot(prepared.up)) * prepared.up;
+      const Eigen::Vector2d a = px(on_ground);
+      cairo_arc(cr, a.x(), a.y(), 2.2 * bone_px, 0, 2 * kPi);
+      cairo_fill(cr);
+    }
   }
   cairo_restore(cr);
 

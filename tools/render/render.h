@@ -25,6 +25,7 @@
 #include "cfg/apply.h"
 #include "cfg/cfg.h"
 #include "src/bvh.h"
+#include "src/contacts.h"
 #include "src/conventions.h"
 #include "src/rig.h"
 #include "src/skeleton.h"
@@ -77,6 +78,9 @@ struct Track {
   int follow_joint = -1;
   // world_from_joint (track axes and units) for every joint, one vector per sheet frame.
   std::vector<std::vector<Transform>> world_from_joint;
+  // Per sheet frame, the joints of planted feet (src/contacts.h): a green dot on the
+  // ground under each. Empty: none marked.
+  std::vector<std::vector<int>> planted;
 };
 
 struct Scene {
@@ -160,6 +164,9 @@ struct PictureOptions {
   // The pairs (with roles) the per-cell number measures (cfg/bone_measure.h); empty: the
   // cfg's lines without roles (segments only, no body frames).
   std::vector<MeasuredPair> measure_pairs;
+  // The source's foot contacts (tools/app/app_feet.h FindSourceContacts): planted feet
+  // are marked on the source track. nullptr: not marked.
+  const SourceContacts* contacts = nullptr;
 };
 
 // Source + target with the cfg applied (ApplyFrame), the per-frame mean of the bone

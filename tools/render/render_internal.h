@@ -17,6 +17,7 @@ constexpr Rgb kTextColour{0.08, 0.08, 0.10};
 constexpr Rgb kFrameNumberColour{0.40, 0.40, 0.44};
 constexpr Rgb kGridColour{0.86, 0.86, 0.86};
 constexpr Rgb kGroundColour{0.62, 0.62, 0.62};
+constexpr Rgb kPlantedColour{0.10, 0.62, 0.25};  // dots under planted feet
 constexpr Rgb kRuleColour{0.78, 0.78, 0.80};
 
 struct Bone {
@@ -30,6 +31,7 @@ struct PreparedTrack {
   std::vector<Vec3> shift;                // horizontal root shift subtracted, per frame
   std::vector<Bone> bones;
   std::vector<int> dots;                  // drawn joints
+  std::vector<std::vector<int>> planted;  // [frame]: joints marked as planted (Track::planted)
   std::vector<Side> sides;
   double height = 1.0;                    // extent along up over the clip, drawing units
   double ground = 0.0;                    // up coordinate of the ground plane
