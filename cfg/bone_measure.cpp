@@ -529,7 +529,17 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
   }
   if (hips < 0) out->not_measured.push_back("hips rotation change: no pair has the Hips role");
   out->not_measured.push_back("lowest skinned vertex height: not computed by this build");
-  out->not_measured.push_back("planted-foot slide: not computed by this build");
+  {
+    std::vector<int> pair_source, pair_target;
+    std::vector<std::string> roles;
+    for (const MeasuredPair& p : pairs) pair_source.push_back(p.source), pair_target.push_back(p.target), roles.push_back(p.role);
+    std::string why_not;
+    if (Status st = MeasureFeetOfPairs(source, target, cfg, apply, pair_source, pair_target, roles, 500, &out->feet, &why_not);
+        !st) {
+      return st;
+    }
+    if (out->feet.empty()) out->not_measured.push_back("planted-foot slide and floor penetration: " + why_not);
+  }
   if (!all.empty()) {
     double total = 0;
     for (double v : all) total += v;

@@ -39,6 +39,7 @@
 
 #include "cfg/apply.h"
 #include "cfg/cfg.h"
+#include "cfg/foot_measure.h"
 #include "src/bvh.h"
 #include "src/conventions.h"
 #include "src/rig.h"
@@ -138,8 +139,11 @@ struct BoneMeasureStats {
   // Hips rotation change against the source's; NaN when no pair has the Hips role.
   double hips_change_max_deg = std::numeric_limits<double>::quiet_NaN();
   std::int64_t hips_change_frames_over_5 = 0;
+  // Planted-foot slide and floor penetration per foot (cfg/foot_measure.h, every frame
+  // up to 500 samples, whatever `step`); empty when not measured (listed below).
+  std::vector<FootMeasure> feet;
   // Listed, never shown as 0: bones without a tail, and the measures of issue 13 this
-  // build does not compute (lowest vertex height, planted-foot slide).
+  // build does not compute (lowest vertex height).
   std::vector<std::string> not_measured;
 };
 

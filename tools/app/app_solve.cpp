@@ -11,6 +11,7 @@
 #include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/app_feet.h"
 #include "tools/app/output.h"
 
 namespace bvhfit::app {
@@ -142,6 +143,7 @@ std::string SolveSummary(const SolvedPair& solved) {
   }
   if (measured) {
     s += FormatMeasureLine(solved.measure) + "\n";
+    for (const FootMeasure& foot : solved.measure.feet) s += "feet: " + FormatFootMeasure(foot) + "\n";
     for (const std::string& n : solved.measure.not_measured) s += "not measured: " + n + "\n";
   }
   s += fmt::format("{} bones, solve {:.2f} ms ({} iterations)\n", solved.report.bones.size(), solved.report.solve_ms,
@@ -194,6 +196,16 @@ std::string SolveReportJson(const SolvedPair& solved) {
                     {"hips_change_max_deg", Number(m.hips_change_max_deg)},
                     {"hips_change_frames_over_5", m.hips_change_frames_over_5},
                     {"not_measured", m.not_measured}};
+    nlohmann::json feet = nlohmann::json::array();
+    for (const FootMeasure& f : m.feet) {
+      auto side = [](const FootSideMeasure& x) {
+        return nlohmann::json{{"slide_mean_leg_per_s", Number(x.slide_mean_leg_per_s)},
+                              {"slide_max_leg_per_s", Number(x.slide_max_leg_per_s)},
+                              {"penetration_max_leg", Number(x.penetration_max_leg)}};
+      };
+      feet.push_back({{"foot", f.name}, {"source", side(f.source)}, {"target", side(f.target)}});
+    }
+    j["measure"]["feet"] = feet;
   }
   j["notes"] = solved.report.notes;
   j["warnings"] = solved.mapping.warnings;
@@ -277,8 +289,21 @@ Status Retarget(const SolveArgs& args) {
   apply.classic = args.classic;
   std::string floor_note;
   if (Status s = FloorFromOption(args.floor, solved.source, solved.rig, solved.cfg, &apply, &floor_note); !s) return s;
+  FeetSetup feet;
+  if (Status s = FeetFromOptions(args.feet, args.root_motion, args.classic, args.output, solved.source, solved.rig,
+                                 solved.cfg, &apply, &feet);
+      !s) {
+    return s;
+  }
   const std::string animation = std::filesystem::path(args.source).stem().string();
-  if (Status s = MeasureSolved(args.classic, kMeasureFrames, &solved); !s) return s;
+  // Measured as written: the floor offset, --feet and --root-motion included.
+  if (Status s = MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, MeasuredPairs(solved.mapping),
+                                 solved.report.reference_frame,
+                                 std::max<std::int64_t>(1, (solved.source.num_frames + kMeasureFrames - 1) / kMeasureFrames),
+                                 &solved.measure);
+      !s) {
+    return s;
+  }
   // The outputs succeed or fail together: the small ones are made durable under temporary
   // names first, the animation is written, then they are renamed into place.
   AtomicFile cfg_file, report_file;
@@ -299,6 +324,7 @@ Status Retarget(const SolveArgs& args) {
               static_cast<long long>(solved.source.num_frames), args.target.c_str(), SolveSummary(solved).c_str());
   std::printf("  mode = %s\n", args.classic ? "classic (Torque exactly)" : "composed (skipped source bones folded in)");
   std::printf("  floor: %s\n", floor_note.c_str());
+  std::printf("  %s\n", feet.note.c_str());
   std::printf("  wrote %s (animation \"%s\")\n  wrote %s\n", args.output.c_str(), animation.c_str(), cfg_path.c_str());
   if (!args.report.empty()) std::printf("  wrote %s\n", args.report.c_str());
   return Status::Ok();

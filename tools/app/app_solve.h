@@ -29,6 +29,8 @@ struct SolveArgs {
   std::string scale = "auto";        // S | auto
   RigLoadOptions rig;                // --rest, --skin
   bool classic = false;              // retarget: Torque exactly
+  std::string feet = "none";         // retarget: none | plant (tools/app/app_feet.h)
+  std::string root_motion = "keep";  // retarget: keep | in-place | extract (cfg/root_motion.h)
 };
 
 // Everything one solve produced, for the commands, the evaluator and the benchmark.
@@ -66,7 +68,8 @@ std::string SolveSummary(const SolvedPair& solved);
 //  "bones":[{"source":i,"source_name":..,"target":j,"target_name":..,"role":..,
 //  "residual_deg":..,"twist":..,"confidence":..,"measure":{"kind":..,"how":..,"mean_deg":..,"max_deg":..,
 //  "worst_frame":..}}],"measure":{"mean_deg":..,"p95_deg":..,"max_deg":..,"frames":..,
-//  "hips_change_max_deg":..,"not_measured":[..]},"notes":[..],"warnings":[..]}  (null = not measured)
+//  "hips_change_max_deg":..,"not_measured":[..],"feet":[{"foot":"left","source":{"slide_mean_leg_per_s":..,
+//  "slide_max_leg_per_s":..,"penetration_max_leg":..},"target":{..}}]},"notes":[..],"warnings":[..]}  (null = not measured)
 std::string SolveReportJson(const SolvedPair& solved);
 
 // OUT with its extension replaced by .cfg.
