@@ -157,6 +157,7 @@ void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const A
     (*target_local)[line.target].translation = world_from_parent.Inverse().Apply(world_position);
   }
   if (!options.classic) PlaceDetachedNodes(source, target, cfg, mapped, target_local);
+  if (!options.classic && options.after_frame) options.after_frame(frame, target_local);
 }
 
 int RootTranslationNode(const RawBvh& source, const Cfg& cfg, const ApplyOptions& options) {

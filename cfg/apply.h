@@ -32,6 +32,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "cfg/cfg.h"
@@ -49,6 +50,9 @@ struct ApplyOptions {
   // Added to the root line's world position (target units and axes): the floor
   // correction of `--floor source` (tools/app/app.h FloorFromOption). Torque has none.
   Vec3 root_offset = Vec3::Zero();
+  // Runs on ApplyFrame's result of every frame (non-classic only): `--feet plant`
+  // (cfg/foot_plant.h) and `--root-motion` hook in here, after the rotation retarget.
+  std::function<void(std::int64_t frame, std::vector<Transform>* target_local)> after_frame;
 };
 
 // The retargeted motion on the target rig: parent_from_joint for every target node and

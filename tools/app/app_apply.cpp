@@ -12,6 +12,7 @@
 #include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/app_feet.h"
 #include "tools/app/output.h"
 
 namespace bvhfit::app {
@@ -86,6 +87,11 @@ Status Run(const ApplyArgs& args) {
 
   std::string floor_note;
   if (Status s = FloorFromOption(args.floor, source, rig, cfg, &options, &floor_note); !s) return s;
+  FeetSetup feet;
+  if (Status s = FeetFromOptions(args.feet, args.root_motion, args.classic, args.output, source, rig, cfg, &options, &feet);
+      !s) {
+    return s;
+  }
   const std::string animation = fs::path(args.source).stem().string();
   OutputOptions output_options;
   output_options.dsq_cyclic = args.cyclic;
@@ -103,6 +109,7 @@ Status Run(const ApplyArgs& args) {
   std::printf("  scale = %.6g (%s)\n", options.scale, scale_note.c_str());
   std::printf("  mode = %s\n", options.classic ? "classic (Torque exactly)" : "composed (skipped source bones folded in)");
   std::printf("  floor: %s\n", floor_note.c_str());
+  std::printf("  %s\n", feet.note.c_str());
   std::printf("  wrote %s (animation \"%s\")\n", args.output.c_str(), animation.c_str());
   return Status::Ok();
 }

@@ -21,6 +21,8 @@ struct ApplyArgs {
   std::string source_up = "auto";  // y | z | auto (src/bvh_axes.h ApplySourceUp)
   std::string floor = "source";    // source | none (tools/app/app.h FloorFromOption)
   bool classic = false;        // Torque exactly: skipped source bones are not composed
+  std::string feet = "none";          // none | plant (tools/app/app_feet.h FeetFromOptions)
+  std::string root_motion = "keep";   // keep | in-place | extract (cfg/root_motion.h)
   RigLoadOptions rig;          // --rest, --skin
   bool cyclic = false;         // .dsq output: Torque's Cyclic flag
   bool blend = false;          // .dsq output: Torque's Blend flag

@@ -1,5 +1,6 @@
 #include "tools/app/batch.h"
 #include "tools/app/app.h"
+#include "tools/app/app_feet.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -531,12 +532,17 @@ namespace bvhfit::app {
 
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
-                          ClipMeasure* measure, const std::string& floor) {
+                          ClipMeasure* measure, const std::string& floor, const std::string& feet,
+                          const std::string& root_motion) {
   if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
   if (Status s = ScaleFromOption(scale, source, target, &apply.scale); !s) return s;
   if (Status s = FloorFromOption(floor, source, target, cfg, &apply); !s) return s;
+  FeetSetup feet_setup;
+  if (Status s = FeetFromOptions(feet, root_motion, false, output_path, source, target, cfg, &apply, &feet_setup); !s) {
+    return s;
+  }
   TargetMotion motion;
   if (Status s = ApplyCfg(source, target, cfg, apply, &motion); !s) return s;
 
@@ -752,7 +758,12 @@ int RemoveStaleTemps(const std::map<std::string, std::set<std::string>>& owned, 
 }  // namespace
 
 std::string BatchOptionsKey(const BatchOptions& options, const std::string& extension) {
-  return fmt::format("format={};target_up={};scale={};rest={}", extension, options.target_up, options.scale, options.rest);
+  std::string key =
+      fmt::format("format={};target_up={};scale={};rest={}", extension, options.target_up, options.scale, options.rest);
+  // Only when not the default, so reports written before these options resume unchanged.
+  if (options.feet != "none") key += ";feet=" + options.feet;
+  if (options.root_motion != "keep") key += ";root_motion=" + options.root_motion;
+  return key;
 }
 
 Status CheckFiniteWorldPositions(const RawBvh& bvh, const std::string& file_name) {
@@ -1159,7 +1170,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       ClipMeasure measure;
       if (Status s = RetargetClipToFile(clip, target.rig, *cfg, c.cfg_source == "solved" ? output_path_of_cfg(c.cfg) : c.cfg,
                                         target.target_from_source_axes, options.scale, output_path, &measure,
-                                        options.floor);
+                                        options.floor, options.feet, options.root_motion);
           !s) {
         c.status = "failed";
         c.error = s.message();

@@ -140,6 +140,8 @@ struct BatchOptions {
   std::string target_up = "auto";     // as `apply --target-up`
   std::string source_up = "auto";     // as `apply --source-up` (after the skeleton key is taken)
   std::string floor = "source";       // as `apply --floor`
+  std::string feet = "none";          // as `apply --feet`
+  std::string root_motion = "keep";   // as `apply --root-motion`
   std::string scale = "auto";         // as `apply --scale`
   std::string rest = "bind";          // as `--rest bind|node`
   DriverOptions driver;
@@ -170,10 +172,12 @@ struct ClipMeasure {
 // Validates the cfg against both skeletons, applies it, measures it and writes the result
 // atomically to `output_path` (by extension: .glb/.gltf = the target file with the motion
 // added, .bvh = the target skeleton). `scale` as ScaleFromOption (tools/app/app.h).
-// `cfg_name` names the cfg in messages. `floor` as FloorFromOption.
+// `cfg_name` names the cfg in messages. `floor` as FloorFromOption, `feet` and
+// `root_motion` as FeetFromOptions (tools/app/app_feet.h).
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
-                          ClipMeasure* measure, const std::string& floor = "source");
+                          ClipMeasure* measure, const std::string& floor = "source", const std::string& feet = "none",
+                          const std::string& root_motion = "keep");
 
 // The report's file name in the output folder for this shard.
 std::string BatchReportName(const Shard& shard);

@@ -3,6 +3,8 @@
 // Exit codes for every subcommand: 0 success, 1 a check found problems, 2 bad input.
 #pragma once
 
+#include <string>
+
 namespace CLI {
 class App;
 }
@@ -16,6 +18,10 @@ void RegisterSolveCommands(CLI::App& app);   // solve, retarget            (cmd_
 void RegisterCheckBatchCommands(CLI::App& app);  // check, batch           (cmd_check_batch.cpp)
 void RegisterRenderCommand(CLI::App& app);   // render                     (cmd_render.cpp)
 void RegisterConvertCommand(CLI::App& app);  // convert (ASF/AMC -> BVH)   (cmd_convert.cpp)
+
+// `--feet none|plant` and `--root-motion keep|in-place|extract` (apply, retarget, batch;
+// tools/app/app_feet.h)                                                 (cmd_feet.cpp)
+void AddFeetOptions(CLI::App* cmd, std::string* feet, std::string* root_motion);
 
 // Set by subcommand callbacks; main returns it.
 int& ExitCode();

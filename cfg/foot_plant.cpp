@@ -1,0 +1,245 @@
+#include "cfg/foot_plant.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "src/rig_measure.h"
+
+namespace bvhfit {
+namespace {
+
+// Signed angle (radians) turning direction a into b about unit axis n (a, b perpendicular to n).
+double SignedAngleAbout(const Vec3& a, const Vec3& b, const Vec3& n) {
+  return std::atan2(n.dot(a.cross(b)), a.dot(b));
+}
+
+// Recomputes world transforms of `node` and everything below it after its local changed.
+// Depth-first arrays (parent < index) make this one forward loop.
+void RefreshSubtree(const Skeleton& rig, const std::vector<Transform>& local, int node, std::vector<Transform>* world,
+                    std::vector<char>* dirty) {
+  dirty->assign(rig.size(), 0);
+  (*dirty)[node] = 1;
+  const int p = rig.parents[node];
+  (*world)[node] = p == kNoParent ? local[node] : (*world)[p] * local[node];
+  for (int j = node + 1; j < rig.size(); ++j) {
+    const int q = rig.parents[j];
+    if (q == kNoParent || !(*dirty)[q]) continue;
+    (*dirty)[j] = 1;
+    (*world)[j] = (*world)[q] * local[j];
+  }
+}
+
+Quat ParentWorldRotation(const Skeleton& rig, const std::vector<Transform>& world, int node) {
+  const int p = rig.parents[node];
+  return p == kNoParent ? Quat::Identity() : world[p].rotation;
+}
+
+bool IsBelow(const Skeleton& rig, int node, int ancestor) {
+  for (int a = rig.parents[node]; a != kNoParent; a = rig.parents[a]) {
+    if (a == ancestor) return true;
+  }
+  return false;
+}
+
+double Smoothstep(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * (3.0 - 2.0 * x);
+}
+
+// How far (along up) the hips must drop so `goal` is within `reach` of `hip`; 0 when it is.
+double DropToReach(const Vec3& hip, const Vec3& goal, double reach, const Vec3& up) {
+  const Vec3 v = goal - hip;
+  if (v.norm() <= reach) return 0.0;
+  const double a = v.dot(up);
+  const double disc = a * a - v.squaredNorm() + reach * reach;
+  // |v + d up| = reach; the smaller root is where the hip first gets close enough. Without
+  // one (too far sideways) dropping to the goal's height is the nearest it gets.
+  const double d = disc >= 0 ? -a - std::sqrt(disc) : -a;
+  return std::max(0.0, d);
+}
+
+}  // namespace
+
+LegChain TargetChainOf(const LegChain& source_chain, const Cfg& cfg) {
+  LegChain t;
+  t.name = source_chain.name;
+  for (const CfgLine& line : cfg.lines) {
+    if (line.source < 0) continue;
+    if (line.source == source_chain.upper) t.upper = line.target;
+    if (line.source == source_chain.lower) t.lower = line.target;
+    if (line.source == source_chain.foot) t.foot = line.target;
+    if (line.source == source_chain.toe) t.toe = line.target;
+  }
+  return t;
+}
+
+TwoBoneIkResult SolveTwoBoneIk(const Vec3& hip, const Vec3& knee, const Vec3& ankle, const Vec3& target,
+                               const Vec3& straight_normal) {
+  TwoBoneIkResult r;
+  r.knee = knee;
+  r.ankle = ankle;
+  const double l1 = (knee - hip).norm(), l2 = (ankle - knee).norm();
+  const Vec3 to_ankle = ankle - hip;
+  if (l1 < 1e-12 || l2 < 1e-12 || to_ankle.norm() < 1e-12) return r;
+  const Vec3 u0 = to_ankle.normalized();
+  // The chain's plane normal, oriented so that u0 x n0 points to the knee's side.
+  Vec3 n0 = (knee - hip).cross(to_ankle);
+  if (n0.norm() < std::sin(DegToRad(0.5)) * l1 * to_ankle.norm()) {
+    n0 = straight_normal - straight_normal.dot(u0) * u0;
+    if (n0.norm() < 1e-9) n0 = u0.unitOrthogonal();
+  }
+  n0.normalize();
+  const Vec3 to_target = target - hip;
+  const double d_wanted = to_target.norm();
+  const Vec3 u = d_wanted > 1e-12 ? Vec3(to_target / d_wanted) : u0;
+  const double d_min = std::abs(l1 - l2), d_max = l1 + l2;
+  const double d = std::clamp(d_wanted, d_min, d_max);
+  r.reached = d_wanted >= d_min - 1e-9 * d_max && d_wanted <= d_max + 1e-9 * d_max;
+  const Quat swing = Quat::FromTwoVectors(u0, u);
+  const Vec3 n = (swing * n0).normalized();
+  const Vec3 b = u.cross(n);  // toward the knee's side
+  const double cos_a = std::clamp((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d), -1.0, 1.0);
+  const double sin_a = std::sqrt(std::max(0.0, 1.0 - cos_a * cos_a));
+  r.knee = hip + l1 * (cos_a * u + sin_a * b);
+  const Vec3 swung_thigh = swing * (knee - hip);
+  const Quat bend1(Eigen::AngleAxisd(SignedAngleAbout(swung_thigh, r.knee - hip, n), n));
+  r.thigh_delta = (bend1 * swing).normalized();
+  const Vec3 end = hip + d * u;
+  const Vec3 shin_now = r.thigh_delta * (ankle - knee);
+  r.shin_delta = Quat(Eigen::AngleAxisd(SignedAngleAbout(shin_now, end - r.knee, n), n)).normalized();
+  r.ankle = r.knee + r.shin_delta * shin_now;
+  return r;
+}
+
+double PlantWeight(const PlantedLeg& leg, std::int64_t blend_frames, std::int64_t frame, int* contact) {
+  *contact = -1;
+  double best = 0.0;
+  const auto& c = leg.contacts;
+  // The contact starting after `frame` and the one before it are the only candidates.
+  auto it = std::upper_bound(c.begin(), c.end(), frame, [](std::int64_t f, const ContactInterval& i) { return f < i.first; });
+  for (auto k : {it - c.begin() - 1, it - c.begin()}) {
+    if (k < 0 || k >= static_cast<std::ptrdiff_t>(c.size())) continue;
+    const ContactInterval& i = c[k];
+    const std::int64_t dist = frame < i.first ? i.first - frame : (frame > i.last ? frame - i.last : 0);
+    const double w = dist == 0 ? 1.0 : Smoothstep(1.0 - static_cast<double>(dist) / static_cast<double>(blend_frames + 1));
+    if (w > best) best = w, *contact = static_cast<int>(k);
+  }
+  return best;
+}
+
+Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                     const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& target_up,
+                     double target_floor_height, const FootPlantOptions& options, FootPlan* out) {
+  *out = FootPlan{};
+  const Skeleton& rig = target.skeleton;
+  out->up = target_up.normalized();
+  out->floor_height = target_floor_height;
+  out->hips = RootTranslationNode(source, cfg, apply);
+  out->reach_fraction = options.reach_fraction;
+  out->blend_frames = std::max<std::int64_t>(1, std::llround(options.blend_s / source.frame_time_s));
+  const std::vector<Transform> rest_world = RestWorld(rig);
+  const double rest_floor = RestFloorHeight(target, out->up);
+  std::vector<Transform> local, world;
+  for (size_t i = 0; i < legs.size() && i < contacts.feet.size(); ++i) {
+    const LegChain& chain = legs[i];
+    if (!chain.complete()) continue;
+    if (chain.upper >= rig.size() || chain.lower >= rig.size() || chain.foot >= rig.size()) {
+      return Status::Error(fmt::format("--feet plant: leg '{}' names a node {} does not have", chain.name, target.path));
+    }
+    PlantedLeg leg;
+    leg.chain = chain;
+    leg.contacts = contacts.feet[i].planted();
+    leg.clearance = std::max(0.0, rest_world[chain.foot].translation.dot(out->up) - rest_floor);
+    for (const ContactInterval& c : leg.contacts) {
+      const int n = static_cast<int>(std::min<std::int64_t>(options.samples_per_contact, c.frames()));
+      Vec3 sum = Vec3::Zero();
+      for (int k = 0; k < n; ++k) {
+        const std::int64_t f = n == 1 ? c.first : c.first + (c.last - c.first) * k / (n - 1);
+        ApplyFrame(source, target, cfg, apply, f, &local);
+        LocalToWorld(rig, local, &world);
+        sum += world[chain.foot].translation;
+      }
+      Vec3 p = sum / n;
+      // A planted foot stands on the floor: at its rest height above it.
+      p += (out->floor_height + leg.clearance - p.dot(out->up)) * out->up;
+      leg.plant_world.push_back(p);
+    }
+    out->legs.push_back(std::move(leg));
+  }
+  return Status::Ok();
+}
+
+void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* target_local) {
+  if (plan.legs.empty()) return;
+  std::vector<Transform>& local = *target_local;
+  std::vector<Transform> world;
+  LocalToWorld(rig, local, &world);
+  struct State {
+    Vec3 goal;
+    bool active = false;
+    Vec3 effector_in_shin;
+    Quat foot_world_rotation;
+  };
+  std::vector<State> state(plan.legs.size());
+  double drop = 0.0;
+  for (size_t i = 0; i < plan.legs.size(); ++i) {
+    const PlantedLeg& leg = plan.legs[i];
+    State& s = state[i];
+    const Vec3 ankle = world[leg.chain.foot].translation;
+    s.effector_in_shin = world[leg.chain.lower].Inverse().Apply(ankle);
+    s.foot_world_rotation = world[leg.chain.foot].rotation;
+    int contact = -1;
+    const double w = PlantWeight(leg, plan.blend_frames, frame, &contact);
+    s.goal = contact >= 0 ? Vec3(ankle + w * (leg.plant_world[contact] - ankle)) : ankle;
+    const double lowest = plan.floor_height + leg.clearance;
+    if (s.goal.dot(plan.up) < lowest) s.goal += (lowest - s.goal.dot(plan.up)) * plan.up;
+    s.active = (s.goal - ankle).squaredNorm() > 0.0;
+    if (!s.active) continue;
+    const Vec3 hip = world[leg.chain.upper].translation, knee = world[leg.chain.lower].translation;
+    const double reach = plan.reach_fraction * ((knee - hip).norm() + (ankle - knee).norm());
+    drop = std::max(drop, DropToReach(hip, s.goal, reach, plan.up));
+  }
+  bool any = drop > 0.0;
+  for (const State& s : state) any = any || s.active;
+  if (!any) return;
+  std::vector<char> dirty;
+  if (drop > 0.0 && plan.hips >= 0) {
+    local[plan.hips].translation += ParentWorldRotation(rig, world, plan.hips).conjugate() * (-drop * plan.up);
+    RefreshSubtree(rig, local, plan.hips, &world, &dirty);
+  }
+  // The character's left, for a leg too straight to have a plane of its own.
+  Vec3 left = Vec3::Zero();
+  for (const PlantedLeg& leg : plan.legs) {
+    const double sign = leg.chain.name == "left" ? 1.0 : (leg.chain.name == "right" ? -1.0 : 0.0);
+    left += sign * world[leg.chain.upper].translation;
+  }
+  for (size_t i = 0; i < plan.legs.size(); ++i) {
+    const LegChain& chain = plan.legs[i].chain;
+    const State& s = state[i];
+    const Vec3 ankle = world[chain.lower].Apply(s.effector_in_shin);
+    const Vec3 goal = s.active ? s.goal : ankle;
+    const TwoBoneIkResult ik = SolveTwoBoneIk(world[chain.upper].translation, world[chain.lower].translation, ankle,
+                                              goal, left);
+    local[chain.upper].rotation =
+        (ParentWorldRotation(rig, world, chain.upper).conjugate() * ik.thigh_delta * world[chain.upper].rotation)
+            .normalized();
+    RefreshSubtree(rig, local, chain.upper, &world, &dirty);
+    local[chain.lower].rotation =
+        (ParentWorldRotation(rig, world, chain.lower).conjugate() * ik.shin_delta * world[chain.lower].rotation)
+            .normalized();
+    RefreshSubtree(rig, local, chain.lower, &world, &dirty);
+    // The foot keeps its retargeted world rotation; one outside the leg (an IK foot under
+    // the root) is also carried to the shin's end.
+    const int parent = rig.parents[chain.foot];
+    const Transform world_from_parent = parent == kNoParent ? Transform::Identity() : world[parent];
+    local[chain.foot].rotation = (world_from_parent.rotation.conjugate() * s.foot_world_rotation).normalized();
+    if (!IsBelow(rig, chain.foot, chain.lower)) {
+      local[chain.foot].translation = world_from_parent.Inverse().Apply(world[chain.lower].Apply(s.effector_in_shin));
+    }
+    RefreshSubtree(rig, local, chain.foot, &world, &dirty);
+  }
+}
+
+}  // namespace bvhfit

@@ -1,0 +1,92 @@
+// `--feet plant` (issue 20): after the rotation retarget (cfg/apply.h), a two-bone IK on
+// each target leg holds every planted foot at one world position for the whole contact.
+// Never part of the cfg and never in --classic: Torque's importer knows nothing of it.
+//
+// Two passes, so the streamed writers stay streamed (tools/app/output.h):
+//  1. BuildFootPlan: the source's contacts (src/contacts.h) give, per leg, intervals of
+//     frames; each gets one world position, the mean of the retargeted foot node over the
+//     contact (sampled), raised to the floor plus the foot's rest clearance when below it.
+//  2. ApplyFootPlan, per frame after ApplyFrame: the foot's goal is that position inside
+//     the contact, the retargeted position outside, blended over `blend_s` before and
+//     after (smoothstep); a foot below the floor is lifted to it at any frame. When a goal
+//     is out of the leg's reach the hips drop (along up) just enough; then each leg's
+//     thigh and shin turn (SolveTwoBoneIk) so the foot node lands on its goal, and the foot
+//     keeps its retargeted world rotation (toes stay as the source put them).
+// Bone lengths never change: only rotations of thigh, shin and foot and the hips'
+// translation are touched; a foot node that is not below the shin (an IK foot under the
+// root) is moved rigidly with the shin, as cfg/apply.h places such nodes.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "cfg/apply.h"
+#include "cfg/cfg.h"
+#include "src/bvh.h"
+#include "src/contacts.h"
+#include "src/rig.h"
+
+namespace bvhfit {
+
+// A leg as joint indices of one skeleton (source joints or target nodes); -1 = none.
+struct LegChain {
+  std::string name;  // "left", "right"
+  int upper = -1, lower = -1, foot = -1, toe = -1;
+  bool complete() const { return upper >= 0 && lower >= 0 && foot >= 0; }
+};
+
+// The target nodes the cfg's lines drive from a source chain (-1 where no line).
+LegChain TargetChainOf(const LegChain& source_chain, const Cfg& cfg);
+
+// World-space rotations that move a two-bone chain so its end reaches `target`:
+// thigh_delta turns about `hip` (thigh and everything below), shin_delta then turns about
+// the new knee. The knee stays in the chain's plane, on its side: the plane is swung
+// with the chain, and the knee bends toward where it was. A (nearly, < 0.5 deg) straight
+// chain has no plane: `straight_normal` (the character's left for a knee that bends
+// forward) gives it. Unreachable targets: the chain points at them, fully stretched or
+// folded. Lengths |knee - hip| and |ankle - knee| are kept exactly.
+struct TwoBoneIkResult {
+  Quat thigh_delta = Quat::Identity(), shin_delta = Quat::Identity();
+  Vec3 knee = Vec3::Zero(), ankle = Vec3::Zero();  // the new positions
+  bool reached = false;
+};
+TwoBoneIkResult SolveTwoBoneIk(const Vec3& hip, const Vec3& knee, const Vec3& ankle, const Vec3& target,
+                               const Vec3& straight_normal);
+
+struct FootPlantOptions {
+  double blend_s = 0.15;          // ramp in and out of a contact
+  double reach_fraction = 0.999;  // of thigh + shin: the hips drop before the leg locks
+  int samples_per_contact = 9;    // frames averaged for a contact's position
+};
+
+struct PlantedLeg {
+  LegChain chain;  // target nodes
+  std::vector<ContactInterval> contacts;
+  std::vector<Vec3> plant_world;  // one per contact, target world
+  double clearance = 0.0;         // rest height of the foot node above the rest floor, target units
+};
+
+struct FootPlan {
+  std::vector<PlantedLeg> legs;
+  int hips = -1;               // the node whose translation carries the root (may drop)
+  Vec3 up = Vec3::UnitY();     // target world up, unit
+  double floor_height = 0.0;   // target world, along up
+  std::int64_t blend_frames = 1;
+  double reach_fraction = 0.999;
+};
+
+// `apply` must be the options the output is made with (without a plan hook). legs[i]
+// pairs with contacts.feet[i]; incomplete chains are skipped.
+Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                     const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& target_up,
+                     double target_floor_height, const FootPlantOptions& options, FootPlan* out);
+
+// The goal weight of a leg at `frame`: 1 inside a contact, smoothstep down to 0 over
+// blend_frames outside; index of the contact in *contact (-1 when weight 0).
+double PlantWeight(const PlantedLeg& leg, std::int64_t blend_frames, std::int64_t frame, int* contact);
+
+// Step 2 above, on ApplyFrame's output for `frame`.
+void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* target_local);
+
+}  // namespace bvhfit

@@ -1,0 +1,129 @@
+#include "tools/app/app_feet.h"
+
+#include <cctype>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "cfg/root_motion.h"
+#include "heuristics/mapping.h"
+#include "src/rig_measure.h"
+#include "tools/app/app.h"
+
+namespace bvhfit::app {
+namespace {
+
+std::string IntervalsText(const std::vector<ContactInterval>& intervals, double frame_time_s) {
+  if (intervals.empty()) return "none";
+  std::string s;
+  for (const ContactInterval& c : intervals) {
+    s += fmt::format("{}{}-{} ({:.3f}-{:.3f} s)", s.empty() ? "" : ", ", c.first, c.last,
+                     static_cast<double>(c.first) * frame_time_s, static_cast<double>(c.last + 1) * frame_time_s);
+  }
+  return s;
+}
+
+bool IsBvhOutput(const std::string& path) {
+  std::string ext = path.size() >= 4 ? path.substr(path.size() - 4) : "";
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".bvh";
+}
+
+}  // namespace
+
+SourceLegs FindSourceLegs(const RawBvh& source) {
+  SourceLegs out;
+  const Skeleton skeleton = BvhSkeleton(source);
+  const SkeletonRoles roles = AnalyseSkeleton(skeleton);
+  // The same rule the measure applies to mapped pairs: each joint paired with itself.
+  std::vector<int> joints;
+  for (int j = 0; j < skeleton.size(); ++j) joints.push_back(j);
+  std::vector<LegChain> same;
+  FeetOfPairs(skeleton, joints, joints, roles.role, &out.feet, &out.chains, &same);
+  out.leg_length = EstimateLegLength(skeleton, Vec3::UnitY());  // Y-up after --source-up
+  return out;
+}
+
+Status FindSourceContacts(const RawBvh& source, const SourceLegs& legs, SourceContacts* out) {
+  if (legs.feet.empty()) {
+    return Status::Error("foot contacts: the source has no joint in the role of a foot (LeftFoot/RightFoot); "
+                         "expected a humanoid BVH");
+  }
+  return DetectSourceContacts(source, legs.feet, legs.leg_length, ContactThresholds{}, out);
+}
+
+std::string FormatContacts(const SourceContacts& c) {
+  const ContactThresholds& t = c.thresholds;
+  std::string s = fmt::format(
+      "contacts: floor y = {:.6g}, leg length {:.6g} (source units); planted while height < {:g} leg and speed < "
+      "{:g} leg/s, released above {:g}x, at least {:g} s\n",
+      c.floor_height, c.leg_length, t.height_leg_lengths, t.speed_leg_lengths_per_s, t.release_factor,
+      t.min_duration_s);
+  for (const FootContacts& f : c.feet) {
+    s += fmt::format("  {} ankle: {} contacts: {}\n", f.name, f.ankle.size(), IntervalsText(f.ankle, c.frame_time_s));
+    if (f.foot.toe.joint >= 0) {
+      s += fmt::format("  {} toe: {} contacts: {}\n", f.name, f.toe.size(), IntervalsText(f.toe, c.frame_time_s));
+    } else {
+      s += fmt::format("  {} toe: not measured (the foot has no toe joint or End Site)\n", f.name);
+    }
+  }
+  return s;
+}
+
+TargetFeetFrame TargetFeetFrameOf(const Rig& rig, const SourceContacts& contacts, const ApplyOptions& apply) {
+  return TargetFeetFrameFor(rig, contacts.floor_height, apply);
+}
+
+Status FeetFromOptions(const std::string& feet, const std::string& root_motion, bool classic,
+                       const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                       ApplyOptions* apply, FeetSetup* out) {
+  *out = FeetSetup{};
+  if (feet != "none" && feet != "plant") return Status::Error(fmt::format("--feet {}: expected none or plant", feet));
+  RootMotionMode mode;
+  if (!ParseRootMotionMode(root_motion, &mode)) {
+    return Status::Error(fmt::format("--root-motion {}: expected keep, in-place or extract", root_motion));
+  }
+  if (classic && feet == "plant") {
+    return Status::Error("--feet plant with --classic: Torque's importer has no foot IK; expected one of them");
+  }
+  if (classic && mode != RootMotionMode::kKeep) {
+    return Status::Error(fmt::format("--root-motion {} with --classic: Torque moves the root as the BVH does; "
+                                     "expected --root-motion keep", root_motion));
+  }
+  RootMotion root;
+  if (Status s = PlanRootMotion(mode, source, rig, cfg, *apply, IsBvhOutput(out_path), &root); !s) return s;
+  out->note = fmt::format("feet: {}; root motion: {}", feet, root.note);
+  if (feet == "plant") {
+    out->legs = FindSourceLegs(source);
+    if (Status s = FindSourceContacts(source, out->legs, &out->contacts); !s) {
+      return Status::Error(fmt::format("--feet plant: {}", s.message()));
+    }
+    for (const LegChain& chain : out->legs.chains) out->target_legs.push_back(TargetChainOf(chain, cfg));
+    out->frame = TargetFeetFrameOf(rig, out->contacts, *apply);
+    out->plan = std::make_shared<FootPlan>();
+    if (Status s = BuildFootPlan(source, rig, cfg, *apply, out->contacts, out->target_legs, out->frame.up,
+                                 out->frame.floor_height, FootPlantOptions{}, out->plan.get());
+        !s) {
+      return s;
+    }
+    int contacts = 0;
+    for (const PlantedLeg& leg : out->plan->legs) contacts += static_cast<int>(leg.contacts.size());
+    out->note = fmt::format("feet: plant ({} legs, {} contacts held by two-bone IK); root motion: {}",
+                            out->plan->legs.size(), contacts, root.note);
+    if (out->plan->legs.empty()) {
+      return Status::Error(fmt::format("--feet plant: no leg of {} is driven by the cfg as thigh, shin and foot; "
+                                       "expected a humanoid mapping", rig.path));
+    }
+  }
+  if (!out->plan && mode == RootMotionMode::kKeep) return Status::Ok();
+  const std::shared_ptr<FootPlan> plan = out->plan;
+  const std::shared_ptr<RootMotion> root_plan = std::make_shared<RootMotion>(root);
+  const Skeleton* skeleton = &rig.skeleton;
+  apply->after_frame = [plan, root_plan, skeleton](std::int64_t frame, std::vector<Transform>* local) {
+    if (plan) ApplyFootPlan(*plan, *skeleton, frame, local);
+    ApplyRootMotion(*root_plan, *skeleton, frame, local);
+  };
+  return Status::Ok();
+}
+
+}  // namespace bvhfit::app

@@ -1,0 +1,59 @@
+// Feet for the commands (issue 20): the source's legs by the mapping's roles, its contacts
+// (src/contacts.h), `--feet plant` (cfg/foot_plant.h) and the feet measures
+// (cfg/foot_measure.h), wired the same way for apply, retarget, batch, info and eval.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cfg/apply.h"
+#include "cfg/cfg.h"
+#include "cfg/foot_measure.h"
+#include "cfg/foot_plant.h"
+#include "src/bvh.h"
+#include "src/contacts.h"
+#include "src/rig.h"
+
+namespace bvhfit::app {
+
+// The source's legs: the joints with roles Left/Right UpperLeg, LowerLeg, Foot, Toes
+// (heuristics/mapping.h AnalyseSkeleton), and each foot's points (ankle = the Foot joint;
+// toe = the Toes joint, else the Foot's End Site). Legs without a Foot are left out.
+struct SourceLegs {
+  std::vector<LegChain> chains;
+  std::vector<SourceFoot> feet;  // one per chain
+  double leg_length = 0.0;       // source units (src/rig_measure.h EstimateLegLength, Y-up)
+};
+SourceLegs FindSourceLegs(const RawBvh& source);
+
+// Contacts of every frame of `source` (a whole read, Y-up). An error says why there are
+// none to find (no feet, no leg length).
+Status FindSourceContacts(const RawBvh& source, const SourceLegs& legs, SourceContacts* out);
+
+// Text for `info --contacts`: per foot and point, the intervals "first-last (seconds)".
+std::string FormatContacts(const SourceContacts& contacts);
+
+// The target's up, floor and leg length for the measures and the plan
+// (cfg/foot_measure.h TargetFeetFrameFor).
+TargetFeetFrame TargetFeetFrameOf(const Rig& rig, const SourceContacts& contacts, const ApplyOptions& apply);
+
+// What `--feet` and `--root-motion` did, for the summaries.
+struct FeetSetup {
+  SourceLegs legs;
+  SourceContacts contacts;
+  std::vector<LegChain> target_legs;
+  TargetFeetFrame frame;
+  std::shared_ptr<FootPlan> plan;  // set with --feet plant (owned by apply->after_frame too)
+  std::string note;
+};
+
+// `--feet none|plant`, `--root-motion keep|in-place|extract` for applying `cfg`. Checks the
+// combinations (--classic refuses plant and any root motion but keep); with plant, builds
+// the plan and sets apply->after_frame. `out_path` decides what extract may do. Needs the
+// floor (apply->root_offset), scale and C already chosen.
+Status FeetFromOptions(const std::string& feet, const std::string& root_motion, bool classic,
+                       const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                       ApplyOptions* apply, FeetSetup* out);
+
+}  // namespace bvhfit::app

@@ -1,0 +1,21 @@
+// --feet and --root-motion: option wiring only; the work is in tools/app/app_feet.cpp.
+#include <CLI/CLI.hpp>
+
+#include "tools/cli/commands.h"
+
+namespace bvhfit::cli {
+
+void AddFeetOptions(CLI::App* cmd, std::string* feet, std::string* root_motion) {
+  cmd->add_option("--feet", *feet,
+                  "none (default) or plant: after the rotation retarget, two-bone leg IK holds each foot where the "
+                  "source's foot is planted (never in the cfg, not with --classic)")
+      ->check(CLI::IsMember({"none", "plant"}))
+      ->capture_default_str();
+  cmd->add_option("--root-motion", *root_motion,
+                  "keep (default: the hips move as the source's), in-place (horizontal hips motion removed) or "
+                  "extract (a root bone at the floor carries the horizontal motion and facing yaw)")
+      ->check(CLI::IsMember({"keep", "in-place", "extract"}))
+      ->capture_default_str();
+}
+
+}  // namespace bvhfit::cli
