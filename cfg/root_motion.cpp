@@ -55,12 +55,14 @@ Status PlanRootMotion(RootMotionMode mode, const RawBvh& source, const Rig& targ
     return Status::Ok();
   }
   const Skeleton& s = target.skeleton;
-  out->hips = RootTranslationNode(source, cfg, apply);
   const char* name = mode == RootMotionMode::kInPlace ? "in-place" : "extract";
-  if (out->hips < 0) {
+  if (RootTranslationNode(source, cfg, apply) < 0) {
     return Status::Error(fmt::format("--root-motion {}: no cfg line moves the root of {}; expected a line for the "
                                      "source's root or hips", name, target.path));
   }
+  // The pelvis, not the root line's node: a source with a dummy root (Bandai's joint_Root)
+  // drives the rig's floor-level Root, and the body's motion is the hips'.
+  out->hips = FindPelvis(s);
   out->up = GuessUpAxis(s);
   const std::vector<Transform> rest = RestWorld(s);
   out->hips_rest_world = rest[out->hips];

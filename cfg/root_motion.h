@@ -1,6 +1,7 @@
 // `--root-motion keep|in-place|extract` (issue 20), applied per frame after the rotation
 // retarget (and after `--feet plant`, so planted feet stay planted relative to the body):
 //  - keep: the motion as the BVH moves the hips (Torque's; the default).
+// "The hips" are the rig's pelvis (src/rig_measure.h FindPelvis).
 //  - in-place: the hips' horizontal displacement from their rest place is removed, for
 //    engines that move the character by code. Every top-level node is shifted by it, so
 //    the whole character moves together (IK feet and poles under a container included);
@@ -31,7 +32,7 @@ bool ParseRootMotionMode(const std::string& text, RootMotionMode* mode);
 
 struct RootMotion {
   RootMotionMode mode = RootMotionMode::kKeep;
-  int hips = -1;                 // the root line's node (cfg/apply.h RootTranslationNode)
+  int hips = -1;                 // the pelvis (src/rig_measure.h FindPelvis)
   int root_bone = -1;            // extract: the bone that carries the motion
   Vec3 up = Vec3::UnitY();       // target world up, unit
   Transform hips_rest_world, root_bone_rest_world;

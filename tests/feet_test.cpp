@@ -1,0 +1,501 @@
+// Issue 20: foot contacts (src/contacts.h), the two-bone leg IK and foot plan
+// (cfg/foot_plant.h), root motion (cfg/root_motion.h) and the options that reach them.
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "cfg/apply.h"
+#include "cfg/foot_measure.h"
+#include "cfg/foot_plant.h"
+#include "cfg/root_motion.h"
+#include "src/bvh.h"
+#include "src/contacts.h"
+#include "src/io.h"
+#include "src/rig_measure.h"
+#include "tests/test_util.h"
+#include "tools/app/app.h"
+#include "tools/app/app_feet.h"
+#include "tools/app/app_solve.h"
+
+namespace bvhfit {
+namespace {
+
+using testing::RunCli;
+using testing::SharedDataset;
+using testing::TempDir;
+
+// ---- A walk whose contacts are known --------------------------------------------------
+//
+// Hips (root, positions) with two feet that carry their own position channels (added to
+// the OFFSET), so each foot's world path is exactly what the test writes: it stands still
+// on the floor (y = 0 at the ankle + clearance) for `stance` frames, then swings forward
+// `step` units along +Z in `swing` frames (eased, lifted by a sine). The feet alternate.
+// The legs (UpLeg, Leg) are there for the names only; the contacts need just the feet.
+struct KnownWalk {
+  RawBvh bvh;
+  std::vector<std::vector<ContactInterval>> planted;  // [foot]: the frames it stands still
+  int left_foot = -1, right_foot = -1;
+};
+
+constexpr double kAnkleClearance = 1.5;
+constexpr double kLegLength = 30.0;
+
+KnownWalk MakeKnownWalk(double fps, int stance, int swing, int cycles) {
+  KnownWalk w;
+  RawBvh& b = w.bvh;
+  auto add = [&](const std::string& name, int parent, const Vec3& offset, bool positions) {
+    BvhJoint j;
+    j.name = name;
+    j.parent = parent;
+    j.offset = offset;
+    j.first_column = b.num_columns;
+    if (positions) j.channels = {BvhChannel::kXposition, BvhChannel::kYposition, BvhChannel::kZposition};
+    for (BvhChannel c : {BvhChannel::kZrotation, BvhChannel::kXrotation, BvhChannel::kYrotation}) j.channels.push_back(c);
+    b.num_columns += static_cast<int>(j.channels.size());
+    b.joints.push_back(j);
+    return b.num_joints() - 1;
+  };
+  const int hips = add("Hips", kNoParent, Vec3::Zero(), true);
+  w.left_foot = add("LeftFoot", hips, Vec3(5, -kLegLength, 0), true);
+  b.joints[w.left_foot].end_sites.push_back(Vec3(0, -kAnkleClearance, 6));
+  w.right_foot = add("RightFoot", hips, Vec3(-5, -kLegLength, 0), true);
+  b.joints[w.right_foot].end_sites.push_back(Vec3(0, -kAnkleClearance, 6));
+  b.position_mode = PositionMode::kAdd;
+  b.frame_time_s = 1.0 / fps;
+  const int period = stance + swing;  // one foot's cycle; the other is half a period behind
+  b.num_frames = static_cast<std::int64_t>(period) * cycles;
+  b.declared_frames = b.num_frames;
+  b.values.assign(static_cast<size_t>(b.num_frames * b.num_columns), 0.0);
+  const double step = 40.0;
+  w.planted.resize(2);
+  for (int foot = 0; foot < 2; ++foot) {
+    const int shift = foot == 0 ? 0 : period / 2;
+    for (std::int64_t f = 0; f < b.num_frames; ++f) {
+      const std::int64_t g = f + shift;
+      const std::int64_t k = g / period, phase = g % period;
+      double z = step * static_cast<double>(k), y = 0;
+      if (phase >= stance) {
+        const double t = static_cast<double>(phase - stance + 1) / (swing + 1);
+        z += step * 0.5 * (1 - std::cos(kPi * t));
+        y = 6.0 * std::sin(kPi * t);
+      }
+      // Hips at the origin: the foot's channels are its world position minus the OFFSET.
+      const BvhJoint& j = b.joints[foot == 0 ? w.left_foot : w.right_foot];
+      double* row = b.Row(f);
+      row[j.first_column + 0] = 0;
+      row[j.first_column + 1] = kLegLength + kAnkleClearance + y;
+      row[j.first_column + 2] = z;
+    }
+    // Stance frames: phase < stance.
+    for (std::int64_t f = 0; f < b.num_frames;) {
+      if ((f + shift) % period >= stance) {
+        ++f;
+        continue;
+      }
+      std::int64_t e = f;
+      while (e + 1 < b.num_frames && (e + 1 + shift) % period < stance) ++e;
+      w.planted[foot].push_back({f, e});
+      f = e + 1;
+    }
+  }
+  return w;
+}
+
+std::vector<SourceFoot> KnownFeet(const KnownWalk& w) {
+  SourceFoot left{"left", {w.left_foot, Vec3::Zero()}, {w.left_foot, Vec3(0, -kAnkleClearance, 6)}};
+  SourceFoot right{"right", {w.right_foot, Vec3::Zero()}, {w.right_foot, Vec3(0, -kAnkleClearance, 6)}};
+  return {left, right};
+}
+
+TEST(Contacts, HysteresisAndMinimumDuration) {
+  ContactThresholds t;
+  t.height_leg_lengths = 0.1;
+  t.speed_leg_lengths_per_s = 1.0;
+  t.release_factor = 2.0;
+  t.min_duration_s = 0.3;
+  // 10 fps: frames 0-4 low and still; 5 slightly above the entry but below the release
+  // height (stays planted); 6 leaves; 7-8 low for only 0.2 s (dropped); 9-13 low again.
+  const std::vector<double> h = {0, 0, 0, 0, 0, 0.15, 0.5, 0, 0, 0, 0, 0, 0, 0};
+  const std::vector<double> v = {0, 0, 0, 0, 0, 0.5, 3.0, 0, 3.0, 0, 0, 0, 0, 0};
+  const std::vector<ContactInterval> c = DetectContacts(h, v, 0.1, t);
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c[0].first, 0);
+  EXPECT_EQ(c[0].last, 5);
+  EXPECT_EQ(c[1].first, 9);
+  EXPECT_EQ(c[1].last, 13);
+  EXPECT_TRUE(InContact(c, 5));
+  EXPECT_FALSE(InContact(c, 7));
+}
+
+TEST(Contacts, FindsTheKnownContactsOfAWalk) {
+  // The right foot starts 30 frames into its cycle: its first stance has 10 frames left.
+  const KnownWalk w = MakeKnownWalk(60.0, 40, 20, 4);
+  SourceContacts c;
+  const Status s = DetectSourceContacts(w.bvh, KnownFeet(w), kLegLength, ContactThresholds{}, &c);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_NEAR(c.floor_height, 0.0, 1e-9);
+  ASSERT_EQ(c.feet.size(), 2u);
+  for (int foot = 0; foot < 2; ++foot) {
+    const std::vector<ContactInterval>& found = c.feet[foot].planted();
+    const std::vector<ContactInterval>& known = w.planted[foot];
+    ASSERT_EQ(found.size(), known.size()) << "foot " << foot;
+    for (size_t k = 0; k < known.size(); ++k) {
+      // The speed is a central difference over ~1/50 s: a frame or two of the swing's
+      // slow start and end count as still, never more.
+      EXPECT_NEAR(found[k].first, known[k].first, 2) << "foot " << foot << " contact " << k;
+      EXPECT_NEAR(found[k].last, known[k].last, 2) << "foot " << foot << " contact " << k;
+    }
+    EXPECT_NEAR(c.feet[foot].ankle_clearance, kAnkleClearance, 1e-9);
+    EXPECT_NEAR(c.feet[foot].toe_clearance, 0.0, 1e-9);
+  }
+}
+
+TEST(Contacts, BadInputIsAnError) {
+  const KnownWalk w = MakeKnownWalk(30.0, 10, 10, 2);
+  SourceContacts c;
+  EXPECT_FALSE(DetectSourceContacts(w.bvh, KnownFeet(w), 0.0, ContactThresholds{}, &c).ok());
+  std::vector<SourceFoot> bad = KnownFeet(w);
+  bad[0].ankle.joint = 99;
+  EXPECT_FALSE(DetectSourceContacts(w.bvh, bad, kLegLength, ContactThresholds{}, &c).ok());
+}
+
+// ---- Two-bone IK ----------------------------------------------------------------------
+
+Vec3 RandomUnit(std::mt19937* rng) {
+  std::normal_distribution<double> n(0, 1);
+  Vec3 v(n(*rng), n(*rng), n(*rng));
+  return v.normalized();
+}
+
+TEST(TwoBoneIk, KeepsLengthsReachesTargetsAndKeepsTheKneeSide) {
+  std::mt19937 rng(20);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int trial = 0; trial < 500; ++trial) {
+    const Vec3 hip = 3.0 * RandomUnit(&rng);
+    const double l1 = 0.5 + u(rng), l2 = 0.5 + u(rng);
+    const Vec3 thigh_dir = RandomUnit(&rng);
+    const Vec3 knee = hip + l1 * thigh_dir;
+    // A bent knee: the shin turned 20..150 degrees away from the thigh's line.
+    const Vec3 axis = thigh_dir.unitOrthogonal();
+    const Quat bend(Eigen::AngleAxisd(DegToRad(20 + 130 * u(rng)), axis));
+    const Vec3 ankle = knee + l2 * (bend * thigh_dir);
+    const Vec3 n0 = (knee - hip).cross(ankle - hip).normalized();
+    // A reachable target in the chain's plane, seen from the hip at a new angle.
+    const double d = std::abs(l1 - l2) + (0.05 + 0.9 * u(rng)) * (l1 + l2 - std::abs(l1 - l2));
+    const Quat turn(Eigen::AngleAxisd(DegToRad(-60 + 120 * u(rng)), n0));
+    const Vec3 target = hip + d * (turn * (ankle - hip).normalized());
+    const TwoBoneIkResult r = SolveTwoBoneIk(hip, knee, ankle, target, Vec3::UnitX());
+    ASSERT_TRUE(r.reached) << trial;
+    EXPECT_NEAR((r.knee - hip).norm(), l1, 1e-9) << trial;
+    EXPECT_NEAR((r.ankle - r.knee).norm(), l2, 1e-9) << trial;
+    EXPECT_LT((r.ankle - target).norm(), 1e-9) << trial;
+    // The rotations move the bones there (what ApplyFootPlan applies to the nodes).
+    EXPECT_LT((hip + r.thigh_delta * (knee - hip) - r.knee).norm(), 1e-9) << trial;
+    EXPECT_LT((r.knee + r.shin_delta * (r.thigh_delta * (ankle - knee)) - r.ankle).norm(), 1e-9) << trial;
+    // Same plane, same side: the bend's normal is unchanged.
+    const Vec3 n1 = (r.knee - hip).cross(r.ankle - hip);
+    EXPECT_GT(n1.normalized().dot(n0), 1.0 - 1e-9) << trial;
+  }
+}
+
+TEST(TwoBoneIk, StraightLegBendsTowardTheGivenSideAndFarTargetsStretch) {
+  // A straight leg down -Y; the character's left is +X, so the knee goes forward (+Z).
+  const Vec3 hip(0, 1, 0), knee(0, 0.5, 0), ankle(0, 0, 0);
+  const TwoBoneIkResult bent = SolveTwoBoneIk(hip, knee, ankle, Vec3(0, 0.2, 0), Vec3::UnitX());
+  ASSERT_TRUE(bent.reached);
+  EXPECT_GT(bent.knee.z(), 0.1);
+  EXPECT_LT((bent.ankle - Vec3(0, 0.2, 0)).norm(), 1e-9);
+  const TwoBoneIkResult far = SolveTwoBoneIk(hip, knee, ankle, Vec3(0, -2, 0.5), Vec3::UnitX());
+  EXPECT_FALSE(far.reached);
+  EXPECT_NEAR((far.ankle - hip).norm(), 1.0, 1e-9);
+  EXPECT_NEAR((far.ankle - hip).normalized().dot((Vec3(0, -2, 0.5) - hip).normalized()), 1.0, 1e-9);
+}
+
+// ---- ApplyFootPlan on a small rig ---------------------------------------------------
+
+// Root (floor) > Hips > {LeftUpLeg > LeftLeg > LeftFoot > LeftToe, RightUpLeg > ...}, with
+// rest rotations that are not identity (as glTF rigs have), Y-up, legs 0.9 long.
+Skeleton MakeLegRig() {
+  Skeleton s;
+  const Quat twist(Eigen::AngleAxisd(0.4, Vec3(1, 2, 3).normalized()));
+  const int root = s.Add("Root", kNoParent, Transform::Identity());
+  const int hips = s.Add("Hips", root, Transform{twist, Vec3(0, 1.0, 0)});
+  for (double side : {1.0, -1.0}) {
+    const std::string p = side > 0 ? "Left" : "Right";
+    // Each child's translation is expressed in its parent's (twisted) frame.
+    const Quat inv = twist.conjugate();
+    const int up = s.Add(p + "UpLeg", hips, Transform{Quat::Identity(), inv * Vec3(side * 0.1, -0.05, 0)});
+    const int leg = s.Add(p + "Leg", up, Transform{Quat::Identity(), inv * Vec3(0, -0.45, 0.01)});
+    const int foot = s.Add(p + "Foot", leg, Transform{Quat::Identity(), inv * Vec3(0, -0.4, -0.01)});
+    s.Add(p + "Toe", foot, Transform{Quat::Identity(), inv * Vec3(0, -0.08, 0.12)});
+  }
+  s.end_sites.assign(s.size(), {});
+  return s;
+}
+
+TEST(FootPlan, HoldsPlantedFeetExactlyAndKeepsEveryBoneLength) {
+  const Skeleton rig = MakeLegRig();
+  FootPlan plan;
+  plan.hips = rig.Find("Hips");
+  plan.up = Vec3::UnitY();
+  plan.floor_height = 0.0;
+  plan.blend_frames = 3;
+  const std::vector<Transform> rest_world = RestWorld(rig);
+  for (const std::string side : {"Left", "Right"}) {
+    PlantedLeg leg;
+    leg.chain = {side == "Left" ? "left" : "right", rig.Find(side + "UpLeg"), rig.Find(side + "Leg"),
+                 rig.Find(side + "Foot"), rig.Find(side + "Toe")};
+    leg.clearance = rest_world[leg.chain.foot].translation.y();
+    leg.contacts = {{10, 20}};
+    // Forward and back of the rest place, on the floor: the left one out of reach from
+    // the rest hips (the hips must drop), the right one within it.
+    const double z = side == "Left" ? 0.5 : -0.15;
+    leg.plant_world = {Vec3(rest_world[leg.chain.foot].translation.x(), leg.clearance, z)};
+    plan.legs.push_back(leg);
+  }
+  std::vector<Transform> local, world;
+  for (std::int64_t frame : {5, 8, 10, 15, 20, 22, 30}) {
+    local = rig.rest_local;
+    // The hips sway a little each frame, as a retargeted walk does.
+    local[plan.hips].translation += Vec3(0.02 * std::sin(frame), 0.01, 0.0);
+    ApplyFootPlan(plan, rig, frame, &local);
+    LocalToWorld(rig, local, &world);
+    for (int j = 1; j < rig.size(); ++j) {
+      if (j == plan.hips) continue;  // the hips' translation is what may move
+      EXPECT_NEAR((world[j].translation - world[rig.parents[j]].translation).norm(), rig.rest_local[j].translation.norm(),
+                  1e-12)
+          << rig.names[j] << " frame " << frame;
+    }
+    for (const PlantedLeg& leg : plan.legs) {
+      if (frame >= 10 && frame <= 20) {
+        EXPECT_LT((world[leg.chain.foot].translation - leg.plant_world[0]).norm(), 1e-9)
+            << leg.chain.name << " frame " << frame;
+      }
+      // The foot keeps the world rotation the retarget gave it (rest here).
+      EXPECT_LT(AngleBetween(world[leg.chain.foot].rotation, rest_world[leg.chain.foot].rotation), 1e-6);
+    }
+  }
+  // Outside the contacts and their blends nothing changes.
+  local = rig.rest_local;
+  ApplyFootPlan(plan, rig, 40, &local);
+  for (int j = 0; j < rig.size(); ++j) {
+    EXPECT_LT(AngleBetween(local[j].rotation, rig.rest_local[j].rotation), 1e-12);
+    EXPECT_LT((local[j].translation - rig.rest_local[j].translation).norm(), 1e-12);
+  }
+}
+
+TEST(FootPlan, BlendWeightRampsInAndOut) {
+  PlantedLeg leg;
+  leg.contacts = {{10, 20}, {40, 50}};
+  int c = -2;
+  EXPECT_EQ(PlantWeight(leg, 4, 15, &c), 1.0);
+  EXPECT_EQ(c, 0);
+  EXPECT_EQ(PlantWeight(leg, 4, 30, &c), 0.0);
+  EXPECT_EQ(c, -1);
+  const double w1 = PlantWeight(leg, 4, 22, &c), w2 = PlantWeight(leg, 4, 21, &c);
+  EXPECT_GT(w1, 0.0);
+  EXPECT_LT(w1, w2);
+  EXPECT_LT(w2, 1.0);
+  EXPECT_GT(PlantWeight(leg, 4, 38, &c), 0.0);
+  EXPECT_EQ(c, 1);
+}
+
+// ---- On a real clip ---------------------------------------------------------------------
+
+constexpr const char* kBandaiWalk = "bvh/bandai_namco/dataset-1_walk_normal_002.bvh";
+constexpr const char* kMakeHumanWalk = "bvh/makehuman_cmu/12_03_cmu_mb.bvh";  // 4 steps per foot
+constexpr const char* kCesium = "gltf/khronos_cesium/CesiumMan_embedded.gltf";
+constexpr const char* kRobot = "gltf/quaternius_cc0/RobotExpressive_robot.glb";
+
+struct Planted {
+  app::SolvedPair solved;
+  ApplyOptions plain, planted;
+  app::FeetSetup feet;
+};
+
+void PlantOn(const std::string& clip, const std::string& rig, Planted* out) {
+  app::SolveArgs args;
+  args.source = SharedDataset(clip);
+  args.target = SharedDataset(rig);
+  ASSERT_TRUE(app::LoadAndSolve(args, &out->solved).ok());
+  ApplyOptions& apply = out->plain;
+  apply.target_from_source_axes = out->solved.options.target_from_source_axes;
+  apply.scale = out->solved.options.scale;
+  ASSERT_TRUE(app::FloorFromOption("source", out->solved.source, out->solved.rig, out->solved.cfg, &apply).ok());
+  out->planted = apply;
+  const Status s = app::FeetFromOptions("plant", "keep", false, "out.glb", out->solved.source, out->solved.rig,
+                                        out->solved.cfg, &out->planted, &out->feet);
+  ASSERT_TRUE(s.ok()) << s.message();
+}
+
+TEST(FootPlanReal, PlantedFootStaysOverEachContact) {
+  for (const char* rig : {kCesium, kRobot}) {
+    Planted p;
+    PlantOn(kMakeHumanWalk, rig, &p);
+    if (HasFatalFailure()) return;
+    ASSERT_NE(p.feet.plan, nullptr);
+    ASSERT_EQ(p.feet.plan->legs.size(), 2u) << rig;
+    const double leg = p.feet.frame.leg_length;
+    ASSERT_GT(leg, 0);
+    std::vector<Transform> local, world;
+    std::int64_t held = 0, frames = 0;
+    for (const PlantedLeg& planted : p.feet.plan->legs) {
+      ASSERT_GE(planted.contacts.size(), 3u) << rig << " " << planted.chain.name;
+      for (size_t k = 0; k < planted.contacts.size(); ++k) {
+        for (std::int64_t f = planted.contacts[k].first; f <= planted.contacts[k].last; ++f) {
+          ApplyFrame(p.solved.source, p.solved.rig, p.solved.cfg, p.planted, f, &local);
+          LocalToWorld(p.solved.rig.skeleton, local, &world);
+          ++frames;
+          held += (world[planted.chain.foot].translation - planted.plant_world[k]).norm() < 1e-6 * leg;
+        }
+      }
+    }
+    // Every contact frame holds the foot exactly where the plan put it (the hips drop
+    // when a leg would not reach).
+    EXPECT_EQ(held, frames) << rig;
+  }
+}
+
+TEST(FootPlanReal, SlideFallsAndLegsStayLong) {
+  Planted p;
+  PlantOn(kBandaiWalk, kCesium, &p);
+  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = p.solved;
+  std::vector<FootMeasure> plain, planted;
+  std::vector<LegChain> legs = p.feet.target_legs;
+  ASSERT_TRUE(MeasureFeet(s.source, p.feet.contacts, s.rig, s.cfg, p.plain, legs, p.feet.frame, 0, &plain).ok());
+  ASSERT_TRUE(MeasureFeet(s.source, p.feet.contacts, s.rig, s.cfg, p.planted, legs, p.feet.frame, 0, &planted).ok());
+  ASSERT_EQ(plain.size(), 2u);
+  ASSERT_EQ(planted.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    std::printf("  %s plain:   %s\n  %s planted: %s\n", plain[i].name.c_str(), FormatFootMeasure(plain[i]).c_str(),
+                planted[i].name.c_str(), FormatFootMeasure(planted[i]).c_str());
+    ASSERT_TRUE(std::isfinite(planted[i].target.slide_mean_leg_per_s));
+    // Held for the whole contact: only the frames where a contact starts or ends move.
+    EXPECT_LE(planted[i].target.slide_mean_leg_per_s, planted[i].source.slide_mean_leg_per_s + 1e-9);
+    EXPECT_LT(planted[i].target.slide_mean_leg_per_s, plain[i].target.slide_mean_leg_per_s);
+  }
+}
+
+// ---- Root motion --------------------------------------------------------------------
+
+TEST(RootMotion, InPlaceRemovesTheHipsHorizontalMotionOnly) {
+  Planted p;
+  PlantOn(kBandaiWalk, kCesium, &p);
+  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = p.solved;
+  ApplyOptions in_place = p.plain;
+  app::FeetSetup feet;
+  ASSERT_TRUE(app::FeetFromOptions("none", "in-place", false, "o.glb", s.source, s.rig, s.cfg, &in_place, &feet).ok());
+  RootMotion plan;
+  ASSERT_TRUE(PlanRootMotion(RootMotionMode::kInPlace, s.source, s.rig, s.cfg, p.plain, false, &plan).ok());
+  const int hips = plan.hips;
+  ASSERT_GE(hips, 0);
+  const Vec3 up = GuessUpAxis(s.rig.skeleton);
+  const Vec3 rest = RestWorld(s.rig.skeleton)[hips].translation;
+  std::vector<Transform> local, world, kept_world;
+  double travelled = 0;
+  for (std::int64_t f = 0; f < s.source.num_frames; f += 7) {
+    ApplyFrame(s.source, s.rig, s.cfg, in_place, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &world);
+    ApplyFrame(s.source, s.rig, s.cfg, p.plain, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &kept_world);
+    const Vec3 d = world[hips].translation - rest;
+    EXPECT_LT((d - d.dot(up) * up).norm(), 1e-9) << f;
+    EXPECT_NEAR(world[hips].translation.dot(up), kept_world[hips].translation.dot(up), 1e-9) << f;
+    const Vec3 moved = kept_world[hips].translation - rest;
+    travelled = std::max(travelled, (moved - moved.dot(up) * up).norm());
+  }
+  EXPECT_GT(travelled, 0.5);  // the walk goes somewhere when kept
+}
+
+TEST(RootMotion, ExtractMovesTheFloorRootAndKeepsEveryWorldPose) {
+  constexpr const char* kWizard = "gltf/quaternius_cc0/Wizard.glb";
+  Planted p;
+  PlantOn(kBandaiWalk, kWizard, &p);
+  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = p.solved;
+  ApplyOptions extract = p.plain;
+  app::FeetSetup feet;
+  const Status st = app::FeetFromOptions("none", "extract", false, "o.glb", s.source, s.rig, s.cfg, &extract, &feet);
+  ASSERT_TRUE(st.ok()) << st.message();
+  RootMotion plan;
+  ASSERT_TRUE(PlanRootMotion(RootMotionMode::kExtract, s.source, s.rig, s.cfg, p.plain, false, &plan).ok());
+  ASSERT_GE(plan.root_bone, 0);
+  const Skeleton& rig = s.rig.skeleton;
+  std::vector<Transform> local, world, kept;
+  double travelled = 0;
+  for (std::int64_t f = 0; f < s.source.num_frames; f += 5) {
+    ApplyFrame(s.source, s.rig, s.cfg, extract, f, &local);
+    LocalToWorld(rig, local, &world);
+    ApplyFrame(s.source, s.rig, s.cfg, p.plain, f, &local);
+    LocalToWorld(rig, local, &kept);
+    // Below the root bone nothing moves in the world; the root bone stays on the floor
+    // under the hips' horizontal travel.
+    for (int j = 0; j < rig.size(); ++j) {
+      bool below = false;
+      for (int a = rig.parents[j]; a != kNoParent; a = rig.parents[a]) below |= a == plan.root_bone;
+      if (!below) continue;
+      EXPECT_LT((world[j].translation - kept[j].translation).norm(), 1e-9) << rig.names[j] << " " << f;
+      // acos near 1 rounds to ~1e-8 rad.
+      EXPECT_LT(AngleBetween(world[j].rotation, kept[j].rotation), 1e-6) << rig.names[j] << " " << f;
+    }
+    const Vec3 root_moved = world[plan.root_bone].translation - plan.root_bone_rest_world.translation;
+    const Vec3 hips_moved = kept[plan.hips].translation - plan.hips_rest_world.translation;
+    EXPECT_NEAR(root_moved.dot(plan.up), 0.0, 1e-9) << f;
+    EXPECT_LT((root_moved - (hips_moved - hips_moved.dot(plan.up) * plan.up)).norm(), 1e-9) << f;
+    travelled = std::max(travelled, root_moved.norm());
+  }
+  EXPECT_GT(travelled, 0.3);
+}
+
+// ---- Options --------------------------------------------------------------------------
+
+TEST(FeetCli, BadCombinationsExitTwoAndWriteNothing) {
+  TempDir dir;
+  const std::string clip = SharedDataset(kBandaiWalk), rig = SharedDataset(kCesium);
+  const std::string out = dir.File("o.glb");
+  struct Case {
+    std::vector<std::string> args;
+    std::string expect;
+  };
+  const std::vector<Case> cases = {
+      {{"retarget", clip, rig, "-o", out, "--feet", "plant", "--classic"}, "--classic"},
+      {{"retarget", clip, rig, "-o", out, "--root-motion", "in-place", "--classic"}, "--classic"},
+      {{"retarget", clip, rig, "-o", out, "--feet", "glue"}, "--feet"},
+      {{"retarget", clip, rig, "-o", out, "--root-motion", "away"}, "--root-motion"},
+      {{"retarget", clip, rig, "-o", dir.File("o.bvh"), "--root-motion", "extract"}, "extract"},
+      {{"info", rig, "--contacts"}, "--contacts"},
+  };
+  for (const Case& c : cases) {
+    const testing::CliResult r = RunCli(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args[0] << " " << c.expect << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+    EXPECT_FALSE(testing::FileExists(out));
+    EXPECT_FALSE(testing::FileExists(dir.File("o.bvh")));
+  }
+}
+
+TEST(FeetCli, InfoListsContactsAndRetargetReportsTheFeet) {
+  const std::string clip = SharedDataset(kBandaiWalk);
+  const testing::CliResult text = RunCli({"info", clip, "--contacts"});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.out.find("left ankle: "), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("right toe: "), std::string::npos) << text.out;
+  const testing::CliResult json = RunCli({"info", clip, "--contacts", "--json"});
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  EXPECT_NE(json.out.find("\"contacts\":{\"floor_height\""), std::string::npos) << json.out.substr(0, 400);
+  TempDir dir;
+  const testing::CliResult r =
+      RunCli({"retarget", clip, SharedDataset(kCesium), "-o", dir.File("o.glb"), "--feet", "plant"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("feet: plant (2 legs"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("feet: left: planted slide source "), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("planted-foot slide: not computed"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace bvhfit
