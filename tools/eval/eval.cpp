@@ -19,7 +19,16 @@
 // tail, hips and chest by their body frame), plus the hips rotation change against the
 // source's; the 12-pair average of the issue's anchor; bones without a tail are listed.
 // Goal: every pair mean < 2 and p95 < 8 degrees, 12-pair average < 1, hips within 5.
+//
+// --feet: the goal benchmark of issue 20 instead, on the same 5x5 real pairs, each run
+// plainly and with `--feet plant` (floor source): planted-foot slide (leg lengths per
+// second, mean over both feet, source and target), floor penetration (leg lengths, max),
+// the legs' bone-measure error (mean over the UpperLeg/LowerLeg bones), knee flips (frames
+// where a leg bent over 5 degrees in both runs has its knee on the other side of the leg
+// plane) and the apply throughput ratio (plain time / planted time, plan included).
 #include <algorithm>
+#include <chrono>
+#include <limits>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -37,6 +46,7 @@
 #include "src/bvh.h"
 #include "src/rig.h"
 #include "tools/app/app.h"
+#include "tools/app/app_feet.h"
 #include "tools/app/app_solve.h"
 
 namespace bvhfit {
@@ -363,6 +373,175 @@ RealResult RunReal(const std::string& source_path, const std::string& rig_path, 
   return result;
 }
 
+// ---- --feet ----
+
+struct FeetRun {
+  double source_slide = std::nan(""), slide = std::nan(""), penetration = std::nan(""), legs_deg = std::nan("");
+};
+
+struct FeetResult {
+  std::string clip, rig, error;
+  FeetRun plain, planted;
+  std::int64_t knee_flips = 0, knee_frames = 0;
+  double throughput_ratio = std::nan("");
+};
+
+FeetRun MeasureFeetRun(const app::SolvedPair& solved, const ApplyOptions& apply, std::int64_t max_frames,
+                       std::string* error) {
+  FeetRun run;
+  const std::vector<MeasuredPair> pairs = app::MeasuredPairs(solved.mapping);
+  std::vector<int> ps, pt;
+  std::vector<std::string> roles;
+  for (const MeasuredPair& p : pairs) ps.push_back(p.source), pt.push_back(p.target), roles.push_back(p.role);
+  std::vector<FootMeasure> feet;
+  std::string why;
+  if (Status s = MeasureFeetOfPairs(solved.source, solved.rig, solved.cfg, apply, ps, pt, roles, 0, &feet, &why); !s) {
+    *error = s.message();
+    return run;
+  }
+  if (feet.empty()) *error = "feet not measured: " + why;
+  Stats src, tgt, pen;
+  for (const FootMeasure& f : feet) {
+    if (std::isfinite(f.source.slide_mean_leg_per_s)) src.Add(f.source.slide_mean_leg_per_s);
+    if (std::isfinite(f.target.slide_mean_leg_per_s)) tgt.Add(f.target.slide_mean_leg_per_s);
+    if (std::isfinite(f.target.penetration_max_leg)) pen.Add(f.target.penetration_max_leg);
+  }
+  run.source_slide = src.Mean(), run.slide = tgt.Mean(), run.penetration = pen.Max();
+  BoneMeasureStats stats;
+  const std::int64_t step = std::max<std::int64_t>(1, solved.source.num_frames / std::max<std::int64_t>(1, max_frames));
+  if (Status s = MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, pairs, solved.report.reference_frame,
+                                 step, &stats);
+      !s) {
+    *error = s.message();
+    return run;
+  }
+  Stats legs;
+  for (size_t i = 0; i < stats.specs.size(); ++i) {
+    const std::string& role = stats.specs[i].role;
+    const bool leg = role.find("UpperLeg") != std::string::npos || role.find("LowerLeg") != std::string::npos;
+    if (leg && std::isfinite(stats.bones[i].mean_deg)) legs.Add(stats.bones[i].mean_deg);
+  }
+  run.legs_deg = legs.Mean();
+  return run;
+}
+
+double ApplySeconds(const app::SolvedPair& solved, const ApplyOptions& apply) {
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<Transform> local;
+  for (std::int64_t f = 0; f < solved.source.num_frames; ++f) {
+    ApplyFrame(solved.source, solved.rig, solved.cfg, apply, f, &local);
+  }
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// The side of the knee: the leg plane's normal (hip->knee x hip->ankle); zero when the
+// leg bends less than 5 degrees.
+Vec3 KneeSide(const std::vector<Transform>& world, const LegChain& leg) {
+  const Vec3 a = world[leg.upper].translation, b = world[leg.lower].translation, c = world[leg.foot].translation;
+  const Vec3 n = (b - a).cross(c - b);
+  const double bend = std::atan2(n.norm(), (b - a).dot(c - b));
+  return bend > DegToRad(5.0) ? n : Vec3::Zero();
+}
+
+FeetResult RunFeet(const std::string& source_path, const std::string& rig_path, std::int64_t max_frames) {
+  FeetResult result;
+  result.clip = source_path.substr(source_path.find_last_of('/') + 1);
+  result.rig = rig_path.substr(rig_path.find_last_of('/') + 1);
+  app::SolveArgs args;
+  args.source = source_path;
+  args.target = rig_path;
+  args.source_pose = "auto";
+  app::SolvedPair solved;
+  if (Status s = app::LoadAndSolve(args, &solved); !s) {
+    result.error = s.message();
+    return result;
+  }
+  ApplyOptions plain;
+  plain.target_from_source_axes = solved.options.target_from_source_axes;
+  plain.scale = solved.options.scale;
+  if (Status s = app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &plain); !s) {
+    result.error = s.message();
+    return result;
+  }
+  const double plain_s = ApplySeconds(solved, plain);
+  ApplyOptions planted = plain;
+  app::FeetSetup feet;
+  const auto start = std::chrono::steady_clock::now();
+  if (Status s = app::FeetFromOptions("plant", "keep", false, "out.glb", solved.source, solved.rig, solved.cfg,
+                                      &planted, &feet);
+      !s) {
+    result.error = s.message();
+    return result;
+  }
+  const double plan_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double planted_s = plan_s + ApplySeconds(solved, planted);
+  result.throughput_ratio = plain_s / planted_s;
+  result.plain = MeasureFeetRun(solved, plain, max_frames, &result.error);
+  result.planted = MeasureFeetRun(solved, planted, max_frames, &result.error);
+  std::vector<Transform> local, plain_world, planted_world;
+  for (std::int64_t f = 0; f < solved.source.num_frames; ++f) {
+    ApplyFrame(solved.source, solved.rig, solved.cfg, plain, f, &local);
+    LocalToWorld(solved.rig.skeleton, local, &plain_world);
+    ApplyFrame(solved.source, solved.rig, solved.cfg, planted, f, &local);
+    LocalToWorld(solved.rig.skeleton, local, &planted_world);
+    for (const LegChain& leg : feet.target_legs) {
+      if (!leg.complete()) continue;
+      const Vec3 a = KneeSide(plain_world, leg), b = KneeSide(planted_world, leg);
+      if (a.isZero() || b.isZero()) continue;
+      ++result.knee_frames;
+      result.knee_flips += a.dot(b) < 0;
+    }
+  }
+  return result;
+}
+
+std::string Fixed(double v, int decimals) {
+  return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : std::string("n/m");
+}
+
+int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std::string>& clips,
+                     std::int64_t max_frames) {
+  std::printf("feet (issue 20): slide = planted-foot horizontal speed over the source's contacts, leg lengths/s "
+              "(mean of both feet); pen = deepest foot joint below its floor height, leg lengths; legs = "
+              "UpperLeg/LowerLeg bone measure, deg; plain -> --feet plant\n");
+  std::printf("%-32s %-28s %7s %15s %15s %13s %6s %6s\n", "clip", "rig", "src sl", "slide", "pen", "legs°",
+              "flips", "thru");
+  Stats d_legs, planted_slide;
+  int over = 0, n = 0;
+  std::int64_t flips = 0;
+  double min_ratio = std::numeric_limits<double>::infinity();
+  for (const std::string& rig : rigs) {
+    for (const std::string& clip : clips) {
+      const FeetResult r = RunFeet(clip, rig, max_frames);
+      if (!r.error.empty() && !std::isfinite(r.planted.slide)) {
+        std::printf("%-32s %-28s ERROR %s\n", r.clip.c_str(), r.rig.c_str(), r.error.c_str());
+        ++over;
+        continue;
+      }
+      ++n;
+      std::printf("%-32s %-28s %7s %7s->%-7s %7s->%-7s %6s->%-6s %6lld %6.2f%s\n", r.clip.c_str(), r.rig.c_str(),
+                  Fixed(r.plain.source_slide, 4).c_str(), Fixed(r.plain.slide, 4).c_str(),
+                  Fixed(r.planted.slide, 4).c_str(), Fixed(r.plain.penetration, 4).c_str(),
+                  Fixed(r.planted.penetration, 4).c_str(), Fixed(r.plain.legs_deg, 2).c_str(),
+                  Fixed(r.planted.legs_deg, 2).c_str(), static_cast<long long>(r.knee_flips), r.throughput_ratio,
+                  r.error.empty() ? "" : ("  (" + r.error + ")").c_str());
+      d_legs.Add(r.planted.legs_deg - r.plain.legs_deg);
+      planted_slide.Add(r.planted.slide);
+      flips += r.knee_flips;
+      min_ratio = std::min(min_ratio, r.throughput_ratio);
+      const bool ok = r.planted.slide <= r.planted.source_slide + 1e-12 && r.planted.penetration <= 0.005 &&
+                      r.knee_flips == 0 && r.throughput_ratio >= 0.5;
+      over += !ok;
+    }
+  }
+  std::printf("planted: mean slide %s leg/s (goal < 0.05), legs error raised by %s deg on average (goal <= 2), "
+              "%lld knee flips, lowest throughput ratio %.2f (goal >= 0.5); pairs missing a per-pair goal (slide <= "
+              "source's, pen <= 0.005, no flip, ratio >= 0.5): %d of %d\n",
+              Fixed(planted_slide.Mean(), 4).c_str(), Fixed(d_legs.Mean(), 2).c_str(), static_cast<long long>(flips),
+              min_ratio, over, n);
+  return 0;
+}
+
 void Print(CaseResult& r) {
   if (!r.error.empty() && r.stats.values.empty()) {
     std::printf("%-46s ERROR %s\n", r.name.c_str(), r.error.c_str());
@@ -382,20 +561,32 @@ int main(int argc, char** argv) {
   std::string datasets = std::getenv("BVHFIT_SHARED_DATASETS") ? std::getenv("BVHFIT_SHARED_DATASETS")
                                                                 : "../shared/datasets";
   std::int64_t max_frames = 200;
-  bool truth_mapping = false;
+  bool truth_mapping = false, feet = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--truth-mapping") {
       truth_mapping = true;
+    } else if (a == "--feet") {
+      feet = true;
     } else if (a == "--frames" && i + 1 < argc) {
       max_frames = std::max(1L, std::atol(argv[++i]));
     } else if (a == "--datasets" && i + 1 < argc) {
       datasets = argv[++i];
     } else {
-      std::fprintf(stderr, "usage: bvhfit-eval [--frames N] [--datasets DIR] [--truth-mapping]\n");
+      std::fprintf(stderr, "usage: bvhfit-eval [--frames N] [--datasets DIR] [--truth-mapping] [--feet]\n");
       return 2;
     }
   }
+  const std::vector<std::string> rigs = {
+      datasets + "/gltf/quaternius_cc0/RobotExpressive_robot.glb", datasets + "/gltf/quaternius_cc0/Wizard.glb",
+      datasets + "/gltf/raylib_cc0/girl.glb", datasets + "/gltf/khronos_cesium/CesiumMan_embedded.gltf",
+      datasets + "/gltf/khronos_cesium/RiggedFigure.glb"};
+  const std::vector<std::string> clips = {datasets + "/bvh/assimp_cmu/01_01.bvh",
+                                          datasets + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh",
+                                          datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
+                                          datasets + "/bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh",
+                                          datasets + "/bvh/makehuman_cmu/12_03_cmu_mb.bvh"};
+  if (feet) return RunFeetBenchmark(rigs, clips, max_frames);
   const std::vector<std::string> sources = {
       datasets + "/bvh/assimp_cmu/01_01.bvh",
       datasets + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh",
@@ -432,15 +623,6 @@ int main(int argc, char** argv) {
               overall.Percentile(0.95), overall.Max());
   std::printf("synthetic cases over the goal (mean >= 0.5 or max >= 2 degrees): %d\n\n", failing);
 
-  const std::vector<std::string> rigs = {
-      datasets + "/gltf/quaternius_cc0/RobotExpressive_robot.glb", datasets + "/gltf/quaternius_cc0/Wizard.glb",
-      datasets + "/gltf/raylib_cc0/girl.glb", datasets + "/gltf/khronos_cesium/CesiumMan_embedded.gltf",
-      datasets + "/gltf/khronos_cesium/RiggedFigure.glb"};
-  const std::vector<std::string> clips = {datasets + "/bvh/assimp_cmu/01_01.bvh",
-                                          datasets + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh",
-                                          datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
-                                          datasets + "/bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh",
-                                          datasets + "/bvh/makehuman_cmu/12_03_cmu_mb.bvh"};
   std::printf("real rigs: every mapped bone's world direction (body frame for hips/chest) against the source's, "
               "degrees; hips = max hips rotation change vs the source's\n");
   std::printf("%-32s %-28s %7s %7s %7s %7s  %s\n", "clip", "rig", "mean°", "p95°", "max°", "hips°", "worst bone / not measured");
@@ -479,6 +661,6 @@ int main(int argc, char** argv) {
   std::printf("pairs over the goal (mean >= 2 or p95 >= 8 deg): %d of %zu; hips change over 5 deg (or not measured): "
               "%d\n",
               pairs_over, rigs.size() * clips.size(), hips_flips);
-  std::printf("not measured by this build: lowest skinned vertex height, planted-foot slide\n");
+  std::printf("not measured by this build: lowest skinned vertex height (planted-foot slide: bvhfit-eval --feet)\n");
   return failing == 0 ? 0 : 1;
 }
