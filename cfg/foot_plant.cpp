@@ -162,8 +162,11 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
         sum += world[chain.foot].translation;
       }
       Vec3 p = sum / n;
-      // A planted foot stands on the floor: at its rest height above it.
-      p += (out->floor_height + leg.clearance - p.dot(out->up)) * out->up;
+      // A planted foot never stands lower than its rest height above the floor. It is not
+      // pulled down to it either: a retarget whose feet float is the floor's business
+      // (--floor), and reaching down would bend the legs away from the source's.
+      const double lowest = out->floor_height + leg.clearance;
+      if (p.dot(out->up) < lowest) p += (lowest - p.dot(out->up)) * out->up;
       leg.plant_world.push_back(p);
     }
     out->legs.push_back(std::move(leg));
@@ -219,7 +222,10 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     const LegChain& chain = plan.legs[i].chain;
     const State& s = state[i];
     const Vec3 ankle = world[chain.lower].Apply(s.effector_in_shin);
-    const Vec3 goal = s.active ? s.goal : ankle;
+    Vec3 goal = s.active ? s.goal : ankle;
+    // The drop may have lowered a free foot into the floor.
+    const double lowest = plan.floor_height + plan.legs[i].clearance;
+    if (goal.dot(plan.up) < lowest) goal += (lowest - goal.dot(plan.up)) * plan.up;
     const TwoBoneIkResult ik = SolveTwoBoneIk(world[chain.upper].translation, world[chain.lower].translation, ankle,
                                               goal, left);
     local[chain.upper].rotation =

@@ -5,7 +5,9 @@
 // Two passes, so the streamed writers stay streamed (tools/app/output.h):
 //  1. BuildFootPlan: the source's contacts (src/contacts.h) give, per leg, intervals of
 //     frames; each gets one world position, the mean of the retargeted foot node over the
-//     contact (sampled), raised to the floor plus the foot's rest clearance when below it.
+//     contact (sampled), raised to the floor plus the foot's rest clearance when below it
+//     (never lowered: floating feet are --floor's business, and reaching down would bend
+//     the legs away from the source's).
 //  2. ApplyFootPlan, per frame after ApplyFrame: the foot's goal is that position inside
 //     the contact, the retargeted position outside, blended over `blend_s` before and
 //     after (smoothstep); a foot below the floor is lifted to it at any frame. When a goal

@@ -15,6 +15,7 @@
 #include "src/contacts.h"
 #include "src/io.h"
 #include "src/rig_measure.h"
+#include "tests/render_test_util.h"
 #include "tests/test_util.h"
 #include "tools/app/app.h"
 #include "tools/app/app_feet.h"
@@ -495,6 +496,33 @@ TEST(FeetCli, InfoListsContactsAndRetargetReportsTheFeet) {
   EXPECT_NE(r.out.find("feet: plant (2 legs"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("feet: left: planted slide source "), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("planted-foot slide: not computed"), std::string::npos) << r.out;
+}
+
+TEST(FeetCli, RenderMarksPlantedFeet) {
+  TempDir dir;
+  for (const bool walk : {true, false}) {
+    // A walk has planted feet; a source without feet to find (a hand-made two-joint
+    // motion) is drawn without marks.
+    std::string source = SharedDataset(kMakeHumanWalk);
+    if (!walk) {
+      source = dir.File("stick.bvh");
+      testing::WriteFile(source, "HIERARCHY\nROOT A\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n"
+                                 " JOINT B\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+                                 "  End Site\n  {\n   OFFSET 0 5 0\n  }\n }\n}\nMOTION\nFrames: 2\n"
+                                 "Frame Time: 0.1\n0 0 0 0 0 0\n1 0 0 0 0 0\n");
+    }
+    const testing::CliResult r = RunCli({"render", source, "-o", dir.File("s.png"), "--size", "900x300"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    render::Image image;
+    ASSERT_TRUE(render::DecodePng(testing::ReadFile(dir.File("s.png")), &image));
+    const render::DrawnTrack all{0, 0, static_cast<double>(image.width), static_cast<double>(image.height), {}};
+    const int green = render::CountColour(image, all, render::kPlantedColour);
+    if (walk) {
+      EXPECT_GT(green, 20);
+    } else {
+      EXPECT_EQ(green, 0);
+    }
+  }
 }
 
 }  // namespace

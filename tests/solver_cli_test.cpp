@@ -60,7 +60,9 @@ TEST(SolveCli, ReportAndSummaryCarryTheBoneMeasure) {
   }
   EXPECT_EQ(body_frames, 2);  // hips and chest
   EXPECT_NE(r.out.find("bone directions: mean"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("not measured: planted-foot slide"), std::string::npos) << r.out;
+  // Issue 20: the planted-foot slide is measured now, per foot.
+  EXPECT_NE(r.out.find("feet: left: planted slide source "), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("planted-foot slide: not computed"), std::string::npos) << r.out;
 }
 
 TEST(RetargetCli, WritesTheMotionAndTheCfgBesideIt) {

@@ -383,7 +383,9 @@ struct FeetResult {
   std::string clip, rig, error;
   FeetRun plain, planted;
   std::int64_t knee_flips = 0, knee_frames = 0;
-  double throughput_ratio = std::nan("");
+  double throughput_ratio = std::nan("");  // plain apply time / planted apply time, plan included
+  double frame_ratio = std::nan("");       // the same without the plan (per-frame work only)
+  double plan_ms = std::nan("");
 };
 
 FeetRun MeasureFeetRun(const app::SolvedPair& solved, const ApplyOptions& apply, std::int64_t max_frames,
@@ -474,8 +476,10 @@ FeetResult RunFeet(const std::string& source_path, const std::string& rig_path, 
     return result;
   }
   const double plan_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const double planted_s = plan_s + ApplySeconds(solved, planted);
-  result.throughput_ratio = plain_s / planted_s;
+  const double planted_frames_s = ApplySeconds(solved, planted);
+  result.throughput_ratio = plain_s / (plan_s + planted_frames_s);
+  result.frame_ratio = plain_s / planted_frames_s;
+  result.plan_ms = 1000.0 * plan_s;
   result.plain = MeasureFeetRun(solved, plain, max_frames, &result.error);
   result.planted = MeasureFeetRun(solved, planted, max_frames, &result.error);
   std::vector<Transform> local, plain_world, planted_world;
@@ -500,18 +504,19 @@ std::string Fixed(double v, int decimals) {
 }
 
 int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std::string>& clips,
-                     std::int64_t max_frames) {
+                     std::int64_t max_frames, const std::string& only) {
   std::printf("feet (issue 20): slide = planted-foot horizontal speed over the source's contacts, leg lengths/s "
               "(mean of both feet); pen = deepest foot joint below its floor height, leg lengths; legs = "
               "UpperLeg/LowerLeg bone measure, deg; plain -> --feet plant\n");
-  std::printf("%-32s %-28s %7s %15s %15s %13s %6s %6s\n", "clip", "rig", "src sl", "slide", "pen", "legs°",
-              "flips", "thru");
+  std::printf("%-32s %-28s %7s %15s %15s %13s %6s %6s %6s %8s\n", "clip", "rig", "src sl", "slide", "pen", "legs°",
+              "flips", "thru", "frame", "plan ms");
   Stats d_legs, planted_slide;
   int over = 0, n = 0;
   std::int64_t flips = 0;
   double min_ratio = std::numeric_limits<double>::infinity();
   for (const std::string& rig : rigs) {
     for (const std::string& clip : clips) {
+      if (clip.find(only) == std::string::npos && rig.find(only) == std::string::npos) continue;
       const FeetResult r = RunFeet(clip, rig, max_frames);
       if (!r.error.empty() && !std::isfinite(r.planted.slide)) {
         std::printf("%-32s %-28s ERROR %s\n", r.clip.c_str(), r.rig.c_str(), r.error.c_str());
@@ -519,12 +524,12 @@ int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std
         continue;
       }
       ++n;
-      std::printf("%-32s %-28s %7s %7s->%-7s %7s->%-7s %6s->%-6s %6lld %6.2f%s\n", r.clip.c_str(), r.rig.c_str(),
+      std::printf("%-32s %-28s %7s %7s->%-7s %7s->%-7s %6s->%-6s %6lld %6.2f %6.2f %8.2f%s\n", r.clip.c_str(), r.rig.c_str(),
                   Fixed(r.plain.source_slide, 4).c_str(), Fixed(r.plain.slide, 4).c_str(),
                   Fixed(r.planted.slide, 4).c_str(), Fixed(r.plain.penetration, 4).c_str(),
                   Fixed(r.planted.penetration, 4).c_str(), Fixed(r.plain.legs_deg, 2).c_str(),
                   Fixed(r.planted.legs_deg, 2).c_str(), static_cast<long long>(r.knee_flips), r.throughput_ratio,
-                  r.error.empty() ? "" : ("  (" + r.error + ")").c_str());
+                  r.frame_ratio, r.plan_ms, r.error.empty() ? "" : ("  (" + r.error + ")").c_str());
       d_legs.Add(r.planted.legs_deg - r.plain.legs_deg);
       planted_slide.Add(r.planted.slide);
       flips += r.knee_flips;
@@ -562,18 +567,21 @@ int main(int argc, char** argv) {
                                                                 : "../shared/datasets";
   std::int64_t max_frames = 200;
   bool truth_mapping = false, feet = false;
+  std::string only;  // --feet: pairs whose clip or rig path contains this
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--truth-mapping") {
       truth_mapping = true;
     } else if (a == "--feet") {
       feet = true;
+    } else if (a == "--only" && i + 1 < argc) {
+      only = argv[++i];
     } else if (a == "--frames" && i + 1 < argc) {
       max_frames = std::max(1L, std::atol(argv[++i]));
     } else if (a == "--datasets" && i + 1 < argc) {
       datasets = argv[++i];
     } else {
-      std::fprintf(stderr, "usage: bvhfit-eval [--frames N] [--datasets DIR] [--truth-mapping] [--feet]\n");
+      std::fprintf(stderr, "usage: bvhfit-eval [--frames N] [--datasets DIR] [--truth-mapping] [--feet [--only SUBSTRING]]\n");
       return 2;
     }
   }
@@ -586,7 +594,7 @@ int main(int argc, char** argv) {
                                           datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
                                           datasets + "/bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh",
                                           datasets + "/bvh/makehuman_cmu/12_03_cmu_mb.bvh"};
-  if (feet) return RunFeetBenchmark(rigs, clips, max_frames);
+  if (feet) return RunFeetBenchmark(rigs, clips, max_frames, only);
   const std::vector<std::string> sources = {
       datasets + "/bvh/assimp_cmu/01_01.bvh",
       datasets + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh",

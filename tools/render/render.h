@@ -59,6 +59,8 @@ constexpr Rgb kLeftColour{0.10, 0.40, 0.85};    // blue
 constexpr Rgb kRightColour{0.85, 0.20, 0.12};   // red
 constexpr Rgb kCenterColour{0.22, 0.22, 0.22};  // near black
 constexpr Rgb kBackgroundColour{1.0, 1.0, 1.0};
+// Dots under planted feet (PNG; a GIF shows them in the nearest palette ink).
+constexpr Rgb kPlantedColour{0.10, 0.62, 0.25};
 
 // One skeleton and its poses at the sheet's frames.
 struct SkinnedMesh;  // tools/render/mesh.h

@@ -17,7 +17,6 @@ constexpr Rgb kTextColour{0.08, 0.08, 0.10};
 constexpr Rgb kFrameNumberColour{0.40, 0.40, 0.44};
 constexpr Rgb kGridColour{0.86, 0.86, 0.86};
 constexpr Rgb kGroundColour{0.62, 0.62, 0.62};
-constexpr Rgb kPlantedColour{0.10, 0.62, 0.25};  // dots under planted feet
 constexpr Rgb kRuleColour{0.78, 0.78, 0.80};
 
 struct Bone {
