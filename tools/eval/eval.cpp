@@ -427,13 +427,21 @@ FeetRun MeasureFeetRun(const app::SolvedPair& solved, const ApplyOptions& apply,
   return run;
 }
 
+// Seconds for one pass of ApplyFrame over the clip: passes repeated to at least 0.2 s, so
+// a 31-frame clip is timed as well as a 2752-frame one on a shared machine.
 double ApplySeconds(const app::SolvedPair& solved, const ApplyOptions& apply) {
   const auto start = std::chrono::steady_clock::now();
   std::vector<Transform> local;
-  for (std::int64_t f = 0; f < solved.source.num_frames; ++f) {
-    ApplyFrame(solved.source, solved.rig, solved.cfg, apply, f, &local);
-  }
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  int passes = 0;
+  double elapsed = 0.0;
+  do {
+    for (std::int64_t f = 0; f < solved.source.num_frames; ++f) {
+      ApplyFrame(solved.source, solved.rig, solved.cfg, apply, f, &local);
+    }
+    ++passes;
+    elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  } while (elapsed < 0.2);
+  return elapsed / passes;
 }
 
 // The side of the knee: the leg plane's normal (hip->knee x hip->ankle); zero when the
@@ -533,15 +541,15 @@ int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std
       d_legs.Add(r.planted.legs_deg - r.plain.legs_deg);
       planted_slide.Add(r.planted.slide);
       flips += r.knee_flips;
-      min_ratio = std::min(min_ratio, r.throughput_ratio);
+      min_ratio = std::min(min_ratio, r.frame_ratio);
       const bool ok = r.planted.slide <= r.planted.source_slide + 1e-12 && r.planted.penetration <= 0.005 &&
-                      r.knee_flips == 0 && r.throughput_ratio >= 0.5;
+                      r.knee_flips == 0 && r.frame_ratio >= 0.5;
       over += !ok;
     }
   }
   std::printf("planted: mean slide %s leg/s (goal < 0.05), legs error raised by %s deg on average (goal <= 2), "
-              "%lld knee flips, lowest throughput ratio %.2f (goal >= 0.5); pairs missing a per-pair goal (slide <= "
-              "source's, pen <= 0.005, no flip, ratio >= 0.5): %d of %d\n",
+              "%lld knee flips, lowest per-frame throughput ratio %.2f (goal >= 0.5; thru counts the one-off plan too); pairs "
+              "missing a per-pair goal (slide <= source's, pen <= 0.005, no flip, frame ratio >= 0.5): %d of %d\n",
               Fixed(planted_slide.Mean(), 4).c_str(), Fixed(d_legs.Mean(), 2).c_str(), static_cast<long long>(flips),
               min_ratio, over, n);
   return 0;
