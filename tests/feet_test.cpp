@@ -498,6 +498,43 @@ TEST(FeetCli, InfoListsContactsAndRetargetReportsTheFeet) {
   EXPECT_EQ(r.out.find("planted-foot slide: not computed"), std::string::npos) << r.out;
 }
 
+TEST(FeetCli, StreamedBvhOutputHoldsThePlantedFeet) {
+  // End to end through the frame-by-frame .bvh writer: each planted foot of the written
+  // file stays at one place for the whole of each of the source's contacts.
+  TempDir dir;
+  const std::string clip = SharedDataset(kMakeHumanWalk);
+  const testing::CliResult r = RunCli({"retarget", clip, SharedDataset(kRobot), "-o", dir.File("o.bvh"), "--feet", "plant"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  RawBvh source, out;
+  ASSERT_TRUE(ReadBvhFile(clip, BvhReadOptions{}, &source).ok());
+  ASSERT_TRUE(ReadBvhFile(dir.File("o.bvh"), BvhReadOptions{}, &out).ok());
+  ASSERT_EQ(out.num_frames, source.num_frames);
+  SourceContacts contacts;
+  ASSERT_TRUE(app::FindSourceContacts(source, app::FindSourceLegs(source), &contacts).ok());
+  const double leg = EstimateLegLength(BvhSkeleton(out), Vec3::UnitY());
+  ASSERT_GT(leg, 0);
+  const Skeleton out_skeleton = BvhSkeleton(out);
+  int checked = 0;
+  for (const FootContacts& foot : contacts.feet) {
+    const int joint = out_skeleton.Find(foot.name == "left" ? "Foot.L" : "Foot.R");
+    ASSERT_GE(joint, 0) << foot.name;
+    std::vector<Transform> world;
+    for (const ContactInterval& c : foot.planted()) {
+      BvhFrameWorld(out, c.first, &world);
+      const Vec3 first = world[joint].translation;
+      double drift = 0;
+      for (std::int64_t f = c.first; f <= c.last; ++f) {
+        BvhFrameWorld(out, f, &world);
+        drift = std::max(drift, (world[joint].translation - first).norm());
+      }
+      // The file's 6 decimals and its Euler angles round to ~1e-6 of a leg.
+      EXPECT_LT(drift, 1e-4 * leg) << foot.name << " contact " << c.first << "-" << c.last;
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 6);
+}
+
 TEST(FeetCli, RenderMarksPlantedFeet) {
   TempDir dir;
   for (const bool walk : {true, false}) {
