@@ -12,6 +12,7 @@
 #include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/app_feet.h"
 #include "tools/app/output.h"
 
 namespace bvhfit::app {
@@ -32,7 +33,7 @@ std::string FormatC(const Mat3& c) {
 
 Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                           ApplyOptions* options, std::string* up_note, std::string* scale_note,
-                          std::string* floor_note) {
+                          std::string* floor_note, FeetSetup* feet) {
   CfgProvenance provenance;
   const bool recorded = ParseCfgComment(cfg.comment, &provenance);
   options->classic = args.classic;
@@ -53,7 +54,10 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
   }
 
   if (Status s = FloorFromOption(args.floor, source, rig, cfg, options, floor_note); !s) return s;
-  return Status::Ok();
+  // After the floor: the foot plan holds feet where the lifted retarget puts them.
+  FeetSetup unused;
+  return FeetFromOptions(args.feet, args.root_motion, args.classic, args.output, source, rig, cfg, options,
+                         feet ? feet : &unused);
 }
 
 Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
@@ -72,7 +76,7 @@ Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig,
   }
   if (Status s = ValidateCfg(cfg, source, rig, cfg_name); !s) return s;
   if (Status s = ChooseApplyOptions(args, source, rig, cfg, &out->options, &out->up_note, &out->scale_note,
-                                    &out->floor_note);
+                                    &out->floor_note, &out->feet);
       !s) {
     return s;
   }
@@ -130,6 +134,7 @@ Status Run(const ApplyArgs& args) {
   std::printf("  scale = %.6g (%s)\n", options.scale, scale_note.c_str());
   std::printf("  mode = %s\n", options.classic ? "classic (Torque exactly)" : "composed (skipped source bones folded in)");
   std::printf("  floor: %s\n", floor_note.c_str());
+  std::printf("  %s\n", applied.feet.note.c_str());
   std::printf("  wrote %s (animation \"%s\")\n", args.output.c_str(), animation.c_str());
   return Status::Ok();
 }

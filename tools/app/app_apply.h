@@ -9,6 +9,7 @@
 #include "src/bvh.h"
 #include "src/rig.h"
 #include "src/status.h"
+#include "tools/app/app_feet.h"
 
 namespace bvhfit::app {
 
@@ -25,6 +26,8 @@ struct ApplyArgs {
   std::string source_up = "auto";  // y | z | auto (src/bvh_axes.h ApplySourceUp)
   std::string floor = "source";    // source | none (tools/app/app.h FloorFromOption)
   bool classic = false;        // Torque exactly: skipped source bones are not composed
+  std::string feet = "none";          // none | plant (tools/app/app_feet.h FeetFromOptions)
+  std::string root_motion = "keep";   // keep | in-place | extract (cfg/root_motion.h)
   RigLoadOptions rig;          // --rest, --skin
   bool cyclic = false;         // .dsq output: Torque's Cyclic flag
   bool blend = false;          // .dsq output: Torque's Blend flag
@@ -32,17 +35,19 @@ struct ApplyArgs {
 };
 
 // The apply options of `args` for loaded inputs: C and scale (from the cfg's comment line
-// when `args` leaves them empty and the cfg records them), classic, and the floor offset.
+// when `args` leaves them empty and the cfg records them), classic, the floor offset, and
+// `--feet` / `--root-motion` (what they did in `feet`, optional).
 // Each note (optional) says what was chosen and why.
 Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                           ApplyOptions* options, std::string* up_note = nullptr, std::string* scale_note = nullptr,
-                          std::string* floor_note = nullptr);
+                          std::string* floor_note = nullptr, FeetSetup* feet = nullptr);
 
 // What WriteApplied chose, for the summary.
 struct AppliedOutput {
   ApplyOptions options;
   std::string up_note, scale_note, floor_note;
   std::string animation;
+  FeetSetup feet;
 };
 // The half of `apply` after the inputs are loaded (`source` already turned Y-up): checks
 // the output (format; not one of the rig's files; glTF output needs a glTF rig), validates

@@ -30,6 +30,7 @@ struct PreparedTrack {
   std::vector<Vec3> shift;                // horizontal root shift subtracted, per frame
   std::vector<Bone> bones;
   std::vector<int> dots;                  // drawn joints
+  std::vector<std::vector<int>> planted;  // [frame]: joints marked as planted (Track::planted)
   std::vector<Side> sides;
   double height = 1.0;                    // extent along up over the clip, drawing units
   double ground = 0.0;                    // up coordinate of the ground plane
