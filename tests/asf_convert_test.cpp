@@ -645,6 +645,11 @@ TEST(ConvertCli, WritesTheBvhAndRefusesBadInput) {
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("bad.asf:42:9:"), std::string::npos) << bad.err;
   EXPECT_FALSE(FileExists(bad_out));
+  // An output format convert does not write is refused, not filled with BVH text.
+  const auto glb = RunCli({"convert", dir.File("hand.amc"), "--asf", dir.File("hand.asf"), "-o", dir.File("hand.glb")});
+  EXPECT_EQ(glb.exit_code, 2);
+  EXPECT_NE(glb.err.find("unknown output format '.glb'"), std::string::npos) << glb.err;
+  EXPECT_FALSE(FileExists(dir.File("hand.glb")));
   // Output onto an input is refused.
   const auto same = RunCli({"convert", dir.File("hand.amc"), "--asf", dir.File("hand.asf"), "-o", dir.File("hand.amc")});
   EXPECT_EQ(same.exit_code, 2);

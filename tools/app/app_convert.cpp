@@ -120,11 +120,16 @@ int RunConvert(const ConvertArgs& args) {
   std::vector<std::string> inputs = args.inputs;
   if (!args.asf.empty()) inputs.push_back(args.asf);
   if (Status s = CheckOutputNotInput(args.output, inputs); !s) return ReportError(s);
+  const std::string out_ext = LowerExtension(args.output);
+  if (out_ext != ".bvh" && out_ext != ".vrma") {
+    return ReportError(Status::Error(
+        fmt::format("{}: unknown output format '{}'; convert writes .bvh or .vrma", args.output, out_ext)));
+  }
   MotionSourceOptions options;
   options.asf.frame_time_s = 1.0 / args.fps;
   options.asf.length_scale = args.scale;
   options.asf.cmu_metres = args.cmu_metres;
-  if (LowerExtension(args.output) == ".vrma") return ConvertToVrma(args, options);
+  if (out_ext == ".vrma") return ConvertToVrma(args, options);
   RawBvh bvh;
   if (Status s = ReadMotionSource(args.inputs, args.asf, options, &bvh); !s) return ReportError(s);
   AtomicFile file;
