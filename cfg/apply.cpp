@@ -1,5 +1,7 @@
 #include "cfg/apply.h"
 
+#include <algorithm>
+
 #include <fmt/format.h>
 
 namespace bvhfit {
@@ -24,44 +26,6 @@ int RootLine(const RawBvh& source, const Cfg& cfg, bool classic, const std::vect
     if (!has_mapped_ancestor && (best < 0 || s < cfg.lines[best].source)) best = static_cast<int>(i);
   }
   return best;
-}
-
-// World transform of target node `t` from the locals of this frame.
-Transform WorldOf(const Skeleton& rig, const std::vector<Transform>& local, int t) {
-  Transform world = local[t];
-  for (int a = rig.parents[t]; a != kNoParent; a = rig.parents[a]) world = local[a] * world;
-  return world;
-}
-
-// Detached nodes (apply.h): a driven node whose source bone's nearest mapped ancestor
-// drives a node that is not among its own ancestors (RobotExpressive's Foot.L sits under
-// the root as an IK target while its source LeftFoot hangs below LeftLeg). Without this
-// it keeps its rest place while the leg walks away from it. It is put where it sits at
-// rest relative to that node (the "anchor").
-void PlaceDetachedNodes(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::vector<bool>& mapped,
-                        std::vector<Transform>* target_local) {
-  const Skeleton& rig = target.skeleton;
-  std::vector<int> target_of_source(source.num_joints(), -1);
-  for (const CfgLine& line : cfg.lines) target_of_source[line.source] = line.target;
-  std::vector<Transform> rest_world;
-  for (const CfgLine& line : cfg.lines) {
-    int source_anchor = source.joints[line.source].parent;
-    while (source_anchor != kNoParent && !mapped[source_anchor]) source_anchor = source.joints[source_anchor].parent;
-    if (source_anchor == kNoParent) continue;
-    const int anchor = target_of_source[source_anchor];
-    bool below_anchor = false;
-    for (int a = rig.parents[line.target]; a != kNoParent; a = rig.parents[a]) below_anchor |= a == anchor;
-    if (below_anchor || anchor == line.target) continue;
-    bool anchor_below = false;  // the anchor inside the node's own subtree: leave it be
-    for (int a = rig.parents[anchor]; a != kNoParent; a = rig.parents[a]) anchor_below |= a == line.target;
-    if (anchor_below) continue;
-    if (rest_world.empty()) rest_world = RestWorld(rig);
-    const Vec3 offset = rest_world[anchor].Inverse().Apply(rest_world[line.target].translation);
-    const Vec3 world_position = WorldOf(rig, *target_local, anchor).Apply(offset);
-    const int parent = rig.parents[line.target];
-    const Transform world_from_parent = parent == kNoParent ? Transform::Identity() : WorldOf(rig, *target_local, parent);
-    (*target_local)[line.target].translation = world_from_parent.Inverse().Apply(world_position);
-  }
 }
 
 }  // namespace
@@ -97,66 +61,186 @@ Status ValidateCfg(const Cfg& cfg, const RawBvh& source, const Rig& target, cons
   return Status::Ok();
 }
 
-void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options,
-                std::int64_t frame, std::vector<Transform>* target_local) {
+namespace {
+
+std::vector<int> AncestorsOf(const std::vector<int>& parents, int node) {
+  std::vector<int> chain;
+  for (int a = parents[node]; a != kNoParent; a = parents[a]) chain.push_back(a);
+  return chain;
+}
+
+// The source joint's parent_from_joint at one frame row, exactly as BvhFrameLocal makes it.
+Transform SourceLocal(const RawBvh& source, int j, const double* row) {
+  const BvhJoint& joint = source.joints[j];
+  Transform t;
+  t.translation = joint.offset;
+  t.rotation = Quat::Identity();
+  if (!row) return t;
+  const bool replace = joint.parent == kNoParent || source.position_mode == PositionMode::kReplace;
+  for (size_t k = 0; k < joint.channels.size(); ++k) {
+    const BvhChannel c = joint.channels[k];
+    if (c > BvhChannel::kZposition) continue;
+    const int axis = static_cast<int>(c);
+    const double v = row[joint.first_column + static_cast<int>(k)];
+    t.translation[axis] = replace ? v : joint.offset[axis] + v;
+  }
+  t.rotation = BvhJointRotation(joint, row);
+  return t;
+}
+
+// The detached nodes of PlaceDetachedNodes, with their anchors and rest offsets.
+std::vector<ApplyPlan::Detached> PlanDetachedNodes(const RawBvh& source, const Rig& target, const Cfg& cfg,
+                                                    const std::vector<bool>& mapped) {
   const Skeleton& rig = target.skeleton;
-  *target_local = rig.rest_local;
-  std::vector<Transform> source_local;
-  BvhFrameLocal(source, frame, &source_local);
+  std::vector<int> target_of_source(source.num_joints(), -1);
+  for (const CfgLine& line : cfg.lines) target_of_source[line.source] = line.target;
+  std::vector<ApplyPlan::Detached> detached;
+  std::vector<Transform> rest_world;
+  for (const CfgLine& line : cfg.lines) {
+    int source_anchor = source.joints[line.source].parent;
+    while (source_anchor != kNoParent && !mapped[source_anchor]) source_anchor = source.joints[source_anchor].parent;
+    if (source_anchor == kNoParent) continue;
+    const int anchor = target_of_source[source_anchor];
+    const std::vector<int> target_ancestors = AncestorsOf(rig.parents, line.target);
+    const std::vector<int> anchor_ancestors = AncestorsOf(rig.parents, anchor);
+    if (anchor == line.target || std::count(target_ancestors.begin(), target_ancestors.end(), anchor) > 0) continue;
+    if (std::count(anchor_ancestors.begin(), anchor_ancestors.end(), line.target) > 0) continue;
+    if (rest_world.empty()) rest_world = RestWorld(rig);
+    ApplyPlan::Detached d;
+    d.target = line.target;
+    d.anchor = anchor;
+    d.offset_in_anchor = rest_world[anchor].Inverse().Apply(rest_world[line.target].translation);
+    d.anchor_ancestors = anchor_ancestors;
+    d.parent = rig.parents[line.target];
+    if (d.parent != kNoParent) d.parent_ancestors = AncestorsOf(rig.parents, d.parent);
+    detached.push_back(std::move(d));
+  }
+  return detached;
+}
+
+// WorldOf over a precomputed chain (the node's ancestors, nearest first).
+Transform WorldAlong(const Transform* local, int node, const std::vector<int>& ancestors) {
+  Transform world = local[node];
+  for (int a : ancestors) world = local[a] * world;
+  return world;
+}
+
+}  // namespace
+
+ApplyPlan MakeApplyPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options) {
+  const Skeleton& rig = target.skeleton;
+  ApplyPlan plan;
+  plan.classic = options.classic;
+  plan.target_from_source_axes = options.target_from_source_axes;
+  plan.scale = options.scale;
+  plan.root_offset = options.root_offset;
+  plan.target_rest_local = rig.rest_local;
   std::vector<bool> mapped(source.num_joints(), false);
   for (const CfgLine& line : cfg.lines) mapped[line.source] = true;
-
-  const Mat3& c = options.target_from_source_axes;
-  std::vector<Quat> source_world_rotation;
-  std::vector<int> source_of_target;
-  if (!options.classic) {
-    source_world_rotation.resize(source_local.size());
-    for (size_t j = 0; j < source_local.size(); ++j) {
-      const int p = source.joints[j].parent;
-      source_world_rotation[j] = p == kNoParent ? source_local[j].rotation
-                                                : (source_world_rotation[p] * source_local[j].rotation).normalized();
-    }
-    source_of_target.assign(rig.size(), -1);
-    for (const CfgLine& line : cfg.lines) source_of_target[line.target] = line.source;
-  }
+  std::vector<int> source_of_target(rig.size(), -1);
+  for (const CfgLine& line : cfg.lines) source_of_target[line.target] = line.source;
+  plan.source_needed.assign(source.num_joints(), false);
+  auto need_with_ancestors = [&](int j) {
+    for (int a = j; a != kNoParent && !plan.source_needed[a]; a = source.joints[a].parent) plan.source_needed[a] = true;
+  };
   for (const CfgLine& line : cfg.lines) {
-    Mat3 r_bvh = source_local[line.source].rotation.toRotationMatrix();
+    ApplyPlan::Line l;
+    l.source = line.source;
+    l.target = line.target;
     if (!options.classic) {
-      // R relative to the source bone of the nearest mapped TARGET ancestor (apply.h).
-      int anchor = -1;
-      for (int a = rig.parents[line.target]; a != kNoParent && anchor < 0; a = rig.parents[a]) anchor = source_of_target[a];
-      const Quat anchor_world = anchor < 0 ? Quat::Identity() : source_world_rotation[anchor];
-      r_bvh = (anchor_world.conjugate() * source_world_rotation[line.source]).toRotationMatrix();
+      for (int a = rig.parents[line.target]; a != kNoParent && l.anchor_source < 0; a = rig.parents[a]) {
+        l.anchor_source = source_of_target[a];
+      }
+      need_with_ancestors(line.source);  // world rotations compose every ancestor
+    } else {
+      plan.source_needed[line.source] = true;
+    }
+    const Mat3 f = line.Fix();
+    l.rest_pose_fix = rig.rest_local[line.target].rotation.toRotationMatrix() * line.Pose() * f;
+    l.fix_transposed = f.transpose();
+    plan.lines.push_back(l);
+  }
+  plan.root_line = RootLine(source, cfg, options.classic, mapped);
+  if (plan.root_line >= 0) {
+    const CfgLine& line = cfg.lines[plan.root_line];
+    plan.translation_node = line.target;
+    plan.root_target_ancestors = AncestorsOf(rig.parents, line.target);
+    if (options.classic) {
+      plan.source_needed[0] = true;
+    } else {
+      for (int a = source.joints[line.source].parent; a != kNoParent; a = source.joints[a].parent) {
+        plan.root_source_ancestors.push_back(a);
+      }
+      need_with_ancestors(line.source);
+    }
+  }
+  if (!options.classic) plan.detached = PlanDetachedNodes(source, target, cfg, mapped);
+  return plan;
+}
+
+void ApplyPlannedFrame(const ApplyPlan& plan, const RawBvh& source, std::int64_t frame, ApplyScratch* scratch,
+                       Transform* target_local) {
+  const size_t num_source = plan.source_needed.size();
+  std::copy(plan.target_rest_local.begin(), plan.target_rest_local.end(), target_local);
+  std::vector<Transform>& source_local = scratch->source_local;
+  std::vector<Quat>& world_rotation = scratch->source_world_rotation;
+  source_local.resize(num_source);
+  const double* row = source.num_frames > 0 ? source.Row(frame) : nullptr;
+  for (size_t j = 0; j < num_source; ++j) {
+    if (plan.source_needed[j]) source_local[j] = SourceLocal(source, static_cast<int>(j), row);
+  }
+  if (!plan.classic) {
+    world_rotation.resize(num_source);
+    for (size_t j = 0; j < num_source; ++j) {
+      if (!plan.source_needed[j]) continue;
+      const int p = source.joints[j].parent;
+      world_rotation[j] = p == kNoParent ? source_local[j].rotation
+                                         : (world_rotation[p] * source_local[j].rotation).normalized();
+    }
+  }
+  const Mat3& c = plan.target_from_source_axes;
+  for (const ApplyPlan::Line& line : plan.lines) {
+    Mat3 r_bvh;
+    if (plan.classic) {
+      r_bvh = source_local[line.source].rotation.toRotationMatrix();
+    } else {
+      const Quat anchor_world = line.anchor_source < 0 ? Quat::Identity() : world_rotation[line.anchor_source];
+      r_bvh = (anchor_world.conjugate() * world_rotation[line.source]).toRotationMatrix();
     }
     const Mat3 r = c * r_bvh * c.transpose();
-    const Mat3 d = rig.rest_local[line.target].rotation.toRotationMatrix();
-    const Mat3 f = line.Fix();
-    // F^-1 = F^T: M(c) * M(d) is a product of rotations.
-    const Mat3 local = d * line.Pose() * f * r * f.transpose();
-    (*target_local)[line.target].rotation = Quat(local).normalized();
+    const Mat3 local = line.rest_pose_fix * r * line.fix_transposed;
+    target_local[line.target].rotation = Quat(local).normalized();
   }
-
-  const int root_line = RootLine(source, cfg, options.classic, mapped);
-  if (root_line >= 0) {
-    const CfgLine& line = cfg.lines[root_line];
+  if (plan.root_line >= 0) {
+    const ApplyPlan::Line& line = plan.lines[plan.root_line];
     Vec3 p_bvh;
-    if (options.classic) {
+    if (plan.classic) {
       p_bvh = source_local[0].translation;
     } else {
       Transform world_from_bone = source_local[line.source];
-      for (int a = source.joints[line.source].parent; a != kNoParent; a = source.joints[a].parent) {
-        world_from_bone = source_local[a] * world_from_bone;
-      }
+      for (int a : plan.root_source_ancestors) world_from_bone = source_local[a] * world_from_bone;
       p_bvh = world_from_bone.translation;
     }
-    const Vec3 world_position = c * p_bvh * options.scale + options.root_offset;
+    const Vec3 world_position = c * p_bvh * plan.scale + plan.root_offset;
     Transform world_from_parent = Transform::Identity();
-    std::vector<int> chain;
-    for (int a = rig.parents[line.target]; a != kNoParent; a = rig.parents[a]) chain.push_back(a);
-    for (auto it = chain.rbegin(); it != chain.rend(); ++it) world_from_parent = world_from_parent * (*target_local)[*it];
-    (*target_local)[line.target].translation = world_from_parent.Inverse().Apply(world_position);
+    const std::vector<int>& chain = plan.root_target_ancestors;
+    for (auto it = chain.rbegin(); it != chain.rend(); ++it) world_from_parent = world_from_parent * target_local[*it];
+    target_local[line.target].translation = world_from_parent.Inverse().Apply(world_position);
   }
-  if (!options.classic) PlaceDetachedNodes(source, target, cfg, mapped, target_local);
+  for (const ApplyPlan::Detached& d : plan.detached) {
+    const Vec3 world_position = WorldAlong(target_local, d.anchor, d.anchor_ancestors).Apply(d.offset_in_anchor);
+    const Transform world_from_parent =
+        d.parent == kNoParent ? Transform::Identity() : WorldAlong(target_local, d.parent, d.parent_ancestors);
+    target_local[d.target].translation = world_from_parent.Inverse().Apply(world_position);
+  }
+}
+
+void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options,
+                std::int64_t frame, std::vector<Transform>* target_local) {
+  const ApplyPlan plan = MakeApplyPlan(source, target, cfg, options);
+  ApplyScratch scratch;
+  target_local->resize(plan.target_rest_local.size());
+  ApplyPlannedFrame(plan, source, frame, &scratch, target_local->data());
 }
 
 int RootTranslationNode(const RawBvh& source, const Cfg& cfg, const ApplyOptions& options) {
@@ -173,12 +257,11 @@ Status ApplyCfg(const RawBvh& source, const Rig& target, const Cfg& cfg, const A
   out->num_frames = source.num_frames;
   out->frame_time_s = source.frame_time_s;
   out->translation_node = RootTranslationNode(source, cfg, options);
-  out->local.clear();
-  out->local.reserve(static_cast<size_t>(out->num_nodes) * static_cast<size_t>(source.num_frames));
-  std::vector<Transform> frame_local;
+  const ApplyPlan plan = MakeApplyPlan(source, target, cfg, options);
+  out->local.resize(static_cast<size_t>(out->num_nodes) * static_cast<size_t>(source.num_frames));
+  ApplyScratch scratch;
   for (std::int64_t f = 0; f < source.num_frames; ++f) {
-    ApplyFrame(source, target, cfg, options, f, &frame_local);
-    out->local.insert(out->local.end(), frame_local.begin(), frame_local.end());
+    ApplyPlannedFrame(plan, source, f, &scratch, out->local.data() + f * out->num_nodes);
   }
   return Status::Ok();
 }

@@ -76,6 +76,58 @@ void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const A
 // when no line is the root line. Every other node keeps its rest translation.
 int RootTranslationNode(const RawBvh& source, const Cfg& cfg, const ApplyOptions& options);
 
+// What ApplyFrame works out from the cfg and the two skeletons before it looks at a
+// frame, computed once (MakeApplyPlan) so that a clip's frames cost only their own
+// arithmetic: which line is the root line and the chains its translation goes through,
+// each line's constant factors (D_T * P * F and F^T), the source bone each line's
+// rotation is taken relative to (non-classic), the detached nodes with their anchors and
+// rest offsets, and which source joints any of that reads. ApplyPlannedFrame gives the
+// same numbers as ApplyFrame bit for bit (the same operations in the same order); the
+// plan refers to nothing, so it stays valid while the source's frame values change, but
+// not when its hierarchy, the rig or the cfg does.
+struct ApplyPlan {
+  struct Line {
+    int source = -1, target = -1;
+    int anchor_source = -1;  // non-classic: the source bone driving T's nearest mapped target ancestor
+    Mat3 rest_pose_fix = Mat3::Identity();  // D_T * P * F
+    Mat3 fix_transposed = Mat3::Identity();  // F^-1 = F^T
+  };
+  struct Detached {  // apply.h "Detached nodes": world(T) = world(anchor) * offset
+    int target = -1, anchor = -1;
+    Vec3 offset_in_anchor = Vec3::Zero();  // rest_world(anchor)^-1 * rest_world(T).translation
+    int parent = kNoParent;  // the target's parent
+    std::vector<int> anchor_ancestors, parent_ancestors;  // nearest first
+  };
+  bool classic = false;
+  Mat3 target_from_source_axes = Mat3::Identity();
+  double scale = 1.0;
+  Vec3 root_offset = Vec3::Zero();
+  std::vector<Transform> target_rest_local;
+  std::vector<Line> lines;
+  int root_line = -1;  // index into `lines`, or -1
+  std::vector<int> root_source_ancestors;  // non-classic: ancestors of the root line's source, nearest first
+  std::vector<int> root_target_ancestors;  // ancestors of the root line's target, nearest first
+  std::vector<Detached> detached;
+  std::vector<bool> source_needed;  // source joints whose local transform some step reads
+  int translation_node = -1;  // RootTranslationNode
+};
+
+// Per-frame workspace of ApplyPlannedFrame; reused across frames, so the loop allocates
+// only on its first frame.
+struct ApplyScratch {
+  std::vector<Transform> source_local;
+  std::vector<Quat> source_world_rotation;
+};
+
+// The plan of (source hierarchy, target, cfg, options). The cfg must be valid for both
+// (ValidateCfg); callers that have not checked it call ValidateCfg first.
+ApplyPlan MakeApplyPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options);
+
+// ApplyFrame through a plan: parent_from_joint of every target node into
+// target_local[0 .. target nodes), the same numbers as ApplyFrame.
+void ApplyPlannedFrame(const ApplyPlan& plan, const RawBvh& source, std::int64_t frame, ApplyScratch* scratch,
+                       Transform* target_local);
+
 // Validates (errors name the cfg "cfg"; callers that know the file call ValidateCfg
 // first), then fills every frame.
 Status ApplyCfg(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& options,

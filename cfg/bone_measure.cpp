@@ -492,8 +492,11 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
   std::vector<Transform> local, tw, sw, tw_first, sw_first;
   std::vector<double> e;
   double hips_max = hips >= 0 ? 0.0 : kNaN;
+  const ApplyPlan plan = MakeApplyPlan(source, target, cfg, apply);
+  ApplyScratch scratch;
+  local.resize(plan.target_rest_local.size());
   for (std::int64_t f = 0; f < source.num_frames; f += step) {
-    ApplyFrame(source, target, cfg, apply, f, &local);
+    ApplyPlannedFrame(plan, source, f, &scratch, local.data());
     LocalToWorld(target.skeleton, local, &tw);
     BvhFrameWorld(source, f, &sw);
     if (f == 0) tw_first = tw, sw_first = sw;
