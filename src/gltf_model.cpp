@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <sstream>
 #include <string_view>
 #include <utility>
@@ -227,6 +228,63 @@ Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vecto
   return Status::Ok();
 }
 
+namespace {
+
+struct SharedModel {
+  dev_t device = 0;
+  ino_t inode = 0;
+  off_t size = 0;
+  std::int64_t mtime_ns = 0;
+  std::shared_ptr<const tinygltf::Model> model;
+  std::vector<std::string> warnings, external_files;
+};
+
+std::int64_t MtimeNs(const struct stat& st) {
+  return static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+}
+
+}  // namespace
+
+Status LoadGltfModelShared(const std::string& path, std::shared_ptr<const tinygltf::Model>* model,
+                           std::vector<std::string>* warnings, std::vector<std::string>* external_files) {
+  // A few rigs at most per process (batch: its targets); the oldest goes first.
+  constexpr size_t kKept = 8;
+  static std::mutex mutex;
+  static std::vector<std::pair<std::string, SharedModel>> kept;
+  struct stat st {};
+  const bool known = ::stat(path.c_str(), &st) == 0;
+  auto deliver = [&](const SharedModel& m) {
+    *model = m.model;
+    if (warnings) warnings->insert(warnings->end(), m.warnings.begin(), m.warnings.end());
+    if (external_files) external_files->insert(external_files->end(), m.external_files.begin(), m.external_files.end());
+  };
+  if (known) {
+    std::lock_guard<std::mutex> lock(mutex);
+    for (const auto& [p, m] : kept) {
+      if (p == path && m.device == st.st_dev && m.inode == st.st_ino && m.size == st.st_size && m.mtime_ns == MtimeNs(st)) {
+        deliver(m);
+        return Status::Ok();
+      }
+    }
+  }
+  auto loaded = std::make_shared<tinygltf::Model>();
+  SharedModel m;
+  if (Status s = LoadGltfModel(path, loaded.get(), &m.warnings, &m.external_files); !s) return s;
+  m.model = std::move(loaded);
+  deliver(m);
+  if (known) {
+    m.device = st.st_dev;
+    m.inode = st.st_ino;
+    m.size = st.st_size;
+    m.mtime_ns = MtimeNs(st);
+    std::lock_guard<std::mutex> lock(mutex);
+    kept.erase(std::remove_if(kept.begin(), kept.end(), [&](const auto& e) { return e.first == path; }), kept.end());
+    if (kept.size() >= kKept) kept.erase(kept.begin());
+    kept.emplace_back(path, std::move(m));
+  }
+  return Status::Ok();
+}
+
 Status SaveGltfModel(const tinygltf::Model& model_in, const std::string& path) {
   tinygltf::Model model = model_in;
   const bool binary = IsGlbPath(path);
@@ -255,7 +313,7 @@ std::uint32_t GetU32(const char* p) {
 // is tinygltf's for the model with that buffer emptied, its byteLength then set to the
 // real size: the text tinygltf makes from the whole model (same serialiser, same key
 // order, numbers re-dumped exactly), and the container laid out as tinygltf lays it.
-Status SaveGlbInPlace(tinygltf::Model* model, const std::string& path) {
+Status SaveGlbInPlace(tinygltf::Model* model, const std::string& path, bool sync) {
   std::vector<unsigned char> bin;
   std::string uri;
   std::swap(bin, model->buffers[0].data);
@@ -302,6 +360,7 @@ Status SaveGlbInPlace(tinygltf::Model* model, const std::string& path) {
   const unsigned char zeros[4] = {0, 0, 0, 0};
   AtomicFile file;
   if (Status s = file.Open(path); !s) return s;
+  file.set_sync(sync);
   std::FILE* out = file.stream();
   bool ok = std::fwrite(header, 1, sizeof header, out) == sizeof header &&
             std::fwrite(json.data(), 1, json.size(), out) == json.size() &&
@@ -317,7 +376,7 @@ Status SaveGlbInPlace(tinygltf::Model* model, const std::string& path) {
 
 }  // namespace
 
-Status SaveGltfModelInPlace(tinygltf::Model* model, const std::string& path) {
+Status SaveGltfModelInPlace(tinygltf::Model* model, const std::string& path, bool sync) {
   if (!IsGlbPath(path) || model->buffers.empty()) {
     // .gltf: buffers become data URIs in the text, which tinygltf builds from the model
     // itself (no copy of the model first, as SaveGltfModel needs for .glb).
@@ -330,7 +389,7 @@ Status SaveGltfModelInPlace(tinygltf::Model* model, const std::string& path) {
     }
     return WriteFileAtomic(path, stream.str());
   }
-  return SaveGlbInPlace(model, path);
+  return SaveGlbInPlace(model, path, sync);
 }
 
 Eigen::Matrix4d GltfNodeLocalMatrix(const tinygltf::Node& node) {

@@ -4,6 +4,7 @@
 // forward-declares them.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,15 @@ bool IsGlbPath(const std::string& path);
 Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings = nullptr,
                      std::vector<std::string>* external_files = nullptr);
 
+// LoadGltfModel once per file per process: every caller gets the same model while the
+// file is unchanged (same device, inode, size and modification time, checked on every
+// call), so a command that reads a rig for its skeleton, its rest floor and its glTF
+// output parses it once, and a batch once for all its clips. Thread-safe; failures are
+// not kept. `warnings` and `external_files` as LoadGltfModel's.
+Status LoadGltfModelShared(const std::string& path, std::shared_ptr<const tinygltf::Model>* model,
+                           std::vector<std::string>* warnings = nullptr,
+                           std::vector<std::string>* external_files = nullptr);
+
 // Writes the model (.glb: one BIN chunk for buffer 0; .gltf: buffers as data URIs) through
 // a temporary file renamed into place. Images embedded in the input (data: uris, buffer
 // views) stay embedded; external image uris are written as they were (never read).
@@ -46,7 +56,8 @@ Status SaveGltfModel(const tinygltf::Model& model, const std::string& path);
 // JSON chunk is made without them and given their byteLength), so writing a large
 // animation needs no memory beyond the model. `model` is unchanged on return. Refuses a
 // .glb over 4 GiB (the container's 32-bit length) before writing anything.
-Status SaveGltfModelInPlace(tinygltf::Model* model, const std::string& path);
+// `sync` false: a .glb is not fsynced (AtomicFile::set_sync); the caller makes it durable.
+Status SaveGltfModelInPlace(tinygltf::Model* model, const std::string& path, bool sync = true);
 
 // The node's local matrix (its `matrix`, else T * R * S), column vectors.
 Eigen::Matrix4d GltfNodeLocalMatrix(const tinygltf::Node& node);

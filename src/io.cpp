@@ -190,7 +190,7 @@ Status AtomicFile::Finish() {
   if (!file_) return Status::Error(fmt::format("{}: output was not opened", path_));
   errno = 0;
   bool failed = std::fflush(file_) != 0 || std::ferror(file_);
-  if (!failed) failed = ::fsync(::fileno(file_)) != 0;
+  if (!failed && sync_) failed = ::fsync(::fileno(file_)) != 0;
   const int error = errno;
   failed = (std::fclose(file_) != 0) || failed;
   file_ = nullptr;

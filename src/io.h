@@ -63,6 +63,9 @@ class AtomicFile {
 
   Status Open(const std::string& path);
   std::FILE* stream() { return file_; }
+  // false: Finish does not fsync; the caller makes the data durable itself before it
+  // relies on it (batch: one syncfs for a group of outputs). The rename stays atomic.
+  void set_sync(bool sync) { sync_ = sync; }
   // Flushes, fsyncs, closes and renames the temporary file onto the destination.
   Status Commit() {
     if (Status s = Finish(); !s) return s;
@@ -78,6 +81,7 @@ class AtomicFile {
   std::string temp_path_;
   std::FILE* file_ = nullptr;
   bool finished_ = false;  // closed, temporary file still to be renamed
+  bool sync_ = true;
   int temp_slot_ = -1;  // src/temp_registry.h
 };
 

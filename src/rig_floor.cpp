@@ -59,8 +59,9 @@ double LowestSkinnedVertex(const Rig& rig, const Vec3& up, bool* found) {
   *found = false;
   double lowest = std::numeric_limits<double>::infinity();
   if (rig.format != "gltf" || rig.skin < 0) return lowest;
-  tinygltf::Model model;
-  if (!LoadGltfModel(rig.path, &model).ok()) return lowest;
+  std::shared_ptr<const tinygltf::Model> shared;
+  if (!LoadGltfModelShared(rig.path, &shared).ok()) return lowest;
+  const tinygltf::Model& model = *shared;
   // Bind space: the rest world of the top-most skin joint's parent (identity at the scene root).
   Mat4 bind_space = Mat4::Identity();
   const Skeleton& s = rig.skeleton;

@@ -253,8 +253,9 @@ std::string DescribeDegenerate(const tinygltf::Model& model, int node, const cha
 
 Status LoadGltfRig(const std::string& path, const RigLoadOptions& options, Rig* out) {
   Rig rig;
-  tinygltf::Model model;
-  if (Status s = LoadGltfModel(path, &model, &rig.warnings, &rig.files); !s) return s;
+  std::shared_ptr<const tinygltf::Model> shared;
+  if (Status s = LoadGltfModelShared(path, &shared, &rig.warnings, &rig.files); !s) return s;
+  const tinygltf::Model& model = *shared;
   const int num_nodes = static_cast<int>(model.nodes.size());
   if (model.skins.empty()) {
     return Status::Error(fmt::format("{}: expected a skinned glTF (a skin with joints); this file has {} nodes and no "

@@ -79,10 +79,29 @@ std::string BvhName(const std::string& name, int index) {
 
 // --- glTF ---------------------------------------------------------------------------
 
+// NearestRotation without an SVD (which costs more than the rest of a frame): Newton's
+// iteration for the polar factor, X <- (X + X^-T) / 2, from the matrix over its uniform
+// scale. A rig's node matrices are rotations times a scale, up to the file's float32
+// rounding (1e-6 off orthonormal), so two or three steps reach 1e-13, the SVD's answer to
+// within rounding; anything far from that (shear, a mirror) takes the SVD.
+Mat3 FastNearestRotation(const Mat3& linear) {
+  const double det = linear.determinant();
+  if (det > 0) {
+    Mat3 x = linear / std::cbrt(det);
+    for (int step = 0; step < 6; ++step) {
+      const double off = (x.transpose() * x - Mat3::Identity()).cwiseAbs().maxCoeff();
+      if (off < 1e-13) return x;
+      if (off > 0.1) break;
+      x = 0.5 * (x + Mat3(x.inverse().transpose()));
+    }
+  }
+  return NearestRotation(linear);
+}
+
 void Decompose(const Mat4& m, Vec3* t, Quat* r, Vec3* s) {
   *t = m.block<3, 1>(0, 3);
   const Mat3 linear = m.block<3, 3>(0, 0);
-  const Mat3 rotation = NearestRotation(linear);
+  const Mat3 rotation = FastNearestRotation(linear);
   *r = Quat(rotation).normalized();
   *s = (rotation.transpose() * linear).diagonal();
 }
@@ -104,7 +123,7 @@ bool ScaleDiffers(const Mat3& linear, const Vec3& reference) {
       if ((off.array() - bound).maxCoeff() > kTolerance) return true;
     }
   }
-  const Mat3 rotation = NearestRotation(linear);
+  const Mat3 rotation = FastNearestRotation(linear);
   return ((rotation.transpose() * linear).diagonal() - reference).cwiseAbs().maxCoeff() > kTolerance;
 }
 
@@ -173,7 +192,7 @@ bool PutFloat(double v, unsigned char* at) {
 // known), the second puts each frame's floats straight into buffer 0. Nothing else
 // holds the motion; SaveGltfModelInPlace then writes buffer 0 without copying it.
 Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_frames, double frame_time_s,
-                 const TargetFrames& frames, const std::string& animation_name) {
+                 const TargetFrames& frames, const std::string& animation_name, bool sync) {
   if (rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output needs a glTF target (it adds the animation to that file); the "
                                      "target {} is {}", out_path, rig.path, rig.format));
@@ -190,8 +209,11 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
     }
     previous_time = static_cast<float>(t);
   }
-  tinygltf::Model model;
-  if (Status s = LoadGltfModel(rig.path, &model); !s) return s;
+  // The rig as loaded for its skeleton (src/gltf_model.h: parsed once per process); this
+  // output's copy gets the animation.
+  std::shared_ptr<const tinygltf::Model> rig_model;
+  if (Status s = LoadGltfModelShared(rig.path, &rig_model); !s) return s;
+  tinygltf::Model model = *rig_model;
   const Skeleton& skel = rig.skeleton;
   const int n = skel.size();
   for (int j = 0; j < n; ++j) {
@@ -362,7 +384,7 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
     if (c.scale != GltfNodeChannels::kNone) add_channel(node, "scale", c.scale, 3);
   }
   model.animations.push_back(animation);
-  return SaveGltfModelInPlace(&model, out_path);
+  return SaveGltfModelInPlace(&model, out_path, sync);
 }
 
 }  // namespace
@@ -522,6 +544,7 @@ Status WriteBvhFile(const std::string& out_path, const RawBvh& header, std::int6
                     const BvhRowFunction& row, const OutputOptions& options) {
   AtomicFile file;
   if (Status s = file.Open(out_path); !s) return s;
+  file.set_sync(options.sync);
   BvhWriteOptions write_options;
   write_options.decimals = options.bvh_decimals;
   if (Status s = WriteBvhRows(header, num_frames, row, write_options, file.stream()); !s) {
@@ -566,7 +589,7 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
     return WriteGltf(out_path, rig, motion.num_frames, motion.frame_time_s,
                      [&](std::int64_t f, std::vector<Transform>* local) {
                        local->assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
-                     }, animation_name);
+                     }, animation_name, options.sync);
   }
   if (ext == ".dsq") {
     DsqOptions dsq;
@@ -584,9 +607,14 @@ Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, con
   if (ext == ".gltf" || ext == ".glb") {
     if (Status s = ValidateCfg(cfg, source, rig, "cfg"); !s) return s;
     if (Status s = CheckFrames(source.num_frames, source.frame_time_s, out_path); !s) return s;
+    const ApplyPlan plan = MakeApplyPlan(source, rig, cfg, apply);
+    ApplyScratch scratch;
     return WriteGltf(out_path, rig, source.num_frames, source.frame_time_s,
-                     [&](std::int64_t f, std::vector<Transform>* local) { ApplyFrame(source, rig, cfg, apply, f, local); },
-                     animation_name);
+                     [&](std::int64_t f, std::vector<Transform>* local) {
+                       local->resize(plan.target_rest_local.size());
+                       ApplyPlannedFrame(plan, source, f, &scratch, local->data());
+                     },
+                     animation_name, options.sync);
   }
   if (ext != ".bvh") {
     TargetMotion motion;
@@ -601,10 +629,12 @@ Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, con
   std::vector<bool> moving(skel.size(), false);
   const int carrier = RootTranslationNode(source, cfg, apply);
   if (carrier >= 0) moving[carrier] = true;
-  std::vector<Transform> local;
+  const ApplyPlan plan = MakeApplyPlan(source, rig, cfg, apply);
+  ApplyScratch scratch;
+  std::vector<Transform> local(plan.target_rest_local.size());
   constexpr int kSamples = 8;
   for (int k = 0; k < kSamples; ++k) {
-    ApplyFrame(source, rig, cfg, apply, (source.num_frames - 1) * k / (kSamples - 1), &local);
+    ApplyPlannedFrame(plan, source, (source.num_frames - 1) * k / (kSamples - 1), &scratch, local.data());
     for (int j = 0; j < skel.size(); ++j) {
       moving[j] = moving[j] || TranslationDiffers(local[j].translation, skel.rest_local[j].translation);
     }
@@ -614,7 +644,7 @@ Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, con
   if (Status s = RigBvhHeader(rig, layout, source.frame_time_s, source.num_frames, &header); !s) return s;
   BvhRowMaker rows(skel, layout);
   return WriteBvhFile(out_path, header, source.num_frames, [&](std::int64_t f, double* values) {
-    ApplyFrame(source, rig, cfg, apply, f, &local);
+    ApplyPlannedFrame(plan, source, f, &scratch, local.data());
     rows.Row(local, values);
   }, options);
 }

@@ -50,6 +50,10 @@ struct OutputOptions {
   int bvh_decimals = 6;
   bool dsq_cyclic = false;  // .dsq: Torque's Cyclic flag (the last frame loops to the first)
   bool dsq_blend = false;   // .dsq: Torque's Blend flag (keyframes relative to frame 0)
+  // false: .bvh and .glb outputs are renamed into place without an fsync; the caller
+  // makes them durable (batch: one syncfs per group before report.json lists them).
+  // .gltf and .dsq are always fsynced.
+  bool sync = true;
 };
 
 // Dispatches on the extension of `out_path`: .bvh, .gltf, .glb, .dsq (any case). glTF output

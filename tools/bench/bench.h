@@ -13,6 +13,11 @@ int BenchParse(const Args& args);   // BVH parse MB/s: bvhfit vs Assimp     (ben
 int BenchSolve(const Args& args);   // solve time per pair, retarget bone-frames/s (bench_solve.cpp)
 int BenchBatch(const Args& args);   // batch clips/s and bone-frames/s      (bench_batch.cpp)
 int BenchRender(const Args& args);  // render --mesh ms per frame           (bench_render.cpp)
+int BenchRetarget(const Args& args);  // whole `retarget` and its phases vs three.js (bench_retarget.cpp)
+int BenchApply(const Args& args);   // apply bone-frames/s per core          (bench_apply.cpp)
+
+// "load average 1.23 2.34 3.45 (1, 5, 15 min)" from /proc/loadavg, for every figure.
+std::string LoadAverage();
 
 // ../shared/datasets beside the project ($BVHFIT_SHARED_DATASETS overrides).
 std::string SharedDatasetsDir();

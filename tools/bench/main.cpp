@@ -1,4 +1,4 @@
-// bvhfit-bench SECTION [args]: SECTION is parse, solve, batch, render or all.
+// bvhfit-bench SECTION [args]: SECTION is parse, solve, batch, render, retarget, apply or all.
 #include <cstdio>
 #include <cstring>
 
@@ -7,7 +7,7 @@
 int main(int argc, char** argv) {
   using namespace bvhfit::bench;
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bvhfit-bench parse|solve|batch|render|all [args]\n");
+    std::fprintf(stderr, "usage: bvhfit-bench parse|solve|batch|render|retarget|apply|all [args]\n");
     return 2;
   }
   const Args args(argv + 2, argv + argc);
@@ -16,13 +16,17 @@ int main(int argc, char** argv) {
   if (!std::strcmp(section, "solve")) return BenchSolve(args);
   if (!std::strcmp(section, "batch")) return BenchBatch(args);
   if (!std::strcmp(section, "render")) return BenchRender(args);
+  if (!std::strcmp(section, "retarget")) return BenchRetarget(args);
+  if (!std::strcmp(section, "apply")) return BenchApply(args);
   if (!std::strcmp(section, "all")) {
     int rc = BenchParse(args);
     rc |= BenchSolve(args);
     rc |= BenchBatch(args);
     rc |= BenchRender(args);
+    rc |= BenchRetarget(args);
+    rc |= BenchApply(args);
     return rc;
   }
-  std::fprintf(stderr, "bvhfit-bench: unknown section '%s' (parse, solve, batch, render, all)\n", section);
+  std::fprintf(stderr, "bvhfit-bench: unknown section '%s' (parse, solve, batch, render, retarget, apply, all)\n", section);
   return 2;
 }

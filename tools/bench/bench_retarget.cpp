@@ -1,0 +1,222 @@
+// bvhfit-bench retarget [SOURCE.bvh TARGET] [--reps 5]: `bvhfit retarget` as a user
+// waits for it, to .glb and to .bvh (defaults: CMU 01_01 onto RobotExpressive, goal
+// under 0.15 s wall each), then the same work in process, phase by phase (read the clip,
+// read the rig, map, solve, measure, floor, apply + write), each the best of --reps, so
+// the split says where the time goes. The peer: three.js `SkeletonUtils.retargetClip` in
+// Node (tools/bench/three_retarget.mjs: BVHLoader + GLTFLoader parse, then retargetClip
+// over the clip, Node's start-up excluded), when node and build/node_modules-three exist.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "src/asf.h"
+#include "src/bvh_axes.h"
+#include "src/io.h"
+#include "tools/app/app.h"
+#include "tools/app/app_solve.h"
+#include "tools/app/output.h"
+#include "tools/bench/bench.h"
+
+namespace bvhfit::bench {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// The best wall time of `reps` calls of `phase`, in seconds; a failing phase stops the bench.
+bool BestSeconds(int reps, const std::function<Status()>& phase, double* best, const char* name) {
+  *best = 0.0;
+  for (int r = 0; r < reps; ++r) {
+    const auto start = Clock::now();
+    if (Status s = phase(); !s) {
+      std::fprintf(stderr, "bvhfit-bench retarget: %s: %s\n", name, s.message().c_str());
+      return false;
+    }
+    const double t = std::chrono::duration<double>(Clock::now() - start).count();
+    if (r == 0 || t < *best) *best = t;
+  }
+  return true;
+}
+
+struct WholeCommand {
+  double best_wall_s = 0.0, best_cpu_s = 0.0;
+  int exit_code = -1;
+};
+
+// `reps` runs of the command; the best wall and the best CPU time (each its own minimum).
+WholeCommand RunBest(int reps, const std::vector<std::string>& argv) {
+  WholeCommand w;
+  for (int r = 0; r < reps; ++r) {
+    const ProcessRun run = RunProcess(argv);
+    if (run.exit_code != 0) {
+      w.exit_code = run.exit_code;
+      return w;
+    }
+    if (r == 0 || run.wall_s < w.best_wall_s) w.best_wall_s = run.wall_s;
+    if (r == 0 || run.cpu_s < w.best_cpu_s) w.best_cpu_s = run.cpu_s;
+  }
+  w.exit_code = 0;
+  return w;
+}
+
+// three.js's time for the same clip and rig, from three_retarget.mjs's JSON; false with
+// the reason when it cannot be measured here.
+bool ThreeRetarget(const std::string& source, const std::string& target, const app::SolvedPair& solved, int reps,
+                   const fs::path& scratch, double* parse_s, double* retarget_s, std::string* why) {
+  const std::string node = FindOnPath("node");
+  if (node.empty()) return *why = "no `node` on PATH", false;
+  const fs::path bin = fs::path(SiblingBinary("bvhfit")).parent_path();
+  const fs::path three = bin.parent_path() / "node_modules-three";
+  std::error_code ec;
+  if (!fs::exists(three / "node_modules/three/package.json", ec)) {
+    return *why = "no " + three.string() + " (tools/setup.sh installs it)", false;
+  }
+  const fs::path script = bin.parent_path().parent_path() / "tools/bench/three_retarget.mjs";  // build/bin -> the project
+  // retargetClip's names: target bone -> source bone, the mapping bvhfit found.
+  nlohmann::json names = nlohmann::json::object();
+  for (const BonePair& p : solved.mapping.pairs) {
+    names[solved.rig.skeleton.names[p.target]] = solved.source.joints[p.source].name;
+  }
+  const std::string names_path = (scratch / "names.json").string();
+  const std::string result_path = (scratch / "three.json").string();
+  if (Status s = WriteFileAtomic(names_path, names.dump()); !s) return *why = s.message(), false;
+  const std::string command = fmt::format("'{}' '{}' --three '{}' --source '{}' --target '{}' --names '{}' --reps {} > '{}'",
+                                          node, script.string(), three.string(), source, target, names_path, reps,
+                                          result_path);
+  if (std::system(command.c_str()) != 0) return *why = "three_retarget.mjs failed: " + command, false;
+  std::string text;
+  if (Status s = ReadFileToString(result_path, &text); !s) return *why = s.message(), false;
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (!j.is_object() || !j.contains("parse_s") || !j.contains("retarget_s")) {
+    return *why = "three_retarget.mjs printed no times", false;
+  }
+  *parse_s = j["parse_s"].get<double>();
+  *retarget_s = j["retarget_s"].get<double>();
+  return true;
+}
+
+}  // namespace
+
+std::string LoadAverage() {
+  // /proc files report size 0, so ReadFileToString (bounded by the size) reads nothing.
+  std::ifstream in("/proc/loadavg");
+  std::string text;
+  if (!std::getline(in, text)) return "load average not readable";
+  const size_t third_space = text.find(' ', text.find(' ', text.find(' ') + 1) + 1);
+  return "load average " + text.substr(0, third_space) + " (1, 5, 15 min)";
+}
+
+int BenchRetarget(const Args& args) {
+  std::string source = SharedDatasetsDir() + "/bvh/assimp_cmu/01_01.bvh";
+  std::string target = SharedDatasetsDir() + "/gltf/quaternius_cc0/RobotExpressive_robot.glb";
+  int reps = 5;
+  std::vector<std::string> files;
+  for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--reps" && i + 1 < args.size()) {
+      reps = std::max(1, std::atoi(args[++i].c_str()));
+    } else {
+      files.push_back(args[i]);
+    }
+  }
+  if (files.size() == 2) {
+    source = files[0];
+    target = files[1];
+  } else if (!files.empty()) {
+    std::fprintf(stderr, "usage: bvhfit-bench retarget [SOURCE.bvh TARGET] [--reps 5]\n");
+    return 2;
+  }
+  std::error_code ec;
+  const fs::path scratch = fs::temp_directory_path() / fmt::format("bvhfit_bench_retarget_{}", ::getpid());
+  fs::create_directories(scratch, ec);
+  struct Cleanup {
+    fs::path dir;
+    ~Cleanup() {
+      std::error_code e;
+      fs::remove_all(dir, e);
+    }
+  } cleanup{scratch};
+
+  std::printf("retarget: %s onto %s, best of %d, %s\n", source.c_str(), target.c_str(), reps, LoadAverage().c_str());
+  const std::string cli = SiblingBinary("bvhfit");
+  WholeCommand whole[2];
+  const char* exts[2] = {".glb", ".bvh"};
+  for (int k = 0; k < 2; ++k) {
+    whole[k] = RunBest(reps, {cli, "retarget", source, target, "-o", (scratch / (std::string("out") + exts[k])).string()});
+    if (whole[k].exit_code != 0) {
+      std::fprintf(stderr, "bvhfit-bench retarget: `bvhfit retarget ... -o out%s` exited %d\n", exts[k],
+                   whole[k].exit_code);
+      return 2;
+    }
+    std::printf("  whole command to %s: %.3f s wall, %.3f s CPU (goal < 0.15 s wall: %s)\n", exts[k],
+                whole[k].best_wall_s, whole[k].best_cpu_s, whole[k].best_wall_s < 0.15 ? "met" : "MISSED");
+  }
+
+  // The phases of `retarget`, in process.
+  app::SolvedPair solved;
+  MapOptions map_options;
+  SolveOptions options;
+  ApplyOptions apply;
+  double t_read = 0, t_rig = 0, t_map = 0, t_solve = 0, t_measure = 0, t_floor = 0, t_glb = 0, t_bvh = 0;
+  bool ok = BestSeconds(reps, [&] {
+    solved.source = RawBvh();
+    if (Status s = ReadMotionSource({source}, "", &solved.source); !s) return s;
+    return ApplySourceUp("auto", &solved.source);
+  }, &t_read, "read clip");
+  ok = ok && BestSeconds(reps, [&] { return LoadRig(target, RigLoadOptions{}, &solved.rig); }, &t_rig, "read rig");
+  ok = ok && BestSeconds(reps, [&] {
+    if (Status s = app::TargetAxesFromOption("auto", solved.rig, &options.target_from_source_axes); !s) return s;
+    if (Status s = app::ScaleFromOption("auto", solved.source, solved.rig, &options.scale); !s) return s;
+    solved.options = options;
+    map_options.target_hints = HintsFromRig(solved.rig);
+    return MapSkeletons(BvhSkeleton(solved.source), solved.rig.skeleton, map_options, &solved.mapping);
+  }, &t_map, "map");
+  ok = ok && BestSeconds(reps, [&] {
+    return SolveCfg(solved.source, solved.rig, solved.mapping, options, &solved.cfg, &solved.report);
+  }, &t_solve, "solve");
+  ok = ok && BestSeconds(reps, [&] { return app::MeasureSolved(false, 2000, &solved); }, &t_measure, "measure");
+  ok = ok && BestSeconds(reps, [&] {
+    apply = ApplyOptions();
+    apply.target_from_source_axes = options.target_from_source_axes;
+    apply.scale = options.scale;
+    return app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &apply);
+  }, &t_floor, "floor");
+  const std::string animation = fs::path(source).stem().string();
+  ok = ok && BestSeconds(reps, [&] {
+    return app::WriteAppliedMotion((scratch / "phase.glb").string(), solved.source, solved.rig, solved.cfg, apply, animation);
+  }, &t_glb, "apply + write .glb");
+  ok = ok && BestSeconds(reps, [&] {
+    return app::WriteAppliedMotion((scratch / "phase.bvh").string(), solved.source, solved.rig, solved.cfg, apply, animation);
+  }, &t_bvh, "apply + write .bvh");
+  if (!ok) return 2;
+  const double common = t_read + t_rig + t_map + t_solve + t_measure + t_floor;
+  std::printf("  in process (%lld frames x %zu bones), ms: read clip %.1f, read rig %.1f, map %.1f, solve %.1f, "
+              "measure %.1f, floor %.1f, apply + write .glb %.1f / .bvh %.1f; sum %.1f (.glb) / %.1f (.bvh)\n",
+              static_cast<long long>(solved.source.num_frames), solved.cfg.lines.size(), 1e3 * t_read, 1e3 * t_rig,
+              1e3 * t_map, 1e3 * t_solve, 1e3 * t_measure, 1e3 * t_floor, 1e3 * t_glb, 1e3 * t_bvh,
+              1e3 * (common + t_glb), 1e3 * (common + t_bvh));
+
+  double three_parse = 0, three_retarget = 0;
+  std::string why;
+  if (ThreeRetarget(source, target, solved, reps, scratch, &three_parse, &three_retarget, &why)) {
+    const double three = three_parse + three_retarget;
+    std::printf("  peer three.js retargetClip (Node, start-up excluded): parse %.3f s + retarget %.3f s = %.3f s; "
+                "bvhfit's whole command to .glb is %.1fx faster (wall), to .bvh %.1fx\n",
+                three_parse, three_retarget, three, three / whole[0].best_wall_s, three / whole[1].best_wall_s);
+  } else {
+    std::printf("  peer three.js retargetClip: not measured: %s\n", why.c_str());
+  }
+  return 0;
+}
+
+}  // namespace bvhfit::bench
