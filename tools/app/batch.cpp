@@ -531,7 +531,7 @@ namespace bvhfit::app {
 
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
-                          ClipMeasure* measure, const std::string& floor) {
+                          ClipMeasure* measure, const std::string& floor, bool sync_output) {
   if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
@@ -564,7 +564,9 @@ Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cf
   measure->limb_error_mean_deg = counted ? sum / counted : nan;
   measure->limb_error_max_deg = counted ? max : nan;
   fs::create_directories(fs::path(output_path).parent_path(), ec_unused);
-  return WriteTargetMotion(output_path, target, motion, fs::path(output_path).stem().string());
+  OutputOptions output;
+  output.sync = sync_output;
+  return WriteTargetMotion(output_path, target, motion, fs::path(output_path).stem().string(), output);
 }
 
 namespace {
@@ -776,6 +778,96 @@ Status CheckFiniteWorldPositions(const RawBvh& bvh, const std::string& file_name
   return Status::Ok();
 }
 
+namespace {
+
+// The journal that --resume trusts, appended only with clips whose outputs are durable
+// (BatchOptions::durable_group): entries wait until a group is full (or the longest wait
+// has passed since its first entry); then one syncfs of OUTDIR's filesystem makes every
+// output renamed so far durable, and the group's entries are appended. A syncfs that
+// fails turns the group's "ok" entries into failures (their outputs may not survive a
+// crash). With a group of 1 the writers fsync each output and entries go in at once.
+class DurableJournal {
+ public:
+  DurableJournal(std::FILE* journal, const std::string& out_dir, int group, double max_wait_s)
+      : journal_(journal), group_(group), max_wait_(max_wait_s) {
+    if (group_ > 1) dir_fd_ = ::open(out_dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  }
+  ~DurableJournal() {
+    if (dir_fd_ >= 0) ::close(dir_fd_);
+  }
+  DurableJournal(const DurableJournal&) = delete;
+  DurableJournal& operator=(const DurableJournal&) = delete;
+
+  // Whether writers may skip their own fsync (this journal syncs them in groups).
+  bool grouped() const { return dir_fd_ >= 0; }
+
+  // A finished clip's entries; the caller keeps them alive until Flush returns.
+  void Add(std::vector<ClipReport>* entries) {
+    std::vector<std::vector<ClipReport>*> group;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (pending_.empty()) first_pending_ = std::chrono::steady_clock::now();
+      pending_.push_back(entries);
+      const bool full = !grouped() || static_cast<int>(pending_.size()) >= group_ ||
+                        std::chrono::steady_clock::now() - first_pending_ > max_wait_;
+      if (!full) return;
+      group.swap(pending_);
+    }
+    SyncAndAppend(group);
+  }
+
+  // Every pending entry made durable and appended (before report.json is written).
+  void Flush() {
+    std::vector<std::vector<ClipReport>*> group;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      group.swap(pending_);
+    }
+    if (!group.empty()) SyncAndAppend(group);
+  }
+
+  int syncs() const { return syncs_; }
+  double sync_seconds() const { return sync_seconds_; }
+
+ private:
+  void SyncAndAppend(const std::vector<std::vector<ClipReport>*>& group) {
+    std::string failure;
+    double seconds = 0.0;
+    if (grouped()) {
+      const auto start = std::chrono::steady_clock::now();
+      if (::syncfs(dir_fd_) != 0) failure = std::strerror(errno);
+      seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
+    std::lock_guard<std::mutex> lock(journal_mutex_);
+    if (grouped()) ++syncs_, sync_seconds_ += seconds;
+    for (std::vector<ClipReport>* entries : group) {
+      for (ClipReport& c : *entries) {
+        if (!failure.empty() && c.status == "ok") {
+          c.status = "failed";
+          c.error = c.output + ": written, but syncfs could not make it durable: " + failure;
+        }
+        if (c.status == "skipped" || !journal_) continue;
+        const std::string line = ClipToJson(c).dump() + "\n";
+        std::fwrite(line.data(), 1, line.size(), journal_);
+      }
+    }
+    if (journal_) std::fflush(journal_);
+  }
+
+  std::FILE* journal_;
+  const int group_;
+  const std::chrono::duration<double> max_wait_;
+  int dir_fd_ = -1;
+  std::mutex mutex_;  // pending_, first_pending_
+  std::vector<std::vector<ClipReport>*> pending_;
+  std::chrono::steady_clock::time_point first_pending_;
+  std::mutex journal_mutex_;  // the journal file and the counters
+  int syncs_ = 0;
+  double sync_seconds_ = 0.0;
+};
+
+}  // namespace
+
 Status RunBatch(const BatchOptions& options, BatchReport* report) {
   const auto start = std::chrono::steady_clock::now();
   *report = BatchReport();
@@ -930,7 +1022,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   std::FILE* journal = std::fopen(journal_path.c_str(), options.resume ? "ab" : "wb");
   // A torn last line gets its own line, so what this run appends parses.
   if (journal && !journal_text.empty() && journal_text.back() != '\n') std::fputc('\n', journal);
-  std::mutex journal_mutex;
+  DurableJournal durable(journal, options.output_dir, options.durable_group, options.durable_max_wait_s);
 
   std::vector<std::vector<ClipReport>> results(tasks.size(), std::vector<ClipReport>(num_targets));
 
@@ -1159,7 +1251,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       ClipMeasure measure;
       if (Status s = RetargetClipToFile(clip, target.rig, *cfg, c.cfg_source == "solved" ? output_path_of_cfg(c.cfg) : c.cfg,
                                         target.target_from_source_axes, options.scale, output_path, &measure,
-                                        options.floor);
+                                        options.floor, !durable.grouped());
           !s) {
         c.status = "failed";
         c.error = s.message();
@@ -1171,15 +1263,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       c.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - target_start).count() +
                  read_s / static_cast<double>(num_targets);
     }
-    if (journal) {
-      std::lock_guard<std::mutex> lock_guard(journal_mutex);
-      for (const ClipReport& c : out) {
-        if (c.status == "skipped") continue;
-        const std::string line = ClipToJson(c).dump() + "\n";
-        std::fwrite(line.data(), 1, line.size(), journal);
-      }
-      std::fflush(journal);
-    }
+    durable.Add(&out);
   };
   auto on_exception = [&](int task, const std::string& message) {
     for (ClipReport& c : results[static_cast<size_t>(task)]) {
@@ -1199,7 +1283,10 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     return worst;
   };
   RunPool(static_cast<int>(tasks.size()), options.driver, step, on_exception, describe, status_of);
+  durable.Flush();  // every output durable before the report lists it
   if (journal) std::fclose(journal);
+  report->durable_syncs = durable.syncs();
+  report->durable_sync_s = durable.sync_seconds();
 
   for (auto& per_clip : results) {
     for (ClipReport& c : per_clip) report->clips.push_back(std::move(c));

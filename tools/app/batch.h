@@ -95,6 +95,10 @@ struct BatchReport {
   std::vector<ClipReport> clips;         // sorted by (input, target)
   std::vector<SkippedFile> skipped_files;  // *.bvh names that are not clips, sorted
   double wall_time_s = 0.0;
+  // This run's group syncs (BatchOptions::durable_group) and the seconds spent in them;
+  // not written to report.json.
+  int durable_syncs = 0;
+  double durable_sync_s = 0.0;
 
   int Count(std::string_view status) const;
 };
@@ -143,6 +147,13 @@ struct BatchOptions {
   std::string scale = "auto";         // as `apply --scale`
   std::string rest = "bind";          // as `--rest bind|node`
   DriverOptions driver;
+  // Durability (docs/batch.md): .bvh and .glb outputs are renamed into place without an
+  // fsync each; after every `durable_group` finished clips (or durable_max_wait_s) one syncfs of OUTDIR's
+  // filesystem makes them durable, and only then are they appended to the journal that
+  // --resume trusts, and report.json is written after the last group. 1: every output is
+  // fsynced by its writer before its entry is appended (.dsq and .gltf always are).
+  int durable_group = 64;
+  double durable_max_wait_s = 5.0;
 };
 
 // The output path of a clip, relative to the output folder: the input's relative path
@@ -169,11 +180,12 @@ struct ClipMeasure {
 };
 // Validates the cfg against both skeletons, applies it, measures it and writes the result
 // atomically to `output_path` (by extension: .glb/.gltf = the target file with the motion
-// added, .bvh = the target skeleton). `scale` as ScaleFromOption (tools/app/app.h).
+// added, .bvh = the target skeleton); `sync_output` false: without an fsync of a .bvh or
+// .glb (OutputOptions::sync), the caller makes it durable. `scale` as ScaleFromOption (tools/app/app.h).
 // `cfg_name` names the cfg in messages. `floor` as FloorFromOption.
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
-                          ClipMeasure* measure, const std::string& floor = "source");
+                          ClipMeasure* measure, const std::string& floor = "source", bool sync_output = true);
 
 // The report's file name in the output folder for this shard.
 std::string BatchReportName(const Shard& shard);

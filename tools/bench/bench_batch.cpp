@@ -1,19 +1,25 @@
-// bvhfit-bench batch [--seconds S] [--jobs N] [--target RIG] [--format glb|bvh] [--datasets DIR]
+// bvhfit-bench batch [--corpus N] [--jobs N] [--target RIG] [--format glb|bvh] [--group G] [--datasets DIR]
 //
-// Throughput of `bvhfit batch` (tools/app/batch.h) over every BVH in ../shared/datasets:
-// whole runs (discovery, one solve per skeleton, apply, measure, atomic writes, report)
-// repeated into a fresh temporary folder until about S seconds (default 60) have passed.
-// Prints clips per second and bone-frames per second (frames x cfg lines, summed over the
-// clips that succeeded).
+// Throughput of `bvhfit batch` (tools/app/batch.h) end to end (discovery, one solve per
+// skeleton, apply, measure, atomic writes, durability, report) over a corpus the bench
+// builds: the shared clips (../shared/datasets/bvh) copied round-robin to N files
+// (default 2,500, about the size of the CMU library) in a temporary folder, never in the
+// project. Runs each format (default both: .bvh, goal >= 2e6 bone-frames/s; .glb, goal
+// >= 1e6) with 2 jobs, durability grouped (one syncfs per G outputs, default 64), then
+// .bvh again with an fsync per output, so the cost of durability is measured, not
+// guessed. Bone-frames: frames x cfg lines, summed over the clips that succeeded.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <random>
 #include <string>
 #include <thread>
+#include <vector>
+
+#include <fmt/format.h>
 
 #include "tools/app/batch.h"
 #include "tools/bench/bench.h"
@@ -37,19 +43,73 @@ std::string FindDatasets() {
   return "";
 }
 
+// The clips copied round-robin to `count` files, 100 per folder; the bytes copied.
+bool MakeCorpus(const std::string& clips_dir, int count, const fs::path& corpus, double* bytes) {
+  std::vector<fs::path> clips;
+  std::error_code ec;
+  for (const auto& e : fs::recursive_directory_iterator(clips_dir, ec)) {
+    if (e.is_regular_file() && e.path().extension() == ".bvh") clips.push_back(e.path());
+  }
+  std::sort(clips.begin(), clips.end());
+  if (clips.empty()) return false;
+  *bytes = 0.0;
+  for (int i = 0; i < count; ++i) {
+    const fs::path& from = clips[static_cast<size_t>(i) % clips.size()];
+    const fs::path dir = corpus / fmt::format("d{:03d}", i / 100);
+    fs::create_directories(dir, ec);
+    const fs::path to = dir / fmt::format("{:05d}_{}", i, from.filename().string());
+    if (!fs::copy_file(from, to, fs::copy_options::overwrite_existing, ec)) return false;
+    *bytes += static_cast<double>(fs::file_size(to, ec));
+  }
+  return true;
+}
+
+struct Round {
+  double wall_s = 0.0, bone_frames = 0.0;
+  int clips = 0, failed = 0, syncs = 0;
+  double sync_s = 0.0;
+};
+
+bool RunRound(app::BatchOptions options, const fs::path& out, Round* round) {
+  options.output_dir = out.string();
+  app::BatchReport report;
+  const auto start = std::chrono::steady_clock::now();
+  if (Status s = app::RunBatch(options, &report); !s) {
+    std::fprintf(stderr, "bvhfit-bench batch: %s\n", s.message().c_str());
+    return false;
+  }
+  round->wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  int shown = 0;
+  for (const app::ClipReport& c : report.clips) {
+    ++round->clips;
+    if (c.status == "ok") {
+      round->bone_frames += static_cast<double>(c.frames) * c.bones;
+    } else {
+      ++round->failed;
+      if (shown++ < 3) std::fprintf(stderr, "  failed: %s: %s\n", c.input.c_str(), c.error.c_str());
+    }
+  }
+  round->syncs = report.durable_syncs;
+  round->sync_s = report.durable_sync_s;
+  std::error_code ec;
+  fs::remove_all(out, ec);  // keep the scratch disk use to one round
+  return true;
+}
+
 }  // namespace
 
 int BenchBatch(const Args& args) {
-  double seconds = 60.0;
-  int jobs = 0;
+  int corpus_size = 2500, jobs = 2, group = 64;
   std::string target, format, datasets;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     const bool has_value = i + 1 < args.size();
-    if (a == "--seconds" && has_value) {
-      seconds = std::atof(args[++i].c_str());
+    if (a == "--corpus" && has_value) {
+      corpus_size = std::max(1, std::atoi(args[++i].c_str()));
     } else if (a == "--jobs" && has_value) {
       jobs = std::atoi(args[++i].c_str());
+    } else if (a == "--group" && has_value) {
+      group = std::max(1, std::atoi(args[++i].c_str()));
     } else if (a == "--target" && has_value) {
       target = args[++i];
     } else if (a == "--format" && has_value) {
@@ -58,7 +118,7 @@ int BenchBatch(const Args& args) {
       datasets = args[++i];
     } else {
       std::fprintf(stderr,
-                   "usage: bvhfit-bench batch [--seconds S] [--jobs N] [--target RIG] [--format glb|bvh] "
+                   "usage: bvhfit-bench batch [--corpus N] [--jobs N] [--target RIG] [--format glb|bvh] [--group G] "
                    "[--datasets DIR]\n");
       return 2;
     }
@@ -69,52 +129,53 @@ int BenchBatch(const Args& args) {
     return 2;
   }
   if (target.empty()) target = datasets + "/gltf/quaternius_cc0/RobotExpressive_robot.glb";
-
-  std::random_device rd;
-  const fs::path scratch = fs::temp_directory_path() / ("bvhfit_bench_batch_" + std::to_string(rd()));
+  const fs::path scratch = fs::temp_directory_path() / fmt::format("bvhfit_bench_batch_{}", ::getpid());
+  struct Cleanup {
+    fs::path dir;
+    ~Cleanup() {
+      std::error_code e;
+      fs::remove_all(dir, e);
+    }
+  } cleanup{scratch};
+  double corpus_bytes = 0.0;
+  if (!MakeCorpus(datasets + "/bvh", corpus_size, scratch / "corpus", &corpus_bytes)) {
+    std::fprintf(stderr, "bvhfit-bench batch: cannot build the corpus from %s/bvh in %s\n", datasets.c_str(),
+                 scratch.c_str());
+    return 2;
+  }
+  std::printf("batch: %d clips (%s/bvh copied round-robin, %.0f MB) onto %s, jobs %d of %u cores, %s\n", corpus_size,
+              datasets.c_str(), corpus_bytes / 1e6, fs::path(target).filename().c_str(), jobs,
+              std::thread::hardware_concurrency(), LoadAverage().c_str());
   app::BatchOptions options;
-  options.inputs = {datasets + "/bvh"};
+  options.inputs = {(scratch / "corpus").string()};
   options.targets = {target};
-  options.format = format;
   options.driver.jobs = jobs;
   options.driver.progress = app::ProgressStyle::kQuiet;
-
-  int rounds = 0, clips = 0, failed = 0;
-  double bone_frames = 0.0, busy_s = 0.0;
-  const auto start = std::chrono::steady_clock::now();
-  while (rounds == 0 || busy_s < seconds) {
-    options.output_dir = (scratch / std::to_string(rounds)).string();
-    app::BatchReport report;
-    const auto round_start = std::chrono::steady_clock::now();
-    if (Status s = app::RunBatch(options, &report); !s) {
-      std::fprintf(stderr, "bvhfit-bench batch: %s\n", s.message().c_str());
-      std::error_code ec;
-      fs::remove_all(scratch, ec);
-      return 2;
-    }
-    busy_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - round_start).count();
-    for (const app::ClipReport& c : report.clips) {
-      ++clips;
-      if (c.status == "ok") {
-        bone_frames += static_cast<double>(c.frames) * c.bones;
-      } else {
-        ++failed;
-        if (rounds == 0) std::fprintf(stderr, "  failed: %s: %s\n", c.input.c_str(), c.error.c_str());
-      }
-    }
-    ++rounds;
-    std::error_code ec;
-    fs::remove_all(options.output_dir, ec);  // keep the scratch disk use to one round
+  std::vector<std::string> formats = format.empty() ? std::vector<std::string>{"bvh", "glb"} : std::vector<std::string>{format};
+  double grouped_bvh_s = 0.0;
+  for (const std::string& f : formats) {
+    options.format = f;
+    options.durable_group = group;
+    Round r;
+    if (!RunRound(options, scratch / ("out_" + f), &r)) return 2;
+    const double goal = f == "glb" ? 1e6 : 2e6;
+    const double rate = r.bone_frames / r.wall_s;
+    std::printf("  .%s, one syncfs per %d outputs: %.1f s wall, %.1f clips/s, %.3g bone-frames/s (goal >= %.0e: %s); "
+                "%d syncs took %.2f s; %d of %d clips failed\n",
+                f.c_str(), group, r.wall_s, r.clips / r.wall_s, rate, goal, rate >= goal ? "met" : "MISSED", r.syncs,
+                r.sync_s, r.failed, r.clips);
+    if (f == "bvh") grouped_bvh_s = r.wall_s;
   }
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::error_code ec;
-  fs::remove_all(scratch, ec);
-  const unsigned cores = std::thread::hardware_concurrency();
-  std::printf("batch: %d rounds x %d clips of %s onto %s (%s), jobs %d of %u cores\n", rounds, clips / rounds,
-              (datasets + "/bvh").c_str(), fs::path(target).filename().c_str(),
-              format.empty() ? "default format" : format.c_str(), jobs > 0 ? jobs : static_cast<int>(cores), cores);
-  std::printf("batch: %.1f s: %.2f clips/s, %.3g bone-frames/s (%d of %d clip runs failed)\n", wall_s,
-              clips / busy_s, bone_frames / busy_s, failed, clips);
+  if (grouped_bvh_s > 0) {
+    options.format = "bvh";
+    options.durable_group = 1;
+    Round r;
+    if (!RunRound(options, scratch / "out_fsync", &r)) return 2;
+    std::printf("  .bvh, an fsync per output (the old way): %.1f s wall, %.3g bone-frames/s: durability per file costs "
+                "%.1f s (%.0f%%) more than grouped\n",
+                r.wall_s, r.bone_frames / r.wall_s, r.wall_s - grouped_bvh_s,
+                100.0 * (r.wall_s - grouped_bvh_s) / grouped_bvh_s);
+  }
   return 0;
 }
 
