@@ -6,6 +6,7 @@
 #include <cstring>
 #include <map>
 
+#include <Eigen/LU>
 #include <Eigen/SVD>
 #include <fmt/format.h>
 #include <tiny_gltf.h>
@@ -73,6 +74,21 @@ Transform RigidPart(const Mat4& m, double* scale_deviation) {
 }  // namespace
 
 Mat3 NearestRotation(const Mat3& m, double* scale_deviation) {
+  // Without the singular values: Newton's iteration for the polar factor, X <- (X +
+  // X^-T) / 2, from the matrix over its uniform scale, which costs a fraction of the SVD
+  // (the glTF writer decomposes every animated node of every frame). A rig's matrices
+  // are rotations times a scale up to the file's float32 rounding (1e-6 off orthonormal),
+  // so two or three steps reach 1e-13, the SVD's answer to within rounding; anything far
+  // from that (shear, a mirror) takes the SVD.
+  if (!scale_deviation && m.determinant() > 0) {
+    Mat3 x = m / std::cbrt(m.determinant());
+    for (int step = 0; step < 6; ++step) {
+      const double off = (x.transpose() * x - Mat3::Identity()).cwiseAbs().maxCoeff();
+      if (off < 1e-13) return x;
+      if (off > 0.1) break;
+      x = 0.5 * (x + Mat3(x.inverse().transpose()));
+    }
+  }
   Eigen::JacobiSVD<Mat3> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Mat3 u = svd.matrixU();
   const Mat3 v = svd.matrixV();

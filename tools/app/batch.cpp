@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <set>
@@ -780,16 +781,32 @@ Status CheckFiniteWorldPositions(const RawBvh& bvh, const std::string& file_name
 
 namespace {
 
-// The journal that --resume trusts, appended only with clips whose outputs are durable
-// (BatchOptions::durable_group): entries wait until a group is full (or the longest wait
-// has passed since its first entry); then one syncfs of OUTDIR's filesystem makes every
-// output renamed so far durable, and the group's entries are appended. A syncfs that
-// fails turns the group's "ok" entries into failures (their outputs may not survive a
-// crash). With a group of 1 the writers fsync each output and entries go in at once.
+// Journal lines of clips whose outputs are not synced yet carry the machine's boot id
+// (kJournalBoot); a kJournalSynced line says every line above it is durable. --resume
+// trusts a line with a boot id only when the machine has not restarted since (a kill -9
+// loses nothing the kernel has; a power loss may), and every other line.
+constexpr const char* kJournalBoot = "unsynced_boot_id";
+constexpr const char* kJournalSynced = "synced";
+
+// /proc/sys/kernel/random/boot_id, or "" (then unsynced lines are never trusted).
+std::string BootId() {
+  std::ifstream in("/proc/sys/kernel/random/boot_id");
+  std::string id;
+  std::getline(in, id);
+  return id;
+}
+
+// The journal that --resume trusts (BatchOptions::durable_group). Each finished clip's
+// entries are appended at once, marked with the boot id while its output is not synced;
+// when a group is full (or the longest wait has passed since its first entry) one
+// syncfs of OUTDIR's filesystem makes every output renamed so far durable and a
+// kJournalSynced line is appended. A syncfs that fails turns the group's "ok" entries
+// into failures (journaled again, so --resume redoes them). With a group of 1 the
+// writers fsync each output and entries go in unmarked.
 class DurableJournal {
  public:
-  DurableJournal(std::FILE* journal, const std::string& out_dir, int group, double max_wait_s)
-      : journal_(journal), group_(group), max_wait_(max_wait_s) {
+  DurableJournal(std::FILE* journal, const std::string& out_dir, int group, double max_wait_s, std::string boot)
+      : journal_(journal), group_(group), max_wait_(max_wait_s), boot_(std::move(boot)) {
     if (group_ > 1) dir_fd_ = ::open(out_dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   }
   ~DurableJournal() {
@@ -803,12 +820,14 @@ class DurableJournal {
 
   // A finished clip's entries; the caller keeps them alive until Flush returns.
   void Add(std::vector<ClipReport>* entries) {
+    Append(*entries, grouped());
+    if (!grouped()) return;
     std::vector<std::vector<ClipReport>*> group;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       if (pending_.empty()) first_pending_ = std::chrono::steady_clock::now();
       pending_.push_back(entries);
-      const bool full = !grouped() || static_cast<int>(pending_.size()) >= group_ ||
+      const bool full = static_cast<int>(pending_.size()) >= group_ ||
                         std::chrono::steady_clock::now() - first_pending_ > max_wait_;
       if (!full) return;
       group.swap(pending_);
@@ -830,33 +849,52 @@ class DurableJournal {
   double sync_seconds() const { return sync_seconds_; }
 
  private:
-  void SyncAndAppend(const std::vector<std::vector<ClipReport>*>& group) {
-    std::string failure;
-    double seconds = 0.0;
-    if (grouped()) {
-      const auto start = std::chrono::steady_clock::now();
-      if (::syncfs(dir_fd_) != 0) failure = std::strerror(errno);
-      seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    }
+  void Append(const std::vector<ClipReport>& entries, bool unsynced) {
     std::lock_guard<std::mutex> lock(journal_mutex_);
-    if (grouped()) ++syncs_, sync_seconds_ += seconds;
-    for (std::vector<ClipReport>* entries : group) {
-      for (ClipReport& c : *entries) {
-        if (!failure.empty() && c.status == "ok") {
+    if (!journal_) return;
+    for (const ClipReport& c : entries) {
+      if (c.status == "skipped") continue;
+      json j = ClipToJson(c);
+      if (unsynced) j[kJournalBoot] = boot_;
+      const std::string line = j.dump() + "\n";
+      std::fwrite(line.data(), 1, line.size(), journal_);
+    }
+    std::fflush(journal_);
+  }
+
+  // The journal stays locked from before the syncfs until its line is written: every clip
+  // line above that line had its output renamed before the syncfs began, so it is
+  // covered; a clip finishing meanwhile waits and is journaled below it.
+  void SyncAndAppend(const std::vector<std::vector<ClipReport>*>& group) {
+    std::unique_lock<std::mutex> lock(journal_mutex_);
+    const auto start = std::chrono::steady_clock::now();
+    const std::string failure = ::syncfs(dir_fd_) != 0 ? std::strerror(errno) : "";
+    ++syncs_;
+    sync_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!failure.empty()) {
+      lock.unlock();
+      for (std::vector<ClipReport>* entries : group) {
+        bool changed = false;
+        for (ClipReport& c : *entries) {
+          if (c.status != "ok") continue;
           c.status = "failed";
           c.error = c.output + ": written, but syncfs could not make it durable: " + failure;
+          changed = true;
         }
-        if (c.status == "skipped" || !journal_) continue;
-        const std::string line = ClipToJson(c).dump() + "\n";
-        std::fwrite(line.data(), 1, line.size(), journal_);
+        if (changed) Append(*entries, false);
       }
+      return;
     }
-    if (journal_) std::fflush(journal_);
+    if (!journal_) return;
+    const std::string line = json{{kJournalSynced, true}}.dump() + "\n";
+    std::fwrite(line.data(), 1, line.size(), journal_);
+    std::fflush(journal_);
   }
 
   std::FILE* journal_;
   const int group_;
   const std::chrono::duration<double> max_wait_;
+  const std::string boot_;
   int dir_fd_ = -1;
   std::mutex mutex_;  // pending_, first_pending_
   std::vector<std::vector<ClipReport>*> pending_;
@@ -994,6 +1032,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   // clips an interrupted run finished after that report).
   std::map<std::pair<std::string, std::string>, ClipReport> previous;
   std::string journal_text;
+  const std::string boot = BootId();
+  std::vector<std::pair<std::string, ClipReport>> unsynced;  // journal lines not yet synced, with their boot id
   if (options.resume) {
     BatchReport old;
     if (fs::exists(report_path)) {
@@ -1012,17 +1052,33 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         if (end == std::string::npos) break;  // a torn last line (killed mid-write): that clip is redone
         const json j = json::parse(journal_text.substr(at, end - at), nullptr, false);
         at = end + 1;
-        if (j.is_object()) {
-          ClipReport c = ClipFromJson(j);
-          previous[{c.input, c.target}] = std::move(c);
+        if (!j.is_object()) continue;
+        if (j.contains(kJournalSynced)) {  // everything above is durable
+          for (auto& [line_boot, c] : unsynced) previous[{c.input, c.target}] = std::move(c);
+          unsynced.clear();
+          continue;
         }
+        ClipReport c = ClipFromJson(j);
+        if (!j.contains(kJournalBoot)) {  // written after its output's fsync, or a failure
+          unsynced.erase(std::remove_if(unsynced.begin(), unsynced.end(),
+                                        [&](const auto& u) { return u.second.input == c.input && u.second.target == c.target; }),
+                         unsynced.end());
+          previous[{c.input, c.target}] = std::move(c);
+        } else {
+          unsynced.emplace_back(j.value(kJournalBoot, ""), std::move(c));
+        }
+      }
+      // Not synced, but trusted while the machine has not restarted since (kill -9 loses
+      // nothing the kernel holds).
+      for (auto& [line_boot, c] : unsynced) {
+        if (!boot.empty() && line_boot == boot) previous[{c.input, c.target}] = std::move(c);
       }
     }
   }
   std::FILE* journal = std::fopen(journal_path.c_str(), options.resume ? "ab" : "wb");
   // A torn last line gets its own line, so what this run appends parses.
   if (journal && !journal_text.empty() && journal_text.back() != '\n') std::fputc('\n', journal);
-  DurableJournal durable(journal, options.output_dir, options.durable_group, options.durable_max_wait_s);
+  DurableJournal durable(journal, options.output_dir, options.durable_group, options.durable_max_wait_s, boot);
 
   std::vector<std::vector<ClipReport>> results(tasks.size(), std::vector<ClipReport>(num_targets));
 

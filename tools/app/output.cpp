@@ -79,29 +79,10 @@ std::string BvhName(const std::string& name, int index) {
 
 // --- glTF ---------------------------------------------------------------------------
 
-// NearestRotation without an SVD (which costs more than the rest of a frame): Newton's
-// iteration for the polar factor, X <- (X + X^-T) / 2, from the matrix over its uniform
-// scale. A rig's node matrices are rotations times a scale, up to the file's float32
-// rounding (1e-6 off orthonormal), so two or three steps reach 1e-13, the SVD's answer to
-// within rounding; anything far from that (shear, a mirror) takes the SVD.
-Mat3 FastNearestRotation(const Mat3& linear) {
-  const double det = linear.determinant();
-  if (det > 0) {
-    Mat3 x = linear / std::cbrt(det);
-    for (int step = 0; step < 6; ++step) {
-      const double off = (x.transpose() * x - Mat3::Identity()).cwiseAbs().maxCoeff();
-      if (off < 1e-13) return x;
-      if (off > 0.1) break;
-      x = 0.5 * (x + Mat3(x.inverse().transpose()));
-    }
-  }
-  return NearestRotation(linear);
-}
-
 void Decompose(const Mat4& m, Vec3* t, Quat* r, Vec3* s) {
   *t = m.block<3, 1>(0, 3);
   const Mat3 linear = m.block<3, 3>(0, 0);
-  const Mat3 rotation = FastNearestRotation(linear);
+  const Mat3 rotation = NearestRotation(linear);
   *r = Quat(rotation).normalized();
   *s = (rotation.transpose() * linear).diagonal();
 }
@@ -123,7 +104,7 @@ bool ScaleDiffers(const Mat3& linear, const Vec3& reference) {
       if ((off.array() - bound).maxCoeff() > kTolerance) return true;
     }
   }
-  const Mat3 rotation = FastNearestRotation(linear);
+  const Mat3 rotation = NearestRotation(linear);
   return ((rotation.transpose() * linear).diagonal() - reference).cwiseAbs().maxCoeff() > kTolerance;
 }
 

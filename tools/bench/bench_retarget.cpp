@@ -213,6 +213,10 @@ int BenchRetarget(const Args& args) {
     std::printf("  peer three.js retargetClip (Node, start-up excluded): parse %.3f s + retarget %.3f s = %.3f s; "
                 "bvhfit's whole command to .glb is %.1fx faster (wall), to .bvh %.1fx\n",
                 three_parse, three_retarget, three, three / whole[0].best_wall_s, three / whole[1].best_wall_s);
+    // retargetClip alone against apply alone (bvhfit-bench apply measures the latter).
+    std::printf("  retargetClip alone: %.3g bone-frames/s (%lld frames x %zu mapped bones / %.3f s)\n",
+                static_cast<double>(solved.source.num_frames) * solved.mapping.pairs.size() / three_retarget,
+                static_cast<long long>(solved.source.num_frames), solved.mapping.pairs.size(), three_retarget);
   } else {
     std::printf("  peer three.js retargetClip: not measured: %s\n", why.c_str());
   }
