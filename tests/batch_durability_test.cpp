@@ -3,9 +3,11 @@
 // only then does the journal (and, at the end, report.json) list them. The outputs are the
 // same bytes whichever way they were made durable.
 #include <filesystem>
+#include <fstream>
 #include <map>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "tests/test_util.h"
 #include "tools/app/batch.h"
@@ -16,6 +18,7 @@ namespace fs = std::filesystem;
 using ::bvhfit::testing::ReadFile;
 using ::bvhfit::testing::SharedDataset;
 using ::bvhfit::testing::TempDir;
+using ::bvhfit::testing::WriteFile;
 
 // Seven short real clips (Bandai, Biovision) in one folder.
 std::string SevenClips(const TempDir& dir) {
@@ -34,7 +37,8 @@ std::string SevenClips(const TempDir& dir) {
   return clips;
 }
 
-app::BatchReport RunGrouped(const std::string& clips, const std::string& out, const std::string& format, int group, int jobs) {
+app::BatchReport RunGrouped(const std::string& clips, const std::string& out, const std::string& format, int group, int jobs,
+                            bool resume = false) {
   app::BatchOptions options;
   options.inputs = {clips};
   options.targets = {SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb")};
@@ -42,6 +46,7 @@ app::BatchReport RunGrouped(const std::string& clips, const std::string& out, co
   options.format = format;
   options.durable_group = group;
   options.durable_max_wait_s = 1e9;  // groups close by count only, however slow the machine
+  options.resume = resume;
   options.driver.jobs = jobs;
   options.driver.progress = app::ProgressStyle::kQuiet;
   app::BatchReport report;
@@ -91,6 +96,51 @@ TEST(BatchDurability, TwoJobsSyncEveryGroupAndListEveryClip) {
       EXPECT_TRUE(fs::exists(fs::path(dir.File("out")) / c.output)) << c.output;
     }
   }
+}
+
+std::string ThisBoot() {
+  std::ifstream in("/proc/sys/kernel/random/boot_id");
+  std::string id;
+  std::getline(in, id);
+  return id;
+}
+
+// What a run killed before its report leaves: the journal alone, its clip lines marked
+// with `boot` (not synced yet), followed by a synced line when `synced`.
+void LeaveJournalOnly(const std::string& out, const std::string& boot, bool synced) {
+  const std::string report_path = (fs::path(out) / "report.json").string();
+  const nlohmann::json report = nlohmann::json::parse(ReadFile(report_path));
+  std::string journal;
+  for (nlohmann::json clip : report["clips"]) {
+    clip["unsynced_boot_id"] = boot;
+    journal += clip.dump() + "\n";
+  }
+  if (synced) journal += "{\"synced\":true}\n";
+  fs::remove(report_path);
+  WriteFile((fs::path(out) / ".report.json.journal").string(), journal);
+}
+
+int CountStatus(const app::BatchReport& r, const std::string& status) {
+  int n = 0;
+  for (const app::ClipReport& c : r.clips) n += c.status == status;
+  return n;
+}
+
+TEST(BatchDurability, ResumeTrustsUnsyncedLinesOnlyFromThisBoot) {
+  TempDir dir;
+  const std::string clips = SevenClips(dir), out = dir.File("out");
+  const int ok = CountStatus(RunGrouped(clips, out, "bvh", 64, 1), "ok");
+  ASSERT_GE(ok, 6);
+  ASSERT_FALSE(ThisBoot().empty());
+  // Killed (kill -9) on this boot: the kernel kept every output, so nothing is redone.
+  LeaveJournalOnly(out, ThisBoot(), false);
+  EXPECT_EQ(CountStatus(RunGrouped(clips, out, "bvh", 64, 1, true), "skipped"), ok);
+  // The machine restarted since (another boot id) and no syncfs covered them: all redone.
+  LeaveJournalOnly(out, "00000000-0000-0000-0000-000000000000", false);
+  EXPECT_EQ(CountStatus(RunGrouped(clips, out, "bvh", 64, 1, true), "ok"), ok);
+  // A synced line after them: durable whatever the boot, so kept.
+  LeaveJournalOnly(out, "00000000-0000-0000-0000-000000000000", true);
+  EXPECT_EQ(CountStatus(RunGrouped(clips, out, "bvh", 64, 1, true), "skipped"), ok);
 }
 
 }  // namespace
