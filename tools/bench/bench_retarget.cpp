@@ -173,7 +173,9 @@ int BenchRetarget(const Args& args) {
     if (Status s = ReadMotionSource({source}, "", &solved.source); !s) return s;
     return ApplySourceUp("auto", &solved.source);
   }, &t_read, "read clip");
-  ok = ok && BestSeconds(reps, [&] { return LoadRig(target, RigLoadOptions{}, &solved.rig); }, &t_rig, "read rig");
+  // Once: the process keeps the parsed glTF (LoadGltfModelShared), so a second load here
+  // would time the cache, not the reading a command does.
+  ok = ok && BestSeconds(1, [&] { return LoadRig(target, RigLoadOptions{}, &solved.rig); }, &t_rig, "read rig");
   ok = ok && BestSeconds(reps, [&] {
     if (Status s = app::TargetAxesFromOption("auto", solved.rig, &options.target_from_source_axes); !s) return s;
     if (Status s = app::ScaleFromOption("auto", solved.source, solved.rig, &options.scale); !s) return s;
@@ -201,7 +203,8 @@ int BenchRetarget(const Args& args) {
   if (!ok) return 2;
   const double common = t_read + t_rig + t_map + t_solve + t_measure + t_floor;
   std::printf("  in process (%lld frames x %zu bones), ms: read clip %.1f, read rig %.1f, map %.1f, solve %.1f, "
-              "measure %.1f, floor %.1f, apply + write .glb %.1f / .bvh %.1f; sum %.1f (.glb) / %.1f (.bvh)\n",
+              "measure %.1f, floor %.1f, apply + write .glb %.1f / .bvh %.1f; sum %.1f (.glb) / %.1f (.bvh); wall, "
+              "best of the reps (read rig: its one cold load)\n",
               static_cast<long long>(solved.source.num_frames), solved.cfg.lines.size(), 1e3 * t_read, 1e3 * t_rig,
               1e3 * t_map, 1e3 * t_solve, 1e3 * t_measure, 1e3 * t_floor, 1e3 * t_glb, 1e3 * t_bvh,
               1e3 * (common + t_glb), 1e3 * (common + t_bvh));
