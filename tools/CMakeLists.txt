@@ -26,8 +26,8 @@ find_package(assimp QUIET)
 if(assimp_FOUND AND BVHFIT_BENCH_SOURCES)
   add_executable(bvhfit-bench ${BVHFIT_BENCH_SOURCES})
   target_link_libraries(bvhfit-bench PRIVATE bvhfit_app assimp::assimp fmt::fmt nlohmann_json::nlohmann_json)
-  # `bench apply` runs tools/python/bench_apply.py from the source tree.
-  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_apply.cpp PROPERTIES
+  # `bench api` runs tools/python/bench_apply.py from the source tree.
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_api.cpp PROPERTIES
     COMPILE_DEFINITIONS BVHFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 

@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <set>
@@ -533,7 +534,7 @@ namespace bvhfit::app {
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
                           ClipMeasure* measure, const std::string& floor, const std::string& feet,
-                          const std::string& root_motion) {
+                          const std::string& root_motion, bool sync_output) {
   if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
@@ -570,7 +571,9 @@ Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cf
   measure->limb_error_mean_deg = counted ? sum / counted : nan;
   measure->limb_error_max_deg = counted ? max : nan;
   fs::create_directories(fs::path(output_path).parent_path(), ec_unused);
-  return WriteTargetMotion(output_path, target, motion, fs::path(output_path).stem().string());
+  OutputOptions output;
+  output.sync = sync_output;
+  return WriteTargetMotion(output_path, target, motion, fs::path(output_path).stem().string(), output);
 }
 
 namespace {
@@ -787,6 +790,133 @@ Status CheckFiniteWorldPositions(const RawBvh& bvh, const std::string& file_name
   return Status::Ok();
 }
 
+namespace {
+
+// Journal lines of clips whose outputs are not synced yet carry the machine's boot id
+// (kJournalBoot); a kJournalSynced line says every line above it is durable. --resume
+// trusts a line with a boot id only when the machine has not restarted since (a kill -9
+// loses nothing the kernel has; a power loss may), and every other line.
+constexpr const char* kJournalBoot = "unsynced_boot_id";
+constexpr const char* kJournalSynced = "synced";
+
+// /proc/sys/kernel/random/boot_id, or "" (then unsynced lines are never trusted).
+std::string BootId() {
+  std::ifstream in("/proc/sys/kernel/random/boot_id");
+  std::string id;
+  std::getline(in, id);
+  return id;
+}
+
+// The journal that --resume trusts (BatchOptions::durable_group). Each finished clip's
+// entries are appended at once, marked with the boot id while its output is not synced;
+// when a group is full (or the longest wait has passed since its first entry) one
+// syncfs of OUTDIR's filesystem makes every output renamed so far durable and a
+// kJournalSynced line is appended. A syncfs that fails turns the group's "ok" entries
+// into failures (journaled again, so --resume redoes them). With a group of 1 the
+// writers fsync each output and entries go in unmarked.
+class DurableJournal {
+ public:
+  DurableJournal(std::FILE* journal, const std::string& out_dir, int group, double max_wait_s, std::string boot)
+      : journal_(journal), group_(group), max_wait_(max_wait_s), boot_(std::move(boot)) {
+    if (group_ > 1) dir_fd_ = ::open(out_dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  }
+  ~DurableJournal() {
+    if (dir_fd_ >= 0) ::close(dir_fd_);
+  }
+  DurableJournal(const DurableJournal&) = delete;
+  DurableJournal& operator=(const DurableJournal&) = delete;
+
+  // Whether writers may skip their own fsync (this journal syncs them in groups).
+  bool grouped() const { return dir_fd_ >= 0; }
+
+  // A finished clip's entries; the caller keeps them alive until Flush returns.
+  void Add(std::vector<ClipReport>* entries) {
+    Append(*entries, grouped());
+    if (!grouped()) return;
+    std::vector<std::vector<ClipReport>*> group;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (pending_.empty()) first_pending_ = std::chrono::steady_clock::now();
+      pending_.push_back(entries);
+      const bool full = static_cast<int>(pending_.size()) >= group_ ||
+                        std::chrono::steady_clock::now() - first_pending_ > max_wait_;
+      if (!full) return;
+      group.swap(pending_);
+    }
+    SyncAndAppend(group);
+  }
+
+  // Every pending entry made durable and appended (before report.json is written).
+  void Flush() {
+    std::vector<std::vector<ClipReport>*> group;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      group.swap(pending_);
+    }
+    if (!group.empty()) SyncAndAppend(group);
+  }
+
+  int syncs() const { return syncs_; }
+  double sync_seconds() const { return sync_seconds_; }
+
+ private:
+  void Append(const std::vector<ClipReport>& entries, bool unsynced) {
+    std::lock_guard<std::mutex> lock(journal_mutex_);
+    if (!journal_) return;
+    for (const ClipReport& c : entries) {
+      if (c.status == "skipped") continue;
+      json j = ClipToJson(c);
+      if (unsynced) j[kJournalBoot] = boot_;
+      const std::string line = j.dump() + "\n";
+      std::fwrite(line.data(), 1, line.size(), journal_);
+    }
+    std::fflush(journal_);
+  }
+
+  // The journal stays locked from before the syncfs until its line is written: every clip
+  // line above that line had its output renamed before the syncfs began, so it is
+  // covered; a clip finishing meanwhile waits and is journaled below it.
+  void SyncAndAppend(const std::vector<std::vector<ClipReport>*>& group) {
+    std::unique_lock<std::mutex> lock(journal_mutex_);
+    const auto start = std::chrono::steady_clock::now();
+    const std::string failure = ::syncfs(dir_fd_) != 0 ? std::strerror(errno) : "";
+    ++syncs_;
+    sync_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!failure.empty()) {
+      lock.unlock();
+      for (std::vector<ClipReport>* entries : group) {
+        bool changed = false;
+        for (ClipReport& c : *entries) {
+          if (c.status != "ok") continue;
+          c.status = "failed";
+          c.error = c.output + ": written, but syncfs could not make it durable: " + failure;
+          changed = true;
+        }
+        if (changed) Append(*entries, false);
+      }
+      return;
+    }
+    if (!journal_) return;
+    const std::string line = json{{kJournalSynced, true}}.dump() + "\n";
+    std::fwrite(line.data(), 1, line.size(), journal_);
+    std::fflush(journal_);
+  }
+
+  std::FILE* journal_;
+  const int group_;
+  const std::chrono::duration<double> max_wait_;
+  const std::string boot_;
+  int dir_fd_ = -1;
+  std::mutex mutex_;  // pending_, first_pending_
+  std::vector<std::vector<ClipReport>*> pending_;
+  std::chrono::steady_clock::time_point first_pending_;
+  std::mutex journal_mutex_;  // the journal file and the counters
+  int syncs_ = 0;
+  double sync_seconds_ = 0.0;
+};
+
+}  // namespace
+
 Status RunBatch(const BatchOptions& options, BatchReport* report) {
   const auto start = std::chrono::steady_clock::now();
   *report = BatchReport();
@@ -913,6 +1043,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   // clips an interrupted run finished after that report).
   std::map<std::pair<std::string, std::string>, ClipReport> previous;
   std::string journal_text;
+  const std::string boot = BootId();
+  std::vector<std::pair<std::string, ClipReport>> unsynced;  // journal lines not yet synced, with their boot id
   if (options.resume) {
     BatchReport old;
     if (fs::exists(report_path)) {
@@ -931,17 +1063,33 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         if (end == std::string::npos) break;  // a torn last line (killed mid-write): that clip is redone
         const json j = json::parse(journal_text.substr(at, end - at), nullptr, false);
         at = end + 1;
-        if (j.is_object()) {
-          ClipReport c = ClipFromJson(j);
-          previous[{c.input, c.target}] = std::move(c);
+        if (!j.is_object()) continue;
+        if (j.contains(kJournalSynced)) {  // everything above is durable
+          for (auto& [line_boot, c] : unsynced) previous[{c.input, c.target}] = std::move(c);
+          unsynced.clear();
+          continue;
         }
+        ClipReport c = ClipFromJson(j);
+        if (!j.contains(kJournalBoot)) {  // written after its output's fsync, or a failure
+          unsynced.erase(std::remove_if(unsynced.begin(), unsynced.end(),
+                                        [&](const auto& u) { return u.second.input == c.input && u.second.target == c.target; }),
+                         unsynced.end());
+          previous[{c.input, c.target}] = std::move(c);
+        } else {
+          unsynced.emplace_back(j.value(kJournalBoot, ""), std::move(c));
+        }
+      }
+      // Not synced, but trusted while the machine has not restarted since (kill -9 loses
+      // nothing the kernel holds).
+      for (auto& [line_boot, c] : unsynced) {
+        if (!boot.empty() && line_boot == boot) previous[{c.input, c.target}] = std::move(c);
       }
     }
   }
   std::FILE* journal = std::fopen(journal_path.c_str(), options.resume ? "ab" : "wb");
   // A torn last line gets its own line, so what this run appends parses.
   if (journal && !journal_text.empty() && journal_text.back() != '\n') std::fputc('\n', journal);
-  std::mutex journal_mutex;
+  DurableJournal durable(journal, options.output_dir, options.durable_group, options.durable_max_wait_s, boot);
 
   std::vector<std::vector<ClipReport>> results(tasks.size(), std::vector<ClipReport>(num_targets));
 
@@ -1170,7 +1318,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       ClipMeasure measure;
       if (Status s = RetargetClipToFile(clip, target.rig, *cfg, c.cfg_source == "solved" ? output_path_of_cfg(c.cfg) : c.cfg,
                                         target.target_from_source_axes, options.scale, output_path, &measure,
-                                        options.floor, options.feet, options.root_motion);
+                                        options.floor, options.feet, options.root_motion, !durable.grouped());
           !s) {
         c.status = "failed";
         c.error = s.message();
@@ -1182,15 +1330,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       c.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - target_start).count() +
                  read_s / static_cast<double>(num_targets);
     }
-    if (journal) {
-      std::lock_guard<std::mutex> lock_guard(journal_mutex);
-      for (const ClipReport& c : out) {
-        if (c.status == "skipped") continue;
-        const std::string line = ClipToJson(c).dump() + "\n";
-        std::fwrite(line.data(), 1, line.size(), journal);
-      }
-      std::fflush(journal);
-    }
+    durable.Add(&out);
   };
   auto on_exception = [&](int task, const std::string& message) {
     for (ClipReport& c : results[static_cast<size_t>(task)]) {
@@ -1210,7 +1350,10 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     return worst;
   };
   RunPool(static_cast<int>(tasks.size()), options.driver, step, on_exception, describe, status_of);
+  durable.Flush();  // every output durable before the report lists it
   if (journal) std::fclose(journal);
+  report->durable_syncs = durable.syncs();
+  report->durable_sync_s = durable.sync_seconds();
 
   for (auto& per_clip : results) {
     for (ClipReport& c : per_clip) report->clips.push_back(std::move(c));

@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
-"""bvhfit.apply throughput from Python against the C++ apply (bvhfit-bench apply).
+"""bvhfit.apply throughput from Python against the C++ apply (bvhfit-bench api).
 
 usage: bench_apply.py SOURCE TARGET [REPEATS]
 Prints frames/s of plan.apply (frames only) and of bvhfit.apply (prepare_apply + frames),
 whole clip into numpy arrays, best of REPEATS runs.
-The C++ side is `bvhfit-bench apply`, which runs this script and prints the ratio.
+The C++ side is `bvhfit-bench api`, which runs this script and prints the ratio.
 """
 import sys
 import time
