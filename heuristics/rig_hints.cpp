@@ -9,7 +9,7 @@ namespace bvhfit {
 
 SkeletonHints HintsFromRig(const Rig& rig) {
   SkeletonHints hints;
-  if (rig.format == "gltf") hints.is_skin_joint = rig.is_skin_joint;
+  if (rig.format == "gltf" || rig.format == "assimp") hints.is_skin_joint = rig.is_skin_joint;
   bool any = false;
   for (const std::string& label : rig.humanoid_label) any = any || !label.empty();
   if (any) {

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "src/gltf_model.h"
+#include "src/rig_assimp.h"
 #include "src/rig_gltf.h"
 
 namespace bvhfit {
@@ -26,7 +27,9 @@ Status LoadRig(const std::string& path, const RigLoadOptions& options, Rig* out)
     return Status::Ok();
   }
   if (IsGltfPath(path)) return LoadGltfRig(path, options, out);
-  return Status::Error(fmt::format("{}: unknown rig format '{}'; expected .bvh, .gltf, .glb or .vrm", path,
+  if (IsAssimpRigPath(path)) return LoadAssimpRig(path, options, out);
+  return Status::Error(fmt::format("{}: unknown rig format '{}'; expected .bvh, .gltf, .glb, .vrm, or through Assimp "
+                                   ".fbx, .dae, .x, .md5mesh, .smd, .ms3d, .b3d, .iqm, .ogex, .ase, .pmx, .assbin", path,
                                    PrintableForMessage(ext)));
 }
 

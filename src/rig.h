@@ -1,6 +1,8 @@
 // Target (and source) rigs from any file: BVH, glTF 2.0 (.gltf/.glb). One Skeleton model.
 #pragma once
 
+#include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -14,7 +16,22 @@ enum class RestSource { kBind, kNode };  // glTF: inverseBindMatrices, or the no
 
 struct RigLoadOptions {
   RestSource rest = RestSource::kBind;
-  int skin = -1;  // glTF skin index; -1 picks the skin with the most joints
+  int skin = -1;  // glTF / Assimp skin index; -1 picks the skin with the most joints
+};
+
+// The skinned triangles a loader read together with the skeleton (Assimp rigs; glTF
+// meshes are read from the file again by render --mesh and the floor measure). Positions
+// are in the rig's world units and axes, as the mesh was bound: a vertex's posed world
+// position is sum_i w_i * world_i * bind_world_matrix[j_i]^-1 * bind_world_position.
+struct RigMesh {
+  std::vector<Vec3> bind_world_positions;
+  std::vector<std::array<int, 4>> joints;     // skeleton indices
+  std::vector<std::array<float, 4>> weights;  // normalised to sum 1
+  std::vector<std::array<int, 3>> triangles;
+  std::vector<std::array<float, 3>> triangle_rgb;  // material diffuse colour, 0..1
+  // Per skeleton joint: its full world matrix when the mesh was bound (identity for
+  // joints that skin nothing).
+  std::vector<Eigen::Matrix4d> bind_world_matrix;
 };
 
 // A rig: the skeleton whose indices a cfg's second column uses (the order `info` prints).
@@ -36,15 +53,15 @@ struct RigLoadOptions {
 // Without inverseBindMatrices the rest falls back to the node TRS (with a warning).
 struct Rig {
   std::string path;
-  std::string format;       // "bvh" or "gltf"
+  std::string format;       // "bvh", "gltf" or "assimp" (src/rig_assimp.h: .fbx, .dae, .x, ...)
   Skeleton skeleton;
   // glTF only: the file's node index for each skeleton joint (else empty).
   std::vector<int> gltf_node;
-  // glTF only: true for skin joints, false for their non-joint ancestors (Armature, Z_UP).
+  // glTF and Assimp: true for skin joints, false for their non-joint ancestors (Armature, Z_UP).
   std::vector<bool> is_skin_joint;
   int skin = -1;            // glTF skin used
   RestSource rest = RestSource::kNode;  // what the rest pose came from (BVH: kNode, the OFFSETs)
-  // glTF only: the full world matrix (with any scale) of each node at rest, before
+  // glTF and Assimp: the full world matrix (with any scale) of each node at rest, before
   // orthonormalisation, column vectors. Writers use it to keep scale when driving nodes.
   std::vector<Eigen::Matrix4d> gltf_rest_world_matrix;
   std::vector<std::string> warnings;  // orthonormalised matrices, missing IBMs, ...
@@ -55,9 +72,15 @@ struct Rig {
   // one per skeleton joint, "" for none; empty when the file has none.
   std::vector<std::string> humanoid_label;
   std::string humanoid_label_source;  // "VRM 0.x" or "VRM 1.0"
+  // Assimp rigs: the skinned mesh, read with the rig (null for other formats).
+  std::shared_ptr<const RigMesh> mesh;
+  // Assimp rigs: one line per skin the file has ("skin 1: 22 bones, 2 meshes, root Hips"),
+  // so `info` can list what --skin N picks from.
+  std::vector<std::string> skins;
 };
 
-// Loads by extension (.bvh, .gltf, .glb). Errors name the file and what was wrong.
+// Loads by extension (.bvh, .gltf, .glb, .vrm; through Assimp .fbx, .dae, .x and the other
+// skinned formats IsAssimpRigPath lists). Errors name the file and what was wrong.
 Status LoadRig(const std::string& path, const RigLoadOptions& options, Rig* out);
 
 // A BVH skeleton as a rig (rest = OFFSETs, rotations identity).

@@ -58,6 +58,11 @@ bool LowestOfPositions(const tinygltf::Model& model, int index, const Mat4& plac
 double LowestSkinnedVertex(const Rig& rig, const Vec3& up, bool* found) {
   *found = false;
   double lowest = std::numeric_limits<double>::infinity();
+  if (rig.mesh) {  // read with the rig (Assimp rigs), already in the bind world
+    for (const Vec3& p : rig.mesh->bind_world_positions) lowest = std::min(lowest, p.dot(up));
+    *found = !rig.mesh->bind_world_positions.empty();
+    return lowest;
+  }
   if (rig.format != "gltf" || rig.skin < 0) return lowest;
   tinygltf::Model model;
   if (!LoadGltfModel(rig.path, &model).ok()) return lowest;

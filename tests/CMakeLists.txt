@@ -26,7 +26,7 @@ foreach(source ${BVHFIT_TEST_SOURCES})
   if(name MATCHES "^(apply_gltf_output|solver_demo_rig|client_three)_test$")  # they look for node modules
     target_compile_definitions(${name} PRIVATE ${BVHFIT_TEST_PATHS})
   endif()
-  if(assimp_FOUND AND name MATCHES "^(apply_gltf|client_three)")
+  if(assimp_FOUND AND name MATCHES "^(apply_gltf|client_three|rig_assimp)")
     target_link_libraries(${name} PRIVATE assimp::assimp)
     target_compile_definitions(${name} PRIVATE BVHFIT_HAVE_ASSIMP=1)
   endif()

@@ -5,11 +5,12 @@ add_library(bvhfit_render STATIC ${BVHFIT_RENDER_SOURCES})
 target_link_libraries(bvhfit_render PUBLIC bvhfit_core bvhfit_cfg PRIVATE PkgConfig::CAIRO GIF::GIF fmt::fmt
   TinyGLTF::TinyGLTF)
 
+find_package(assimp REQUIRED)  # tools/app/output_assimp.cpp: .dae/.fbx output onto Assimp rigs
 # Everything the subcommands share (helpers for options, exit codes, JSON reports).
 file(GLOB BVHFIT_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
 add_library(bvhfit_app STATIC ${BVHFIT_APP_SOURCES})
 target_link_libraries(bvhfit_app PUBLIC bvhfit_solver bvhfit_render PRIVATE fmt::fmt nlohmann_json::nlohmann_json
-  TinyGLTF::TinyGLTF)
+  TinyGLTF::TinyGLTF assimp::assimp)
 
 file(GLOB BVHFIT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(bvhfit ${BVHFIT_CLI_SOURCES})

@@ -13,6 +13,7 @@
 #include "src/io.h"
 #include "tools/app/app.h"
 #include "tools/app/output.h"
+#include "tools/app/output_assimp.h"
 
 namespace bvhfit::app {
 namespace {
@@ -31,9 +32,9 @@ std::string FormatC(const Mat3& c) {
 Status Run(const ApplyArgs& args) {
   namespace fs = std::filesystem;
   const std::string out_ext = Lower(fs::path(args.output).extension().string());
-  if (out_ext != ".bvh" && out_ext != ".gltf" && out_ext != ".glb" && out_ext != ".dsq") {
+  if (out_ext != ".bvh" && out_ext != ".gltf" && out_ext != ".glb" && out_ext != ".dsq" && !IsAssimpOutputPath(args.output)) {
     return Status::Error(
-        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", args.output, out_ext));
+        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq (.dae or .fbx onto an Assimp rig)", args.output, out_ext));
   }
   std::string cfg_path = args.cfg;
   if (cfg_path.empty()) {
@@ -55,6 +56,11 @@ Status Run(const ApplyArgs& args) {
   Rig rig;
   if (Status s = LoadRig(args.target, args.rig, &rig); !s) return s;
   if (Status s = CheckOutputNotInput(args.output, rig.files); !s) return s;  // the rig's buffers and images
+  if (IsAssimpOutputPath(args.output) && rig.format != "assimp") {
+    return Status::Error(fmt::format("{}: {} output writes the animation into a copy of the target's scene, which "
+                                     "needs a target read through Assimp (.fbx, .dae, ...); {} is a {} rig", args.output,
+                                     out_ext, args.target, rig.format));
+  }
   if ((out_ext == ".gltf" || out_ext == ".glb") && rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
                                      "write .bvh instead", args.output, args.target, rig.format));

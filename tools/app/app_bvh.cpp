@@ -127,12 +127,14 @@ int InfoRig(const InfoArgs& args) {
       if (i < static_cast<int>(rig.gltf_node.size())) node["gltf_node"] = rig.gltf_node[i];
       joints.push_back(node);
     }
-    const json out = {{"format", rig.format}, {"joints", joints}, {"skin", rig.skin}};
+    json out = {{"format", rig.format}, {"joints", joints}, {"skin", rig.skin}};
+    if (!rig.skins.empty()) out["skins"] = rig.skins;  // what --skin N picks from (Assimp rigs)
     std::printf("%s\n", DumpJson(out).c_str());
     return kExitOk;
   }
   std::string text = fmt::format("{}: {}, {} nodes{}\n", args.path, rig.format, sk.size(),
                                  rig.skin >= 0 ? fmt::format(", skin {}", rig.skin) : "");
+  for (const std::string& line : rig.skins) text += line + (rig.skins.size() > 1 ? " (--skin N)\n" : "\n");
   text += "index parent name rest_world_position rest_rotation(x,y,z,w)\n";
   for (int i = 0; i < sk.size(); ++i) {
     const Vec3& p = world[i].translation;

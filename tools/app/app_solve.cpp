@@ -12,6 +12,7 @@
 #include "src/io.h"
 #include "tools/app/app.h"
 #include "tools/app/output.h"
+#include "tools/app/output_assimp.h"
 
 namespace bvhfit::app {
 namespace {
@@ -245,9 +246,9 @@ Status Solve(const SolveArgs& args) {
 
 Status Retarget(const SolveArgs& args) {
   const std::string ext = Lower(std::filesystem::path(args.output).extension().string());
-  if (ext != ".bvh" && ext != ".gltf" && ext != ".glb" && ext != ".dsq") {
+  if (ext != ".bvh" && ext != ".gltf" && ext != ".glb" && ext != ".dsq" && !IsAssimpOutputPath(args.output)) {
     return Status::Error(
-        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", args.output, ext));
+        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq (.dae or .fbx onto an Assimp rig)", args.output, ext));
   }
   const std::string cfg_path = CfgPathBeside(args.output);
   std::vector<std::string> inputs = {args.source, args.target};
@@ -265,6 +266,11 @@ Status Retarget(const SolveArgs& args) {
   }
   if (solved.source.num_frames < 1) {
     return Status::Error(fmt::format("{}: the BVH has no frames to retarget", args.source));
+  }
+  if (IsAssimpOutputPath(args.output) && solved.rig.format != "assimp") {
+    return Status::Error(fmt::format("{}: {} output writes the animation into a copy of the target's scene, which "
+                                     "needs a target read through Assimp (.fbx, .dae, ...); {} is a {} rig", args.output,
+                                     ext, args.target, solved.rig.format));
   }
   if ((ext == ".gltf" || ext == ".glb") && solved.rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "

@@ -1,4 +1,5 @@
 #include "tools/app/output.h"
+#include "tools/app/output_assimp.h"
 
 #include <algorithm>
 #include <cctype>
@@ -402,7 +403,7 @@ bool IsAncestorOrSelf(const Skeleton& s, int ancestor, int joint) {
 // The BVH root: glTF rigs start at the hips side (FindPelvis), so containers above it
 // (Armature, Z_UP, RobotExpressive's floor-level Bone) are folded into the root's world
 // channels instead of being drawn as a bone from the floor; BVH rigs keep their own root.
-int BvhRootNode(const Rig& rig) { return rig.format == "gltf" ? FindPelvis(rig.skeleton) : 0; }
+int BvhRootNode(const Rig& rig) { return rig.format == "gltf" || rig.format == "assimp" ? FindPelvis(rig.skeleton) : 0; }
 
 // `moving`: rig nodes whose translation the motion changes (the root translation carrier,
 // detached nodes). Nodes outside the root's subtree (IK targets and poles under a dropped
@@ -575,7 +576,9 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
     dsq.blend = options.dsq_blend;
     return WriteDsqFile(out_path, rig.skeleton.names, motion, dsq);
   }
-  return Status::Error(fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", out_path, ext));
+  if (IsAssimpOutputPath(out_path)) return WriteAssimpMotion(out_path, rig, motion, animation_name);
+  return Status::Error(fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb, .dsq, or onto an Assimp "
+                                   "rig .dae or .fbx", out_path, ext));
 }
 
 Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,

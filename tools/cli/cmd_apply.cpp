@@ -13,10 +13,10 @@ void RegisterApplyCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("apply", "retarget a BVH onto a rig with a classic cfg, exactly as Torque's importer");
   cmd->add_option("SOURCE", args->source, "source motion (.bvh, or CMU .amc with --asf)")->required();
   cmd->add_option("--asf", args->asf, "the skeleton of an .amc SOURCE (default: <stem>.asf or <subject>.asf beside it)");
-  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb)")->required();
+  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb, .vrm; .fbx, .dae, .x, ... through Assimp)")->required();
   cmd->add_option("--cfg", args->cfg, "the cfg (default: SOURCE's .cfg, else default.cfg beside it)");
   cmd->add_option("-o,--output", args->output,
-                  "output .bvh, .gltf, .glb (glTF: the target file plus the motion) or .dsq (a Torque sequence)")
+                  "output .bvh, .gltf, .glb (glTF: the target file plus the motion) , .dsq (a Torque sequence), or onto an Assimp rig .dae/.fbx (a copy of its scene plus the motion)")
       ->required();
   cmd->add_option("--target-up", args->target_up,
                   "y (C = identity), z (Torque's C) or auto (guess from the rig); default: the cfg's recorded C, else auto")

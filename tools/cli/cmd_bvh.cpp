@@ -24,7 +24,7 @@ void AddPositionModeOption(CLI::App* cmd, PositionMode* mode) {
 void RegisterBvhCommands(CLI::App& app) {
   auto info = std::make_shared<app::InfoArgs>();
   CLI::App* info_cmd = app.add_subcommand("info", "list the joints (cfg indices), frames and frame time of a BVH or rig");
-  info_cmd->add_option("FILE", info->path, "a .bvh, .gltf or .glb file")->required();
+  info_cmd->add_option("FILE", info->path, "a .bvh, .gltf, .glb, .vrm file, or a rig Assimp reads (.fbx, .dae, .x, ...)")->required();
   info_cmd->add_flag("--json", info->json, "print one JSON object");
   AddPositionModeOption(info_cmd, &info->position_mode);
   const std::map<std::string, RestSource> rests = {{"bind", RestSource::kBind}, {"node", RestSource::kNode}};

@@ -154,7 +154,7 @@ void RegisterRenderCommand(CLI::App& app) {
       "render", "Draw source and retargeted target side by side: a PNG contact sheet or a looping GIF");
   c->add_option("SOURCE", args->source, "source motion (.bvh)")->required();
   c->add_option("TARGET", args->second,
-                "target rig (.bvh, .gltf, .glb) with --cfg, or a retargeted .bvh output without it");
+                "target rig (.bvh, .gltf, .glb, .fbx, .dae, ...) with --cfg, or a retargeted .bvh output without it");
   c->add_option("--cfg", args->cfg, "apply this cfg to SOURCE on TARGET and draw both");
   c->add_option("-o,--output", args->output, "OUT.png (contact sheet) or OUT.gif (animation)")->required();
   c->add_option("--frames", args->frames, "A:B:STEP, frames A, A+STEP, ... < B (default: 8 across / ~25 fps)");

@@ -14,7 +14,7 @@ namespace {
 void AddCommonOptions(CLI::App* cmd, app::SolveArgs* args) {
   cmd->add_option("SOURCE", args->source, "source motion (.bvh, or CMU .amc with --asf)")->required();
   cmd->add_option("--asf", args->asf, "the skeleton of an .amc SOURCE (default: <stem>.asf or <subject>.asf beside it)");
-  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb)")->required();
+  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb, .vrm; .fbx, .dae, .x, ... through Assimp)")->required();
   cmd->add_option("--report", args->report, "also write a per-bone JSON report here");
   cmd->add_option("--map", args->map, "mapping overrides: `source_name = target_name` per line");
   cmd->add_option("--source-pose", args->source_pose,
@@ -47,7 +47,7 @@ void RegisterSolveCommands(CLI::App& app) {
     auto args = std::make_shared<app::SolveArgs>();
     CLI::App* cmd = app.add_subcommand("retarget", "map + solve + apply: SOURCE's motion on TARGET, and OUT.cfg beside OUT");
     AddCommonOptions(cmd, args.get());
-    cmd->add_option("-o,--output", args->output, "output .bvh, .gltf, .glb (glTF: the target file plus the motion) or .dsq (Torque sequence)")
+    cmd->add_option("-o,--output", args->output, "output .bvh, .gltf, .glb (glTF: the target file plus the motion) , .dsq (Torque sequence), or onto an Assimp rig .dae/.fbx (a copy of its scene plus the motion)")
         ->required();
     cmd->add_option("--scale", args->scale, "target units per source unit, or auto (leg length ratio, default)");
     cmd->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");

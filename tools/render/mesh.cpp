@@ -152,12 +152,34 @@ Status AppendVertices(const tinygltf::Model& model, const std::string& path, con
   return Status::Ok();
 }
 
+// Rigs whose loader read the mesh with the skeleton (Assimp rigs): the same posing rule,
+// with the bind world matrices in place of glTF's inverse bind matrices.
+Status SkinnedMeshFromRig(const Rig& rig, SkinnedMesh* out) {
+  const RigMesh& mesh = *rig.mesh;
+  const std::vector<Transform> rest = RestWorld(rig.skeleton);
+  out->joint_from_bind.assign(rig.skeleton.size(), Eigen::Matrix4d::Identity());
+  for (int r = 0; r < rig.skeleton.size() && r < static_cast<int>(mesh.bind_world_matrix.size()); ++r) {
+    const Eigen::Matrix4d rest_full =
+        r < static_cast<int>(rig.gltf_rest_world_matrix.size()) ? rig.gltf_rest_world_matrix[r] : ToMatrix(rest[r]);
+    out->joint_from_bind[r] = ToMatrix(rest[r].Inverse()) * rest_full * mesh.bind_world_matrix[r].inverse();
+  }
+  for (const Vec3& p : mesh.bind_world_positions) out->bind_positions.push_back(p.cast<float>());
+  out->joints = mesh.joints;
+  out->weights = mesh.weights;
+  out->triangles = mesh.triangles;
+  out->triangle_rgb = mesh.triangle_rgb;
+  if (out->triangles.empty()) return Status::Error(fmt::format("{}: --mesh found no skinned triangles", rig.path));
+  SkinVertices(*out, rest, &out->rest_positions);
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status LoadSkinnedMesh(const Rig& rig, SkinnedMesh* out) {
   *out = SkinnedMesh();
+  if (rig.mesh) return SkinnedMeshFromRig(rig, out);
   if (rig.format != "gltf" || rig.skin < 0) {
-    return Status::Error(fmt::format("{}: --mesh needs a glTF rig with a skin", rig.path));
+    return Status::Error(fmt::format("{}: --mesh needs a glTF or Assimp rig with a skinned mesh", rig.path));
   }
   tinygltf::Model model;
   if (Status s = LoadGltfModel(rig.path, &model); !s) return s;

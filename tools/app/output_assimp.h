@@ -1,0 +1,37 @@
+// The retargeted motion written into a copy of an Assimp rig's scene with Assimp's
+// exporters (tools/app/output.cpp dispatches here):
+//   .dae  COLLADA ("collada" exporter)
+//   .fbx  binary FBX 7.5 ("fbx" exporter; the nested-record terminators Assimp 5.2's
+//         binary writer leaves out, assimp issue 4686, are put back, so the file is
+//         well-formed binary FBX)
+// The scene is read again exactly as the rig loader reads it (src/rig_assimp.h), meshes,
+// skins and materials kept, plus one animation named `animation_name`: per animated node
+// (every skin joint, and any other node the motion moves) one key per frame of position,
+// rotation and scale, the node's file-space local transform A_parent^-1 * A_node with
+// A = world_rigid(frame) * rest_world_rigid^-1 * rest_world_matrix, as for glTF output.
+// Ticks: one per frame (mTicksPerSecond = 1 / frame time).
+// Assimp 5.2's glTF 2 binary exporter crashes on skinned scenes and its .x exporter drops
+// bones, so neither is offered; glTF rigs write .gltf/.glb through tinygltf.
+#pragma once
+
+#include <string>
+
+#include "cfg/apply.h"
+#include "src/rig.h"
+#include "src/status.h"
+
+namespace bvhfit::app {
+
+// True for the extensions above (any case).
+bool IsAssimpOutputPath(const std::string& path);
+
+// Needs an Assimp rig (rig.format "assimp"). Errors name the output; nothing is written.
+Status WriteAssimpMotion(const std::string& out_path, const Rig& rig, const TargetMotion& motion,
+                         const std::string& animation_name);
+
+// Assimp 5.2's binary FBX writer omits the null record that must close every node with
+// children (and the top level). Rewrites `fbx` with them, end offsets recomputed; a file
+// that has them already comes back unchanged. Errors say where the structure is broken.
+Status RepairFbxNullRecords(const std::string& fbx, std::string* out);
+
+}  // namespace bvhfit::app
