@@ -39,6 +39,11 @@ find_package(TinyGLTF REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 find_package(GIF REQUIRED)
+# libdraco (which Assimp links) exports its own, different copy of tinygltf's functions.
+# libtinygltf must come before it in every binary's library search order, or tinygltf
+# calls bind to draco's copy, whose structs do not match (TinyGLTF's destructor then
+# frees stack memory). Linking it to every target puts it first.
+link_libraries(TinyGLTF::TinyGLTF)
 
 # Layers, one way: src <- cfg, src <- heuristics <- solver; tools are thin mains.
 add_subdirectory(src)
