@@ -218,14 +218,11 @@ TEST_F(AssimpRig, MeshAndFloorMatchTheGltf) {
   const Status s = render::LoadSkinnedMesh(dae, &b);
   ASSERT_TRUE(s.ok()) << s.message();
   EXPECT_EQ(a.triangles.size(), b.triangles.size());
-  ASSERT_EQ(a.rest_positions.size(), b.rest_positions.size());
-  // Vertex order may differ between importers: compare the bounding boxes of the rest skin.
+  // COLLADA's importer unshares vertices (one per triangle corner), so the counts differ:
+  // compare the bounding boxes of the rest skin.
   Vec3 lo_a = Vec3::Constant(1e9), hi_a = -lo_a, lo_b = lo_a, hi_b = hi_a;
-  for (size_t v = 0; v < a.rest_positions.size(); ++v) {
-    const Vec3 pa = ZUp() * a.rest_positions[v];
-    lo_a = lo_a.cwiseMin(pa), hi_a = hi_a.cwiseMax(pa);
-    lo_b = lo_b.cwiseMin(b.rest_positions[v]), hi_b = hi_b.cwiseMax(b.rest_positions[v]);
-  }
+  for (const Vec3& p : a.rest_positions) lo_a = lo_a.cwiseMin(ZUp() * p), hi_a = hi_a.cwiseMax(ZUp() * p);
+  for (const Vec3& p : b.rest_positions) lo_b = lo_b.cwiseMin(p), hi_b = hi_b.cwiseMax(p);
   EXPECT_LT((lo_a - lo_b).norm(), 1e-3);
   EXPECT_LT((hi_a - hi_b).norm(), 1e-3);
   std::string floor_what;

@@ -113,7 +113,9 @@ Status CopyNode(const FbxReader& r, size_t pos, size_t limit, int depth, std::st
     if (last) break;
   }
   if (child != end) return Status::Error(fmt::format("binary FBX: the node at byte {} does not end at {}", pos, end));
-  if (has_children) out->append(r.Sentinel(), '\0');
+  // Nodes the writer always gives a (possibly empty) scope; readers refuse them without.
+  const std::string name = r.in.substr(name_at + 1, name_len);
+  if (has_children || name == "References" || name == "AnimationLayer") out->append(r.Sentinel(), '\0');
   PutOffset(out, start, out->size(), r.wide);
   *next = end;
   return Status::Ok();
@@ -196,8 +198,9 @@ Status WriteAssimpMotion(const std::string& out_path, const Rig& rig, const Targ
 
   auto animation = std::make_unique<aiAnimation>();
   animation->mName = aiString(animation_name);
-  animation->mTicksPerSecond = 1.0 / motion.frame_time_s;
-  animation->mDuration = static_cast<double>(motion.num_frames - 1);
+  // Ticks are seconds: the COLLADA writer takes key times as seconds whatever the rate.
+  animation->mTicksPerSecond = 1.0;
+  animation->mDuration = static_cast<double>(motion.num_frames - 1) * motion.frame_time_s;
   std::vector<int> channel_joint;
   for (int j = 0; j < s.size(); ++j) {
     if (animated[j]) channel_joint.push_back(j);
@@ -232,7 +235,7 @@ Status WriteAssimpMotion(const std::string& out_path, const Rig& rig, const Targ
       aiVector3D scaling, position;
       aiQuaternion rotation;
       ToAssimp(node_local).Decompose(scaling, rotation, position);
-      const double time = static_cast<double>(f);
+      const double time = static_cast<double>(f) * motion.frame_time_s;
       aiNodeAnim* channel = animation->mChannels[c];
       channel->mPositionKeys[f] = aiVectorKey(time, position);
       channel->mRotationKeys[f] = aiQuatKey(time, rotation);

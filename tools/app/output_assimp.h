@@ -3,13 +3,13 @@
 //   .dae  COLLADA ("collada" exporter)
 //   .fbx  binary FBX 7.5 ("fbx" exporter; the nested-record terminators Assimp 5.2's
 //         binary writer leaves out, assimp issue 4686, are put back, so the file is
-//         well-formed binary FBX)
+//         well-formed binary FBX, with the empty References and AnimationLayer scopes)
 // The scene is read again exactly as the rig loader reads it (src/rig_assimp.h), meshes,
 // skins and materials kept, plus one animation named `animation_name`: per animated node
 // (every skin joint, and any other node the motion moves) one key per frame of position,
 // rotation and scale, the node's file-space local transform A_parent^-1 * A_node with
 // A = world_rigid(frame) * rest_world_rigid^-1 * rest_world_matrix, as for glTF output.
-// Ticks: one per frame (mTicksPerSecond = 1 / frame time).
+// Key times in seconds (mTicksPerSecond 1), one key per frame.
 // Assimp 5.2's glTF 2 binary exporter crashes on skinned scenes and its .x exporter drops
 // bones, so neither is offered; glTF rigs write .gltf/.glb through tinygltf.
 #pragma once
