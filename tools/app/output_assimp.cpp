@@ -121,6 +121,98 @@ Status CopyNode(const FbxReader& r, size_t pos, size_t limit, int depth, std::st
   return Status::Ok();
 }
 
+// --- binary FBX key times ------------------------------------------------------------
+
+constexpr int64_t kFbxTicksPerSecond = 46186158000;  // FBX KTime units
+
+// Walks the properties at [at, end) of one node; `visit(type, offset_of_payload, count)`
+// sees each (count: array length, 1 for scalars, string length for S/R). False when they
+// run past `end`.
+template <typename Visit>
+bool ForEachProperty(const std::string& in, size_t at, size_t end, uint64_t count, Visit visit) {
+  for (uint64_t k = 0; k < count; ++k) {
+    if (at >= end) return false;
+    const char type = in[at++];
+    auto u32 = [&](size_t pos) {
+      uint32_t v = 0;
+      std::memcpy(&v, in.data() + pos, 4);
+      return v;
+    };
+    size_t size = 0;
+    switch (type) {
+      case 'Y': size = 2; break;
+      case 'C': size = 1; break;
+      case 'I': case 'F': size = 4; break;
+      case 'D': case 'L': size = 8; break;
+      case 'f': case 'd': case 'l': case 'i': case 'b': {
+        if (at + 12 > end) return false;
+        const uint32_t n = u32(at), encoding = u32(at + 4), bytes = u32(at + 8);
+        if (at + 12 + bytes > end) return false;
+        visit(type, encoding == 0 ? at + 12 : std::string::npos, n);
+        at += 12 + bytes;
+        continue;
+      }
+      case 'S': case 'R': {
+        if (at + 4 > end) return false;
+        const uint32_t n = u32(at);
+        if (at + 4 + n > end) return false;
+        visit(type, at + 4, n);
+        at += 4 + n;
+        continue;
+      }
+      default: return false;
+    }
+    if (at + size > end) return false;
+    visit(type, at, 1);
+    at += size;
+  }
+  return true;
+}
+
+// Assimp 5.2's FBX writer truncates every key time to whole seconds (assimp issues 4556,
+// 5711). The motion has one key per frame on every curve, so each KeyTime array is
+// rewritten as frame * frame_time, and the stack's LocalStop/ReferenceStop as the clip's
+// length. `fbx` is a well-formed binary FBX (after RepairFbxNullRecords).
+void FixFbxKeyTimes(std::string* fbx, double frame_time_s, std::int64_t num_frames) {
+  uint32_t version = 0;
+  std::memcpy(&version, fbx->data() + 23, 4);
+  const FbxReader r{*fbx, version >= 7500};
+  const int64_t stop = static_cast<int64_t>(std::llround((num_frames - 1) * frame_time_s * kFbxTicksPerSecond));
+  std::vector<std::pair<size_t, size_t>> stack = {{27, fbx->size()}};  // node lists to walk: [begin, end)
+  while (!stack.empty()) {
+    auto [pos, limit] = stack.back();
+    stack.pop_back();
+    while (pos + r.Sentinel() <= limit) {
+      uint64_t end = 0, num_props = 0, prop_bytes = 0;
+      if (!r.Read(pos, &end) || end == 0 || end <= pos || end > limit) break;
+      r.Read(pos + r.Header(), &num_props);
+      r.Read(pos + 2 * r.Header(), &prop_bytes);
+      const size_t name_at = pos + 3 * r.Header();
+      const size_t name_len = static_cast<unsigned char>((*fbx)[name_at]);
+      const std::string name = fbx->substr(name_at + 1, name_len);
+      const size_t props_at = name_at + 1 + name_len, props_end = props_at + prop_bytes;
+      if (props_end > end) break;
+      if (name == "KeyTime") {
+        ForEachProperty(*fbx, props_at, props_end, num_props, [&](char type, size_t at, uint32_t n) {
+          if (type != 'l' || at == std::string::npos || n != static_cast<uint64_t>(num_frames)) return;
+          for (uint32_t f = 0; f < n; ++f) {
+            const int64_t t = static_cast<int64_t>(std::llround(f * frame_time_s * kFbxTicksPerSecond));
+            std::memcpy(fbx->data() + at + 8 * f, &t, 8);
+          }
+        });
+      } else if (name == "P") {
+        std::string key;
+        ForEachProperty(*fbx, props_at, props_end, num_props, [&](char type, size_t at, uint32_t n) {
+          if (type == 'S' && key.empty()) key = fbx->substr(at, n);
+          if (type == 'L' && (key == "LocalStop" || key == "ReferenceStop")) std::memcpy(fbx->data() + at, &stop, 8);
+        });
+      }
+      if (props_end < end) stack.emplace_back(props_end, end);
+      pos = end;
+    }
+  }
+}
+
 }  // namespace
 
 Status RepairFbxNullRecords(const std::string& fbx, std::string* out) {
@@ -266,6 +358,7 @@ Status WriteAssimpMotion(const std::string& out_path, const Rig& rig, const Targ
       return Status::Error(fmt::format("{}: {} (from Assimp's exporter)", out_path, st.message()));
     }
     bytes = std::move(repaired);
+    FixFbxKeyTimes(&bytes, motion.frame_time_s, motion.num_frames);
   }
   return WriteFileAtomic(out_path, bytes);
 }

@@ -3,7 +3,9 @@
 //   .dae  COLLADA ("collada" exporter)
 //   .fbx  binary FBX 7.5 ("fbx" exporter; the nested-record terminators Assimp 5.2's
 //         binary writer leaves out, assimp issue 4686, are put back, so the file is
-//         well-formed binary FBX, with the empty References and AnimationLayer scopes)
+//         well-formed binary FBX, with the empty References and AnimationLayer scopes;
+//         and its key times, which it truncates to whole seconds, assimp issues 4556 and
+//         5711, are rewritten as frame * frame time)
 // The scene is read again exactly as the rig loader reads it (src/rig_assimp.h), meshes,
 // skins and materials kept, plus one animation named `animation_name`: per animated node
 // (every skin joint, and any other node the motion moves) one key per frame of position,
