@@ -152,7 +152,7 @@ Rig Load(const std::string& path, RestSource rest = RestSource::kBind) {
 
 // Every joint of the glTF rig is in `other` with the same parent name, at C * scale *
 // its world position, turned by C.
-void ExpectSameSkeleton(const Rig& gltf, const Rig& other, double scale) {
+void ExpectSameSkeleton(const Rig& gltf, const Rig& other, double scale, const Mat3& turn = ZUp()) {
   ASSERT_GT(other.skeleton.size(), 0);
   const std::vector<Transform> a = RestWorld(gltf.skeleton), b = RestWorld(other.skeleton);
   const double height = 1.8;
@@ -166,8 +166,8 @@ void ExpectSameSkeleton(const Rig& gltf, const Rig& other, double scale) {
       ASSERT_NE(q, kNoParent) << name;
       EXPECT_EQ(other.skeleton.names[q], gltf.skeleton.names[p]) << name;
     }
-    EXPECT_LT((b[k].translation - scale * (ZUp() * a[j].translation)).norm(), 1e-4 * height * scale) << name;
-    EXPECT_QUAT_NEAR(b[k].rotation, Quat(ZUp()) * a[j].rotation, 1e-4) << name;
+    EXPECT_LT((b[k].translation - scale * (turn * a[j].translation)).norm(), 1e-4 * height * scale) << name;
+    EXPECT_QUAT_NEAR(b[k].rotation, Quat(turn) * a[j].rotation, 1e-4) << name;
     // A bone of the other file is a joint of the glTF's skin (COLLADA's importer drops
     // joints that weight no vertex, so the converse need not hold).
     if (other.is_skin_joint[k]) EXPECT_TRUE(gltf.is_skin_joint[j]) << name;
@@ -204,6 +204,25 @@ TEST_F(AssimpRig, AsciiAndBinaryFbxGiveTheGltfSkeletonTurnedZUp) {
 TEST_F(AssimpRig, FbxUnitScaleFactorIsApplied) {
   // The same file declaring centimetres: the rig is 100 times smaller (metres).
   ExpectSameSkeleton(Load(rigs_->gltf), Load(rigs_->fbx_cm), 0.01);
+}
+
+TEST_F(AssimpRig, FbxUpAxisIsApplied) {
+  // The same file declaring Z up (3ds Max's axes: up +Z, front -Y, right +X): the loader
+  // turns it Y-up, so the rig is the Z-up one turned once more, file Z to Y.
+  std::string text = testing::ReadFile(rigs_->fbx_ascii);
+  for (const auto& [from, to] : {std::pair{"\"UpAxis\", \"int\", \"Integer\", \"\", 1", "\"UpAxis\", \"int\", \"Integer\", \"\", 2"},
+                                 std::pair{"\"FrontAxis\", \"int\", \"Integer\", \"\", 2", "\"FrontAxis\", \"int\", \"Integer\", \"\", 1"},
+                                 std::pair{"\"FrontAxisSign\", \"int\", \"Integer\", \"\", 1",
+                                           "\"FrontAxisSign\", \"int\", \"Integer\", \"\", -1"}}) {
+    const size_t at = text.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    text.replace(at, std::strlen(from), to);
+  }
+  const std::string path = rigs_->dir.File("declared_zup.fbx");
+  testing::WriteFile(path, text);
+  Mat3 y_from_z;
+  y_from_z << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+  ExpectSameSkeleton(Load(rigs_->gltf), Load(path), 1.0, y_from_z * ZUp());
 }
 
 TEST_F(AssimpRig, NodeRestAgreesWithBindRestWhenTheFileIsInItsBindPose) {

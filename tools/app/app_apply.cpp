@@ -63,7 +63,8 @@ Status Run(const ApplyArgs& args) {
   }
   if ((out_ext == ".gltf" || out_ext == ".glb") && rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
-                                     "write .bvh instead", args.output, args.target, rig.format));
+                                     "write .bvh{} instead", args.output, args.target, rig.format,
+                                     rig.format == "assimp" ? ", .dae or .fbx" : ""));
   }
   Cfg cfg;
   if (Status s = ReadCfgFile(cfg_path, &cfg); !s) return s;

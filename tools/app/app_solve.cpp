@@ -274,8 +274,9 @@ Status Retarget(const SolveArgs& args) {
   }
   if ((ext == ".gltf" || ext == ".glb") && solved.rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
-                                     "write .bvh instead",
-                                     args.output, args.target, solved.rig.format));
+                                     "write .bvh{} instead",
+                                     args.output, args.target, solved.rig.format,
+                                     solved.rig.format == "assimp" ? ", .dae or .fbx" : ""));
   }
   ApplyOptions apply;
   apply.target_from_source_axes = solved.options.target_from_source_axes;
