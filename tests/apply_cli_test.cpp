@@ -114,7 +114,9 @@ TEST(ApplyCli, BadInputExitsTwoAndWritesNothing) {
       {{"apply", source, girl, "--cfg", dir.File("ok.cfg"), "-o", out, "--scale", "-1"}, "--scale -1"},
       {{"apply", source, girl, "--cfg", dir.File("ok.cfg"), "-o", out, "--target-up", "x"}, "--target-up"},
       {{"apply", source, source, "--cfg", dir.File("ok.cfg"), "-o", out}, "write .bvh instead"},
-      {{"apply", source, girl, "--cfg", dir.File("ok.cfg"), "-o", dir.File("out.fbx")}, "unknown output format '.fbx'"},
+      {{"apply", source, girl, "--cfg", dir.File("ok.cfg"), "-o", dir.File("out.xyz")}, "unknown output format '.xyz'"},
+      // .fbx/.dae output writes into a copy of an Assimp rig's scene; a glTF rig has none.
+      {{"apply", source, girl, "--cfg", dir.File("ok.cfg"), "-o", dir.File("out.fbx")}, "needs a target read through Assimp"},
       {{"apply", source, girl, "--cfg", dir.File("ok.cfg"), "-o", source}, "output would overwrite the input"},
       {{"apply", source, girl, "-o", out}, "no --cfg given"},
   };

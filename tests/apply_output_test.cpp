@@ -224,9 +224,13 @@ TEST(OutputBvh, ErrorsWriteNothing) {
   Rig rig;
   ASSERT_TRUE(LoadRig(SharedDataset("bvh/biovision_classic/example1.bvh"), RigLoadOptions{}, &rig).ok());
   const TargetMotion motion = RandomMotion(rig, 2, 0, 1);
-  Status s = app::WriteTargetMotion(dir.File("out.fbx"), rig, motion, "x");
+  Status s = app::WriteTargetMotion(dir.File("out.xyz"), rig, motion, "x");
   EXPECT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("unknown output format '.fbx'"), std::string::npos);
+  EXPECT_NE(s.message().find("unknown output format '.xyz'"), std::string::npos);
+  // .fbx is written into a copy of an Assimp rig's scene; a BVH rig has none.
+  s = app::WriteTargetMotion(dir.File("out.fbx"), rig, motion, "x");
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("is a bvh rig"), std::string::npos) << s.message();
   // glTF output rewrites a glTF target; a BVH target cannot give one.
   s = app::WriteTargetMotion(dir.File("out.glb"), rig, motion, "x");
   EXPECT_FALSE(s.ok());

@@ -266,9 +266,14 @@ TEST(RigErrors, BadInputsNameTheFile) {
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("/nonexistent/rig.glb"), std::string::npos);
 
+  s = LoadRig("/nonexistent/rig.xyz", RigLoadOptions{}, &rig);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("unknown rig format '.xyz'; expected .bvh, .gltf, .glb, .vrm"), std::string::npos)
+      << s.message();
+  // A format read through Assimp that is not there: the file named, nothing else tried.
   s = LoadRig("/nonexistent/rig.fbx", RigLoadOptions{}, &rig);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("expected .bvh, .gltf, .glb or .vrm"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("/nonexistent/rig.fbx"), std::string::npos) << s.message();
 
   testing::TempDir dir;
   testing::WriteFile(dir.File("junk.glb"), "this is not a glb");
