@@ -8,6 +8,7 @@
 // `--target-up auto` picks for a Z-up rig, so a retarget onto the exported rig must be the
 // retarget onto the glTF turned by C.
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <map>
 
@@ -282,6 +283,7 @@ void ExpectDirectionsTurnedByC(const std::map<std::string, std::vector<Vec3>>& a
   }
   EXPECT_GT(compared, 0);
   EXPECT_LT(worst, max_deg);
+  std::printf("segment directions: worst %.4f deg over %d segment-frames\n", worst, compared);
 }
 
 const std::vector<std::pair<std::string, std::string>>& Segments() {
@@ -310,6 +312,7 @@ TEST_F(AssimpRig, RetargetOntoColladaAndFbxEqualsRetargetOntoTheGltf) {
     double worst = 0;
     for (size_t f = 0; f < ha.size(); ++f) worst = std::max(worst, (ZUp() * ha[f] - hb[f]).norm());
     EXPECT_LT(worst, 2e-3) << "pelvis path differs by up to " << worst << " m";
+    std::printf("pelvis path: worst %.6f m\n", worst);
   }
 }
 
@@ -385,6 +388,7 @@ TEST_F(AssimpRig, DaeAndFbxOutputsPlayTheGlbOfTheSameRetarget) {
     }
     EXPECT_GT(compared, 100);
     EXPECT_LT(worst, 3e-3) << "joint world positions differ from the .glb's by up to " << worst << " m";
+    std::printf("%s vs .glb: worst joint %.6f m over %d joint-frames\n", out_name, worst, compared);
   }
 }
 
