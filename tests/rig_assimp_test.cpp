@@ -7,6 +7,8 @@
 // ASCII FBX and binary FBX. The Z-up rotation is Torque's C (TorqueZUpFromYUp), the one
 // `--target-up auto` picks for a Z-up rig, so a retarget onto the exported rig must be the
 // retarget onto the glTF turned by C.
+#include <sys/stat.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -200,6 +202,27 @@ TEST_F(AssimpRig, AsciiAndBinaryFbxGiveTheGltfSkeletonTurnedZUp) {
       EXPECT_EQ(name.find("$AssimpFbx$"), std::string::npos) << "pivot helper " << name << " was not folded";
     }
   }
+}
+
+TEST_F(AssimpRig, FbxPivotsAndPreRotationsMakeNoHelperNodes) {
+  // Maya/Max-style transforms on one bone: a pre-rotation and a rotation pivot, which
+  // Assimp would otherwise split into "spine_01_$AssimpFbx$_..." helper nodes.
+  std::string text = testing::ReadFile(rigs_->fbx_ascii);
+  const size_t model = text.find("\"Model::spine_01\"");
+  ASSERT_NE(model, std::string::npos);
+  const size_t props = text.find("Properties70:  {\n", model);
+  ASSERT_NE(props, std::string::npos);
+  text.insert(props + std::strlen("Properties70:  {\n"),
+              "\t\t\tP: \"PreRotation\", \"Vector3D\", \"Vector\", \"\", 0, 0, 30\n"
+              "\t\t\tP: \"RotationPivot\", \"Vector3D\", \"Vector\", \"\", 0, 0.05, 0\n");
+  const std::string path = rigs_->dir.File("pivots.fbx");
+  testing::WriteFile(path, text);
+  const Rig rig = Load(path);
+  for (const std::string& name : rig.skeleton.names) {
+    EXPECT_EQ(name.find("$AssimpFbx$"), std::string::npos) << "helper node " << name;
+  }
+  // The bind pose comes from the skin, which the node transforms do not change.
+  ExpectSameSkeleton(Load(rigs_->gltf), rig, 1.0);
 }
 
 TEST_F(AssimpRig, FbxUnitScaleFactorIsApplied) {
@@ -454,6 +477,19 @@ TEST(AssimpRigBadInput, UnreadableFileExitsTwoWithAssimpsMessageAndTheName) {
   }
   EXPECT_FALSE(testing::FileExists(dir.File("out.bvh")));
   EXPECT_FALSE(testing::FileExists(dir.File("out.cfg")));
+}
+
+TEST(AssimpRigBadInput, SpecialFilesAreRefusedBeforeAssimpReadsThem) {
+  testing::TempDir dir;
+  const std::string fifo = dir.File("pipe.fbx");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const std::string folder = dir.File("folder.dae");
+  ASSERT_EQ(::mkdir(folder.c_str(), 0700), 0);
+  for (const std::string& path : {fifo, folder}) {
+    const testing::CliResult r = RunCli({"info", path});  // a FIFO would block a reader
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find(path), std::string::npos) << r.err;
+  }
 }
 
 TEST_F(AssimpRig, FileWithoutASkinExitsTwo) {
