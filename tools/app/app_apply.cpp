@@ -14,6 +14,7 @@
 #include "tools/app/app.h"
 #include "tools/app/app_feet.h"
 #include "tools/app/output.h"
+#include "tools/app/output_assimp.h"
 
 namespace bvhfit::app {
 namespace {
@@ -30,6 +31,15 @@ std::string FormatC(const Mat3& c) {
 }
 
 }  // namespace
+
+Status CheckApplyOutputFormat(const std::string& output) {
+  const std::string ext = Lower(std::filesystem::path(output).extension().string());
+  if (ext == ".bvh" || ext == ".gltf" || ext == ".glb" || ext == ".dsq" || IsAssimpOutputPath(output)) {
+    return Status::Ok();
+  }
+  return Status::Error(fmt::format(
+      "{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq (.dae or .fbx onto an Assimp rig)", output, ext));
+}
 
 Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                           ApplyOptions* options, std::string* up_note, std::string* scale_note,
@@ -63,16 +73,19 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
 Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                     const std::string& cfg_name, AppliedOutput* out) {
   namespace fs = std::filesystem;
+  if (Status s = CheckApplyOutputFormat(args.output); !s) return s;
   const std::string out_ext = Lower(fs::path(args.output).extension().string());
-  if (out_ext != ".bvh" && out_ext != ".gltf" && out_ext != ".glb" && out_ext != ".dsq") {
-    return Status::Error(
-        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", args.output, out_ext));
-  }
   if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
   if (Status s = CheckOutputNotInput(args.output, rig.files); !s) return s;  // the rig's buffers and images
+  if (IsAssimpOutputPath(args.output) && rig.format != "assimp") {
+    return Status::Error(fmt::format("{}: {} output writes the animation into a copy of the target's scene, which "
+                                     "needs a target read through Assimp (.fbx, .dae, ...); {} is a {} rig", args.output,
+                                     out_ext, args.target, rig.format));
+  }
   if ((out_ext == ".gltf" || out_ext == ".glb") && rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
-                                     "write .bvh instead", args.output, args.target, rig.format));
+                                     "write .bvh{} instead", args.output, args.target, rig.format,
+                                     rig.format == "assimp" ? ", .dae or .fbx" : ""));
   }
   if (Status s = ValidateCfg(cfg, source, rig, cfg_name); !s) return s;
   if (Status s = ChooseApplyOptions(args, source, rig, cfg, &out->options, &out->up_note, &out->scale_note,
@@ -90,12 +103,7 @@ Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig,
 namespace {
 
 Status Run(const ApplyArgs& args) {
-  namespace fs = std::filesystem;
-  const std::string out_ext = Lower(fs::path(args.output).extension().string());
-  if (out_ext != ".bvh" && out_ext != ".gltf" && out_ext != ".glb" && out_ext != ".dsq") {
-    return Status::Error(
-        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", args.output, out_ext));
-  }
+  if (Status s = CheckApplyOutputFormat(args.output); !s) return s;  // before reading anything
   std::string cfg_path = args.cfg;
   if (cfg_path.empty()) {
     cfg_path = FindCfgForMotion(args.source);

@@ -34,6 +34,9 @@ struct ApplyArgs {
   std::string animation;       // the animation's name; empty: the source file's stem
 };
 
+// .bvh, .gltf, .glb, .dsq, or an Assimp output (.dae, .fbx); else an error naming `output`.
+Status CheckApplyOutputFormat(const std::string& output);
+
 // The apply options of `args` for loaded inputs: C and scale (from the cfg's comment line
 // when `args` leaves them empty and the cfg records them), classic, the floor offset, and
 // `--feet` / `--root-motion` (what they did in `feet`, optional).

@@ -14,6 +14,7 @@
 #include "tools/app/app_convert.h"
 #include "tools/app/app_feet.h"
 #include "tools/app/output.h"
+#include "tools/app/output_assimp.h"
 
 namespace bvhfit::app {
 namespace {
@@ -266,9 +267,10 @@ Status Solve(const SolveArgs& args) {
 Status Retarget(const SolveArgs& args) {
   const std::string ext = Lower(std::filesystem::path(args.output).extension().string());
   if (ext == ".vrma") return RetargetToVrma({args.source}, args.asf, args.target, args.rig, args.source_up, args.output);
-  if (ext != ".bvh" && ext != ".gltf" && ext != ".glb" && ext != ".dsq") {
-    return Status::Error(
-        fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb, .dsq or .vrma", args.output, ext));
+  if (ext != ".bvh" && ext != ".gltf" && ext != ".glb" && ext != ".dsq" && !IsAssimpOutputPath(args.output)) {
+    return Status::Error(fmt::format(
+        "{}: unknown output format '{}'; expected .bvh, .gltf, .glb, .dsq or .vrma (.dae or .fbx onto an Assimp rig)",
+        args.output, ext));
   }
   const std::string cfg_path = CfgPathBeside(args.output);
   std::vector<std::string> inputs = {args.source, args.target};
@@ -287,10 +289,16 @@ Status Retarget(const SolveArgs& args) {
   if (solved.source.num_frames < 1) {
     return Status::Error(fmt::format("{}: the BVH has no frames to retarget", args.source));
   }
+  if (IsAssimpOutputPath(args.output) && solved.rig.format != "assimp") {
+    return Status::Error(fmt::format("{}: {} output writes the animation into a copy of the target's scene, which "
+                                     "needs a target read through Assimp (.fbx, .dae, ...); {} is a {} rig", args.output,
+                                     ext, args.target, solved.rig.format));
+  }
   if ((ext == ".gltf" || ext == ".glb") && solved.rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
-                                     "write .bvh instead",
-                                     args.output, args.target, solved.rig.format));
+                                     "write .bvh{} instead",
+                                     args.output, args.target, solved.rig.format,
+                                     solved.rig.format == "assimp" ? ", .dae or .fbx" : ""));
   }
   ApplyOptions apply;
   apply.target_from_source_axes = solved.options.target_from_source_axes;
