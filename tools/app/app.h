@@ -25,6 +25,16 @@ int ReportError(const Status& status);
 // `note` (optional) says what was chosen and why.
 Status TargetAxesFromOption(const std::string& target_up, const Rig& rig, Mat3* target_from_source_axes,
                             std::string* note = nullptr);
+// `--torque tge|t3d`: the engine the .dsq output is for. Both get the same bytes, because
+// both read the one file cfg/dsq.h writes: DSQ version 24 (TGE/TSE's TSShape::smVersion;
+// they refuse anything newer, and Torque3D's importSequences reads 19 up to its own
+// version with the same layout), sequence flags Cyclic/Blend only (bits both define
+// alike), nodes in the shape's order and only nodes the shape has (TGE copies keyframes
+// without reordering and refuses unknown nodes; Torque3D maps by name). Node sets hold
+// 32 * 64 members in both TGE 1.5 and Torque3D (tsIntegerSet.h), above cfg/dsq.h's
+// kDsqMaxNodes. So the option only checks its value: anything but tge or t3d is an error.
+Status CheckTorqueEngine(const std::string& torque);
+
 // `--scale S|auto`: S > 0, or auto = target leg length / source leg length
 // (EstimateLegLength on each rest skeleton along its own guessed up axis); 1 with a note
 // when a leg cannot be measured.

@@ -64,6 +64,7 @@ Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig,
     return Status::Error(
         fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", args.output, out_ext));
   }
+  if (Status s = CheckTorqueEngine(args.torque); !s) return s;
   if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
   if (Status s = CheckOutputNotInput(args.output, rig.files); !s) return s;  // the rig's buffers and images
   if ((out_ext == ".gltf" || out_ext == ".glb") && rig.format != "gltf") {
@@ -92,6 +93,7 @@ Status Run(const ApplyArgs& args) {
     return Status::Error(
         fmt::format("{}: unknown output format '{}'; expected .bvh, .gltf, .glb or .dsq", args.output, out_ext));
   }
+  if (Status s = CheckTorqueEngine(args.torque); !s) return s;
   std::string cfg_path = args.cfg;
   if (cfg_path.empty()) {
     cfg_path = FindCfgForMotion(args.source);

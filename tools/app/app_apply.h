@@ -29,6 +29,7 @@ struct ApplyArgs {
   bool cyclic = false;         // .dsq output: Torque's Cyclic flag
   bool blend = false;          // .dsq output: Torque's Blend flag
   std::string animation;       // the animation's name; empty: the source file's stem
+  std::string torque = "t3d";  // .dsq output: tge | t3d (tools/app/app.h CheckTorqueEngine)
 };
 
 // The apply options of `args` for loaded inputs: C and scale (from the cfg's comment line

@@ -38,6 +38,11 @@ Status TargetAxesFromOption(const std::string& target_up, const Rig& rig, Mat3* 
   return Status::Ok();
 }
 
+Status CheckTorqueEngine(const std::string& torque) {
+  if (torque == "tge" || torque == "t3d") return Status::Ok();
+  return Status::Error(fmt::format("--torque {}: expected tge (TGE/TSE) or t3d (Torque3D)", PrintableForMessage(torque)));
+}
+
 Status ScaleFromOption(const std::string& scale, const RawBvh& source, const Rig& rig, double* out, std::string* note) {
   if (scale == "auto") {
     const Skeleton source_skeleton = BvhSkeleton(source);

@@ -253,6 +253,7 @@ Status Solve(const SolveArgs& args) {
 
 Status Retarget(const SolveArgs& args) {
   const std::string ext = Lower(std::filesystem::path(args.output).extension().string());
+  if (Status s = CheckTorqueEngine(args.torque); !s) return s;
   if (ext == ".vrma") return RetargetToVrma({args.source}, args.asf, args.target, args.rig, args.source_up, args.output);
   if (ext != ".bvh" && ext != ".gltf" && ext != ".glb" && ext != ".dsq") {
     return Status::Error(

@@ -29,6 +29,7 @@ struct SolveArgs {
   std::string scale = "auto";        // S | auto
   RigLoadOptions rig;                // --rest, --skin
   bool classic = false;              // retarget: Torque exactly
+  std::string torque = "t3d";        // retarget .dsq output: tge | t3d (app.h CheckTorqueEngine)
 };
 
 // Everything one solve produced, for the commands, the evaluator and the benchmark.

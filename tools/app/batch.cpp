@@ -787,6 +787,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   if (!options.format.empty() && options.format != "glb" && options.format != "bvh" && options.format != "dsq") {
     return Status::Error(fmt::format("--format {}: expected glb, bvh or dsq", options.format));
   }
+  if (Status s = app::CheckTorqueEngine(options.torque); !s) return s;
   std::vector<BatchInput> all;
   if (Status s = DiscoverInputs(options.inputs, &all, &report->skipped_files); !s) return s;
   if (all.empty()) return Status::Error("batch: no .bvh clips found in the inputs");

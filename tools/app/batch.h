@@ -142,6 +142,7 @@ struct BatchOptions {
   std::string floor = "source";       // as `apply --floor`
   std::string scale = "auto";         // as `apply --scale`
   std::string rest = "bind";          // as `--rest bind|node`
+  std::string torque = "t3d";         // as `apply --torque tge|t3d`
   DriverOptions driver;
 };
 

@@ -37,6 +37,8 @@ void RegisterApplyCommand(CLI::App& app) {
   cmd->add_option("--skin", args->rig.skin, "glTF skin index (default: the largest)")->check(CLI::NonNegativeNumber);
   cmd->add_flag("--cyclic", args->cyclic, ".dsq: mark the sequence cyclic (its last frame loops to the first)");
   cmd->add_flag("--blend", args->blend, ".dsq: a blend sequence (keyframes relative to the first frame)");
+  cmd->add_option("--torque", args->torque,
+                  ".dsq: the Torque engine it is for, tge (TGE/TSE) or t3d (Torque3D, default); both get the same file: DSQ version 24, nodes in the shape's order");
   cmd->callback([args]() { ExitCode() = app::RunApply(*args); });
 }
 

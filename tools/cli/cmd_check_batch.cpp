@@ -151,6 +151,8 @@ void RegisterCheckBatchCommands(CLI::App& app) {
       ->required();
   b->add_option("--jobs", batch->options.driver.jobs, "worker threads (default: all cores)");
   b->add_option("--format", batch->options.format, "glb, bvh or dsq (Torque sequence) (default: glb for glTF targets, else bvh)");
+  b->add_option("--torque", batch->options.torque,
+                ".dsq: the Torque engine it is for, tge (TGE/TSE) or t3d (Torque3D, default); both get the same file: DSQ version 24, nodes in the shape's order");
   b->add_flag("--resume", batch->options.resume, "skip clips whose output is already complete");
   b->add_option("--shard", batch->shard, "I/N: process only shard I (0-based) of N");
   b->add_option("--merge-reports", batch->merge_reports, "join shard reports into -o MERGED.json")->expected(-1);

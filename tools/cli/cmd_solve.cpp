@@ -52,6 +52,8 @@ void RegisterSolveCommands(CLI::App& app) {
         ->required();
     cmd->add_option("--scale", args->scale, "target units per source unit, or auto (leg length ratio, default)");
     cmd->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
+    cmd->add_option("--torque", args->torque,
+                    ".dsq: the Torque engine it is for, tge (TGE/TSE) or t3d (Torque3D, default); both get the same file: DSQ version 24, nodes in the shape's order");
     cmd->add_option("--floor", args->floor, "source (default: the target's feet stand where the source's stand, root height corrected from each side's rest floor) or none (the plain scaled root, as Torque)")
         ->check(CLI::IsMember({"source", "none"}))
         ->capture_default_str();
