@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "src/gltf_model.h"
+#include "src/rig_dts.h"
 #include "src/rig_gltf.h"
 
 namespace bvhfit {
@@ -26,7 +27,8 @@ Status LoadRig(const std::string& path, const RigLoadOptions& options, Rig* out)
     return Status::Ok();
   }
   if (IsGltfPath(path)) return LoadGltfRig(path, options, out);
-  return Status::Error(fmt::format("{}: unknown rig format '{}'; expected .bvh, .gltf, .glb or .vrm", path,
+  if (ext == ".dts") return LoadDtsRig(path, out);  // Torque shapes: src/rig_dts.h
+  return Status::Error(fmt::format("{}: unknown rig format '{}'; expected .bvh, .gltf, .glb, .vrm or .dts", path,
                                    PrintableForMessage(ext)));
 }
 

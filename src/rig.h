@@ -57,7 +57,7 @@ struct Rig {
   std::string humanoid_label_source;  // "VRM 0.x" or "VRM 1.0"
 };
 
-// Loads by extension (.bvh, .gltf, .glb). Errors name the file and what was wrong.
+// Loads by extension (.bvh, .gltf, .glb, .vrm, .dts). Errors name the file and what was wrong.
 Status LoadRig(const std::string& path, const RigLoadOptions& options, Rig* out);
 
 // A BVH skeleton as a rig (rest = OFFSETs, rotations identity).

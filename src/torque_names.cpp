@@ -138,6 +138,15 @@ std::vector<AssimpNode> AssimpNodesOfGltf(const tinygltf::Model& model, const st
 
 Status TorqueShapeOfRig(const Rig& rig, TorqueShape* out) {
   const int num_rig = rig.skeleton.size();
+  if (rig.format == "dts") {  // a Torque shape: its nodes, names and order are the shape's own
+    out->nodes.clear();
+    out->node_of_rig.resize(static_cast<size_t>(num_rig));
+    for (int i = 0; i < num_rig; ++i) {
+      out->nodes.push_back(TorqueShapeNode{rig.skeleton.names[i], rig.skeleton.names[i], rig.skeleton.parents[i], i});
+      out->node_of_rig[static_cast<size_t>(i)] = i;
+    }
+    return Status::Ok();
+  }
   if (rig.format != "gltf") {
     *out = TorqueShapeFromAssimp(AssimpNodesOfBvh(rig.skeleton), num_rig);
     return Status::Ok();

@@ -27,6 +27,9 @@
 //    in base 16 with digits 'A'..'P', least significant first). So the first "Torso" stays
 //    "Torso" and a later bone "torso" becomes "torsoB".
 //
+// A .dts target is already a Torque shape: its nodes, in the file's order and names, are the
+// shape's (src/rig_dts.h).
+//
 // Not modelled: the user's TSShapeConstructor neverImport patterns (empty by default) and
 // a root node that is itself named "bounds" or "Sequence*" (Torque then loads no shape).
 #pragma once
