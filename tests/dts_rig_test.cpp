@@ -2,7 +2,9 @@
 // (tests/dts_writer.h, the engine's layout) from the shared glTF rigs' skeletons load with
 // Torque's names, the same parents and world rest; retargeting onto them gives the cfg of
 // the glTF; DSQ written against them lands every track on its node; bad files exit 2.
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <random>
 #include <string>
 #include <vector>
@@ -84,6 +86,10 @@ TEST(DtsRig, GltfSkeletonAsDtsLoadsWithTorqueNamesParentsAndWorldRest) {
       const std::vector<Vec3> want = RestWorldPositions(made.gltf.skeleton);
       const std::vector<Vec3> got = RestWorldPositions(dts.skeleton);
       const double size = RigSize(made.gltf.skeleton);
+      double worst = 0;
+      for (int j = 0; j < dts.skeleton.size(); ++j) worst = std::max(worst, (got[j] - want[j]).norm() / size);
+      std::printf("%s v%d: %d nodes, worst rest world error %.2e of the rig's size\n", relative, version,
+                  dts.skeleton.size(), worst);
       for (int j = 0; j < dts.skeleton.size(); ++j) {
         EXPECT_EQ(dts.skeleton.names[j], shape.nodes[shape.node_of_rig[j]].name) << j;
         EXPECT_EQ(dts.skeleton.parents[j], made.gltf.skeleton.parents[j]) << j;
@@ -184,13 +190,19 @@ TEST(DtsRig, RetargetOntoDtsGivesTheGltfCfg) {
     ASSERT_TRUE(ReadCfgFile(dir.File("on_dts.cfg"), &cfg_dts).ok());
     ASSERT_EQ(cfg_gltf.lines.size(), cfg_dts.lines.size());
     ASSERT_FALSE(cfg_gltf.lines.empty());
+    double worst = 0;
+    for (size_t i = 0; i < cfg_gltf.lines.size() && i < cfg_dts.lines.size(); ++i) {
+      worst = std::max({worst, (cfg_gltf.lines[i].Pose() - cfg_dts.lines[i].Pose()).norm(),
+                        (cfg_gltf.lines[i].Fix() - cfg_dts.lines[i].Fix()).norm()});
+    }
+    std::printf("%s: %zu cfg lines, worst |matrix difference| %.2e\n", relative, cfg_gltf.lines.size(), worst);
     for (size_t i = 0; i < cfg_gltf.lines.size(); ++i) {
       const CfgLine& g = cfg_gltf.lines[i];
       const CfgLine& d = cfg_dts.lines[i];
       EXPECT_EQ(g.source, d.source) << i;
       EXPECT_EQ(g.target, d.target) << i;
-      EXPECT_LE((g.Pose() - d.Pose()).norm(), 0.02) << i;
-      EXPECT_LE((g.Fix() - d.Fix()).norm(), 0.02) << i;
+      EXPECT_LE((g.Pose() - d.Pose()).norm(), 2e-3) << i;
+      EXPECT_LE((g.Fix() - d.Fix()).norm(), 2e-3) << i;
     }
   }
 }
@@ -239,6 +251,7 @@ TEST(DtsRig, DsqAgainstDtsPutsEveryTrackOnItsNode) {
     // Node order is the shape's (what TGE needs).
     ASSERT_EQ(dsq.node_names.size(), shape.size());
     for (size_t i = 0; i < shape.size(); ++i) EXPECT_EQ(dsq.node_names[i], shape[i].name) << i;
+    double worst = 0;
     for (int k = 0; k < m.num_frames; ++k) {
       std::vector<std::string> unmapped;
       const std::vector<Transform> world = testing::EngineWorldAtKeyframe(shape, dsq, k, &unmapped);
@@ -248,8 +261,10 @@ TEST(DtsRig, DsqAgainstDtsPutsEveryTrackOnItsNode) {
       LocalToWorld(rig.skeleton, frame, &want);
       for (int j = 0; j < m.num_nodes; ++j) {
         EXPECT_LE((world[j].translation - want[j].translation).norm(), 1e-3 * size) << shape[j].name << " key " << k;
+        worst = std::max(worst, (world[j].translation - want[j].translation).norm() / size);
       }
     }
+    std::printf("%s: DSQ on the .dts, worst world error %.2e of the rig's size\n", relative, worst);
   }
 }
 
