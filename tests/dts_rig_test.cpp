@@ -40,6 +40,7 @@ using testing::WriteFile;
 const char* const kGltfRigs[] = {
     "gltf/khronos_cesium/CesiumMan_embedded.gltf", "gltf/quaternius_cc0/RobotExpressive_robot.glb",
     "gltf/raylib_cc0/girl.glb", "gltf/quaternius_cc0/Wizard.glb", "gltf/fox_bevy/Fox.glb",
+    "datasets/demo_rig.gltf",  // the project's generated rig (bvhfit-gen rig)
 };
 
 double RigSize(const Skeleton& s) {
@@ -57,8 +58,12 @@ struct DtsOfGltf {
   std::vector<DtsWriterNode> nodes;
   std::string dts_path;
 };
+// `relative`: under ../shared/datasets, or "datasets/..." for the project's generated rigs.
+std::string RigPath(const std::string& relative) {
+  return relative.rfind("datasets/", 0) == 0 ? testing::SourcePath(relative) : SharedDataset(relative);
+}
 bool MakeDts(const std::string& relative, const TempDir& dir, DtsOfGltf* out, int version = 24) {
-  const std::string path = SharedDataset(relative);
+  const std::string path = RigPath(relative);
   const Status s = LoadRig(path, RigLoadOptions{}, &out->gltf);
   EXPECT_TRUE(s.ok()) << s.message();
   if (!s.ok()) return false;
@@ -174,13 +179,13 @@ TEST(DtsRig, CliRefusesBadDtsWithExit2) {
 // rotations up to the Quat16 / float32 rounding of the file).
 TEST(DtsRig, RetargetOntoDtsGivesTheGltfCfg) {
   const std::string source = SharedDataset("bvh/assimp_cmu/01_01.bvh");
-  for (const char* relative : {"gltf/raylib_cc0/girl.glb", "gltf/quaternius_cc0/Wizard.glb"}) {
+  for (const char* relative : {"gltf/raylib_cc0/girl.glb", "gltf/quaternius_cc0/Wizard.glb", "datasets/demo_rig.gltf"}) {
     SCOPED_TRACE(relative);
     TempDir dir;
     DtsOfGltf made;
     ASSERT_TRUE(MakeDts(relative, dir, &made));
     const testing::CliResult a =
-        RunCli({"retarget", source, SharedDataset(relative), "-o", dir.File("on_gltf.bvh"), "--target-up", "y"});
+        RunCli({"retarget", source, RigPath(relative), "-o", dir.File("on_gltf.bvh"), "--target-up", "y"});
     ASSERT_EQ(a.exit_code, 0) << a.err;
     const testing::CliResult b =
         RunCli({"retarget", source, made.dts_path, "-o", dir.File("on_dts.dsq"), "--target-up", "y"});
