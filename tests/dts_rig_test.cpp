@@ -212,6 +212,23 @@ TEST(DtsRig, RetargetOntoDtsGivesTheGltfCfg) {
   }
 }
 
+// The other commands take a .dts target as they take a glTF one.
+TEST(DtsRig, MapSolveCheckTakeADtsTarget) {
+  TempDir dir;
+  DtsOfGltf made;
+  ASSERT_TRUE(MakeDts("datasets/demo_rig.gltf", dir, &made));
+  const std::string source = testing::SourcePath("datasets/walk_cmu31.bvh");
+  const testing::CliResult map = RunCli({"map", source, made.dts_path});
+  EXPECT_EQ(map.exit_code, 0) << map.err;
+  const testing::CliResult solve = RunCli({"solve", source, made.dts_path, "-o", dir.File("walk.cfg")});
+  ASSERT_EQ(solve.exit_code, 0) << solve.err;
+  const testing::CliResult check = RunCli({"check", source, made.dts_path, "--cfg", dir.File("walk.cfg")});
+  EXPECT_EQ(check.exit_code, 0) << check.err << check.out;
+  const testing::CliResult names = RunCli({"info", "--torque-names", made.dts_path});
+  EXPECT_EQ(names.exit_code, 0) << names.err;
+  for (const DtsWriterNode& node : made.nodes) EXPECT_NE(names.out.find(node.name), std::string::npos) << node.name;
+}
+
 // A DSQ written against the .dts, imported with the .dts file's own nodes (names from the
 // writer's list, not the reader): every track on its node, the motion's world pose.
 TEST(DtsRig, DsqAgainstDtsPutsEveryTrackOnItsNode) {

@@ -13,7 +13,7 @@ void RegisterApplyCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("apply", "retarget a BVH onto a rig with a classic cfg, exactly as Torque's importer");
   cmd->add_option("SOURCE", args->source, "source motion (.bvh, or CMU .amc with --asf)")->required();
   cmd->add_option("--asf", args->asf, "the skeleton of an .amc SOURCE (default: <stem>.asf or <subject>.asf beside it)");
-  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb)")->required();
+  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb, or a Torque .dts shape)")->required();
   cmd->add_option("--cfg", args->cfg, "the cfg (default: SOURCE's .cfg, else default.cfg beside it)");
   cmd->add_option("-o,--output", args->output,
                   "output .bvh, .gltf, .glb (glTF: the target file plus the motion) or .dsq (a Torque sequence)")

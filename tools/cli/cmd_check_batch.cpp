@@ -127,7 +127,7 @@ void RegisterCheckBatchCommands(CLI::App& app) {
   auto check = std::make_shared<CheckArgs>();
   CLI::App* c = app.add_subcommand("check", "Measure how wrong each line of a (hand-tuned) cfg is");
   c->add_option("SOURCE", check->source, "source motion (.bvh)")->required();
-  c->add_option("TARGET", check->target, "target rig (.bvh, .gltf, .glb)")->required();
+  c->add_option("TARGET", check->target, "target rig (.bvh, .gltf, .glb, or a Torque .dts shape)")->required();
   c->add_option("--cfg", check->cfg, "the cfg to check")->required();
   c->add_option("--threshold", check->threshold_deg, "degrees: a line's own mean limb error above this fails")->capture_default_str();
   c->add_flag("--json", check->json, "print the per-line table as JSON");

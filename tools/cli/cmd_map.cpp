@@ -13,7 +13,7 @@ void RegisterMapCommand(CLI::App& app) {
   auto args = std::make_shared<app::MapArgs>();
   CLI::App* cmd = app.add_subcommand("map", "guess which source bone drives which target node (names + topology)");
   cmd->add_option("SOURCE", args->source, "source .bvh, .gltf or .glb")->required();
-  cmd->add_option("TARGET", args->target, "target .bvh, .gltf or .glb")->required();
+  cmd->add_option("TARGET", args->target, "target .bvh, .gltf, .glb or Torque .dts")->required();
   cmd->add_flag("--json", args->json, "print one JSON object instead of the table");
   cmd->add_option("--map", args->overrides, "override file: 'source_name = target_name' per line, '#' comments");
   const std::map<std::string, RestSource> rests = {{"bind", RestSource::kBind}, {"node", RestSource::kNode}};

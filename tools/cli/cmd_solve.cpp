@@ -14,7 +14,7 @@ namespace {
 void AddCommonOptions(CLI::App* cmd, app::SolveArgs* args) {
   cmd->add_option("SOURCE", args->source, "source motion (.bvh, or CMU .amc with --asf)")->required();
   cmd->add_option("--asf", args->asf, "the skeleton of an .amc SOURCE (default: <stem>.asf or <subject>.asf beside it)");
-  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb)")->required();
+  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb, or a Torque .dts shape)")->required();
   cmd->add_option("--report", args->report, "also write a per-bone JSON report here");
   cmd->add_option("--map", args->map, "mapping overrides: `source_name = target_name` per line");
   cmd->add_option("--source-pose", args->source_pose,
