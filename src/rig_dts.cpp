@@ -161,6 +161,64 @@ Status ReadNamesFromEnd(const std::string& path, const DtsStream& s8, std::int64
   return Status::Ok();
 }
 
+// After the streams: the sequences (Sequence::read with its name index, then the eight
+// TSIntegerSets: S32 legacy, S32 word count <= 64, the words) and the material list's
+// version byte, count and names (U8 length + bytes). Read only to refuse a file cut
+// short there; their contents are not used. The per-material flag and map arrays after
+// the names are not checked.
+Status CheckDtsTail(std::string_view bytes, std::uint64_t pos, const std::string& path) {
+  const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
+  auto need = [&](std::uint64_t n, const std::string& what) {
+    if (n > bytes.size() - pos) {
+      return Status::Error(fmt::format("{}: truncated .dts: {} needs {} bytes at byte {}, the file has {}", path, what,
+                                       n, pos, bytes.size()));
+    }
+    return Status::Ok();
+  };
+  auto get32 = [&](const std::string& what, std::int32_t* v) {
+    if (Status s = need(4, what); !s) return s;
+    *v = static_cast<std::int32_t>(LoadU32(data + pos));
+    pos += 4;
+    return Status::Ok();
+  };
+  std::int32_t num_sequences = 0;
+  if (Status s = get32("the sequence count", &num_sequences); !s) return s;
+  if (num_sequences < 0 || static_cast<std::uint64_t>(num_sequences) > bytes.size() / 60) {
+    return Status::Error(fmt::format("{}: corrupt .dts: sequence count {} at byte {}", path, num_sequences, pos - 4));
+  }
+  for (std::int32_t q = 0; q < num_sequences; ++q) {
+    const std::string what = fmt::format("sequence {}", q);
+    if (Status s = need(15 * 4, what); !s) return s;  // name index, flags ... toolBegin
+    pos += 15 * 4;
+    for (int set = 0; set < 8; ++set) {
+      std::int32_t legacy = 0, words = 0;
+      if (Status s = get32(what, &legacy); !s) return s;
+      if (Status s = get32(what, &words); !s) return s;
+      if (words < 0 || words > 64) {
+        return Status::Error(fmt::format("{}: corrupt .dts: {} has a node set of {} words; expected 0..64", path,
+                                         what, words));
+      }
+      if (Status s = need(4ULL * static_cast<std::uint64_t>(words), what); !s) return s;
+      pos += 4ULL * static_cast<std::uint64_t>(words);
+    }
+  }
+  if (Status s = need(1, "the material list version"); !s) return s;
+  ++pos;
+  std::int32_t num_materials = 0;
+  if (Status s = get32("the material count", &num_materials); !s) return s;
+  if (num_materials < 0 || static_cast<std::uint64_t>(num_materials) > bytes.size() - pos) {
+    return Status::Error(fmt::format("{}: corrupt .dts: material count {} at byte {}", path, num_materials, pos - 4));
+  }
+  for (std::int32_t m = 0; m < num_materials; ++m) {
+    const std::string what = fmt::format("material {}'s name", m);
+    if (Status s = need(1, what); !s) return s;
+    const std::uint64_t length = data[pos++];
+    if (Status s = need(length, what); !s) return s;
+    pos += length;
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status ParseDtsSkeleton(std::string_view bytes, const std::string& path, DtsSkeleton* out) {
@@ -190,6 +248,7 @@ Status ParseDtsSkeleton(std::string_view bytes, const std::string& path, DtsSkel
                                      "0 <= 16-bit start <= 8-bit start <= size",
                                      path, start16, start8, size_dwords));
   }
+  if (Status t = CheckDtsTail(bytes, 16 + 4 * size_dwords, path); !t) return t;
   const unsigned char* buffer = data + 16;
   DtsStream s32{"32-bit", buffer, start16, 4};
   DtsStream s16{"16-bit", buffer + 4 * start16, 2 * (start8 - start16), 2};

@@ -120,9 +120,9 @@ TEST(DtsRig, TruncatedAndCorruptShapesAreRefused) {
   ASSERT_TRUE(ParseDtsSkeleton(bytes, "good.dts", &ok).ok());
   ASSERT_EQ(ok.names, (std::vector<std::string>{"Root", "Hip", "Leg"}));
   EXPECT_EQ(ok.parents, (std::vector<int>{kNoParent, 0, 1}));
-  // The shape data ends before the sequence count and material list (9 bytes).
+  // Every prefix, the sequence count and material list header (the last 9 bytes) included.
   const size_t shape_end = bytes.size() - 9;
-  for (size_t n = 0; n < shape_end; ++n) {
+  for (size_t n = 0; n < bytes.size(); ++n) {
     DtsSkeleton out;
     const Status s = ParseDtsSkeleton(std::string_view(bytes.data(), n), "cut.dts", &out);
     EXPECT_FALSE(s.ok()) << "prefix of " << n << " bytes parsed";
