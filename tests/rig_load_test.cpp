@@ -268,7 +268,7 @@ TEST(RigErrors, BadInputsNameTheFile) {
 
   s = LoadRig("/nonexistent/rig.fbx", RigLoadOptions{}, &rig);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("expected .bvh, .gltf, .glb or .vrm"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("expected .bvh, .gltf, .glb, .vrm or .dts"), std::string::npos) << s.message();
 
   testing::TempDir dir;
   testing::WriteFile(dir.File("junk.glb"), "this is not a glb");
