@@ -156,6 +156,29 @@ TEST(DtsRig, TruncatedAndCorruptShapesAreRefused) {
   }
 }
 
+// Names are found from the end of the 8-bit stream, past mesh data the reader skips: the
+// byte before the first name must be the guard before the names, and where that byte
+// value also occurs in the first name the file is refused, never misread.
+TEST(DtsRig, NamesAfterMeshDataAreFoundOrTheFileIsRefused) {
+  std::vector<DtsWriterNode> nodes = {{"Root", -1, Transform{}}, {"Hip", 0, Transform{Quat::Identity(), Vec3(0, 0, 1)}}};
+  testing::DtsFakeMeshes meshes;
+  meshes.bytes8 = {0, 'x', 'A', 0, 'R', 'o', 'o', 't', 7};
+  DtsSkeleton out;
+  Status s = ParseDtsSkeleton(WriteDtsBytes(nodes, 24, meshes), "meshes.dts", &out);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(out.names, (std::vector<std::string>{"Root", "Hip"}));
+  // 50 mesh guards make the guard before the names 65 = 'A'.
+  meshes.guards = 50;
+  s = ParseDtsSkeleton(WriteDtsBytes(nodes, 24, meshes), "meshes.dts", &out);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(out.names, (std::vector<std::string>{"Root", "Hip"}));
+  nodes[0].name = "Armature";  // holds 'A'
+  s = ParseDtsSkeleton(WriteDtsBytes(nodes, 24, meshes), "meshes.dts", &out);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("meshes.dts"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("before the first name"), std::string::npos) << s.message();
+}
+
 TEST(DtsRig, CliRefusesBadDtsWithExit2) {
   TempDir dir;
   std::vector<DtsWriterNode> nodes = {{"Root", -1, Transform{}}, {"Hip", 0, Transform{Quat::Identity(), Vec3(0, 0, 1)}}};

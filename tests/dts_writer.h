@@ -58,9 +58,17 @@ inline std::int16_t DtsQuat16Component(double v) {
   return static_cast<std::int16_t>(std::lround(std::max(-1.0, std::min(1.0, v)) * 32767.0));
 }
 
+// Stand-in for the mesh section, which the rig reader does not parse: `guards` more guard
+// triples (each mesh writes its own) and `bytes8` in the 8-bit stream before the names.
+struct DtsFakeMeshes {
+  int guards = 0;
+  std::vector<std::int8_t> bytes8;
+};
+
 // The bytes of a node-only shape of `version` (24: what TGE writes, 26: Torque3D's details
 // version; neither has a vertex format block since there are no meshes).
-inline std::string WriteDtsBytes(const std::vector<DtsWriterNode>& nodes, int version = 24) {
+inline std::string WriteDtsBytes(const std::vector<DtsWriterNode>& nodes, int version = 24,
+                                 const DtsFakeMeshes& meshes = DtsFakeMeshes()) {
   DtsStreams s;
   const auto n = static_cast<std::int32_t>(nodes.size());
   // counts
@@ -131,6 +139,11 @@ inline std::string WriteDtsBytes(const std::vector<DtsWriterNode>& nodes, int ve
   s.Guard();  // decal states
   s.Guard();  // triggers
   s.Guard();  // details
+  for (int g = 0; g < meshes.guards; ++g) {
+    s.Put32(1000 + g);
+    s.Guard();
+  }
+  for (std::int8_t b : meshes.bytes8) s.Put8(b);
   s.Guard();  // meshes
   for (const DtsWriterNode& node : nodes) {
     for (char c : node.name) s.Put8(static_cast<std::int8_t>(c));
