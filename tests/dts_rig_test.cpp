@@ -247,6 +247,13 @@ TEST(DtsRig, MapSolveCheckTakeADtsTarget) {
   ASSERT_EQ(solve.exit_code, 0) << solve.err;
   const testing::CliResult check = RunCli({"check", source, made.dts_path, "--cfg", dir.File("walk.cfg")});
   EXPECT_EQ(check.exit_code, 0) << check.err << check.out;
+  for (const char* out : {"walk.bvh", "walk.dsq"}) {
+    const testing::CliResult apply = RunCli({"apply", source, made.dts_path, "--cfg", dir.File("walk.cfg"), "-o", dir.File(out)});
+    EXPECT_EQ(apply.exit_code, 0) << out << apply.err;
+    EXPECT_TRUE(testing::FileExists(dir.File(out))) << out;
+  }
+  const testing::CliResult glb = RunCli({"apply", source, made.dts_path, "--cfg", dir.File("walk.cfg"), "-o", dir.File("walk.glb")});
+  EXPECT_EQ(glb.exit_code, 2);  // glTF output adds to a glTF target
   const testing::CliResult names = RunCli({"info", "--torque-names", made.dts_path});
   EXPECT_EQ(names.exit_code, 0) << names.err;
   for (const DtsWriterNode& node : made.nodes) EXPECT_NE(names.out.find(node.name), std::string::npos) << node.name;
