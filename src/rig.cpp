@@ -4,6 +4,7 @@
 
 #include "src/gltf_model.h"
 #include "src/rig_assimp.h"
+#include "src/rig_dts.h"
 #include "src/rig_gltf.h"
 
 namespace bvhfit {
@@ -27,8 +28,9 @@ Status LoadRig(const std::string& path, const RigLoadOptions& options, Rig* out)
     return Status::Ok();
   }
   if (IsGltfPath(path)) return LoadGltfRig(path, options, out);
+  if (ext == ".dts") return LoadDtsRig(path, out);  // Torque shapes: src/rig_dts.h
   if (IsAssimpRigPath(path)) return LoadAssimpRig(path, options, out);
-  return Status::Error(fmt::format("{}: unknown rig format '{}'; expected .bvh, .gltf, .glb, .vrm, or through Assimp "
+  return Status::Error(fmt::format("{}: unknown rig format '{}'; expected .bvh, .gltf, .glb, .vrm, .dts, or through Assimp "
                                    ".fbx, .dae, .x, .md5mesh, .smd, .ms3d, .b3d, .iqm, .ogex, .ase, .pmx, .assbin", path,
                                    PrintableForMessage(ext)));
 }

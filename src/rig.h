@@ -79,7 +79,7 @@ struct Rig {
   std::vector<std::string> skins;
 };
 
-// Loads by extension (.bvh, .gltf, .glb, .vrm; through Assimp .fbx, .dae, .x and the other
+// Loads by extension (.bvh, .gltf, .glb, .vrm, .dts (Torque); through Assimp .fbx, .dae, .x and the other
 // skinned formats IsAssimpRigPath lists). Errors name the file and what was wrong.
 Status LoadRig(const std::string& path, const RigLoadOptions& options, Rig* out);
 

@@ -268,7 +268,7 @@ TEST(RigErrors, BadInputsNameTheFile) {
 
   s = LoadRig("/nonexistent/rig.xyz", RigLoadOptions{}, &rig);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("unknown rig format '.xyz'; expected .bvh, .gltf, .glb, .vrm"), std::string::npos)
+  EXPECT_NE(s.message().find("unknown rig format '.xyz'; expected .bvh, .gltf, .glb, .vrm, .dts, or through Assimp"), std::string::npos)
       << s.message();
   // A format read through Assimp that is not there: the file named, nothing else tried.
   s = LoadRig("/nonexistent/rig.fbx", RigLoadOptions{}, &rig);

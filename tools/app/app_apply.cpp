@@ -75,6 +75,7 @@ Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig,
   namespace fs = std::filesystem;
   if (Status s = CheckApplyOutputFormat(args.output); !s) return s;
   const std::string out_ext = Lower(fs::path(args.output).extension().string());
+  if (Status s = CheckTorqueEngine(args.torque); !s) return s;
   if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
   if (Status s = CheckOutputNotInput(args.output, rig.files); !s) return s;  // the rig's buffers and images
   if (IsAssimpOutputPath(args.output) && rig.format != "assimp") {
@@ -104,6 +105,7 @@ namespace {
 
 Status Run(const ApplyArgs& args) {
   if (Status s = CheckApplyOutputFormat(args.output); !s) return s;  // before reading anything
+  if (Status s = CheckTorqueEngine(args.torque); !s) return s;
   std::string cfg_path = args.cfg;
   if (cfg_path.empty()) {
     cfg_path = FindCfgForMotion(args.source);

@@ -32,6 +32,7 @@ struct ApplyArgs {
   bool cyclic = false;         // .dsq output: Torque's Cyclic flag
   bool blend = false;          // .dsq output: Torque's Blend flag
   std::string animation;       // the animation's name; empty: the source file's stem
+  std::string torque = "t3d";  // .dsq output: tge | t3d (tools/app/app.h CheckTorqueEngine)
 };
 
 // .bvh, .gltf, .glb, .dsq, or an Assimp output (.dae, .fbx); else an error naming `output`.

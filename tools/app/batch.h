@@ -148,6 +148,7 @@ struct BatchOptions {
   std::string root_motion = "keep";   // as `apply --root-motion`
   std::string scale = "auto";         // as `apply --scale`
   std::string rest = "bind";          // as `--rest bind|node`
+  std::string torque = "t3d";         // as `apply --torque tge|t3d`
   DriverOptions driver;
   // Durability (docs/batch.md): .bvh and .glb outputs are renamed into place without an
   // fsync each; after every `durable_group` finished clips (or durable_max_wait_s) one syncfs of OUTDIR's

@@ -13,7 +13,7 @@ void RegisterApplyCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("apply", "retarget a BVH onto a rig with a classic cfg, exactly as Torque's importer");
   cmd->add_option("SOURCE", args->source, "source motion (.bvh, or CMU .amc with --asf)")->required();
   cmd->add_option("--asf", args->asf, "the skeleton of an .amc SOURCE (default: <stem>.asf or <subject>.asf beside it)");
-  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb, .vrm; .fbx, .dae, .x, ... through Assimp)")->required();
+  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb, .vrm, a Torque .dts shape; .fbx, .dae, .x, ... through Assimp)")->required();
   cmd->add_option("--cfg", args->cfg, "the cfg (default: SOURCE's .cfg, else default.cfg beside it)");
   cmd->add_option("-o,--output", args->output,
                   "output .bvh, .gltf, .glb (glTF: the target file plus the motion) , .dsq (a Torque sequence), or onto an Assimp rig .dae/.fbx (a copy of its scene plus the motion)")
@@ -38,6 +38,8 @@ void RegisterApplyCommand(CLI::App& app) {
   cmd->add_option("--skin", args->rig.skin, "glTF skin index (default: the largest)")->check(CLI::NonNegativeNumber);
   cmd->add_flag("--cyclic", args->cyclic, ".dsq: mark the sequence cyclic (its last frame loops to the first)");
   cmd->add_flag("--blend", args->blend, ".dsq: a blend sequence (keyframes relative to the first frame)");
+  cmd->add_option("--torque", args->torque,
+                  ".dsq: the Torque engine it is for, tge (TGE/TSE) or t3d (Torque3D, default); both get the same file: DSQ version 24, nodes in the shape's order");
   cmd->callback([args]() { ExitCode() = app::RunApply(*args); });
 }
 

@@ -14,7 +14,7 @@ namespace {
 void AddCommonOptions(CLI::App* cmd, app::SolveArgs* args) {
   cmd->add_option("SOURCE", args->source, "source motion (.bvh, or CMU .amc with --asf)")->required();
   cmd->add_option("--asf", args->asf, "the skeleton of an .amc SOURCE (default: <stem>.asf or <subject>.asf beside it)");
-  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb, .vrm; .fbx, .dae, .x, ... through Assimp)")->required();
+  cmd->add_option("TARGET", args->target, "target rig (.bvh, .gltf, .glb, .vrm, a Torque .dts shape; .fbx, .dae, .x, ... through Assimp)")->required();
   cmd->add_option("--report", args->report, "also write a per-bone JSON report here");
   cmd->add_option("--map", args->map, "mapping overrides: `source_name = target_name` per line");
   cmd->add_option("--source-pose", args->source_pose,
@@ -53,6 +53,8 @@ void RegisterSolveCommands(CLI::App& app) {
         ->required();
     cmd->add_option("--scale", args->scale, "target units per source unit, or auto (leg length ratio, default)");
     cmd->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
+    cmd->add_option("--torque", args->torque,
+                    ".dsq: the Torque engine it is for, tge (TGE/TSE) or t3d (Torque3D, default); both get the same file: DSQ version 24, nodes in the shape's order");
     cmd->add_option("--floor", args->floor, "source (default: the target's feet stand where the source's stand, root height corrected from each side's rest floor) or none (the plain scaled root, as Torque)")
         ->check(CLI::IsMember({"source", "none"}))
         ->capture_default_str();
