@@ -1,5 +1,7 @@
 #include "cfg/apply.h"
 
+#include "cfg/foot_ground.h"
+
 #include <fmt/format.h>
 
 namespace bvhfit {
@@ -157,6 +159,7 @@ void ApplyFrame(const RawBvh& source, const Rig& target, const Cfg& cfg, const A
     (*target_local)[line.target].translation = world_from_parent.Inverse().Apply(world_position);
   }
   if (!options.classic) PlaceDetachedNodes(source, target, cfg, mapped, target_local);
+  if (!options.classic && options.feet) GroundFeet(*options.feet, rig, target_local);
 }
 
 int RootTranslationNode(const RawBvh& source, const Cfg& cfg, const ApplyOptions& options) {

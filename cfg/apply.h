@@ -32,6 +32,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "cfg/cfg.h"
@@ -39,6 +40,8 @@
 #include "src/rig.h"
 
 namespace bvhfit {
+
+struct FootGround;  // cfg/foot_ground.h
 
 struct ApplyOptions {
   Mat3 target_from_source_axes = Mat3::Identity();  // C
@@ -49,6 +52,9 @@ struct ApplyOptions {
   // Added to the root line's world position (target units and axes): the floor
   // correction of `--floor source` (tools/app/app.h FloorFromOption). Torque has none.
   Vec3 root_offset = Vec3::Zero();
+  // Set by `--floor source` too: feet whose skinned vertices would go below the rest floor
+  // are turned toward flat about the ankle (cfg/foot_ground.h). Not in `classic`.
+  std::shared_ptr<const FootGround> feet;
 };
 
 // The retargeted motion on the target rig: parent_from_joint for every target node and

@@ -5,6 +5,9 @@
 
 #include <fmt/format.h>
 
+#include "src/rig_measure.h"
+#include "src/skinned_mesh.h"
+
 namespace bvhfit {
 namespace {
 
@@ -337,6 +340,106 @@ void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
   }
 }
 
+
+// The floor figure's fixed parts (BoneMeasureStats::floor_*), from the rest pose: the
+// skinned mesh, the target's up, its rest floor and leg length. `how` says what was
+// measured, or why nothing can be.
+struct TargetFloor {
+  bool ok = false;
+  SkinnedMesh mesh;
+  Vec3 up = Vec3::UnitY();
+  double rest_floor = kNaN, leg = kNaN;
+  std::vector<int> leg_vertices;  // weighted most to a leg (see IsLegRole)
+  std::string how;
+};
+
+bool IsLegRole(const std::string& role) {
+  for (const char* r : {"LeftUpperLeg", "LeftLowerLeg", "LeftFoot", "LeftToes", "RightUpperLeg", "RightLowerLeg",
+                        "RightFoot", "RightToes"}) {
+    if (role == r) return true;
+  }
+  return false;
+}
+
+// Vertices of the legs: weighted most to a node a leg role maps, or to one below it (IK
+// feet under the root count: they carry a role of their own).
+std::vector<int> LegVertices(const SkinnedMesh& mesh, const Skeleton& s, const std::vector<BoneMeasureSpec>& specs) {
+  std::vector<bool> leg(s.size(), false);
+  for (const BoneMeasureSpec& spec : specs) {
+    if (spec.target >= 0 && spec.target < s.size() && IsLegRole(spec.role)) leg[spec.target] = true;
+  }
+  for (int j = 0; j < s.size(); ++j) {
+    if (s.parents[j] != kNoParent && leg[s.parents[j]]) leg[j] = true;  // parents come first
+  }
+  std::vector<int> out;
+  for (size_t v = 0; v < mesh.weights.size(); ++v) {
+    const int j = HeaviestJoint(mesh, static_cast<int>(v));
+    if (j >= 0 && j < s.size() && leg[j]) out.push_back(static_cast<int>(v));
+  }
+  return out;
+}
+
+TargetFloor PrepareTargetFloor(const Rig& target, int hips_target, const std::vector<BoneMeasureSpec>& specs) {
+  TargetFloor f;
+  if (target.format != "gltf" || target.skin < 0) {
+    f.how = "no skin (the rig has no skinned mesh)";
+    return f;
+  }
+  if (Status s = LoadSkinnedMesh(target, &f.mesh); !s) {
+    f.how = "no skin: " + s.message();
+    return f;
+  }
+  f.up = GuessUpAxis(target.skeleton);
+  const std::vector<Transform> rest = RestWorld(target.skeleton);
+  f.rest_floor = LowestSkinnedHeight(f.mesh, rest, f.up);
+  // The leg as three.js's check takes it: the Hips node's rest height above the floor.
+  const double hips_height =
+      hips_target >= 0 ? rest[hips_target].translation.dot(f.up) : rest[FindPelvis(target.skeleton)].translation.dot(f.up);
+  f.leg = hips_height - f.rest_floor;
+  if (!std::isfinite(f.rest_floor) || !(f.leg > 0)) {
+    f.how = "the hips are not above the skinned rest mesh's lowest vertex: no leg length";
+    return f;
+  }
+  f.leg_vertices = LegVertices(f.mesh, target.skeleton, specs);
+  f.ok = true;
+  f.how = fmt::format("lowest of {} leg vertices ({} skinned in all) vs the rest floor, in leg lengths ({} node {:.4g} "
+                      "above it)",
+                      f.leg_vertices.size(), f.mesh.bind_positions.size(), hips_target >= 0 ? "Hips" : "pelvis", f.leg);
+  return f;
+}
+
+// The source side: the joints of the Hips' subtree (a dummy root at the origin, Bandai's
+// joint_Root, is no foot). Its floor is where it usually stands: the median over the
+// measured frames of each frame's lowest joint or End Site (the planted foot), not its
+// zero pose, which need not stand at all (Bandai's has every bone along X); its leg the
+// median height of the Hips above that frame's lowest point.
+double LowestInside(const Skeleton& s, const std::vector<Transform>& world, const std::vector<bool>& inside) {
+  double lowest = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < s.size(); ++j) {
+    if (!inside[j]) continue;
+    lowest = std::min(lowest, world[j].translation.y());  // the source is Y-up (src/conventions.h)
+    for (const Vec3& e : s.end_sites[j]) lowest = std::min(lowest, world[j].Apply(e).y());
+  }
+  return lowest;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return kNaN;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// Lowest per-frame point below the source's usual floor, in its legs; NaN when unknown.
+double SourceFloorMinLeg(const std::vector<double>& lowest, const std::vector<double>& hips_height) {
+  if (lowest.empty()) return kNaN;
+  const double floor = Median(lowest);
+  std::vector<double> leg(lowest.size());
+  for (size_t i = 0; i < lowest.size(); ++i) leg[i] = hips_height[i] - lowest[i];
+  const double l = Median(leg);
+  if (!std::isfinite(floor) || !(l > 0)) return kNaN;
+  return (*std::min_element(lowest.begin(), lowest.end()) - floor) / l;
+}
+
 }  // namespace
 
 std::vector<bool> SourceJointsThatTurn(const RawBvh& source) {
@@ -492,10 +595,40 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
   std::vector<Transform> local, tw, sw, tw_first, sw_first;
   std::vector<double> e;
   double hips_max = hips >= 0 ? 0.0 : kNaN;
+  const TargetFloor floor = PrepareTargetFloor(target, hips >= 0 ? out->specs[hips].target : -1, out->specs);
+  const int hips_source = hips >= 0 ? out->specs[hips].source : -1;
+  std::vector<bool> hips_subtree(sskel.size(), false);
+  for (int j = 0; j < sskel.size() && hips_source >= 0; ++j) {
+    hips_subtree[j] = j == hips_source || IsDescendant(sskel, j, hips_source);
+  }
+  std::vector<double> source_lowest, source_hips;
+  double floor_sum = 0, floor_min = std::numeric_limits<double>::infinity();
   for (std::int64_t f = 0; f < source.num_frames; f += step) {
     ApplyFrame(source, target, cfg, apply, f, &local);
     LocalToWorld(target.skeleton, local, &tw);
     BvhFrameWorld(source, f, &sw);
+    if (floor.ok) {
+      int joint = -1;
+      const double any = (LowestSkinnedHeight(floor.mesh, tw, floor.up, nullptr, &joint) - floor.rest_floor) / floor.leg;
+      if (!(out->floor_any_min_leg <= any)) {
+        out->floor_any_min_leg = any;
+        out->floor_any_worst_joint = joint >= 0 ? target.skeleton.names[joint] : std::string("(no joint)");
+      }
+      if (!floor.leg_vertices.empty()) {
+        const double h =
+            (LowestSkinnedHeight(floor.mesh, tw, floor.up, nullptr, &joint, &floor.leg_vertices) - floor.rest_floor) /
+            floor.leg;
+        floor_sum += h;
+        if (h < floor_min) {
+          floor_min = h, out->floor_worst_frame = f;
+          out->floor_worst_joint = joint >= 0 ? target.skeleton.names[joint] : std::string("(no joint)");
+        }
+      }
+    }
+    if (hips_source >= 0) {
+      source_lowest.push_back(LowestInside(sskel, sw, hips_subtree));
+      source_hips.push_back(sw[hips_source].translation.y());
+    }
     if (f == 0) tw_first = tw, sw_first = sw;
     BoneErrorsDeg(out->specs, apply.target_from_source_axes, sw, tw, &e);
     for (size_t i = 0; i < e.size(); ++i) {
@@ -514,6 +647,13 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
     ++out->frames;
   }
   out->hips_change_max_deg = hips_max;
+  out->floor_how = floor.how;
+  if (floor.ok && floor.leg_vertices.empty()) out->floor_how = "no skinned vertex belongs to a mapped leg";
+  if (floor.ok && !floor.leg_vertices.empty() && out->frames > 0) {
+    out->floor_min_leg = floor_min;
+    out->floor_mean_leg = floor_sum / static_cast<double>(out->frames);
+  }
+  out->source_floor_min_leg = SourceFloorMinLeg(source_lowest, source_hips);
   double worst = -1;
   for (size_t i = 0; i < out->bones.size(); ++i) {
     BoneMeasureStats::Bone& b = out->bones[i];
@@ -528,7 +668,7 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
     if (b.frames > 0 && b.max_deg > worst) worst = b.max_deg, out->worst_bone = target.skeleton.names[spec.target];
   }
   if (hips < 0) out->not_measured.push_back("hips rotation change: no pair has the Hips role");
-  out->not_measured.push_back("lowest skinned vertex height: not computed by this build");
+  if (!std::isfinite(out->floor_min_leg)) out->not_measured.push_back("lowest skinned vertex height: " + out->floor_how);
   out->not_measured.push_back("planted-foot slide: not computed by this build");
   if (!all.empty()) {
     double total = 0;
@@ -551,6 +691,20 @@ std::string FormatMeasureLine(const BoneMeasureStats& stats) {
     line += fmt::format("; hips rotation change vs source max {:.2f} deg", stats.hips_change_max_deg);
   } else {
     line += "; hips rotation change: not measured (no Hips)";
+  }
+  return line;
+}
+
+std::string FormatFloorLine(const BoneMeasureStats& stats) {
+  if (!std::isfinite(stats.floor_min_leg)) return "lowest leg vertex: not measured: " + stats.floor_how;
+  std::string line = fmt::format("lowest leg vertex {:+.3f} leg lengths vs the rest floor (frame {}, {}; mean {:+.3f}); "
+                                 "whole mesh {:+.3f} ({})",
+                                 stats.floor_min_leg, stats.floor_worst_frame, stats.floor_worst_joint,
+                                 stats.floor_mean_leg, stats.floor_any_min_leg, stats.floor_any_worst_joint);
+  if (std::isfinite(stats.source_floor_min_leg)) {
+    line += fmt::format("; source's own feet {:+.3f} of its leg vs the floor it stands on", stats.source_floor_min_leg);
+  } else {
+    line += "; source's own feet: not measured (no Hips pair)";
   }
   return line;
 }

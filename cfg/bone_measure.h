@@ -138,8 +138,29 @@ struct BoneMeasureStats {
   // Hips rotation change against the source's; NaN when no pair has the Hips role.
   double hips_change_max_deg = std::numeric_limits<double>::quiet_NaN();
   std::int64_t hips_change_frames_over_5 = 0;
+  // The floor (issue 13): per measured frame the lowest LEG vertex of the target's skinned
+  // mesh (linear blend skinning, src/skinned_mesh.h; vertices weighted most to a node a leg
+  // role maps or one below it, IK feet included) along the target's up, minus the rest
+  // floor (the lowest vertex of the skinned rest pose), in target leg lengths (the Hips
+  // node's rest height above that floor); negative = below the floor. NaN when it cannot
+  // be computed; floor_how then says why ("no skin", ...), else what was measured.
+  double floor_min_leg = std::numeric_limits<double>::quiet_NaN();
+  double floor_mean_leg = std::numeric_limits<double>::quiet_NaN();
+  std::int64_t floor_worst_frame = -1;
+  std::string floor_worst_joint;  // the joint weighted most on the lowest vertex at that frame
+  std::string floor_how;
+  // The same over every vertex (what tests/js/three_check.mjs's floor.min_leg measures):
+  // long arms reach below the floor where the legs do not.
+  double floor_any_min_leg = std::numeric_limits<double>::quiet_NaN();
+  std::string floor_any_worst_joint;
+  // The source's own figure at the same frames: the lowest joint or End Site of the source
+  // Hips' subtree against the floor it usually stands on (the median of those per-frame
+  // lowest points: its zero pose need not stand), in source leg lengths (the median Hips
+  // height above that frame's lowest point). Feet that go below their own floor in the
+  // clip show here; NaN without a Hips pair.
+  double source_floor_min_leg = std::numeric_limits<double>::quiet_NaN();
   // Listed, never shown as 0: bones without a tail, and the measures of issue 13 this
-  // build does not compute (lowest vertex height, planted-foot slide).
+  // build does not compute (planted-foot slide) or could not compute for this pair.
   std::vector<std::string> not_measured;
 };
 
@@ -150,6 +171,10 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
                        BoneMeasureStats* out);
 
 // "mean 1.23, p95 4.56, max 7.89 deg over N bones x M frames; hips change max X deg".
+// The floor has its own line (FormatFloorLine).
 std::string FormatMeasureLine(const BoneMeasureStats& stats);
+// "lowest vertex -0.031 leg lengths vs the rest floor (frame F, LeftFoot); source's feet
+// -0.012" or "lowest vertex: not measured: no skin".
+std::string FormatFloorLine(const BoneMeasureStats& stats);
 
 }  // namespace bvhfit

@@ -15,10 +15,14 @@
 // source's world about X first (a Z-up source: -90). --upright Hips:Neck also reports
 // the angle from +Y of the target nodes the map gives those roles (lying: ~90). Prints one JSON object:
 // {"pairs":[{"source":..,"target":..,"mean":..,"p95":..,"max":..}],"skipped":[{"target":..,"why":..}],"mean":..,
-//  "upright":{"mean":..,"max":..},"floor":{"min_leg":..,"rest_floor":..,"leg":..},"times":N}
+//  "upright":{"mean":..,"max":..},"floor":{"min_leg":..,"mean_leg":..,"rest_floor":..,"leg":..,"worst_time":..,
+//  "worst_node":..,"legs_min_leg":..,"legs_worst_time":..,"legs_worst_node":..},"times":N}
 // floor.min_leg / mean_leg: per sampled time the lowest skinned vertex minus its height
 // as loaded (the rest floor), in target leg lengths (the Hips-role node's rest height
-// above that floor), lowest and mean over the times; negative = below the floor.
+// above that floor), lowest and mean over the times; negative = below the floor. worst_node:
+// the bone weighted most on the lowest vertex at the lowest time (worst_time, seconds).
+// legs_*: the same over the legs' vertices only (weighted most to a node the map gives a
+// leg role, or one below it), the figure issue 13's goal is on.
 // Angles in degrees. Images in the .glb are dropped before parsing (no DOM in Node:
 // texture decoding is not what is checked).
 import fs from 'node:fs';
@@ -158,16 +162,34 @@ async function main() {
   // The target's rest floor: its lowest skinned vertex as loaded (before any animation).
   const skinned = [];
   scene.traverse((o) => { if (o.isSkinnedMesh) skinned.push(o); });
-  const lowestVertex = () => {
+  // The legs' bones: the nodes the map gives a leg role (IK feet under the root have one
+  // of their own) and everything below them. Issue 13's goal is on the lowest LEG vertex;
+  // long arms may reach lower (floor.min_leg counts every vertex, floor.legs_min_leg these).
+  const legBones = new Set();
+  for (const p of map.pairs) {
+    if (!/^(Left|Right)(UpperLeg|LowerLeg|Foot|Toes)$/.test(p.role ?? '')) continue;
+    const node = findTarget(p.target_name);
+    if (node) node.traverse((o) => legBones.add(o));
+  }
+  // Also remembers the bone weighted most on the lowest vertex (lowestBone). With `legs`
+  // only vertices weighted most to a leg bone count.
+  let lowestBone = null;
+  const lowestVertex = (legs = false) => {
     let lowest = Infinity;
     const v = new THREE.Vector3();
     for (const mesh of skinned) {
       const count = mesh.geometry.attributes.position.count;
       const step = Math.max(1, Math.floor(count / 4000));
+      const index = mesh.geometry.attributes.skinIndex, weight = mesh.geometry.attributes.skinWeight;
       for (let i = 0; i < count; i += step) {
+        let bone = null, best = -1;
+        for (let k = 0; k < 4 && index && weight; ++k) {
+          if (weight.getComponent(i, k) > best) best = weight.getComponent(i, k), bone = mesh.skeleton.bones[index.getComponent(i, k)];
+        }
+        if (legs && !legBones.has(bone)) continue;
         mesh.getVertexPosition(i, v);
         v.applyMatrix4(mesh.matrixWorld);
-        lowest = Math.min(lowest, v.y);
+        if (v.y < lowest) lowest = v.y, lowestBone = bone;
       }
     }
     return lowest;
@@ -200,6 +222,8 @@ async function main() {
   const samples = Math.max(2, args.samples);
   const upright = [];
   const floors = [];
+  let worstFloor = null, worstLegFloor = null;
+  const legFloors = [];
   const a = new THREE.Vector3(), b = new THREE.Vector3(), c = new THREE.Vector3(), d = new THREE.Vector3();
   for (let k = 0; k < samples; ++k) {
     const t = (duration * k) / (samples - 1) * 0.999;
@@ -222,7 +246,14 @@ async function main() {
       to.getWorldPosition(b).sub(from.getWorldPosition(a));
       upright.push(THREE.MathUtils.radToDeg(b.angleTo(new THREE.Vector3(0, 1, 0))));
     }
-    if (skinned.length && leg > 0) floors.push((lowestVertex() - restFloor) / leg);
+    if (skinned.length && leg > 0) {
+      floors.push((lowestVertex() - restFloor) / leg);
+      if (floors[floors.length - 1] <= Math.min(...floors)) worstFloor = { time: t, node: lowestBone ? lowestBone.name : null };
+      if (legBones.size) {
+        legFloors.push((lowestVertex(true) - restFloor) / leg);
+        if (legFloors[legFloors.length - 1] <= Math.min(...legFloors)) worstLegFloor = { time: t, node: lowestBone ? lowestBone.name : null };
+      }
+    }
   }
   const out = { times: samples, pairs: [], skipped: [] };
   let sum = 0;
@@ -240,7 +271,11 @@ async function main() {
   if (upright.length) out.upright = stats(upright);
   if (floors.length) {
     out.floor = { min_leg: Math.min(...floors), mean_leg: floors.reduce((a, v) => a + v, 0) / floors.length,
-                  rest_floor: restFloor, leg };
+                  rest_floor: restFloor, leg, worst_time: worstFloor.time, worst_node: worstFloor.node };
+    if (legFloors.length) {
+      Object.assign(out.floor, { legs_min_leg: Math.min(...legFloors), legs_worst_time: worstLegFloor.time,
+                                 legs_worst_node: worstLegFloor.node });
+    }
   }
   process.stdout.write(JSON.stringify(out) + '\n');
 }

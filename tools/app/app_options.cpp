@@ -4,9 +4,11 @@
 
 #include <fmt/format.h>
 
+#include "cfg/foot_ground.h"
 #include "heuristics/mapping.h"
 #include "solver/solve.h"
 #include "src/rig_measure.h"
+#include "src/skinned_mesh.h"
 #include "tools/app/app.h"
 
 namespace bvhfit::app {
@@ -104,11 +106,34 @@ double SourceRootAboveFloor(const RawBvh& source, const Rig& rig, int source_roo
   return world[source_root].translation.dot(up) - LowestJointHeight(body, world, up);
 }
 
+// The target nodes of the toes and feet roles (as `map` pairs the two skeletons) that a cfg
+// line drives, toes first: a toe bent into the floor is turned before its foot is.
+std::vector<int> DrivenTargetFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg) {
+  Mapping mapping;
+  std::vector<int> feet;
+  if (!MapSkeletons(BvhSkeleton(source), rig.skeleton, MapOptions{}, &mapping).ok()) return feet;
+  for (const char* role : {"LeftToes", "RightToes", "LeftFoot", "RightFoot"}) {
+    for (const BonePair& pair : mapping.pairs) {
+      if (pair.role != role) continue;
+      for (const CfgLine& line : cfg.lines) {
+        if (line.target == pair.target) feet.push_back(pair.target);
+      }
+    }
+  }
+  return feet;
+}
+
+// How far below the rest floor a foot may go before it is turned toward flat, in target leg
+// lengths: the rigs' own authored walks reach 0.03-0.07 (issue 13), so a foot that stays
+// within 0.02 is left exactly as the source moves it.
+constexpr double kFootGroundAllowanceLeg = 0.02;
+
 }  // namespace
 
 Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                        ApplyOptions* apply, std::string* note) {
   apply->root_offset = Vec3::Zero();
+  apply->feet = nullptr;
   if (floor == "none") {
     if (note) *note = "--floor none: the plain scaled root";
     return Status::Ok();
@@ -134,11 +159,27 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
   }
   const double correction = h_target - apply->scale * h_source;
   apply->root_offset = correction * target_up;
+  // Feet: a rig with a skinned mesh gets its feet kept above the floor (cfg/foot_ground.h).
+  std::string feet_note = "feet: not grounded (no skinned mesh)";
+  if (rig.format == "gltf" && rig.skin >= 0 && !apply->classic) {
+    auto mesh = std::make_shared<SkinnedMesh>();
+    if (LoadSkinnedMesh(rig, mesh.get()).ok()) {
+      const double rest_floor = LowestSkinnedHeight(*mesh, RestWorld(rig.skeleton), target_up);
+      apply->feet = PrepareFootGround(rig.skeleton, mesh, target_up, rest_floor, kFootGroundAllowanceLeg * h_target,
+                                      DrivenTargetFeet(source, rig, cfg));
+      feet_note = apply->feet ? fmt::format("feet kept within {:.2f} leg lengths of the floor (turned toward flat "
+                                            "about the ankle)", kFootGroundAllowanceLeg)
+                              : "feet: not grounded (no foot with skinned vertices)";
+    }
+  } else if (apply->classic) {
+    feet_note = "feet: not grounded (--classic)";
+  }
   if (note) {
     *note = fmt::format("--floor source: target '{}' {:.6g} above its floor ({}), source '{}' {:.6g} x scale {:.6g} = "
                         "{:.6g} above its floor ({}); root moved {:+.6g} along the target's up",
                         rig.skeleton.names[target_root], h_target, floor_what, source.joints[source_root].name,
                         h_source, apply->scale, apply->scale * h_source, pose, correction);
+    *note += "; " + feet_note;
   }
   return Status::Ok();
 }

@@ -98,11 +98,12 @@ std::vector<MeasuredPair> MeasuredPairsForCfg(const Skeleton& source, const Skel
   return pairs;
 }
 
-Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved) {
+Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved, const ApplyOptions* floor) {
   ApplyOptions apply;
   apply.target_from_source_axes = solved->options.target_from_source_axes;
   apply.scale = solved->options.scale;
   apply.classic = classic;
+  if (floor) apply.root_offset = floor->root_offset, apply.feet = floor->feet;
   const std::int64_t step = std::max<std::int64_t>(1, (solved->source.num_frames + max_frames - 1) / max_frames);
   return MeasureRetarget(solved->source, solved->rig, solved->cfg, apply, MeasuredPairs(solved->mapping),
                          solved->report.reference_frame, step, &solved->measure);
@@ -142,6 +143,7 @@ std::string SolveSummary(const SolvedPair& solved) {
   }
   if (measured) {
     s += FormatMeasureLine(solved.measure) + "\n";
+    s += FormatFloorLine(solved.measure) + "\n";
     for (const std::string& n : solved.measure.not_measured) s += "not measured: " + n + "\n";
   }
   s += fmt::format("{} bones, solve {:.2f} ms ({} iterations)\n", solved.report.bones.size(), solved.report.solve_ms,
@@ -193,6 +195,15 @@ std::string SolveReportJson(const SolvedPair& solved) {
                     {"frames", m.frames},
                     {"hips_change_max_deg", Number(m.hips_change_max_deg)},
                     {"hips_change_frames_over_5", m.hips_change_frames_over_5},
+                    {"floor",
+                     {{"min_leg", Number(m.floor_min_leg)},
+                      {"mean_leg", Number(m.floor_mean_leg)},
+                      {"worst_frame", m.floor_worst_frame},
+                      {"worst_joint", m.floor_worst_joint},
+                      {"whole_mesh_min_leg", Number(m.floor_any_min_leg)},
+                      {"whole_mesh_worst_joint", m.floor_any_worst_joint},
+                      {"how", m.floor_how},
+                      {"source_min_leg", Number(m.source_floor_min_leg)}}},
                     {"not_measured", m.not_measured}};
   }
   j["notes"] = solved.report.notes;
@@ -223,7 +234,12 @@ Status Solve(const SolveArgs& args) {
     if (out.empty()) continue;
     if (Status s = CheckOutputNotInput(out, solved.rig.files); !s) return s;
   }
-  if (Status s = MeasureSolved(false, kMeasureFrames, &solved); !s) return s;
+  // The floor figure as `apply` with its default --floor source would write it.
+  ApplyOptions apply;
+  apply.target_from_source_axes = solved.options.target_from_source_axes;
+  apply.scale = solved.options.scale;
+  if (Status s = FloorFromOption("source", solved.source, solved.rig, solved.cfg, &apply); !s) return s;
+  if (Status s = MeasureSolved(false, kMeasureFrames, &solved, &apply); !s) return s;
   AtomicFile cfg_file, report_file;
   if (Status s = StageFileAtomic(args.output, WriteCfg(solved.cfg), &cfg_file); !s) return s;
   if (!args.report.empty()) {
@@ -278,7 +294,7 @@ Status Retarget(const SolveArgs& args) {
   std::string floor_note;
   if (Status s = FloorFromOption(args.floor, solved.source, solved.rig, solved.cfg, &apply, &floor_note); !s) return s;
   const std::string animation = std::filesystem::path(args.source).stem().string();
-  if (Status s = MeasureSolved(args.classic, kMeasureFrames, &solved); !s) return s;
+  if (Status s = MeasureSolved(args.classic, kMeasureFrames, &solved, &apply); !s) return s;
   // The outputs succeed or fail together: the small ones are made durable under temporary
   // names first, the animation is written, then they are renamed into place.
   AtomicFile cfg_file, report_file;

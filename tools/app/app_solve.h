@@ -51,8 +51,10 @@ std::vector<MeasuredPair> MeasuredPairs(const Mapping& mapping);
 // heuristics give its target node (empty when they give none, or fail).
 std::vector<MeasuredPair> MeasuredPairsForCfg(const Skeleton& source, const Skeleton& target, const Cfg& cfg);
 // Applies the solved cfg (composed unless `classic`) at up to `max_frames` evenly spaced
-// frames and fills solved->measure.
-Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved);
+// frames and fills solved->measure. `floor` (optional): the options FloorFromOption set for
+// the output (its root_offset and feet are used), so that the lowest-vertex figure
+// describes what is written.
+Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved, const ApplyOptions* floor = nullptr);
 
 // Loads both files, maps and solves. Errors name the file and what was wrong.
 Status LoadAndSolve(const SolveArgs& args, SolvedPair* out);

@@ -27,7 +27,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cfg/apply.h"
-#include "cfg/limb_error.h"
+#include "cfg/bone_measure.h"
 #include "heuristics/mapping.h"
 #include "solver/solve.h"
 #include "src/bvh_axes.h"
@@ -36,6 +36,7 @@
 #include "src/temp_registry.h"
 #include "src/rig_measure.h"
 #include "src/skeleton.h"
+#include "tools/app/app_solve.h"
 #include "tools/app/output.h"
 
 namespace bvhfit::app {
@@ -529,6 +530,10 @@ std::string SkeletonKey(const std::vector<std::string>& names, const std::vector
 
 namespace bvhfit::app {
 
+// A clip's measure looks at most at this many evenly spaced frames (skinning every frame of
+// a long clip for the lowest-vertex figure would cost more than the retarget).
+constexpr std::int64_t kBatchMeasureFrames = 1000;
+
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
                           ClipMeasure* measure, const std::string& floor) {
@@ -541,28 +546,26 @@ Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cf
   if (Status s = ApplyCfg(source, target, cfg, apply, &motion); !s) return s;
 
   std::error_code ec_unused;
-  // Measure before writing: the numbers describe exactly the motion that is written.
-  const std::vector<CfgLimb> limbs = CfgLimbs(cfg, target.skeleton);
-  double sum = 0.0, max = -1.0;
-  std::int64_t counted = 0;
-  std::vector<Transform> source_world, target_local(static_cast<size_t>(motion.num_nodes)), target_world;
-  for (std::int64_t f = 0; f < motion.num_frames && !limbs.empty(); ++f) {
-    BvhFrameWorld(source, f, &source_world);
-    target_local.assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
-    LocalToWorld(target.skeleton, target_local, &target_world);
-    const std::vector<double> per_line =
-        PerLineLimbErrorDeg(cfg, limbs, target_from_source_axes, source_world, target_world);
-    const double mean = MeanFiniteDeg(per_line);
-    if (!std::isfinite(mean)) continue;
-    sum += mean;
-    ++counted;
-    for (double v : per_line) {
-      if (std::isfinite(v)) max = std::max(max, v);
-    }
+  // Measure before writing: the numbers describe exactly the motion that is written (the
+  // one measure, cfg/bone_measure.h, at up to kBatchMeasureFrames evenly spaced frames).
+  // The source's reference pose as the solve picks it (a standing frame when the zero pose
+  // is none, as Bandai's, whose bones all lie along X at zero).
+  std::int64_t reference_frame = -1;
+  Mapping mapping;
+  std::string why;
+  if (MapSkeletons(BvhSkeleton(source), target.skeleton, MapOptions{}, &mapping).ok()) {
+    reference_frame = ChooseReferenceFrame(source, mapping, &why);
   }
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  measure->limb_error_mean_deg = counted ? sum / counted : nan;
-  measure->limb_error_max_deg = counted ? max : nan;
+  BoneMeasureStats stats;
+  const std::int64_t step =
+      std::max<std::int64_t>(1, (source.num_frames + kBatchMeasureFrames - 1) / kBatchMeasureFrames);
+  if (Status s = MeasureRetarget(source, target, cfg, apply, MeasuredPairsForCfg(BvhSkeleton(source), target.skeleton, cfg),
+                                 reference_frame, step, &stats);
+      !s) {
+    return s;
+  }
+  measure->limb_error_mean_deg = stats.mean_deg;  // NaN when no bone was measured
+  measure->limb_error_max_deg = stats.max_deg;
   fs::create_directories(fs::path(output_path).parent_path(), ec_unused);
   return WriteTargetMotion(output_path, target, motion, fs::path(output_path).stem().string());
 }

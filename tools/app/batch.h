@@ -160,9 +160,10 @@ std::string SkeletonKey(const std::vector<std::string>& names, const std::vector
 // The report is also written to OUTDIR/report.json (report.shard-I-of-N.json with --shard).
 Status RunBatch(const BatchOptions& options, BatchReport* report);
 
-// Limb-direction error of one retargeted clip (cfg/limb_error.h), degrees: the mean over
-// frames of the per-frame mean over cfg lines, and the largest per-line value of any frame.
-// NaN when the cfg defines no limb.
+// The bone measure of one retargeted clip (cfg/bone_measure.h MeasureRetarget: every mapped
+// bone's world direction, leaves by their tail, hips/chest by body frame), degrees: the
+// mean over bones and frames and the largest value. NaN when no bone could be measured.
+// (The report keeps the field names it had when this was the older limb error.)
 struct ClipMeasure {
   double limb_error_mean_deg = 0.0;
   double limb_error_max_deg = 0.0;

@@ -71,7 +71,10 @@ int RunCheck(const CheckArgs& args) {
   }
   if (!args.picture.empty() && !report.HasBadInput()) {  // a cfg `apply` refuses has no picture
     if (Status s = render::WriteRetargetPictureFromCfgText(args.picture, source, target, cfg_text, args.cfg,
-                                                           options.target_from_source_axes, args.classic, args.source);
+                                                           options.target_from_source_axes, args.classic, args.source,
+                                                           [](const RawBvh& s, const Rig& r, const Cfg& c, ApplyOptions* a) {
+                                                             return app::FloorFromOption("source", s, r, c, a);
+                                                           });
         !s) {
       return app::ReportError(s);
     }

@@ -22,6 +22,7 @@ namespace {
 struct RenderArgs {
   std::string source, second, cfg, output;
   std::string frames, view = "front", size, target_up = "auto", scale = "auto", rest = "bind";
+  std::string floor = "source";  // as `apply --floor` (tools/app/app.h FloorFromOption)
   std::string source_up = "auto";
   double fps = 0.0;
   bool fps_given = false;  // --fps appeared (0 is then an error, not "the clip's rate")
@@ -123,6 +124,8 @@ int RunRender(const RenderArgs& args) {
       if (Status s = app::ScaleFromOption(args.scale, source, target, &apply.scale); !s) return app::ReportError(s);
     }
     apply.classic = args.classic;
+    // The same lift `apply` gives its output, so the picture shows what is written.
+    if (Status s = app::FloorFromOption(args.floor, source, target, cfg, &apply); !s) return app::ReportError(s);
     picture.target_name = BaseName(args.second);
     picture.cfg_name = args.cfg;
     picture.measure_pairs = app::MeasuredPairsForCfg(BvhSkeleton(source), target.skeleton, cfg);
@@ -163,6 +166,9 @@ void RegisterRenderCommand(CLI::App& app) {
   CLI::Option* fps = c->add_option("--fps", args->fps, "GIF playback rate, 0.01..50 (default: the clip's, per sampled frame)");
   c->add_option("--target-up", args->target_up, "y, z (Torque) or auto")->capture_default_str();
   c->add_option("--scale", args->scale, "target units per source unit, or auto")->capture_default_str();
+  c->add_option("--floor", args->floor, "with --cfg: source (default: the root lifted as `apply` lifts it, so the feet stand where the source's stand) or none (the plain scaled root)")
+      ->check(CLI::IsMember({"source", "none"}))
+      ->capture_default_str();
   c->add_option("--source-up", args->source_up, "the source's up axis: y, z (turned Y-up first) or auto (head above feet in frame 0, as `info`)")
       ->check(CLI::IsMember({"y", "z", "auto"}))
       ->capture_default_str();

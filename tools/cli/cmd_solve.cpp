@@ -66,8 +66,12 @@ void RegisterSolveCommands(CLI::App& app) {
       }
       ExitCode() = app::RunRetarget(*args);
       if (ExitCode() != 0 || picture->empty()) return;
-      const Status s = render::WriteRetargetPictureFromFiles(*picture, args->source, args->target, args->rig,
-                                                             cfg_path, args->classic, args->source_up);
+      const std::string floor = args->floor;
+      const Status s = render::WriteRetargetPictureFromFiles(
+          *picture, args->source, args->target, args->rig, cfg_path, args->classic, args->source_up,
+          [floor](const RawBvh& source, const Rig& rig, const Cfg& cfg, ApplyOptions* apply) {
+            return app::FloorFromOption(floor, source, rig, cfg, apply);
+          });
       if (!s) ExitCode() = app::ReportError(s);
     });
   }

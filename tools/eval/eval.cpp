@@ -42,6 +42,10 @@
 namespace bvhfit {
 namespace {
 
+// The goal of issue 13: the lowest vertex never more than this many target leg lengths
+// below the rest floor.
+constexpr double kFloorGoalLeg = 0.07;
+
 struct Stats {
   std::vector<double> values;
   void Add(double v) { values.push_back(v); }
@@ -354,6 +358,11 @@ RealResult RunReal(const std::string& source_path, const std::string& rig_path, 
   ApplyOptions apply;
   apply.target_from_source_axes = solved.options.target_from_source_axes;
   apply.scale = solved.options.scale;
+  // The floor lift bvhfit's output gets by default, so the lowest-vertex figure is the output's.
+  if (Status s = app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &apply); !s) {
+    result.error = s.message();
+    return result;
+  }
   const std::int64_t step = std::max<std::int64_t>(1, solved.source.num_frames / std::max<std::int64_t>(1, max_frames));
   if (Status s = MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, app::MeasuredPairs(solved.mapping),
                                  solved.report.reference_frame, step, &result.stats);
@@ -443,8 +452,9 @@ int main(int argc, char** argv) {
                                           datasets + "/bvh/makehuman_cmu/12_03_cmu_mb.bvh"};
   std::printf("real rigs: every mapped bone's world direction (body frame for hips/chest) against the source's, "
               "degrees; hips = max hips rotation change vs the source's\n");
-  std::printf("%-32s %-28s %7s %7s %7s %7s  %s\n", "clip", "rig", "mean°", "p95°", "max°", "hips°", "worst bone / not measured");
-  int pairs_over = 0, hips_flips = 0, twelve = 0;
+  std::printf("%-32s %-28s %7s %7s %7s %7s %7s %7s  %s\n", "clip", "rig", "mean°", "p95°", "max°", "hips°", "floor",
+              "src fl", "worst bone / not measured");
+  int pairs_over = 0, hips_flips = 0, twelve = 0, floors_below = 0, floors_unmeasured = 0;
   double twelve_sum = 0.0;
   for (size_t r = 0; r < rigs.size(); ++r) {
     for (size_t c = 0; c < clips.size(); ++c) {
@@ -457,10 +467,14 @@ int main(int argc, char** argv) {
       const BoneMeasureStats& st = res.stats;
       int unmeasured = 0;
       for (const BoneMeasureSpec& spec : st.specs) unmeasured += spec.kind == BoneMeasureKind::kNotMeasured;
-      std::printf("%-32s %-28s %7.2f %7.2f %7.2f %7s  %s; %d bones not measured\n", res.clip.c_str(), res.rig.c_str(),
-                  st.mean_deg, st.p95_deg, st.max_deg,
-                  std::isfinite(st.hips_change_max_deg) ? fmt::format("{:.2f}", st.hips_change_max_deg).c_str() : "n/a",
+      auto figure = [](double v, const char* format) {
+        return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : std::string("n/a");
+      };
+      std::printf("%-32s %-28s %7.2f %7.2f %7.2f %7s %7s %7s  %s; %d bones not measured\n", res.clip.c_str(),
+                  res.rig.c_str(), st.mean_deg, st.p95_deg, st.max_deg, figure(st.hips_change_max_deg, "{:.2f}").c_str(),
+                  figure(st.floor_min_leg, "{:+.3f}").c_str(), figure(st.source_floor_min_leg, "{:+.3f}").c_str(),
                   st.worst_bone.c_str(), unmeasured);
+      std::printf("    %s\n", FormatFloorLine(st).c_str());
       for (const BoneMeasureSpec& spec : st.specs) {
         if (spec.kind == BoneMeasureKind::kNotMeasured) {
           std::printf("    not measured: %s (%s): %s\n", res.target_names[spec.target].c_str(), spec.role.c_str(),
@@ -470,6 +484,11 @@ int main(int argc, char** argv) {
       const bool over = !std::isfinite(st.mean_deg) || st.mean_deg >= 2.0 || st.p95_deg >= 8.0;
       pairs_over += over;
       hips_flips += !(st.hips_change_max_deg <= 5.0);
+      if (!std::isfinite(st.floor_min_leg)) {
+        ++floors_unmeasured;
+      } else {
+        floors_below += st.floor_min_leg < -kFloorGoalLeg;
+      }
       if (r < 4 && c < 3 && std::isfinite(st.mean_deg)) twelve_sum += st.mean_deg, ++twelve;
     }
   }
@@ -479,6 +498,8 @@ int main(int argc, char** argv) {
   std::printf("pairs over the goal (mean >= 2 or p95 >= 8 deg): %d of %zu; hips change over 5 deg (or not measured): "
               "%d\n",
               pairs_over, rigs.size() * clips.size(), hips_flips);
-  std::printf("not measured by this build: lowest skinned vertex height, planted-foot slide\n");
+  std::printf("lowest vertex more than %.2f leg lengths below the rest floor: %d of %zu pairs (%d not measured)\n",
+              kFloorGoalLeg, floors_below, rigs.size() * clips.size(), floors_unmeasured);
+  std::printf("not measured by this build: planted-foot slide\n");
   return failing == 0 ? 0 : 1;
 }

@@ -416,7 +416,8 @@ ApplyOptions PictureApplyOptions(const Cfg& cfg, const RawBvh& source, const Rig
 
 Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
                                      const std::string& rig_path, const RigLoadOptions& rig_options,
-                                     const std::string& cfg_path, bool classic, const std::string& source_up) {
+                                     const std::string& cfg_path, bool classic, const std::string& source_up,
+                                     const FloorLift& floor) {
   if (Status s = CheckPicturePath(picture_path, {source_path, rig_path, cfg_path}); !s.ok()) return s;
   RawBvh source;
   if (Status s = ReadBvhFile(source_path, BvhReadOptions{}, &source); !s.ok()) return s;
@@ -428,6 +429,9 @@ Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std:
   if (Status s = ReadCfgFile(cfg_path, &cfg); !s.ok()) return s;
   ApplyOptions apply = PictureApplyOptions(cfg, source, rig, GuessTargetFromSourceAxes(rig));
   apply.classic = classic;
+  if (floor) {
+    if (Status s = floor(source, rig, cfg, &apply); !s.ok()) return s;
+  }
   PictureOptions picture;
   picture.source_name = BaseName(source_path);
   picture.cfg_name = cfg_path;
@@ -437,12 +441,15 @@ Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std:
 Status WriteRetargetPictureFromCfgText(const std::string& picture_path, const RawBvh& source, const Rig& target,
                                        const std::string& cfg_text, const std::string& cfg_path,
                                        const Mat3& target_from_source_axes, bool classic,
-                                       const std::string& source_name) {
+                                       const std::string& source_name, const FloorLift& floor) {
   Cfg cfg;
   if (Status s = ParseCfg(cfg_text, cfg_path, &cfg); !s.ok()) return s;
   ApplyOptions apply = PictureApplyOptions(cfg, source, target, target_from_source_axes);
   apply.target_from_source_axes = target_from_source_axes;
   apply.classic = classic;
+  if (floor) {
+    if (Status s = floor(source, target, cfg, &apply); !s.ok()) return s;
+  }
   PictureOptions picture;
   picture.source_name = BaseName(source_name);
   picture.cfg_name = cfg_path;

@@ -14,8 +14,10 @@
 #pragma once
 
 #include "cfg/bone_measure.h"
+#include "src/skinned_mesh.h"
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -60,7 +62,7 @@ constexpr Rgb kCenterColour{0.22, 0.22, 0.22};  // near black
 constexpr Rgb kBackgroundColour{1.0, 1.0, 1.0};
 
 // One skeleton and its poses at the sheet's frames.
-struct SkinnedMesh;  // tools/render/mesh.h
+using bvhfit::SkinnedMesh;  // src/skinned_mesh.h (tools/render/mesh.h)
 
 struct Track {
   std::string label;                 // row / panel caption, e.g. "source 01_01.bvh"
@@ -186,18 +188,24 @@ Status CheckPicturePath(const std::string& picture_path, const std::vector<std::
 // the two rest skeletons (src/rig_measure.h, what `--scale auto` uses).
 ApplyOptions PictureApplyOptions(const Cfg& cfg, const RawBvh& source, const Rig& target, const Mat3& fallback_axes);
 
+// The floor lift of the output a picture shows (apply->root_offset from C and scale already
+// chosen): the CLI passes `--floor` through tools/app's FloorFromOption, which this layer
+// cannot call, so that the picture shows the motion `apply` writes. Empty: no lift.
+using FloorLift = std::function<Status(const RawBvh& source, const Rig& target, const Cfg& cfg, ApplyOptions* apply)>;
+
 // WriteRetargetPicture on files: loads SOURCE.bvh, the rig and the cfg, takes C and scale
-// from PictureApplyOptions (fallback C: the rig's guessed up, as `--target-up auto`).
+// from PictureApplyOptions (fallback C: the rig's guessed up, as `--target-up auto`), then
+// the floor lift.
 Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
                                      const std::string& rig_path, const RigLoadOptions& rig_options,
                                      const std::string& cfg_path, bool classic,
-                                     const std::string& source_up = "auto");
+                                     const std::string& source_up = "auto", const FloorLift& floor = FloorLift());
 
 // The same for a command that holds the loaded inputs and chose C itself (`check`): parses
 // the cfg text strictly, uses `target_from_source_axes`, the scale as PictureApplyOptions.
 Status WriteRetargetPictureFromCfgText(const std::string& picture_path, const RawBvh& source, const Rig& target,
                                        const std::string& cfg_text, const std::string& cfg_path,
                                        const Mat3& target_from_source_axes, bool classic,
-                                       const std::string& source_name);
+                                       const std::string& source_name, const FloorLift& floor = FloorLift());
 
 }  // namespace bvhfit::render

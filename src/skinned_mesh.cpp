@@ -1,8 +1,9 @@
-#include "tools/render/mesh.h"
+#include "src/skinned_mesh.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 
 #include <fmt/format.h>
@@ -10,7 +11,7 @@
 
 #include "src/gltf_model.h"
 
-namespace bvhfit::render {
+namespace bvhfit {
 namespace {
 
 Eigen::Matrix4d ToMatrix(const Transform& t) {
@@ -76,7 +77,7 @@ Status ReadAccessor(const tinygltf::Model& model, const std::string& path, int i
     return Status::Error(fmt::format("{}: accessor {} does not exist", path, index));
   }
   const tinygltf::Accessor& a = model.accessors[index];
-  if (a.sparse.isSparse) return Status::Error(what + ": sparse accessors are not read by --mesh");
+  if (a.sparse.isSparse) return Status::Error(what + ": sparse accessors are not read for skinning");
   if (tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type)) != components) {
     return Status::Error(fmt::format("{}: expected {} components per element", what, components));
   }
@@ -157,7 +158,7 @@ Status AppendVertices(const tinygltf::Model& model, const std::string& path, con
 Status LoadSkinnedMesh(const Rig& rig, SkinnedMesh* out) {
   *out = SkinnedMesh();
   if (rig.format != "gltf" || rig.skin < 0) {
-    return Status::Error(fmt::format("{}: --mesh needs a glTF rig with a skin", rig.path));
+    return Status::Error(fmt::format("{}: no skinned mesh: expected a glTF rig with a skin", rig.path));
   }
   tinygltf::Model model;
   if (Status s = LoadGltfModel(rig.path, &model); !s) return s;
@@ -241,7 +242,7 @@ Status LoadSkinnedMesh(const Rig& rig, SkinnedMesh* out) {
     }
   }
   if (out->triangles.empty()) {
-    return Status::Error(fmt::format("{}: --mesh found no triangles skinned with skins[{}]", rig.path, rig.skin));
+    return Status::Error(fmt::format("{}: no triangles are skinned with skins[{}]", rig.path, rig.skin));
   }
   SkinVertices(*out, rest, &out->rest_positions);
   return Status::Ok();
@@ -268,4 +269,44 @@ void SkinVertices(const SkinnedMesh& mesh, const std::vector<Transform>& world_f
   }
 }
 
-}  // namespace bvhfit::render
+double LowestSkinnedHeight(const SkinnedMesh& mesh, const std::vector<Transform>& world_from_joint, const Vec3& up,
+                           int* vertex, int* main_joint, const std::vector<int>* only) {
+  // Only the height is needed: per joint the row up^T * world_i * joint_from_bind_i, so a
+  // vertex costs four dot products instead of four matrix products.
+  const Eigen::Vector4d plain(up.x(), up.y(), up.z(), 0.0);  // a direction: no homogeneous part
+  std::vector<Eigen::Vector4d> height_row(world_from_joint.size(), Eigen::Vector4d::Zero());
+  for (size_t j = 0; j < world_from_joint.size() && j < mesh.joint_from_bind.size(); ++j) {
+    height_row[j] = (plain.transpose() * ToMatrix(world_from_joint[j]) * mesh.joint_from_bind[j]).transpose();
+  }
+  double lowest = std::numeric_limits<double>::infinity();
+  int best = -1;
+  const size_t count = only ? only->size() : mesh.bind_positions.size();
+  for (size_t i = 0; i < count; ++i) {
+    const size_t v = only ? static_cast<size_t>((*only)[i]) : i;
+    if (v >= mesh.bind_positions.size()) continue;
+    const Eigen::Vector4d p(mesh.bind_positions[v].x(), mesh.bind_positions[v].y(), mesh.bind_positions[v].z(), 1.0);
+    double h = 0, total = 0;
+    for (int k = 0; k < 4; ++k) {
+      const float w = mesh.weights[v][k];
+      if (w <= 0 || mesh.joints[v][k] >= static_cast<int>(height_row.size())) continue;
+      h += static_cast<double>(w) * height_row[mesh.joints[v][k]].dot(p);
+      total += w;
+    }
+    if (!(total > 0)) h = plain.dot(p);
+    if (h < lowest) lowest = h, best = static_cast<int>(v);
+  }
+  if (vertex) *vertex = best;
+  if (main_joint) *main_joint = best >= 0 ? HeaviestJoint(mesh, best) : -1;
+  return lowest;
+}
+
+int HeaviestJoint(const SkinnedMesh& mesh, int v) {
+  int joint = -1;
+  float heaviest = 0;
+  for (int k = 0; k < 4; ++k) {
+    if (mesh.weights[v][k] > heaviest) heaviest = mesh.weights[v][k], joint = mesh.joints[v][k];
+  }
+  return joint;
+}
+
+}  // namespace bvhfit

@@ -1,0 +1,126 @@
+#include "cfg/foot_ground.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace bvhfit {
+namespace {
+
+bool InSubtree(const Skeleton& s, int node, int root) {
+  for (int a = node; a != kNoParent; a = s.parents[a]) {
+    if (a == root) return true;
+  }
+  return false;
+}
+
+Eigen::Matrix4d ToMatrix(const Transform& t) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = t.rotation.toRotationMatrix();
+  m.topRightCorner<3, 1>() = t.translation;
+  return m;
+}
+
+// Lowest height along `up` of the foot's vertices for world poses `world`. Per joint only
+// the height row up^T * world_j * joint_from_bind_j is needed.
+double LowestOfFoot(const FootGround& g, const GroundedFoot& foot, const std::vector<Transform>& world) {
+  const SkinnedMesh& mesh = *g.mesh;
+  const Eigen::Vector4d up(g.up.x(), g.up.y(), g.up.z(), 0.0);
+  const size_t n = std::min(world.size(), mesh.joint_from_bind.size());
+  std::vector<Eigen::Vector4d> row(n);
+  for (size_t j = 0; j < n; ++j) row[j] = (up.transpose() * ToMatrix(world[j]) * mesh.joint_from_bind[j]).transpose();
+  double lowest = std::numeric_limits<double>::infinity();
+  for (int v : foot.vertices) {
+    const Eigen::Vector4d p(mesh.bind_positions[v].x(), mesh.bind_positions[v].y(), mesh.bind_positions[v].z(), 1.0);
+    double h = 0;
+    for (int k = 0; k < 4; ++k) {
+      const float w = mesh.weights[v][k];
+      const int j = mesh.joints[v][k];
+      if (w <= 0 || j >= static_cast<int>(n)) continue;
+      h += static_cast<double>(w) * row[j].dot(p);
+    }
+    lowest = std::min(lowest, h);
+  }
+  return lowest;
+}
+
+// The foot's world rotation made flat: its rest world rotation turned about `up` by the
+// heading part (twist about up) of its change from rest.
+Quat Flat(const Quat& now, const Quat& rest, const Vec3& up) {
+  const Quat change = (now * rest.conjugate()).normalized();
+  const Vec3 along = up * change.vec().dot(up);
+  Quat twist(change.w(), along.x(), along.y(), along.z());
+  if (twist.norm() < 1e-12) return rest;  // a half turn about a horizontal axis: no heading
+  return (twist.normalized() * rest).normalized();
+}
+
+}  // namespace
+
+std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, std::shared_ptr<const SkinnedMesh> mesh,
+                                                    const Vec3& up, double rest_floor, double allowance,
+                                                    const std::vector<int>& foot_nodes) {
+  if (!mesh || !std::isfinite(rest_floor)) return nullptr;
+  auto g = std::make_shared<FootGround>();
+  g->mesh = mesh;
+  g->up = up.normalized();
+  g->lowest_allowed = rest_floor - std::max(0.0, allowance);
+  g->rest_world = RestWorld(skeleton);
+  for (int node : foot_nodes) {
+    if (node < 0 || node >= skeleton.size()) continue;
+    GroundedFoot foot;
+    foot.node = node;
+    for (int j = 0; j < skeleton.size(); ++j) {
+      if (InSubtree(skeleton, j, node)) foot.subtree.push_back(j);  // index order: parents first
+    }
+    for (size_t v = 0; v < mesh->weights.size(); ++v) {
+      int heaviest = -1;
+      float best = 0;
+      for (int k = 0; k < 4; ++k) {
+        if (mesh->weights[v][k] > best) best = mesh->weights[v][k], heaviest = mesh->joints[v][k];
+      }
+      if (heaviest >= 0 && heaviest < skeleton.size() && InSubtree(skeleton, heaviest, node)) {
+        foot.vertices.push_back(static_cast<int>(v));
+      }
+    }
+    if (!foot.vertices.empty()) g->feet.push_back(std::move(foot));
+  }
+  if (g->feet.empty()) return nullptr;
+  return g;
+}
+
+void GroundFeet(const FootGround& g, const Skeleton& skeleton, std::vector<Transform>* local) {
+  std::vector<Transform> world;
+  bool have_world = false;
+  for (const GroundedFoot& foot : g.feet) {
+    if (!have_world) LocalToWorld(skeleton, *local, &world), have_world = true;
+    if (LowestOfFoot(g, foot, world) >= g.lowest_allowed) continue;
+    const int parent = skeleton.parents[foot.node];
+    const Quat parent_world = parent == kNoParent ? Quat::Identity() : world[parent].rotation;
+    const Quat now = world[foot.node].rotation;
+    const Quat flat = Flat(now, g.rest_world[foot.node].rotation, g.up);
+    // Pose with the foot turned a fraction t of the way to flat; its subtree follows.
+    auto pose = [&](double t, std::vector<Transform>* w) {
+      (*w)[foot.node].rotation = now.slerp(t, flat).normalized();
+      for (size_t i = 1; i < foot.subtree.size(); ++i) {
+        const int j = foot.subtree[i];
+        (*w)[j] = (*w)[skeleton.parents[j]] * (*local)[j];
+      }
+    };
+    // The smallest t that lifts the foot's vertices to the allowed height (bisection; the
+    // lowest point rises as the foot turns flat), else flat.
+    std::vector<Transform> trial = world;
+    double lo = 0.0, hi = 1.0;
+    pose(hi, &trial);
+    if (LowestOfFoot(g, foot, trial) >= g.lowest_allowed) {
+      for (int it = 0; it < 12; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        pose(mid, &trial);
+        (LowestOfFoot(g, foot, trial) >= g.lowest_allowed ? hi : lo) = mid;
+      }
+    }
+    pose(hi, &world);
+    (*local)[foot.node].rotation = (parent_world.conjugate() * world[foot.node].rotation).normalized();
+  }
+}
+
+}  // namespace bvhfit

@@ -1,0 +1,53 @@
+// The rig's skinned mesh: read from the glTF file once, posed per frame by linear blend
+// skinning on the CPU (glTF 2.0 skinning: a vertex's world position is
+// sum_i w_i * world_from_joint_i * inverse_bind_i * v, the mesh node's own transform
+// ignored). Used by the bone measure's lowest-vertex figure (cfg/bone_measure.h) and by
+// `render --mesh` (tools/render), which draws the triangles flat-shaded.
+//
+// Posing needs each joint's full world matrix; callers have the rig's rigid world
+// transforms (rotation + translation, src/rig.h), so the constant part of each joint's rest
+// world matrix that is not rigid (its scale) is kept: world_i = posed_i * rest_i^-1 * M_rest_i.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "src/conventions.h"
+#include "src/rig.h"
+#include "src/status.h"
+
+namespace bvhfit {
+
+struct SkinnedMesh {
+  std::vector<Eigen::Vector3f> bind_positions;   // the skinned primitives' POSITION, merged
+  std::vector<std::array<int, 4>> joints;        // rig skeleton indices (not glTF nodes)
+  std::vector<std::array<float, 4>> weights;     // normalised to sum 1
+  std::vector<std::array<int, 3>> triangles;     // counter-clockwise seen from outside
+  std::vector<std::array<float, 3>> triangle_rgb;  // material baseColorFactor, 0..1
+  // Per rig joint: rest_world^-1 * M_rest_world * inverse_bind (identity where unused).
+  std::vector<Eigen::Matrix4d> joint_from_bind;
+  // The rig's rest pose skinned: the lowest vertex along each axis is the rest floor.
+  std::vector<Vec3> rest_positions;
+};
+
+// Loads every triangle primitive skinned with the rig's skin (rig.skin). Errors name the
+// file and the accessor; a rig with no skin or no skinned triangles is an error.
+Status LoadSkinnedMesh(const Rig& rig, SkinnedMesh* out);
+
+// Vertex positions (rig world units and axes) for one pose of the rig's skeleton.
+void SkinVertices(const SkinnedMesh& mesh, const std::vector<Transform>& world_from_joint,
+                  std::vector<Vec3>* positions);
+
+// The lowest skinned vertex along `up` for one pose: its height and (optional) its index
+// and the rig joint with the largest weight on it. Infinity (index -1) without vertices.
+// `only` (optional): consider just these vertex indices.
+double LowestSkinnedHeight(const SkinnedMesh& mesh, const std::vector<Transform>& world_from_joint, const Vec3& up,
+                           int* vertex = nullptr, int* main_joint = nullptr, const std::vector<int>* only = nullptr);
+
+// The rig joint with the largest weight on vertex `v` (-1 when it has none).
+int HeaviestJoint(const SkinnedMesh& mesh, int v);
+
+}  // namespace bvhfit

@@ -1,0 +1,197 @@
+// The floor (issue 13): the lowest skinned vertex as the bone measure reports it
+// (cfg/bone_measure.h, through the skin of src/skinned_mesh.h), the feet kept above the
+// floor by `--floor source` (cfg/foot_ground.h), and `render` drawing the lifted output.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "cfg/apply.h"
+#include "cfg/bone_measure.h"
+#include "cfg/foot_ground.h"
+#include "src/rig_measure.h"
+#include "src/skinned_mesh.h"
+#include "tests/test_util.h"
+#include "tools/app/app.h"
+#include "tools/app/app_solve.h"
+
+namespace bvhfit {
+namespace {
+
+using testing::RunCli;
+using testing::SharedDataset;
+using testing::SourcePath;
+
+const char* kCmu = "bvh/assimp_cmu/01_01.bvh";
+const char* kBandaiWalk = "bvh/bandai_namco/dataset-1_walk_normal_002.bvh";
+const char* kDaz = "bvh/makehuman_cmu/02_02_cmu_daz.bvh";
+const char* kRobot = "gltf/quaternius_cc0/RobotExpressive_robot.glb";
+
+app::SolvedPair Solve(const std::string& source, const std::string& target) {
+  app::SolveArgs args;  // retarget's defaults
+  args.source = source;
+  args.target = target;
+  app::SolvedPair solved;
+  const Status s = app::LoadAndSolve(args, &solved);
+  EXPECT_TRUE(s.ok()) << s.message();
+  return solved;
+}
+
+ApplyOptions Apply(const app::SolvedPair& solved, const std::string& floor) {
+  ApplyOptions apply;
+  apply.target_from_source_axes = solved.options.target_from_source_axes;
+  apply.scale = solved.options.scale;
+  std::string note;
+  const Status s = app::FloorFromOption(floor, solved.source, solved.rig, solved.cfg, &apply, &note);
+  EXPECT_TRUE(s.ok()) << s.message();
+  return apply;
+}
+
+BoneMeasureStats Measure(const app::SolvedPair& solved, const ApplyOptions& apply, std::int64_t step = 1) {
+  BoneMeasureStats stats;
+  const Status s = MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, app::MeasuredPairs(solved.mapping),
+                                   solved.report.reference_frame, step, &stats);
+  EXPECT_TRUE(s.ok()) << s.message();
+  return stats;
+}
+
+TEST(FloorMeasure, ARigWithoutASkinSaysSoAndIsNeverZero) {
+  // A BVH target has joints only: nothing to skin.
+  const app::SolvedPair solved = Solve(SharedDataset(kCmu), SharedDataset(kCmu));
+  const BoneMeasureStats stats = Measure(solved, ApplyOptions{}, 100);
+  EXPECT_TRUE(std::isnan(stats.floor_min_leg));
+  EXPECT_NE(stats.floor_how.find("no skin"), std::string::npos) << stats.floor_how;
+  bool listed = false;
+  for (const std::string& n : stats.not_measured) listed |= n.find("lowest skinned vertex height: no skin") == 0;
+  EXPECT_TRUE(listed);
+  EXPECT_EQ(FormatFloorLine(stats).find("lowest leg vertex: not measured: no skin"), 0u) << FormatFloorLine(stats);
+}
+
+TEST(FloorMeasure, IsTheLowestSkinnedVertexAgainstTheRestFloorInLegLengths) {
+  // The generated demo rig (a box per bone, skinned): lowering the root by a tenth of the
+  // leg lowers the figure by exactly that, and the figure at its worst frame is the lowest
+  // vertex skinned independently of the measure.
+  const app::SolvedPair solved =
+      Solve(SourcePath("datasets/walk_cmu31.bvh"), SourcePath("datasets/demo_rig.gltf"));
+  ApplyOptions apply = Apply(solved, "none");
+  const BoneMeasureStats plain = Measure(solved, apply);
+  ASSERT_TRUE(std::isfinite(plain.floor_min_leg)) << plain.floor_how;
+  ASSERT_GE(plain.floor_worst_frame, 0);
+  // The whole-mesh figure's worst frame: the one with the lowest vertex of all.
+  std::int64_t any_frame = -1;
+  double any_lowest = 1e300;
+
+  SkinnedMesh mesh;
+  ASSERT_TRUE(LoadSkinnedMesh(solved.rig, &mesh).ok());
+  const Vec3 up = GuessUpAxis(solved.rig.skeleton);
+  std::vector<Vec3> rest_points, points;
+  SkinVertices(mesh, RestWorld(solved.rig.skeleton), &rest_points);
+  double rest_floor = 1e300;
+  for (const Vec3& p : rest_points) rest_floor = std::min(rest_floor, p.dot(up));
+  const int hips = HipsSpecIndex(plain.specs);
+  ASSERT_GE(hips, 0);
+  const double leg = RestWorld(solved.rig.skeleton)[plain.specs[hips].target].translation.dot(up) - rest_floor;
+  ASSERT_GT(leg, 0);
+  std::vector<Transform> local, world;
+  for (std::int64_t f = 0; f < solved.source.num_frames; ++f) {
+    ApplyFrame(solved.source, solved.rig, solved.cfg, apply, f, &local);
+    LocalToWorld(solved.rig.skeleton, local, &world);
+    SkinVertices(mesh, world, &points);
+    for (const Vec3& p : points) {
+      if (p.dot(up) < any_lowest) any_lowest = p.dot(up), any_frame = f;
+    }
+  }
+  ASSERT_GE(any_frame, 0);
+  EXPECT_NEAR(plain.floor_any_min_leg, (any_lowest - rest_floor) / leg, 1e-9);
+  EXPECT_GE(plain.floor_min_leg, plain.floor_any_min_leg);  // the legs are part of the mesh
+
+  apply.root_offset = -0.1 * leg * up;
+  const BoneMeasureStats lowered = Measure(solved, apply);
+  EXPECT_NEAR(lowered.floor_min_leg, plain.floor_min_leg - 0.1, 1e-9);
+  EXPECT_NEAR(lowered.floor_mean_leg, plain.floor_mean_leg - 0.1, 1e-9);
+  EXPECT_NEAR(lowered.floor_any_min_leg, plain.floor_any_min_leg - 0.1, 1e-9);
+  EXPECT_TRUE(std::isfinite(plain.source_floor_min_leg));
+  for (const std::string& n : plain.not_measured) EXPECT_EQ(n.find("lowest skinned vertex"), std::string::npos) << n;
+}
+
+// Every node's world position in frame f.
+std::vector<Vec3> Positions(const app::SolvedPair& solved, const ApplyOptions& apply, std::int64_t f) {
+  std::vector<Transform> local, world;
+  ApplyFrame(solved.source, solved.rig, solved.cfg, apply, f, &local);
+  LocalToWorld(solved.rig.skeleton, local, &world);
+  std::vector<Vec3> out;
+  for (const Transform& t : world) out.push_back(t.translation);
+  return out;
+}
+
+TEST(FootGround, LongFeetStayAboveTheFloorWhileTheSourceToesTouchIt) {
+  // RobotExpressive's boots are about half a leg long. Bandai's walk and Daz's 02_02 pitch
+  // the foot 70 deg toe-down at toe-off with the ankle 0.2-0.3 leg lengths up: the same
+  // pitch put the boots' toes 0.3-0.45 leg lengths under the floor (three.js measured
+  // -0.45 and -0.29) while the source's own toes stay on its floor.
+  for (const char* clip : {kBandaiWalk, kDaz}) {
+    SCOPED_TRACE(clip);
+    const app::SolvedPair solved = Solve(SharedDataset(clip), SharedDataset(kRobot));
+    ApplyOptions grounded = Apply(solved, "source");
+    ASSERT_TRUE(grounded.feet != nullptr);
+    ApplyOptions turned = grounded;
+    turned.feet = nullptr;
+    const BoneMeasureStats before = Measure(solved, turned, 2);
+    const BoneMeasureStats after = Measure(solved, grounded, 2);
+    std::printf("  %s -> robot: lowest vertex %.3f without grounding (%s, frame %lld), %.3f with; source's own %.3f\n",
+                clip, before.floor_min_leg, before.floor_worst_joint.c_str(),
+                static_cast<long long>(before.floor_worst_frame), after.floor_min_leg, after.source_floor_min_leg);
+    EXPECT_LT(before.floor_min_leg, -0.2);  // the cause, measured
+    EXPECT_GE(after.floor_min_leg, -0.07);
+    // Bandai's own feet stay on its floor; Daz's 02_02 reaches 0.14 of its leg below the
+    // floor it usually stands on, and the robot's legs stay within the goal anyway.
+    if (std::string(clip) == kBandaiWalk) EXPECT_GT(after.source_floor_min_leg, -0.07);
+    // Only the feet turn: every node keeps its place (ankles, knees, the root motion).
+    for (std::int64_t f : {before.floor_worst_frame, solved.source.num_frames / 3}) {
+      const std::vector<Vec3> a = Positions(solved, turned, f), b = Positions(solved, grounded, f);
+      for (size_t n = 0; n < a.size(); ++n) EXPECT_LT((a[n] - b[n]).norm(), 1e-9) << solved.rig.skeleton.names[n];
+    }
+    // The directions the measure judges do not move (the robot's feet are leaves).
+    EXPECT_NEAR(after.mean_deg, before.mean_deg, 0.01);
+  }
+}
+
+TEST(FootGround, ClassicAndFloorNoneLeaveTheFeetAlone) {
+  const app::SolvedPair solved = Solve(SharedDataset(kBandaiWalk), SharedDataset(kRobot));
+  EXPECT_EQ(Apply(solved, "none").feet, nullptr);
+  ApplyOptions classic;
+  classic.classic = true;
+  classic.target_from_source_axes = solved.options.target_from_source_axes;
+  classic.scale = solved.options.scale;
+  ASSERT_TRUE(app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &classic).ok());
+  EXPECT_EQ(classic.feet, nullptr);
+}
+
+TEST(RenderFloor, RenderLiftsTheRootAsApplyDoes) {
+  // Bandai -> RobotExpressive: --floor source raises the root by 0.14 (the robot's hips
+  // stand higher above its soles than the scaled Bandai hips above its feet). The picture
+  // drawn by default must be the lifted output's, and differ from --floor none.
+  testing::TempDir dir;
+  const std::string out = dir.File("walk.glb");
+  ASSERT_EQ(RunCli({"retarget", SharedDataset(kBandaiWalk), SharedDataset(kRobot), "-o", out}).exit_code, 0);
+  const std::string cfg = dir.File("walk.cfg");
+  const std::vector<std::string> base = {"render", SharedDataset(kBandaiWalk), SharedDataset(kRobot), "--cfg", cfg,
+                                         "--mesh", "--frames", "0:40:20", "--size", "400x300"};
+  std::vector<std::string> lifted = base, plain = base, named = base;
+  lifted.insert(lifted.end(), {"-o", dir.File("lifted.png")});
+  named.insert(named.end(), {"--floor", "source", "-o", dir.File("named.png")});
+  plain.insert(plain.end(), {"--floor", "none", "-o", dir.File("plain.png")});
+  for (const auto& args : {lifted, named, plain}) {
+    const testing::CliResult r = RunCli(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  EXPECT_EQ(testing::ReadFile(dir.File("lifted.png")), testing::ReadFile(dir.File("named.png")));
+  EXPECT_NE(testing::ReadFile(dir.File("lifted.png")), testing::ReadFile(dir.File("plain.png")));
+  const testing::CliResult bad = RunCli({"render", SharedDataset(kBandaiWalk), SharedDataset(kRobot), "--cfg", cfg,
+                                         "--floor", "up", "-o", dir.File("bad.png")});
+  EXPECT_EQ(bad.exit_code, 2);
+}
+
+}  // namespace
+}  // namespace bvhfit
