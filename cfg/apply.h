@@ -32,6 +32,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -55,6 +56,9 @@ struct ApplyOptions {
   // Set by `--floor source` too: feet whose skinned vertices would go below the rest floor
   // are turned toward flat about the ankle (cfg/foot_ground.h). Not in `classic`.
   std::shared_ptr<const FootGround> feet;
+  // Set by `--floor source` too: the height along the target's up where the output's feet
+  // stand (the scaled source floor); NaN when unknown (the measure then takes the rest floor).
+  double floor_height = std::numeric_limits<double>::quiet_NaN();
 };
 
 // The retargeted motion on the target rig: parent_from_joint for every target node and

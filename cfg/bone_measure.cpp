@@ -379,7 +379,8 @@ std::vector<int> LegVertices(const SkinnedMesh& mesh, const Skeleton& s, const s
   return out;
 }
 
-TargetFloor PrepareTargetFloor(const Rig& target, int hips_target, const std::vector<BoneMeasureSpec>& specs) {
+TargetFloor PrepareTargetFloor(const Rig& target, int hips_target, const std::vector<BoneMeasureSpec>& specs,
+                               double floor_height) {
   TargetFloor f;
   if (target.format != "gltf" || target.skin < 0) {
     f.how = "no skin (the rig has no skinned mesh)";
@@ -402,9 +403,15 @@ TargetFloor PrepareTargetFloor(const Rig& target, int hips_target, const std::ve
   }
   f.leg_vertices = LegVertices(f.mesh, target.skeleton, specs);
   f.ok = true;
-  f.how = fmt::format("lowest of {} leg vertices ({} skinned in all) vs the rest floor, in leg lengths ({} node {:.4g} "
-                      "above it)",
-                      f.leg_vertices.size(), f.mesh.bind_positions.size(), hips_target >= 0 ? "Hips" : "pelvis", f.leg);
+  // The floor the output stands on when --floor source placed it (ApplyOptions::floor_height):
+  // the rest floor of a rig whose bind pose floats above its node pose is not the ground.
+  const bool placed = std::isfinite(floor_height);
+  if (placed) f.rest_floor = floor_height;
+  f.how = fmt::format("lowest of {} leg vertices ({} skinned in all) vs {}, in leg lengths ({} node {:.4g} above the "
+                      "rest floor)",
+                      f.leg_vertices.size(), f.mesh.bind_positions.size(),
+                      placed ? "the floor --floor source stands the output on" : "the rest floor",
+                      hips_target >= 0 ? "Hips" : "pelvis", f.leg);
   return f;
 }
 
@@ -595,7 +602,8 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
   std::vector<Transform> local, tw, sw, tw_first, sw_first;
   std::vector<double> e;
   double hips_max = hips >= 0 ? 0.0 : kNaN;
-  const TargetFloor floor = PrepareTargetFloor(target, hips >= 0 ? out->specs[hips].target : -1, out->specs);
+  const TargetFloor floor =
+      PrepareTargetFloor(target, hips >= 0 ? out->specs[hips].target : -1, out->specs, apply.floor_height);
   const int hips_source = hips >= 0 ? out->specs[hips].source : -1;
   std::vector<bool> hips_subtree(sskel.size(), false);
   for (int j = 0; j < sskel.size() && hips_source >= 0; ++j) {

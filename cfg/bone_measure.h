@@ -140,7 +140,8 @@ struct BoneMeasureStats {
   std::int64_t hips_change_frames_over_5 = 0;
   // The floor (issue 13): per measured frame the lowest LEG vertex of the target's skinned
   // mesh (linear blend skinning, src/skinned_mesh.h; vertices weighted most to a node a leg
-  // role maps or one below it, IK feet included) along the target's up, minus the rest
+  // role maps or one below it, IK feet included) along the target's up, minus the floor:
+  // where `--floor source` stands the output (ApplyOptions::floor_height), else the rest
   // floor (the lowest vertex of the skinned rest pose), in target leg lengths (the Hips
   // node's rest height above that floor); negative = below the floor. NaN when it cannot
   // be computed; floor_how then says why ("no skin", ...), else what was measured.

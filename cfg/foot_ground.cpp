@@ -57,13 +57,13 @@ Quat Flat(const Quat& now, const Quat& rest, const Vec3& up) {
 }  // namespace
 
 std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, std::shared_ptr<const SkinnedMesh> mesh,
-                                                    const Vec3& up, double rest_floor, double allowance,
+                                                    const Vec3& up, double floor, double allowance,
                                                     const std::vector<int>& foot_nodes) {
-  if (!mesh || !std::isfinite(rest_floor)) return nullptr;
+  if (!mesh || !std::isfinite(floor)) return nullptr;
   auto g = std::make_shared<FootGround>();
   g->mesh = mesh;
   g->up = up.normalized();
-  g->lowest_allowed = rest_floor - std::max(0.0, allowance);
+  g->lowest_allowed = floor - std::max(0.0, allowance);
   g->rest_world = RestWorld(skeleton);
   for (int node : foot_nodes) {
     if (node < 0 || node >= skeleton.size()) continue;

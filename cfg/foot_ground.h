@@ -7,7 +7,7 @@
 // toes far below the floor while the source's toes touch it (Bandai walk -> RobotExpressive:
 // ankle 0.18 leg lengths up, foot pitched 68 deg, toes 0.45 leg lengths under the floor).
 // The fix is the one a foot-contact solver makes: per frame, a foot whose own skinned
-// vertices go below the rest floor (less an allowance) is turned about its ankle toward
+// vertices go below the floor the output stands on (less an allowance) is turned about its ankle toward
 // flat (its rest orientation turned about the up axis to the current heading) by the
 // smallest amount that brings them back up; its children turn with it. The ankle, the leg
 // and every other node stay as they are, so segment directions down to the ankle and the
@@ -38,11 +38,12 @@ struct FootGround {
 };
 
 // The feet to ground: `foot_nodes` (the targets of the toes and feet roles, in the order they
-// are turned: toes before their foot), each with the vertices weighted most to it or below it. `rest_floor` is the rest pose's lowest vertex,
-// `allowance` how far below it a foot may go before it is turned (target units). Feet
-// without vertices are dropped; returns null when none is left.
+// are turned: toes before their foot), each with the vertices weighted most to it or below
+// it. `floor` is the height the feet stand on (ApplyOptions::floor_height), `allowance` how
+// far below it a foot may go before it is turned (target units). Feet without vertices are
+// dropped; returns null when none is left.
 std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, std::shared_ptr<const SkinnedMesh> mesh,
-                                                    const Vec3& up, double rest_floor, double allowance,
+                                                    const Vec3& up, double floor, double allowance,
                                                     const std::vector<int>& foot_nodes);
 
 // Grounds the feet of one frame of parent_from_joint locals (see above).

@@ -141,11 +141,20 @@ constexpr Limits kGoal{2.0, 8.0, 1.0};
 // The Z-up walk onto the robot: the same goal for the segments, upright within 15 degrees
 // (measured: mean 3.0, max 4.75; before --source-up the robot lay at 98-102).
 constexpr Limits kZUpLimits = kGoal;
-// Bandai walk -> CesiumMan, lowest skinned vertex against the rest floor in leg lengths:
-// -0.228 mean / -0.240 lowest with the plain scaled root, -0.144 / -0.156 with --floor
-// source. Issue 13's goal (no lower than -0.07) is not reached: these limits only keep
-// what --floor source gained.
-constexpr double kFloorMeanLimit = -0.18, kFloorLowestLimit = -0.19;
+// Issue 13's floor goal: the lowest LEG vertex (three_check's floor.legs_min_leg) never more
+// than 0.07 leg lengths below the rest floor. Where the source's own feet go lower than
+// that below the floor it usually stands on (floor.source_min_leg: Daz 02_02 reaches
+// -0.14 of its leg), the target may go as low as the source does, in its own legs, less
+// the 0.02 a foot may go below the floor before it is turned (kFootGroundAllowanceLeg),
+// and no lower. Measured with --floor source (feet turned toward flat about the ankle when
+// they would go under, cfg/foot_ground.h): see the table printed per pair.
+constexpr double kFloorGoalLeg = -0.07;
+
+// The floor limit of a pair: the goal, or the source's own figure when that is lower.
+double FloorLimit(const nlohmann::json& floor) {
+  const double source = floor.contains("source_min_leg") ? floor["source_min_leg"].get<double>() : 0.0;
+  return std::min(kFloorGoalLeg, source - 0.02);
+}
 
 // Issue 13's 12 pairs: {CMU 01_01, Daz 02_02, Bandai walk} x {RobotExpressive, Wizard,
 // girl, CesiumMan}.
@@ -159,6 +168,13 @@ TEST_F(ThreeClient, TwelvePairsMeetTheGoal) {
       ASSERT_TRUE(r.json.is_object() && r.json.contains("pairs")) << r.log;
       EXPECT_GE(r.json["pairs"].size(), 8u) << "too few segments measured: " << r.log;
       ExpectPairs(r, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
+      ASSERT_TRUE(r.json.contains("floor") && r.json["floor"].contains("legs_min_leg")) << r.log;
+      const nlohmann::json& floor = r.json["floor"];
+      const double legs = floor["legs_min_leg"].get<double>(), limit = FloorLimit(floor);
+      std::printf("  lowest leg vertex %.3f leg lengths (%s), source's own %.3f: limit %.3f%s\n", legs,
+                  floor.value("legs_worst_node", std::string("?")).c_str(), floor.value("source_min_leg", 0.0), limit,
+                  limit < kFloorGoalLeg ? " (the source's own, lower than the goal)" : "");
+      EXPECT_GE(legs, limit);
     }
   }
 }
@@ -179,13 +195,12 @@ TEST_F(ThreeClient, ZUpWalkOntoRobotStandsUpright) {
 TEST_F(ThreeClient, BandaiWalkFeetOnTheFloor) {
   // Bandai -> CesiumMan sank (lowest skinned vertex 0.23 leg lengths under the rest floor
   // on average, three.js measuring); --floor source (the default) lifts the root by the
-  // difference of the two rest heights.
+  // difference of the two rest heights and keeps the feet (toes first) above the floor.
   const CheckResult r = Retarget(SharedDataset(kBandaiWalk), SharedDataset(kCesium));
   ASSERT_TRUE(r.json.contains("floor")) << r.log;
   const double mean = r.json["floor"]["mean_leg"].get<double>(), low = r.json["floor"]["min_leg"].get<double>();
   std::printf("  lowest skinned vertex vs the rest floor: mean %.3f, lowest %.3f leg lengths\n", mean, low);
-  EXPECT_GT(mean, kFloorMeanLimit);
-  EXPECT_GT(low, kFloorLowestLimit);
+  EXPECT_GE(low, kFloorGoalLeg);
   const CheckResult plain = Retarget(SharedDataset(kBandaiWalk), SharedDataset(kCesium), {"--floor", "none"});
   ASSERT_TRUE(plain.json.contains("floor")) << plain.log;
   EXPECT_LT(plain.json["floor"]["mean_leg"].get<double>(), mean - 0.02) << "--floor none keeps the plain scaled root";

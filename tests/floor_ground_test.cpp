@@ -1,6 +1,7 @@
 // The floor (issue 13): the lowest skinned vertex as the bone measure reports it
 // (cfg/bone_measure.h, through the skin of src/skinned_mesh.h), the feet kept above the
 // floor by `--floor source` (cfg/foot_ground.h), and `render` drawing the lifted output.
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -143,7 +144,10 @@ TEST(FootGround, LongFeetStayAboveTheFloorWhileTheSourceToesTouchIt) {
                 clip, before.floor_min_leg, before.floor_worst_joint.c_str(),
                 static_cast<long long>(before.floor_worst_frame), after.floor_min_leg, after.source_floor_min_leg);
     EXPECT_LT(before.floor_min_leg, -0.2);  // the cause, measured
-    EXPECT_GE(after.floor_min_leg, -0.07);
+    // The goal, or, where the source's own feet go lower below the floor they usually stand
+    // on (Daz 02_02: -0.14 of its leg), as low as the source less the 0.02 a foot may go
+    // before it is turned.
+    EXPECT_GE(after.floor_min_leg, std::min(-0.07, after.source_floor_min_leg - 0.02));
     // Bandai's own feet stay on its floor; Daz's 02_02 reaches 0.14 of its leg below the
     // floor it usually stands on, and the robot's legs stay within the goal anyway.
     if (std::string(clip) == kBandaiWalk) EXPECT_GT(after.source_floor_min_leg, -0.07);

@@ -16,13 +16,15 @@
 // the angle from +Y of the target nodes the map gives those roles (lying: ~90). Prints one JSON object:
 // {"pairs":[{"source":..,"target":..,"mean":..,"p95":..,"max":..}],"skipped":[{"target":..,"why":..}],"mean":..,
 //  "upright":{"mean":..,"max":..},"floor":{"min_leg":..,"mean_leg":..,"rest_floor":..,"leg":..,"worst_time":..,
-//  "worst_node":..,"legs_min_leg":..,"legs_worst_time":..,"legs_worst_node":..},"times":N}
+//  "worst_node":..,"legs_min_leg":..,"legs_worst_time":..,"legs_worst_node":..,"source_min_leg":..},"times":N}
 // floor.min_leg / mean_leg: per sampled time the lowest skinned vertex minus its height
 // as loaded (the rest floor), in target leg lengths (the Hips-role node's rest height
 // above that floor), lowest and mean over the times; negative = below the floor. worst_node:
 // the bone weighted most on the lowest vertex at the lowest time (worst_time, seconds).
 // legs_*: the same over the legs' vertices only (weighted most to a node the map gives a
-// leg role, or one below it), the figure issue 13's goal is on.
+// leg role, or one below it), the figure issue 13's goal is on. source_min_leg: the source's
+// own lowest bone against the floor it usually stands on, in its legs (a clip whose feet go
+// below its own floor shows it here).
 // Angles in degrees. Images in the .glb are dropped before parsing (no DOM in Node:
 // texture decoding is not what is checked).
 import fs from 'node:fs';
@@ -224,6 +226,12 @@ async function main() {
   const floors = [];
   let worstFloor = null, worstLegFloor = null;
   const legFloors = [];
+  // The source's own figure: its lowest bone (End Sites included) under its Hips against
+  // the floor it usually stands on (the median of those per-time lowest points: its zero
+  // pose need not stand), in its legs (the median Hips height above the lowest point).
+  const sourceHips = hipsPair ? sourceBone.get(hipsPair.source_name) : null;
+  const sourceLowest = [], sourceHipsHeight = [];
+  const median = (v) => [...v].sort((x, y) => x - y)[Math.floor(v.length / 2)];
   const a = new THREE.Vector3(), b = new THREE.Vector3(), c = new THREE.Vector3(), d = new THREE.Vector3();
   for (let k = 0; k < samples; ++k) {
     const t = (duration * k) / (samples - 1) * 0.999;
@@ -245,6 +253,12 @@ async function main() {
       if (!from || !to) throw new Error(`--upright ${args.upright.join(':')}: the map has no such roles`);
       to.getWorldPosition(b).sub(from.getWorldPosition(a));
       upright.push(THREE.MathUtils.radToDeg(b.angleTo(new THREE.Vector3(0, 1, 0))));
+    }
+    if (sourceHips) {
+      let low = Infinity;
+      sourceHips.traverse((o) => { if (o.isBone) low = Math.min(low, o.getWorldPosition(a).y); });
+      sourceLowest.push(low);
+      sourceHipsHeight.push(sourceHips.getWorldPosition(a).y);
     }
     if (skinned.length && leg > 0) {
       floors.push((lowestVertex() - restFloor) / leg);
@@ -272,6 +286,10 @@ async function main() {
   if (floors.length) {
     out.floor = { min_leg: Math.min(...floors), mean_leg: floors.reduce((a, v) => a + v, 0) / floors.length,
                   rest_floor: restFloor, leg, worst_time: worstFloor.time, worst_node: worstFloor.node };
+    if (sourceLowest.length) {
+      const floor = median(sourceLowest), sourceLeg = median(sourceHipsHeight.map((h, i) => h - sourceLowest[i]));
+      if (sourceLeg > 0) out.floor.source_min_leg = (Math.min(...sourceLowest) - floor) / sourceLeg;
+    }
     if (legFloors.length) {
       Object.assign(out.floor, { legs_min_leg: Math.min(...legFloors), legs_worst_time: worstLegFloor.time,
                                  legs_worst_node: worstLegFloor.node });

@@ -1,6 +1,8 @@
 // Option helpers shared by apply, solve, retarget and batch (declared in app.h).
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -80,7 +82,8 @@ namespace {
 // (ChooseReferenceFrame: the zero pose, else the first standing frame). The floor is the
 // lowest joint or End Site of that bone's subtree: a dummy root at the origin (Bandai's
 // joint_Root) is not a foot. `pose` names the pose used.
-double SourceRootAboveFloor(const RawBvh& source, const Rig& rig, int source_root, std::string* pose) {
+double SourceRootAboveFloor(const RawBvh& source, const Rig& rig, int source_root, std::string* pose,
+                            double* floor_height) {
   const Skeleton skeleton = BvhSkeleton(source);
   Mapping mapping;
   std::int64_t frame = -1;
@@ -103,7 +106,34 @@ double SourceRootAboveFloor(const RawBvh& source, const Rig& rig, int source_roo
     }
   }
   const Vec3 up = Vec3::UnitY();  // the source is Y-up after --source-up (src/conventions.h)
-  return world[source_root].translation.dot(up) - LowestJointHeight(body, world, up);
+  *floor_height = LowestJointHeight(body, world, up);
+  return world[source_root].translation.dot(up) - *floor_height;
+}
+
+// The height of the ground the source stands on in its clip: the median, over up to 200
+// evenly spaced frames, of the lowest joint or End Site of the root line's bone subtree
+// (the planted foot). Not the zero pose's: that one hangs wherever its root OFFSET is.
+double SourceGroundHeight(const RawBvh& source, int source_root) {
+  const Skeleton skeleton = BvhSkeleton(source);
+  Skeleton body = skeleton;
+  std::vector<bool> inside(body.size(), false);
+  for (int j = 0; j < body.size(); ++j) {
+    for (int a = j; a != kNoParent && !inside[j]; a = body.parents[a]) inside[j] = a == source_root;
+    if (!inside[j]) body.end_sites[j].clear();
+  }
+  std::vector<double> lowest;
+  std::vector<Transform> world;
+  const std::int64_t step = std::max<std::int64_t>(1, source.num_frames / 200);
+  for (std::int64_t f = 0; f < source.num_frames; f += step) {
+    BvhFrameWorld(source, f, &world);
+    for (int j = 0; j < body.size(); ++j) {
+      if (!inside[j]) world[j] = world[source_root];  // counts as the root bone itself, never lower
+    }
+    lowest.push_back(LowestJointHeight(body, world, Vec3::UnitY()));
+  }
+  if (lowest.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::nth_element(lowest.begin(), lowest.begin() + static_cast<std::ptrdiff_t>(lowest.size() / 2), lowest.end());
+  return lowest[lowest.size() / 2];
 }
 
 // The target nodes of the toes and feet roles (as `map` pairs the two skeletons) that a cfg
@@ -134,6 +164,7 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
                        ApplyOptions* apply, std::string* note) {
   apply->root_offset = Vec3::Zero();
   apply->feet = nullptr;
+  apply->floor_height = std::numeric_limits<double>::quiet_NaN();
   if (floor == "none") {
     if (note) *note = "--floor none: the plain scaled root";
     return Status::Ok();
@@ -149,7 +180,8 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
     return Status::Ok();
   }
   std::string pose, floor_what;
-  const double h_source = SourceRootAboveFloor(source, rig, source_root, &pose);
+  double source_floor = 0.0;
+  const double h_source = SourceRootAboveFloor(source, rig, source_root, &pose, &source_floor);
   const Vec3 target_up = GuessUpAxis(rig.skeleton);
   const double h_target =
       RestWorld(rig.skeleton)[target_root].translation.dot(target_up) - RestFloorHeight(rig, target_up, &floor_what);
@@ -159,14 +191,20 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
   }
   const double correction = h_target - apply->scale * h_source;
   apply->root_offset = correction * target_up;
+  // Where the output's feet stand: the source's ground, scaled (the root sits h_target above
+  // it when the source's root sits h_source above its ground). Not always the rest floor: a
+  // rig whose bind pose floats above its node pose (raylib's girl: bind hips 1.24, node hips
+  // 0.62) has its rest floor up there.
+  (void)source_floor;
+  apply->floor_height = apply->scale * SourceGroundHeight(source, source_root) *
+                        (apply->target_from_source_axes * Vec3::UnitY()).dot(target_up);
   // Feet: a rig with a skinned mesh gets its feet kept above the floor (cfg/foot_ground.h).
   std::string feet_note = "feet: not grounded (no skinned mesh)";
   if (rig.format == "gltf" && rig.skin >= 0 && !apply->classic) {
     auto mesh = std::make_shared<SkinnedMesh>();
     if (LoadSkinnedMesh(rig, mesh.get()).ok()) {
-      const double rest_floor = LowestSkinnedHeight(*mesh, RestWorld(rig.skeleton), target_up);
-      apply->feet = PrepareFootGround(rig.skeleton, mesh, target_up, rest_floor, kFootGroundAllowanceLeg * h_target,
-                                      DrivenTargetFeet(source, rig, cfg));
+      apply->feet = PrepareFootGround(rig.skeleton, mesh, target_up, apply->floor_height,
+                                      kFootGroundAllowanceLeg * h_target, DrivenTargetFeet(source, rig, cfg));
       feet_note = apply->feet ? fmt::format("feet kept within {:.2f} leg lengths of the floor (turned toward flat "
                                             "about the ankle)", kFootGroundAllowanceLeg)
                               : "feet: not grounded (no foot with skinned vertices)";

@@ -103,7 +103,7 @@ Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved, 
   apply.target_from_source_axes = solved->options.target_from_source_axes;
   apply.scale = solved->options.scale;
   apply.classic = classic;
-  if (floor) apply.root_offset = floor->root_offset, apply.feet = floor->feet;
+  if (floor) apply.root_offset = floor->root_offset, apply.feet = floor->feet, apply.floor_height = floor->floor_height;
   const std::int64_t step = std::max<std::int64_t>(1, (solved->source.num_frames + max_frames - 1) / max_frames);
   return MeasureRetarget(solved->source, solved->rig, solved->cfg, apply, MeasuredPairs(solved->mapping),
                          solved->report.reference_frame, step, &solved->measure);
