@@ -705,7 +705,7 @@ std::string FormatMeasureLine(const BoneMeasureStats& stats) {
 
 std::string FormatFloorLine(const BoneMeasureStats& stats) {
   if (!std::isfinite(stats.floor_min_leg)) return "lowest leg vertex: not measured: " + stats.floor_how;
-  std::string line = fmt::format("lowest leg vertex {:+.3f} leg lengths vs the rest floor (frame {}, {}; mean {:+.3f}); "
+  std::string line = fmt::format("lowest leg vertex {:+.3f} leg lengths vs the floor (frame {}, {}; mean {:+.3f}); "
                                  "whole mesh {:+.3f} ({})",
                                  stats.floor_min_leg, stats.floor_worst_frame, stats.floor_worst_joint,
                                  stats.floor_mean_leg, stats.floor_any_min_leg, stats.floor_any_worst_joint);

@@ -203,7 +203,12 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
   if (rig.format == "gltf" && rig.skin >= 0 && !apply->classic) {
     auto mesh = std::make_shared<SkinnedMesh>();
     if (LoadSkinnedMesh(rig, mesh.get()).ok()) {
-      apply->feet = PrepareFootGround(rig.skeleton, mesh, target_up, apply->floor_height,
+      // The lower of the two floors: the ground estimate is a median of the source's lowest
+      // points and can sit a few hundredths of a leg above where the lift put the feet
+      // (CMU 01_01 -> CesiumMan); turning feet that stand on their rest floor would bend
+      // aimed toes away from the source's.
+      const double rest_floor = LowestSkinnedHeight(*mesh, RestWorld(rig.skeleton), target_up);
+      apply->feet = PrepareFootGround(rig.skeleton, mesh, target_up, std::min(apply->floor_height, rest_floor),
                                       kFootGroundAllowanceLeg * h_target, DrivenTargetFeet(source, rig, cfg));
       feet_note = apply->feet ? fmt::format("feet kept within {:.2f} leg lengths of the floor (turned toward flat "
                                             "about the ankle)", kFootGroundAllowanceLeg)
