@@ -137,9 +137,10 @@ double SourceGroundHeight(const RawBvh& source, int source_root) {
 }
 
 // The target nodes of the toes and feet roles (as `map` pairs the two skeletons) that a cfg
-// line drives and that are not aimed: no driven node below them (a foot with driven toes
-// is aimed at the source's toes, and turning it would turn that segment away from the
-// source's). Toes first: a toe bent into the floor is turned before its foot is.
+// line drives and that are not aimed: leaves, without a child node (a foot with a child is
+// aimed at the source's toes through it, and turning it would turn that segment away from
+// the source's; a leaf keeps its rest relation, README "Leaves"). Toes first: a toe bent
+// into the floor is turned before its foot is.
 std::vector<int> DrivenTargetFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg) {
   Mapping mapping;
   std::vector<int> feet;
@@ -149,19 +150,11 @@ std::vector<int> DrivenTargetFeet(const RawBvh& source, const Rig& rig, const Cf
   for (const CfgLine& line : cfg.lines) {
     if (line.target >= 0 && line.target < s.size()) driven[line.target] = true;
   }
-  auto has_driven_below = [&](int node) {
-    for (int j = 0; j < s.size(); ++j) {
-      if (!driven[j] || j == node) continue;
-      for (int a = s.parents[j]; a != kNoParent; a = s.parents[a]) {
-        if (a == node) return true;
-      }
-    }
-    return false;
-  };
+  auto has_child = [&](int node) { return !s.Children(node).empty(); };
   for (const char* role : {"LeftToes", "RightToes", "LeftFoot", "RightFoot"}) {
     for (const BonePair& pair : mapping.pairs) {
       if (pair.role != role || pair.target < 0 || pair.target >= s.size()) continue;
-      if (driven[pair.target] && !has_driven_below(pair.target)) feet.push_back(pair.target);
+      if (driven[pair.target] && !has_child(pair.target)) feet.push_back(pair.target);
     }
   }
   return feet;
