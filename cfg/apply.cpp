@@ -1,6 +1,7 @@
 #include "cfg/apply.h"
 
 #include <algorithm>
+#include "cfg/foot_ground.h"
 
 #include <fmt/format.h>
 
@@ -175,7 +176,11 @@ ApplyPlan MakeApplyPlan(const RawBvh& source, const Rig& target, const Cfg& cfg,
     }
   }
   if (!options.classic) plan.detached = PlanDetachedNodes(source, target, cfg, mapped);
-  if (!options.classic) plan.after_frame = options.after_frame;
+  if (!options.classic) {
+    plan.feet = options.feet;
+    plan.skeleton = &rig;
+    plan.after_frame = options.after_frame;
+  }
   return plan;
 }
 
@@ -234,10 +239,11 @@ void ApplyPlannedFrame(const ApplyPlan& plan, const RawBvh& source, std::int64_t
         d.parent == kNoParent ? Transform::Identity() : WorldAlong(target_local, d.parent, d.parent_ancestors);
     target_local[d.target].translation = world_from_parent.Inverse().Apply(world_position);
   }
-  if (plan.after_frame) {  // --feet, --root-motion: they work on a vector
+  if (plan.feet || plan.after_frame) {  // grounding, --feet, --root-motion: they work on a vector
     std::vector<Transform>& hooked = scratch->after_frame_local;
     hooked.assign(target_local, target_local + plan.target_rest_local.size());
-    plan.after_frame(frame, &hooked);
+    if (plan.feet) GroundFeet(*plan.feet, *plan.skeleton, &hooked);
+    if (plan.after_frame) plan.after_frame(frame, &hooked);
     std::copy(hooked.begin(), hooked.end(), target_local);
   }
 }

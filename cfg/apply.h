@@ -33,6 +33,8 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
+#include <memory>
 #include <vector>
 
 #include "cfg/cfg.h"
@@ -40,6 +42,8 @@
 #include "src/rig.h"
 
 namespace bvhfit {
+
+struct FootGround;  // cfg/foot_ground.h
 
 struct ApplyOptions {
   Mat3 target_from_source_axes = Mat3::Identity();  // C
@@ -53,6 +57,12 @@ struct ApplyOptions {
   // Runs on ApplyFrame's result of every frame (non-classic only): `--feet plant`
   // (cfg/foot_plant.h) and `--root-motion` hook in here, after the rotation retarget.
   std::function<void(std::int64_t frame, std::vector<Transform>* target_local)> after_frame;
+  // Set by `--floor source` too: feet whose skinned vertices would go below the rest floor
+  // are turned toward flat about the ankle (cfg/foot_ground.h). Not in `classic`.
+  std::shared_ptr<const FootGround> feet;
+  // Set by `--floor source` too: the height along the target's up where the output's feet
+  // stand (the scaled source floor); NaN when unknown (the measure then takes the rest floor).
+  double floor_height = std::numeric_limits<double>::quiet_NaN();
 };
 
 // The retargeted motion on the target rig: parent_from_joint for every target node and
@@ -114,7 +124,11 @@ struct ApplyPlan {
   std::vector<Detached> detached;
   std::vector<bool> source_needed;  // source joints whose local transform some step reads
   int translation_node = -1;  // RootTranslationNode
-  std::function<void(std::int64_t frame, std::vector<Transform>* target_local)> after_frame;  // non-classic
+  // Non-classic only: the options' grounding (on `*skeleton`, the target's, which must
+  // outlive the plan) and after_frame, in that order after the rotations and detached nodes.
+  std::shared_ptr<const FootGround> feet;
+  const Skeleton* skeleton = nullptr;
+  std::function<void(std::int64_t frame, std::vector<Transform>* target_local)> after_frame;
 };
 
 // Per-frame workspace of ApplyPlannedFrame; reused across frames, so the loop allocates

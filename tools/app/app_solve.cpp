@@ -108,11 +108,12 @@ std::vector<MeasuredPair> MeasuredPairsForCfg(const Skeleton& source, const Skel
   return pairs;
 }
 
-Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved) {
+Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved, const ApplyOptions* floor) {
   ApplyOptions apply;
   apply.target_from_source_axes = solved->options.target_from_source_axes;
   apply.scale = solved->options.scale;
   apply.classic = classic;
+  if (floor) apply.root_offset = floor->root_offset, apply.feet = floor->feet, apply.floor_height = floor->floor_height;
   const std::int64_t step = std::max<std::int64_t>(1, (solved->source.num_frames + max_frames - 1) / max_frames);
   return MeasureRetarget(solved->source, solved->rig, solved->cfg, apply, MeasuredPairs(solved->mapping),
                          solved->report.reference_frame, step, &solved->measure);
@@ -152,6 +153,7 @@ std::string SolveSummary(const SolvedPair& solved) {
   }
   if (measured) {
     s += FormatMeasureLine(solved.measure) + "\n";
+    s += FormatFloorLine(solved.measure) + "\n";
     for (const FootMeasure& foot : solved.measure.feet) s += "feet: " + FormatFootMeasure(foot) + "\n";
     for (const std::string& n : solved.measure.not_measured) s += "not measured: " + n + "\n";
   }
@@ -204,6 +206,15 @@ std::string SolveReportJson(const SolvedPair& solved) {
                     {"frames", m.frames},
                     {"hips_change_max_deg", Number(m.hips_change_max_deg)},
                     {"hips_change_frames_over_5", m.hips_change_frames_over_5},
+                    {"floor",
+                     {{"min_leg", Number(m.floor_min_leg)},
+                      {"mean_leg", Number(m.floor_mean_leg)},
+                      {"worst_frame", m.floor_worst_frame},
+                      {"worst_joint", m.floor_worst_joint},
+                      {"whole_mesh_min_leg", Number(m.floor_any_min_leg)},
+                      {"whole_mesh_worst_joint", m.floor_any_worst_joint},
+                      {"how", m.floor_how},
+                      {"source_min_leg", Number(m.source_floor_min_leg)}}},
                     {"not_measured", m.not_measured}};
     nlohmann::json feet = nlohmann::json::array();
     for (const FootMeasure& f : m.feet) {
@@ -244,7 +255,12 @@ Status Solve(const SolveArgs& args) {
     if (out.empty()) continue;
     if (Status s = CheckOutputNotInput(out, solved.rig.files); !s) return s;
   }
-  if (Status s = MeasureSolved(false, kMeasureFrames, &solved); !s) return s;
+  // The floor figure as `apply` with its default --floor source would write it.
+  ApplyOptions apply;
+  apply.target_from_source_axes = solved.options.target_from_source_axes;
+  apply.scale = solved.options.scale;
+  if (Status s = FloorFromOption("source", solved.source, solved.rig, solved.cfg, &apply); !s) return s;
+  if (Status s = MeasureSolved(false, kMeasureFrames, &solved, &apply); !s) return s;
   AtomicFile cfg_file, report_file;
   if (Status s = StageFileAtomic(args.output, WriteCfg(solved.cfg), &cfg_file); !s) return s;
   if (!args.report.empty()) {

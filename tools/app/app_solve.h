@@ -56,8 +56,10 @@ std::vector<MeasuredPair> MeasuredPairsForCfg(const Skeleton& source, const Skel
 // solve and retarget measure at most this many frames (evenly spaced) of a clip.
 constexpr std::int64_t kMeasureFrames = 2000;
 // Applies the solved cfg (composed unless `classic`) at up to `max_frames` evenly spaced
-// frames and fills solved->measure.
-Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved);
+// frames and fills solved->measure. `floor` (optional): the options FloorFromOption set for
+// the output (its root_offset and feet are used), so that the lowest-vertex figure
+// describes what is written.
+Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved, const ApplyOptions* floor = nullptr);
 
 // The source as solve and retarget read it: a .bvh or .amc (else an error), with joints,
 // turned Y-up by `source_up` (src/bvh_axes.h ApplySourceUp).
