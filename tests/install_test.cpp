@@ -10,6 +10,14 @@
 namespace bvhfit::testing {
 namespace {
 
+// A sanitizer tree installs sanitized static libraries: consumers must be built the same way.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+constexpr const char* kSanitizeFlags = "-fsanitize=address,undefined";
+
 std::string Quote(const std::string& s) { return "'" + s + "'"; }
 
 // Runs `command`, expecting exit 0; the output on failure.
@@ -93,7 +101,8 @@ TEST_F(InstallTest, CMakeConsumerMatchesCli) {
   if (!FileExists(SharedDataset("bvh/assimp_cmu/01_01.bvh"))) GTEST_SKIP() << "no ../shared/datasets";
   const std::string build = dir_->File("consumer-cmake");
   ASSERT_TRUE(RunOk("cmake -S " + Quote(SourcePath("tests/consumer")) + " -B " + Quote(build) +
-                  " -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=" + Quote(prefix_)));
+                  " -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=" + Quote(prefix_) +
+                  (kSanitized ? " -DCMAKE_CXX_FLAGS=" + std::string(kSanitizeFlags) : std::string())));
   ASSERT_TRUE(RunOk("cmake --build " + Quote(build)));
   ExpectSameAsCli(build + "/bvhfit_consumer");
 }
@@ -101,7 +110,7 @@ TEST_F(InstallTest, CMakeConsumerMatchesCli) {
 TEST_F(InstallTest, PkgConfigConsumerMatchesCli) {
   if (!FileExists(SharedDataset("bvh/assimp_cmu/01_01.bvh"))) GTEST_SKIP() << "no ../shared/datasets";
   const std::string exe = dir_->File("consumer-pkgconfig");
-  ASSERT_TRUE(RunOk("c++ -std=c++17 -O2 " + Quote(SourcePath("tests/consumer/consumer.cpp")) + " -o " + Quote(exe) +
+  ASSERT_TRUE(RunOk("c++ -std=c++17 -O2 " + std::string(kSanitized ? kSanitizeFlags : "") + " " + Quote(SourcePath("tests/consumer/consumer.cpp")) + " -o " + Quote(exe) +
                   " $(PKG_CONFIG_PATH=" + Quote(prefix_ + "/lib/pkgconfig") + " pkg-config --cflags --libs bvhfit)"));
   ExpectSameAsCli(exe);
 }

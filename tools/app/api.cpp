@@ -382,7 +382,7 @@ Status Solve(const Source& source, const Rig& rig, const Mapping& mapping, const
       !s) {
     return FromStatus(s, {src.path, target.path});
   }
-  if (bvhfit::Status s = app::MeasureSolved(false, app::kMeasureFrames, &solved); !s) return FromStatus(s);
+  if (bvhfit::Status s = app::MeasureSolvedAsApplied(&solved); !s) return FromStatus(s);
   *out = Solution();
   out->cfg = FromInternal(solved.cfg, "");
   out->scale = solved.options.scale;

@@ -119,6 +119,15 @@ Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved, 
                          solved->report.reference_frame, step, &solved->measure);
 }
 
+Status MeasureSolvedAsApplied(SolvedPair* solved) {
+  // The floor figure as `apply` with its default --floor source would write it.
+  ApplyOptions apply;
+  apply.target_from_source_axes = solved->options.target_from_source_axes;
+  apply.scale = solved->options.scale;
+  if (Status s = FloorFromOption("source", solved->source, solved->rig, solved->cfg, &apply); !s) return s;
+  return MeasureSolved(false, kMeasureFrames, solved, &apply);
+}
+
 namespace {
 
 // The measure of one bone for the table: "mean/max" or why it has none.
@@ -255,12 +264,7 @@ Status Solve(const SolveArgs& args) {
     if (out.empty()) continue;
     if (Status s = CheckOutputNotInput(out, solved.rig.files); !s) return s;
   }
-  // The floor figure as `apply` with its default --floor source would write it.
-  ApplyOptions apply;
-  apply.target_from_source_axes = solved.options.target_from_source_axes;
-  apply.scale = solved.options.scale;
-  if (Status s = FloorFromOption("source", solved.source, solved.rig, solved.cfg, &apply); !s) return s;
-  if (Status s = MeasureSolved(false, kMeasureFrames, &solved, &apply); !s) return s;
+  if (Status s = MeasureSolvedAsApplied(&solved); !s) return s;
   AtomicFile cfg_file, report_file;
   if (Status s = StageFileAtomic(args.output, WriteCfg(solved.cfg), &cfg_file); !s) return s;
   if (!args.report.empty()) {

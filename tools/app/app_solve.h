@@ -60,6 +60,9 @@ constexpr std::int64_t kMeasureFrames = 2000;
 // the output (its root_offset and feet are used), so that the lowest-vertex figure
 // describes what is written.
 Status MeasureSolved(bool classic, std::int64_t max_frames, SolvedPair* solved, const ApplyOptions* floor = nullptr);
+// What `solve` measures: MeasureSolved at kMeasureFrames with apply's default floor
+// (`--floor source`), so the report's floor figure is the one apply would write.
+Status MeasureSolvedAsApplied(SolvedPair* solved);
 
 // The source as solve and retarget read it: a .bvh or .amc (else an error), with joints,
 // turned Y-up by `source_up` (src/bvh_axes.h ApplySourceUp).

@@ -5,6 +5,15 @@
 # Debian's python3-pybind11, python3-numpy and python3-pytest belong to /usr/bin/python3; a
 # pyenv or venv `python3` earlier on PATH may lack them, so the system one is taken when it
 # exists (override with -DPython3_EXECUTABLE=...).
+# Under ASan the module would need the ASan runtime preloaded into the interpreter (it must
+# come first), so the sanitized tree does not build it; the normal tree tests it.
+if(BVHFIT_SANITIZE)
+  message(STATUS "bvhfit: the Python module is not built under BVHFIT_SANITIZE")
+  set(BVHFIT_PYTHON_MODULE OFF CACHE INTERNAL "")
+  set(BVHFIT_PYTHON_SKIP_REASON "the Python module is not built in a sanitizer tree (ASan would have to be preloaded into python)" CACHE INTERNAL "")
+  return()
+endif()
+set(BVHFIT_PYTHON_SKIP_REASON "" CACHE INTERNAL "")
 if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python3_EXECUTABLE /usr/bin/python3)
 endif()
