@@ -187,7 +187,7 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
   for (const CfgLine& line : cfg.lines) {
     if (line.target == target_root) source_root = line.source;
   }
-  if (target_root < 0 || source_root < 0 || source_root >= source.num_joints()) {
+  if (target_root < 0 || target_root >= rig.skeleton.size() || source_root < 0 || source_root >= source.num_joints()) {
     if (note) *note = "--floor source: no root line, nothing to correct";
     return Status::Ok();
   }

@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "cfg/apply.h"
 #include "cfg/cfg.h"
 #include "src/bvh_axes.h"
 #include "src/io.h"
@@ -119,6 +120,8 @@ int RunRender(const RenderArgs& args) {
     if (Status s = CheckOutputNotInput(args.output, target.files); !s) return app::ReportError(s);
     Cfg cfg;
     if (Status s = ReadCfgFile(args.cfg, &cfg); !s) return app::ReportError(s);
+    // Before anything indexes the skeletons with the cfg's numbers (the floor lift does).
+    if (Status s = ValidateCfg(cfg, source, target, args.cfg); !s) return app::ReportError(s);
     // A cfg bvhfit wrote records the C and scale its numbers assume; "auto" takes them.
     Mat3 axes;
     if (Status s = app::TargetAxesFromOption(args.target_up, target, &axes); !s) return app::ReportError(s);
