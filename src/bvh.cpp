@@ -760,12 +760,6 @@ void WriteBvhTo(const RawBvh& bvh, std::int64_t num_frames, const std::function<
   }
 }
 
-inline Quat AxisRotationDeg(int axis, double degrees) {
-  const double half = DegToRad(degrees) * 0.5;
-  const double s = std::sin(half);
-  return Quat(std::cos(half), axis == 0 ? s : 0.0, axis == 1 ? s : 0.0, axis == 2 ? s : 0.0);
-}
-
 }  // namespace
 
 const char* ChannelName(BvhChannel channel) { return kChannelNames[static_cast<size_t>(channel)]; }
@@ -919,10 +913,32 @@ Skeleton BvhSkeleton(const RawBvh& bvh) {
 }
 
 Quat BvhJointRotation(const BvhJoint& joint, const double* row) {
+  // q * (the channel's axis rotation) with the product's zero terms left out: the same
+  // sums as Eigen's quaternion product (its SSE2 and its scalar form) without the terms
+  // that are exactly 0, so the result is the same double; the first factor is taken as it
+  // is (Identity * r == r). bvh_parse_test checks it against the generic product.
   Quat q = Quat::Identity();
+  bool first = true;
+  const double* values = row + joint.first_column;
   for (size_t k = 0; k < joint.channels.size(); ++k) {
     const BvhChannel c = joint.channels[k];
-    if (IsRotation(c)) q = q * AxisRotationDeg(ChannelAxis(c), row[joint.first_column + static_cast<int>(k)]);
+    if (!IsRotation(c)) continue;
+    const double half = DegToRad(values[k]) * 0.5;
+    const double s = std::sin(half), h = std::cos(half);
+    const int axis = ChannelAxis(c);
+    if (first) {
+      q = Quat(h, axis == 0 ? s : 0.0, axis == 1 ? s : 0.0, axis == 2 ? s : 0.0);
+      first = false;
+      continue;
+    }
+    const double x = q.x(), y = q.y(), z = q.z(), w = q.w();
+    if (axis == 0) {
+      q = Quat(w * h - x * s, w * s + x * h, y * h + z * s, z * h - y * s);
+    } else if (axis == 1) {
+      q = Quat(w * h - y * s, x * h - z * s, w * s + y * h, z * h + x * s);
+    } else {
+      q = Quat(w * h - z * s, y * s + x * h, y * h - x * s, w * s + z * h);
+    }
   }
   return q.normalized();
 }

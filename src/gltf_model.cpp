@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <cerrno>
 #include <cstdio>
@@ -184,9 +185,15 @@ bool IsGlbPath(const std::string& path) {
   return ext == ".glb" || ext == ".vrm" || ext == ".vrma";
 }
 
-Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings,
-                     std::vector<std::string>* external_files) {
+namespace {
+
+std::atomic<std::int64_t> parse_count{0};
+
+// The checks and tinygltf's parse of one file (LoadGltfModel's contract), uncached.
+Status ParseGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings,
+                      std::vector<std::string>* external_files) {
   *model = tinygltf::Model();
+  ++parse_count;
   const bool glb = IsGlbPath(path);
   if (!IsGltfPath(path)) return Status::Error(fmt::format("{}: expected a .gltf, .glb or .vrm file", path));
   std::string bytes;
@@ -228,8 +235,6 @@ Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vecto
   return Status::Ok();
 }
 
-namespace {
-
 struct SharedModel {
   dev_t device = 0;
   ino_t inode = 0;
@@ -269,7 +274,7 @@ Status LoadGltfModelShared(const std::string& path, std::shared_ptr<const tinygl
   }
   auto loaded = std::make_shared<tinygltf::Model>();
   SharedModel m;
-  if (Status s = LoadGltfModel(path, loaded.get(), &m.warnings, &m.external_files); !s) return s;
+  if (Status s = ParseGltfModel(path, loaded.get(), &m.warnings, &m.external_files); !s) return s;
   m.model = std::move(loaded);
   deliver(m);
   if (known) {
@@ -284,6 +289,21 @@ Status LoadGltfModelShared(const std::string& path, std::shared_ptr<const tinygl
   }
   return Status::Ok();
 }
+
+Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings,
+                     std::vector<std::string>* external_files) {
+  // A copy of the process's parse: a command reads one rig for its skeleton, its skinned
+  // mesh and its output, and copying a model costs a small part of parsing it again.
+  std::shared_ptr<const tinygltf::Model> shared;
+  if (Status s = LoadGltfModelShared(path, &shared, warnings, external_files); !s) {
+    *model = tinygltf::Model();
+    return s;
+  }
+  *model = *shared;
+  return Status::Ok();
+}
+
+std::int64_t GltfModelParseCount() { return parse_count.load(); }
 
 Status SaveGltfModel(const tinygltf::Model& model_in, const std::string& path) {
   tinygltf::Model model = model_in;
@@ -307,6 +327,36 @@ std::uint32_t GetU32(const char* p) {
   std::uint32_t v = 0;
   for (int i = 3; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(p[i]);
   return v;
+}
+
+// Where the digits of buffer 0's byteLength are in tinygltf's compact JSON text: the
+// top-level key "buffers" (depth 1, outside strings) opening `[{"byteLength":N`, which
+// is where nlohmann's sorted keys put it. False when the text is laid out otherwise.
+bool FindBuffer0ByteLength(std::string_view json, size_t* begin, size_t* end) {
+  static constexpr std::string_view kKey = "\"buffers\":[{\"byteLength\":";
+  int depth = 0;
+  for (size_t i = 0; i < json.size(); ++i) {
+    const char c = json[i];
+    if (c == '"') {
+      if (depth == 1 && (json[i - 1] == '{' || json[i - 1] == ',') && json.substr(i, kKey.size()) == kKey) {
+        size_t k = i + kKey.size();
+        const size_t digits = k;
+        while (k < json.size() && json[k] >= '0' && json[k] <= '9') ++k;
+        if (k == digits || k == json.size() || (json[k] != ',' && json[k] != '}')) return false;
+        *begin = digits;
+        *end = k;
+        return true;
+      }
+      for (++i; i < json.size() && json[i] != '"'; ++i) {  // skip the string
+        if (json[i] == '\\') ++i;
+      }
+    } else if (c == '{' || c == '[') {
+      ++depth;
+    } else if (c == '}' || c == ']') {
+      --depth;
+    }
+  }
+  return false;
 }
 
 // Buffer 0 of `model` as the BIN chunk of a GLB, written from where it is. The JSON
@@ -333,12 +383,23 @@ Status SaveGlbInPlace(tinygltf::Model* model, const std::string& path, bool sync
   if (empty_glb.size() < 20) return Status::Error(fmt::format("{}: tinygltf wrote no GLB header", path));
   std::string_view json_text(empty_glb.data() + 20, std::min<size_t>(GetU32(empty_glb.data() + 12), empty_glb.size() - 20));
   while (!json_text.empty() && json_text.back() == ' ') json_text.remove_suffix(1);  // chunk padding
-  nlohmann::json root = nlohmann::json::parse(json_text, nullptr, false);
-  if (!root.is_object() || !root.contains("buffers") || !root["buffers"].is_array() || root["buffers"].empty()) {
-    return Status::Error(fmt::format("{}: tinygltf wrote a JSON chunk without buffers", path));
+  // The text with the real byteLength spliced in: what nlohmann's dump of the parsed text
+  // gives (the text is that dump already), without parsing it again; any other layout
+  // takes the parse.
+  std::string json;
+  size_t length_begin = 0, length_end = 0;
+  if (FindBuffer0ByteLength(json_text, &length_begin, &length_end)) {
+    const std::string length = std::to_string(data.size());
+    json.reserve(json_text.size() + length.size());
+    json.append(json_text.substr(0, length_begin)).append(length).append(json_text.substr(length_end));
+  } else {
+    nlohmann::json root = nlohmann::json::parse(json_text, nullptr, false);
+    if (!root.is_object() || !root.contains("buffers") || !root["buffers"].is_array() || root["buffers"].empty()) {
+      return Status::Error(fmt::format("{}: tinygltf wrote a JSON chunk without buffers", path));
+    }
+    root["buffers"][0]["byteLength"] = data.size();
+    json = root.dump();
   }
-  root["buffers"][0]["byteLength"] = data.size();
-  const std::string json = root.dump();
   const std::uint64_t json_padded = (json.size() + 3) / 4 * 4;
   const std::uint64_t bin_padded = (static_cast<std::uint64_t>(data.size()) + 3) / 4 * 4;
   const std::uint64_t total = 12 + 8 + json_padded + (data.empty() ? 0 : 8 + bin_padded);

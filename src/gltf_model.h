@@ -4,6 +4,7 @@
 // forward-declares them.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -34,6 +35,8 @@ bool IsGlbPath(const std::string& path);
 // bytes (Image::as_is), so saving does not re-encode them. Errors name the file;
 // `warnings` (optional) gets what was tolerated; `external_files` (optional) the real
 // paths of the buffer and image files the model refers to (outputs must never replace them).
+// Parses through LoadGltfModelShared's cache: a file the process has already parsed (and
+// that is unchanged) is copied, not parsed again.
 Status LoadGltfModel(const std::string& path, tinygltf::Model* model, std::vector<std::string>* warnings = nullptr,
                      std::vector<std::string>* external_files = nullptr);
 
@@ -58,6 +61,10 @@ Status SaveGltfModel(const tinygltf::Model& model, const std::string& path);
 // .glb over 4 GiB (the container's 32-bit length) before writing anything.
 // `sync` false: a .glb is not fsynced (AtomicFile::set_sync); the caller makes it durable.
 Status SaveGltfModelInPlace(tinygltf::Model* model, const std::string& path, bool sync = true);
+
+// How many times this process has parsed a glTF file (checks + tinygltf), for tests that
+// a file it already holds is not parsed again.
+std::int64_t GltfModelParseCount();
 
 // The node's local matrix (its `matrix`, else T * R * S), column vectors.
 Eigen::Matrix4d GltfNodeLocalMatrix(const tinygltf::Node& node);

@@ -436,6 +436,28 @@ TEST_F(GltfOutput, InPlaceSaveIsTinygltfsFileByteForByte) {
   }
 }
 
+TEST_F(GltfOutput, AFileTheProcessHoldsIsCopiedNotParsedAgain) {
+  // A command reads its rig for the skeleton (LoadGltfModelShared), the skinned mesh and
+  // the output (LoadGltfModel): one parse, the others copies equal to it; a changed file
+  // is parsed again.
+  const std::string path = dir_.File("rig.glb");
+  testing::WriteFile(path, testing::ReadFile(SharedDataset("gltf/khronos_cesium/RiggedFigure.glb")));
+  std::shared_ptr<const tinygltf::Model> shared;
+  ASSERT_TRUE(LoadGltfModelShared(path, &shared).ok());
+  const std::int64_t parses = GltfModelParseCount();
+  tinygltf::Model copy;
+  ASSERT_TRUE(LoadGltfModel(path, &copy).ok());
+  EXPECT_EQ(GltfModelParseCount(), parses);
+  EXPECT_TRUE(copy == *shared);
+  copy.nodes[0].name = "renamed_for_the_test";
+  ASSERT_TRUE(SaveGltfModel(copy, path).ok());
+  tinygltf::Model changed;
+  ASSERT_TRUE(LoadGltfModel(path, &changed).ok());
+  EXPECT_EQ(GltfModelParseCount(), parses + 1);
+  EXPECT_EQ(changed.nodes[0].name, "renamed_for_the_test");
+  EXPECT_NE(shared->nodes[0].name, "renamed_for_the_test");  // a holder's model never changes under it
+}
+
 TEST_F(GltfOutput, KeyTimesThatDoNotIncreaseInFloat32AreRefused) {
   // A hand-made motion bypasses the BVH reader's frame time bounds: 1e-320 s makes every
   // key time 0 in float32, 1e300 s overflows it. Neither may give a file.

@@ -2,6 +2,7 @@
 // position-mode detection with an independent geometric check, and one test per bad-input class.
 #include <cmath>
 #include <map>
+#include <random>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -47,6 +48,53 @@ std::string Replace(std::string text, const std::string& from, const std::string
   EXPECT_NE(at, std::string::npos) << from;
   if (at != std::string::npos) text.replace(at, from.size(), to);
   return text;
+}
+
+// The channel rotations composed by the definition (Eigen's quaternion product of each
+// rotation channel's axis rotation, in file order), against which BvhJointRotation's
+// product without zero terms is checked.
+Quat GenericJointRotation(const BvhJoint& joint, const double* row) {
+  Quat q = Quat::Identity();
+  for (size_t k = 0; k < joint.channels.size(); ++k) {
+    const int c = static_cast<int>(joint.channels[k]);
+    if (c < 3 || c > 5) continue;  // rotation channels only
+    const double half = DegToRad(row[joint.first_column + static_cast<int>(k)]) * 0.5;
+    const Vec3 axis = Vec3::Unit(c - 3);
+    q = q * Quat(std::cos(half), std::sin(half) * axis.x(), std::sin(half) * axis.y(), std::sin(half) * axis.z());
+  }
+  return q.normalized();
+}
+
+// The angle of a^-1 * b in radians, precise near 0 (acos of the dot is not: 3e-8 there).
+double PreciseAngleBetween(const Quat& a, const Quat& b) {
+  const Quat d = a.conjugate() * b;
+  return 2.0 * std::atan2(d.vec().norm(), std::abs(d.w()));
+}
+
+TEST(BvhRotation, EveryChannelOrderGivesTheGenericProductsNumbers) {
+  // Every order of 1 to 4 rotation channels (repeats included) mixed with position
+  // channels, angles from exact 0, +-90, +-180 to 1e4 degrees: within 1e-12 rad, and in
+  // fact the same doubles (only exactly-zero terms are left out of the sums).
+  std::mt19937 rng(16);
+  std::uniform_real_distribution<double> degrees(-720.0, 720.0);
+  const double special[] = {0.0, -0.0, 90.0, -90.0, 180.0, -180.0, 1e4, 1e-9};
+  const BvhChannel kinds[] = {BvhChannel::kXrotation, BvhChannel::kYrotation, BvhChannel::kZrotation,
+                              BvhChannel::kXposition};
+  int cases = 0, exact = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    BvhJoint joint;
+    const int n = 1 + trial % 5;
+    for (int k = 0; k < n; ++k) joint.channels.push_back(kinds[rng() % 4]);
+    joint.first_column = 2;
+    std::vector<double> row(2 + n);
+    for (double& v : row) v = rng() % 4 == 0 ? special[rng() % 8] : degrees(rng);
+    const Quat got = BvhJointRotation(joint, row.data());
+    const Quat want = GenericJointRotation(joint, row.data());
+    ASSERT_LE(PreciseAngleBetween(got, want), 1e-12) << "trial " << trial;
+    ++cases;
+    exact += got.coeffs() == want.coeffs();
+  }
+  EXPECT_EQ(exact, cases);
 }
 
 TEST(BvhParse, SmallFileStructure) {

@@ -1,10 +1,12 @@
 // bvhfit-bench retarget [SOURCE.bvh TARGET] [--reps 5]: `bvhfit retarget` as a user
 // waits for it, to .glb and to .bvh (defaults: CMU 01_01 onto RobotExpressive, goal
 // under 0.15 s wall each), then the same work in process, phase by phase (read the clip,
-// read the rig, map, solve, measure, floor, apply + write), each the best of --reps, so
-// the split says where the time goes. The peer: three.js `SkeletonUtils.retargetClip` in
+// read the rig, map, solve, floor, measure, apply, write, and apply + write streamed as
+// the command does), each the best of --reps in wall and in CPU time, so the split says
+// where the time goes. The peer: three.js `SkeletonUtils.retargetClip` in
 // Node (tools/bench/three_retarget.mjs: BVHLoader + GLTFLoader parse, then retargetClip
 // over the clip, Node's start-up excluded), when node and build/node_modules-three exist.
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -15,11 +17,13 @@
 #include <fstream>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "cfg/bone_measure.h"
 #include "src/asf.h"
 #include "src/bvh_axes.h"
 #include "src/io.h"
@@ -34,17 +38,32 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// The best wall time of `reps` calls of `phase`, in seconds; a failing phase stops the bench.
-bool BestSeconds(int reps, const std::function<Status()>& phase, double* best, const char* name) {
-  *best = 0.0;
+// One phase's best of `reps` calls: wall seconds and the process's CPU seconds, each
+// its own minimum (on a shared machine the wall time waits for other work; CPU does not).
+struct PhaseTime {
+  double wall_s = 0.0, cpu_s = 0.0;
+};
+
+double ProcessCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// A failing phase stops the bench.
+bool BestSeconds(int reps, const std::function<Status()>& phase, PhaseTime* best, const char* name) {
+  *best = PhaseTime{};
   for (int r = 0; r < reps; ++r) {
     const auto start = Clock::now();
+    const double cpu_start = ProcessCpuSeconds();
     if (Status s = phase(); !s) {
       std::fprintf(stderr, "bvhfit-bench retarget: %s: %s\n", name, s.message().c_str());
       return false;
     }
+    const double cpu = ProcessCpuSeconds() - cpu_start;
     const double t = std::chrono::duration<double>(Clock::now() - start).count();
-    if (r == 0 || t < *best) *best = t;
+    if (r == 0 || t < best->wall_s) best->wall_s = t;
+    if (r == 0 || cpu < best->cpu_s) best->cpu_s = cpu;
   }
   return true;
 }
@@ -162,12 +181,16 @@ int BenchRetarget(const Args& args) {
                 whole[k].best_wall_s, whole[k].best_cpu_s, whole[k].best_wall_s < 0.15 ? "met" : "MISSED");
   }
 
-  // The phases of `retarget`, in process.
+  // The phases of `retarget`, in process, in its order (tools/app/app_solve.cpp Retarget):
+  // read the clip, read the rig, map (with C and the scale), solve, the floor (the
+  // --floor source offset and grounding), measure (as written: the floor included), then
+  // apply and write. Apply alone is ApplyCfg (the writers' plan loop into a whole
+  // TargetMotion); write alone writes that motion; the command streams the two together.
   app::SolvedPair solved;
   MapOptions map_options;
   SolveOptions options;
   ApplyOptions apply;
-  double t_read = 0, t_rig = 0, t_map = 0, t_solve = 0, t_measure = 0, t_floor = 0, t_glb = 0, t_bvh = 0;
+  PhaseTime t_read, t_rig, t_map, t_solve, t_floor, t_measure, t_apply, t_write[2], t_streamed[2];
   bool ok = BestSeconds(reps, [&] {
     solved.source = RawBvh();
     if (Status s = ReadMotionSource({source}, "", &solved.source); !s) return s;
@@ -186,28 +209,48 @@ int BenchRetarget(const Args& args) {
   ok = ok && BestSeconds(reps, [&] {
     return SolveCfg(solved.source, solved.rig, solved.mapping, options, &solved.cfg, &solved.report);
   }, &t_solve, "solve");
-  ok = ok && BestSeconds(reps, [&] { return app::MeasureSolved(false, 2000, &solved); }, &t_measure, "measure");
   ok = ok && BestSeconds(reps, [&] {
     apply = ApplyOptions();
     apply.target_from_source_axes = options.target_from_source_axes;
     apply.scale = options.scale;
     return app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &apply);
   }, &t_floor, "floor");
+  const std::int64_t step =
+      std::max<std::int64_t>(1, (solved.source.num_frames + app::kMeasureFrames - 1) / app::kMeasureFrames);
+  ok = ok && BestSeconds(reps, [&] {
+    return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, app::MeasuredPairs(solved.mapping),
+                           solved.report.reference_frame, step, &solved.measure);
+  }, &t_measure, "measure");
+  TargetMotion motion;
+  ok = ok && BestSeconds(reps, [&] { return ApplyCfg(solved.source, solved.rig, solved.cfg, apply, &motion); }, &t_apply,
+                         "apply");
   const std::string animation = fs::path(source).stem().string();
-  ok = ok && BestSeconds(reps, [&] {
-    return app::WriteAppliedMotion((scratch / "phase.glb").string(), solved.source, solved.rig, solved.cfg, apply, animation);
-  }, &t_glb, "apply + write .glb");
-  ok = ok && BestSeconds(reps, [&] {
-    return app::WriteAppliedMotion((scratch / "phase.bvh").string(), solved.source, solved.rig, solved.cfg, apply, animation);
-  }, &t_bvh, "apply + write .bvh");
+  for (int k = 0; k < 2 && ok; ++k) {
+    const std::string out = (scratch / (std::string("phase") + exts[k])).string();
+    ok = BestSeconds(reps, [&] { return app::WriteTargetMotion(out, solved.rig, motion, animation); }, &t_write[k],
+                     "write") &&
+         BestSeconds(reps, [&] {
+           return app::WriteAppliedMotion(out, solved.source, solved.rig, solved.cfg, apply, animation);
+         }, &t_streamed[k], "apply + write");
+  }
   if (!ok) return 2;
-  const double common = t_read + t_rig + t_map + t_solve + t_measure + t_floor;
-  std::printf("  in process (%lld frames x %zu bones), ms: read clip %.1f, read rig %.1f, map %.1f, solve %.1f, "
-              "measure %.1f, floor %.1f, apply + write .glb %.1f / .bvh %.1f; sum %.1f (.glb) / %.1f (.bvh); wall, "
-              "best of the reps (read rig: its one cold load)\n",
-              static_cast<long long>(solved.source.num_frames), solved.cfg.lines.size(), 1e3 * t_read, 1e3 * t_rig,
-              1e3 * t_map, 1e3 * t_solve, 1e3 * t_measure, 1e3 * t_floor, 1e3 * t_glb, 1e3 * t_bvh,
-              1e3 * (common + t_glb), 1e3 * (common + t_bvh));
+  std::printf("  in process (%lld frames x %zu bones), best of the reps (read rig: its one cold load), ms wall / CPU:\n",
+              static_cast<long long>(solved.source.num_frames), solved.cfg.lines.size());
+  const std::pair<const char*, const PhaseTime*> phases[] = {
+      {"read clip", &t_read}, {"read rig", &t_rig}, {"map", &t_map}, {"solve", &t_solve}, {"floor", &t_floor},
+      {"measure", &t_measure}, {"apply", &t_apply}, {"write .glb", &t_write[0]}, {"write .bvh", &t_write[1]},
+      {"apply + write .glb (streamed, as the command)", &t_streamed[0]},
+      {"apply + write .bvh (streamed, as the command)", &t_streamed[1]}};
+  for (const auto& [name, t] : phases) std::printf("    %-46s %7.1f / %7.1f\n", name, 1e3 * t->wall_s, 1e3 * t->cpu_s);
+  PhaseTime common;
+  for (const PhaseTime* t : {&t_read, &t_rig, &t_map, &t_solve, &t_floor, &t_measure}) {
+    common.wall_s += t->wall_s;
+    common.cpu_s += t->cpu_s;
+  }
+  for (int k = 0; k < 2; ++k) {
+    std::printf("    sum to %s (streamed)%27s %7.1f / %7.1f\n", exts[k], "", 1e3 * (common.wall_s + t_streamed[k].wall_s),
+                1e3 * (common.cpu_s + t_streamed[k].cpu_s));
+  }
 
   double three_parse = 0, three_retarget = 0;
   std::string why;
