@@ -966,12 +966,14 @@ void BvhFrameLocal(const RawBvh& bvh, std::int64_t frame, std::vector<Transform>
 }
 
 void BvhFrameWorld(const RawBvh& bvh, std::int64_t frame, std::vector<Transform>* world_from_joint) {
-  std::vector<Transform> local;
-  BvhFrameLocal(bvh, frame, &local);
-  world_from_joint->resize(local.size());
-  for (size_t i = 0; i < local.size(); ++i) {
+  // In place, without a vector of local transforms per call (the measure and the feet call
+  // this per frame): parents come first, so joint i's local is replaced by its world
+  // after its parent's world is known.
+  BvhFrameLocal(bvh, frame, world_from_joint);
+  std::vector<Transform>& t = *world_from_joint;
+  for (size_t i = 0; i < t.size(); ++i) {
     const int p = bvh.joints[i].parent;
-    (*world_from_joint)[i] = p == kNoParent ? local[i] : (*world_from_joint)[static_cast<size_t>(p)] * local[i];
+    if (p != kNoParent) t[i] = t[static_cast<size_t>(p)] * t[i];
   }
 }
 

@@ -1,5 +1,6 @@
 // BVH reader: every real file, the quirks one by one, kinematics against hand-worked values,
 // position-mode detection with an independent geometric check, and one test per bad-input class.
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <random>
@@ -95,6 +96,29 @@ TEST(BvhRotation, EveryChannelOrderGivesTheGenericProductsNumbers) {
     exact += got.coeffs() == want.coeffs();
   }
   EXPECT_EQ(exact, cases);
+}
+
+TEST(BvhRotation, FrameWorldIsTheLocalsComposedOnEveryRealFile) {
+  // BvhFrameWorld composes in place (no local vector per call): the same doubles as
+  // composing BvhFrameLocal's transforms parent first, into a vector of any prior size.
+  for (const std::string& path : AllSharedBvhFiles()) {
+    SCOPED_TRACE(path);
+    RawBvh bvh;
+    ASSERT_TRUE(ReadBvhFile(path, BvhReadOptions{}, &bvh).ok());
+    std::vector<Transform> world(3), local;  // stale contents, wrong size
+    for (std::int64_t f : {std::int64_t{0}, bvh.num_frames / 2, std::max<std::int64_t>(0, bvh.num_frames - 1)}) {
+      BvhFrameWorld(bvh, f, &world);
+      BvhFrameLocal(bvh, f, &local);
+      ASSERT_EQ(world.size(), local.size());
+      std::vector<Transform> want(local.size());
+      for (size_t i = 0; i < local.size(); ++i) {
+        const int p = bvh.joints[i].parent;
+        want[i] = p == kNoParent ? local[i] : want[static_cast<size_t>(p)] * local[i];
+        ASSERT_TRUE(world[i].rotation.coeffs() == want[i].rotation.coeffs() && world[i].translation == want[i].translation)
+            << "frame " << f << " joint " << i;
+      }
+    }
+  }
 }
 
 TEST(BvhParse, SmallFileStructure) {
