@@ -196,8 +196,9 @@ Status ParseGltfModel(const std::string& path, tinygltf::Model* model, std::vect
   ++parse_count;
   const bool glb = IsGlbPath(path);
   if (!IsGltfPath(path)) return Status::Error(fmt::format("{}: expected a .gltf, .glb or .vrm file", path));
-  std::string bytes;
-  if (Status s = ReadFileToString(path, &bytes); !s) return s;
+  FileBytes file;  // never zero-filled first: every byte is read into it
+  if (Status s = ReadFileBytes(path, &file); !s) return s;
+  const std::string_view bytes = file.view();
   if (bytes.size() > std::numeric_limits<unsigned int>::max()) {
     return Status::Error(fmt::format("{}: {} bytes; glTF files of 4 GiB or more are not supported", path, bytes.size()));
   }
@@ -207,7 +208,7 @@ Status ParseGltfModel(const std::string& path, tinygltf::Model* model, std::vect
     if (Status s = SplitGlb(path, bytes, &chunks); !s) return s;
   }
   GltfJsonFacts facts;
-  if (Status s = CheckGltfJson(path, glb ? chunks.json : std::string_view(bytes), glb ? &chunks : nullptr, &facts); !s) {
+  if (Status s = CheckGltfJson(path, glb ? chunks.json : bytes, glb ? &chunks : nullptr, &facts); !s) {
     return s;
   }
   const std::string folder = FolderOf(path);
