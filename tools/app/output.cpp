@@ -134,24 +134,34 @@ void MatrixToTrs(tinygltf::Node* node) {
 using TargetFrames = std::function<void(std::int64_t frame, std::vector<Transform>* local)>;
 
 // Each node's glTF local matrix at one frame: A_parent^-1 * A_node, A = world * K.
+// Each parent's inverse is made once per frame, not once per child (the same inverse).
 class GltfNodeMatrices {
  public:
   GltfNodeMatrices(const Skeleton& skeleton, const std::vector<Mat4>& residual)
-      : skel_(skeleton), residual_(residual), desired_(residual.size()) {}
+      : skel_(skeleton), residual_(residual), desired_(residual.size()), desired_inverse_(residual.size()),
+        is_parent_(residual.size(), 0) {
+    for (int j = 0; j < skel_.size(); ++j) {
+      if (skel_.parents[j] != kNoParent) is_parent_[skel_.parents[j]] = 1;
+    }
+  }
   void SetFrame(const std::vector<Transform>& local) {
     LocalToWorld(skel_, local, &world_);
-    for (size_t j = 0; j < desired_.size(); ++j) desired_[j] = ToMat4(world_[j]) * residual_[j];
+    for (size_t j = 0; j < desired_.size(); ++j) {
+      desired_[j] = ToMat4(world_[j]) * residual_[j];
+      if (is_parent_[j]) desired_inverse_[j] = desired_[j].inverse();
+    }
   }
   Mat4 NodeLocal(int j) const {
     const int p = skel_.parents[j];
-    return p == kNoParent ? desired_[j] : Mat4(desired_[p].inverse() * desired_[j]);
+    return p == kNoParent ? desired_[j] : Mat4(desired_inverse_[p] * desired_[j]);
   }
 
  private:
   const Skeleton& skel_;
   const std::vector<Mat4>& residual_;
   std::vector<Transform> world_;
-  std::vector<Mat4> desired_;
+  std::vector<Mat4> desired_, desired_inverse_;
+  std::vector<char> is_parent_;
 };
 
 // Where one animated node's floats go in buffer 0 (kNone: that channel is not written).

@@ -257,7 +257,7 @@ int BenchRetarget(const Args& args) {
   if (ThreeRetarget(source, target, solved, reps, scratch, &three_parse, &three_retarget, &why)) {
     const double three = three_parse + three_retarget;
     std::printf("  peer three.js retargetClip (Node, start-up excluded): parse %.3f s + retarget %.3f s = %.3f s; "
-                "bvhfit's whole command to .glb is %.1fx faster (wall), to .bvh %.1fx\n",
+                "three.js / bvhfit's whole command (wall): %.2f to .glb, %.2f to .bvh (over 1: bvhfit is faster)\n",
                 three_parse, three_retarget, three, three / whole[0].best_wall_s, three / whole[1].best_wall_s);
     // retargetClip alone against apply alone (bvhfit-bench apply measures the latter).
     std::printf("  retargetClip alone: %.3g bone-frames/s (%lld frames x %zu mapped bones / %.3f s)\n",
