@@ -385,6 +385,150 @@ std::string SkinLine(const FlatNodes& flat, const Skin& skin, int index) {
   return fmt::format("skin {}: {} bones, {} mesh(es), root {}", index, skin.bones, skin.meshes.size(), roots);
 }
 
+// Which skin is the character: the only one, or --skin N. Skins here are inferred (bones
+// under one top bone), not declared as glTF declares them, so with several the user says
+// which one it is.
+Status ChooseSkin(const std::string& path, const std::vector<std::string>& skin_lines, int option_skin,
+                  int* skin_index) {
+  const int num_skins = static_cast<int>(skin_lines.size());
+  std::string list;
+  for (const std::string& line : skin_lines) list += "; " + line;
+  if (option_skin >= num_skins) {
+    return Status::Error(fmt::format("{}: --skin {} does not exist; the file has {} skin(s), 0..{}{}", path, option_skin,
+                                     num_skins, num_skins - 1, list));
+  }
+  if (option_skin < 0 && num_skins > 1) {
+    return Status::Error(fmt::format("{}: the file has {} skins; expected one, or pick one with --skin N{}", path,
+                                     num_skins, list));
+  }
+  *skin_index = std::max(option_skin, 0);
+  return Status::Ok();
+}
+
+// Per scene node, for one skin: whether it is one of the skin's bones, whether the rig
+// keeps it (a bone or an ancestor of one), and its offset (inverse bind) matrix from the
+// first of the skin's meshes that binds it and is shown by a node.
+struct SkinBones {
+  std::vector<bool> is_bone, keep;
+  std::vector<Mat4> offset;
+  std::vector<int> offset_mesh;  // the mesh `offset` is from; -1: none
+};
+
+SkinBones CollectSkinBones(const aiScene& scene, const SceneSkins& skins, const Skin& skin, const FlatNodes& flat) {
+  const int num_nodes = static_cast<int>(flat.node.size());
+  SkinBones out;
+  out.is_bone.assign(num_nodes, false);
+  out.keep.assign(num_nodes, false);
+  out.offset.assign(num_nodes, Mat4::Identity());
+  out.offset_mesh.assign(num_nodes, -1);
+  for (int m : skin.meshes) {
+    const aiMesh& mesh = *scene.mMeshes[m];
+    for (unsigned b = 0; b < mesh.mNumBones; ++b) {
+      const int node = skins.bone_nodes[m][b];
+      if (node < 0) continue;
+      if (out.offset_mesh[node] < 0 && skins.mesh_node[m] >= 0) {
+        out.offset[node] = ToEigen(mesh.mBones[b]->mOffsetMatrix);
+        out.offset_mesh[node] = m;
+      }
+      out.is_bone[node] = true;
+      for (int a = node; a != kNoParent && !out.keep[a]; a = flat.parent[a]) out.keep[a] = true;
+    }
+  }
+  return out;
+}
+
+// Every scene node's world matrix from the file's node transforms (parents come first).
+std::vector<Mat4> NodeWorldMatrices(const FlatNodes& flat, const Mat4& world_from_file) {
+  const int num_nodes = static_cast<int>(flat.node.size());
+  std::vector<Mat4> node_world(num_nodes);
+  for (int i = 0; i < num_nodes; ++i) {
+    const Mat4 local = ToEigen(flat.node[i]->mTransformation);
+    node_world[i] = flat.parent[i] == kNoParent ? Mat4(world_from_file * local) : Mat4(node_world[flat.parent[i]] * local);
+  }
+  return node_world;
+}
+
+// What the rig's joints are built from.
+struct SceneRigInput {
+  const std::string& path;
+  const FlatNodes& flat;
+  const SceneSkins& skins;
+  const SkinBones& bones;
+  const std::vector<Mat4>& node_world;  // per scene node
+};
+
+// Scene node i's bind world matrix (from its offset matrix; its rest where it has none)
+// and rest world matrix (the bind, or its node transform under its kept parent's rest).
+Status NodeBindAndRest(const SceneRigInput& in, int i, int rig_parent, const std::vector<Mat4>& rest_world,
+                       RestSource rest_source, Mat4* bind, Mat4* rest) {
+  const aiNode& node = *in.flat.node[i];
+  const bool bound = in.bones.is_bone[i] && in.bones.offset_mesh[i] >= 0;
+  if (bound) {
+    const Mat4& offset = in.bones.offset[i];
+    if (const char* problem = DegenerateMatrix(offset)) {
+      return Status::Error(fmt::format("{}: bone '{}': its offset matrix (mesh {}) {}; expected an invertible bind "
+                                       "transform", in.path, PrintableForMessage(node.mName.C_Str()),
+                                       in.bones.offset_mesh[i], problem));
+    }
+    *bind = in.node_world[in.skins.mesh_node[in.bones.offset_mesh[i]]] * offset.inverse();
+  }
+  if (rest_source == RestSource::kBind && bound) {
+    *rest = *bind;
+  } else {
+    *rest = rig_parent == kNoParent ? in.node_world[i] : Mat4(rest_world[rig_parent] * ToEigen(node.mTransformation));
+  }
+  if (const char* problem = DegenerateMatrix(*rest)) {
+    return Status::Error(fmt::format("{}: node '{}': its rest world matrix {}; expected an invertible rest transform "
+                                     "(--rest {})", in.path, PrintableForMessage(node.mName.C_Str()), problem,
+                                     RestSourceName(rest_source)));
+  }
+  if (!bound) *bind = *rest;
+  return Status::Ok();
+}
+
+// Adds the kept nodes to rig->skeleton in scene order, with their rest and skin-joint
+// flags; `rig_of_node` maps scene nodes to joints (-1: not kept), `bind_world` is per
+// joint. The skeleton takes the nearest rotation of each rest matrix and warns once
+// about the scaled ones.
+Status AddRigJoints(const SceneRigInput& in, Rig* rig, std::vector<int>* rig_of_node, std::vector<Mat4>* bind_world) {
+  const int num_nodes = static_cast<int>(in.flat.node.size());
+  rig_of_node->assign(num_nodes, -1);
+  std::vector<Mat4> rest_world;  // per rig joint
+  std::vector<Transform> rigid_world;
+  int scaled = 0;
+  std::string first_scaled;
+  double largest_deviation = 0.0;
+  for (int i = 0; i < num_nodes; ++i) {
+    if (!in.bones.keep[i]) continue;
+    const aiNode& node = *in.flat.node[i];
+    const int p = in.flat.parent[i] == kNoParent ? kNoParent : (*rig_of_node)[in.flat.parent[i]];
+    Mat4 bind, rest;
+    if (Status s = NodeBindAndRest(in, i, p, rest_world, rig->rest, &bind, &rest); !s) return s;
+    double deviation = 0.0;
+    Transform rigid;
+    rigid.rotation = Quat(NearestRotation(rest.block<3, 3>(0, 0), &deviation)).normalized();
+    rigid.translation = rest.block<3, 1>(0, 3);
+    if (deviation > 1e-3) {
+      if (scaled++ == 0) first_scaled = node.mName.C_Str();
+      largest_deviation = std::max(largest_deviation, deviation);
+    }
+    std::string name = node.mName.C_Str();
+    if (name.empty()) name = fmt::format("node_{}", i);
+    (*rig_of_node)[i] = rig->skeleton.Add(name, p, p == kNoParent ? rigid : rigid_world[p].Inverse() * rigid);
+    rigid_world.push_back(rigid);
+    rig->is_skin_joint.push_back(in.bones.is_bone[i]);
+    rig->gltf_rest_world_matrix.push_back(rest);
+    rest_world.push_back(rest);
+    bind_world->push_back(bind);
+  }
+  if (scaled > 0) {
+    rig->warnings.push_back(fmt::format("{}: {} node(s) have scaled rest matrices (first '{}', scale off by up to "
+                                        "{:.3g}); rotations orthonormalised, translations kept", in.path, scaled,
+                                        PrintableForMessage(first_scaled), largest_deviation));
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 bool IsAssimpRigPath(const std::string& path) {
@@ -416,105 +560,20 @@ Status LoadAssimpRig(const std::string& path, const RigLoadOptions& options, Rig
                                      "mesh(es), none with bones", path, flat.node.size(), scene->mNumMeshes));
   }
   for (size_t k = 0; k < skins.skins.size(); ++k) rig.skins.push_back(SkinLine(flat, skins.skins[k], static_cast<int>(k)));
-  const int num_skins = static_cast<int>(skins.skins.size());
-  if (options.skin >= num_skins) {
-    std::string list;
-    for (const std::string& line : rig.skins) list += "; " + line;
-    return Status::Error(fmt::format("{}: --skin {} does not exist; the file has {} skin(s), 0..{}{}", path, options.skin,
-                                     num_skins, num_skins - 1, list));
-  }
-  // Skins here are inferred (bones under one top bone), not declared as glTF declares
-  // them, so with several the user says which one is the character.
-  if (options.skin < 0 && num_skins > 1) {
-    std::string list;
-    for (const std::string& line : rig.skins) list += "; " + line;
-    return Status::Error(fmt::format("{}: the file has {} skins; expected one, or pick one with --skin N{}", path,
-                                     num_skins, list));
-  }
-  const int skin_index = std::max(options.skin, 0);
+  int skin_index = 0;
+  if (Status s = ChooseSkin(path, rig.skins, options.skin, &skin_index); !s) return s;
   const Skin& skin = skins.skins[skin_index];
-
-  // Keep the skin's bones and every ancestor of them.
-  const int num_nodes = static_cast<int>(flat.node.size());
-  std::vector<bool> is_bone(num_nodes, false), keep(num_nodes, false);
-  std::vector<Mat4> offset(num_nodes, Mat4::Identity());
-  std::vector<int> offset_mesh(num_nodes, -1);
-  for (int m : skin.meshes) {
-    const aiMesh& mesh = *scene->mMeshes[m];
-    for (unsigned b = 0; b < mesh.mNumBones; ++b) {
-      const int node = skins.bone_nodes[m][b];
-      if (node < 0) continue;
-      if (offset_mesh[node] < 0 && skins.mesh_node[m] >= 0) {
-        offset[node] = ToEigen(mesh.mBones[b]->mOffsetMatrix);
-        offset_mesh[node] = m;
-      }
-      is_bone[node] = true;
-      for (int a = node; a != kNoParent && !keep[a]; a = flat.parent[a]) keep[a] = true;
-    }
-  }
-
-  const Mat4 world_from_file = WorldFromFile(path, *scene, &rig.warnings);
-  std::vector<Mat4> node_world(num_nodes);
-  for (int i = 0; i < num_nodes; ++i) {
-    const Mat4 local = ToEigen(flat.node[i]->mTransformation);
-    node_world[i] = flat.parent[i] == kNoParent ? Mat4(world_from_file * local) : Mat4(node_world[flat.parent[i]] * local);
-  }
+  const SkinBones bones = CollectSkinBones(*scene, skins, skin, flat);
+  const std::vector<Mat4> node_world = NodeWorldMatrices(flat, WorldFromFile(path, *scene, &rig.warnings));
 
   rig.path = path;
   rig.format = "assimp";
   rig.skin = skin_index;
   rig.rest = options.rest;
-  std::vector<int> rig_of_node(num_nodes, -1);
-  std::vector<Mat4> rest_world, bind_world;  // per rig joint
-  std::vector<Transform> rigid_world;
-  int scaled = 0;
-  std::string first_scaled;
-  double largest_deviation = 0.0;
-  for (int i = 0; i < num_nodes; ++i) {
-    if (!keep[i]) continue;
-    const aiNode& node = *flat.node[i];
-    const int p = flat.parent[i] == kNoParent ? kNoParent : rig_of_node[flat.parent[i]];
-    Mat4 bind = Mat4::Identity();
-    if (is_bone[i] && offset_mesh[i] >= 0) {
-      if (DegenerateMatrix(offset[i])) {
-        return Status::Error(fmt::format("{}: bone '{}': its offset matrix (mesh {}) {}; expected an invertible bind "
-                                         "transform", path, PrintableForMessage(node.mName.C_Str()), offset_mesh[i],
-                                         DegenerateMatrix(offset[i])));
-      }
-      bind = node_world[skins.mesh_node[offset_mesh[i]]] * offset[i].inverse();
-    }
-    Mat4 rest;
-    if (rig.rest == RestSource::kBind && is_bone[i] && offset_mesh[i] >= 0) {
-      rest = bind;
-    } else {
-      rest = p == kNoParent ? node_world[i] : Mat4(rest_world[p] * ToEigen(node.mTransformation));
-    }
-    if (const char* problem = DegenerateMatrix(rest)) {
-      return Status::Error(fmt::format("{}: node '{}': its rest world matrix {}; expected an invertible rest transform "
-                                       "(--rest {})", path, PrintableForMessage(node.mName.C_Str()), problem,
-                                       RestSourceName(rig.rest)));
-    }
-    double deviation = 0.0;
-    Transform rigid;
-    rigid.rotation = Quat(NearestRotation(rest.block<3, 3>(0, 0), &deviation)).normalized();
-    rigid.translation = rest.block<3, 1>(0, 3);
-    if (deviation > 1e-3) {
-      if (scaled++ == 0) first_scaled = node.mName.C_Str();
-      largest_deviation = std::max(largest_deviation, deviation);
-    }
-    std::string name = node.mName.C_Str();
-    if (name.empty()) name = fmt::format("node_{}", i);
-    rig_of_node[i] = rig.skeleton.Add(name, p, p == kNoParent ? rigid : rigid_world[p].Inverse() * rigid);
-    rigid_world.push_back(rigid);
-    rig.is_skin_joint.push_back(is_bone[i]);
-    rig.gltf_rest_world_matrix.push_back(rest);
-    rest_world.push_back(rest);
-    bind_world.push_back(is_bone[i] && offset_mesh[i] >= 0 ? bind : rest);
-  }
-  if (scaled > 0) {
-    rig.warnings.push_back(fmt::format("{}: {} node(s) have scaled rest matrices (first '{}', scale off by up to {:.3g}); "
-                                       "rotations orthonormalised, translations kept", path, scaled,
-                                       PrintableForMessage(first_scaled), largest_deviation));
+  std::vector<int> rig_of_node;
+  std::vector<Mat4> bind_world;  // per rig joint
+  if (Status s = AddRigJoints(SceneRigInput{path, flat, skins, bones, node_world}, &rig, &rig_of_node, &bind_world); !s) {
+    return s;
   }
   auto mesh = std::make_shared<RigMesh>();
   mesh->bind_world_matrix = bind_world;

@@ -219,10 +219,16 @@ Status CheckDtsTail(std::string_view bytes, std::uint64_t pos, const std::string
   return Status::Ok();
 }
 
-}  // namespace
+// The 16-byte file header as written, before any of it is checked.
+struct DtsHeader {
+  int version = 0;
+  int exporter_version = 0;
+  std::uint64_t size_dwords = 0;  // the three streams together
+  std::uint64_t start16 = 0;      // where the 16-bit stream starts, in dwords
+  std::uint64_t start8 = 0;       // where the 8-bit stream starts, in dwords
+};
 
-Status ParseDtsSkeleton(std::string_view bytes, const std::string& path, DtsSkeleton* out) {
-  *out = DtsSkeleton();
+Status ReadDtsHeader(std::string_view bytes, const std::string& path, DtsHeader* header) {
   const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
   if (bytes.size() < 16) {
     return Status::Error(fmt::format("{}: truncated .dts: {} bytes; expected a 16-byte header (version, buffer size, "
@@ -230,140 +236,178 @@ Status ParseDtsSkeleton(std::string_view bytes, const std::string& path, DtsSkel
                                      path, bytes.size()));
   }
   const std::uint32_t version_word = LoadU32(data);
-  out->version = static_cast<int>(version_word & 0xFF);
-  out->exporter_version = static_cast<int>(version_word >> 16);
-  if (out->version < kDtsMinVersion || out->version > kDtsMaxVersion) {
+  header->version = static_cast<int>(version_word & 0xFF);
+  header->exporter_version = static_cast<int>(version_word >> 16);
+  header->size_dwords = LoadU32(data + 4);
+  header->start16 = LoadU32(data + 8);
+  header->start8 = LoadU32(data + 12);
+  return Status::Ok();
+}
+
+// A version this reader knows the layout of, and streams that fit the file in order.
+Status CheckDtsHeader(const DtsHeader& header, std::uint64_t file_bytes, const std::string& path) {
+  if (header.version < kDtsMinVersion || header.version > kDtsMaxVersion) {
     return Status::Error(fmt::format("{}: .dts version {}: expected {}..{} (older shapes keep skins apart, 29 and later "
                                      "encrypt the streams)",
-                                     path, out->version, kDtsMinVersion, kDtsMaxVersion));
+                                     path, header.version, kDtsMinVersion, kDtsMaxVersion));
   }
-  const std::uint64_t size_dwords = LoadU32(data + 4), start16 = LoadU32(data + 8), start8 = LoadU32(data + 12);
-  const std::uint64_t available = (bytes.size() - 16) / 4;
-  if (size_dwords > available) {
+  const std::uint64_t available = (file_bytes - 16) / 4;
+  if (header.size_dwords > available) {
     return Status::Error(fmt::format("{}: truncated .dts: the header says {} dwords of shape data, the file holds {}",
-                                     path, size_dwords, available));
+                                     path, header.size_dwords, available));
   }
-  if (start16 > start8 || start8 > size_dwords) {
+  if (header.start16 > header.start8 || header.start8 > header.size_dwords) {
     return Status::Error(fmt::format("{}: corrupt .dts: stream starts {} (16-bit) and {} (8-bit) of {} dwords; expected "
                                      "0 <= 16-bit start <= 8-bit start <= size",
-                                     path, start16, start8, size_dwords));
+                                     path, header.start16, header.start8, header.size_dwords));
   }
-  if (Status t = CheckDtsTail(bytes, 16 + 4 * size_dwords, path); !t) return t;
-  const unsigned char* buffer = data + 16;
-  DtsStream s32{"32-bit", buffer, start16, 4};
-  DtsStream s16{"16-bit", buffer + 4 * start16, 2 * (start8 - start16), 2};
-  DtsStream s8{"8-bit", buffer + 4 * start8, 4 * (size_dwords - start8), 1};
-  DtsReader r(path, s32, s16, s8);
+  return Status::Ok();
+}
 
-  std::int32_t num_nodes = 0, num_objects = 0, num_decals = 0, num_sub_shapes = 0, num_ifl = 0;
-  std::int32_t num_rots = 0, num_trans = 0, scales[3] = {0, 0, 0}, num_ground = 0;
-  std::int32_t num_object_states = 0, num_decal_states = 0, num_triggers = 0, num_details = 0, num_meshes = 0;
-  std::int32_t num_names = 0, unused = 0;
-  Status s = r.Get32("node count", &num_nodes);
-  if (s) s = r.Get32("object count", &num_objects);
-  if (s) s = r.Get32("decal count", &num_decals);
-  if (s) s = r.Get32("sub-shape count", &num_sub_shapes);
-  if (s) s = r.Get32("IFL material count", &num_ifl);
-  if (s) s = r.Get32("node rotation count", &num_rots);
-  if (s) s = r.Get32("node translation count", &num_trans);
-  for (int k = 0; k < 3 && s; ++k) s = r.Get32("node scale count", &scales[k]);
-  if (s && out->version > 23) s = r.Get32("ground frame count", &num_ground);
-  if (s) s = r.Get32("object state count", &num_object_states);
-  if (s) s = r.Get32("decal state count", &num_decal_states);
-  if (s) s = r.Get32("trigger count", &num_triggers);
-  if (s) s = r.Get32("detail count", &num_details);
-  if (s) s = r.Get32("mesh count", &num_meshes);
-  if (s) s = r.Get32("name count", &num_names);
+DtsReader MakeDtsReader(std::string_view bytes, const DtsHeader& header, const std::string& path) {
+  const unsigned char* buffer = reinterpret_cast<const unsigned char*>(bytes.data()) + 16;
+  DtsStream s32{"32-bit", buffer, header.start16, 4};
+  DtsStream s16{"16-bit", buffer + 4 * header.start16, 2 * (header.start8 - header.start16), 2};
+  DtsStream s8{"8-bit", buffer + 4 * header.start8, 4 * (header.size_dwords - header.start8), 1};
+  return DtsReader(path, s32, s16, s8);
+}
+
+// The counts at the start of the 32-bit stream that the skeleton reads or skips over; the
+// others are read only to step past them.
+struct DtsCounts {
+  std::int32_t nodes = 0, objects = 0, decals = 0, sub_shapes = 0, ifl = 0;
+  std::int32_t rotations = 0, translations = 0, names = 0;
+};
+
+Status ReadDtsCounts(DtsReader& r, int version, DtsCounts* c) {
+  std::int32_t unused = 0;
+  Status s = r.Get32("node count", &c->nodes);
+  if (s) s = r.Get32("object count", &c->objects);
+  if (s) s = r.Get32("decal count", &c->decals);
+  if (s) s = r.Get32("sub-shape count", &c->sub_shapes);
+  if (s) s = r.Get32("IFL material count", &c->ifl);
+  if (s) s = r.Get32("node rotation count", &c->rotations);
+  if (s) s = r.Get32("node translation count", &c->translations);
+  for (int k = 0; k < 3 && s; ++k) s = r.Get32("node scale count", &unused);
+  if (s && version > 23) s = r.Get32("ground frame count", &unused);
+  if (s) s = r.Get32("object state count", &unused);
+  if (s) s = r.Get32("decal state count", &unused);
+  if (s) s = r.Get32("trigger count", &unused);
+  if (s) s = r.Get32("detail count", &unused);
+  if (s) s = r.Get32("mesh count", &unused);
+  if (s) s = r.Get32("name count", &c->names);
   if (s) s = r.Get32("smallest visible size", &unused);
   if (s) s = r.Get32("smallest visible detail", &unused);
-  if (!s) return s;
-  const std::uint64_t n32 = r.s32().count, n16 = r.s16().count, n8 = r.s8().count;
-  if (Status c = CheckCount(path, "node", num_nodes, n32, 8); !c) return c;
-  if (Status c = CheckCount(path, "object", num_objects, n32, 6); !c) return c;
-  if (Status c = CheckCount(path, "decal", num_decals, n32, 5); !c) return c;
-  if (Status c = CheckCount(path, "IFL material", num_ifl, n32, 5); !c) return c;
-  if (Status c = CheckCount(path, "sub-shape", num_sub_shapes, n32, 6); !c) return c;
-  if (Status c = CheckCount(path, "node rotation", num_rots, n16, 4); !c) return c;
-  if (Status c = CheckCount(path, "node translation", num_trans, n32, 3); !c) return c;
-  if (Status c = CheckCount(path, "name", num_names, n8, 1); !c) return c;
-  if (num_nodes == 0) return Status::Error(fmt::format("{}: the .dts shape has no nodes; expected a skeleton", path));
-  if (Status g = r.Guard("counts"); !g) return g;
-  if (Status g = r.Skip32(11, "bounds"); !g) return g;
-  if (Status g = r.Guard("bounds"); !g) return g;
+  return s;
+}
 
-  std::vector<std::int32_t> name_index(static_cast<size_t>(num_nodes)), parent(static_cast<size_t>(num_nodes));
+// Counts no larger than their streams can hold, so that nothing is allocated for a
+// corrupt file's huge count; and at least one node, or there is no skeleton.
+Status CheckDtsCounts(const DtsCounts& c, DtsReader& r, const std::string& path) {
+  const std::uint64_t n32 = r.s32().count, n16 = r.s16().count, n8 = r.s8().count;
+  if (Status s = CheckCount(path, "node", c.nodes, n32, 8); !s) return s;
+  if (Status s = CheckCount(path, "object", c.objects, n32, 6); !s) return s;
+  if (Status s = CheckCount(path, "decal", c.decals, n32, 5); !s) return s;
+  if (Status s = CheckCount(path, "IFL material", c.ifl, n32, 5); !s) return s;
+  if (Status s = CheckCount(path, "sub-shape", c.sub_shapes, n32, 6); !s) return s;
+  if (Status s = CheckCount(path, "node rotation", c.rotations, n16, 4); !s) return s;
+  if (Status s = CheckCount(path, "node translation", c.translations, n32, 3); !s) return s;
+  if (Status s = CheckCount(path, "name", c.names, n8, 1); !s) return s;
+  if (c.nodes == 0) return Status::Error(fmt::format("{}: the .dts shape has no nodes; expected a skeleton", path));
+  return Status::Ok();
+}
+
+// Per node, the name index and parent index as the file gives them (checked once the
+// names are known, so that a message can name the node).
+struct DtsNodeRecords {
+  std::vector<std::int32_t> name_index;
+  std::vector<std::int32_t> parent;
+};
+
+Status ReadDtsNodeRecords(DtsReader& r, std::int32_t num_nodes, DtsNodeRecords* nodes) {
+  nodes->name_index.assign(static_cast<size_t>(num_nodes), 0);
+  nodes->parent.assign(static_cast<size_t>(num_nodes), 0);
   for (std::int32_t i = 0; i < num_nodes; ++i) {
     const std::string what = fmt::format("node {}", i);
     std::int32_t skip = 0;
-    s = r.Get32(what, &name_index[static_cast<size_t>(i)]);
-    if (s) s = r.Get32(what, &parent[static_cast<size_t>(i)]);
+    Status s = r.Get32(what, &nodes->name_index[static_cast<size_t>(i)]);
+    if (s) s = r.Get32(what, &nodes->parent[static_cast<size_t>(i)]);
     for (int k = 0; k < 3 && s; ++k) s = r.Get32(what, &skip);  // first object, first child, next sibling
     if (!s) return s;
   }
-  if (Status g = r.Guard("nodes"); !g) return g;
-  if (Status g = r.Skip32(6LL * num_objects, "objects"); !g) return g;
-  if (Status g = r.Guard("objects"); !g) return g;
-  if (Status g = r.Skip32(5LL * num_decals, "decals"); !g) return g;
-  if (Status g = r.Guard("decals"); !g) return g;
-  if (Status g = r.Skip32(5LL * num_ifl, "IFL materials"); !g) return g;
-  if (Status g = r.Guard("IFL materials"); !g) return g;
-  if (Status g = r.Skip32(3LL * num_sub_shapes, "sub-shape starts"); !g) return g;
-  if (Status g = r.Guard("sub-shape starts"); !g) return g;
-  if (Status g = r.Skip32(3LL * num_sub_shapes, "sub-shape sizes"); !g) return g;
-  if (Status g = r.Guard("sub-shape sizes"); !g) return g;
+  return r.Guard("nodes");
+}
 
-  out->default_local.assign(static_cast<size_t>(num_nodes), Transform::Identity());
-  for (std::int32_t i = 0; i < num_nodes; ++i) {
+// The tables between the nodes and the default transforms, each closed by its guard.
+Status SkipDtsShapeTables(DtsReader& r, const DtsCounts& c) {
+  if (Status s = r.Skip32(6LL * c.objects, "objects"); !s) return s;
+  if (Status s = r.Guard("objects"); !s) return s;
+  if (Status s = r.Skip32(5LL * c.decals, "decals"); !s) return s;
+  if (Status s = r.Guard("decals"); !s) return s;
+  if (Status s = r.Skip32(5LL * c.ifl, "IFL materials"); !s) return s;
+  if (Status s = r.Guard("IFL materials"); !s) return s;
+  if (Status s = r.Skip32(3LL * c.sub_shapes, "sub-shape starts"); !s) return s;
+  if (Status s = r.Guard("sub-shape starts"); !s) return s;
+  if (Status s = r.Skip32(3LL * c.sub_shapes, "sub-shape sizes"); !s) return s;
+  return r.Guard("sub-shape sizes");
+}
+
+// The default rotations (16-bit stream) and translations (32-bit stream) as
+// parent_from_node, then past the keyframes to their guard.
+Status ReadDtsDefaultTransforms(DtsReader& r, const DtsCounts& c, const std::string& path,
+                                std::vector<Transform>* default_local) {
+  default_local->assign(static_cast<size_t>(c.nodes), Transform::Identity());
+  for (std::int32_t i = 0; i < c.nodes; ++i) {
     std::int16_t q[4] = {0, 0, 0, 0};  // x, y, z, w
     for (int k = 0; k < 4; ++k) {
-      if (Status g = r.Get16(fmt::format("node {} default rotation", i), &q[k]); !g) return g;
+      if (Status s = r.Get16(fmt::format("node {} default rotation", i), &q[k]); !s) return s;
     }
     Quat torque(q[3] / 32767.0, q[0] / 32767.0, q[1] / 32767.0, q[2] / 32767.0);
     if (torque.norm() == 0.0) torque = Quat::Identity();
-    out->default_local[static_cast<size_t>(i)].rotation = torque.normalized().conjugate();
+    (*default_local)[static_cast<size_t>(i)].rotation = torque.normalized().conjugate();
   }
-  for (std::int32_t i = 0; i < num_nodes; ++i) {
+  for (std::int32_t i = 0; i < c.nodes; ++i) {
     Vec3 t;
     for (int k = 0; k < 3; ++k) {
-      if (Status g = r.GetF32(fmt::format("node {} default translation", i), &t[k]); !g) return g;
+      if (Status s = r.GetF32(fmt::format("node {} default translation", i), &t[k]); !s) return s;
     }
     if (!t.allFinite()) {
       return Status::Error(fmt::format("{}: corrupt .dts: node {} default translation is not finite", path, i));
     }
-    out->default_local[static_cast<size_t>(i)].translation = t;
+    (*default_local)[static_cast<size_t>(i)].translation = t;
   }
-  if (Status g = r.Skip32(3LL * num_trans, "node translation keyframes"); !g) return g;
-  if (Status g = r.Skip16(4LL * num_rots, "node rotation keyframes"); !g) return g;
-  if (Status g = r.Guard("default transforms and keyframes"); !g) return g;
+  if (Status s = r.Skip32(3LL * c.translations, "node translation keyframes"); !s) return s;
+  if (Status s = r.Skip16(4LL * c.rotations, "node rotation keyframes"); !s) return s;
+  return r.Guard("default transforms and keyframes");
+}
 
-  // The final guard is the 32-bit stream's last value (assembleShape reads nothing from it
-  // after the names from version 23 on).
-  if (r.s32().count == 0) return Status::Error(fmt::format("{}: corrupt .dts: empty 32-bit stream", path));
-  const auto final_guard = static_cast<std::int32_t>(LoadU32(r.s32().base + 4 * (r.s32().count - 1)));
-  if (final_guard < 9 || r.s32().pos > r.s32().count - 1) {
+// The final guard is the 32-bit stream's last value (assembleShape reads nothing from it
+// after the names from version 23 on), and it must lie past what was read.
+Status ReadDtsFinalGuard(const DtsStream& s32, const std::string& path, std::int32_t* final_guard) {
+  if (s32.count == 0) return Status::Error(fmt::format("{}: corrupt .dts: empty 32-bit stream", path));
+  *final_guard = static_cast<std::int32_t>(LoadU32(s32.base + 4 * (s32.count - 1)));
+  if (*final_guard < 9 || s32.pos > s32.count - 1) {
     return Status::Error(fmt::format("{}: corrupt .dts: the 32-bit stream ends with {}; expected the final guard (9 or "
                                      "more) after the node data",
-                                     path, final_guard));
+                                     path, *final_guard));
   }
-  if (Status g = ReadNamesFromEnd(path, r.s8(), num_names, final_guard, &out->names); !g) return g;
-  (void)num_ground;
-  (void)num_object_states;
-  (void)num_decal_states;
-  (void)num_triggers;
-  (void)num_details;
-  (void)num_meshes;
-  (void)scales;
+  return Status::Ok();
+}
 
+// Replaces `out->names` (the shape's name table) by each node's name and fills
+// `out->parents`, refusing a name index out of the table or a parent not before its node.
+Status NameDtsNodes(const DtsNodeRecords& nodes, std::int32_t num_names, const std::string& path, DtsSkeleton* out) {
+  const auto num_nodes = static_cast<std::int32_t>(nodes.name_index.size());
   std::vector<std::string> node_names(static_cast<size_t>(num_nodes));
   out->parents.assign(static_cast<size_t>(num_nodes), kNoParent);
   for (std::int32_t i = 0; i < num_nodes; ++i) {
-    const std::int32_t n = name_index[static_cast<size_t>(i)];
+    const std::int32_t n = nodes.name_index[static_cast<size_t>(i)];
     if (n < 0 || n >= num_names) {
       return Status::Error(fmt::format("{}: corrupt .dts: node {} names name {}; expected 0..{}", path, i, n,
                                        num_names - 1));
     }
     node_names[static_cast<size_t>(i)] = out->names[static_cast<size_t>(n)];
-    const std::int32_t p = parent[static_cast<size_t>(i)];
+    const std::int32_t p = nodes.parent[static_cast<size_t>(i)];
     if (p < -1 || p >= i) {
       return Status::Error(fmt::format("{}: .dts node {} ('{}') has parent {}; expected -1 or a node before it "
                                        "(depth-first order)",
@@ -373,6 +417,36 @@ Status ParseDtsSkeleton(std::string_view bytes, const std::string& path, DtsSkel
   }
   out->names = std::move(node_names);
   return Status::Ok();
+}
+
+}  // namespace
+
+// The steps follow assembleShape's order of reading; the tail after the streams is
+// checked first so that a file cut short there is refused before anything is parsed.
+Status ParseDtsSkeleton(std::string_view bytes, const std::string& path, DtsSkeleton* out) {
+  *out = DtsSkeleton();
+  DtsHeader header;
+  if (Status s = ReadDtsHeader(bytes, path, &header); !s) return s;
+  out->version = header.version;
+  out->exporter_version = header.exporter_version;
+  if (Status s = CheckDtsHeader(header, bytes.size(), path); !s) return s;
+  if (Status s = CheckDtsTail(bytes, 16 + 4 * header.size_dwords, path); !s) return s;
+  DtsReader r = MakeDtsReader(bytes, header, path);
+
+  DtsCounts counts;
+  if (Status s = ReadDtsCounts(r, header.version, &counts); !s) return s;
+  if (Status s = CheckDtsCounts(counts, r, path); !s) return s;
+  if (Status s = r.Guard("counts"); !s) return s;
+  if (Status s = r.Skip32(11, "bounds"); !s) return s;
+  if (Status s = r.Guard("bounds"); !s) return s;
+  DtsNodeRecords nodes;
+  if (Status s = ReadDtsNodeRecords(r, counts.nodes, &nodes); !s) return s;
+  if (Status s = SkipDtsShapeTables(r, counts); !s) return s;
+  if (Status s = ReadDtsDefaultTransforms(r, counts, path, &out->default_local); !s) return s;
+  std::int32_t final_guard = 0;
+  if (Status s = ReadDtsFinalGuard(r.s32(), path, &final_guard); !s) return s;
+  if (Status s = ReadNamesFromEnd(path, r.s8(), counts.names, final_guard, &out->names); !s) return s;
+  return NameDtsNodes(nodes, counts.names, path, out);
 }
 
 Status LoadDtsRig(const std::string& path, Rig* out) {
