@@ -20,6 +20,8 @@
 #include "src/gltf_model.h"
 #include "src/quat_io.h"
 #include "src/rig_gltf.h"
+#include "tests/gltf_accessors.h"
+#include "tests/rig_motion.h"
 #include "tests/test_util.h"
 #include "tools/app/output.h"
 
@@ -27,43 +29,12 @@ namespace bvhfit {
 namespace {
 
 using Mat4 = Eigen::Matrix4d;
+using testing::ReadFloats;
 using testing::SharedDataset;
 
+// Frame 0 is the rest pose.
 TargetMotion RandomMotion(const Rig& rig, int frames, int carrier, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> n(0, 1);
-  TargetMotion m;
-  m.num_nodes = rig.skeleton.size();
-  m.num_frames = frames;
-  m.frame_time_s = 1.0 / 30;
-  double extent = 0;
-  for (const Vec3& p : RestWorldPositions(rig.skeleton)) extent = std::max(extent, p.norm());
-  for (int f = 0; f < frames; ++f) {
-    for (int j = 0; j < m.num_nodes; ++j) {
-      Transform t = rig.skeleton.rest_local[j];
-      if (f > 0) {  // frame 0 is the rest pose
-        const Vec3 axis = Vec3(n(rng), n(rng), n(rng)).normalized();
-        t.rotation = (t.rotation * Quat(Eigen::AngleAxisd(0.7 * n(rng), axis))).normalized();
-        if (j == carrier) t.translation += 0.3 * extent * Vec3(n(rng), n(rng), n(rng));
-      }
-      m.local.push_back(t);
-    }
-  }
-  return m;
-}
-
-std::vector<float> ReadFloats(const tinygltf::Model& model, int accessor_index) {
-  const tinygltf::Accessor& a = model.accessors[accessor_index];
-  const tinygltf::BufferView& v = model.bufferViews[a.bufferView];
-  const int components = tinygltf::GetNumComponentsInType(a.type);
-  std::vector<float> out(a.count * components);
-  EXPECT_EQ(a.componentType, TINYGLTF_COMPONENT_TYPE_FLOAT);
-  const size_t stride = v.byteStride ? v.byteStride : components * sizeof(float);
-  for (size_t i = 0; i < a.count; ++i) {
-    std::memcpy(&out[i * components], model.buffers[v.buffer].data.data() + v.byteOffset + a.byteOffset + i * stride,
-                components * sizeof(float));
-  }
-  return out;
+  return testing::RandomRigMotion(rig, frames, carrier, seed, 1.0 / 30, 1);
 }
 
 // World matrices of every node of the file with animation `anim` at key `key`.
@@ -312,9 +283,7 @@ TEST_F(GltfOutput, KeepsTheFileAndTheAnimationPlaysTheMotion) {
   for (const Case& c : kCases) {
     SCOPED_TRACE(std::string(c.path) + " rest=" + RestSourceName(c.rest));
     Rig rig;
-    RigLoadOptions options;
-    options.rest = c.rest;
-    ASSERT_TRUE(LoadRig(SharedDataset(c.path), options, &rig).ok());
+    ASSERT_TRUE(testing::LoadSharedRig(c.path, c.rest, &rig));
     const int carrier = rig.skeleton.Find(c.carrier);
     ASSERT_GE(carrier, 0);
     const TargetMotion motion = RandomMotion(rig, 4, carrier, 100 + index);
@@ -383,9 +352,7 @@ TEST_F(GltfOutput, StreamedWriterGivesTheFileTheWholeMotionWriterGave) {
   for (const Case& c : kCases) {
     SCOPED_TRACE(std::string(c.path) + " rest=" + RestSourceName(c.rest) + " " + c.out_ext);
     Rig rig;
-    RigLoadOptions options;
-    options.rest = c.rest;
-    ASSERT_TRUE(LoadRig(SharedDataset(c.path), options, &rig).ok());
+    ASSERT_TRUE(testing::LoadSharedRig(c.path, c.rest, &rig));
     const TargetMotion motion = RandomMotion(rig, 7, rig.skeleton.Find(c.carrier), 300 + index);
     const std::string got = dir_.File("streamed" + std::to_string(index) + c.out_ext);
     const std::string want = dir_.File("reference" + std::to_string(index++) + c.out_ext);
@@ -489,9 +456,7 @@ TEST_F(GltfOutput, ValidatorFindsNoNewErrorsAndAssimpLoadsIt) {
   int index = 0;
   for (const Case& c : kCases) {
     Rig rig;
-    RigLoadOptions options;
-    options.rest = c.rest;
-    ASSERT_TRUE(LoadRig(SharedDataset(c.path), options, &rig).ok());
+    ASSERT_TRUE(testing::LoadSharedRig(c.path, c.rest, &rig));
     const TargetMotion motion = RandomMotion(rig, 6, rig.skeleton.Find(c.carrier), 7 + index);
     const std::string out = dir_.File("v" + std::to_string(index++) + c.out_ext);
     ASSERT_TRUE(app::WriteTargetMotion(out, rig, motion, "walk").ok());

@@ -7,6 +7,7 @@
 
 #include "src/io.h"
 #include "src/rig_measure.h"
+#include "tests/rig_motion.h"
 #include "tests/test_util.h"
 #include "tools/app/app.h"
 #include "tools/app/app_solve.h"
@@ -17,26 +18,9 @@ namespace {
 
 using testing::SharedDataset;
 
-// Random poses around the rest pose; node `carrier` (the root line's target) also moves.
+// Random poses around the rest pose in every frame; node `carrier` (the root line's target) also moves.
 TargetMotion RandomMotion(const Rig& rig, int frames, int carrier, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> n(0, 1);
-  TargetMotion m;
-  m.num_nodes = rig.skeleton.size();
-  m.num_frames = frames;
-  m.frame_time_s = 1.0 / 24;
-  double extent = 0;
-  for (const Vec3& p : RestWorldPositions(rig.skeleton)) extent = std::max(extent, p.norm());
-  for (int f = 0; f < frames; ++f) {
-    for (int j = 0; j < m.num_nodes; ++j) {
-      Transform t = rig.skeleton.rest_local[j];
-      const Vec3 axis = Vec3(n(rng), n(rng), n(rng)).normalized();
-      t.rotation = (t.rotation * Quat(Eigen::AngleAxisd(0.7 * n(rng), axis))).normalized();
-      if (j == carrier) t.translation += 0.3 * extent * Vec3(n(rng), n(rng), n(rng));
-      m.local.push_back(t);
-    }
-  }
-  return m;
+  return testing::RandomRigMotion(rig, frames, carrier, seed, 1.0 / 24, 0);
 }
 
 std::vector<Transform> MotionWorld(const Rig& rig, const TargetMotion& m, int f) {
@@ -81,9 +65,7 @@ TEST(OutputBvh, WrittenFilePlaysTheSameWorldPositions) {
   for (const RigCase& c : cases) {
     SCOPED_TRACE(c.path);
     Rig rig;
-    RigLoadOptions options;
-    options.rest = c.rest;
-    ASSERT_TRUE(LoadRig(SharedDataset(c.path), options, &rig).ok());
+    ASSERT_TRUE(testing::LoadSharedRig(c.path, c.rest, &rig));
     const int carrier = rig.skeleton.Find(c.carrier);
     ASSERT_GE(carrier, 0);
     const TargetMotion motion = RandomMotion(rig, 5, carrier, 17);

@@ -16,6 +16,7 @@
 #include "src/bvh.h"
 #include "src/rig.h"
 #include "src/rig_measure.h"
+#include "tests/bvh_clip.h"
 #include "tests/test_util.h"
 #include "tools/app/batch.h"
 
@@ -35,14 +36,8 @@ constexpr std::int64_t kMaxFrames = 24;  // keeps the test quick; the library cr
 void CopyClip(const std::string& from, const std::string& to) {
   RawBvh bvh;
   ASSERT_TRUE(ReadBvhFile(from, BvhReadOptions{}, &bvh).ok()) << from;
-  if (bvh.num_frames > kMaxFrames) {
-    bvh.num_frames = kMaxFrames;
-    bvh.values.resize(static_cast<size_t>(kMaxFrames * bvh.num_columns));
-  }
-  fs::create_directories(fs::path(to).parent_path());
-  BvhWriteOptions options;
-  options.decimals = -1;  // exact
-  WriteFile(to, WriteBvhToString(bvh, options));
+  testing::KeepFirstFrames(kMaxFrames, &bvh);
+  testing::WriteBvhClip(bvh, to, /*decimals=*/-1);  // exact
 }
 
 // Every file below `root` (symlinks as links) with a content hash: what "unchanged" means.

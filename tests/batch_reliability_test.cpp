@@ -23,6 +23,7 @@
 #include "src/bvh.h"
 #include "src/io.h"
 #include "src/temp_registry.h"
+#include "tests/bvh_clip.h"
 #include "tests/test_util.h"
 #include "tools/app/batch.h"
 
@@ -41,20 +42,14 @@ using ::bvhfit::testing::WriteFile;
 void WriteClip(const std::string& to, std::int64_t max_frames, double offset_scale = 1.0, int repeat = 1) {
   RawBvh bvh;
   ASSERT_TRUE(ReadBvhFile(SharedDataset("bvh/biovision_classic/example1.bvh"), BvhReadOptions{}, &bvh).ok());
-  if (bvh.num_frames > max_frames) {
-    bvh.num_frames = max_frames;
-    bvh.values.resize(static_cast<size_t>(max_frames * bvh.num_columns));
-  }
+  testing::KeepFirstFrames(max_frames, &bvh);
   for (BvhJoint& j : bvh.joints) {
     for (int k = 0; k < 3; ++k) j.offset[k] *= offset_scale;
   }
   const std::vector<double> once = bvh.values;
   for (int r = 1; r < repeat; ++r) bvh.values.insert(bvh.values.end(), once.begin(), once.end());
   bvh.num_frames *= repeat;
-  fs::create_directories(fs::path(to).parent_path());
-  BvhWriteOptions options;
-  options.decimals = 4;
-  WriteFile(to, WriteBvhToString(bvh, options));
+  testing::WriteBvhClip(bvh, to, /*decimals=*/4);
 }
 
 json ReadJson(const std::string& path) {

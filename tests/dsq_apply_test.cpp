@@ -33,6 +33,22 @@ std::string IdentityCfg(int joints) {
   return cfg;
 }
 
+// The identity cfg for `bvh`'s joints, written into `dir`: its path.
+std::string WriteIdentityCfg(const RawBvh& bvh, const TempDir& dir) {
+  const std::string path = dir.File("identity.cfg");
+  WriteFile(path, IdentityCfg(bvh.num_joints()));
+  return path;
+}
+
+// `bvhfit apply` of `source` onto itself (Y up, scale 1) with `cfg`, then `extra`, into `out`.
+testing::CliResult ApplyOntoItself(const std::string& source, const std::string& cfg, const std::string& out,
+                                   const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args = {"apply", source, source, "--cfg", cfg, "--target-up", "y", "--scale", "1"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  args.insert(args.end(), {"-o", out});
+  return RunCli(args);
+}
+
 void ExpectDsqHoldsTheBvh(const std::string& dsq_path, const RawBvh& bvh, unsigned flags, const std::string& name) {
   DsqFile d;
   ASSERT_TRUE(ReadDsq(ReadFile(dsq_path), &d)) << dsq_path;
@@ -76,17 +92,15 @@ TEST(DsqApply, CmuMotionOntoItsOwnSkeleton) {
   RawBvh bvh;
   ASSERT_TRUE(ReadBvhFile(source, BvhReadOptions{}, &bvh).ok());
   TempDir dir;
-  WriteFile(dir.File("identity.cfg"), IdentityCfg(bvh.num_joints()));
+  const std::string cfg = WriteIdentityCfg(bvh, dir);
 
   const std::string once = dir.File("walk.dsq");
-  const auto r1 = RunCli({"apply", source, source, "--cfg", dir.File("identity.cfg"), "--target-up", "y", "--scale",
-                          "1", "-o", once});
+  const auto r1 = ApplyOntoItself(source, cfg, once);
   ASSERT_EQ(r1.exit_code, 0) << r1.err;
   ExpectDsqHoldsTheBvh(once, bvh, 0u, "12_03_cmu_mb");
 
   const std::string loop = dir.File("loop.DSQ");  // the extension in any case
-  const auto r2 = RunCli({"apply", source, source, "--cfg", dir.File("identity.cfg"), "--target-up", "y", "--scale",
-                          "1", "--cyclic", "-o", loop});
+  const auto r2 = ApplyOntoItself(source, cfg, loop, {"--cyclic"});
   ASSERT_EQ(r2.exit_code, 0) << r2.err;
   ExpectDsqHoldsTheBvh(loop, bvh, 16u, "12_03_cmu_mb");
 }
@@ -97,10 +111,8 @@ TEST(DsqApply, BlendFlagAndFirstFrameIdentity) {
   RawBvh bvh;
   ASSERT_TRUE(ReadBvhFile(source, BvhReadOptions{}, &bvh).ok());
   TempDir dir;
-  WriteFile(dir.File("identity.cfg"), IdentityCfg(bvh.num_joints()));
   const std::string out = dir.File("blend.dsq");
-  const auto r = RunCli({"apply", source, source, "--cfg", dir.File("identity.cfg"), "--target-up", "y", "--scale", "1",
-                         "--blend", "-o", out});
+  const auto r = ApplyOntoItself(source, WriteIdentityCfg(bvh, dir), out, {"--blend"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   DsqFile d;
   ASSERT_TRUE(ReadDsq(ReadFile(out), &d));

@@ -20,6 +20,7 @@
 #include "src/rig_measure.h"
 #include "tests/dsq_engine.h"
 #include "tests/dsq_reader.h"
+#include "tests/rig_motion.h"
 #include "tests/test_util.h"
 #include "tools/app/output.h"
 
@@ -31,6 +32,7 @@ using testing::EngineNode;
 using testing::FileExists;
 using testing::ReadDsq;
 using testing::ReadFile;
+using testing::RigSize;
 using testing::SharedDataset;
 using testing::TempDir;
 
@@ -41,15 +43,6 @@ const char* const kGltfRigs[] = {
     "gltf/raylib_cc0/greenman.glb",                "gltf/fox_bevy/Fox.glb",
     "gltf/synthetic_skins/SimpleSkin_bevy.gltf",   "gltf/synthetic_skins/simple_skin_assimp.gltf",
 };
-
-double RigSize(const Skeleton& s) {
-  double size = 0;
-  const std::vector<Vec3> p = RestWorldPositions(s);
-  for (const Vec3& a : p) {
-    for (const Vec3& b : p) size = std::max(size, (a - b).norm());
-  }
-  return size;
-}
 
 // Every node turns (a different random rotation per node and frame, so a track on the
 // wrong node shows); the pelvis carries the root translation; other translations stay at

@@ -86,14 +86,33 @@ void ExpectDecodesTo(const DsqFile& d, const TargetMotion& m, bool blend) {
   EXPECT_EQ(slot, static_cast<int>(d.rotations.size()));
 }
 
+DsqOptions Named(const std::string& sequence_name) {
+  DsqOptions options;
+  options.sequence_name = sequence_name;
+  return options;
+}
+
+// EncodeDsq, then the independent reader on its bytes (also given back in *bytes).
+::testing::AssertionResult EncodeAndRead(const std::vector<DsqNode>& nodes, const TargetMotion& m,
+                                         const DsqOptions& options, DsqFile* d, std::string* bytes) {
+  const Status s = EncodeDsq(nodes, m, options, bytes);
+  if (!s.ok()) return ::testing::AssertionFailure() << "EncodeDsq: " << s.message();
+  if (!ReadDsq(*bytes, d)) {
+    return ::testing::AssertionFailure() << "short or overlong file, " << bytes->size() << " bytes";
+  }
+  return ::testing::AssertionSuccess();
+}
+::testing::AssertionResult EncodeAndRead(const std::vector<DsqNode>& nodes, const TargetMotion& m,
+                                         const DsqOptions& options, DsqFile* d) {
+  std::string bytes;
+  return EncodeAndRead(nodes, m, options, d, &bytes);
+}
+
 TEST(DsqWriter, FieldsOfAOneShotSequence) {
   const TargetMotion m = RandomMotion(4, 37, 1);
-  DsqOptions options;
-  options.sequence_name = "walk";
   std::string bytes;
-  ASSERT_TRUE(EncodeDsq(Nodes(4), m, options, &bytes).ok());
   DsqFile d;
-  ASSERT_TRUE(ReadDsq(bytes, &d)) << "short or overlong file, " << bytes.size() << " bytes";
+  ASSERT_TRUE(EncodeAndRead(Nodes(4), m, Named("walk"), &d, &bytes));
   EXPECT_EQ(d.version, 24);
   EXPECT_EQ(d.node_names, NodeNames(4));
   EXPECT_EQ(d.legacy_objects, 0);
@@ -153,13 +172,10 @@ TEST(DsqWriter, FieldsOfAOneShotSequence) {
 TEST(DsqWriter, TwoLengthsAndCyclicDuration) {
   for (int frames : {1, 2, 120}) {
     const TargetMotion m = RandomMotion(3, frames, 100 + frames);
-    DsqOptions options;
-    options.sequence_name = "run";
+    DsqOptions options = Named("run");
     options.cyclic = true;
-    std::string bytes;
-    ASSERT_TRUE(EncodeDsq(Nodes(3), m, options, &bytes).ok());
     DsqFile d;
-    ASSERT_TRUE(ReadDsq(bytes, &d));
+    ASSERT_TRUE(EncodeAndRead(Nodes(3), m, options, &d));
     EXPECT_EQ(d.flags, 16u);  // Cyclic = BIT(4)
     // A one-frame motion gets two identical keyframes (Torque reads keyframe 1 too).
     const int keyframes = std::max(2, frames);
@@ -173,12 +189,8 @@ TEST(DsqWriter, TwoLengthsAndCyclicDuration) {
 
 TEST(DsqWriter, SixtyNodeRig) {
   const TargetMotion m = RandomMotion(60, 9, 7);
-  DsqOptions options;
-  options.sequence_name = "idle";
-  std::string bytes;
-  ASSERT_TRUE(EncodeDsq(Nodes(60), m, options, &bytes).ok());
   DsqFile d;
-  ASSERT_TRUE(ReadDsq(bytes, &d));
+  ASSERT_TRUE(EncodeAndRead(Nodes(60), m, Named("idle"), &d));
   ASSERT_EQ(d.node_names.size(), 60u);
   EXPECT_EQ(d.node_names[59], "Bip01 node59");
   // 60 members: word 0 all 32 bits, word 1 the low 28 bits = 0x0FFFFFFF.
@@ -192,13 +204,10 @@ TEST(DsqWriter, SixtyNodeRig) {
 
 TEST(DsqWriter, BlendStoresFramesRelativeToTheFirst) {
   const TargetMotion m = RandomMotion(5, 6, 3);
-  DsqOptions options;
-  options.sequence_name = "look";
+  DsqOptions options = Named("look");
   options.blend = true;
-  std::string bytes;
-  ASSERT_TRUE(EncodeDsq(Nodes(5), m, options, &bytes).ok());
   DsqFile d;
-  ASSERT_TRUE(ReadDsq(bytes, &d));
+  ASSERT_TRUE(EncodeAndRead(Nodes(5), m, options, &d));
   EXPECT_EQ(d.flags, 8u);  // Blend = BIT(3)
   ExpectDecodesTo(d, m, true);
   // Frame 0 of every node is the identity: (0,0,0,32767) up to sign.
@@ -216,12 +225,8 @@ TEST(DsqWriter, NeighbouringKeyframesShareAHemisphere) {
   m.num_frames = 20;
   m.frame_time_s = 0.1;
   for (int f = 0; f < 20; ++f) m.local.push_back(Transform{RotZ(DegToRad(40.0 * f)), Vec3::Zero()});
-  DsqOptions options;
-  options.sequence_name = "spin";
-  std::string bytes;
-  ASSERT_TRUE(EncodeDsq({DsqNode{0, "root", Transform{}}}, m, options, &bytes).ok());
   DsqFile d;
-  ASSERT_TRUE(ReadDsq(bytes, &d));
+  ASSERT_TRUE(EncodeAndRead({DsqNode{0, "root", Transform{}}}, m, Named("spin"), &d));
   for (int f = 1; f < 20; ++f) {
     double dot = 0;
     for (int k = 0; k < 4; ++k) dot += double(d.rotations[f][k]) * d.rotations[f - 1][k];
@@ -270,13 +275,10 @@ TEST(DsqWriter, FileIsWrittenAtomicallyAndNamedAfterItsStem) {
 TEST(DsqWriter, OneFrameSourceGivesTwoIdenticalKeyframes) {
   const TargetMotion m = RandomMotion(3, 1, 21);
   for (bool cyclic : {false, true}) {
-    DsqOptions options;
-    options.sequence_name = "pose";
+    DsqOptions options = Named("pose");
     options.cyclic = cyclic;
-    std::string bytes;
-    ASSERT_TRUE(EncodeDsq(Nodes(3), m, options, &bytes).ok());
     DsqFile d;
-    ASSERT_TRUE(ReadDsq(bytes, &d));
+    ASSERT_TRUE(EncodeAndRead(Nodes(3), m, options, &d));
     ASSERT_EQ(d.num_keyframes, 2);
     ASSERT_EQ(d.rotations.size(), 3u * 2u);
     ASSERT_EQ(d.translations.size(), 2u);  // the root's
@@ -296,12 +298,8 @@ TEST(DsqWriter, TranslationTracksWhereTheMotionLeavesTheShapeDefault) {
   m.translation_node = 3;
   std::vector<DsqNode> nodes = Nodes(4);
   nodes[1].shape_default.translation = Vec3(0.0, 0.6, 2.0);  // the motion holds (0, 0, 2)
-  DsqOptions options;
-  options.sequence_name = "stand";
-  std::string bytes;
-  ASSERT_TRUE(EncodeDsq(nodes, m, options, &bytes).ok());
   DsqFile d;
-  ASSERT_TRUE(ReadDsq(bytes, &d));
+  ASSERT_TRUE(EncodeAndRead(nodes, m, Named("stand"), &d));
   EXPECT_TRUE(d.translation_matters.Test(0));
   EXPECT_TRUE(d.translation_matters.Test(1));
   EXPECT_FALSE(d.translation_matters.Test(2));
@@ -322,12 +320,8 @@ TEST(DsqWriter, NodesInTheGivenOrderUnderTheGivenNames) {
   const std::vector<DsqNode> nodes = {DsqNode{2, "nodes[2]", Transform{Quat::Identity(), Vec3(0, 0, 3)}},
                                       DsqNode{0, "Hips", Transform{}},
                                       DsqNode{1, "TorsoB", Transform{Quat::Identity(), Vec3(0, 0, 2)}}};
-  DsqOptions options;
-  options.sequence_name = "order";
-  std::string bytes;
-  ASSERT_TRUE(EncodeDsq(nodes, m, options, &bytes).ok());
   DsqFile d;
-  ASSERT_TRUE(ReadDsq(bytes, &d));
+  ASSERT_TRUE(EncodeAndRead(nodes, m, Named("order"), &d));
   EXPECT_EQ(d.node_names, (std::vector<std::string>{"nodes[2]", "Hips", "TorsoB"}));
   for (int s = 0; s < 3; ++s) {
     for (int f = 0; f < 4; ++f) {

@@ -20,6 +20,7 @@
 #include "tests/dsq_engine.h"
 #include "tests/dsq_reader.h"
 #include "tests/dts_writer.h"
+#include "tests/rig_motion.h"
 #include "tests/test_util.h"
 #include "tools/app/output.h"
 
@@ -29,6 +30,7 @@ namespace {
 using testing::DtsNodesOfRig;
 using testing::DtsWriterNode;
 using testing::ReadFile;
+using testing::RigSize;
 using testing::RunCli;
 using testing::SharedDataset;
 using testing::TempDir;
@@ -42,15 +44,6 @@ const char* const kGltfRigs[] = {
     "gltf/raylib_cc0/girl.glb", "gltf/quaternius_cc0/Wizard.glb", "gltf/fox_bevy/Fox.glb",
     "datasets/demo_rig.gltf",  // the project's generated rig (bvhfit-gen rig)
 };
-
-double RigSize(const Skeleton& s) {
-  double size = 0;
-  const std::vector<Vec3> p = RestWorldPositions(s);
-  for (const Vec3& a : p) {
-    for (const Vec3& b : p) size = std::max(size, (a - b).norm());
-  }
-  return size;
-}
 
 // A glTF rig and the .dts of its skeleton (Torque's names, the rig's rest).
 struct DtsOfGltf {

@@ -13,6 +13,7 @@
 #include "cfg/foot_ground.h"
 #include "src/rig_measure.h"
 #include "src/skinned_mesh.h"
+#include "tests/real_data.h"
 #include "tests/test_util.h"
 #include "tools/app/app.h"
 #include "tools/app/app_solve.h"
@@ -24,10 +25,7 @@ using testing::RunCli;
 using testing::SharedDataset;
 using testing::SourcePath;
 
-const char* kCmu = "bvh/assimp_cmu/01_01.bvh";
-const char* kBandaiWalk = "bvh/bandai_namco/dataset-1_walk_normal_002.bvh";
-const char* kDaz = "bvh/makehuman_cmu/02_02_cmu_daz.bvh";
-const char* kRobot = "gltf/quaternius_cc0/RobotExpressive_robot.glb";
+namespace data = testing::data;
 
 app::SolvedPair Solve(const std::string& source, const std::string& target) {
   app::SolveArgs args;  // retarget's defaults
@@ -59,7 +57,7 @@ BoneMeasureStats Measure(const app::SolvedPair& solved, const ApplyOptions& appl
 
 TEST(FloorMeasure, ARigWithoutASkinSaysSoAndIsNeverZero) {
   // A BVH target has joints only: nothing to skin.
-  const app::SolvedPair solved = Solve(SharedDataset(kCmu), SharedDataset(kCmu));
+  const app::SolvedPair solved = Solve(SharedDataset(data::kCmu), SharedDataset(data::kCmu));
   const BoneMeasureStats stats = Measure(solved, ApplyOptions{}, 100);
   EXPECT_TRUE(std::isnan(stats.floor_min_leg));
   EXPECT_NE(stats.floor_how.find("no skin"), std::string::npos) << stats.floor_how;
@@ -131,9 +129,9 @@ TEST(FootGround, LongFeetStayAboveTheFloorWhileTheSourceToesTouchIt) {
   // the foot 70 deg toe-down at toe-off with the ankle 0.2-0.3 leg lengths up: the same
   // pitch put the boots' toes 0.3-0.45 leg lengths under the floor (three.js measured
   // -0.45 and -0.29) while the source's own toes stay on its floor.
-  for (const char* clip : {kBandaiWalk, kDaz}) {
+  for (const char* clip : {data::kBandaiWalk, data::kDaz}) {
     SCOPED_TRACE(clip);
-    const app::SolvedPair solved = Solve(SharedDataset(clip), SharedDataset(kRobot));
+    const app::SolvedPair solved = Solve(SharedDataset(clip), SharedDataset(data::kRobot));
     ApplyOptions grounded = Apply(solved, "source");
     ASSERT_TRUE(grounded.feet != nullptr);
     ApplyOptions turned = grounded;
@@ -150,7 +148,7 @@ TEST(FootGround, LongFeetStayAboveTheFloorWhileTheSourceToesTouchIt) {
     EXPECT_GE(after.floor_min_leg, std::min(-0.07, after.source_floor_min_leg - 0.02));
     // Bandai's own feet stay on its floor; Daz's 02_02 reaches 0.14 of its leg below the
     // floor it usually stands on, and the robot's legs stay within the goal anyway.
-    if (std::string(clip) == kBandaiWalk) EXPECT_GT(after.source_floor_min_leg, -0.07);
+    if (std::string(clip) == data::kBandaiWalk) EXPECT_GT(after.source_floor_min_leg, -0.07);
     // Only the feet turn: every node keeps its place (ankles, knees, the root motion).
     for (std::int64_t f : {before.floor_worst_frame, solved.source.num_frames / 3}) {
       const std::vector<Vec3> a = Positions(solved, turned, f), b = Positions(solved, grounded, f);
@@ -162,7 +160,7 @@ TEST(FootGround, LongFeetStayAboveTheFloorWhileTheSourceToesTouchIt) {
 }
 
 TEST(FootGround, ClassicAndFloorNoneLeaveTheFeetAlone) {
-  const app::SolvedPair solved = Solve(SharedDataset(kBandaiWalk), SharedDataset(kRobot));
+  const app::SolvedPair solved = Solve(SharedDataset(data::kBandaiWalk), SharedDataset(data::kRobot));
   EXPECT_EQ(Apply(solved, "none").feet, nullptr);
   ApplyOptions classic;
   classic.classic = true;
@@ -178,9 +176,10 @@ TEST(RenderFloor, RenderLiftsTheRootAsApplyDoes) {
   // drawn by default must be the lifted output's, and differ from --floor none.
   testing::TempDir dir;
   const std::string out = dir.File("walk.glb");
-  ASSERT_EQ(RunCli({"retarget", SharedDataset(kBandaiWalk), SharedDataset(kRobot), "-o", out}).exit_code, 0);
+  const std::string walk = SharedDataset(data::kBandaiWalk), robot = SharedDataset(data::kRobot);
+  ASSERT_EQ(RunCli({"retarget", walk, robot, "-o", out}).exit_code, 0);
   const std::string cfg = dir.File("walk.cfg");
-  const std::vector<std::string> base = {"render", SharedDataset(kBandaiWalk), SharedDataset(kRobot), "--cfg", cfg,
+  const std::vector<std::string> base = {"render", walk, robot, "--cfg", cfg,
                                          "--mesh", "--frames", "0:40:20", "--size", "400x300"};
   std::vector<std::string> lifted = base, plain = base, named = base;
   lifted.insert(lifted.end(), {"-o", dir.File("lifted.png")});
@@ -192,8 +191,8 @@ TEST(RenderFloor, RenderLiftsTheRootAsApplyDoes) {
   }
   EXPECT_EQ(testing::ReadFile(dir.File("lifted.png")), testing::ReadFile(dir.File("named.png")));
   EXPECT_NE(testing::ReadFile(dir.File("lifted.png")), testing::ReadFile(dir.File("plain.png")));
-  const testing::CliResult bad = RunCli({"render", SharedDataset(kBandaiWalk), SharedDataset(kRobot), "--cfg", cfg,
-                                         "--floor", "up", "-o", dir.File("bad.png")});
+  const testing::CliResult bad =
+      RunCli({"render", walk, robot, "--cfg", cfg, "--floor", "up", "-o", dir.File("bad.png")});
   EXPECT_EQ(bad.exit_code, 2);
 }
 

@@ -4,6 +4,7 @@
 
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "src/rig.h"
@@ -28,22 +29,39 @@ inline void Sided(Table* t, const std::string& role, const std::string& left, co
   t->roles["Right" + role] = right;
 }
 
+// {role, joint name with "*" where the side goes}: most rigs spell both sides with one
+// affix pair ("Left*"/"Right*", "*.L"/"*.R"), so a table lists each limb joint once.
+using SidedJoints = std::vector<std::pair<std::string, std::string>>;
+
+// Adds LeftRole/RightRole for each of `joints`, "*" replaced by `left` and by `right`.
+inline void SidedAll(Table* t, const std::string& left, const std::string& right, const SidedJoints& joints) {
+  for (const auto& [role, pattern] : joints) {
+    const size_t star = pattern.find('*');
+    std::string l = pattern, r = pattern;
+    l.replace(star, 1, left);
+    r.replace(star, 1, right);
+    Sided(t, role, l, r);
+  }
+}
+
 inline std::vector<Table> Tables() {
   std::vector<Table> out;
+  // Biovision's names (Collar = clavicle, Shoulder = upper arm, Hip = thigh), and the
+  // limb names of Blender-made rigs (Quaternius, raylib): shared by several tables.
+  const SidedJoints biovision = {{"Shoulder", "*Collar"}, {"UpperArm", "*Shoulder"}, {"LowerArm", "*Elbow"},
+                                 {"Hand", "*Wrist"},      {"UpperLeg", "*Hip"},      {"LowerLeg", "*Knee"},
+                                 {"Foot", "*Ankle"}};
+  const SidedJoints blender = {{"Shoulder", "Shoulder.*"}, {"UpperArm", "UpperArm.*"}, {"LowerArm", "LowerArm.*"},
+                               {"UpperLeg", "UpperLeg.*"}, {"LowerLeg", "LowerLeg.*"}, {"Foot", "Foot.*"}};
   {
     // CMU MotionBuilder-friendly (cgspeed): zero-length LHipJoint/LowerBack/Neck/
     // LeftShoulder coincide with their parents; LeftShoulder is the clavicle. The neck
     // bone starts at Neck1 (Neck has no length), so Neck1 is the Neck.
     Table t{"cmu_mb", {"bvh/assimp_cmu/01_01.bvh", "bvh/makehuman_cmu/12_03_cmu_mb.bvh"}, 1, {}, {}};
     t.roles = {{"Hips", "Hips"}, {"Spine", "Spine"}, {"Junction", "Spine1"}, {"Neck", "Neck1"}, {"Head", "Head"}};
-    Sided(&t, "Shoulder", "LeftShoulder", "RightShoulder");
-    Sided(&t, "UpperArm", "LeftArm", "RightArm");
-    Sided(&t, "LowerArm", "LeftForeArm", "RightForeArm");
-    Sided(&t, "Hand", "LeftHand", "RightHand");
-    Sided(&t, "UpperLeg", "LeftUpLeg", "RightUpLeg");
-    Sided(&t, "LowerLeg", "LeftLeg", "RightLeg");
-    Sided(&t, "Foot", "LeftFoot", "RightFoot");
-    Sided(&t, "Toes", "LeftToeBase", "RightToeBase");
+    SidedAll(&t, "Left", "Right",
+             {{"Shoulder", "*Shoulder"}, {"UpperArm", "*Arm"}, {"LowerArm", "*ForeArm"}, {"Hand", "*Hand"},
+              {"UpperLeg", "*UpLeg"}, {"LowerLeg", "*Leg"}, {"Foot", "*Foot"}, {"Toes", "*ToeBase"}});
     t.never = {"LHipJoint", "RHipJoint", "LowerBack"};
     out.push_back(t);
   }
@@ -53,16 +71,10 @@ inline std::vector<Table> Tables() {
     Table t{"cmu_daz", {"bvh/makehuman_cmu/02_02_cmu_daz.bvh", "bvh/makehuman_cmu/03_03_cmu_daz_fingers.bvh"}, 1, {}, {}};
     t.roles = {{"Hips", "hip"}, {"Spine", "abdomen"}, {"Junction", "chest"}, {"Neck", "neck"}, {"Head", "head"},
                {"LeftEye", "leftEye"}, {"RightEye", "rightEye"}};
-    Sided(&t, "Shoulder", "lCollar", "rCollar");
-    Sided(&t, "UpperArm", "lShldr", "rShldr");
-    Sided(&t, "LowerArm", "lForeArm", "rForeArm");
-    Sided(&t, "Hand", "lHand", "rHand");
-    Sided(&t, "ThumbMetacarpal", "lThumb1", "rThumb1");
-    Sided(&t, "IndexProximal", "lIndex1", "rIndex1");
-    Sided(&t, "LittleIntermediate", "lPinky2", "rPinky2");
-    Sided(&t, "UpperLeg", "lThigh", "rThigh");
-    Sided(&t, "LowerLeg", "lShin", "rShin");
-    Sided(&t, "Foot", "lFoot", "rFoot");
+    SidedAll(&t, "l", "r",
+             {{"Shoulder", "*Collar"}, {"UpperArm", "*Shldr"}, {"LowerArm", "*ForeArm"}, {"Hand", "*Hand"},
+              {"ThumbMetacarpal", "*Thumb1"}, {"IndexProximal", "*Index1"}, {"LittleIntermediate", "*Pinky2"},
+              {"UpperLeg", "*Thigh"}, {"LowerLeg", "*Shin"}, {"Foot", "*Foot"}});
     t.never = {"lButtock", "rButtock"};
     out.push_back(t);
   }
@@ -72,38 +84,22 @@ inline std::vector<Table> Tables() {
     Table t{"biovision_cmu", {"bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh", "bvh/biovision_classic/debug.bvh"},
             1, {}, {}};
     t.roles = {{"Hips", "Hips"}, {"Spine", "Chest"}, {"Junction", "CS_BVH"}, {"Neck", "Neck"}, {"Head", "Head"}};
-    Sided(&t, "Shoulder", "LeftCollar", "RightCollar");
-    Sided(&t, "UpperArm", "LeftShoulder", "RightShoulder");
-    Sided(&t, "LowerArm", "LeftElbow", "RightElbow");
-    Sided(&t, "Hand", "LeftWrist", "RightWrist");
-    Sided(&t, "UpperLeg", "LeftHip", "RightHip");
-    Sided(&t, "LowerLeg", "LeftKnee", "RightKnee");
-    Sided(&t, "Foot", "LeftAnkle", "RightAnkle");
+    SidedAll(&t, "Left", "Right", biovision);
     out.push_back(t);
   }
   {
     // The classic Biovision example: the arms hang from "Chest" directly.
     Table t{"biovision_example", {"bvh/biovision_classic/example1.bvh"}, 0, {}, {}};
     t.roles = {{"Hips", "Hips"}, {"Junction", "Chest"}, {"Neck", "Neck"}, {"Head", "Head"}};
-    Sided(&t, "Shoulder", "LeftCollar", "RightCollar");
-    Sided(&t, "UpperArm", "LeftUpArm", "RightUpArm");
-    Sided(&t, "LowerArm", "LeftLowArm", "RightLowArm");
-    Sided(&t, "Hand", "LeftHand", "RightHand");
-    Sided(&t, "UpperLeg", "LeftUpLeg", "RightUpLeg");
-    Sided(&t, "LowerLeg", "LeftLowLeg", "RightLowLeg");
-    Sided(&t, "Foot", "LeftFoot", "RightFoot");
+    SidedAll(&t, "Left", "Right",
+             {{"Shoulder", "*Collar"}, {"UpperArm", "*UpArm"}, {"LowerArm", "*LowArm"}, {"Hand", "*Hand"},
+              {"UpperLeg", "*UpLeg"}, {"LowerLeg", "*LowLeg"}, {"Foot", "*Foot"}});
     out.push_back(t);
   }
   {
     Table t{"boxing", {"bvh/assimp_boxing/Boxing_Toes.bvh"}, 1, {}, {}};
     t.roles = {{"Hips", "Hips"}, {"Spine", "Ab"}, {"Junction", "Chest"}, {"Neck", "Neck"}, {"Head", "Head"}};
-    Sided(&t, "Shoulder", "LeftCollar", "RightCollar");
-    Sided(&t, "UpperArm", "LeftShoulder", "RightShoulder");
-    Sided(&t, "LowerArm", "LeftElbow", "RightElbow");
-    Sided(&t, "Hand", "LeftWrist", "RightWrist");
-    Sided(&t, "UpperLeg", "LeftHip", "RightHip");
-    Sided(&t, "LowerLeg", "LeftKnee", "RightKnee");
-    Sided(&t, "Foot", "LeftAnkle", "RightAnkle");
+    SidedAll(&t, "Left", "Right", biovision);
     Sided(&t, "Toes", "LeftToes", "RightToes");
     out.push_back(t);
   }
@@ -117,14 +113,9 @@ inline std::vector<Table> Tables() {
             1, {}, {}};
     t.roles = {{"Root", "joint_Root"}, {"Hips", "Hips"}, {"Spine", "Spine"}, {"Junction", "Chest"},
                {"Neck", "Neck"}, {"Head", "Head"}};
-    Sided(&t, "Shoulder", "Shoulder_L", "Shoulder_R");
-    Sided(&t, "UpperArm", "UpperArm_L", "UpperArm_R");
-    Sided(&t, "LowerArm", "LowerArm_L", "LowerArm_R");
-    Sided(&t, "Hand", "Hand_L", "Hand_R");
-    Sided(&t, "UpperLeg", "UpperLeg_L", "UpperLeg_R");
-    Sided(&t, "LowerLeg", "LowerLeg_L", "LowerLeg_R");
-    Sided(&t, "Foot", "Foot_L", "Foot_R");
-    Sided(&t, "Toes", "Toes_L", "Toes_R");
+    SidedAll(&t, "L", "R",
+             {{"Shoulder", "Shoulder_*"}, {"UpperArm", "UpperArm_*"}, {"LowerArm", "LowerArm_*"}, {"Hand", "Hand_*"},
+              {"UpperLeg", "UpperLeg_*"}, {"LowerLeg", "LowerLeg_*"}, {"Foot", "Foot_*"}, {"Toes", "Toes_*"}});
     out.push_back(t);
   }
   {
@@ -137,16 +128,11 @@ inline std::vector<Table> Tables() {
             4, {}, {}};
     t.roles = {{"Hips", "root"}, {"Spine", "spine05"}, {"Junction", "spine01"}, {"Neck", "neck01"},
                {"Head", "head"}, {"Jaw", "jaw"}, {"LeftEye", "eye.L"}, {"RightEye", "eye.R"}};
-    Sided(&t, "Shoulder", "clavicle.L", "clavicle.R");
-    Sided(&t, "UpperArm", "upperarm01.L", "upperarm01.R");
-    Sided(&t, "LowerArm", "lowerarm01.L", "lowerarm01.R");
-    Sided(&t, "Hand", "wrist.L", "wrist.R");
-    Sided(&t, "ThumbMetacarpal", "finger1-1.L", "finger1-1.R");
-    Sided(&t, "IndexProximal", "finger2-1.L", "finger2-1.R");
-    Sided(&t, "LittleDistal", "finger5-3.L", "finger5-3.R");
-    Sided(&t, "UpperLeg", "upperleg01.L", "upperleg01.R");
-    Sided(&t, "LowerLeg", "lowerleg01.L", "lowerleg01.R");
-    Sided(&t, "Foot", "foot.L", "foot.R");
+    SidedAll(&t, "L", "R",
+             {{"Shoulder", "clavicle.*"}, {"UpperArm", "upperarm01.*"}, {"LowerArm", "lowerarm01.*"},
+              {"Hand", "wrist.*"}, {"ThumbMetacarpal", "finger1-1.*"}, {"IndexProximal", "finger2-1.*"},
+              {"LittleDistal", "finger5-3.*"}, {"UpperLeg", "upperleg01.*"}, {"LowerLeg", "lowerleg01.*"},
+              {"Foot", "foot.*"}});
     t.never = {"pelvis.L", "pelvis.R", "shoulder01.L", "upperarm02.L", "lowerarm02.R", "upperleg02.L",
                "lowerleg02.R", "breast.L", "metacarpal1.L"};
     t.neck_joints = 3;  // neck01, neck02, neck03
@@ -158,17 +144,10 @@ inline std::vector<Table> Tables() {
     Table t{"mhx", {"bvh/makehuman_rigs/walk1_mhx_dummy.bvh"}, 2, {}, {}};
     t.roles = {{"Hips", "Root"}, {"Spine", "Spine1"}, {"Junction", "Spine3"}, {"Neck", "Neck"},
                {"Head", "Head"}, {"Jaw", "Jaw"}, {"LeftEye", "Eye_L"}, {"RightEye", "Eye_R"}};
-    Sided(&t, "Shoulder", "Clavicle_L", "Clavicle_R");
-    Sided(&t, "UpperArm", "UpArm_L", "UpArm_R");
-    Sided(&t, "LowerArm", "LoArm_L", "LoArm_R");
-    Sided(&t, "Hand", "Hand_L", "Hand_R");
-    Sided(&t, "ThumbMetacarpal", "Thumb1_L", "Thumb1_R");
-    Sided(&t, "IndexProximal", "Index1_L", "Index1_R");
-    Sided(&t, "LittleDistal", "Pinky3_L", "Pinky3_R");
-    Sided(&t, "UpperLeg", "UpLeg_L", "UpLeg_R");
-    Sided(&t, "LowerLeg", "LoLeg_L", "LoLeg_R");
-    Sided(&t, "Foot", "Foot_L", "Foot_R");
-    Sided(&t, "Toes", "Toe_L", "Toe_R");
+    SidedAll(&t, "L", "R",
+             {{"Shoulder", "Clavicle_*"}, {"UpperArm", "UpArm_*"}, {"LowerArm", "LoArm_*"}, {"Hand", "Hand_*"},
+              {"ThumbMetacarpal", "Thumb1_*"}, {"IndexProximal", "Index1_*"}, {"LittleDistal", "Pinky3_*"},
+              {"UpperLeg", "UpLeg_*"}, {"LowerLeg", "LoLeg_*"}, {"Foot", "Foot_*"}, {"Toes", "Toe_*"}});
     t.never = {"__Clavicle_L", "__Clavicle_R", "__UpLeg_L", "__Jaw", "__Eye_L", "__Index1_R", "Hips"};
     out.push_back(t);
   }
@@ -178,16 +157,10 @@ inline std::vector<Table> Tables() {
     // LowerArm, one per finger, and Palm2 (the middle finger's) continues the hand.
     Table t{"robot", {"gltf/quaternius_cc0/RobotExpressive_robot.glb"}, 2, {}, {}};
     t.roles = {{"Hips", "Body"}, {"Spine", "Hips"}, {"Junction", "Torso"}, {"Neck", "Neck"}, {"Head", "Head"}};
-    Sided(&t, "Shoulder", "Shoulder.L", "Shoulder.R");
-    Sided(&t, "UpperArm", "UpperArm.L", "UpperArm.R");
-    Sided(&t, "LowerArm", "LowerArm.L", "LowerArm.R");
-    Sided(&t, "Hand", "Palm2.L", "Palm2.R");
-    Sided(&t, "ThumbMetacarpal", "Thumb.L", "Thumb.R");
-    Sided(&t, "IndexProximal", "Index.L", "Index.R");
-    Sided(&t, "MiddleIntermediate", "Middle2.L", "Middle2.R");
-    Sided(&t, "UpperLeg", "UpperLeg.L", "UpperLeg.R");
-    Sided(&t, "LowerLeg", "LowerLeg.L", "LowerLeg.R");
-    Sided(&t, "Foot", "Foot.L", "Foot.R");
+    SidedAll(&t, "L", "R", blender);
+    SidedAll(&t, "L", "R",
+             {{"Hand", "Palm2.*"}, {"ThumbMetacarpal", "Thumb.*"}, {"IndexProximal", "Index.*"},
+              {"MiddleIntermediate", "Middle2.*"}});
     t.never = {"PoleTarget.L", "PoleTarget.R", "Palm1.L", "Palm3.R", "RobotArmature"};
     out.push_back(t);
   }
@@ -197,14 +170,8 @@ inline std::vector<Table> Tables() {
     Table t{"wizard", {"gltf/quaternius_cc0/Wizard.glb"}, 2, {}, {}};
     t.roles = {{"Root", "Root"}, {"Hips", "Body"}, {"Spine", "Hips"}, {"Junction", "Torso"},
                {"Neck", "Neck"}, {"Head", "Head"}};
-    Sided(&t, "Shoulder", "Shoulder.L", "Shoulder.R");
-    Sided(&t, "UpperArm", "UpperArm.L", "UpperArm.R");
-    Sided(&t, "LowerArm", "LowerArm.L", "LowerArm.R");
-    Sided(&t, "Hand", "Fist.L", "Fist.R");
-    Sided(&t, "ThumbMetacarpal", "Thumb1.L", "Thumb1.R");
-    Sided(&t, "UpperLeg", "UpperLeg.L", "UpperLeg.R");
-    Sided(&t, "LowerLeg", "LowerLeg.L", "LowerLeg.R");
-    Sided(&t, "Foot", "Foot.L", "Foot.R");
+    SidedAll(&t, "L", "R", blender);
+    SidedAll(&t, "L", "R", {{"Hand", "Fist.*"}, {"ThumbMetacarpal", "Thumb1.*"}});
     t.never = {"Weapon.R", "PoleTarget.L", "PoleTarget.R", "Fist1.L", "Fist2.R"};
     out.push_back(t);
   }
@@ -213,13 +180,8 @@ inline std::vector<Table> Tables() {
     Table t{"girl", {"gltf/raylib_cc0/girl.glb"}, 1, {}, {}};
     t.roles = {{"Hips", "Root"}, {"Spine", "LowerSpine"}, {"Junction", "UpperSpine"}, {"Neck", "Neck"},
                {"Head", "Head"}};
-    Sided(&t, "Shoulder", "Shoulder.L", "Shoulder.R");
-    Sided(&t, "UpperArm", "UpperArm.L", "UpperArm.R");
-    Sided(&t, "LowerArm", "LowerArm.L", "LowerArm.R");
+    SidedAll(&t, "L", "R", blender);
     Sided(&t, "Hand", "Palm.L", "Palm.R");
-    Sided(&t, "UpperLeg", "UpperLeg.L", "UpperLeg.R");
-    Sided(&t, "LowerLeg", "LowerLeg.L", "LowerLeg.R");
-    Sided(&t, "Foot", "Foot.L", "Foot.R");
     t.never = {"IKLegPole.L", "IKLegTarget.L", "IKLegPole.R", "IKLegTarget.R", "Armature"};
     out.push_back(t);
   }
@@ -231,13 +193,10 @@ inline std::vector<Table> Tables() {
     Table t{"rigged_figure", {"gltf/khronos_cesium/RiggedFigure.glb"}, 1, {}, {}};
     t.roles = {{"Hips", "torso_joint_1"}, {"Spine", "torso_joint_2"}, {"Junction", "torso_joint_3"},
                {"Neck", "neck_joint_1"}, {"Head", "neck_joint_2"}};
-    Sided(&t, "UpperArm", "arm_joint_L_1", "arm_joint_R_1");
-    Sided(&t, "LowerArm", "arm_joint_L_2", "arm_joint_R_2");
-    Sided(&t, "Hand", "arm_joint_L_3", "arm_joint_R_3");
-    Sided(&t, "UpperLeg", "leg_joint_L_1", "leg_joint_R_1");
-    Sided(&t, "LowerLeg", "leg_joint_L_2", "leg_joint_R_2");
-    Sided(&t, "Foot", "leg_joint_L_3", "leg_joint_R_3");
-    Sided(&t, "Toes", "leg_joint_L_5", "leg_joint_R_5");
+    SidedAll(&t, "L", "R",
+             {{"UpperArm", "arm_joint_*_1"}, {"LowerArm", "arm_joint_*_2"}, {"Hand", "arm_joint_*_3"},
+              {"UpperLeg", "leg_joint_*_1"}, {"LowerLeg", "leg_joint_*_2"}, {"Foot", "leg_joint_*_3"},
+              {"Toes", "leg_joint_*_5"}});
     t.never = {"Z_UP", "Armature"};
     out.push_back(t);
   }
@@ -268,9 +227,7 @@ inline std::vector<Table> Tables() {
     // arm chain, no feet.
     Table t{"greenman", {"gltf/raylib_cc0/greenman.glb"}, 0, {}, {}};
     t.roles = {{"Hips", "root"}, {"Junction", "body_low"}, {"Head", "body_up"}};
-    Sided(&t, "Hand", "hand_L", "hand_R");
-    Sided(&t, "UpperLeg", "hip_L", "hip_R");
-    Sided(&t, "LowerLeg", "leg_L", "leg_R");
+    SidedAll(&t, "L", "R", {{"Hand", "hand_*"}, {"UpperLeg", "hip_*"}, {"LowerLeg", "leg_*"}});
     t.never = {"socket_hat", "socket_hand_L", "socket_hand_R", "Armature"};
     out.push_back(t);
   }

@@ -127,12 +127,7 @@ struct BrokeAss {
 BrokeAss MakeBrokeAss() {
   BrokeAss b;
   // Source joints in BVH axes (Y up, character's left at +X): name, parent, OFFSET.
-  struct J {
-    const char* name;
-    int parent;
-    Vec3 offset;
-  };
-  const std::vector<J> joints = {
+  const std::vector<testing::BvhJointSpec> joints = {
       {"Hips", -1, {0, 40, 0}},         {"Chest", 0, {0, 10, 0}},       {"Neck", 1, {0, 10, 0}},
       {"Head", 2, {0, 5, 0}},           {"LeftCollar", 1, {3, 8, 0}},   {"LeftShoulder", 4, {5, 0, 0}},
       {"LeftElbow", 5, {0, -12, 0}},    {"LeftWrist", 6, {0, -10, 0}},  {"RightCollar", 1, {-3, 8, 0}},
@@ -140,25 +135,13 @@ BrokeAss MakeBrokeAss() {
       {"LeftHip", 0, {4, 0, 0}},        {"LeftKnee", 12, {0, -18, 0}},  {"LeftAnkle", 13, {0, -18, 0}},
       {"RightHip", 0, {-4, 0, 0}},      {"RightKnee", 15, {0, -18, 0}}, {"RightAnkle", 16, {0, -18, 0}},
   };
-  int column = 0;
-  for (const J& j : joints) {
-    BvhJoint bj;
-    bj.name = j.name;
-    bj.parent = j.parent;
-    bj.offset = j.offset;
-    if (j.parent < 0) bj.channels = {BvhChannel::kXposition, BvhChannel::kYposition, BvhChannel::kZposition};
-    bj.channels.insert(bj.channels.end(), {BvhChannel::kZrotation, BvhChannel::kXrotation, BvhChannel::kYrotation});
-    bj.first_column = column;
-    column += static_cast<int>(bj.channels.size());
-    b.source.joints.push_back(bj);
-  }
+  testing::AddBvhJoints(joints, /*root_positions=*/true, &b.source);
   b.source.joints[3].end_sites.push_back({0, 5, 0});
   b.source.joints[7].end_sites.push_back({0, -5, 0});   // left hand, hanging down
   b.source.joints[11].end_sites.push_back({0, -5, 0});
-  b.source.num_columns = column;
   b.source.num_frames = 1;
   b.source.frame_time_s = 1.0 / 30;
-  b.source.values.assign(column, 0.0);
+  b.source.values.assign(b.source.num_columns, 0.0);
 
   // Target: the same skeleton in a T-pose, in Torque axes (x,y,z) -> (-x,z,y), global axes.
   const Mat3 c = TorqueZUpFromYUp();

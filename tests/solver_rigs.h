@@ -22,6 +22,33 @@ inline Quat RandomRotation(std::mt19937& rng) {
   return Quat(g(rng), g(rng), g(rng), g(rng)).normalized();
 }
 
+// One joint of a BVH skeleton written out in a test: name, parent index, OFFSET (BVH axes).
+struct BvhJointSpec {
+  const char* name;
+  int parent;
+  Vec3 offset;
+};
+
+// Appends `joints` to `bvh` with ZXY rotation channels (a root also gets XYZ position
+// channels first when `root_positions`), their columns in order, and sets num_columns.
+inline void AddBvhJoints(const std::vector<BvhJointSpec>& joints, bool root_positions, RawBvh* bvh) {
+  int column = bvh->num_columns;
+  for (const BvhJointSpec& j : joints) {
+    BvhJoint bj;
+    bj.name = j.name;
+    bj.parent = j.parent;
+    bj.offset = j.offset;
+    if (root_positions && j.parent < 0) {
+      bj.channels = {BvhChannel::kXposition, BvhChannel::kYposition, BvhChannel::kZposition};
+    }
+    bj.channels.insert(bj.channels.end(), {BvhChannel::kZrotation, BvhChannel::kXrotation, BvhChannel::kYrotation});
+    bj.first_column = column;
+    column += static_cast<int>(bj.channels.size());
+    bvh->joints.push_back(bj);
+  }
+  bvh->num_columns = column;
+}
+
 // A BVH with `num_joints` joints in a random tree (every joint gets a random channel
 // order; the root 6 channels), random OFFSETs and `num_frames` frames of random
 // rotations (degrees, up to +-`max_deg`). `still` joints keep zero rotation in every frame.

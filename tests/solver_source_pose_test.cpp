@@ -22,29 +22,13 @@ Mapping SelfMapping(const RawBvh& bvh) {
 // and the feet down: standing. Frame 1 turns it upside down (-90).
 RawBvh LyingFigure() {
   RawBvh b;
-  struct J {
-    const char* name;
-    int parent;
-    Vec3 offset;
-  };
-  const J joints[] = {{"Hips", -1, {0, 0, 0}},       {"Spine", 0, {10, 0, 0}},     {"Head", 1, {10, 0, 0}},
-                      {"UpperLeg_L", 0, {0, 0, 3}},  {"Foot_L", 3, {-20, 0, 0}},   {"UpperLeg_R", 0, {0, 0, -3}},
-                      {"Foot_R", 5, {-20, 0, 0}}};
-  int column = 0;
-  for (const J& j : joints) {
-    BvhJoint bj;
-    bj.name = j.name;
-    bj.parent = j.parent;
-    bj.offset = j.offset;
-    bj.channels = {BvhChannel::kZrotation, BvhChannel::kXrotation, BvhChannel::kYrotation};
-    bj.first_column = column;
-    column += 3;
-    b.joints.push_back(bj);
-  }
-  b.num_columns = column;
+  testing::AddBvhJoints({{"Hips", -1, {0, 0, 0}}, {"Spine", 0, {10, 0, 0}}, {"Head", 1, {10, 0, 0}},
+                         {"UpperLeg_L", 0, {0, 0, 3}}, {"Foot_L", 3, {-20, 0, 0}}, {"UpperLeg_R", 0, {0, 0, -3}},
+                         {"Foot_R", 5, {-20, 0, 0}}},
+                        /*root_positions=*/false, &b);
   b.num_frames = 2;
   b.frame_time_s = 1.0 / 30;
-  b.values.assign(2 * column, 0.0);
+  b.values.assign(2 * b.num_columns, 0.0);
   b.Row(0)[0] = 90.0;   // Zrotation of the root, frame 0
   b.Row(1)[0] = -90.0;  // frame 1: head down
   return b;

@@ -12,6 +12,7 @@
 #include "src/bvh_axes.h"
 #include "src/gltf_model.h"
 #include "src/rig_measure.h"
+#include "tests/real_data.h"
 #include "tests/test_util.h"
 #include "tools/app/app.h"
 #include "tools/app/app_solve.h"
@@ -22,11 +23,7 @@ namespace {
 using testing::RunCli;
 using testing::SharedDataset;
 
-const char* kCmu = "bvh/assimp_cmu/01_01.bvh";
-const char* kZUpWalk = "bvh/makehuman_rigs/walk1_mhx_dummy.bvh";
-const char* kRobot = "gltf/quaternius_cc0/RobotExpressive_robot.glb";
-const char* kCesium = "gltf/khronos_cesium/CesiumMan_embedded.gltf";
-const char* kBandaiWalk = "bvh/bandai_namco/dataset-1_walk_normal_002.bvh";
+namespace data = testing::data;
 
 RawBvh Read(const std::string& relative) {
   RawBvh bvh;
@@ -36,7 +33,7 @@ RawBvh Read(const std::string& relative) {
 }
 
 TEST(SourceUp, ChangeBvhAxesRotatesTheWholeMotionExactly) {
-  const RawBvh original = Read(kCmu);
+  const RawBvh original = Read(data::kCmu);
   RawBvh turned = original;
   ASSERT_TRUE(ChangeBvhAxes(YUpFromZUp(), &turned).ok());
   const Mat3 u = YUpFromZUp();
@@ -58,14 +55,14 @@ TEST(SourceUp, ChangeBvhAxesRotatesTheWholeMotionExactly) {
 }
 
 TEST(SourceUp, AutoTurnsOnlyAZUpSource) {
-  RawBvh walk = Read(kZUpWalk);
+  RawBvh walk = Read(data::kZUpWalk);
   ASSERT_EQ(GuessBvhUpAxis(walk).Name(), "+Z");
   std::string note;
   ASSERT_TRUE(ApplySourceUp("auto", &walk, &note).ok());
   EXPECT_EQ(GuessBvhUpAxis(walk).Name(), "+Y") << note;
   EXPECT_NE(note.find("+Z"), std::string::npos) << note;
 
-  const RawBvh cmu = Read(kCmu);
+  const RawBvh cmu = Read(data::kCmu);
   RawBvh kept = cmu;
   ASSERT_TRUE(ApplySourceUp("auto", &kept, &note).ok());
   EXPECT_EQ(kept.values, cmu.values) << note;
@@ -114,7 +111,7 @@ std::pair<std::string, std::string> RoleTargets(const std::string& source, const
 TEST(SourceUp, ZUpWalkOntoRobotStandsUpright) {
   // Before --source-up the robot lay on its back: hips -> neck 98-102 degrees from +Y.
   testing::TempDir dir;
-  const std::string source = SharedDataset(kZUpWalk), target = SharedDataset(kRobot);
+  const std::string source = SharedDataset(data::kZUpWalk), target = SharedDataset(data::kRobot);
   const std::string out = dir.File("walk.bvh");
   const testing::CliResult r = RunCli({"retarget", source, target, "-o", out});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -216,8 +213,8 @@ TEST(Floor, TargetFeetStandWhereTheSourcesStand) {
   // Bandai -> CesiumMan sank 0.30 leg lengths with the plain scaled root: the scaled
   // source hips stand lower above the source's feet than CesiumMan's hips above its soles.
   app::SolveArgs args;
-  args.source = SharedDataset(kBandaiWalk);
-  args.target = SharedDataset(kCesium);
+  args.source = SharedDataset(data::kBandaiWalk);
+  args.target = SharedDataset(data::kCesium);
   args.source_pose = "auto";
   app::SolvedPair solved;
   ASSERT_TRUE(app::LoadAndSolve(args, &solved).ok());
@@ -290,9 +287,9 @@ void WriteCentimetreLayout(const std::string& path, const std::string& out) {
 
 TEST(Scale, LengthsGoThroughEveryAncestorsScale) {
   testing::TempDir dir;
-  const std::string original = SharedDataset(kCesium), centimetres = dir.File("cesium_cm.gltf");
+  const std::string original = SharedDataset(data::kCesium), centimetres = dir.File("cesium_cm.gltf");
   WriteCentimetreLayout(original, centimetres);
-  const RawBvh source = Read(kCmu);
+  const RawBvh source = Read(data::kCmu);
   for (RestSource rest : {RestSource::kBind, RestSource::kNode}) {
     RigLoadOptions options;
     options.rest = rest;

@@ -19,29 +19,17 @@
 #include "src/bvh_axes.h"
 #include "src/gltf_model.h"
 #include "src/quat_io.h"
+#include "tests/gltf_accessors.h"
 #include "tests/test_util.h"
 #include "tools/app/output_vrma.h"
 
 namespace bvhfit {
 namespace {
 
+using testing::ReadFloats;
 using testing::RunCli;
 using testing::SharedDataset;
 using testing::TempDir;
-
-std::vector<float> ReadFloats(const tinygltf::Model& model, int accessor_index) {
-  const tinygltf::Accessor& a = model.accessors[accessor_index];
-  const tinygltf::BufferView& v = model.bufferViews[a.bufferView];
-  const int components = tinygltf::GetNumComponentsInType(a.type);
-  std::vector<float> out(a.count * components);
-  EXPECT_EQ(a.componentType, TINYGLTF_COMPONENT_TYPE_FLOAT);
-  const size_t stride = v.byteStride ? v.byteStride : components * sizeof(float);
-  for (size_t i = 0; i < a.count; ++i) {
-    std::memcpy(&out[i * components], model.buffers[v.buffer].data.data() + v.byteOffset + a.byteOffset + i * stride,
-                components * sizeof(float));
-  }
-  return out;
-}
 
 // The file's humanBones: VRM bone name -> node index.
 std::map<std::string, int> HumanBones(const tinygltf::Model& model) {
