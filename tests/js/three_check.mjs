@@ -29,7 +29,8 @@
 // texture decoding is not what is checked).
 import fs from 'node:fs';
 import path from 'node:path';
-import { pathToFileURL } from 'node:url';
+
+import { loadThreeLoaders, parseGlbWithoutImages } from './three_load.mjs';
 
 function parseArgs(argv) {
   const args = { samples: 40, sourceRotateX: 0 };
@@ -50,49 +51,6 @@ function parseArgs(argv) {
   return args;
 }
 
-// The GLB with images, textures and samplers removed and materials emptied, so that
-// GLTFLoader never needs an image decoder.
-function glbWithoutImages(bytes) {
-  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-  if (view.getUint32(0, true) !== 0x46546c67) throw new Error('not a GLB file');
-  let offset = 12, json = null, bin = null;
-  while (offset + 8 <= bytes.byteLength) {
-    const length = view.getUint32(offset, true), type = view.getUint32(offset + 4, true);
-    const chunk = bytes.subarray(offset + 8, offset + 8 + length);
-    if (type === 0x4e4f534a) json = JSON.parse(new TextDecoder().decode(chunk));
-    else if (type === 0x004e4942) bin = chunk;
-    offset += 8 + length;
-  }
-  if (!json) throw new Error('GLB without a JSON chunk');
-  delete json.images;
-  delete json.textures;
-  delete json.samplers;
-  if (json.materials) json.materials = json.materials.map((m) => ({ name: m.name }));
-  const textureExtension = (e) => e.startsWith('KHR_texture') || e.startsWith('EXT_texture') || e.startsWith('KHR_materials');
-  if (json.extensionsUsed) json.extensionsUsed = json.extensionsUsed.filter((e) => !textureExtension(e));
-  if (json.extensionsRequired) json.extensionsRequired = json.extensionsRequired.filter((e) => !textureExtension(e));
-  const pad = (n) => (n + 3) & ~3;
-  const jsonBytes = new TextEncoder().encode(JSON.stringify(json));
-  const jsonLength = pad(jsonBytes.length), binLength = bin ? pad(bin.length) : 0;
-  const total = 12 + 8 + jsonLength + (bin ? 8 + binLength : 0);
-  const out = new Uint8Array(total);
-  const o = new DataView(out.buffer);
-  o.setUint32(0, 0x46546c67, true);
-  o.setUint32(4, 2, true);
-  o.setUint32(8, total, true);
-  o.setUint32(12, jsonLength, true);
-  o.setUint32(16, 0x4e4f534a, true);
-  out.fill(0x20, 20, 20 + jsonLength);
-  out.set(jsonBytes, 20);
-  if (bin) {
-    const b = 20 + jsonLength;
-    o.setUint32(b, binLength, true);
-    o.setUint32(b + 4, 0x004e4942, true);
-    out.set(bin, b + 8);
-  }
-  return out.buffer;
-}
-
 function stats(values) {
   const sorted = [...values].sort((a, b) => a - b);
   const mean = values.reduce((s, v) => s + v, 0) / values.length;
@@ -102,19 +60,15 @@ function stats(values) {
 
 async function main() {
   const args = parseArgs(process.argv);
-  const threeRoot = path.resolve(args.three, 'node_modules', 'three');
-  const THREE = await import(pathToFileURL(path.join(threeRoot, 'build', 'three.module.js')).href);
-  const { GLTFLoader } = await import(pathToFileURL(path.join(threeRoot, 'examples/jsm/loaders/GLTFLoader.js')).href);
-  const { BVHLoader } = await import(pathToFileURL(path.join(threeRoot, 'examples/jsm/loaders/BVHLoader.js')).href);
+  const { load, GLTFLoader, BVHLoader } = await loadThreeLoaders(args.three);
+  const THREE = await load('build/three.module.js');
 
   const map = JSON.parse(fs.readFileSync(args.map, 'utf8'));
   const bvh = new BVHLoader().parse(fs.readFileSync(args.source, 'utf8'));
   const sourceRoot = new THREE.Group();
   sourceRoot.add(bvh.skeleton.bones[0]);
   sourceRoot.rotation.x = THREE.MathUtils.degToRad(args.sourceRotateX);
-  const gltf = await new Promise((resolve, reject) => {
-    new GLTFLoader().parse(glbWithoutImages(fs.readFileSync(args.glb)), '', resolve, reject);
-  });
+  const gltf = await parseGlbWithoutImages(GLTFLoader, fs.readFileSync(args.glb));
   const scene = gltf.scene;
   const wanted = args.animation ?? path.basename(args.source).replace(/\.[^.]*$/, '');
   const clip = gltf.animations.find((a) => a.name === wanted);

@@ -12,8 +12,8 @@
 // (the bench writes bvhfit's mapping). Prints {"parse_s":..,"retarget_s":..,"frames":..,
 // "tracks":..}: the best of --reps for each.
 import fs from 'node:fs';
-import path from 'node:path';
-import { pathToFileURL } from 'node:url';
+
+import { loadThreeLoaders, parseGlbWithoutImages } from '../../tests/js/three_load.mjs';
 
 function parseArgs(argv) {
   const args = { reps: 5 };
@@ -31,47 +31,9 @@ function parseArgs(argv) {
   return args;
 }
 
-// The GLB without images, textures and samplers (materials keep only their names).
-function glbWithoutImages(bytes) {
-  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-  if (view.getUint32(0, true) !== 0x46546c67) throw new Error('not a GLB file');
-  let offset = 12, json = null, bin = null;
-  while (offset + 8 <= bytes.byteLength) {
-    const length = view.getUint32(offset, true), type = view.getUint32(offset + 4, true);
-    const chunk = bytes.subarray(offset + 8, offset + 8 + length);
-    if (type === 0x4e4f534a) json = JSON.parse(new TextDecoder().decode(chunk));
-    else if (type === 0x004e4942) bin = chunk;
-    offset += 8 + length;
-  }
-  for (const key of ['images', 'textures', 'samplers']) delete json[key];
-  if (json.materials) json.materials = json.materials.map((m) => ({ name: m.name }));
-  const pad = (n) => (n + 3) & ~3;
-  const jsonBytes = new TextEncoder().encode(JSON.stringify(json));
-  const jsonLength = pad(jsonBytes.length), binLength = bin ? pad(bin.length) : 0;
-  const total = 12 + 8 + jsonLength + (bin ? 8 + binLength : 0);
-  const out = new Uint8Array(total);
-  const o = new DataView(out.buffer);
-  o.setUint32(0, 0x46546c67, true);
-  o.setUint32(4, 2, true);
-  o.setUint32(8, total, true);
-  o.setUint32(12, jsonLength, true);
-  o.setUint32(16, 0x4e4f534a, true);
-  out.fill(0x20, 20, 20 + jsonLength);
-  out.set(jsonBytes, 20);
-  if (bin) {
-    o.setUint32(20 + jsonLength, binLength, true);
-    o.setUint32(24 + jsonLength, 0x004e4942, true);
-    out.set(bin, 28 + jsonLength);
-  }
-  return out.buffer;
-}
-
 async function main() {
   const args = parseArgs(process.argv);
-  const root = path.resolve(args.three, 'node_modules', 'three');
-  const load = (p) => import(pathToFileURL(path.join(root, p)).href);
-  const { GLTFLoader } = await load('examples/jsm/loaders/GLTFLoader.js');
-  const { BVHLoader } = await load('examples/jsm/loaders/BVHLoader.js');
+  const { load, GLTFLoader, BVHLoader } = await loadThreeLoaders(args.three);
   const SkeletonUtils = await load('examples/jsm/utils/SkeletonUtils.js');
   const names = JSON.parse(fs.readFileSync(args.names, 'utf8'));
   const bvhText = fs.readFileSync(args.source, 'utf8');
@@ -82,7 +44,7 @@ async function main() {
   for (let r = 0; r < args.reps; ++r) {
     const t0 = performance.now();
     const bvh = new BVHLoader().parse(bvhText);
-    const gltf = await new Promise((resolve, reject) => new GLTFLoader().parse(glbWithoutImages(glbBytes), '', resolve, reject));
+    const gltf = await parseGlbWithoutImages(GLTFLoader, glbBytes);
     const t1 = performance.now();
     let mesh = null;
     gltf.scene.traverse((o) => { if (o.isSkinnedMesh && !mesh) mesh = o; });
