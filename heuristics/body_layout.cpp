@@ -137,6 +137,9 @@ class Analyser {
   std::vector<int> PathDown(int from_exclusive, int to) const;  // clean joints, top to bottom
   std::vector<int> MainPath(int start) const;                   // start, then largest-reach child, ...
   bool Coincident(int j) const;
+  // The joints of `chain` that position may place: not named as anything but `generic`
+  // (a leg or arm joint of no particular part), and not coincident with their parents.
+  std::vector<int> PositionalCandidates(const std::vector<int>& chain, BoneKind generic) const;
   int NamedAnchor(bool arm, BoneSide side) const;
   bool FindMirrorPairs(int* legs_a, int* legs_b, int* arms_a, int* arms_b) const;
   void AssignLegChain(Limb* limb);
@@ -401,6 +404,15 @@ int Analyser::BranchSideByNames(int root) const {
   return -1;
 }
 
+std::vector<int> Analyser::PositionalCandidates(const std::vector<int>& chain, BoneKind generic) const {
+  std::vector<int> cand;
+  for (int j : chain) {
+    const BoneKind k = info_[j].kind;
+    if ((k == BoneKind::kUnknown || k == generic) && !Coincident(j)) cand.push_back(j);
+  }
+  return cand;
+}
+
 void Analyser::AssignLegChain(Limb* limb) {
   std::vector<int>& c = limb->chain;
   bool named = false;
@@ -457,11 +469,7 @@ void Analyser::AssignLegChain(Limb* limb) {
     return;
   }
   // Positional: the thigh starts the longest pair of consecutive segments.
-  std::vector<int> cand;
-  for (int j : c) {
-    const BoneKind k = info_[j].kind;
-    if ((k == BoneKind::kUnknown || k == BoneKind::kLegGeneric) && !Coincident(j)) cand.push_back(j);
-  }
+  const std::vector<int> cand = PositionalCandidates(c, BoneKind::kLegGeneric);
   if (cand.empty()) return;
   auto seg = [&](size_t i) { return i + 1 < cand.size() ? (pos_[cand[i + 1]] - pos_[cand[i]]).norm() : 0.0; };
   size_t best = 0;
@@ -547,11 +555,7 @@ void Analyser::AssignArmChain(Limb* limb) {
     return;
   }
   // Positional: the hand is the first branching joint or the leaf, then count back.
-  std::vector<int> cand;
-  for (int j : c) {
-    const BoneKind k = info_[j].kind;
-    if ((k == BoneKind::kUnknown || k == BoneKind::kArmGeneric) && !Coincident(j)) cand.push_back(j);
-  }
+  const std::vector<int> cand = PositionalCandidates(c, BoneKind::kArmGeneric);
   if (cand.empty()) return;
   size_t hand = cand.size() - 1;
   bool branches = false;

@@ -10,6 +10,15 @@
 
 namespace bvhfit {
 
+// E = A_p^-1 * A_T (w,x,y,z): a node's alignment relative to its parent's, which the
+// twist prior and the follow-parent residual both constrain. A_p^-1 is the conjugate of
+// the unit quaternion A_p.
+template <typename T>
+void RelativeToParent(const T* const parent_wxyz, const T* const child_wxyz, T relative_wxyz[4]) {
+  const T parent_conj[4] = {parent_wxyz[0], -parent_wxyz[1], -parent_wxyz[2], -parent_wxyz[3]};
+  ceres::QuaternionProduct(parent_conj, child_wxyz, relative_wxyz);
+}
+
 // Limb direction residual for one mapped child (or a leaf's tip).
 //
 // A is the world alignment of target node T (unit quaternion, w,x,y,z). The aligned
@@ -69,9 +78,8 @@ struct TwistPriorCost {
 
   template <typename T>
   bool operator()(const T* const parent_wxyz, const T* const child_wxyz, T* residual) const {
-    const T parent_conj[4] = {parent_wxyz[0], -parent_wxyz[1], -parent_wxyz[2], -parent_wxyz[3]};
     T relative[4];
-    ceres::QuaternionProduct(parent_conj, child_wxyz, relative);
+    RelativeToParent(parent_wxyz, child_wxyz, relative);
     residual[0] = TwistResidual(relative, limb_dir_, weight_);
     return true;
   }
@@ -98,9 +106,9 @@ struct TwistPriorToConstantCost {
 
   template <typename T>
   bool operator()(const T* const child_wxyz, T* residual) const {
-    const T parent_conj[4] = {T(parent_.w()), T(-parent_.x()), T(-parent_.y()), T(-parent_.z())};
+    const T parent[4] = {T(parent_.w()), T(parent_.x()), T(parent_.y()), T(parent_.z())};
     T relative[4];
-    ceres::QuaternionProduct(parent_conj, child_wxyz, relative);
+    RelativeToParent(parent, child_wxyz, relative);
     residual[0] = TwistPriorCost::TwistResidual(relative, limb_dir_, weight_);
     return true;
   }
@@ -124,9 +132,8 @@ struct FollowParentCost {
 
   template <typename T>
   bool operator()(const T* const parent_wxyz, const T* const child_wxyz, T* residual) const {
-    const T parent_conj[4] = {parent_wxyz[0], -parent_wxyz[1], -parent_wxyz[2], -parent_wxyz[3]};
     T relative[4];
-    ceres::QuaternionProduct(parent_conj, child_wxyz, relative);
+    RelativeToParent(parent_wxyz, child_wxyz, relative);
     const T sign = relative[0] < T(0) ? T(-1) : T(1);
     for (int i = 0; i < 3; ++i) residual[i] = T(2.0 * weight_) * sign * relative[i + 1];
     return true;

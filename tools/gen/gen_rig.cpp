@@ -20,6 +20,7 @@
 #include "src/conventions.h"
 #include "src/io.h"
 #include "tools/gen/gen.h"
+#include "tools/gen/gen_gltf.h"
 
 namespace bvhfit::gen {
 namespace {
@@ -133,16 +134,10 @@ int GenRig(const Args& args) {
   tinygltf::Scene scene;
   scene.name = "demo_rig";
   for (int i = 0; i < n; ++i) {
-    tinygltf::Node node;
-    node.name = joints[i].name;
     const int p = joints[i].parent;
-    const Quat parent_rotation = p < 0 ? Quat::Identity() : world_rotation[p];
-    const Vec3 parent_position = p < 0 ? Vec3::Zero() : joints[p].world_position;
-    const Quat local_rotation = (parent_rotation.conjugate() * world_rotation[i]).normalized();
-    const Vec3 local_translation = parent_rotation.conjugate() * (joints[i].world_position - parent_position);
-    node.rotation = {local_rotation.x(), local_rotation.y(), local_rotation.z(), local_rotation.w()};  // glTF: x,y,z,w
-    node.translation = {local_translation.x(), local_translation.y(), local_translation.z()};
-    model.nodes.push_back(node);
+    model.nodes.push_back(NodeFromWorld(joints[i].name, p < 0 ? Quat::Identity() : world_rotation[p],
+                                        p < 0 ? Vec3::Zero() : joints[p].world_position, world_rotation[i],
+                                        joints[i].world_position));
   }
   for (int i = 1; i < n; ++i) model.nodes[joints[i].parent].children.push_back(i);
 

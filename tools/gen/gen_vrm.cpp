@@ -24,6 +24,7 @@
 #include "src/conventions.h"
 #include "src/io.h"
 #include "tools/gen/gen.h"
+#include "tools/gen/gen_gltf.h"
 
 namespace bvhfit::gen {
 namespace {
@@ -236,16 +237,10 @@ int GenVrm(const Args& args) {
   model.asset.version = "2.0";
   model.asset.generator = "bvhfit-gen vrm";
   for (int i = 0; i < n; ++i) {
-    tinygltf::Node node;
-    node.name = bones[i].label;
     const int p = bones[i].parent;
-    const Quat parent_rotation = p < 0 ? Quat::Identity() : world_rotation[p];
-    const Vec3 parent_position = p < 0 ? Vec3::Zero() : bones[p].world_position;
-    const Quat local_rotation = (parent_rotation.conjugate() * world_rotation[i]).normalized();
-    const Vec3 local_translation = parent_rotation.conjugate() * (bones[i].world_position - parent_position);
-    node.rotation = {local_rotation.x(), local_rotation.y(), local_rotation.z(), local_rotation.w()};  // glTF: x,y,z,w
-    node.translation = {local_translation.x(), local_translation.y(), local_translation.z()};
-    model.nodes.push_back(node);
+    model.nodes.push_back(NodeFromWorld(bones[i].label, p < 0 ? Quat::Identity() : world_rotation[p],
+                                        p < 0 ? Vec3::Zero() : bones[p].world_position, world_rotation[i],
+                                        bones[i].world_position));
   }
   for (int i = 1; i < n; ++i) model.nodes[bones[i].parent].children.push_back(i);
   model.buffers.emplace_back();

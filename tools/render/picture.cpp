@@ -425,6 +425,25 @@ ApplyOptions PictureApplyOptions(const Cfg& cfg, const RawBvh& source, const Rig
   return apply;
 }
 
+namespace {
+
+// What both entry points do once the cfg is read: classic or not, the caller's floor lift
+// (the one its apply uses, so the picture shows what is written), then the picture.
+Status WriteLiftedPicture(const std::string& picture_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                          ApplyOptions apply, bool classic, const FloorLift& floor, const std::string& source_name,
+                          const std::string& cfg_path) {
+  apply.classic = classic;
+  if (floor) {
+    if (Status s = floor(source, rig, cfg, &apply); !s.ok()) return s;
+  }
+  PictureOptions picture;
+  picture.source_name = BaseName(source_name);
+  picture.cfg_name = cfg_path;
+  return WriteRetargetPicture(picture_path, source, rig, cfg, apply, picture);
+}
+
+}  // namespace
+
 Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
                                      const std::string& rig_path, const RigLoadOptions& rig_options,
                                      const std::string& cfg_path, bool classic, const std::string& source_up,
@@ -438,15 +457,8 @@ Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std:
   if (Status s = CheckOutputNotInput(picture_path, rig.files); !s.ok()) return s;
   Cfg cfg;
   if (Status s = ReadCfgFile(cfg_path, &cfg); !s.ok()) return s;
-  ApplyOptions apply = PictureApplyOptions(cfg, source, rig, GuessTargetFromSourceAxes(rig));
-  apply.classic = classic;
-  if (floor) {
-    if (Status s = floor(source, rig, cfg, &apply); !s.ok()) return s;
-  }
-  PictureOptions picture;
-  picture.source_name = BaseName(source_path);
-  picture.cfg_name = cfg_path;
-  return WriteRetargetPicture(picture_path, source, rig, cfg, apply, picture);
+  const ApplyOptions apply = PictureApplyOptions(cfg, source, rig, GuessTargetFromSourceAxes(rig));
+  return WriteLiftedPicture(picture_path, source, rig, cfg, apply, classic, floor, source_path, cfg_path);
 }
 
 Status WriteRetargetPictureFromCfgText(const std::string& picture_path, const RawBvh& source, const Rig& target,
@@ -457,14 +469,7 @@ Status WriteRetargetPictureFromCfgText(const std::string& picture_path, const Ra
   if (Status s = ParseCfg(cfg_text, cfg_path, &cfg); !s.ok()) return s;
   ApplyOptions apply = PictureApplyOptions(cfg, source, target, target_from_source_axes);
   apply.target_from_source_axes = target_from_source_axes;
-  apply.classic = classic;
-  if (floor) {
-    if (Status s = floor(source, target, cfg, &apply); !s.ok()) return s;
-  }
-  PictureOptions picture;
-  picture.source_name = BaseName(source_name);
-  picture.cfg_name = cfg_path;
-  return WriteRetargetPicture(picture_path, source, target, cfg, apply, picture);
+  return WriteLiftedPicture(picture_path, source, target, cfg, apply, classic, floor, source_name, cfg_path);
 }
 
 }  // namespace bvhfit::render
