@@ -250,6 +250,37 @@ bool SourceOwnTail(const Sides& sd, int s, JointPoint* tail, std::string* how) {
   return false;
 }
 
+// A foot's tail within this angle of its shin's direction does not point along the foot.
+constexpr double kFootAlongShinDeg = 30.0;
+// ... and a target foot this much further off its shin has a direction of its own
+// (CesiumMan's ankle -> toe joint is 40 deg off its shin).
+constexpr double kFootOffShinMoreDeg = 20.0;
+
+// Whether the source foot's own tail `st` continues its shin while the target foot's `tt`
+// turns away from its shin (angles at the source's reference pose and the target's rest).
+// Biovision-style ankles end in an End Site 3 units straight under the ankle (a sole
+// marker, not the toes): aiming a real foot, which points forward from the ankle, along it
+// points the target's toes at the floor in every frame (Biovision 10_01 -> CesiumMan and
+// RiggedFigure: toes 0.17-0.20 leg lengths under the floor while the source stands on its
+// own). Such a foot has no direction to aim at; `why` says so.
+bool SourceFootTailAlongShin(const Sides& sd, const BoneMeasureSpec& spec, const JointPoint& tt, const JointPoint& st,
+                             std::string* why) {
+  if (spec.role != "LeftFoot" && spec.role != "RightFoot") return false;
+  const int ps = sd.source_mapped_parent[spec.source], pt = sd.target_mapped_parent[spec.target];
+  if (ps < 0 || pt < 0) return false;
+  const Vec3 shin_s = sd.SourcePos(spec.source) - sd.SourcePos(ps), shin_t = sd.TargetPos(spec.target) - sd.TargetPos(pt);
+  const Vec3 foot_s = sd.SourcePoint(st) - sd.SourcePos(spec.source);
+  const Vec3 foot_t = sd.TargetPoint(tt) - sd.TargetPos(spec.target);
+  if (shin_s.norm() <= sd.source_eps || shin_t.norm() <= sd.target_eps) return false;
+  const double source_deg = RadToDeg(DirectionAngle(foot_s, shin_s)), target_deg = RadToDeg(DirectionAngle(foot_t, shin_t));
+  if (!(source_deg < kFootAlongShinDeg && target_deg > source_deg + kFootOffShinMoreDeg)) return false;
+  *why = fmt::format("the source's foot ends along its shin ({:.0f} deg off it: a marker under the ankle, not the toes) "
+                     "while the target's foot turns {:.0f} deg off its shin: turned with its source bone at its rest "
+                     "relation to its parent, not aimed; no tail to measure",
+                     source_deg, target_deg);
+  return true;
+}
+
 void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
   const BoneMeasureInput& in = sd.in;
   const Skeleton& ss = *in.source;
@@ -325,9 +356,15 @@ void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
   // points from the ankle down to the toes, so aiming one at the other dips the toes into
   // the floor). It keeps its rest relation to its parent and turns as the source bone turns.
   const bool axis_only = has_t && !HasGeometricTail(sd, t);
-  if (has_t && has_s && !axis_only && finish(tt, st, "target " + how_t + ", source " + how_s)) return;
+  std::string along_shin;
+  const bool foot_along_shin = has_t && has_s && !axis_only && SourceFootTailAlongShin(sd, *spec, tt, st, &along_shin);
+  if (has_t && has_s && !axis_only && !foot_along_shin && finish(tt, st, "target " + how_t + ", source " + how_s)) {
+    return;
+  }
   spec->kind = BoneMeasureKind::kNotMeasured;
-  if (axis_only && has_s) {
+  if (foot_along_shin) {
+    spec->how = along_shin;
+  } else if (axis_only && has_s) {
     spec->how = "leaf with no child joint and no End Site on the target (only its " + how_t +
                 "): turned with its source bone at its rest relation to its parent, not aimed; no tail to measure";
   } else if (!has_t) {
@@ -350,6 +387,7 @@ struct TargetFloor {
   Vec3 up = Vec3::UnitY();
   double rest_floor = kNaN, leg = kNaN;
   std::vector<int> leg_vertices;  // weighted most to a leg (see IsLegRole)
+  LowestVertexSearch all_search, leg_search;
   std::string how;
 };
 
@@ -402,6 +440,8 @@ TargetFloor PrepareTargetFloor(const Rig& target, int hips_target, const std::ve
     return f;
   }
   f.leg_vertices = LegVertices(f.mesh, target.skeleton, specs);
+  f.all_search = PrepareLowestVertexSearch(f.mesh);
+  f.leg_search = PrepareLowestVertexSearch(f.mesh, &f.leg_vertices);
   f.ok = true;
   // The floor the output stands on when --floor source placed it (ApplyOptions::floor_height):
   // the rest floor of a rig whose bind pose floats above its node pose is not the ground.
@@ -620,14 +660,16 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
     BvhFrameWorld(source, f, &sw);
     if (floor.ok) {
       int joint = -1;
-      const double any = (LowestSkinnedHeight(floor.mesh, tw, floor.up, nullptr, &joint) - floor.rest_floor) / floor.leg;
+      const double any =
+          (LowestSkinnedHeight(floor.mesh, floor.all_search, tw, floor.up, nullptr, &joint) - floor.rest_floor) /
+          floor.leg;
       if (!(out->floor_any_min_leg <= any)) {
         out->floor_any_min_leg = any;
         out->floor_any_worst_joint = joint >= 0 ? target.skeleton.names[joint] : std::string("(no joint)");
       }
       if (!floor.leg_vertices.empty()) {
         const double h =
-            (LowestSkinnedHeight(floor.mesh, tw, floor.up, nullptr, &joint, &floor.leg_vertices) - floor.rest_floor) /
+            (LowestSkinnedHeight(floor.mesh, floor.leg_search, tw, floor.up, nullptr, &joint) - floor.rest_floor) /
             floor.leg;
         floor_sum += h;
         if (h < floor_min) {

@@ -14,34 +14,10 @@ bool InSubtree(const Skeleton& s, int node, int root) {
   return false;
 }
 
-Eigen::Matrix4d ToMatrix(const Transform& t) {
-  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m.topLeftCorner<3, 3>() = t.rotation.toRotationMatrix();
-  m.topRightCorner<3, 1>() = t.translation;
-  return m;
-}
-
-// Lowest height along `up` of the foot's vertices for world poses `world`. Per joint only
-// the height row up^T * world_j * joint_from_bind_j is needed.
+// Lowest height along `up` of the foot's vertices for world poses `world` (the lowest-vertex
+// search of src/skinned_mesh.h: only the vertices that can be lowest are skinned).
 double LowestOfFoot(const FootGround& g, const GroundedFoot& foot, const std::vector<Transform>& world) {
-  const SkinnedMesh& mesh = *g.mesh;
-  const Eigen::Vector4d up(g.up.x(), g.up.y(), g.up.z(), 0.0);
-  const size_t n = std::min(world.size(), mesh.joint_from_bind.size());
-  std::vector<Eigen::Vector4d> row(n);
-  for (size_t j = 0; j < n; ++j) row[j] = (up.transpose() * ToMatrix(world[j]) * mesh.joint_from_bind[j]).transpose();
-  double lowest = std::numeric_limits<double>::infinity();
-  for (int v : foot.vertices) {
-    const Eigen::Vector4d p(mesh.bind_positions[v].x(), mesh.bind_positions[v].y(), mesh.bind_positions[v].z(), 1.0);
-    double h = 0;
-    for (int k = 0; k < 4; ++k) {
-      const float w = mesh.weights[v][k];
-      const int j = mesh.joints[v][k];
-      if (w <= 0 || j >= static_cast<int>(n)) continue;
-      h += static_cast<double>(w) * row[j].dot(p);
-    }
-    lowest = std::min(lowest, h);
-  }
-  return lowest;
+  return LowestSkinnedHeight(*g.mesh, foot.search, world, g.up);
 }
 
 // The foot's world rotation made flat: its rest world rotation turned about `up` by the
@@ -82,7 +58,9 @@ std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, st
         foot.vertices.push_back(static_cast<int>(v));
       }
     }
-    if (!foot.vertices.empty()) g->feet.push_back(std::move(foot));
+    if (foot.vertices.empty()) continue;
+    foot.search = PrepareLowestVertexSearch(*mesh, &foot.vertices);
+    g->feet.push_back(std::move(foot));
   }
   if (g->feet.empty()) return nullptr;
   return g;

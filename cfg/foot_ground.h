@@ -27,6 +27,7 @@ struct GroundedFoot {
   int node = -1;                // the foot node (target index)
   std::vector<int> subtree;     // node and its descendants, parents first
   std::vector<int> vertices;    // mesh vertices whose heaviest joint is in `subtree`
+  LowestVertexSearch search;    // over `vertices` (src/skinned_mesh.h)
 };
 
 struct FootGround {

@@ -291,6 +291,90 @@ void SkinVertices(const SkinnedMesh& mesh, const std::vector<Transform>& world_f
   }
 }
 
+namespace {
+
+// up^T * world_from_joint * joint_from_bind: the height of a bind-space point skinned by one
+// joint is this row times (p, 1). One function for the reference and the search, so that
+// both do the same arithmetic.
+Eigen::Vector4d HeightRow(const Eigen::Vector4d& up_direction, const Transform& world_from_joint,
+                          const Eigen::Matrix4d& joint_from_bind) {
+  return (up_direction.transpose() * ToMatrix(world_from_joint) * joint_from_bind).transpose();
+}
+
+// A vertex's height from the rows of its joints (rows.size() joints are posed).
+double VertexHeight(const SkinnedMesh& mesh, const std::vector<Eigen::Vector4d>& rows,
+                    const Eigen::Vector4d& up_direction, size_t v) {
+  const Eigen::Vector4d p(mesh.bind_positions[v].x(), mesh.bind_positions[v].y(), mesh.bind_positions[v].z(), 1.0);
+  double h = 0, total = 0;
+  for (int k = 0; k < 4; ++k) {
+    const float w = mesh.weights[v][k];
+    if (w <= 0 || mesh.joints[v][k] >= static_cast<int>(rows.size())) continue;
+    h += static_cast<double>(w) * rows[mesh.joints[v][k]].dot(p);
+    total += w;
+  }
+  if (!(total > 0)) h = up_direction.dot(p);
+  return h;
+}
+
+// Splits vertices[first, first + count) (one heaviest joint) into groups of at most
+// kLowestVertexGroupSize, halving along the box's longest side.
+void AddGroups(const SkinnedMesh& mesh, std::vector<int>* vertices, int first, int count, bool unskinned,
+               LowestVertexSearch* out) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (int i = first; i < first + count; ++i) {
+    const Eigen::Vector3d p = mesh.bind_positions[(*vertices)[i]].cast<double>();
+    lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  }
+  if (count > kLowestVertexGroupSize) {
+    int axis = 0;
+    (hi - lo).maxCoeff(&axis);
+    const auto begin = vertices->begin() + first, middle = begin + count / 2, end = begin + count;
+    std::nth_element(begin, middle, end, [&](int a, int b) {
+      return mesh.bind_positions[a][axis] < mesh.bind_positions[b][axis] ||
+             (mesh.bind_positions[a][axis] == mesh.bind_positions[b][axis] && a < b);
+    });
+    AddGroups(mesh, vertices, first, count / 2, unskinned, out);
+    AddGroups(mesh, vertices, first + count / 2, count - count / 2, unskinned, out);
+    return;
+  }
+  LowestVertexSearch::Group g;
+  g.box_center = 0.5 * (lo + hi);
+  g.box_half = 0.5 * (hi - lo);
+  g.first = first, g.count = count, g.unskinned = unskinned;
+  g.joint_first = static_cast<int>(out->group_joints.size());
+  if (!unskinned) {
+    g.weight_min = std::numeric_limits<double>::infinity(), g.weight_max = 0;
+    std::vector<int> joints;
+    for (int i = first; i < first + count; ++i) {
+      const int v = (*vertices)[i];
+      double total = 0;
+      for (int k = 0; k < 4; ++k) {
+        if (mesh.weights[v][k] <= 0 || mesh.joints[v][k] >= static_cast<int>(mesh.joint_from_bind.size())) continue;
+        total += mesh.weights[v][k];
+        joints.push_back(mesh.joints[v][k]);
+      }
+      g.weight_min = std::min(g.weight_min, total), g.weight_max = std::max(g.weight_max, total);
+    }
+    std::sort(joints.begin(), joints.end());
+    joints.erase(std::unique(joints.begin(), joints.end()), joints.end());
+    out->group_joints.insert(out->group_joints.end(), joints.begin(), joints.end());
+    out->joints.insert(out->joints.end(), joints.begin(), joints.end());
+  }
+  g.joint_count = static_cast<int>(out->group_joints.size()) - g.joint_first;
+  out->groups.push_back(g);
+}
+
+// The lowest value of row . (p, 1) over the box, a little lower still: the bound must stay
+// below every vertex's height as the reference rounds it.
+double LowestOverBox(const Eigen::Vector4d& row, const Vec3& center, const Vec3& half) {
+  const Vec3 r = row.head<3>();
+  const double spread = r.cwiseAbs().dot(half);
+  const double magnitude = r.cwiseAbs().dot(center.cwiseAbs() + half) + std::abs(row.w());
+  return r.dot(center) + row.w() - spread - 1e-9 * magnitude;
+}
+
+}  // namespace
+
 double LowestSkinnedHeight(const SkinnedMesh& mesh, const std::vector<Transform>& world_from_joint, const Vec3& up,
                            int* vertex, int* main_joint, const std::vector<int>* only) {
   // Only the height is needed: per joint the row up^T * world_i * joint_from_bind_i, so a
@@ -298,7 +382,7 @@ double LowestSkinnedHeight(const SkinnedMesh& mesh, const std::vector<Transform>
   const Eigen::Vector4d plain(up.x(), up.y(), up.z(), 0.0);  // a direction: no homogeneous part
   std::vector<Eigen::Vector4d> height_row(world_from_joint.size(), Eigen::Vector4d::Zero());
   for (size_t j = 0; j < world_from_joint.size() && j < mesh.joint_from_bind.size(); ++j) {
-    height_row[j] = (plain.transpose() * ToMatrix(world_from_joint[j]) * mesh.joint_from_bind[j]).transpose();
+    height_row[j] = HeightRow(plain, world_from_joint[j], mesh.joint_from_bind[j]);
   }
   double lowest = std::numeric_limits<double>::infinity();
   int best = -1;
@@ -306,16 +390,88 @@ double LowestSkinnedHeight(const SkinnedMesh& mesh, const std::vector<Transform>
   for (size_t i = 0; i < count; ++i) {
     const size_t v = only ? static_cast<size_t>((*only)[i]) : i;
     if (v >= mesh.bind_positions.size()) continue;
-    const Eigen::Vector4d p(mesh.bind_positions[v].x(), mesh.bind_positions[v].y(), mesh.bind_positions[v].z(), 1.0);
-    double h = 0, total = 0;
-    for (int k = 0; k < 4; ++k) {
-      const float w = mesh.weights[v][k];
-      if (w <= 0 || mesh.joints[v][k] >= static_cast<int>(height_row.size())) continue;
-      h += static_cast<double>(w) * height_row[mesh.joints[v][k]].dot(p);
-      total += w;
-    }
-    if (!(total > 0)) h = plain.dot(p);
+    const double h = VertexHeight(mesh, height_row, plain, v);
     if (h < lowest) lowest = h, best = static_cast<int>(v);
+  }
+  if (vertex) *vertex = best;
+  if (main_joint) *main_joint = best >= 0 ? HeaviestJoint(mesh, best) : -1;
+  return lowest;
+}
+
+LowestVertexSearch PrepareLowestVertexSearch(const SkinnedMesh& mesh, const std::vector<int>* only) {
+  LowestVertexSearch out;
+  out.joint_rows = mesh.joint_from_bind.size();
+  std::vector<int> chosen;
+  if (only) {
+    for (int v : *only) {
+      if (v >= 0 && v < static_cast<int>(mesh.bind_positions.size())) chosen.push_back(v);
+    }
+    std::sort(chosen.begin(), chosen.end());
+    chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
+  } else {
+    for (size_t v = 0; v < mesh.bind_positions.size(); ++v) chosen.push_back(static_cast<int>(v));
+  }
+  // By heaviest joint (-1: no weight on a posed joint, placed at its bind position).
+  auto key = [&](int v) {
+    bool skinned = false;
+    for (int k = 0; k < 4; ++k) {
+      skinned |= mesh.weights[v][k] > 0 && mesh.joints[v][k] < static_cast<int>(mesh.joint_from_bind.size());
+    }
+    return skinned ? HeaviestJoint(mesh, v) : -1;
+  };
+  std::vector<int> keys(mesh.bind_positions.size(), -1);
+  for (int v : chosen) keys[v] = key(v);
+  std::stable_sort(chosen.begin(), chosen.end(), [&](int a, int b) { return keys[a] < keys[b]; });
+  out.vertices = chosen;
+  for (size_t i = 0; i < out.vertices.size();) {
+    size_t j = i;
+    while (j < out.vertices.size() && keys[out.vertices[j]] == keys[out.vertices[i]]) ++j;
+    AddGroups(mesh, &out.vertices, static_cast<int>(i), static_cast<int>(j - i), keys[out.vertices[i]] < 0, &out);
+    i = j;
+  }
+  std::sort(out.joints.begin(), out.joints.end());
+  out.joints.erase(std::unique(out.joints.begin(), out.joints.end()), out.joints.end());
+  return out;
+}
+
+double LowestSkinnedHeight(const SkinnedMesh& mesh, const LowestVertexSearch& search,
+                           const std::vector<Transform>& world_from_joint, const Vec3& up, int* vertex,
+                           int* main_joint) {
+  if (world_from_joint.size() != search.joint_rows || search.joint_rows != mesh.joint_from_bind.size()) {
+    return LowestSkinnedHeight(mesh, world_from_joint, up, vertex, main_joint, &search.vertices);
+  }
+  const Eigen::Vector4d plain(up.x(), up.y(), up.z(), 0.0);
+  std::vector<Eigen::Vector4d> rows(world_from_joint.size(), Eigen::Vector4d::Zero());
+  for (int j : search.joints) rows[j] = HeightRow(plain, world_from_joint[j], mesh.joint_from_bind[j]);
+  // Per group: the lowest height any of its vertices can have in this pose.
+  std::vector<std::pair<double, int>> bounds(search.groups.size());
+  for (size_t i = 0; i < search.groups.size(); ++i) {
+    const LowestVertexSearch::Group& g = search.groups[i];
+    double bound;
+    if (g.unskinned) {
+      bound = LowestOverBox(plain, g.box_center, g.box_half);
+    } else {
+      double m = std::numeric_limits<double>::infinity();
+      for (int k = g.joint_first; k < g.joint_first + g.joint_count; ++k) {
+        m = std::min(m, LowestOverBox(rows[search.group_joints[k]], g.box_center, g.box_half));
+      }
+      // Sum of w_k * f_k >= (sum of w_k) * min f_k, whatever the sign of the minimum.
+      bound = std::min(g.weight_min * m, g.weight_max * m);
+    }
+    if (std::isnan(bound)) bound = -std::numeric_limits<double>::infinity();  // a NaN pose: visit, as the reference
+    bounds[i] = {bound, static_cast<int>(i)};
+  }
+  std::sort(bounds.begin(), bounds.end());
+  double lowest = std::numeric_limits<double>::infinity();
+  int best = -1;
+  for (const auto& [bound, index] : bounds) {
+    if (bound > lowest) break;  // every later group is higher still
+    const LowestVertexSearch::Group& g = search.groups[index];
+    for (int i = g.first; i < g.first + g.count; ++i) {
+      const int v = search.vertices[i];
+      const double h = VertexHeight(mesh, rows, plain, static_cast<size_t>(v));
+      if (h < lowest || (h == lowest && v < best)) lowest = h, best = v;
+    }
   }
   if (vertex) *vertex = best;
   if (main_joint) *main_joint = best >= 0 ? HeaviestJoint(mesh, best) : -1;

@@ -43,9 +43,46 @@ void SkinVertices(const SkinnedMesh& mesh, const std::vector<Transform>& world_f
 
 // The lowest skinned vertex along `up` for one pose: its height and (optional) its index
 // and the rig joint with the largest weight on it. Infinity (index -1) without vertices.
-// `only` (optional): consider just these vertex indices.
+// `only` (optional): consider just these vertex indices. This skins every vertex: the
+// straightforward reference of the search below.
 double LowestSkinnedHeight(const SkinnedMesh& mesh, const std::vector<Transform>& world_from_joint, const Vec3& up,
                            int* vertex = nullptr, int* main_joint = nullptr, const std::vector<int>* only = nullptr);
+
+// The same lowest vertex found without skinning most of the mesh (issue 16: the per-frame
+// floor measure and the foot grounding skinned every vertex of every frame). The vertices
+// are grouped once, in bind space: by their heaviest joint, then split in half along the
+// longest side of their box until a group holds at most kLowestVertexGroupSize. A vertex's
+// height is a weighted sum of affine functions of its bind position, one per joint it is
+// skinned to, so per pose a group's lowest possible height is at least (sum of its weights)
+// x (the lowest of those functions over the group's box). Groups are visited from the lowest
+// bound up and skipped once their bound is above the lowest vertex found: the result (height,
+// vertex and main joint) is the reference's, bit for bit (the same arithmetic per vertex; ties
+// go to the lower vertex index, as the reference's ascending scan gives them).
+struct LowestVertexSearch {
+  struct Group {
+    Vec3 box_center = Vec3::Zero(), box_half = Vec3::Zero();  // bind space, mesh units
+    int first = 0, count = 0;                                 // range of `vertices`
+    int joint_first = 0, joint_count = 0;                     // range of `group_joints`
+    double weight_min = 1.0, weight_max = 1.0;                // sum of a vertex's weights
+    bool unskinned = false;  // vertices without weights: their bind position is their place
+  };
+  std::vector<Group> groups;
+  std::vector<int> vertices;      // grouped
+  std::vector<int> group_joints;  // per group, the rig joints its vertices are skinned to
+  std::vector<int> joints;        // every joint some vertex is skinned to (rows to compute)
+  size_t joint_rows = 0;          // mesh.joint_from_bind.size() it was made for
+};
+constexpr int kLowestVertexGroupSize = 24;
+
+// `only` (optional): just these vertex indices (others and out-of-range ones are left out).
+LowestVertexSearch PrepareLowestVertexSearch(const SkinnedMesh& mesh, const std::vector<int>* only = nullptr);
+
+// LowestSkinnedHeight(mesh, world_from_joint, up, vertex, main_joint, only) for the `only`
+// the search was prepared with. A pose with another joint count than the mesh falls back to
+// the reference.
+double LowestSkinnedHeight(const SkinnedMesh& mesh, const LowestVertexSearch& search,
+                           const std::vector<Transform>& world_from_joint, const Vec3& up, int* vertex = nullptr,
+                           int* main_joint = nullptr);
 
 // The rig joint with the largest weight on vertex `v` (-1 when it has none).
 int HeaviestJoint(const SkinnedMesh& mesh, int v);

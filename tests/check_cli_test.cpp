@@ -295,6 +295,82 @@ TEST_F(CheckTest, SwappedLegsAreImplausibleRoles) {
   EXPECT_EQ(role_lines, (std::set<int>{left + 2, right + 2}));
 }
 
+// Issue 13: `check` shows the retarget summary's measures of the cfg as applied (the floor:
+// lowest leg vertex and whole mesh; planted-foot slide of source and target; hips rotation
+// change), in text and JSON, with the same numbers as `solve --report` for the solver's own
+// cfg. They never change the exit code: --floor none sinks Bandai's walk into CesiumMan's
+// floor and check still exits as before.
+TEST(CheckCli, ShowsTheRetargetMeasuresOfTheCfgAsApplied) {
+  TempDir dir;
+  const std::string source = SharedDataset("bvh/bandai_namco/dataset-1_walk_normal_002.bvh");
+  const std::string target = SharedDataset("gltf/khronos_cesium/CesiumMan_embedded.gltf");
+  const std::string cfg = dir.File("walk.cfg"), report = dir.File("walk.json");
+  const auto solve = RunCli({"solve", source, target, "-o", cfg, "--report", report});
+  ASSERT_EQ(solve.exit_code, 0) << solve.err;
+  const json solved = json::parse(testing::ReadFile(report))["measure"];
+  const auto r = RunCli({"check", source, target, "--cfg", cfg, "--json"});
+  ASSERT_NE(r.exit_code, 2) << r.err;
+  const json j = json::parse(r.out);
+  ASSERT_TRUE(j.contains("measure")) << r.out;
+  const json& m = j["measure"];
+  ASSERT_TRUE(m["measured"].get<bool>()) << m.dump(2);
+  ASSERT_TRUE(m["floor"]["min_leg"].is_number()) << m.dump(2);
+  ASSERT_TRUE(m["floor"]["whole_mesh_min_leg"].is_number()) << m.dump(2);
+  ASSERT_TRUE(m["hips_change_max_deg"].is_number()) << m.dump(2);
+  EXPECT_NEAR(m["floor"]["min_leg"].get<double>(), solved["floor"]["min_leg"].get<double>(), 1e-9);
+  EXPECT_NEAR(m["floor"]["whole_mesh_min_leg"].get<double>(), solved["floor"]["whole_mesh_min_leg"].get<double>(), 1e-9);
+  EXPECT_NEAR(m["hips_change_max_deg"].get<double>(), solved["hips_change_max_deg"].get<double>(), 1e-9);
+  EXPECT_NEAR(m["mean_deg"].get<double>(), solved["mean_deg"].get<double>(), 1e-9);
+  ASSERT_EQ(m["feet"].size(), 2u) << m.dump(2);
+  ASSERT_EQ(solved["feet"].size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    for (const char* side : {"source", "target"}) {
+      const json& a = m["feet"][i][side]["slide_mean_leg_per_s"];
+      ASSERT_TRUE(a.is_number()) << m.dump(2);
+      EXPECT_NEAR(a.get<double>(), solved["feet"][i][side]["slide_mean_leg_per_s"].get<double>(), 1e-9);
+    }
+  }
+  // The text shows the same lines as the retarget summary.
+  const auto text = RunCli({"check", source, target, "--cfg", cfg});
+  EXPECT_EQ(text.exit_code, r.exit_code);
+  EXPECT_NE(text.out.find("retarget measures of the cfg as applied (scale "), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("  lowest leg vertex "), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("whole mesh "), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("  feet: "), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("hips rotation change vs source max "), std::string::npos) << text.out;
+  // --floor none: the plain scaled root sinks the walk, and the exit code does not change.
+  const auto sunk = RunCli({"check", source, target, "--cfg", cfg, "--json", "--floor", "none"});
+  EXPECT_EQ(sunk.exit_code, r.exit_code) << sunk.out;
+  const json ms = json::parse(sunk.out)["measure"];
+  EXPECT_LT(ms["floor"]["min_leg"].get<double>(), m["floor"]["min_leg"].get<double>() - 0.1) << ms.dump(2);
+  EXPECT_LT(ms["floor"]["min_leg"].get<double>(), -0.07);
+}
+
+// Without a skinned mesh (a BVH target) the floor is "not measured" with the reason, in text
+// and JSON (null), never 0; a cfg that cannot be applied has no measures, and says why.
+TEST(CheckCli, MeasuresThatCannotBeComputedSaySo) {
+  TempDir dir;
+  const std::string source = SharedDataset("bvh/assimp_cmu/01_01.bvh");
+  const std::string cfg = dir.File("self.cfg");
+  ASSERT_EQ(RunCli({"solve", source, source, "-o", cfg}).exit_code, 0);
+  const auto r = RunCli({"check", source, source, "--cfg", cfg, "--json"});
+  ASSERT_NE(r.exit_code, 2) << r.err;
+  const json m = json::parse(r.out)["measure"];
+  ASSERT_TRUE(m["measured"].get<bool>()) << m.dump(2);
+  EXPECT_TRUE(m["floor"]["min_leg"].is_null()) << m.dump(2);
+  EXPECT_NE(m["floor"]["how"].get<std::string>().find("no skin"), std::string::npos) << m.dump(2);
+  const auto text = RunCli({"check", source, source, "--cfg", cfg});
+  EXPECT_NE(text.out.find("  lowest leg vertex: not measured: no skin"), std::string::npos) << text.out;
+  std::string bad = testing::ReadFile(cfg);
+  bad += "0;999;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n";  // a target index past the rig: apply refuses it
+  WriteFile(dir.File("bad.cfg"), bad);
+  const auto refused = RunCli({"check", source, source, "--cfg", dir.File("bad.cfg"), "--json"});
+  EXPECT_EQ(refused.exit_code, 2);
+  const json mr = json::parse(refused.out)["measure"];
+  EXPECT_FALSE(mr["measured"].get<bool>());
+  EXPECT_NE(mr["why_not"].get<std::string>().find("cannot be applied"), std::string::npos) << mr.dump(2);
+}
+
 // Issue 15 item 13: a cfg without a bone line is what `apply` refuses (exit 2, on stderr);
 // a missing line is a problem the check found (exit 1); counts are singular when one.
 TEST(CheckCli, EmptyCfgIsBadInputAndSaysSoOnStderr) {

@@ -3,6 +3,8 @@
 // floor by `--floor source` (cfg/foot_ground.h), and `render` drawing the lifted output.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -159,6 +161,87 @@ TEST(FootGround, LongFeetStayAboveTheFloorWhileTheSourceToesTouchIt) {
     // The directions the measure judges do not move (the robot's feet are leaves).
     EXPECT_NEAR(after.mean_deg, before.mean_deg, 0.01);
   }
+}
+
+// The lowest-vertex search (src/skinned_mesh.h LowestVertexSearch) against the reference
+// that skins every vertex: the same height, vertex and joint, bit for bit, on every shared
+// glTF rig posed by real clips (grounded feet included), for the whole mesh, each grounded
+// foot's vertices and every third vertex, along the rig's up and along a tilted axis.
+TEST(LowestVertexSearch, EqualsSkinningEveryVertexOnRealRigsAndClips) {
+  const char* rigs[] = {kRobot, "gltf/quaternius_cc0/Wizard.glb", "gltf/raylib_cc0/girl.glb",
+                        "gltf/khronos_cesium/CesiumMan_embedded.gltf", "gltf/khronos_cesium/RiggedFigure.glb"};
+  const char* clips[] = {kCmu, kBandaiWalk, "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh"};
+  std::int64_t compared = 0, pruned_groups = 0, total_groups = 0;
+  for (const char* rig : rigs) {
+    for (const char* clip : clips) {
+      SCOPED_TRACE(std::string(clip) + " -> " + rig);
+      const app::SolvedPair solved = Solve(SharedDataset(clip), SharedDataset(rig));
+      const ApplyOptions apply = Apply(solved, "source");
+      SkinnedMesh mesh;
+      ASSERT_TRUE(LoadSkinnedMesh(solved.rig, &mesh).ok());
+      std::vector<std::vector<int>> subsets = {{}};  // {} = every vertex
+      if (apply.feet) {
+        for (const GroundedFoot& foot : apply.feet->feet) subsets.push_back(foot.vertices);
+      }
+      std::vector<int> thirds;
+      for (int v = 0; v < static_cast<int>(mesh.bind_positions.size()); v += 3) thirds.push_back(v);
+      subsets.push_back(thirds);
+      std::vector<LowestVertexSearch> searches;
+      for (const std::vector<int>& subset : subsets) {
+        searches.push_back(PrepareLowestVertexSearch(mesh, subset.empty() ? nullptr : &subset));
+      }
+      const Vec3 ups[] = {GuessUpAxis(solved.rig.skeleton), Vec3(0.3, 1.0, -0.2).normalized()};
+      const ApplyPlan plan = MakeApplyPlan(solved.source, solved.rig, solved.cfg, apply);
+      ApplyScratch scratch;
+      std::vector<Transform> local(plan.target_rest_local.size()), world;
+      const std::int64_t step = std::max<std::int64_t>(1, solved.source.num_frames / 400);
+      for (std::int64_t f = 0; f < solved.source.num_frames; f += step) {
+        ApplyPlannedFrame(plan, solved.source, f, &scratch, local.data());
+        LocalToWorld(solved.rig.skeleton, local, &world);
+        for (const Vec3& up : ups) {
+          for (size_t i = 0; i < subsets.size(); ++i) {
+            int v_ref = -2, j_ref = -2, v_fast = -3, j_fast = -3;
+            const double ref = LowestSkinnedHeight(mesh, world, up, &v_ref, &j_ref,
+                                                   subsets[i].empty() ? nullptr : &subsets[i]);
+            const double fast = LowestSkinnedHeight(mesh, searches[i], world, up, &v_fast, &j_fast);
+            ASSERT_EQ(ref, fast) << "frame " << f << " subset " << i;
+            ASSERT_EQ(v_ref, v_fast) << "frame " << f << " subset " << i;
+            ASSERT_EQ(j_ref, j_fast) << "frame " << f << " subset " << i;
+            ++compared;
+          }
+        }
+      }
+      total_groups += static_cast<std::int64_t>(searches[0].groups.size());
+      pruned_groups += static_cast<std::int64_t>(searches[0].groups.size() > 1);
+    }
+  }
+  std::printf("  %lld lowest-vertex searches equal to the reference\n", static_cast<long long>(compared));
+  EXPECT_GT(compared, 1000);
+  EXPECT_EQ(pruned_groups, 15) << "every rig's mesh splits into groups (" << total_groups << " in all)";
+}
+
+TEST(LowestVertexSearch, EmptyAndUnskinnedVertices) {
+  // No vertex: infinity and -1, as the reference. A vertex without weights stands at its
+  // bind position, as in the reference.
+  SkinnedMesh mesh;
+  mesh.joint_from_bind.assign(1, Eigen::Matrix4d::Identity());
+  const std::vector<Transform> world = {Transform::Identity()};
+  int v = 7, j = 7;
+  const LowestVertexSearch none = PrepareLowestVertexSearch(mesh);
+  EXPECT_EQ(LowestSkinnedHeight(mesh, none, world, Vec3::UnitY(), &v, &j), std::numeric_limits<double>::infinity());
+  EXPECT_EQ(v, -1);
+  EXPECT_EQ(j, -1);
+  mesh.bind_positions = {Eigen::Vector3f(0, 2, 0), Eigen::Vector3f(0, -1, 0), Eigen::Vector3f(0, 1, 0)};
+  mesh.joints = {{0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}};
+  mesh.weights = {{1, 0, 0, 0}, {0, 0, 0, 0}, {1, 0, 0, 0}};
+  Transform down = Transform::Identity();
+  down.translation = Vec3(0, -5, 0);  // moves the skinned vertices, not the unskinned one
+  const LowestVertexSearch all = PrepareLowestVertexSearch(mesh);
+  EXPECT_EQ(LowestSkinnedHeight(mesh, all, {down}, Vec3::UnitY(), &v, &j), -4.0);
+  EXPECT_EQ(v, 2);
+  EXPECT_EQ(LowestSkinnedHeight(mesh, all, world, Vec3::UnitY(), &v, &j), -1.0);
+  EXPECT_EQ(v, 1);
+  EXPECT_EQ(j, -1);
 }
 
 TEST(FootGround, ClassicAndFloorNoneLeaveTheFeetAlone) {

@@ -142,10 +142,12 @@ double SourceGroundHeight(const RawBvh& source, int source_root) {
 }
 
 // The target nodes of the toes and feet roles (as `map` pairs the two skeletons) that a cfg
-// line drives and that are not aimed: leaves, without a child node (a foot with a child is
-// aimed at the source's toes through it, and turning it would turn that segment away from
-// the source's; a leaf keeps its rest relation, README "Leaves"). Toes first: a toe bent
-// into the floor is turned before its foot is.
+// line drives and that no driven node hangs below: leaves, and feet whose toes no source
+// joint drives (they follow the foot rigidly, so turning the foot turns no driven segment;
+// Biovision's toeless ankles onto CesiumMan and RiggedFigure put those toes 0.09 leg lengths
+// under the floor). A foot whose toes are driven is aimed at the source's toes through them
+// and is left alone; its toes are turned. Toes first: a toe bent into the floor is turned
+// before its foot is.
 std::vector<int> DrivenTargetFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg) {
   Mapping mapping;
   std::vector<int> feet;
@@ -155,11 +157,14 @@ std::vector<int> DrivenTargetFeet(const RawBvh& source, const Rig& rig, const Cf
   for (const CfgLine& line : cfg.lines) {
     if (line.target >= 0 && line.target < s.size()) driven[line.target] = true;
   }
-  auto has_child = [&](int node) { return !s.Children(node).empty(); };
+  std::vector<bool> driven_below(s.size(), false);
+  for (int j = s.size() - 1; j >= 0; --j) {  // children come after their parents
+    if (s.parents[j] != kNoParent && (driven[j] || driven_below[j])) driven_below[s.parents[j]] = true;
+  }
   for (const char* role : {"LeftToes", "RightToes", "LeftFoot", "RightFoot"}) {
     for (const BonePair& pair : mapping.pairs) {
       if (pair.role != role || pair.target < 0 || pair.target >= s.size()) continue;
-      if (driven[pair.target] && !has_child(pair.target)) feet.push_back(pair.target);
+      if (driven[pair.target] && !driven_below[pair.target]) feet.push_back(pair.target);
     }
   }
   return feet;

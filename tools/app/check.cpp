@@ -13,6 +13,8 @@
 #include "cfg/bone_measure.h"
 #include "cfg/limb_error.h"
 #include "heuristics/mapping.h"
+#include "tools/app/app.h"
+#include "tools/app/app_solve.h"
 #include "src/skeleton.h"
 
 namespace bvhfit::app {
@@ -79,6 +81,90 @@ double RotationAngleDeg(const Mat3& a, const Mat3& b) { return RadToDeg(AngleBet
 std::string Plural(size_t n, const char* noun) { return fmt::format("{} {}{}", n, noun, n == 1 ? "" : "s"); }
 
 std::string Deg(double v) { return std::isfinite(v) ? fmt::format("{:.3f}", v) : "-"; }
+
+// The retarget summary's measures of the usable lines as `apply` would write them (see
+// CheckReport::measure): the scale as apply chooses it, the floor option, at most
+// kMeasureFrames evenly spaced frames. Not measured when the cfg cannot be applied.
+Status MeasureAsApplied(const RawBvh& source, const Rig& target, const Cfg& valid, const CheckOptions& options,
+                        const std::vector<MeasuredPair>& pairs, std::int64_t reference_frame, CheckReport* report) {
+  report->measured = false;
+  if (report->HasBadInput()) {
+    report->measure_why_not = "the cfg cannot be applied as it is (see the problems)";
+    return Status::Ok();
+  }
+  if (valid.lines.empty()) {
+    report->measure_why_not = "no usable cfg line";
+    return Status::Ok();
+  }
+  ApplyOptions apply;
+  apply.target_from_source_axes = options.target_from_source_axes;
+  apply.classic = options.classic;
+  CfgProvenance provenance;
+  std::string scale_note = "scale from the cfg's comment line";
+  if (options.scale.empty() && ParseCfgComment(valid.comment, &provenance)) {
+    apply.scale = provenance.scale;
+  } else if (Status s = ScaleFromOption(options.scale.empty() ? "auto" : options.scale, source, target, &apply.scale,
+                                        &scale_note);
+             !s) {
+    return s;
+  }
+  if (Status s = FloorFromOption(options.floor, source, target, valid, &apply); !s) return s;
+  report->measure_setup = fmt::format("scale {:.6g} ({}), --floor {}{}", apply.scale, scale_note, options.floor,
+                                      options.classic ? ", --classic" : "");
+  const std::int64_t step = std::max<std::int64_t>(1, (source.num_frames + kMeasureFrames - 1) / kMeasureFrames);
+  if (Status s = MeasureRetarget(source, target, valid, apply, pairs, reference_frame, step, &report->measure); !s) {
+    return s;
+  }
+  report->measured = true;
+  return Status::Ok();
+}
+
+std::string FormatMeasures(const CheckReport& report) {
+  if (!report.measured) return "retarget measures: not measured: " + report.measure_why_not + "\n";
+  const BoneMeasureStats& m = report.measure;
+  std::string out = fmt::format("retarget measures of the cfg as applied ({}):\n", report.measure_setup);
+  out += "  " + FormatMeasureLine(m) + "\n";
+  out += "  " + FormatFloorLine(m) + "\n";
+  for (const FootMeasure& foot : m.feet) out += "  feet: " + FormatFootMeasure(foot) + "\n";
+  for (const std::string& n : m.not_measured) out += "  not measured: " + n + "\n";
+  return out;
+}
+
+nlohmann::json MeasuresJson(const CheckReport& report) {
+  using json = nlohmann::json;
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  if (!report.measured) return json{{"measured", false}, {"why_not", report.measure_why_not}};
+  const BoneMeasureStats& m = report.measure;
+  json feet = json::array();
+  for (const FootMeasure& f : m.feet) {
+    auto side = [&](const FootSideMeasure& x) {
+      return json{{"slide_mean_leg_per_s", num(x.slide_mean_leg_per_s)},
+                  {"slide_max_leg_per_s", num(x.slide_max_leg_per_s)},
+                  {"penetration_max_leg", num(x.penetration_max_leg)}};
+    };
+    feet.push_back({{"foot", f.name}, {"source", side(f.source)}, {"target", side(f.target)}});
+  }
+  // The keys of `retarget --report`'s "measure".
+  return json{{"measured", true},
+              {"applied_with", report.measure_setup},
+              {"mean_deg", num(m.mean_deg)},
+              {"p95_deg", num(m.p95_deg)},
+              {"max_deg", num(m.max_deg)},
+              {"frames", m.frames},
+              {"hips_change_max_deg", num(m.hips_change_max_deg)},
+              {"hips_change_frames_over_5", m.hips_change_frames_over_5},
+              {"floor",
+               {{"min_leg", num(m.floor_min_leg)},
+                {"mean_leg", num(m.floor_mean_leg)},
+                {"worst_frame", m.floor_worst_frame},
+                {"worst_joint", m.floor_worst_joint},
+                {"whole_mesh_min_leg", num(m.floor_any_min_leg)},
+                {"whole_mesh_worst_joint", m.floor_any_worst_joint},
+                {"how", m.floor_how},
+                {"source_min_leg", num(m.source_floor_min_leg)}}},
+              {"feet", feet},
+              {"not_measured", m.not_measured}};
+}
 
 }  // namespace
 
@@ -431,7 +517,7 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
   }
   std::stable_sort(report->problems.begin(), report->problems.end(),
                    [](const CheckProblem& a, const CheckProblem& b) { return a.line_number < b.line_number; });
-  return Status::Ok();
+  return MeasureAsApplied(source, target, valid, options, measure_input.pairs, measure_reference_frame, report);
 }
 
 int CheckExitCode(const CheckReport& report) {
@@ -461,6 +547,7 @@ std::string FormatCheckTable(const CheckReport& report) {
     if (l.over && !l.suggested_line.empty()) out += fmt::format("      suggested: {}\n", l.suggested_line);
   }
   for (const CheckProblem& p : report.problems) out += fmt::format("{}: {}\n", p.kind, p.message);
+  out += FormatMeasures(report);
   out += fmt::format("{} of {} over {:.2f} deg, {}\n", report.OverCount(), Plural(report.lines.size(), "line"),
                      report.threshold_deg, Plural(report.problems.size(), "problem"));
   return out;
@@ -506,6 +593,7 @@ std::string CheckReportToJson(const CheckReport& report) {
     problems.push_back({{"line", p.line_number}, {"kind", p.kind}, {"message", p.message}, {"bad_input", p.bad_input}});
   }
   j["problems"] = problems;
+  j["measure"] = MeasuresJson(report);
   return j.dump(2) + "\n";
 }
 

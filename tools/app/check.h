@@ -41,6 +41,7 @@
 #include <vector>
 
 #include "cfg/apply.h"
+#include "cfg/bone_measure.h"
 #include "cfg/cfg.h"
 #include "solver/solve.h"
 #include "src/bvh.h"
@@ -55,6 +56,10 @@ struct CheckOptions {
   bool classic = false;                             // as `apply --classic`
   SourcePoseKind source_pose = SourcePoseKind::kAuto;  // for the comparison solve
   std::int64_t reference_frame = 0;
+  // The retarget measures (below) apply the cfg as `apply` would write it: `scale` "S" or
+  // "auto", empty = the scale in the cfg's comment line, else auto; `floor` source | none.
+  std::string scale;
+  std::string floor = "source";
 };
 
 // A problem tied to a cfg line (0 for the file as a whole).
@@ -93,6 +98,14 @@ struct CheckReport {
   std::string source_pose_used;  // of the comparison solve
   std::vector<CheckLine> lines;  // in file order, every line that parsed
   std::vector<CheckProblem> problems;
+  // The retarget summary's measures of the cfg as applied (cfg/bone_measure.h, the same
+  // MeasureRetarget as `retarget`: bone directions, hips rotation change, the floor: lowest
+  // leg vertex and whole mesh, planted-foot slide of source and target). Shown, never judged:
+  // they do not change the exit code. `measured` false: measure_why_not says why.
+  bool measured = false;
+  std::string measure_why_not;
+  std::string measure_setup;  // the scale and floor the cfg was applied with
+  BoneMeasureStats measure;
 
   int OverCount() const;
   bool HasBadInput() const;
@@ -110,7 +123,8 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
 
 // 0 every line under the threshold and no problem, 1 a line over it or any problem that is
 // not bad input (role, missing line, no comparison solve), 2 bad input (a problem whose
-// `bad_input` is set: what `apply` refuses).
+// `bad_input` is set: what `apply` refuses). The retarget measures (floor, feet, hips) never
+// change it: a hand cfg is judged by its lines; a sinking foot can come from the rigs.
 int CheckExitCode(const CheckReport& report);
 
 std::string FormatCheckTable(const CheckReport& report);

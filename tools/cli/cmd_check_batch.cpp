@@ -26,6 +26,8 @@ struct CheckArgs {
   std::string rest = "bind";
   std::string source_pose = "auto";
   bool classic = false;
+  std::string scale;             // empty: the cfg's comment line, else auto (as apply)
+  std::string floor = "source";  // for the retarget measures, as apply
   std::string picture;  // --picture: the cfg applied as it is (tools/render/render.h)
 };
 
@@ -38,6 +40,8 @@ int RunCheck(const CheckArgs& args) {
   app::CheckOptions options;
   options.threshold_deg = args.threshold_deg;
   options.classic = args.classic;
+  options.scale = args.scale;
+  options.floor = args.floor;
   if (Status s = ParseSourcePose(args.source_pose, &options.source_pose, &options.reference_frame); !s) {
     return app::ReportError(s);
   }
@@ -143,6 +147,12 @@ void RegisterCheckBatchCommands(CLI::App& app) {
   c->add_option("--source-pose", check->source_pose, "reference pose of the comparison solve: rest, frame:N, auto")
       ->capture_default_str();
   c->add_flag("--classic", check->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
+  c->add_option("--scale", check->scale,
+                "the retarget measures (floor, feet) apply the cfg with this scale: S or auto (default: the cfg's comment line, else auto)");
+  c->add_option("--floor", check->floor,
+                "the retarget measures apply the cfg with this floor, as apply: source (default) or none; they never change the exit code")
+      ->check(CLI::IsMember({"source", "none"}))
+      ->capture_default_str();
   c->add_option("--picture", check->picture, "also write a contact sheet of source and target (OUT.png or .gif)");
   c->callback([check]() { ExitCode() = RunCheck(*check); });
 
