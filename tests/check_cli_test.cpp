@@ -41,14 +41,14 @@ class CheckTest : public ::testing::Test {
     solved_ = new Cfg;
     ASSERT_TRUE(ReadBvhFile(*source_path_, BvhReadOptions{}, source_).ok());
     ASSERT_TRUE(LoadRig(*target_path_, RigLoadOptions{}, target_).ok());
-    // The same solve `check` runs for its comparison (auto source pose, auto up axis).
+    // The same solve `check` runs for its comparison (rest source pose, auto up axis).
     Mat3 c;
     ASSERT_TRUE(app::TargetAxesFromOption("auto", *target_, &c).ok());
     Mapping mapping;
     ASSERT_TRUE(MapSkeletons(BvhSkeleton(*source_), target_->skeleton, MapOptions{}, &mapping).ok());
     SolveOptions options;
     options.target_from_source_axes = c;
-    options.source_pose = SourcePoseKind::kAuto;
+    options.source_pose = SourcePoseKind::kRest;
     SolveReport report;
     ASSERT_TRUE(SolveCfg(*source_, *target_, mapping, options, solved_, &report).ok());
     ASSERT_GE(solved_->lines.size(), 10u) << "the pair should map a whole humanoid";
@@ -317,17 +317,18 @@ TEST(CheckCli, ShowsTheRetargetMeasuresOfTheCfgAsApplied) {
   ASSERT_TRUE(m["floor"]["min_leg"].is_number()) << m.dump(2);
   ASSERT_TRUE(m["floor"]["whole_mesh_min_leg"].is_number()) << m.dump(2);
   ASSERT_TRUE(m["hips_change_max_deg"].is_number()) << m.dump(2);
-  EXPECT_NEAR(m["floor"]["min_leg"].get<double>(), solved["floor"]["min_leg"].get<double>(), 1e-9);
-  EXPECT_NEAR(m["floor"]["whole_mesh_min_leg"].get<double>(), solved["floor"]["whole_mesh_min_leg"].get<double>(), 1e-9);
-  EXPECT_NEAR(m["hips_change_max_deg"].get<double>(), solved["hips_change_max_deg"].get<double>(), 1e-9);
-  EXPECT_NEAR(m["mean_deg"].get<double>(), solved["mean_deg"].get<double>(), 1e-9);
+  // The cfg file holds its angles to 4 decimals: the same numbers within that rounding.
+  EXPECT_NEAR(m["floor"]["min_leg"].get<double>(), solved["floor"]["min_leg"].get<double>(), 1e-5);
+  EXPECT_NEAR(m["floor"]["whole_mesh_min_leg"].get<double>(), solved["floor"]["whole_mesh_min_leg"].get<double>(), 1e-5);
+  EXPECT_NEAR(m["hips_change_max_deg"].get<double>(), solved["hips_change_max_deg"].get<double>(), 1e-3);
+  EXPECT_NEAR(m["mean_deg"].get<double>(), solved["mean_deg"].get<double>(), 1e-3);
   ASSERT_EQ(m["feet"].size(), 2u) << m.dump(2);
   ASSERT_EQ(solved["feet"].size(), 2u);
   for (size_t i = 0; i < 2; ++i) {
     for (const char* side : {"source", "target"}) {
       const json& a = m["feet"][i][side]["slide_mean_leg_per_s"];
       ASSERT_TRUE(a.is_number()) << m.dump(2);
-      EXPECT_NEAR(a.get<double>(), solved["feet"][i][side]["slide_mean_leg_per_s"].get<double>(), 1e-9);
+      EXPECT_NEAR(a.get<double>(), solved["feet"][i][side]["slide_mean_leg_per_s"].get<double>(), 1e-5);
     }
   }
   // The text shows the same lines as the retarget summary.

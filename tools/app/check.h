@@ -54,7 +54,9 @@ struct CheckOptions {
   double threshold_deg = 5.0;
   Mat3 target_from_source_axes = Mat3::Identity();  // C
   bool classic = false;                             // as `apply --classic`
-  SourcePoseKind source_pose = SourcePoseKind::kAuto;  // for the comparison solve
+  // For the comparison solve and the measures' reference pose: rest, as `solve` and
+  // `retarget` default to, so that the solver's own cfg is judged as they measured it.
+  SourcePoseKind source_pose = SourcePoseKind::kRest;
   std::int64_t reference_frame = 0;
   // The retarget measures (below) apply the cfg as `apply` would write it: `scale` "S" or
   // "auto", empty = the scale in the cfg's comment line, else auto; `floor` source | none.

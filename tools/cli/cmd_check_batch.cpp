@@ -24,7 +24,7 @@ struct CheckArgs {
   std::string target_up = "auto";
   std::string source_up = "auto";
   std::string rest = "bind";
-  std::string source_pose = "auto";
+  std::string source_pose = "rest";  // as solve and retarget
   bool classic = false;
   std::string scale;             // empty: the cfg's comment line, else auto (as apply)
   std::string floor = "source";  // for the retarget measures, as apply
@@ -144,7 +144,7 @@ void RegisterCheckBatchCommands(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--rest", check->rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
       ->transform(CLI::IsMember({"bind", "node"}, CLI::ignore_case));
-  c->add_option("--source-pose", check->source_pose, "reference pose of the comparison solve: rest, frame:N, auto")
+  c->add_option("--source-pose", check->source_pose, "reference pose of the comparison solve and the measures: rest (as solve and retarget), frame:N, auto")
       ->capture_default_str();
   c->add_flag("--classic", check->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
   c->add_option("--scale", check->scale,
