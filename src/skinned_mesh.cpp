@@ -444,7 +444,8 @@ double LowestSkinnedHeight(const SkinnedMesh& mesh, const LowestVertexSearch& se
   std::vector<Eigen::Vector4d> rows(world_from_joint.size(), Eigen::Vector4d::Zero());
   for (int j : search.joints) rows[j] = HeightRow(plain, world_from_joint[j], mesh.joint_from_bind[j]);
   // Per group: the lowest height any of its vertices can have in this pose.
-  std::vector<std::pair<double, int>> bounds(search.groups.size());
+  std::vector<double> bounds(search.groups.size());
+  size_t first = 0;
   for (size_t i = 0; i < search.groups.size(); ++i) {
     const LowestVertexSearch::Group& g = search.groups[i];
     double bound;
@@ -459,19 +460,23 @@ double LowestSkinnedHeight(const SkinnedMesh& mesh, const LowestVertexSearch& se
       bound = std::min(g.weight_min * m, g.weight_max * m);
     }
     if (std::isnan(bound)) bound = -std::numeric_limits<double>::infinity();  // a NaN pose: visit, as the reference
-    bounds[i] = {bound, static_cast<int>(i)};
+    bounds[i] = bound;
+    if (bound < bounds[first]) first = i;
   }
-  std::sort(bounds.begin(), bounds.end());
   double lowest = std::numeric_limits<double>::infinity();
   int best = -1;
-  for (const auto& [bound, index] : bounds) {
-    if (bound > lowest) break;  // every later group is higher still
-    const LowestVertexSearch::Group& g = search.groups[index];
+  auto visit = [&](const LowestVertexSearch::Group& g) {
     for (int i = g.first; i < g.first + g.count; ++i) {
       const int v = search.vertices[i];
       const double h = VertexHeight(mesh, rows, plain, static_cast<size_t>(v));
       if (h < lowest || (h == lowest && v < best)) lowest = h, best = v;
     }
+  };
+  // The group with the lowest bound first: its lowest vertex is usually the answer, and
+  // every group whose bound lies above it is skipped unskinned.
+  if (!search.groups.empty()) visit(search.groups[first]);
+  for (size_t i = 0; i < search.groups.size(); ++i) {
+    if (i != first && !(bounds[i] > lowest)) visit(search.groups[i]);
   }
   if (vertex) *vertex = best;
   if (main_joint) *main_joint = best >= 0 ? HeaviestJoint(mesh, best) : -1;

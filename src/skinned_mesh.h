@@ -54,8 +54,8 @@ double LowestSkinnedHeight(const SkinnedMesh& mesh, const std::vector<Transform>
 // longest side of their box until a group holds at most kLowestVertexGroupSize. A vertex's
 // height is a weighted sum of affine functions of its bind position, one per joint it is
 // skinned to, so per pose a group's lowest possible height is at least (sum of its weights)
-// x (the lowest of those functions over the group's box). Groups are visited from the lowest
-// bound up and skipped once their bound is above the lowest vertex found: the result (height,
+// x (the lowest of those functions over the group's box). The group with the lowest bound is
+// skinned first, then every group whose bound is not above the lowest vertex found: the result (height,
 // vertex and main joint) is the reference's, bit for bit (the same arithmetic per vertex; ties
 // go to the lower vertex index, as the reference's ascending scan gives them).
 struct LowestVertexSearch {

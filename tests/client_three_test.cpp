@@ -179,6 +179,25 @@ TEST_F(ThreeClient, TwelvePairsMeetTheGoal) {
   }
 }
 
+// Issue 13's last two floor pairs: Biovision 10_01 (ankles ending in a sole marker, no toes)
+// onto CesiumMan and RiggedFigure (feet with a toe joint). Before: lowest leg vertex -0.11
+// and -0.13 leg lengths (toes aimed at the floor); the same goal as the pairs above.
+TEST_F(ThreeClient, ToelessBiovisionFeetStayOnTheFloor) {
+  for (const char* rig : {kCesium, "gltf/khronos_cesium/RiggedFigure.glb"}) {
+    SCOPED_TRACE(rig);
+    const CheckResult r = Retarget(SharedDataset("bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh"), SharedDataset(rig));
+    ASSERT_TRUE(r.json.is_object() && r.json.contains("pairs")) << r.log;
+    ExpectPairs(r, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
+    ASSERT_TRUE(r.json.contains("floor") && r.json["floor"].contains("legs_min_leg")) << r.log;
+    const nlohmann::json& floor = r.json["floor"];
+    const double legs = floor["legs_min_leg"].get<double>();
+    std::printf("  lowest leg vertex %.3f leg lengths (%s), source's own %.3f: limit %.3f\n", legs,
+                floor.value("legs_worst_node", std::string("?")).c_str(), floor.value("source_min_leg", 0.0),
+                kFloorGoalLeg);
+    EXPECT_GE(legs, kFloorGoalLeg);
+  }
+}
+
 TEST_F(ThreeClient, ZUpWalkOntoRobotStandsUpright) {
   // The MHX walk is Z-up (`info`: +Z). Before --source-up the robot lay on its back:
   // hips -> neck 98-102 degrees from +Y in every frame. three.js turns the source itself

@@ -163,6 +163,47 @@ TEST(FootGround, LongFeetStayAboveTheFloorWhileTheSourceToesTouchIt) {
   }
 }
 
+// Biovision-style ankles end in an End Site straight under the ankle (a sole marker, no
+// toes). Aimed along it, CesiumMan's and RiggedFigure's feet (ankle -> toe joint 41 deg off
+// the shin) pointed their toes into the floor in every frame: lowest leg vertex -0.17 and
+// -0.20 leg lengths under the rest floor (three.js: -0.11, -0.13). Such a foot is not aimed
+// (it keeps its rest relation to the shin, listed as not measured with the reason), and a
+// foot whose toes nothing drives is grounded like a leaf.
+TEST(FootGround, ToelessSourceFeetAreNotAimedAtTheirSoleMarkerAndStayOnTheFloor) {
+  for (const char* rig : {"gltf/khronos_cesium/CesiumMan_embedded.gltf", "gltf/khronos_cesium/RiggedFigure.glb"}) {
+    SCOPED_TRACE(rig);
+    const app::SolvedPair solved =
+        Solve(SharedDataset("bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh"), SharedDataset(rig));
+    const ApplyOptions grounded = Apply(solved, "source");
+    ASSERT_TRUE(grounded.feet != nullptr) << "the toeless feet are grounded";
+    EXPECT_EQ(grounded.feet->feet.size(), 2u);
+    // Against the rest floor, as three.js measures it (three_check's floor.legs_min_leg).
+    ApplyOptions against_rest = grounded;
+    against_rest.floor_height = std::numeric_limits<double>::quiet_NaN();
+    const BoneMeasureStats stats = Measure(solved, against_rest);
+    std::printf("  10_01 -> %s: lowest leg vertex %.3f leg lengths vs the rest floor (%s, frame %lld)\n", rig,
+                stats.floor_min_leg, stats.floor_worst_joint.c_str(), static_cast<long long>(stats.floor_worst_frame));
+    EXPECT_GE(stats.floor_min_leg, -0.07);
+    int feet = 0;
+    for (const BoneMeasureSpec& spec : stats.specs) {
+      if (spec.role != "LeftFoot" && spec.role != "RightFoot") continue;
+      ++feet;
+      EXPECT_EQ(spec.kind, BoneMeasureKind::kNotMeasured);
+      EXPECT_NE(spec.how.find("the source's foot ends along its shin"), std::string::npos) << spec.how;
+    }
+    EXPECT_EQ(feet, 2);
+    EXPECT_LT(stats.max_deg, 0.01);  // every other bone still follows the source exactly
+  }
+  // A source with toes (CMU 01_01) still aims the same rigs' feet at its toes.
+  const app::SolvedPair cmu = Solve(SharedDataset(kCmu), SharedDataset("gltf/khronos_cesium/CesiumMan_embedded.gltf"));
+  const BoneMeasureStats stats = Measure(cmu, Apply(cmu, "source"), 10);
+  for (const BoneMeasureSpec& spec : stats.specs) {
+    if (spec.role == "LeftFoot" || spec.role == "RightFoot") {
+      EXPECT_EQ(spec.kind, BoneMeasureKind::kSegment) << spec.how;
+    }
+  }
+}
+
 // The lowest-vertex search (src/skinned_mesh.h LowestVertexSearch) against the reference
 // that skins every vertex: the same height, vertex and joint, bit for bit, on every shared
 // glTF rig posed by real clips (grounded feet included), for the whole mesh, each grounded
