@@ -226,7 +226,7 @@ Status WriteOutput(const Source& source, const Rig& rig, const Cfg& cfg, const A
 struct CheckOptions {
   double threshold_deg = 5.0;
   std::string target_up = "auto";
-  std::string source_pose = "auto";  // of the comparison solve
+  std::string source_pose = "rest";  // of the comparison solve and the measures (as solve's)
   bool classic = false;
 };
 struct CheckResult {

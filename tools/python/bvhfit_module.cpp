@@ -398,6 +398,6 @@ PYBIND11_MODULE(bvhfit, m) {
         return report;
       },
       py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("threshold") = 5.0, py::arg("target_up") = "auto",
-      py::arg("source_pose") = "auto", py::arg("classic") = false,
+      py::arg("source_pose") = "rest", py::arg("classic") = false,
       "checks a cfg (a Cfg or a path): the dict `bvhfit check --json` prints (with the command's exit_code)");
 }
