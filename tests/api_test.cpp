@@ -171,6 +171,25 @@ TEST(ApiErrors, BadBvhCarriesTheCliMessageAndLocation) {
   EXPECT_EQ("bvhfit: " + s.message + "\n", cli.err);
 }
 
+// `check` reads its source as `solve` and the API do (one reader): a file that is not a
+// .bvh or .amc is refused with the same message, not parsed as a BVH.
+TEST(ApiErrors, CheckReadsTheSourceAsSolveAndTheApi) {
+  if (!FileExists(SharedDataset(kSource)) || !FileExists(SharedDataset(kTarget))) GTEST_SKIP() << "needs ../shared/datasets";
+  TempDir dir;
+  const std::string walk = dir.File("walk.txt");
+  WriteFile(walk, ReadFile(SharedDataset(kSource)));
+  api::Source source;
+  const api::Status s = api::LoadSource(walk, {}, &source);
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.message.find("expected a .bvh (or CMU .amc) source motion"), std::string::npos) << s.message;
+  WriteFile(dir.File("walk.cfg"), "# hand\n0;0;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n");
+  const CliResult check = RunCli({"check", walk, SharedDataset(kTarget), "--cfg", dir.File("walk.cfg")});
+  EXPECT_EQ(check.exit_code, 2);
+  EXPECT_EQ(check.err, "bvhfit: " + s.message + "\n");
+  const CliResult solve = RunCli({"solve", walk, SharedDataset(kTarget), "-o", dir.File("out.cfg")});
+  EXPECT_EQ(solve.err, check.err);
+}
+
 TEST(ApiErrors, BadCfgLineAndMissingFiles) {
   TempDir dir;
   api::Cfg cfg;

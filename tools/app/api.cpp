@@ -1,8 +1,9 @@
-// include/bvhfit/bvhfit.h over the application layer: each call is the CLI's own sequence
-// of tools/app functions (LoadSolveSource, LoadRig, MapSkeletons with the rig's hints,
-// ChooseSolveOptions + SolveCfg + MeasureSolved, ChooseApplyOptions + ApplyFrame,
-// WriteApplied, CheckCfg), so results and messages are the command's. The only work
-// here is converting between the public plain structs and the internal ones.
+// include/bvhfit/bvhfit.h over the application layer. Each call is the function the
+// command itself runs, so a change there changes both: LoadSolveSource (solve, retarget,
+// check), LoadRig, MapOntoRig (map, solve, retarget), ChooseSolveOptions + SolveMapping +
+// MeasureSolvedAsApplied (solve), PrepareApplied (apply before it writes), WriteApplied
+// (apply), CheckLoaded (check). The only work here is converting between the public plain
+// structs and the internal ones, one conversion per struct.
 #include "bvhfit/bvhfit.h"
 
 #include <cctype>
@@ -20,6 +21,7 @@
 #include "src/rig.h"
 #include "tools/app/app.h"
 #include "tools/app/app_apply.h"
+#include "tools/app/app_check.h"
 #include "tools/app/app_map.h"
 #include "tools/app/app_solve.h"
 #include "tools/app/check.h"
@@ -111,6 +113,10 @@ Status FromStatus(const bvhfit::Status& s, const std::vector<std::string>& files
 
 Status Error(const std::string& message) { return FromStatus(bvhfit::Status::Error(message)); }
 
+// One conversion per struct, each way.
+bvhfit::EulerDeg ToInternal(const EulerDeg& e) { return {e.x, e.y, e.z}; }
+EulerDeg FromInternal(const bvhfit::EulerDeg& e) { return {e.x, e.y, e.z}; }
+
 bvhfit::Cfg ToInternal(const Cfg& cfg) {
   bvhfit::Cfg out;
   out.comment = cfg.comment;
@@ -118,10 +124,10 @@ bvhfit::Cfg ToInternal(const Cfg& cfg) {
     bvhfit::CfgLine line;
     line.source = l.source;
     line.target = l.target;
-    line.pose_a = {l.pose_a.x, l.pose_a.y, l.pose_a.z};
-    line.pose_b = {l.pose_b.x, l.pose_b.y, l.pose_b.z};
-    line.fix_a = {l.fix_a.x, l.fix_a.y, l.fix_a.z};
-    line.fix_b = {l.fix_b.x, l.fix_b.y, l.fix_b.z};
+    line.pose_a = ToInternal(l.pose_a);
+    line.pose_b = ToInternal(l.pose_b);
+    line.fix_a = ToInternal(l.fix_a);
+    line.fix_b = ToInternal(l.fix_b);
     line.line_number = l.line_number;
     out.lines.push_back(line);
   }
@@ -136,10 +142,10 @@ Cfg FromInternal(const bvhfit::Cfg& cfg, const std::string& file_name) {
     CfgLine line;
     line.source = l.source;
     line.target = l.target;
-    line.pose_a = {l.pose_a.x, l.pose_a.y, l.pose_a.z};
-    line.pose_b = {l.pose_b.x, l.pose_b.y, l.pose_b.z};
-    line.fix_a = {l.fix_a.x, l.fix_a.y, l.fix_a.z};
-    line.fix_b = {l.fix_b.x, l.fix_b.y, l.fix_b.z};
+    line.pose_a = FromInternal(l.pose_a);
+    line.pose_b = FromInternal(l.pose_b);
+    line.fix_a = FromInternal(l.fix_a);
+    line.fix_b = FromInternal(l.fix_b);
     line.line_number = l.line_number;
     out.lines.push_back(line);
   }
@@ -149,10 +155,31 @@ Cfg FromInternal(const bvhfit::Cfg& cfg, const std::string& file_name) {
 // The name a cfg's errors carry: its file, else "cfg" (as cfg/apply.h's ApplyCfg).
 std::string CfgName(const Cfg& cfg) { return cfg.file_name.empty() ? std::string("cfg") : cfg.file_name; }
 
+// A loaded source and rig as the application layer holds them.
+struct Loaded {
+  const internal::SourceData& source;
+  const bvhfit::Rig& rig;
+};
 Status NeedLoaded(const Source& source, const Rig& rig) {
   if (!source.loaded()) return Error("no source loaded (call LoadSource first)");
   if (!rig.loaded()) return Error("no rig loaded (call LoadRig first)");
   return Status();
+}
+Loaded Of(const Source& source, const Rig& rig) { return Loaded{*Access::Of(source), Access::Of(rig)->rig}; }
+
+Mapping FromInternal(const bvhfit::Mapping& mapping, const Skeleton& source, const Skeleton& target) {
+  Mapping out;
+  for (const bvhfit::BonePair& p : mapping.pairs) {
+    out.pairs.push_back(BonePair{p.source, p.target, source.names[p.source], target.names[p.target], p.role,
+                                 p.confidence, p.reason});
+  }
+  out.unmapped_source = mapping.unmapped_source;
+  out.unmapped_target = mapping.unmapped_target;
+  out.warnings = mapping.warnings;
+  out.source_is_humanoid = mapping.source_is_humanoid;
+  out.target_is_humanoid = mapping.target_is_humanoid;
+  out.json = app::MappingJson(source, target, mapping);
+  return out;
 }
 
 // A (possibly edited) public mapping as the solver takes it; indices are checked.
@@ -180,7 +207,10 @@ Status ToInternal(const Mapping& mapping, const Skeleton& source, const Skeleton
   return Status();
 }
 
-app::ApplyArgs ApplyArgsOf(const internal::SourceData& source, const bvhfit::Rig& rig, const ApplyOptions& options) {
+// The public apply options as `apply`'s own arguments (tools/app/app_apply.h), for
+// PrepareApplied and WriteApplied. Options after the rotation retarget (floor, feet, root
+// motion, and any new one of their kind) are passed through here.
+app::ApplyArgs ToInternal(const internal::SourceData& source, const bvhfit::Rig& rig, const ApplyOptions& options) {
   app::ApplyArgs args;
   args.source = source.path;
   args.asf = source.asf;
@@ -188,6 +218,19 @@ app::ApplyArgs ApplyArgsOf(const internal::SourceData& source, const bvhfit::Rig
   args.target_up = options.target_up;
   args.scale = options.scale;
   args.floor = options.floor;
+  args.classic = options.classic;
+  return args;
+}
+
+app::CheckArgs ToInternal(const internal::SourceData& source, const bvhfit::Rig& rig, const std::string& cfg_name,
+                          const CheckOptions& options) {
+  app::CheckArgs args;
+  args.source = source.path;
+  args.target = rig.path;
+  args.cfg = cfg_name;
+  args.threshold_deg = options.threshold_deg;
+  args.target_up = options.target_up;
+  args.source_pose = options.source_pose;
   args.classic = options.classic;
   return args;
 }
@@ -287,8 +330,7 @@ Status LoadRig(const std::string& path, const RigOptions& options, Rig* out) {
 
 Status Map(const Source& source, const Rig& rig, const MapOptions& options, Mapping* out) {
   if (Status s = NeedLoaded(source, rig); !s) return s;
-  const internal::SourceData& src = *Access::Of(source);
-  const bvhfit::Rig& target = Access::Of(rig)->rig;
+  const Loaded in = Of(source, rig);
   bvhfit::MapOptions map_options;
   if (!options.overrides_file.empty()) {
     if (bvhfit::Status s = ReadMapOverrides(options.overrides_file, &map_options.overrides); !s) {
@@ -303,22 +345,11 @@ Status Map(const Source& source, const Rig& rig, const MapOptions& options, Mapp
     o.file_name = "MapOptions.overrides";
     map_options.overrides.push_back(std::move(o));
   }
-  map_options.target_hints = HintsFromRig(target);  // as MapAndSolve: the rig's labels and skin
   bvhfit::Mapping mapping;
-  if (bvhfit::Status s = MapSkeletons(src.skeleton, target.skeleton, map_options, &mapping); !s) {
+  if (bvhfit::Status s = app::MapOntoRig(in.source.skeleton, in.rig, map_options, &mapping); !s) {
     return FromStatus(s, {options.overrides_file, "MapOptions.overrides"});
   }
-  *out = Mapping();
-  for (const bvhfit::BonePair& p : mapping.pairs) {
-    out->pairs.push_back(BonePair{p.source, p.target, src.skeleton.names[p.source], target.skeleton.names[p.target],
-                                  p.role, p.confidence, p.reason});
-  }
-  out->unmapped_source = mapping.unmapped_source;
-  out->unmapped_target = mapping.unmapped_target;
-  out->warnings = mapping.warnings;
-  out->source_is_humanoid = mapping.source_is_humanoid;
-  out->target_is_humanoid = mapping.target_is_humanoid;
-  out->json = app::MappingJson(src.skeleton, target.skeleton, mapping);
+  *out = FromInternal(mapping, in.source.skeleton, in.rig.skeleton);
   return Status();
 }
 
@@ -353,34 +384,27 @@ Status WriteCfgFile(const std::string& path, const Cfg& cfg, const std::vector<s
 Status Solve(const Source& source, const Rig& rig, const Mapping& mapping, const SolveOptions& options,
              Solution* out) {
   if (Status s = NeedLoaded(source, rig); !s) return s;
-  const internal::SourceData& src = *Access::Of(source);
-  const bvhfit::Rig& target = Access::Of(rig)->rig;
-  app::SolvedPair solved;  // what `solve` fills: the report and summary read it
-  if (Status s = ToInternal(mapping, src.skeleton, target.skeleton, &solved.mapping); !s) return s;
-  if (solved.mapping.pairs.empty()) {  // as MapAndSolve
-    return FromStatus(bvhfit::Status::Error(
-                          fmt::format("{}: no source bone could be mapped to a node of the target (try --map)",
-                                      target.path)),
-                      {target.path});
-  }
+  const Loaded in = Of(source, rig);
+  bvhfit::Mapping internal_mapping;
+  if (Status s = ToInternal(mapping, in.source.skeleton, in.rig.skeleton, &internal_mapping); !s) return s;
   app::SolveArgs args;
-  args.source = src.path;
-  args.target = target.path;
+  args.source = in.source.path;
+  args.target = in.rig.path;
   args.source_pose = options.source_pose;
   args.target_up = options.target_up;
   args.scale = options.scale;
-  if (bvhfit::Status s = app::ChooseSolveOptions(args, src.bvh, target, &solved.options, &solved.up_note,
+  app::SolvedPair solved;  // what `solve` fills: the report and summary read it
+  bvhfit::SolveOptions solve_options;
+  if (bvhfit::Status s = app::ChooseSolveOptions(args, in.source.bvh, in.rig, &solve_options, &solved.up_note,
                                                  &solved.scale_note);
       !s) {
     return FromStatus(s);
   }
-  solved.source_up_note = src.source_up_note;
-  solved.source = src.bvh;  // the measure and report take a SolvedPair by value
-  solved.rig = target;
-  if (bvhfit::Status s = SolveCfg(solved.source, solved.rig, solved.mapping, solved.options, &solved.cfg,
-                                  &solved.report);
-      !s) {
-    return FromStatus(s, {src.path, target.path});
+  solved.source_up_note = in.source.source_up_note;
+  solved.source = in.source.bvh;  // the measure and report take a SolvedPair by value
+  solved.rig = in.rig;
+  if (bvhfit::Status s = app::SolveMapping(solved.source, solved.rig, internal_mapping, solve_options, &solved); !s) {
+    return FromStatus(s, {in.source.path, in.rig.path});
   }
   if (bvhfit::Status s = app::MeasureSolvedAsApplied(&solved); !s) return FromStatus(s);
   *out = Solution();
@@ -404,22 +428,18 @@ Status PrepareApply(const Source& source, const Rig& rig, const Cfg& cfg, const 
   data->rig = Access::Of(rig);
   data->cfg = ToInternal(cfg);
   const RawBvh& bvh = data->source->bvh;
-  const bvhfit::Rig& target = data->rig->rig;
+  const bvhfit::Rig& target = data->rig->rig;  // lives as long as the plan (after_frame refers to it)
   const std::string cfg_name = CfgName(cfg);
-  if (bvh.num_frames < 1) {
-    return FromStatus(bvhfit::Status::Error(fmt::format("{}: the BVH has no frames to apply", data->source->path)),
-                      {data->source->path});
-  }
-  if (bvhfit::Status s = ValidateCfg(data->cfg, bvh, target, cfg_name); !s) return FromStatus(s, {cfg_name});
-  std::string up_note, scale_note, floor_note;
-  if (bvhfit::Status s = app::ChooseApplyOptions(ApplyArgsOf(*data->source, target, options), bvh, target, data->cfg,
-                                                 &data->options, &up_note, &scale_note, &floor_note);
+  app::AppliedOutput applied;  // as `apply` before it writes
+  if (bvhfit::Status s = app::PrepareApplied(ToInternal(*data->source, target, options), bvh, target, data->cfg,
+                                             cfg_name, &applied);
       !s) {
-    return FromStatus(s);
+    return FromStatus(s, {data->source->path, cfg_name});
   }
+  data->options = applied.options;
   data->translation_node = RootTranslationNode(bvh, data->cfg, data->options);
-  data->notes = fmt::format("C: {}\nscale = {:.6g} ({})\nfloor: {}\n", up_note, data->options.scale, scale_note,
-                            floor_note);
+  data->notes = fmt::format("C: {}\nscale = {:.6g} ({})\nfloor: {}\n", applied.up_note, data->options.scale,
+                            applied.scale_note, applied.floor_note);
   Access::Set(out, std::move(data));
   return Status();
 }
@@ -456,9 +476,10 @@ Status ApplyFrames(const ApplyPlan& plan, std::int64_t first, std::int64_t count
 Status WriteOutput(const Source& source, const Rig& rig, const Cfg& cfg, const ApplyOptions& apply,
                    const std::string& out_path, const OutputOptions& options) {
   if (Status s = NeedLoaded(source, rig); !s) return s;
-  const internal::SourceData& src = *Access::Of(source);
-  const bvhfit::Rig& target = Access::Of(rig)->rig;
-  app::ApplyArgs args = ApplyArgsOf(src, target, apply);
+  const Loaded in = Of(source, rig);
+  const internal::SourceData& src = in.source;
+  const bvhfit::Rig& target = in.rig;
+  app::ApplyArgs args = ToInternal(src, target, apply);
   args.output = out_path;
   args.animation = options.animation_name;
   args.cyclic = options.dsq_cyclic;
@@ -477,22 +498,11 @@ Status WriteOutput(const Source& source, const Rig& rig, const Cfg& cfg, const A
 Status Check(const Source& source, const Rig& rig, const std::string& cfg_text, const std::string& cfg_name,
              const CheckOptions& options, CheckResult* out) {
   if (Status s = NeedLoaded(source, rig); !s) return s;
-  const internal::SourceData& src = *Access::Of(source);
-  const bvhfit::Rig& target = Access::Of(rig)->rig;
-  app::CheckOptions check;  // as the CLI's RunCheck (tools/cli/cmd_check_batch.cpp)
-  check.threshold_deg = options.threshold_deg;
-  check.classic = options.classic;
-  if (bvhfit::Status s = ParseSourcePose(options.source_pose, &check.source_pose, &check.reference_frame); !s) {
-    return FromStatus(s);
-  }
-  if (bvhfit::Status s = app::TargetAxesFromOption(options.target_up, target, &check.target_from_source_axes); !s) {
-    return FromStatus(s);
-  }
+  const Loaded in = Of(source, rig);
   app::CheckReport report;
-  report.source_path = src.path;
-  report.target_path = target.path;
-  report.cfg_path = cfg_name;
-  if (bvhfit::Status s = app::CheckCfg(src.bvh, target, cfg_text, check, &report); !s) {
+  if (bvhfit::Status s = app::CheckLoaded(ToInternal(in.source, in.rig, cfg_name, options), in.source.bvh, in.rig,
+                                          cfg_text, &report);
+      !s) {
     return FromStatus(s, {cfg_name});
   }
   *out = CheckResult();

@@ -62,38 +62,54 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
              !s) {
     return s;
   }
+  return ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.output, source, rig, cfg,
+                            options, floor_note, feet);
+}
 
-  if (Status s = FloorFromOption(args.floor, source, rig, cfg, options, floor_note); !s) return s;
+Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::string& feet,
+                          const std::string& root_motion, const std::string& out_path, const RawBvh& source,
+                          const Rig& rig, const Cfg& cfg, ApplyOptions* options, std::string* floor_note,
+                          FeetSetup* feet_setup) {
+  options->classic = classic;
+  if (Status s = FloorFromOption(floor, source, rig, cfg, options, floor_note); !s) return s;
   // After the floor: the foot plan holds feet where the lifted retarget puts them.
   FeetSetup unused;
-  return FeetFromOptions(args.feet, args.root_motion, args.classic, args.output, source, rig, cfg, options,
-                         feet ? feet : &unused);
+  return FeetFromOptions(feet, root_motion, classic, out_path, source, rig, cfg, options,
+                         feet_setup ? feet_setup : &unused);
+}
+
+Status CheckOutputSuitsRig(const std::string& output, const std::string& target_path, const Rig& rig) {
+  const std::string out_ext = Lower(std::filesystem::path(output).extension().string());
+  if (IsAssimpOutputPath(output) && rig.format != "assimp") {
+    return Status::Error(fmt::format("{}: {} output writes the animation into a copy of the target's scene, which "
+                                     "needs a target read through Assimp (.fbx, .dae, ...); {} is a {} rig", output,
+                                     out_ext, target_path, rig.format));
+  }
+  if ((out_ext == ".gltf" || out_ext == ".glb") && rig.format != "gltf") {
+    return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
+                                     "write .bvh{} instead", output, target_path, rig.format,
+                                     rig.format == "assimp" ? ", .dae or .fbx" : ""));
+  }
+  return Status::Ok();
+}
+
+Status PrepareApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                      const std::string& cfg_name, AppliedOutput* out) {
+  if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
+  if (Status s = ValidateCfg(cfg, source, rig, cfg_name); !s) return s;
+  return ChooseApplyOptions(args, source, rig, cfg, &out->options, &out->up_note, &out->scale_note, &out->floor_note,
+                            &out->feet);
 }
 
 Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                     const std::string& cfg_name, AppliedOutput* out) {
   namespace fs = std::filesystem;
   if (Status s = CheckApplyOutputFormat(args.output); !s) return s;
-  const std::string out_ext = Lower(fs::path(args.output).extension().string());
   if (Status s = CheckTorqueEngine(args.torque); !s) return s;
   if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
   if (Status s = CheckOutputNotInput(args.output, rig.files); !s) return s;  // the rig's buffers and images
-  if (IsAssimpOutputPath(args.output) && rig.format != "assimp") {
-    return Status::Error(fmt::format("{}: {} output writes the animation into a copy of the target's scene, which "
-                                     "needs a target read through Assimp (.fbx, .dae, ...); {} is a {} rig", args.output,
-                                     out_ext, args.target, rig.format));
-  }
-  if ((out_ext == ".gltf" || out_ext == ".glb") && rig.format != "gltf") {
-    return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
-                                     "write .bvh{} instead", args.output, args.target, rig.format,
-                                     rig.format == "assimp" ? ", .dae or .fbx" : ""));
-  }
-  if (Status s = ValidateCfg(cfg, source, rig, cfg_name); !s) return s;
-  if (Status s = ChooseApplyOptions(args, source, rig, cfg, &out->options, &out->up_note, &out->scale_note,
-                                    &out->floor_note, &out->feet);
-      !s) {
-    return s;
-  }
+  if (Status s = CheckOutputSuitsRig(args.output, args.target, rig); !s) return s;
+  if (Status s = PrepareApplied(args, source, rig, cfg, cfg_name, out); !s) return s;
   out->animation = args.animation.empty() ? fs::path(args.source).stem().string() : args.animation;
   OutputOptions output_options;
   output_options.dsq_cyclic = args.cyclic;

@@ -46,6 +46,19 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
                           ApplyOptions* options, std::string* up_note = nullptr, std::string* scale_note = nullptr,
                           std::string* floor_note = nullptr, FeetSetup* feet = nullptr);
 
+// What every apply chooses once C and scale are set (apply, retarget, bvhfit::api): classic,
+// the floor (app.h FloorFromOption), then --feet and --root-motion (app_feet.h
+// FeetFromOptions; `out_path` decides what extract may do). An option that acts after the
+// rotation retarget belongs here, so that apply, retarget and the API all get it.
+Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::string& feet,
+                          const std::string& root_motion, const std::string& out_path, const RawBvh& source,
+                          const Rig& rig, const Cfg& cfg, ApplyOptions* options, std::string* floor_note = nullptr,
+                          FeetSetup* feet_setup = nullptr);
+
+// An Assimp output (.dae, .fbx) needs an Assimp rig, a glTF output a glTF rig; else an
+// error naming `output` and `target_path`.
+Status CheckOutputSuitsRig(const std::string& output, const std::string& target_path, const Rig& rig);
+
 // What WriteApplied chose, for the summary.
 struct AppliedOutput {
   ApplyOptions options;
@@ -53,9 +66,14 @@ struct AppliedOutput {
   std::string animation;
   FeetSetup feet;
 };
+// Everything `apply` checks and chooses before it writes (WriteApplied, and
+// bvhfit::api::PrepareApply for frames without a file): a source with frames, the cfg
+// against both skeletons (errors name `cfg_name`), then ChooseApplyOptions.
+Status PrepareApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                      const std::string& cfg_name, AppliedOutput* out);
 // The half of `apply` after the inputs are loaded (`source` already turned Y-up): checks
-// the output (format; not one of the rig's files; glTF output needs a glTF rig), validates
-// the cfg (errors name `cfg_name`), chooses the options and writes args.output.
+// the output (format; not one of the rig's files; CheckOutputSuitsRig), then PrepareApplied
+// (the cfg, errors naming `cfg_name`, and the options), and writes args.output.
 Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                     const std::string& cfg_name, AppliedOutput* out);
 

@@ -76,18 +76,24 @@ std::string MappingTable(const Skeleton& source, const Skeleton& target, const M
   return out;
 }
 
+Status MapOntoRig(const Skeleton& source, const Rig& target, MapOptions options, Mapping* out) {
+  if (options.target_hints.humanoid_label.empty() && options.target_hints.is_skin_joint.empty()) {
+    options.target_hints = HintsFromRig(target);
+  }
+  return MapSkeletons(source, target.skeleton, options, out);
+}
+
 int RunMap(const MapArgs& args) {
   Rig source, target;
   if (Status s = LoadRig(args.source, args.rig, &source); !s) return ReportError(s);
   if (Status s = LoadRig(args.target, args.rig, &target); !s) return ReportError(s);
   MapOptions options;
   options.source_hints = HintsFromRig(source);
-  options.target_hints = HintsFromRig(target);
   if (!args.overrides.empty()) {
     if (Status s = ReadMapOverrides(args.overrides, &options.overrides); !s) return ReportError(s);
   }
   Mapping mapping;
-  if (Status s = MapSkeletons(source.skeleton, target.skeleton, options, &mapping); !s) return ReportError(s);
+  if (Status s = MapOntoRig(source.skeleton, target, options, &mapping); !s) return ReportError(s);
   for (const std::string& w : mapping.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
   const std::string text = args.json ? MappingJson(source.skeleton, target.skeleton, mapping)
                                      : MappingTable(source.skeleton, target.skeleton, mapping);

@@ -24,6 +24,11 @@ struct MapArgs {
 // Warnings go to stderr ("bvhfit: warning: ...") and, with --json, into "warnings".
 int RunMap(const MapArgs& args);
 
+// The mapping of every command and of bvhfit::api::Map (map, solve, retarget): MapSkeletons
+// with the target rig's hints (its humanoid labels and skin) unless `options` already
+// carries target hints. `map` adds its source's hints (a glTF source has labels too).
+Status MapOntoRig(const Skeleton& source, const Rig& target, MapOptions options, Mapping* out);
+
 // {"pairs":[{"source":i,"source_name":..,"target":j,"target_name":..,"role":..,
 //  "confidence":..,"reason":..,"evidence":{"source":E,"target":E,"geometry":".."}}],
 //  "unmapped_source":[{"index":i,"name":..}],

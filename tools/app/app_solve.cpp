@@ -11,8 +11,10 @@
 #include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/app_apply.h"
 #include "tools/app/app_convert.h"
 #include "tools/app/app_feet.h"
+#include "tools/app/app_map.h"
 #include "tools/app/output.h"
 #include "tools/app/output_assimp.h"
 
@@ -60,19 +62,21 @@ Status ChooseSolveOptions(const SolveArgs& args, const RawBvh& source, const Rig
   return Status::Ok();
 }
 
-Status MapAndSolve(const RawBvh& source, const Rig& rig, const MapOptions& map_options, const SolveOptions& options,
-                   SolvedPair* out) {
+Status SolveMapping(const RawBvh& source, const Rig& rig, const Mapping& mapping, const SolveOptions& options,
+                    SolvedPair* out) {
   out->options = options;
-  MapOptions with_hints = map_options;  // the rig's labels and skin, as `map` uses them
-  if (with_hints.target_hints.humanoid_label.empty() && with_hints.target_hints.is_skin_joint.empty()) {
-    with_hints.target_hints = HintsFromRig(rig);
-  }
-  if (Status s = MapSkeletons(BvhSkeleton(source), rig.skeleton, with_hints, &out->mapping); !s) return s;
+  if (&mapping != &out->mapping) out->mapping = mapping;
   if (out->mapping.pairs.empty()) {
     return Status::Error(fmt::format("{}: no source bone could be mapped to a node of the target (try --map)",
                                      rig.path));
   }
   return SolveCfg(source, rig, out->mapping, options, &out->cfg, &out->report);
+}
+
+Status MapAndSolve(const RawBvh& source, const Rig& rig, const MapOptions& map_options, const SolveOptions& options,
+                   SolvedPair* out) {
+  if (Status s = MapOntoRig(BvhSkeleton(source), rig, map_options, &out->mapping); !s) return s;
+  return SolveMapping(source, rig, out->mapping, options, out);
 }
 
 Status LoadAndSolve(const SolveArgs& args, SolvedPair* out) {
@@ -310,26 +314,14 @@ Status Retarget(const SolveArgs& args) {
   if (solved.source.num_frames < 1) {
     return Status::Error(fmt::format("{}: the BVH has no frames to retarget", args.source));
   }
-  if (IsAssimpOutputPath(args.output) && solved.rig.format != "assimp") {
-    return Status::Error(fmt::format("{}: {} output writes the animation into a copy of the target's scene, which "
-                                     "needs a target read through Assimp (.fbx, .dae, ...); {} is a {} rig", args.output,
-                                     ext, args.target, solved.rig.format));
-  }
-  if ((ext == ".gltf" || ext == ".glb") && solved.rig.format != "gltf") {
-    return Status::Error(fmt::format("{}: glTF output adds the animation to a glTF target, but {} is a {} rig; "
-                                     "write .bvh{} instead",
-                                     args.output, args.target, solved.rig.format,
-                                     solved.rig.format == "assimp" ? ", .dae or .fbx" : ""));
-  }
-  ApplyOptions apply;
+  if (Status s = CheckOutputSuitsRig(args.output, args.target, solved.rig); !s) return s;
+  ApplyOptions apply;  // C and scale as solved, then what `apply` chooses after them
   apply.target_from_source_axes = solved.options.target_from_source_axes;
   apply.scale = solved.options.scale;
-  apply.classic = args.classic;
   std::string floor_note;
-  if (Status s = FloorFromOption(args.floor, solved.source, solved.rig, solved.cfg, &apply, &floor_note); !s) return s;
   FeetSetup feet;
-  if (Status s = FeetFromOptions(args.feet, args.root_motion, args.classic, args.output, solved.source, solved.rig,
-                                 solved.cfg, &apply, &feet);
+  if (Status s = ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.output, solved.source,
+                                    solved.rig, solved.cfg, &apply, &floor_note, &feet);
       !s) {
     return s;
   }

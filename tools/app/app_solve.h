@@ -73,7 +73,12 @@ Status ChooseSolveOptions(const SolveArgs& args, const RawBvh& source, const Rig
                           std::string* up_note, std::string* scale_note);
 // Loads both files, maps and solves. Errors name the file and what was wrong.
 Status LoadAndSolve(const SolveArgs& args, SolvedPair* out);
-// Map + solve on loaded inputs (`c` and `scale` already chosen).
+// The fit of every command and of bvhfit::api::Solve on a mapping: an empty mapping is
+// refused (naming the rig), then SolveCfg. Sets out->options and out->mapping (a copy of
+// `mapping` unless it is out->mapping), fills out->cfg and out->report.
+Status SolveMapping(const RawBvh& source, const Rig& rig, const Mapping& mapping, const SolveOptions& options,
+                    SolvedPair* out);
+// Map (app_map.h MapOntoRig) + SolveMapping on loaded inputs (`c` and `scale` already chosen).
 Status MapAndSolve(const RawBvh& source, const Rig& rig, const MapOptions& map_options, const SolveOptions& options,
                    SolvedPair* out);
 

@@ -5,10 +5,10 @@
 #include <cstdio>
 #include <memory>
 
-#include "solver/solve.h"
-#include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/app_check.h"
+#include "tools/app/app_solve.h"
 #include "tools/app/batch.h"
 #include "tools/app/check.h"
 #include "tools/cli/commands.h"
@@ -18,59 +18,47 @@ namespace bvhfit::cli {
 namespace {
 
 struct CheckArgs {
-  std::string source, target, cfg;
-  double threshold_deg = 5.0;
+  app::CheckArgs check;  // source, target, cfg, threshold, target up, source pose, classic
   bool json = false;
-  std::string target_up = "auto";
   std::string source_up = "auto";
   std::string rest = "bind";
-  std::string source_pose = "auto";
-  bool classic = false;
   std::string picture;  // --picture: the cfg applied as it is (tools/render/render.h)
 };
 
-int RunCheck(const CheckArgs& args) {
-  if (!args.picture.empty()) {
-    if (Status s = render::CheckPicturePath(args.picture, {args.source, args.target, args.cfg}); !s) {
+int RunCheck(const CheckArgs& cli) {
+  const app::CheckArgs& args = cli.check;
+  if (!cli.picture.empty()) {
+    if (Status s = render::CheckPicturePath(cli.picture, {args.source, args.target, args.cfg}); !s) {
       return app::ReportError(s);
     }
   }
-  app::CheckOptions options;
-  options.threshold_deg = args.threshold_deg;
-  options.classic = args.classic;
-  if (Status s = ParseSourcePose(args.source_pose, &options.source_pose, &options.reference_frame); !s) {
+  RigLoadOptions rig_options;
+  if (!ParseRestSource(cli.rest, &rig_options.rest)) {
+    return app::ReportError(Status::Error("--rest " + cli.rest + ": expected bind or node"));
+  }
+  RawBvh source;  // as solve and bvhfit::api::LoadSource read it
+  std::string source_up_note;
+  if (Status s = app::LoadSolveSource(args.source, "", cli.source_up, &source, &source_up_note); !s) {
     return app::ReportError(s);
   }
-  RigLoadOptions rig_options;
-  if (!ParseRestSource(args.rest, &rig_options.rest)) {
-    return app::ReportError(Status::Error("--rest " + args.rest + ": expected bind or node"));
-  }
-  RawBvh source;
-  if (Status s = ReadBvhFile(args.source, BvhReadOptions{}, &source); !s) return app::ReportError(s);
-  if (Status s = ApplySourceUp(args.source_up, &source); !s) return app::ReportError(s);
   Rig target;
   if (Status s = LoadRig(args.target, rig_options, &target); !s) return app::ReportError(s);
-  if (!args.picture.empty()) {
-    if (Status s = CheckOutputNotInput(args.picture, target.files); !s) return app::ReportError(s);
-  }
-  if (Status s = app::TargetAxesFromOption(args.target_up, target, &options.target_from_source_axes); !s) {
-    return app::ReportError(s);
+  if (!cli.picture.empty()) {
+    if (Status s = CheckOutputNotInput(cli.picture, target.files); !s) return app::ReportError(s);
   }
   std::string cfg_text;
   if (Status s = ReadFileToString(args.cfg, &cfg_text); !s) return app::ReportError(s);
   app::CheckReport report;
-  report.source_path = args.source;
-  report.target_path = args.target;
-  report.cfg_path = args.cfg;
-  if (Status s = app::CheckCfg(source, target, cfg_text, options, &report); !s) return app::ReportError(s);
-  const std::string text = args.json ? app::CheckReportToJson(report) : app::FormatCheckTable(report);
+  app::CheckOptions options;
+  if (Status s = app::CheckLoaded(args, source, target, cfg_text, &report, &options); !s) return app::ReportError(s);
+  const std::string text = cli.json ? app::CheckReportToJson(report) : app::FormatCheckTable(report);
   std::fwrite(text.data(), 1, text.size(), stdout);
   // Bad input (exit 2) is an error like any command's: on stderr as well, where scripts look.
   for (const app::CheckProblem& p : report.problems) {
     if (p.bad_input) std::fprintf(stderr, "bvhfit: %s\n", p.message.c_str());
   }
-  if (!args.picture.empty() && !report.HasBadInput()) {  // a cfg `apply` refuses has no picture
-    if (Status s = render::WriteRetargetPictureFromCfgText(args.picture, source, target, cfg_text, args.cfg,
+  if (!cli.picture.empty() && !report.HasBadInput()) {  // a cfg `apply` refuses has no picture
+    if (Status s = render::WriteRetargetPictureFromCfgText(cli.picture, source, target, cfg_text, args.cfg,
                                                            options.target_from_source_axes, args.classic, args.source,
                                                            [](const RawBvh& s, const Rig& r, const Cfg& c, ApplyOptions* a) {
                                                              return app::FloorFromOption("source", s, r, c, a);
@@ -129,20 +117,20 @@ int RunBatchCommand(BatchArgs& args) {
 void RegisterCheckBatchCommands(CLI::App& app) {
   auto check = std::make_shared<CheckArgs>();
   CLI::App* c = app.add_subcommand("check", "Measure how wrong each line of a (hand-tuned) cfg is");
-  c->add_option("SOURCE", check->source, "source motion (.bvh)")->required();
-  c->add_option("TARGET", check->target, "target rig (.bvh, .gltf, .glb, .vrm, a Torque .dts shape; .fbx, .dae, .x, ... through Assimp)")->required();
-  c->add_option("--cfg", check->cfg, "the cfg to check")->required();
-  c->add_option("--threshold", check->threshold_deg, "degrees: a line's own mean limb error above this fails")->capture_default_str();
+  c->add_option("SOURCE", check->check.source, "source motion (.bvh)")->required();
+  c->add_option("TARGET", check->check.target, "target rig (.bvh, .gltf, .glb, .vrm, a Torque .dts shape; .fbx, .dae, .x, ... through Assimp)")->required();
+  c->add_option("--cfg", check->check.cfg, "the cfg to check")->required();
+  c->add_option("--threshold", check->check.threshold_deg, "degrees: a line's own mean limb error above this fails")->capture_default_str();
   c->add_flag("--json", check->json, "print the per-line table as JSON");
-  c->add_option("--target-up", check->target_up, "y, z (Torque) or auto")->capture_default_str();
+  c->add_option("--target-up", check->check.target_up, "y, z (Torque) or auto")->capture_default_str();
   c->add_option("--source-up", check->source_up, "the source's up axis: y, z (turned Y-up first) or auto (head above feet in frame 0, as `info`)")
       ->check(CLI::IsMember({"y", "z", "auto"}))
       ->capture_default_str();
   c->add_option("--rest", check->rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
       ->transform(CLI::IsMember({"bind", "node"}, CLI::ignore_case));
-  c->add_option("--source-pose", check->source_pose, "reference pose of the comparison solve: rest, frame:N, auto")
+  c->add_option("--source-pose", check->check.source_pose, "reference pose of the comparison solve: rest, frame:N, auto")
       ->capture_default_str();
-  c->add_flag("--classic", check->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
+  c->add_flag("--classic", check->check.classic, "Torque exactly: do not compose skipped source bones into mapped ones");
   c->add_option("--picture", check->picture, "also write a contact sheet of source and target (OUT.png or .gif)");
   c->callback([check]() { ExitCode() = RunCheck(*check); });
 
