@@ -134,6 +134,94 @@ TEST_F(ApiTest, WriteOutputIsTheCliApply) {
   EXPECT_EQ(ReadFile(dir_.File("walk.cfg")), before);
 }
 
+// The options `apply` has after the rotation retarget reach the API: the same file as
+// `apply --feet plant --root-motion in-place`, and frames through PrepareApply equal to
+// the apply path's with those options.
+TEST_F(ApiTest, FeetAndRootMotionAreTheCliApply) {
+  ASSERT_TRUE(api::WriteCfgFile(dir_.File("walk.cfg"), solution_.cfg));
+  const CliResult cli = RunCli({"apply", source_path_, target_path_, "--cfg", dir_.File("walk.cfg"), "-o",
+                                dir_.File("cli.bvh"), "--feet", "plant", "--root-motion", "in-place"});
+  ASSERT_EQ(cli.exit_code, 0) << cli.err;
+  api::Cfg read;
+  ASSERT_TRUE(api::ReadCfgFile(dir_.File("walk.cfg"), &read));
+  api::ApplyOptions options;
+  options.feet = "plant";
+  options.root_motion = "in-place";
+  const api::Status written = api::WriteOutput(source_, rig_, read, options, dir_.File("api.bvh"));
+  ASSERT_TRUE(written) << written.message;
+  EXPECT_TRUE(ReadFile(dir_.File("api.bvh")) == ReadFile(dir_.File("cli.bvh")));
+  const CliResult plain =
+      RunCli({"apply", source_path_, target_path_, "--cfg", dir_.File("walk.cfg"), "-o", dir_.File("plain.bvh")});
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  EXPECT_FALSE(ReadFile(dir_.File("plain.bvh")) == ReadFile(dir_.File("cli.bvh")));  // the options do something
+
+  api::ApplyPlan plan, plain_plan;
+  ASSERT_TRUE(api::PrepareApply(source_, rig_, read, options, &plan));
+  ASSERT_TRUE(api::PrepareApply(source_, rig_, read, {}, &plain_plan));
+  RawBvh bvh;
+  ASSERT_TRUE(ReadMotionSource({source_path_}, "", &bvh).ok());
+  ASSERT_TRUE(ApplySourceUp("auto", &bvh).ok());
+  Rig rig;
+  ASSERT_TRUE(LoadRig(target_path_, RigLoadOptions{}, &rig).ok());
+  Cfg cfg;
+  ASSERT_TRUE(ReadCfgFile(dir_.File("walk.cfg"), &cfg).ok());
+  app::ApplyArgs args;
+  args.source = source_path_;
+  args.target = target_path_;
+  args.feet = "plant";
+  args.root_motion = "in-place";
+  ApplyOptions apply;
+  ASSERT_TRUE(app::ChooseApplyOptions(args, bvh, rig, cfg, &apply).ok());
+  TargetMotion motion;
+  ASSERT_TRUE(ApplyCfg(bvh, rig, cfg, apply, &motion).ok());
+  const int nodes = plan.num_nodes();
+  const std::int64_t first = 200, count = 300;
+  std::vector<double> rotations(count * nodes * 4), translations(count * nodes * 3);
+  std::vector<double> plain_translations(count * nodes * 3);
+  ASSERT_TRUE(api::ApplyFrames(plan, first, count, rotations.data(), translations.data()));
+  ASSERT_TRUE(api::ApplyFrames(plain_plan, first, count, nullptr, plain_translations.data()));
+  EXPECT_NE(translations, plain_translations);
+  for (std::int64_t k = 0; k < count; ++k) {
+    for (int n = 0; n < nodes; ++n) {
+      const Transform& t = motion.Frame(first + k)[n];
+      const size_t i = static_cast<size_t>(k * nodes + n);
+      const std::array<double, 4> q = QuatToXyzw(t.rotation);
+      for (int a = 0; a < 4; ++a) ASSERT_EQ(rotations[4 * i + a], q[a]) << "frame " << first + k << " node " << n;
+      for (int a = 0; a < 3; ++a) ASSERT_EQ(translations[3 * i + a], t.translation[a]);
+    }
+  }
+  // Refused as the CLI refuses it.
+  api::ApplyOptions bad;
+  bad.root_motion = "sideways";
+  api::ApplyPlan refused;
+  const api::Status s = api::PrepareApply(source_, rig_, read, bad, &refused);
+  EXPECT_EQ(s.message, "--root-motion sideways: expected keep, in-place or extract");
+  EXPECT_FALSE(refused.ready());
+}
+
+// `--torque` reaches the API: the same .dsq as `apply --torque tge`, and a bad engine is
+// the CLI's error with nothing written.
+TEST_F(ApiTest, TorqueIsTheCliApply) {
+  ASSERT_TRUE(api::WriteCfgFile(dir_.File("walk.cfg"), solution_.cfg));
+  const CliResult cli = RunCli({"apply", source_path_, target_path_, "--cfg", dir_.File("walk.cfg"), "-o",
+                                dir_.File("cli.dsq"), "--torque", "tge"});
+  ASSERT_EQ(cli.exit_code, 0) << cli.err;
+  api::Cfg read;
+  ASSERT_TRUE(api::ReadCfgFile(dir_.File("walk.cfg"), &read));
+  api::OutputOptions output;
+  output.torque = "tge";
+  const api::Status written = api::WriteOutput(source_, rig_, read, {}, dir_.File("api.dsq"), output);
+  ASSERT_TRUE(written) << written.message;
+  EXPECT_TRUE(ReadFile(dir_.File("api.dsq")) == ReadFile(dir_.File("cli.dsq")));
+  output.torque = "unreal";
+  const api::Status refused = api::WriteOutput(source_, rig_, read, {}, dir_.File("bad.dsq"), output);
+  const CliResult bad = RunCli({"apply", source_path_, target_path_, "--cfg", dir_.File("walk.cfg"), "-o",
+                                dir_.File("bad.dsq"), "--torque", "unreal"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_EQ("bvhfit: " + refused.message + "\n", bad.err);
+  EXPECT_FALSE(FileExists(dir_.File("bad.dsq")));
+}
+
 TEST_F(ApiTest, CheckIsTheCliCheck) {
   ASSERT_TRUE(api::WriteCfgFile(dir_.File("walk.cfg"), solution_.cfg));
   const CliResult cli = RunCli({"check", source_path_, target_path_, "--cfg", dir_.File("walk.cfg"), "--json"});

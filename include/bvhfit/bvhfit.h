@@ -179,6 +179,12 @@ struct ApplyOptions {
   std::string scale;
   std::string floor = "source";     // "source" (feet where the source's stand) or "none" (Torque's)
   bool classic = false;             // Torque bit for bit (skipped source bones not composed)
+  // After the rotation retarget, never in the cfg, not with `classic` (as `apply --feet`,
+  // `--root-motion`): "plant" holds each planted source foot still by two-bone leg IK;
+  // "in-place" removes the hips' horizontal motion, "extract" moves it and the facing yaw
+  // onto a root bone at the floor (rigs that have one; not into a .bvh output).
+  std::string feet = "none";        // "none" or "plant"
+  std::string root_motion = "keep";  // "keep", "in-place" or "extract"
 };
 
 // Everything an apply needs, validated and chosen once (C, scale, floor); then any frame
@@ -217,6 +223,7 @@ struct OutputOptions {
   std::string animation_name;       // empty: the source file's stem
   bool dsq_cyclic = false;
   bool dsq_blend = false;
+  std::string torque = "t3d";       // .dsq: the engine, "t3d" or "tge" (as --torque; both read the same file)
 };
 Status WriteOutput(const Source& source, const Rig& rig, const Cfg& cfg, const ApplyOptions& apply,
                    const std::string& out_path, const OutputOptions& options = OutputOptions());

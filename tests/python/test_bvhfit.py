@@ -89,6 +89,34 @@ def test_write_is_the_cli_apply(solved, shared, cli, tmp_path):
     assert not (tmp_path / "out.txt").exists()
 
 
+def test_feet_root_motion_and_torque_are_the_cli_apply(solved, shared, cli, tmp_path):
+    src, rig, _, cfg = solved
+    cfg.write(str(tmp_path / "walk.cfg"))
+    read = bvhfit.read_cfg(str(tmp_path / "walk.cfg"))
+    r = cli("apply", shared(SOURCE), shared(TARGET), "--cfg", str(tmp_path / "walk.cfg"),
+            "-o", str(tmp_path / "cli.bvh"), "--feet", "plant", "--root-motion", "in-place")
+    assert r.returncode == 0, r.stderr
+    bvhfit.write(src, rig, read, str(tmp_path / "py.bvh"), feet="plant", root_motion="in-place")
+    assert (tmp_path / "py.bvh").read_bytes() == (tmp_path / "cli.bvh").read_bytes()
+    planted = bvhfit.apply(src, rig, read, feet="plant", root_motion="in-place")
+    plain = bvhfit.apply(src, rig, read)
+    assert not np.array_equal(planted["translations"], plain["translations"])
+    plan = bvhfit.prepare_apply(src, rig, read, feet="plant", root_motion="in-place")
+    np.testing.assert_array_equal(plan.apply()["rotations"], planted["rotations"])
+    r = cli("apply", shared(SOURCE), shared(TARGET), "--cfg", str(tmp_path / "walk.cfg"),
+            "-o", str(tmp_path / "cli.dsq"), "--torque", "tge")
+    assert r.returncode == 0, r.stderr
+    bvhfit.write(src, rig, read, str(tmp_path / "py.dsq"), torque="tge")
+    assert (tmp_path / "py.dsq").read_bytes() == (tmp_path / "cli.dsq").read_bytes()
+    with pytest.raises(bvhfit.Error) as info:
+        bvhfit.write(src, rig, read, str(tmp_path / "bad.dsq"), torque="unreal")
+    r = cli("apply", shared(SOURCE), shared(TARGET), "--cfg", str(tmp_path / "walk.cfg"),
+            "-o", str(tmp_path / "bad.dsq"), "--torque", "unreal")
+    assert r.returncode == 2 and r.stderr == f"bvhfit: {info.value}\n"
+    with pytest.raises(bvhfit.Error, match="--feet plant with --classic"):
+        bvhfit.apply(src, rig, read, feet="plant", classic=True)
+
+
 def test_check_is_the_cli_check(solved, shared, cli, tmp_path):
     src, rig, _, cfg = solved
     cfg.write(str(tmp_path / "walk.cfg"))

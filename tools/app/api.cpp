@@ -219,6 +219,8 @@ app::ApplyArgs ToInternal(const internal::SourceData& source, const bvhfit::Rig&
   args.scale = options.scale;
   args.floor = options.floor;
   args.classic = options.classic;
+  args.feet = options.feet;
+  args.root_motion = options.root_motion;
   return args;
 }
 
@@ -484,6 +486,7 @@ Status WriteOutput(const Source& source, const Rig& rig, const Cfg& cfg, const A
   args.animation = options.animation_name;
   args.cyclic = options.dsq_cyclic;
   args.blend = options.dsq_blend;
+  args.torque = options.torque;
   std::vector<std::string> inputs = {src.path, target.path};
   if (!src.asf.empty()) inputs.push_back(src.asf);
   if (!cfg.file_name.empty()) inputs.push_back(cfg.file_name);

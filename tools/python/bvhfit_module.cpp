@@ -55,12 +55,14 @@ struct PyCfg {
 };
 
 api::ApplyOptions ApplyOptionsOf(const py::object& target_up, const py::object& scale, const std::string& floor,
-                                 bool classic) {
+                                 bool classic, const std::string& feet, const std::string& root_motion) {
   api::ApplyOptions o;
   if (!target_up.is_none()) o.target_up = py::str(target_up).cast<std::string>();
   if (!scale.is_none()) o.scale = py::str(scale).cast<std::string>();
   o.floor = floor;
   o.classic = classic;
+  o.feet = feet;
+  o.root_motion = root_motion;
   return o;
 }
 
@@ -77,9 +79,11 @@ py::dict PairDict(const api::BonePair& p) {
 }
 
 api::ApplyPlan Prepare(const api::Source& source, const api::Rig& rig, const PyCfg& cfg, const py::object& target_up,
-                       const py::object& scale, const std::string& floor, bool classic) {
+                       const py::object& scale, const std::string& floor, bool classic, const std::string& feet,
+                       const std::string& root_motion) {
   api::ApplyPlan plan;
-  Throw(api::PrepareApply(source, rig, cfg.cfg, ApplyOptionsOf(target_up, scale, floor, classic), &plan));
+  Throw(api::PrepareApply(source, rig, cfg.cfg, ApplyOptionsOf(target_up, scale, floor, classic, feet, root_motion),
+                          &plan));
   return plan;
 }
 
@@ -342,28 +346,33 @@ PYBIND11_MODULE(bvhfit, m) {
            "fills caller-owned float64 arrays (frames, nodes, 4) and (frames, nodes, 3) from frame `first`");
   m.def("prepare_apply", &Prepare, py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("target_up") = py::none(),
         py::arg("scale") = py::none(), py::arg("floor") = "source", py::arg("classic") = false,
-        "validates the cfg and chooses C, scale and floor once (as `bvhfit apply`)");
+        py::arg("feet") = "none", py::arg("root_motion") = "keep",
+        "validates the cfg and chooses C, scale, floor, feet and root motion once (as `bvhfit apply`)");
   m.def(
       "apply",
       [](const api::Source& source, const api::Rig& rig, const PyCfg& cfg, const py::object& target_up,
-         const py::object& scale, const std::string& floor, bool classic, std::int64_t first, std::int64_t count) {
-        return ApplyPlanFrames(Prepare(source, rig, cfg, target_up, scale, floor, classic), first, count);
+         const py::object& scale, const std::string& floor, bool classic, const std::string& feet,
+         const std::string& root_motion, std::int64_t first, std::int64_t count) {
+        return ApplyPlanFrames(Prepare(source, rig, cfg, target_up, scale, floor, classic, feet, root_motion), first,
+                               count);
       },
       py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("target_up") = py::none(),
         py::arg("scale") = py::none(), py::arg("floor") = "source", py::arg("classic") = false,
-        py::arg("first") = 0, py::arg("count") = -1,
+        py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("first") = 0, py::arg("count") = -1,
         "the cfg applied to frames [first, first+count): dict of numpy arrays rotations (frames, nodes, 4; "
         "local x,y,z,w), translations (frames, nodes, 3), root_translation (frames, 3)");
   m.def(
       "write",
       [](const api::Source& source, const api::Rig& rig, const PyCfg& cfg, const std::string& path,
          const py::object& target_up, const py::object& scale, const std::string& floor, bool classic,
-         const std::string& animation, bool dsq_cyclic, bool dsq_blend) {
+         const std::string& feet, const std::string& root_motion, const std::string& animation, bool dsq_cyclic,
+         bool dsq_blend, const std::string& torque) {
         api::OutputOptions o;
         o.animation_name = animation;
         o.dsq_cyclic = dsq_cyclic;
         o.dsq_blend = dsq_blend;
-        const api::ApplyOptions a = ApplyOptionsOf(target_up, scale, floor, classic);
+        o.torque = torque;
+        const api::ApplyOptions a = ApplyOptionsOf(target_up, scale, floor, classic, feet, root_motion);
         api::Status s;
         {
           py::gil_scoped_release release;
@@ -373,8 +382,9 @@ PYBIND11_MODULE(bvhfit, m) {
       },
       py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("path"), py::arg("target_up") = py::none(),
       py::arg("scale") = py::none(), py::arg("floor") = "source", py::arg("classic") = false,
-      py::arg("animation") = "", py::arg("dsq_cyclic") = false, py::arg("dsq_blend") = false,
-      "writes the retargeted motion (.bvh, .gltf, .glb, .dsq) as `bvhfit apply -o`");
+      py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("animation") = "",
+      py::arg("dsq_cyclic") = false, py::arg("dsq_blend") = false, py::arg("torque") = "t3d",
+      "writes the retargeted motion (.bvh, .gltf, .glb, .dsq, .dae, .fbx) as `bvhfit apply -o`");
   m.def(
       "check",
       [](const api::Source& source, const api::Rig& rig, const py::object& cfg, double threshold,
