@@ -46,7 +46,9 @@ struct ApplyPlanData {
   std::shared_ptr<const RigData> rig;
   bvhfit::Cfg cfg;
   bvhfit::ApplyOptions options;
-  int translation_node = -1;
+  // Made once here, not per frame (ApplyFrame would make a whole plan on every call); it
+  // refers to rig->rig.skeleton, which lives as long as this.
+  bvhfit::ApplyPlan plan;
   std::string notes;
 };
 
@@ -292,7 +294,7 @@ bool ApplyPlan::ready() const { return data_ != nullptr; }
 int ApplyPlan::num_nodes() const { return data_ ? data_->rig->rig.skeleton.size() : 0; }
 std::int64_t ApplyPlan::num_frames() const { return data_ ? data_->source->bvh.num_frames : 0; }
 double ApplyPlan::frame_time_s() const { return data_ ? data_->source->bvh.frame_time_s : 0.0; }
-int ApplyPlan::translation_node() const { return data_ ? data_->translation_node : -1; }
+int ApplyPlan::translation_node() const { return data_ ? data_->plan.translation_node : -1; }
 double ApplyPlan::scale() const { return data_ ? data_->options.scale : 0.0; }
 const std::string& ApplyPlan::notes() const {
   static const std::string kEmpty;
@@ -439,7 +441,7 @@ Status PrepareApply(const Source& source, const Rig& rig, const Cfg& cfg, const 
     return FromStatus(s, {data->source->path, cfg_name});
   }
   data->options = applied.options;
-  data->translation_node = RootTranslationNode(bvh, data->cfg, data->options);
+  data->plan = MakeApplyPlan(bvh, target, data->cfg, data->options);
   data->notes = fmt::format("C: {}\nscale = {:.6g} ({})\nfloor: {}\n", applied.up_note, data->options.scale,
                             applied.scale_note, applied.floor_note);
   Access::Set(out, std::move(data));
@@ -456,9 +458,10 @@ Status ApplyFrames(const ApplyPlan& plan, std::int64_t first, std::int64_t count
                              first + count - 1, frames, frames - 1));
   }
   const int nodes = d.rig->rig.skeleton.size();
-  std::vector<Transform> local;
+  std::vector<Transform> local(static_cast<size_t>(nodes));
+  ApplyScratch scratch;  // per call: calls may run on several threads at once
   for (std::int64_t k = 0; k < count; ++k) {
-    ApplyFrame(d.source->bvh, d.rig->rig, d.cfg, d.options, first + k, &local);
+    ApplyPlannedFrame(d.plan, d.source->bvh, first + k, &scratch, local.data());
     for (int n = 0; n < nodes; ++n) {
       const std::size_t i = static_cast<std::size_t>(k) * nodes + n;
       if (rotations_xyzw) {

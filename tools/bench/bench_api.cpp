@@ -1,5 +1,7 @@
 // bvhfit-bench api [SOURCE.bvh TARGET]: applying a solved cfg to every frame, in frames
-// per second (best of several runs): ApplyCfg (what `apply` runs), the public API's
+// per second (best of several runs): ApplyCfg with the options `apply` chooses by default
+// (ChooseApplyOptions: the floor lift and the feet kept above the floor) and, for
+// reference, with the plain scaled root (--floor none), the public API's
 // ApplyFrames into a caller-owned array (include/bvhfit/bvhfit.h), and, when the Python
 // module is built (build/python), bvhfit.apply from Python (tools/python/bench_apply.py),
 // with its ratio to ApplyCfg (goal: at least 0.8). Default: CMU 01_01 (2752 frames) onto
@@ -14,6 +16,7 @@
 
 #include "bvhfit/bvhfit.h"
 #include "cfg/apply.h"
+#include "tools/app/app_apply.h"
 #include "tools/app/app_solve.h"
 #include "tools/bench/bench.h"
 
@@ -113,11 +116,22 @@ int BenchApi(const Args& args) {
   solve_args.target = target;
   app::SolvedPair solved;
   if (Status s = app::LoadAndSolve(solve_args, &solved); !s) return std::fprintf(stderr, "%s\n", s.message().c_str()), 2;
-  ApplyOptions options;
-  options.target_from_source_axes = solved.options.target_from_source_axes;
-  options.scale = solved.options.scale;
+  ApplyOptions plain;  // --floor none
+  plain.target_from_source_axes = solved.options.target_from_source_axes;
+  plain.scale = solved.options.scale;
+  ApplyOptions options;  // as `apply` chooses them by default, and as PrepareApply does
+  app::ApplyArgs apply_args;
+  apply_args.source = source;
+  apply_args.target = target;
+  if (Status s = app::ChooseApplyOptions(apply_args, solved.source, solved.rig, solved.cfg, &options); !s) {
+    return std::fprintf(stderr, "%s\n", s.message().c_str()), 2;
+  }
 
   const std::int64_t frames = plan.num_frames();
+  const double plain_s = BestSeconds([&] {
+    TargetMotion motion;
+    return ApplyCfg(solved.source, solved.rig, solved.cfg, plain, &motion).ok();
+  });
   const double cpp_s = BestSeconds([&] {
     TargetMotion motion;
     return ApplyCfg(solved.source, solved.rig, solved.cfg, options, &motion).ok();
@@ -132,11 +146,12 @@ int BenchApi(const Args& args) {
     return api::PrepareApply(src, rig, solution.cfg, {}, &p).ok() &&
            api::ApplyFrames(p, 0, frames, rotations.data(), translations.data()).ok();
   });
-  if (cpp_s <= 0 || api_s <= 0 || prepared_s <= 0) return 2;
+  if (plain_s <= 0 || cpp_s <= 0 || api_s <= 0 || prepared_s <= 0) return 2;
   const double cpp_fps = frames / cpp_s, api_fps = frames / api_s;
   std::printf("apply: %s (%lld frames) onto %s (%d nodes), best of %d\n", source.c_str(),
               static_cast<long long>(frames), target.c_str(), plan.num_nodes(), kRepeats);
-  std::printf("  C++ ApplyCfg:        %10.1f frames/s (%.3f ms)\n", cpp_fps, cpp_s * 1e3);
+  std::printf("  C++ ApplyCfg, --floor none:   %10.1f frames/s (%.3f ms)\n", frames / plain_s, plain_s * 1e3);
+  std::printf("  C++ ApplyCfg, apply's default (floor source): %10.1f frames/s (%.3f ms)\n", cpp_fps, cpp_s * 1e3);
   std::printf("  C++ api ApplyFrames: %10.1f frames/s (%.3f ms), %.2fx ApplyCfg\n", api_fps, api_s * 1e3,
               api_fps / cpp_fps);
   const double prepared_fps = frames / prepared_s;
