@@ -165,12 +165,8 @@ void ApplyPlanInto(const api::ApplyPlan& plan, std::int64_t first, const py::obj
   Throw(status);
 }
 
-}  // namespace
-
-PYBIND11_MODULE(bvhfit, m) {
-  m.doc() = "bvhfit: retarget BVH motion capture onto character rigs (the bvhfit CLI as a library)";
-  m.attr("__version__") = api::Version();
-
+// bvhfit.Error and its subclass bvhfit.ParseError (an error at a line of a file).
+void BindErrors(py::module_& m) {
   g_error = PyErr_NewExceptionWithDoc("bvhfit.Error",
                                       "A bvhfit error: the message the CLI prints; file, line, column when known.",
                                       PyExc_Exception, nullptr);
@@ -178,7 +174,10 @@ PYBIND11_MODULE(bvhfit, m) {
                                             g_error, nullptr);
   m.attr("Error") = py::reinterpret_borrow<py::object>(g_error);
   m.attr("ParseError") = py::reinterpret_borrow<py::object>(g_parse_error);
+}
 
+// Source and Rig, and the loaders that make them.
+void BindInputs(py::module_& m) {
   py::class_<api::Source>(m, "Source", "A source motion (BVH or CMU AMC), turned Y-up")
       .def_property_readonly("path", &api::Source::path)
       .def_property_readonly("joint_names", &api::Source::joint_names)
@@ -202,6 +201,34 @@ PYBIND11_MODULE(bvhfit, m) {
         return "<bvhfit.Rig " + r.path() + ": " + r.format() + ", " + std::to_string(r.num_nodes()) + " nodes>";
       });
 
+  m.def(
+      "load_bvh",
+      [](const std::string& path, const std::string& source_up, const std::string& asf) {
+        api::SourceOptions o;
+        o.source_up = source_up;
+        o.asf = asf;
+        api::Source s;
+        Throw(api::LoadSource(path, o, &s));
+        return s;
+      },
+      py::arg("path"), py::arg("source_up") = "auto", py::arg("asf") = "",
+      "a source motion: .bvh, or CMU .amc (its .asf beside it or `asf`); turned Y-up per source_up");
+  m.attr("load_source") = m.attr("load_bvh");
+  m.def(
+      "load_rig",
+      [](const std::string& path, const std::string& rest, int skin) {
+        api::RigOptions o;
+        o.rest = rest;
+        o.skin = skin;
+        api::Rig r;
+        Throw(api::LoadRig(path, o, &r));
+        return r;
+      },
+      py::arg("path"), py::arg("rest") = "bind", py::arg("skin") = -1, "a target rig, any format the CLI reads");
+}
+
+// Mapping and map().
+void BindMapping(py::module_& m) {
   py::class_<api::Mapping>(m, "Mapping", "Which source joint drives which target node")
       .def_property_readonly("pairs",
                              [](const api::Mapping& map) {
@@ -217,6 +244,30 @@ PYBIND11_MODULE(bvhfit, m) {
       .def("to_dict", [](const api::Mapping& map) { return JsonLoads(map.json); },
            "the mapping as `bvhfit map --json` prints it");
 
+  m.def(
+      "map",
+      [](const api::Source& source, const api::Rig& rig, const py::object& overrides, const std::string& map_file) {
+        api::MapOptions o;
+        o.overrides_file = map_file;
+        if (!overrides.is_none()) {
+          if (py::isinstance<py::dict>(overrides)) {
+            for (auto item : py::reinterpret_borrow<py::dict>(overrides)) {
+              o.overrides.emplace_back(py::str(item.first), py::str(item.second));
+            }
+          } else {
+            o.overrides = overrides.cast<std::vector<std::pair<std::string, std::string>>>();
+          }
+        }
+        api::Mapping mapping;
+        Throw(api::Map(source, rig, o, &mapping));
+        return mapping;
+      },
+      py::arg("source"), py::arg("rig"), py::arg("overrides") = py::none(), py::arg("map_file") = "",
+      "maps source joints to target nodes; overrides: {source_name: target_name} or pairs");
+}
+
+// Cfg, and reading one: read_cfg(), parse_cfg().
+void BindCfg(py::module_& m) {
   py::class_<PyCfg>(m, "Cfg", "A classic Torque retarget cfg (from solve, read_cfg or parse_cfg)")
       .def_property_readonly("comment", [](const PyCfg& c) { return c.cfg.comment; })
       .def_property_readonly("lines",
@@ -253,49 +304,25 @@ PYBIND11_MODULE(bvhfit, m) {
       .def("__len__", [](const PyCfg& c) { return c.cfg.lines.size(); });
 
   m.def(
-      "load_bvh",
-      [](const std::string& path, const std::string& source_up, const std::string& asf) {
-        api::SourceOptions o;
-        o.source_up = source_up;
-        o.asf = asf;
-        api::Source s;
-        Throw(api::LoadSource(path, o, &s));
-        return s;
+      "read_cfg",
+      [](const std::string& path) {
+        PyCfg c;
+        Throw(api::ReadCfgFile(path, &c.cfg));
+        return c;
       },
-      py::arg("path"), py::arg("source_up") = "auto", py::arg("asf") = "",
-      "a source motion: .bvh, or CMU .amc (its .asf beside it or `asf`); turned Y-up per source_up");
-  m.attr("load_source") = m.attr("load_bvh");
+      py::arg("path"));
   m.def(
-      "load_rig",
-      [](const std::string& path, const std::string& rest, int skin) {
-        api::RigOptions o;
-        o.rest = rest;
-        o.skin = skin;
-        api::Rig r;
-        Throw(api::LoadRig(path, o, &r));
-        return r;
+      "parse_cfg",
+      [](const std::string& text, const std::string& name) {
+        PyCfg c;
+        Throw(api::ParseCfg(text, name, &c.cfg));
+        return c;
       },
-      py::arg("path"), py::arg("rest") = "bind", py::arg("skin") = -1, "a target rig, any format the CLI reads");
-  m.def(
-      "map",
-      [](const api::Source& source, const api::Rig& rig, const py::object& overrides, const std::string& map_file) {
-        api::MapOptions o;
-        o.overrides_file = map_file;
-        if (!overrides.is_none()) {
-          if (py::isinstance<py::dict>(overrides)) {
-            for (auto item : py::reinterpret_borrow<py::dict>(overrides)) {
-              o.overrides.emplace_back(py::str(item.first), py::str(item.second));
-            }
-          } else {
-            o.overrides = overrides.cast<std::vector<std::pair<std::string, std::string>>>();
-          }
-        }
-        api::Mapping mapping;
-        Throw(api::Map(source, rig, o, &mapping));
-        return mapping;
-      },
-      py::arg("source"), py::arg("rig"), py::arg("overrides") = py::none(), py::arg("map_file") = "",
-      "maps source joints to target nodes; overrides: {source_name: target_name} or pairs");
+      py::arg("text"), py::arg("name") = "cfg");
+}
+
+// solve(): a Cfg that carries its report.
+void BindSolve(py::module_& m) {
   m.def(
       "solve",
       [](const api::Source& source, const api::Rig& rig, const api::Mapping& mapping, const std::string& source_pose,
@@ -317,23 +344,11 @@ PYBIND11_MODULE(bvhfit, m) {
       },
       py::arg("source"), py::arg("rig"), py::arg("mapping"), py::arg("source_pose") = "rest",
       py::arg("target_up") = "auto", py::arg("scale") = "auto", "fits the cfg (as `bvhfit solve`)");
-  m.def(
-      "read_cfg",
-      [](const std::string& path) {
-        PyCfg c;
-        Throw(api::ReadCfgFile(path, &c.cfg));
-        return c;
-      },
-      py::arg("path"));
-  m.def(
-      "parse_cfg",
-      [](const std::string& text, const std::string& name) {
-        PyCfg c;
-        Throw(api::ParseCfg(text, name, &c.cfg));
-        return c;
-      },
-      py::arg("text"), py::arg("name") = "cfg");
-  py::class_<api::ApplyPlan>(m, "ApplyPlan", "A validated apply (C, scale, floor chosen); frames on demand")
+}
+
+// ApplyPlan, prepare_apply() and apply(): frames into numpy arrays.
+void BindApply(py::module_& m) {
+  py::class_<api::ApplyPlan>(m, "ApplyPlan", "A validated apply (C, scale, floor, feet and root motion chosen); frames on demand")
       .def_property_readonly("num_frames", &api::ApplyPlan::num_frames)
       .def_property_readonly("num_nodes", &api::ApplyPlan::num_nodes)
       .def_property_readonly("frame_time_s", &api::ApplyPlan::frame_time_s)
@@ -361,6 +376,10 @@ PYBIND11_MODULE(bvhfit, m) {
         py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("first") = 0, py::arg("count") = -1,
         "the cfg applied to frames [first, first+count): dict of numpy arrays rotations (frames, nodes, 4; "
         "local x,y,z,w), translations (frames, nodes, 3), root_translation (frames, 3)");
+}
+
+// write(): an output file, as `bvhfit apply -o`.
+void BindWrite(py::module_& m) {
   m.def(
       "write",
       [](const api::Source& source, const api::Rig& rig, const PyCfg& cfg, const std::string& path,
@@ -385,6 +404,10 @@ PYBIND11_MODULE(bvhfit, m) {
       py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("animation") = "",
       py::arg("dsq_cyclic") = false, py::arg("dsq_blend") = false, py::arg("torque") = "t3d",
       "writes the retargeted motion (.bvh, .gltf, .glb, .dsq, .dae, .fbx) as `bvhfit apply -o`");
+}
+
+// check(): the report of `bvhfit check --json` as a dict.
+void BindCheck(py::module_& m) {
   m.def(
       "check",
       [](const api::Source& source, const api::Rig& rig, const py::object& cfg, double threshold,
@@ -410,4 +433,19 @@ PYBIND11_MODULE(bvhfit, m) {
       py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("threshold") = 5.0, py::arg("target_up") = "auto",
       py::arg("source_pose") = "auto", py::arg("classic") = false,
       "checks a cfg (a Cfg or a path): the dict `bvhfit check --json` prints (with the command's exit_code)");
+}
+
+}  // namespace
+
+PYBIND11_MODULE(bvhfit, m) {
+  m.doc() = "bvhfit: retarget BVH motion capture onto character rigs (the bvhfit CLI as a library)";
+  m.attr("__version__") = api::Version();
+  BindErrors(m);
+  BindInputs(m);
+  BindMapping(m);
+  BindCfg(m);
+  BindSolve(m);
+  BindApply(m);
+  BindWrite(m);
+  BindCheck(m);
 }
