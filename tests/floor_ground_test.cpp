@@ -193,7 +193,7 @@ TEST(FootGround, ToelessSourceFeetAreNotAimedAtTheirSoleMarkerAndStayOnTheFloor)
     EXPECT_LT(stats.max_deg, 0.01);  // every other bone still follows the source exactly
   }
   // A source with toes (CMU 01_01) still aims the same rigs' feet at its toes.
-  const app::SolvedPair cmu = Solve(SharedDataset(kCmu), SharedDataset("gltf/khronos_cesium/CesiumMan_embedded.gltf"));
+  const app::SolvedPair cmu = Solve(SharedDataset(data::kCmu), SharedDataset("gltf/khronos_cesium/CesiumMan_embedded.gltf"));
   const BoneMeasureStats stats = Measure(cmu, Apply(cmu, "source"), 10);
   for (const BoneMeasureSpec& spec : stats.specs) {
     if (spec.role == "LeftFoot" || spec.role == "RightFoot") {
@@ -207,9 +207,9 @@ TEST(FootGround, ToelessSourceFeetAreNotAimedAtTheirSoleMarkerAndStayOnTheFloor)
 // glTF rig posed by real clips (grounded feet included), for the whole mesh, each grounded
 // foot's vertices and every third vertex, along the rig's up and along a tilted axis.
 TEST(LowestVertexSearch, EqualsSkinningEveryVertexOnRealRigsAndClips) {
-  const char* rigs[] = {kRobot, "gltf/quaternius_cc0/Wizard.glb", "gltf/raylib_cc0/girl.glb",
+  const char* rigs[] = {data::kRobot, "gltf/quaternius_cc0/Wizard.glb", "gltf/raylib_cc0/girl.glb",
                         "gltf/khronos_cesium/CesiumMan_embedded.gltf", "gltf/khronos_cesium/RiggedFigure.glb"};
-  const char* clips[] = {kCmu, kBandaiWalk, "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh"};
+  const char* clips[] = {data::kCmu, data::kBandaiWalk, "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh"};
   std::int64_t compared = 0, pruned_groups = 0, total_groups = 0;
   for (const char* rig : rigs) {
     for (const char* clip : clips) {
