@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <thread>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -31,8 +32,20 @@ std::string FileName(const std::string& path) { return std::filesystem::path(pat
 // Reads the inputs and chooses C and the scale; nothing is written.
 Status LoadInputs(const SolveArgs& args, RawBvh* source, Rig* rig, MapOptions* map_options, SolveOptions* options,
                   std::string* up_note, std::string* scale_note, std::string* source_up_note) {
-  if (Status s = LoadSolveSource(args.source, args.asf, args.source_up, source, source_up_note); !s) return s;
-  if (Status s = LoadRig(args.target, args.rig, rig); !s) return s;
+  // The two reads share nothing, so the rig is read on a second core while the clip is
+  // parsed; the source's error, when both fail, is still the one reported, as before.
+  Status rig_status;
+  std::thread rig_reader([&] {
+    try {
+      rig_status = LoadRig(args.target, args.rig, rig);
+    } catch (const std::exception& e) {  // an exception may not leave a thread
+      rig_status = Status::Error(fmt::format("{}: {}", args.target, e.what()));
+    }
+  });
+  const Status source_status = LoadSolveSource(args.source, args.asf, args.source_up, source, source_up_note);
+  rig_reader.join();
+  if (!source_status) return source_status;
+  if (!rig_status) return rig_status;
   if (!args.map.empty()) {
     if (Status s = ReadMapOverrides(args.map, &map_options->overrides); !s) return s;
   }
