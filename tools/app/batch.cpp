@@ -532,50 +532,176 @@ std::string SkeletonKey(const std::vector<std::string>& names, const std::vector
 
 namespace bvhfit::app {
 
-// A clip's measure looks at most at this many evenly spaced frames (skinning every frame of
-// a long clip for the lowest-vertex figure would cost more than the retarget).
+// A clip's measure looks at most at this many evenly spaced frames.
 constexpr std::int64_t kBatchMeasureFrames = 1000;
 
+namespace {
+
+void PutBytes(const void* data, size_t size, std::string* out) { out->append(static_cast<const char*>(data), size); }
+
+}  // namespace
+
+std::string ClipHierarchyBytes(const RawBvh& bvh) {
+  std::string out;
+  for (const BvhJoint& j : bvh.joints) {
+    out += j.name;
+    out += '\0';
+    PutBytes(&j.parent, sizeof j.parent, &out);
+    PutBytes(j.offset.data(), 3 * sizeof(double), &out);
+    const int channels = static_cast<int>(j.channels.size());
+    PutBytes(&channels, sizeof channels, &out);
+    for (BvhChannel c : j.channels) {
+      const int v = static_cast<int>(c);
+      PutBytes(&v, sizeof v, &out);
+    }
+    PutBytes(&j.first_column, sizeof j.first_column, &out);
+    const int end_sites = static_cast<int>(j.end_sites.size());
+    PutBytes(&end_sites, sizeof end_sites, &out);
+    for (const Vec3& e : j.end_sites) PutBytes(e.data(), 3 * sizeof(double), &out);
+  }
+  PutBytes(&bvh.num_columns, sizeof bvh.num_columns, &out);
+  const int mode = static_cast<int>(bvh.position_mode);
+  PutBytes(&mode, sizeof mode, &out);
+  return out;
+}
+
+std::string CfgLinesBytes(const Cfg& cfg) {
+  std::string out;
+  for (const CfgLine& line : cfg.lines) {
+    PutBytes(&line.source, sizeof line.source, &out);
+    PutBytes(&line.target, sizeof line.target, &out);
+    for (const EulerDeg* e : {&line.pose_a, &line.pose_b, &line.fix_a, &line.fix_b}) {
+      const double xyz[3] = {e->x, e->y, e->z};
+      PutBytes(xyz, sizeof xyz, &out);
+    }
+  }
+  return out;
+}
+
+Status MakeClipPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const Mat3& target_from_source_axes,
+                    const std::string& scale, ClipPlan* out) {
+  *out = ClipPlan();
+  out->source_skeleton = BvhSkeleton(source);
+  if (Status s = ScaleFromOption(scale, source, target, &out->scale); !s) return s;
+  out->mapped = MapSkeletons(out->source_skeleton, target.skeleton, MapOptions{}, &out->mapping).ok();
+  out->pairs = MeasuredPairsForCfg(out->source_skeleton, target.skeleton, cfg);
+  ApplyOptions apply;
+  apply.target_from_source_axes = target_from_source_axes;
+  apply.scale = out->scale;
+  out->apply = MakeApplyPlan(source, target, cfg, apply);
+  return Status::Ok();
+}
+
+namespace {
+
+// The shared plan with this clip's own options. MakeApplyPlan only copies these fields
+// from the options (the rest comes from the hierarchy, the rig and the cfg), so the result
+// is MakeApplyPlan(source, target, cfg, apply) for every clip with the plan's hierarchy.
+void PlanForClip(const ApplyPlan& shared, const ApplyOptions& apply, ApplyPlan* out) {
+  *out = shared;
+  out->target_from_source_axes = apply.target_from_source_axes;
+  out->scale = apply.scale;
+  out->root_offset = apply.root_offset;
+  if (!out->classic) {
+    out->feet = apply.feet;
+    out->after_frame = apply.after_frame;
+  }
+}
+
+// Every frame through the plan, as ApplyCfg fills it; the buffer keeps its capacity for
+// the next clip.
+void ApplyAllFrames(const ApplyPlan& plan, const RawBvh& source, ApplyScratch* scratch, TargetMotion* out) {
+  out->num_nodes = static_cast<int>(plan.target_rest_local.size());
+  out->num_frames = source.num_frames;
+  out->frame_time_s = source.frame_time_s;
+  out->translation_node = plan.translation_node;
+  out->local.resize(static_cast<size_t>(out->num_nodes) * static_cast<size_t>(source.num_frames));
+  for (std::int64_t f = 0; f < source.num_frames; ++f) {
+    ApplyPlannedFrame(plan, source, f, scratch, out->local.data() + f * out->num_nodes);
+  }
+}
+
+}  // namespace
+
+ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const ClipPlan& clip_plan, const ApplyPlan& plan,
+                              const TargetMotion& motion, ClipBuffers* buffers) {
+  ClipMeasure measure;
+  // The source's reference pose as the solve picks it (a standing frame when the zero pose
+  // is none, as Bandai's, whose bones all lie along X at zero).
+  std::string why;
+  const std::int64_t reference_frame = clip_plan.mapped ? ChooseReferenceFrame(source, clip_plan.mapping, &why) : -1;
+  BoneMeasureInput in;
+  in.source = &clip_plan.source_skeleton;
+  in.target = &target.skeleton;
+  if (reference_frame >= 0 && reference_frame < source.num_frames) {
+    BvhFrameWorld(source, reference_frame, &in.source_reference_world);
+  } else {
+    in.source_reference_world = RestWorld(clip_plan.source_skeleton);
+  }
+  in.target_rest_world = RestWorld(target.skeleton);
+  in.target_from_source_axes = plan.target_from_source_axes;
+  in.pairs = clip_plan.pairs;
+  in.source_turns = SourceJointsThatTurn(source);
+  const std::vector<BoneMeasureSpec> specs = BuildBoneMeasures(in);
+  const std::int64_t step =
+      std::max<std::int64_t>(1, (source.num_frames + kBatchMeasureFrames - 1) / kBatchMeasureFrames);
+  std::vector<Transform>& local = buffers->measure_local;
+  std::vector<double>& errors = buffers->errors_deg;
+  double total = 0.0, max = -std::numeric_limits<double>::infinity();
+  std::int64_t count = 0;
+  for (std::int64_t f = 0; f < source.num_frames; f += step) {
+    if (plan.after_frame) {
+      // --feet plant / --root-motion may keep state from frame to frame: the measure applies
+      // its frames again in this order, as MeasureRetarget does, so its numbers stay its.
+      local.resize(plan.target_rest_local.size());
+      ApplyPlannedFrame(plan, source, f, &buffers->scratch, local.data());
+    } else {
+      local.assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
+    }
+    LocalToWorld(target.skeleton, local, &buffers->target_world);
+    BvhFrameWorld(source, f, &buffers->source_world);
+    BoneErrorsDeg(specs, plan.target_from_source_axes, buffers->source_world, buffers->target_world, &errors);
+    for (double e : errors) {
+      if (!std::isfinite(e)) continue;
+      // In MeasureRetarget's order (frame by frame, bone by bone), so the sum is its sum.
+      buffers->measured_deg.push_back(e);
+    }
+  }
+  for (double e : buffers->measured_deg) {
+    total += e;
+    max = std::max(max, e);
+  }
+  count = static_cast<std::int64_t>(buffers->measured_deg.size());
+  buffers->measured_deg.clear();
+  measure.limb_error_mean_deg = count > 0 ? total / static_cast<double>(count) : std::numeric_limits<double>::quiet_NaN();
+  measure.limb_error_max_deg = count > 0 ? max : std::numeric_limits<double>::quiet_NaN();
+  return measure;
+}
+
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
-                          const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
-                          ClipMeasure* measure, const std::string& floor, const std::string& feet,
-                          const std::string& root_motion, bool sync_output) {
+                          const ClipPlan& clip_plan, const Mat3& target_from_source_axes, const ClipOutputOptions& options,
+                          const std::string& output_path, ClipBuffers* buffers, ClipMeasure* measure) {
   if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
-  if (Status s = ScaleFromOption(scale, source, target, &apply.scale); !s) return s;
-  if (Status s = FloorFromOption(floor, source, target, cfg, &apply); !s) return s;
+  apply.scale = clip_plan.scale;
+  if (Status s = FloorFromOption(options.floor, source, target, cfg, &apply); !s) return s;
   FeetSetup feet_setup;
-  if (Status s = FeetFromOptions(feet, root_motion, false, output_path, source, target, cfg, &apply, &feet_setup); !s) {
-    return s;
-  }
-  TargetMotion motion;
-  if (Status s = ApplyCfg(source, target, cfg, apply, &motion); !s) return s;
-
-  std::error_code ec_unused;
-  // Measure before writing: the numbers describe exactly the motion that is written (the
-  // one measure, cfg/bone_measure.h, at up to kBatchMeasureFrames evenly spaced frames).
-  // The source's reference pose as the solve picks it (a standing frame when the zero pose
-  // is none, as Bandai's, whose bones all lie along X at zero).
-  std::int64_t reference_frame = -1;
-  Mapping mapping;
-  std::string why;
-  if (MapSkeletons(BvhSkeleton(source), target.skeleton, MapOptions{}, &mapping).ok()) {
-    reference_frame = ChooseReferenceFrame(source, mapping, &why);
-  }
-  BoneMeasureStats stats;
-  const std::int64_t step =
-      std::max<std::int64_t>(1, (source.num_frames + kBatchMeasureFrames - 1) / kBatchMeasureFrames);
-  if (Status s = MeasureRetarget(source, target, cfg, apply, MeasuredPairsForCfg(BvhSkeleton(source), target.skeleton, cfg),
-                                 reference_frame, step, &stats);
+  if (Status s = FeetFromOptions(options.feet, options.root_motion, false, output_path, source, target, cfg, &apply,
+                                 &feet_setup);
       !s) {
     return s;
   }
-  measure->limb_error_mean_deg = stats.mean_deg;  // NaN when no bone was measured
-  measure->limb_error_max_deg = stats.max_deg;
+  ApplyPlan& plan = buffers->plan;
+  PlanForClip(clip_plan.apply, apply, &plan);
+  TargetMotion& motion = buffers->motion;
+  ApplyAllFrames(plan, source, &buffers->scratch, &motion);
+  // Measured before writing: the numbers describe exactly the motion that is written.
+  *measure = MeasureClipMotion(source, target, clip_plan, plan, motion, buffers);
+  std::error_code ec_unused;
   fs::create_directories(fs::path(output_path).parent_path(), ec_unused);
   OutputOptions output;
-  output.sync = sync_output;
+  output.sync = options.sync_output;
   return WriteTargetMotion(output_path, target, motion, fs::path(output_path).stem().string(), output);
 }
 
@@ -920,6 +1046,60 @@ class DurableJournal {
 
 }  // namespace
 
+namespace {
+
+// A worker keeps at most this much of a clip's motion for the next clip.
+constexpr size_t kKeptMotionBytes = size_t{64} << 20;
+
+struct SharedClipPlan {
+  std::string identity;  // target index, ClipHierarchyBytes, CfgLinesBytes: compared in full on a hit
+  std::once_flag once;
+  Status status;
+  ClipPlan plan;
+};
+
+// The ClipPlans of a run, one per distinct (target, hierarchy, cfg lines), made by the first
+// clip that needs one while the others with the same key wait for it. Keyed by a hash of
+// the identity; a hit is compared in full, so two hierarchies that share a hash never share
+// a plan. `shared` false: every Get makes a new plan (kept until the run ends).
+class ClipPlanCache {
+ public:
+  explicit ClipPlanCache(bool shared) : shared_(shared) {}
+
+  const SharedClipPlan& Get(size_t target_index, const std::string& hierarchy, const Cfg& cfg, const RawBvh& clip,
+                            const Target& target, const BatchOptions& options) {
+    std::string identity = std::to_string(target_index);
+    identity += '\0';
+    identity += hierarchy;
+    identity += CfgLinesBytes(cfg);
+    SharedClipPlan* entry = nullptr;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      std::vector<std::unique_ptr<SharedClipPlan>>& bucket = by_hash_[shared_ ? StableHash64(identity) : next_++];
+      for (const auto& e : bucket) {
+        if (e->identity == identity) entry = e.get();
+      }
+      if (!entry) {
+        bucket.push_back(std::make_unique<SharedClipPlan>());
+        entry = bucket.back().get();
+        entry->identity = std::move(identity);
+      }
+    }
+    std::call_once(entry->once, [&]() {
+      entry->status = MakeClipPlan(clip, target.rig, cfg, target.target_from_source_axes, options.scale, &entry->plan);
+    });
+    return *entry;
+  }
+
+ private:
+  const bool shared_;
+  std::mutex mutex_;
+  std::uint64_t next_ = 0;
+  std::map<std::uint64_t, std::vector<std::unique_ptr<SharedClipPlan>>> by_hash_;
+};
+
+}  // namespace
+
 Status RunBatch(const BatchOptions& options, BatchReport* report) {
   const auto start = std::chrono::steady_clock::now();
   *report = BatchReport();
@@ -1212,6 +1392,12 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   };
 
   auto output_path_of_cfg = [&](const std::string& relative) { return (out_dir / relative).string(); };
+  ClipPlanCache clip_plans(options.share_clip_plans);
+  ClipOutputOptions clip_output;
+  clip_output.floor = options.floor;
+  clip_output.feet = options.feet;
+  clip_output.root_motion = options.root_motion;
+  clip_output.sync_output = !durable.grouped();
   auto step = [&](int task) {
     const int index = tasks[static_cast<size_t>(task)];
     const BatchInput& input = all[static_cast<size_t>(index)];
@@ -1287,6 +1473,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       if (Status s = ParseCfg(cfg_text, clip_cfg, &found); !s) return fail_rest(s.message());
     }
     const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - clip_start).count();
+    const std::string hierarchy = ClipHierarchyBytes(clip);
+    thread_local ClipBuffers buffers;
 
     for (size_t t = 0; t < num_targets; ++t) {
       ClipReport& c = out[t];
@@ -1319,10 +1507,21 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         c.error = clash;
         continue;
       }
+      const std::string cfg_name = c.cfg_source == "solved" ? output_path_of_cfg(c.cfg) : c.cfg;
+      if (Status s = ValidateCfg(*cfg, clip, target.rig, cfg_name); !s) {
+        c.status = "failed";
+        c.error = s.message();
+        continue;
+      }
+      const SharedClipPlan& shared = clip_plans.Get(t, hierarchy, *cfg, clip, target, options);
+      if (!shared.status) {
+        c.status = "failed";
+        c.error = shared.status.message();
+        continue;
+      }
       ClipMeasure measure;
-      if (Status s = RetargetClipToFile(clip, target.rig, *cfg, c.cfg_source == "solved" ? output_path_of_cfg(c.cfg) : c.cfg,
-                                        target.target_from_source_axes, options.scale, output_path, &measure,
-                                        options.floor, options.feet, options.root_motion, !durable.grouped());
+      if (Status s = RetargetClipToFile(clip, target.rig, *cfg, cfg_name, shared.plan, target.target_from_source_axes,
+                                        clip_output, output_path, &buffers, &measure);
           !s) {
         c.status = "failed";
         c.error = s.message();
@@ -1333,6 +1532,10 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       c.limb_error_max_deg = measure.limb_error_max_deg;
       c.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - target_start).count() +
                  read_s / static_cast<double>(num_targets);
+    }
+    // A long clip's motion is not kept for the rest of the run.
+    if (buffers.motion.local.capacity() * sizeof(Transform) > kKeptMotionBytes) {
+      std::vector<Transform>().swap(buffers.motion.local);
     }
     durable.Add(&out);
   };

@@ -12,7 +12,10 @@
 #include <string_view>
 #include <vector>
 
+#include "cfg/apply.h"
+#include "cfg/bone_measure.h"
 #include "cfg/cfg.h"
+#include "heuristics/mapping.h"
 #include "src/bvh.h"
 #include "src/conventions.h"
 #include "src/rig.h"
@@ -157,6 +160,10 @@ struct BatchOptions {
   // fsynced by its writer before its entry is appended (.dsq and .gltf always are).
   int durable_group = 64;
   double durable_max_wait_s = 5.0;
+  // true: clips with the same hierarchy (ClipHierarchyBytes), cfg and target share one
+  // ClipPlan (keyed by a hash, compared in full on every hit); false: each clip makes its
+  // own (the outputs are the same; tests compare the two).
+  bool share_clip_plans = true;
 };
 
 // The output path of a clip, relative to the output folder: the input's relative path
@@ -174,24 +181,72 @@ std::string SkeletonKey(const std::vector<std::string>& names, const std::vector
 // The report is also written to OUTDIR/report.json (report.shard-I-of-N.json with --shard).
 Status RunBatch(const BatchOptions& options, BatchReport* report);
 
-// The bone measure of one retargeted clip (cfg/bone_measure.h MeasureRetarget: every mapped
-// bone's world direction, leaves by their tail, hips/chest by body frame), degrees: the
-// mean over bones and frames and the largest value. NaN when no bone could be measured.
-// (The report keeps the field names it had when this was the older limb error.)
+// ---- The per-clip pipeline (RunBatch runs it for every clip and target) ----
+
+// The exact hierarchy of a clip as read and turned by --source-up: every joint's name,
+// parent, OFFSET, channels, first column and End Sites, the column count and the position
+// mode (all that MakeApplyPlan, the scale, the mapping and the measure read besides frame
+// values). Equal bytes = the same ClipPlan.
+std::string ClipHierarchyBytes(const RawBvh& bvh);
+// A cfg's lines (indices and the four Euler triples) as bytes; the comment is left out.
+std::string CfgLinesBytes(const Cfg& cfg);
+
+// What a (clip hierarchy, cfg, target) triple decides before any frame is looked at. Made
+// once per distinct triple and shared, read-only, by every clip that has it (a library
+// mostly shares one skeleton), so a clip costs only what its own frames cost.
+struct ClipPlan {
+  Skeleton source_skeleton;      // BvhSkeleton(source)
+  double scale = 1.0;            // ScaleFromOption: the rest skeletons only
+  bool mapped = false;           // MapSkeletons(.., MapOptions{}) succeeded
+  Mapping mapping;               // for the measure's reference pose (ChooseReferenceFrame)
+  std::vector<MeasuredPair> pairs;  // MeasuredPairsForCfg
+  // MakeApplyPlan with C and `scale`; each clip copies it and sets its own root offset,
+  // grounding and after_frame (what MakeApplyPlan copies from the options).
+  ApplyPlan apply;
+};
+// The cfg must be valid for both (ValidateCfg). `scale` as ScaleFromOption.
+Status MakeClipPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const Mat3& target_from_source_axes,
+                    const std::string& scale, ClipPlan* out);
+
+// A worker's buffers, reused from clip to clip (the motion keeps its capacity).
+struct ClipBuffers {
+  ApplyPlan plan;
+  ApplyScratch scratch;
+  TargetMotion motion;
+  std::vector<Transform> measure_local, target_world, source_world;
+  std::vector<double> errors_deg, measured_deg;
+};
+
+// The bone measure of one retargeted clip, degrees: the mean over bones and frames and the
+// largest value; NaN when no bone could be measured. (The report keeps the field names it
+// had when this was the older limb error.)
 struct ClipMeasure {
   double limb_error_mean_deg = 0.0;
   double limb_error_max_deg = 0.0;
 };
-// Validates the cfg against both skeletons, applies it, measures it and writes the result
-// atomically to `output_path` (by extension: .glb/.gltf = the target file with the motion
-// added, .bvh = the target skeleton); `sync_output` false: without an fsync of a .bvh or
-// .glb (OutputOptions::sync), the caller makes it durable. `scale` as ScaleFromOption
-// (tools/app/app.h). `cfg_name` names the cfg in messages. `floor` as FloorFromOption,
-// `feet` and `root_motion` as FeetFromOptions (tools/app/app_feet.h).
+// What report.json holds of the one measure (cfg/bone_measure.h, `BuildBoneMeasures` +
+// `BoneErrorsDeg` per frame: every mapped bone's world direction, leaves by their tail,
+// hips/chest by body frame) on `motion` (the motion as written, applied through `plan`), at
+// up to 1000 evenly spaced frames: MeasureRetarget's mean_deg and max_deg, bit for bit.
+// The report carries nothing else of MeasureRetarget, so its floor, feet and hips figures
+// (a skinning of the whole mesh per frame) are not computed here; `retarget` prints them.
+ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const ClipPlan& clip_plan, const ApplyPlan& plan,
+                              const TargetMotion& motion, ClipBuffers* buffers);
+
+struct ClipOutputOptions {
+  std::string floor = "source";      // as FloorFromOption
+  std::string feet = "none";         // as FeetFromOptions
+  std::string root_motion = "keep";  // as FeetFromOptions
+  // false: without an fsync of a .bvh or .glb (OutputOptions::sync); the caller makes it durable.
+  bool sync_output = true;
+};
+// Validates the cfg against both skeletons, applies it through `clip_plan` (made by
+// MakeClipPlan for this clip's hierarchy, cfg and target), measures it and writes the
+// result atomically to `output_path` (by extension: .glb/.gltf = the target file with the
+// motion added, .bvh = the target skeleton). `cfg_name` names the cfg in messages.
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
-                          const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
-                          ClipMeasure* measure, const std::string& floor = "source", const std::string& feet = "none",
-                          const std::string& root_motion = "keep", bool sync_output = true);
+                          const ClipPlan& clip_plan, const Mat3& target_from_source_axes, const ClipOutputOptions& options,
+                          const std::string& output_path, ClipBuffers* buffers, ClipMeasure* measure);
 
 // The report's file name in the output folder for this shard.
 std::string BatchReportName(const Shard& shard);
