@@ -2,6 +2,7 @@
 // subcommands use (up axis, scale), and loading a motion source by extension.
 #pragma once
 
+#include <memory>
 #include <string>
 
 #include "cfg/apply.h"
@@ -9,6 +10,10 @@
 #include "src/bvh.h"
 #include "src/rig.h"
 #include "src/status.h"
+
+namespace bvhfit {
+struct SkinnedMesh;  // src/skinned_mesh.h
+}  // namespace bvhfit
 
 namespace bvhfit::app {
 
@@ -49,7 +54,23 @@ Status ScaleFromOption(const std::string& scale, const RawBvh& source, const Rig
 // frame); h_t: the root line's target node above RestFloorHeight (the lowest skinned
 // vertex, src/rig_measure.h). none: the plain scaled root (Torque's). Needs
 // apply->scale and target_from_source_axes already chosen; `note` says what was measured.
+// `rig_floor` (optional): PrepareRigFloor(rig) of this same rig, made once by a caller
+// that applies many clips onto one rig (batch); the result is the same as without it.
+struct RigFloor;
 Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                       ApplyOptions* apply, std::string* note = nullptr);
+                       ApplyOptions* apply, std::string* note = nullptr, const RigFloor* rig_floor = nullptr);
+
+// What `--floor source` reads of the rig alone, whatever the clip: the rest floor
+// (RestFloorHeight along GuessUpAxis) and, for a glTF rig with a skin, its skinned mesh
+// (LoadSkinnedMesh parses the file again) with the lowest vertex of its rest pose
+// (`with_mesh` false: no mesh).
+struct RigFloor {
+  Vec3 up = Vec3::UnitY();
+  double rest_floor_height = 0.0;
+  std::string rest_floor_what;
+  std::shared_ptr<const SkinnedMesh> mesh;  // null: no skin, or it does not load
+  double mesh_rest_floor = 0.0;
+};
+RigFloor PrepareRigFloor(const Rig& rig, bool with_mesh = true);
 
 }  // namespace bvhfit::app

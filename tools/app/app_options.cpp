@@ -172,8 +172,22 @@ constexpr double kFootGroundAllowanceLeg = 0.02;
 
 }  // namespace
 
+RigFloor PrepareRigFloor(const Rig& rig, bool with_mesh) {
+  RigFloor out;
+  out.up = GuessUpAxis(rig.skeleton);
+  out.rest_floor_height = RestFloorHeight(rig, out.up, &out.rest_floor_what);
+  if (with_mesh && rig.format == "gltf" && rig.skin >= 0) {
+    auto mesh = std::make_shared<SkinnedMesh>();
+    if (LoadSkinnedMesh(rig, mesh.get()).ok()) {
+      out.mesh_rest_floor = LowestSkinnedHeight(*mesh, RestWorld(rig.skeleton), out.up);
+      out.mesh = std::move(mesh);
+    }
+  }
+  return out;
+}
+
 Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                       ApplyOptions* apply, std::string* note) {
+                       ApplyOptions* apply, std::string* note, const RigFloor* rig_floor) {
   apply->root_offset = Vec3::Zero();
   apply->feet = nullptr;
   apply->floor_height = std::numeric_limits<double>::quiet_NaN();
@@ -194,9 +208,12 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
   std::string pose, floor_what;
   double source_floor = 0.0;
   const double h_source = SourceRootAboveFloor(source, rig, source_root, &pose, &source_floor);
-  const Vec3 target_up = GuessUpAxis(rig.skeleton);
-  const double h_target =
-      RestWorld(rig.skeleton)[target_root].translation.dot(target_up) - RestFloorHeight(rig, target_up, &floor_what);
+  // Without a prepared one, the mesh only where the feet are grounded (not --classic).
+  const RigFloor prepared = rig_floor ? RigFloor() : PrepareRigFloor(rig, !apply->classic);
+  const RigFloor& rig_only = rig_floor ? *rig_floor : prepared;
+  const Vec3 target_up = rig_only.up;
+  floor_what = rig_only.rest_floor_what;
+  const double h_target = RestWorld(rig.skeleton)[target_root].translation.dot(target_up) - rig_only.rest_floor_height;
   if (!std::isfinite(h_source) || !std::isfinite(h_target)) {
     if (note) *note = "--floor source: a floor could not be measured; the plain scaled root";
     return Status::Ok();
@@ -213,14 +230,13 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
   // Feet: a rig with a skinned mesh gets its feet kept above the floor (cfg/foot_ground.h).
   std::string feet_note = "feet: not grounded (no skinned mesh)";
   if (rig.format == "gltf" && rig.skin >= 0 && !apply->classic) {
-    auto mesh = std::make_shared<SkinnedMesh>();
-    if (LoadSkinnedMesh(rig, mesh.get()).ok()) {
+    if (rig_only.mesh) {
       // The lower of the two floors: the ground estimate is a median of the source's lowest
       // points and can sit a few hundredths of a leg above where the lift put the feet
       // (CMU 01_01 -> CesiumMan); turning feet that stand on their rest floor would bend
       // aimed toes away from the source's.
-      const double rest_floor = LowestSkinnedHeight(*mesh, RestWorld(rig.skeleton), target_up);
-      apply->feet = PrepareFootGround(rig.skeleton, mesh, target_up, std::min(apply->floor_height, rest_floor),
+      const double rest_floor = rig_only.mesh_rest_floor;
+      apply->feet = PrepareFootGround(rig.skeleton, rig_only.mesh, target_up, std::min(apply->floor_height, rest_floor),
                                       kFootGroundAllowanceLeg * h_target, DrivenTargetFeet(source, rig, cfg));
       feet_note = apply->feet ? fmt::format("feet kept within {:.2f} leg lengths of the floor (turned toward flat "
                                             "about the ankle)", kFootGroundAllowanceLeg)

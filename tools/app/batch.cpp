@@ -678,14 +678,15 @@ ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const Cli
   return measure;
 }
 
-Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
-                          const ClipPlan& clip_plan, const Mat3& target_from_source_axes, const ClipOutputOptions& options,
-                          const std::string& output_path, ClipBuffers* buffers, ClipMeasure* measure) {
+Status RetargetClipToFile(const RawBvh& source, const Rig& target, const RigFloor* rig_floor, const Cfg& cfg,
+                          const std::string& cfg_name, const ClipPlan& clip_plan, const Mat3& target_from_source_axes,
+                          const ClipOutputOptions& options, const std::string& output_path, ClipBuffers* buffers,
+                          ClipMeasure* measure) {
   if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
   apply.scale = clip_plan.scale;
-  if (Status s = FloorFromOption(options.floor, source, target, cfg, &apply); !s) return s;
+  if (Status s = FloorFromOption(options.floor, source, target, cfg, &apply, nullptr, rig_floor); !s) return s;
   FeetSetup feet_setup;
   if (Status s = FeetFromOptions(options.feet, options.root_motion, false, output_path, source, target, cfg, &apply,
                                  &feet_setup);
@@ -759,6 +760,7 @@ struct Target {
   std::string subdir;     // "" or "<rig stem>/" with several targets
   std::string hash;       // HashHex of the rig file
   std::string options;    // BatchOptionsKey
+  RigFloor floor;         // PrepareRigFloor: the rig's mesh and rest floors, read once for every clip
 };
 
 // One solved cfg per (target, source skeleton key), solved once and shared by the workers.
@@ -1161,6 +1163,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     if (Status s = ReadFileToString(target.path, &bytes); !s) return s;
     target.hash = HashHex(bytes);
     target.options = BatchOptionsKey(options, target.extension);
+    target.floor = PrepareRigFloor(target.rig);
   }
 
   // Everything this run reads; no output may land on any of it.
@@ -1463,8 +1466,11 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       std::string().swap(text);  // the text is not needed past here; a long clip holds its size twice
       if (!parsed) return fail_rest(parsed.message());
     }
-    // Before any solve or apply: a clip whose world positions overflow fails alone.
-    if (Status s = CheckFiniteWorldPositions(clip, input.path); !s) return fail_rest(s.message());
+    // Before any solve or apply, a clip whose world positions overflow fails alone: ParseBvh
+    // already refused it (BvhReadOptions::max_world_extent, 1e150: a bound summed along each
+    // chain over the rest pose and every frame's position channels, within which squared
+    // lengths stay finite), so a parsed clip needs no CheckFiniteWorldPositions pass over
+    // its frames.
     const std::string key = KeyOf(clip);  // of the file as written, as the hierarchy-only keys above
     if (Status s = ApplySourceUp(options.source_up, &clip); !s) return fail_rest(s.message());
     Cfg found;
@@ -1520,8 +1526,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         continue;
       }
       ClipMeasure measure;
-      if (Status s = RetargetClipToFile(clip, target.rig, *cfg, cfg_name, shared.plan, target.target_from_source_axes,
-                                        clip_output, output_path, &buffers, &measure);
+      if (Status s = RetargetClipToFile(clip, target.rig, &target.floor, *cfg, cfg_name, shared.plan,
+                                        target.target_from_source_axes, clip_output, output_path, &buffers, &measure);
           !s) {
         c.status = "failed";
         c.error = s.message();

@@ -20,6 +20,7 @@
 #include "src/conventions.h"
 #include "src/rig.h"
 #include "src/status.h"
+#include "tools/app/app.h"
 
 namespace bvhfit::app {
 
@@ -244,9 +245,11 @@ struct ClipOutputOptions {
 // MakeClipPlan for this clip's hierarchy, cfg and target), measures it and writes the
 // result atomically to `output_path` (by extension: .glb/.gltf = the target file with the
 // motion added, .bvh = the target skeleton). `cfg_name` names the cfg in messages.
-Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
-                          const ClipPlan& clip_plan, const Mat3& target_from_source_axes, const ClipOutputOptions& options,
-                          const std::string& output_path, ClipBuffers* buffers, ClipMeasure* measure);
+// `rig_floor`: PrepareRigFloor(target) (tools/app/app.h), made once per rig, or null.
+Status RetargetClipToFile(const RawBvh& source, const Rig& target, const RigFloor* rig_floor, const Cfg& cfg,
+                          const std::string& cfg_name, const ClipPlan& clip_plan, const Mat3& target_from_source_axes,
+                          const ClipOutputOptions& options, const std::string& output_path, ClipBuffers* buffers,
+                          ClipMeasure* measure);
 
 // The report's file name in the output folder for this shard.
 std::string BatchReportName(const Shard& shard);
