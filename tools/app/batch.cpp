@@ -1093,6 +1093,14 @@ class ClipPlanCache {
     return *entry;
   }
 
+  // How many plans were made.
+  int made() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    int n = 0;
+    for (const auto& [hash, bucket] : by_hash_) n += static_cast<int>(bucket.size());
+    return n;
+  }
+
  private:
   const bool shared_;
   std::mutex mutex_;
@@ -1567,6 +1575,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   if (journal) std::fclose(journal);
   report->durable_syncs = durable.syncs();
   report->durable_sync_s = durable.sync_seconds();
+  report->clip_plans = clip_plans.made();
 
   for (auto& per_clip : results) {
     for (ClipReport& c : per_clip) report->clips.push_back(std::move(c));

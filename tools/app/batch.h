@@ -103,6 +103,8 @@ struct BatchReport {
   // not written to report.json.
   int durable_syncs = 0;
   double durable_sync_s = 0.0;
+  // ClipPlans this run made (BatchOptions::share_clip_plans); not written to report.json.
+  int clip_plans = 0;
 
   int Count(std::string_view status) const;
 };
