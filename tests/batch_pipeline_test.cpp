@@ -77,9 +77,9 @@ TEST(BatchClipPlans, SharedPlansWriteTheBytesEachClipGetsOnItsOwn) {
     ASSERT_EQ(shared.clips.size(), 6u);
     ASSERT_EQ(own.clips.size(), shared.clips.size());
     // Five hierarchies among six clips (the copy and Bandai's three share theirs; the two
-    // Biovision-style files differ): the cache is used, and each clip made its own without it.
+    // Biovision-style files differ): the cache is used; without it nothing is shared.
     EXPECT_LT(shared.clip_plans, static_cast<int>(shared.clips.size()));
-    EXPECT_EQ(own.clip_plans, static_cast<int>(own.clips.size()));
+    EXPECT_EQ(own.clip_plans, 0);
     for (size_t i = 0; i < shared.clips.size(); ++i) {
       const app::ClipReport& a = shared.clips[i];
       const app::ClipReport& b = own.clips[i];

@@ -679,13 +679,18 @@ ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const Cli
 }
 
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const RigFloor* rig_floor, const Cfg& cfg,
-                          const std::string& cfg_name, const ClipPlan& clip_plan, const Mat3& target_from_source_axes,
-                          const ClipOutputOptions& options, const std::string& output_path, ClipBuffers* buffers,
+                          const std::string& cfg_name, const ClipPlan* clip_plan, const Mat3& target_from_source_axes,
+                          const ClipOptions& options, const std::string& output_path, ClipBuffers* buffers,
                           ClipMeasure* measure) {
   if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
+  ClipPlan own;
+  if (!clip_plan) {
+    if (Status s = MakeClipPlan(source, target, cfg, target_from_source_axes, options.scale, &own); !s) return s;
+  }
+  const ClipPlan& made = clip_plan ? *clip_plan : own;
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
-  apply.scale = clip_plan.scale;
+  apply.scale = made.scale;
   if (Status s = FloorFromOption(options.floor, source, target, cfg, &apply, nullptr, rig_floor); !s) return s;
   FeetSetup feet_setup;
   if (Status s = FeetFromOptions(options.feet, options.root_motion, false, output_path, source, target, cfg, &apply,
@@ -694,11 +699,15 @@ Status RetargetClipToFile(const RawBvh& source, const Rig& target, const RigFloo
     return s;
   }
   ApplyPlan& plan = buffers->plan;
-  PlanForClip(clip_plan.apply, apply, &plan);
+  if (clip_plan) {
+    PlanForClip(clip_plan->apply, apply, &plan);
+  } else {
+    plan = MakeApplyPlan(source, target, cfg, apply);
+  }
   TargetMotion& motion = buffers->motion;
   ApplyAllFrames(plan, source, &buffers->scratch, &motion);
   // Measured before writing: the numbers describe exactly the motion that is written.
-  *measure = MeasureClipMotion(source, target, clip_plan, plan, motion, buffers);
+  *measure = MeasureClipMotion(source, target, made, plan, motion, buffers);
   std::error_code ec_unused;
   fs::create_directories(fs::path(output_path).parent_path(), ec_unused);
   OutputOptions output;
@@ -1063,11 +1072,9 @@ struct SharedClipPlan {
 // The ClipPlans of a run, one per distinct (target, hierarchy, cfg lines), made by the first
 // clip that needs one while the others with the same key wait for it. Keyed by a hash of
 // the identity; a hit is compared in full, so two hierarchies that share a hash never share
-// a plan. `shared` false: every Get makes a new plan (kept until the run ends).
+// a plan.
 class ClipPlanCache {
  public:
-  explicit ClipPlanCache(bool shared) : shared_(shared) {}
-
   const SharedClipPlan& Get(size_t target_index, const std::string& hierarchy, const Cfg& cfg, const RawBvh& clip,
                             const Target& target, const BatchOptions& options) {
     std::string identity = std::to_string(target_index);
@@ -1077,7 +1084,7 @@ class ClipPlanCache {
     SharedClipPlan* entry = nullptr;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      std::vector<std::unique_ptr<SharedClipPlan>>& bucket = by_hash_[shared_ ? StableHash64(identity) : next_++];
+      std::vector<std::unique_ptr<SharedClipPlan>>& bucket = by_hash_[StableHash64(identity)];
       for (const auto& e : bucket) {
         if (e->identity == identity) entry = e.get();
       }
@@ -1102,9 +1109,7 @@ class ClipPlanCache {
   }
 
  private:
-  const bool shared_;
   std::mutex mutex_;
-  std::uint64_t next_ = 0;
   std::map<std::uint64_t, std::vector<std::unique_ptr<SharedClipPlan>>> by_hash_;
 };
 
@@ -1403,8 +1408,9 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   };
 
   auto output_path_of_cfg = [&](const std::string& relative) { return (out_dir / relative).string(); };
-  ClipPlanCache clip_plans(options.share_clip_plans);
-  ClipOutputOptions clip_output;
+  ClipPlanCache clip_plans;
+  ClipOptions clip_output;
+  clip_output.scale = options.scale;
   clip_output.floor = options.floor;
   clip_output.feet = options.feet;
   clip_output.root_motion = options.root_motion;
@@ -1527,14 +1533,18 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         c.error = s.message();
         continue;
       }
-      const SharedClipPlan& shared = clip_plans.Get(t, hierarchy, *cfg, clip, target, options);
-      if (!shared.status) {
-        c.status = "failed";
-        c.error = shared.status.message();
-        continue;
+      const ClipPlan* shared_plan = nullptr;  // without sharing, the clip makes its own
+      if (options.share_clip_plans) {
+        const SharedClipPlan& shared = clip_plans.Get(t, hierarchy, *cfg, clip, target, options);
+        if (!shared.status) {
+          c.status = "failed";
+          c.error = shared.status.message();
+          continue;
+        }
+        shared_plan = &shared.plan;
       }
       ClipMeasure measure;
-      if (Status s = RetargetClipToFile(clip, target.rig, &target.floor, *cfg, cfg_name, shared.plan,
+      if (Status s = RetargetClipToFile(clip, target.rig, &target.floor, *cfg, cfg_name, shared_plan,
                                         target.target_from_source_axes, clip_output, output_path, &buffers, &measure);
           !s) {
         c.status = "failed";
@@ -1575,7 +1585,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   if (journal) std::fclose(journal);
   report->durable_syncs = durable.syncs();
   report->durable_sync_s = durable.sync_seconds();
-  report->clip_plans = clip_plans.made();
+  report->clip_plans = options.share_clip_plans ? clip_plans.made() : 0;
 
   for (auto& per_clip : results) {
     for (ClipReport& c : per_clip) report->clips.push_back(std::move(c));

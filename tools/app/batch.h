@@ -103,7 +103,8 @@ struct BatchReport {
   // not written to report.json.
   int durable_syncs = 0;
   double durable_sync_s = 0.0;
-  // ClipPlans this run made (BatchOptions::share_clip_plans); not written to report.json.
+  // Shared ClipPlans this run made (0 without BatchOptions::share_clip_plans); not written
+  // to report.json.
   int clip_plans = 0;
 
   int Count(std::string_view status) const;
@@ -165,7 +166,7 @@ struct BatchOptions {
   double durable_max_wait_s = 5.0;
   // true: clips with the same hierarchy (ClipHierarchyBytes), cfg and target share one
   // ClipPlan (keyed by a hash, compared in full on every hit); false: each clip makes its
-  // own (the outputs are the same; tests compare the two).
+  // own and its apply plan from its own options (the outputs are the same; tests compare the two).
   bool share_clip_plans = true;
 };
 
@@ -236,7 +237,8 @@ struct ClipMeasure {
 ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const ClipPlan& clip_plan, const ApplyPlan& plan,
                               const TargetMotion& motion, ClipBuffers* buffers);
 
-struct ClipOutputOptions {
+struct ClipOptions {
+  std::string scale = "auto";        // as ScaleFromOption (used without a shared ClipPlan)
   std::string floor = "source";      // as FloorFromOption
   std::string feet = "none";         // as FeetFromOptions
   std::string root_motion = "keep";  // as FeetFromOptions
@@ -244,13 +246,14 @@ struct ClipOutputOptions {
   bool sync_output = true;
 };
 // Validates the cfg against both skeletons, applies it through `clip_plan` (made by
-// MakeClipPlan for this clip's hierarchy, cfg and target), measures it and writes the
+// MakeClipPlan for this clip's hierarchy, cfg and target; null: this clip makes its own
+// and its apply plan straight from its options, as if nothing were shared), measures it and writes the
 // result atomically to `output_path` (by extension: .glb/.gltf = the target file with the
 // motion added, .bvh = the target skeleton). `cfg_name` names the cfg in messages.
 // `rig_floor`: PrepareRigFloor(target) (tools/app/app.h), made once per rig, or null.
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const RigFloor* rig_floor, const Cfg& cfg,
-                          const std::string& cfg_name, const ClipPlan& clip_plan, const Mat3& target_from_source_axes,
-                          const ClipOutputOptions& options, const std::string& output_path, ClipBuffers* buffers,
+                          const std::string& cfg_name, const ClipPlan* clip_plan, const Mat3& target_from_source_axes,
+                          const ClipOptions& options, const std::string& output_path, ClipBuffers* buffers,
                           ClipMeasure* measure);
 
 // The report's file name in the output folder for this shard.
