@@ -8,6 +8,7 @@
 // >= 1e6) with 2 jobs, durability grouped (one syncfs per G outputs, default 64), then
 // .bvh again with an fsync per output, so the cost of durability is measured, not
 // guessed. Bone-frames: frames x cfg lines, summed over the clips that succeeded.
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -65,20 +66,32 @@ bool MakeCorpus(const std::string& clips_dir, int count, const fs::path& corpus,
 }
 
 struct Round {
-  double wall_s = 0.0, bone_frames = 0.0;
-  int clips = 0, failed = 0, syncs = 0;
+  double wall_s = 0.0, cpu_s = 0.0, bone_frames = 0.0;
+  int clips = 0, failed = 0, syncs = 0, clip_plans = 0;
   double sync_s = 0.0;
+  std::string load;  // the load average when the round ended
 };
+
+// User + system seconds of this process so far (every thread).
+double ProcessCpuSeconds() {
+  struct rusage usage {};
+  ::getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+}
 
 bool RunRound(app::BatchOptions options, const fs::path& out, Round* round) {
   options.output_dir = out.string();
   app::BatchReport report;
   const auto start = std::chrono::steady_clock::now();
+  const double cpu_start = ProcessCpuSeconds();
   if (Status s = app::RunBatch(options, &report); !s) {
     std::fprintf(stderr, "bvhfit-bench batch: %s\n", s.message().c_str());
     return false;
   }
   round->wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  round->cpu_s = ProcessCpuSeconds() - cpu_start;
+  round->load = LoadAverage();
   int shown = 0;
   for (const app::ClipReport& c : report.clips) {
     ++round->clips;
@@ -91,6 +104,7 @@ bool RunRound(app::BatchOptions options, const fs::path& out, Round* round) {
   }
   round->syncs = report.durable_syncs;
   round->sync_s = report.durable_sync_s;
+  round->clip_plans = report.clip_plans;
   std::error_code ec;
   fs::remove_all(out, ec);  // keep the scratch disk use to one round
   return true;
@@ -160,10 +174,15 @@ int BenchBatch(const Args& args) {
     if (!RunRound(options, scratch / ("out_" + f), &r)) return 2;
     const double goal = f == "glb" ? 1e6 : 2e6;
     const double rate = r.bone_frames / r.wall_s;
+    // CPU time as well: on a shared machine the wall clock measures the other loads too.
+    // bone-frames per CPU second x jobs is what the jobs would do with their cores to themselves.
+    const double per_cpu = r.bone_frames / r.cpu_s;
     std::printf("  .%s, one syncfs per %d outputs: %.1f s wall, %.1f clips/s, %.3g bone-frames/s (goal >= %.0e: %s); "
-                "%d syncs took %.2f s; %d of %d clips failed\n",
-                f.c_str(), group, r.wall_s, r.clips / r.wall_s, rate, goal, rate >= goal ? "met" : "MISSED", r.syncs,
-                r.sync_s, r.failed, r.clips);
+                "%.1f s CPU (%.1f ms per clip), %.3g bone-frames per CPU second (x %d jobs = %.3g/s with the cores "
+                "free); %d shared clip plans; %d syncs took %.2f s; %d of %d clips failed; at the end %s\n",
+                f.c_str(), group, r.wall_s, r.clips / r.wall_s, rate, goal, rate >= goal ? "met" : "MISSED", r.cpu_s,
+                1e3 * r.cpu_s / std::max(1, r.clips), per_cpu, jobs, per_cpu * jobs, r.clip_plans, r.syncs, r.sync_s,
+                r.failed, r.clips, r.load.c_str());
     if (f == "bvh") grouped_bvh_s = r.wall_s;
   }
   if (grouped_bvh_s > 0) {
@@ -171,10 +190,10 @@ int BenchBatch(const Args& args) {
     options.durable_group = 1;
     Round r;
     if (!RunRound(options, scratch / "out_fsync", &r)) return 2;
-    std::printf("  .bvh, an fsync per output (the old way): %.1f s wall, %.3g bone-frames/s: durability per file costs "
-                "%.1f s (%.0f%%) more than grouped\n",
-                r.wall_s, r.bone_frames / r.wall_s, r.wall_s - grouped_bvh_s,
-                100.0 * (r.wall_s - grouped_bvh_s) / grouped_bvh_s);
+    std::printf("  .bvh, an fsync per output (the old way): %.1f s wall, %.1f s CPU, %.3g bone-frames/s: durability per "
+                "file costs %.1f s (%.0f%%) more than grouped; at the end %s\n",
+                r.wall_s, r.cpu_s, r.bone_frames / r.wall_s, r.wall_s - grouped_bvh_s,
+                100.0 * (r.wall_s - grouped_bvh_s) / grouped_bvh_s, r.load.c_str());
   }
   return 0;
 }
