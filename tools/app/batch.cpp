@@ -1059,6 +1059,188 @@ class DurableJournal {
 
 namespace {
 
+// The report of a finished run: every (clip, target) entry, sorted, written atomically once
+// every output it lists is durable; then the journal goes (the report holds all it had).
+Status WriteFinalReport(std::vector<std::vector<ClipReport>>* results, const std::string& report_path,
+                        const std::string& journal_path, double wall_time_s, BatchReport* report) {
+  for (auto& per_clip : *results) {
+    for (ClipReport& c : per_clip) report->clips.push_back(std::move(c));
+  }
+  SortClips(&report->clips);
+  report->wall_time_s = wall_time_s;
+  if (Status s = WriteFileAtomic(report_path, BatchReportToJson(*report)); !s) return s;
+  // Under the lock no other run shares the journal.
+  std::remove(journal_path.c_str());
+  return Status::Ok();
+}
+
+// What earlier runs of this shard finished, for --resume: the last report, then its
+// journal (the clips an interrupted run finished after that report; lines not yet synced
+// only while the machine has not restarted since). A damaged report is an error.
+struct PreviousRun {
+  std::map<std::pair<std::string, std::string>, ClipReport> clips;  // by (input, target)
+  std::string journal_text;
+};
+
+Status ReadPreviousRun(const std::string& report_path, const std::string& journal_path, const std::string& boot,
+                       PreviousRun* out) {
+  std::vector<std::pair<std::string, ClipReport>> unsynced;  // journal lines not yet synced, with their boot id
+  BatchReport old;
+  if (fs::exists(report_path)) {
+    // Reports appear only by rename, so a damaged one was damaged by something else:
+    // say so rather than silently redoing (or keeping) everything.
+    if (Status s = ReadBatchReport(report_path, &old); !s) {
+      return Status::Error(s.message() + " (--resume reads this report to skip finished clips; remove it to redo "
+                                         "every clip)");
+    }
+    for (ClipReport& c : old.clips) out->clips[{c.input, c.target}] = std::move(c);
+  }
+  if (ReadFileToString(journal_path, &out->journal_text).ok()) {
+    size_t at = 0;
+    while (at < out->journal_text.size()) {
+      size_t end = out->journal_text.find('\n', at);
+      if (end == std::string::npos) break;  // a torn last line (killed mid-write): that clip is redone
+      const json j = json::parse(out->journal_text.substr(at, end - at), nullptr, false);
+      at = end + 1;
+      if (!j.is_object()) continue;
+      if (j.contains(kJournalSynced)) {  // everything above is durable
+        for (auto& [line_boot, c] : unsynced) out->clips[{c.input, c.target}] = std::move(c);
+        unsynced.clear();
+        continue;
+      }
+      ClipReport c = ClipFromJson(j);
+      if (!j.contains(kJournalBoot)) {  // written after its output's fsync, or a failure
+        unsynced.erase(std::remove_if(unsynced.begin(), unsynced.end(),
+                                      [&](const auto& u) { return u.second.input == c.input && u.second.target == c.target; }),
+                       unsynced.end());
+        out->clips[{c.input, c.target}] = std::move(c);
+      } else {
+        unsynced.emplace_back(j.value(kJournalBoot, ""), std::move(c));
+      }
+    }
+    // Not synced, but trusted while the machine has not restarted since (kill -9 loses
+    // nothing the kernel holds).
+    for (auto& [line_boot, c] : unsynced) {
+      if (!boot.empty() && line_boot == boot) out->clips[{c.input, c.target}] = std::move(c);
+    }
+  }
+  return Status::Ok();
+}
+
+// The run's plain data before any clip is read: the clips (the whole list, sorted, for
+// solved cfgs and shards alike) and this shard's share of them, the target rigs with what is
+// derived from each once (axes, format, hashes, floor inputs), every file read (no output
+// may land on one), each clip's cfg as Torque finds it, and the run's own files. Errors are
+// bad setup (exit 2); `skipped_files` gets the *.bvh names that are not clips.
+struct BatchCorpus {
+  std::vector<BatchInput> all;
+  std::vector<int> tasks;  // indices into `all` of this shard's clips
+  std::vector<Target> targets;
+  InputFiles inputs;
+  std::vector<std::string> clip_cfg_of;  // per clip of `all`: <motion>.cfg / default.cfg, or ""
+  fs::path out_dir;
+  std::string report_path, journal_path, lock_path, shard_lock_path;
+};
+
+Status PlanCorpus(const BatchOptions& options, BatchCorpus* corpus, std::vector<SkippedFile>* skipped_files) {
+  std::vector<BatchInput>& all = corpus->all;
+  std::vector<Target>& targets = corpus->targets;
+  InputFiles& inputs = corpus->inputs;
+  std::vector<std::string>& clip_cfg_of = corpus->clip_cfg_of;
+  fs::path& out_dir = corpus->out_dir;
+  std::string& report_path = corpus->report_path;
+  std::string& journal_path = corpus->journal_path;
+  std::string& lock_path = corpus->lock_path;
+  std::string& shard_lock_path = corpus->shard_lock_path;
+  std::vector<int>& tasks = corpus->tasks;
+  if (options.targets.empty()) return Status::Error("batch: --target RIG is required");
+  if (options.output_dir.empty()) return Status::Error("batch: -o OUTDIR is required");
+  if (!options.format.empty() && options.format != "glb" && options.format != "bvh" && options.format != "dsq") {
+    return Status::Error(fmt::format("--format {}: expected glb, bvh or dsq", options.format));
+  }
+  if (Status s = app::CheckTorqueEngine(options.torque); !s) return s;
+  if (Status s = DiscoverInputs(options.inputs, &all, skipped_files); !s) return s;
+  if (all.empty()) return Status::Error("batch: no .bvh clips found in the inputs");
+
+  // Outputs never land on or among the inputs: an OUTDIR inside an input folder would also
+  // feed this run's outputs to the next run as inputs.
+  std::error_code ec;
+  const fs::path out_abs = fs::weakly_canonical(options.output_dir, ec);
+  for (const std::string& input : options.inputs) {
+    if (!fs::is_directory(input, ec)) continue;
+    const fs::path in_abs = fs::weakly_canonical(input, ec);
+    const auto rel = out_abs.lexically_relative(in_abs);
+    if (!rel.empty() && *rel.begin() != "..") {
+      return Status::Error(fmt::format("-o {}: the output folder is inside the input folder {}; choose another",
+                                       options.output_dir, input));
+    }
+  }
+
+  targets.resize(options.targets.size());
+  RigLoadOptions rig_options;
+  if (!ParseRestSource(options.rest, &rig_options.rest)) {
+    return Status::Error(fmt::format("--rest {}: expected bind or node", options.rest));
+  }
+  for (size_t t = 0; t < targets.size(); ++t) {
+    Target& target = targets[t];
+    target.path = options.targets[t];
+    if (Status s = LoadRig(target.path, rig_options, &target.rig); !s) return s;
+    // Every solve uses the rig: one that overflows would fail every clip, so it is bad setup.
+    const std::vector<Vec3> rest = RestWorldPositions(target.rig.skeleton);
+    for (size_t j = 0; j < rest.size(); ++j) {
+      if (!std::isfinite(rest[j].squaredNorm())) {
+        return Status::Error(fmt::format("{}: node {} ({}): its rest world position overflows; expected positions "
+                                         "below about 1e154",
+                                         target.path, j, target.rig.skeleton.names[j]));
+      }
+    }
+    if (Status s = TargetAxesFromOption(options.target_up, target.rig, &target.target_from_source_axes); !s) return s;
+    const std::string format = !options.format.empty() ? options.format : target.rig.format == "gltf" ? "glb" : "bvh";
+    if (format == "glb" && target.rig.format != "gltf") {
+      return Status::Error(fmt::format("--format glb: {} is not a glTF rig; glb output adds the motion to the rig's own "
+                                       "glTF file (use --format bvh)",
+                                       target.path));
+    }
+    target.extension = "." + format;
+    if (targets.size() > 1) target.subdir = fs::path(target.path).stem().string() + "/";
+    std::string bytes;
+    if (Status s = ReadFileToString(target.path, &bytes); !s) return s;
+    target.hash = HashHex(bytes);
+    target.options = BatchOptionsKey(options, target.extension);
+    target.floor = PrepareRigFloor(target.rig);
+  }
+
+  // Everything this run reads; no output may land on any of it.
+  clip_cfg_of.assign(all.size(), "");
+  for (size_t i = 0; i < all.size(); ++i) {
+    inputs.Add(all[i].path, "");
+    clip_cfg_of[i] = FindCfgForMotion(all[i].path);
+    if (!clip_cfg_of[i].empty()) inputs.Add(clip_cfg_of[i], "the cfg of " + all[i].relative);
+  }
+  for (const Target& target : targets) inputs.Add(target.path, "the target rig");
+
+  fs::create_directories(options.output_dir, ec);
+  if (!fs::is_directory(options.output_dir)) {
+    return Status::Error(fmt::format("-o {}: cannot create the output folder: {}", options.output_dir, ec.message()));
+  }
+  out_dir = options.output_dir;
+  report_path = (out_dir / BatchReportName(options.shard)).string();
+  journal_path = (out_dir / ("." + BatchReportName(options.shard) + ".journal")).string();
+  lock_path = (out_dir / kBatchLockName).string();
+  shard_lock_path = (out_dir / BatchShardLockName(options.shard)).string();
+  for (const std::string& path : {report_path, journal_path, lock_path, shard_lock_path}) {
+    if (const std::string clash = inputs.Clash(path); !clash.empty()) return Status::Error(clash);
+  }
+  for (int i = 0; i < static_cast<int>(all.size()); ++i) {
+    if (InShard(all[i].relative, options.shard)) tasks.push_back(i);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+namespace {
+
 // A worker keeps at most this much of a clip's motion for the next clip.
 constexpr size_t kKeptMotionBytes = size_t{64} << 20;
 
@@ -1121,99 +1303,26 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   report->targets = options.targets;
   report->format = options.format;
   report->shard = options.shard;
-  if (options.targets.empty()) return Status::Error("batch: --target RIG is required");
-  if (options.output_dir.empty()) return Status::Error("batch: -o OUTDIR is required");
-  if (!options.format.empty() && options.format != "glb" && options.format != "bvh" && options.format != "dsq") {
-    return Status::Error(fmt::format("--format {}: expected glb, bvh or dsq", options.format));
-  }
-  if (Status s = app::CheckTorqueEngine(options.torque); !s) return s;
-  std::vector<BatchInput> all;
-  if (Status s = DiscoverInputs(options.inputs, &all, &report->skipped_files); !s) return s;
-  if (all.empty()) return Status::Error("batch: no .bvh clips found in the inputs");
-
-  // Outputs never land on or among the inputs: an OUTDIR inside an input folder would also
-  // feed this run's outputs to the next run as inputs.
-  std::error_code ec;
-  const fs::path out_abs = fs::weakly_canonical(options.output_dir, ec);
-  for (const std::string& input : options.inputs) {
-    if (!fs::is_directory(input, ec)) continue;
-    const fs::path in_abs = fs::weakly_canonical(input, ec);
-    const auto rel = out_abs.lexically_relative(in_abs);
-    if (!rel.empty() && *rel.begin() != "..") {
-      return Status::Error(fmt::format("-o {}: the output folder is inside the input folder {}; choose another",
-                                       options.output_dir, input));
-    }
-  }
-
-  std::vector<Target> targets(options.targets.size());
-  RigLoadOptions rig_options;
-  if (!ParseRestSource(options.rest, &rig_options.rest)) {
-    return Status::Error(fmt::format("--rest {}: expected bind or node", options.rest));
-  }
-  for (size_t t = 0; t < targets.size(); ++t) {
-    Target& target = targets[t];
-    target.path = options.targets[t];
-    if (Status s = LoadRig(target.path, rig_options, &target.rig); !s) return s;
-    // Every solve uses the rig: one that overflows would fail every clip, so it is bad setup.
-    const std::vector<Vec3> rest = RestWorldPositions(target.rig.skeleton);
-    for (size_t j = 0; j < rest.size(); ++j) {
-      if (!std::isfinite(rest[j].squaredNorm())) {
-        return Status::Error(fmt::format("{}: node {} ({}): its rest world position overflows; expected positions "
-                                         "below about 1e154",
-                                         target.path, j, target.rig.skeleton.names[j]));
-      }
-    }
-    if (Status s = TargetAxesFromOption(options.target_up, target.rig, &target.target_from_source_axes); !s) return s;
-    const std::string format = !options.format.empty() ? options.format : target.rig.format == "gltf" ? "glb" : "bvh";
-    if (format == "glb" && target.rig.format != "gltf") {
-      return Status::Error(fmt::format("--format glb: {} is not a glTF rig; glb output adds the motion to the rig's own "
-                                       "glTF file (use --format bvh)",
-                                       target.path));
-    }
-    target.extension = "." + format;
-    if (targets.size() > 1) target.subdir = fs::path(target.path).stem().string() + "/";
-    std::string bytes;
-    if (Status s = ReadFileToString(target.path, &bytes); !s) return s;
-    target.hash = HashHex(bytes);
-    target.options = BatchOptionsKey(options, target.extension);
-    target.floor = PrepareRigFloor(target.rig);
-  }
-
-  // Everything this run reads; no output may land on any of it.
-  InputFiles inputs;
-  std::vector<std::string> clip_cfg_of(all.size());
-  for (size_t i = 0; i < all.size(); ++i) {
-    inputs.Add(all[i].path, "");
-    clip_cfg_of[i] = FindCfgForMotion(all[i].path);
-    if (!clip_cfg_of[i].empty()) inputs.Add(clip_cfg_of[i], "the cfg of " + all[i].relative);
-  }
-  for (const Target& target : targets) inputs.Add(target.path, "the target rig");
-
-  fs::create_directories(options.output_dir, ec);
-  if (!fs::is_directory(options.output_dir)) {
-    return Status::Error(fmt::format("-o {}: cannot create the output folder: {}", options.output_dir, ec.message()));
-  }
-  const fs::path out_dir(options.output_dir);
-  const std::string report_path = (out_dir / BatchReportName(options.shard)).string();
-  const std::string journal_path = (out_dir / ("." + BatchReportName(options.shard) + ".journal")).string();
-  const std::string lock_path = (out_dir / kBatchLockName).string();
-  const std::string shard_lock_path = (out_dir / BatchShardLockName(options.shard)).string();
+  BatchCorpus corpus;
+  if (Status s = PlanCorpus(options, &corpus, &report->skipped_files); !s) return s;
+  const std::vector<BatchInput>& all = corpus.all;
+  const std::vector<int>& tasks = corpus.tasks;
+  const std::vector<Target>& targets = corpus.targets;
+  const InputFiles& inputs = corpus.inputs;
+  const std::vector<std::string>& clip_cfg_of = corpus.clip_cfg_of;
+  const fs::path& out_dir = corpus.out_dir;
+  const std::string& report_path = corpus.report_path;
+  const std::string& journal_path = corpus.journal_path;
   const bool sharded = options.shard.count > 1;
-  for (const std::string& path : {report_path, journal_path, lock_path, shard_lock_path}) {
-    if (const std::string clash = inputs.Clash(path); !clash.empty()) return Status::Error(clash);
-  }
+
   // One run per OUTDIR (per shard with --shard): a second run would share the journal and
   // the report (docs/batch.md "Concurrent runs").
   OutdirLock lock;
-  if (Status s = lock.Take(lock_path, sharded ? F_RDLCK : F_WRLCK, options.output_dir); !s) return s;
+  if (Status s = lock.Take(corpus.lock_path, sharded ? F_RDLCK : F_WRLCK, options.output_dir); !s) return s;
   if (sharded) {
-    if (Status s = lock.Take(shard_lock_path, F_WRLCK, options.output_dir); !s) return s;
+    if (Status s = lock.Take(corpus.shard_lock_path, F_WRLCK, options.output_dir); !s) return s;
   }
 
-  std::vector<int> tasks;
-  for (int i = 0; i < static_cast<int>(all.size()); ++i) {
-    if (InShard(all[i].relative, options.shard)) tasks.push_back(i);
-  }
   const size_t num_targets = targets.size();
 
   // Temporary files an earlier run left when it was killed (kill -9 runs no handler), for
@@ -1239,53 +1348,13 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     }
   }
 
-  // Previous results, for --resume: the last report of this shard, then its journal (the
-  // clips an interrupted run finished after that report).
-  std::map<std::pair<std::string, std::string>, ClipReport> previous;
-  std::string journal_text;
   const std::string boot = BootId();
-  std::vector<std::pair<std::string, ClipReport>> unsynced;  // journal lines not yet synced, with their boot id
+  PreviousRun previous_run;
   if (options.resume) {
-    BatchReport old;
-    if (fs::exists(report_path)) {
-      // Reports appear only by rename, so a damaged one was damaged by something else:
-      // say so rather than silently redoing (or keeping) everything.
-      if (Status s = ReadBatchReport(report_path, &old); !s) {
-        return Status::Error(s.message() + " (--resume reads this report to skip finished clips; remove it to redo "
-                                           "every clip)");
-      }
-      for (ClipReport& c : old.clips) previous[{c.input, c.target}] = std::move(c);
-    }
-    if (ReadFileToString(journal_path, &journal_text).ok()) {
-      size_t at = 0;
-      while (at < journal_text.size()) {
-        size_t end = journal_text.find('\n', at);
-        if (end == std::string::npos) break;  // a torn last line (killed mid-write): that clip is redone
-        const json j = json::parse(journal_text.substr(at, end - at), nullptr, false);
-        at = end + 1;
-        if (!j.is_object()) continue;
-        if (j.contains(kJournalSynced)) {  // everything above is durable
-          for (auto& [line_boot, c] : unsynced) previous[{c.input, c.target}] = std::move(c);
-          unsynced.clear();
-          continue;
-        }
-        ClipReport c = ClipFromJson(j);
-        if (!j.contains(kJournalBoot)) {  // written after its output's fsync, or a failure
-          unsynced.erase(std::remove_if(unsynced.begin(), unsynced.end(),
-                                        [&](const auto& u) { return u.second.input == c.input && u.second.target == c.target; }),
-                         unsynced.end());
-          previous[{c.input, c.target}] = std::move(c);
-        } else {
-          unsynced.emplace_back(j.value(kJournalBoot, ""), std::move(c));
-        }
-      }
-      // Not synced, but trusted while the machine has not restarted since (kill -9 loses
-      // nothing the kernel holds).
-      for (auto& [line_boot, c] : unsynced) {
-        if (!boot.empty() && line_boot == boot) previous[{c.input, c.target}] = std::move(c);
-      }
-    }
+    if (Status s = ReadPreviousRun(report_path, journal_path, boot, &previous_run); !s) return s;
   }
+  const std::map<std::pair<std::string, std::string>, ClipReport>& previous = previous_run.clips;
+  const std::string& journal_text = previous_run.journal_text;
   std::FILE* journal = std::fopen(journal_path.c_str(), options.resume ? "ab" : "wb");
   // A torn last line gets its own line, so what this run appends parses.
   if (journal && !journal_text.empty() && journal_text.back() != '\n') std::fputc('\n', journal);
@@ -1587,15 +1656,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   report->durable_sync_s = durable.sync_seconds();
   report->clip_plans = options.share_clip_plans ? clip_plans.made() : 0;
 
-  for (auto& per_clip : results) {
-    for (ClipReport& c : per_clip) report->clips.push_back(std::move(c));
-  }
-  SortClips(&report->clips);
-  report->wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (Status s = WriteFileAtomic(report_path, BatchReportToJson(*report)); !s) return s;
-  // The report now holds every entry the journal had; under the lock no other run shares it.
-  std::remove(journal_path.c_str());
-  return Status::Ok();
+  return WriteFinalReport(&results, report_path, journal_path,
+                          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), report);
 }
 
 }  // namespace bvhfit::app
