@@ -1059,6 +1059,23 @@ class DurableJournal {
 
 namespace {
 
+// --resume: whether `earlier` (an earlier run's entry for a clip and target) still holds
+// for `now` (this run's entry with the clip's identity filled: output, input, rig and
+// options hashes): the output exists (it only appears by rename, so it is whole) and was
+// recorded done from the same clip, cfg, rig and options. `clip_cfg`/`cfg_hash`: the clip's
+// own cfg and its hash ("" when it is solved); `solved_cfg_hash(relative)`: the hash of a
+// solved cfg in OUTDIR as it is now.
+bool EarlierOutputHolds(const ClipReport& earlier, const ClipReport& now, const std::string& clip_cfg,
+                        const std::string& cfg_hash,
+                        const std::function<std::string(const std::string&)>& solved_cfg_hash, const fs::path& out_dir) {
+  const bool same_cfg = !clip_cfg.empty() ? earlier.cfg == clip_cfg && !cfg_hash.empty() && earlier.cfg_hash == cfg_hash
+                                          : earlier.cfg_source == "solved" && !earlier.cfg_hash.empty() &&
+                                                solved_cfg_hash(earlier.cfg) == earlier.cfg_hash;
+  return (earlier.status == "ok" || earlier.status == "skipped") && earlier.output == now.output &&
+         !now.input_hash.empty() && earlier.input_hash == now.input_hash && earlier.rig_hash == now.rig_hash &&
+         earlier.options == now.options && same_cfg && fs::exists(out_dir / now.output);
+}
+
 // The report of a finished run: every (clip, target) entry, sorted, written atomically once
 // every output it lists is durable; then the journal goes (the report holds all it had).
 Status WriteFinalReport(std::vector<std::vector<ClipReport>>* results, const std::string& report_path,
@@ -1511,17 +1528,10 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       c.input_hash = input_hash;
       c.rig_hash = targets[t].hash;
       c.options = targets[t].options;
-      // Complete = the output exists (it only appears by rename, so it is whole) and an
-      // earlier run recorded it as done from the same clip, cfg, rig and options.
       auto it = previous.find({c.input, c.target});
       if (options.resume && it != previous.end()) {
         const ClipReport& p = it->second;
-        const bool same_cfg = !clip_cfg.empty()
-                                  ? p.cfg == clip_cfg && !cfg_hash.empty() && p.cfg_hash == cfg_hash
-                                  : p.cfg_source == "solved" && !p.cfg_hash.empty() && hash_in_outdir(p.cfg) == p.cfg_hash;
-        if ((p.status == "ok" || p.status == "skipped") && p.output == c.output && !input_hash.empty() &&
-            p.input_hash == input_hash && p.rig_hash == c.rig_hash && p.options == c.options && same_cfg &&
-            fs::exists(out_dir / c.output)) {
+        if (EarlierOutputHolds(p, c, clip_cfg, cfg_hash, hash_in_outdir, out_dir)) {
           c = p;
           c.input_path = input.path;
           c.status = "skipped";
