@@ -1261,6 +1261,39 @@ namespace {
 // A worker keeps at most this much of a clip's motion for the next clip.
 constexpr size_t kKeptMotionBytes = size_t{64} << 20;
 
+// ClipBuffers for the run's workers: a clip leases one and gives it back, so each worker
+// reuses the buffers of its last clip; they go when the run ends.
+class BufferPool {
+ public:
+  class Lease {
+   public:
+    explicit Lease(BufferPool* pool) : pool_(pool), buffers_(pool->Take()) {}
+    ~Lease() { pool_->Give(std::move(buffers_)); }
+    Lease(const Lease&) = delete;
+    Lease& operator=(const Lease&) = delete;
+    ClipBuffers& operator*() { return *buffers_; }
+
+   private:
+    BufferPool* pool_;
+    std::unique_ptr<ClipBuffers> buffers_;
+  };
+
+ private:
+  std::unique_ptr<ClipBuffers> Take() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (free_.empty()) return std::make_unique<ClipBuffers>();
+    std::unique_ptr<ClipBuffers> b = std::move(free_.back());
+    free_.pop_back();
+    return b;
+  }
+  void Give(std::unique_ptr<ClipBuffers> b) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    free_.push_back(std::move(b));
+  }
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<ClipBuffers>> free_;
+};
+
 struct SharedClipPlan {
   std::string identity;  // target index, ClipHierarchyBytes, CfgLinesBytes: compared in full on a hit
   std::once_flag once;
@@ -1495,6 +1528,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
 
   auto output_path_of_cfg = [&](const std::string& relative) { return (out_dir / relative).string(); };
   ClipPlanCache clip_plans;
+  BufferPool buffer_pool;
   ClipOptions clip_output;
   clip_output.scale = options.scale;
   clip_output.floor = options.floor;
@@ -1573,7 +1607,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     }
     const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - clip_start).count();
     const std::string hierarchy = ClipHierarchyBytes(clip);
-    thread_local ClipBuffers buffers;
+    BufferPool::Lease lease(&buffer_pool);
+    ClipBuffers& buffers = *lease;
 
     for (size_t t = 0; t < num_targets; ++t) {
       ClipReport& c = out[t];
