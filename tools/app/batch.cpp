@@ -532,50 +532,186 @@ std::string SkeletonKey(const std::vector<std::string>& names, const std::vector
 
 namespace bvhfit::app {
 
-// A clip's measure looks at most at this many evenly spaced frames (skinning every frame of
-// a long clip for the lowest-vertex figure would cost more than the retarget).
+// A clip's measure looks at most at this many evenly spaced frames.
 constexpr std::int64_t kBatchMeasureFrames = 1000;
 
-Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
-                          const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
-                          ClipMeasure* measure, const std::string& floor, const std::string& feet,
-                          const std::string& root_motion, bool sync_output) {
-  if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
+namespace {
+
+void PutBytes(const void* data, size_t size, std::string* out) { out->append(static_cast<const char*>(data), size); }
+
+}  // namespace
+
+std::string ClipHierarchyBytes(const RawBvh& bvh) {
+  std::string out;
+  for (const BvhJoint& j : bvh.joints) {
+    out += j.name;
+    out += '\0';
+    PutBytes(&j.parent, sizeof j.parent, &out);
+    PutBytes(j.offset.data(), 3 * sizeof(double), &out);
+    const int channels = static_cast<int>(j.channels.size());
+    PutBytes(&channels, sizeof channels, &out);
+    for (BvhChannel c : j.channels) {
+      const int v = static_cast<int>(c);
+      PutBytes(&v, sizeof v, &out);
+    }
+    PutBytes(&j.first_column, sizeof j.first_column, &out);
+    const int end_sites = static_cast<int>(j.end_sites.size());
+    PutBytes(&end_sites, sizeof end_sites, &out);
+    for (const Vec3& e : j.end_sites) PutBytes(e.data(), 3 * sizeof(double), &out);
+  }
+  PutBytes(&bvh.num_columns, sizeof bvh.num_columns, &out);
+  const int mode = static_cast<int>(bvh.position_mode);
+  PutBytes(&mode, sizeof mode, &out);
+  return out;
+}
+
+std::string CfgLinesBytes(const Cfg& cfg) {
+  std::string out;
+  for (const CfgLine& line : cfg.lines) {
+    PutBytes(&line.source, sizeof line.source, &out);
+    PutBytes(&line.target, sizeof line.target, &out);
+    for (const EulerDeg* e : {&line.pose_a, &line.pose_b, &line.fix_a, &line.fix_b}) {
+      const double xyz[3] = {e->x, e->y, e->z};
+      PutBytes(xyz, sizeof xyz, &out);
+    }
+  }
+  return out;
+}
+
+Status MakeClipPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const Mat3& target_from_source_axes,
+                    const std::string& scale, ClipPlan* out) {
+  *out = ClipPlan();
+  out->source_skeleton = BvhSkeleton(source);
+  if (Status s = ScaleFromOption(scale, source, target, &out->scale); !s) return s;
+  out->mapped = MapSkeletons(out->source_skeleton, target.skeleton, MapOptions{}, &out->mapping).ok();
+  out->pairs = MeasuredPairsForCfg(out->source_skeleton, target.skeleton, cfg);
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
-  if (Status s = ScaleFromOption(scale, source, target, &apply.scale); !s) return s;
-  if (Status s = FloorFromOption(floor, source, target, cfg, &apply); !s) return s;
-  FeetSetup feet_setup;
-  if (Status s = FeetFromOptions(feet, root_motion, false, output_path, source, target, cfg, &apply, &feet_setup); !s) {
-    return s;
-  }
-  TargetMotion motion;
-  if (Status s = ApplyCfg(source, target, cfg, apply, &motion); !s) return s;
+  apply.scale = out->scale;
+  out->apply = MakeApplyPlan(source, target, cfg, apply);
+  return Status::Ok();
+}
 
-  std::error_code ec_unused;
-  // Measure before writing: the numbers describe exactly the motion that is written (the
-  // one measure, cfg/bone_measure.h, at up to kBatchMeasureFrames evenly spaced frames).
+namespace {
+
+// The shared plan with this clip's own options. MakeApplyPlan only copies these fields
+// from the options (the rest comes from the hierarchy, the rig and the cfg), so the result
+// is MakeApplyPlan(source, target, cfg, apply) for every clip with the plan's hierarchy.
+void PlanForClip(const ApplyPlan& shared, const ApplyOptions& apply, ApplyPlan* out) {
+  *out = shared;
+  out->target_from_source_axes = apply.target_from_source_axes;
+  out->scale = apply.scale;
+  out->root_offset = apply.root_offset;
+  if (!out->classic) {
+    out->feet = apply.feet;
+    out->after_frame = apply.after_frame;
+  }
+}
+
+// Every frame through the plan, as ApplyCfg fills it; the buffer keeps its capacity for
+// the next clip.
+void ApplyAllFrames(const ApplyPlan& plan, const RawBvh& source, ApplyScratch* scratch, TargetMotion* out) {
+  out->num_nodes = static_cast<int>(plan.target_rest_local.size());
+  out->num_frames = source.num_frames;
+  out->frame_time_s = source.frame_time_s;
+  out->translation_node = plan.translation_node;
+  out->local.resize(static_cast<size_t>(out->num_nodes) * static_cast<size_t>(source.num_frames));
+  for (std::int64_t f = 0; f < source.num_frames; ++f) {
+    ApplyPlannedFrame(plan, source, f, scratch, out->local.data() + f * out->num_nodes);
+  }
+}
+
+}  // namespace
+
+ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const ClipPlan& clip_plan, const ApplyPlan& plan,
+                              const TargetMotion& motion, ClipBuffers* buffers) {
+  ClipMeasure measure;
   // The source's reference pose as the solve picks it (a standing frame when the zero pose
   // is none, as Bandai's, whose bones all lie along X at zero).
-  std::int64_t reference_frame = -1;
-  Mapping mapping;
   std::string why;
-  if (MapSkeletons(BvhSkeleton(source), target.skeleton, MapOptions{}, &mapping).ok()) {
-    reference_frame = ChooseReferenceFrame(source, mapping, &why);
+  const std::int64_t reference_frame = clip_plan.mapped ? ChooseReferenceFrame(source, clip_plan.mapping, &why) : -1;
+  BoneMeasureInput in;
+  in.source = &clip_plan.source_skeleton;
+  in.target = &target.skeleton;
+  if (reference_frame >= 0 && reference_frame < source.num_frames) {
+    BvhFrameWorld(source, reference_frame, &in.source_reference_world);
+  } else {
+    in.source_reference_world = RestWorld(clip_plan.source_skeleton);
   }
-  BoneMeasureStats stats;
+  in.target_rest_world = RestWorld(target.skeleton);
+  in.target_from_source_axes = plan.target_from_source_axes;
+  in.pairs = clip_plan.pairs;
+  in.source_turns = SourceJointsThatTurn(source);
+  const std::vector<BoneMeasureSpec> specs = BuildBoneMeasures(in);
   const std::int64_t step =
       std::max<std::int64_t>(1, (source.num_frames + kBatchMeasureFrames - 1) / kBatchMeasureFrames);
-  if (Status s = MeasureRetarget(source, target, cfg, apply, MeasuredPairsForCfg(BvhSkeleton(source), target.skeleton, cfg),
-                                 reference_frame, step, &stats);
+  std::vector<Transform>& local = buffers->measure_local;
+  std::vector<double>& errors = buffers->errors_deg;
+  double total = 0.0, max = -std::numeric_limits<double>::infinity();
+  std::int64_t count = 0;
+  for (std::int64_t f = 0; f < source.num_frames; f += step) {
+    if (plan.after_frame) {
+      // --feet plant / --root-motion may keep state from frame to frame: the measure applies
+      // its frames again in this order, as MeasureRetarget does, so its numbers stay its.
+      local.resize(plan.target_rest_local.size());
+      ApplyPlannedFrame(plan, source, f, &buffers->scratch, local.data());
+    } else {
+      local.assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
+    }
+    LocalToWorld(target.skeleton, local, &buffers->target_world);
+    BvhFrameWorld(source, f, &buffers->source_world);
+    BoneErrorsDeg(specs, plan.target_from_source_axes, buffers->source_world, buffers->target_world, &errors);
+    for (double e : errors) {
+      if (!std::isfinite(e)) continue;
+      // In MeasureRetarget's order (frame by frame, bone by bone), so the sum is its sum.
+      buffers->measured_deg.push_back(e);
+    }
+  }
+  for (double e : buffers->measured_deg) {
+    total += e;
+    max = std::max(max, e);
+  }
+  count = static_cast<std::int64_t>(buffers->measured_deg.size());
+  buffers->measured_deg.clear();
+  measure.limb_error_mean_deg = count > 0 ? total / static_cast<double>(count) : std::numeric_limits<double>::quiet_NaN();
+  measure.limb_error_max_deg = count > 0 ? max : std::numeric_limits<double>::quiet_NaN();
+  return measure;
+}
+
+Status RetargetClipToFile(const RawBvh& source, const Rig& target, const RigFloor* rig_floor, const Cfg& cfg,
+                          const std::string& cfg_name, const ClipPlan* clip_plan, const Mat3& target_from_source_axes,
+                          const ClipOptions& options, const std::string& output_path, ClipBuffers* buffers,
+                          ClipMeasure* measure) {
+  if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
+  ClipPlan own;
+  if (!clip_plan) {
+    if (Status s = MakeClipPlan(source, target, cfg, target_from_source_axes, options.scale, &own); !s) return s;
+  }
+  const ClipPlan& made = clip_plan ? *clip_plan : own;
+  ApplyOptions apply;
+  apply.target_from_source_axes = target_from_source_axes;
+  apply.scale = made.scale;
+  if (Status s = FloorFromOption(options.floor, source, target, cfg, &apply, nullptr, rig_floor); !s) return s;
+  FeetSetup feet_setup;
+  if (Status s = FeetFromOptions(options.feet, options.root_motion, false, output_path, source, target, cfg, &apply,
+                                 &feet_setup);
       !s) {
     return s;
   }
-  measure->limb_error_mean_deg = stats.mean_deg;  // NaN when no bone was measured
-  measure->limb_error_max_deg = stats.max_deg;
+  ApplyPlan& plan = buffers->plan;
+  if (clip_plan) {
+    PlanForClip(clip_plan->apply, apply, &plan);
+  } else {
+    plan = MakeApplyPlan(source, target, cfg, apply);
+  }
+  TargetMotion& motion = buffers->motion;
+  ApplyAllFrames(plan, source, &buffers->scratch, &motion);
+  // Measured before writing: the numbers describe exactly the motion that is written.
+  *measure = MeasureClipMotion(source, target, made, plan, motion, buffers);
+  std::error_code ec_unused;
   fs::create_directories(fs::path(output_path).parent_path(), ec_unused);
   OutputOptions output;
-  output.sync = sync_output;
+  output.sync = options.sync_output;
   return WriteTargetMotion(output_path, target, motion, fs::path(output_path).stem().string(), output);
 }
 
@@ -633,6 +769,7 @@ struct Target {
   std::string subdir;     // "" or "<rig stem>/" with several targets
   std::string hash;       // HashHex of the rig file
   std::string options;    // BatchOptionsKey
+  RigFloor floor;         // PrepareRigFloor: the rig's mesh and rest floors, read once for every clip
 };
 
 // One solved cfg per (target, source skeleton key), solved once and shared by the workers.
@@ -920,20 +1057,126 @@ class DurableJournal {
 
 }  // namespace
 
-Status RunBatch(const BatchOptions& options, BatchReport* report) {
-  const auto start = std::chrono::steady_clock::now();
-  *report = BatchReport();
-  report->targets = options.targets;
-  report->format = options.format;
-  report->shard = options.shard;
+namespace {
+
+// --resume: whether `earlier` (an earlier run's entry for a clip and target) still holds
+// for `now` (this run's entry with the clip's identity filled: output, input, rig and
+// options hashes): the output exists (it only appears by rename, so it is whole) and was
+// recorded done from the same clip, cfg, rig and options. `clip_cfg`/`cfg_hash`: the clip's
+// own cfg and its hash ("" when it is solved); `solved_cfg_hash(relative)`: the hash of a
+// solved cfg in OUTDIR as it is now.
+bool EarlierOutputHolds(const ClipReport& earlier, const ClipReport& now, const std::string& clip_cfg,
+                        const std::string& cfg_hash,
+                        const std::function<std::string(const std::string&)>& solved_cfg_hash, const fs::path& out_dir) {
+  const bool same_cfg = !clip_cfg.empty() ? earlier.cfg == clip_cfg && !cfg_hash.empty() && earlier.cfg_hash == cfg_hash
+                                          : earlier.cfg_source == "solved" && !earlier.cfg_hash.empty() &&
+                                                solved_cfg_hash(earlier.cfg) == earlier.cfg_hash;
+  return (earlier.status == "ok" || earlier.status == "skipped") && earlier.output == now.output &&
+         !now.input_hash.empty() && earlier.input_hash == now.input_hash && earlier.rig_hash == now.rig_hash &&
+         earlier.options == now.options && same_cfg && fs::exists(out_dir / now.output);
+}
+
+// The report of a finished run: every (clip, target) entry, sorted, written atomically once
+// every output it lists is durable; then the journal goes (the report holds all it had).
+Status WriteFinalReport(std::vector<std::vector<ClipReport>>* results, const std::string& report_path,
+                        const std::string& journal_path, double wall_time_s, BatchReport* report) {
+  for (auto& per_clip : *results) {
+    for (ClipReport& c : per_clip) report->clips.push_back(std::move(c));
+  }
+  SortClips(&report->clips);
+  report->wall_time_s = wall_time_s;
+  if (Status s = WriteFileAtomic(report_path, BatchReportToJson(*report)); !s) return s;
+  // Under the lock no other run shares the journal.
+  std::remove(journal_path.c_str());
+  return Status::Ok();
+}
+
+// What earlier runs of this shard finished, for --resume: the last report, then its
+// journal (the clips an interrupted run finished after that report; lines not yet synced
+// only while the machine has not restarted since). A damaged report is an error.
+struct PreviousRun {
+  std::map<std::pair<std::string, std::string>, ClipReport> clips;  // by (input, target)
+  std::string journal_text;
+};
+
+Status ReadPreviousRun(const std::string& report_path, const std::string& journal_path, const std::string& boot,
+                       PreviousRun* out) {
+  std::vector<std::pair<std::string, ClipReport>> unsynced;  // journal lines not yet synced, with their boot id
+  BatchReport old;
+  if (fs::exists(report_path)) {
+    // Reports appear only by rename, so a damaged one was damaged by something else:
+    // say so rather than silently redoing (or keeping) everything.
+    if (Status s = ReadBatchReport(report_path, &old); !s) {
+      return Status::Error(s.message() + " (--resume reads this report to skip finished clips; remove it to redo "
+                                         "every clip)");
+    }
+    for (ClipReport& c : old.clips) out->clips[{c.input, c.target}] = std::move(c);
+  }
+  if (ReadFileToString(journal_path, &out->journal_text).ok()) {
+    size_t at = 0;
+    while (at < out->journal_text.size()) {
+      size_t end = out->journal_text.find('\n', at);
+      if (end == std::string::npos) break;  // a torn last line (killed mid-write): that clip is redone
+      const json j = json::parse(out->journal_text.substr(at, end - at), nullptr, false);
+      at = end + 1;
+      if (!j.is_object()) continue;
+      if (j.contains(kJournalSynced)) {  // everything above is durable
+        for (auto& [line_boot, c] : unsynced) out->clips[{c.input, c.target}] = std::move(c);
+        unsynced.clear();
+        continue;
+      }
+      ClipReport c = ClipFromJson(j);
+      if (!j.contains(kJournalBoot)) {  // written after its output's fsync, or a failure
+        unsynced.erase(std::remove_if(unsynced.begin(), unsynced.end(),
+                                      [&](const auto& u) { return u.second.input == c.input && u.second.target == c.target; }),
+                       unsynced.end());
+        out->clips[{c.input, c.target}] = std::move(c);
+      } else {
+        unsynced.emplace_back(j.value(kJournalBoot, ""), std::move(c));
+      }
+    }
+    // Not synced, but trusted while the machine has not restarted since (kill -9 loses
+    // nothing the kernel holds).
+    for (auto& [line_boot, c] : unsynced) {
+      if (!boot.empty() && line_boot == boot) out->clips[{c.input, c.target}] = std::move(c);
+    }
+  }
+  return Status::Ok();
+}
+
+// The run's plain data before any clip is read: the clips (the whole list, sorted, for
+// solved cfgs and shards alike) and this shard's share of them, the target rigs with what is
+// derived from each once (axes, format, hashes, floor inputs), every file read (no output
+// may land on one), each clip's cfg as Torque finds it, and the run's own files. Errors are
+// bad setup (exit 2); `skipped_files` gets the *.bvh names that are not clips.
+struct BatchCorpus {
+  std::vector<BatchInput> all;
+  std::vector<int> tasks;  // indices into `all` of this shard's clips
+  std::vector<Target> targets;
+  InputFiles inputs;
+  std::vector<std::string> clip_cfg_of;  // per clip of `all`: <motion>.cfg / default.cfg, or ""
+  fs::path out_dir;
+  std::string report_path, journal_path, lock_path, shard_lock_path;
+};
+
+Status PlanCorpus(const BatchOptions& options, BatchCorpus* corpus, std::vector<SkippedFile>* skipped_files) {
+  std::vector<BatchInput>& all = corpus->all;
+  std::vector<Target>& targets = corpus->targets;
+  InputFiles& inputs = corpus->inputs;
+  std::vector<std::string>& clip_cfg_of = corpus->clip_cfg_of;
+  fs::path& out_dir = corpus->out_dir;
+  std::string& report_path = corpus->report_path;
+  std::string& journal_path = corpus->journal_path;
+  std::string& lock_path = corpus->lock_path;
+  std::string& shard_lock_path = corpus->shard_lock_path;
+  std::vector<int>& tasks = corpus->tasks;
   if (options.targets.empty()) return Status::Error("batch: --target RIG is required");
   if (options.output_dir.empty()) return Status::Error("batch: -o OUTDIR is required");
   if (!options.format.empty() && options.format != "glb" && options.format != "bvh" && options.format != "dsq") {
     return Status::Error(fmt::format("--format {}: expected glb, bvh or dsq", options.format));
   }
   if (Status s = app::CheckTorqueEngine(options.torque); !s) return s;
-  std::vector<BatchInput> all;
-  if (Status s = DiscoverInputs(options.inputs, &all, &report->skipped_files); !s) return s;
+  if (Status s = DiscoverInputs(options.inputs, &all, skipped_files); !s) return s;
   if (all.empty()) return Status::Error("batch: no .bvh clips found in the inputs");
 
   // Outputs never land on or among the inputs: an OUTDIR inside an input folder would also
@@ -950,7 +1193,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     }
   }
 
-  std::vector<Target> targets(options.targets.size());
+  targets.resize(options.targets.size());
   RigLoadOptions rig_options;
   if (!ParseRestSource(options.rest, &rig_options.rest)) {
     return Status::Error(fmt::format("--rest {}: expected bind or node", options.rest));
@@ -981,11 +1224,11 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     if (Status s = ReadFileToString(target.path, &bytes); !s) return s;
     target.hash = HashHex(bytes);
     target.options = BatchOptionsKey(options, target.extension);
+    target.floor = PrepareRigFloor(target.rig);
   }
 
   // Everything this run reads; no output may land on any of it.
-  InputFiles inputs;
-  std::vector<std::string> clip_cfg_of(all.size());
+  clip_cfg_of.assign(all.size(), "");
   for (size_t i = 0; i < all.size(); ++i) {
     inputs.Add(all[i].path, "");
     clip_cfg_of[i] = FindCfgForMotion(all[i].path);
@@ -997,27 +1240,139 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   if (!fs::is_directory(options.output_dir)) {
     return Status::Error(fmt::format("-o {}: cannot create the output folder: {}", options.output_dir, ec.message()));
   }
-  const fs::path out_dir(options.output_dir);
-  const std::string report_path = (out_dir / BatchReportName(options.shard)).string();
-  const std::string journal_path = (out_dir / ("." + BatchReportName(options.shard) + ".journal")).string();
-  const std::string lock_path = (out_dir / kBatchLockName).string();
-  const std::string shard_lock_path = (out_dir / BatchShardLockName(options.shard)).string();
-  const bool sharded = options.shard.count > 1;
+  out_dir = options.output_dir;
+  report_path = (out_dir / BatchReportName(options.shard)).string();
+  journal_path = (out_dir / ("." + BatchReportName(options.shard) + ".journal")).string();
+  lock_path = (out_dir / kBatchLockName).string();
+  shard_lock_path = (out_dir / BatchShardLockName(options.shard)).string();
   for (const std::string& path : {report_path, journal_path, lock_path, shard_lock_path}) {
     if (const std::string clash = inputs.Clash(path); !clash.empty()) return Status::Error(clash);
   }
-  // One run per OUTDIR (per shard with --shard): a second run would share the journal and
-  // the report (docs/batch.md "Concurrent runs").
-  OutdirLock lock;
-  if (Status s = lock.Take(lock_path, sharded ? F_RDLCK : F_WRLCK, options.output_dir); !s) return s;
-  if (sharded) {
-    if (Status s = lock.Take(shard_lock_path, F_WRLCK, options.output_dir); !s) return s;
-  }
-
-  std::vector<int> tasks;
   for (int i = 0; i < static_cast<int>(all.size()); ++i) {
     if (InShard(all[i].relative, options.shard)) tasks.push_back(i);
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+namespace {
+
+// A worker keeps at most this much of a clip's motion for the next clip.
+constexpr size_t kKeptMotionBytes = size_t{64} << 20;
+
+// ClipBuffers for the run's workers: a clip leases one and gives it back, so each worker
+// reuses the buffers of its last clip; they go when the run ends.
+class BufferPool {
+ public:
+  class Lease {
+   public:
+    explicit Lease(BufferPool* pool) : pool_(pool), buffers_(pool->Take()) {}
+    ~Lease() { pool_->Give(std::move(buffers_)); }
+    Lease(const Lease&) = delete;
+    Lease& operator=(const Lease&) = delete;
+    ClipBuffers& operator*() { return *buffers_; }
+
+   private:
+    BufferPool* pool_;
+    std::unique_ptr<ClipBuffers> buffers_;
+  };
+
+ private:
+  std::unique_ptr<ClipBuffers> Take() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (free_.empty()) return std::make_unique<ClipBuffers>();
+    std::unique_ptr<ClipBuffers> b = std::move(free_.back());
+    free_.pop_back();
+    return b;
+  }
+  void Give(std::unique_ptr<ClipBuffers> b) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    free_.push_back(std::move(b));
+  }
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<ClipBuffers>> free_;
+};
+
+struct SharedClipPlan {
+  std::string identity;  // target index, ClipHierarchyBytes, CfgLinesBytes: compared in full on a hit
+  std::once_flag once;
+  Status status;
+  ClipPlan plan;
+};
+
+// The ClipPlans of a run, one per distinct (target, hierarchy, cfg lines), made by the first
+// clip that needs one while the others with the same key wait for it. Keyed by a hash of
+// the identity; a hit is compared in full, so two hierarchies that share a hash never share
+// a plan.
+class ClipPlanCache {
+ public:
+  const SharedClipPlan& Get(size_t target_index, const std::string& hierarchy, const Cfg& cfg, const RawBvh& clip,
+                            const Target& target, const BatchOptions& options) {
+    std::string identity = std::to_string(target_index);
+    identity += '\0';
+    identity += hierarchy;
+    identity += CfgLinesBytes(cfg);
+    SharedClipPlan* entry = nullptr;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      std::vector<std::unique_ptr<SharedClipPlan>>& bucket = by_hash_[StableHash64(identity)];
+      for (const auto& e : bucket) {
+        if (e->identity == identity) entry = e.get();
+      }
+      if (!entry) {
+        bucket.push_back(std::make_unique<SharedClipPlan>());
+        entry = bucket.back().get();
+        entry->identity = std::move(identity);
+      }
+    }
+    std::call_once(entry->once, [&]() {
+      entry->status = MakeClipPlan(clip, target.rig, cfg, target.target_from_source_axes, options.scale, &entry->plan);
+    });
+    return *entry;
+  }
+
+  // How many plans were made.
+  int made() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    int n = 0;
+    for (const auto& [hash, bucket] : by_hash_) n += static_cast<int>(bucket.size());
+    return n;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::map<std::uint64_t, std::vector<std::unique_ptr<SharedClipPlan>>> by_hash_;
+};
+
+}  // namespace
+
+Status RunBatch(const BatchOptions& options, BatchReport* report) {
+  const auto start = std::chrono::steady_clock::now();
+  *report = BatchReport();
+  report->targets = options.targets;
+  report->format = options.format;
+  report->shard = options.shard;
+  BatchCorpus corpus;
+  if (Status s = PlanCorpus(options, &corpus, &report->skipped_files); !s) return s;
+  const std::vector<BatchInput>& all = corpus.all;
+  const std::vector<int>& tasks = corpus.tasks;
+  const std::vector<Target>& targets = corpus.targets;
+  const InputFiles& inputs = corpus.inputs;
+  const std::vector<std::string>& clip_cfg_of = corpus.clip_cfg_of;
+  const fs::path& out_dir = corpus.out_dir;
+  const std::string& report_path = corpus.report_path;
+  const std::string& journal_path = corpus.journal_path;
+  const bool sharded = options.shard.count > 1;
+
+  // One run per OUTDIR (per shard with --shard): a second run would share the journal and
+  // the report (docs/batch.md "Concurrent runs").
+  OutdirLock lock;
+  if (Status s = lock.Take(corpus.lock_path, sharded ? F_RDLCK : F_WRLCK, options.output_dir); !s) return s;
+  if (sharded) {
+    if (Status s = lock.Take(corpus.shard_lock_path, F_WRLCK, options.output_dir); !s) return s;
+  }
+
   const size_t num_targets = targets.size();
 
   // Temporary files an earlier run left when it was killed (kill -9 runs no handler), for
@@ -1043,53 +1398,13 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
     }
   }
 
-  // Previous results, for --resume: the last report of this shard, then its journal (the
-  // clips an interrupted run finished after that report).
-  std::map<std::pair<std::string, std::string>, ClipReport> previous;
-  std::string journal_text;
   const std::string boot = BootId();
-  std::vector<std::pair<std::string, ClipReport>> unsynced;  // journal lines not yet synced, with their boot id
+  PreviousRun previous_run;
   if (options.resume) {
-    BatchReport old;
-    if (fs::exists(report_path)) {
-      // Reports appear only by rename, so a damaged one was damaged by something else:
-      // say so rather than silently redoing (or keeping) everything.
-      if (Status s = ReadBatchReport(report_path, &old); !s) {
-        return Status::Error(s.message() + " (--resume reads this report to skip finished clips; remove it to redo "
-                                           "every clip)");
-      }
-      for (ClipReport& c : old.clips) previous[{c.input, c.target}] = std::move(c);
-    }
-    if (ReadFileToString(journal_path, &journal_text).ok()) {
-      size_t at = 0;
-      while (at < journal_text.size()) {
-        size_t end = journal_text.find('\n', at);
-        if (end == std::string::npos) break;  // a torn last line (killed mid-write): that clip is redone
-        const json j = json::parse(journal_text.substr(at, end - at), nullptr, false);
-        at = end + 1;
-        if (!j.is_object()) continue;
-        if (j.contains(kJournalSynced)) {  // everything above is durable
-          for (auto& [line_boot, c] : unsynced) previous[{c.input, c.target}] = std::move(c);
-          unsynced.clear();
-          continue;
-        }
-        ClipReport c = ClipFromJson(j);
-        if (!j.contains(kJournalBoot)) {  // written after its output's fsync, or a failure
-          unsynced.erase(std::remove_if(unsynced.begin(), unsynced.end(),
-                                        [&](const auto& u) { return u.second.input == c.input && u.second.target == c.target; }),
-                         unsynced.end());
-          previous[{c.input, c.target}] = std::move(c);
-        } else {
-          unsynced.emplace_back(j.value(kJournalBoot, ""), std::move(c));
-        }
-      }
-      // Not synced, but trusted while the machine has not restarted since (kill -9 loses
-      // nothing the kernel holds).
-      for (auto& [line_boot, c] : unsynced) {
-        if (!boot.empty() && line_boot == boot) previous[{c.input, c.target}] = std::move(c);
-      }
-    }
+    if (Status s = ReadPreviousRun(report_path, journal_path, boot, &previous_run); !s) return s;
   }
+  const std::map<std::pair<std::string, std::string>, ClipReport>& previous = previous_run.clips;
+  const std::string& journal_text = previous_run.journal_text;
   std::FILE* journal = std::fopen(journal_path.c_str(), options.resume ? "ab" : "wb");
   // A torn last line gets its own line, so what this run appends parses.
   if (journal && !journal_text.empty() && journal_text.back() != '\n') std::fputc('\n', journal);
@@ -1212,6 +1527,14 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   };
 
   auto output_path_of_cfg = [&](const std::string& relative) { return (out_dir / relative).string(); };
+  ClipPlanCache clip_plans;
+  BufferPool buffer_pool;
+  ClipOptions clip_output;
+  clip_output.scale = options.scale;
+  clip_output.floor = options.floor;
+  clip_output.feet = options.feet;
+  clip_output.root_motion = options.root_motion;
+  clip_output.sync_output = !durable.grouped();
   auto step = [&](int task) {
     const int index = tasks[static_cast<size_t>(task)];
     const BatchInput& input = all[static_cast<size_t>(index)];
@@ -1239,17 +1562,10 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       c.input_hash = input_hash;
       c.rig_hash = targets[t].hash;
       c.options = targets[t].options;
-      // Complete = the output exists (it only appears by rename, so it is whole) and an
-      // earlier run recorded it as done from the same clip, cfg, rig and options.
       auto it = previous.find({c.input, c.target});
       if (options.resume && it != previous.end()) {
         const ClipReport& p = it->second;
-        const bool same_cfg = !clip_cfg.empty()
-                                  ? p.cfg == clip_cfg && !cfg_hash.empty() && p.cfg_hash == cfg_hash
-                                  : p.cfg_source == "solved" && !p.cfg_hash.empty() && hash_in_outdir(p.cfg) == p.cfg_hash;
-        if ((p.status == "ok" || p.status == "skipped") && p.output == c.output && !input_hash.empty() &&
-            p.input_hash == input_hash && p.rig_hash == c.rig_hash && p.options == c.options && same_cfg &&
-            fs::exists(out_dir / c.output)) {
+        if (EarlierOutputHolds(p, c, clip_cfg, cfg_hash, hash_in_outdir, out_dir)) {
           c = p;
           c.input_path = input.path;
           c.status = "skipped";
@@ -1277,8 +1593,11 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       std::string().swap(text);  // the text is not needed past here; a long clip holds its size twice
       if (!parsed) return fail_rest(parsed.message());
     }
-    // Before any solve or apply: a clip whose world positions overflow fails alone.
-    if (Status s = CheckFiniteWorldPositions(clip, input.path); !s) return fail_rest(s.message());
+    // Before any solve or apply, a clip whose world positions overflow fails alone: ParseBvh
+    // already refused it (BvhReadOptions::max_world_extent, 1e150: a bound summed along each
+    // chain over the rest pose and every frame's position channels, within which squared
+    // lengths stay finite), so a parsed clip needs no CheckFiniteWorldPositions pass over
+    // its frames.
     const std::string key = KeyOf(clip);  // of the file as written, as the hierarchy-only keys above
     if (Status s = ApplySourceUp(options.source_up, &clip); !s) return fail_rest(s.message());
     Cfg found;
@@ -1287,6 +1606,9 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       if (Status s = ParseCfg(cfg_text, clip_cfg, &found); !s) return fail_rest(s.message());
     }
     const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - clip_start).count();
+    const std::string hierarchy = ClipHierarchyBytes(clip);
+    BufferPool::Lease lease(&buffer_pool);
+    ClipBuffers& buffers = *lease;
 
     for (size_t t = 0; t < num_targets; ++t) {
       ClipReport& c = out[t];
@@ -1319,10 +1641,25 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
         c.error = clash;
         continue;
       }
+      const std::string cfg_name = c.cfg_source == "solved" ? output_path_of_cfg(c.cfg) : c.cfg;
+      if (Status s = ValidateCfg(*cfg, clip, target.rig, cfg_name); !s) {
+        c.status = "failed";
+        c.error = s.message();
+        continue;
+      }
+      const ClipPlan* shared_plan = nullptr;  // without sharing, the clip makes its own
+      if (options.share_clip_plans) {
+        const SharedClipPlan& shared = clip_plans.Get(t, hierarchy, *cfg, clip, target, options);
+        if (!shared.status) {
+          c.status = "failed";
+          c.error = shared.status.message();
+          continue;
+        }
+        shared_plan = &shared.plan;
+      }
       ClipMeasure measure;
-      if (Status s = RetargetClipToFile(clip, target.rig, *cfg, c.cfg_source == "solved" ? output_path_of_cfg(c.cfg) : c.cfg,
-                                        target.target_from_source_axes, options.scale, output_path, &measure,
-                                        options.floor, options.feet, options.root_motion, !durable.grouped());
+      if (Status s = RetargetClipToFile(clip, target.rig, &target.floor, *cfg, cfg_name, shared_plan,
+                                        target.target_from_source_axes, clip_output, output_path, &buffers, &measure);
           !s) {
         c.status = "failed";
         c.error = s.message();
@@ -1333,6 +1670,10 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       c.limb_error_max_deg = measure.limb_error_max_deg;
       c.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - target_start).count() +
                  read_s / static_cast<double>(num_targets);
+    }
+    // A long clip's motion is not kept for the rest of the run.
+    if (buffers.motion.local.capacity() * sizeof(Transform) > kKeptMotionBytes) {
+      std::vector<Transform>().swap(buffers.motion.local);
     }
     durable.Add(&out);
   };
@@ -1358,16 +1699,10 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   if (journal) std::fclose(journal);
   report->durable_syncs = durable.syncs();
   report->durable_sync_s = durable.sync_seconds();
+  report->clip_plans = options.share_clip_plans ? clip_plans.made() : 0;
 
-  for (auto& per_clip : results) {
-    for (ClipReport& c : per_clip) report->clips.push_back(std::move(c));
-  }
-  SortClips(&report->clips);
-  report->wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (Status s = WriteFileAtomic(report_path, BatchReportToJson(*report)); !s) return s;
-  // The report now holds every entry the journal had; under the lock no other run shares it.
-  std::remove(journal_path.c_str());
-  return Status::Ok();
+  return WriteFinalReport(&results, report_path, journal_path,
+                          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), report);
 }
 
 }  // namespace bvhfit::app
