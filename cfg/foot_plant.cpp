@@ -166,12 +166,37 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
       // pulled down to it either: a retarget whose feet float is the floor's business
       // (--floor), and reaching down would bend the legs away from the source's.
       const double lowest = out->floor_height + leg.clearance;
-      if (p.dot(out->up) < lowest) p += (lowest - p.dot(out->up)) * out->up;
+      const double raise = std::max(0.0, lowest - p.dot(out->up));
+      p += raise * out->up;
       leg.plant_world.push_back(p);
+      leg.raise.push_back(raise);
     }
     out->legs.push_back(std::move(leg));
   }
   return Status::Ok();
+}
+
+double PlantLift(const FootPlan& plan, std::int64_t frame) {
+  double lift = 0.0;
+  for (const PlantedLeg& leg : plan.legs) {
+    const auto& c = leg.contacts;
+    if (c.empty() || leg.raise.size() != c.size()) continue;
+    auto it = std::upper_bound(c.begin(), c.end(), frame,
+                               [](std::int64_t f, const ContactInterval& i) { return f < i.first; });
+    const std::ptrdiff_t next = it - c.begin(), previous = next - 1;
+    double r;
+    if (previous < 0) {
+      r = leg.raise.front();
+    } else if (frame <= c[previous].last || next >= static_cast<std::ptrdiff_t>(c.size())) {
+      r = leg.raise[previous];
+    } else {
+      const double t = static_cast<double>(frame - c[previous].last) /
+                       static_cast<double>(c[next].first - c[previous].last);
+      r = leg.raise[previous] + t * (leg.raise[next] - leg.raise[previous]);
+    }
+    lift = std::max(lift, r);
+  }
+  return lift;
 }
 
 void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* target_local) {
@@ -186,13 +211,24 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     Quat foot_world_rotation;
   };
   std::vector<State> state(plan.legs.size());
+  for (size_t i = 0; i < plan.legs.size(); ++i) {
+    const LegChain& chain = plan.legs[i].chain;
+    state[i].effector_in_shin = world[chain.lower].Inverse().Apply(world[chain.foot].translation);
+    state[i].foot_world_rotation = world[chain.foot].rotation;
+  }
+  // The body first (a rigid lift keeps every leg's direction), then the legs for the rest.
+  // A foot outside the leg (an IK foot under the root) may stay behind: it is placed at
+  // the shin's end below, as every leg is once anything moved.
+  const double lift = plan.hips >= 0 ? PlantLift(plan, frame) : 0.0;
+  if (lift > 0.0) {
+    local[plan.hips].translation += ParentWorldRotation(rig, world, plan.hips).conjugate() * (lift * plan.up);
+    LocalToWorld(rig, local, &world);
+  }
   double drop = 0.0;
   for (size_t i = 0; i < plan.legs.size(); ++i) {
     const PlantedLeg& leg = plan.legs[i];
     State& s = state[i];
-    const Vec3 ankle = world[leg.chain.foot].translation;
-    s.effector_in_shin = world[leg.chain.lower].Inverse().Apply(ankle);
-    s.foot_world_rotation = world[leg.chain.foot].rotation;
+    const Vec3 ankle = world[leg.chain.lower].Apply(s.effector_in_shin);
     int contact = -1;
     const double w = PlantWeight(leg, plan.blend_frames, frame, &contact);
     s.goal = contact >= 0 ? Vec3(ankle + w * (leg.plant_world[contact] - ankle)) : ankle;
@@ -204,7 +240,7 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     const double reach = plan.reach_fraction * ((knee - hip).norm() + (ankle - knee).norm());
     drop = std::max(drop, DropToReach(hip, s.goal, reach, plan.up));
   }
-  bool any = drop > 0.0;
+  bool any = drop > 0.0 || lift > 0.0;  // lifted hips leave detached feet behind: place them
   for (const State& s : state) any = any || s.active;
   if (!any) return;
   std::vector<char> dirty;

@@ -7,8 +7,12 @@
 //     frames; each gets one world position, the mean of the retargeted foot node over the
 //     contact (sampled), raised to the floor plus the foot's rest clearance when below it
 //     (never lowered: floating feet are --floor's business, and reaching down would bend
-//     the legs away from the source's).
-//  2. ApplyFootPlan, per frame after ApplyFrame: the foot's goal is that position inside
+//     the legs away from the source's). How far it was raised is kept per contact.
+//  2. ApplyFootPlan, per frame after ApplyFrame: first the whole body is lifted by the
+//     raise of the contacts (PlantLift): a retarget whose feet stand below the floor (a
+//     root line on a floor-level root whose hips hang lower than the source's) gets its
+//     hips lifted, not its knees bent, so the legs keep the source's directions. Then the
+//     foot's goal is that position inside
 //     the contact, the retargeted position outside, blended over `blend_s` before and
 //     after (smoothstep); a foot below the floor is lifted to it at any frame. When a goal
 //     is out of the leg's reach the hips drop (along up) just enough; then each leg's
@@ -66,6 +70,7 @@ struct PlantedLeg {
   LegChain chain;  // target nodes
   std::vector<ContactInterval> contacts;
   std::vector<Vec3> plant_world;  // one per contact, target world
+  std::vector<double> raise;      // one per contact: how far plant_world was raised to the floor, >= 0 (may be empty)
   double clearance = 0.0;         // rest height of the foot node above the rest floor, target units
 };
 
@@ -87,6 +92,11 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
 // The goal weight of a leg at `frame`: 1 inside a contact, smoothstep down to 0 over
 // blend_frames outside; index of the contact in *contact (-1 when weight 0).
 double PlantWeight(const PlantedLeg& leg, std::int64_t blend_frames, std::int64_t frame, int* contact);
+
+// How far (along up, target units, >= 0) the body is lifted at `frame`: per leg its
+// contact's raise inside a contact, linear between two contacts, the nearest contact's
+// before the first and after the last; the largest over the legs. Continuous in frame.
+double PlantLift(const FootPlan& plan, std::int64_t frame);
 
 // Step 2 above, on ApplyFrame's output for `frame`.
 void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* target_local);

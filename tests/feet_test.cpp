@@ -11,6 +11,7 @@
 #include "cfg/foot_measure.h"
 #include "cfg/foot_plant.h"
 #include "cfg/root_motion.h"
+#include "cfg/root_path.h"
 #include "src/bvh.h"
 #include "src/contacts.h"
 #include "src/io.h"
@@ -304,6 +305,91 @@ TEST(FootPlan, BlendWeightRampsInAndOut) {
   EXPECT_EQ(c, 1);
 }
 
+// ---- Stride (the root's horizontal path) ---------------------------------------------
+
+// A foot that moves while it is planted (a longer leg turning over it than the source's)
+// is held still by the offset, in single and double support; between contacts the offset
+// moves on without jumps and far from any contact it no longer changes.
+TEST(RootPath, OffsetsHoldPlantedFeetAndStayContinuous) {
+  const std::int64_t n = 120;
+  const Vec3 up = Vec3::UnitY();
+  std::vector<std::vector<Vec3>> paths(2, std::vector<Vec3>(n));
+  for (std::int64_t f = 0; f < n; ++f) {
+    const double t = static_cast<double>(f);
+    // Both feet creep forward (+Z) while planted and have a little vertical motion, which
+    // must stay untouched; the left one also drifts sideways.
+    paths[0][f] = Vec3(0.01 * t, 0.1 * std::sin(0.2 * t), 0.03 * t);
+    paths[1][f] = Vec3(0.5, 0.05 * std::cos(0.3 * t), 0.02 * t + 0.0005 * t * t);
+  }
+  const std::vector<std::vector<ContactInterval>> contacts = {{{10, 40}, {80, 100}}, {{30, 60}}};
+  const std::int64_t blend = 6;
+  const std::vector<Vec3> offset = StrideOffsets(paths, contacts, up, blend);
+  ASSERT_EQ(offset.size(), static_cast<size_t>(n));
+  EXPECT_EQ(offset[0], Vec3::Zero());
+  auto held = [&](int leg, std::int64_t f) {
+    for (const ContactInterval& c : contacts[leg]) {
+      if (f >= c.first && f + 1 <= c.last) return true;
+    }
+    return false;
+  };
+  double largest_step = 0, fastest_planted = 0;
+  for (std::int64_t f = 0; f + 1 < n; ++f) {
+    EXPECT_EQ(offset[f].dot(up), 0.0) << f;
+    for (int leg = 0; leg < 2; ++leg) {
+      if (!held(leg, f)) continue;
+      const Vec3 d = paths[leg][f + 1] - paths[leg][f];
+      fastest_planted = std::max(fastest_planted, Vec3(d - d.dot(up) * up).norm());
+    }
+    const bool l = held(0, f), r = held(1, f);
+    auto moved = [&](int leg) {
+      const Vec3 d = paths[leg][f + 1] + offset[f + 1] - paths[leg][f] - offset[f];
+      return Vec3(d - d.dot(up) * up);
+    };
+    if (l && !r) {
+      EXPECT_LT(moved(0).norm(), 1e-12) << f;
+    } else if (r && !l) {
+      EXPECT_LT(moved(1).norm(), 1e-12) << f;
+    } else if (l && r) {
+      EXPECT_LT((moved(0) + moved(1)).norm(), 1e-12) << f;  // the slide is shared
+    }
+    largest_step = std::max(largest_step, (offset[f + 1] - offset[f]).norm());
+  }
+  // The correction's velocity never exceeds the fastest planted foot's (no jumps), and
+  // once blend frames have passed after a contact it is 0 (the scaled velocity again).
+  EXPECT_LE(largest_step, fastest_planted + 1e-12);
+  EXPECT_GT(largest_step, 0.0);
+  for (std::int64_t f = 60 + blend; f + 1 < 80 - blend; ++f) EXPECT_EQ(offset[f + 1], offset[f]) << f;
+  for (std::int64_t f = 100 + blend; f + 1 < n; ++f) EXPECT_EQ(offset[f + 1], offset[f]) << f;
+  // Velocity continuity at the end of a contact: the first free step is close to the last held one.
+  const Vec3 last_held = offset[100] - offset[99], first_free = offset[101] - offset[100];
+  EXPECT_LT((first_free - last_held).norm(), 0.3 * last_held.norm());
+  // Nothing to hold: no offset.
+  const std::vector<Vec3> none = StrideOffsets(paths, {{}, {}}, up, blend);
+  for (const Vec3& o : none) EXPECT_EQ(o, Vec3::Zero());
+}
+
+TEST(FootPlan, LiftFollowsTheContactsRaiseContinuously) {
+  FootPlan plan;
+  PlantedLeg a, b;
+  a.contacts = {{10, 20}, {40, 50}};
+  a.raise = {0.2, 0.4};
+  b.contacts = {{25, 35}};
+  b.raise = {0.1};
+  plan.legs = {a, b};
+  EXPECT_DOUBLE_EQ(PlantLift(plan, 0), 0.2);    // before the first contact: its raise
+  EXPECT_DOUBLE_EQ(PlantLift(plan, 15), 0.2);   // inside
+  EXPECT_DOUBLE_EQ(PlantLift(plan, 30), 0.3);   // between 20 and 40: linear, the larger leg
+  EXPECT_DOUBLE_EQ(PlantLift(plan, 45), 0.4);
+  EXPECT_DOUBLE_EQ(PlantLift(plan, 90), 0.4);   // after the last
+  for (std::int64_t f = 0; f < 60; ++f) EXPECT_LT(std::abs(PlantLift(plan, f + 1) - PlantLift(plan, f)), 0.011) << f;
+  // A hand-made plan without raises lifts nothing.
+  PlantedLeg c;
+  c.contacts = {{1, 2}};
+  FootPlan none;
+  none.legs = {c};
+  EXPECT_EQ(PlantLift(none, 1), 0.0);
+}
+
 // ---- On a real clip ---------------------------------------------------------------------
 
 constexpr const char* kBandaiWalk = "bvh/bandai_namco/dataset-1_walk_normal_002.bvh";
@@ -317,10 +403,11 @@ struct Planted {
   app::FeetSetup feet;
 };
 
-void PlantOn(const std::string& clip, const std::string& rig, Planted* out) {
+void PlantOn(const std::string& clip, const std::string& rig, Planted* out, const std::string& source_pose = "rest") {
   app::SolveArgs args;
   args.source = SharedDataset(clip);
   args.target = SharedDataset(rig);
+  args.source_pose = source_pose;
   ASSERT_TRUE(app::LoadAndSolve(args, &out->solved).ok());
   ApplyOptions& apply = out->plain;
   apply.target_from_source_axes = out->solved.options.target_from_source_axes;
@@ -381,6 +468,124 @@ TEST(FootPlanReal, SlideFallsAndLegsStayLong) {
   }
 }
 
+// The default output (FeetFromOptions without --stride: feet) on real pairs: planted-foot
+// slide within 1.2x the source's own (issue 13), where the scaled root slid 1.4-4.6x. Not
+// RobotExpressive with the clips that stand on both feet (CMU 01_01, Biovision 10_01): its
+// hips are 4-7x wider than the scaled source's, so in double support its two feet move
+// apart and together as the pelvis turns, which no translation of the root can undo.
+TEST(StrideReal, DefaultSlideIsWithinOneAndAFifthOfTheSources) {
+  const std::vector<std::pair<const char*, const char*>> pairs = {
+      {kBandaiWalk, kRobot}, {kMakeHumanWalk, kRobot}, {"bvh/assimp_cmu/01_01.bvh", kCesium},
+      {"bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh", "gltf/raylib_cc0/girl.glb"},
+      {kBandaiWalk, "gltf/quaternius_cc0/Wizard.glb"}, {kMakeHumanWalk, kCesium}};
+  for (const auto& [clip, rig] : pairs) {
+    Planted p;
+    PlantOn(clip, rig, &p);
+    if (HasFatalFailure()) return;
+    const app::SolvedPair& s = p.solved;
+    ApplyOptions strided = p.plain;
+    app::FeetSetup feet;
+    const Status st = app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &strided, &feet);
+    ASSERT_TRUE(st.ok()) << st.message();
+    ASSERT_NE(feet.stride, nullptr) << clip << " " << rig << ": " << feet.note;
+    EXPECT_NE(feet.note.find("stride: feet ("), std::string::npos) << feet.note;
+    std::vector<FootMeasure> measured;
+    const std::vector<MeasuredPair> mp = app::MeasuredPairs(s.mapping);
+    std::vector<int> ps, pt;
+    std::vector<std::string> roles;
+    for (const MeasuredPair& m : mp) ps.push_back(m.source), pt.push_back(m.target), roles.push_back(m.role);
+    std::string why;
+    ASSERT_TRUE(MeasureFeetOfPairs(s.source, s.rig, s.cfg, strided, ps, pt, roles, 0, &measured, &why).ok());
+    ASSERT_EQ(measured.size(), 2u) << why;
+    double source_slide = 0, target_slide = 0;
+    for (const FootMeasure& f : measured) {
+      ASSERT_TRUE(std::isfinite(f.target.slide_mean_leg_per_s)) << clip << " " << rig;
+      source_slide += f.source.slide_mean_leg_per_s / 2;
+      target_slide += f.target.slide_mean_leg_per_s / 2;
+    }
+    EXPECT_GT(source_slide, 0.0);
+    EXPECT_LE(target_slide, 1.2 * source_slide) << clip << " -> " << rig;
+  }
+}
+
+// The root path moves the character, never turns a bone: every node's local rotation is
+// bit for bit the scaled run's, translations differ only at the top-level nodes and only
+// horizontally; `--stride scaled` gives exactly the output without any hook (today's).
+TEST(StrideReal, RotationsAreBitIdenticalAndScaledIsTheUncorrectedOutput) {
+  Planted p;
+  PlantOn(kBandaiWalk, kRobot, &p);
+  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = p.solved;
+  ApplyOptions strided = p.plain, scaled = p.plain;
+  app::FeetSetup feet, kept;
+  ASSERT_TRUE(app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &strided, &feet).ok());
+  ASSERT_TRUE(
+      app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &scaled, &kept, "scaled").ok());
+  EXPECT_EQ(kept.stride, nullptr);
+  EXPECT_FALSE(static_cast<bool>(scaled.after_frame));
+  EXPECT_NE(kept.note.find("stride: scaled"), std::string::npos) << kept.note;
+  ASSERT_NE(feet.stride, nullptr);
+  const Skeleton& rig = s.rig.skeleton;
+  const Vec3 up = GuessUpAxis(rig);
+  std::vector<Transform> a, b, c;
+  double moved = 0;
+  for (std::int64_t f = 0; f < s.source.num_frames; f += 3) {
+    ApplyFrame(s.source, s.rig, s.cfg, strided, f, &a);
+    ApplyFrame(s.source, s.rig, s.cfg, scaled, f, &b);
+    ApplyFrame(s.source, s.rig, s.cfg, p.plain, f, &c);
+    for (int j = 0; j < rig.size(); ++j) {
+      EXPECT_EQ(a[j].rotation.coeffs(), b[j].rotation.coeffs()) << rig.names[j] << " " << f;
+      EXPECT_EQ(b[j].rotation.coeffs(), c[j].rotation.coeffs()) << rig.names[j] << " " << f;
+      EXPECT_EQ(b[j].translation, c[j].translation) << rig.names[j] << " " << f;
+      const Vec3 d = a[j].translation - b[j].translation;
+      if (rig.parents[j] != kNoParent) {
+        EXPECT_EQ(d, Vec3::Zero()) << rig.names[j] << " " << f;
+      } else {
+        EXPECT_NEAR(d.dot(up), 0.0, 1e-12) << rig.names[j] << " " << f;
+        moved = std::max(moved, d.norm());
+      }
+    }
+  }
+  EXPECT_GT(moved, 0.0);  // it did correct something
+}
+
+// Wizard x Bandai: the root line drives the floor-level Root, so the hips hang lower than
+// the source's and every planted foot stands ~0.2 leg lengths below the floor. Planting
+// lifts the body instead of bending the knees: the shins keep (within a few degrees) the
+// direction the default run gives them, where raising the feet alone bent them ~30 deg.
+TEST(FootPlanReal, SunkenFeetLiftTheBodyInsteadOfBendingTheLegs) {
+  Planted p;
+  PlantOn(kBandaiWalk, "gltf/quaternius_cc0/Wizard.glb", &p, "auto");  // as bvhfit-eval solves it
+  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = p.solved;
+  ApplyOptions strided = p.plain;
+  app::FeetSetup feet;
+  ASSERT_TRUE(app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &strided, &feet).ok());
+  ASSERT_NE(p.feet.plan, nullptr);
+  double largest_raise = 0;
+  for (const PlantedLeg& leg : p.feet.plan->legs) {
+    for (double r : leg.raise) largest_raise = std::max(largest_raise, r);
+  }
+  EXPECT_GT(largest_raise, 0.1 * p.feet.frame.leg_length);  // the case this is about
+  std::vector<Transform> local, a, b;
+  double sum_deg = 0;
+  int n = 0;
+  for (std::int64_t f = 0; f < s.source.num_frames; ++f) {
+    ApplyFrame(s.source, s.rig, s.cfg, strided, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &a);
+    ApplyFrame(s.source, s.rig, s.cfg, p.planted, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &b);
+    for (const LegChain& leg : p.feet.target_legs) {
+      const Vec3 da = a[leg.foot].translation - a[leg.lower].translation;
+      const Vec3 db = b[leg.foot].translation - b[leg.lower].translation;
+      sum_deg += RadToDeg(std::atan2(da.cross(db).norm(), da.dot(db)));
+      ++n;
+    }
+  }
+  ASSERT_GT(n, 0);
+  EXPECT_LT(sum_deg / n, 5.0);
+}
+
 // ---- Root motion --------------------------------------------------------------------
 
 TEST(RootMotion, InPlaceRemovesTheHipsHorizontalMotionOnly) {
@@ -419,10 +624,13 @@ TEST(RootMotion, ExtractMovesTheFloorRootAndKeepsEveryWorldPose) {
   PlantOn(kBandaiWalk, kWizard, &p);
   if (HasFatalFailure()) return;
   const app::SolvedPair& s = p.solved;
-  ApplyOptions extract = p.plain;
-  app::FeetSetup feet;
+  ApplyOptions extract = p.plain, keep = p.plain;
+  app::FeetSetup feet, kept_feet;
   const Status st = app::FeetFromOptions("none", "extract", false, "o.glb", s.source, s.rig, s.cfg, &extract, &feet);
   ASSERT_TRUE(st.ok()) << st.message();
+  // The same output with the motion kept on the hips (the default stride in both).
+  ASSERT_TRUE(app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &keep, &kept_feet).ok());
+  ASSERT_NE(kept_feet.stride, nullptr);
   RootMotion plan;
   ASSERT_TRUE(PlanRootMotion(RootMotionMode::kExtract, s.source, s.rig, s.cfg, p.plain, false, &plan).ok());
   ASSERT_GE(plan.root_bone, 0);
@@ -432,7 +640,7 @@ TEST(RootMotion, ExtractMovesTheFloorRootAndKeepsEveryWorldPose) {
   for (std::int64_t f = 0; f < s.source.num_frames; f += 5) {
     ApplyFrame(s.source, s.rig, s.cfg, extract, f, &local);
     LocalToWorld(rig, local, &world);
-    ApplyFrame(s.source, s.rig, s.cfg, p.plain, f, &local);
+    ApplyFrame(s.source, s.rig, s.cfg, keep, f, &local);
     LocalToWorld(rig, local, &kept);
     // Below the root bone nothing moves in the world; the root bone stays on the floor
     // under the hips' horizontal travel.
@@ -469,6 +677,9 @@ TEST(FeetCli, BadCombinationsExitTwoAndWriteNothing) {
       {{"retarget", clip, rig, "-o", out, "--feet", "glue"}, "--feet"},
       {{"retarget", clip, rig, "-o", out, "--root-motion", "away"}, "--root-motion"},
       {{"retarget", clip, rig, "-o", dir.File("o.bvh"), "--root-motion", "extract"}, "extract"},
+      {{"retarget", clip, rig, "-o", out, "--stride", "feet", "--classic"}, "--stride feet with --classic"},
+      {{"retarget", clip, rig, "-o", out, "--stride", "glide"}, "--stride"},
+      {{"batch", clip, "--target", rig, "-o", dir.File("batch"), "--stride", "scale"}, "--stride"},
       {{"info", rig, "--contacts"}, "--contacts"},
   };
   for (const Case& c : cases) {

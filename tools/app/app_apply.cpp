@@ -67,7 +67,7 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
   // After the floor: the foot plan holds feet where the lifted retarget puts them.
   FeetSetup unused;
   return FeetFromOptions(args.feet, args.root_motion, args.classic, args.output, source, rig, cfg, options,
-                         feet ? feet : &unused);
+                         feet ? feet : &unused, args.stride);
 }
 
 Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,

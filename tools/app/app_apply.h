@@ -28,6 +28,7 @@ struct ApplyArgs {
   bool classic = false;        // Torque exactly: skipped source bones are not composed
   std::string feet = "none";          // none | plant (tools/app/app_feet.h FeetFromOptions)
   std::string root_motion = "keep";   // keep | in-place | extract (cfg/root_motion.h)
+  std::string stride;                 // feet | scaled; empty: feet, scaled with --classic (cfg/root_path.h)
   RigLoadOptions rig;          // --rest, --skin
   bool cyclic = false;         // .dsq output: Torque's Cyclic flag
   bool blend = false;          // .dsq output: Torque's Blend flag

@@ -74,15 +74,70 @@ TargetFeetFrame TargetFeetFrameOf(const Rig& rig, const SourceContacts& contacts
   return TargetFeetFrameFor(rig, contacts.floor_height, apply);
 }
 
+namespace {
+
+// The stride mode an option text asks for; "" is the default (feet, scaled with --classic).
+Status StrideFromOption(const std::string& stride, bool classic, StrideMode* mode) {
+  if (!ParseStrideMode(stride.empty() ? (classic ? "scaled" : "feet") : stride, mode)) {
+    return Status::Error(fmt::format("--stride {}: expected feet or scaled", stride));
+  }
+  if (classic && *mode == StrideMode::kFeet) {
+    return Status::Error("--stride feet with --classic: Torque moves the root as the BVH does; expected --stride "
+                         "scaled (the default with --classic)");
+  }
+  return Status::Ok();
+}
+
+// The source's legs, contacts and the target's legs and frame, once for stride and plant.
+Status FindFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg, const ApplyOptions& apply, FeetSetup* out) {
+  out->legs = FindSourceLegs(source);
+  if (Status s = FindSourceContacts(source, out->legs, &out->contacts); !s) return s;
+  for (const LegChain& chain : out->legs.chains) out->target_legs.push_back(TargetChainOf(chain, cfg));
+  out->frame = TargetFeetFrameOf(rig, out->contacts, apply);
+  return Status::Ok();
+}
+
+// --stride feet: the root path (cfg/root_path.h) on the output as it is before the hooks.
+// `note` says what was done, or why the scaled root is kept.
+Status StrideFromFeet(bool explicit_feet, bool feet_found, const std::string& why_no_feet, const RawBvh& source,
+                      const Rig& rig, const Cfg& cfg, const ApplyOptions& apply, FeetSetup* out, std::string* note) {
+  if (!feet_found) {
+    if (explicit_feet) return Status::Error(fmt::format("--stride feet: {}", why_no_feet));
+    *note = fmt::format("scaled (no foot contacts to keep still: {})", why_no_feet);
+    return Status::Ok();
+  }
+  auto path = std::make_shared<StridePath>();
+  if (Status s = BuildStridePath(source, rig, cfg, apply, out->contacts, out->target_legs, out->frame.up,
+                                 StrideOptions{}, path.get());
+      !s) {
+    return s;
+  }
+  if (path->legs == 0 || path->contacts == 0) {
+    const std::string why = path->legs == 0 ? fmt::format("no foot of {} is driven by the cfg", rig.path)
+                                            : std::string("the source never plants a foot");
+    if (explicit_feet) return Status::Error("--stride feet: " + why);
+    *note = fmt::format("scaled ({})", why);
+    return Status::Ok();
+  }
+  *note = fmt::format("feet (the root's horizontal path keeps each planted foot still: {} legs, {} contacts)",
+                      path->legs, path->contacts);
+  out->stride = std::move(path);
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status FeetFromOptions(const std::string& feet, const std::string& root_motion, bool classic,
                        const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                       ApplyOptions* apply, FeetSetup* out) {
+                       ApplyOptions* apply, FeetSetup* out, const std::string& stride) {
   *out = FeetSetup{};
   if (feet != "none" && feet != "plant") return Status::Error(fmt::format("--feet {}: expected none or plant", feet));
   RootMotionMode mode;
   if (!ParseRootMotionMode(root_motion, &mode)) {
     return Status::Error(fmt::format("--root-motion {}: expected keep, in-place or extract", root_motion));
   }
+  StrideMode stride_mode;
+  if (Status s = StrideFromOption(stride, classic, &stride_mode); !s) return s;
   if (classic && feet == "plant") {
     return Status::Error("--feet plant with --classic: Torque's importer has no foot IK; expected one of them");
   }
@@ -92,34 +147,50 @@ Status FeetFromOptions(const std::string& feet, const std::string& root_motion, 
   }
   RootMotion root;
   if (Status s = PlanRootMotion(mode, source, rig, cfg, *apply, IsBvhOutput(out_path), &root); !s) return s;
-  out->note = fmt::format("feet: {}; root motion: {}", feet, root.note);
-  if (feet == "plant") {
-    out->legs = FindSourceLegs(source);
-    if (Status s = FindSourceContacts(source, out->legs, &out->contacts); !s) {
-      return Status::Error(fmt::format("--feet plant: {}", s.message()));
+  bool feet_found = false;
+  std::string why_no_feet;
+  if (feet == "plant" || stride_mode == StrideMode::kFeet) {
+    const Status s = FindFeet(source, rig, cfg, *apply, out);
+    feet_found = s.ok();
+    why_no_feet = s.ok() ? "" : s.message();
+    if (!s && feet == "plant") return Status::Error(fmt::format("--feet plant: {}", s.message()));
+  }
+  std::string stride_note = "scaled (the root as the scaled source moves it)";
+  if (stride_mode == StrideMode::kFeet) {
+    if (Status s = StrideFromFeet(!stride.empty(), feet_found, why_no_feet, source, rig, cfg, *apply, out, &stride_note);
+        !s) {
+      return s;
     }
-    for (const LegChain& chain : out->legs.chains) out->target_legs.push_back(TargetChainOf(chain, cfg));
-    out->frame = TargetFeetFrameOf(rig, out->contacts, *apply);
+  }
+  out->note = fmt::format("feet: {}; stride: {}; root motion: {}", feet, stride_note, root.note);
+  const std::shared_ptr<StridePath> path = out->stride;
+  if (feet == "plant") {
+    // The plan holds the feet where the output puts them, the stride included.
+    ApplyOptions strided = *apply;
+    if (path) strided.after_frame = [path](std::int64_t frame, std::vector<Transform>* local) {
+      ApplyStridePath(*path, frame, local);
+    };
     out->plan = std::make_shared<FootPlan>();
-    if (Status s = BuildFootPlan(source, rig, cfg, *apply, out->contacts, out->target_legs, out->frame.up,
+    if (Status s = BuildFootPlan(source, rig, cfg, strided, out->contacts, out->target_legs, out->frame.up,
                                  out->frame.floor_height, FootPlantOptions{}, out->plan.get());
         !s) {
       return s;
     }
     int contacts = 0;
     for (const PlantedLeg& leg : out->plan->legs) contacts += static_cast<int>(leg.contacts.size());
-    out->note = fmt::format("feet: plant ({} legs, {} contacts held by two-bone IK); root motion: {}",
-                            out->plan->legs.size(), contacts, root.note);
+    out->note = fmt::format("feet: plant ({} legs, {} contacts held by two-bone IK); stride: {}; root motion: {}",
+                            out->plan->legs.size(), contacts, stride_note, root.note);
     if (out->plan->legs.empty()) {
       return Status::Error(fmt::format("--feet plant: no leg of {} is driven by the cfg as thigh, shin and foot; "
                                        "expected a humanoid mapping", rig.path));
     }
   }
-  if (!out->plan && mode == RootMotionMode::kKeep) return Status::Ok();
+  if (!out->plan && !path && mode == RootMotionMode::kKeep) return Status::Ok();
   const std::shared_ptr<FootPlan> plan = out->plan;
   const std::shared_ptr<RootMotion> root_plan = std::make_shared<RootMotion>(root);
   const Skeleton* skeleton = &rig.skeleton;
-  apply->after_frame = [plan, root_plan, skeleton](std::int64_t frame, std::vector<Transform>* local) {
+  apply->after_frame = [path, plan, root_plan, skeleton](std::int64_t frame, std::vector<Transform>* local) {
+    if (path) ApplyStridePath(*path, frame, local);
     if (plan) ApplyFootPlan(*plan, *skeleton, frame, local);
     ApplyRootMotion(*root_plan, *skeleton, frame, local);
   };

@@ -11,6 +11,7 @@
 #include "cfg/cfg.h"
 #include "cfg/foot_measure.h"
 #include "cfg/foot_plant.h"
+#include "cfg/root_path.h"
 #include "src/bvh.h"
 #include "src/contacts.h"
 #include "src/rig.h"
@@ -45,15 +46,19 @@ struct FeetSetup {
   std::vector<LegChain> target_legs;
   TargetFeetFrame frame;
   std::shared_ptr<FootPlan> plan;  // set with --feet plant (owned by apply->after_frame too)
+  std::shared_ptr<StridePath> stride;  // set with --stride feet when the source has contacts
   std::string note;
 };
 
-// `--feet none|plant`, `--root-motion keep|in-place|extract` for applying `cfg`. Checks the
-// combinations (--classic refuses plant and any root motion but keep); with plant, builds
-// the plan and sets apply->after_frame. `out_path` decides what extract may do. Needs the
-// floor (apply->root_offset), scale and C already chosen.
+// `--feet none|plant`, `--root-motion keep|in-place|extract`, `--stride feet|scaled` for
+// applying `cfg`. Checks the combinations (--classic refuses plant, any root motion but
+// keep and an explicit --stride feet); builds the root path (cfg/root_path.h) and the foot
+// plan and sets apply->after_frame: stride, then plant, then root motion. `out_path`
+// decides what extract may do. Needs the floor (apply->root_offset), scale and C already
+// chosen. `stride` empty: feet, scaled with --classic; a source without foot contacts
+// keeps the scaled root then (the note says why), an explicit `feet` is an error.
 Status FeetFromOptions(const std::string& feet, const std::string& root_motion, bool classic,
                        const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                       ApplyOptions* apply, FeetSetup* out);
+                       ApplyOptions* apply, FeetSetup* out, const std::string& stride = "");
 
 }  // namespace bvhfit::app

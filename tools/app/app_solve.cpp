@@ -329,7 +329,7 @@ Status Retarget(const SolveArgs& args) {
   if (Status s = FloorFromOption(args.floor, solved.source, solved.rig, solved.cfg, &apply, &floor_note); !s) return s;
   FeetSetup feet;
   if (Status s = FeetFromOptions(args.feet, args.root_motion, args.classic, args.output, solved.source, solved.rig,
-                                 solved.cfg, &apply, &feet);
+                                 solved.cfg, &apply, &feet, args.stride);
       !s) {
     return s;
   }

@@ -539,14 +539,15 @@ constexpr std::int64_t kBatchMeasureFrames = 1000;
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
                           ClipMeasure* measure, const std::string& floor, const std::string& feet,
-                          const std::string& root_motion, bool sync_output) {
+                          const std::string& root_motion, bool sync_output, const std::string& stride) {
   if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
   if (Status s = ScaleFromOption(scale, source, target, &apply.scale); !s) return s;
   if (Status s = FloorFromOption(floor, source, target, cfg, &apply); !s) return s;
   FeetSetup feet_setup;
-  if (Status s = FeetFromOptions(feet, root_motion, false, output_path, source, target, cfg, &apply, &feet_setup); !s) {
+  if (Status s = FeetFromOptions(feet, root_motion, false, output_path, source, target, cfg, &apply, &feet_setup, stride);
+      !s) {
     return s;
   }
   TargetMotion motion;
@@ -769,6 +770,7 @@ std::string BatchOptionsKey(const BatchOptions& options, const std::string& exte
   // Only when not the default, so reports written before these options resume unchanged.
   if (options.feet != "none") key += ";feet=" + options.feet;
   if (options.root_motion != "keep") key += ";root_motion=" + options.root_motion;
+  if (!options.stride.empty() && options.stride != "feet") key += ";stride=" + options.stride;
   return key;
 }
 
@@ -1322,7 +1324,8 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       ClipMeasure measure;
       if (Status s = RetargetClipToFile(clip, target.rig, *cfg, c.cfg_source == "solved" ? output_path_of_cfg(c.cfg) : c.cfg,
                                         target.target_from_source_axes, options.scale, output_path, &measure,
-                                        options.floor, options.feet, options.root_motion, !durable.grouped());
+                                        options.floor, options.feet, options.root_motion, !durable.grouped(),
+                                        options.stride);
           !s) {
         c.status = "failed";
         c.error = s.message();

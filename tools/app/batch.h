@@ -146,6 +146,7 @@ struct BatchOptions {
   std::string floor = "source";       // as `apply --floor`
   std::string feet = "none";          // as `apply --feet`
   std::string root_motion = "keep";   // as `apply --root-motion`
+  std::string stride;                 // as `apply --stride` (empty: feet)
   std::string scale = "auto";         // as `apply --scale`
   std::string rest = "bind";          // as `--rest bind|node`
   std::string torque = "t3d";         // as `apply --torque tge|t3d`
@@ -187,11 +188,12 @@ struct ClipMeasure {
 // added, .bvh = the target skeleton); `sync_output` false: without an fsync of a .bvh or
 // .glb (OutputOptions::sync), the caller makes it durable. `scale` as ScaleFromOption
 // (tools/app/app.h). `cfg_name` names the cfg in messages. `floor` as FloorFromOption,
-// `feet` and `root_motion` as FeetFromOptions (tools/app/app_feet.h).
+// `feet`, `root_motion` and `stride` as FeetFromOptions (tools/app/app_feet.h).
 Status RetargetClipToFile(const RawBvh& source, const Rig& target, const Cfg& cfg, const std::string& cfg_name,
                           const Mat3& target_from_source_axes, const std::string& scale, const std::string& output_path,
                           ClipMeasure* measure, const std::string& floor = "source", const std::string& feet = "none",
-                          const std::string& root_motion = "keep", bool sync_output = true);
+                          const std::string& root_motion = "keep", bool sync_output = true,
+                          const std::string& stride = "");
 
 // The report's file name in the output folder for this shard.
 std::string BatchReportName(const Shard& shard);

@@ -31,7 +31,7 @@ void RegisterApplyCommand(CLI::App& app) {
   cmd->add_option("--scale", args->scale,
                   "target units per source unit, or auto (leg length ratio); default: the cfg's recorded scale, else auto");
   cmd->add_flag("--classic", args->classic, "Torque exactly: do not compose skipped source bones into mapped ones");
-  AddFeetOptions(cmd, &args->feet, &args->root_motion);
+  AddFeetOptions(cmd, &args->feet, &args->root_motion, &args->stride);
   const std::map<std::string, RestSource> rests = {{"bind", RestSource::kBind}, {"node", RestSource::kNode}};
   cmd->add_option("--rest", args->rig.rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
       ->transform(CLI::CheckedTransformer(rests, CLI::ignore_case));

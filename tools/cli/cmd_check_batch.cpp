@@ -166,7 +166,7 @@ void RegisterCheckBatchCommands(CLI::App& app) {
   b->add_option("--floor", batch->options.floor, "source (default: the target's feet stand where the source's stand, root height corrected from each side's rest floor) or none (the plain scaled root, as Torque)")
       ->check(CLI::IsMember({"source", "none"}))
       ->capture_default_str();
-  AddFeetOptions(b, &batch->options.feet, &batch->options.root_motion);
+  AddFeetOptions(b, &batch->options.feet, &batch->options.root_motion, &batch->options.stride);
   b->add_option("--scale", batch->options.scale, "target units per source unit, or auto")->capture_default_str();
   b->add_option("--rest", batch->options.rest, "glTF rest pose: bind (inverseBindMatrices, default) or node (TRS)")
       ->transform(CLI::IsMember({"bind", "node"}, CLI::ignore_case));

@@ -1,11 +1,11 @@
-// --feet and --root-motion: option wiring only; the work is in tools/app/app_feet.cpp.
+// --feet, --root-motion and --stride: option wiring only; the work is in tools/app/app_feet.cpp.
 #include <CLI/CLI.hpp>
 
 #include "tools/cli/commands.h"
 
 namespace bvhfit::cli {
 
-void AddFeetOptions(CLI::App* cmd, std::string* feet, std::string* root_motion) {
+void AddFeetOptions(CLI::App* cmd, std::string* feet, std::string* root_motion, std::string* stride) {
   cmd->add_option("--feet", *feet,
                   "none (default) or plant: after the rotation retarget, two-bone leg IK holds each foot where the "
                   "source's foot is planted (never in the cfg, not with --classic)")
@@ -16,6 +16,11 @@ void AddFeetOptions(CLI::App* cmd, std::string* feet, std::string* root_motion) 
                   "extract (a root bone at the floor carries the horizontal motion and facing yaw)")
       ->check(CLI::IsMember({"keep", "in-place", "extract"}))
       ->capture_default_str();
+  cmd->add_option("--stride", *stride,
+                  "feet (default; scaled with --classic): the root's horizontal path keeps each foot the source has "
+                  "planted still (rotations unchanged, never in the cfg), or scaled: the root as the scaled source "
+                  "moves it")
+      ->check(CLI::IsMember({"feet", "scaled"}));
 }
 
 }  // namespace bvhfit::cli

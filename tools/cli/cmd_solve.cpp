@@ -58,7 +58,7 @@ void RegisterSolveCommands(CLI::App& app) {
     cmd->add_option("--floor", args->floor, "source (default: the target's feet stand where the source's stand, root height corrected from each side's rest floor) or none (the plain scaled root, as Torque)")
         ->check(CLI::IsMember({"source", "none"}))
         ->capture_default_str();
-    AddFeetOptions(cmd, &args->feet, &args->root_motion);
+    AddFeetOptions(cmd, &args->feet, &args->root_motion, &args->stride);
     // --picture: a by-product drawn from the written cfg (tools/render/render.h); its path is
     // checked before any work so a bad one writes nothing.
     auto picture = std::make_shared<std::string>();

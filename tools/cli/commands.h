@@ -21,7 +21,7 @@ void RegisterConvertCommand(CLI::App& app);  // convert (ASF/AMC -> BVH)   (cmd_
 
 // `--feet none|plant` and `--root-motion keep|in-place|extract` (apply, retarget, batch;
 // tools/app/app_feet.h)                                                 (cmd_feet.cpp)
-void AddFeetOptions(CLI::App* cmd, std::string* feet, std::string* root_motion);
+void AddFeetOptions(CLI::App* cmd, std::string* feet, std::string* root_motion, std::string* stride);
 
 // Set by subcommand callbacks; main returns it.
 int& ExitCode();

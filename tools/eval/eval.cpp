@@ -20,12 +20,15 @@
 // source's; the 12-pair average of the issue's anchor; bones without a tail are listed.
 // Goal: every pair mean < 2 and p95 < 8 degrees, 12-pair average < 1, hips within 5.
 //
-// --feet: the goal benchmark of issue 20 instead, on the same 5x5 real pairs, each run
-// plainly and with `--feet plant` (floor source): planted-foot slide (leg lengths per
-// second, mean over both feet, source and target), floor penetration (leg lengths, max),
-// the legs' bone-measure error (mean over the UpperLeg/LowerLeg bones), knee flips (frames
-// where a leg bent over 5 degrees in both runs has its knee on the other side of the leg
-// plane) and the apply throughput ratio (plain time / planted time, plan included).
+// --feet: the goal benchmarks of issues 13 and 20 instead, on the same 5x5 real pairs,
+// each run three ways (floor source): `--stride scaled` (the root as the scaled source
+// moves it), the default (`--stride feet`, cfg/root_path.h) and `--feet plant` (on top of
+// the default): planted-foot slide (leg lengths per second, mean over both feet, source
+// and target; issue 13: the default's at most 1.2x the source's), floor penetration (leg
+// lengths, max), the legs' bone-measure error (mean over the UpperLeg/LowerLeg bones),
+// knee flips (frames where a leg bent over 5 degrees in both runs has its knee on the
+// other side of the leg plane) and the apply throughput ratio (default time / planted
+// time, plan included). Issue 20 compares --feet plant with the default run.
 #include <algorithm>
 #include <chrono>
 #include <limits>
@@ -72,6 +75,7 @@ struct Stats {
     return values[std::min(values.size() - 1, static_cast<size_t>(p * values.size()))];
   }
   double Max() const { return values.empty() ? std::nan("") : *std::max_element(values.begin(), values.end()); }
+  double Min() const { return values.empty() ? std::nan("") : *std::min_element(values.begin(), values.end()); }
 };
 
 bool IsBodyRole(const std::string& role) {
@@ -390,7 +394,7 @@ struct FeetRun {
 
 struct FeetResult {
   std::string clip, rig, error;
-  FeetRun plain, planted;
+  FeetRun scaled, plain, planted;  // --stride scaled, the default (--stride feet), --feet plant
   std::int64_t knee_flips = 0, knee_frames = 0;
   double throughput_ratio = std::nan("");  // plain apply time / planted apply time, plan included
   double frame_ratio = std::nan("");       // the same without the plan (per-frame work only)
@@ -475,16 +479,23 @@ FeetResult RunFeet(const std::string& source_path, const std::string& rig_path, 
     result.error = s.message();
     return result;
   }
-  ApplyOptions plain;
-  plain.target_from_source_axes = solved.options.target_from_source_axes;
-  plain.scale = solved.options.scale;
-  if (Status s = app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &plain); !s) {
+  ApplyOptions scaled;
+  scaled.target_from_source_axes = solved.options.target_from_source_axes;
+  scaled.scale = solved.options.scale;
+  if (Status s = app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &scaled); !s) {
+    result.error = s.message();
+    return result;
+  }
+  ApplyOptions plain = scaled;
+  app::FeetSetup feet;
+  if (Status s = app::FeetFromOptions("none", "keep", false, "out.glb", solved.source, solved.rig, solved.cfg, &plain,
+                                      &feet);
+      !s) {
     result.error = s.message();
     return result;
   }
   const double plain_s = ApplySeconds(solved, plain);
-  ApplyOptions planted = plain;
-  app::FeetSetup feet;
+  ApplyOptions planted = scaled;
   const auto start = std::chrono::steady_clock::now();
   if (Status s = app::FeetFromOptions("plant", "keep", false, "out.glb", solved.source, solved.rig, solved.cfg,
                                       &planted, &feet);
@@ -497,6 +508,7 @@ FeetResult RunFeet(const std::string& source_path, const std::string& rig_path, 
   result.throughput_ratio = plain_s / (plan_s + planted_frames_s);
   result.frame_ratio = plain_s / planted_frames_s;
   result.plan_ms = 1000.0 * plan_s;
+  result.scaled = MeasureFeetRun(solved, scaled, max_frames, &result.error);
   result.plain = MeasureFeetRun(solved, plain, max_frames, &result.error);
   result.planted = MeasureFeetRun(solved, planted, max_frames, &result.error);
   std::vector<Transform> local, plain_world, planted_world;
@@ -522,13 +534,15 @@ std::string Fixed(double v, int decimals) {
 
 int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std::string>& clips,
                      std::int64_t max_frames, const std::string& only) {
-  std::printf("feet (issue 20): slide = planted-foot horizontal speed over the source's contacts, leg lengths/s "
-              "(mean of both feet); pen = deepest foot joint below its floor height, leg lengths; legs = "
-              "UpperLeg/LowerLeg bone measure, deg; plain -> --feet plant\n");
-  std::printf("%-32s %-28s %7s %15s %15s %13s %6s %6s %6s %8s\n", "clip", "rig", "src sl", "slide", "pen", "legs°",
-              "flips", "thru", "frame", "plan ms");
-  Stats d_legs, planted_slide;
-  int over = 0, n = 0;
+  std::printf("feet (issues 13, 20): slide = planted-foot horizontal speed over the source's contacts, leg lengths/s "
+              "(mean of both feet); x src = default slide / source slide (issue 13: <= 1.2); pen = deepest foot joint "
+              "below its floor height, leg lengths; legs = UpperLeg/LowerLeg bone measure, deg; "
+              "scaled = --stride scaled, default = --stride feet, plant = --feet plant\n");
+  std::printf("%-30s %-26s %7s %24s %6s %15s %13s %6s %6s %6s %8s\n", "clip", "rig", "src sl",
+              "slide scaled/default/plant", "x src", "pen def->plant", "legs def->pl", "flips", "thru", "frame",
+              "plan ms");
+  Stats d_legs, planted_slide, default_slide, scaled_ratio, default_ratio;
+  int over = 0, over_default = 0, n = 0;
   std::int64_t flips = 0;
   double min_ratio = std::numeric_limits<double>::infinity();
   for (const std::string& rig : rigs) {
@@ -536,19 +550,25 @@ int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std
       if (clip.find(only) == std::string::npos && rig.find(only) == std::string::npos) continue;
       const FeetResult r = RunFeet(clip, rig, max_frames);
       if (!r.error.empty() && !std::isfinite(r.planted.slide)) {
-        std::printf("%-32s %-28s ERROR %s\n", r.clip.c_str(), r.rig.c_str(), r.error.c_str());
+        std::printf("%-30s %-26s ERROR %s\n", r.clip.c_str(), r.rig.c_str(), r.error.c_str());
         ++over;
         continue;
       }
       ++n;
-      std::printf("%-32s %-28s %7s %7s->%-7s %7s->%-7s %6s->%-6s %6lld %6.2f %6.2f %8.2f%s\n", r.clip.c_str(), r.rig.c_str(),
-                  Fixed(r.plain.source_slide, 4).c_str(), Fixed(r.plain.slide, 4).c_str(),
-                  Fixed(r.planted.slide, 4).c_str(), Fixed(r.plain.penetration, 4).c_str(),
-                  Fixed(r.planted.penetration, 4).c_str(), Fixed(r.plain.legs_deg, 2).c_str(),
-                  Fixed(r.planted.legs_deg, 2).c_str(), static_cast<long long>(r.knee_flips), r.throughput_ratio,
-                  r.frame_ratio, r.plan_ms, r.error.empty() ? "" : ("  (" + r.error + ")").c_str());
+      const double ratio = r.plain.slide / r.plain.source_slide;
+      std::printf("%-30s %-26s %7s %7s/%7s/%7s  %6s %7s->%-7s %6s->%-6s %6lld %6.2f %6.2f %8.2f%s\n", r.clip.c_str(),
+                  r.rig.c_str(), Fixed(r.plain.source_slide, 4).c_str(), Fixed(r.scaled.slide, 4).c_str(),
+                  Fixed(r.plain.slide, 4).c_str(), Fixed(r.planted.slide, 4).c_str(), Fixed(ratio, 2).c_str(),
+                  Fixed(r.plain.penetration, 4).c_str(), Fixed(r.planted.penetration, 4).c_str(),
+                  Fixed(r.plain.legs_deg, 2).c_str(), Fixed(r.planted.legs_deg, 2).c_str(),
+                  static_cast<long long>(r.knee_flips), r.throughput_ratio, r.frame_ratio, r.plan_ms,
+                  r.error.empty() ? "" : ("  (" + r.error + ")").c_str());
       d_legs.Add(r.planted.legs_deg - r.plain.legs_deg);
       planted_slide.Add(r.planted.slide);
+      default_slide.Add(r.plain.slide);
+      scaled_ratio.Add(r.scaled.slide / r.scaled.source_slide);
+      default_ratio.Add(ratio);
+      over_default += !(ratio <= 1.2);
       flips += r.knee_flips;
       min_ratio = std::min(min_ratio, r.frame_ratio);
       const bool ok = r.planted.slide <= r.planted.source_slide + 1e-12 && r.planted.penetration <= 0.005 &&
@@ -556,9 +576,15 @@ int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std
       over += !ok;
     }
   }
-  std::printf("planted: mean slide %s leg/s (goal < 0.05), legs error raised by %s deg on average (goal <= 2), "
-              "%lld knee flips, lowest per-frame throughput ratio %.2f (goal >= 0.5; thru counts the one-off plan too); pairs "
-              "missing a per-pair goal (slide <= source's, pen <= 0.005, no flip, frame ratio >= 0.5): %d of %d\n",
+  std::printf("default (--stride feet): slide / source's slide %s..%s (scaled: %s..%s), mean slide %s leg/s; pairs "
+              "over 1.2x the source's (issue 13's goal): %d of %d\n",
+              Fixed(default_ratio.Min(), 2).c_str(), Fixed(default_ratio.Max(), 2).c_str(),
+              Fixed(scaled_ratio.Min(), 2).c_str(), Fixed(scaled_ratio.Max(), 2).c_str(),
+              Fixed(default_slide.Mean(), 4).c_str(), over_default, n);
+  std::printf("planted: mean slide %s leg/s (goal < 0.05), legs error raised by %s deg on average against the default "
+              "run (goal <= 2), %lld knee flips, lowest per-frame throughput ratio %.2f (goal >= 0.5; thru counts the "
+              "one-off plan too); pairs missing a per-pair goal (slide <= source's, pen <= 0.005, no flip, frame ratio "
+              ">= 0.5): %d of %d\n",
               Fixed(planted_slide.Mean(), 4).c_str(), Fixed(d_legs.Mean(), 2).c_str(), static_cast<long long>(flips),
               min_ratio, over, n);
   return 0;

@@ -1,0 +1,71 @@
+// `--stride feet|scaled` (issues 13 and 20): the root's horizontal path of bvhfit's own
+// outputs. Never in the cfg and never in --classic (Torque moves the root as the BVH does).
+//
+// Why: with every segment's world direction equal to the source's, the target's foot sits
+// at root + sum of its own segment vectors. The root is the source's scaled by ONE factor
+// (leg length ratio), but thigh, shin and foot ratios differ from it, so while the source
+// foot stands still the target's foot moves by the difference of the two legs turning over
+// it: a planted foot slides even though every direction is right.
+//
+//  - scaled: the root as the scaled source moves it (C * p * scale + the floor offset).
+//  - feet (the default): the whole character is shifted horizontally, per frame, so that
+//    each foot the source has planted keeps its horizontal place for the whole contact:
+//    the correction's velocity is minus the planted foot's horizontal velocity (double
+//    support: the mean of the planted feet's), and between contacts it fades to 0 over
+//    `blend_s` (smoothstep), so the scaled source velocity takes over without a jump in
+//    either position or velocity. The shift accumulates: the character travels as its
+//    own legs carry it. Vertical motion is untouched.
+// Only the translations of the top-level nodes change (every node moves together, IK feet
+// under a container included); no rotation and no bone length changes.
+//
+// "Planted" is the source's contacts (src/contacts.h, the ankle intervals): a frame and
+// the next inside one contact, the same frames cfg/foot_measure.h measures the slide on.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "cfg/apply.h"
+#include "cfg/cfg.h"
+#include "cfg/foot_plant.h"
+#include "src/bvh.h"
+#include "src/contacts.h"
+#include "src/rig.h"
+
+namespace bvhfit {
+
+enum class StrideMode { kScaled, kFeet };
+// "feet", "scaled"; false otherwise.
+bool ParseStrideMode(const std::string& text, StrideMode* mode);
+
+struct StrideOptions {
+  double blend_s = 0.1;  // the correction fades out (and in) over this long outside contacts
+};
+
+// The core rule on plain signals. foot_paths_world[leg][frame]: the foot node's world
+// position in the uncorrected output (all legs the same number of frames);
+// contacts[leg]: that leg's planted intervals (sorted). Returns, per frame, the horizontal
+// (perpendicular to unit `up`) world offset to add to the whole character; offset[0] = 0.
+std::vector<Vec3> StrideOffsets(const std::vector<std::vector<Vec3>>& foot_paths_world,
+                                const std::vector<std::vector<ContactInterval>>& contacts, const Vec3& up,
+                                std::int64_t blend_frames);
+
+struct StridePath {
+  std::vector<Vec3> offset_world;  // per source frame, target world units, horizontal
+  std::vector<int> top_level;      // the nodes without a parent (their translation is world)
+  int legs = 0, contacts = 0;      // what the path was made from, for the summaries
+};
+
+// Applies `cfg` with `apply` (its after_frame ignored: the path is made from the output
+// before --feet and --root-motion, grounding included) at every frame and measures the
+// foot nodes legs[i] (TargetChainOf of contacts.feet[i]; legs without a foot node are left
+// out). `up`: the target's world up.
+Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                       const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& up,
+                       const StrideOptions& options, StridePath* out);
+
+// On one frame's parent_from_joint (ApplyFrame's output): shifts every top-level node.
+void ApplyStridePath(const StridePath& path, std::int64_t frame, std::vector<Transform>* target_local);
+
+}  // namespace bvhfit
