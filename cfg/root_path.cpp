@@ -42,14 +42,16 @@ bool ParseStrideMode(const std::string& text, StrideMode* mode) {
 }
 
 std::vector<Vec3> StrideOffsets(const std::vector<std::vector<Vec3>>& foot_paths_world,
+                                const std::vector<std::vector<Vec3>>& followed_paths_world,
                                 const std::vector<std::vector<ContactInterval>>& contacts, const Vec3& up,
                                 std::int64_t blend_frames) {
-  const size_t legs = std::min(foot_paths_world.size(), contacts.size());
+  const size_t legs = std::min({foot_paths_world.size(), followed_paths_world.size(), contacts.size()});
   const std::int64_t n = legs == 0 ? 0 : static_cast<std::int64_t>(foot_paths_world[0].size());
   std::vector<Vec3> offset(static_cast<size_t>(n), Vec3::Zero());
   if (n < 2) return offset;
   // step[f]: the correction's displacement from frame f to f + 1. Where a foot is held,
-  // minus its horizontal displacement (the mean over the held feet), so it does not move.
+  // the followed path's horizontal displacement minus the foot's (the mean over the held
+  // feet), so the foot moves as the followed one.
   std::vector<Vec3> step(static_cast<size_t>(n - 1), Vec3::Zero());
   std::vector<char> held(static_cast<size_t>(n - 1), 0);
   for (std::int64_t f = 0; f + 1 < n; ++f) {
@@ -57,10 +59,11 @@ std::vector<Vec3> StrideOffsets(const std::vector<std::vector<Vec3>>& foot_paths
     int count = 0;
     for (size_t i = 0; i < legs; ++i) {
       if (!HeldOver(contacts[i], f)) continue;
-      sum += Horizontal(foot_paths_world[i][f + 1] - foot_paths_world[i][f], up);
+      const Vec3 followed = followed_paths_world[i][f + 1] - followed_paths_world[i][f];
+      sum += Horizontal(followed - (foot_paths_world[i][f + 1] - foot_paths_world[i][f]), up);
       ++count;
     }
-    if (count > 0) step[f] = -sum / count, held[f] = 1;
+    if (count > 0) step[f] = sum / count, held[f] = 1;
   }
   // Between held steps the correction of the nearest held step on each side fades out
   // (smoothstep over blend_frames); in a gap shorter than two blends the two are weighted
@@ -100,6 +103,7 @@ Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, 
   }
   std::vector<std::vector<int>> chains;
   std::vector<std::vector<ContactInterval>> intervals;
+  std::vector<SourceFoot> feet;
   for (size_t i = 0; i < legs.size() && i < contacts.feet.size(); ++i) {
     if (legs[i].foot < 0) continue;
     if (legs[i].foot >= rig.size()) {
@@ -107,6 +111,7 @@ Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, 
                                        target.path));
     }
     chains.push_back(ChainFromRoot(rig, legs[i].foot));
+    feet.push_back(contacts.feet[i].foot);
     intervals.push_back(contacts.feet[i].planted());
     out->contacts += static_cast<int>(intervals.back().size());
   }
@@ -130,9 +135,18 @@ Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, 
       paths[i][f] = world.translation;
     }
   }
+  // The source's ankles where the root line puts the source: C * p * scale.
+  std::vector<std::vector<Vec3>> followed(chains.size(), std::vector<Vec3>(static_cast<size_t>(n)));
+  const auto source_paths = FootPointPaths(source, feet);
+  for (size_t i = 0; i < chains.size(); ++i) {
+    for (std::int64_t f = 0; f < n; ++f) {
+      followed[i][f] = options.hold_still ? Vec3::Zero()
+                                          : Vec3(apply.target_from_source_axes * source_paths[i][0][f] * apply.scale);
+    }
+  }
   const Vec3 unit_up = up.normalized();
   const std::int64_t blend_frames = std::max<std::int64_t>(1, std::llround(options.blend_s / source.frame_time_s));
-  out->offset_world = StrideOffsets(paths, intervals, unit_up, blend_frames);
+  out->offset_world = StrideOffsets(paths, followed, intervals, unit_up, blend_frames);
   return Status::Ok();
 }
 

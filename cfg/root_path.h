@@ -9,12 +9,15 @@
 //
 //  - scaled: the root as the scaled source moves it (C * p * scale + the floor offset).
 //  - feet (the default): the whole character is shifted horizontally, per frame, so that
-//    each foot the source has planted keeps its horizontal place for the whole contact:
-//    the correction's velocity is minus the planted foot's horizontal velocity (double
-//    support: the mean of the planted feet's), and between contacts it fades to 0 over
+//    each foot the source has planted moves horizontally exactly as the source's foot
+//    does, scaled (C * p * scale): still where the source's stands still, and a rig with
+//    the source's own proportions is left as it is. The correction's velocity is the
+//    scaled source foot's horizontal velocity minus the target foot's (double support: the
+//    mean over the planted feet), and between contacts it fades to 0 over
 //    `blend_s` (smoothstep), so the scaled source velocity takes over without a jump in
 //    either position or velocity. The shift accumulates: the character travels as its
 //    own legs carry it. Vertical motion is untouched.
+// With --feet plant the path follows a still foot instead (StrideOptions::hold_still).
 // Only the translations of the top-level nodes change (every node moves together, IK feet
 // under a container included); no rotation and no bone length changes.
 //
@@ -41,13 +44,20 @@ bool ParseStrideMode(const std::string& text, StrideMode* mode);
 
 struct StrideOptions {
   double blend_s = 0.1;  // the correction fades out (and in) over this long outside contacts
+  // Follow a still foot instead of the source's (which slides a little itself): for
+  // --feet plant, which holds planted feet still anyway, so its leg IK is left only what
+  // a translation cannot do (double support, height).
+  bool hold_still = false;
 };
 
 // The core rule on plain signals. foot_paths_world[leg][frame]: the foot node's world
-// position in the uncorrected output (all legs the same number of frames);
-// contacts[leg]: that leg's planted intervals (sorted). Returns, per frame, the horizontal
-// (perpendicular to unit `up`) world offset to add to the whole character; offset[0] = 0.
+// position in the uncorrected output; followed_paths_world[leg][frame]: where that foot
+// should move while planted (the source's foot, scaled into the target's world); all
+// legs the same number of frames. contacts[leg]: that leg's planted intervals (sorted).
+// Returns, per frame, the horizontal (perpendicular to unit `up`) world offset to add to
+// the whole character; offset[0] = 0.
 std::vector<Vec3> StrideOffsets(const std::vector<std::vector<Vec3>>& foot_paths_world,
+                                const std::vector<std::vector<Vec3>>& followed_paths_world,
                                 const std::vector<std::vector<ContactInterval>>& contacts, const Vec3& up,
                                 std::int64_t blend_frames);
 
@@ -60,7 +70,8 @@ struct StridePath {
 // Applies `cfg` with `apply` (its after_frame ignored: the path is made from the output
 // before --feet and --root-motion, grounding included) at every frame and measures the
 // foot nodes legs[i] (TargetChainOf of contacts.feet[i]; legs without a foot node are left
-// out). `up`: the target's world up.
+// out) against the source's ankles (contacts.feet[i].foot) carried by C and the scale.
+// `up`: the target's world up.
 Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                        const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& up,
                        const StrideOptions& options, StridePath* out);

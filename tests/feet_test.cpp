@@ -308,22 +308,26 @@ TEST(FootPlan, BlendWeightRampsInAndOut) {
 // ---- Stride (the root's horizontal path) ---------------------------------------------
 
 // A foot that moves while it is planted (a longer leg turning over it than the source's)
-// is held still by the offset, in single and double support; between contacts the offset
-// moves on without jumps and far from any contact it no longer changes.
-TEST(RootPath, OffsetsHoldPlantedFeetAndStayContinuous) {
+// is made to move as the followed (scaled source) foot does, in single support exactly and
+// in double support on average; between contacts the offset moves on without jumps, far
+// from any contact it no longer changes, and a foot that already follows is left alone.
+TEST(RootPath, OffsetsMakePlantedFeetFollowAndStayContinuous) {
   const std::int64_t n = 120;
   const Vec3 up = Vec3::UnitY();
-  std::vector<std::vector<Vec3>> paths(2, std::vector<Vec3>(n));
+  std::vector<std::vector<Vec3>> paths(2, std::vector<Vec3>(n)), followed(2, std::vector<Vec3>(n));
   for (std::int64_t f = 0; f < n; ++f) {
     const double t = static_cast<double>(f);
     // Both feet creep forward (+Z) while planted and have a little vertical motion, which
-    // must stay untouched; the left one also drifts sideways.
+    // must stay untouched; the left one also drifts sideways. The source's left foot
+    // slides a little itself; its right one stands still.
     paths[0][f] = Vec3(0.01 * t, 0.1 * std::sin(0.2 * t), 0.03 * t);
     paths[1][f] = Vec3(0.5, 0.05 * std::cos(0.3 * t), 0.02 * t + 0.0005 * t * t);
+    followed[0][f] = Vec3(0.001 * t, 0.3, 0.0);
+    followed[1][f] = Vec3(0.5, 0.0, 1.0);
   }
   const std::vector<std::vector<ContactInterval>> contacts = {{{10, 40}, {80, 100}}, {{30, 60}}};
   const std::int64_t blend = 6;
-  const std::vector<Vec3> offset = StrideOffsets(paths, contacts, up, blend);
+  const std::vector<Vec3> offset = StrideOffsets(paths, followed, contacts, up, blend);
   ASSERT_EQ(offset.size(), static_cast<size_t>(n));
   EXPECT_EQ(offset[0], Vec3::Zero());
   auto held = [&](int leg, std::int64_t f) {
@@ -332,30 +336,33 @@ TEST(RootPath, OffsetsHoldPlantedFeetAndStayContinuous) {
     }
     return false;
   };
+  auto horizontal = [&](const Vec3& d) { return Vec3(d - d.dot(up) * up); };
   double largest_step = 0, fastest_planted = 0;
   for (std::int64_t f = 0; f + 1 < n; ++f) {
     EXPECT_EQ(offset[f].dot(up), 0.0) << f;
+    // How far each foot strays from the followed one over this step, with the offset.
+    auto stray = [&](int leg) {
+      return horizontal(paths[leg][f + 1] + offset[f + 1] - paths[leg][f] - offset[f] -
+                        (followed[leg][f + 1] - followed[leg][f]));
+    };
     for (int leg = 0; leg < 2; ++leg) {
       if (!held(leg, f)) continue;
-      const Vec3 d = paths[leg][f + 1] - paths[leg][f];
-      fastest_planted = std::max(fastest_planted, Vec3(d - d.dot(up) * up).norm());
+      fastest_planted = std::max(
+          fastest_planted, horizontal(paths[leg][f + 1] - paths[leg][f] - (followed[leg][f + 1] - followed[leg][f])).norm());
     }
     const bool l = held(0, f), r = held(1, f);
-    auto moved = [&](int leg) {
-      const Vec3 d = paths[leg][f + 1] + offset[f + 1] - paths[leg][f] - offset[f];
-      return Vec3(d - d.dot(up) * up);
-    };
     if (l && !r) {
-      EXPECT_LT(moved(0).norm(), 1e-12) << f;
+      EXPECT_LT(stray(0).norm(), 1e-12) << f;
     } else if (r && !l) {
-      EXPECT_LT(moved(1).norm(), 1e-12) << f;
+      EXPECT_LT(stray(1).norm(), 1e-12) << f;
     } else if (l && r) {
-      EXPECT_LT((moved(0) + moved(1)).norm(), 1e-12) << f;  // the slide is shared
+      EXPECT_LT((stray(0) + stray(1)).norm(), 1e-12) << f;  // the slide is shared
     }
     largest_step = std::max(largest_step, (offset[f + 1] - offset[f]).norm());
   }
-  // The correction's velocity never exceeds the fastest planted foot's (no jumps), and
-  // once blend frames have passed after a contact it is 0 (the scaled velocity again).
+  // The correction's velocity never exceeds the largest mismatch of a planted foot (no
+  // jumps), and once blend frames have passed after a contact it is 0 (the scaled
+  // velocity again).
   EXPECT_LE(largest_step, fastest_planted + 1e-12);
   EXPECT_GT(largest_step, 0.0);
   for (std::int64_t f = 60 + blend; f + 1 < 80 - blend; ++f) EXPECT_EQ(offset[f + 1], offset[f]) << f;
@@ -363,9 +370,11 @@ TEST(RootPath, OffsetsHoldPlantedFeetAndStayContinuous) {
   // Velocity continuity at the end of a contact: the first free step is close to the last held one.
   const Vec3 last_held = offset[100] - offset[99], first_free = offset[101] - offset[100];
   EXPECT_LT((first_free - last_held).norm(), 0.3 * last_held.norm());
-  // Nothing to hold: no offset.
-  const std::vector<Vec3> none = StrideOffsets(paths, {{}, {}}, up, blend);
-  for (const Vec3& o : none) EXPECT_EQ(o, Vec3::Zero());
+  // Nothing to hold, or feet that already move as the followed ones: no offset.
+  for (const std::vector<Vec3>& o : {StrideOffsets(paths, followed, {{}, {}}, up, blend),
+                                     StrideOffsets(paths, paths, contacts, up, blend)}) {
+    for (const Vec3& v : o) EXPECT_EQ(v, Vec3::Zero());
+  }
 }
 
 TEST(FootPlan, LiftFollowsTheContactsRaiseContinuously) {

@@ -99,16 +99,19 @@ Status FindFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg, const Appl
 
 // --stride feet: the root path (cfg/root_path.h) on the output as it is before the hooks.
 // `note` says what was done, or why the scaled root is kept.
-Status StrideFromFeet(bool explicit_feet, bool feet_found, const std::string& why_no_feet, const RawBvh& source,
-                      const Rig& rig, const Cfg& cfg, const ApplyOptions& apply, FeetSetup* out, std::string* note) {
+Status StrideFromFeet(bool explicit_feet, bool feet_found, const std::string& why_no_feet, bool plant,
+                      const RawBvh& source, const Rig& rig, const Cfg& cfg, const ApplyOptions& apply, FeetSetup* out,
+                      std::string* note) {
   if (!feet_found) {
     if (explicit_feet) return Status::Error(fmt::format("--stride feet: {}", why_no_feet));
     *note = fmt::format("scaled (no foot contacts to keep still: {})", why_no_feet);
     return Status::Ok();
   }
   auto path = std::make_shared<StridePath>();
-  if (Status s = BuildStridePath(source, rig, cfg, apply, out->contacts, out->target_legs, out->frame.up,
-                                 StrideOptions{}, path.get());
+  StrideOptions options;
+  options.hold_still = plant;
+  if (Status s = BuildStridePath(source, rig, cfg, apply, out->contacts, out->target_legs, out->frame.up, options,
+                                 path.get());
       !s) {
     return s;
   }
@@ -119,8 +122,8 @@ Status StrideFromFeet(bool explicit_feet, bool feet_found, const std::string& wh
     *note = fmt::format("scaled ({})", why);
     return Status::Ok();
   }
-  *note = fmt::format("feet (the root's horizontal path keeps each planted foot still: {} legs, {} contacts)",
-                      path->legs, path->contacts);
+  *note = fmt::format("feet (the root's horizontal path moves each planted foot as the source's{}: {} legs, {} "
+                      "contacts)", plant ? ", held still for the plant" : "", path->legs, path->contacts);
   out->stride = std::move(path);
   return Status::Ok();
 }
@@ -157,7 +160,8 @@ Status FeetFromOptions(const std::string& feet, const std::string& root_motion, 
   }
   std::string stride_note = "scaled (the root as the scaled source moves it)";
   if (stride_mode == StrideMode::kFeet) {
-    if (Status s = StrideFromFeet(!stride.empty(), feet_found, why_no_feet, source, rig, cfg, *apply, out, &stride_note);
+    if (Status s = StrideFromFeet(!stride.empty(), feet_found, why_no_feet, feet == "plant", source, rig, cfg, *apply,
+                                  out, &stride_note);
         !s) {
       return s;
     }

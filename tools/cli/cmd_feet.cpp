@@ -17,9 +17,9 @@ void AddFeetOptions(CLI::App* cmd, std::string* feet, std::string* root_motion, 
       ->check(CLI::IsMember({"keep", "in-place", "extract"}))
       ->capture_default_str();
   cmd->add_option("--stride", *stride,
-                  "feet (default; scaled with --classic): the root's horizontal path keeps each foot the source has "
-                  "planted still (rotations unchanged, never in the cfg), or scaled: the root as the scaled source "
-                  "moves it")
+                  "feet (default; scaled with --classic): the root's horizontal path moves each foot the source has "
+                  "planted as the source's moves (still where it stands still; rotations unchanged, never in the "
+                  "cfg), or scaled: the root as the scaled source moves it")
       ->check(CLI::IsMember({"feet", "scaled"}));
 }
 

@@ -396,9 +396,9 @@ struct FeetResult {
   std::string clip, rig, error;
   FeetRun scaled, plain, planted;  // --stride scaled, the default (--stride feet), --feet plant
   std::int64_t knee_flips = 0, knee_frames = 0;
-  double throughput_ratio = std::nan("");  // plain apply time / planted apply time, plan included
+  double throughput_ratio = std::nan("");  // default apply time / planted apply time, plans included
   double frame_ratio = std::nan("");       // the same without the plan (per-frame work only)
-  double plan_ms = std::nan("");
+  double plan_ms = std::nan("");  // --feet plant's one-off plan (its root path included)
 };
 
 FeetRun MeasureFeetRun(const app::SolvedPair& solved, const ApplyOptions& apply, std::int64_t max_frames,
@@ -488,12 +488,14 @@ FeetResult RunFeet(const std::string& source_path, const std::string& rig_path, 
   }
   ApplyOptions plain = scaled;
   app::FeetSetup feet;
+  const auto plain_start = std::chrono::steady_clock::now();
   if (Status s = app::FeetFromOptions("none", "keep", false, "out.glb", solved.source, solved.rig, solved.cfg, &plain,
                                       &feet);
       !s) {
     result.error = s.message();
     return result;
   }
+  const double plain_plan_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - plain_start).count();
   const double plain_s = ApplySeconds(solved, plain);
   ApplyOptions planted = scaled;
   const auto start = std::chrono::steady_clock::now();
@@ -505,7 +507,8 @@ FeetResult RunFeet(const std::string& source_path, const std::string& rig_path, 
   }
   const double plan_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const double planted_frames_s = ApplySeconds(solved, planted);
-  result.throughput_ratio = plain_s / (plan_s + planted_frames_s);
+  // Both with their one-off plans: the default's root path, plant's root path and foot plan.
+  result.throughput_ratio = (plain_plan_s + plain_s) / (plan_s + planted_frames_s);
   result.frame_ratio = plain_s / planted_frames_s;
   result.plan_ms = 1000.0 * plan_s;
   result.scaled = MeasureFeetRun(solved, scaled, max_frames, &result.error);
