@@ -199,6 +199,21 @@ double PlantLift(const FootPlan& plan, std::int64_t frame) {
   return lift;
 }
 
+namespace {
+
+// Raises plan.hips by PlantLift (world and local updated); the lift, 0 without hips.
+double LiftBody(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* local,
+                std::vector<Transform>* world) {
+  const double lift = plan.hips >= 0 ? PlantLift(plan, frame) : 0.0;
+  if (lift > 0.0) {
+    (*local)[plan.hips].translation += ParentWorldRotation(rig, *world, plan.hips).conjugate() * (lift * plan.up);
+    LocalToWorld(rig, *local, world);
+  }
+  return lift;
+}
+
+}  // namespace
+
 void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* target_local) {
   if (plan.legs.empty()) return;
   std::vector<Transform>& local = *target_local;
@@ -219,11 +234,7 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
   // The body first (a rigid lift keeps every leg's direction), then the legs for the rest.
   // A foot outside the leg (an IK foot under the root) may stay behind: it is placed at
   // the shin's end below, as every leg is once anything moved.
-  const double lift = plan.hips >= 0 ? PlantLift(plan, frame) : 0.0;
-  if (lift > 0.0) {
-    local[plan.hips].translation += ParentWorldRotation(rig, world, plan.hips).conjugate() * (lift * plan.up);
-    LocalToWorld(rig, local, &world);
-  }
+  const double lift = LiftBody(plan, rig, frame, &local, &world);
   double drop = 0.0;
   for (size_t i = 0; i < plan.legs.size(); ++i) {
     const PlantedLeg& leg = plan.legs[i];

@@ -98,9 +98,14 @@ Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, 
                        const StrideOptions& options, StridePath* out) {
   *out = StridePath{};
   const Skeleton& rig = target.skeleton;
+  const int translation_node = RootTranslationNode(source, cfg, apply);
   for (int j = 0; j < rig.size(); ++j) {
-    if (rig.parents[j] == kNoParent) out->top_level.push_back(j);
+    const int p = rig.parents[j];
+    const bool top_level_moving = p == kNoParent && j == translation_node;
+    const bool below_still_top = p != kNoParent && rig.parents[p] == kNoParent && p != translation_node;
+    if (top_level_moving || below_still_top) out->shifted.push_back(j);
   }
+  out->parents = rig.parents;
   std::vector<std::vector<int>> chains;
   std::vector<std::vector<ContactInterval>> intervals;
   std::vector<SourceFoot> feet;
@@ -153,8 +158,12 @@ Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, 
 void ApplyStridePath(const StridePath& path, std::int64_t frame, std::vector<Transform>* target_local) {
   if (frame < 0 || frame >= static_cast<std::int64_t>(path.offset_world.size())) return;
   const Vec3& offset = path.offset_world[frame];
-  // Top-level nodes have the world as their parent frame.
-  for (int j : path.top_level) (*target_local)[j].translation += offset;
+  std::vector<Transform>& local = *target_local;
+  // A shifted node's parent is top-level (or there is none): its local rotation is its world one.
+  for (int j : path.shifted) {
+    const int p = path.parents[j];
+    local[j].translation += p == kNoParent ? offset : Vec3(local[p].rotation.conjugate() * offset);
+  }
 }
 
 }  // namespace bvhfit

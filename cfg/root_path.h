@@ -18,8 +18,11 @@
 //    either position or velocity. The shift accumulates: the character travels as its
 //    own legs carry it. Vertical motion is untouched.
 // With --feet plant the path follows a still foot instead (StrideOptions::hold_still).
-// Only the translations of the top-level nodes change (every node moves together, IK feet
-// under a container included); no rotation and no bone length changes.
+// Only translations change: of the children of each top-level node (every node moves
+// together, IK feet under a container included), or of a top-level node that takes the
+// root translation anyway. A still container stays still: Torque moves the shape's root
+// node itself (computeBounds), and a track on it would undo that. No rotation and no bone
+// length changes.
 //
 // "Planted" is the source's contacts (src/contacts.h, the ankle intervals): a frame and
 // the next inside one contact, the same frames cfg/foot_measure.h measures the slide on.
@@ -63,7 +66,8 @@ std::vector<Vec3> StrideOffsets(const std::vector<std::vector<Vec3>>& foot_paths
 
 struct StridePath {
   std::vector<Vec3> offset_world;  // per source frame, target world units, horizontal
-  std::vector<int> top_level;      // the nodes without a parent (their translation is world)
+  std::vector<int> shifted;        // the nodes whose translation carries the offset (see above)
+  std::vector<int> parents;        // the rig's (Skeleton::parents)
   int legs = 0, contacts = 0;      // what the path was made from, for the summaries
 };
 
@@ -76,7 +80,8 @@ Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, 
                        const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& up,
                        const StrideOptions& options, StridePath* out);
 
-// On one frame's parent_from_joint (ApplyFrame's output): shifts every top-level node.
+// On one frame's parent_from_joint (ApplyFrame's output): shifts the `shifted` nodes by
+// the frame's world offset (expressed in each one's parent frame).
 void ApplyStridePath(const StridePath& path, std::int64_t frame, std::vector<Transform>* target_local);
 
 }  // namespace bvhfit

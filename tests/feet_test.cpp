@@ -1,5 +1,6 @@
 // Issue 20: foot contacts (src/contacts.h), the two-bone leg IK and foot plan
 // (cfg/foot_plant.h), root motion (cfg/root_motion.h) and the options that reach them.
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -546,14 +547,23 @@ TEST(StrideReal, RotationsAreBitIdenticalAndScaledIsTheUncorrectedOutput) {
       EXPECT_EQ(a[j].rotation.coeffs(), b[j].rotation.coeffs()) << rig.names[j] << " " << f;
       EXPECT_EQ(b[j].rotation.coeffs(), c[j].rotation.coeffs()) << rig.names[j] << " " << f;
       EXPECT_EQ(b[j].translation, c[j].translation) << rig.names[j] << " " << f;
-      const Vec3 d = a[j].translation - b[j].translation;
-      if (rig.parents[j] != kNoParent) {
-        EXPECT_EQ(d, Vec3::Zero()) << rig.names[j] << " " << f;
-      } else {
-        EXPECT_NEAR(d.dot(up), 0.0, 1e-12) << rig.names[j] << " " << f;
-        moved = std::max(moved, d.norm());
-      }
+      const bool shifted = std::count(feet.stride->shifted.begin(), feet.stride->shifted.end(), j) > 0;
+      if (!shifted) EXPECT_EQ(a[j].translation, b[j].translation) << rig.names[j] << " " << f;
     }
+    // Every node moves by one horizontal offset in the world; a still container (the
+    // shape's root node for Torque) keeps its translation.
+    std::vector<Transform> wa, wb;
+    LocalToWorld(rig, a, &wa);
+    LocalToWorld(rig, b, &wb);
+    const Vec3 offset = feet.stride->offset_world[f];
+    EXPECT_NEAR(offset.dot(up), 0.0, 1e-12);
+    for (int j = 0; j < rig.size(); ++j) {
+      const bool still = rig.parents[j] == kNoParent &&
+                         std::count(feet.stride->shifted.begin(), feet.stride->shifted.end(), j) == 0;
+      const Vec3 d = wa[j].translation - wb[j].translation;
+      EXPECT_LT((d - (still ? Vec3::Zero() : offset)).norm(), 1e-9) << rig.names[j] << " " << f;
+    }
+    moved = std::max(moved, offset.norm());
   }
   EXPECT_GT(moved, 0.0);  // it did correct something
 }
