@@ -185,6 +185,7 @@ struct ApplyOptions {
   // onto a root bone at the floor (rigs that have one; not into a .bvh output).
   std::string feet = "none";        // "none" or "plant"
   std::string root_motion = "keep";  // "keep", "in-place" or "extract"
+  std::string stride;                // "feet", "scaled"; empty: feet (scaled with classic or without contacts)
 };
 
 // Everything an apply needs, validated and chosen once (C, scale, floor); then any frame

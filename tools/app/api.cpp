@@ -223,6 +223,7 @@ app::ApplyArgs ToInternal(const internal::SourceData& source, const bvhfit::Rig&
   args.classic = options.classic;
   args.feet = options.feet;
   args.root_motion = options.root_motion;
+  args.stride = options.stride;
   return args;
 }
 

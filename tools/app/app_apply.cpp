@@ -62,12 +62,12 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
              !s) {
     return s;
   }
-  return ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.output, source, rig, cfg,
-                            options, floor_note, feet);
+  return ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.stride, args.output, source,
+                            rig, cfg, options, floor_note, feet);
 }
 
 Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::string& feet,
-                          const std::string& root_motion, const std::string& out_path, const RawBvh& source,
+                          const std::string& root_motion, const std::string& stride, const std::string& out_path, const RawBvh& source,
                           const Rig& rig, const Cfg& cfg, ApplyOptions* options, std::string* floor_note,
                           FeetSetup* feet_setup) {
   options->classic = classic;
@@ -75,7 +75,7 @@ Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::str
   // After the floor: the foot plan holds feet where the lifted retarget puts them.
   FeetSetup unused;
   return FeetFromOptions(feet, root_motion, classic, out_path, source, rig, cfg, options,
-                         feet_setup ? feet_setup : &unused);
+                         feet_setup ? feet_setup : &unused, stride);
 }
 
 Status CheckOutputSuitsRig(const std::string& output, const std::string& target_path, const Rig& rig) {

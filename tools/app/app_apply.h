@@ -28,6 +28,7 @@ struct ApplyArgs {
   bool classic = false;        // Torque exactly: skipped source bones are not composed
   std::string feet = "none";          // none | plant (tools/app/app_feet.h FeetFromOptions)
   std::string root_motion = "keep";   // keep | in-place | extract (cfg/root_motion.h)
+  std::string stride;                 // feet | scaled; empty: feet, scaled with --classic (cfg/root_path.h)
   RigLoadOptions rig;          // --rest, --skin
   bool cyclic = false;         // .dsq output: Torque's Cyclic flag
   bool blend = false;          // .dsq output: Torque's Blend flag
@@ -48,10 +49,12 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
 
 // What every apply chooses once C and scale are set (apply, retarget, bvhfit::api): classic,
 // the floor (app.h FloorFromOption), then --feet and --root-motion (app_feet.h
-// FeetFromOptions; `out_path` decides what extract may do). An option that acts after the
-// rotation retarget belongs here, so that apply, retarget and the API all get it.
+// FeetFromOptions, with --stride's root path; `out_path` decides what extract may do). An
+// option that acts after the rotation retarget belongs here, so that apply, retarget and the
+// API all get it.
 Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::string& feet,
-                          const std::string& root_motion, const std::string& out_path, const RawBvh& source,
+                          const std::string& root_motion, const std::string& stride, const std::string& out_path,
+                          const RawBvh& source,
                           const Rig& rig, const Cfg& cfg, ApplyOptions* options, std::string* floor_note = nullptr,
                           FeetSetup* feet_setup = nullptr);
 

@@ -333,8 +333,8 @@ Status Retarget(const SolveArgs& args) {
   apply.scale = solved.options.scale;
   std::string floor_note;
   FeetSetup feet;
-  if (Status s = ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.output, solved.source,
-                                    solved.rig, solved.cfg, &apply, &floor_note, &feet);
+  if (Status s = ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.stride, args.output,
+                                    solved.source, solved.rig, solved.cfg, &apply, &floor_note, &feet);
       !s) {
     return s;
   }

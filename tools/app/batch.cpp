@@ -694,7 +694,7 @@ Status RetargetClipToFile(const RawBvh& source, const Rig& target, const RigFloo
   if (Status s = FloorFromOption(options.floor, source, target, cfg, &apply, nullptr, rig_floor); !s) return s;
   FeetSetup feet_setup;
   if (Status s = FeetFromOptions(options.feet, options.root_motion, false, output_path, source, target, cfg, &apply,
-                                 &feet_setup);
+                                 &feet_setup, options.stride);
       !s) {
     return s;
   }
@@ -906,6 +906,7 @@ std::string BatchOptionsKey(const BatchOptions& options, const std::string& exte
   // Only when not the default, so reports written before these options resume unchanged.
   if (options.feet != "none") key += ";feet=" + options.feet;
   if (options.root_motion != "keep") key += ";root_motion=" + options.root_motion;
+  if (!options.stride.empty() && options.stride != "feet") key += ";stride=" + options.stride;
   return key;
 }
 
@@ -1534,6 +1535,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   clip_output.floor = options.floor;
   clip_output.feet = options.feet;
   clip_output.root_motion = options.root_motion;
+  clip_output.stride = options.stride;
   clip_output.sync_output = !durable.grouped();
   auto step = [&](int task) {
     const int index = tasks[static_cast<size_t>(task)];

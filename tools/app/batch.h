@@ -153,6 +153,7 @@ struct BatchOptions {
   std::string floor = "source";       // as `apply --floor`
   std::string feet = "none";          // as `apply --feet`
   std::string root_motion = "keep";   // as `apply --root-motion`
+  std::string stride;                 // as `apply --stride` (empty: feet)
   std::string scale = "auto";         // as `apply --scale`
   std::string rest = "bind";          // as `--rest bind|node`
   std::string torque = "t3d";         // as `apply --torque tge|t3d`
@@ -242,6 +243,7 @@ struct ClipOptions {
   std::string floor = "source";      // as FloorFromOption
   std::string feet = "none";         // as FeetFromOptions
   std::string root_motion = "keep";  // as FeetFromOptions
+  std::string stride;                // as FeetFromOptions (empty: feet, or scaled where there are no contacts)
   // false: without an fsync of a .bvh or .glb (OutputOptions::sync); the caller makes it durable.
   bool sync_output = true;
 };
