@@ -137,6 +137,30 @@ TEST_F(ApiTest, WriteOutputIsTheCliApply) {
 // The options `apply` has after the rotation retarget reach the API: the same file as
 // `apply --feet plant --root-motion in-place`, and frames through PrepareApply equal to
 // the apply path's with those options.
+// --stride reaches the API: "scaled" writes what `apply --stride scaled` writes, and that
+// differs from the default (feet), so the option is not silently dropped on the way.
+TEST_F(ApiTest, StrideIsTheCliApply) {
+  ASSERT_TRUE(api::WriteCfgFile(dir_.File("walk.cfg"), solution_.cfg));
+  const CliResult cli = RunCli({"apply", source_path_, target_path_, "--cfg", dir_.File("walk.cfg"), "-o",
+                                dir_.File("cli_scaled.bvh"), "--stride", "scaled"});
+  ASSERT_EQ(cli.exit_code, 0) << cli.err;
+  const CliResult plain =
+      RunCli({"apply", source_path_, target_path_, "--cfg", dir_.File("walk.cfg"), "-o", dir_.File("cli_feet.bvh")});
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  api::Cfg read;
+  ASSERT_TRUE(api::ReadCfgFile(dir_.File("walk.cfg"), &read));
+  api::ApplyOptions options;
+  options.stride = "scaled";
+  const api::Status written = api::WriteOutput(source_, rig_, read, options, dir_.File("api_scaled.bvh"));
+  ASSERT_TRUE(written) << written.message;
+  EXPECT_TRUE(ReadFile(dir_.File("api_scaled.bvh")) == ReadFile(dir_.File("cli_scaled.bvh")));
+  EXPECT_FALSE(ReadFile(dir_.File("cli_feet.bvh")) == ReadFile(dir_.File("cli_scaled.bvh")));
+  options.stride = "glide";
+  const api::Status bad = api::WriteOutput(source_, rig_, read, options, dir_.File("api_bad.bvh"));
+  EXPECT_FALSE(bad);
+  EXPECT_NE(bad.message.find("glide"), std::string::npos) << bad.message;
+}
+
 TEST_F(ApiTest, FeetAndRootMotionAreTheCliApply) {
   ASSERT_TRUE(api::WriteCfgFile(dir_.File("walk.cfg"), solution_.cfg));
   const CliResult cli = RunCli({"apply", source_path_, target_path_, "--cfg", dir_.File("walk.cfg"), "-o",

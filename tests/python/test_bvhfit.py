@@ -158,3 +158,20 @@ def test_other_errors(solved, shared, tmp_path):
         bvhfit.check(src, rig, str(hand))
     assert info.value.report["exit_code"] == 2
     assert info.value.file == str(hand)
+
+
+def test_stride_is_the_cli_apply(solved, shared, cli, tmp_path):
+    src, rig, _, cfg = solved
+    cfg.write(str(tmp_path / "walk.cfg"))
+    read = bvhfit.read_cfg(str(tmp_path / "walk.cfg"))
+    r = cli("apply", shared(SOURCE), shared(TARGET), "--cfg", str(tmp_path / "walk.cfg"),
+            "-o", str(tmp_path / "cli.bvh"), "--stride", "scaled")
+    assert r.returncode == 0, r.stderr
+    bvhfit.write(src, rig, read, str(tmp_path / "py.bvh"), stride="scaled")
+    assert (tmp_path / "py.bvh").read_bytes() == (tmp_path / "cli.bvh").read_bytes()
+    scaled = bvhfit.apply(src, rig, read, stride="scaled")
+    strided = bvhfit.apply(src, rig, read)
+    np.testing.assert_array_equal(scaled["rotations"], strided["rotations"])  # the stride moves, never turns
+    assert not np.array_equal(scaled["translations"], strided["translations"])
+    with pytest.raises(bvhfit.Error):
+        bvhfit.apply(src, rig, read, stride="glide")

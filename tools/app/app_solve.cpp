@@ -339,22 +339,37 @@ Status Retarget(const SolveArgs& args) {
     return s;
   }
   const std::string animation = std::filesystem::path(args.source).stem().string();
-  // Measured as written: the floor offset, --feet and --root-motion included.
-  if (Status s = MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, MeasuredPairs(solved.mapping),
+  // Measured as written: the floor offset, --feet and --root-motion included. The measure
+  // reads what the writer reads and nothing writes either, so it runs on a second core
+  // while the animation is written (the summary and report wait for it).
+  Status measured;
+  std::thread measurer([&] {
+    try {
+      measured = MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, MeasuredPairs(solved.mapping),
                                  solved.report.reference_frame,
                                  std::max<std::int64_t>(1, (solved.source.num_frames + kMeasureFrames - 1) / kMeasureFrames),
                                  &solved.measure);
-      !s) {
-    return s;
-  }
+    } catch (const std::exception& e) {  // an exception may not leave a thread
+      measured = Status::Error(fmt::format("{}: measuring the retarget: {}", args.output, e.what()));
+    }
+  });
   // The outputs succeed or fail together: the small ones are made durable under temporary
   // names first, the animation is written, then they are renamed into place.
   AtomicFile cfg_file, report_file;
-  if (Status s = StageFileAtomic(cfg_path, WriteCfg(solved.cfg), &cfg_file); !s) return s;
-  if (!args.report.empty()) {
-    if (Status s = StageFileAtomic(args.report, SolveReportJson(solved), &report_file); !s) return s;
+  Status written = StageFileAtomic(cfg_path, WriteCfg(solved.cfg), &cfg_file);
+  if (written) written = WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation);
+  measurer.join();
+  if (!written) return written;
+  if (!measured) {
+    std::remove(args.output.c_str());
+    return measured;
   }
-  if (Status s = WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation); !s) return s;
+  if (!args.report.empty()) {
+    if (Status s = StageFileAtomic(args.report, SolveReportJson(solved), &report_file); !s) {
+      std::remove(args.output.c_str());
+      return s;
+    }
+  }
   Status published = cfg_file.Publish();
   if (published && !args.report.empty()) published = report_file.Publish();
   if (!published) {

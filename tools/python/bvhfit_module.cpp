@@ -55,7 +55,8 @@ struct PyCfg {
 };
 
 api::ApplyOptions ApplyOptionsOf(const py::object& target_up, const py::object& scale, const std::string& floor,
-                                 bool classic, const std::string& feet, const std::string& root_motion) {
+                                 bool classic, const std::string& feet, const std::string& root_motion,
+                                 const std::string& stride) {
   api::ApplyOptions o;
   if (!target_up.is_none()) o.target_up = py::str(target_up).cast<std::string>();
   if (!scale.is_none()) o.scale = py::str(scale).cast<std::string>();
@@ -63,6 +64,7 @@ api::ApplyOptions ApplyOptionsOf(const py::object& target_up, const py::object& 
   o.classic = classic;
   o.feet = feet;
   o.root_motion = root_motion;
+  o.stride = stride;
   return o;
 }
 
@@ -80,10 +82,10 @@ py::dict PairDict(const api::BonePair& p) {
 
 api::ApplyPlan Prepare(const api::Source& source, const api::Rig& rig, const PyCfg& cfg, const py::object& target_up,
                        const py::object& scale, const std::string& floor, bool classic, const std::string& feet,
-                       const std::string& root_motion) {
+                       const std::string& root_motion, const std::string& stride) {
   api::ApplyPlan plan;
-  Throw(api::PrepareApply(source, rig, cfg.cfg, ApplyOptionsOf(target_up, scale, floor, classic, feet, root_motion),
-                          &plan));
+  Throw(api::PrepareApply(source, rig, cfg.cfg,
+                          ApplyOptionsOf(target_up, scale, floor, classic, feet, root_motion, stride), &plan));
   return plan;
 }
 
@@ -361,19 +363,20 @@ void BindApply(py::module_& m) {
            "fills caller-owned float64 arrays (frames, nodes, 4) and (frames, nodes, 3) from frame `first`");
   m.def("prepare_apply", &Prepare, py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("target_up") = py::none(),
         py::arg("scale") = py::none(), py::arg("floor") = "source", py::arg("classic") = false,
-        py::arg("feet") = "none", py::arg("root_motion") = "keep",
-        "validates the cfg and chooses C, scale, floor, feet and root motion once (as `bvhfit apply`)");
+        py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("stride") = "",
+        "validates the cfg and chooses C, scale, floor, feet, root motion and stride once (as `bvhfit apply`)");
   m.def(
       "apply",
       [](const api::Source& source, const api::Rig& rig, const PyCfg& cfg, const py::object& target_up,
          const py::object& scale, const std::string& floor, bool classic, const std::string& feet,
-         const std::string& root_motion, std::int64_t first, std::int64_t count) {
-        return ApplyPlanFrames(Prepare(source, rig, cfg, target_up, scale, floor, classic, feet, root_motion), first,
-                               count);
+         const std::string& root_motion, const std::string& stride, std::int64_t first, std::int64_t count) {
+        return ApplyPlanFrames(Prepare(source, rig, cfg, target_up, scale, floor, classic, feet, root_motion, stride),
+                               first, count);
       },
       py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("target_up") = py::none(),
         py::arg("scale") = py::none(), py::arg("floor") = "source", py::arg("classic") = false,
-        py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("first") = 0, py::arg("count") = -1,
+        py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("stride") = "", py::arg("first") = 0,
+        py::arg("count") = -1,
         "the cfg applied to frames [first, first+count): dict of numpy arrays rotations (frames, nodes, 4; "
         "local x,y,z,w), translations (frames, nodes, 3), root_translation (frames, 3)");
 }
@@ -384,14 +387,15 @@ void BindWrite(py::module_& m) {
       "write",
       [](const api::Source& source, const api::Rig& rig, const PyCfg& cfg, const std::string& path,
          const py::object& target_up, const py::object& scale, const std::string& floor, bool classic,
-         const std::string& feet, const std::string& root_motion, const std::string& animation, bool dsq_cyclic,
+         const std::string& feet, const std::string& root_motion, const std::string& stride,
+         const std::string& animation, bool dsq_cyclic,
          bool dsq_blend, const std::string& torque) {
         api::OutputOptions o;
         o.animation_name = animation;
         o.dsq_cyclic = dsq_cyclic;
         o.dsq_blend = dsq_blend;
         o.torque = torque;
-        const api::ApplyOptions a = ApplyOptionsOf(target_up, scale, floor, classic, feet, root_motion);
+        const api::ApplyOptions a = ApplyOptionsOf(target_up, scale, floor, classic, feet, root_motion, stride);
         api::Status s;
         {
           py::gil_scoped_release release;
@@ -401,7 +405,7 @@ void BindWrite(py::module_& m) {
       },
       py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("path"), py::arg("target_up") = py::none(),
       py::arg("scale") = py::none(), py::arg("floor") = "source", py::arg("classic") = false,
-      py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("animation") = "",
+      py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("stride") = "", py::arg("animation") = "",
       py::arg("dsq_cyclic") = false, py::arg("dsq_blend") = false, py::arg("torque") = "t3d",
       "writes the retargeted motion (.bvh, .gltf, .glb, .dsq, .dae, .fbx) as `bvhfit apply -o`");
 }
