@@ -17,22 +17,7 @@
 #include "tests/test_util.h"
 #include "tools/app/app_apply.h"
 
-namespace {
-std::atomic<long long> g_allocations{0};
-}  // namespace
-void* operator new(std::size_t size) {
-  ++g_allocations;
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-// The nothrow forms too, so that every pointer our delete frees came from malloc.
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  ++g_allocations;
-  return std::malloc(size ? size : 1);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+#include "tests/allocation_counter.h"  // g_allocations
 
 namespace bvhfit::testing {
 namespace {
@@ -110,7 +95,9 @@ TEST(ApiFrames, NoAllocationPerFrame) {
       const long long loop_per_clip = LoopAllocationsOf(loop, bvh, first, 1000) - LoopAllocationsOf(loop, bvh, first, 1);
       EXPECT_EQ(api_per_clip, loop_per_clip) << "from frame " << first;
       // Without the feet kept above the floor (cfg/foot_ground.h), nothing at all per frame.
-      if (options.floor == "none" || options.classic) EXPECT_EQ(api_per_clip, 0) << "from frame " << first;
+      if (options.floor == "none" || options.classic) {
+        EXPECT_EQ(api_per_clip, 0) << "from frame " << first;
+      }
     }
   }
 }

@@ -16,24 +16,7 @@
 #include "tools/app/app.h"
 #include "tools/app/app_solve.h"
 
-// Counts every allocation of this test binary, to check the hot loop makes none.
-namespace {
-std::atomic<long long> g_allocations{0};
-}  // namespace
-void* operator new(std::size_t size) {
-  ++g_allocations;
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-// The nothrow forms too (std::stable_sort's buffer uses them), so that every pointer our
-// delete frees came from malloc (ASan reports new/free mismatches otherwise).
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  ++g_allocations;
-  return std::malloc(size ? size : 1);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+#include "tests/allocation_counter.h"  // g_allocations
 
 namespace bvhfit {
 namespace {
