@@ -17,6 +17,7 @@
 #include "src/bvh_axes.h"
 #include "src/rig.h"
 #include "tests/test_util.h"
+#include "tests/real_data.h"
 #include "tools/app/app.h"
 #include "tools/app/app_feet.h"
 #include "tools/app/app_solve.h"
@@ -31,7 +32,7 @@ using ::bvhfit::testing::ReadFile;
 using ::bvhfit::testing::SharedDataset;
 using ::bvhfit::testing::TempDir;
 
-const char* kRobot = "gltf/quaternius_cc0/RobotExpressive_robot.glb";
+using ::bvhfit::testing::data::kRobot;
 
 // Clips that share hierarchies but not motions (Bandai's dash, run and walk; two Biovision
 // files), so shared plans meet clips with other floors, reference frames and lengths, plus

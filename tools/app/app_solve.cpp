@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <thread>
 
 #include <fmt/format.h>
@@ -29,19 +30,26 @@ std::string Lower(std::string s) {
 
 std::string FileName(const std::string& path) { return std::filesystem::path(path).filename().string(); }
 
+// Starts `work` on a second core; the status lands in `*out` once the thread is joined.
+// An exception may not leave a thread, so it becomes the error, after `what`.
+std::thread OnSecondCore(const std::string& what, std::function<Status()> work, Status* out) {
+  return std::thread([what, work = std::move(work), out] {
+    try {
+      *out = work();
+    } catch (const std::exception& e) {
+      *out = Status::Error(fmt::format("{}: {}", what, e.what()));
+    }
+  });
+}
+
 // Reads the inputs and chooses C and the scale; nothing is written.
 Status LoadInputs(const SolveArgs& args, RawBvh* source, Rig* rig, MapOptions* map_options, SolveOptions* options,
                   std::string* up_note, std::string* scale_note, std::string* source_up_note) {
   // The two reads share nothing, so the rig is read on a second core while the clip is
   // parsed; the source's error, when both fail, is still the one reported, as before.
   Status rig_status;
-  std::thread rig_reader([&] {
-    try {
-      rig_status = LoadRig(args.target, args.rig, rig);
-    } catch (const std::exception& e) {  // an exception may not leave a thread
-      rig_status = Status::Error(fmt::format("{}: {}", args.target, e.what()));
-    }
-  });
+  std::thread rig_reader =
+      OnSecondCore(args.target, [&] { return LoadRig(args.target, args.rig, rig); }, &rig_status);
   const Status source_status = LoadSolveSource(args.source, args.asf, args.source_up, source, source_up_note);
   rig_reader.join();
   if (!source_status) return source_status;
@@ -343,16 +351,15 @@ Status Retarget(const SolveArgs& args) {
   // reads what the writer reads and nothing writes either, so it runs on a second core
   // while the animation is written (the summary and report wait for it).
   Status measured;
-  std::thread measurer([&] {
-    try {
-      measured = MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, MeasuredPairs(solved.mapping),
-                                 solved.report.reference_frame,
-                                 std::max<std::int64_t>(1, (solved.source.num_frames + kMeasureFrames - 1) / kMeasureFrames),
-                                 &solved.measure);
-    } catch (const std::exception& e) {  // an exception may not leave a thread
-      measured = Status::Error(fmt::format("{}: measuring the retarget: {}", args.output, e.what()));
-    }
-  });
+  std::thread measurer = OnSecondCore(
+      args.output + ": measuring the retarget",
+      [&] {
+        return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, MeasuredPairs(solved.mapping),
+                               solved.report.reference_frame,
+                               std::max<std::int64_t>(1, (solved.source.num_frames + kMeasureFrames - 1) / kMeasureFrames),
+                               &solved.measure);
+      },
+      &measured);
   // The outputs succeed or fail together: the small ones are made durable under temporary
   // names first, the animation is written, then they are renamed into place.
   AtomicFile cfg_file, report_file;
@@ -360,17 +367,13 @@ Status Retarget(const SolveArgs& args) {
   if (written) written = WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation);
   measurer.join();
   if (!written) return written;
-  if (!measured) {
-    std::remove(args.output.c_str());
-    return measured;
+  // The report needs the measure; once the animation is in place, any later failure takes it
+  // away again, so that nothing is left half written.
+  Status published = measured;
+  if (published && !args.report.empty()) {
+    published = StageFileAtomic(args.report, SolveReportJson(solved), &report_file);
   }
-  if (!args.report.empty()) {
-    if (Status s = StageFileAtomic(args.report, SolveReportJson(solved), &report_file); !s) {
-      std::remove(args.output.c_str());
-      return s;
-    }
-  }
-  Status published = cfg_file.Publish();
+  if (published) published = cfg_file.Publish();
   if (published && !args.report.empty()) published = report_file.Publish();
   if (!published) {
     std::remove(args.output.c_str());
