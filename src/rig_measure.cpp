@@ -65,10 +65,50 @@ int FindPelvis(const Skeleton& s) {
 
 Vec3 GuessUpAxis(const Skeleton& s, std::string* reason) { return GuessUpAxis(s, BodyParts{}, reason); }
 
+namespace {
+
+// Where the legs hang, as a unit vector: the mean of each leg's direction from its first
+// joint to its joint farthest from there, when every leg has a length and the mean is at
+// least kLegsAgree long (the legs point one way: standing, not spread apart); else zero.
+constexpr double kLegsAgree = 0.8;
+
+Vec3 LegsHangDirection(const Skeleton& s, const std::vector<Vec3>& pos, const std::vector<int>& legs) {
+  Vec3 sum = Vec3::Zero();
+  for (int leg : legs) {
+    Vec3 farthest = Vec3::Zero();
+    for (int j : Subtree(s, leg)) {
+      const Vec3 d = pos[j] - pos[leg];
+      if (d.squaredNorm() > farthest.squaredNorm()) farthest = d;
+    }
+    if (farthest.norm() < 1e-12) return Vec3::Zero();
+    sum += farthest.normalized();
+  }
+  const Vec3 mean = legs.empty() ? Vec3::Zero() : Vec3(sum / static_cast<double>(legs.size()));
+  return mean.norm() >= kLegsAgree ? Vec3(mean.normalized()) : Vec3::Zero();
+}
+
+}  // namespace
+
 Vec3 GuessUpAxis(const Skeleton& s, const BodyParts& parts, std::string* reason) {
   if (s.size() == 0) return Vec3::UnitY();
   const std::vector<Vec3> pos = RestWorldPositions(s);
   const PelvisSplit split = SplitAtPelvis(s, parts);
+  // Legs that hang one way say where down is, for any legged body: a quadruped's spine
+  // runs level, so its upper body lies ahead of its legs, not above them (Fox: +Z in a
+  // Y-up scene), while its legs still hang down. Legs spread apart in the rest pose
+  // (greenman's point 150 degrees apart) say nothing; the upper body decides then.
+  const Vec3 hang = LegsHangDirection(s, pos, split.legs);
+  if (hang.norm() > 0.5) {
+    int axis = 0;
+    hang.cwiseAbs().maxCoeff(&axis);
+    Vec3 out = Vec3::Zero();
+    out[axis] = hang[axis] < 0 ? 1.0 : -1.0;
+    if (reason) {
+      *reason = fmt::format("the legs of '{}' hang along {}{} (direction {:.2f} {:.2f} {:.2f})", s.names[split.pelvis],
+                            hang[axis] > 0 ? '+' : '-', "XYZ"[axis], hang.x(), hang.y(), hang.z());
+    }
+    return out;
+  }
   Vec3 up = Vec3::Zero();
   if (split.upper >= 0 && !split.legs.empty()) {
     Vec3 upper = Vec3::Zero(), legs = Vec3::Zero();

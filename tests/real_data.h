@@ -16,5 +16,7 @@ inline constexpr const char* kBandaiWalk = "bvh/bandai_namco/dataset-1_walk_norm
 inline constexpr const char* kRobot = "gltf/quaternius_cc0/RobotExpressive_robot.glb";
 // CesiumMan: unnamed joints.
 inline constexpr const char* kCesium = "gltf/khronos_cesium/CesiumMan_embedded.gltf";
+// Fox: a quadruped in a Y-up scene (level spine ahead of the hips, legs hanging down).
+inline constexpr const char* kFox = "gltf/fox_bevy/Fox.glb";
 
 }  // namespace bvhfit::testing::data
