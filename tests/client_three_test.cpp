@@ -211,6 +211,34 @@ TEST_F(ThreeClient, ZUpWalkOntoRobotStandsUpright) {
   ExpectPairs(r, kZUpLimits.pair_mean, kZUpLimits.pair_p95, kZUpLimits.average);
 }
 
+// Clips whose root channels put the hips at their world's origin and the feet a leg below
+// it (MHX's and MakeHuman's Z-up rigs, Biovision's debug.bvh, whose root channels are 0
+// although its OFFSET stands the hips 38 above the feet): before, `--floor source` scaled
+// that ground too and RobotExpressive stood 0.95-0.99 leg lengths under its own rest floor
+// in three.js while bvhfit's summary, judged against the same moved ground, said -0.02.
+// Measured after: lowest leg vertex -0.023 (MHX walk), -0.006 (debug.bvh), +0.017
+// (MakeHuman T-pose). The same floor goal as every other pair.
+TEST_F(ThreeClient, ClipsRootedAtTheirOriginStandOnTheFloor) {
+  struct Case {
+    const char* clip;
+    std::vector<std::string> check;
+  };
+  const Case cases[] = {
+      {kZUpWalk, {"--source-rotate-x", "-90"}},
+      {"bvh/makehuman_rigs/tpose_default163.bvh", {"--source-rotate-x", "-90"}},
+      {"bvh/biovision_classic/debug.bvh", {}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.clip);
+    const CheckResult r = Retarget(SharedDataset(c.clip), SharedDataset(kRobot), {}, c.check);
+    ASSERT_TRUE(r.json.contains("floor") && r.json["floor"].contains("legs_min_leg")) << r.log;
+    const double legs = r.json["floor"]["legs_min_leg"].get<double>();
+    std::printf("  lowest leg vertex %.3f leg lengths from the rest floor\n", legs);
+    EXPECT_GE(legs, kFloorGoalLeg);
+    EXPECT_LE(legs, 0.07) << "standing feet float above the floor";
+  }
+}
+
 TEST_F(ThreeClient, BandaiWalkFeetOnTheFloor) {
   // Bandai -> CesiumMan sank (lowest skinned vertex 0.23 leg lengths under the rest floor
   // on average, three.js measuring); --floor source (the default) lifts the root by the

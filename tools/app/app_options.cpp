@@ -175,6 +175,12 @@ std::vector<int> DrivenTargetFeet(const RawBvh& source, const Rig& rig, const Cf
 // within 0.02 is left exactly as the source moves it.
 constexpr double kFootGroundAllowanceLeg = 0.02;
 
+// How far (in the source's own legs: its root's height above its floor) the ground a clip
+// stands on may lie from its world's origin plane before that plane is taken for not its
+// floor (`--floor source`): a standing figure's median lowest point is within a tenth of a
+// leg of its floor, however it hops; a clip rooted at its hips is a whole leg off.
+constexpr double kGroundOffOriginLeg = 0.5;
+
 }  // namespace
 
 RigFloor PrepareRigFloor(const Rig& rig, bool with_mesh) {
@@ -223,15 +229,29 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
     if (note) *note = "--floor source: a floor could not be measured; the plain scaled root";
     return Status::Ok();
   }
-  const double correction = h_target - apply->scale * h_source;
-  apply->root_offset = correction * target_up;
+  double correction = h_target - apply->scale * h_source;
   // Where the output's feet stand: the source's ground, scaled (the root sits h_target above
   // it when the source's root sits h_source above its ground). Not always the rest floor: a
   // rig whose bind pose floats above its node pose (raylib's girl: bind hips 1.24, node hips
   // 0.62) has its rest floor up there.
   (void)source_floor;
-  apply->floor_height = apply->scale * SourceGroundHeight(source, source_root) *
-                        (apply->target_from_source_axes * Vec3::UnitY()).dot(target_up);
+  const double source_up_along_target = (apply->target_from_source_axes * Vec3::UnitY()).dot(target_up);
+  const double ground = SourceGroundHeight(source, source_root);
+  apply->floor_height = apply->scale * ground * source_up_along_target;
+  // A clip whose ground lies far from its world's origin plane (its root channels put the
+  // hips at the origin and the feet a leg below it: MakeHuman's and MHX's Z-up rigs,
+  // Biovision's debug.bvh) does not stand on that plane, and scaling its ground would put
+  // the target a leg under its own floor (three.js: RobotExpressive's feet 0.95-0.99 leg
+  // lengths below the rest floor while the summary, judged against that scaled ground,
+  // said -0.02). Its ground is moved onto the target's floor plane instead. A clip on its
+  // origin plane (every mocap clip we have: the median lowest point within a tenth of a
+  // leg, hops included) keeps its exact heights.
+  const bool ground_off_origin = std::isfinite(ground) && std::abs(ground) > kGroundOffOriginLeg * h_source;
+  if (ground_off_origin) {
+    correction -= apply->floor_height;
+    apply->floor_height = 0.0;
+  }
+  apply->root_offset = correction * target_up;
   // Feet: a rig with a skinned mesh gets its feet kept above the floor (cfg/foot_ground.h).
   std::string feet_note = "feet: not grounded (no skinned mesh)";
   if (rig.format == "gltf" && rig.skin >= 0 && !apply->classic) {
@@ -255,6 +275,10 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
                         "{:.6g} above its floor ({}); root moved {:+.6g} along the target's up",
                         rig.skeleton.names[target_root], h_target, floor_what, source.joints[source_root].name,
                         h_source, apply->scale, apply->scale * h_source, pose, correction);
+    if (ground_off_origin) {
+      *note += fmt::format(" (with the source's ground, {:.6g} from its origin plane: {:.2f} of its leg, onto the "
+                           "target's floor)", ground, ground / h_source);
+    }
     *note += "; " + feet_note;
   }
   return Status::Ok();
