@@ -23,6 +23,7 @@
 
 #include "src/bvh.h"
 #include "src/skeleton.h"
+#include "tests/real_data.h"
 #include "tests/test_util.h"
 
 namespace bvhfit {
@@ -237,6 +238,33 @@ TEST_F(ThreeClient, ClipsRootedAtTheirOriginStandOnTheFloor) {
     EXPECT_GE(legs, kFloorGoalLeg);
     EXPECT_LE(legs, 0.07) << "standing feet float above the floor";
   }
+}
+
+// A quadruped (Fox: level spine, front legs named like arms, Y-up scene) retargets what
+// maps and says what it could not measure. Before, `--target-up auto` took the level
+// spine for "up" and called the rig Z-up: in three.js every segment was 88 degrees off on
+// average (max 179.8) and the feet 1.5 leg lengths under the floor, while bvhfit's summary
+// said 0.00. Measured after: every segment mean 0.00, lowest leg vertex +0.02.
+TEST_F(ThreeClient, QuadrupedRetargetsWhatMapsInItsOwnUpAxis) {
+  const std::string source = SharedDataset(kCmu), target = SharedDataset(testing::data::kFox);
+  const std::string glb = dir_.File("fox.glb");
+  const testing::CliResult r = RunCli({"retarget", source, target, "-o", glb});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("not a humanoid"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("target y-up"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("not measured: b_Head_05"), std::string::npos) << "the head has no tail: " << r.out;
+  // `map` exits 1 on a target that is not humanoid (its pairs are guesses); the pairs are
+  // still what retarget used.
+  const testing::CliResult map = RunCli({"map", source, target, "--json"});
+  EXPECT_EQ(map.exit_code, 1) << map.err;
+  const std::string map_file = dir_.File("fox.map.json");
+  testing::WriteFile(map_file, map.out);
+  const CheckResult check = Check(source, glb, map_file);
+  ASSERT_TRUE(check.json.is_object() && check.json.contains("pairs")) << check.log;
+  EXPECT_GE(check.json["pairs"].size(), 8u) << check.log;
+  ExpectPairs(check, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
+  ASSERT_TRUE(check.json.contains("floor") && check.json["floor"].contains("legs_min_leg")) << check.log;
+  EXPECT_GE(check.json["floor"]["legs_min_leg"].get<double>(), kFloorGoalLeg);
 }
 
 TEST_F(ThreeClient, BandaiWalkFeetOnTheFloor) {
