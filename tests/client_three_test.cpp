@@ -73,11 +73,13 @@ class ThreeClient : public ::testing::Test {
     return path;
   }
 
-  CheckResult Check(const std::string& source, const std::string& glb, const std::string& map,
+  // `output` is a .glb, or a .bvh (a BVH target's output: three_check --bvh).
+  CheckResult Check(const std::string& source, const std::string& output, const std::string& map,
                     const std::vector<std::string>& extra = {}) {
+    const bool bvh = output.size() > 4 && output.compare(output.size() - 4, 4, ".bvh") == 0;
     std::string command = "node " + Quote(testing::SourcePath("tests/js/three_check.mjs")) + " --three " +
-                          Quote(modules_) + " --source " + Quote(source) + " --glb " + Quote(glb) + " --map " +
-                          Quote(map);
+                          Quote(modules_) + " --source " + Quote(source) + (bvh ? " --bvh " : " --glb ") +
+                          Quote(output) + " --map " + Quote(map);
     for (const std::string& e : extra) command += " " + Quote(e);
     int code = -1;
     CheckResult r;
@@ -265,6 +267,46 @@ TEST_F(ThreeClient, QuadrupedRetargetsWhatMapsInItsOwnUpAxis) {
   ExpectPairs(check, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
   ASSERT_TRUE(check.json.contains("floor") && check.json["floor"].contains("legs_min_leg")) << check.log;
   EXPECT_GE(check.json["floor"]["legs_min_leg"].get<double>(), kFloorGoalLeg);
+}
+
+// BVH targets of every dialect, as three.js's BVHLoader plays the .bvh bvhfit writes: CMU
+// 01_01 onto a Bandai, Biovision, MakeHuman (Y-up and Z-up), MHX (Z-up), boxing and Daz
+// skeleton, and each output back onto CMU's. A Z-up target's output is turned back into the
+// source's frame as C wrote it (Torque's x,y,z -> -x,z,y: -90 about X, then 180 about Y); the
+// way back reads it as a Z-up source (--source-up auto). Measured: every segment mean and
+// max under 0.01 degrees both ways.
+TEST_F(ThreeClient, BvhTargetsOfEveryDialectAndBack) {
+  struct Case {
+    const char* target;
+    bool z_up;
+  };
+  const Case cases[] = {
+      {"bvh/bandai_namco/dataset-1_walk_normal_002.bvh", false}, {"bvh/biovision_classic/example1.bvh", false},
+      {"bvh/makehuman_rigs/mh-rigging351-benchmark1.bvh", false}, {"bvh/makehuman_rigs/tpose_default163.bvh", true},
+      {kZUpWalk, true},
+      {"bvh/assimp_boxing/Boxing_Toes.bvh", false},
+      {"bvh/makehuman_cmu/02_02_cmu_daz.bvh", false},
+  };
+  const std::string cmu = SharedDataset(kCmu);
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.target);
+    const std::string target = SharedDataset(c.target), there = dir_.File("there" + std::to_string(count_++) + ".bvh");
+    testing::CliResult r = RunCli({"retarget", cmu, target, "-o", there});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::vector<std::string> turn;
+    if (c.z_up) turn = {"--target-rotate-x", "-90", "--target-rotate-y", "180"};
+    const CheckResult out = Check(cmu, there, MapFile(cmu, target), turn);
+    EXPECT_GE(out.json["pairs"].size(), 10u) << out.log;
+    ExpectPairs(out, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
+    const std::string back = dir_.File("back" + std::to_string(count_++) + ".bvh");
+    r = RunCli({"retarget", there, cmu, "-o", back});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::vector<std::string> source_turn;
+    if (c.z_up) source_turn = {"--source-rotate-x", "-90"};
+    const CheckResult home = Check(there, back, MapFile(there, cmu), source_turn);
+    EXPECT_GE(home.json["pairs"].size(), 10u) << home.log;
+    ExpectPairs(home, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
+  }
 }
 
 TEST_F(ThreeClient, BandaiWalkFeetOnTheFloor) {

@@ -3,8 +3,9 @@
 // plays both with AnimationMixer at the same times and measures world-space segment
 // directions itself.
 //
-//   node three_check.mjs --three DIR --source SRC.bvh --glb OUT.glb --map MAP.json
-//        [--animation NAME] [--samples 40] [--source-rotate-x DEG] [--upright ROLE:ROLE]
+//   node three_check.mjs --three DIR --source SRC.bvh (--glb OUT.glb | --bvh OUT.bvh) --map MAP.json
+//        [--animation NAME] [--samples 40] [--source-rotate-x DEG] [--target-rotate-x DEG]
+//        [--target-rotate-y DEG] [--upright ROLE:ROLE]
 //
 // DIR holds node_modules/three (tools/setup.sh installs a pinned version there). MAP.json
 // is `bvhfit map SRC TARGET --json`. Segments: for every mapped pair (s, t) whose source
@@ -12,7 +13,10 @@
 // such as the hips, whose child directions depend on the proportions of each body), the
 // segment s -> s' in the source against t -> t' in the target, both as world positions
 // (t' may be a detached node, RobotExpressive's IK feet). --source-rotate-x turns the
-// source's world about X first (a Z-up source: -90). --upright Hips:Neck also reports
+// source's world about X first (a Z-up source: -90). --bvh: the output is a BVH (a BVH
+// target's, read by BVHLoader like the source; no mesh, so no floor figures);
+// --target-rotate-x, then --target-rotate-y, turn its world (a Z-up target written with
+// Torque's C, x,y,z -> -x,z,y, back into the source's frame: -90 then 180). --upright Hips:Neck also reports
 // the angle from +Y of the target nodes the map gives those roles (lying: ~90). Prints one JSON object:
 // {"pairs":[{"source":..,"target":..,"mean":..,"p95":..,"max":..}],"skipped":[{"target":..,"why":..}],"mean":..,
 //  "upright":{"mean":..,"max":..},"floor":{"min_leg":..,"mean_leg":..,"rest_floor":..,"leg":..,"worst_time":..,
@@ -33,13 +37,16 @@ import path from 'node:path';
 import { loadThreeLoaders, parseGlbWithoutImages } from './three_load.mjs';
 
 function parseArgs(argv) {
-  const args = { samples: 40, sourceRotateX: 0 };
+  const args = { samples: 40, sourceRotateX: 0, targetRotateX: 0, targetRotateY: 0 };
   for (let i = 2; i < argv.length; i += 2) {
     const key = argv[i], value = argv[i + 1];
     if (value === undefined) throw new Error(`${key}: missing value`);
     if (key === '--three') args.three = value;
     else if (key === '--source') args.source = value;
     else if (key === '--glb') args.glb = value;
+    else if (key === '--bvh') args.bvh = value;
+    else if (key === '--target-rotate-x') args.targetRotateX = Number(value);
+    else if (key === '--target-rotate-y') args.targetRotateY = Number(value);
     else if (key === '--map') args.map = value;
     else if (key === '--animation') args.animation = value;
     else if (key === '--samples') args.samples = Number(value);
@@ -47,7 +54,8 @@ function parseArgs(argv) {
     else if (key === '--upright') args.upright = value.split(':');
     else throw new Error(`unknown option ${key}`);
   }
-  for (const k of ['three', 'source', 'glb', 'map']) if (!args[k]) throw new Error(`--${k} is required`);
+  for (const k of ['three', 'source', 'map']) if (!args[k]) throw new Error(`--${k} is required`);
+  if (!args.glb === !args.bvh) throw new Error('exactly one of --glb and --bvh is required');
   return args;
 }
 
@@ -68,11 +76,21 @@ async function main() {
   const sourceRoot = new THREE.Group();
   sourceRoot.add(bvh.skeleton.bones[0]);
   sourceRoot.rotation.x = THREE.MathUtils.degToRad(args.sourceRotateX);
-  const gltf = await parseGlbWithoutImages(GLTFLoader, fs.readFileSync(args.glb));
-  const scene = gltf.scene;
-  const wanted = args.animation ?? path.basename(args.source).replace(/\.[^.]*$/, '');
-  const clip = gltf.animations.find((a) => a.name === wanted);
-  if (!clip) throw new Error(`${args.glb}: no animation named '${wanted}' (has: ${gltf.animations.map((a) => a.name).join(', ')})`);
+  let gltf = null, scene, clip;
+  if (args.glb) {
+    gltf = await parseGlbWithoutImages(GLTFLoader, fs.readFileSync(args.glb));
+    scene = gltf.scene;
+    const wanted = args.animation ?? path.basename(args.source).replace(/\.[^.]*$/, '');
+    clip = gltf.animations.find((a) => a.name === wanted);
+    if (!clip) throw new Error(`${args.glb}: no animation named '${wanted}' (has: ${gltf.animations.map((a) => a.name).join(', ')})`);
+  } else {
+    const out = new BVHLoader().parse(fs.readFileSync(args.bvh, 'utf8'));
+    scene = new THREE.Group();
+    scene.add(out.skeleton.bones[0]);
+    scene.rotation.order = 'YXZ';  // x first, then y, on the bones' world
+    scene.rotation.set(THREE.MathUtils.degToRad(args.targetRotateX), THREE.MathUtils.degToRad(args.targetRotateY), 0);
+    clip = out.clip;
+  }
 
   // Node lookup by name; three renames nothing it loads from BVH, and GLTFLoader keeps
   // node names but sanitises them (PropertyBinding.sanitizeNodeName) only for bindings.
@@ -81,7 +99,7 @@ async function main() {
   const targetNode = new Map();
   scene.traverse((o) => {
     if (!targetNode.has(o.name)) targetNode.set(o.name, o);
-    const original = gltf.parser.associations.get(o);
+    const original = gltf ? gltf.parser.associations.get(o) : undefined;
     if (original && original.nodes !== undefined) targetNode.set(`#${original.nodes}`, o);
   });
   const sanitized = (name) => THREE.PropertyBinding.sanitizeNodeName(name);
