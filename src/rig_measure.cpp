@@ -87,6 +87,26 @@ Vec3 LegsHangDirection(const Skeleton& s, const std::vector<Vec3>& pos, const st
   return mean.norm() >= kLegsAgree ? Vec3(mean.normalized()) : Vec3::Zero();
 }
 
+// Where the legs start: the pelvis joint, or, when the upper body and every leg start
+// together at one point away from it, that point. A Blender bone's node sits at its head
+// and its children at its tail: greenman's 'root' lies 0.88 behind the body, along the
+// floor, where its spine and both legs start, and counting that bone into the leg made the
+// leg 1.43 instead of 0.54 (auto scale 2.6x too large: the root lowered 1.1 into the floor,
+// hops 2.6x too high).
+Vec3 LegsAttachPoint(const std::vector<Transform>& world, const PelvisSplit& split) {
+  const Vec3 pelvis = world[split.pelvis].translation;
+  if (split.upper < 0 || split.legs.empty()) return pelvis;
+  std::vector<Vec3> starts{world[split.upper].translation};
+  for (int leg : split.legs) starts.push_back(world[leg].translation);
+  double away = 0.0, spread = 0.0;
+  for (const Vec3& p : starts) {
+    away = std::max(away, (p - pelvis).norm());
+    spread = std::max(spread, (p - starts.front()).norm());
+  }
+  // Together: within 1% of their distance from the pelvis joint.
+  return away > 0.0 && spread <= 0.01 * away ? starts.front() : pelvis;
+}
+
 }  // namespace
 
 Vec3 GuessUpAxis(const Skeleton& s, const BodyParts& parts, std::string* reason) {
@@ -159,7 +179,7 @@ double EstimateLegLength(const Skeleton& s, const BodyParts& parts, const Vec3& 
   if (s.size() == 0) return 0.0;
   const std::vector<Transform> world = RestWorld(s);
   const PelvisSplit split = SplitAtPelvis(s, parts);
-  const Vec3 pelvis = world[split.pelvis].translation;
+  const Vec3 pelvis = LegsAttachPoint(world, split);
   double chain_best = 0.0;
   for (int leg : split.legs) {
     Vec3 prev = pelvis;

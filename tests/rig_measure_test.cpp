@@ -1,6 +1,8 @@
 // The rest-pose measures behind `--target-up auto`, `--scale auto` and `--floor source`
 // (src/rig_measure.h) on classes of bodies: humanoids, quadrupeds, spread legs, and on
 // the shared rigs that belong to those classes.
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "src/rig.h"
@@ -56,6 +58,36 @@ Skeleton SpreadLegs() {
     s.Add("shin", thigh, At(side * 0.5, 0.13, 0));
   }
   return s;
+}
+
+// A standing humanoid whose root bone's node sits `behind` away from where its spine and
+// both legs start (a Blender bone's node is at its head, its children at its tail), with
+// legs of 0.5 + 0.5 + a 0.1 foot drop.
+Skeleton RootBoneBehind(double behind) {
+  Skeleton s;
+  const int root = s.Add("root", kNoParent, At(0, 1.1, -behind));
+  const int spine = s.Add("spine", root, At(0, 0, behind));
+  s.Add("head", spine, At(0, 0.8, 0));
+  for (double side : {-1.0, 1.0}) {
+    const int thigh = s.Add("thigh", root, At(0, 0, behind));
+    const int knee = s.Add("knee", thigh, At(side * 0.1, -0.5, 0));
+    const int ankle = s.Add("ankle", knee, At(0, -0.5, 0));
+    s.Add("toe", ankle, At(0, -0.1, 0.1));
+  }
+  return s;
+}
+
+TEST(RigMeasureLeg, ARootBonesLengthIsNotPartOfTheLeg) {
+  // Before: greenman's 'root' (0.88 behind the body) counted into its leg, 1.43 instead of
+  // 0.54, and `--scale auto` came out 2.6x too large.
+  const double leg = EstimateLegLength(RootBoneBehind(0.0), Vec3::UnitY());
+  EXPECT_NEAR(EstimateLegLength(RootBoneBehind(0.9), Vec3::UnitY()), leg, 1e-9);
+  EXPECT_NEAR(leg, 0.1 + 0.5 + 0.5 + 0.1 * std::sqrt(2.0), 0.1);
+  Rig greenman;
+  ASSERT_TRUE(LoadRig(SharedDataset("gltf/raylib_cc0/greenman.glb"), RigLoadOptions{}, &greenman).ok());
+  const std::vector<Vec3> pos = RestWorldPositions(greenman.skeleton);
+  const double hip_to_leg = (pos[greenman.skeleton.Find("leg_L")] - pos[greenman.skeleton.Find("hip_L")]).norm();
+  EXPECT_NEAR(EstimateLegLength(greenman.skeleton, GuessUpAxis(greenman.skeleton)), hip_to_leg, 1e-6 * hip_to_leg);
 }
 
 TEST(RigMeasureUp, AQuadrupedsLegsSayWhereUpIs) {
