@@ -309,6 +309,29 @@ TEST_F(ThreeClient, BvhTargetsOfEveryDialectAndBack) {
   }
 }
 
+// A sparse rig (greenman: hands on the body, no arm chain, leaf shins, no feet, a root bone
+// 0.88 behind the body) retargets what maps, exit 0, and says what it could not measure.
+// Before, the root bone counted into its leg (auto scale 0.082 instead of 0.031): the root
+// went 1.11 into the floor and bvhfit printed the lowest leg vertex -1.03 leg lengths.
+TEST_F(ThreeClient, SparseRigRetargetsWhatMapsAndSaysWhatItCannotMeasure) {
+  const std::string source = SharedDataset(kCmu), target = SharedDataset("gltf/raylib_cc0/greenman.glb");
+  const std::string glb = dir_.File("greenman.glb");
+  const testing::CliResult r = RunCli({"retarget", source, target, "-o", glb});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("not measured: planted-foot slide and floor penetration: no mapped pair has the role of a foot"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("not measured: leg_L"), std::string::npos) << r.out;
+  const std::regex scale("scale = ([0-9.]+)");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(r.out, m, scale)) << r.out;
+  // The leg from where the legs start: hip_L -> leg_L, 0.543 against CMU's 17.32.
+  EXPECT_NEAR(std::stod(m[1].str()), 0.0314, 0.002) << r.out;
+  const CheckResult check = Check(source, glb, MapFile(source, target));
+  EXPECT_GE(check.json["pairs"].size(), 2u) << check.log;
+  ExpectPairs(check, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
+}
+
 TEST_F(ThreeClient, BandaiWalkFeetOnTheFloor) {
   // Bandai -> CesiumMan sank (lowest skinned vertex 0.23 leg lengths under the rest floor
   // on average, three.js measuring); --floor source (the default) lifts the root by the
