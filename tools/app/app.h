@@ -52,7 +52,10 @@ Status ScaleFromOption(const std::string& scale, const RawBvh& source, const Rig
 // floor. h_s: the root line's source bone above the lowest joint or End Site of its
 // subtree (a dummy root at the origin is no foot) in the source's standing pose (ChooseReferenceFrame: the zero pose, else the first standing
 // frame); h_t: the root line's target node above RestFloorHeight (the lowest skinned
-// vertex, src/rig_measure.h). none: the plain scaled root (Torque's). Needs
+// vertex, src/rig_measure.h). A clip whose ground (the median lowest point of the root
+// line's subtree) lies more than half its h_s from its origin plane (root channels at the
+// hips: MakeHuman/MHX, Biovision's debug.bvh) also has that ground moved onto the target's
+// floor plane. none: the plain scaled root (Torque's). Needs
 // apply->scale and target_from_source_axes already chosen; `note` says what was measured.
 // `rig_floor` (optional): PrepareRigFloor(rig) of this same rig, made once by a caller
 // that applies many clips onto one rig (batch); the result is the same as without it.
