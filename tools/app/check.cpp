@@ -206,166 +206,196 @@ Status ParseCfgLenient(const std::string& text, const std::string& file_name, Cf
   return Status::Ok();
 }
 
-Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_text, const CheckOptions& options,
-                CheckReport* report) {
-  report->threshold_deg = options.threshold_deg;
-  report->frames = source.num_frames;
-  report->lines.clear();
-  report->problems.clear();
-  const std::string cfg_name = report->cfg_path.empty() ? "cfg" : report->cfg_path;
-  Cfg hand;
-  if (Status s = ParseCfgLenient(cfg_text, cfg_name, &hand, &report->problems); !s) return s;
+namespace {
+
+// The cfg file as `check` reads it: every line that parses, a "parse" problem per line that
+// does not, and an "empty" one when no bone line is left without any parse problem.
+Status ParseHandCfg(const std::string& cfg_text, const std::string& cfg_name, Cfg* hand,
+                    std::vector<CheckProblem>* problems) {
+  if (Status s = ParseCfgLenient(cfg_text, cfg_name, hand, problems); !s) return s;
   // Empty, comment-only or CR-only (no '\n': all one comment line): `apply` refuses it.
-  const bool any_parse_problem = std::any_of(report->problems.begin(), report->problems.end(),
-                                             [](const CheckProblem& p) { return p.kind == "parse"; });
-  if (hand.lines.empty() && !any_parse_problem) {
-    report->problems.push_back(
+  const bool any_parse_problem =
+      std::any_of(problems->begin(), problems->end(), [](const CheckProblem& p) { return p.kind == "parse"; });
+  if (hand->lines.empty() && !any_parse_problem) {
+    problems->push_back(
         {0, "empty",
          fmt::format("{}: expected at least one bone line `S;T;(a);(b);(c);(d);` after the comment line", cfg_name),
          true});
   }
+  return Status::Ok();
+}
 
-  const Skeleton source_skeleton = BvhSkeleton(source);
-  const int num_source = source.num_joints();
-  const int num_target = target.skeleton.size();
+// Per hand line: whether it can be applied. Indices out of range and a target driven twice
+// (Torque applies lines in order, so the last wins; the earlier one is unusable) are
+// problems naming the cfg line.
+std::vector<bool> FindStructureProblems(const Cfg& hand, int num_source, const Skeleton& target,
+                                        const std::string& cfg_name, std::vector<CheckProblem>* problems) {
+  const int num_target = target.size();
   auto at = [&](int line_number) { return fmt::format("{}:{}", cfg_name, line_number); };
-
-  // Structure: indices, then duplicates (Torque applies lines in order, so the last wins).
   std::vector<bool> usable(hand.lines.size(), true);
   std::map<int, int> last_line_of_target;
   for (size_t i = 0; i < hand.lines.size(); ++i) {
     const CfgLine& l = hand.lines[i];
     if (l.source < 0 || l.source >= num_source) {
-      report->problems.push_back({l.line_number, "source-index",
-                                  fmt::format("{}: source bone index {} is out of range: the source has {} joints (0..{})",
-                                              at(l.line_number), l.source, num_source, num_source - 1),
-                                  true});
+      problems->push_back({l.line_number, "source-index",
+                           fmt::format("{}: source bone index {} is out of range: the source has {} joints (0..{})",
+                                       at(l.line_number), l.source, num_source, num_source - 1),
+                           true});
       usable[i] = false;
     }
     if (l.target < 0 || l.target >= num_target) {
-      report->problems.push_back({l.line_number, "target-index",
-                                  fmt::format("{}: target node index {} is out of range: the target has {} nodes (0..{})",
-                                              at(l.line_number), l.target, num_target, num_target - 1),
-                                  true});
+      problems->push_back({l.line_number, "target-index",
+                           fmt::format("{}: target node index {} is out of range: the target has {} nodes (0..{})",
+                                       at(l.line_number), l.target, num_target, num_target - 1),
+                           true});
       usable[i] = false;
     }
     if (!usable[i]) continue;
     auto it = last_line_of_target.find(l.target);
     if (it != last_line_of_target.end()) {
       const CfgLine& earlier = hand.lines[static_cast<size_t>(it->second)];
-      report->problems.push_back(
+      problems->push_back(
           {l.line_number, "duplicate-target",
            fmt::format("{}: target node {} ({}) is driven twice, also by line {}; Torque keeps the last line",
-                       at(l.line_number), l.target, target.skeleton.names[l.target], earlier.line_number),
+                       at(l.line_number), l.target, target.names[l.target], earlier.line_number),
            true});
       usable[static_cast<size_t>(it->second)] = false;
     }
     last_line_of_target[l.target] = static_cast<int>(i);
   }
+  return usable;
+}
 
-  // Roles and the comparison solve.
-  Mapping mapping;
-  std::vector<std::string> source_role(num_source), target_role(num_target);
+// The mapping's roles and the comparison solve (check.h): what every line is judged against.
+struct Comparison {
+  std::vector<std::string> source_role, target_role;  // per joint / node; empty: none
   Cfg solved;
   bool have_solved = false;
-  std::int64_t measure_reference_frame = -1;  // the comparison solve's source pose
+  std::int64_t reference_frame = -1;  // the comparison solve's source pose
+  std::string source_pose_used;
+  std::map<int, int> solved_line_of_target;
+};
+
+Comparison SolveComparison(const RawBvh& source, const Skeleton& source_skeleton, const Rig& target,
+                           const CheckOptions& options, std::vector<CheckProblem>* problems) {
+  Comparison out;
+  out.source_role.resize(source.num_joints());
+  out.target_role.resize(target.skeleton.size());
+  Mapping mapping;
   MapOptions map_options;
   map_options.target_hints = HintsFromRig(target);
   if (Status s = MapSkeletons(source_skeleton, target.skeleton, map_options, &mapping); !s) {
-    report->problems.push_back({0, "solve", "mapping failed, no roles and no solved lines: " + s.message(), false});
-  } else {
-    for (const BonePair& pair : mapping.pairs) {
-      if (pair.source >= 0 && pair.source < num_source) source_role[pair.source] = pair.role;
-      if (pair.target >= 0 && pair.target < num_target) target_role[pair.target] = pair.role;
-    }
-    SolveOptions solve_options;
-    solve_options.target_from_source_axes = options.target_from_source_axes;
-    solve_options.source_pose = options.source_pose;
-    solve_options.reference_frame = options.reference_frame;
-    SolveReport solve_report;
-    if (Status s2 = SolveCfg(source, target, mapping, solve_options, &solved, &solve_report); !s2) {
-      report->problems.push_back({0, "solve", "solve failed, no solved lines to compare: " + s2.message(), false});
-    } else {
-      have_solved = true;
-      report->source_pose_used = solve_report.source_pose_used;
-      measure_reference_frame = solve_report.reference_frame;
-    }
+    problems->push_back({0, "solve", "mapping failed, no roles and no solved lines: " + s.message(), false});
+    return out;
   }
-  std::map<int, int> solved_line_of_target;
-  if (have_solved) {
-    for (size_t i = 0; i < solved.lines.size(); ++i) solved_line_of_target[solved.lines[i].target] = static_cast<int>(i);
+  for (const BonePair& pair : mapping.pairs) {
+    if (pair.source >= 0 && pair.source < source.num_joints()) out.source_role[pair.source] = pair.role;
+    if (pair.target >= 0 && pair.target < target.skeleton.size()) out.target_role[pair.target] = pair.role;
   }
+  SolveOptions solve_options;
+  solve_options.target_from_source_axes = options.target_from_source_axes;
+  solve_options.source_pose = options.source_pose;
+  solve_options.reference_frame = options.reference_frame;
+  SolveReport solve_report;
+  if (Status s = SolveCfg(source, target, mapping, solve_options, &out.solved, &solve_report); !s) {
+    problems->push_back({0, "solve", "solve failed, no solved lines to compare: " + s.message(), false});
+    return out;
+  }
+  out.have_solved = true;
+  out.source_pose_used = solve_report.source_pose_used;
+  out.reference_frame = solve_report.reference_frame;
+  for (size_t i = 0; i < out.solved.lines.size(); ++i) {
+    out.solved_line_of_target[out.solved.lines[i].target] = static_cast<int>(i);
+  }
+  return out;
+}
 
-  // The cfg that is measured: usable lines only (one per target node).
+// The cfg that is measured: the usable lines only (one per target node), and where each
+// hand line went (-1: skipped).
+struct UsableCfg {
   Cfg valid;
-  valid.comment = hand.comment;
-  std::vector<int> valid_index_of_hand(hand.lines.size(), -1);
+  std::vector<int> valid_index_of_hand;
+};
+
+UsableCfg KeepUsableLines(const Cfg& hand, const std::vector<bool>& usable) {
+  UsableCfg out;
+  out.valid.comment = hand.comment;
+  out.valid_index_of_hand.assign(hand.lines.size(), -1);
   for (size_t i = 0; i < hand.lines.size(); ++i) {
     if (!usable[i]) continue;
-    valid_index_of_hand[i] = static_cast<int>(valid.lines.size());
-    valid.lines.push_back(hand.lines[i]);
+    out.valid_index_of_hand[i] = static_cast<int>(out.valid.lines.size());
+    out.valid.lines.push_back(hand.lines[i]);
   }
-  const int num_valid = static_cast<int>(valid.lines.size());
+  return out;
+}
 
-  // The applied view is the one measure (cfg/bone_measure.h): every line's bone, leaves
-  // and body frames included, against the source's.
-  BoneMeasureInput measure_input;
-  measure_input.source = &source_skeleton;
-  measure_input.target = &target.skeleton;
-  if (measure_reference_frame >= 0) {
-    BvhFrameWorld(source, measure_reference_frame, &measure_input.source_reference_world);
+// The applied view is the one measure (cfg/bone_measure.h): every line's bone, leaves and
+// body frames included, against the source's at the comparison solve's reference pose.
+BoneMeasureInput AppliedMeasureInput(const RawBvh& source, const Skeleton& source_skeleton, const Rig& target,
+                                     const Cfg& valid, const Comparison& comparison, const Mat3& c) {
+  BoneMeasureInput input;
+  input.source = &source_skeleton;
+  input.target = &target.skeleton;
+  if (comparison.reference_frame >= 0) {
+    BvhFrameWorld(source, comparison.reference_frame, &input.source_reference_world);
   } else {
-    measure_input.source_reference_world = RestWorld(source_skeleton);
+    input.source_reference_world = RestWorld(source_skeleton);
   }
-  measure_input.target_rest_world = RestWorld(target.skeleton);
-  measure_input.target_from_source_axes = options.target_from_source_axes;
-  measure_input.source_turns = SourceJointsThatTurn(source);
-  for (const CfgLine& l : valid.lines) measure_input.pairs.push_back(MeasuredPair{l.source, l.target, target_role[l.target]});
-  const std::vector<BoneMeasureSpec> applied_specs = BuildBoneMeasures(measure_input);
-
+  input.target_rest_world = RestWorld(target.skeleton);
+  input.target_from_source_axes = c;
+  input.source_turns = SourceJointsThatTurn(source);
   for (const CfgLine& l : valid.lines) {
-    const std::string& sr = source_role[l.source];
-    const std::string& tr = target_role[l.target];
+    input.pairs.push_back(MeasuredPair{l.source, l.target, comparison.target_role[l.target]});
+  }
+  return input;
+}
+
+// A line whose source bone's role differs from its target node's, and a node the solver
+// drives that no line does.
+void FindRoleAndMissingProblems(const Skeleton& source_skeleton, const Skeleton& target, const Cfg& valid,
+                                const Comparison& comparison, const std::string& cfg_name,
+                                std::vector<CheckProblem>* problems) {
+  for (const CfgLine& l : valid.lines) {
+    const std::string& sr = comparison.source_role[l.source];
+    const std::string& tr = comparison.target_role[l.target];
     if (!sr.empty() && !tr.empty() && sr != tr) {
-      report->problems.push_back(
+      problems->push_back(
           {l.line_number, "role",
-           fmt::format("{}: source bone {} ({}) looks like {}, but it drives target node {} ({}), which looks like {}",
-                       at(l.line_number), l.source, source_skeleton.names[l.source], sr, l.target,
-                       target.skeleton.names[l.target], tr),
+           fmt::format("{}:{}: source bone {} ({}) looks like {}, but it drives target node {} ({}), which looks like {}",
+                       cfg_name, l.line_number, l.source, source_skeleton.names[l.source], sr, l.target,
+                       target.names[l.target], tr),
            false});
     }
   }
-  if (have_solved) {
-    std::vector<bool> driven(num_target, false);
-    for (const CfgLine& l : valid.lines) driven[l.target] = true;
-    for (const CfgLine& l : solved.lines) {
-      if (l.target >= 0 && l.target < num_target && !driven[l.target]) {
-        report->problems.push_back(
-            {0, "missing",
-             fmt::format("{}: no line drives target node {} ({}); the solver maps source bone {} ({}) to it", cfg_name,
-                         l.target, target.skeleton.names[l.target], l.source, source_skeleton.names[l.source]),
-             false});
-      }
+  if (!comparison.have_solved) return;
+  std::vector<bool> driven(target.size(), false);
+  for (const CfgLine& l : valid.lines) driven[l.target] = true;
+  for (const CfgLine& l : comparison.solved.lines) {
+    if (l.target >= 0 && l.target < target.size() && !driven[l.target]) {
+      problems->push_back(
+          {0, "missing",
+           fmt::format("{}: no line drives target node {} ({}); the solver maps source bone {} ({}) to it", cfg_name,
+                       l.target, target.names[l.target], l.source, source_skeleton.names[l.source]),
+           false});
     }
   }
+}
 
-  // Per line: the cfg as applied, and the "own" cfg (solved lines elsewhere).
-  ApplyOptions apply_options;
-  apply_options.target_from_source_axes = options.target_from_source_axes;
-  apply_options.classic = options.classic;
-  const Mat3& c = options.target_from_source_axes;
+// The chain view of one line: the solved cfg with this line in place of the solver's (or
+// added), and the line's limbs in it.
+struct OwnCfg {
+  Cfg cfg;
+  int index = -1;  // of the line under test in cfg.lines
+  std::vector<CfgLimb> limbs;
+};
 
-  struct Own {
-    Cfg cfg;
-    int index = -1;  // of the line under test in cfg.lines
-    std::vector<CfgLimb> limbs;
-  };
-  std::vector<Own> own(num_valid);
-  for (int v = 0; v < num_valid; ++v) {
-    Own& o = own[v];
-    if (!have_solved) continue;
-    o.cfg.comment = solved.comment;
-    for (const CfgLine& l : solved.lines) {
+std::vector<OwnCfg> MakeOwnCfgs(const Cfg& valid, const Comparison& comparison, const Skeleton& target) {
+  std::vector<OwnCfg> own(valid.lines.size());
+  if (!comparison.have_solved) return own;
+  for (size_t v = 0; v < valid.lines.size(); ++v) {
+    OwnCfg& o = own[v];
+    o.cfg.comment = comparison.solved.comment;
+    for (const CfgLine& l : comparison.solved.lines) {
       if (l.target == valid.lines[v].target) {
         o.index = static_cast<int>(o.cfg.lines.size());
         o.cfg.lines.push_back(valid.lines[v]);
@@ -377,35 +407,123 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
       o.index = static_cast<int>(o.cfg.lines.size());
       o.cfg.lines.push_back(valid.lines[v]);
     }
-    for (const CfgLimb& limb : CfgLimbs(o.cfg, target.skeleton)) {
+    for (const CfgLimb& limb : CfgLimbs(o.cfg, target)) {
       if (limb.line == o.index) o.limbs.push_back(limb);
     }
   }
-  const std::vector<CfgLimb> applied_limbs = CfgLimbs(valid, target.skeleton);
+  return own;
+}
 
-  std::vector<Stat> applied_stat(num_valid), chain_stat(num_valid), parent_stat(num_valid);
-  std::vector<int> parent_of(num_valid, -1);
-  std::vector<std::vector<int>> limbs_of(num_valid);
-  for (size_t k = 0; k < applied_limbs.size(); ++k) {
-    parent_of[applied_limbs[k].child_line] = applied_limbs[k].line;
-    limbs_of[applied_limbs[k].line].push_back(static_cast<int>(k));
+// The parent view's limbs of the cfg as applied: per line, its limbs and the line whose
+// limb ends at it.
+struct ParentView {
+  std::vector<CfgLimb> limbs;
+  std::vector<int> parent_of;              // per valid line, -1: none
+  std::vector<std::vector<int>> limbs_of;  // per valid line: indices into `limbs`
+};
+
+ParentView MakeParentView(const Cfg& valid, const Skeleton& target) {
+  ParentView out;
+  out.limbs = CfgLimbs(valid, target);
+  out.parent_of.assign(valid.lines.size(), -1);
+  out.limbs_of.resize(valid.lines.size());
+  for (size_t k = 0; k < out.limbs.size(); ++k) {
+    out.parent_of[out.limbs[k].child_line] = out.limbs[k].line;
+    out.limbs_of[out.limbs[k].line].push_back(static_cast<int>(k));
   }
-  std::vector<Vec3> limb_target(applied_limbs.size()), limb_source(applied_limbs.size());
-  std::vector<bool> limb_ok(applied_limbs.size());
-  std::vector<Mat3> parent_fix(num_valid);
-  std::vector<double> delta_deg(num_valid, kNaN);
+  return out;
+}
+
+// The per-line statistics over the frames (see check.h).
+struct LineStats {
+  std::vector<Stat> applied, chain, parent;
+  std::vector<double> delta_deg;  // vs solved, NaN without a solved line
+};
+
+// "Given its parent": the cfg as applied, each line's limbs turned by the rotation that best
+// corrects its parent line's limbs, against the solved limbs (the source's without a solve).
+void AddParentViewFrame(const ParentView& view, const Mat3& c, bool have_solved,
+                        const std::vector<Transform>& source_world, const std::vector<Transform>& target_world,
+                        const std::vector<Transform>& solved_world, std::int64_t frame, std::vector<Stat>* parent) {
+  const size_t num_limbs = view.limbs.size();
+  std::vector<Vec3> limb_target(num_limbs), limb_source(num_limbs);
+  std::vector<bool> limb_ok(num_limbs);
+  for (size_t k = 0; k < num_limbs; ++k) {
+    const CfgLimb& limb = view.limbs[k];
+    limb_target[k] = target_world[limb.target_to].translation - target_world[limb.target_from].translation;
+    // Against the solved limbs when there is a solve (see check.h), else the source's.
+    limb_source[k] = have_solved
+                         ? Vec3(solved_world[limb.target_to].translation - solved_world[limb.target_from].translation)
+                         : Vec3(c * (source_world[limb.source_to].translation -
+                                     source_world[limb.source_from].translation));
+    limb_ok[k] = limb_target[k].norm() > 1e-9 && limb_source[k].norm() > 1e-9;
+  }
+  const size_t num_lines = view.limbs_of.size();
+  std::vector<Mat3> parent_fix(num_lines);
+  for (size_t v = 0; v < num_lines; ++v) {
+    std::vector<Vec3> from, to;
+    for (int k : view.limbs_of[v]) {
+      if (!limb_ok[k]) continue;
+      from.push_back(limb_target[k].normalized());
+      to.push_back(limb_source[k].normalized());
+    }
+    parent_fix[v] = BestRotation(from, to);
+  }
+  for (size_t v = 0; v < num_lines; ++v) {
+    const Mat3 fix = view.parent_of[v] >= 0 ? parent_fix[view.parent_of[v]] : Mat3::Identity();
+    double sum = 0.0;
+    int n = 0;
+    for (int k : view.limbs_of[v]) {
+      if (!limb_ok[k]) continue;
+      sum += RadToDeg(DirectionAngle(fix * limb_target[k], limb_source[k]));
+      ++n;
+    }
+    if (n) (*parent)[v].Add(sum / n, frame);
+  }
+}
+
+// Vs solved: the largest angle so far between the local rotations (without D) of each line
+// and the solved line for its node, at this frame.
+void AddSolvedDeltaFrame(const RawBvh& source, const Cfg& valid, const Comparison& comparison, const Mat3& c,
+                         std::int64_t frame, std::vector<double>* delta_deg) {
+  const double* row = source.Row(frame);
+  for (size_t v = 0; v < valid.lines.size(); ++v) {
+    if (!std::isfinite((*delta_deg)[v])) continue;
+    const CfgLine& mine = valid.lines[v];
+    const CfgLine& theirs = comparison.solved.lines[static_cast<size_t>(comparison.solved_line_of_target.at(mine.target))];
+    const Mat3 r_mine = BvhJointRotation(source.joints[mine.source], row).toRotationMatrix();
+    const Mat3 r_theirs = BvhJointRotation(source.joints[theirs.source], row).toRotationMatrix();
+    (*delta_deg)[v] = std::max((*delta_deg)[v], RotationAngleDeg(LineLocal(mine, c, r_mine), LineLocal(theirs, c, r_theirs)));
+  }
+}
+
+// Every view of every usable line over every frame of the source.
+LineStats MeasureLines(const RawBvh& source, const Rig& target, const Cfg& valid, const Comparison& comparison,
+                       const std::vector<BoneMeasureSpec>& applied_specs, const CheckOptions& options) {
+  const int num_valid = static_cast<int>(valid.lines.size());
+  const Mat3& c = options.target_from_source_axes;
+  ApplyOptions apply_options;
+  apply_options.target_from_source_axes = c;
+  apply_options.classic = options.classic;
+  const std::vector<OwnCfg> own = MakeOwnCfgs(valid, comparison, target.skeleton);
+  const ParentView parent_view = MakeParentView(valid, target.skeleton);
+  LineStats stats;
+  stats.applied.resize(num_valid);
+  stats.chain.resize(num_valid);
+  stats.parent.resize(num_valid);
+  stats.delta_deg.assign(num_valid, kNaN);
   // At the zero pose (R = I) the local rotations compare P alone.
   for (int v = 0; v < num_valid; ++v) {
-    auto it = solved_line_of_target.find(valid.lines[v].target);
-    if (it == solved_line_of_target.end()) continue;
-    delta_deg[v] = RotationAngleDeg(valid.lines[v].Pose(), solved.lines[static_cast<size_t>(it->second)].Pose());
+    auto it = comparison.solved_line_of_target.find(valid.lines[v].target);
+    if (it == comparison.solved_line_of_target.end()) continue;
+    stats.delta_deg[v] =
+        RotationAngleDeg(valid.lines[v].Pose(), comparison.solved.lines[static_cast<size_t>(it->second)].Pose());
   }
-
   std::vector<Transform> source_world, target_local, target_world, solved_world;
   for (std::int64_t f = 0; f < source.num_frames; ++f) {
     BvhFrameWorld(source, f, &source_world);
-    if (have_solved) {
-      ApplyFrame(source, target, solved, apply_options, f, &target_local);
+    if (comparison.have_solved) {
+      ApplyFrame(source, target, comparison.solved, apply_options, f, &target_local);
       LocalToWorld(target.skeleton, target_local, &solved_world);
     }
     if (num_valid > 0) {
@@ -413,111 +531,104 @@ Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_
       LocalToWorld(target.skeleton, target_local, &target_world);
       std::vector<double> e;
       BoneErrorsDeg(applied_specs, c, source_world, target_world, &e);
-      for (int v = 0; v < num_valid; ++v) applied_stat[v].Add(e[v], f);
-      // "Given its parent": remove the parent line's own limb error (the rotation that best
-      // turns its applied limbs onto the reference's) before measuring the line's limbs.
-      for (size_t k = 0; k < applied_limbs.size(); ++k) {
-        const CfgLimb& limb = applied_limbs[k];
-        limb_target[k] = target_world[limb.target_to].translation - target_world[limb.target_from].translation;
-        // Against the solved limbs when there is a solve (see check.h), else the source's.
-        limb_source[k] = have_solved
-                             ? Vec3(solved_world[limb.target_to].translation - solved_world[limb.target_from].translation)
-                             : Vec3(c * (source_world[limb.source_to].translation -
-                                         source_world[limb.source_from].translation));
-        limb_ok[k] = limb_target[k].norm() > 1e-9 && limb_source[k].norm() > 1e-9;
-      }
-      for (int v = 0; v < num_valid; ++v) {
-        std::vector<Vec3> from, to;
-        for (int k : limbs_of[v]) {
-          if (!limb_ok[k]) continue;
-          from.push_back(limb_target[k].normalized());
-          to.push_back(limb_source[k].normalized());
-        }
-        parent_fix[v] = BestRotation(from, to);
-      }
-      for (int v = 0; v < num_valid; ++v) {
-        const Mat3 fix = parent_of[v] >= 0 ? parent_fix[parent_of[v]] : Mat3::Identity();
-        double sum = 0.0;
-        int n = 0;
-        for (int k : limbs_of[v]) {
-          if (!limb_ok[k]) continue;
-          sum += RadToDeg(DirectionAngle(fix * limb_target[k], limb_source[k]));
-          ++n;
-        }
-        if (n) parent_stat[v].Add(sum / n, f);
-      }
+      for (int v = 0; v < num_valid; ++v) stats.applied[v].Add(e[v], f);
+      AddParentViewFrame(parent_view, c, comparison.have_solved, source_world, target_world, solved_world, f,
+                         &stats.parent);
     }
-    for (int v = 0; v < num_valid; ++v) {
-      if (!have_solved) {
-        continue;
-      }
-      Own& o = own[v];
-      if (o.limbs.empty()) continue;
-      ApplyFrame(source, target, o.cfg, apply_options, f, &target_local);
+    for (int v = 0; v < num_valid && comparison.have_solved; ++v) {
+      if (own[v].limbs.empty()) continue;
+      ApplyFrame(source, target, own[v].cfg, apply_options, f, &target_local);
       LocalToWorld(target.skeleton, target_local, &target_world);
-      chain_stat[v].Add(LimbDeviationDeg(o.limbs, target_world, solved_world), f);
+      stats.chain[v].Add(LimbDeviationDeg(own[v].limbs, target_world, solved_world), f);
     }
-    const double* row = source.Row(f);
-    for (int v = 0; v < num_valid; ++v) {
-      if (!std::isfinite(delta_deg[v])) continue;
-      const CfgLine& mine = valid.lines[v];
-      const CfgLine& theirs = solved.lines[static_cast<size_t>(solved_line_of_target[mine.target])];
-      const Mat3 r_mine = BvhJointRotation(source.joints[mine.source], row).toRotationMatrix();
-      const Mat3 r_theirs = BvhJointRotation(source.joints[theirs.source], row).toRotationMatrix();
-      delta_deg[v] = std::max(delta_deg[v], RotationAngleDeg(LineLocal(mine, c, r_mine), LineLocal(theirs, c, r_theirs)));
-    }
+    AddSolvedDeltaFrame(source, valid, comparison, c, f, &stats.delta_deg);
   }
+  return stats;
+}
 
+// The solved line in Torque's shape (WriteCfg), or empty without one.
+std::string SuggestedLine(const Comparison& comparison, int target) {
+  auto it = comparison.solved_line_of_target.find(target);
+  if (it == comparison.solved_line_of_target.end()) return "";
+  Cfg one;
+  one.lines.push_back(comparison.solved.lines[static_cast<size_t>(it->second)]);
+  const std::string text = WriteCfg(one);
+  const size_t nl = text.find('\n');
+  std::string line = nl == std::string::npos ? text : text.substr(nl + 1);
+  while (!line.empty() && line.back() == '\n') line.pop_back();
+  return line;
+}
+
+// One hand line's row of the report; `v` its index among the usable lines (-1: skipped).
+CheckLine MakeCheckLine(const CfgLine& l, int v, const Skeleton& source_skeleton, const Skeleton& target,
+                        const Comparison& comparison, const LineStats& stats, double threshold_deg) {
+  CheckLine out;
+  out.line_number = l.line_number;
+  out.source = l.source;
+  out.target = l.target;
+  if (l.source >= 0 && l.source < source_skeleton.size()) {
+    out.source_name = source_skeleton.names[l.source];
+    out.source_role = comparison.source_role[l.source];
+  }
+  if (l.target >= 0 && l.target < target.size()) {
+    out.target_name = target.names[l.target];
+    out.target_role = comparison.target_role[l.target];
+  }
+  out.own_mean_deg = out.own_max_deg = out.chain_mean_deg = out.parent_mean_deg = out.applied_mean_deg =
+      out.applied_max_deg = out.solved_delta_deg = kNaN;
+  if (v < 0) return out;
+  out.measured = true;
+  out.applied_mean_deg = stats.applied[v].Mean();
+  out.applied_max_deg = stats.applied[v].Max();
+  out.applied_worst_frame = stats.applied[v].worst;
+  out.chain_mean_deg = stats.chain[v].Mean();
+  out.parent_mean_deg = stats.parent[v].Mean();
+  // The line is as good as the better of the two views (see check.h).
+  const bool chain_wins = std::isfinite(out.chain_mean_deg) &&
+                          (!std::isfinite(out.parent_mean_deg) || out.chain_mean_deg <= out.parent_mean_deg);
+  const Stat& o = chain_wins ? stats.chain[v] : stats.parent[v];
+  out.own_basis = o.count == 0 ? "" : chain_wins ? "solved-chain" : "parent";
+  out.own_mean_deg = o.Mean();
+  out.own_max_deg = o.Max();
+  out.own_worst_frame = o.worst;
+  out.solved_delta_deg = stats.delta_deg[v];
+  out.suggested_line = SuggestedLine(comparison, l.target);
+  out.over = std::isfinite(out.own_mean_deg)       ? out.own_mean_deg > threshold_deg
+             : std::isfinite(out.solved_delta_deg) ? out.solved_delta_deg > threshold_deg
+                                                   : false;
+  return out;
+}
+
+}  // namespace
+
+Status CheckCfg(const RawBvh& source, const Rig& target, const std::string& cfg_text, const CheckOptions& options,
+                CheckReport* report) {
+  report->threshold_deg = options.threshold_deg;
+  report->frames = source.num_frames;
+  report->lines.clear();
+  report->problems.clear();
+  const std::string cfg_name = report->cfg_path.empty() ? "cfg" : report->cfg_path;
+  Cfg hand;
+  if (Status s = ParseHandCfg(cfg_text, cfg_name, &hand, &report->problems); !s) return s;
+  const Skeleton source_skeleton = BvhSkeleton(source);
+  const std::vector<bool> usable =
+      FindStructureProblems(hand, source.num_joints(), target.skeleton, cfg_name, &report->problems);
+  const Comparison comparison = SolveComparison(source, source_skeleton, target, options, &report->problems);
+  report->source_pose_used = comparison.source_pose_used;
+  const UsableCfg usable_cfg = KeepUsableLines(hand, usable);
+  const Cfg& valid = usable_cfg.valid;
+  const BoneMeasureInput measure_input =
+      AppliedMeasureInput(source, source_skeleton, target, valid, comparison, options.target_from_source_axes);
+  const std::vector<BoneMeasureSpec> applied_specs = BuildBoneMeasures(measure_input);
+  FindRoleAndMissingProblems(source_skeleton, target.skeleton, valid, comparison, cfg_name, &report->problems);
+  const LineStats stats = MeasureLines(source, target, valid, comparison, applied_specs, options);
   for (size_t i = 0; i < hand.lines.size(); ++i) {
-    const CfgLine& l = hand.lines[i];
-    CheckLine out;
-    out.line_number = l.line_number;
-    out.source = l.source;
-    out.target = l.target;
-    if (l.source >= 0 && l.source < num_source) {
-      out.source_name = source_skeleton.names[l.source];
-      out.source_role = source_role[l.source];
-    }
-    if (l.target >= 0 && l.target < num_target) {
-      out.target_name = target.skeleton.names[l.target];
-      out.target_role = target_role[l.target];
-    }
-    out.own_mean_deg = out.own_max_deg = out.chain_mean_deg = out.parent_mean_deg = out.applied_mean_deg = out.applied_max_deg = out.solved_delta_deg = kNaN;
-    if (valid_index_of_hand[i] >= 0) {
-      const int v = valid_index_of_hand[i];
-      out.measured = true;
-      out.applied_mean_deg = applied_stat[v].Mean();
-      out.applied_max_deg = applied_stat[v].Max();
-      out.applied_worst_frame = applied_stat[v].worst;
-      out.chain_mean_deg = chain_stat[v].Mean();
-      out.parent_mean_deg = parent_stat[v].Mean();
-      // The line is as good as the better of the two views (see check.h).
-      const bool chain_wins = std::isfinite(out.chain_mean_deg) &&
-                              (!std::isfinite(out.parent_mean_deg) || out.chain_mean_deg <= out.parent_mean_deg);
-      const Stat& o = chain_wins ? chain_stat[v] : parent_stat[v];
-      out.own_basis = o.count == 0 ? "" : chain_wins ? "solved-chain" : "parent";
-      out.own_mean_deg = o.Mean();
-      out.own_max_deg = o.Max();
-      out.own_worst_frame = o.worst;
-      out.solved_delta_deg = delta_deg[v];
-      auto it = solved_line_of_target.find(l.target);
-      if (it != solved_line_of_target.end()) {
-        Cfg one;
-        one.lines.push_back(solved.lines[static_cast<size_t>(it->second)]);
-        const std::string text = WriteCfg(one);
-        const size_t nl = text.find('\n');
-        out.suggested_line = nl == std::string::npos ? text : text.substr(nl + 1);
-        while (!out.suggested_line.empty() && out.suggested_line.back() == '\n') out.suggested_line.pop_back();
-      }
-      out.over = std::isfinite(out.own_mean_deg)       ? out.own_mean_deg > options.threshold_deg
-                 : std::isfinite(out.solved_delta_deg) ? out.solved_delta_deg > options.threshold_deg
-                                                       : false;
-    }
-    report->lines.push_back(out);
+    report->lines.push_back(MakeCheckLine(hand.lines[i], usable_cfg.valid_index_of_hand[i], source_skeleton,
+                                          target.skeleton, comparison, stats, options.threshold_deg));
   }
   std::stable_sort(report->problems.begin(), report->problems.end(),
                    [](const CheckProblem& a, const CheckProblem& b) { return a.line_number < b.line_number; });
-  return MeasureAsApplied(source, target, valid, options, measure_input.pairs, measure_reference_frame, report);
+  return MeasureAsApplied(source, target, valid, options, measure_input.pairs, comparison.reference_frame, report);
 }
 
 int CheckExitCode(const CheckReport& report) {
