@@ -212,22 +212,25 @@ struct SceneSkins {
   std::vector<Skin> skins;
 };
 
-// Groups the skinned meshes into skins (see the header) and finds each bone's node.
-SceneSkins FindSkins(const std::string& path, const aiScene& scene, const FlatNodes& flat,
-                     std::vector<std::string>* warnings) {
-  SceneSkins out;
-  const int num_nodes = static_cast<int>(flat.node.size());
-  std::unordered_map<std::string, int> node_of_name;
-  for (int i = num_nodes; i-- > 0;) node_of_name[flat.node[i]->mName.C_Str()] = i;  // the first in order wins
-  out.bone_nodes.resize(scene.mNumMeshes);
-  out.mesh_node.assign(scene.mNumMeshes, -1);
-  for (int i = 0; i < num_nodes; ++i) {
+// Per mesh, the first node that shows it (-1: none).
+std::vector<int> FirstNodeOfMesh(const aiScene& scene, const FlatNodes& flat) {
+  std::vector<int> mesh_node(scene.mNumMeshes, -1);
+  for (size_t i = 0; i < flat.node.size(); ++i) {
     for (unsigned k = 0; k < flat.node[i]->mNumMeshes; ++k) {
       const unsigned m = flat.node[i]->mMeshes[k];
-      if (m < scene.mNumMeshes && out.mesh_node[m] < 0) out.mesh_node[m] = i;
+      if (m < scene.mNumMeshes && mesh_node[m] < 0) mesh_node[m] = static_cast<int>(i);
     }
   }
-  std::vector<bool> is_bone(num_nodes, false);
+  return mesh_node;
+}
+
+// Per mesh, the node each of its bones names (the first node of that name; -1 and a
+// warning when none has it).
+std::vector<std::vector<int>> NodesOfBones(const std::string& path, const aiScene& scene, const FlatNodes& flat,
+                                           std::vector<std::string>* warnings) {
+  std::unordered_map<std::string, int> node_of_name;
+  for (int i = static_cast<int>(flat.node.size()); i-- > 0;) node_of_name[flat.node[i]->mName.C_Str()] = i;
+  std::vector<std::vector<int>> bone_nodes(scene.mNumMeshes);
   for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
     const aiMesh* mesh = scene.mMeshes[m];
     for (unsigned b = 0; b < mesh->mNumBones; ++b) {
@@ -236,67 +239,95 @@ SceneSkins FindSkins(const std::string& path, const aiScene& scene, const FlatNo
         warnings->push_back(fmt::format("{}: mesh {} ('{}'): bone '{}' names no node; its weights are ignored", path, m,
                                         PrintableForMessage(mesh->mName.C_Str()),
                                         PrintableForMessage(mesh->mBones[b]->mName.C_Str())));
-        out.bone_nodes[m].push_back(-1);
-        continue;
       }
-      out.bone_nodes[m].push_back(it->second);
-      is_bone[it->second] = true;
+      bone_nodes[m].push_back(it == node_of_name.end() ? -1 : it->second);
     }
   }
-  // The top-most bone at or above each node (-1: none); parents come first.
+  return bone_nodes;
+}
+
+// The top-most bone at or above each node (-1: none); parents come first.
+std::vector<int> TopBoneOfNodes(const FlatNodes& flat, const std::vector<std::vector<int>>& bone_nodes) {
+  const int num_nodes = static_cast<int>(flat.node.size());
+  std::vector<bool> is_bone(num_nodes, false);
+  for (const std::vector<int>& nodes : bone_nodes) {
+    for (int node : nodes) {
+      if (node >= 0) is_bone[node] = true;
+    }
+  }
   std::vector<int> top(num_nodes, -1);
   for (int i = 0; i < num_nodes; ++i) {
     const int p = flat.parent[i];
     top[i] = p != kNoParent && top[p] >= 0 ? top[p] : (is_bone[i] ? i : -1);
   }
+  return top;
+}
+
+// Puts mesh `m`, whose bones hang under `tops`, into a skin: every skin these tops already
+// belong to is merged into the first one (a new skin when none).
+void AddMeshToSkins(int m, const std::vector<int>& tops, std::map<int, int>* skin_of_top, std::vector<Skin>* skins) {
+  int target = -1;
+  for (int t : tops) {
+    const auto it = skin_of_top->find(t);
+    if (it != skin_of_top->end() && (target < 0 || it->second < target)) target = it->second;
+  }
+  if (target < 0) {
+    target = static_cast<int>(skins->size());
+    skins->emplace_back();
+  }
+  for (int t : tops) {
+    const auto it = skin_of_top->find(t);
+    if (it != skin_of_top->end() && it->second != target) {
+      Skin& from = (*skins)[it->second];
+      Skin& to = (*skins)[target];
+      to.meshes.insert(to.meshes.end(), from.meshes.begin(), from.meshes.end());
+      for (int ft : from.top_bones) {
+        to.top_bones.push_back(ft);
+        (*skin_of_top)[ft] = target;
+      }
+      from = Skin();
+    }
+    if (!skin_of_top->count(t)) {
+      (*skin_of_top)[t] = target;
+      (*skins)[target].top_bones.push_back(t);
+    }
+  }
+  (*skins)[target].meshes.push_back(m);
+}
+
+// Skins of the meshes: meshes whose bones share a top-most bone are one skin. Emptied
+// (merged) skins are dropped; each counts its distinct bones; ordered by first mesh.
+std::vector<Skin> GroupMeshesIntoSkins(const std::vector<std::vector<int>>& bone_nodes, const std::vector<int>& top) {
+  std::vector<Skin> skins;
   std::map<int, int> skin_of_top;
-  for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
+  for (size_t m = 0; m < bone_nodes.size(); ++m) {
     std::vector<int> tops;
-    for (int node : out.bone_nodes[m]) {
+    for (int node : bone_nodes[m]) {
       if (node >= 0 && std::find(tops.begin(), tops.end(), top[node]) == tops.end()) tops.push_back(top[node]);
     }
-    if (tops.empty()) continue;
-    // Merge every skin these tops already belong to into the first one.
-    int target = -1;
-    for (int t : tops) {
-      const auto it = skin_of_top.find(t);
-      if (it != skin_of_top.end() && (target < 0 || it->second < target)) target = it->second;
-    }
-    if (target < 0) {
-      target = static_cast<int>(out.skins.size());
-      out.skins.emplace_back();
-    }
-    for (int t : tops) {
-      const auto it = skin_of_top.find(t);
-      if (it != skin_of_top.end() && it->second != target) {
-        Skin& from = out.skins[it->second];
-        Skin& to = out.skins[target];
-        to.meshes.insert(to.meshes.end(), from.meshes.begin(), from.meshes.end());
-        for (int ft : from.top_bones) {
-          to.top_bones.push_back(ft);
-          skin_of_top[ft] = target;
-        }
-        from = Skin();
-      }
-      if (!skin_of_top.count(t)) {
-        skin_of_top[t] = target;
-        out.skins[target].top_bones.push_back(t);
-      }
-    }
-    out.skins[target].meshes.push_back(static_cast<int>(m));
+    if (!tops.empty()) AddMeshToSkins(static_cast<int>(m), tops, &skin_of_top, &skins);
   }
-  out.skins.erase(std::remove_if(out.skins.begin(), out.skins.end(), [](const Skin& s) { return s.meshes.empty(); }),
-                  out.skins.end());
-  for (Skin& skin : out.skins) {
+  skins.erase(std::remove_if(skins.begin(), skins.end(), [](const Skin& s) { return s.meshes.empty(); }), skins.end());
+  for (Skin& skin : skins) {
     std::sort(skin.meshes.begin(), skin.meshes.end());
-    std::vector<bool> seen(num_nodes, false);
+    std::vector<bool> seen(top.size(), false);
     for (int m : skin.meshes) {
-      for (int node : out.bone_nodes[m]) {
+      for (int node : bone_nodes[m]) {
         if (node >= 0 && !seen[node]) seen[node] = true, ++skin.bones;
       }
     }
   }
-  std::sort(out.skins.begin(), out.skins.end(), [](const Skin& a, const Skin& b) { return a.meshes[0] < b.meshes[0]; });
+  std::sort(skins.begin(), skins.end(), [](const Skin& a, const Skin& b) { return a.meshes[0] < b.meshes[0]; });
+  return skins;
+}
+
+// Groups the skinned meshes into skins (see the header) and finds each bone's node.
+SceneSkins FindSkins(const std::string& path, const aiScene& scene, const FlatNodes& flat,
+                     std::vector<std::string>* warnings) {
+  SceneSkins out;
+  out.mesh_node = FirstNodeOfMesh(scene, flat);
+  out.bone_nodes = NodesOfBones(path, scene, flat, warnings);
+  out.skins = GroupMeshesIntoSkins(out.bone_nodes, TopBoneOfNodes(flat, out.bone_nodes));
   return out;
 }
 

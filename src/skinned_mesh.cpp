@@ -176,17 +176,13 @@ Status SkinnedMeshFromRig(const Rig& rig, SkinnedMesh* out) {
 
 }  // namespace
 
-Status LoadSkinnedMesh(const Rig& rig, SkinnedMesh* out) {
-  *out = SkinnedMesh();
-  if (rig.mesh) return SkinnedMeshFromRig(rig, out);
-  if (rig.format != "gltf" || rig.skin < 0) {
-    return Status::Error(fmt::format("{}: no skinned mesh: expected a glTF or Assimp rig with a skin", rig.path));
-  }
-  tinygltf::Model model;
-  if (Status s = LoadGltfModel(rig.path, &model); !s) return s;
-  if (rig.skin >= static_cast<int>(model.skins.size())) return Status::Error(rig.path + ": the rig's skin is gone");
-  const tinygltf::Skin& skin = model.skins[rig.skin];
+namespace {
 
+// joint_from_bind of every rig joint the skin lists (glTF's inverse bind matrices taken to
+// the rig's rest), and the rig joint of each skin joint (-1: not in the rig).
+Status ReadSkinJoints(const tinygltf::Model& model, const Rig& rig, const std::vector<Transform>& rest,
+                      std::vector<int>* rig_of_skin_joint, SkinnedMesh* out) {
+  const tinygltf::Skin& skin = model.skins[rig.skin];
   std::vector<int> rig_of_node(model.nodes.size(), -1);
   for (size_t j = 0; j < rig.gltf_node.size(); ++j) {
     const int node = rig.gltf_node[j];
@@ -199,14 +195,13 @@ Status LoadSkinnedMesh(const Rig& rig, SkinnedMesh* out) {
       return Status::Error(fmt::format("{}: skins[{}]: fewer inverseBindMatrices than joints", rig.path, rig.skin));
     }
   }
-  const std::vector<Transform> rest = RestWorld(rig.skeleton);
   out->joint_from_bind.assign(rig.skeleton.size(), Eigen::Matrix4d::Identity());
-  std::vector<int> rig_of_skin_joint(skin.joints.size(), -1);
+  rig_of_skin_joint->assign(skin.joints.size(), -1);
   for (size_t i = 0; i < skin.joints.size(); ++i) {
     const int node = skin.joints[i];
     const int r = node >= 0 && node < static_cast<int>(rig_of_node.size()) ? rig_of_node[node] : -1;
     if (r < 0) continue;
-    rig_of_skin_joint[i] = r;
+    (*rig_of_skin_joint)[i] = r;
     Eigen::Matrix4d inverse_bind = Eigen::Matrix4d::Identity();
     if (!ibm.empty()) inverse_bind = Eigen::Map<const Eigen::Matrix4d>(ibm.data() + 16 * i);  // column-major
     const Eigen::Matrix4d rest_full = r < static_cast<int>(rig.gltf_rest_world_matrix.size())
@@ -214,52 +209,93 @@ Status LoadSkinnedMesh(const Rig& rig, SkinnedMesh* out) {
                                           : ToMatrix(rest[r]);
     out->joint_from_bind[r] = ToMatrix(rest[r].Inverse()) * rest_full * inverse_bind;
   }
+  return Status::Ok();
+}
 
-  // Primitives often share one vertex set (one per material): read each set once.
-  std::map<std::array<int, 3>, std::pair<int, size_t>> vertex_sets;  // accessors -> first vertex, count
+// A primitive's material colour (baseColorFactor), light grey without one.
+std::array<float, 3> PrimitiveColour(const tinygltf::Model& model, const tinygltf::Primitive& primitive) {
+  std::array<float, 3> rgb = {0.8f, 0.8f, 0.8f};
+  if (primitive.material >= 0 && primitive.material < static_cast<int>(model.materials.size())) {
+    const std::vector<double>& f = model.materials[primitive.material].pbrMetallicRoughness.baseColorFactor;
+    if (f.size() >= 3) rgb = {static_cast<float>(f[0]), static_cast<float>(f[1]), static_cast<float>(f[2])};
+  }
+  return rgb;
+}
+
+// The primitive's triangles (its indices, else its vertices in order) on the vertex set
+// that starts at `base` and holds `count` vertices.
+Status AppendTriangles(const tinygltf::Model& model, const std::string& path, const tinygltf::Primitive& primitive,
+                       int base, size_t count, SkinnedMesh* out) {
+  std::vector<double> indices;
+  if (primitive.indices >= 0) {
+    if (Status s = ReadAccessor(model, path, primitive.indices, 1, &indices); !s) return s;
+  } else {
+    for (size_t i = 0; i < count; ++i) indices.push_back(static_cast<double>(i));
+  }
+  const std::array<float, 3> rgb = PrimitiveColour(model, primitive);
+  for (size_t t = 0; t + 2 < indices.size(); t += 3) {
+    std::array<int, 3> tri;
+    bool ok = true;
+    for (int k = 0; k < 3; ++k) {
+      const double index = indices[t + k];
+      ok = ok && index >= 0 && index < static_cast<double>(count);
+      tri[k] = base + static_cast<int>(index);
+    }
+    if (!ok) {
+      return Status::Error(
+          fmt::format("{}: accessors[{}]: a triangle index is past the primitive's vertices", path, primitive.indices));
+    }
+    out->triangles.push_back(tri);
+    out->triangle_rgb.push_back(rgb);
+  }
+  return Status::Ok();
+}
+
+// Primitives often share one vertex set (one per material): each set is read once.
+using VertexSets = std::map<std::array<int, 3>, std::pair<int, size_t>>;  // accessors -> first vertex, count
+
+// One skinned triangle primitive (others are skipped): its vertex set, then its triangles.
+Status AppendSkinnedPrimitive(const tinygltf::Model& model, const std::string& path,
+                              const std::vector<int>& rig_of_skin_joint, const tinygltf::Primitive& primitive,
+                              VertexSets* vertex_sets, SkinnedMesh* out) {
+  const int mode = primitive.mode < 0 ? TINYGLTF_MODE_TRIANGLES : primitive.mode;
+  const int pos = Attribute(primitive, "POSITION");
+  const int jnt = Attribute(primitive, "JOINTS_0");
+  const int wgt = Attribute(primitive, "WEIGHTS_0");
+  if (mode != TINYGLTF_MODE_TRIANGLES || pos < 0 || jnt < 0 || wgt < 0) return Status::Ok();
+  const auto known = vertex_sets->find({pos, jnt, wgt});
+  int base = static_cast<int>(out->bind_positions.size());
+  size_t n = 0;
+  if (known != vertex_sets->end()) {
+    base = known->second.first;
+    n = known->second.second;
+  } else if (Status s = AppendVertices(model, path, rig_of_skin_joint, pos, jnt, wgt, out, &n); !s) {
+    return s;
+  }
+  (*vertex_sets)[{pos, jnt, wgt}] = {base, n};
+  return AppendTriangles(model, path, primitive, base, n, out);
+}
+
+}  // namespace
+
+Status LoadSkinnedMesh(const Rig& rig, SkinnedMesh* out) {
+  *out = SkinnedMesh();
+  if (rig.mesh) return SkinnedMeshFromRig(rig, out);
+  if (rig.format != "gltf" || rig.skin < 0) {
+    return Status::Error(fmt::format("{}: no skinned mesh: expected a glTF or Assimp rig with a skin", rig.path));
+  }
+  tinygltf::Model model;
+  if (Status s = LoadGltfModel(rig.path, &model); !s) return s;
+  if (rig.skin >= static_cast<int>(model.skins.size())) return Status::Error(rig.path + ": the rig's skin is gone");
+  const std::vector<Transform> rest = RestWorld(rig.skeleton);
+  std::vector<int> rig_of_skin_joint;
+  if (Status s = ReadSkinJoints(model, rig, rest, &rig_of_skin_joint, out); !s) return s;
+  VertexSets vertex_sets;
   for (const tinygltf::Node& node : model.nodes) {
     if (node.mesh < 0 || node.skin != rig.skin || node.mesh >= static_cast<int>(model.meshes.size())) continue;
     for (const tinygltf::Primitive& primitive : model.meshes[node.mesh].primitives) {
-      const int mode = primitive.mode < 0 ? TINYGLTF_MODE_TRIANGLES : primitive.mode;
-      const int pos = Attribute(primitive, "POSITION");
-      const int jnt = Attribute(primitive, "JOINTS_0");
-      const int wgt = Attribute(primitive, "WEIGHTS_0");
-      if (mode != TINYGLTF_MODE_TRIANGLES || pos < 0 || jnt < 0 || wgt < 0) continue;
-      std::array<float, 3> rgb = {0.8f, 0.8f, 0.8f};
-      if (primitive.material >= 0 && primitive.material < static_cast<int>(model.materials.size())) {
-        const std::vector<double>& f = model.materials[primitive.material].pbrMetallicRoughness.baseColorFactor;
-        if (f.size() >= 3) rgb = {static_cast<float>(f[0]), static_cast<float>(f[1]), static_cast<float>(f[2])};
-      }
-      const auto known = vertex_sets.find({pos, jnt, wgt});
-      int base = static_cast<int>(out->bind_positions.size());
-      size_t n = 0;
-      if (known != vertex_sets.end()) {
-        base = known->second.first;
-        n = known->second.second;
-      } else if (Status s = AppendVertices(model, rig.path, rig_of_skin_joint, pos, jnt, wgt, out, &n); !s) {
+      if (Status s = AppendSkinnedPrimitive(model, rig.path, rig_of_skin_joint, primitive, &vertex_sets, out); !s) {
         return s;
-      }
-      vertex_sets[{pos, jnt, wgt}] = {base, n};
-      std::vector<double> indices;
-      if (primitive.indices >= 0) {
-        if (Status s = ReadAccessor(model, rig.path, primitive.indices, 1, &indices); !s) return s;
-      } else {
-        for (size_t i = 0; i < n; ++i) indices.push_back(static_cast<double>(i));
-      }
-      for (size_t t = 0; t + 2 < indices.size(); t += 3) {
-        std::array<int, 3> tri;
-        bool ok = true;
-        for (int k = 0; k < 3; ++k) {
-          const double index = indices[t + k];
-          ok = ok && index >= 0 && index < static_cast<double>(n);
-          tri[k] = base + static_cast<int>(index);
-        }
-        if (!ok) {
-          return Status::Error(fmt::format("{}: accessors[{}]: a triangle index is past the primitive's vertices",
-                                           rig.path, primitive.indices));
-        }
-        out->triangles.push_back(tri);
-        out->triangle_rgb.push_back(rgb);
       }
     }
   }

@@ -210,108 +210,140 @@ static std::vector<int> PlantedJoints(const SourceContacts& contacts, std::int64
   return joints;
 }
 
-Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
-                          const PictureOptions& options, Scene* out) {
-  const std::string cfg_name = options.cfg_name.empty() ? "cfg" : options.cfg_name;
-  if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s.ok()) return s;
-  std::vector<std::int64_t> frames;
-  if (Status s = ResolveFrames(options.frames, source.num_frames, source.frame_time_s, !options.gif, &frames);
-      !s.ok()) {
-    return s;
-  }
-  Scene scene;
-  const std::string source_name = options.source_name.empty() ? "source" : options.source_name;
-  const std::string target_name = options.target_name.empty() ? BaseName(target.path) : options.target_name;
+namespace {
 
-  Track src;
-  src.skeleton = BvhSkeleton(source);
-  scene.up = TargetUp(target, options.target_up);
-  src.drawing_from_track_axes = apply.target_from_source_axes;
-  src.scale = apply.scale > 0 && std::isfinite(apply.scale) ? apply.scale : 1.0;
-  Track tgt;
-  tgt.skeleton = target.skeleton;
-  tgt.drawn.assign(target.skeleton.size(), true);
+// The GIF delay per sheet frame: --fps, else the clip's rate over the sampled step.
+double GifFrameTime(const RawBvh& source, const std::vector<std::int64_t>& frames, const PictureOptions& options) {
+  const double fps = source.frame_time_s > 0 ? 1.0 / source.frame_time_s : 30.0;
+  const std::int64_t step = frames.size() > 1 ? frames[1] - frames[0] : 1;
+  return options.gif_fps > 0 ? 1.0 / options.gif_fps : step / fps;
+}
+
+// The target's drawn joints: skin joints (not the Armature / Z_UP nodes above the skin),
+// no IK helpers.
+std::vector<bool> DrawnTargetJoints(const Rig& target) {
+  std::vector<bool> drawn(target.skeleton.size(), true);
   const bool skin_known = static_cast<int>(target.is_skin_joint.size()) == target.skeleton.size() &&
                           std::count(target.is_skin_joint.begin(), target.is_skin_joint.end(), true) > 0;
   for (int j = 0; j < target.skeleton.size(); ++j) {
-    // Not the Armature / Z_UP nodes above the skin, nor IK helpers.
-    tgt.drawn[j] = (!skin_known || target.is_skin_joint[j]) && !IsRigHelperName(target.skeleton.names[j]);
+    drawn[j] = (!skin_known || target.is_skin_joint[j]) && !IsRigHelperName(target.skeleton.names[j]);
   }
-  // The mapped roots (cfg targets with no driven ancestor) carry the root motion: follow the
-  // first, and hide their undriven ancestors (a glTF "Bone" left at the origin while the hips
-  // travel draws as a stretching line).
-  {
-    std::vector<bool> driven(target.skeleton.size(), false);
-    std::vector<bool> source_mapped(src.skeleton.size(), false);
-    for (const CfgLine& line : cfg.lines) driven[line.target] = true, source_mapped[line.source] = true;  // validated
-    bool follow_is_source_root = false;
-    for (const CfgLine& line : cfg.lines) {
-      int a = target.skeleton.parents[line.target];
-      while (a != kNoParent && !driven[a]) a = target.skeleton.parents[a];
-      if (a != kNoParent) continue;
-      // Follow the one that receives the root translation (cfg/apply.h): its source bone
-      // has no mapped source ancestor. RobotExpressive's IK feet are roots too, but static.
-      int s = src.skeleton.parents[line.source];
-      while (s != kNoParent && !source_mapped[s]) s = src.skeleton.parents[s];
-      if (tgt.follow_joint < 0 || (s == kNoParent && !follow_is_source_root)) {
-        tgt.follow_joint = line.target;
-        src.follow_joint = line.source;
-        follow_is_source_root = s == kNoParent;
-      }
-      for (int u = target.skeleton.parents[line.target]; u != kNoParent; u = target.skeleton.parents[u]) {
-        tgt.drawn[u] = false;
-      }
-    }
-  }
-  if (std::count(tgt.drawn.begin(), tgt.drawn.end(), true) == 0) tgt.drawn.clear();
-  if (options.mesh) {
-    auto mesh = std::make_shared<SkinnedMesh>();
-    if (Status s = LoadSkinnedMesh(target, mesh.get()); !s.ok()) return s;
-    tgt.mesh = std::move(mesh);
-  }
-  tgt.label = fmt::format("target  {}  + {}  ({} lines)", target_name, BaseName(cfg_name), cfg.lines.size());
+  return drawn;
+}
 
+// The mapped roots (cfg targets with no driven ancestor) carry the root motion: both tracks
+// follow the first, and the target hides their undriven ancestors (a glTF "Bone" left at
+// the origin while the hips travel draws as a stretching line).
+void FollowMappedRoot(const Skeleton& target, const Cfg& cfg, Track* src, Track* tgt) {
+  std::vector<bool> driven(target.size(), false);
+  std::vector<bool> source_mapped(src->skeleton.size(), false);
+  for (const CfgLine& line : cfg.lines) driven[line.target] = true, source_mapped[line.source] = true;  // validated
+  bool follow_is_source_root = false;
+  for (const CfgLine& line : cfg.lines) {
+    int a = target.parents[line.target];
+    while (a != kNoParent && !driven[a]) a = target.parents[a];
+    if (a != kNoParent) continue;
+    // Follow the one that receives the root translation (cfg/apply.h): its source bone
+    // has no mapped source ancestor. RobotExpressive's IK feet are roots too, but static.
+    int s = src->skeleton.parents[line.source];
+    while (s != kNoParent && !source_mapped[s]) s = src->skeleton.parents[s];
+    if (tgt->follow_joint < 0 || (s == kNoParent && !follow_is_source_root)) {
+      tgt->follow_joint = line.target;
+      src->follow_joint = line.source;
+      follow_is_source_root = s == kNoParent;
+    }
+    for (int u = target.parents[line.target]; u != kNoParent; u = target.parents[u]) tgt->drawn[u] = false;
+  }
+  if (std::count(tgt->drawn.begin(), tgt->drawn.end(), true) == 0) tgt->drawn.clear();
+}
+
+// The per-cell number: the bone measure (cfg/bone_measure.h) of the pairs asked, else of
+// the cfg's lines without roles, against the source's zero pose.
+std::vector<BoneMeasureSpec> PictureMeasures(const RawBvh& source, const Skeleton& source_skeleton, const Rig& target,
+                                             const Cfg& cfg, const Mat3& target_from_source_axes,
+                                             const PictureOptions& options) {
   BoneMeasureInput measure;
-  const Skeleton source_skeleton = BvhSkeleton(source);
   measure.source = &source_skeleton;
   measure.target = &target.skeleton;
   measure.source_reference_world = RestWorld(source_skeleton);
   measure.target_rest_world = RestWorld(target.skeleton);
-  measure.target_from_source_axes = apply.target_from_source_axes;
+  measure.target_from_source_axes = target_from_source_axes;
   measure.pairs = options.measure_pairs;
   measure.source_turns = SourceJointsThatTurn(source);
   if (measure.pairs.empty()) {
     for (const CfgLine& line : cfg.lines) measure.pairs.push_back(MeasuredPair{line.source, line.target, ""});
   }
-  const std::vector<BoneMeasureSpec> specs = BuildBoneMeasures(measure);
+  return BuildBoneMeasures(measure);
+}
+
+// Both tracks' poses at the sheet frames, the target's as ApplyFrame gives them (with every
+// hook of `apply`), and the mean bone error per frame.
+void AddRetargetFrames(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                       const std::vector<BoneMeasureSpec>& specs, const std::vector<std::int64_t>& frames,
+                       const SourceContacts* contacts, Track* src, Track* tgt, Scene* scene) {
   std::vector<Transform> target_local, target_world;
   std::vector<double> bone_errors;
   for (std::int64_t f : frames) {
-    const std::vector<Transform> source_world = BvhWorld(source, src.skeleton, f);
+    const std::vector<Transform> source_world = BvhWorld(source, src->skeleton, f);
     ApplyFrame(source, target, cfg, apply, f, &target_local);
     LocalToWorld(target.skeleton, target_local, &target_world);
     BoneErrorsDeg(specs, apply.target_from_source_axes, source_world, target_world, &bone_errors);
-    scene.error_deg.push_back(MeanFiniteDeg(bone_errors));
-    src.world_from_joint.push_back(source_world);
-    tgt.world_from_joint.push_back(target_world);
-    scene.frame_numbers.push_back(f);
-    if (options.contacts) src.planted.push_back(PlantedJoints(*options.contacts, f));
+    scene->error_deg.push_back(MeanFiniteDeg(bone_errors));
+    src->world_from_joint.push_back(source_world);
+    tgt->world_from_joint.push_back(target_world);
+    scene->frame_numbers.push_back(f);
+    if (contacts) src->planted.push_back(PlantedJoints(*contacts, f));
   }
+}
+
+// The source row's caption, saying so when MatchSourceHeight redrew it at another scale.
+std::string SourceLabel(const std::string& source_name, const Track& src, double cfg_scale, double extra) {
+  if (extra == 1.0) return fmt::format("source  {}  ({} joints, x{:.3g})", source_name, src.skeleton.size(), cfg_scale);
+  return fmt::format("source  {}  ({} joints, x{:.3g}; the cfg's x{:.3g} is {:.2g}x the target)", source_name,
+                     src.skeleton.size(), src.scale, cfg_scale, 1.0 / extra);
+}
+
+}  // namespace
+
+Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                          const PictureOptions& options, Scene* out) {
+  const std::string cfg_name = options.cfg_name.empty() ? "cfg" : options.cfg_name;
+  if (Status s = ValidateCfg(cfg, source, target, cfg_name); !s) return s;
+  std::vector<std::int64_t> frames;
+  if (Status s = ResolveFrames(options.frames, source.num_frames, source.frame_time_s, !options.gif, &frames);
+      !s.ok()) {
+    return s;
+  }
+  const std::string source_name = options.source_name.empty() ? "source" : options.source_name;
+  const std::string target_name = options.target_name.empty() ? BaseName(target.path) : options.target_name;
+  Scene scene;
+  scene.up = TargetUp(target, options.target_up);
+  Track src;
+  src.skeleton = BvhSkeleton(source);
+  src.drawing_from_track_axes = apply.target_from_source_axes;
+  src.scale = apply.scale > 0 && std::isfinite(apply.scale) ? apply.scale : 1.0;
+  Track tgt;
+  tgt.skeleton = target.skeleton;
+  tgt.drawn = DrawnTargetJoints(target);
+  FollowMappedRoot(target.skeleton, cfg, &src, &tgt);
+  if (options.mesh) {
+    auto mesh = std::make_shared<SkinnedMesh>();
+    if (Status s = LoadSkinnedMesh(target, mesh.get()); !s) return s;
+    tgt.mesh = std::move(mesh);
+  }
+  tgt.label = fmt::format("target  {}  + {}  ({} lines)", target_name, BaseName(cfg_name), cfg.lines.size());
+  const std::vector<BoneMeasureSpec> specs =
+      PictureMeasures(source, src.skeleton, target, cfg, apply.target_from_source_axes, options);
+  AddRetargetFrames(source, target, cfg, apply, specs, frames, options.contacts, &src, &tgt, &scene);
   const double fps = source.frame_time_s > 0 ? 1.0 / source.frame_time_s : 30.0;
-  const std::int64_t step = frames.size() > 1 ? frames[1] - frames[0] : 1;
-  scene.gif_frame_time_s = options.gif_fps > 0 ? 1.0 / options.gif_fps : step / fps;
+  scene.gif_frame_time_s = GifFrameTime(source, frames, options);
   scene.title = fmt::format("{} -> {}   view {}   {} fps", source_name, target_name, ViewName(options.render.view),
                             fmt::format("{:g}", std::round(fps * 100) / 100));
   scene.tracks.push_back(std::move(src));
   scene.tracks.push_back(std::move(tgt));
   const double cfg_scale = scene.tracks[0].scale;
   const double extra = MatchSourceHeight(&scene, scene.up);
-  scene.tracks[0].label =
-      extra == 1.0 ? fmt::format("source  {}  ({} joints, x{:.3g})", source_name, scene.tracks[0].skeleton.size(),
-                                 cfg_scale)
-                   : fmt::format("source  {}  ({} joints, x{:.3g}; the cfg's x{:.3g} is {:.2g}x the target)",
-                                 source_name, scene.tracks[0].skeleton.size(), scene.tracks[0].scale, cfg_scale,
-                                 1.0 / extra);
+  scene.tracks[0].label = SourceLabel(source_name, scene.tracks[0], cfg_scale, extra);
   *out = std::move(scene);
   return Status::Ok();
 }
@@ -346,9 +378,7 @@ Status BuildOutputScene(const RawBvh& source, const RawBvh& output, const Pictur
   const double hs = TrackHeight(src.skeleton, src.world_from_joint, src.drawing_from_track_axes, scene.up);
   const double ho = TrackHeight(dst.skeleton, dst.world_from_joint, Mat3::Identity(), scene.up);
   if (hs > 0 && ho > 0) src.scale = ho / hs;
-  const double fps = source.frame_time_s > 0 ? 1.0 / source.frame_time_s : 30.0;
-  const std::int64_t step = frames.size() > 1 ? frames[1] - frames[0] : 1;
-  scene.gif_frame_time_s = options.gif_fps > 0 ? 1.0 / options.gif_fps : step / fps;
+  scene.gif_frame_time_s = GifFrameTime(source, frames, options);
   scene.title = fmt::format("{} -> {}   view {}", source_name, target_name, ViewName(options.render.view));
   if (source.num_frames != output.num_frames) {
     scene.title += fmt::format("   (frames differ: {} vs {})", source.num_frames, output.num_frames);
@@ -377,8 +407,7 @@ Status BuildSourceScene(const RawBvh& source, const PictureOptions& options, Sce
     if (options.contacts) src.planted.push_back(PlantedJoints(*options.contacts, f));
   }
   const double fps = source.frame_time_s > 0 ? 1.0 / source.frame_time_s : 30.0;
-  const std::int64_t step = frames.size() > 1 ? frames[1] - frames[0] : 1;
-  scene.gif_frame_time_s = options.gif_fps > 0 ? 1.0 / options.gif_fps : step / fps;
+  scene.gif_frame_time_s = GifFrameTime(source, frames, options);
   scene.title = fmt::format("{}   view {}   {:g} fps", source_name, ViewName(options.render.view),
                             std::round(fps * 100) / 100);
   scene.tracks.push_back(std::move(src));
