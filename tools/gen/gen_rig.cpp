@@ -11,14 +11,12 @@
 
 #include <cmath>
 #include <cstdio>
-#include <cstring>
+#include <cstdint>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "src/conventions.h"
-#include "src/io.h"
 #include "tools/gen/gen.h"
 #include "tools/gen/gen_gltf.h"
 
@@ -66,164 +64,81 @@ std::vector<JointSpec> DemoJoints() {
   return j;
 }
 
-// Deterministic, far from identity, the same on every platform (no std distributions,
-// whose output the standard leaves to the implementation).
-Quat PseudoRandomRotation(std::mt19937& rng) {
-  auto uniform = [&rng]() { return (rng() + 0.5) / 4294967296.0; };
-  const double u1 = uniform(), u2 = uniform(), u3 = uniform();  // Shoemake's uniform quaternion
-  const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
-  return Quat(b * std::cos(2 * kPi * u3), a * std::sin(2 * kPi * u2), a * std::cos(2 * kPi * u2),
-              b * std::sin(2 * kPi * u3))
-      .normalized();
+// Thicker boxes for the torso and the legs, so `render --mesh` shows a body.
+double BoxHalfWidth(const std::string& name) {
+  if (name == "pelvis" || name.rfind("spine", 0) == 0) return 0.09;
+  if (name == "head") return 0.08;
+  if (name.rfind("thigh", 0) == 0) return 0.06;
+  if (name.rfind("calf", 0) == 0 || name.rfind("foot", 0) == 0) return 0.045;
+  if (name.rfind("neck", 0) == 0 || name.rfind("upperarm", 0) == 0) return 0.04;
+  return 0.03;
 }
 
-template <typename T>
-int AddAccessor(tinygltf::Model& model, const std::vector<T>& data, int component_type, int type, size_t count,
-                int target, const std::vector<double>& min = {}, const std::vector<double>& max = {}) {
-  tinygltf::Buffer& buffer = model.buffers[0];
-  while (buffer.data.size() % 4 != 0) buffer.data.push_back(0);
-  const size_t offset = buffer.data.size();
-  const size_t bytes = data.size() * sizeof(T);
-  buffer.data.resize(offset + bytes);
-  std::memcpy(buffer.data.data() + offset, data.data(), bytes);
-  tinygltf::BufferView view;
-  view.buffer = 0;
-  view.byteOffset = offset;
-  view.byteLength = bytes;
-  if (target) view.target = target;
-  model.bufferViews.push_back(view);
-  tinygltf::Accessor accessor;
-  accessor.bufferView = static_cast<int>(model.bufferViews.size()) - 1;
-  accessor.componentType = component_type;
-  accessor.type = type;
-  accessor.count = count;
-  accessor.minValues = min;
-  accessor.maxValues = max;
-  model.accessors.push_back(accessor);
-  return static_cast<int>(model.accessors.size()) - 1;
+// The primitive a joint's box goes into: 0 centre, 1 left (`_l`), 2 right (`_r`).
+int SideGroup(const std::string& name) {
+  if (name.size() > 2 && name.compare(name.size() - 2, 2, "_l") == 0) return 1;
+  if (name.size() > 2 && name.compare(name.size() - 2, 2, "_r") == 0) return 2;
+  return 0;
 }
 
-}  // namespace
-
-int GenRig(const Args& args) {
-  std::string out;
-  for (size_t i = 0; i < args.size(); ++i) {
-    if ((args[i] == "-o" || args[i] == "--output") && i + 1 < args.size()) {
-      out = args[++i];
-    } else {
-      std::fprintf(stderr, "bvhfit-gen rig: unknown argument '%s' (usage: bvhfit-gen rig -o OUT.gltf)\n",
-                   args[i].c_str());
-      return 2;
-    }
-  }
-  if (out.empty()) {
-    std::fprintf(stderr, "usage: bvhfit-gen rig -o OUT.gltf\n");
-    return 2;
-  }
-
-  const std::vector<JointSpec> joints = DemoJoints();
-  const int n = static_cast<int>(joints.size());
-  std::mt19937 rng(20081214);
-  std::vector<Quat> world_rotation(n);
-  for (int i = 0; i < n; ++i) world_rotation[i] = i == 0 ? Quat::Identity() : PseudoRandomRotation(rng);
-
-  tinygltf::Model model;
-  model.asset.version = "2.0";
-  model.asset.generator = "bvhfit-gen rig";
-  model.buffers.emplace_back();
-  tinygltf::Scene scene;
-  scene.name = "demo_rig";
-  for (int i = 0; i < n; ++i) {
-    const int p = joints[i].parent;
-    model.nodes.push_back(NodeFromWorld(joints[i].name, p < 0 ? Quat::Identity() : world_rotation[p],
-                                        p < 0 ? Vec3::Zero() : joints[p].world_position, world_rotation[i],
-                                        joints[i].world_position));
-  }
-  for (int i = 1; i < n; ++i) model.nodes[joints[i].parent].children.push_back(i);
-
-  // One box per joint, along the segment to its first child (or a small cube at a leaf),
-  // in the bind pose, fully weighted to that joint; thicker for the torso and the legs, so
-  // `render --mesh` shows a body. Three primitives: left, right and centre parts in the
-  // stick colours of tools/render.
-  std::vector<float> positions;
-  std::vector<std::uint16_t> joint_ids;
-  std::vector<float> weights;
+// The boxes' vertices and, per side group, their triangle indices.
+struct BoxMesh {
+  SkinnedVertices vertices;
   std::vector<std::uint16_t> indices[3];  // centre, left, right
-  Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
-  auto half_width = [](const std::string& name) {
-    if (name == "pelvis" || name.rfind("spine", 0) == 0) return 0.09;
-    if (name == "head") return 0.08;
-    if (name.rfind("thigh", 0) == 0) return 0.06;
-    if (name.rfind("calf", 0) == 0 || name.rfind("foot", 0) == 0) return 0.045;
-    if (name.rfind("neck", 0) == 0 || name.rfind("upperarm", 0) == 0) return 0.04;
-    return 0.03;
-  };
+};
+
+// A box from `a` to `b`, `half_width` each side, fully weighted to `joint`: 8 corners and 12
+// triangles wound counter-clockwise seen from outside (glTF's front faces).
+void AddBox(int joint, const Vec3& a, const Vec3& b, double half_width, int group, BoxMesh* mesh) {
+  const Vec3 axis = (b - a).normalized();
+  const Vec3 helper = std::abs(axis.y()) < 0.9 ? Vec3::UnitY() : Vec3::UnitX();
+  const Vec3 u = axis.cross(helper).normalized() * half_width, v = axis.cross(u).normalized() * half_width;
+  const std::uint16_t first = static_cast<std::uint16_t>(mesh->vertices.size());
+  Vec3 corners[8];
+  for (int corner = 0; corner < 8; ++corner) {
+    corners[corner] = ((corner & 1) ? b : a) + ((corner & 2) ? u : -u) + ((corner & 4) ? v : -v);
+    mesh->vertices.Add(corners[corner], joint);
+  }
+  const Vec3 centre = 0.5 * (a + b);
+  const int faces[12][3] = {{0, 1, 3}, {0, 3, 2}, {4, 6, 7}, {4, 7, 5}, {0, 4, 5}, {0, 5, 1},
+                            {2, 3, 7}, {2, 7, 6}, {0, 2, 6}, {0, 6, 4}, {1, 5, 7}, {1, 7, 3}};
+  for (const auto& f : faces) {
+    const Vec3 normal = (corners[f[1]] - corners[f[0]]).cross(corners[f[2]] - corners[f[0]]);
+    const bool outward = normal.dot(corners[f[0]] - centre) > 0;
+    const int order[3] = {f[0], outward ? f[1] : f[2], outward ? f[2] : f[1]};
+    for (int k : order) mesh->indices[group].push_back(static_cast<std::uint16_t>(first + k));
+  }
+}
+
+// One box per joint but the root, along the segment to its first child (or a small cube at
+// a leaf), in the bind pose.
+BoxMesh DemoBoxes(const std::vector<JointSpec>& joints) {
+  const int n = static_cast<int>(joints.size());
+  BoxMesh mesh;
   for (int i = 1; i < n; ++i) {
     int child = -1;
-    for (int c = i + 1; c < n; ++c) {
-      if (joints[c].parent == i) {
-        child = c;
-        break;
-      }
+    for (int c = i + 1; c < n && child < 0; ++c) {
+      if (joints[c].parent == i) child = c;
     }
     const Vec3 a = joints[i].world_position;
     const Vec3 b = child >= 0 ? joints[child].world_position
                               : a + (joints[i].name == "head" ? Vec3(0, 0.2, 0.02) : Vec3(0, 0.05, 0.03));
-    const Vec3 axis = (b - a).normalized();
-    const Vec3 helper = std::abs(axis.y()) < 0.9 ? Vec3::UnitY() : Vec3::UnitX();
-    const double w = half_width(joints[i].name);
-    const Vec3 u = axis.cross(helper).normalized() * w, v = axis.cross(u).normalized() * w;
-    const std::uint16_t first = static_cast<std::uint16_t>(positions.size() / 3);
-    Vec3 corners[8];
-    for (int corner = 0; corner < 8; ++corner) {
-      const Vec3 p = ((corner & 1) ? b : a) + ((corner & 2) ? u : -u) + ((corner & 4) ? v : -v);
-      corners[corner] = p;
-      for (int k = 0; k < 3; ++k) positions.push_back(static_cast<float>(p[k]));
-      lo = lo.cwiseMin(p.cast<float>().cast<double>());
-      hi = hi.cwiseMax(p.cast<float>().cast<double>());
-      joint_ids.insert(joint_ids.end(), {static_cast<std::uint16_t>(i), 0, 0, 0});
-      weights.insert(weights.end(), {1.0f, 0.0f, 0.0f, 0.0f});
-    }
-    const std::string& name = joints[i].name;
-    const int group = name.size() > 2 && name.compare(name.size() - 2, 2, "_l") == 0   ? 1
-                      : name.size() > 2 && name.compare(name.size() - 2, 2, "_r") == 0 ? 2
-                                                                                         : 0;
-    // 12 triangles, wound counter-clockwise seen from outside (glTF's front faces).
-    const Vec3 centre = 0.5 * (a + b);
-    const int faces[12][3] = {{0, 1, 3}, {0, 3, 2}, {4, 6, 7}, {4, 7, 5}, {0, 4, 5}, {0, 5, 1},
-                              {2, 3, 7}, {2, 7, 6}, {0, 2, 6}, {0, 6, 4}, {1, 5, 7}, {1, 7, 3}};
-    for (const auto& f : faces) {
-      const Vec3 normal = (corners[f[1]] - corners[f[0]]).cross(corners[f[2]] - corners[f[0]]);
-      const bool outward = normal.dot(corners[f[0]] - centre) > 0;
-      const int order[3] = {f[0], outward ? f[1] : f[2], outward ? f[2] : f[1]};
-      for (int k : order) indices[group].push_back(static_cast<std::uint16_t>(first + k));
-    }
+    AddBox(i, a, b, BoxHalfWidth(joints[i].name), SideGroup(joints[i].name), &mesh);
   }
-  const size_t num_vertices = positions.size() / 3;
-  const int pos_acc = AddAccessor(model, positions, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, num_vertices,
-                                  TINYGLTF_TARGET_ARRAY_BUFFER, {lo.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), hi.z()});
-  const int joints_acc = AddAccessor(model, joint_ids, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4,
-                                     num_vertices, TINYGLTF_TARGET_ARRAY_BUFFER);
-  const int weights_acc = AddAccessor(model, weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, num_vertices,
-                                      TINYGLTF_TARGET_ARRAY_BUFFER);
+  return mesh;
+}
+
+// The boxes as one mesh of three primitives (left, right and centre parts in the stick
+// colours of tools/render, sharing one vertex set), the skin, and the node showing them.
+void AddDemoBody(const BoxMesh& boxes, const std::vector<Quat>& world_rotation,
+                 const std::vector<Vec3>& world_position, tinygltf::Model* model) {
+  const tinygltf::Primitive shared = SkinnedPrimitive(boxes.vertices, model);
   int index_acc[3];
   for (int g = 0; g < 3; ++g) {
-    index_acc[g] = AddAccessor(model, indices[g], TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR,
-                               indices[g].size(), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    index_acc[g] = AddAccessor(model, boxes.indices[g], TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR,
+                               boxes.indices[g].size(), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
   }
-  // inverseBindMatrices: the inverse of each joint's rest world matrix, column-major.
-  std::vector<float> ibm;
-  for (int i = 0; i < n; ++i) {
-    Eigen::Matrix4d world = Eigen::Matrix4d::Identity();
-    world.block<3, 3>(0, 0) = world_rotation[i].toRotationMatrix();
-    world.block<3, 1>(0, 3) = joints[i].world_position;
-    const Eigen::Matrix4d inverse = world.inverse();
-    for (int col = 0; col < 4; ++col) {
-      for (int row = 0; row < 4; ++row) ibm.push_back(static_cast<float>(inverse(row, col)));
-    }
-  }
-  const int ibm_acc = AddAccessor(model, ibm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, n, 0);
-
+  AddSkin("demo_skin", world_rotation, world_position, model);
   tinygltf::Mesh mesh;
   mesh.name = "demo_body";
   const char* material_names[3] = {"centre", "left", "right"};
@@ -233,46 +148,54 @@ int GenRig(const Args& args) {
     material.name = material_names[g];
     material.pbrMetallicRoughness.baseColorFactor = colours[g];
     material.pbrMetallicRoughness.metallicFactor = 0.0;
-    model.materials.push_back(material);
-    tinygltf::Primitive primitive;
-    primitive.attributes["POSITION"] = pos_acc;
-    primitive.attributes["JOINTS_0"] = joints_acc;
-    primitive.attributes["WEIGHTS_0"] = weights_acc;
+    model->materials.push_back(material);
+    tinygltf::Primitive primitive = shared;
     primitive.indices = index_acc[g];
     primitive.material = g;
-    primitive.mode = TINYGLTF_MODE_TRIANGLES;
     mesh.primitives.push_back(primitive);
   }
-  model.meshes.push_back(mesh);
-
-  tinygltf::Skin skin;
-  skin.name = "demo_skin";
-  skin.inverseBindMatrices = ibm_acc;
-  skin.skeleton = 0;
-  for (int i = 0; i < n; ++i) skin.joints.push_back(i);
-  model.skins.push_back(skin);
-
+  model->meshes.push_back(mesh);
   tinygltf::Node mesh_node;
   mesh_node.name = "demo_body";
   mesh_node.mesh = 0;
   mesh_node.skin = 0;
-  model.nodes.push_back(mesh_node);
+  model->nodes.push_back(mesh_node);
+}
+
+}  // namespace
+
+int GenRig(const Args& args) {
+  const char* usage = "bvhfit-gen rig -o OUT.gltf";
+  std::string out;
+  if (!ParseOutputArgs(args, "rig", usage, {}, &out)) return 2;
+  const std::vector<JointSpec> joints = DemoJoints();
+  const int n = static_cast<int>(joints.size());
+  std::mt19937 rng(20081214);
+  std::vector<std::string> names(n);
+  std::vector<int> parents(n);
+  std::vector<Quat> world_rotation(n);
+  std::vector<Vec3> world_position(n);
+  for (int i = 0; i < n; ++i) {
+    names[i] = joints[i].name;
+    parents[i] = joints[i].parent;
+    world_rotation[i] = i == 0 ? Quat::Identity() : PseudoRandomRotation(rng);
+    world_position[i] = joints[i].world_position;
+  }
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = "bvhfit-gen rig";
+  model.buffers.emplace_back();
+  AddJointNodes(names, parents, world_rotation, world_position, &model);
+  const BoxMesh boxes = DemoBoxes(joints);
+  AddDemoBody(boxes, world_rotation, world_position, &model);
+  tinygltf::Scene scene;
+  scene.name = "demo_rig";
   scene.nodes = {0, n};
   model.scenes.push_back(scene);
   model.defaultScene = 0;
-
-  tinygltf::TinyGLTF writer;
-  std::ostringstream text;
-  if (!writer.WriteGltfSceneToStream(&model, text, /*prettyPrint=*/true, /*writeBinary=*/false)) {
-    std::fprintf(stderr, "bvhfit-gen rig: could not serialise the glTF\n");
-    return 2;
-  }
-  if (Status s = WriteFileAtomic(out, text.str()); !s) {
-    std::fprintf(stderr, "bvhfit-gen rig: %s\n", s.message().c_str());
-    return 2;
-  }
+  if (!WriteModel(&model, /*binary=*/false, out, "rig", "glTF")) return 2;
   std::printf("bvhfit-gen rig: wrote %s (%d joints, A-pose, non-aligned local axes, %zu vertices)\n", out.c_str(), n,
-              num_vertices);
+              boxes.vertices.size());
   return 0;
 }
 

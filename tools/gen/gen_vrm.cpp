@@ -15,14 +15,11 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <cstring>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "src/conventions.h"
-#include "src/io.h"
 #include "tools/gen/gen.h"
 #include "tools/gen/gen_gltf.h"
 
@@ -94,48 +91,14 @@ std::vector<AvatarBone> MinimalBones(const std::vector<AvatarBone>& all) {
   return out;
 }
 
-// Deterministic on every platform (no std distributions): Shoemake's uniform quaternion.
-Quat PseudoRandomRotation(std::mt19937& rng) {
-  auto uniform = [&rng]() { return (rng() + 0.5) / 4294967296.0; };
-  const double u1 = uniform(), u2 = uniform(), u3 = uniform();
-  const double a = std::sqrt(1 - u1), c = std::sqrt(u1);
-  return Quat(c * std::cos(2 * kPi * u3), a * std::sin(2 * kPi * u2), a * std::cos(2 * kPi * u2),
-              c * std::sin(2 * kPi * u3))
-      .normalized();
-}
-
-template <typename T>
-int AddAccessor(tinygltf::Model* model, const std::vector<T>& data, int component_type, int type, size_t count,
-                int target, const std::vector<double>& min = {}, const std::vector<double>& max = {}) {
-  tinygltf::Buffer& buffer = model->buffers[0];
-  while (buffer.data.size() % 4 != 0) buffer.data.push_back(0);
-  tinygltf::BufferView view;
-  view.buffer = 0;
-  view.byteOffset = buffer.data.size();
-  view.byteLength = data.size() * sizeof(T);
-  if (target) view.target = target;
-  buffer.data.resize(view.byteOffset + view.byteLength);
-  std::memcpy(buffer.data.data() + view.byteOffset, data.data(), view.byteLength);
-  model->bufferViews.push_back(view);
-  tinygltf::Accessor accessor;
-  accessor.bufferView = static_cast<int>(model->bufferViews.size()) - 1;
-  accessor.componentType = component_type;
-  accessor.type = type;
-  accessor.count = count;
-  accessor.minValues = min;
-  accessor.maxValues = max;
-  model->accessors.push_back(accessor);
-  return static_cast<int>(model->accessors.size()) - 1;
-}
-
 // A skin over bones 0..n-1 (bind pose = the T-pose) and one thin triangle per bone, from
 // it toward its first child (or up a little at a leaf), on a mesh node at the scene root.
 void AddSkinnedMesh(const std::vector<AvatarBone>& bones, const std::vector<Quat>& world_rotation,
                     tinygltf::Model* model) {
   const int n = static_cast<int>(bones.size());
-  std::vector<float> positions, weights, ibm;
-  std::vector<std::uint16_t> joints, indices;
-  Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
+  SkinnedVertices vertices;
+  std::vector<std::uint16_t> indices;
+  std::vector<Vec3> world_position(n);
   for (int i = 0; i < n; ++i) {
     Vec3 end = bones[i].world_position + Vec3(0, 0.03, 0);
     for (int c = i + 1; c < n; ++c) {
@@ -146,44 +109,19 @@ void AddSkinnedMesh(const std::vector<AvatarBone>& bones, const std::vector<Quat
     }
     const Vec3 a = bones[i].world_position;
     for (const Vec3& p : {a, end, Vec3(a + Vec3(0, 0, 0.02))}) {
-      for (int k = 0; k < 3; ++k) positions.push_back(static_cast<float>(p[k]));
-      lo = lo.cwiseMin(p.cast<float>().cast<double>());
-      hi = hi.cwiseMax(p.cast<float>().cast<double>());
-      joints.insert(joints.end(), {static_cast<std::uint16_t>(i), 0, 0, 0});
-      weights.insert(weights.end(), {1.0f, 0.0f, 0.0f, 0.0f});
+      vertices.Add(p, i);
       indices.push_back(static_cast<std::uint16_t>(indices.size()));
     }
-    Eigen::Matrix4d world = Eigen::Matrix4d::Identity();
-    world.block<3, 3>(0, 0) = world_rotation[i].toRotationMatrix();
-    world.block<3, 1>(0, 3) = a;
-    const Eigen::Matrix4d inverse = world.inverse();
-    for (int col = 0; col < 4; ++col) {
-      for (int row = 0; row < 4; ++row) ibm.push_back(static_cast<float>(inverse(row, col)));
-    }
+    world_position[i] = a;
   }
-  const size_t vertices = positions.size() / 3;
-  tinygltf::Primitive primitive;
-  primitive.attributes["POSITION"] = AddAccessor(model, positions, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
-                                                 vertices, TINYGLTF_TARGET_ARRAY_BUFFER, {lo.x(), lo.y(), lo.z()},
-                                                 {hi.x(), hi.y(), hi.z()});
-  primitive.attributes["JOINTS_0"] = AddAccessor(model, joints, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
-                                                 TINYGLTF_TYPE_VEC4, vertices, TINYGLTF_TARGET_ARRAY_BUFFER);
-  primitive.attributes["WEIGHTS_0"] = AddAccessor(model, weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4,
-                                                  vertices, TINYGLTF_TARGET_ARRAY_BUFFER);
+  tinygltf::Primitive primitive = SkinnedPrimitive(vertices, model);
   primitive.indices = AddAccessor(model, indices, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR,
                                   indices.size(), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-  primitive.mode = TINYGLTF_MODE_TRIANGLES;
   tinygltf::Mesh mesh;
   mesh.name = "avatar_body";
   mesh.primitives.push_back(primitive);
   model->meshes.push_back(mesh);
-  tinygltf::Skin skin;
-  skin.name = "avatar_skin";
-  skin.inverseBindMatrices =
-      AddAccessor(model, ibm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, static_cast<size_t>(n), 0);
-  skin.skeleton = 0;
-  for (int i = 0; i < n; ++i) skin.joints.push_back(i);
-  model->skins.push_back(skin);
+  AddSkin("avatar_skin", world_rotation, world_position, model);
   tinygltf::Node node;
   node.name = "avatar_body";
   node.mesh = 0;
@@ -210,39 +148,27 @@ tinygltf::Value VrmExtension(const std::vector<AvatarBone>& bones) {
 }  // namespace
 
 int GenVrm(const Args& args) {
+  const char* usage = "bvhfit-gen vrm [--minimal] -o OUT.vrm";
   std::string out;
-  bool minimal = false;
-  for (size_t i = 0; i < args.size(); ++i) {
-    if ((args[i] == "-o" || args[i] == "--output") && i + 1 < args.size()) {
-      out = args[++i];
-    } else if (args[i] == "--minimal") {
-      minimal = true;
-    } else {
-      std::fprintf(stderr, "bvhfit-gen vrm: unknown argument '%s' (usage: bvhfit-gen vrm [--minimal] -o OUT.vrm)\n",
-                   args[i].c_str());
-      return 2;
-    }
-  }
-  if (out.empty()) {
-    std::fprintf(stderr, "usage: bvhfit-gen vrm [--minimal] -o OUT.vrm\n");
-    return 2;
-  }
-  const std::vector<AvatarBone> bones = minimal ? MinimalBones(AvatarBones()) : AvatarBones();
+  std::vector<bool> flags;
+  if (!ParseOutputArgs(args, "vrm", usage, {"--minimal"}, &out, &flags)) return 2;
+  const std::vector<AvatarBone> bones = flags[0] ? MinimalBones(AvatarBones()) : AvatarBones();
   const int n = static_cast<int>(bones.size());
   std::mt19937 rng(20261215);
+  std::vector<std::string> names(n);
+  std::vector<int> parents(n);
   std::vector<Quat> world_rotation(n);
-  for (int i = 0; i < n; ++i) world_rotation[i] = PseudoRandomRotation(rng);
-
+  std::vector<Vec3> world_position(n);
+  for (int i = 0; i < n; ++i) {
+    names[i] = bones[i].label;
+    parents[i] = bones[i].parent;
+    world_rotation[i] = PseudoRandomRotation(rng);
+    world_position[i] = bones[i].world_position;
+  }
   tinygltf::Model model;
   model.asset.version = "2.0";
   model.asset.generator = "bvhfit-gen vrm";
-  for (int i = 0; i < n; ++i) {
-    const int p = bones[i].parent;
-    model.nodes.push_back(NodeFromWorld(bones[i].label, p < 0 ? Quat::Identity() : world_rotation[p],
-                                        p < 0 ? Vec3::Zero() : bones[p].world_position, world_rotation[i],
-                                        bones[i].world_position));
-  }
-  for (int i = 1; i < n; ++i) model.nodes[bones[i].parent].children.push_back(i);
+  AddJointNodes(names, parents, world_rotation, world_position, &model);
   model.buffers.emplace_back();
   AddSkinnedMesh(bones, world_rotation, &model);
   tinygltf::Scene scene;
@@ -252,17 +178,7 @@ int GenVrm(const Args& args) {
   model.defaultScene = 0;
   model.extensionsUsed.push_back("VRMC_vrm");
   model.extensions["VRMC_vrm"] = VrmExtension(bones);
-
-  tinygltf::TinyGLTF writer;
-  std::ostringstream bytes;
-  if (!writer.WriteGltfSceneToStream(&model, bytes, /*prettyPrint=*/false, /*writeBinary=*/true)) {
-    std::fprintf(stderr, "bvhfit-gen vrm: could not serialise the VRM\n");
-    return 2;
-  }
-  if (Status s = WriteFileAtomic(out, bytes.str()); !s) {
-    std::fprintf(stderr, "bvhfit-gen vrm: %s\n", s.message().c_str());
-    return 2;
-  }
+  if (!WriteModel(&model, /*binary=*/true, out, "vrm", "VRM")) return 2;
   std::printf("bvhfit-gen vrm: wrote %s (VRM 1.0, %d humanoid bones, T-pose, non-aligned local axes)\n", out.c_str(),
               n);
   return 0;
