@@ -18,8 +18,12 @@
 #include "src/rig.h"
 #include "tests/test_util.h"
 #include "tools/app/app.h"
+#include "tools/app/app_apply.h"
+#include "tools/app/app_render.h"
+#include "tools/app/app_solve.h"
 #include "tools/app/batch.h"
 #include "tools/app/check.h"
+#include "tools/render/render.h"
 
 namespace bvhfit {
 namespace {
@@ -345,6 +349,39 @@ TEST(CheckCli, ShowsTheRetargetMeasuresOfTheCfgAsApplied) {
   const json ms = json::parse(sunk.out)["measure"];
   EXPECT_LT(ms["floor"]["min_leg"].get<double>(), m["floor"]["min_leg"].get<double>() - 0.1) << ms.dump(2);
   EXPECT_LT(ms["floor"]["min_leg"].get<double>(), -0.07);
+}
+
+// `check --picture` draws the cfg as `apply` writes it with check's --floor and apply's
+// defaults for the rest (app::PictureMotion, the choice apply and retarget make): --floor
+// none draws the plain scaled root (Bandai's walk sinks into CesiumMan's floor), the same
+// picture as the one drawn through PictureMotion with those options.
+TEST(CheckCli, PictureDrawsTheMotionApplyWrites) {
+  TempDir dir;
+  const std::string source = SharedDataset("bvh/bandai_namco/dataset-1_walk_normal_002.bvh");
+  const std::string target = SharedDataset("gltf/khronos_cesium/CesiumMan_embedded.gltf");
+  const std::string cfg = dir.File("walk.cfg");
+  ASSERT_EQ(RunCli({"solve", source, target, "-o", cfg}).exit_code, 0);
+  const std::string lifted = dir.File("lifted.png"), plain = dir.File("plain.png");
+  const auto a = RunCli({"check", source, target, "--cfg", cfg, "--picture", lifted});
+  ASSERT_NE(a.exit_code, 2) << a.err;
+  const auto b = RunCli({"check", source, target, "--cfg", cfg, "--picture", plain, "--floor", "none"});
+  ASSERT_NE(b.exit_code, 2) << b.err;
+  EXPECT_FALSE(testing::ReadFile(lifted) == testing::ReadFile(plain)) << "--floor none drew the lifted root";
+
+  RawBvh walk;
+  std::string note;
+  ASSERT_TRUE(app::LoadSolveSource(source, "", "auto", &walk, &note).ok());
+  Rig rig;
+  ASSERT_TRUE(LoadRig(target, RigLoadOptions{}, &rig).ok());
+  Mat3 c;
+  ASSERT_TRUE(app::TargetAxesFromOption("auto", rig, &c).ok());
+  const app::ApplyArgs defaults;
+  const std::string expected = dir.File("expected.png");
+  ASSERT_TRUE(render::WriteRetargetPictureFromCfgText(
+                  expected, walk, rig, testing::ReadFile(cfg), cfg, c, false, source,
+                  app::PictureMotion("none", false, defaults.feet, defaults.root_motion, defaults.stride, target))
+                  .ok());
+  EXPECT_TRUE(testing::ReadFile(plain) == testing::ReadFile(expected)) << "not the motion apply --floor none writes";
 }
 
 // Without a skinned mesh (a BVH target) the floor is "not measured" with the reason, in text

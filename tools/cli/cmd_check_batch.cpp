@@ -8,6 +8,7 @@
 #include "src/io.h"
 #include "tools/app/app.h"
 #include "tools/app/app_check.h"
+#include "tools/app/app_render.h"
 #include "tools/app/app_solve.h"
 #include "tools/app/batch.h"
 #include "tools/app/check.h"
@@ -58,11 +59,13 @@ int RunCheck(const CheckArgs& cli) {
     if (p.bad_input) std::fprintf(stderr, "bvhfit: %s\n", p.message.c_str());
   }
   if (!cli.picture.empty() && !report.HasBadInput()) {  // a cfg `apply` refuses has no picture
+    // The motion `apply` writes with check's --floor and apply's defaults for the rest.
+    const app::ApplyArgs defaults;
+    const render::OutputMotion motion = app::PictureMotion(args.floor, args.classic, defaults.feet,
+                                                           defaults.root_motion, defaults.stride, args.target);
     if (Status s = render::WriteRetargetPictureFromCfgText(cli.picture, source, target, cfg_text, args.cfg,
                                                            options.target_from_source_axes, args.classic, args.source,
-                                                           [](const RawBvh& s, const Rig& r, const Cfg& c, ApplyOptions* a) {
-                                                             return app::FloorFromOption("source", s, r, c, a);
-                                                           });
+                                                           motion);
         !s) {
       return app::ReportError(s);
     }

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include "tools/app/app.h"
+#include "tools/app/app_render.h"
 #include "tools/app/app_solve.h"
 #include "tools/cli/commands.h"
 #include "tools/render/render.h"
@@ -71,12 +72,10 @@ void RegisterSolveCommands(CLI::App& app) {
       }
       ExitCode() = app::RunRetarget(*args);
       if (ExitCode() != 0 || picture->empty()) return;
-      const std::string floor = args->floor;
+      // The motion retarget wrote: its own floor, feet, stride and root-motion options.
       const Status s = render::WriteRetargetPictureFromFiles(
           *picture, args->source, args->target, args->rig, cfg_path, args->classic, args->source_up,
-          [floor](const RawBvh& source, const Rig& rig, const Cfg& cfg, ApplyOptions* apply) {
-            return app::FloorFromOption(floor, source, rig, cfg, apply);
-          });
+          app::PictureMotion(args->floor, args->classic, args->feet, args->root_motion, args->stride, args->output));
       if (!s) ExitCode() = app::ReportError(s);
     });
   }

@@ -456,14 +456,14 @@ ApplyOptions PictureApplyOptions(const Cfg& cfg, const RawBvh& source, const Rig
 
 namespace {
 
-// What both entry points do once the cfg is read: classic or not, the caller's floor lift
+// What both entry points do once the cfg is read: classic or not, the caller's output motion
 // (the one its apply uses, so the picture shows what is written), then the picture.
-Status WriteLiftedPicture(const std::string& picture_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                          ApplyOptions apply, bool classic, const FloorLift& floor, const std::string& source_name,
+Status WriteOutputPicture(const std::string& picture_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                          ApplyOptions apply, bool classic, const OutputMotion& motion, const std::string& source_name,
                           const std::string& cfg_path) {
   apply.classic = classic;
-  if (floor) {
-    if (Status s = floor(source, rig, cfg, &apply); !s.ok()) return s;
+  if (motion) {
+    if (Status s = motion(source, rig, cfg, &apply); !s.ok()) return s;
   }
   PictureOptions picture;
   picture.source_name = BaseName(source_name);
@@ -476,29 +476,29 @@ Status WriteLiftedPicture(const std::string& picture_path, const RawBvh& source,
 Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
                                      const std::string& rig_path, const RigLoadOptions& rig_options,
                                      const std::string& cfg_path, bool classic, const std::string& source_up,
-                                     const FloorLift& floor) {
-  if (Status s = CheckPicturePath(picture_path, {source_path, rig_path, cfg_path}); !s.ok()) return s;
+                                     const OutputMotion& motion) {
+  if (Status s = CheckPicturePath(picture_path, {source_path, rig_path, cfg_path}); !s) return s;
   RawBvh source;
-  if (Status s = ReadBvhFile(source_path, BvhReadOptions{}, &source); !s.ok()) return s;
-  if (Status s = ApplySourceUp(source_up, &source); !s.ok()) return s;
+  if (Status s = ReadBvhFile(source_path, BvhReadOptions{}, &source); !s) return s;
+  if (Status s = ApplySourceUp(source_up, &source); !s) return s;
   Rig rig;
-  if (Status s = LoadRig(rig_path, rig_options, &rig); !s.ok()) return s;
-  if (Status s = CheckOutputNotInput(picture_path, rig.files); !s.ok()) return s;
+  if (Status s = LoadRig(rig_path, rig_options, &rig); !s) return s;
+  if (Status s = CheckOutputNotInput(picture_path, rig.files); !s) return s;
   Cfg cfg;
-  if (Status s = ReadCfgFile(cfg_path, &cfg); !s.ok()) return s;
+  if (Status s = ReadCfgFile(cfg_path, &cfg); !s) return s;
   const ApplyOptions apply = PictureApplyOptions(cfg, source, rig, GuessTargetFromSourceAxes(rig));
-  return WriteLiftedPicture(picture_path, source, rig, cfg, apply, classic, floor, source_path, cfg_path);
+  return WriteOutputPicture(picture_path, source, rig, cfg, apply, classic, motion, source_path, cfg_path);
 }
 
 Status WriteRetargetPictureFromCfgText(const std::string& picture_path, const RawBvh& source, const Rig& target,
                                        const std::string& cfg_text, const std::string& cfg_path,
                                        const Mat3& target_from_source_axes, bool classic,
-                                       const std::string& source_name, const FloorLift& floor) {
+                                       const std::string& source_name, const OutputMotion& motion) {
   Cfg cfg;
-  if (Status s = ParseCfg(cfg_text, cfg_path, &cfg); !s.ok()) return s;
+  if (Status s = ParseCfg(cfg_text, cfg_path, &cfg); !s) return s;
   ApplyOptions apply = PictureApplyOptions(cfg, source, target, target_from_source_axes);
   apply.target_from_source_axes = target_from_source_axes;
-  return WriteLiftedPicture(picture_path, source, target, cfg, apply, classic, floor, source_name, cfg_path);
+  return WriteOutputPicture(picture_path, source, target, cfg, apply, classic, motion, source_name, cfg_path);
 }
 
 }  // namespace bvhfit::render

@@ -173,8 +173,9 @@ struct PictureOptions {
   const SourceContacts* contacts = nullptr;
 };
 
-// Source + target with the cfg applied (ApplyFrame), the per-frame mean of the bone
-// measure (cfg/bone_measure.h, source reference = its zero pose) as the error row.
+// Source + target with the cfg applied (ApplyFrame, with every hook of `apply`: give it the
+// output's motion, OutputMotion below), the per-frame mean of the bone measure
+// (cfg/bone_measure.h, source reference = its zero pose) as the error row.
 Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                           const PictureOptions& options, Scene* out);
 // The source alone (one row).
@@ -197,24 +198,25 @@ Status CheckPicturePath(const std::string& picture_path, const std::vector<std::
 // the two rest skeletons (src/rig_measure.h, what `--scale auto` uses).
 ApplyOptions PictureApplyOptions(const Cfg& cfg, const RawBvh& source, const Rig& target, const Mat3& fallback_axes);
 
-// The floor lift of the output a picture shows (apply->root_offset from C and scale already
-// chosen): the CLI passes `--floor` through tools/app's FloorFromOption, which this layer
-// cannot call, so that the picture shows the motion `apply` writes. Empty: no lift.
-using FloorLift = std::function<Status(const RawBvh& source, const Rig& target, const Cfg& cfg, ApplyOptions* apply)>;
+// What makes the output's motion once C and scale are chosen (apply->root_offset, grounding,
+// after_frame: `--floor`, `--feet`, `--stride`, `--root-motion`), so that a picture draws the
+// motion the output has. tools/app's PictureMotion gives the one choice apply and retarget
+// make (ChooseFloorAndFeet), which this layer cannot call. Empty: the plain scaled root.
+using OutputMotion = std::function<Status(const RawBvh& source, const Rig& target, const Cfg& cfg, ApplyOptions* apply)>;
 
 // WriteRetargetPicture on files: loads SOURCE.bvh, the rig and the cfg, takes C and scale
 // from PictureApplyOptions (fallback C: the rig's guessed up, as `--target-up auto`), then
-// the floor lift.
+// the output's motion.
 Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
                                      const std::string& rig_path, const RigLoadOptions& rig_options,
                                      const std::string& cfg_path, bool classic,
-                                     const std::string& source_up = "auto", const FloorLift& floor = FloorLift());
+                                     const std::string& source_up = "auto", const OutputMotion& motion = OutputMotion());
 
 // The same for a command that holds the loaded inputs and chose C itself (`check`): parses
 // the cfg text strictly, uses `target_from_source_axes`, the scale as PictureApplyOptions.
 Status WriteRetargetPictureFromCfgText(const std::string& picture_path, const RawBvh& source, const Rig& target,
                                        const std::string& cfg_text, const std::string& cfg_path,
                                        const Mat3& target_from_source_axes, bool classic,
-                                       const std::string& source_name, const FloorLift& floor = FloorLift());
+                                       const std::string& source_name, const OutputMotion& motion = OutputMotion());
 
 }  // namespace bvhfit::render
