@@ -301,15 +301,16 @@ TEST_F(CheckTest, SwappedLegsAreImplausibleRoles) {
 
 // Issue 13: `check` shows the retarget summary's measures of the cfg as applied (the floor:
 // lowest leg vertex and whole mesh; planted-foot slide of source and target; hips rotation
-// change), in text and JSON, with the same numbers as `solve --report` for the solver's own
-// cfg. They never change the exit code: --floor none sinks Bandai's walk into CesiumMan's
-// floor and check still exits as before.
+// change), in text and JSON, with the same numbers as `retarget --report` for the solver's
+// own cfg (apply's default stride included: the slide is the written output's). They never
+// change the exit code: --floor none sinks Bandai's walk into CesiumMan's floor and check
+// still exits as before.
 TEST(CheckCli, ShowsTheRetargetMeasuresOfTheCfgAsApplied) {
   TempDir dir;
   const std::string source = SharedDataset("bvh/bandai_namco/dataset-1_walk_normal_002.bvh");
   const std::string target = SharedDataset("gltf/khronos_cesium/CesiumMan_embedded.gltf");
   const std::string cfg = dir.File("walk.cfg"), report = dir.File("walk.json");
-  const auto solve = RunCli({"solve", source, target, "-o", cfg, "--report", report});
+  const auto solve = RunCli({"retarget", source, target, "-o", dir.File("walk.bvh"), "--report", report});
   ASSERT_EQ(solve.exit_code, 0) << solve.err;
   const json solved = json::parse(testing::ReadFile(report))["measure"];
   const auto r = RunCli({"check", source, target, "--cfg", cfg, "--json"});
@@ -339,6 +340,7 @@ TEST(CheckCli, ShowsTheRetargetMeasuresOfTheCfgAsApplied) {
   const auto text = RunCli({"check", source, target, "--cfg", cfg});
   EXPECT_EQ(text.exit_code, r.exit_code);
   EXPECT_NE(text.out.find("retarget measures of the cfg as applied (scale "), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("; stride: feet ("), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("  lowest leg vertex "), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("whole mesh "), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("  feet: "), std::string::npos) << text.out;

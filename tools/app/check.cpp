@@ -14,6 +14,8 @@
 #include "cfg/limb_error.h"
 #include "heuristics/mapping.h"
 #include "tools/app/app.h"
+#include "tools/app/app_apply.h"
+#include "tools/app/app_feet.h"
 #include "tools/app/app_solve.h"
 #include "src/skeleton.h"
 
@@ -83,8 +85,9 @@ std::string Plural(size_t n, const char* noun) { return fmt::format("{} {}{}", n
 std::string Deg(double v) { return std::isfinite(v) ? fmt::format("{:.3f}", v) : "-"; }
 
 // The retarget summary's measures of the usable lines as `apply` would write them (see
-// CheckReport::measure): the scale as apply chooses it, the floor option, at most
-// kMeasureFrames evenly spaced frames. Not measured when the cfg cannot be applied.
+// CheckReport::measure): the scale as apply chooses it, the floor option, apply's default
+// feet, stride and root motion, at most kMeasureFrames evenly spaced frames. Not measured
+// when the cfg cannot be applied.
 Status MeasureAsApplied(const RawBvh& source, const Rig& target, const Cfg& valid, const CheckOptions& options,
                         const std::vector<MeasuredPair>& pairs, std::int64_t reference_frame, CheckReport* report) {
   report->measured = false;
@@ -108,9 +111,17 @@ Status MeasureAsApplied(const RawBvh& source, const Rig& target, const Cfg& vali
              !s) {
     return s;
   }
-  if (Status s = FloorFromOption(options.floor, source, target, valid, &apply); !s) return s;
-  report->measure_setup = fmt::format("scale {:.6g} ({}), --floor {}{}", apply.scale, scale_note, options.floor,
-                                      options.classic ? ", --classic" : "");
+  // After the rotations, what `apply` does with check's --floor and its own defaults for the
+  // rest (the stride's root path moves planted feet, so the slide is the written output's).
+  const ApplyArgs defaults;
+  FeetSetup feet;
+  if (Status s = ChooseFloorAndFeet(options.floor, options.classic, defaults.feet, defaults.root_motion,
+                                    defaults.stride, target.path, source, target, valid, &apply, nullptr, &feet);
+      !s) {
+    return s;
+  }
+  report->measure_setup = fmt::format("scale {:.6g} ({}), --floor {}{}; {}", apply.scale, scale_note, options.floor,
+                                      options.classic ? ", --classic" : "", feet.note);
   const std::int64_t step = std::max<std::int64_t>(1, (source.num_frames + kMeasureFrames - 1) / kMeasureFrames);
   if (Status s = MeasureRetarget(source, target, valid, apply, pairs, reference_frame, step, &report->measure); !s) {
     return s;

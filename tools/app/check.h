@@ -59,7 +59,8 @@ struct CheckOptions {
   SourcePoseKind source_pose = SourcePoseKind::kRest;
   std::int64_t reference_frame = 0;
   // The retarget measures (below) apply the cfg as `apply` would write it: `scale` "S" or
-  // "auto", empty = the scale in the cfg's comment line, else auto; `floor` source | none.
+  // "auto", empty = the scale in the cfg's comment line, else auto; `floor` source | none;
+  // --feet, --stride and --root-motion as apply's defaults (tools/app/app_apply.h ApplyArgs).
   std::string scale;
   std::string floor = "source";
 };
@@ -106,7 +107,7 @@ struct CheckReport {
   // they do not change the exit code. `measured` false: measure_why_not says why.
   bool measured = false;
   std::string measure_why_not;
-  std::string measure_setup;  // the scale and floor the cfg was applied with
+  std::string measure_setup;  // the scale, floor, feet, stride and root motion the cfg was applied with
   BoneMeasureStats measure;
 
   int OverCount() const;
