@@ -116,14 +116,23 @@ TEST(RenderSide, ChildrenInheritAndPositionFallback) {
   EXPECT_EQ(by_position[named.Find("Head")], Side::kCenter);
 }
 
+// The PNG of `scene` (width x height px, `view`) and where its joints landed.
+DrawnGeometry DrawPng(const Scene& scene, int width, int height, View view = View::kFront, std::string* png = nullptr) {
+  RenderOptions options;
+  options.width_px = width;
+  options.height_px = height;
+  options.view = view;
+  std::string bytes;
+  DrawnGeometry geometry;
+  EXPECT_TRUE(RenderPngToBytes(scene, options, &bytes, &geometry).ok());
+  if (png) *png = bytes;
+  return geometry;
+}
+
 TEST(RenderPng, DecodesAtRequestedSizeWithBothColoursInBothRows) {
   const Scene scene = TwoRowScene(6);
-  RenderOptions options;
-  options.width_px = 900;
-  options.height_px = 420;
   std::string png;
-  DrawnGeometry geometry;
-  ASSERT_TRUE(RenderPngToBytes(scene, options, &png, &geometry).ok());
+  const DrawnGeometry geometry = DrawPng(scene, 900, 420, View::kFront, &png);
   Image image;
   ASSERT_TRUE(DecodePng(png, &image));
   EXPECT_EQ(image.width, 900);
@@ -162,27 +171,16 @@ void ExpectFrontViewGeometry(const Scene& scene, const DrawnGeometry& geometry) 
 TEST(RenderPng, FrontViewPutsHeadUpAndLeftOnViewersRight) {
   for (UpAxis up : {UpAxis::kY, UpAxis::kZ}) {
     const Scene scene = TwoRowScene(5, up);
-    RenderOptions options;
-    options.width_px = 800;
-    options.height_px = 400;
-    std::string png;
-    DrawnGeometry geometry;
-    ASSERT_TRUE(RenderPngToBytes(scene, options, &png, &geometry).ok());
-    ExpectFrontViewGeometry(scene, geometry);
+    ExpectFrontViewGeometry(scene, DrawPng(scene, 800, 400));
   }
 }
 
 TEST(RenderPng, SameCameraForBothRows) {
   // Identical figures in both rows must land at the same place within their cells.
   const Scene scene = TwoRowScene(4, UpAxis::kZ);
-  RenderOptions options;
-  options.width_px = 800;
-  options.height_px = 400;
   for (View view : {View::kFront, View::kSide, View::kTop, View::kThreeQuarter}) {
-    options.view = view;
-    std::string png;
-    DrawnGeometry geometry;
-    ASSERT_TRUE(RenderPngToBytes(scene, options, &png, &geometry).ok());
+    const DrawnGeometry geometry = DrawPng(scene, 800, 400, view);
+    ASSERT_EQ(geometry.tracks.size(), 2u) << ViewName(view);
     const double row_offset = geometry.tracks[1].y0 - geometry.tracks[0].y0;
     for (size_t f = 0; f < 4; ++f) {
       for (size_t j = 0; j < geometry.tracks[0].joint_px[f].size(); ++j) {
@@ -197,16 +195,10 @@ TEST(RenderPng, SameCameraForBothRows) {
 
 TEST(RenderPng, SideAndTopViewsTurnTheCamera) {
   const Scene scene = TwoRowScene(3);
-  RenderOptions options;
-  options.width_px = 600;
-  options.height_px = 400;
   const Skeleton& s = scene.tracks[0].skeleton;
-  std::string png;
-  DrawnGeometry side, top;
-  options.view = View::kSide;
-  ASSERT_TRUE(RenderPngToBytes(scene, options, &png, &side).ok());
-  options.view = View::kTop;
-  ASSERT_TRUE(RenderPngToBytes(scene, options, &png, &top).ok());
+  const DrawnGeometry side = DrawPng(scene, 600, 400, View::kSide), top = DrawPng(scene, 600, 400, View::kTop);
+  ASSERT_FALSE(side.tracks.empty());
+  ASSERT_FALSE(top.tracks.empty());
   // Side view from the figure's left: the hands overlap horizontally (the arms are along
   // the view direction at frame 0), the toes (End Sites, not joints) aside, head still up.
   const auto& p = side.tracks[0].joint_px[0];

@@ -8,19 +8,39 @@
 
 namespace bvhfit::gen {
 
-void AddJointNodes(const std::vector<std::string>& names, const std::vector<int>& parents,
-                   const std::vector<Quat>& world_rotation, const std::vector<Vec3>& world_position,
-                   tinygltf::Model* model) {
-  const int first = static_cast<int>(model->nodes.size());
-  for (size_t i = 0; i < names.size(); ++i) {
-    const int p = parents[i];
-    model->nodes.push_back(NodeFromWorld(names[i], p < 0 ? Quat::Identity() : world_rotation[p],
-                                         p < 0 ? Vec3::Zero() : world_position[p], world_rotation[i],
-                                         world_position[i]));
+void JointLayout::Add(const std::string& name, int parent, const Vec3& position, const Quat& rotation) {
+  names.push_back(name);
+  parents.push_back(parent);
+  world_position.push_back(position);
+  world_rotation.push_back(rotation);
+}
+
+tinygltf::Model NewModel(const std::string& generator) {
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = generator;
+  model.buffers.emplace_back();
+  return model;
+}
+
+void AddJointNodes(const JointLayout& layout, tinygltf::Model* model) {
+  for (int i = 0; i < layout.size(); ++i) {
+    const int p = layout.parents[i];
+    model->nodes.push_back(NodeFromWorld(layout.names[i], p < 0 ? Quat::Identity() : layout.world_rotation[p],
+                                         p < 0 ? Vec3::Zero() : layout.world_position[p], layout.world_rotation[i],
+                                         layout.world_position[i]));
   }
-  for (size_t i = 0; i < names.size(); ++i) {
-    if (parents[i] >= 0) model->nodes[first + parents[i]].children.push_back(first + static_cast<int>(i));
+  for (int i = 0; i < layout.size(); ++i) {
+    if (layout.parents[i] >= 0) model->nodes[layout.parents[i]].children.push_back(i);
   }
+}
+
+void AddDefaultScene(const std::string& name, const std::vector<int>& nodes, tinygltf::Model* model) {
+  tinygltf::Scene scene;
+  scene.name = name;
+  scene.nodes = nodes;
+  model->scenes.push_back(scene);
+  model->defaultScene = static_cast<int>(model->scenes.size()) - 1;
 }
 
 Quat PseudoRandomRotation(std::mt19937& rng) {
@@ -56,14 +76,13 @@ tinygltf::Primitive SkinnedPrimitive(const SkinnedVertices& vertices, tinygltf::
   return primitive;
 }
 
-void AddSkin(const std::string& name, const std::vector<Quat>& world_rotation, const std::vector<Vec3>& world_position,
-             tinygltf::Model* model) {
-  const int n = static_cast<int>(world_rotation.size());
+void AddSkin(const std::string& name, const JointLayout& layout, tinygltf::Model* model) {
+  const int n = layout.size();
   std::vector<float> ibm;  // column-major, as glTF stores matrices
   for (int i = 0; i < n; ++i) {
     Eigen::Matrix4d world = Eigen::Matrix4d::Identity();
-    world.block<3, 3>(0, 0) = world_rotation[i].toRotationMatrix();
-    world.block<3, 1>(0, 3) = world_position[i];
+    world.block<3, 3>(0, 0) = layout.world_rotation[i].toRotationMatrix();
+    world.block<3, 1>(0, 3) = layout.world_position[i];
     const Eigen::Matrix4d inverse = world.inverse();
     for (int col = 0; col < 4; ++col) {
       for (int row = 0; row < 4; ++row) ibm.push_back(static_cast<float>(inverse(row, col)));

@@ -27,11 +27,25 @@ inline tinygltf::Node NodeFromWorld(const std::string& name, const Quat& parent_
   return node;
 }
 
-// One node per joint (parents before children, -1: a root) at its world rest pose, with
-// the children lists filled; joint i is node i.
-void AddJointNodes(const std::vector<std::string>& names, const std::vector<int>& parents,
-                   const std::vector<Quat>& world_rotation, const std::vector<Vec3>& world_position,
-                   tinygltf::Model* model);
+// A skeleton laid out in world space, parents before children (-1: a root).
+struct JointLayout {
+  std::vector<std::string> names;
+  std::vector<int> parents;
+  std::vector<Quat> world_rotation;  // rest (bind) pose
+  std::vector<Vec3> world_position;  // metres, rest (bind) pose
+  void Add(const std::string& name, int parent, const Vec3& position, const Quat& rotation);
+  int size() const { return static_cast<int>(names.size()); }
+};
+
+// A glTF 2.0 model made by `generator` ("bvhfit-gen rig"), with one empty buffer.
+tinygltf::Model NewModel(const std::string& generator);
+
+// One node per joint at its world rest pose, with the children lists filled; joint i is
+// node i of a model that has no nodes yet.
+void AddJointNodes(const JointLayout& layout, tinygltf::Model* model);
+
+// The model's default scene, named `name`, with `nodes` at its root.
+void AddDefaultScene(const std::string& name, const std::vector<int>& nodes, tinygltf::Model* model);
 
 // Deterministic, far from identity, the same on every platform (no std distributions,
 // whose output the standard leaves to the implementation): Shoemake's uniform quaternion.
@@ -76,10 +90,9 @@ struct SkinnedVertices {
 // A primitive's POSITION, JOINTS_0 and WEIGHTS_0 attributes from `vertices`, mode triangles.
 tinygltf::Primitive SkinnedPrimitive(const SkinnedVertices& vertices, tinygltf::Model* model);
 
-// A skin named `name` over nodes 0..n-1 whose inverse bind matrices are the inverses of
-// each joint's rest world matrix; appended to model->skins.
-void AddSkin(const std::string& name, const std::vector<Quat>& world_rotation, const std::vector<Vec3>& world_position,
-             tinygltf::Model* model);
+// A skin named `name` over the layout's joints (nodes 0..n-1) whose inverse bind matrices
+// are the inverses of each joint's rest world matrix; appended to model->skins.
+void AddSkin(const std::string& name, const JointLayout& layout, tinygltf::Model* model);
 
 // `-o OUT` / `--output OUT` and the generator's own flags (each set in `flags_given`);
 // anything else, or no output, prints `usage` (with `generator`'s name) and returns false.

@@ -130,15 +130,14 @@ BoxMesh DemoBoxes(const std::vector<JointSpec>& joints) {
 
 // The boxes as one mesh of three primitives (left, right and centre parts in the stick
 // colours of tools/render, sharing one vertex set), the skin, and the node showing them.
-void AddDemoBody(const BoxMesh& boxes, const std::vector<Quat>& world_rotation,
-                 const std::vector<Vec3>& world_position, tinygltf::Model* model) {
+void AddDemoBody(const BoxMesh& boxes, const JointLayout& layout, tinygltf::Model* model) {
   const tinygltf::Primitive shared = SkinnedPrimitive(boxes.vertices, model);
   int index_acc[3];
   for (int g = 0; g < 3; ++g) {
     index_acc[g] = AddAccessor(model, boxes.indices[g], TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR,
                                boxes.indices[g].size(), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
   }
-  AddSkin("demo_skin", world_rotation, world_position, model);
+  AddSkin("demo_skin", layout, model);
   tinygltf::Mesh mesh;
   mesh.name = "demo_body";
   const char* material_names[3] = {"centre", "left", "right"};
@@ -169,30 +168,17 @@ int GenRig(const Args& args) {
   std::string out;
   if (!ParseOutputArgs(args, "rig", usage, {}, &out)) return 2;
   const std::vector<JointSpec> joints = DemoJoints();
-  const int n = static_cast<int>(joints.size());
   std::mt19937 rng(20081214);
-  std::vector<std::string> names(n);
-  std::vector<int> parents(n);
-  std::vector<Quat> world_rotation(n);
-  std::vector<Vec3> world_position(n);
-  for (int i = 0; i < n; ++i) {
-    names[i] = joints[i].name;
-    parents[i] = joints[i].parent;
-    world_rotation[i] = i == 0 ? Quat::Identity() : PseudoRandomRotation(rng);
-    world_position[i] = joints[i].world_position;
+  JointLayout layout;
+  for (const JointSpec& j : joints) {
+    layout.Add(j.name, j.parent, j.world_position, j.parent < 0 ? Quat::Identity() : PseudoRandomRotation(rng));
   }
-  tinygltf::Model model;
-  model.asset.version = "2.0";
-  model.asset.generator = "bvhfit-gen rig";
-  model.buffers.emplace_back();
-  AddJointNodes(names, parents, world_rotation, world_position, &model);
+  const int n = layout.size();
+  tinygltf::Model model = NewModel("bvhfit-gen rig");
+  AddJointNodes(layout, &model);
   const BoxMesh boxes = DemoBoxes(joints);
-  AddDemoBody(boxes, world_rotation, world_position, &model);
-  tinygltf::Scene scene;
-  scene.name = "demo_rig";
-  scene.nodes = {0, n};
-  model.scenes.push_back(scene);
-  model.defaultScene = 0;
+  AddDemoBody(boxes, layout, &model);
+  AddDefaultScene("demo_rig", {0, n}, &model);
   if (!WriteModel(&model, /*binary=*/false, out, "rig", "glTF")) return 2;
   std::printf("bvhfit-gen rig: wrote %s (%d joints, A-pose, non-aligned local axes, %zu vertices)\n", out.c_str(), n,
               boxes.vertices.size());

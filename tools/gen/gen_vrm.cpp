@@ -93,12 +93,10 @@ std::vector<AvatarBone> MinimalBones(const std::vector<AvatarBone>& all) {
 
 // A skin over bones 0..n-1 (bind pose = the T-pose) and one thin triangle per bone, from
 // it toward its first child (or up a little at a leaf), on a mesh node at the scene root.
-void AddSkinnedMesh(const std::vector<AvatarBone>& bones, const std::vector<Quat>& world_rotation,
-                    tinygltf::Model* model) {
+void AddSkinnedMesh(const std::vector<AvatarBone>& bones, const JointLayout& layout, tinygltf::Model* model) {
   const int n = static_cast<int>(bones.size());
   SkinnedVertices vertices;
   std::vector<std::uint16_t> indices;
-  std::vector<Vec3> world_position(n);
   for (int i = 0; i < n; ++i) {
     Vec3 end = bones[i].world_position + Vec3(0, 0.03, 0);
     for (int c = i + 1; c < n; ++c) {
@@ -112,7 +110,6 @@ void AddSkinnedMesh(const std::vector<AvatarBone>& bones, const std::vector<Quat
       vertices.Add(p, i);
       indices.push_back(static_cast<std::uint16_t>(indices.size()));
     }
-    world_position[i] = a;
   }
   tinygltf::Primitive primitive = SkinnedPrimitive(vertices, model);
   primitive.indices = AddAccessor(model, indices, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR,
@@ -121,7 +118,7 @@ void AddSkinnedMesh(const std::vector<AvatarBone>& bones, const std::vector<Quat
   mesh.name = "avatar_body";
   mesh.primitives.push_back(primitive);
   model->meshes.push_back(mesh);
-  AddSkin("avatar_skin", world_rotation, world_position, model);
+  AddSkin("avatar_skin", layout, model);
   tinygltf::Node node;
   node.name = "avatar_body";
   node.mesh = 0;
@@ -153,29 +150,14 @@ int GenVrm(const Args& args) {
   std::vector<bool> flags;
   if (!ParseOutputArgs(args, "vrm", usage, {"--minimal"}, &out, &flags)) return 2;
   const std::vector<AvatarBone> bones = flags[0] ? MinimalBones(AvatarBones()) : AvatarBones();
-  const int n = static_cast<int>(bones.size());
   std::mt19937 rng(20261215);
-  std::vector<std::string> names(n);
-  std::vector<int> parents(n);
-  std::vector<Quat> world_rotation(n);
-  std::vector<Vec3> world_position(n);
-  for (int i = 0; i < n; ++i) {
-    names[i] = bones[i].label;
-    parents[i] = bones[i].parent;
-    world_rotation[i] = PseudoRandomRotation(rng);
-    world_position[i] = bones[i].world_position;
-  }
-  tinygltf::Model model;
-  model.asset.version = "2.0";
-  model.asset.generator = "bvhfit-gen vrm";
-  AddJointNodes(names, parents, world_rotation, world_position, &model);
-  model.buffers.emplace_back();
-  AddSkinnedMesh(bones, world_rotation, &model);
-  tinygltf::Scene scene;
-  scene.name = "avatar";
-  scene.nodes = {0, n};
-  model.scenes.push_back(scene);
-  model.defaultScene = 0;
+  JointLayout layout;
+  for (const AvatarBone& b : bones) layout.Add(b.label, b.parent, b.world_position, PseudoRandomRotation(rng));
+  const int n = layout.size();
+  tinygltf::Model model = NewModel("bvhfit-gen vrm");
+  AddJointNodes(layout, &model);
+  AddSkinnedMesh(bones, layout, &model);
+  AddDefaultScene("avatar", {0, n}, &model);
   model.extensionsUsed.push_back("VRMC_vrm");
   model.extensions["VRMC_vrm"] = VrmExtension(bones);
   if (!WriteModel(&model, /*binary=*/true, out, "vrm", "VRM")) return 2;

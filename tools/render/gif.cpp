@@ -180,13 +180,7 @@ Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::s
       const double x0 = p * panel_w, x1 = x0 + panel_w;
       const double y0 = title_h + label_h;
       const double y1 = height - error_h - 2;  // same for every panel: one camera
-      if (p > 0) {
-        internal::SetColour(cr, internal::kRuleColour);
-        cairo_set_line_width(cr, 1.0);
-        cairo_move_to(cr, std::floor(x0) + 0.5, title_h);
-        cairo_line_to(cr, std::floor(x0) + 0.5, height);
-        cairo_stroke(cr);
-      }
+      if (p > 0) internal::DrawVerticalRule(cr, x0, title_h, height);
       cairo_save(cr);
       cairo_rectangle(cr, x0, title_h, panel_w - 4, label_h);  // a long caption stops at its panel
       cairo_clip(cr);

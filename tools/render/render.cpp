@@ -342,6 +342,22 @@ Rgb SideColour(Side side) {
   return kCenterColour;
 }
 
+void DrawVerticalRule(cairo_t* cr, double x, double y0, double y1) {
+  SetColour(cr, kRuleColour);
+  cairo_set_line_width(cr, 1.0);
+  cairo_move_to(cr, std::floor(x) + 0.5, y0);
+  cairo_line_to(cr, std::floor(x) + 0.5, y1);
+  cairo_stroke(cr);
+}
+
+void DrawHorizontalRule(cairo_t* cr, double y, double x0, double x1) {
+  SetColour(cr, kRuleColour);
+  cairo_set_line_width(cr, 1.0);
+  cairo_move_to(cr, x0, std::floor(y) + 0.5);
+  cairo_line_to(cr, x1, std::floor(y) + 0.5);
+  cairo_stroke(cr);
+}
+
 void DrawText(cairo_t* cr, const std::string& text, double x, double y, double size, double align_x,
               const Rgb& colour, bool bold) {
   cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL,
@@ -604,11 +620,7 @@ Status RenderPngToBytes(const Scene& scene, const RenderOptions& options, std::s
     const double ry0 = title_h + r * row_h, ry1 = ry0 + row_h;
     const double error_h = error_band;  // every row, so cells match and the camera is shared
     // Row caption and separator.
-    internal::SetColour(cr, internal::kRuleColour);
-    cairo_set_line_width(cr, 1.0);
-    cairo_move_to(cr, pad, std::floor(ry0) + 0.5);
-    cairo_line_to(cr, width - pad, std::floor(ry0) + 0.5);
-    cairo_stroke(cr);
+    internal::DrawHorizontalRule(cr, ry0, pad, width - pad);
     DrawText(cr, scene.tracks[r].label, pad, ry0 + 1.15 * font, font, 0.0, internal::kTextColour, false);
     const double cy0 = ry0 + label_h, cy1 = ry1 - error_h;
     if (geometry) {
@@ -617,13 +629,7 @@ Status RenderPngToBytes(const Scene& scene, const RenderOptions& options, std::s
     }
     for (size_t f = 0; f < frames; ++f) {
       const double cx0 = pad + f * cell_w, cx1 = cx0 + cell_w;
-      if (f > 0) {
-        internal::SetColour(cr, internal::kRuleColour);
-        cairo_set_line_width(cr, 1.0);
-        cairo_move_to(cr, std::floor(cx0) + 0.5, cy0);
-        cairo_line_to(cr, std::floor(cx0) + 0.5, ry1);
-        cairo_stroke(cr);
-      }
+      if (f > 0) internal::DrawVerticalRule(cr, cx0, cy0, ry1);
       std::vector<Eigen::Vector2d> joints =
           internal::DrawSkeletonCell(cr, prepared, r, f, cx0, cy0 + 1.2 * small, cx1, cy1, scale);
       DrawText(cr, fmt::format("f {}", scene.frame_numbers[f]), cx0 + 4, cy0 + small, small, 0.0,

@@ -69,6 +69,10 @@ double NiceStep(double approx);  // 1, 2 or 5 times a power of ten near approx
 CellFit FitCell(const Prepared& prepared, double x0, double y0, double x1, double y1, double scale = 0.0);
 void SetColour(cairo_t* cr, const Rgb& c);
 Rgb SideColour(Side side);
+// A 1 px rule between cells or rows, on the pixel grid (the fixed coordinate floored, plus
+// half a pixel, so it stays sharp).
+void DrawVerticalRule(cairo_t* cr, double x, double y0, double y1);
+void DrawHorizontalRule(cairo_t* cr, double y, double x0, double x1);
 // align_x: 0 left, 0.5 centre, 1 right of x. y is the baseline.
 void DrawText(cairo_t* cr, const std::string& text, double x, double y, double size, double align_x,
               const Rgb& colour, bool bold);
