@@ -94,6 +94,166 @@ Status GifError(const char* what, int code) {
   return Status::Error(fmt::format("render: GIF {}: {}", what, GifErrorString(code)));
 }
 
+// The screen (its palette) and the NETSCAPE2.0 extension that loops the animation forever.
+Status PutLoopingScreen(GifFileType* gif, int width, int height, const Palette& palette) {
+  EGifSetGifVersion(gif, true);
+  std::vector<GifColorType> colours(256);
+  for (int i = 0; i < 256; ++i) {
+    colours[i].Red = palette.colours[i][0];
+    colours[i].Green = palette.colours[i][1];
+    colours[i].Blue = palette.colours[i][2];
+  }
+  ColorMapObject* map = GifMakeMapObject(256, colours.data());
+  const int screen_ok = EGifPutScreenDesc(gif, width, height, 8, 0, map);
+  GifFreeMapObject(map);
+  if (screen_ok == GIF_ERROR) return GifError("screen", gif->Error);
+  // Loop forever: NETSCAPE2.0 application block, sub-block {1, count lo, count hi} with count 0.
+  const GifByteType netscape[] = {'N', 'E', 'T', 'S', 'C', 'A', 'P', 'E', '2', '.', '0'};
+  const GifByteType loop[] = {1, 0, 0};
+  if (EGifPutExtensionLeader(gif, APPLICATION_EXT_FUNC_CODE) == GIF_ERROR ||
+      EGifPutExtensionBlock(gif, sizeof netscape, netscape) == GIF_ERROR ||
+      EGifPutExtensionBlock(gif, sizeof loop, loop) == GIF_ERROR || EGifPutExtensionTrailer(gif) == GIF_ERROR) {
+    return GifError("loop extension", gif->Error);
+  }
+  return Status::Ok();
+}
+
+// Where the animation's parts go: title band, a panel per track, the error line.
+struct GifLayout {
+  int width = 0, height = 0, panels = 0;
+  double font = 0, small = 0, title_h = 0, label_h = 0, error_h = 0, panel_w = 0;
+  bool has_errors = false;
+};
+
+GifLayout LayOutGif(const Scene& scene, int width, int height) {
+  GifLayout l;
+  l.width = width;
+  l.height = height;
+  l.panels = static_cast<int>(scene.tracks.size());
+  l.font = std::clamp(height / 26.0, 9.0, 15.0);
+  l.small = std::clamp(0.85 * l.font, 8.0, 13.0);
+  l.title_h = 1.8 * l.font, l.label_h = 1.5 * l.font;
+  l.has_errors = !scene.error_deg.empty();
+  l.error_h = l.has_errors ? 1.6 * l.small : 0.0;
+  l.panel_w = static_cast<double>(width) / l.panels;
+  return l;
+}
+
+// Sheet frame `f`: title, frame number, and every panel with its caption and error line.
+void DrawGifFrame(cairo_t* cr, const Scene& scene, const internal::Prepared& prepared, const GifLayout& l, size_t f,
+                  double scale, DrawnGeometry* geometry) {
+  internal::SetColour(cr, kBackgroundColour);
+  cairo_paint(cr);
+  DrawText(cr, scene.title, 6, 1.3 * l.font, l.font, 0.0, internal::kTextColour, true);
+  DrawText(cr, fmt::format("frame {}", scene.frame_numbers[f]), l.width - 6, 1.3 * l.font, l.font, 1.0,
+           internal::kTextColour, false);
+  for (int p = 0; p < l.panels; ++p) {
+    const double x0 = p * l.panel_w, x1 = x0 + l.panel_w;
+    const double y0 = l.title_h + l.label_h;
+    const double y1 = l.height - l.error_h - 2;  // same for every panel: one camera
+    if (p > 0) internal::DrawVerticalRule(cr, x0, l.title_h, l.height);
+    cairo_save(cr);
+    cairo_rectangle(cr, x0, l.title_h, l.panel_w - 4, l.label_h);  // a long caption stops at its panel
+    cairo_clip(cr);
+    DrawText(cr, scene.tracks[p].label, x0 + 6, l.title_h + 1.1 * l.font, l.small, 0.0, internal::kTextColour, false);
+    cairo_restore(cr);
+    std::vector<Eigen::Vector2d> joints = internal::DrawSkeletonCell(cr, prepared, p, f, x0, y0, x1, y1, scale);
+    if (p == l.panels - 1 && l.has_errors) {
+      DrawText(cr, internal::ErrorText(scene.error_deg[f]), 0.5 * (x0 + x1), l.height - 0.5 * l.small, l.small, 0.5,
+               internal::kTextColour, false);
+    }
+    if (geometry) {
+      DrawnTrack& dt = geometry->tracks[p];
+      dt.x0 = x0, dt.y0 = y0, dt.x1 = x1, dt.y1 = y1;
+      dt.joint_px.push_back(std::move(joints));
+    }
+  }
+}
+
+// The drawn surface as palette indices, row by row.
+void ToPaletteIndices(cairo_surface_t* surface, const Palette& palette, int width, int height,
+                      std::vector<GifByteType>* indices) {
+  const unsigned char* data = cairo_image_surface_get_data(surface);
+  const int stride = cairo_image_surface_get_stride(surface);
+  for (int y = 0; y < height; ++y) {
+    const auto* px = reinterpret_cast<const std::uint32_t*>(data + static_cast<size_t>(y) * stride);
+    GifByteType* out_row = indices->data() + static_cast<size_t>(y) * width;
+    for (int x = 0; x < width; ++x) {
+      const std::uint32_t v = px[x];  // RGB24: 0x00RRGGBB in native order
+      const int r = (v >> 19) & 31, g = (v >> 11) & 31, b = (v >> 3) & 31;
+      out_row[x] = palette.lut[(r << 10) | (g << 5) | b];
+    }
+  }
+}
+
+struct Rect {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // half-open
+};
+
+// The rectangle that changed since the previous frame (one unchanged pixel when none did).
+Rect ChangedRect(const std::vector<GifByteType>& indices, const std::vector<GifByteType>& previous, int width,
+                 int height) {
+  Rect r{width, height, 0, 0};
+  for (int y = 0; y < height; ++y) {
+    const size_t o = static_cast<size_t>(y) * width;
+    for (int x = 0; x < width; ++x) {
+      if (indices[o + x] != previous[o + x]) {
+        r.x0 = std::min(r.x0, x), r.x1 = std::max(r.x1, x + 1);
+        r.y0 = std::min(r.y0, y), r.y1 = std::max(r.y1, y + 1);
+      }
+    }
+  }
+  if (r.x1 <= r.x0) r = Rect{0, 0, 1, 1};
+  return r;
+}
+
+// One frame: its delay, then the pixels of `rect` (frames stay in place: DISPOSE_DO_NOT).
+Status PutGifFrame(GifFileType* gif, const std::vector<GifByteType>& indices, int width, const Rect& rect,
+                   int delay_cs) {
+  GraphicsControlBlock gcb;
+  gcb.DisposalMode = DISPOSE_DO_NOT;
+  gcb.UserInputFlag = false;
+  gcb.DelayTime = delay_cs;
+  gcb.TransparentColor = NO_TRANSPARENT_COLOR;
+  GifByteType gcb_bytes[4];
+  EGifGCBToExtension(&gcb, gcb_bytes);
+  if (EGifPutExtension(gif, GRAPHICS_EXT_FUNC_CODE, 4, gcb_bytes) == GIF_ERROR ||
+      EGifPutImageDesc(gif, rect.x0, rect.y0, rect.x1 - rect.x0, rect.y1 - rect.y0, false, nullptr) == GIF_ERROR) {
+    return GifError("frame", gif->Error);
+  }
+  for (int y = rect.y0; y < rect.y1; ++y) {
+    const GifByteType* line = indices.data() + static_cast<size_t>(y) * width + rect.x0;
+    if (EGifPutLine(gif, const_cast<GifByteType*>(line), rect.x1 - rect.x0) == GIF_ERROR) {
+      return GifError("pixels", gif->Error);
+    }
+  }
+  return Status::Ok();
+}
+
+// Every sheet frame drawn, mapped onto the palette and written as only what changed.
+Status PutGifFrames(GifFileType* gif, cairo_t* cr, cairo_surface_t* surface, const Scene& scene,
+                    const internal::Prepared& prepared, const Palette& palette, const GifLayout& l,
+                    DrawnGeometry* geometry) {
+  const double scale =
+      internal::FitCell(prepared, 0, l.title_h + l.label_h, l.panel_w, l.height - l.error_h - 2).scale;
+  std::vector<GifByteType> indices(static_cast<size_t>(l.width) * l.height), previous(indices.size());
+  double clock_s = 0.0;  // GIF delays are in 1/100 s: carry the rounding so long clips keep time
+  int emitted_cs = 0;
+  for (size_t f = 0; f < scene.frame_numbers.size(); ++f) {
+    DrawGifFrame(cr, scene, prepared, l, f, scale, geometry);
+    cairo_surface_flush(surface);
+    clock_s += scene.gif_frame_time_s;
+    const int due_cs = static_cast<int>(std::lround(clock_s * 100.0));
+    const int delay_cs = std::clamp(due_cs - emitted_cs, 2, 65535);  // browsers slow down delays under 2
+    emitted_cs += delay_cs;
+    ToPaletteIndices(surface, palette, l.width, l.height, &indices);
+    const Rect rect = f > 0 ? ChangedRect(indices, previous, l.width, l.height) : Rect{0, 0, l.width, l.height};
+    if (Status s = PutGifFrame(gif, indices, l.width, rect, delay_cs); !s.ok()) return s;
+    previous.swap(indices);
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::string* gif_bytes,
@@ -110,7 +270,6 @@ Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::s
   }
   const internal::Prepared prepared = internal::Prepare(scene, options);
   const Palette palette = BuildPalette(scene);
-
   std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
       cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height), cairo_surface_destroy);
   std::unique_ptr<cairo_t, decltype(&cairo_destroy)> context(cairo_create(surface.get()), cairo_destroy);
@@ -122,132 +281,22 @@ Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::s
     cairo_set_font_options(cr, fo);
     cairo_font_options_destroy(fo);
   }
-
-  gif_bytes->clear();
-  int error = 0;
-  GifFileType* gif = EGifOpen(gif_bytes, AppendToString, &error);
-  if (!gif) return GifError("open", error);
-  // Closes on every path; EGifCloseFile frees `gif` even when it fails.
-  auto close = [&](Status status) {
-    int close_error = 0;
-    if (EGifCloseFile(gif, &close_error) == GIF_ERROR && status.ok()) status = GifError("close", close_error);
-    return status;
-  };
-  EGifSetGifVersion(gif, true);
-  std::vector<GifColorType> colours(256);
-  for (int i = 0; i < 256; ++i) {
-    colours[i].Red = palette.colours[i][0];
-    colours[i].Green = palette.colours[i][1];
-    colours[i].Blue = palette.colours[i][2];
-  }
-  ColorMapObject* map = GifMakeMapObject(256, colours.data());
-  const int screen_ok = EGifPutScreenDesc(gif, width, height, 8, 0, map);
-  GifFreeMapObject(map);
-  if (screen_ok == GIF_ERROR) return close(GifError("screen", gif->Error));
-
-  // Loop forever: NETSCAPE2.0 application block, sub-block {1, count lo, count hi} with count 0.
-  const GifByteType netscape[] = {'N', 'E', 'T', 'S', 'C', 'A', 'P', 'E', '2', '.', '0'};
-  const GifByteType loop[] = {1, 0, 0};
-  if (EGifPutExtensionLeader(gif, APPLICATION_EXT_FUNC_CODE) == GIF_ERROR ||
-      EGifPutExtensionBlock(gif, sizeof netscape, netscape) == GIF_ERROR ||
-      EGifPutExtensionBlock(gif, sizeof loop, loop) == GIF_ERROR || EGifPutExtensionTrailer(gif) == GIF_ERROR) {
-    return close(GifError("loop extension", gif->Error));
-  }
-
-  const size_t frames = scene.frame_numbers.size();
-  const double font = std::clamp(height / 26.0, 9.0, 15.0);
-  const double small = std::clamp(0.85 * font, 8.0, 13.0);
-  const double title_h = 1.8 * font, label_h = 1.5 * font;
-  const bool has_errors = !scene.error_deg.empty();
-  const double error_h = has_errors ? 1.6 * small : 0.0;
-  const double panel_w = static_cast<double>(width) / panels;
   if (geometry) {
     geometry->width_px = width;
     geometry->height_px = height;
     geometry->tracks.assign(panels, DrawnTrack());
   }
-  const double scale = internal::FitCell(prepared, 0, title_h + label_h, panel_w, height - error_h - 2).scale;
-  std::vector<GifByteType> indices(static_cast<size_t>(width) * height), previous(indices.size());
-  double clock_s = 0.0;   // GIF delays are in 1/100 s: carry the rounding so long clips keep time
-  int emitted_cs = 0;
-  for (size_t f = 0; f < frames; ++f) {
-    internal::SetColour(cr, kBackgroundColour);
-    cairo_paint(cr);
-    DrawText(cr, scene.title, 6, 1.3 * font, font, 0.0, internal::kTextColour, true);
-    DrawText(cr, fmt::format("frame {}", scene.frame_numbers[f]), width - 6, 1.3 * font, font, 1.0,
-             internal::kTextColour, false);
-    for (int p = 0; p < panels; ++p) {
-      const double x0 = p * panel_w, x1 = x0 + panel_w;
-      const double y0 = title_h + label_h;
-      const double y1 = height - error_h - 2;  // same for every panel: one camera
-      if (p > 0) internal::DrawVerticalRule(cr, x0, title_h, height);
-      cairo_save(cr);
-      cairo_rectangle(cr, x0, title_h, panel_w - 4, label_h);  // a long caption stops at its panel
-      cairo_clip(cr);
-      DrawText(cr, scene.tracks[p].label, x0 + 6, title_h + 1.1 * font, small, 0.0, internal::kTextColour, false);
-      cairo_restore(cr);
-      std::vector<Eigen::Vector2d> joints = internal::DrawSkeletonCell(cr, prepared, p, f, x0, y0, x1, y1, scale);
-      if (p == panels - 1 && has_errors) {
-        DrawText(cr, internal::ErrorText(scene.error_deg[f]), 0.5 * (x0 + x1), height - 0.5 * small, small, 0.5,
-                 internal::kTextColour, false);
-      }
-      if (geometry) {
-        DrawnTrack& dt = geometry->tracks[p];
-        dt.x0 = x0, dt.y0 = y0, dt.x1 = x1, dt.y1 = y1;
-        dt.joint_px.push_back(std::move(joints));
-      }
-    }
-    cairo_surface_flush(surface.get());
-
-    clock_s += scene.gif_frame_time_s;
-    const int due_cs = static_cast<int>(std::lround(clock_s * 100.0));
-    const int delay_cs = std::clamp(due_cs - emitted_cs, 2, 65535);  // browsers slow down delays under 2
-    emitted_cs += delay_cs;
-    // Map to palette indices, then write only the rectangle that changed since the last
-    // frame (frames stay in place: DISPOSE_DO_NOT), which keeps long clips small.
-    const unsigned char* data = cairo_image_surface_get_data(surface.get());
-    const int stride = cairo_image_surface_get_stride(surface.get());
-    for (int y = 0; y < height; ++y) {
-      const auto* px = reinterpret_cast<const std::uint32_t*>(data + static_cast<size_t>(y) * stride);
-      GifByteType* out_row = indices.data() + static_cast<size_t>(y) * width;
-      for (int x = 0; x < width; ++x) {
-        const std::uint32_t v = px[x];  // RGB24: 0x00RRGGBB in native order
-        const int r = (v >> 19) & 31, g = (v >> 11) & 31, b = (v >> 3) & 31;
-        out_row[x] = palette.lut[(r << 10) | (g << 5) | b];
-      }
-    }
-    int rx0 = 0, ry0 = 0, rx1 = width, ry1 = height;  // half-open
-    if (f > 0) {
-      rx0 = width, ry0 = height, rx1 = 0, ry1 = 0;
-      for (int y = 0; y < height; ++y) {
-        const size_t o = static_cast<size_t>(y) * width;
-        for (int x = 0; x < width; ++x) {
-          if (indices[o + x] != previous[o + x]) {
-            rx0 = std::min(rx0, x), rx1 = std::max(rx1, x + 1);
-            ry0 = std::min(ry0, y), ry1 = std::max(ry1, y + 1);
-          }
-        }
-      }
-      if (rx1 <= rx0) rx0 = 0, ry0 = 0, rx1 = 1, ry1 = 1;  // nothing changed: one unchanged pixel
-    }
-    GraphicsControlBlock gcb;
-    gcb.DisposalMode = DISPOSE_DO_NOT;
-    gcb.UserInputFlag = false;
-    gcb.DelayTime = delay_cs;
-    gcb.TransparentColor = NO_TRANSPARENT_COLOR;
-    GifByteType gcb_bytes[4];
-    EGifGCBToExtension(&gcb, gcb_bytes);
-    if (EGifPutExtension(gif, GRAPHICS_EXT_FUNC_CODE, 4, gcb_bytes) == GIF_ERROR ||
-        EGifPutImageDesc(gif, rx0, ry0, rx1 - rx0, ry1 - ry0, false, nullptr) == GIF_ERROR) {
-      return close(GifError("frame", gif->Error));
-    }
-    for (int y = ry0; y < ry1; ++y) {
-      GifByteType* line = indices.data() + static_cast<size_t>(y) * width + rx0;
-      if (EGifPutLine(gif, line, rx1 - rx0) == GIF_ERROR) return close(GifError("pixels", gif->Error));
-    }
-    previous.swap(indices);
-  }
-  return close(Status::Ok());
+  gif_bytes->clear();
+  int error = 0;
+  GifFileType* gif = EGifOpen(gif_bytes, AppendToString, &error);
+  if (!gif) return GifError("open", error);
+  Status status = PutLoopingScreen(gif, width, height, palette);
+  if (status.ok()) status = PutGifFrames(gif, cr, surface.get(), scene, prepared, palette,
+                                         LayOutGif(scene, width, height), geometry);
+  // EGifCloseFile frees `gif` even when it fails.
+  int close_error = 0;
+  if (EGifCloseFile(gif, &close_error) == GIF_ERROR && status.ok()) status = GifError("close", close_error);
+  return status;
 }
 
 }  // namespace bvhfit::render

@@ -164,110 +164,129 @@ Status ValidateScene(const Scene& scene) {
 
 namespace internal {
 
-Prepared Prepare(const Scene& scene, const RenderOptions& options) {
-  Prepared out;
-  const Vec3 up = UpVector(scene.up);
-  const size_t frames = scene.frame_numbers.size();
+namespace {
 
-  for (const Track& track : scene.tracks) {
-    PreparedTrack pt;
-    pt.planted = track.planted;
-    const Skeleton& sk = track.skeleton;
-    const int n = sk.size();
-    const Mat3 m = track.scale * track.drawing_from_track_axes;
-    pt.sides = track.sides.empty() ? ClassifySides(sk, scene.up) : track.sides;
-    auto drawn = [&](int j) { return track.drawn.empty() || track.drawn[j]; };
+// A track's drawn joints (dots), its bones (to drawn parents, then to End Sites) and the
+// End Sites as points after the joints; the followed root.
+void TrackBones(const Track& track, PreparedTrack* pt, std::vector<std::pair<int, Vec3>>* end_sites) {
+  const Skeleton& sk = track.skeleton;
+  const int n = sk.size();
+  auto drawn = [&](int j) { return track.drawn.empty() || track.drawn[j]; };
+  int root = -1;
+  for (int j = 0; j < n; ++j) {
+    if (!drawn(j)) continue;
+    if (root < 0) root = j;
+    pt->dots.push_back(j);
+    const int p = sk.parents[j];
+    if (p != kNoParent && drawn(p)) pt->bones.push_back(Bone{p, j, pt->sides[j]});
+  }
+  for (int j = 0; j < n && j < static_cast<int>(sk.end_sites.size()); ++j) {
+    if (!drawn(j)) continue;
+    for (const Vec3& e : sk.end_sites[j]) {
+      pt->bones.push_back(Bone{j, n + static_cast<int>(end_sites->size()), pt->sides[j]});
+      end_sites->emplace_back(j, e);
+    }
+  }
+  if (root < 0) root = 0;
+  if (track.follow_joint >= 0 && track.follow_joint < n) root = track.follow_joint;
+  pt->root = root;
+  pt->num_joints = n;
+}
 
-    // Point indices: joints first, then End Sites.
-    int root = -1;
+// Extent along `up` of the drawn points seen so far.
+struct UpRange {
+  double lo = std::numeric_limits<double>::infinity(), hi = -std::numeric_limits<double>::infinity();
+  void Add(double v) { lo = std::min(lo, v), hi = std::max(hi, v); }
+};
+
+// Per frame: the points in drawing axes with the followed root's horizontal position taken
+// off (kept as the shift), and the drawn points' extent along up.
+void TrackFramePoints(const Track& track, const std::vector<std::pair<int, Vec3>>& end_sites, const Vec3& up,
+                      bool follow_root, PreparedTrack* pt, UpRange* range) {
+  const int n = track.skeleton.size();
+  const Mat3 m = track.scale * track.drawing_from_track_axes;
+  auto drawn = [&](int j) { return track.drawn.empty() || track.drawn[j]; };
+  for (const std::vector<Transform>& world : track.world_from_joint) {
+    std::vector<Vec3> pts(n + end_sites.size());
+    for (int j = 0; j < n; ++j) pts[j] = m * world[j].translation;
+    for (size_t e = 0; e < end_sites.size(); ++e) {
+      pts[n + e] = m * world[end_sites[e].first].Apply(end_sites[e].second);
+    }
+    Vec3 shift = Vec3::Zero();
+    if (follow_root) shift = pts[pt->root] - up * up.dot(pts[pt->root]);
+    for (Vec3& p : pts) p -= shift;
     for (int j = 0; j < n; ++j) {
-      if (!drawn(j)) continue;
-      if (root < 0) root = j;
-      pt.dots.push_back(j);
-      const int p = sk.parents[j];
-      if (p != kNoParent && drawn(p)) pt.bones.push_back(Bone{p, j, pt.sides[j]});
+      if (drawn(j)) range->Add(up.dot(pts[j]));
     }
-    std::vector<std::pair<int, Vec3>> end_sites;  // joint, local offset
-    for (int j = 0; j < n && j < static_cast<int>(sk.end_sites.size()); ++j) {
-      if (!drawn(j)) continue;
-      for (const Vec3& e : sk.end_sites[j]) {
-        pt.bones.push_back(Bone{j, n + static_cast<int>(end_sites.size()), pt.sides[j]});
-        end_sites.emplace_back(j, e);
-      }
-    }
-    if (root < 0) root = 0;
-    if (track.follow_joint >= 0 && track.follow_joint < n) root = track.follow_joint;
-
-    double up_min = std::numeric_limits<double>::infinity(), up_max = -up_min;
-    for (size_t f = 0; f < frames; ++f) {
-      const std::vector<Transform>& world = track.world_from_joint[f];
-      std::vector<Vec3> pts(n + end_sites.size());
-      for (int j = 0; j < n; ++j) pts[j] = m * world[j].translation;
-      for (size_t e = 0; e < end_sites.size(); ++e) {
-        pts[n + e] = m * world[end_sites[e].first].Apply(end_sites[e].second);
-      }
-      Vec3 shift = Vec3::Zero();
-      if (options.follow_root) shift = pts[root] - up * up.dot(pts[root]);
-      for (Vec3& p : pts) p -= shift;
-      for (int j = 0; j < n; ++j) {
-        if (!drawn(j)) continue;
-        up_min = std::min(up_min, up.dot(pts[j]));
-        up_max = std::max(up_max, up.dot(pts[j]));
-      }
-      for (size_t e = 0; e < end_sites.size(); ++e) {
-        up_min = std::min(up_min, up.dot(pts[n + e]));
-        up_max = std::max(up_max, up.dot(pts[n + e]));
-      }
-      pt.points.push_back(std::move(pts));
-      pt.shift.push_back(shift);
-    }
-    double rest_floor = std::numeric_limits<double>::infinity();
-    if (track.mesh) {
-      pt.mesh = track.mesh.get();
-      std::vector<Vec3> skinned;
-      for (size_t f = 0; f < frames; ++f) {
-        SkinVertices(*track.mesh, track.world_from_joint[f], &skinned);
-        for (Vec3& v : skinned) {
-          v = m * v - pt.shift[f];
-          up_min = std::min(up_min, up.dot(v));
-          up_max = std::max(up_max, up.dot(v));
-        }
-        pt.mesh_points.push_back(skinned);
-      }
-      for (const Vec3& v : track.mesh->rest_positions) rest_floor = std::min(rest_floor, up.dot(m * v));
-    }
-    pt.height = std::max(up_max - up_min, 1e-9);
-    // The ground: the drawing axes' zero when the feet are near it (so floating or sinking
-    // shows), else the lowest point of the clip. A mesh stands on its rest floor, so feet
-    // that sink below it show as sinking.
-    pt.ground = std::abs(up_min) <= 0.25 * pt.height ? 0.0 : up_min;
-    if (std::isfinite(rest_floor)) pt.ground = rest_floor;
-    pt.root = root;
-    pt.num_joints = n;
-    out.tracks.push_back(std::move(pt));
+    for (size_t e = 0; e < end_sites.size(); ++e) range->Add(up.dot(pts[n + e]));
+    pt->points.push_back(std::move(pts));
+    pt->shift.push_back(shift);
   }
+}
 
-  // Lateral axis from the target's first drawn pose (its left minus its right), so "front"
-  // looks at the character's face at the start of the clip whatever way the rig faces.
-  Vec3 left = scene.up == UpAxis::kY ? Vec3(Vec3::UnitX()) : Vec3(-Vec3::UnitX());
-  {
-    const PreparedTrack& pt = out.tracks.back();
-    Vec3 sum_left = Vec3::Zero(), sum_right = Vec3::Zero();
-    int num_left = 0, num_right = 0;
-    for (int j : pt.dots) {
-      const Vec3& p = pt.points[0][j];
-      if (pt.sides[j] == Side::kLeft) sum_left += p, ++num_left;
-      if (pt.sides[j] == Side::kRight) sum_right += p, ++num_right;
+// A meshed track's skinned vertices per frame (drawing axes, shifted as the points) and its
+// rest floor along up (infinity without a mesh).
+double TrackMeshPoints(const Track& track, const Vec3& up, PreparedTrack* pt, UpRange* range) {
+  if (!track.mesh) return std::numeric_limits<double>::infinity();
+  const Mat3 m = track.scale * track.drawing_from_track_axes;
+  pt->mesh = track.mesh.get();
+  std::vector<Vec3> skinned;
+  for (size_t f = 0; f < track.world_from_joint.size(); ++f) {
+    SkinVertices(*track.mesh, track.world_from_joint[f], &skinned);
+    for (Vec3& v : skinned) {
+      v = m * v - pt->shift[f];
+      range->Add(up.dot(v));
     }
-    if (num_left > 0 && num_right > 0) {
-      Vec3 d = sum_left / num_left - sum_right / num_right;
-      d -= up * up.dot(d);
-      if (d.norm() > 1e-9) left = d.normalized();
-    }
+    pt->mesh_points.push_back(skinned);
   }
-  const Vec3 forward = left.cross(up);
+  double rest_floor = std::numeric_limits<double>::infinity();
+  for (const Vec3& v : track.mesh->rest_positions) rest_floor = std::min(rest_floor, up.dot(m * v));
+  return rest_floor;
+}
+
+PreparedTrack PrepareTrack(const Track& track, UpAxis up_axis, bool follow_root) {
+  const Vec3 up = UpVector(up_axis);
+  PreparedTrack pt;
+  pt.planted = track.planted;
+  pt.sides = track.sides.empty() ? ClassifySides(track.skeleton, up_axis) : track.sides;
+  std::vector<std::pair<int, Vec3>> end_sites;  // joint, local offset
+  TrackBones(track, &pt, &end_sites);
+  UpRange range;
+  TrackFramePoints(track, end_sites, up, follow_root, &pt, &range);
+  const double rest_floor = TrackMeshPoints(track, up, &pt, &range);
+  pt.height = std::max(range.hi - range.lo, 1e-9);
+  // The ground: the drawing axes' zero when the feet are near it (so floating or sinking
+  // shows), else the lowest point of the clip. A mesh stands on its rest floor, so feet
+  // that sink below it show as sinking.
+  pt.ground = std::abs(range.lo) <= 0.25 * pt.height ? 0.0 : range.lo;
+  if (std::isfinite(rest_floor)) pt.ground = rest_floor;
+  return pt;
+}
+
+// Lateral axis from the target's first drawn pose (its left minus its right), so "front"
+// looks at the character's face at the start of the clip whatever way the rig faces.
+Vec3 LateralAxis(const PreparedTrack& pt, UpAxis up_axis) {
+  const Vec3 up = UpVector(up_axis);
+  Vec3 left = up_axis == UpAxis::kY ? Vec3(Vec3::UnitX()) : Vec3(-Vec3::UnitX());
+  Vec3 sum_left = Vec3::Zero(), sum_right = Vec3::Zero();
+  int num_left = 0, num_right = 0;
+  for (int j : pt.dots) {
+    const Vec3& p = pt.points[0][j];
+    if (pt.sides[j] == Side::kLeft) sum_left += p, ++num_left;
+    if (pt.sides[j] == Side::kRight) sum_right += p, ++num_right;
+  }
+  if (num_left > 0 && num_right > 0) {
+    Vec3 d = sum_left / num_left - sum_right / num_right;
+    d -= up * up.dot(d);
+    if (d.norm() > 1e-9) left = d.normalized();
+  }
+  return left;
+}
+
+// The orthographic camera of `view` for a character with these axes.
+Camera ViewCamera(View view, const Vec3& up, const Vec3& left, const Vec3& forward) {
   Vec3 toward = forward, hint = up;
-  switch (options.view) {
+  switch (view) {
     case View::kFront: break;
     case View::kSide: toward = left; break;
     case View::kTop: toward = up, hint = -forward; break;
@@ -277,24 +296,25 @@ Prepared Prepare(const Scene& scene, const RenderOptions& options) {
       break;
     }
   }
-  out.camera.right = hint.cross(toward).normalized();
-  out.camera.up = toward.cross(out.camera.right);
-  out.camera.toward = toward;
-  out.up = up;
-  out.left = left;
-  out.forward = forward;
+  Camera camera;
+  camera.right = hint.cross(toward).normalized();
+  camera.up = toward.cross(camera.right);
+  camera.toward = toward;
+  return camera;
+}
 
-  // Union bounding box in screen units over every track and frame, with each track's ground
-  // under its root so the ground line is in view.
+// Union bounding box in screen units over every track and frame, with each track's ground
+// under its root so the ground line is in view.
+void ScreenBounds(const Scene& scene, Prepared* out) {
   Eigen::Vector2d lo(std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity());
   Eigen::Vector2d hi = -lo;
   auto grow = [&](const Vec3& p) {
-    const Eigen::Vector2d s = out.camera.Screen(p);
+    const Eigen::Vector2d s = out->camera.Screen(p);
     lo = lo.cwiseMin(s);
     hi = hi.cwiseMax(s);
   };
-  for (size_t t = 0; t < out.tracks.size(); ++t) {
-    const PreparedTrack& pt = out.tracks[t];
+  for (size_t t = 0; t < out->tracks.size(); ++t) {
+    const PreparedTrack& pt = out->tracks[t];
     for (const std::vector<Vec3>& pts : pt.mesh_points) {
       for (const Vec3& v : pts) grow(v);
     }
@@ -302,11 +322,23 @@ Prepared Prepare(const Scene& scene, const RenderOptions& options) {
       for (int j : pt.dots) grow(pts[j]);
       for (size_t k = scene.tracks[t].skeleton.size(); k < pts.size(); ++k) grow(pts[k]);
       const Vec3 r = pts[pt.root];
-      grow(r - up * (up.dot(r) - pt.ground));
+      grow(r - out->up * (out->up.dot(r) - pt.ground));
     }
   }
-  out.screen_lo = lo;
-  out.screen_hi = hi;
+  out->screen_lo = lo;
+  out->screen_hi = hi;
+}
+
+}  // namespace
+
+Prepared Prepare(const Scene& scene, const RenderOptions& options) {
+  Prepared out;
+  for (const Track& track : scene.tracks) out.tracks.push_back(PrepareTrack(track, scene.up, options.follow_root));
+  out.up = UpVector(scene.up);
+  out.left = LateralAxis(out.tracks.back(), scene.up);
+  out.forward = out.left.cross(out.up);
+  out.camera = ViewCamera(options.view, out.up, out.left, out.forward);
+  ScreenBounds(scene, &out);
   double max_height = 0.0;
   for (const PreparedTrack& pt : out.tracks) max_height = std::max(max_height, pt.height);
   out.grid_spacing = NiceStep(max_height / 3.0);
@@ -420,20 +452,13 @@ void DrawMesh(cairo_t* cr, const Prepared& prepared, const SkinnedMesh& mesh, co
   cairo_set_antialias(cr, antialias);
 }
 
-std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepared, int track, size_t frame,
-                                              double x0, double y0, double x1, double y1, double scale) {
-  const PreparedTrack& pt = prepared.tracks[track];
-  const CellFit fit = FitCell(prepared, x0, y0, x1, y1, scale);
-  const Camera& cam = prepared.camera;
-  auto px = [&](const Vec3& p) { return fit.Pixel(cam.Screen(p)); };
+namespace {
 
-  cairo_save(cr);
-  cairo_rectangle(cr, x0, y0, x1 - x0, y1 - y0);
-  cairo_clip(cr);
-  cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
-
-  // Ground grid, fixed in the world: it moves by the followed root's shift.
-  const std::vector<Vec3>& pts = pt.points[frame];
+// The ground grid, fixed in the world: it moves by the followed root's shift. Seen edge-on
+// (front, side) it is a darker line under the feet.
+template <typename ToPixel>
+void DrawGroundGrid(cairo_t* cr, const Prepared& prepared, const PreparedTrack& pt, size_t frame, double line_px,
+                    const ToPixel& px) {
   const Vec3& shift = pt.shift[frame];
   const double s = prepared.grid_spacing;
   double lmin = 1e300, lmax = -1e300, fmin = 1e300, fmax = -1e300;
@@ -449,7 +474,6 @@ std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepa
   lmin -= margin, lmax += margin, fmin -= margin, fmax += margin;
   const Vec3 ground = prepared.up * pt.ground;
   const double shift_l = shift.dot(prepared.left), shift_f = shift.dot(prepared.forward);
-  const double line_px = std::max(1.0, std::min(x1 - x0, y1 - y0) / 300.0);
   cairo_set_line_width(cr, line_px);
   SetColour(cr, kGridColour);
   auto grid_line = [&](const Vec3& a, const Vec3& b) {
@@ -471,28 +495,23 @@ std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepa
   }
   cairo_stroke(cr);
   if (std::abs(prepared.camera.toward.dot(prepared.up)) < 1e-6) {
-    // The ground seen edge-on (front, side): a darker line under the feet.
     SetColour(cr, kGroundColour);
     cairo_set_line_width(cr, 1.5 * line_px);
     grid_line(ground + lmin * prepared.left + (0.5 * (fmin + fmax)) * prepared.forward,
               ground + lmax * prepared.left + (0.5 * (fmin + fmax)) * prepared.forward);
     cairo_stroke(cr);
   }
+}
 
-  if (pt.mesh) {
-    DrawMesh(cr, prepared, *pt.mesh, pt.mesh_points[frame], px);
-    cairo_restore(cr);
-    std::vector<Eigen::Vector2d> joints;
-    for (int j = 0; j < pt.num_joints; ++j) joints.push_back(px(pts[j]));
-    return joints;
-  }
-
-  // Bones far to near, so the near limb is on top.
-  const double cell = std::min(x1 - x0, y1 - y0);
-  const double bone_px = std::clamp(cell / 90.0, 1.6, 4.0);
+// Sticks: bones far to near (so the near limb is on top), a dot per drawn joint, and a
+// green dot on the ground under each planted foot.
+template <typename ToPixel>
+void DrawSticks(cairo_t* cr, const Prepared& prepared, const PreparedTrack& pt, size_t frame, double bone_px,
+                const ToPixel& px) {
+  const std::vector<Vec3>& pts = pt.points[frame];
   std::vector<std::pair<double, int>> order;
   for (size_t b = 0; b < pt.bones.size(); ++b) {
-    const double depth = cam.toward.dot(pts[pt.bones[b].from] + pts[pt.bones[b].to]);
+    const double depth = prepared.camera.toward.dot(pts[pt.bones[b].from] + pts[pt.bones[b].to]);
     order.emplace_back(depth, static_cast<int>(b));
   }
   std::sort(order.begin(), order.end());
@@ -520,10 +539,29 @@ std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepa
       cairo_fill(cr);
     }
   }
-  cairo_restore(cr);
+}
 
+}  // namespace
+
+std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepared, int track, size_t frame,
+                                              double x0, double y0, double x1, double y1, double scale) {
+  const PreparedTrack& pt = prepared.tracks[track];
+  const CellFit fit = FitCell(prepared, x0, y0, x1, y1, scale);
+  auto px = [&](const Vec3& p) { return fit.Pixel(prepared.camera.Screen(p)); };
+  cairo_save(cr);
+  cairo_rectangle(cr, x0, y0, x1 - x0, y1 - y0);
+  cairo_clip(cr);
+  cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
+  const double cell = std::min(x1 - x0, y1 - y0);
+  DrawGroundGrid(cr, prepared, pt, frame, std::max(1.0, cell / 300.0), px);
+  if (pt.mesh) {
+    DrawMesh(cr, prepared, *pt.mesh, pt.mesh_points[frame], px);
+  } else {
+    DrawSticks(cr, prepared, pt, frame, std::clamp(cell / 90.0, 1.6, 4.0), px);
+  }
+  cairo_restore(cr);
   std::vector<Eigen::Vector2d> joints;
-  for (int j = 0; j < pt.num_joints; ++j) joints.push_back(px(pts[j]));
+  for (int j = 0; j < pt.num_joints; ++j) joints.push_back(px(pt.points[frame][j]));
   return joints;
 }
 
