@@ -90,6 +90,57 @@ void SetRotation(const RawBvh& bvh, const std::string& name, double z, double y,
   std::abort();
 }
 
+// Frame `f` of the walk at `fps`: the root's path and every joint's rotation in its row.
+void PoseWalkFrame(RawBvh* bvh, std::int64_t f, double fps) {
+  const double hip_height = 1.8 + 7.2 + 7.2 + 0.5;  // legs straight down in the zero pose
+  const double speed = 20.0;                         // units per second (~1.2 m/s at ~6 cm per unit)
+  const double cycle_s = 1.0;                        // two steps
+  const double t = static_cast<double>(f) / fps;
+  const double phase = 2 * kPi * t / cycle_s;  // left leg swings forward while sin(phase) rises
+  const double s = std::sin(phase), c = std::cos(phase);
+  double* row = bvh->Row(f);
+  row[0] = 0.4 * s;                                        // side sway towards the stance leg
+  row[1] = hip_height - 0.35 + 0.25 * std::cos(2 * phase);  // bob twice per cycle
+  row[2] = speed * t;
+  SetRotation(*bvh, "Hips", 2.0 * s, 5.0 * s, 3.0, row);  // tilt, twist, slight forward lean
+  // Hip flexion: a negative X rotation swings the leg forward (+Z). Knees bend in swing.
+  const double left_knee = 5 + 40 * std::pow(std::max(0.0, c), 2);
+  const double right_knee = 5 + 40 * std::pow(std::max(0.0, -c), 2);
+  SetRotation(*bvh, "LeftUpLeg", 0, 0, -25 * s - 3, row);
+  SetRotation(*bvh, "RightUpLeg", 0, 0, 25 * s - 3, row);
+  SetRotation(*bvh, "LeftLeg", 0, 0, left_knee, row);
+  SetRotation(*bvh, "RightLeg", 0, 0, right_knee, row);
+  SetRotation(*bvh, "LeftFoot", 0, 0, -8 * s - 0.4 * left_knee, row);
+  SetRotation(*bvh, "RightFoot", 0, 0, 8 * s - 0.4 * right_knee, row);
+  SetRotation(*bvh, "Spine", 0, -4 * s, -1, row);  // counter-twist against the pelvis
+  SetRotation(*bvh, "Neck1", 0, -1 * s, 2, row);
+  // Arms down from the T (Z by -+75 deg), swinging against the legs about the arm's Y.
+  SetRotation(*bvh, "LeftArm", -75, 20 * s, 0, row);
+  SetRotation(*bvh, "RightArm", 75, 20 * s, 0, row);
+  SetRotation(*bvh, "LeftForeArm", 0, -15 - 8 * std::max(0.0, -s), 0, row);
+  SetRotation(*bvh, "RightForeArm", 0, 15 + 8 * std::max(0.0, s), 0, row);
+}
+
+// The walk as a BVH file with 4 decimals, atomically; false after saying why.
+bool WriteWalk(const RawBvh& bvh, const std::string& out) {
+  AtomicFile file;
+  if (Status st = file.Open(out); !st) {
+    std::fprintf(stderr, "bvhfit-gen walk: %s\n", st.message().c_str());
+    return false;
+  }
+  BvhWriteOptions options;
+  options.decimals = 4;
+  if (Status st = WriteBvh(bvh, options, file.stream()); !st) {
+    std::fprintf(stderr, "bvhfit-gen walk: %s: %s\n", out.c_str(), st.message().c_str());
+    return false;
+  }
+  if (Status st = file.Commit(); !st) {
+    std::fprintf(stderr, "bvhfit-gen walk: %s\n", st.message().c_str());
+    return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 int GenWalk(const Args& args) {
@@ -116,50 +167,8 @@ int GenWalk(const Args& args) {
   bvh.num_frames = static_cast<std::int64_t>(std::llround(seconds * fps));
   bvh.declared_frames = bvh.num_frames;
   bvh.values.assign(static_cast<size_t>(bvh.num_frames * bvh.num_columns), 0.0);
-  const double hip_height = 1.8 + 7.2 + 7.2 + 0.5;  // legs straight down in the zero pose
-  const double speed = 20.0;                         // units per second (~1.2 m/s at ~6 cm per unit)
-  const double cycle_s = 1.0;                        // two steps
-  for (std::int64_t f = 0; f < bvh.num_frames; ++f) {
-    const double t = static_cast<double>(f) / fps;
-    const double phase = 2 * kPi * t / cycle_s;  // left leg swings forward while sin(phase) rises
-    const double s = std::sin(phase), c = std::cos(phase);
-    double* row = bvh.Row(f);
-    row[0] = 0.4 * s;                                        // side sway towards the stance leg
-    row[1] = hip_height - 0.35 + 0.25 * std::cos(2 * phase);  // bob twice per cycle
-    row[2] = speed * t;
-    SetRotation(bvh, "Hips", 2.0 * s, 5.0 * s, 3.0, row);  // tilt, twist, slight forward lean
-    // Hip flexion: a negative X rotation swings the leg forward (+Z). Knees bend in swing.
-    const double left_knee = 5 + 40 * std::pow(std::max(0.0, c), 2);
-    const double right_knee = 5 + 40 * std::pow(std::max(0.0, -c), 2);
-    SetRotation(bvh, "LeftUpLeg", 0, 0, -25 * s - 3, row);
-    SetRotation(bvh, "RightUpLeg", 0, 0, 25 * s - 3, row);
-    SetRotation(bvh, "LeftLeg", 0, 0, left_knee, row);
-    SetRotation(bvh, "RightLeg", 0, 0, right_knee, row);
-    SetRotation(bvh, "LeftFoot", 0, 0, -8 * s - 0.4 * left_knee, row);
-    SetRotation(bvh, "RightFoot", 0, 0, 8 * s - 0.4 * right_knee, row);
-    SetRotation(bvh, "Spine", 0, -4 * s, -1, row);  // counter-twist against the pelvis
-    SetRotation(bvh, "Neck1", 0, -1 * s, 2, row);
-    // Arms down from the T (Z by -+75 deg), swinging against the legs about the arm's Y.
-    SetRotation(bvh, "LeftArm", -75, 20 * s, 0, row);
-    SetRotation(bvh, "RightArm", 75, 20 * s, 0, row);
-    SetRotation(bvh, "LeftForeArm", 0, -15 - 8 * std::max(0.0, -s), 0, row);
-    SetRotation(bvh, "RightForeArm", 0, 15 + 8 * std::max(0.0, s), 0, row);
-  }
-  AtomicFile file;
-  if (Status st = file.Open(out); !st) {
-    std::fprintf(stderr, "bvhfit-gen walk: %s\n", st.message().c_str());
-    return 2;
-  }
-  BvhWriteOptions options;
-  options.decimals = 4;
-  if (Status st = WriteBvh(bvh, options, file.stream()); !st) {
-    std::fprintf(stderr, "bvhfit-gen walk: %s: %s\n", out.c_str(), st.message().c_str());
-    return 2;
-  }
-  if (Status st = file.Commit(); !st) {
-    std::fprintf(stderr, "bvhfit-gen walk: %s\n", st.message().c_str());
-    return 2;
-  }
+  for (std::int64_t f = 0; f < bvh.num_frames; ++f) PoseWalkFrame(&bvh, f, fps);
+  if (!WriteWalk(bvh, out)) return 2;
   std::printf("wrote %s: %d joints, %lld frames at %g fps\n", out.c_str(), bvh.num_joints(),
               static_cast<long long>(bvh.num_frames), fps);
   return 0;

@@ -612,81 +612,96 @@ struct ContextDeleter {
 
 }  // namespace
 
+namespace {
+
+// Where the contact sheet's parts go: the title band, a row per track, a cell per frame.
+struct SheetLayout {
+  int width = 0, height = 0, rows = 0;
+  double pad = 6.0, cell_w = 0, font = 0, small = 0, title_h = 0, row_h = 0, label_h = 0, error_h = 0;
+};
+
+// One row: caption, separator, and a cell per frame (frame number; error line under the
+// last row).
+void DrawSheetRow(cairo_t* cr, const Scene& scene, const internal::Prepared& prepared, const SheetLayout& l, int r,
+                  double scale, DrawnGeometry* geometry) {
+  const double ry0 = l.title_h + r * l.row_h, ry1 = ry0 + l.row_h;
+  internal::DrawHorizontalRule(cr, ry0, l.pad, l.width - l.pad);
+  DrawText(cr, scene.tracks[r].label, l.pad, ry0 + 1.15 * l.font, l.font, 0.0, internal::kTextColour, false);
+  // The error band is in every row, so cells match and the camera is shared.
+  const double cy0 = ry0 + l.label_h, cy1 = ry1 - l.error_h;
+  if (geometry) {
+    DrawnTrack& dt = geometry->tracks[r];
+    dt.x0 = l.pad, dt.y0 = cy0, dt.x1 = l.width - l.pad, dt.y1 = cy1;
+  }
+  for (size_t f = 0; f < scene.frame_numbers.size(); ++f) {
+    const double cx0 = l.pad + f * l.cell_w, cx1 = cx0 + l.cell_w;
+    if (f > 0) internal::DrawVerticalRule(cr, cx0, cy0, ry1);
+    std::vector<Eigen::Vector2d> joints =
+        internal::DrawSkeletonCell(cr, prepared, r, f, cx0, cy0 + 1.2 * l.small, cx1, cy1, scale);
+    DrawText(cr, fmt::format("f {}", scene.frame_numbers[f]), cx0 + 4, cy0 + l.small, l.small, 0.0,
+             internal::kFrameNumberColour, false);
+    if (l.error_h > 0 && r == l.rows - 1) {
+      DrawText(cr, internal::ErrorText(scene.error_deg[f]), 0.5 * (cx0 + cx1), ry1 - 0.45 * l.small, l.small, 0.5,
+               internal::kTextColour, false);
+    }
+    if (geometry) geometry->tracks[r].joint_px.push_back(std::move(joints));
+  }
+}
+
+Status EncodePng(cairo_surface_t* surface, std::string* png_bytes) {
+  cairo_surface_flush(surface);
+  if (cairo_surface_status(surface) != CAIRO_STATUS_SUCCESS) {
+    return Status::Error(fmt::format("render: cairo: {}", cairo_status_to_string(cairo_surface_status(surface))));
+  }
+  png_bytes->clear();
+  const cairo_status_t st = cairo_surface_write_to_png_stream(surface, AppendToString, png_bytes);
+  if (st != CAIRO_STATUS_SUCCESS) return Status::Error(fmt::format("render: PNG: {}", cairo_status_to_string(st)));
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status RenderPngToBytes(const Scene& scene, const RenderOptions& options, std::string* png_bytes,
                         DrawnGeometry* geometry) {
   if (Status s = ValidateScene(scene); !s.ok()) return s;
   const size_t frames = scene.frame_numbers.size();
-  const int rows = static_cast<int>(scene.tracks.size());
-  const int width = options.width_px > 0 ? options.width_px : 1400;
-  const int height = options.height_px > 0 ? options.height_px : (rows == 2 ? 560 : 320);
-  if (width < 64 || height < 64 || width > 16384 || height > 16384) {
-    return Status::Error(fmt::format("--size: {}x{} is outside 64x64 .. 16384x16384", width, height));
+  SheetLayout l;
+  l.rows = static_cast<int>(scene.tracks.size());
+  l.width = options.width_px > 0 ? options.width_px : 1400;
+  l.height = options.height_px > 0 ? options.height_px : (l.rows == 2 ? 560 : 320);
+  if (l.width < 64 || l.height < 64 || l.width > 16384 || l.height > 16384) {
+    return Status::Error(fmt::format("--size: {}x{} is outside 64x64 .. 16384x16384", l.width, l.height));
   }
-  const double pad = 6.0;
-  const double cell_w = (width - 2 * pad) / static_cast<double>(frames);
-  if (cell_w < 24.0) {
+  l.cell_w = (l.width - 2 * l.pad) / static_cast<double>(frames);
+  if (l.cell_w < 24.0) {
     return Status::Error(fmt::format("--frames: {} frames do not fit across {} px (at most {}); use a larger STEP",
-                                     frames, width, static_cast<int>((width - 2 * pad) / 24.0)));
+                                     frames, l.width, static_cast<int>((l.width - 2 * l.pad) / 24.0)));
   }
+  l.font = std::clamp(l.height / 34.0, 9.0, 16.0);
+  l.small = std::clamp(0.85 * l.font, 8.0, 14.0);
+  l.title_h = 1.9 * l.font;
+  l.row_h = (l.height - l.title_h - l.pad) / l.rows;
+  l.label_h = 1.5 * l.font;
+  l.error_h = scene.error_deg.empty() ? 0.0 : 1.5 * l.small;
   const internal::Prepared prepared = internal::Prepare(scene, options);
-
   std::unique_ptr<cairo_surface_t, SurfaceDeleter> surface(
-      cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height));
+      cairo_image_surface_create(CAIRO_FORMAT_RGB24, l.width, l.height));
   std::unique_ptr<cairo_t, ContextDeleter> context(cairo_create(surface.get()));
   cairo_t* cr = context.get();
   internal::SetColour(cr, kBackgroundColour);
   cairo_paint(cr);
-
-  const double font = std::clamp(height / 34.0, 9.0, 16.0);
-  const double small = std::clamp(0.85 * font, 8.0, 14.0);
-  const double title_h = 1.9 * font;
-  DrawText(cr, scene.title, pad, 1.35 * font, font, 0.0, internal::kTextColour, true);
-  internal::DrawLegend(cr, width - pad, 1.35 * font, small, prepared.grid_spacing);
-
-  const bool has_errors = !scene.error_deg.empty();
-  const double row_h = (height - title_h - pad) / rows;
-  const double label_h = 1.5 * font;
-  const double error_band = has_errors ? 1.5 * small : 0.0;
+  DrawText(cr, scene.title, l.pad, 1.35 * l.font, l.font, 0.0, internal::kTextColour, true);
+  internal::DrawLegend(cr, l.width - l.pad, 1.35 * l.font, l.small, prepared.grid_spacing);
   // The smallest cell (the target's, above its error line) sets the scale for every cell.
-  const double scale = internal::FitCell(prepared, 0, 0, cell_w, row_h - label_h - 1.2 * small - error_band).scale;
+  const double scale =
+      internal::FitCell(prepared, 0, 0, l.cell_w, l.row_h - l.label_h - 1.2 * l.small - l.error_h).scale;
   if (geometry) {
-    geometry->width_px = width;
-    geometry->height_px = height;
-    geometry->tracks.assign(rows, DrawnTrack());
+    geometry->width_px = l.width;
+    geometry->height_px = l.height;
+    geometry->tracks.assign(l.rows, DrawnTrack());
   }
-  for (int r = 0; r < rows; ++r) {
-    const double ry0 = title_h + r * row_h, ry1 = ry0 + row_h;
-    const double error_h = error_band;  // every row, so cells match and the camera is shared
-    // Row caption and separator.
-    internal::DrawHorizontalRule(cr, ry0, pad, width - pad);
-    DrawText(cr, scene.tracks[r].label, pad, ry0 + 1.15 * font, font, 0.0, internal::kTextColour, false);
-    const double cy0 = ry0 + label_h, cy1 = ry1 - error_h;
-    if (geometry) {
-      DrawnTrack& dt = geometry->tracks[r];
-      dt.x0 = pad, dt.y0 = cy0, dt.x1 = width - pad, dt.y1 = cy1;
-    }
-    for (size_t f = 0; f < frames; ++f) {
-      const double cx0 = pad + f * cell_w, cx1 = cx0 + cell_w;
-      if (f > 0) internal::DrawVerticalRule(cr, cx0, cy0, ry1);
-      std::vector<Eigen::Vector2d> joints =
-          internal::DrawSkeletonCell(cr, prepared, r, f, cx0, cy0 + 1.2 * small, cx1, cy1, scale);
-      DrawText(cr, fmt::format("f {}", scene.frame_numbers[f]), cx0 + 4, cy0 + small, small, 0.0,
-               internal::kFrameNumberColour, false);
-      if (error_h > 0 && r == rows - 1) {
-        DrawText(cr, internal::ErrorText(scene.error_deg[f]), 0.5 * (cx0 + cx1), ry1 - 0.45 * small, small, 0.5,
-                 internal::kTextColour, false);
-      }
-      if (geometry) geometry->tracks[r].joint_px.push_back(std::move(joints));
-    }
-  }
-  cairo_surface_flush(surface.get());
-  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) {
-    return Status::Error(fmt::format("render: cairo: {}", cairo_status_to_string(cairo_surface_status(surface.get()))));
-  }
-  png_bytes->clear();
-  const cairo_status_t st = cairo_surface_write_to_png_stream(surface.get(), AppendToString, png_bytes);
-  if (st != CAIRO_STATUS_SUCCESS) return Status::Error(fmt::format("render: PNG: {}", cairo_status_to_string(st)));
-  return Status::Ok();
+  for (int r = 0; r < l.rows; ++r) DrawSheetRow(cr, scene, prepared, l, r, scale, geometry);
+  return EncodePng(surface.get(), png_bytes);
 }
 
 Status RenderToFile(const Scene& scene, const RenderOptions& options, const std::string& path,
