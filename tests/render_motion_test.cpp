@@ -184,5 +184,28 @@ TEST(RenderMotion, RetargetPictureDrawsTheWrittenMotion) {
   EXPECT_FALSE(ReadFile(picture) == ReadFile(scaled)) << picture << " is the rotations-only picture";
 }
 
+// The number under each cell is the summary's measure: the mapping's roles judge the hips and
+// chest by their body frame. Without them the robot's cells read 6.4 deg where the summary
+// and `render` say 0.0.
+TEST(RenderMotion, RetargetPictureMeasuresWithTheMappingsRoles) {
+  TempDir dir;
+  const std::string source = SharedDataset(testing::data::kCmu), rig = SharedDataset(testing::data::kRobot);
+  const std::string out = dir.File("walk.glb"), picture = dir.File("walk.png");
+  const CliResult r = RunCli({"retarget", source, rig, "-o", out, "--picture", picture});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string cfg = app::CfgPathBeside(out);
+  const app::ApplyArgs defaults;
+  const render::OutputMotion motion =
+      app::PictureMotion(defaults.floor, false, defaults.feet, defaults.root_motion, defaults.stride, out);
+  const std::string with_roles = dir.File("roles.png"), without = dir.File("lines.png");
+  ASSERT_TRUE(render::WriteRetargetPictureFromFiles(with_roles, source, rig, RigLoadOptions{}, cfg, false, "auto",
+                                                     motion, app::PictureMeasurePairs())
+                  .ok());
+  ASSERT_TRUE(
+      render::WriteRetargetPictureFromFiles(without, source, rig, RigLoadOptions{}, cfg, false, "auto", motion).ok());
+  EXPECT_TRUE(ReadFile(picture) == ReadFile(with_roles)) << picture << " does not measure with the mapping's roles";
+  EXPECT_FALSE(ReadFile(picture) == ReadFile(without)) << "the roles change nothing on the robot: the test shows nothing";
+}
+
 }  // namespace
 }  // namespace bvhfit

@@ -112,7 +112,7 @@ Status BuildRetargetPicture(const RenderArgs& args, const RawBvh& source, render
   if (Status s = motion(source, target, cfg, &apply); !s) return s;
   picture->target_name = BaseName(args.second);
   picture->cfg_name = args.cfg;
-  picture->measure_pairs = MeasuredPairsForCfg(BvhSkeleton(source), target.skeleton, cfg);
+  picture->measure_pairs = PictureMeasurePairs()(BvhSkeleton(source), target.skeleton, cfg);
   return render::BuildRetargetScene(source, target, cfg, apply, *picture, scene);
 }
 
@@ -123,6 +123,12 @@ render::OutputMotion PictureMotion(const std::string& floor, bool classic, const
                                    const std::string& out_path) {
   return [=](const RawBvh& source, const Rig& rig, const Cfg& cfg, ApplyOptions* apply) {
     return ChooseFloorAndFeet(floor, classic, feet, root_motion, stride, out_path, source, rig, cfg, apply);
+  };
+}
+
+render::MeasurePairsOf PictureMeasurePairs() {
+  return [](const Skeleton& source, const Skeleton& target, const Cfg& cfg) {
+    return MeasuredPairsForCfg(source, target, cfg);
   };
 }
 

@@ -18,6 +18,10 @@ render::OutputMotion PictureMotion(const std::string& floor, bool classic, const
                                    const std::string& root_motion, const std::string& stride,
                                    const std::string& out_path);
 
+// The pictures' per-cell pairs (render::MeasurePairsOf): MeasuredPairsForCfg, the roles the
+// mapping gives, so the number under each cell is the summary's measure.
+render::MeasurePairsOf PictureMeasurePairs();
+
 // What `render` is asked, as text (the command's options).
 struct RenderArgs {
   std::string source;  // .bvh

@@ -65,7 +65,7 @@ int RunCheck(const CheckArgs& cli) {
                                                            defaults.root_motion, defaults.stride, args.target);
     if (Status s = render::WriteRetargetPictureFromCfgText(cli.picture, source, target, cfg_text, args.cfg,
                                                            options.target_from_source_axes, args.classic, args.source,
-                                                           motion);
+                                                           motion, app::PictureMeasurePairs());
         !s) {
       return app::ReportError(s);
     }

@@ -75,7 +75,8 @@ void RegisterSolveCommands(CLI::App& app) {
       // The motion retarget wrote: its own floor, feet, stride and root-motion options.
       const Status s = render::WriteRetargetPictureFromFiles(
           *picture, args->source, args->target, args->rig, cfg_path, args->classic, args->source_up,
-          app::PictureMotion(args->floor, args->classic, args->feet, args->root_motion, args->stride, args->output));
+          app::PictureMotion(args->floor, args->classic, args->feet, args->root_motion, args->stride, args->output),
+          app::PictureMeasurePairs());
       if (!s) ExitCode() = app::ReportError(s);
     });
   }

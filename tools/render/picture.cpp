@@ -459,8 +459,8 @@ namespace {
 // What both entry points do once the cfg is read: classic or not, the caller's output motion
 // (the one its apply uses, so the picture shows what is written), then the picture.
 Status WriteOutputPicture(const std::string& picture_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                          ApplyOptions apply, bool classic, const OutputMotion& motion, const std::string& source_name,
-                          const std::string& cfg_path) {
+                          ApplyOptions apply, bool classic, const OutputMotion& motion, const MeasurePairsOf& pairs_of,
+                          const std::string& source_name, const std::string& cfg_path) {
   apply.classic = classic;
   if (motion) {
     if (Status s = motion(source, rig, cfg, &apply); !s.ok()) return s;
@@ -468,6 +468,7 @@ Status WriteOutputPicture(const std::string& picture_path, const RawBvh& source,
   PictureOptions picture;
   picture.source_name = BaseName(source_name);
   picture.cfg_name = cfg_path;
+  if (pairs_of) picture.measure_pairs = pairs_of(BvhSkeleton(source), rig.skeleton, cfg);
   return WriteRetargetPicture(picture_path, source, rig, cfg, apply, picture);
 }
 
@@ -476,7 +477,7 @@ Status WriteOutputPicture(const std::string& picture_path, const RawBvh& source,
 Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
                                      const std::string& rig_path, const RigLoadOptions& rig_options,
                                      const std::string& cfg_path, bool classic, const std::string& source_up,
-                                     const OutputMotion& motion) {
+                                     const OutputMotion& motion, const MeasurePairsOf& pairs_of) {
   if (Status s = CheckPicturePath(picture_path, {source_path, rig_path, cfg_path}); !s) return s;
   RawBvh source;
   if (Status s = ReadBvhFile(source_path, BvhReadOptions{}, &source); !s) return s;
@@ -487,18 +488,20 @@ Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std:
   Cfg cfg;
   if (Status s = ReadCfgFile(cfg_path, &cfg); !s) return s;
   const ApplyOptions apply = PictureApplyOptions(cfg, source, rig, GuessTargetFromSourceAxes(rig));
-  return WriteOutputPicture(picture_path, source, rig, cfg, apply, classic, motion, source_path, cfg_path);
+  return WriteOutputPicture(picture_path, source, rig, cfg, apply, classic, motion, pairs_of, source_path, cfg_path);
 }
 
 Status WriteRetargetPictureFromCfgText(const std::string& picture_path, const RawBvh& source, const Rig& target,
                                        const std::string& cfg_text, const std::string& cfg_path,
                                        const Mat3& target_from_source_axes, bool classic,
-                                       const std::string& source_name, const OutputMotion& motion) {
+                                       const std::string& source_name, const OutputMotion& motion,
+                                       const MeasurePairsOf& pairs_of) {
   Cfg cfg;
   if (Status s = ParseCfg(cfg_text, cfg_path, &cfg); !s) return s;
   ApplyOptions apply = PictureApplyOptions(cfg, source, target, target_from_source_axes);
   apply.target_from_source_axes = target_from_source_axes;
-  return WriteOutputPicture(picture_path, source, target, cfg, apply, classic, motion, source_name, cfg_path);
+  return WriteOutputPicture(picture_path, source, target, cfg, apply, classic, motion, pairs_of, source_name,
+                            cfg_path);
 }
 
 }  // namespace bvhfit::render

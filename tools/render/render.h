@@ -204,19 +204,28 @@ ApplyOptions PictureApplyOptions(const Cfg& cfg, const RawBvh& source, const Rig
 // make (ChooseFloorAndFeet), which this layer cannot call. Empty: the plain scaled root.
 using OutputMotion = std::function<Status(const RawBvh& source, const Rig& target, const Cfg& cfg, ApplyOptions* apply)>;
 
+// The pairs, with the mapping's roles, the per-cell number measures for a cfg (hips and chest
+// by their body frame): tools/app's PictureMeasurePairs, which maps, as the summary does.
+// Empty: the cfg's lines without roles, which judges branching nodes by one child segment
+// and so disagrees with the summary.
+using MeasurePairsOf = std::function<std::vector<MeasuredPair>(const Skeleton& source, const Skeleton& target,
+                                                               const Cfg& cfg)>;
+
 // WriteRetargetPicture on files: loads SOURCE.bvh, the rig and the cfg, takes C and scale
 // from PictureApplyOptions (fallback C: the rig's guessed up, as `--target-up auto`), then
 // the output's motion.
 Status WriteRetargetPictureFromFiles(const std::string& picture_path, const std::string& source_path,
                                      const std::string& rig_path, const RigLoadOptions& rig_options,
                                      const std::string& cfg_path, bool classic,
-                                     const std::string& source_up = "auto", const OutputMotion& motion = OutputMotion());
+                                     const std::string& source_up = "auto", const OutputMotion& motion = OutputMotion(),
+                                     const MeasurePairsOf& pairs_of = MeasurePairsOf());
 
 // The same for a command that holds the loaded inputs and chose C itself (`check`): parses
 // the cfg text strictly, uses `target_from_source_axes`, the scale as PictureApplyOptions.
 Status WriteRetargetPictureFromCfgText(const std::string& picture_path, const RawBvh& source, const Rig& target,
                                        const std::string& cfg_text, const std::string& cfg_path,
                                        const Mat3& target_from_source_axes, bool classic,
-                                       const std::string& source_name, const OutputMotion& motion = OutputMotion());
+                                       const std::string& source_name, const OutputMotion& motion = OutputMotion(),
+                                       const MeasurePairsOf& pairs_of = MeasurePairsOf());
 
 }  // namespace bvhfit::render
