@@ -381,7 +381,8 @@ TEST(CheckCli, PictureDrawsTheMotionApplyWrites) {
   const std::string expected = dir.File("expected.png");
   ASSERT_TRUE(render::WriteRetargetPictureFromCfgText(
                   expected, walk, rig, testing::ReadFile(cfg), cfg, c, false, source,
-                  app::PictureMotion("none", false, defaults.feet, defaults.root_motion, defaults.stride, target))
+                  app::PictureMotion("none", false, defaults.feet, defaults.root_motion, defaults.stride, target),
+                  app::PictureMeasurePairs())
                   .ok());
   EXPECT_TRUE(testing::ReadFile(plain) == testing::ReadFile(expected)) << "not the motion apply --floor none writes";
 }

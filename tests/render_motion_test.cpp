@@ -175,10 +175,12 @@ TEST(RenderMotion, RetargetPictureDrawsTheWrittenMotion) {
   const std::string cfg = app::CfgPathBeside(out);
   const std::string same = dir.File("same.png"), scaled = dir.File("scaled.png");
   ASSERT_TRUE(render::WriteRetargetPictureFromFiles(same, source, rig, RigLoadOptions{}, cfg, false, "auto",
-                                                     app::PictureMotion("source", false, "plant", "keep", "", out))
+                                                     app::PictureMotion("source", false, "plant", "keep", "", out),
+                                                     app::PictureMeasurePairs())
                   .ok());
   ASSERT_TRUE(render::WriteRetargetPictureFromFiles(scaled, source, rig, RigLoadOptions{}, cfg, false, "auto",
-                                                     app::PictureMotion("source", false, "none", "keep", "scaled", out))
+                                                     app::PictureMotion("source", false, "none", "keep", "scaled", out),
+                                                     app::PictureMeasurePairs())
                   .ok());
   EXPECT_TRUE(ReadFile(picture) == ReadFile(same)) << picture << " is not the picture of retarget's own options";
   EXPECT_FALSE(ReadFile(picture) == ReadFile(scaled)) << picture << " is the rotations-only picture";
