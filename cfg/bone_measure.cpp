@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 #include <fmt/format.h>
 
@@ -383,7 +384,7 @@ void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
 // measured, or why nothing can be.
 struct TargetFloor {
   bool ok = false;
-  SkinnedMesh mesh;
+  std::shared_ptr<const SkinnedMesh> mesh;  // the caller's, else loaded here
   Vec3 up = Vec3::UnitY();
   double rest_floor = kNaN, leg = kNaN;
   std::vector<int> leg_vertices;  // weighted most to a leg (see IsLegRole)
@@ -418,19 +419,26 @@ std::vector<int> LegVertices(const SkinnedMesh& mesh, const Skeleton& s, const s
 }
 
 TargetFloor PrepareTargetFloor(const Rig& target, int hips_target, const std::vector<BoneMeasureSpec>& specs,
-                               double floor_height) {
+                               double floor_height, const std::shared_ptr<const SkinnedMesh>& target_mesh) {
   TargetFloor f;
   if (target.format != "gltf" || target.skin < 0) {
     f.how = "no skin (the rig has no skinned mesh)";
     return f;
   }
-  if (Status s = LoadSkinnedMesh(target, &f.mesh); !s) {
-    f.how = "no skin: " + s.message();
-    return f;
+  if (target_mesh) {
+    f.mesh = target_mesh;
+  } else {
+    auto mesh = std::make_shared<SkinnedMesh>();
+    if (Status s = LoadSkinnedMesh(target, mesh.get()); !s) {
+      f.how = "no skin: " + s.message();
+      return f;
+    }
+    f.mesh = std::move(mesh);
   }
+  const SkinnedMesh& mesh = *f.mesh;
   f.up = GuessUpAxis(target.skeleton);
   const std::vector<Transform> rest = RestWorld(target.skeleton);
-  f.rest_floor = LowestSkinnedHeight(f.mesh, rest, f.up);
+  f.rest_floor = LowestSkinnedHeight(mesh, rest, f.up);
   // The leg as three.js's check takes it: the Hips node's rest height above the floor.
   const double hips_height =
       hips_target >= 0 ? rest[hips_target].translation.dot(f.up) : rest[FindPelvis(target.skeleton)].translation.dot(f.up);
@@ -439,9 +447,9 @@ TargetFloor PrepareTargetFloor(const Rig& target, int hips_target, const std::ve
     f.how = "the hips are not above the skinned rest mesh's lowest vertex: no leg length";
     return f;
   }
-  f.leg_vertices = LegVertices(f.mesh, target.skeleton, specs);
-  f.all_search = PrepareLowestVertexSearch(f.mesh);
-  f.leg_search = PrepareLowestVertexSearch(f.mesh, &f.leg_vertices);
+  f.leg_vertices = LegVertices(mesh, target.skeleton, specs);
+  f.all_search = PrepareLowestVertexSearch(mesh);
+  f.leg_search = PrepareLowestVertexSearch(mesh, &f.leg_vertices);
   f.ok = true;
   // The floor the output stands on when --floor source placed it (ApplyOptions::floor_height):
   // the rest floor of a rig whose bind pose floats above its node pose is not the ground.
@@ -449,7 +457,7 @@ TargetFloor PrepareTargetFloor(const Rig& target, int hips_target, const std::ve
   if (placed) f.rest_floor = floor_height;
   f.how = fmt::format("lowest of {} leg vertices ({} skinned in all) vs {}, in leg lengths ({} node {:.4g} above the "
                       "rest floor)",
-                      f.leg_vertices.size(), f.mesh.bind_positions.size(),
+                      f.leg_vertices.size(), mesh.bind_positions.size(),
                       placed ? "the floor --floor source stands the output on" : "the rest floor",
                       hips_target >= 0 ? "Hips" : "pelvis", f.leg);
   return f;
@@ -618,7 +626,7 @@ double HipsChangeDeg(const BoneMeasureSpec& hips, const Mat3& c, const std::vect
 
 Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                        const std::vector<MeasuredPair>& pairs, std::int64_t reference_frame, std::int64_t step,
-                       BoneMeasureStats* out) {
+                       BoneMeasureStats* out, const std::shared_ptr<const SkinnedMesh>& target_mesh) {
   *out = BoneMeasureStats{};
   if (Status st = ValidateCfg(cfg, source, target, "cfg"); !st) return st;
   step = std::max<std::int64_t>(1, step);
@@ -646,7 +654,7 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
   ApplyScratch scratch;
   local.resize(plan.target_rest_local.size());
   const TargetFloor floor =
-      PrepareTargetFloor(target, hips >= 0 ? out->specs[hips].target : -1, out->specs, apply.floor_height);
+      PrepareTargetFloor(target, hips >= 0 ? out->specs[hips].target : -1, out->specs, apply.floor_height, target_mesh);
   const int hips_source = hips >= 0 ? out->specs[hips].source : -1;
   std::vector<bool> hips_subtree(sskel.size(), false);
   for (int j = 0; j < sskel.size() && hips_source >= 0; ++j) {
@@ -661,7 +669,7 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
     if (floor.ok) {
       int joint = -1;
       const double any =
-          (LowestSkinnedHeight(floor.mesh, floor.all_search, tw, floor.up, nullptr, &joint) - floor.rest_floor) /
+          (LowestSkinnedHeight(*floor.mesh, floor.all_search, tw, floor.up, nullptr, &joint) - floor.rest_floor) /
           floor.leg;
       if (!(out->floor_any_min_leg <= any)) {
         out->floor_any_min_leg = any;
@@ -669,7 +677,7 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
       }
       if (!floor.leg_vertices.empty()) {
         const double h =
-            (LowestSkinnedHeight(floor.mesh, floor.leg_search, tw, floor.up, nullptr, &joint) - floor.rest_floor) /
+            (LowestSkinnedHeight(*floor.mesh, floor.leg_search, tw, floor.up, nullptr, &joint) - floor.rest_floor) /
             floor.leg;
         floor_sum += h;
         if (h < floor_min) {

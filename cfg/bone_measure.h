@@ -34,6 +34,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,8 @@
 #include "src/skeleton.h"
 
 namespace bvhfit {
+
+struct SkinnedMesh;  // src/skinned_mesh.h
 
 // One mapped pair the measure judges (role from heuristics/mapping.h; may be empty).
 struct MeasuredPair {
@@ -170,10 +173,12 @@ struct BoneMeasureStats {
 };
 
 // Applies `cfg` at every `step`-th frame (step >= 1) and measures. The source's reference
-// pose is its zero pose when reference_frame < 0.
+// pose is its zero pose when reference_frame < 0. `target_mesh` (optional): LoadSkinnedMesh
+// of this same target, already made by the caller (retarget reads it once, with the rig, for
+// the floor and the measure); null: the measure loads it. The results are the same.
 Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                        const std::vector<MeasuredPair>& pairs, std::int64_t reference_frame, std::int64_t step,
-                       BoneMeasureStats* out);
+                       BoneMeasureStats* out, const std::shared_ptr<const SkinnedMesh>& target_mesh = nullptr);
 
 // "mean 1.23, p95 4.56, max 7.89 deg over N bones x M frames; hips change max X deg".
 // The floor has its own line (FormatFloorLine).

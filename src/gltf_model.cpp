@@ -255,8 +255,9 @@ Status LoadGltfModelShared(const std::string& path, std::shared_ptr<const tinygl
                            std::vector<std::string>* warnings, std::vector<std::string>* external_files) {
   // A few rigs at most per process (batch: its targets); the oldest goes first.
   constexpr size_t kKept = 8;
-  static std::mutex mutex;
-  static std::vector<std::pair<std::string, SharedModel>> kept;
+  // Never destroyed: the process's exit need not free every node of the models it kept.
+  static std::mutex& mutex = *new std::mutex;
+  static std::vector<std::pair<std::string, SharedModel>>& kept = *new std::vector<std::pair<std::string, SharedModel>>;
   struct stat st {};
   const bool known = ::stat(path.c_str(), &st) == 0;
   auto deliver = [&](const SharedModel& m) {

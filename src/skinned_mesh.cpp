@@ -5,6 +5,7 @@
 #include <cstring>
 #include <limits>
 #include <map>
+#include <memory>
 
 #include <fmt/format.h>
 #include <tiny_gltf.h>
@@ -182,8 +183,11 @@ Status LoadSkinnedMesh(const Rig& rig, SkinnedMesh* out) {
   if (rig.format != "gltf" || rig.skin < 0) {
     return Status::Error(fmt::format("{}: no skinned mesh: expected a glTF or Assimp rig with a skin", rig.path));
   }
-  tinygltf::Model model;
-  if (Status s = LoadGltfModel(rig.path, &model); !s) return s;
+  // The process's parse, read in place: a copy of the whole model (every buffer, every
+  // animation's accessors) cost more than reading the mesh out of it.
+  std::shared_ptr<const tinygltf::Model> shared;
+  if (Status s = LoadGltfModelShared(rig.path, &shared); !s) return s;
+  const tinygltf::Model& model = *shared;
   if (rig.skin >= static_cast<int>(model.skins.size())) return Status::Error(rig.path + ": the rig's skin is gone");
   const tinygltf::Skin& skin = model.skins[rig.skin];
 

@@ -69,13 +69,13 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
 Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::string& feet,
                           const std::string& root_motion, const std::string& stride, const std::string& out_path, const RawBvh& source,
                           const Rig& rig, const Cfg& cfg, ApplyOptions* options, std::string* floor_note,
-                          FeetSetup* feet_setup) {
+                          FeetSetup* feet_setup, const RigFloor* rig_floor, const SourceFeet* source_feet) {
   options->classic = classic;
-  if (Status s = FloorFromOption(floor, source, rig, cfg, options, floor_note); !s) return s;
+  if (Status s = FloorFromOption(floor, source, rig, cfg, options, floor_note, rig_floor); !s) return s;
   // After the floor: the foot plan holds feet where the lifted retarget puts them.
   FeetSetup unused;
   return FeetFromOptions(feet, root_motion, classic, out_path, source, rig, cfg, options,
-                         feet_setup ? feet_setup : &unused, stride);
+                         feet_setup ? feet_setup : &unused, stride, source_feet);
 }
 
 Status CheckOutputSuitsRig(const std::string& output, const std::string& target_path, const Rig& rig) {

@@ -13,6 +13,8 @@
 
 namespace bvhfit::app {
 
+struct RigFloor;  // tools/app/app.h
+
 struct ApplyArgs {
   std::string source;          // .bvh, or .amc (CMU ASF/AMC, src/asf.h)
   std::string asf;             // --asf SKELETON.asf for an .amc source (else found beside it)
@@ -51,12 +53,14 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
 // the floor (app.h FloorFromOption), then --feet and --root-motion (app_feet.h
 // FeetFromOptions, with --stride's root path; `out_path` decides what extract may do). An
 // option that acts after the rotation retarget belongs here, so that apply, retarget and the
-// API all get it.
+// API all get it. `rig_floor` (app.h PrepareRigFloor) and `source_feet` (app_feet.h
+// FindSourceFeet), optional: made beforehand by a caller; the results are the same.
 Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::string& feet,
                           const std::string& root_motion, const std::string& stride, const std::string& out_path,
                           const RawBvh& source,
                           const Rig& rig, const Cfg& cfg, ApplyOptions* options, std::string* floor_note = nullptr,
-                          FeetSetup* feet_setup = nullptr);
+                          FeetSetup* feet_setup = nullptr, const RigFloor* rig_floor = nullptr,
+                          const SourceFeet* source_feet = nullptr);
 
 // An Assimp output (.dae, .fbx) needs an Assimp rig, a glTF output a glTF rig; else an
 // error naming `output` and `target_path`.

@@ -52,6 +52,13 @@ Status FindSourceContacts(const RawBvh& source, const SourceLegs& legs, SourceCo
   return DetectSourceContacts(source, legs.feet, legs.leg_length, ContactThresholds{}, out);
 }
 
+SourceFeet FindSourceFeet(const RawBvh& source) {
+  SourceFeet out;
+  out.legs = FindSourceLegs(source);
+  out.contacts_status = FindSourceContacts(source, out.legs, &out.contacts);
+  return out;
+}
+
 std::string FormatContacts(const SourceContacts& c) {
   const ContactThresholds& t = c.thresholds;
   std::string s = fmt::format(
@@ -89,9 +96,16 @@ Status StrideFromOption(const std::string& stride, bool classic, StrideMode* mod
 }
 
 // The source's legs, contacts and the target's legs and frame, once for stride and plant.
-Status FindFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg, const ApplyOptions& apply, FeetSetup* out) {
-  out->legs = FindSourceLegs(source);
-  if (Status s = FindSourceContacts(source, out->legs, &out->contacts); !s) return s;
+Status FindFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg, const ApplyOptions& apply,
+                const SourceFeet* source_feet, FeetSetup* out) {
+  if (source_feet) {
+    out->legs = source_feet->legs;
+    out->contacts = source_feet->contacts;
+    if (!source_feet->contacts_status) return source_feet->contacts_status;
+  } else {
+    out->legs = FindSourceLegs(source);
+    if (Status s = FindSourceContacts(source, out->legs, &out->contacts); !s) return s;
+  }
   for (const LegChain& chain : out->legs.chains) out->target_legs.push_back(TargetChainOf(chain, cfg));
   out->frame = TargetFeetFrameOf(rig, out->contacts, apply);
   return Status::Ok();
@@ -132,7 +146,8 @@ Status StrideFromFeet(bool explicit_feet, bool feet_found, const std::string& wh
 
 Status FeetFromOptions(const std::string& feet, const std::string& root_motion, bool classic,
                        const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                       ApplyOptions* apply, FeetSetup* out, const std::string& stride) {
+                       ApplyOptions* apply, FeetSetup* out, const std::string& stride,
+                       const SourceFeet* source_feet) {
   *out = FeetSetup{};
   if (feet != "none" && feet != "plant") return Status::Error(fmt::format("--feet {}: expected none or plant", feet));
   RootMotionMode mode;
@@ -153,7 +168,7 @@ Status FeetFromOptions(const std::string& feet, const std::string& root_motion, 
   bool feet_found = false;
   std::string why_no_feet;
   if (feet == "plant" || stride_mode == StrideMode::kFeet) {
-    const Status s = FindFeet(source, rig, cfg, *apply, out);
+    const Status s = FindFeet(source, rig, cfg, *apply, source_feet, out);
     feet_found = s.ok();
     why_no_feet = s.ok() ? "" : s.message();
     if (!s && feet == "plant") return Status::Error(fmt::format("--feet plant: {}", s.message()));

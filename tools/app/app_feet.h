@@ -35,6 +35,16 @@ Status FindSourceContacts(const RawBvh& source, const SourceLegs& legs, SourceCo
 // Text for `info --contacts`: per foot and point, the intervals "first-last (seconds)".
 std::string FormatContacts(const SourceContacts& contacts);
 
+// The source's side of the feet (its legs and contacts: no rig needed), for a caller that has
+// the source before the rig (retarget finds them while the rig is read) and passes them to
+// FeetFromOptions; the same as FeetFromOptions finds itself.
+struct SourceFeet {
+  SourceLegs legs;
+  Status contacts_status;  // FindSourceContacts's answer
+  SourceContacts contacts;
+};
+SourceFeet FindSourceFeet(const RawBvh& source);
+
 // The target's up, floor and leg length for the measures and the plan
 // (cfg/foot_measure.h TargetFeetFrameFor).
 TargetFeetFrame TargetFeetFrameOf(const Rig& rig, const SourceContacts& contacts, const ApplyOptions& apply);
@@ -57,8 +67,10 @@ struct FeetSetup {
 // decides what extract may do. Needs the floor (apply->root_offset), scale and C already
 // chosen. `stride` empty: feet, scaled with --classic; a source without foot contacts
 // keeps the scaled root then (the note says why), an explicit `feet` is an error.
+// `source_feet` (optional): FindSourceFeet(source), made beforehand.
 Status FeetFromOptions(const std::string& feet, const std::string& root_motion, bool classic,
                        const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                       ApplyOptions* apply, FeetSetup* out, const std::string& stride = "");
+                       ApplyOptions* apply, FeetSetup* out, const std::string& stride = "",
+                       const SourceFeet* source_feet = nullptr);
 
 }  // namespace bvhfit::app

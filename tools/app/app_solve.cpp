@@ -1,9 +1,15 @@
 #include "tools/app/app_solve.h"
 
+#include <malloc.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <memory>
+#include <mutex>
 #include <thread>
 
 #include <fmt/format.h>
@@ -42,15 +48,79 @@ std::thread OnSecondCore(const std::string& what, std::function<Status()> work, 
   });
 }
 
-// Reads the inputs and chooses C and the scale; nothing is written.
+// The heap one retarget works in (issue 16). A first touch of a 4 KiB page costs about 10 us
+// on the VMs measured, and the command touched 40 MB that way: 10,000 faults, a third of its
+// CPU time. So: one heap for both cores (a second arena would fault in its own pages for what
+// the main one has free), big buffers from it rather than from fresh mmaps (each one faulted
+// anew), nothing given back to the kernel before exit, and the first 64 MiB of it advised
+// for transparent huge pages, one fault per 2 MiB where the kernel allows it (madvise mode;
+// with THP off it is plain 4 KiB pages). Outputs do not depend on any of it. Once per process.
+void PrepareHeapForRetarget() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    constexpr size_t kMiB = size_t{1} << 20;
+    mallopt(M_ARENA_MAX, 1);
+    mallopt(M_MMAP_THRESHOLD, static_cast<int>(32 * kMiB));  // a 1 GB clip's arrays still get their own maps
+    mallopt(M_TRIM_THRESHOLD, static_cast<int>(512 * kMiB));
+    mallopt(M_TOP_PAD, static_cast<int>(64 * kMiB));
+    char* const before = static_cast<char*>(::sbrk(0));
+    void* volatile grow = std::malloc(kMiB);  // extends the heap by the pad: [before, after); volatile: kept
+    char* const after = static_cast<char*>(::sbrk(0));
+    std::free(grow);
+    mallopt(M_TOP_PAD, static_cast<int>(4 * kMiB));  // later growth in ordinary steps
+    constexpr uintptr_t kHuge = 2 * kMiB;
+    const uintptr_t begin = (reinterpret_cast<uintptr_t>(before) + kHuge - 1) / kHuge * kHuge;
+    const uintptr_t end = reinterpret_cast<uintptr_t>(after) / kHuge * kHuge;
+    if (before != reinterpret_cast<char*>(-1) && end > begin) {
+      ::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);  // advice: failure changes nothing
+    }
+  });
+}
+
+// The process ends right after a retarget: its inputs, plans and mesh are left to the exit
+// instead of being freed one allocation at a time (they are reachable, so no leak checker
+// reports them).
+template <typename T>
+void KeepUntilExit(T* value) {
+  static auto* kept = new std::vector<std::shared_ptr<void>>();
+  kept->push_back(std::make_shared<T>(std::move(*value)));
+}
+
+// What retarget needs of one input alone, made right after that input is read, on its core,
+// while the other one is still being read: the rig's floor and skinned mesh (for --floor and
+// the measure), the source's legs and contacts (for --stride feet and --feet plant).
+struct PreparedInputs {
+  RigFloor rig_floor;
+  bool source_feet_found = false;  // source_feet was made (the options need contacts)
+  SourceFeet source_feet;
+};
+
+// Whether FeetFromOptions will look for the source's contacts with these options.
+bool NeedsSourceFeet(const SolveArgs& args) {
+  return args.feet == "plant" || (args.stride.empty() ? !args.classic : args.stride == "feet");
+}
+
+// Reads the inputs and chooses C and the scale; nothing is written. `prepared` (optional):
+// filled as well.
 Status LoadInputs(const SolveArgs& args, RawBvh* source, Rig* rig, MapOptions* map_options, SolveOptions* options,
-                  std::string* up_note, std::string* scale_note, std::string* source_up_note) {
+                  std::string* up_note, std::string* scale_note, std::string* source_up_note,
+                  PreparedInputs* prepared = nullptr) {
   // The two reads share nothing, so the rig is read on a second core while the clip is
   // parsed; the source's error, when both fail, is still the one reported, as before.
   Status rig_status;
-  std::thread rig_reader =
-      OnSecondCore(args.target, [&] { return LoadRig(args.target, args.rig, rig); }, &rig_status);
+  std::thread rig_reader = OnSecondCore(
+      args.target,
+      [&] {
+        Status s = LoadRig(args.target, args.rig, rig);
+        if (s && prepared) prepared->rig_floor = PrepareRigFloor(*rig);
+        return s;
+      },
+      &rig_status);
   const Status source_status = LoadSolveSource(args.source, args.asf, args.source_up, source, source_up_note);
+  if (source_status && prepared && NeedsSourceFeet(args)) {
+    prepared->source_feet = FindSourceFeet(*source);
+    prepared->source_feet_found = true;
+  }
   rig_reader.join();
   if (!source_status) return source_status;
   if (!rig_status) return rig_status;
@@ -100,16 +170,22 @@ Status MapAndSolve(const RawBvh& source, const Rig& rig, const MapOptions& map_o
   return SolveMapping(source, rig, out->mapping, options, out);
 }
 
-Status LoadAndSolve(const SolveArgs& args, SolvedPair* out) {
+namespace {
+
+Status LoadAndSolveWith(const SolveArgs& args, SolvedPair* out, PreparedInputs* prepared) {
   MapOptions map_options;
   SolveOptions options;
   if (Status s = LoadInputs(args, &out->source, &out->rig, &map_options, &options, &out->up_note, &out->scale_note,
-                            &out->source_up_note);
+                            &out->source_up_note, prepared);
       !s) {
     return s;
   }
   return MapAndSolve(out->source, out->rig, map_options, options, out);
 }
+
+}  // namespace
+
+Status LoadAndSolve(const SolveArgs& args, SolvedPair* out) { return LoadAndSolveWith(args, out, nullptr); }
 
 std::vector<MeasuredPair> MeasuredPairs(const Mapping& mapping) {
   std::vector<MeasuredPair> pairs;
@@ -310,6 +386,7 @@ Status Solve(const SolveArgs& args) {
 }
 
 Status Retarget(const SolveArgs& args) {
+  PrepareHeapForRetarget();
   const std::string ext = Lower(std::filesystem::path(args.output).extension().string());
   if (Status s = CheckTorqueEngine(args.torque); !s) return s;
   if (ext == ".vrma") return RetargetToVrma({args.source}, args.asf, args.target, args.rig, args.source_up, args.output);
@@ -327,7 +404,8 @@ Status Retarget(const SolveArgs& args) {
     if (Status s = CheckOutputNotInput(out, inputs); !s) return s;
   }
   SolvedPair solved;
-  if (Status s = LoadAndSolve(args, &solved); !s) return s;
+  PreparedInputs prepared;
+  if (Status s = LoadAndSolveWith(args, &solved, &prepared); !s) return s;
   for (const std::string& out : {args.output, cfg_path, args.report}) {  // the rig's buffers and images too
     if (out.empty()) continue;
     if (Status s = CheckOutputNotInput(out, solved.rig.files); !s) return s;
@@ -342,7 +420,9 @@ Status Retarget(const SolveArgs& args) {
   std::string floor_note;
   FeetSetup feet;
   if (Status s = ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.stride, args.output,
-                                    solved.source, solved.rig, solved.cfg, &apply, &floor_note, &feet);
+                                    solved.source, solved.rig, solved.cfg, &apply, &floor_note, &feet,
+                                    &prepared.rig_floor,
+                                    prepared.source_feet_found ? &prepared.source_feet : nullptr);
       !s) {
     return s;
   }
@@ -357,7 +437,7 @@ Status Retarget(const SolveArgs& args) {
         return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, MeasuredPairs(solved.mapping),
                                solved.report.reference_frame,
                                std::max<std::int64_t>(1, (solved.source.num_frames + kMeasureFrames - 1) / kMeasureFrames),
-                               &solved.measure);
+                               &solved.measure, prepared.rig_floor.mesh);
       },
       &measured);
   // The outputs succeed or fail together: the small ones are made durable under temporary
@@ -388,6 +468,10 @@ Status Retarget(const SolveArgs& args) {
   std::printf("  %s\n", feet.note.c_str());
   std::printf("  wrote %s (animation \"%s\")\n  wrote %s\n", args.output.c_str(), animation.c_str(), cfg_path.c_str());
   if (!args.report.empty()) std::printf("  wrote %s\n", args.report.c_str());
+  KeepUntilExit(&solved);
+  KeepUntilExit(&prepared);
+  KeepUntilExit(&apply);
+  KeepUntilExit(&feet);
   return Status::Ok();
 }
 
