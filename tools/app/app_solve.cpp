@@ -48,6 +48,8 @@ std::thread OnSecondCore(const std::string& what, std::function<Status()> work, 
   });
 }
 
+}  // namespace
+
 // The heap one retarget works in (issue 16). A first touch of a 4 KiB page costs about 10 us
 // on the VMs measured, and the command touched 40 MB that way: 10,000 faults, a third of its
 // CPU time. So: one heap for both cores (a second arena would fault in its own pages for what
@@ -76,6 +78,8 @@ void PrepareHeapForRetarget() {
     }
   });
 }
+
+namespace {
 
 // The process ends right after a retarget: its inputs, plans and mesh are left to the exit
 // instead of being freed one allocation at a time (they are reachable, so no leak checker

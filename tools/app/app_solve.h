@@ -96,6 +96,12 @@ std::string SolveReportJson(const SolvedPair& solved);
 // OUT with its extension replaced by .cfg.
 std::string CfgPathBeside(const std::string& output);
 
+// The heap retarget works in (app_solve.cpp: one arena for both cores, big buffers kept for
+// reuse, the first 64 MiB advised for transparent huge pages): fewer page faults, the same
+// results. Once per process; `bvhfit-bench retarget` calls it too, so that its phases run as
+// the command's do.
+void PrepareHeapForRetarget();
+
 // Exit codes: 0 written, 2 bad input (nothing written).
 int RunSolve(const SolveArgs& args);
 int RunRetarget(const SolveArgs& args);

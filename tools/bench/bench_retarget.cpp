@@ -1,9 +1,13 @@
 // bvhfit-bench retarget [SOURCE.bvh TARGET] [--reps 5]: `bvhfit retarget` as a user
 // waits for it, to .glb and to .bvh (defaults: CMU 01_01 onto RobotExpressive, goal
-// under 0.15 s wall each), then the same work in process, phase by phase (read the clip,
-// read the rig, map, solve, floor, measure, apply, write, and apply + write streamed as
-// the command does), each the best of --reps in wall and in CPU time, so the split says
-// where the time goes. The peer: three.js `SkeletonUtils.retargetClip` in
+// under 0.15 s wall each), then the same work in process, phase by phase, each the best of
+// --reps in wall and in CPU time: the process's start-up and exit (`bvhfit --version`, the
+// shared libraries loaded), read the clip and find its feet (one core), read the rig and its
+// floor and mesh (the other core), map, solve, floor + feet + stride, measure, apply, write,
+// apply + write streamed as the command does, the summary. The command's own schedule of
+// those phases (the two reads side by side, the measure beside the writer) is then set
+// against the whole command, and what is left over is printed as outside the phases, so the
+// split adds up. The peer: three.js `SkeletonUtils.retargetClip` in
 // Node (tools/bench/three_retarget.mjs: BVHLoader + GLTFLoader parse, then retargetClip
 // over the clip, Node's start-up excluded), when node and build/node_modules-three exist.
 #include <time.h>
@@ -28,6 +32,8 @@
 #include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
+#include "tools/app/app_apply.h"
+#include "tools/app/app_feet.h"
 #include "tools/app/app_solve.h"
 #include "tools/app/output.h"
 #include "tools/bench/bench.h"
@@ -168,6 +174,13 @@ int BenchRetarget(const Args& args) {
 
   std::printf("retarget: %s onto %s, best of %d, %s\n", source.c_str(), target.c_str(), reps, LoadAverage().c_str());
   const std::string cli = SiblingBinary("bvhfit");
+  // Start-up and exit with no work between: the dynamic loader (every shared library the
+  // CLI links), static initialisation, CLI11, and the exit.
+  const WholeCommand empty = RunBest(reps, {cli, "--version"});
+  if (empty.exit_code != 0) {
+    std::fprintf(stderr, "bvhfit-bench retarget: `bvhfit --version` exited %d\n", empty.exit_code);
+    return 2;
+  }
   WholeCommand whole[2];
   const char* exts[2] = {".glb", ".bvh"};
   for (int k = 0; k < 2; ++k) {
@@ -182,23 +195,37 @@ int BenchRetarget(const Args& args) {
   }
 
   // The phases of `retarget`, in process, in its order (tools/app/app_solve.cpp Retarget):
-  // read the clip, read the rig, map (with C and the scale), solve, the floor (the
-  // --floor source offset and grounding), measure (as written: the floor included), then
-  // apply and write. Apply alone is ApplyCfg (the writers' plan loop into a whole
+  // read the clip and find its feet, read the rig and its floor, map (with C and the scale),
+  // solve, the floor and feet (ChooseFloorAndFeet: the --floor source offset, grounding and
+  // the --stride feet root path), measure (as written: all of that included), then apply and
+  // write, then the summary. Apply alone is ApplyCfg (the writers' plan loop into a whole
   // TargetMotion); write alone writes that motion; the command streams the two together.
+  // The heap as the command sets it up, so that page faults cost here what they cost there.
+  app::PrepareHeapForRetarget();
   app::SolvedPair solved;
   MapOptions map_options;
   SolveOptions options;
   ApplyOptions apply;
-  PhaseTime t_read, t_rig, t_map, t_solve, t_floor, t_measure, t_apply, t_write[2], t_streamed[2];
+  app::SourceFeet source_feet;
+  app::RigFloor rig_floor;
+  PhaseTime t_read, t_source_feet, t_rig, t_rig_floor, t_map, t_solve, t_floor, t_measure, t_apply, t_write[2],
+      t_streamed[2], t_summary;
   bool ok = BestSeconds(reps, [&] {
     solved.source = RawBvh();
     if (Status s = ReadMotionSource({source}, "", &solved.source); !s) return s;
     return ApplySourceUp("auto", &solved.source);
   }, &t_read, "read clip");
+  ok = ok && BestSeconds(reps, [&] {
+    source_feet = app::FindSourceFeet(solved.source);
+    return Status::Ok();
+  }, &t_source_feet, "source feet");
   // Once: the process keeps the parsed glTF (LoadGltfModelShared), so a second load here
   // would time the cache, not the reading a command does.
   ok = ok && BestSeconds(1, [&] { return LoadRig(target, RigLoadOptions{}, &solved.rig); }, &t_rig, "read rig");
+  ok = ok && BestSeconds(1, [&] {
+    rig_floor = app::PrepareRigFloor(solved.rig);
+    return Status::Ok();
+  }, &t_rig_floor, "rig floor");
   ok = ok && BestSeconds(reps, [&] {
     if (Status s = app::TargetAxesFromOption("auto", solved.rig, &options.target_from_source_axes); !s) return s;
     if (Status s = app::ScaleFromOption("auto", solved.source, solved.rig, &options.scale); !s) return s;
@@ -209,17 +236,20 @@ int BenchRetarget(const Args& args) {
   ok = ok && BestSeconds(reps, [&] {
     return SolveCfg(solved.source, solved.rig, solved.mapping, options, &solved.cfg, &solved.report);
   }, &t_solve, "solve");
+  const std::string glb_out = (scratch / "phase.glb").string();
   ok = ok && BestSeconds(reps, [&] {
     apply = ApplyOptions();
     apply.target_from_source_axes = options.target_from_source_axes;
     apply.scale = options.scale;
-    return app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &apply);
-  }, &t_floor, "floor");
+    // retarget's defaults: --floor source, --feet none, --root-motion keep, --stride feet.
+    return app::ChooseFloorAndFeet("source", false, "none", "keep", "", glb_out, solved.source, solved.rig,
+                                   solved.cfg, &apply, nullptr, nullptr, &rig_floor, &source_feet);
+  }, &t_floor, "floor + feet");
   const std::int64_t step =
       std::max<std::int64_t>(1, (solved.source.num_frames + app::kMeasureFrames - 1) / app::kMeasureFrames);
   ok = ok && BestSeconds(reps, [&] {
     return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, app::MeasuredPairs(solved.mapping),
-                           solved.report.reference_frame, step, &solved.measure);
+                           solved.report.reference_frame, step, &solved.measure, rig_floor.mesh);
   }, &t_measure, "measure");
   TargetMotion motion;
   ok = ok && BestSeconds(reps, [&] { return ApplyCfg(solved.source, solved.rig, solved.cfg, apply, &motion); }, &t_apply,
@@ -233,23 +263,43 @@ int BenchRetarget(const Args& args) {
            return app::WriteAppliedMotion(out, solved.source, solved.rig, solved.cfg, apply, animation);
          }, &t_streamed[k], "apply + write");
   }
+  // The summary as retarget prints it (to a string here: the terminal is not the command's).
+  ok = ok && BestSeconds(reps, [&] {
+    const std::string text = app::SolveSummary(solved);
+    return text.empty() ? Status::Error("empty summary") : Status::Ok();
+  }, &t_summary, "summary");
   if (!ok) return 2;
-  std::printf("  in process (%lld frames x %zu bones), best of the reps (read rig: its one cold load), ms wall / CPU:\n",
+  std::printf("  in process (%lld frames x %zu bones), best of the reps (read rig and rig floor: one cold load), "
+              "ms wall / CPU:\n",
               static_cast<long long>(solved.source.num_frames), solved.cfg.lines.size());
+  const PhaseTime startup{empty.best_wall_s, empty.best_cpu_s};
   const std::pair<const char*, const PhaseTime*> phases[] = {
-      {"read clip", &t_read}, {"read rig", &t_rig}, {"map", &t_map}, {"solve", &t_solve}, {"floor", &t_floor},
-      {"measure", &t_measure}, {"apply", &t_apply}, {"write .glb", &t_write[0]}, {"write .bvh", &t_write[1]},
+      {"start-up + exit (`bvhfit --version`, a process)", &startup},
+      {"read clip", &t_read}, {"source feet (the clip's core)", &t_source_feet}, {"read rig", &t_rig},
+      {"rig floor and mesh (the rig's core)", &t_rig_floor}, {"map", &t_map}, {"solve", &t_solve},
+      {"floor + feet + stride", &t_floor}, {"measure (beside the writer)", &t_measure}, {"apply", &t_apply},
+      {"write .glb", &t_write[0]}, {"write .bvh", &t_write[1]},
       {"apply + write .glb (streamed, as the command)", &t_streamed[0]},
-      {"apply + write .bvh (streamed, as the command)", &t_streamed[1]}};
-  for (const auto& [name, t] : phases) std::printf("    %-46s %7.1f / %7.1f\n", name, 1e3 * t->wall_s, 1e3 * t->cpu_s);
-  PhaseTime common;
-  for (const PhaseTime* t : {&t_read, &t_rig, &t_map, &t_solve, &t_floor, &t_measure}) {
-    common.wall_s += t->wall_s;
-    common.cpu_s += t->cpu_s;
+      {"apply + write .bvh (streamed, as the command)", &t_streamed[1]}, {"summary", &t_summary}};
+  for (const auto& [name, t] : phases) std::printf("    %-48s %7.2f / %7.2f\n", name, 1e3 * t->wall_s, 1e3 * t->cpu_s);
+  // The command's schedule: the two reads side by side, then map, solve, floor and feet, then
+  // the measure beside the writer, then the summary. Wall: the longer of each side-by-side
+  // pair; CPU: everything.
+  const double reads_wall = std::max(t_read.wall_s + t_source_feet.wall_s, t_rig.wall_s + t_rig_floor.wall_s);
+  const double serial_wall =
+      startup.wall_s + reads_wall + t_map.wall_s + t_solve.wall_s + t_floor.wall_s + t_summary.wall_s;
+  double cpu = startup.cpu_s;
+  for (const PhaseTime* t : {&t_read, &t_source_feet, &t_rig, &t_rig_floor, &t_map, &t_solve, &t_floor, &t_measure,
+                             &t_summary}) {
+    cpu += t->cpu_s;
   }
   for (int k = 0; k < 2; ++k) {
-    std::printf("    sum to %s (streamed)%27s %7.1f / %7.1f\n", exts[k], "", 1e3 * (common.wall_s + t_streamed[k].wall_s),
-                1e3 * (common.cpu_s + t_streamed[k].cpu_s));
+    const double wall = serial_wall + std::max(t_measure.wall_s, t_streamed[k].wall_s);
+    const double sum_cpu = cpu + t_streamed[k].cpu_s;
+    std::printf("    to %s: the phases as the command runs them %.1f ms wall / %.1f ms CPU; the whole command %.1f / "
+                "%.1f; outside the phases %+.1f / %+.1f\n",
+                exts[k], 1e3 * wall, 1e3 * sum_cpu, 1e3 * whole[k].best_wall_s, 1e3 * whole[k].best_cpu_s,
+                1e3 * (whole[k].best_wall_s - wall), 1e3 * (whole[k].best_cpu_s - sum_cpu));
   }
 
   double three_parse = 0, three_retarget = 0;
