@@ -1,0 +1,175 @@
+// retarget's inputs prepared beside their reads (issue 16): the rig's floor and skinned mesh
+// made on the rig's core and handed to the floor, the feet and the measure, the source's legs
+// and contacts found on the clip's core and handed to the feet. Each prepared path must give
+// what the plain path (everything found where it is used) gives, on real rigs and clips.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "cfg/apply.h"
+#include "cfg/bone_measure.h"
+#include "src/skinned_mesh.h"
+#include "tests/real_data.h"
+#include "tests/test_util.h"
+#include "tools/app/app.h"
+#include "tools/app/app_apply.h"
+#include "tools/app/app_feet.h"
+#include "tools/app/app_solve.h"
+
+namespace bvhfit {
+namespace {
+
+using testing::SharedDataset;
+namespace data = testing::data;
+
+constexpr double kTolerance = 1e-9;
+
+const char* const kRigs[] = {data::kRobot, data::kCesium, "gltf/raylib_cc0/girl.glb"};
+const char* const kClips[] = {data::kCmu, data::kBandaiWalk};
+
+app::SolvedPair Solve(const std::string& source, const std::string& target) {
+  app::SolveArgs args;  // retarget's defaults
+  args.source = source;
+  args.target = target;
+  app::SolvedPair solved;
+  const Status s = app::LoadAndSolve(args, &solved);
+  EXPECT_TRUE(s.ok()) << s.message();
+  return solved;
+}
+
+// retarget's floor and feet for `feet` (none|plant), plain or from prepared inputs.
+ApplyOptions FloorAndFeet(const app::SolvedPair& solved, const std::string& feet, const app::RigFloor* rig_floor,
+                          const app::SourceFeet* source_feet, std::string* floor_note, std::string* feet_note) {
+  ApplyOptions apply;
+  apply.target_from_source_axes = solved.options.target_from_source_axes;
+  apply.scale = solved.options.scale;
+  app::FeetSetup setup;
+  const Status s = app::ChooseFloorAndFeet("source", false, feet, "keep", "", "out.glb", solved.source, solved.rig,
+                                           solved.cfg, &apply, floor_note, &setup, rig_floor, source_feet);
+  EXPECT_TRUE(s.ok()) << s.message();
+  *feet_note = setup.note;
+  return apply;
+}
+
+void ExpectSameNumber(double a, double b, const std::string& what) {
+  if (std::isnan(a) || std::isnan(b)) {
+    EXPECT_EQ(std::isnan(a), std::isnan(b)) << what << ": " << a << " vs " << b;
+  } else {
+    EXPECT_NEAR(a, b, kTolerance) << what;
+  }
+}
+
+void ExpectSameMeasure(const BoneMeasureStats& plain, const BoneMeasureStats& fast, const std::string& pair) {
+  ASSERT_EQ(plain.bones.size(), fast.bones.size()) << pair;
+  EXPECT_EQ(plain.frames, fast.frames) << pair;
+  ExpectSameNumber(plain.mean_deg, fast.mean_deg, pair + " mean");
+  ExpectSameNumber(plain.p95_deg, fast.p95_deg, pair + " p95");
+  ExpectSameNumber(plain.max_deg, fast.max_deg, pair + " max");
+  ExpectSameNumber(plain.hips_change_max_deg, fast.hips_change_max_deg, pair + " hips change");
+  EXPECT_EQ(plain.hips_change_frames_over_5, fast.hips_change_frames_over_5) << pair;
+  for (size_t i = 0; i < plain.bones.size(); ++i) {
+    ExpectSameNumber(plain.bones[i].mean_deg, fast.bones[i].mean_deg, pair + " bone mean");
+    ExpectSameNumber(plain.bones[i].max_deg, fast.bones[i].max_deg, pair + " bone max");
+    EXPECT_EQ(plain.bones[i].worst_frame, fast.bones[i].worst_frame) << pair;
+  }
+  ExpectSameNumber(plain.floor_min_leg, fast.floor_min_leg, pair + " floor min");
+  ExpectSameNumber(plain.floor_mean_leg, fast.floor_mean_leg, pair + " floor mean");
+  ExpectSameNumber(plain.floor_any_min_leg, fast.floor_any_min_leg, pair + " whole mesh");
+  ExpectSameNumber(plain.source_floor_min_leg, fast.source_floor_min_leg, pair + " source floor");
+  EXPECT_EQ(plain.floor_worst_frame, fast.floor_worst_frame) << pair;
+  EXPECT_EQ(plain.floor_worst_joint, fast.floor_worst_joint) << pair;
+  EXPECT_EQ(plain.floor_any_worst_joint, fast.floor_any_worst_joint) << pair;
+  EXPECT_EQ(plain.floor_how, fast.floor_how) << pair;
+  EXPECT_EQ(plain.not_measured, fast.not_measured) << pair;
+  ASSERT_EQ(plain.feet.size(), fast.feet.size()) << pair;
+  for (size_t i = 0; i < plain.feet.size(); ++i) {
+    EXPECT_EQ(FormatFootMeasure(plain.feet[i]), FormatFootMeasure(fast.feet[i])) << pair;
+  }
+}
+
+TEST(RetargetPrepared, TheRigsMeshReadOnceGivesTheMeasureThePlainResults) {
+  for (const char* rig : kRigs) {
+    for (const char* clip : kClips) {
+      const std::string pair = std::string(clip) + " onto " + rig;
+      const app::SolvedPair solved = Solve(SharedDataset(clip), SharedDataset(rig));
+      const app::RigFloor rig_floor = app::PrepareRigFloor(solved.rig);
+      ASSERT_TRUE(rig_floor.mesh) << pair << ": every rig here has a skinned mesh";
+      std::string floor_note, feet_note;
+      const ApplyOptions apply = FloorAndFeet(solved, "none", nullptr, nullptr, &floor_note, &feet_note);
+      const std::int64_t step = std::max<std::int64_t>(1, solved.source.num_frames / 300);  // a test-sized sample
+      BoneMeasureStats plain, fast;
+      const std::vector<MeasuredPair> pairs = app::MeasuredPairs(solved.mapping);
+      ASSERT_TRUE(MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, pairs, solved.report.reference_frame,
+                                  step, &plain).ok());
+      ASSERT_TRUE(MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, pairs, solved.report.reference_frame,
+                                  step, &fast, rig_floor.mesh).ok());
+      ASSERT_TRUE(std::isfinite(plain.floor_min_leg)) << pair << ": " << plain.floor_how;
+      ExpectSameMeasure(plain, fast, pair);
+    }
+  }
+}
+
+TEST(RetargetPrepared, FloorAndFeetFromPreparedInputsApplyAsThePlainOnes) {
+  for (const char* rig : kRigs) {
+    for (const char* clip : kClips) {
+      for (const char* feet : {"none", "plant"}) {
+        const std::string pair = std::string(clip) + " onto " + rig + " --feet " + feet;
+        const app::SolvedPair solved = Solve(SharedDataset(clip), SharedDataset(rig));
+        const app::RigFloor rig_floor = app::PrepareRigFloor(solved.rig);
+        const app::SourceFeet source_feet = app::FindSourceFeet(solved.source);
+        ASSERT_TRUE(source_feet.contacts_status.ok()) << pair << ": " << source_feet.contacts_status.message();
+        std::string plain_floor, plain_feet, fast_floor, fast_feet;
+        const ApplyOptions plain = FloorAndFeet(solved, feet, nullptr, nullptr, &plain_floor, &plain_feet);
+        const ApplyOptions fast = FloorAndFeet(solved, feet, &rig_floor, &source_feet, &fast_floor, &fast_feet);
+        EXPECT_EQ(plain_floor, fast_floor) << pair;
+        EXPECT_EQ(plain_feet, fast_feet) << pair;
+        EXPECT_NE(plain_feet.find("stride: feet"), std::string::npos) << pair << ": " << plain_feet;
+        EXPECT_LE((plain.root_offset - fast.root_offset).norm(), kTolerance) << pair;
+        ExpectSameNumber(plain.floor_height, fast.floor_height, pair + " floor height");
+        EXPECT_EQ(static_cast<bool>(plain.feet), static_cast<bool>(fast.feet)) << pair;
+        // The poses the writers get: grounding, stride and (plant) the foot plan included.
+        std::vector<Transform> a, b;
+        double worst = 0;
+        for (std::int64_t f = 0; f < solved.source.num_frames; f += 37) {
+          ApplyFrame(solved.source, solved.rig, solved.cfg, plain, f, &a);
+          ApplyFrame(solved.source, solved.rig, solved.cfg, fast, f, &b);
+          ASSERT_EQ(a.size(), b.size());
+          for (size_t j = 0; j < a.size(); ++j) {
+            worst = std::max({worst, (a[j].translation - b[j].translation).norm(),
+                              a[j].rotation.angularDistance(b[j].rotation)});
+          }
+        }
+        EXPECT_LE(worst, kTolerance) << pair;
+      }
+    }
+  }
+}
+
+TEST(RetargetPrepared, APreparedSourceWithoutContactsKeepsTheScaledRootWithItsReason) {
+  // Source feet that could not be found travel with their reason: --stride feet (retarget's
+  // default) then keeps the scaled root and says why, as when FeetFromOptions finds none.
+  const app::SolvedPair solved = Solve(SharedDataset(data::kCmu), SharedDataset(data::kRobot));
+  app::SourceFeet prepared = app::FindSourceFeet(solved.source);
+  ASSERT_TRUE(prepared.contacts_status.ok()) << prepared.contacts_status.message();
+  prepared.legs.feet.clear();  // as a source with no joint in a foot role
+  prepared.contacts_status = app::FindSourceContacts(solved.source, prepared.legs, &prepared.contacts);
+  ASSERT_FALSE(prepared.contacts_status.ok());
+  ApplyOptions apply;
+  apply.target_from_source_axes = solved.options.target_from_source_axes;
+  apply.scale = solved.options.scale;
+  app::FeetSetup setup;
+  ASSERT_TRUE(app::ChooseFloorAndFeet("source", false, "none", "keep", "", "out.glb", solved.source, solved.rig,
+                                      solved.cfg, &apply, nullptr, &setup, nullptr, &prepared)
+                  .ok());
+  EXPECT_NE(setup.note.find("stride: scaled (no foot contacts to keep still: " + prepared.contacts_status.message()),
+            std::string::npos)
+      << setup.note;
+  EXPECT_FALSE(static_cast<bool>(apply.after_frame)) << "no stride, no plant, root motion kept: nothing runs after the frame";
+}
+
+}  // namespace
+}  // namespace bvhfit
