@@ -390,6 +390,7 @@ struct TargetFloor {
   std::vector<int> leg_vertices;  // weighted most to a leg (see IsLegRole)
   LowestVertexSearch all_search, leg_search;
   std::string how;
+  bool hips_found = false;  // the leg is measured from the Hips node (else the pelvis)
 };
 
 bool IsLegRole(const std::string& role) {
@@ -418,8 +419,9 @@ std::vector<int> LegVertices(const SkinnedMesh& mesh, const Skeleton& s, const s
   return out;
 }
 
+// Everything but the floor the output stands on (PlaceTargetFloor).
 TargetFloor PrepareTargetFloor(const Rig& target, int hips_target, const std::vector<BoneMeasureSpec>& specs,
-                               double floor_height, const std::shared_ptr<const SkinnedMesh>& target_mesh) {
+                               const std::shared_ptr<const SkinnedMesh>& target_mesh) {
   TargetFloor f;
   if (target.format != "gltf" || target.skin < 0) {
     f.how = "no skin (the rig has no skinned mesh)";
@@ -451,16 +453,21 @@ TargetFloor PrepareTargetFloor(const Rig& target, int hips_target, const std::ve
   f.all_search = PrepareLowestVertexSearch(mesh);
   f.leg_search = PrepareLowestVertexSearch(mesh, &f.leg_vertices);
   f.ok = true;
-  // The floor the output stands on when --floor source placed it (ApplyOptions::floor_height):
-  // the rest floor of a rig whose bind pose floats above its node pose is not the ground.
-  const bool placed = std::isfinite(floor_height);
-  if (placed) f.rest_floor = floor_height;
-  f.how = fmt::format("lowest of {} leg vertices ({} skinned in all) vs {}, in leg lengths ({} node {:.4g} above the "
-                      "rest floor)",
-                      f.leg_vertices.size(), mesh.bind_positions.size(),
-                      placed ? "the floor --floor source stands the output on" : "the rest floor",
-                      hips_target >= 0 ? "Hips" : "pelvis", f.leg);
+  f.hips_found = hips_target >= 0;
   return f;
+}
+
+// The floor the output stands on when --floor source placed it (ApplyOptions::floor_height):
+// the rest floor of a rig whose bind pose floats above its node pose is not the ground.
+void PlaceTargetFloor(double floor_height, TargetFloor* f) {
+  if (!f->ok) return;
+  const bool placed = std::isfinite(floor_height);
+  if (placed) f->rest_floor = floor_height;
+  f->how = fmt::format("lowest of {} leg vertices ({} skinned in all) vs {}, in leg lengths ({} node {:.4g} above the "
+                       "rest floor)",
+                       f->leg_vertices.size(), f->mesh->bind_positions.size(),
+                       placed ? "the floor --floor source stands the output on" : "the rest floor",
+                       f->hips_found ? "Hips" : "pelvis", f->leg);
 }
 
 // The source side: the joints of the Hips' subtree (a dummy root at the origin, Bandai's
@@ -624,13 +631,32 @@ double HipsChangeDeg(const BoneMeasureSpec& hips, const Mat3& c, const std::vect
   return RadToDeg(AngleBetween(target_change, source_change));
 }
 
-Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
-                       const std::vector<MeasuredPair>& pairs, std::int64_t reference_frame, std::int64_t step,
-                       BoneMeasureStats* out, const std::shared_ptr<const SkinnedMesh>& target_mesh) {
-  *out = BoneMeasureStats{};
-  if (Status st = ValidateCfg(cfg, source, target, "cfg"); !st) return st;
-  step = std::max<std::int64_t>(1, step);
-  const Skeleton sskel = BvhSkeleton(source);
+
+struct PreparedMeasure {
+  Mat3 target_from_source_axes = Mat3::Identity();
+  std::vector<MeasuredPair> pairs;
+  std::int64_t step = 1;
+  Skeleton source_skeleton;
+  std::vector<BoneMeasureSpec> specs;
+  int hips = -1;  // HipsSpecIndex(specs)
+  TargetFloor floor;  // floor_height not placed yet
+  // Per measured frame (0, step, 2 step, ...): the source's world pose, and with a Hips pair
+  // the lowest joint or End Site of its subtree and the Hips height.
+  std::vector<std::vector<Transform>> source_world;
+  std::vector<double> source_lowest, source_hips;
+};
+
+std::shared_ptr<const PreparedMeasure> PrepareMeasure(const RawBvh& source, const Rig& target,
+                                                      const Mat3& target_from_source_axes,
+                                                      const std::vector<MeasuredPair>& pairs,
+                                                      std::int64_t reference_frame, std::int64_t step,
+                                                      const std::shared_ptr<const SkinnedMesh>& target_mesh) {
+  auto p = std::make_shared<PreparedMeasure>();
+  p->target_from_source_axes = target_from_source_axes;
+  p->pairs = pairs;
+  p->step = std::max<std::int64_t>(1, step);
+  p->source_skeleton = BvhSkeleton(source);
+  const Skeleton& sskel = p->source_skeleton;
   BoneMeasureInput in;
   in.source = &sskel;
   in.target = &target.skeleton;
@@ -640,32 +666,73 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
     in.source_reference_world = RestWorld(sskel);
   }
   in.target_rest_world = RestWorld(target.skeleton);
-  in.target_from_source_axes = apply.target_from_source_axes;
+  in.target_from_source_axes = target_from_source_axes;
   in.pairs = pairs;
   in.source_turns = SourceJointsThatTurn(source);
-  out->specs = BuildBoneMeasures(in);
-  const int hips = HipsSpecIndex(out->specs);
+  p->specs = BuildBoneMeasures(in);
+  p->hips = HipsSpecIndex(p->specs);
+  p->floor = PrepareTargetFloor(target, p->hips >= 0 ? p->specs[p->hips].target : -1, p->specs, target_mesh);
+  const int hips_source = p->hips >= 0 ? p->specs[p->hips].source : -1;
+  std::vector<bool> hips_subtree(sskel.size(), false);
+  for (int j = 0; j < sskel.size() && hips_source >= 0; ++j) {
+    hips_subtree[j] = j == hips_source || IsDescendant(sskel, j, hips_source);
+  }
+  p->source_world.reserve(static_cast<size_t>((source.num_frames + p->step - 1) / p->step));
+  for (std::int64_t f = 0; f < source.num_frames; f += p->step) {
+    p->source_world.emplace_back();
+    std::vector<Transform>& sw = p->source_world.back();
+    BvhFrameWorld(source, f, &sw);
+    if (hips_source >= 0) {
+      p->source_lowest.push_back(LowestInside(sskel, sw, hips_subtree));
+      p->source_hips.push_back(sw[hips_source].translation.y());
+    }
+  }
+  return p;
+}
+
+Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                       const std::vector<MeasuredPair>& pairs, std::int64_t reference_frame, std::int64_t step,
+                       BoneMeasureStats* out, const std::shared_ptr<const SkinnedMesh>& target_mesh) {
+  *out = BoneMeasureStats{};
+  if (Status st = ValidateCfg(cfg, source, target, "cfg"); !st) return st;
+  const std::shared_ptr<const PreparedMeasure> prepared =
+      PrepareMeasure(source, target, apply.target_from_source_axes, pairs, reference_frame, step, target_mesh);
+  return MeasureRetarget(source, target, cfg, apply, *prepared, out);
+}
+
+Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                       const PreparedMeasure& prepared, BoneMeasureStats* out) {
+  *out = BoneMeasureStats{};
+  if (Status st = ValidateCfg(cfg, source, target, "cfg"); !st) return st;
+  if (prepared.target_from_source_axes != apply.target_from_source_axes) {
+    return Status::Error("the measure was prepared for another C (target_from_source_axes) than the apply's");
+  }
+  const std::vector<MeasuredPair>& pairs = prepared.pairs;
+  const std::int64_t step = prepared.step;
+  out->specs = prepared.specs;
+  const int hips = prepared.hips;
   out->bones.assign(out->specs.size(), BoneMeasureStats::Bone{});
   std::vector<double> sum(out->specs.size(), 0.0), all;
-  std::vector<Transform> local, tw, sw, tw_first, sw_first;
+  std::vector<Transform> local, tw, tw_first;
+  const std::vector<Transform>* sw_first = nullptr;
   std::vector<double> e;
   double hips_max = hips >= 0 ? 0.0 : kNaN;
   const ApplyPlan plan = MakeApplyPlan(source, target, cfg, apply);
   ApplyScratch scratch;
   local.resize(plan.target_rest_local.size());
-  const TargetFloor floor =
-      PrepareTargetFloor(target, hips >= 0 ? out->specs[hips].target : -1, out->specs, apply.floor_height, target_mesh);
-  const int hips_source = hips >= 0 ? out->specs[hips].source : -1;
-  std::vector<bool> hips_subtree(sskel.size(), false);
-  for (int j = 0; j < sskel.size() && hips_source >= 0; ++j) {
-    hips_subtree[j] = j == hips_source || IsDescendant(sskel, j, hips_source);
+  TargetFloor floor_placed;
+  const TargetFloor* floor_ptr = &prepared.floor;
+  if (prepared.floor.ok) {  // the rest floor replaced by where the output stands (a copy: prepared is shared)
+    floor_placed = prepared.floor;
+    PlaceTargetFloor(apply.floor_height, &floor_placed);
+    floor_ptr = &floor_placed;
   }
-  std::vector<double> source_lowest, source_hips;
+  const TargetFloor& floor = *floor_ptr;
   double floor_sum = 0, floor_min = std::numeric_limits<double>::infinity();
-  for (std::int64_t f = 0; f < source.num_frames; f += step) {
+  for (std::int64_t f = 0, k = 0; f < source.num_frames; f += step, ++k) {
     ApplyPlannedFrame(plan, source, f, &scratch, local.data());
     LocalToWorld(target.skeleton, local, &tw);
-    BvhFrameWorld(source, f, &sw);
+    const std::vector<Transform>& sw = prepared.source_world[static_cast<size_t>(k)];
     if (floor.ok) {
       int joint = -1;
       const double any =
@@ -686,11 +753,7 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
         }
       }
     }
-    if (hips_source >= 0) {
-      source_lowest.push_back(LowestInside(sskel, sw, hips_subtree));
-      source_hips.push_back(sw[hips_source].translation.y());
-    }
-    if (f == 0) tw_first = tw, sw_first = sw;
+    if (f == 0) tw_first = tw, sw_first = &sw;
     BoneErrorsDeg(out->specs, apply.target_from_source_axes, sw, tw, &e);
     for (size_t i = 0; i < e.size(); ++i) {
       if (!std::isfinite(e[i])) continue;
@@ -701,7 +764,7 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
       all.push_back(e[i]);
     }
     if (hips >= 0) {
-      const double h = HipsChangeDeg(out->specs[hips], apply.target_from_source_axes, sw_first, tw_first, sw, tw);
+      const double h = HipsChangeDeg(out->specs[hips], apply.target_from_source_axes, *sw_first, tw_first, sw, tw);
       hips_max = std::max(hips_max, h);
       out->hips_change_frames_over_5 += h > 5.0;
     }
@@ -714,7 +777,7 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
     out->floor_min_leg = floor_min;
     out->floor_mean_leg = floor_sum / static_cast<double>(out->frames);
   }
-  out->source_floor_min_leg = SourceFloorMinLeg(source_lowest, source_hips);
+  out->source_floor_min_leg = SourceFloorMinLeg(prepared.source_lowest, prepared.source_hips);
   double worst = -1;
   for (size_t i = 0; i < out->bones.size(); ++i) {
     BoneMeasureStats::Bone& b = out->bones[i];

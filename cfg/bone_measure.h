@@ -180,6 +180,23 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
                        const std::vector<MeasuredPair>& pairs, std::int64_t reference_frame, std::int64_t step,
                        BoneMeasureStats* out, const std::shared_ptr<const SkinnedMesh>& target_mesh = nullptr);
 
+// The MeasureRetarget above in two steps (issue 16), for a caller that has the source, the
+// target and C before the other apply options are chosen (retarget prepares on its second
+// core while the floor, feet and stride are chosen on the first): PrepareMeasure does what
+// needs no ApplyOptions but C (the specs, which source joints turn, the source's world pose
+// at every measured frame, the target's mesh and vertex searches); the MeasureRetarget below
+// does the rest. The two in a row are the MeasureRetarget above, which is made of them.
+struct PreparedMeasure;
+std::shared_ptr<const PreparedMeasure> PrepareMeasure(const RawBvh& source, const Rig& target,
+                                                      const Mat3& target_from_source_axes,
+                                                      const std::vector<MeasuredPair>& pairs,
+                                                      std::int64_t reference_frame, std::int64_t step,
+                                                      const std::shared_ptr<const SkinnedMesh>& target_mesh = nullptr);
+// `prepared` must be PrepareMeasure's for this source and target, with the C of `apply` (else
+// an error).
+Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                       const PreparedMeasure& prepared, BoneMeasureStats* out);
+
 // "mean 1.23, p95 4.56, max 7.89 deg over N bones x M frames; hips change max X deg".
 // The floor has its own line (FormatFloorLine).
 std::string FormatMeasureLine(const BoneMeasureStats& stats);

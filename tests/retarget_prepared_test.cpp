@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -111,6 +112,44 @@ TEST(RetargetPrepared, TheRigsMeshReadOnceGivesTheMeasureThePlainResults) {
       ExpectSameMeasure(plain, fast, pair);
     }
   }
+}
+
+TEST(RetargetPrepared, OnePreparedMeasureServesEveryFloorAsAFreshMeasure) {
+  // retarget prepares the measure before the floor is chosen: what it prepares must not
+  // depend on the floor, feet or stride, so one preparation measured under two floors gives
+  // what a measure made from scratch for each gives.
+  const app::SolvedPair solved = Solve(SharedDataset(data::kCmu), SharedDataset(data::kRobot));
+  const app::RigFloor rig_floor = app::PrepareRigFloor(solved.rig);
+  const std::vector<MeasuredPair> pairs = app::MeasuredPairs(solved.mapping);
+  const std::int64_t step = 9;
+  const std::shared_ptr<const PreparedMeasure> prepared = PrepareMeasure(
+      solved.source, solved.rig, solved.options.target_from_source_axes, pairs, solved.report.reference_frame, step,
+      rig_floor.mesh);
+  ASSERT_TRUE(prepared);
+  for (const char* floor : {"source", "none"}) {
+    ApplyOptions apply;
+    apply.target_from_source_axes = solved.options.target_from_source_axes;
+    apply.scale = solved.options.scale;
+    ASSERT_TRUE(app::ChooseFloorAndFeet(floor, false, "none", "keep", "", "out.glb", solved.source, solved.rig,
+                                        solved.cfg, &apply).ok());
+    BoneMeasureStats fresh, reused;
+    ASSERT_TRUE(MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, pairs, solved.report.reference_frame,
+                                step, &fresh).ok());
+    ASSERT_TRUE(MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, *prepared, &reused).ok());
+    ExpectSameMeasure(fresh, reused, std::string("--floor ") + floor);
+    EXPECT_NE(fresh.floor_how.find(std::string(floor) == "source" ? "the floor --floor source stands the output on"
+                                                                   : "vs the rest floor"),
+              std::string::npos)
+        << fresh.floor_how;
+  }
+  // Prepared for another C: refused, not measured against the wrong axes.
+  ApplyOptions turned;
+  turned.target_from_source_axes = Mat3(Eigen::AngleAxisd(0.5, Vec3::UnitY()));
+  turned.scale = solved.options.scale;
+  BoneMeasureStats stats;
+  const Status s = MeasureRetarget(solved.source, solved.rig, solved.cfg, turned, *prepared, &stats);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("another C"), std::string::npos) << s.message();
 }
 
 TEST(RetargetPrepared, FloorAndFeetFromPreparedInputsApplyAsThePlainOnes) {

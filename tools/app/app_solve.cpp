@@ -423,13 +423,28 @@ Status Retarget(const SolveArgs& args) {
   apply.scale = solved.options.scale;
   std::string floor_note;
   FeetSetup feet;
-  if (Status s = ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.stride, args.output,
-                                    solved.source, solved.rig, solved.cfg, &apply, &floor_note, &feet,
-                                    &prepared.rig_floor,
-                                    prepared.source_feet_found ? &prepared.source_feet : nullptr);
-      !s) {
-    return s;
-  }
+  // What the measure needs of the source, the rig and C alone is made on the second core
+  // while the floor, feet and stride are chosen on this one.
+  std::shared_ptr<const PreparedMeasure> measure_inputs;
+  Status measure_prepared;
+  std::thread preparer = OnSecondCore(
+      args.output + ": preparing the measure",
+      [&] {
+        measure_inputs = PrepareMeasure(
+            solved.source, solved.rig, solved.options.target_from_source_axes, MeasuredPairs(solved.mapping),
+            solved.report.reference_frame,
+            std::max<std::int64_t>(1, (solved.source.num_frames + kMeasureFrames - 1) / kMeasureFrames),
+            prepared.rig_floor.mesh);
+        return Status::Ok();
+      },
+      &measure_prepared);
+  const Status chosen = ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.stride,
+                                           args.output, solved.source, solved.rig, solved.cfg, &apply, &floor_note,
+                                           &feet, &prepared.rig_floor,
+                                           prepared.source_feet_found ? &prepared.source_feet : nullptr);
+  preparer.join();
+  if (!chosen) return chosen;
+  if (!measure_prepared) return measure_prepared;
   const std::string animation = std::filesystem::path(args.source).stem().string();
   // Measured as written: the floor offset, --feet and --root-motion included. The measure
   // reads what the writer reads and nothing writes either, so it runs on a second core
@@ -437,12 +452,7 @@ Status Retarget(const SolveArgs& args) {
   Status measured;
   std::thread measurer = OnSecondCore(
       args.output + ": measuring the retarget",
-      [&] {
-        return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, MeasuredPairs(solved.mapping),
-                               solved.report.reference_frame,
-                               std::max<std::int64_t>(1, (solved.source.num_frames + kMeasureFrames - 1) / kMeasureFrames),
-                               &solved.measure, prepared.rig_floor.mesh);
-      },
+      [&] { return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, *measure_inputs, &solved.measure); },
       &measured);
   // The outputs succeed or fail together: the small ones are made durable under temporary
   // names first, the animation is written, then they are renamed into place.
@@ -476,6 +486,7 @@ Status Retarget(const SolveArgs& args) {
   KeepUntilExit(&prepared);
   KeepUntilExit(&apply);
   KeepUntilExit(&feet);
+  KeepUntilExit(&measure_inputs);
   return Status::Ok();
 }
 
