@@ -3,7 +3,8 @@
 // under 0.15 s wall each), then the same work in process, phase by phase, each the best of
 // --reps in wall and in CPU time: the process's start-up and exit (`bvhfit --version`, the
 // shared libraries loaded), read the clip and find its feet (one core), read the rig and its
-// floor and mesh (the other core), map, solve, floor + feet + stride, measure, apply, write,
+// floor and mesh (the other core), map, solve, floor + feet + stride (beside the measure's
+// preparation), the measure, apply, write,
 // apply + write streamed as the command does, the summary. The command's own schedule of
 // those phases (the two reads side by side, the measure beside the writer) is then set
 // against the whole command, and what is left over is printed as outside the phases, so the
@@ -208,8 +209,8 @@ int BenchRetarget(const Args& args) {
   ApplyOptions apply;
   app::SourceFeet source_feet;
   app::RigFloor rig_floor;
-  PhaseTime t_read, t_source_feet, t_rig, t_rig_floor, t_map, t_solve, t_floor, t_measure, t_apply, t_write[2],
-      t_streamed[2], t_summary;
+  PhaseTime t_read, t_source_feet, t_rig, t_rig_floor, t_map, t_solve, t_floor, t_prepare, t_measure, t_apply,
+      t_write[2], t_streamed[2], t_summary;
   bool ok = BestSeconds(reps, [&] {
     solved.source = RawBvh();
     if (Status s = ReadMotionSource({source}, "", &solved.source); !s) return s;
@@ -247,9 +248,15 @@ int BenchRetarget(const Args& args) {
   }, &t_floor, "floor + feet");
   const std::int64_t step =
       std::max<std::int64_t>(1, (solved.source.num_frames + app::kMeasureFrames - 1) / app::kMeasureFrames);
+  std::shared_ptr<const PreparedMeasure> measure_inputs;
   ok = ok && BestSeconds(reps, [&] {
-    return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, app::MeasuredPairs(solved.mapping),
-                           solved.report.reference_frame, step, &solved.measure, rig_floor.mesh);
+    measure_inputs = PrepareMeasure(solved.source, solved.rig, options.target_from_source_axes,
+                                    app::MeasuredPairs(solved.mapping), solved.report.reference_frame, step,
+                                    rig_floor.mesh);
+    return Status::Ok();
+  }, &t_prepare, "prepare measure");
+  ok = ok && BestSeconds(reps, [&] {
+    return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, *measure_inputs, &solved.measure);
   }, &t_measure, "measure");
   TargetMotion motion;
   ok = ok && BestSeconds(reps, [&] { return ApplyCfg(solved.source, solved.rig, solved.cfg, apply, &motion); }, &t_apply,
@@ -277,20 +284,21 @@ int BenchRetarget(const Args& args) {
       {"start-up + exit (`bvhfit --version`, a process)", &startup},
       {"read clip", &t_read}, {"source feet (the clip's core)", &t_source_feet}, {"read rig", &t_rig},
       {"rig floor and mesh (the rig's core)", &t_rig_floor}, {"map", &t_map}, {"solve", &t_solve},
-      {"floor + feet + stride", &t_floor}, {"measure (beside the writer)", &t_measure}, {"apply", &t_apply},
+      {"floor + feet + stride", &t_floor}, {"measure: prepare (beside floor + feet)", &t_prepare},
+      {"measure (beside the writer)", &t_measure}, {"apply", &t_apply},
       {"write .glb", &t_write[0]}, {"write .bvh", &t_write[1]},
       {"apply + write .glb (streamed, as the command)", &t_streamed[0]},
       {"apply + write .bvh (streamed, as the command)", &t_streamed[1]}, {"summary", &t_summary}};
   for (const auto& [name, t] : phases) std::printf("    %-48s %7.2f / %7.2f\n", name, 1e3 * t->wall_s, 1e3 * t->cpu_s);
-  // The command's schedule: the two reads side by side, then map, solve, floor and feet, then
-  // the measure beside the writer, then the summary. Wall: the longer of each side-by-side
-  // pair; CPU: everything.
+  // The command's schedule: the two reads side by side, then map and solve, then floor and
+  // feet beside the measure's preparation, then the measure beside the writer, then the
+  // summary. Wall: the longer of each side-by-side pair; CPU: everything.
   const double reads_wall = std::max(t_read.wall_s + t_source_feet.wall_s, t_rig.wall_s + t_rig_floor.wall_s);
-  const double serial_wall =
-      startup.wall_s + reads_wall + t_map.wall_s + t_solve.wall_s + t_floor.wall_s + t_summary.wall_s;
+  const double serial_wall = startup.wall_s + reads_wall + t_map.wall_s + t_solve.wall_s +
+                             std::max(t_floor.wall_s, t_prepare.wall_s) + t_summary.wall_s;
   double cpu = startup.cpu_s;
-  for (const PhaseTime* t : {&t_read, &t_source_feet, &t_rig, &t_rig_floor, &t_map, &t_solve, &t_floor, &t_measure,
-                             &t_summary}) {
+  for (const PhaseTime* t : {&t_read, &t_source_feet, &t_rig, &t_rig_floor, &t_map, &t_solve, &t_floor, &t_prepare,
+                             &t_measure, &t_summary}) {
     cpu += t->cpu_s;
   }
   for (int k = 0; k < 2; ++k) {
