@@ -2,12 +2,19 @@
 #include "tools/app/output_assimp.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
+#include <cerrno>
 #include <cstring>
 #include <functional>
 #include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <sstream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
 
 #include "cfg/dsq.h"
@@ -179,12 +186,230 @@ bool PutFloat(double v, unsigned char* at) {
   return true;
 }
 
+// What one animation adds to the rig's glTF: bufferViews and accessors appended after the
+// rig's own (their indices follow them), the animation, the nodes it animates that had a
+// `matrix` (they become TRS), and the bytes appended to buffer 0 after the rig's.
+struct GltfAdditions {
+  std::vector<tinygltf::BufferView> buffer_views;
+  std::vector<tinygltf::Accessor> accessors;
+  tinygltf::Animation animation;
+  std::vector<int> trs_nodes;  // ascending
+  size_t rig_bytes = 0;        // buffer 0's size in the rig; `bytes` go after it
+  std::vector<unsigned char> bytes;  // padding to 4, key times, then the channels' floats
+};
+
+// The plain way: a copy of the rig's model with the additions, written by
+// SaveGltfModelInPlace (tinygltf serialises the whole model).
+Status SaveGltfWithAdditions(const tinygltf::Model& rig_model, const GltfAdditions& add, const std::string& out_path,
+                             bool sync) {
+  tinygltf::Model model = rig_model;
+  for (int node : add.trs_nodes) MatrixToTrs(&model.nodes[static_cast<size_t>(node)]);
+  model.bufferViews.insert(model.bufferViews.end(), add.buffer_views.begin(), add.buffer_views.end());
+  model.accessors.insert(model.accessors.end(), add.accessors.begin(), add.accessors.end());
+  model.animations.push_back(add.animation);
+  if (model.buffers.empty()) model.buffers.emplace_back();
+  std::vector<unsigned char>& data = model.buffers[0].data;
+  data.resize(add.rig_bytes);
+  data.insert(data.end(), add.bytes.begin(), add.bytes.end());
+  return SaveGltfModelInPlace(&model, out_path, sync);
+}
+
+// tinygltf's compact JSON for `model` as SaveGltfModelInPlace makes it for a .glb (buffer 0
+// without data or uri, so it becomes the BIN chunk; its byteLength is then 0), parsed.
+bool TinygltfGlbJson(const tinygltf::Model& model, nlohmann::json* out) {
+  tinygltf::Model copy;
+  const tinygltf::Model* m = &model;
+  if (!model.buffers.empty() && (!model.buffers[0].data.empty() || !model.buffers[0].uri.empty())) {
+    copy = model;
+    copy.buffers[0].data.clear();
+    copy.buffers[0].uri.clear();
+    m = &copy;
+  }
+  std::ostringstream stream;
+  tinygltf::TinyGLTF writer;
+  if (!writer.WriteGltfSceneToStream(m, stream, /*prettyPrint=*/false, /*writeBinary=*/true)) return false;
+  const std::string glb = stream.str();
+  if (glb.size() < 20) return false;
+  std::uint32_t json_length = 0;
+  for (int i = 3; i >= 0; --i) json_length = (json_length << 8) | static_cast<unsigned char>(glb[12 + i]);
+  *out = nlohmann::json::parse(glb.substr(20, std::min<size_t>(json_length, glb.size() - 20)), nullptr, false);
+  return out->is_object();
+}
+
+// The JSON of a rig's .glb outputs apart from what each animation adds, made once: tinygltf
+// writes the rig's model (with the animated matrix nodes as TRS) and each top-level member's
+// value is kept as its text. An output's JSON is then those texts with the new
+// bufferViews, accessors and animation appended to their arrays and buffer 0's byteLength
+// set: the text nlohmann's dump of the whole model gives (its members sorted by key, every
+// value dumped on its own), which is SaveGltfModelInPlace's JSON chunk, made without
+// copying or serialising the rig again. Only rigs whose images all live in buffer views
+// (tinygltf then writes no image data) take it.
+struct GlbRigJson {
+  std::shared_ptr<const tinygltf::Model> rig;  // the model it was made from (kept alive: it is the key)
+  std::vector<int> trs_nodes;
+  std::map<std::string, std::string> members;  // key -> compact value text; never "buffers"
+  nlohmann::json buffers;                      // the "buffers" array
+};
+
+bool GlbTemplateApplies(const tinygltf::Model& model) {
+  for (const tinygltf::Image& image : model.images) {
+    if (image.bufferView < 0 || !image.uri.empty()) return false;
+  }
+  return true;
+}
+
+Status MakeGlbRigJson(const std::shared_ptr<const tinygltf::Model>& rig, const std::vector<int>& trs_nodes,
+                      GlbRigJson* out) {
+  tinygltf::Model model = *rig;
+  for (int node : trs_nodes) MatrixToTrs(&model.nodes[static_cast<size_t>(node)]);
+  if (model.buffers.empty()) model.buffers.emplace_back();
+  nlohmann::json root;
+  if (!TinygltfGlbJson(model, &root) || !root.contains("buffers") || !root["buffers"].is_array() ||
+      root["buffers"].empty() || !root["buffers"][0].is_object()) {
+    return Status::Error("tinygltf could not serialise the rig");
+  }
+  out->rig = rig;
+  out->trs_nodes = trs_nodes;
+  out->members.clear();
+  for (auto it = root.begin(); it != root.end(); ++it) {
+    if (it.key() == "buffers") continue;
+    out->members[it.key()] = it.value().dump();
+  }
+  for (const char* key : {"accessors", "animations", "bufferViews"}) out->members.emplace(key, "[]");
+  out->buffers = std::move(root["buffers"]);
+  return Status::Ok();
+}
+
+std::atomic<std::int64_t> glb_rig_jsons_made{0};
+
+// The GlbRigJson of (rig model, animated matrix nodes), made once per process and kept for
+// the few most recent ones (a batch writes every clip onto the same rig).
+std::shared_ptr<const GlbRigJson> CachedGlbRigJson(const std::shared_ptr<const tinygltf::Model>& rig,
+                                                   const std::vector<int>& trs_nodes, Status* status) {
+  static std::mutex mutex;
+  static std::vector<std::shared_ptr<const GlbRigJson>> cache;  // most recent last
+  constexpr size_t kKept = 4;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    for (const auto& entry : cache) {
+      if (entry->rig == rig && entry->trs_nodes == trs_nodes) return entry;
+    }
+  }
+  auto made = std::make_shared<GlbRigJson>();
+  *status = MakeGlbRigJson(rig, trs_nodes, made.get());
+  if (!*status) return nullptr;
+  ++glb_rig_jsons_made;
+  std::lock_guard<std::mutex> lock(mutex);
+  cache.push_back(made);
+  if (cache.size() > kKept) cache.erase(cache.begin());
+  return made;
+}
+
+// The values of `array` (a JSON array's compact text) followed by `more` (compact texts).
+void AppendToArray(const std::string& array, const std::vector<std::string>& more, std::string* out) {
+  out->append(array, 0, array.size() - 1);
+  bool first = array == "[]";
+  for (const std::string& m : more) {
+    if (!first) *out += ',';
+    *out += m;
+    first = false;
+  }
+  *out += ']';
+}
+
+// SaveGltfWithAdditions's .glb, byte for byte, from the rig's cached JSON: only the
+// additions are serialised (by tinygltf, in a model holding nothing else), and the BIN
+// chunk is written from the rig's buffer 0 and the added bytes where they are.
+Status SaveGlbFromRigJson(const GlbRigJson& rig_json, const GltfAdditions& add, const std::string& out_path, bool sync) {
+  tinygltf::Model additions;
+  additions.bufferViews = add.buffer_views;
+  additions.accessors = add.accessors;
+  additions.animations.push_back(add.animation);
+  nlohmann::json added;
+  if (!TinygltfGlbJson(additions, &added)) return Status::Error(fmt::format("{}: tinygltf could not serialise the animation", out_path));
+  auto dumps = [&](const char* key) {
+    std::vector<std::string> texts;
+    if (added.contains(key)) {
+      for (const nlohmann::json& v : added[key]) texts.push_back(v.dump());
+    }
+    return texts;
+  };
+  const std::map<std::string, std::vector<std::string>> appended = {
+      {"accessors", dumps("accessors")}, {"animations", dumps("animations")}, {"bufferViews", dumps("bufferViews")}};
+  const size_t data_size = add.rig_bytes + add.bytes.size();
+  nlohmann::json buffers = rig_json.buffers;
+  buffers[0]["byteLength"] = data_size;
+  std::map<std::string, std::string> members = rig_json.members;  // sorted as nlohmann sorts keys
+  std::string json = "{";
+  bool first = true;
+  auto put_member = [&](const std::string& key, const std::string& value_text) {
+    if (!first) json += ',';
+    first = false;
+    json += nlohmann::json(key).dump();
+    json += ':';
+    json += value_text;
+  };
+  members.emplace("buffers", "");
+  for (const auto& [key, text] : members) {
+    if (key == "buffers") {
+      put_member(key, buffers.dump());
+    } else if (auto it = appended.find(key); it != appended.end()) {
+      std::string value;
+      AppendToArray(text, it->second, &value);
+      put_member(key, value);
+    } else {
+      put_member(key, text);
+    }
+  }
+  json += '}';
+  // The container as SaveGltfModelInPlace lays it out.
+  const std::uint64_t json_padded = (json.size() + 3) / 4 * 4;
+  const std::uint64_t bin_padded = (static_cast<std::uint64_t>(data_size) + 3) / 4 * 4;
+  const std::uint64_t total = 12 + 8 + json_padded + (data_size == 0 ? 0 : 8 + bin_padded);
+  if (total > 0xFFFFFFFFull) {
+    return Status::Error(fmt::format("{}: the GLB would be {} bytes; a GLB holds at most 4294967295 (its length is "
+                                     "32 bits); write a shorter clip or .bvh",
+                                     out_path, total));
+  }
+  auto put_u32 = [](std::uint64_t v, unsigned char* at) {
+    for (int i = 0; i < 4; ++i) at[i] = static_cast<unsigned char>((v >> (8 * i)) & 0xff);
+  };
+  unsigned char header[28];
+  std::memcpy(header, "glTF", 4);
+  put_u32(2, header + 4);
+  put_u32(total, header + 8);
+  put_u32(json_padded, header + 12);
+  put_u32(0x4E4F534A, header + 16);  // "JSON"
+  json.append(json_padded - json.size(), ' ');
+  put_u32(bin_padded, header + 20);
+  put_u32(0x004E4942, header + 24);  // "BIN\0"
+  const unsigned char zeros[4] = {0, 0, 0, 0};
+  const std::vector<unsigned char> no_bytes;
+  const tinygltf::Model& rig = *rig_json.rig;
+  const std::vector<unsigned char>& rig_data = rig.buffers.empty() ? no_bytes : rig.buffers[0].data;
+  AtomicFile file;
+  if (Status s = file.Open(out_path); !s) return s;
+  file.set_sync(sync);
+  std::FILE* out = file.stream();
+  bool ok = std::fwrite(header, 1, 20, out) == 20 && std::fwrite(json.data(), 1, json.size(), out) == json.size();
+  if (ok && data_size > 0) {
+    ok = std::fwrite(header + 20, 1, 8, out) == 8 &&
+         std::fwrite(rig_data.data(), 1, add.rig_bytes, out) == add.rig_bytes &&
+         std::fwrite(add.bytes.data(), 1, add.bytes.size(), out) == add.bytes.size() &&
+         std::fwrite(zeros, 1, bin_padded - data_size, out) == bin_padded - data_size;
+  }
+  if (!ok) return Status::Error(fmt::format("{}: write failed: {}", out_path, std::strerror(errno)));
+  return file.Commit();
+}
+
 // The rig's file with one more animation, made in two passes over the frames: the
 // first finds which nodes and channels move (so every accessor's place in buffer 0 is
-// known), the second puts each frame's floats straight into buffer 0. Nothing else
-// holds the motion; SaveGltfModelInPlace then writes buffer 0 without copying it.
+// known), the second puts each frame's floats straight into the bytes that follow the
+// rig's buffer 0. Nothing else holds the motion. A .glb is then written from the rig's
+// cached JSON and buffer (SaveGlbFromRigJson; `reuse_rig_json` false: from a copy of the
+// rig's model, SaveGltfWithAdditions, the same bytes), a .gltf from the copy.
 Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_frames, double frame_time_s,
-                 const TargetFrames& frames, const std::string& animation_name, bool sync) {
+                 const TargetFrames& frames, const std::string& animation_name, bool sync, bool reuse_rig_json) {
   if (rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output needs a glTF target (it adds the animation to that file); the "
                                      "target {} is {}", out_path, rig.path, rig.format));
@@ -201,11 +426,10 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
     }
     previous_time = static_cast<float>(t);
   }
-  // The rig as loaded for its skeleton (src/gltf_model.h: parsed once per process); this
-  // output's copy gets the animation.
+  // The rig as loaded for its skeleton (src/gltf_model.h: parsed once per process).
   std::shared_ptr<const tinygltf::Model> rig_model;
   if (Status s = LoadGltfModelShared(rig.path, &rig_model); !s) return s;
-  tinygltf::Model model = *rig_model;
+  const tinygltf::Model& model = *rig_model;
   const Skeleton& skel = rig.skeleton;
   const int n = skel.size();
   for (int j = 0; j < n; ++j) {
@@ -262,11 +486,12 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
   }
 
   // Layout of buffer 0: the rig's bytes, padding to 4, key times, then per animated node
-  // its rotation, translation and scale keys (each a multiple of 4 bytes).
-  if (model.buffers.empty()) model.buffers.emplace_back();
-  std::vector<unsigned char>& data = model.buffers[0].data;
+  // its rotation, translation and scale keys (each a multiple of 4 bytes). Offsets are
+  // in buffer 0; `add.bytes` holds what follows the rig's bytes.
+  GltfAdditions add;
+  add.rig_bytes = model.buffers.empty() ? 0 : model.buffers[0].data.size();
   const size_t count = static_cast<size_t>(num_frames);
-  size_t end = (data.size() + 3) / 4 * 4;
+  size_t end = (add.rig_bytes + 3) / 4 * 4;
   const size_t times_at = end;
   end += count * sizeof(float);
   std::vector<GltfNodeChannels> nodes;
@@ -286,7 +511,8 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
                                      "holds at most {} (the GLB's 32-bit length); write a shorter clip or .bvh",
                                      out_path, end, num_frames, nodes.size(), kMaxBuffer));
   }
-  data.resize(end);
+  add.bytes.assign(end - add.rig_bytes, 0);
+  unsigned char* const data = add.bytes.data() - add.rig_bytes;  // data + offset in buffer 0
 
   // Pass 2: the floats, frame by frame, into their places.
   std::vector<Quat> previous(n, Quat::Identity());
@@ -298,7 +524,7 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
     }
     matrices.SetFrame(local);
     const size_t frame = static_cast<size_t>(f);
-    PutFloat(static_cast<double>(f) * frame_time_s, data.data() + times_at + frame * sizeof(float));
+    PutFloat(static_cast<double>(f) * frame_time_s, data + times_at + frame * sizeof(float));
     for (const GltfNodeChannels& c : nodes) {
       const int j = c.joint;
       Vec3 t, s;
@@ -308,15 +534,15 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
       previous[j] = r;
       const auto xyzw = QuatToXyzw(r.normalized());
       bool fits = true;
-      for (int k = 0; k < 4; ++k) fits = PutFloat(xyzw[k], data.data() + c.rotation + (frame * 4 + k) * sizeof(float)) && fits;
+      for (int k = 0; k < 4; ++k) fits = PutFloat(xyzw[k], data + c.rotation + (frame * 4 + k) * sizeof(float)) && fits;
       const char* what = "rotation";
       const Vec3* bad = nullptr;
       if (fits && c.translation != GltfNodeChannels::kNone) {
-        for (int k = 0; k < 3; ++k) fits = PutFloat(t[k], data.data() + c.translation + (frame * 3 + k) * sizeof(float)) && fits;
+        for (int k = 0; k < 3; ++k) fits = PutFloat(t[k], data + c.translation + (frame * 3 + k) * sizeof(float)) && fits;
         if (!fits) what = "translation", bad = &t;
       }
       if (fits && c.scale != GltfNodeChannels::kNone) {
-        for (int k = 0; k < 3; ++k) fits = PutFloat(s[k], data.data() + c.scale + (frame * 3 + k) * sizeof(float)) && fits;
+        for (int k = 0; k < 3; ++k) fits = PutFloat(s[k], data + c.scale + (frame * 3 + k) * sizeof(float)) && fits;
         if (!fits) what = "scale", bad = &s;
       }
       if (!fits) {
@@ -330,30 +556,30 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
     }
   }
 
-  // Accessors, samplers and channels in the order of buffer 0.
+  // Accessors, samplers and channels in the order of buffer 0, numbered after the rig's.
   auto add_accessor = [&](size_t byte_offset, size_t byte_length, int type, std::vector<double> min_values,
                           std::vector<double> max_values) {
     tinygltf::BufferView view;
     view.buffer = 0;
     view.byteOffset = byte_offset;
     view.byteLength = byte_length;
-    model.bufferViews.push_back(view);
+    add.buffer_views.push_back(view);
     tinygltf::Accessor accessor;
-    accessor.bufferView = static_cast<int>(model.bufferViews.size()) - 1;
+    accessor.bufferView = static_cast<int>(model.bufferViews.size() + add.buffer_views.size()) - 1;
     accessor.byteOffset = 0;
     accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
     accessor.count = count;
     accessor.type = type;
     accessor.minValues = std::move(min_values);
     accessor.maxValues = std::move(max_values);
-    model.accessors.push_back(accessor);
-    return static_cast<int>(model.accessors.size()) - 1;
+    add.accessors.push_back(accessor);
+    return static_cast<int>(model.accessors.size() + add.accessors.size()) - 1;
   };
   float first_time = 0.0f, last_time = 0.0f;
-  std::memcpy(&first_time, data.data() + times_at, sizeof(float));
-  std::memcpy(&last_time, data.data() + times_at + (count - 1) * sizeof(float), sizeof(float));
+  std::memcpy(&first_time, data + times_at, sizeof(float));
+  std::memcpy(&last_time, data + times_at + (count - 1) * sizeof(float), sizeof(float));
   const int time_accessor = add_accessor(times_at, count * sizeof(float), TINYGLTF_TYPE_SCALAR, {first_time}, {last_time});
-  tinygltf::Animation animation;
+  tinygltf::Animation& animation = add.animation;
   animation.name = animation_name;
   auto add_channel = [&](int node, const char* path, size_t byte_offset, int components) {
     tinygltf::AnimationSampler sampler;
@@ -370,16 +596,26 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
   };
   for (const GltfNodeChannels& c : nodes) {
     const int node = rig.gltf_node[c.joint];
-    MatrixToTrs(&model.nodes[node]);
+    if (model.nodes[node].matrix.size() == 16) add.trs_nodes.push_back(node);
     add_channel(node, "rotation", c.rotation, 4);
     if (c.translation != GltfNodeChannels::kNone) add_channel(node, "translation", c.translation, 3);
     if (c.scale != GltfNodeChannels::kNone) add_channel(node, "scale", c.scale, 3);
   }
-  model.animations.push_back(animation);
-  return SaveGltfModelInPlace(&model, out_path, sync);
+  std::sort(add.trs_nodes.begin(), add.trs_nodes.end());
+  add.trs_nodes.erase(std::unique(add.trs_nodes.begin(), add.trs_nodes.end()), add.trs_nodes.end());
+  if (reuse_rig_json && IsGlbPath(out_path) && GlbTemplateApplies(model)) {
+    Status made;
+    if (std::shared_ptr<const GlbRigJson> rig_json = CachedGlbRigJson(rig_model, add.trs_nodes, &made)) {
+      return SaveGlbFromRigJson(*rig_json, add, out_path, sync);
+    }
+    return Status::Error(fmt::format("{}: {}", out_path, made.message()));
+  }
+  return SaveGltfWithAdditions(model, add, out_path, sync);
 }
 
 }  // namespace
+
+std::int64_t GlbRigJsonsMade() { return glb_rig_jsons_made.load(); }
 
 Vec3 ZxyEulerDeg(const Mat3& r) {
   // R = Rz(z) Rx(x) Ry(y): R(2,1) = sin x, R(2,0) = -cos x sin y, R(2,2) = cos x cos y,
@@ -581,7 +817,7 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
     return WriteGltf(out_path, rig, motion.num_frames, motion.frame_time_s,
                      [&](std::int64_t f, std::vector<Transform>* local) {
                        local->assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
-                     }, animation_name, options.sync);
+                     }, animation_name, options.sync, options.reuse_rig_json);
   }
   if (ext == ".dsq") {
     DsqOptions dsq;
@@ -610,7 +846,7 @@ Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, con
                        local->resize(plan.target_rest_local.size());
                        ApplyPlannedFrame(plan, source, f, &scratch, local->data());
                      },
-                     animation_name, options.sync);
+                     animation_name, options.sync, options.reuse_rig_json);
   }
   if (ext != ".bvh") {
     TargetMotion motion;

@@ -41,6 +41,7 @@
 //   byte layout and the rules).
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "cfg/apply.h"
@@ -57,6 +58,10 @@ struct OutputOptions {
   // makes them durable (batch: one syncfs per group before report.json lists them).
   // .gltf and .dsq are always fsynced.
   bool sync = true;
+  // .glb: the rig's JSON is serialised once per process (per rig and set of animated
+  // `matrix` nodes) and each output adds only its animation's; false: tinygltf writes a
+  // copy of the whole model every time. The bytes are the same (batch_glb_writer_test).
+  bool reuse_rig_json = true;
 };
 
 // Dispatches on the extension of `out_path`: .bvh, .gltf, .glb, .dsq (any case). glTF output
@@ -79,6 +84,10 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
 Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                           const ApplyOptions& apply, const std::string& animation_name,
                           const OutputOptions& options = OutputOptions());
+
+// How many times this process serialised a rig's JSON for .glb outputs
+// (OutputOptions::reuse_rig_json), for tests that outputs onto one rig share it.
+std::int64_t GlbRigJsonsMade();
 
 // The BVH that WriteTargetMotion writes, as data (for tests and other writers).
 Status TargetMotionToBvh(const Rig& rig, const TargetMotion& motion, RawBvh* out);

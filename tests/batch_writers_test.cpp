@@ -1,0 +1,70 @@
+// The fast writer paths that `batch` takes clip after clip must write the bytes of the
+// plain ones: the .glb from the rig's JSON serialised once (tools/app/output.h
+// OutputOptions::reuse_rig_json) against tinygltf writing a copy of the whole model.
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "cfg/apply.h"
+#include "tests/real_data.h"
+#include "tests/test_util.h"
+#include "tools/app/app_solve.h"
+#include "tools/app/output.h"
+
+namespace bvhfit {
+namespace {
+using ::bvhfit::testing::ReadFile;
+using ::bvhfit::testing::SharedDataset;
+using ::bvhfit::testing::TempDir;
+
+// The five rigs of the speed issue: IK feet under the root (RobotExpressive, Wizard),
+// another exporter (girl), an embedded .gltf with a data-uri image (CesiumMan) and a rig
+// with matrix nodes (RiggedFigure).
+const char* const kRigs[] = {"gltf/quaternius_cc0/RobotExpressive_robot.glb", "gltf/quaternius_cc0/Wizard.glb",
+                             "gltf/raylib_cc0/girl.glb", "gltf/khronos_cesium/CesiumMan_embedded.gltf",
+                             "gltf/khronos_cesium/RiggedFigure.glb"};
+
+TEST(BatchGlbWriter, RigJsonSerialisedOnceWritesTheBytesOfTheWholeModel) {
+  TempDir dir;
+  int compared = 0;
+  for (const char* rig : kRigs) {
+    const std::int64_t made_before = app::GlbRigJsonsMade();
+    // Two clips per rig in a row: the second meets the cached rig JSON (the first made it),
+    // with another length and maybe other animated nodes.
+    for (const char* clip : {testing::data::kCmu, testing::data::kBandaiWalk, testing::data::kDaz}) {
+      SCOPED_TRACE(std::string(rig) + " " + clip);
+      app::SolveArgs args;
+      args.source = SharedDataset(clip);
+      args.target = SharedDataset(rig);
+      args.source_pose = "auto";
+      app::SolvedPair solved;
+      ASSERT_TRUE(app::LoadAndSolve(args, &solved).ok());
+      ApplyOptions apply;
+      apply.target_from_source_axes = solved.options.target_from_source_axes;
+      apply.scale = solved.options.scale;
+      TargetMotion motion;
+      ASSERT_TRUE(ApplyCfg(solved.source, solved.rig, solved.cfg, apply, &motion).ok());
+      app::OutputOptions fast, plain;
+      plain.reuse_rig_json = false;
+      const std::string fast_path = dir.File("fast.glb"), plain_path = dir.File("plain.glb");
+      ASSERT_TRUE(app::WriteTargetMotion(fast_path, solved.rig, motion, "clip", fast).ok());
+      ASSERT_TRUE(app::WriteTargetMotion(plain_path, solved.rig, motion, "clip", plain).ok());
+      const std::string fast_bytes = ReadFile(fast_path), plain_bytes = ReadFile(plain_path);
+      ASSERT_GT(plain_bytes.size(), 1000u);
+      EXPECT_TRUE(fast_bytes == plain_bytes) << "sizes " << fast_bytes.size() << " and " << plain_bytes.size();
+      // Through WriteAppliedMotion (apply's and retarget's path) as well.
+      ASSERT_TRUE(app::WriteAppliedMotion(fast_path, solved.source, solved.rig, solved.cfg, apply, "clip", fast).ok());
+      EXPECT_TRUE(ReadFile(fast_path) == plain_bytes);
+      ++compared;
+    }
+    // CesiumMan's image is a data uri (tinygltf would write it again): that rig takes the
+    // plain path; every .glb rig serialises its JSON once for its three clips.
+    const bool embedded_image = std::string(rig).find("CesiumMan") != std::string::npos;
+    EXPECT_EQ(app::GlbRigJsonsMade() - made_before, embedded_image ? 0 : 1) << rig;
+  }
+  EXPECT_EQ(compared, 15);
+}
+
+}  // namespace
+}  // namespace bvhfit
