@@ -631,6 +631,73 @@ class Parser {
 };
 
 // Output buffer that flushes to a FILE* or accumulates into a string.
+// std::to_chars's fixed text for v with `decimals` digits, trailing zeros trimmed, from an
+// integer: v * 10^decimals is held exactly as p + e (fma), and when that is not within
+// 1e-7 of a rounding tie, its nearest integer is the one to_chars rounds the exact value
+// to (the error of p + e is below 1e-15 at these magnitudes). Returns false (the caller
+// takes to_chars) for ties, large magnitudes, non-finite values and other precisions.
+bool FormatFixedFast(double v, int decimals, char** out) {
+  static constexpr double kPowers[] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9};
+  static constexpr std::int64_t kIntPowers[] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000,
+                                                1000000000};
+  if (decimals < 1 || decimals > 9) return false;
+  const double scale = kPowers[decimals];
+  const double p = v * scale;
+  if (!(std::abs(p) < 0x1p52)) return false;  // NaN, infinities, |p| >= 2^52
+  const double e = std::fma(v, scale, -p);      // v * scale == p + e exactly
+  double n = std::floor(p);
+  double frac = (p - n) + e;                    // p - n is exact
+  if (frac < 0) n -= 1, frac += 1;
+  if (frac >= 1) n += 1, frac -= 1;
+  if (std::abs(frac - 0.5) < 1e-7) return false;
+  const std::int64_t rounded = static_cast<std::int64_t>(n) + (frac > 0.5 ? 1 : 0);
+  char* o = *out;
+  if (rounded == 0) {  // "-0" reads as 0 (a tiny negative value rounded away): write "0"
+    *o++ = '0';
+    *out = o;
+    return true;
+  }
+  const std::uint64_t m = static_cast<std::uint64_t>(rounded < 0 ? -rounded : rounded);
+  if (rounded < 0) *o++ = '-';
+  const std::uint64_t whole = m / static_cast<std::uint64_t>(kIntPowers[decimals]);
+  std::uint64_t part = m % static_cast<std::uint64_t>(kIntPowers[decimals]);
+  o = std::to_chars(o, o + 24, whole).ptr;
+  if (part != 0) {
+    int digits = decimals;
+    while (part % 10 == 0) part /= 10, --digits;
+    *o++ = '.';
+    char* const stop = o + digits;
+    for (char* d = stop - 1; d >= o; --d) *d = static_cast<char>('0' + part % 10), part /= 10;
+    o = stop;
+  }
+  *out = o;
+  return true;
+}
+
+}  // namespace
+
+char* FormatBvhNumber(double v, int decimals, char* out) {
+  char* stop = out;
+  if (FormatFixedFast(v, decimals, &stop)) return stop;
+  if (decimals < 0) {
+    stop = std::to_chars(out, out + kBvhNumberChars, v).ptr;
+  } else {
+    stop = std::to_chars(out, out + kBvhNumberChars, v, std::chars_format::fixed, decimals).ptr;
+    if (decimals > 0) {
+      while (stop[-1] == '0') --stop;
+      if (stop[-1] == '.') --stop;
+    }
+  }
+  // "-0" (a tiny negative value rounded away, or -0.0 itself) reads as 0: write "0".
+  if (stop - out == 2 && out[0] == '-' && out[1] == '0') {
+    out[0] = '0';
+    stop = out + 1;
+  }
+  return stop;
+}
+
+namespace {
+
 class Writer {
  public:
   Writer(std::FILE* file, std::string* text) : file_(file), text_(text) {}
@@ -641,23 +708,8 @@ class Writer {
     if (buffer_.size() > (1u << 16)) Flush();
   }
   void Number(double v, int decimals) {
-    char tmp[400];
-    char* stop;
-    if (decimals < 0) {
-      stop = std::to_chars(tmp, tmp + sizeof tmp, v).ptr;
-    } else {
-      stop = std::to_chars(tmp, tmp + sizeof tmp, v, std::chars_format::fixed, decimals).ptr;
-      if (decimals > 0) {
-        while (stop[-1] == '0') --stop;
-        if (stop[-1] == '.') --stop;
-      }
-    }
-    // "-0" (a tiny negative value rounded away, or -0.0 itself) reads as 0: write "0".
-    if (stop - tmp == 2 && tmp[0] == '-' && tmp[1] == '0') {
-      tmp[0] = '0';
-      stop = tmp + 1;
-    }
-    buffer_.append(tmp, static_cast<size_t>(stop - tmp));
+    char tmp[kBvhNumberChars];
+    buffer_.append(tmp, static_cast<size_t>(FormatBvhNumber(v, decimals, tmp) - tmp));
   }
   void Flush() {
     if (buffer_.empty()) return;

@@ -117,6 +117,12 @@ struct BvhWriteOptions {
 // streamed to `out` (no whole-file string is built), so huge files stay within memory.
 Status WriteBvh(const RawBvh& bvh, const BvhWriteOptions& options, std::FILE* out);
 std::string WriteBvhToString(const RawBvh& bvh, const BvhWriteOptions& options);
+// One number as the writer writes it into `out` (at least kBvhNumberChars bytes); returns
+// the end. decimals >= 0: std::to_chars's fixed text with that many digits after the
+// point, trailing zeros and a trailing point trimmed; < 0: the shortest text that reads
+// back to v; "-0" is written "0".
+constexpr int kBvhNumberChars = 400;
+char* FormatBvhNumber(double v, int decimals, char* out);
 // The same file for a motion made one frame at a time: the hierarchy, channels and frame
 // time of `header` (its values are not read) and `num_frames` rows, row f being what
 // `row(f, values)` puts in header.num_columns doubles. Holds one row, never the motion.

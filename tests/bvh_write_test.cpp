@@ -2,8 +2,11 @@
 // parse -> write -> parse keeps joints and values within the printed precision, clean keeps
 // every joint's world position on every frame within a bound derived from --decimals, and
 // crop keeps exactly the chosen rows.
+#include <charconv>
 #include <cmath>
+#include <random>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -164,6 +167,48 @@ void CheckCleanPreservesWorldPositions(const std::string& path, const BvhCleanOp
       EXPECT_GT(worst_ratio, 1e-4) << path;
     }
   }
+}
+
+// What the writer wrote before its integer fast path: std::to_chars, trimmed, "-0" as "0".
+std::string ToCharsReference(double v, int decimals) {
+  char tmp[kBvhNumberChars];
+  char* stop = decimals < 0 ? std::to_chars(tmp, tmp + sizeof tmp, v).ptr
+                            : std::to_chars(tmp, tmp + sizeof tmp, v, std::chars_format::fixed, decimals).ptr;
+  if (decimals > 0) {
+    while (stop[-1] == '0') --stop;
+    if (stop[-1] == '.') --stop;
+  }
+  std::string text(tmp, stop);
+  return text == "-0" ? "0" : text;
+}
+
+TEST(BvhWrite, FormatBvhNumberIsToCharsFixedTrimmed) {
+  std::vector<double> values = {0.0, -0.0, 1.0, -1.0, 0.5, 2.5, 1.25, 0.125, 122.0703125, -122.0703125,
+                                1e-7, -1e-7, 4e-7, -4e-7, 5e-7, -5e-7, 6e-7, 9.9999995, 0.0000005, 1234567.891,
+                                4.5e9, 4.6e9, 1e10, -1e15, 1e300, 5e-324, 179.99999999, -89.9999995, 0.1, 0.7};
+  std::mt19937_64 random(16);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::uniform_int_distribution<int> exponent(-12, 12);
+  for (int i = 0; i < 200000; ++i) values.push_back(unit(random) * std::pow(10.0, exponent(random)));
+  // Exact ties and their neighbours at 6 decimals: k + 0.5 millionths held exactly in binary
+  // (multiples of 2^-7 whose millionths end in 5), one ulp either side.
+  for (int k = 1; k < 2000; k += 2) {
+    const double tie = k / 128.0;
+    values.push_back(tie);
+    values.push_back(std::nextafter(tie, 0.0));
+    values.push_back(std::nextafter(tie, 1e9));
+    values.push_back(-tie);
+  }
+  int checked = 0;
+  for (double v : values) {
+    for (int decimals : {-1, 0, 1, 2, 3, 4, 5, 6, 7, 9, 12}) {
+      char out[kBvhNumberChars];
+      const std::string text(out, FormatBvhNumber(v, decimals, out));
+      ASSERT_EQ(text, ToCharsReference(v, decimals)) << "value " << v << " decimals " << decimals;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 2000000);
 }
 
 TEST(BvhClean, WorldPositionsPreservedOnEveryFrameOfEveryRealFile) {
