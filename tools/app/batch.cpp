@@ -1346,8 +1346,377 @@ class ClipPlanCache {
   std::map<std::uint64_t, std::vector<std::unique_ptr<SharedClipPlan>>> by_hash_;
 };
 
+// OUTDIR held for this run (docs/batch.md "Concurrent runs": one run per OUTDIR, per
+// shard with --shard, since a second run would share the journal and the report), then
+// cleared of the temporary files an earlier run left when it was killed (kill -9 runs no
+// handler) for the outputs this run owns. Under the lock no other run writes them; solved
+// cfgs are shared by shards, so only a run without --shard takes theirs.
+Status TakeOutdir(const BatchOptions& options, const BatchCorpus& corpus, OutdirLock* lock) {
+  const bool sharded = options.shard.count > 1;
+  if (Status s = lock->Take(corpus.lock_path, sharded ? F_RDLCK : F_WRLCK, options.output_dir); !s) return s;
+  if (sharded) {
+    if (Status s = lock->Take(corpus.shard_lock_path, F_WRLCK, options.output_dir); !s) return s;
+  }
+  std::map<std::string, std::set<std::string>> owned;
+  std::set<std::string> cfg_folders;
+  auto own = [&](const fs::path& path) { owned[path.parent_path().string()].insert(path.filename().string()); };
+  own(corpus.report_path);
+  const size_t num_targets = corpus.targets.size();
+  for (int index : corpus.tasks) {
+    for (const Target& target : corpus.targets) {
+      own(corpus.out_dir / BatchOutputRelative(corpus.all[static_cast<size_t>(index)].relative, target.path,
+                                               target.extension, num_targets > 1));
+    }
+  }
+  if (!sharded) {
+    for (const Target& target : corpus.targets) cfg_folders.insert((corpus.out_dir / target.subdir).parent_path().string());
+  }
+  if (const int removed = RemoveStaleTemps(owned, cfg_folders); removed > 0) {
+    std::fprintf(stderr, "batch: removed %d temporary file%s left by an interrupted run\n", removed,
+                 removed == 1 ? "" : "s");
+  }
+  return Status::Ok();
+}
+
+// The solved cfgs of a run, one per (target, source skeleton key), solved by the first
+// clip that needs one while the others with that key wait. Solved cfgs an earlier run
+// wrote are reused on --resume only when the rig, the options and the file's bytes are
+// the same. The reference clip of a key is the first clip in sorted order (of the whole
+// list, not this shard's share) that has it, so every shard solves from the same clip and
+// writes the same cfg; the keys are read the first time a clip needs a solve.
+class SolvedCfgs {
+ public:
+  SolvedCfgs(const BatchOptions& options, const BatchCorpus& corpus,
+             const std::map<std::pair<std::string, std::string>, ClipReport>& previous)
+      : options_(options), corpus_(corpus), key_of_input_(corpus.all.size()) {
+    for (const auto& [key, c] : previous) {
+      if (c.cfg_source == "solved" && (c.status == "ok" || c.status == "skipped") && !c.cfg_hash.empty()) {
+        provenance_[c.cfg] = &c;
+      }
+    }
+  }
+
+  SolvedCfg& Get(size_t t, const std::string& key, int input_index, const RawBvh& clip) {
+    SolvedCfg* entry;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto& slot = solved_[{t, key}];
+      if (!slot) slot = std::make_unique<SolvedCfg>();
+      entry = slot.get();
+    }
+    std::call_once(entry->once, [&]() { Solve(t, key, input_index, clip, entry); });
+    return *entry;
+  }
+
+ private:
+  void Solve(size_t t, const std::string& key, int input_index, const RawBvh& clip, SolvedCfg* entry) {
+    const Target& target = corpus_.targets[t];
+    entry->file = target.subdir + key + ".cfg";
+    const std::string cfg_path = (corpus_.out_dir / entry->file).string();
+    if (const std::string clash = corpus_.inputs.Clash(cfg_path); !clash.empty()) {
+      entry->status = Status::Error(clash);
+      return;
+    }
+    auto made = provenance_.find(entry->file);
+    if (options_.resume && made != provenance_.end() && made->second->rig_hash == target.hash &&
+        made->second->options == target.options) {
+      std::string text;
+      if (ReadFileToString(cfg_path, &text).ok() && HashHex(text) == made->second->cfg_hash &&
+          ParseCfg(text, cfg_path, &entry->cfg).ok()) {
+        entry->hash = made->second->cfg_hash;
+        return;
+      }
+    }
+    RawBvh reference_storage;
+    std::string reference_name;
+    const RawBvh* reference = ReferenceClip(key, input_index, clip, &reference_storage, &reference_name);
+    Mapping mapping;
+    MapOptions map_options;
+    map_options.target_hints = HintsFromRig(target.rig);
+    if (Status s = MapSkeletons(BvhSkeleton(*reference), target.rig.skeleton, map_options, &mapping); !s) {
+      entry->status = s;
+      return;
+    }
+    SolveOptions solve_options;
+    solve_options.target_from_source_axes = target.target_from_source_axes;
+    solve_options.source_pose = SourcePoseKind::kAuto;
+    solve_options.source_name = reference_name;
+    solve_options.target_name = fs::path(target.path).filename().string();
+    SolveReport solve_report;
+    if (Status s = SolveCfg(*reference, target.rig, mapping, solve_options, &entry->cfg, &solve_report); !s) {
+      entry->status = s;
+      return;
+    }
+    std::error_code dir_ec;
+    fs::create_directories(fs::path(cfg_path).parent_path(), dir_ec);
+    const std::string text = WriteCfg(entry->cfg);
+    entry->hash = HashHex(text);
+    entry->status = WriteFileAtomic(cfg_path, text);
+  }
+
+  // The first clip in sorted order with this skeleton that reads (`clip` itself when it is
+  // that one or none other reads), read into `storage` when it is another.
+  const RawBvh* ReferenceClip(const std::string& key, int input_index, const RawBvh& clip, RawBvh* storage,
+                              std::string* name) {
+    std::call_once(keys_once_, [&]() {
+      for (size_t i = 0; i < corpus_.all.size(); ++i) {
+        RawBvh header;
+        if (ReadBvhHierarchy(corpus_.all[i].path, &header).ok()) key_of_input_[i] = KeyOf(header);
+      }
+    });
+    for (size_t i = 0; i < corpus_.all.size(); ++i) {
+      if (key_of_input_[i] != key) continue;
+      if (static_cast<int>(i) == input_index) {
+        *name = corpus_.all[i].relative;
+        return &clip;
+      }
+      if (ReadBvhFile(corpus_.all[i].path, BvhReadOptions{}, storage).ok() && KeyOf(*storage) == key &&
+          CheckFiniteWorldPositions(*storage, corpus_.all[i].path).ok() &&
+          ApplySourceUp(options_.source_up, storage).ok()) {
+        *name = corpus_.all[i].relative;
+        return storage;
+      }
+    }
+    *name = corpus_.all[static_cast<size_t>(input_index)].relative;
+    return &clip;
+  }
+
+  const BatchOptions& options_;
+  const BatchCorpus& corpus_;
+  std::map<std::string, const ClipReport*> provenance_;  // solved cfg file -> the earlier entry that used it
+  std::once_flag keys_once_;
+  std::vector<std::string> key_of_input_;  // per clip of corpus_.all: its skeleton key, "" unreadable
+  std::mutex mutex_;
+  std::map<std::pair<size_t, std::string>, std::unique_ptr<SolvedCfg>> solved_;
+};
+
+// HashHex of files in OUTDIR (a solved cfg as it is now, for --resume), each read once.
+class OutdirHashes {
+ public:
+  explicit OutdirHashes(fs::path out_dir) : out_dir_(std::move(out_dir)) {}
+  std::string Of(const std::string& relative) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto it = hashes_.find(relative);
+      if (it != hashes_.end()) return it->second;
+    }
+    std::string bytes, hash;
+    if (ReadFileToString((out_dir_ / relative).string(), &bytes).ok()) hash = HashHex(bytes);
+    std::lock_guard<std::mutex> lock(mutex_);
+    hashes_[relative] = hash;
+    return hash;
+  }
+
+ private:
+  const fs::path out_dir_;
+  std::mutex mutex_;
+  std::map<std::string, std::string> hashes_;  // relative path -> HashHex ("" unreadable)
+};
+
+// A clip's bytes and its own cfg's (<motion>.cfg or default.cfg; none: empty path), read
+// first: their hashes say whether an earlier output still holds.
+struct ClipBytes {
+  Status read;
+  std::string text, hash;  // hash "" when unread
+  std::string cfg_path;
+  Status cfg_read;
+  std::string cfg_text, cfg_hash;
+  std::int64_t size = -1, mtime_ns = -1, cfg_mtime_ns = -1;
+};
+
+ClipBytes ReadClipBytes(const BatchInput& input, const std::string& clip_cfg) {
+  ClipBytes b;
+  b.size = SizeOf(input.path);
+  b.mtime_ns = MtimeNs(input.path);
+  b.cfg_path = clip_cfg;
+  b.cfg_mtime_ns = clip_cfg.empty() ? -1 : MtimeNs(clip_cfg);
+  b.read = ReadFileToString(input.path, &b.text);
+  if (b.read) b.hash = HashHex(b.text);
+  b.cfg_read = clip_cfg.empty() ? Status::Ok() : ReadFileToString(clip_cfg, &b.cfg_text);
+  if (!clip_cfg.empty() && b.cfg_read) b.cfg_hash = HashHex(b.cfg_text);
+  return b;
+}
+
+// The run's shared, read-only inputs of a clip's steps, and what the steps share.
+struct BatchRun {
+  const BatchOptions* options = nullptr;
+  const BatchCorpus* corpus = nullptr;
+  const PreviousRun* previous = nullptr;
+  ClipOptions clip_output;
+  SolvedCfgs* solved = nullptr;
+  OutdirHashes* outdir_hashes = nullptr;
+  ClipPlanCache* clip_plans = nullptr;
+  BufferPool* buffers = nullptr;
+  DurableJournal* durable = nullptr;
+};
+
+// Every target's entry of the clip with its identity (output, hashes, options); with
+// --resume an entry an earlier run finished from the same clip, cfg, rig and options is
+// taken over as "skipped". Returns whether every target's entry is.
+bool IdentifyClip(const BatchRun& run, const BatchInput& input, const ClipBytes& bytes, std::vector<ClipReport>* out) {
+  const std::vector<Target>& targets = run.corpus->targets;
+  bool all_done = true;
+  for (size_t t = 0; t < targets.size(); ++t) {
+    ClipReport& c = (*out)[t];
+    c.input = input.relative;
+    c.input_path = input.path;
+    c.target = targets[t].path;
+    c.output = BatchOutputRelative(input.relative, targets[t].path, targets[t].extension, targets.size() > 1);
+    c.input_size = bytes.size;
+    c.input_mtime_ns = bytes.mtime_ns;
+    c.cfg_mtime_ns = bytes.cfg_mtime_ns;
+    c.input_hash = bytes.hash;
+    c.rig_hash = targets[t].hash;
+    c.options = targets[t].options;
+    auto it = run.previous->clips.find({c.input, c.target});
+    if (run.options->resume && it != run.previous->clips.end()) {
+      const ClipReport& p = it->second;
+      if (EarlierOutputHolds(p, c, bytes.cfg_path, bytes.cfg_hash,
+                             [&](const std::string& relative) { return run.outdir_hashes->Of(relative); },
+                             run.corpus->out_dir)) {
+        c = p;
+        c.input_path = input.path;
+        c.status = "skipped";
+        c.time_s = 0.0;
+        continue;
+      }
+    }
+    all_done = false;
+  }
+  return all_done;
+}
+
+// A clip read for retargeting: parsed, keyed (the file as written, as the hierarchy-only
+// keys of SolvedCfgs), turned Y-up, with its own cfg parsed.
+struct ParsedClip {
+  RawBvh clip;
+  std::string key;
+  Cfg own_cfg;            // when ClipBytes::cfg_path is set
+  std::string hierarchy;  // ClipHierarchyBytes
+};
+
+Status ParseClip(const BatchRun& run, const BatchInput& input, ClipBytes* bytes, ParsedClip* out) {
+  if (!bytes->read) return bytes->read;
+  {
+    const Status parsed = ParseBvh(bytes->text, input.path, BvhReadOptions{}, &out->clip);
+    std::string().swap(bytes->text);  // the text is not needed past here; a long clip holds its size twice
+    if (!parsed) return parsed;
+  }
+  // Before any solve or apply, a clip whose world positions overflow fails alone: ParseBvh
+  // already refused it (BvhReadOptions::max_world_extent, 1e150: a bound summed along each
+  // chain over the rest pose and every frame's position channels, within which squared
+  // lengths stay finite), so a parsed clip needs no CheckFiniteWorldPositions pass over
+  // its frames.
+  out->key = KeyOf(out->clip);
+  if (Status s = ApplySourceUp(run.options->source_up, &out->clip); !s) return s;
+  if (!bytes->cfg_path.empty()) {
+    if (!bytes->cfg_read) return bytes->cfg_read;
+    if (Status s = ParseCfg(bytes->cfg_text, bytes->cfg_path, &out->own_cfg); !s) return s;
+  }
+  out->hierarchy = ClipHierarchyBytes(out->clip);
+  return Status::Ok();
+}
+
+// The parsed clip onto target t: the cfg (its own, else the skeleton's solved one),
+// checked against both skeletons, the shared plan, then apply, measure and write. Fills
+// the entry's status, error, cfg, measure and time (`read_s`: this target's share of the
+// clip's read).
+void RetargetOntoTarget(const BatchRun& run, size_t t, int index, const ParsedClip& parsed, const ClipBytes& bytes,
+                        double read_s, ClipBuffers* buffers, ClipReport* c) {
+  const auto target_start = std::chrono::steady_clock::now();
+  const Target& target = run.corpus->targets[t];
+  c->frames = parsed.clip.num_frames;
+  c->skeleton = parsed.key;
+  const Cfg* cfg = &parsed.own_cfg;
+  if (!bytes.cfg_path.empty()) {
+    c->cfg = bytes.cfg_path;
+    c->cfg_source = fs::path(bytes.cfg_path).filename() == "default.cfg" ? "default" : "clip";
+    c->cfg_hash = bytes.cfg_hash;
+  } else {
+    SolvedCfg& s = run.solved->Get(t, parsed.key, index, parsed.clip);
+    c->cfg = s.file;
+    c->cfg_source = "solved";
+    c->cfg_hash = s.hash;
+    if (!s.status.ok()) {
+      c->status = "failed";
+      c->error = "solve: " + s.status.message();
+      return;
+    }
+    cfg = &s.cfg;
+  }
+  c->bones = static_cast<int>(cfg->lines.size());
+  const std::string output_path = (run.corpus->out_dir / c->output).string();
+  if (const std::string clash = run.corpus->inputs.Clash(output_path); !clash.empty()) {
+    c->status = "failed";
+    c->error = clash;
+    return;
+  }
+  const std::string cfg_name = c->cfg_source == "solved" ? (run.corpus->out_dir / c->cfg).string() : c->cfg;
+  if (Status s = ValidateCfg(*cfg, parsed.clip, target.rig, cfg_name); !s) {
+    c->status = "failed";
+    c->error = s.message();
+    return;
+  }
+  const ClipPlan* shared_plan = nullptr;  // without sharing, the clip makes its own
+  if (run.options->share_clip_plans) {
+    const SharedClipPlan& shared = run.clip_plans->Get(t, parsed.hierarchy, *cfg, parsed.clip, target, *run.options);
+    if (!shared.status) {
+      c->status = "failed";
+      c->error = shared.status.message();
+      return;
+    }
+    shared_plan = &shared.plan;
+  }
+  ClipMeasure measure;
+  if (Status s = RetargetClipToFile(parsed.clip, target.rig, &target.floor, *cfg, cfg_name, shared_plan,
+                                    target.target_from_source_axes, run.clip_output, output_path, buffers, &measure);
+      !s) {
+    c->status = "failed";
+    c->error = s.message();
+    return;
+  }
+  c->status = "ok";
+  c->limb_error_mean_deg = measure.limb_error_mean_deg;
+  c->limb_error_max_deg = measure.limb_error_max_deg;
+  c->time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - target_start).count() +
+              read_s / static_cast<double>(run.corpus->targets.size());
+}
+
+// One clip (corpus.all[index]) onto every target: read, identify (--resume may find it
+// done), parse, retarget per target, then its entries go to the journal. A clip that does
+// not read or parse fails for every target it had left.
+void RunClip(const BatchRun& run, int index, std::vector<ClipReport>* out) {
+  const BatchInput& input = run.corpus->all[static_cast<size_t>(index)];
+  ClipBytes bytes = ReadClipBytes(input, run.corpus->clip_cfg_of[static_cast<size_t>(index)]);
+  if (IdentifyClip(run, input, bytes, out)) return;
+  const auto clip_start = std::chrono::steady_clock::now();
+  ParsedClip parsed;
+  if (Status s = ParseClip(run, input, &bytes, &parsed); !s) {
+    for (ClipReport& c : *out) {
+      if (c.status.empty()) {
+        c.status = "failed";
+        c.error = s.message();
+      }
+    }
+    return;
+  }
+  const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - clip_start).count();
+  BufferPool::Lease lease(run.buffers);
+  ClipBuffers& buffers = *lease;
+  for (size_t t = 0; t < out->size(); ++t) {
+    if ((*out)[t].status.empty()) RetargetOntoTarget(run, t, index, parsed, bytes, read_s, &buffers, &(*out)[t]);
+  }
+  // A long clip's motion is not kept for the rest of the run.
+  if (buffers.motion.local.capacity() * sizeof(Transform) > kKeptMotionBytes) {
+    std::vector<Transform>().swap(buffers.motion.local);
+  }
+  run.durable->Add(out);
+}
+
 }  // namespace
 
+// Plan the corpus, take OUTDIR, read what an earlier run finished (--resume), run every
+// clip of this shard on the pool, make the last outputs durable, write the report.
 Status RunBatch(const BatchOptions& options, BatchReport* report) {
   const auto start = std::chrono::steady_clock::now();
   *report = BatchReport();
@@ -1356,329 +1725,42 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   report->shard = options.shard;
   BatchCorpus corpus;
   if (Status s = PlanCorpus(options, &corpus, &report->skipped_files); !s) return s;
-  const std::vector<BatchInput>& all = corpus.all;
-  const std::vector<int>& tasks = corpus.tasks;
-  const std::vector<Target>& targets = corpus.targets;
-  const InputFiles& inputs = corpus.inputs;
-  const std::vector<std::string>& clip_cfg_of = corpus.clip_cfg_of;
-  const fs::path& out_dir = corpus.out_dir;
-  const std::string& report_path = corpus.report_path;
-  const std::string& journal_path = corpus.journal_path;
-  const bool sharded = options.shard.count > 1;
-
-  // One run per OUTDIR (per shard with --shard): a second run would share the journal and
-  // the report (docs/batch.md "Concurrent runs").
   OutdirLock lock;
-  if (Status s = lock.Take(corpus.lock_path, sharded ? F_RDLCK : F_WRLCK, options.output_dir); !s) return s;
-  if (sharded) {
-    if (Status s = lock.Take(corpus.shard_lock_path, F_WRLCK, options.output_dir); !s) return s;
-  }
-
-  const size_t num_targets = targets.size();
-
-  // Temporary files an earlier run left when it was killed (kill -9 runs no handler), for
-  // the outputs this run owns. Under the lock no other run writes them; solved cfgs are
-  // shared by shards, so only a run without --shard takes theirs.
-  {
-    std::map<std::string, std::set<std::string>> owned;
-    std::set<std::string> cfg_folders;
-    auto own = [&](const fs::path& path) { owned[path.parent_path().string()].insert(path.filename().string()); };
-    own(report_path);
-    for (int index : tasks) {
-      for (const Target& target : targets) {
-        own(out_dir / BatchOutputRelative(all[static_cast<size_t>(index)].relative, target.path, target.extension,
-                                          num_targets > 1));
-      }
-    }
-    if (!sharded) {
-      for (const Target& target : targets) cfg_folders.insert((out_dir / target.subdir).parent_path().string());
-    }
-    if (const int removed = RemoveStaleTemps(owned, cfg_folders); removed > 0) {
-      std::fprintf(stderr, "batch: removed %d temporary file%s left by an interrupted run\n", removed,
-                   removed == 1 ? "" : "s");
-    }
-  }
+  if (Status s = TakeOutdir(options, corpus, &lock); !s) return s;
 
   const std::string boot = BootId();
-  PreviousRun previous_run;
+  PreviousRun previous;
   if (options.resume) {
-    if (Status s = ReadPreviousRun(report_path, journal_path, boot, &previous_run); !s) return s;
+    if (Status s = ReadPreviousRun(corpus.report_path, corpus.journal_path, boot, &previous); !s) return s;
   }
-  const std::map<std::pair<std::string, std::string>, ClipReport>& previous = previous_run.clips;
-  const std::string& journal_text = previous_run.journal_text;
-  std::FILE* journal = std::fopen(journal_path.c_str(), options.resume ? "ab" : "wb");
+  std::FILE* journal = std::fopen(corpus.journal_path.c_str(), options.resume ? "ab" : "wb");
   // A torn last line gets its own line, so what this run appends parses.
-  if (journal && !journal_text.empty() && journal_text.back() != '\n') std::fputc('\n', journal);
+  if (journal && !previous.journal_text.empty() && previous.journal_text.back() != '\n') std::fputc('\n', journal);
   DurableJournal durable(journal, options.output_dir, options.durable_group, options.durable_max_wait_s, boot);
 
-  std::vector<std::vector<ClipReport>> results(tasks.size(), std::vector<ClipReport>(num_targets));
-
-  // Solved cfgs an earlier run wrote, with what they were solved for: reused on --resume only
-  // when the rig, the options and the file's bytes are the same.
-  std::map<std::string, const ClipReport*> solved_provenance;
-  for (const auto& [key, c] : previous) {
-    if (c.cfg_source == "solved" && (c.status == "ok" || c.status == "skipped") && !c.cfg_hash.empty()) {
-      solved_provenance[c.cfg] = &c;
-    }
-  }
-  std::mutex outdir_hash_mutex;
-  std::map<std::string, std::string> outdir_hash;  // relative path in OUTDIR -> HashHex ("" unreadable)
-  auto hash_in_outdir = [&](const std::string& relative) {
-    {
-      std::lock_guard<std::mutex> lock_guard(outdir_hash_mutex);
-      auto it = outdir_hash.find(relative);
-      if (it != outdir_hash.end()) return it->second;
-    }
-    std::string bytes, hash;
-    if (ReadFileToString((out_dir / relative).string(), &bytes).ok()) hash = HashHex(bytes);
-    std::lock_guard<std::mutex> lock_guard(outdir_hash_mutex);
-    outdir_hash[relative] = hash;
-    return hash;
-  };
-
-  // Skeleton keys of every clip (the whole list, not this shard's share), read lazily the
-  // first time a clip needs a solve: the reference clip of a key is the first clip in sorted
-  // order that has it, so every shard solves from the same clip and writes the same cfg.
-  std::once_flag keys_once;
-  std::vector<std::string> key_of_input(all.size());
-  auto ensure_keys = [&]() {
-    std::call_once(keys_once, [&]() {
-      for (size_t i = 0; i < all.size(); ++i) {
-        RawBvh header;
-        if (ReadBvhHierarchy(all[i].path, &header).ok()) key_of_input[i] = KeyOf(header);
-      }
-    });
-  };
-  std::mutex solved_mutex;
-  std::map<std::pair<size_t, std::string>, std::unique_ptr<SolvedCfg>> solved;
-
-  auto get_solved = [&](size_t t, const std::string& key, int input_index, const RawBvh& clip) -> SolvedCfg& {
-    SolvedCfg* entry;
-    {
-      std::lock_guard<std::mutex> lock_guard(solved_mutex);
-      auto& slot = solved[{t, key}];
-      if (!slot) slot = std::make_unique<SolvedCfg>();
-      entry = slot.get();
-    }
-    std::call_once(entry->once, [&]() {
-      const Target& target = targets[t];
-      entry->file = target.subdir + key + ".cfg";
-      const std::string cfg_path = (out_dir / entry->file).string();
-      if (const std::string clash = inputs.Clash(cfg_path); !clash.empty()) {
-        entry->status = Status::Error(clash);
-        return;
-      }
-      auto made = solved_provenance.find(entry->file);
-      if (options.resume && made != solved_provenance.end() && made->second->rig_hash == target.hash &&
-          made->second->options == target.options) {
-        std::string text;
-        if (ReadFileToString(cfg_path, &text).ok() && HashHex(text) == made->second->cfg_hash &&
-            ParseCfg(text, cfg_path, &entry->cfg).ok()) {
-          entry->hash = made->second->cfg_hash;
-          return;
-        }
-      }
-      ensure_keys();
-      // The first clip in sorted order with this skeleton that reads.
-      RawBvh reference_storage;
-      const RawBvh* reference = nullptr;
-      std::string reference_name;
-      for (size_t i = 0; i < all.size() && !reference; ++i) {
-        if (key_of_input[i] != key) continue;
-        if (static_cast<int>(i) == input_index) {
-          reference = &clip;
-        } else if (ReadBvhFile(all[i].path, BvhReadOptions{}, &reference_storage).ok() &&
-                   KeyOf(reference_storage) == key &&
-                   CheckFiniteWorldPositions(reference_storage, all[i].path).ok() &&
-                   ApplySourceUp(options.source_up, &reference_storage).ok()) {
-          reference = &reference_storage;
-        } else {
-          continue;
-        }
-        reference_name = all[i].relative;
-      }
-      if (!reference) {
-        reference = &clip;
-        reference_name = all[input_index].relative;
-      }
-      Mapping mapping;
-      MapOptions map_options;
-      map_options.target_hints = HintsFromRig(target.rig);
-      if (Status s = MapSkeletons(BvhSkeleton(*reference), target.rig.skeleton, map_options, &mapping); !s) {
-        entry->status = s;
-        return;
-      }
-      SolveOptions solve_options;
-      solve_options.target_from_source_axes = target.target_from_source_axes;
-      solve_options.source_pose = SourcePoseKind::kAuto;
-      solve_options.source_name = reference_name;
-      solve_options.target_name = fs::path(target.path).filename().string();
-      SolveReport solve_report;
-      if (Status s = SolveCfg(*reference, target.rig, mapping, solve_options, &entry->cfg, &solve_report); !s) {
-        entry->status = s;
-        return;
-      }
-      std::error_code dir_ec;
-      fs::create_directories(fs::path(cfg_path).parent_path(), dir_ec);
-      const std::string text = WriteCfg(entry->cfg);
-      entry->hash = HashHex(text);
-      entry->status = WriteFileAtomic(cfg_path, text);
-    });
-    return *entry;
-  };
-
-  auto output_path_of_cfg = [&](const std::string& relative) { return (out_dir / relative).string(); };
+  SolvedCfgs solved(options, corpus, previous.clips);
+  OutdirHashes outdir_hashes(corpus.out_dir);
   ClipPlanCache clip_plans;
   BufferPool buffer_pool;
-  ClipOptions clip_output;
-  clip_output.scale = options.scale;
-  clip_output.floor = options.floor;
-  clip_output.feet = options.feet;
-  clip_output.root_motion = options.root_motion;
-  clip_output.stride = options.stride;
-  clip_output.sync_output = !durable.grouped();
-  auto step = [&](int task) {
-    const int index = tasks[static_cast<size_t>(task)];
-    const BatchInput& input = all[static_cast<size_t>(index)];
-    std::vector<ClipReport>& out = results[static_cast<size_t>(task)];
-    const std::int64_t input_size = SizeOf(input.path), input_mtime = MtimeNs(input.path);
-    const std::string& clip_cfg = clip_cfg_of[static_cast<size_t>(index)];
-    const std::int64_t cfg_mtime = clip_cfg.empty() ? -1 : MtimeNs(clip_cfg);
-    // The bytes are read first: their hash says whether an earlier output still holds.
-    std::string text;
-    const Status read = ReadFileToString(input.path, &text);
-    const std::string input_hash = read.ok() ? HashHex(text) : "";
-    std::string cfg_text;
-    const Status cfg_read = clip_cfg.empty() ? Status::Ok() : ReadFileToString(clip_cfg, &cfg_text);
-    const std::string cfg_hash = !clip_cfg.empty() && cfg_read.ok() ? HashHex(cfg_text) : "";
-    bool all_done = true;
-    for (size_t t = 0; t < num_targets; ++t) {
-      ClipReport& c = out[t];
-      c.input = input.relative;
-      c.input_path = input.path;
-      c.target = targets[t].path;
-      c.output = BatchOutputRelative(input.relative, targets[t].path, targets[t].extension, num_targets > 1);
-      c.input_size = input_size;
-      c.input_mtime_ns = input_mtime;
-      c.cfg_mtime_ns = cfg_mtime;
-      c.input_hash = input_hash;
-      c.rig_hash = targets[t].hash;
-      c.options = targets[t].options;
-      auto it = previous.find({c.input, c.target});
-      if (options.resume && it != previous.end()) {
-        const ClipReport& p = it->second;
-        if (EarlierOutputHolds(p, c, clip_cfg, cfg_hash, hash_in_outdir, out_dir)) {
-          c = p;
-          c.input_path = input.path;
-          c.status = "skipped";
-          c.time_s = 0.0;
-          continue;
-        }
-      }
-      all_done = false;
-    }
-    if (all_done) return;
+  BatchRun run;
+  run.options = &options;
+  run.corpus = &corpus;
+  run.previous = &previous;
+  run.clip_output.scale = options.scale;
+  run.clip_output.floor = options.floor;
+  run.clip_output.feet = options.feet;
+  run.clip_output.root_motion = options.root_motion;
+  run.clip_output.stride = options.stride;
+  run.clip_output.sync_output = !durable.grouped();
+  run.solved = &solved;
+  run.outdir_hashes = &outdir_hashes;
+  run.clip_plans = &clip_plans;
+  run.buffers = &buffer_pool;
+  run.durable = &durable;
 
-    auto fail_rest = [&](const std::string& message) {
-      for (ClipReport& c : out) {
-        if (c.status.empty()) {
-          c.status = "failed";
-          c.error = message;
-        }
-      }
-    };
-    const auto clip_start = std::chrono::steady_clock::now();
-    if (!read) return fail_rest(read.message());
-    RawBvh clip;
-    {
-      const Status parsed = ParseBvh(text, input.path, BvhReadOptions{}, &clip);
-      std::string().swap(text);  // the text is not needed past here; a long clip holds its size twice
-      if (!parsed) return fail_rest(parsed.message());
-    }
-    // Before any solve or apply, a clip whose world positions overflow fails alone: ParseBvh
-    // already refused it (BvhReadOptions::max_world_extent, 1e150: a bound summed along each
-    // chain over the rest pose and every frame's position channels, within which squared
-    // lengths stay finite), so a parsed clip needs no CheckFiniteWorldPositions pass over
-    // its frames.
-    const std::string key = KeyOf(clip);  // of the file as written, as the hierarchy-only keys above
-    if (Status s = ApplySourceUp(options.source_up, &clip); !s) return fail_rest(s.message());
-    Cfg found;
-    if (!clip_cfg.empty()) {
-      if (!cfg_read) return fail_rest(cfg_read.message());
-      if (Status s = ParseCfg(cfg_text, clip_cfg, &found); !s) return fail_rest(s.message());
-    }
-    const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - clip_start).count();
-    const std::string hierarchy = ClipHierarchyBytes(clip);
-    BufferPool::Lease lease(&buffer_pool);
-    ClipBuffers& buffers = *lease;
-
-    for (size_t t = 0; t < num_targets; ++t) {
-      ClipReport& c = out[t];
-      if (!c.status.empty()) continue;
-      const auto target_start = std::chrono::steady_clock::now();
-      const Target& target = targets[t];
-      c.frames = clip.num_frames;
-      c.skeleton = key;
-      const Cfg* cfg = &found;
-      if (!clip_cfg.empty()) {
-        c.cfg = clip_cfg;
-        c.cfg_source = fs::path(clip_cfg).filename() == "default.cfg" ? "default" : "clip";
-        c.cfg_hash = cfg_hash;
-      } else {
-        SolvedCfg& s = get_solved(t, key, index, clip);
-        c.cfg = s.file;
-        c.cfg_source = "solved";
-        c.cfg_hash = s.hash;
-        if (!s.status.ok()) {
-          c.status = "failed";
-          c.error = "solve: " + s.status.message();
-          continue;
-        }
-        cfg = &s.cfg;
-      }
-      c.bones = static_cast<int>(cfg->lines.size());
-      const std::string output_path = (out_dir / c.output).string();
-      if (const std::string clash = inputs.Clash(output_path); !clash.empty()) {
-        c.status = "failed";
-        c.error = clash;
-        continue;
-      }
-      const std::string cfg_name = c.cfg_source == "solved" ? output_path_of_cfg(c.cfg) : c.cfg;
-      if (Status s = ValidateCfg(*cfg, clip, target.rig, cfg_name); !s) {
-        c.status = "failed";
-        c.error = s.message();
-        continue;
-      }
-      const ClipPlan* shared_plan = nullptr;  // without sharing, the clip makes its own
-      if (options.share_clip_plans) {
-        const SharedClipPlan& shared = clip_plans.Get(t, hierarchy, *cfg, clip, target, options);
-        if (!shared.status) {
-          c.status = "failed";
-          c.error = shared.status.message();
-          continue;
-        }
-        shared_plan = &shared.plan;
-      }
-      ClipMeasure measure;
-      if (Status s = RetargetClipToFile(clip, target.rig, &target.floor, *cfg, cfg_name, shared_plan,
-                                        target.target_from_source_axes, clip_output, output_path, &buffers, &measure);
-          !s) {
-        c.status = "failed";
-        c.error = s.message();
-        continue;
-      }
-      c.status = "ok";
-      c.limb_error_mean_deg = measure.limb_error_mean_deg;
-      c.limb_error_max_deg = measure.limb_error_max_deg;
-      c.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - target_start).count() +
-                 read_s / static_cast<double>(num_targets);
-    }
-    // A long clip's motion is not kept for the rest of the run.
-    if (buffers.motion.local.capacity() * sizeof(Transform) > kKeptMotionBytes) {
-      std::vector<Transform>().swap(buffers.motion.local);
-    }
-    durable.Add(&out);
-  };
+  const std::vector<int>& tasks = corpus.tasks;
+  std::vector<std::vector<ClipReport>> results(tasks.size(), std::vector<ClipReport>(corpus.targets.size()));
+  auto step = [&](int task) { RunClip(run, tasks[static_cast<size_t>(task)], &results[static_cast<size_t>(task)]); };
   auto on_exception = [&](int task, const std::string& message) {
     for (ClipReport& c : results[static_cast<size_t>(task)]) {
       if (c.status.empty() || c.status == "ok") {
@@ -1687,7 +1769,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
       }
     }
   };
-  auto describe = [&](int task) { return all[static_cast<size_t>(tasks[static_cast<size_t>(task)])].relative; };
+  auto describe = [&](int task) { return corpus.all[static_cast<size_t>(tasks[static_cast<size_t>(task)])].relative; };
   auto status_of = [&](int task) {
     std::string worst = "skipped";
     for (const ClipReport& c : results[static_cast<size_t>(task)]) {
@@ -1703,7 +1785,7 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   report->durable_sync_s = durable.sync_seconds();
   report->clip_plans = options.share_clip_plans ? clip_plans.made() : 0;
 
-  return WriteFinalReport(&results, report_path, journal_path,
+  return WriteFinalReport(&results, corpus.report_path, corpus.journal_path,
                           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), report);
 }
 
