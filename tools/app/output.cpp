@@ -11,13 +11,13 @@
 #include <map>
 #include <memory>
 #include <mutex>
-#include <sstream>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
 
 #include "cfg/dsq.h"
+#include "src/gltf_json.h"
 #include "src/gltf_model.h"
 #include "src/io.h"
 #include "src/numeric.h"
@@ -214,25 +214,11 @@ Status SaveGltfWithAdditions(const tinygltf::Model& rig_model, const GltfAdditio
   return SaveGltfModelInPlace(&model, out_path, sync);
 }
 
-// tinygltf's compact JSON for `model` as SaveGltfModelInPlace makes it for a .glb (buffer 0
-// without data or uri, so it becomes the BIN chunk; its byteLength is then 0), parsed.
+// GlbJsonText's JSON of `model`, parsed.
 bool TinygltfGlbJson(const tinygltf::Model& model, nlohmann::json* out) {
-  tinygltf::Model copy;
-  const tinygltf::Model* m = &model;
-  if (!model.buffers.empty() && (!model.buffers[0].data.empty() || !model.buffers[0].uri.empty())) {
-    copy = model;
-    copy.buffers[0].data.clear();
-    copy.buffers[0].uri.clear();
-    m = &copy;
-  }
-  std::ostringstream stream;
-  tinygltf::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToStream(m, stream, /*prettyPrint=*/false, /*writeBinary=*/true)) return false;
-  const std::string glb = stream.str();
-  if (glb.size() < 20) return false;
-  std::uint32_t json_length = 0;
-  for (int i = 3; i >= 0; --i) json_length = (json_length << 8) | static_cast<unsigned char>(glb[12 + i]);
-  *out = nlohmann::json::parse(glb.substr(20, std::min<size_t>(json_length, glb.size() - 20)), nullptr, false);
+  std::string text;
+  if (!GlbJsonText(model, &text).ok()) return false;
+  *out = nlohmann::json::parse(text, nullptr, false);
   return out->is_object();
 }
 
