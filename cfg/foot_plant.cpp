@@ -129,6 +129,46 @@ double PlantWeight(const PlantedLeg& leg, std::int64_t blend_frames, std::int64_
   return best;
 }
 
+namespace {
+
+Vec3 Horizontal(const Vec3& v, const Vec3& up) { return v - v.dot(up) * up; }
+
+// kFollow's per-leg plan: the source's ankle path in the target's world, and per contact
+// the anchor that makes the correction smallest (the mean over sampled contact frames of
+// the output's foot less that path, horizontal) with the corrections at its two ends.
+void FollowContacts(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                    const std::vector<Vec3>& source_ankle, int samples_per_contact, const FootPlan& plan,
+                    PlantedLeg* leg) {
+  const Skeleton& rig = target.skeleton;
+  leg->followed_world.resize(source_ankle.size());
+  for (size_t f = 0; f < source_ankle.size(); ++f) {
+    leg->followed_world[f] = apply.target_from_source_axes * source_ankle[f] * apply.scale;
+  }
+  std::vector<Transform> local, world;
+  auto output_foot = [&](std::int64_t f) {
+    ApplyFrame(source, target, cfg, apply, f, &local);
+    LocalToWorld(rig, local, &world);
+    return world[leg->chain.foot].translation;
+  };
+  for (const ContactInterval& c : leg->contacts) {
+    const int n = static_cast<int>(std::min<std::int64_t>(std::max(1, samples_per_contact), c.frames()));
+    Vec3 sum = Vec3::Zero(), first = Vec3::Zero(), last = Vec3::Zero();
+    for (int k = 0; k < n; ++k) {
+      const std::int64_t f = n == 1 ? c.first : c.first + (c.last - c.first) * k / (n - 1);
+      const Vec3 offset = Horizontal(output_foot(f) - leg->followed_world[f], plan.up);
+      sum += offset;
+      if (k == 0) first = offset;
+      if (k == n - 1) last = offset;
+    }
+    const Vec3 anchor = sum / n;
+    leg->plant_world.push_back(anchor);
+    leg->start_correction.push_back(anchor - first);
+    leg->end_correction.push_back(anchor - last);
+  }
+}
+
+}  // namespace
+
 Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                      const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& target_up,
                      double target_floor_height, const FootPlantOptions& options, FootPlan* out) {
@@ -139,8 +179,16 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
   out->hips = RootTranslationNode(source, cfg, apply);
   out->reach_fraction = options.reach_fraction;
   out->blend_frames = std::max<std::int64_t>(1, std::llround(options.blend_s / source.frame_time_s));
+  out->goal = options.goal;
   const std::vector<Transform> rest_world = RestWorld(rig);
   const double rest_floor = RestFloorHeight(target, out->up);
+  const bool follow = options.goal == PlantGoal::kFollow;
+  std::vector<SourceFoot> source_feet;
+  if (follow) {
+    for (size_t i = 0; i < legs.size() && i < contacts.feet.size(); ++i) source_feet.push_back(contacts.feet[i].foot);
+  }
+  std::vector<std::vector<std::vector<Vec3>>> source_paths;  // [leg][ankle, toe][frame]
+  if (follow) source_paths = FootPointPaths(source, source_feet);
   std::vector<Transform> local, world;
   for (size_t i = 0; i < legs.size() && i < contacts.feet.size(); ++i) {
     const LegChain& chain = legs[i];
@@ -152,6 +200,15 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
     leg.chain = chain;
     leg.contacts = contacts.feet[i].planted();
     leg.clearance = std::max(0.0, rest_world[chain.foot].translation.dot(out->up) - rest_floor);
+    if (follow) {
+      const double rest_leg = (rest_world[chain.lower].translation - rest_world[chain.upper].translation).norm() +
+                              (rest_world[chain.foot].translation - rest_world[chain.lower].translation).norm();
+      // Far below what any file's decimals carry: a rig that already follows is left bit for bit.
+      out->min_correction = std::max(out->min_correction, 1e-9 * rest_leg);
+      FollowContacts(source, target, cfg, apply, source_paths[i][0], options.samples_per_contact, *out, &leg);
+      out->legs.push_back(std::move(leg));
+      continue;
+    }
     for (const ContactInterval& c : leg.contacts) {
       const int n = static_cast<int>(std::min<std::int64_t>(options.samples_per_contact, c.frames()));
       Vec3 sum = Vec3::Zero();
@@ -214,8 +271,40 @@ double LiftBody(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, s
 
 }  // namespace
 
+namespace {
+
+// Where the foot node of `leg` should be at `frame`, given where the output has it.
+Vec3 LegGoal(const FootPlan& plan, const PlantedLeg& leg, std::int64_t frame, const Vec3& ankle) {
+  int contact = -1;
+  const double w = PlantWeight(leg, plan.blend_frames, frame, &contact);
+  if (plan.goal == PlantGoal::kFollow) {
+    if (contact < 0 || frame < 0 || frame >= static_cast<std::int64_t>(leg.followed_world.size())) return ankle;
+    const ContactInterval& c = leg.contacts[contact];
+    if (frame < c.first) return ankle + w * leg.start_correction[contact];
+    if (frame > c.last) return ankle + w * leg.end_correction[contact];
+    return ankle + Horizontal(leg.plant_world[contact] + leg.followed_world[frame] - ankle, plan.up);
+  }
+  Vec3 goal = contact >= 0 ? Vec3(ankle + w * (leg.plant_world[contact] - ankle)) : ankle;
+  const double lowest = plan.floor_height + leg.clearance;
+  if (goal.dot(plan.up) < lowest) goal += (lowest - goal.dot(plan.up)) * plan.up;
+  return goal;
+}
+
+// Whether no leg is near a contact at `frame` (following then leaves the frame as it is).
+bool NoContactNear(const FootPlan& plan, std::int64_t frame) {
+  for (const PlantedLeg& leg : plan.legs) {
+    int contact = -1;
+    PlantWeight(leg, plan.blend_frames, frame, &contact);
+    if (contact >= 0) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* target_local) {
   if (plan.legs.empty()) return;
+  if (plan.goal == PlantGoal::kFollow && NoContactNear(plan, frame)) return;
   std::vector<Transform>& local = *target_local;
   std::vector<Transform> world;
   LocalToWorld(rig, local, &world);
@@ -240,12 +329,8 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     const PlantedLeg& leg = plan.legs[i];
     State& s = state[i];
     const Vec3 ankle = world[leg.chain.lower].Apply(s.effector_in_shin);
-    int contact = -1;
-    const double w = PlantWeight(leg, plan.blend_frames, frame, &contact);
-    s.goal = contact >= 0 ? Vec3(ankle + w * (leg.plant_world[contact] - ankle)) : ankle;
-    const double lowest = plan.floor_height + leg.clearance;
-    if (s.goal.dot(plan.up) < lowest) s.goal += (lowest - s.goal.dot(plan.up)) * plan.up;
-    s.active = (s.goal - ankle).squaredNorm() > 0.0;
+    s.goal = LegGoal(plan, leg, frame, ankle);
+    s.active = (s.goal - ankle).norm() > plan.min_correction;
     if (!s.active) continue;
     const Vec3 hip = world[leg.chain.upper].translation, knee = world[leg.chain.lower].translation;
     const double reach = plan.reach_fraction * ((knee - hip).norm() + (ankle - knee).norm());
@@ -270,9 +355,9 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     const State& s = state[i];
     const Vec3 ankle = world[chain.lower].Apply(s.effector_in_shin);
     Vec3 goal = s.active ? s.goal : ankle;
-    // The drop may have lowered a free foot into the floor.
+    // The drop may have lowered a free foot into the floor (a held one; following keeps heights).
     const double lowest = plan.floor_height + plan.legs[i].clearance;
-    if (goal.dot(plan.up) < lowest) goal += (lowest - goal.dot(plan.up)) * plan.up;
+    if (plan.goal == PlantGoal::kHold && goal.dot(plan.up) < lowest) goal += (lowest - goal.dot(plan.up)) * plan.up;
     const TwoBoneIkResult ik = SolveTwoBoneIk(world[chain.upper].translation, world[chain.lower].translation, ankle,
                                               goal, left);
     local[chain.upper].rotation =

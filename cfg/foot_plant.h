@@ -21,6 +21,16 @@
 // Bone lengths never change: only rotations of thigh, shin and foot and the hips'
 // translation are touched; a foot node that is not below the shin (an IK foot under the
 // root) is moved rigidly with the shin, as cfg/apply.h places such nodes.
+//
+// `--feet follow` (the default, issue 13) is the same IK with another goal (PlantGoal::
+// kFollow): during a contact the foot moves horizontally exactly as the source's foot
+// does (C * p * scale), from an anchor chosen so the correction is as small as it can be
+// (the mean over the contact of where the foot already is, less the source's path); its
+// height stays the output's, nothing is lifted or clamped to the floor. Why: the root
+// path (cfg/root_path.h) cancels only the mean of two planted feet; a pelvis that turns
+// in double support on hips wider than the scaled source's moves the two feet apart and
+// together, which only the legs can undo. A rig with the source's proportions already
+// follows, so the correction there is ~0 and below `min_correction` nothing is touched.
 #pragma once
 
 #include <cstdint>
@@ -60,7 +70,12 @@ struct TwoBoneIkResult {
 TwoBoneIkResult SolveTwoBoneIk(const Vec3& hip, const Vec3& knee, const Vec3& ankle, const Vec3& target,
                                const Vec3& straight_normal);
 
+// What a foot's goal is over a contact: held at one place (plant) or moving as the
+// source's foot moves (follow).
+enum class PlantGoal { kHold, kFollow };
+
 struct FootPlantOptions {
+  PlantGoal goal = PlantGoal::kHold;
   double blend_s = 0.15;          // ramp in and out of a contact
   double reach_fraction = 0.999;  // of thigh + shin: the hips drop before the leg locks
   int samples_per_contact = 9;    // frames averaged for a contact's position
@@ -69,9 +84,15 @@ struct FootPlantOptions {
 struct PlantedLeg {
   LegChain chain;  // target nodes
   std::vector<ContactInterval> contacts;
-  std::vector<Vec3> plant_world;  // one per contact, target world
+  std::vector<Vec3> plant_world;  // one per contact, target world (kFollow: the horizontal anchor of followed_world)
   std::vector<double> raise;      // one per contact: how far plant_world was raised to the floor, >= 0 (may be empty)
   double clearance = 0.0;         // rest height of the foot node above the rest floor, target units
+  // kFollow only. Per source frame: the source's ankle carried into the target's world
+  // (C * p * scale), so inside contact k the foot's horizontal goal is plant_world[k] +
+  // followed_world[frame]. Per contact: that goal less the output's foot at its first and
+  // last frame (horizontal), the correction blended in before and out after it.
+  std::vector<Vec3> followed_world;
+  std::vector<Vec3> start_correction, end_correction;
 };
 
 struct FootPlan {
@@ -81,6 +102,8 @@ struct FootPlan {
   double floor_height = 0.0;   // target world, along up
   std::int64_t blend_frames = 1;
   double reach_fraction = 0.999;
+  PlantGoal goal = PlantGoal::kHold;
+  double min_correction = 0.0;  // target units: a leg whose goal is closer than this is left as it is
 };
 
 // `apply` must be the options the output is made with (without a plan hook). legs[i]

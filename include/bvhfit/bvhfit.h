@@ -180,10 +180,12 @@ struct ApplyOptions {
   std::string floor = "source";     // "source" (feet where the source's stand) or "none" (Torque's)
   bool classic = false;             // Torque bit for bit (skipped source bones not composed)
   // After the rotation retarget, never in the cfg, not with `classic` (as `apply --feet`,
-  // `--root-motion`): "plant" holds each planted source foot still by two-bone leg IK;
+  // `--root-motion`): "follow" (the default; "none" with classic) moves each planted foot
+  // as the source's moves by two-bone leg IK, "plant" holds it still, "none" leaves the legs
+  // as the rotations put them;
   // "in-place" removes the hips' horizontal motion, "extract" moves it and the facing yaw
   // onto a root bone at the floor (rigs that have one; not into a .bvh output).
-  std::string feet = "none";        // "none" or "plant"
+  std::string feet;                 // "none", "follow" or "plant"; empty: follow (none with classic)
   std::string root_motion = "keep";  // "keep", "in-place" or "extract"
   std::string stride;                // "feet", "scaled"; empty: feet (scaled with classic or without contacts)
 };

@@ -26,7 +26,7 @@ struct ApplyArgs {
   std::string source_up = "auto";  // y | z | auto (src/bvh_axes.h ApplySourceUp)
   std::string floor = "source";    // source | none (tools/app/app.h FloorFromOption)
   bool classic = false;        // Torque exactly: skipped source bones are not composed
-  std::string feet = "none";          // none | plant (tools/app/app_feet.h FeetFromOptions)
+  std::string feet;                   // none | follow | plant; empty: follow, none with --classic (app_feet.h)
   std::string root_motion = "keep";   // keep | in-place | extract (cfg/root_motion.h)
   std::string stride;                 // feet | scaled; empty: feet, scaled with --classic (cfg/root_path.h)
   RigLoadOptions rig;          // --rest, --skin

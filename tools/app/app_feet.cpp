@@ -128,22 +128,72 @@ Status StrideFromFeet(bool explicit_feet, bool feet_found, const std::string& wh
   return Status::Ok();
 }
 
+// The --feet mode an option text asks for; "" is the default: follow, none with --classic.
+Status FeetModeFromOption(const std::string& feet, bool classic, std::string* mode) {
+  *mode = feet.empty() ? (classic ? "none" : "follow") : feet;
+  if (*mode != "none" && *mode != "follow" && *mode != "plant") {
+    return Status::Error(fmt::format("--feet {}: expected none, follow or plant", feet));
+  }
+  if (classic && *mode != "none") {
+    return Status::Error(fmt::format("--feet {} with --classic: Torque's importer has no foot IK; expected --feet "
+                                     "none (the default with --classic)", *mode));
+  }
+  return Status::Ok();
+}
+
+// --feet follow|plant: the leg IK's plan (cfg/foot_plant.h) on the output as the stride
+// leaves it. `note` says what it does; the default follow without a leg to move says why
+// and leaves out->plan unset, an explicit mode is an error then.
+Status FootPlanFromFeet(const std::string& feet, bool explicit_feet, const RawBvh& source, const Rig& rig,
+                        const Cfg& cfg, const ApplyOptions& apply, const std::shared_ptr<StridePath>& path,
+                        FeetSetup* out, std::string* note) {
+  // The plan moves the feet from where the output puts them, the stride included.
+  ApplyOptions strided = apply;
+  if (path) strided.after_frame = [path](std::int64_t frame, std::vector<Transform>* local) {
+    ApplyStridePath(*path, frame, local);
+  };
+  FootPlantOptions options;
+  options.goal = feet == "follow" ? PlantGoal::kFollow : PlantGoal::kHold;
+  auto plan = std::make_shared<FootPlan>();
+  if (Status s = BuildFootPlan(source, rig, cfg, strided, out->contacts, out->target_legs, out->frame.up,
+                               out->frame.floor_height, options, plan.get());
+      !s) {
+    return s;
+  }
+  int contacts = 0;
+  for (const PlantedLeg& leg : plan->legs) contacts += static_cast<int>(leg.contacts.size());
+  if (plan->legs.empty() || (feet == "follow" && contacts == 0)) {
+    const std::string why = plan->legs.empty()
+                                ? fmt::format("no leg of {} is driven by the cfg as thigh, shin and foot; expected a "
+                                              "humanoid mapping", rig.path)
+                                : std::string("the source never plants a foot");
+    if (explicit_feet || feet == "plant") return Status::Error(fmt::format("--feet {}: {}", feet, why));
+    *note = fmt::format("none ({})", why);
+    return Status::Ok();
+  }
+  *note = feet == "plant"
+              ? fmt::format("plant ({} legs, {} contacts held by two-bone IK)", plan->legs.size(), contacts)
+              : fmt::format("follow ({} legs, {} contacts: two-bone IK moves each planted foot as the source's)",
+                            plan->legs.size(), contacts);
+  out->plan = std::move(plan);
+  return Status::Ok();
+}
+
 }  // namespace
 
-Status FeetFromOptions(const std::string& feet, const std::string& root_motion, bool classic,
+Status FeetFromOptions(const std::string& feet_option, const std::string& root_motion, bool classic,
                        const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                        ApplyOptions* apply, FeetSetup* out, const std::string& stride) {
   *out = FeetSetup{};
-  if (feet != "none" && feet != "plant") return Status::Error(fmt::format("--feet {}: expected none or plant", feet));
+  std::string feet;
+  if (Status s = FeetModeFromOption(feet_option, classic, &feet); !s) return s;
+  const bool explicit_feet = !feet_option.empty();
   RootMotionMode mode;
   if (!ParseRootMotionMode(root_motion, &mode)) {
     return Status::Error(fmt::format("--root-motion {}: expected keep, in-place or extract", root_motion));
   }
   StrideMode stride_mode;
   if (Status s = StrideFromOption(stride, classic, &stride_mode); !s) return s;
-  if (classic && feet == "plant") {
-    return Status::Error("--feet plant with --classic: Torque's importer has no foot IK; expected one of them");
-  }
   if (classic && mode != RootMotionMode::kKeep) {
     return Status::Error(fmt::format("--root-motion {} with --classic: Torque moves the root as the BVH does; "
                                      "expected --root-motion keep", root_motion));
@@ -152,11 +202,14 @@ Status FeetFromOptions(const std::string& feet, const std::string& root_motion, 
   if (Status s = PlanRootMotion(mode, source, rig, cfg, *apply, IsBvhOutput(out_path), &root); !s) return s;
   bool feet_found = false;
   std::string why_no_feet;
-  if (feet == "plant" || stride_mode == StrideMode::kFeet) {
+  if (feet != "none" || stride_mode == StrideMode::kFeet) {
     const Status s = FindFeet(source, rig, cfg, *apply, out);
     feet_found = s.ok();
     why_no_feet = s.ok() ? "" : s.message();
-    if (!s && feet == "plant") return Status::Error(fmt::format("--feet plant: {}", s.message()));
+    if (!s && feet != "none") {
+      if (explicit_feet) return Status::Error(fmt::format("--feet {}: {}", feet, s.message()));
+      feet = "none";  // the default follows contacts only where there are some
+    }
   }
   std::string stride_note = "scaled (the root as the scaled source moves it)";
   if (stride_mode == StrideMode::kFeet) {
@@ -166,29 +219,14 @@ Status FeetFromOptions(const std::string& feet, const std::string& root_motion, 
       return s;
     }
   }
-  out->note = fmt::format("feet: {}; stride: {}; root motion: {}", feet, stride_note, root.note);
+  std::string feet_note = feet_found || feet_option == "none" || classic
+                              ? feet
+                              : fmt::format("none (no foot contacts to follow: {})", why_no_feet);
   const std::shared_ptr<StridePath> path = out->stride;
-  if (feet == "plant") {
-    // The plan holds the feet where the output puts them, the stride included.
-    ApplyOptions strided = *apply;
-    if (path) strided.after_frame = [path](std::int64_t frame, std::vector<Transform>* local) {
-      ApplyStridePath(*path, frame, local);
-    };
-    out->plan = std::make_shared<FootPlan>();
-    if (Status s = BuildFootPlan(source, rig, cfg, strided, out->contacts, out->target_legs, out->frame.up,
-                                 out->frame.floor_height, FootPlantOptions{}, out->plan.get());
-        !s) {
-      return s;
-    }
-    int contacts = 0;
-    for (const PlantedLeg& leg : out->plan->legs) contacts += static_cast<int>(leg.contacts.size());
-    out->note = fmt::format("feet: plant ({} legs, {} contacts held by two-bone IK); stride: {}; root motion: {}",
-                            out->plan->legs.size(), contacts, stride_note, root.note);
-    if (out->plan->legs.empty()) {
-      return Status::Error(fmt::format("--feet plant: no leg of {} is driven by the cfg as thigh, shin and foot; "
-                                       "expected a humanoid mapping", rig.path));
-    }
+  if (feet != "none") {
+    if (Status s = FootPlanFromFeet(feet, explicit_feet, source, rig, cfg, *apply, path, out, &feet_note); !s) return s;
   }
+  out->note = fmt::format("feet: {}; stride: {}; root motion: {}", feet_note, stride_note, root.note);
   if (!out->plan && !path && mode == RootMotionMode::kKeep) return Status::Ok();
   const std::shared_ptr<FootPlan> plan = out->plan;
   const std::shared_ptr<RootMotion> root_plan = std::make_shared<RootMotion>(root);

@@ -45,18 +45,20 @@ struct FeetSetup {
   SourceContacts contacts;
   std::vector<LegChain> target_legs;
   TargetFeetFrame frame;
-  std::shared_ptr<FootPlan> plan;  // set with --feet plant (owned by apply->after_frame too)
+  std::shared_ptr<FootPlan> plan;  // set with --feet follow|plant (owned by apply->after_frame too)
   std::shared_ptr<StridePath> stride;  // set with --stride feet when the source has contacts
   std::string note;
 };
 
-// `--feet none|plant`, `--root-motion keep|in-place|extract`, `--stride feet|scaled` for
-// applying `cfg`. Checks the combinations (--classic refuses plant, any root motion but
-// keep and an explicit --stride feet); builds the root path (cfg/root_path.h) and the foot
-// plan and sets apply->after_frame: stride, then plant, then root motion. `out_path`
-// decides what extract may do. Needs the floor (apply->root_offset), scale and C already
-// chosen. `stride` empty: feet, scaled with --classic; a source without foot contacts
-// keeps the scaled root then (the note says why), an explicit `feet` is an error.
+// `--feet none|follow|plant`, `--root-motion keep|in-place|extract`, `--stride feet|scaled`
+// for applying `cfg`. Checks the combinations (--classic refuses follow, plant, any root
+// motion but keep and an explicit --stride feet); builds the root path (cfg/root_path.h)
+// and the foot plan (cfg/foot_plant.h: follow or plant) and sets apply->after_frame:
+// stride, then the feet, then root motion. `out_path` decides what extract may do. Needs
+// the floor (apply->root_offset), scale and C already chosen. `feet` empty: follow, none
+// with --classic; `stride` empty: feet, scaled with --classic. A source without foot
+// contacts (or a rig without driven legs) keeps the scaled root and rotations-only legs
+// then (the note says why); an explicit `feet` or `follow`/`plant` is an error.
 Status FeetFromOptions(const std::string& feet, const std::string& root_motion, bool classic,
                        const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                        ApplyOptions* apply, FeetSetup* out, const std::string& stride = "");

@@ -29,7 +29,7 @@ struct SolveArgs {
   std::string scale = "auto";        // S | auto
   RigLoadOptions rig;                // --rest, --skin
   bool classic = false;              // retarget: Torque exactly
-  std::string feet = "none";         // retarget: none | plant (tools/app/app_feet.h)
+  std::string feet;                  // retarget: none | follow | plant; empty: follow (tools/app/app_feet.h)
   std::string root_motion = "keep";  // retarget: keep | in-place | extract (cfg/root_motion.h)
   std::string stride;                // retarget: feet | scaled; empty: feet, scaled with --classic (cfg/root_path.h)
   std::string torque = "t3d";        // retarget .dsq output: tge | t3d (app.h CheckTorqueEngine)

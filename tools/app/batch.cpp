@@ -904,7 +904,9 @@ std::string BatchOptionsKey(const BatchOptions& options, const std::string& exte
   std::string key =
       fmt::format("format={};target_up={};scale={};rest={}", extension, options.target_up, options.scale, options.rest);
   // Only when not the default, so reports written before these options resume unchanged.
-  if (options.feet != "none") key += ";feet=" + options.feet;
+  // The default became follow: reports made before it (rotations-only legs) resume under --feet none.
+  const std::string feet = options.feet.empty() ? "follow" : options.feet;
+  if (feet != "none") key += ";feet=" + feet;
   if (options.root_motion != "keep") key += ";root_motion=" + options.root_motion;
   if (!options.stride.empty() && options.stride != "feet") key += ";stride=" + options.stride;
   return key;

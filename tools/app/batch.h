@@ -151,7 +151,7 @@ struct BatchOptions {
   std::string target_up = "auto";     // as `apply --target-up`
   std::string source_up = "auto";     // as `apply --source-up` (after the skeleton key is taken)
   std::string floor = "source";       // as `apply --floor`
-  std::string feet = "none";          // as `apply --feet`
+  std::string feet;                   // as `apply --feet` (empty: follow)
   std::string root_motion = "keep";   // as `apply --root-motion`
   std::string stride;                 // as `apply --stride` (empty: feet)
   std::string scale = "auto";         // as `apply --scale`
@@ -241,7 +241,7 @@ ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const Cli
 struct ClipOptions {
   std::string scale = "auto";        // as ScaleFromOption (used without a shared ClipPlan)
   std::string floor = "source";      // as FloorFromOption
-  std::string feet = "none";         // as FeetFromOptions
+  std::string feet;                  // as FeetFromOptions (empty: follow)
   std::string root_motion = "keep";  // as FeetFromOptions
   std::string stride;                // as FeetFromOptions (empty: feet, or scaled where there are no contacts)
   // false: without an fsync of a .bvh or .glb (OutputOptions::sync); the caller makes it durable.

@@ -7,10 +7,11 @@ namespace bvhfit::cli {
 
 void AddFeetOptions(CLI::App* cmd, std::string* feet, std::string* root_motion, std::string* stride) {
   cmd->add_option("--feet", *feet,
-                  "none (default) or plant: after the rotation retarget, two-bone leg IK holds each foot where the "
-                  "source's foot is planted (never in the cfg, not with --classic)")
-      ->check(CLI::IsMember({"none", "plant"}))
-      ->capture_default_str();
+                  "follow (default; none with --classic): while the source has a foot planted, two-bone leg IK moves "
+                  "the foot as the source's moves (what the root path cannot: two planted feet on hips of other "
+                  "widths); plant: holds it still; none: the legs as the rotations put them (never in the cfg, "
+                  "follow and plant not with --classic)")
+      ->check(CLI::IsMember({"none", "follow", "plant"}));
   cmd->add_option("--root-motion", *root_motion,
                   "keep (default: the hips move as the source's), in-place (horizontal hips motion removed) or "
                   "extract (a root bone at the floor carries the horizontal motion and facing yaw)")

@@ -19,7 +19,7 @@ void RegisterCheckBatchCommands(CLI::App& app);  // check, batch           (cmd_
 void RegisterRenderCommand(CLI::App& app);   // render                     (cmd_render.cpp)
 void RegisterConvertCommand(CLI::App& app);  // convert (ASF/AMC -> BVH)   (cmd_convert.cpp)
 
-// `--feet none|plant` and `--root-motion keep|in-place|extract` (apply, retarget, batch;
+// `--feet none|follow|plant` and `--root-motion keep|in-place|extract` (apply, retarget, batch;
 // tools/app/app_feet.h)                                                 (cmd_feet.cpp)
 void AddFeetOptions(CLI::App* cmd, std::string* feet, std::string* root_motion, std::string* stride);
 

@@ -21,14 +21,14 @@
 // Goal: every pair mean < 2 and p95 < 8 degrees, 12-pair average < 1, hips within 5.
 //
 // --feet: the goal benchmarks of issues 13 and 20 instead, on the same 5x5 real pairs,
-// each run three ways (floor source): `--stride scaled` (the root as the scaled source
-// moves it), the default (`--stride feet`, cfg/root_path.h) and `--feet plant` (on top of
-// the default): planted-foot slide (leg lengths per second, mean over both feet, source
-// and target; issue 13: the default's at most 1.2x the source's), floor penetration (leg
-// lengths, max), the legs' bone-measure error (mean over the UpperLeg/LowerLeg bones),
-// knee flips (frames where a leg bent over 5 degrees in both runs has its knee on the
-// other side of the leg plane) and the apply throughput ratio (default time / planted
-// time, plan included). Issue 20 compares --feet plant with the default run.
+// each run three ways (floor source, the default `--stride feet`, cfg/root_path.h):
+// `--feet none` (rotations-only legs), `--feet follow` (the default) and `--feet plant`
+// (cfg/foot_plant.h): planted-foot slide (leg lengths per second, mean over both feet,
+// source and target; issue 13: the default's at most 1.2x the source's), floor
+// penetration (leg lengths, max), the legs' bone-measure error (mean over the UpperLeg/
+// LowerLeg bones) added against none, knee flips (frames where a leg bent over 5 degrees
+// in both runs has its knee on the other side of the leg plane) and the apply throughput
+// ratio (none's time / this one's, plans included). Issue 20 compares plant with none.
 #include <algorithm>
 #include <chrono>
 #include <limits>
@@ -392,13 +392,19 @@ struct FeetRun {
   double source_slide = std::nan(""), slide = std::nan(""), penetration = std::nan(""), legs_deg = std::nan("");
 };
 
+// One run of a pair with `--feet MODE` on the default stride, and how it compares with
+// `--feet none` (the rotations-only legs).
+struct FeetModeRun {
+  FeetRun run;
+  std::int64_t knee_flips = 0, knee_frames = 0;  // against the none run
+  double throughput_ratio = std::nan("");  // none's apply time / this one's, plans included
+  double frame_ratio = std::nan("");       // the same without the plans (per-frame work only)
+  double plan_ms = std::nan("");           // this run's one-off plans (root path and foot plan)
+};
+
 struct FeetResult {
   std::string clip, rig, error;
-  FeetRun scaled, plain, planted;  // --stride scaled, the default (--stride feet), --feet plant
-  std::int64_t knee_flips = 0, knee_frames = 0;
-  double throughput_ratio = std::nan("");  // default apply time / planted apply time, plans included
-  double frame_ratio = std::nan("");       // the same without the plan (per-frame work only)
-  double plan_ms = std::nan("");  // --feet plant's one-off plan (its root path included)
+  FeetModeRun none, follow, plant;  // --feet none, follow (the default), plant; all on --stride feet
 };
 
 FeetRun MeasureFeetRun(const app::SolvedPair& solved, const ApplyOptions& apply, std::int64_t max_frames,
@@ -466,6 +472,40 @@ Vec3 KneeSide(const std::vector<Transform>& world, const LegChain& leg) {
   return bend > DegToRad(5.0) ? n : Vec3::Zero();
 }
 
+// Applies `feet` (FeetFromOptions on `base`) and times one pass over the clip.
+Status PrepareFeetRun(const app::SolvedPair& solved, const ApplyOptions& base, const std::string& feet,
+                      ApplyOptions* apply, app::FeetSetup* setup, double* plan_s, double* frames_s) {
+  *apply = base;
+  const auto start = std::chrono::steady_clock::now();
+  if (Status s = app::FeetFromOptions(feet, "keep", false, "out.glb", solved.source, solved.rig, solved.cfg, apply,
+                                      setup);
+      !s) {
+    return s;
+  }
+  *plan_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  *frames_s = ApplySeconds(solved, *apply);
+  return Status::Ok();
+}
+
+// Frames where a leg bent over 5 degrees in both runs has its knee on the other side.
+void CountKneeFlips(const app::SolvedPair& solved, const std::vector<LegChain>& legs, const ApplyOptions& a,
+                    const ApplyOptions& b, FeetModeRun* out) {
+  std::vector<Transform> local, world_a, world_b;
+  for (std::int64_t f = 0; f < solved.source.num_frames; ++f) {
+    ApplyFrame(solved.source, solved.rig, solved.cfg, a, f, &local);
+    LocalToWorld(solved.rig.skeleton, local, &world_a);
+    ApplyFrame(solved.source, solved.rig, solved.cfg, b, f, &local);
+    LocalToWorld(solved.rig.skeleton, local, &world_b);
+    for (const LegChain& leg : legs) {
+      if (!leg.complete()) continue;
+      const Vec3 ka = KneeSide(world_a, leg), kb = KneeSide(world_b, leg);
+      if (ka.isZero() || kb.isZero()) continue;
+      ++out->knee_frames;
+      out->knee_flips += ka.dot(kb) < 0;
+    }
+  }
+}
+
 FeetResult RunFeet(const std::string& source_path, const std::string& rig_path, std::int64_t max_frames) {
   FeetResult result;
   result.clip = source_path.substr(source_path.find_last_of('/') + 1);
@@ -479,54 +519,34 @@ FeetResult RunFeet(const std::string& source_path, const std::string& rig_path, 
     result.error = s.message();
     return result;
   }
-  ApplyOptions scaled;
-  scaled.target_from_source_axes = solved.options.target_from_source_axes;
-  scaled.scale = solved.options.scale;
-  if (Status s = app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &scaled); !s) {
+  ApplyOptions base;
+  base.target_from_source_axes = solved.options.target_from_source_axes;
+  base.scale = solved.options.scale;
+  if (Status s = app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &base); !s) {
     result.error = s.message();
     return result;
   }
-  ApplyOptions plain = scaled;
-  app::FeetSetup feet;
-  const auto plain_start = std::chrono::steady_clock::now();
-  if (Status s = app::FeetFromOptions("none", "keep", false, "out.glb", solved.source, solved.rig, solved.cfg, &plain,
-                                      &feet);
-      !s) {
-    result.error = s.message();
-    return result;
-  }
-  const double plain_plan_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - plain_start).count();
-  const double plain_s = ApplySeconds(solved, plain);
-  ApplyOptions planted = scaled;
-  const auto start = std::chrono::steady_clock::now();
-  if (Status s = app::FeetFromOptions("plant", "keep", false, "out.glb", solved.source, solved.rig, solved.cfg,
-                                      &planted, &feet);
-      !s) {
-    result.error = s.message();
-    return result;
-  }
-  const double plan_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const double planted_frames_s = ApplySeconds(solved, planted);
-  // Both with their one-off plans: the default's root path, plant's root path and foot plan.
-  result.throughput_ratio = (plain_plan_s + plain_s) / (plan_s + planted_frames_s);
-  result.frame_ratio = plain_s / planted_frames_s;
-  result.plan_ms = 1000.0 * plan_s;
-  result.scaled = MeasureFeetRun(solved, scaled, max_frames, &result.error);
-  result.plain = MeasureFeetRun(solved, plain, max_frames, &result.error);
-  result.planted = MeasureFeetRun(solved, planted, max_frames, &result.error);
-  std::vector<Transform> local, plain_world, planted_world;
-  for (std::int64_t f = 0; f < solved.source.num_frames; ++f) {
-    ApplyFrame(solved.source, solved.rig, solved.cfg, plain, f, &local);
-    LocalToWorld(solved.rig.skeleton, local, &plain_world);
-    ApplyFrame(solved.source, solved.rig, solved.cfg, planted, f, &local);
-    LocalToWorld(solved.rig.skeleton, local, &planted_world);
-    for (const LegChain& leg : feet.target_legs) {
-      if (!leg.complete()) continue;
-      const Vec3 a = KneeSide(plain_world, leg), b = KneeSide(planted_world, leg);
-      if (a.isZero() || b.isZero()) continue;
-      ++result.knee_frames;
-      result.knee_flips += a.dot(b) < 0;
+  struct Mode {
+    const char* name;
+    FeetModeRun* out;
+    ApplyOptions apply;
+    app::FeetSetup setup;
+    double plan_s = 0, frames_s = 0;
+  };
+  std::vector<Mode> modes = {{"none", &result.none}, {"follow", &result.follow}, {"plant", &result.plant}};
+  for (Mode& m : modes) {
+    if (Status s = PrepareFeetRun(solved, base, m.name, &m.apply, &m.setup, &m.plan_s, &m.frames_s); !s) {
+      result.error = fmt::format("--feet {}: {}", m.name, s.message());
+      return result;
     }
+  }
+  const Mode& none = modes[0];
+  for (Mode& m : modes) {
+    m.out->throughput_ratio = (none.plan_s + none.frames_s) / (m.plan_s + m.frames_s);
+    m.out->frame_ratio = none.frames_s / m.frames_s;
+    m.out->plan_ms = 1000.0 * m.plan_s;
+    m.out->run = MeasureFeetRun(solved, m.apply, max_frames, &result.error);
+    if (m.out != &result.none) CountKneeFlips(solved, none.setup.target_legs, none.apply, m.apply, m.out);
   }
   return result;
 }
@@ -537,59 +557,71 @@ std::string Fixed(double v, int decimals) {
 
 int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std::string>& clips,
                      std::int64_t max_frames, const std::string& only) {
-  std::printf("feet (issues 13, 20): slide = planted-foot horizontal speed over the source's contacts, leg lengths/s "
-              "(mean of both feet); x src = default slide / source slide (issue 13: <= 1.2); pen = deepest foot joint "
-              "below its floor height, leg lengths; legs = UpperLeg/LowerLeg bone measure, deg; "
-              "scaled = --stride scaled, default = --stride feet, plant = --feet plant\n");
-  std::printf("%-30s %-26s %7s %24s %6s %15s %13s %6s %6s %6s %8s\n", "clip", "rig", "src sl",
-              "slide scaled/default/plant", "x src", "pen def->plant", "legs def->pl", "flips", "thru", "frame",
-              "plan ms");
-  Stats d_legs, planted_slide, default_slide, scaled_ratio, default_ratio;
-  int over = 0, over_default = 0, n = 0;
-  std::int64_t flips = 0;
-  double min_ratio = std::numeric_limits<double>::infinity();
+  std::printf("feet (issues 13, 20), each pair with --feet none / follow (the default) / plant, all on --stride feet: "
+              "slide = planted-foot horizontal speed over the source's contacts, leg lengths/s (mean of both feet); "
+              "x src = slide / source's slide (issue 13: the default's <= 1.2); pen = deepest foot joint below its "
+              "floor height, leg lengths; +legs = UpperLeg/LowerLeg bone measure against none's, deg; flips = frames "
+              "whose knee changed side against none's; thru = none's apply time / this one's (plans included), "
+              "frame = the same per frame only\n");
+  std::printf("%-30s %-26s %7s %23s %17s %20s %11s %7s %11s %11s %15s\n", "clip", "rig", "src sl",
+              "slide none/follow/plant", "x src none/fol/pl", "pen none/follow/plant", "+legs fo/pl", "flips",
+              "thru fo/pl", "frame fo/pl", "plan ms fo/pl");
+  Stats follow_legs, plant_legs, plant_slide, follow_ratio, none_ratio;
+  int plant_over = 0, follow_over = 0, n = 0;
+  std::int64_t follow_flips = 0, plant_flips = 0;
+  double plant_min_frame = std::numeric_limits<double>::infinity();
+  double follow_min_frame = std::numeric_limits<double>::infinity();
   for (const std::string& rig : rigs) {
     for (const std::string& clip : clips) {
       if (clip.find(only) == std::string::npos && rig.find(only) == std::string::npos) continue;
       const FeetResult r = RunFeet(clip, rig, max_frames);
-      if (!r.error.empty() && !std::isfinite(r.planted.slide)) {
+      if (!r.error.empty() && !std::isfinite(r.plant.run.slide)) {
         std::printf("%-30s %-26s ERROR %s\n", r.clip.c_str(), r.rig.c_str(), r.error.c_str());
-        ++over;
+        ++plant_over, ++follow_over;
         continue;
       }
       ++n;
-      const double ratio = r.plain.slide / r.plain.source_slide;
-      std::printf("%-30s %-26s %7s %7s/%7s/%7s  %6s %7s->%-7s %6s->%-6s %6lld %6.2f %6.2f %8.2f%s\n", r.clip.c_str(),
-                  r.rig.c_str(), Fixed(r.plain.source_slide, 4).c_str(), Fixed(r.scaled.slide, 4).c_str(),
-                  Fixed(r.plain.slide, 4).c_str(), Fixed(r.planted.slide, 4).c_str(), Fixed(ratio, 2).c_str(),
-                  Fixed(r.plain.penetration, 4).c_str(), Fixed(r.planted.penetration, 4).c_str(),
-                  Fixed(r.plain.legs_deg, 2).c_str(), Fixed(r.planted.legs_deg, 2).c_str(),
-                  static_cast<long long>(r.knee_flips), r.throughput_ratio, r.frame_ratio, r.plan_ms,
-                  r.error.empty() ? "" : ("  (" + r.error + ")").c_str());
-      d_legs.Add(r.planted.legs_deg - r.plain.legs_deg);
-      planted_slide.Add(r.planted.slide);
-      default_slide.Add(r.plain.slide);
-      scaled_ratio.Add(r.scaled.slide / r.scaled.source_slide);
-      default_ratio.Add(ratio);
-      over_default += !(ratio <= 1.2);
-      flips += r.knee_flips;
-      min_ratio = std::min(min_ratio, r.frame_ratio);
-      const bool ok = r.planted.slide <= r.planted.source_slide + 1e-12 && r.planted.penetration <= 0.005 &&
-                      r.knee_flips == 0 && r.frame_ratio >= 0.5;
-      over += !ok;
+      const FeetRun &none = r.none.run, &follow = r.follow.run, &plant = r.plant.run;
+      const double source = none.source_slide;
+      const double d_follow = follow.legs_deg - none.legs_deg, d_plant = plant.legs_deg - none.legs_deg;
+      std::printf("%-30s %-26s %7s %7s/%7s/%7s %5s/%5s/%5s %6s/%6s/%6s %5s/%5s %3lld/%-3lld %5.2f/%5.2f %5.2f/%5.2f "
+                  "%7.1f/%7.1f%s\n",
+                  r.clip.c_str(), r.rig.c_str(), Fixed(source, 4).c_str(), Fixed(none.slide, 4).c_str(),
+                  Fixed(follow.slide, 4).c_str(), Fixed(plant.slide, 4).c_str(), Fixed(none.slide / source, 2).c_str(),
+                  Fixed(follow.slide / source, 2).c_str(), Fixed(plant.slide / source, 2).c_str(),
+                  Fixed(none.penetration, 4).c_str(), Fixed(follow.penetration, 4).c_str(),
+                  Fixed(plant.penetration, 4).c_str(), Fixed(d_follow, 2).c_str(), Fixed(d_plant, 2).c_str(),
+                  static_cast<long long>(r.follow.knee_flips), static_cast<long long>(r.plant.knee_flips),
+                  r.follow.throughput_ratio, r.plant.throughput_ratio, r.follow.frame_ratio, r.plant.frame_ratio,
+                  r.follow.plan_ms, r.plant.plan_ms, r.error.empty() ? "" : ("  (" + r.error + ")").c_str());
+      follow_legs.Add(d_follow);
+      plant_legs.Add(d_plant);
+      plant_slide.Add(plant.slide);
+      none_ratio.Add(none.slide / source);
+      follow_ratio.Add(follow.slide / source);
+      follow_over += !(follow.slide <= 1.2 * source);
+      follow_flips += r.follow.knee_flips;
+      plant_flips += r.plant.knee_flips;
+      plant_min_frame = std::min(plant_min_frame, r.plant.frame_ratio);
+      follow_min_frame = std::min(follow_min_frame, r.follow.frame_ratio);
+      const bool ok = plant.slide <= plant.source_slide + 1e-12 && plant.penetration <= 0.005 &&
+                      r.plant.knee_flips == 0 && r.plant.frame_ratio >= 0.5;
+      plant_over += !ok;
     }
   }
-  std::printf("default (--stride feet): slide / source's slide %s..%s (scaled: %s..%s), mean slide %s leg/s; pairs "
-              "over 1.2x the source's (issue 13's goal): %d of %d\n",
-              Fixed(default_ratio.Min(), 2).c_str(), Fixed(default_ratio.Max(), 2).c_str(),
-              Fixed(scaled_ratio.Min(), 2).c_str(), Fixed(scaled_ratio.Max(), 2).c_str(),
-              Fixed(default_slide.Mean(), 4).c_str(), over_default, n);
-  std::printf("planted: mean slide %s leg/s (goal < 0.05), legs error raised by %s deg on average against the default "
-              "run (goal <= 2), %lld knee flips, lowest per-frame throughput ratio %.2f (goal >= 0.5; thru counts the "
-              "one-off plan too); pairs missing a per-pair goal (slide <= source's, pen <= 0.005, no flip, frame ratio "
-              ">= 0.5): %d of %d\n",
-              Fixed(planted_slide.Mean(), 4).c_str(), Fixed(d_legs.Mean(), 2).c_str(), static_cast<long long>(flips),
-              min_ratio, over, n);
+  std::printf("default (--feet follow): slide / source's slide %s..%s (none: %s..%s); pairs over 1.2x the source's "
+              "(issue 13's goal): %d of %d; legs error raised by %s deg on average against none (max pair %s), %lld "
+              "knee flips, lowest per-frame throughput ratio %.2f\n",
+              Fixed(follow_ratio.Min(), 2).c_str(), Fixed(follow_ratio.Max(), 2).c_str(),
+              Fixed(none_ratio.Min(), 2).c_str(), Fixed(none_ratio.Max(), 2).c_str(), follow_over, n,
+              Fixed(follow_legs.Mean(), 2).c_str(), Fixed(follow_legs.Max(), 2).c_str(),
+              static_cast<long long>(follow_flips), follow_min_frame);
+  std::printf("plant: mean slide %s leg/s (goal < 0.05), legs error raised by %s deg on average against none (goal "
+              "<= 2), %lld knee flips, lowest per-frame throughput ratio %.2f (goal >= 0.5; thru counts the one-off "
+              "plans too); pairs missing a per-pair goal (slide <= source's, pen <= 0.005, no flip, frame ratio >= "
+              "0.5): %d of %d\n",
+              Fixed(plant_slide.Mean(), 4).c_str(), Fixed(plant_legs.Mean(), 2).c_str(),
+              static_cast<long long>(plant_flips), plant_min_frame, plant_over, n);
   return 0;
 }
 

@@ -363,7 +363,7 @@ void BindApply(py::module_& m) {
            "fills caller-owned float64 arrays (frames, nodes, 4) and (frames, nodes, 3) from frame `first`");
   m.def("prepare_apply", &Prepare, py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("target_up") = py::none(),
         py::arg("scale") = py::none(), py::arg("floor") = "source", py::arg("classic") = false,
-        py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("stride") = "",
+        py::arg("feet") = "", py::arg("root_motion") = "keep", py::arg("stride") = "",
         "validates the cfg and chooses C, scale, floor, feet, root motion and stride once (as `bvhfit apply`)");
   m.def(
       "apply",
@@ -375,7 +375,7 @@ void BindApply(py::module_& m) {
       },
       py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("target_up") = py::none(),
         py::arg("scale") = py::none(), py::arg("floor") = "source", py::arg("classic") = false,
-        py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("stride") = "", py::arg("first") = 0,
+        py::arg("feet") = "", py::arg("root_motion") = "keep", py::arg("stride") = "", py::arg("first") = 0,
         py::arg("count") = -1,
         "the cfg applied to frames [first, first+count): dict of numpy arrays rotations (frames, nodes, 4; "
         "local x,y,z,w), translations (frames, nodes, 3), root_translation (frames, 3)");
@@ -405,7 +405,7 @@ void BindWrite(py::module_& m) {
       },
       py::arg("source"), py::arg("rig"), py::arg("cfg"), py::arg("path"), py::arg("target_up") = py::none(),
       py::arg("scale") = py::none(), py::arg("floor") = "source", py::arg("classic") = false,
-      py::arg("feet") = "none", py::arg("root_motion") = "keep", py::arg("stride") = "", py::arg("animation") = "",
+      py::arg("feet") = "", py::arg("root_motion") = "keep", py::arg("stride") = "", py::arg("animation") = "",
       py::arg("dsq_cyclic") = false, py::arg("dsq_blend") = false, py::arg("torque") = "t3d",
       "writes the retargeted motion (.bvh, .gltf, .glb, .dsq, .dae, .fbx) as `bvhfit apply -o`");
 }
