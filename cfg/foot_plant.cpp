@@ -333,7 +333,10 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     s.active = (s.goal - ankle).norm() > plan.min_correction;
     if (!s.active) continue;
     const Vec3 hip = world[leg.chain.upper].translation, knee = world[leg.chain.lower].translation;
-    const double reach = plan.reach_fraction * ((knee - hip).norm() + (ankle - knee).norm());
+    double reach = plan.reach_fraction * ((knee - hip).norm() + (ankle - knee).norm());
+    // A followed foot is never pulled in for being as far as the rotations already put it
+    // (a straight source leg): only a goal beyond that drops the hips.
+    if (plan.goal == PlantGoal::kFollow) reach = std::max(reach, (ankle - hip).norm());
     drop = std::max(drop, DropToReach(hip, s.goal, reach, plan.up));
   }
   bool any = drop > 0.0 || lift > 0.0;  // lifted hips leave detached feet behind: place them
