@@ -273,17 +273,34 @@ double LiftBody(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, s
 
 namespace {
 
+// kFollow: inside a contact the source's path from its anchor (horizontal; the height is
+// the output's); outside, the corrections at the ends of the contacts before and after,
+// each faded out over blend_frames (smoothstep) and, in a gap shorter than two blends,
+// weighted and normalised so the goal never jumps between two contacts.
+Vec3 FollowGoal(const FootPlan& plan, const PlantedLeg& leg, std::int64_t frame, const Vec3& ankle) {
+  const auto& c = leg.contacts;
+  if (c.empty() || frame < 0 || frame >= static_cast<std::int64_t>(leg.followed_world.size())) return ankle;
+  auto it = std::upper_bound(c.begin(), c.end(), frame, [](std::int64_t f, const ContactInterval& i) { return f < i.first; });
+  const std::ptrdiff_t next = it - c.begin(), previous = next - 1;
+  if (previous >= 0 && frame <= c[previous].last) {
+    return ankle + Horizontal(leg.plant_world[previous] + leg.followed_world[frame] - ankle, plan.up);
+  }
+  const double span = static_cast<double>(plan.blend_frames + 1);
+  double wa = 0.0, wb = 0.0;
+  if (previous >= 0) wa = Smoothstep(1.0 - static_cast<double>(frame - c[previous].last) / span);
+  if (next < static_cast<std::ptrdiff_t>(c.size())) wb = Smoothstep(1.0 - static_cast<double>(c[next].first - frame) / span);
+  if (wa <= 0.0 && wb <= 0.0) return ankle;
+  Vec3 correction = Vec3::Zero();
+  if (wa > 0.0) correction += wa * leg.end_correction[previous];
+  if (wb > 0.0) correction += wb * leg.start_correction[next];
+  return ankle + correction / std::max(1.0, wa + wb);
+}
+
 // Where the foot node of `leg` should be at `frame`, given where the output has it.
 Vec3 LegGoal(const FootPlan& plan, const PlantedLeg& leg, std::int64_t frame, const Vec3& ankle) {
+  if (plan.goal == PlantGoal::kFollow) return FollowGoal(plan, leg, frame, ankle);
   int contact = -1;
   const double w = PlantWeight(leg, plan.blend_frames, frame, &contact);
-  if (plan.goal == PlantGoal::kFollow) {
-    if (contact < 0 || frame < 0 || frame >= static_cast<std::int64_t>(leg.followed_world.size())) return ankle;
-    const ContactInterval& c = leg.contacts[contact];
-    if (frame < c.first) return ankle + w * leg.start_correction[contact];
-    if (frame > c.last) return ankle + w * leg.end_correction[contact];
-    return ankle + Horizontal(leg.plant_world[contact] + leg.followed_world[frame] - ankle, plan.up);
-  }
   Vec3 goal = contact >= 0 ? Vec3(ankle + w * (leg.plant_world[contact] - ankle)) : ankle;
   const double lowest = plan.floor_height + leg.clearance;
   if (goal.dot(plan.up) < lowest) goal += (lowest - goal.dot(plan.up)) * plan.up;
