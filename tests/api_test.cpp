@@ -134,6 +134,40 @@ TEST_F(ApiTest, WriteOutputIsTheCliApply) {
   EXPECT_EQ(ReadFile(dir_.File("walk.cfg")), before);
 }
 
+// --feet's values reach the API: "none" writes what `apply --feet none` writes, "follow"
+// and the default what `apply` writes by default, and the two differ on this pair (its
+// planted feet need the legs); an unknown value is refused naming the option.
+TEST_F(ApiTest, FeetNoneAndFollowAreTheCliApply) {
+  ASSERT_TRUE(api::WriteCfgFile(dir_.File("walk.cfg"), solution_.cfg));
+  const CliResult none = RunCli({"apply", source_path_, target_path_, "--cfg", dir_.File("walk.cfg"), "-o",
+                                 dir_.File("cli_none.bvh"), "--feet", "none"});
+  ASSERT_EQ(none.exit_code, 0) << none.err;
+  const CliResult follow =
+      RunCli({"apply", source_path_, target_path_, "--cfg", dir_.File("walk.cfg"), "-o", dir_.File("cli_default.bvh")});
+  ASSERT_EQ(follow.exit_code, 0) << follow.err;
+  api::Cfg read;
+  ASSERT_TRUE(api::ReadCfgFile(dir_.File("walk.cfg"), &read));
+  api::ApplyOptions options;
+  options.feet = "none";
+  ASSERT_TRUE(api::WriteOutput(source_, rig_, read, options, dir_.File("api_none.bvh")));
+  options.feet = "follow";
+  ASSERT_TRUE(api::WriteOutput(source_, rig_, read, options, dir_.File("api_follow.bvh")));
+  ASSERT_TRUE(api::WriteOutput(source_, rig_, read, {}, dir_.File("api_default.bvh")));
+  EXPECT_TRUE(ReadFile(dir_.File("api_none.bvh")) == ReadFile(dir_.File("cli_none.bvh")));
+  EXPECT_TRUE(ReadFile(dir_.File("api_follow.bvh")) == ReadFile(dir_.File("cli_default.bvh")));
+  EXPECT_TRUE(ReadFile(dir_.File("api_default.bvh")) == ReadFile(dir_.File("cli_default.bvh")));
+  EXPECT_FALSE(ReadFile(dir_.File("cli_none.bvh")) == ReadFile(dir_.File("cli_default.bvh")));
+  options.feet = "hold";
+  const api::Status bad = api::WriteOutput(source_, rig_, read, options, dir_.File("api_bad.bvh"));
+  EXPECT_FALSE(bad);
+  EXPECT_NE(bad.message.find("--feet hold: expected none, follow or plant"), std::string::npos) << bad.message;
+  EXPECT_FALSE(FileExists(dir_.File("api_bad.bvh")));
+  options.feet = "follow";
+  options.classic = true;
+  const api::Status classic = api::WriteOutput(source_, rig_, read, options, dir_.File("api_bad.bvh"));
+  EXPECT_NE(classic.message.find("--feet follow with --classic"), std::string::npos) << classic.message;
+}
+
 // The options `apply` has after the rotation retarget reach the API: the same file as
 // `apply --feet plant --root-motion in-place`, and frames through PrepareApply equal to
 // the apply path's with those options.

@@ -2,6 +2,7 @@
 // (cfg/foot_plant.h), root motion (cfg/root_motion.h) and the options that reach them.
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "cfg/root_motion.h"
 #include "cfg/root_path.h"
 #include "src/bvh.h"
+#include "src/bvh_axes.h"
 #include "src/contacts.h"
 #include "src/io.h"
 #include "src/rig_measure.h"
@@ -21,7 +23,9 @@
 #include "tests/test_util.h"
 #include "tools/app/app.h"
 #include "tools/app/app_feet.h"
+#include "tools/app/app_apply.h"
 #include "tools/app/app_solve.h"
+#include "tools/app/output.h"
 
 namespace bvhfit {
 namespace {
@@ -605,6 +609,164 @@ TEST(FootPlanReal, SunkenFeetLiftTheBodyInsteadOfBendingTheLegs) {
   EXPECT_LT(sum_deg / n, 5.0);
 }
 
+// ---- --feet follow (the default) ------------------------------------------------------
+
+constexpr const char* kCmuWalk = "bvh/assimp_cmu/01_01.bvh";
+constexpr const char* kBiovision = "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh";
+constexpr const char* kGirl = "gltf/raylib_cc0/girl.glb";
+
+// Mean over both feet of the planted-foot slide of source and target (leg lengths per second).
+void MeanSlides(const app::SolvedPair& s, const ApplyOptions& apply, double* source_slide, double* target_slide) {
+  std::vector<int> ps, pt;
+  std::vector<std::string> roles;
+  for (const MeasuredPair& m : app::MeasuredPairs(s.mapping)) {
+    ps.push_back(m.source), pt.push_back(m.target), roles.push_back(m.role);
+  }
+  std::vector<FootMeasure> measured;
+  std::string why;
+  ASSERT_TRUE(MeasureFeetOfPairs(s.source, s.rig, s.cfg, apply, ps, pt, roles, 0, &measured, &why).ok());
+  ASSERT_EQ(measured.size(), 2u) << why;
+  *source_slide = *target_slide = 0;
+  for (const FootMeasure& f : measured) {
+    ASSERT_TRUE(std::isfinite(f.target.slide_mean_leg_per_s));
+    *source_slide += f.source.slide_mean_leg_per_s / 2;
+    *target_slide += f.target.slide_mean_leg_per_s / 2;
+  }
+}
+
+// Issue 13's slide goal on the pairs the root path alone missed (2.11x, 3.42x, 1.34x):
+// both feet planted while the pelvis turns, on hips 5-6x wider than the scaled source's.
+// The default (no --feet: follow) moves each planted foot as the source's; --feet none is
+// the root path alone and still misses, so the pairs are the case this is about.
+TEST(FollowReal, DefaultSlideIsWithinOneAndAFifthOnTheDoubleSupportPairs) {
+  const std::vector<std::pair<const char*, const char*>> pairs = {
+      {kCmuWalk, kRobot}, {kBiovision, kRobot}, {kCmuWalk, kGirl}};
+  for (const auto& [clip, rig] : pairs) {
+    Planted p;
+    PlantOn(clip, rig, &p);
+    if (HasFatalFailure()) return;
+    const app::SolvedPair& s = p.solved;
+    ApplyOptions followed = p.plain, none = p.plain;
+    app::FeetSetup feet, rotations_only;
+    Status st = app::FeetFromOptions("", "keep", false, "o.glb", s.source, s.rig, s.cfg, &followed, &feet);
+    ASSERT_TRUE(st.ok()) << st.message();
+    EXPECT_NE(feet.note.find("feet: follow (2 legs"), std::string::npos) << feet.note;
+    ASSERT_NE(feet.plan, nullptr);
+    st = app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &none, &rotations_only);
+    ASSERT_TRUE(st.ok()) << st.message();
+    EXPECT_EQ(rotations_only.plan, nullptr);
+    double source_slide = 0, slide = 0, none_source = 0, none_slide = 0;
+    MeanSlides(s, followed, &source_slide, &slide);
+    MeanSlides(s, none, &none_source, &none_slide);
+    if (HasFatalFailure()) return;
+    std::printf("  %s -> %s: slide / source's: none %.2f, follow %.2f\n", clip, rig, none_slide / none_source,
+                slide / source_slide);
+    EXPECT_GT(source_slide, 0.0);
+    EXPECT_LE(slide, 1.2 * source_slide) << clip << " -> " << rig;
+    EXPECT_GT(none_slide, 1.2 * none_source) << clip << " -> " << rig << ": no longer a case for the legs";
+  }
+}
+
+// Inside every contact the followed foot moves horizontally exactly as the source's ankle
+// (C * p * scale): not held still, not left where the rotations put it; its height is
+// the rotations-only output's, and outside contacts and their blends nothing changes.
+TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
+  Planted p;
+  PlantOn(kCmuWalk, kRobot, &p);
+  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = p.solved;
+  ApplyOptions followed = p.plain, none = p.plain;
+  app::FeetSetup feet, rotations_only;
+  ASSERT_TRUE(app::FeetFromOptions("follow", "keep", false, "o.glb", s.source, s.rig, s.cfg, &followed, &feet).ok());
+  ASSERT_TRUE(app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &none, &rotations_only).ok());
+  ASSERT_NE(feet.plan, nullptr);
+  const double leg = feet.frame.leg_length;
+  ASSERT_GT(leg, 0);
+  const Vec3 up = feet.plan->up;
+  auto horizontal = [&](const Vec3& v) { return Vec3(v - v.dot(up) * up); };
+  std::vector<Transform> local, world, none_world;
+  double worst_follow = 0, worst_height = 0, worst_outside = 0, largest_correction = 0;
+  std::int64_t checked = 0;
+  for (const PlantedLeg& planted : feet.plan->legs) {
+    const int foot = planted.chain.foot;
+    ASSERT_FALSE(planted.contacts.empty());
+    for (size_t k = 0; k < planted.contacts.size(); ++k) {
+      const ContactInterval& c = planted.contacts[k];
+      Vec3 first = Vec3::Zero();
+      for (std::int64_t f = c.first; f <= c.last; ++f) {
+        ApplyFrame(s.source, s.rig, s.cfg, followed, f, &local);
+        LocalToWorld(s.rig.skeleton, local, &world);
+        ApplyFrame(s.source, s.rig, s.cfg, none, f, &local);
+        LocalToWorld(s.rig.skeleton, local, &none_world);
+        const Vec3 moved = world[foot].translation - planted.followed_world[f];
+        if (f == c.first) first = moved;
+        worst_follow = std::max(worst_follow, horizontal(moved - first).norm());
+        worst_height = std::max(worst_height, std::abs((world[foot].translation - none_world[foot].translation).dot(up)));
+        largest_correction = std::max(largest_correction, (world[foot].translation - none_world[foot].translation).norm());
+        ++checked;
+      }
+    }
+  }
+  // Frames far from every contact of both legs are the rotations-only output, bit for bit.
+  for (std::int64_t f = 0; f < s.source.num_frames; ++f) {
+    bool near = false;
+    for (const PlantedLeg& planted : feet.plan->legs) {
+      for (const ContactInterval& c : planted.contacts) {
+        near = near || (f >= c.first - feet.plan->blend_frames - 1 && f <= c.last + feet.plan->blend_frames + 1);
+      }
+    }
+    if (near) continue;
+    ApplyFrame(s.source, s.rig, s.cfg, followed, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &world);
+    ApplyFrame(s.source, s.rig, s.cfg, none, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &none_world);
+    for (int j = 0; j < s.rig.skeleton.size(); ++j) {
+      worst_outside = std::max(worst_outside, (world[j].translation - none_world[j].translation).norm());
+    }
+  }
+  EXPECT_GT(checked, 100);
+  EXPECT_LT(worst_follow, 1e-6 * leg);
+  EXPECT_LT(worst_height, 1e-6 * leg);
+  EXPECT_EQ(worst_outside, 0.0);
+  EXPECT_GT(largest_correction, 0.01 * leg);  // the legs did correct something here
+}
+
+// On its own skeleton (identity cfg, scale 1) the root path already moves every planted
+// foot as the source's, so following changes nothing: the output is --feet none's.
+TEST(FollowReal, OntoItsOwnSkeletonTheLegsAreLeftAsTheyAre) {
+  for (const char* clip : {kCmuWalk, kBiovision}) {
+    RawBvh bvh;
+    ASSERT_TRUE(ReadBvhFile(SharedDataset(clip), BvhReadOptions{}, &bvh).ok());
+    const Rig rig = RigFromBvh(bvh, SharedDataset(clip));
+    Cfg cfg;
+    for (int j = 0; j < bvh.num_joints(); ++j) {
+      CfgLine line;
+      line.source = j, line.target = j;
+      cfg.lines.push_back(line);
+    }
+    ApplyOptions base;
+    base.scale = 1.0;
+    ApplyOptions followed = base, none = base;
+    app::FeetSetup feet, rotations_only;
+    Status st = app::FeetFromOptions("follow", "keep", false, "o.bvh", bvh, rig, cfg, &followed, &feet);
+    ASSERT_TRUE(st.ok()) << st.message();
+    ASSERT_NE(feet.plan, nullptr) << feet.note;
+    ASSERT_TRUE(app::FeetFromOptions("none", "keep", false, "o.bvh", bvh, rig, cfg, &none, &rotations_only).ok());
+    double extent = 1.0;
+    for (const Vec3& q : RestWorldPositions(rig.skeleton)) extent = std::max(extent, q.norm());
+    std::vector<Transform> a, b, wa, wb;
+    double worst = 0;
+    for (std::int64_t f = 0; f < bvh.num_frames; ++f) {
+      ApplyFrame(bvh, rig, cfg, followed, f, &a);
+      ApplyFrame(bvh, rig, cfg, none, f, &b);
+      LocalToWorld(rig.skeleton, a, &wa);
+      LocalToWorld(rig.skeleton, b, &wb);
+      for (int j = 0; j < rig.skeleton.size(); ++j) worst = std::max(worst, (wa[j].translation - wb[j].translation).norm());
+    }
+    EXPECT_LT(worst, 1e-9 * extent) << clip;
+  }
+}
+
 // ---- Root motion --------------------------------------------------------------------
 
 TEST(RootMotion, InPlaceRemovesTheHipsHorizontalMotionOnly) {
@@ -692,6 +854,8 @@ TEST(FeetCli, BadCombinationsExitTwoAndWriteNothing) {
   };
   const std::vector<Case> cases = {
       {{"retarget", clip, rig, "-o", out, "--feet", "plant", "--classic"}, "--classic"},
+      {{"retarget", clip, rig, "-o", out, "--feet", "follow", "--classic"}, "--feet follow with --classic"},
+      {{"batch", clip, "--target", rig, "-o", dir.File("batch"), "--feet", "hold"}, "--feet"},
       {{"retarget", clip, rig, "-o", out, "--root-motion", "in-place", "--classic"}, "--classic"},
       {{"retarget", clip, rig, "-o", out, "--feet", "glue"}, "--feet"},
       {{"retarget", clip, rig, "-o", out, "--root-motion", "away"}, "--root-motion"},
@@ -708,6 +872,54 @@ TEST(FeetCli, BadCombinationsExitTwoAndWriteNothing) {
     EXPECT_FALSE(testing::FileExists(out));
     EXPECT_FALSE(testing::FileExists(dir.File("o.bvh")));
   }
+}
+
+// `--feet none` is the output the default was before follow: the root path (cfg/root_path.h)
+// on rotations-only legs, byte for byte, made here from its parts; the default (follow)
+// differs from it on a pair whose planted feet the root path cannot keep.
+TEST(FeetCli, NoneIsTheRootPathAloneByteForByte) {
+  TempDir dir;
+  const std::string clip = SharedDataset(kCmuWalk), rig_path = SharedDataset(kRobot);
+  const testing::CliResult solved = RunCli({"solve", clip, rig_path, "-o", dir.File("walk.cfg")});
+  ASSERT_EQ(solved.exit_code, 0) << solved.err;
+  for (const char* feet : {"none", ""}) {
+    std::vector<std::string> args = {"apply", clip, rig_path, "--cfg", dir.File("walk.cfg"), "-o",
+                                     dir.File(std::string(*feet ? feet : "default") + ".bvh")};
+    if (*feet) args.insert(args.end(), {"--feet", feet});
+    const testing::CliResult r = RunCli(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.out.find(*feet ? "feet: none; stride: feet (" : "feet: follow (2 legs"), std::string::npos) << r.out;
+  }
+  RawBvh source;
+  ASSERT_TRUE(ReadBvhFile(clip, BvhReadOptions{}, &source).ok());
+  ASSERT_TRUE(ApplySourceUp("auto", &source).ok());
+  Rig rig;
+  ASSERT_TRUE(LoadRig(rig_path, RigLoadOptions{}, &rig).ok());
+  Cfg cfg;
+  ASSERT_TRUE(ReadCfgFile(dir.File("walk.cfg"), &cfg).ok());
+  app::ApplyArgs args;
+  args.source = clip;
+  args.target = rig_path;
+  args.output = dir.File("parts.bvh");
+  args.feet = "none";
+  args.stride = "scaled";  // no hook at all: the rotations and the floor
+  ApplyOptions apply;
+  ASSERT_TRUE(app::ChooseApplyOptions(args, source, rig, cfg, &apply).ok());
+  ASSERT_FALSE(static_cast<bool>(apply.after_frame));
+  const app::SourceLegs legs = app::FindSourceLegs(source);
+  SourceContacts contacts;
+  ASSERT_TRUE(app::FindSourceContacts(source, legs, &contacts).ok());
+  std::vector<LegChain> target_legs;
+  for (const LegChain& chain : legs.chains) target_legs.push_back(TargetChainOf(chain, cfg));
+  auto path = std::make_shared<StridePath>();
+  ASSERT_TRUE(BuildStridePath(source, rig, cfg, apply, contacts, target_legs,
+                              app::TargetFeetFrameOf(rig, contacts, apply).up, StrideOptions{}, path.get())
+                  .ok());
+  apply.after_frame = [path](std::int64_t frame, std::vector<Transform>* local) { ApplyStridePath(*path, frame, local); };
+  ASSERT_TRUE(app::WriteAppliedMotion(args.output, source, rig, cfg, apply, "01_01").ok());
+  const std::string none = testing::ReadFile(dir.File("none.bvh"));
+  EXPECT_TRUE(none == testing::ReadFile(args.output));
+  EXPECT_FALSE(none == testing::ReadFile(dir.File("default.bvh")));
 }
 
 TEST(FeetCli, InfoListsContactsAndRetargetReportsTheFeet) {

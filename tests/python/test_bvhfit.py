@@ -117,6 +117,28 @@ def test_feet_root_motion_and_torque_are_the_cli_apply(solved, shared, cli, tmp_
         bvhfit.apply(src, rig, read, feet="plant", classic=True)
 
 
+def test_feet_none_and_follow_are_the_cli_apply(solved, shared, cli, tmp_path):
+    src, rig, _, cfg = solved
+    cfg.write(str(tmp_path / "walk.cfg"))
+    read = bvhfit.read_cfg(str(tmp_path / "walk.cfg"))
+    for feet, name in (("none", "none"), ("", "default")):
+        extra = ["--feet", feet] if feet else []
+        r = cli("apply", shared(SOURCE), shared(TARGET), "--cfg", str(tmp_path / "walk.cfg"),
+                "-o", str(tmp_path / f"cli_{name}.bvh"), *extra)
+        assert r.returncode == 0, r.stderr
+    bvhfit.write(src, rig, read, str(tmp_path / "py_none.bvh"), feet="none")
+    bvhfit.write(src, rig, read, str(tmp_path / "py_follow.bvh"), feet="follow")
+    bvhfit.write(src, rig, read, str(tmp_path / "py_default.bvh"))
+    assert (tmp_path / "py_none.bvh").read_bytes() == (tmp_path / "cli_none.bvh").read_bytes()
+    assert (tmp_path / "py_follow.bvh").read_bytes() == (tmp_path / "cli_default.bvh").read_bytes()
+    assert (tmp_path / "py_default.bvh").read_bytes() == (tmp_path / "cli_default.bvh").read_bytes()
+    assert (tmp_path / "cli_none.bvh").read_bytes() != (tmp_path / "cli_default.bvh").read_bytes()
+    with pytest.raises(bvhfit.Error, match="--feet follow with --classic"):
+        bvhfit.apply(src, rig, read, feet="follow", classic=True)
+    with pytest.raises(bvhfit.Error, match="--feet hold: expected none, follow or plant"):
+        bvhfit.apply(src, rig, read, feet="hold")
+
+
 def test_check_is_the_cli_check(solved, shared, cli, tmp_path):
     src, rig, _, cfg = solved
     cfg.write(str(tmp_path / "walk.cfg"))
