@@ -60,6 +60,34 @@ double DropToReach(const Vec3& hip, const Vec3& goal, double reach, const Vec3& 
   return std::max(0.0, d);
 }
 
+struct LegState {
+  Vec3 goal = Vec3::Zero();
+  bool active = false;
+  Vec3 effector_in_shin = Vec3::Zero();
+  Quat foot_world_rotation = Quat::Identity();
+};
+
+struct PlanScratch {
+  std::vector<Transform> world;
+  std::vector<LegState> state;
+  std::vector<char> dirty;
+};
+
+// Per thread and kept: ApplyFootPlan runs on every frame of every writer and API call,
+// maybe on several threads at once, and an apply loop allocates nothing after its first
+// frame. BuildFootPlan sizes the planning thread's, so its first frame does not either.
+PlanScratch& ThreadScratch() {
+  thread_local PlanScratch scratch;
+  return scratch;
+}
+
+void ReserveScratch(int nodes, size_t legs) {
+  PlanScratch& s = ThreadScratch();
+  s.world.reserve(static_cast<size_t>(nodes));
+  s.dirty.reserve(static_cast<size_t>(nodes));
+  s.state.reserve(legs);
+}
+
 }  // namespace
 
 LegChain TargetChainOf(const LegChain& source_chain, const Cfg& cfg) {
@@ -230,6 +258,7 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
     }
     out->legs.push_back(std::move(leg));
   }
+  ReserveScratch(rig.size(), out->legs.size());
   return Status::Ok();
 }
 
@@ -323,15 +352,11 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
   if (plan.legs.empty()) return;
   if (plan.goal == PlantGoal::kFollow && NoContactNear(plan, frame)) return;
   std::vector<Transform>& local = *target_local;
-  std::vector<Transform> world;
+  PlanScratch& scratch = ThreadScratch();
+  std::vector<Transform>& world = scratch.world;
   LocalToWorld(rig, local, &world);
-  struct State {
-    Vec3 goal;
-    bool active = false;
-    Vec3 effector_in_shin;
-    Quat foot_world_rotation;
-  };
-  std::vector<State> state(plan.legs.size());
+  std::vector<LegState>& state = scratch.state;
+  state.assign(plan.legs.size(), LegState{});
   for (size_t i = 0; i < plan.legs.size(); ++i) {
     const LegChain& chain = plan.legs[i].chain;
     state[i].effector_in_shin = world[chain.lower].Inverse().Apply(world[chain.foot].translation);
@@ -344,7 +369,7 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
   double drop = 0.0;
   for (size_t i = 0; i < plan.legs.size(); ++i) {
     const PlantedLeg& leg = plan.legs[i];
-    State& s = state[i];
+    LegState& s = state[i];
     const Vec3 ankle = world[leg.chain.lower].Apply(s.effector_in_shin);
     s.goal = LegGoal(plan, leg, frame, ankle);
     s.active = (s.goal - ankle).norm() > plan.min_correction;
@@ -357,9 +382,9 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     drop = std::max(drop, DropToReach(hip, s.goal, reach, plan.up));
   }
   bool any = drop > 0.0 || lift > 0.0;  // lifted hips leave detached feet behind: place them
-  for (const State& s : state) any = any || s.active;
+  for (const LegState& s : state) any = any || s.active;
   if (!any) return;
-  std::vector<char> dirty;
+  std::vector<char>& dirty = scratch.dirty;
   if (drop > 0.0 && plan.hips >= 0) {
     local[plan.hips].translation += ParentWorldRotation(rig, world, plan.hips).conjugate() * (-drop * plan.up);
     RefreshSubtree(rig, local, plan.hips, &world, &dirty);
@@ -372,7 +397,7 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
   }
   for (size_t i = 0; i < plan.legs.size(); ++i) {
     const LegChain& chain = plan.legs[i].chain;
-    const State& s = state[i];
+    const LegState& s = state[i];
     const Vec3 ankle = world[chain.lower].Apply(s.effector_in_shin);
     Vec3 goal = s.active ? s.goal : ankle;
     // The drop may have lowered a free foot into the floor (a held one; following keeps heights).
