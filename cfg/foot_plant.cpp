@@ -309,7 +309,8 @@ namespace {
 Vec3 FollowGoal(const FootPlan& plan, const PlantedLeg& leg, std::int64_t frame, const Vec3& ankle) {
   const auto& c = leg.contacts;
   if (c.empty() || frame < 0 || frame >= static_cast<std::int64_t>(leg.followed_world.size())) return ankle;
-  auto it = std::upper_bound(c.begin(), c.end(), frame, [](std::int64_t f, const ContactInterval& i) { return f < i.first; });
+  auto it = std::upper_bound(c.begin(), c.end(), frame,
+                             [](std::int64_t f, const ContactInterval& i) { return f < i.first; });
   const std::ptrdiff_t next = it - c.begin(), previous = next - 1;
   if (previous >= 0 && frame <= c[previous].last) {
     return ankle + Horizontal(leg.plant_world[previous] + leg.followed_world[frame] - ankle, plan.up);
@@ -317,7 +318,9 @@ Vec3 FollowGoal(const FootPlan& plan, const PlantedLeg& leg, std::int64_t frame,
   const double span = static_cast<double>(plan.blend_frames + 1);
   double wa = 0.0, wb = 0.0;
   if (previous >= 0) wa = Smoothstep(1.0 - static_cast<double>(frame - c[previous].last) / span);
-  if (next < static_cast<std::ptrdiff_t>(c.size())) wb = Smoothstep(1.0 - static_cast<double>(c[next].first - frame) / span);
+  if (next < static_cast<std::ptrdiff_t>(c.size())) {
+    wb = Smoothstep(1.0 - static_cast<double>(c[next].first - frame) / span);
+  }
   if (wa <= 0.0 && wb <= 0.0) return ankle;
   Vec3 correction = Vec3::Zero();
   if (wa > 0.0) correction += wa * leg.end_correction[previous];

@@ -678,7 +678,8 @@ TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
   ApplyOptions followed = p.plain, none = p.plain;
   app::FeetSetup feet, rotations_only;
   ASSERT_TRUE(app::FeetFromOptions("follow", "keep", false, "o.glb", s.source, s.rig, s.cfg, &followed, &feet).ok());
-  ASSERT_TRUE(app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &none, &rotations_only).ok());
+  ASSERT_TRUE(
+      app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &none, &rotations_only).ok());
   ASSERT_NE(feet.plan, nullptr);
   const double leg = feet.frame.leg_length;
   ASSERT_GT(leg, 0);
@@ -701,8 +702,9 @@ TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
         const Vec3 moved = world[foot].translation - planted.followed_world[f];
         if (f == c.first) first = moved;
         worst_follow = std::max(worst_follow, horizontal(moved - first).norm());
-        worst_height = std::max(worst_height, std::abs((world[foot].translation - none_world[foot].translation).dot(up)));
-        largest_correction = std::max(largest_correction, (world[foot].translation - none_world[foot].translation).norm());
+        const Vec3 corrected = world[foot].translation - none_world[foot].translation;
+        worst_height = std::max(worst_height, std::abs(corrected.dot(up)));
+        largest_correction = std::max(largest_correction, corrected.norm());
         ++checked;
       }
     }
@@ -761,7 +763,9 @@ TEST(FollowReal, OntoItsOwnSkeletonTheLegsAreLeftAsTheyAre) {
       ApplyFrame(bvh, rig, cfg, none, f, &b);
       LocalToWorld(rig.skeleton, a, &wa);
       LocalToWorld(rig.skeleton, b, &wb);
-      for (int j = 0; j < rig.skeleton.size(); ++j) worst = std::max(worst, (wa[j].translation - wb[j].translation).norm());
+      for (int j = 0; j < rig.skeleton.size(); ++j) {
+        worst = std::max(worst, (wa[j].translation - wb[j].translation).norm());
+      }
     }
     EXPECT_LT(worst, 1e-9 * extent) << clip;
   }
@@ -915,7 +919,9 @@ TEST(FeetCli, NoneIsTheRootPathAloneByteForByte) {
   ASSERT_TRUE(BuildStridePath(source, rig, cfg, apply, contacts, target_legs,
                               app::TargetFeetFrameOf(rig, contacts, apply).up, StrideOptions{}, path.get())
                   .ok());
-  apply.after_frame = [path](std::int64_t frame, std::vector<Transform>* local) { ApplyStridePath(*path, frame, local); };
+  apply.after_frame = [path](std::int64_t frame, std::vector<Transform>* local) {
+    ApplyStridePath(*path, frame, local);
+  };
   ASSERT_TRUE(app::WriteAppliedMotion(args.output, source, rig, cfg, apply, "01_01").ok());
   const std::string none = testing::ReadFile(dir.File("none.bvh"));
   EXPECT_TRUE(none == testing::ReadFile(args.output));
