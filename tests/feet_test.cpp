@@ -928,6 +928,30 @@ TEST(FeetCli, NoneIsTheRootPathAloneByteForByte) {
   EXPECT_FALSE(none == testing::ReadFile(dir.File("default.bvh")));
 }
 
+// A source without feet to find: the default keeps rotations-only legs and says why; an
+// explicit --feet follow is bad input (exit 2, nothing written).
+TEST(FeetCli, DefaultWithoutContactsSaysWhyAndExplicitFollowIsRefused) {
+  TempDir dir;
+  const std::string stick = dir.File("stick.bvh");
+  testing::WriteFile(stick, "HIERARCHY\nROOT A\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n"
+                            " JOINT B\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+                            "  End Site\n  {\n   OFFSET 0 5 0\n  }\n }\n}\nMOTION\nFrames: 2\n"
+                            "Frame Time: 0.1\n0 0 0 0 0 0\n1 0 0 0 0 0\n");
+  testing::WriteFile(dir.File("id.cfg"), "# identity\n0;0;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n"
+                                         "1;1;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n");
+  const testing::CliResult ok =
+      RunCli({"apply", stick, stick, "--cfg", dir.File("id.cfg"), "-o", dir.File("o.bvh"), "--scale", "1"});
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_NE(ok.out.find("feet: none (no foot contacts to follow: "), std::string::npos) << ok.out;
+  const testing::CliResult bad = RunCli({"apply", stick, stick, "--cfg", dir.File("id.cfg"), "-o", dir.File("f.bvh"),
+                                         "--scale", "1", "--feet", "follow"});
+  EXPECT_EQ(bad.exit_code, 2) << bad.out;
+  EXPECT_NE(bad.err.find("--feet follow: foot contacts: the source has no joint in the role of a foot"),
+            std::string::npos)
+      << bad.err;
+  EXPECT_FALSE(testing::FileExists(dir.File("f.bvh")));
+}
+
 TEST(FeetCli, InfoListsContactsAndRetargetReportsTheFeet) {
   const std::string clip = SharedDataset(kBandaiWalk);
   const testing::CliResult text = RunCli({"info", clip, "--contacts"});
