@@ -153,7 +153,8 @@ TEST(MeasureClipMotion, IsMeasureRetargetsMeanAndMaxBitForBit) {
     ASSERT_TRUE(app::ScaleFromOption("auto", source, rig, &apply.scale).ok());
     ASSERT_TRUE(app::FloorFromOption("source", source, rig, cfg, &apply).ok());
     app::FeetSetup feet;
-    ASSERT_TRUE(app::FeetFromOptions("none", k.root_motion, false, "x.bvh", source, rig, cfg, &apply, &feet).ok());
+    // The default --feet (follow), as batch's options leave it.
+    ASSERT_TRUE(app::FeetFromOptions("", k.root_motion, false, "x.bvh", source, rig, cfg, &apply, &feet).ok());
     // The apply the output was made with ran first (after_frame may keep state), as in batch.
     TargetMotion motion;
     ASSERT_TRUE(ApplyCfg(source, rig, cfg, apply, &motion).ok());

@@ -38,8 +38,10 @@ TEST(SolveCli, WritesACfgAndAReport) {
 // how it is judged, the leaves included; a bone without a tail says so with null, never 0.
 TEST(SolveCli, ReportAndSummaryCarryTheBoneMeasure) {
   TempDir dir;
+  // --feet none: the fit's own directions. The default (follow) turns this rig's legs where
+  // its wide hips would make planted feet slide (thighs up to 15.6 deg; bvhfit-eval --feet).
   const auto r = RunCli({"retarget", kCmu, SharedDataset("gltf/quaternius_cc0/RobotExpressive_robot.glb"), "-o",
-                         dir.File("robot.glb"), "--report", dir.File("r.json")});
+                         dir.File("robot.glb"), "--report", dir.File("r.json"), "--feet", "none"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json report = nlohmann::json::parse(testing::ReadFile(dir.File("r.json")));
   ASSERT_TRUE(report.contains("measure"));

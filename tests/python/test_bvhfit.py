@@ -191,8 +191,9 @@ def test_stride_is_the_cli_apply(solved, shared, cli, tmp_path):
     assert r.returncode == 0, r.stderr
     bvhfit.write(src, rig, read, str(tmp_path / "py.bvh"), stride="scaled")
     assert (tmp_path / "py.bvh").read_bytes() == (tmp_path / "cli.bvh").read_bytes()
-    scaled = bvhfit.apply(src, rig, read, stride="scaled")
-    strided = bvhfit.apply(src, rig, read)
+    # --feet none: the legs as the rotations put them (the default, follow, turns them)
+    scaled = bvhfit.apply(src, rig, read, stride="scaled", feet="none")
+    strided = bvhfit.apply(src, rig, read, feet="none")
     np.testing.assert_array_equal(scaled["rotations"], strided["rotations"])  # the stride moves, never turns
     assert not np.array_equal(scaled["translations"], strided["translations"])
     with pytest.raises(bvhfit.Error):
