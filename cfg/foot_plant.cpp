@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -141,6 +142,33 @@ TwoBoneIkResult SolveTwoBoneIk(const Vec3& hip, const Vec3& knee, const Vec3& an
   return r;
 }
 
+namespace {
+
+double AngleBetween(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
+
+// How far (radians) the IK to `goal` turns the thigh or the shin, whichever turns more.
+double LegTurn(const Vec3& hip, const Vec3& knee, const Vec3& ankle, const Vec3& goal, const Vec3& straight_normal) {
+  const TwoBoneIkResult ik = SolveTwoBoneIk(hip, knee, ankle, goal, straight_normal);
+  return std::max(AngleBetween(knee - hip, ik.knee - hip), AngleBetween(ankle - knee, ik.ankle - ik.knee));
+}
+
+}  // namespace
+
+Vec3 GoalWithinBudget(const Vec3& hip, const Vec3& knee, const Vec3& ankle, const Vec3& goal,
+                      const Vec3& straight_normal, double budget_rad) {
+  if (!(budget_rad < std::numeric_limits<double>::infinity())) return goal;
+  if (LegTurn(hip, knee, ankle, goal, straight_normal) <= budget_rad) return goal;
+  // The turn is 0 at the ankle and over budget at the goal: the fraction where it reaches
+  // the budget. 40 halvings leave 1e-12 of the correction, far below a file's decimals.
+  const Vec3 correction = goal - ankle;
+  double within = 0.0, over = 1.0;
+  for (int k = 0; k < 40; ++k) {
+    const double t = 0.5 * (within + over);
+    (LegTurn(hip, knee, ankle, ankle + t * correction, straight_normal) <= budget_rad ? within : over) = t;
+  }
+  return ankle + within * correction;
+}
+
 double PlantWeight(const PlantedLeg& leg, std::int64_t blend_frames, std::int64_t frame, int* contact) {
   *contact = -1;
   double best = 0.0;
@@ -208,6 +236,10 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
   out->reach_fraction = options.reach_fraction;
   out->blend_frames = std::max<std::int64_t>(1, std::llround(options.blend_s / source.frame_time_s));
   out->goal = options.goal;
+  // Only following is limited: a plant is asked for by name, and holding is its point.
+  if (options.goal == PlantGoal::kFollow && std::isfinite(options.direction_budget_deg)) {
+    out->direction_budget_rad = DegToRad(std::max(0.0, options.direction_budget_deg));
+  }
   const std::vector<Transform> rest_world = RestWorld(rig);
   const double rest_floor = RestFloorHeight(target, out->up);
   const bool follow = options.goal == PlantGoal::kFollow;
@@ -339,6 +371,16 @@ Vec3 LegGoal(const FootPlan& plan, const PlantedLeg& leg, std::int64_t frame, co
   return goal;
 }
 
+// The character's left (left hip less right hip), for a leg too straight to have a plane of its own.
+Vec3 CharacterLeft(const FootPlan& plan, const std::vector<Transform>& world) {
+  Vec3 left = Vec3::Zero();
+  for (const PlantedLeg& leg : plan.legs) {
+    const double sign = leg.chain.name == "left" ? 1.0 : (leg.chain.name == "right" ? -1.0 : 0.0);
+    left += sign * world[leg.chain.upper].translation;
+  }
+  return left;
+}
+
 // Whether no leg is near a contact at `frame` (following then leaves the frame as it is).
 bool NoContactNear(const FootPlan& plan, std::int64_t frame) {
   for (const PlantedLeg& leg : plan.legs) {
@@ -369,6 +411,7 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
   // A foot outside the leg (an IK foot under the root) may stay behind: it is placed at
   // the shin's end below, as every leg is once anything moved.
   const double lift = LiftBody(plan, rig, frame, &local, &world);
+  const Vec3 left_before_drop = CharacterLeft(plan, world);
   double drop = 0.0;
   for (size_t i = 0; i < plan.legs.size(); ++i) {
     const PlantedLeg& leg = plan.legs[i];
@@ -378,6 +421,8 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     s.active = (s.goal - ankle).norm() > plan.min_correction;
     if (!s.active) continue;
     const Vec3 hip = world[leg.chain.upper].translation, knee = world[leg.chain.lower].translation;
+    // The budget first, so the hips drop only for a goal the leg is allowed to reach.
+    s.goal = GoalWithinBudget(hip, knee, ankle, s.goal, left_before_drop, plan.direction_budget_rad);
     double reach = plan.reach_fraction * ((knee - hip).norm() + (ankle - knee).norm());
     // A followed foot is never pulled in for being as far as the rotations already put it
     // (a straight source leg): only a goal beyond that drops the hips.
@@ -392,12 +437,7 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     local[plan.hips].translation += ParentWorldRotation(rig, world, plan.hips).conjugate() * (-drop * plan.up);
     RefreshSubtree(rig, local, plan.hips, &world, &dirty);
   }
-  // The character's left, for a leg too straight to have a plane of its own.
-  Vec3 left = Vec3::Zero();
-  for (const PlantedLeg& leg : plan.legs) {
-    const double sign = leg.chain.name == "left" ? 1.0 : (leg.chain.name == "right" ? -1.0 : 0.0);
-    left += sign * world[leg.chain.upper].translation;
-  }
+  const Vec3 left = CharacterLeft(plan, world);
   for (size_t i = 0; i < plan.legs.size(); ++i) {
     const LegChain& chain = plan.legs[i].chain;
     const LegState& s = state[i];
@@ -406,6 +446,12 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     // The drop may have lowered a free foot into the floor (a held one; following keeps heights).
     const double lowest = plan.floor_height + plan.legs[i].clearance;
     if (plan.goal == PlantGoal::kHold && goal.dot(plan.up) < lowest) goal += (lowest - goal.dot(plan.up)) * plan.up;
+    // Again after the drop (which moved hip, knee and ankle but turned nothing): the bound
+    // holds for the legs as they are solved. Without a drop this is the goal as it was.
+    if (s.active) {
+      goal = GoalWithinBudget(world[chain.upper].translation, world[chain.lower].translation, ankle, goal, left,
+                              plan.direction_budget_rad);
+    }
     const TwoBoneIkResult ik = SolveTwoBoneIk(world[chain.upper].translation, world[chain.lower].translation, ankle,
                                               goal, left);
     local[chain.upper].rotation =

@@ -31,9 +31,17 @@
 // in double support on hips wider than the scaled source's moves the two feet apart and
 // together, which only the legs can undo. A rig with the source's proportions already
 // follows, so the correction there is ~0 and below `min_correction` nothing is touched.
+// Following has a direction budget (FootPlan::direction_budget_rad): the correction of a
+// leg is scaled down (along itself, continuously) until neither thigh nor shin turns more
+// than the budget away from the direction the rotations gave it. Why: a foot that must
+// move far (RobotExpressive x Biovision 10_01: both feet planted for 4 s while the pelvis
+// winds up, corrections up to 0.16 leg lengths) would turn the thigh up to 18 deg; the
+// source's pose is what a viewer checks first, so the slide gives way there. Plant
+// (a request to hold the feet) has no budget.
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -74,11 +82,23 @@ TwoBoneIkResult SolveTwoBoneIk(const Vec3& hip, const Vec3& knee, const Vec3& an
 // source's foot moves (follow).
 enum class PlantGoal { kHold, kFollow };
 
+// Follow's direction budget, degrees. Chosen on the 25 real pairs, three.js measuring:
+// RobotExpressive x Biovision 10_01 holds a thigh at the budget for most of its 4 s of
+// double support, so its thigh's segment mean is ~0.8 B (B 2 / 2.5 / 3 / 5: 1.66 / 1.96 /
+// 2.23 / 3.01 deg) and issue 13's goal (< 2) needs B below 2.5; 2.25 keeps a margin (1.81,
+// p95 2.25; every other pair's worst segment mean <= 1.06). Slide pays where both feet
+// stand long: RobotExpressive x CMU 01_01 1.2x -> 1.26x the source's (B 2 / 2.5: 1.30 /
+// 1.24), x Biovision 10_01 2.56x (none 3.42x, unlimited follow <= 1.2x).
+constexpr double kFollowDirectionBudgetDeg = 2.25;
+
 struct FootPlantOptions {
   PlantGoal goal = PlantGoal::kHold;
   double blend_s = 0.15;          // ramp in and out of a contact
   double reach_fraction = 0.999;  // of thigh + shin: the hips drop before the leg locks
   int samples_per_contact = 9;    // frames averaged for a contact's position
+  // kFollow only: how far (degrees) the IK may turn a thigh or shin away from the
+  // rotations' direction; kHold is never limited.
+  double direction_budget_deg = kFollowDirectionBudgetDeg;
 };
 
 struct PlantedLeg {
@@ -104,7 +124,16 @@ struct FootPlan {
   double reach_fraction = 0.999;
   PlantGoal goal = PlantGoal::kHold;
   double min_correction = 0.0;  // target units: a leg whose goal is closer than this is left as it is
+  // kFollow: the most (radians) a thigh or shin turns from the rotations' direction; infinity = unlimited.
+  double direction_budget_rad = std::numeric_limits<double>::infinity();
 };
+
+// The goal on the segment from `ankle` to `goal` nearest to `goal` at which SolveTwoBoneIk
+// turns neither hip->knee nor knee->ankle more than `budget_rad`: `goal` itself when it is
+// within budget, else the correction scaled by the largest such fraction (bisection; a
+// continuous function of the inputs wherever the turn grows along the correction).
+Vec3 GoalWithinBudget(const Vec3& hip, const Vec3& knee, const Vec3& ankle, const Vec3& goal,
+                      const Vec3& straight_normal, double budget_rad);
 
 // `apply` must be the options the output is made with (without a plan hook). legs[i]
 // pairs with contacts.feet[i]; incomplete chains are skipped.
