@@ -634,14 +634,50 @@ void MeanSlides(const app::SolvedPair& s, const ApplyOptions& apply, double* sou
   }
 }
 
+// The largest turn (degrees) of any planted leg's thigh (hip -> knee) or shin (knee -> foot
+// node) between two outputs of the same pair, over every frame; per frame in *per_frame.
+double LargestLegTurnDeg(const app::SolvedPair& s, const std::vector<LegChain>& legs, const ApplyOptions& a,
+                         const ApplyOptions& b, std::vector<double>* per_frame = nullptr) {
+  std::vector<Transform> local, wa, wb;
+  double worst = 0;
+  if (per_frame) per_frame->assign(s.source.num_frames, 0.0);
+  auto angle = [](const Vec3& x, const Vec3& y) { return RadToDeg(std::atan2(x.cross(y).norm(), x.dot(y))); };
+  for (std::int64_t f = 0; f < s.source.num_frames; ++f) {
+    ApplyFrame(s.source, s.rig, s.cfg, a, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &wa);
+    ApplyFrame(s.source, s.rig, s.cfg, b, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &wb);
+    double frame_worst = 0;
+    for (const LegChain& leg : legs) {
+      if (!leg.complete()) continue;
+      const std::pair<int, int> segments[] = {{leg.upper, leg.lower}, {leg.lower, leg.foot}};
+      for (const auto& [head, tail] : segments) {
+        frame_worst = std::max(frame_worst, angle(wa[tail].translation - wa[head].translation,
+                                                  wb[tail].translation - wb[head].translation));
+      }
+    }
+    if (per_frame) (*per_frame)[f] = frame_worst;
+    worst = std::max(worst, frame_worst);
+  }
+  return worst;
+}
+
 // Issue 13's slide goal on the pairs the root path alone missed (2.11x, 3.42x, 1.34x):
 // both feet planted while the pelvis turns, on hips 5-6x wider than the scaled source's.
 // The default (no --feet: follow) moves each planted foot as the source's; --feet none is
 // the root path alone and still misses, so the pairs are the case this is about.
+// With follow's direction budget (kFollowDirectionBudgetDeg) the legs cannot move the feet
+// far enough on RobotExpressive: x Biovision 10_01 stays over (2.56x; its test is
+// LegsTurnAtMostTheDirectionBudgetFromTheRotations) and x CMU 01_01 gets `limit` (the
+// figure reached, 1.26x, plus a margin): issue 13's direction goal wins over its slide
+// goal there.
 TEST(FollowReal, DefaultSlideIsWithinOneAndAFifthOnTheDoubleSupportPairs) {
-  const std::vector<std::pair<const char*, const char*>> pairs = {
-      {kCmuWalk, kRobot}, {kBiovision, kRobot}, {kCmuWalk, kGirl}};
-  for (const auto& [clip, rig] : pairs) {
+  struct Pair {
+    const char *clip, *rig;
+    double limit;  // target slide / source's
+  };
+  const std::vector<Pair> pairs = {{kCmuWalk, kRobot, 1.3}, {kCmuWalk, kGirl, 1.2}};
+  for (const auto& [clip, rig, limit] : pairs) {
     Planted p;
     PlantOn(clip, rig, &p);
     if (HasFatalFailure()) return;
@@ -662,14 +698,17 @@ TEST(FollowReal, DefaultSlideIsWithinOneAndAFifthOnTheDoubleSupportPairs) {
     std::printf("  %s -> %s: slide / source's: none %.2f, follow %.2f\n", clip, rig, none_slide / none_source,
                 slide / source_slide);
     EXPECT_GT(source_slide, 0.0);
-    EXPECT_LE(slide, 1.2 * source_slide) << clip << " -> " << rig;
+    EXPECT_LE(slide, limit * source_slide) << clip << " -> " << rig;
+    EXPECT_LT(slide, none_slide) << clip << " -> " << rig;
     EXPECT_GT(none_slide, 1.2 * none_source) << clip << " -> " << rig << ": no longer a case for the legs";
   }
 }
 
 // Inside every contact the followed foot moves horizontally exactly as the source's ankle
-// (C * p * scale): not held still, not left where the rotations put it; its height is
-// the rotations-only output's, and outside contacts and their blends nothing changes.
+// (C * p * scale) from its anchor, wherever the direction budget leaves the legs free (a
+// leg at the budget, turned kFollowDirectionBudgetDeg from --feet none's, stops short):
+// not held still, not left where the rotations put it; its height is the rotations-only
+// output's in every contact frame, and outside contacts and their blends nothing changes.
 TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
   Planted p;
   PlantOn(kCmuWalk, kRobot, &p);
@@ -685,23 +724,26 @@ TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
   ASSERT_GT(leg, 0);
   const Vec3 up = feet.plan->up;
   auto horizontal = [&](const Vec3& v) { return Vec3(v - v.dot(up) * up); };
+  std::vector<double> turn_deg;
+  LargestLegTurnDeg(s, feet.target_legs, followed, none, &turn_deg);
   std::vector<Transform> local, world, none_world;
   double worst_follow = 0, worst_height = 0, worst_outside = 0, largest_correction = 0;
-  std::int64_t checked = 0;
+  std::int64_t checked = 0, free = 0;
   for (const PlantedLeg& planted : feet.plan->legs) {
     const int foot = planted.chain.foot;
     ASSERT_FALSE(planted.contacts.empty());
     for (size_t k = 0; k < planted.contacts.size(); ++k) {
       const ContactInterval& c = planted.contacts[k];
-      Vec3 first = Vec3::Zero();
       for (std::int64_t f = c.first; f <= c.last; ++f) {
         ApplyFrame(s.source, s.rig, s.cfg, followed, f, &local);
         LocalToWorld(s.rig.skeleton, local, &world);
         ApplyFrame(s.source, s.rig, s.cfg, none, f, &local);
         LocalToWorld(s.rig.skeleton, local, &none_world);
-        const Vec3 moved = world[foot].translation - planted.followed_world[f];
-        if (f == c.first) first = moved;
-        worst_follow = std::max(worst_follow, horizontal(moved - first).norm());
+        if (turn_deg[f] < kFollowDirectionBudgetDeg - 1e-3) {
+          const Vec3 moved = world[foot].translation - planted.followed_world[f];
+          worst_follow = std::max(worst_follow, horizontal(moved - planted.plant_world[k]).norm());
+          ++free;
+        }
         const Vec3 corrected = world[foot].translation - none_world[foot].translation;
         worst_height = std::max(worst_height, std::abs(corrected.dot(up)));
         largest_correction = std::max(largest_correction, corrected.norm());
@@ -726,11 +768,43 @@ TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
       worst_outside = std::max(worst_outside, (world[j].translation - none_world[j].translation).norm());
     }
   }
-  EXPECT_GT(checked, 100);
+  std::printf("  contact frames %lld, with both legs inside the direction budget %lld\n",
+              static_cast<long long>(checked), static_cast<long long>(free));
+  EXPECT_GT(free, 100);
   EXPECT_LT(worst_follow, 1e-6 * leg);
   EXPECT_LT(worst_height, 1e-6 * leg);
   EXPECT_EQ(worst_outside, 0.0);
   EXPECT_GT(largest_correction, 0.01 * leg);  // the legs did correct something here
+}
+
+// Follow's direction budget: RobotExpressive x Biovision 10_01 stands on both feet for 4 s
+// while the pelvis winds up; unlimited, the IK turned a thigh up to 18 deg from the
+// direction the rotations gave it (three.js: thigh mean 4.3, p95 12.9 against the goal's
+// 2 and 8). The default output's thighs and shins stay within kFollowDirectionBudgetDeg of
+// --feet none's in every frame, and the budget is what binds here (the turn reaches it).
+TEST(FollowReal, LegsTurnAtMostTheDirectionBudgetFromTheRotations) {
+  Planted p;
+  PlantOn(kBiovision, kRobot, &p);
+  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = p.solved;
+  ApplyOptions followed = p.plain, none = p.plain;
+  app::FeetSetup feet, rotations_only;
+  ASSERT_TRUE(app::FeetFromOptions("", "keep", false, "o.glb", s.source, s.rig, s.cfg, &followed, &feet).ok());
+  ASSERT_TRUE(
+      app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &none, &rotations_only).ok());
+  ASSERT_NE(feet.plan, nullptr) << feet.note;
+  EXPECT_NEAR(feet.plan->direction_budget_rad, DegToRad(kFollowDirectionBudgetDeg), 1e-15);
+  const double worst = LargestLegTurnDeg(s, feet.target_legs, followed, none);
+  std::printf("  largest thigh/shin turn from --feet none's: %.4f deg (budget %.2f)\n", worst,
+              kFollowDirectionBudgetDeg);
+  EXPECT_LE(worst, kFollowDirectionBudgetDeg + 1e-6);
+  EXPECT_GT(worst, kFollowDirectionBudgetDeg - 0.1);  // the case this is about
+  // --feet plant is asked for by name and keeps its unlimited IK.
+  Planted held;
+  PlantOn(kBiovision, kRobot, &held);
+  if (HasFatalFailure()) return;
+  ASSERT_NE(held.feet.plan, nullptr);
+  EXPECT_FALSE(std::isfinite(held.feet.plan->direction_budget_rad));
 }
 
 // On its own skeleton (identity cfg, scale 1) the root path already moves every planted
