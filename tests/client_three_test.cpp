@@ -198,6 +198,18 @@ TEST_F(ThreeClient, ToelessBiovisionFeetStayOnTheFloor) {
   }
 }
 
+// RobotExpressive x Biovision 10_01: both feet planted for 4 s while the pelvis winds up.
+// Following them without a limit turned the thighs up to 18 deg (segment mean 4.31 / 3.37,
+// p95 12.86 / 10.58); follow's direction budget (cfg/foot_plant.h) holds them within 2.25
+// deg of the rotations' (measured: worst segment mean 1.81, p95 2.25). The same goal.
+TEST_F(ThreeClient, RobotOnBiovisionDoubleSupportMeetsTheGoal) {
+  const CheckResult r =
+      Retarget(SharedDataset("bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh"), SharedDataset(kRobot));
+  ASSERT_TRUE(r.json.is_object() && r.json.contains("pairs")) << r.log;
+  EXPECT_GE(r.json["pairs"].size(), 8u) << "too few segments measured: " << r.log;
+  ExpectPairs(r, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
+}
+
 TEST_F(ThreeClient, ZUpWalkOntoRobotStandsUpright) {
   // The MHX walk is Z-up (`info`: +Z). Before --source-up the robot lay on its back:
   // hips -> neck 98-102 degrees from +Y in every frame. three.js turns the source itself
