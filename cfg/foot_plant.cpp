@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -60,6 +61,34 @@ double DropToReach(const Vec3& hip, const Vec3& goal, double reach, const Vec3& 
   return std::max(0.0, d);
 }
 
+struct LegState {
+  Vec3 goal = Vec3::Zero();
+  bool active = false;
+  Vec3 effector_in_shin = Vec3::Zero();
+  Quat foot_world_rotation = Quat::Identity();
+};
+
+struct PlanScratch {
+  std::vector<Transform> world;
+  std::vector<LegState> state;
+  std::vector<char> dirty;
+};
+
+// Per thread and kept: ApplyFootPlan runs on every frame of every writer and API call,
+// maybe on several threads at once, and an apply loop allocates nothing after its first
+// frame. BuildFootPlan sizes the planning thread's, so its first frame does not either.
+PlanScratch& ThreadScratch() {
+  thread_local PlanScratch scratch;
+  return scratch;
+}
+
+void ReserveScratch(int nodes, size_t legs) {
+  PlanScratch& s = ThreadScratch();
+  s.world.reserve(static_cast<size_t>(nodes));
+  s.dirty.reserve(static_cast<size_t>(nodes));
+  s.state.reserve(legs);
+}
+
 }  // namespace
 
 LegChain TargetChainOf(const LegChain& source_chain, const Cfg& cfg) {
@@ -113,6 +142,33 @@ TwoBoneIkResult SolveTwoBoneIk(const Vec3& hip, const Vec3& knee, const Vec3& an
   return r;
 }
 
+namespace {
+
+double AngleBetween(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
+
+// How far (radians) the IK to `goal` turns the thigh or the shin, whichever turns more.
+double LegTurn(const Vec3& hip, const Vec3& knee, const Vec3& ankle, const Vec3& goal, const Vec3& straight_normal) {
+  const TwoBoneIkResult ik = SolveTwoBoneIk(hip, knee, ankle, goal, straight_normal);
+  return std::max(AngleBetween(knee - hip, ik.knee - hip), AngleBetween(ankle - knee, ik.ankle - ik.knee));
+}
+
+}  // namespace
+
+Vec3 GoalWithinBudget(const Vec3& hip, const Vec3& knee, const Vec3& ankle, const Vec3& goal,
+                      const Vec3& straight_normal, double budget_rad) {
+  if (!(budget_rad < std::numeric_limits<double>::infinity())) return goal;
+  if (LegTurn(hip, knee, ankle, goal, straight_normal) <= budget_rad) return goal;
+  // The turn is 0 at the ankle and over budget at the goal: the fraction where it reaches
+  // the budget. 40 halvings leave 1e-12 of the correction, far below a file's decimals.
+  const Vec3 correction = goal - ankle;
+  double within = 0.0, over = 1.0;
+  for (int k = 0; k < 40; ++k) {
+    const double t = 0.5 * (within + over);
+    (LegTurn(hip, knee, ankle, ankle + t * correction, straight_normal) <= budget_rad ? within : over) = t;
+  }
+  return ankle + within * correction;
+}
+
 double PlantWeight(const PlantedLeg& leg, std::int64_t blend_frames, std::int64_t frame, int* contact) {
   *contact = -1;
   double best = 0.0;
@@ -129,6 +185,46 @@ double PlantWeight(const PlantedLeg& leg, std::int64_t blend_frames, std::int64_
   return best;
 }
 
+namespace {
+
+Vec3 Horizontal(const Vec3& v, const Vec3& up) { return v - v.dot(up) * up; }
+
+// kFollow's per-leg plan: the source's ankle path in the target's world, and per contact
+// the anchor that makes the correction smallest (the mean over sampled contact frames of
+// the output's foot less that path, horizontal) with the corrections at its two ends.
+void FollowContacts(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
+                    const std::vector<Vec3>& source_ankle, int samples_per_contact, const FootPlan& plan,
+                    PlantedLeg* leg) {
+  const Skeleton& rig = target.skeleton;
+  leg->followed_world.resize(source_ankle.size());
+  for (size_t f = 0; f < source_ankle.size(); ++f) {
+    leg->followed_world[f] = apply.target_from_source_axes * source_ankle[f] * apply.scale;
+  }
+  std::vector<Transform> local, world;
+  auto output_foot = [&](std::int64_t f) {
+    ApplyFrame(source, target, cfg, apply, f, &local);
+    LocalToWorld(rig, local, &world);
+    return world[leg->chain.foot].translation;
+  };
+  for (const ContactInterval& c : leg->contacts) {
+    const int n = static_cast<int>(std::min<std::int64_t>(std::max(1, samples_per_contact), c.frames()));
+    Vec3 sum = Vec3::Zero(), first = Vec3::Zero(), last = Vec3::Zero();
+    for (int k = 0; k < n; ++k) {
+      const std::int64_t f = n == 1 ? c.first : c.first + (c.last - c.first) * k / (n - 1);
+      const Vec3 offset = Horizontal(output_foot(f) - leg->followed_world[f], plan.up);
+      sum += offset;
+      if (k == 0) first = offset;
+      if (k == n - 1) last = offset;
+    }
+    const Vec3 anchor = sum / n;
+    leg->plant_world.push_back(anchor);
+    leg->start_correction.push_back(anchor - first);
+    leg->end_correction.push_back(anchor - last);
+  }
+}
+
+}  // namespace
+
 Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                      const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& target_up,
                      double target_floor_height, const FootPlantOptions& options, FootPlan* out) {
@@ -139,8 +235,20 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
   out->hips = RootTranslationNode(source, cfg, apply);
   out->reach_fraction = options.reach_fraction;
   out->blend_frames = std::max<std::int64_t>(1, std::llround(options.blend_s / source.frame_time_s));
+  out->goal = options.goal;
+  // Only following is limited: a plant is asked for by name, and holding is its point.
+  if (options.goal == PlantGoal::kFollow && std::isfinite(options.direction_budget_deg)) {
+    out->direction_budget_rad = DegToRad(std::max(0.0, options.direction_budget_deg));
+  }
   const std::vector<Transform> rest_world = RestWorld(rig);
   const double rest_floor = RestFloorHeight(target, out->up);
+  const bool follow = options.goal == PlantGoal::kFollow;
+  std::vector<SourceFoot> source_feet;
+  if (follow) {
+    for (size_t i = 0; i < legs.size() && i < contacts.feet.size(); ++i) source_feet.push_back(contacts.feet[i].foot);
+  }
+  std::vector<std::vector<std::vector<Vec3>>> source_paths;  // [leg][ankle, toe][frame]
+  if (follow) source_paths = FootPointPaths(source, source_feet);
   std::vector<Transform> local, world;
   for (size_t i = 0; i < legs.size() && i < contacts.feet.size(); ++i) {
     const LegChain& chain = legs[i];
@@ -152,6 +260,15 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
     leg.chain = chain;
     leg.contacts = contacts.feet[i].planted();
     leg.clearance = std::max(0.0, rest_world[chain.foot].translation.dot(out->up) - rest_floor);
+    if (follow) {
+      const double rest_leg = (rest_world[chain.lower].translation - rest_world[chain.upper].translation).norm() +
+                              (rest_world[chain.foot].translation - rest_world[chain.lower].translation).norm();
+      // Far below what any file's decimals carry: a rig that already follows is left bit for bit.
+      out->min_correction = std::max(out->min_correction, 1e-9 * rest_leg);
+      FollowContacts(source, target, cfg, apply, source_paths[i][0], options.samples_per_contact, *out, &leg);
+      out->legs.push_back(std::move(leg));
+      continue;
+    }
     for (const ContactInterval& c : leg.contacts) {
       const int n = static_cast<int>(std::min<std::int64_t>(options.samples_per_contact, c.frames()));
       Vec3 sum = Vec3::Zero();
@@ -173,6 +290,7 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
     }
     out->legs.push_back(std::move(leg));
   }
+  ReserveScratch(rig.size(), out->legs.size());
   return Status::Ok();
 }
 
@@ -214,18 +332,76 @@ double LiftBody(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, s
 
 }  // namespace
 
+namespace {
+
+// kFollow: inside a contact the source's path from its anchor (horizontal; the height is
+// the output's); outside, the corrections at the ends of the contacts before and after,
+// each faded out over blend_frames (smoothstep) and, in a gap shorter than two blends,
+// weighted and normalised so the goal never jumps between two contacts.
+Vec3 FollowGoal(const FootPlan& plan, const PlantedLeg& leg, std::int64_t frame, const Vec3& ankle) {
+  const auto& c = leg.contacts;
+  if (c.empty() || frame < 0 || frame >= static_cast<std::int64_t>(leg.followed_world.size())) return ankle;
+  auto it = std::upper_bound(c.begin(), c.end(), frame,
+                             [](std::int64_t f, const ContactInterval& i) { return f < i.first; });
+  const std::ptrdiff_t next = it - c.begin(), previous = next - 1;
+  if (previous >= 0 && frame <= c[previous].last) {
+    return ankle + Horizontal(leg.plant_world[previous] + leg.followed_world[frame] - ankle, plan.up);
+  }
+  const double span = static_cast<double>(plan.blend_frames + 1);
+  double wa = 0.0, wb = 0.0;
+  if (previous >= 0) wa = Smoothstep(1.0 - static_cast<double>(frame - c[previous].last) / span);
+  if (next < static_cast<std::ptrdiff_t>(c.size())) {
+    wb = Smoothstep(1.0 - static_cast<double>(c[next].first - frame) / span);
+  }
+  if (wa <= 0.0 && wb <= 0.0) return ankle;
+  Vec3 correction = Vec3::Zero();
+  if (wa > 0.0) correction += wa * leg.end_correction[previous];
+  if (wb > 0.0) correction += wb * leg.start_correction[next];
+  return ankle + correction / std::max(1.0, wa + wb);
+}
+
+// Where the foot node of `leg` should be at `frame`, given where the output has it.
+Vec3 LegGoal(const FootPlan& plan, const PlantedLeg& leg, std::int64_t frame, const Vec3& ankle) {
+  if (plan.goal == PlantGoal::kFollow) return FollowGoal(plan, leg, frame, ankle);
+  int contact = -1;
+  const double w = PlantWeight(leg, plan.blend_frames, frame, &contact);
+  Vec3 goal = contact >= 0 ? Vec3(ankle + w * (leg.plant_world[contact] - ankle)) : ankle;
+  const double lowest = plan.floor_height + leg.clearance;
+  if (goal.dot(plan.up) < lowest) goal += (lowest - goal.dot(plan.up)) * plan.up;
+  return goal;
+}
+
+// The character's left (left hip less right hip), for a leg too straight to have a plane of its own.
+Vec3 CharacterLeft(const FootPlan& plan, const std::vector<Transform>& world) {
+  Vec3 left = Vec3::Zero();
+  for (const PlantedLeg& leg : plan.legs) {
+    const double sign = leg.chain.name == "left" ? 1.0 : (leg.chain.name == "right" ? -1.0 : 0.0);
+    left += sign * world[leg.chain.upper].translation;
+  }
+  return left;
+}
+
+// Whether no leg is near a contact at `frame` (following then leaves the frame as it is).
+bool NoContactNear(const FootPlan& plan, std::int64_t frame) {
+  for (const PlantedLeg& leg : plan.legs) {
+    int contact = -1;
+    PlantWeight(leg, plan.blend_frames, frame, &contact);
+    if (contact >= 0) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* target_local) {
   if (plan.legs.empty()) return;
+  if (plan.goal == PlantGoal::kFollow && NoContactNear(plan, frame)) return;
   std::vector<Transform>& local = *target_local;
-  std::vector<Transform> world;
+  PlanScratch& scratch = ThreadScratch();
+  std::vector<Transform>& world = scratch.world;
   LocalToWorld(rig, local, &world);
-  struct State {
-    Vec3 goal;
-    bool active = false;
-    Vec3 effector_in_shin;
-    Quat foot_world_rotation;
-  };
-  std::vector<State> state(plan.legs.size());
+  std::vector<LegState>& state = scratch.state;
+  state.assign(plan.legs.size(), LegState{});
   for (size_t i = 0; i < plan.legs.size(); ++i) {
     const LegChain& chain = plan.legs[i].chain;
     state[i].effector_in_shin = world[chain.lower].Inverse().Apply(world[chain.foot].translation);
@@ -235,44 +411,47 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
   // A foot outside the leg (an IK foot under the root) may stay behind: it is placed at
   // the shin's end below, as every leg is once anything moved.
   const double lift = LiftBody(plan, rig, frame, &local, &world);
+  const Vec3 left_before_drop = CharacterLeft(plan, world);
   double drop = 0.0;
   for (size_t i = 0; i < plan.legs.size(); ++i) {
     const PlantedLeg& leg = plan.legs[i];
-    State& s = state[i];
+    LegState& s = state[i];
     const Vec3 ankle = world[leg.chain.lower].Apply(s.effector_in_shin);
-    int contact = -1;
-    const double w = PlantWeight(leg, plan.blend_frames, frame, &contact);
-    s.goal = contact >= 0 ? Vec3(ankle + w * (leg.plant_world[contact] - ankle)) : ankle;
-    const double lowest = plan.floor_height + leg.clearance;
-    if (s.goal.dot(plan.up) < lowest) s.goal += (lowest - s.goal.dot(plan.up)) * plan.up;
-    s.active = (s.goal - ankle).squaredNorm() > 0.0;
+    s.goal = LegGoal(plan, leg, frame, ankle);
+    s.active = (s.goal - ankle).norm() > plan.min_correction;
     if (!s.active) continue;
     const Vec3 hip = world[leg.chain.upper].translation, knee = world[leg.chain.lower].translation;
-    const double reach = plan.reach_fraction * ((knee - hip).norm() + (ankle - knee).norm());
+    // The budget first, so the hips drop only for a goal the leg is allowed to reach.
+    s.goal = GoalWithinBudget(hip, knee, ankle, s.goal, left_before_drop, plan.direction_budget_rad);
+    double reach = plan.reach_fraction * ((knee - hip).norm() + (ankle - knee).norm());
+    // A followed foot is never pulled in for being as far as the rotations already put it
+    // (a straight source leg): only a goal beyond that drops the hips.
+    if (plan.goal == PlantGoal::kFollow) reach = std::max(reach, (ankle - hip).norm());
     drop = std::max(drop, DropToReach(hip, s.goal, reach, plan.up));
   }
   bool any = drop > 0.0 || lift > 0.0;  // lifted hips leave detached feet behind: place them
-  for (const State& s : state) any = any || s.active;
+  for (const LegState& s : state) any = any || s.active;
   if (!any) return;
-  std::vector<char> dirty;
+  std::vector<char>& dirty = scratch.dirty;
   if (drop > 0.0 && plan.hips >= 0) {
     local[plan.hips].translation += ParentWorldRotation(rig, world, plan.hips).conjugate() * (-drop * plan.up);
     RefreshSubtree(rig, local, plan.hips, &world, &dirty);
   }
-  // The character's left, for a leg too straight to have a plane of its own.
-  Vec3 left = Vec3::Zero();
-  for (const PlantedLeg& leg : plan.legs) {
-    const double sign = leg.chain.name == "left" ? 1.0 : (leg.chain.name == "right" ? -1.0 : 0.0);
-    left += sign * world[leg.chain.upper].translation;
-  }
+  const Vec3 left = CharacterLeft(plan, world);
   for (size_t i = 0; i < plan.legs.size(); ++i) {
     const LegChain& chain = plan.legs[i].chain;
-    const State& s = state[i];
+    const LegState& s = state[i];
     const Vec3 ankle = world[chain.lower].Apply(s.effector_in_shin);
     Vec3 goal = s.active ? s.goal : ankle;
-    // The drop may have lowered a free foot into the floor.
+    // The drop may have lowered a free foot into the floor (a held one; following keeps heights).
     const double lowest = plan.floor_height + plan.legs[i].clearance;
-    if (goal.dot(plan.up) < lowest) goal += (lowest - goal.dot(plan.up)) * plan.up;
+    if (plan.goal == PlantGoal::kHold && goal.dot(plan.up) < lowest) goal += (lowest - goal.dot(plan.up)) * plan.up;
+    // Again after the drop (which moved hip, knee and ankle but turned nothing): the bound
+    // holds for the legs as they are solved. Without a drop this is the goal as it was.
+    if (s.active) {
+      goal = GoalWithinBudget(world[chain.upper].translation, world[chain.lower].translation, ankle, goal, left,
+                              plan.direction_budget_rad);
+    }
     const TwoBoneIkResult ik = SolveTwoBoneIk(world[chain.upper].translation, world[chain.lower].translation, ankle,
                                               goal, left);
     local[chain.upper].rotation =

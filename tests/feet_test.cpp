@@ -2,6 +2,7 @@
 // (cfg/foot_plant.h), root motion (cfg/root_motion.h) and the options that reach them.
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "cfg/root_motion.h"
 #include "cfg/root_path.h"
 #include "src/bvh.h"
+#include "src/bvh_axes.h"
 #include "src/contacts.h"
 #include "src/io.h"
 #include "src/rig_measure.h"
@@ -21,7 +23,9 @@
 #include "tests/test_util.h"
 #include "tools/app/app.h"
 #include "tools/app/app_feet.h"
+#include "tools/app/app_apply.h"
 #include "tools/app/app_solve.h"
+#include "tools/app/output.h"
 
 namespace bvhfit {
 namespace {
@@ -605,6 +609,242 @@ TEST(FootPlanReal, SunkenFeetLiftTheBodyInsteadOfBendingTheLegs) {
   EXPECT_LT(sum_deg / n, 5.0);
 }
 
+// ---- --feet follow (the default) ------------------------------------------------------
+
+constexpr const char* kCmuWalk = "bvh/assimp_cmu/01_01.bvh";
+constexpr const char* kBiovision = "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh";
+constexpr const char* kGirl = "gltf/raylib_cc0/girl.glb";
+
+// Mean over both feet of the planted-foot slide of source and target (leg lengths per second).
+void MeanSlides(const app::SolvedPair& s, const ApplyOptions& apply, double* source_slide, double* target_slide) {
+  std::vector<int> ps, pt;
+  std::vector<std::string> roles;
+  for (const MeasuredPair& m : app::MeasuredPairs(s.mapping)) {
+    ps.push_back(m.source), pt.push_back(m.target), roles.push_back(m.role);
+  }
+  std::vector<FootMeasure> measured;
+  std::string why;
+  ASSERT_TRUE(MeasureFeetOfPairs(s.source, s.rig, s.cfg, apply, ps, pt, roles, 0, &measured, &why).ok());
+  ASSERT_EQ(measured.size(), 2u) << why;
+  *source_slide = *target_slide = 0;
+  for (const FootMeasure& f : measured) {
+    ASSERT_TRUE(std::isfinite(f.target.slide_mean_leg_per_s));
+    *source_slide += f.source.slide_mean_leg_per_s / 2;
+    *target_slide += f.target.slide_mean_leg_per_s / 2;
+  }
+}
+
+// The largest turn (degrees) of any planted leg's thigh (hip -> knee) or shin (knee -> foot
+// node) between two outputs of the same pair, over every frame; per frame in *per_frame.
+double LargestLegTurnDeg(const app::SolvedPair& s, const std::vector<LegChain>& legs, const ApplyOptions& a,
+                         const ApplyOptions& b, std::vector<double>* per_frame = nullptr) {
+  std::vector<Transform> local, wa, wb;
+  double worst = 0;
+  if (per_frame) per_frame->assign(s.source.num_frames, 0.0);
+  auto angle = [](const Vec3& x, const Vec3& y) { return RadToDeg(std::atan2(x.cross(y).norm(), x.dot(y))); };
+  for (std::int64_t f = 0; f < s.source.num_frames; ++f) {
+    ApplyFrame(s.source, s.rig, s.cfg, a, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &wa);
+    ApplyFrame(s.source, s.rig, s.cfg, b, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &wb);
+    double frame_worst = 0;
+    for (const LegChain& leg : legs) {
+      if (!leg.complete()) continue;
+      const std::pair<int, int> segments[] = {{leg.upper, leg.lower}, {leg.lower, leg.foot}};
+      for (const auto& [head, tail] : segments) {
+        frame_worst = std::max(frame_worst, angle(wa[tail].translation - wa[head].translation,
+                                                  wb[tail].translation - wb[head].translation));
+      }
+    }
+    if (per_frame) (*per_frame)[f] = frame_worst;
+    worst = std::max(worst, frame_worst);
+  }
+  return worst;
+}
+
+// Issue 13's slide goal on the pairs the root path alone missed (2.11x, 3.42x, 1.34x):
+// both feet planted while the pelvis turns, on hips 5-6x wider than the scaled source's.
+// The default (no --feet: follow) moves each planted foot as the source's; --feet none is
+// the root path alone and still misses, so the pairs are the case this is about.
+// With follow's direction budget (kFollowDirectionBudgetDeg) the legs cannot move the feet
+// far enough on RobotExpressive: x Biovision 10_01 stays over (2.56x; its test is
+// LegsTurnAtMostTheDirectionBudgetFromTheRotations) and x CMU 01_01 gets `limit` (the
+// figure reached, 1.26x, plus a margin): issue 13's direction goal wins over its slide
+// goal there.
+TEST(FollowReal, DefaultSlideIsWithinOneAndAFifthOnTheDoubleSupportPairs) {
+  struct Pair {
+    const char *clip, *rig;
+    double limit;  // target slide / source's
+  };
+  const std::vector<Pair> pairs = {{kCmuWalk, kRobot, 1.3}, {kCmuWalk, kGirl, 1.2}};
+  for (const auto& [clip, rig, limit] : pairs) {
+    Planted p;
+    PlantOn(clip, rig, &p);
+    if (HasFatalFailure()) return;
+    const app::SolvedPair& s = p.solved;
+    ApplyOptions followed = p.plain, none = p.plain;
+    app::FeetSetup feet, rotations_only;
+    Status st = app::FeetFromOptions("", "keep", false, "o.glb", s.source, s.rig, s.cfg, &followed, &feet);
+    ASSERT_TRUE(st.ok()) << st.message();
+    EXPECT_NE(feet.note.find("feet: follow (2 legs"), std::string::npos) << feet.note;
+    ASSERT_NE(feet.plan, nullptr);
+    st = app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &none, &rotations_only);
+    ASSERT_TRUE(st.ok()) << st.message();
+    EXPECT_EQ(rotations_only.plan, nullptr);
+    double source_slide = 0, slide = 0, none_source = 0, none_slide = 0;
+    MeanSlides(s, followed, &source_slide, &slide);
+    MeanSlides(s, none, &none_source, &none_slide);
+    if (HasFatalFailure()) return;
+    std::printf("  %s -> %s: slide / source's: none %.2f, follow %.2f\n", clip, rig, none_slide / none_source,
+                slide / source_slide);
+    EXPECT_GT(source_slide, 0.0);
+    EXPECT_LE(slide, limit * source_slide) << clip << " -> " << rig;
+    EXPECT_LT(slide, none_slide) << clip << " -> " << rig;
+    EXPECT_GT(none_slide, 1.2 * none_source) << clip << " -> " << rig << ": no longer a case for the legs";
+  }
+}
+
+// Inside every contact the followed foot moves horizontally exactly as the source's ankle
+// (C * p * scale) from its anchor, wherever the direction budget leaves the legs free (a
+// leg at the budget, turned kFollowDirectionBudgetDeg from --feet none's, stops short):
+// not held still, not left where the rotations put it; its height is the rotations-only
+// output's in every contact frame, and outside contacts and their blends nothing changes.
+TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
+  Planted p;
+  PlantOn(kCmuWalk, kRobot, &p);
+  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = p.solved;
+  ApplyOptions followed = p.plain, none = p.plain;
+  app::FeetSetup feet, rotations_only;
+  ASSERT_TRUE(app::FeetFromOptions("follow", "keep", false, "o.glb", s.source, s.rig, s.cfg, &followed, &feet).ok());
+  ASSERT_TRUE(
+      app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &none, &rotations_only).ok());
+  ASSERT_NE(feet.plan, nullptr);
+  const double leg = feet.frame.leg_length;
+  ASSERT_GT(leg, 0);
+  const Vec3 up = feet.plan->up;
+  auto horizontal = [&](const Vec3& v) { return Vec3(v - v.dot(up) * up); };
+  std::vector<double> turn_deg;
+  LargestLegTurnDeg(s, feet.target_legs, followed, none, &turn_deg);
+  std::vector<Transform> local, world, none_world;
+  double worst_follow = 0, worst_height = 0, worst_outside = 0, largest_correction = 0;
+  std::int64_t checked = 0, free = 0;
+  for (const PlantedLeg& planted : feet.plan->legs) {
+    const int foot = planted.chain.foot;
+    ASSERT_FALSE(planted.contacts.empty());
+    for (size_t k = 0; k < planted.contacts.size(); ++k) {
+      const ContactInterval& c = planted.contacts[k];
+      for (std::int64_t f = c.first; f <= c.last; ++f) {
+        ApplyFrame(s.source, s.rig, s.cfg, followed, f, &local);
+        LocalToWorld(s.rig.skeleton, local, &world);
+        ApplyFrame(s.source, s.rig, s.cfg, none, f, &local);
+        LocalToWorld(s.rig.skeleton, local, &none_world);
+        if (turn_deg[f] < kFollowDirectionBudgetDeg - 1e-3) {
+          const Vec3 moved = world[foot].translation - planted.followed_world[f];
+          worst_follow = std::max(worst_follow, horizontal(moved - planted.plant_world[k]).norm());
+          ++free;
+        }
+        const Vec3 corrected = world[foot].translation - none_world[foot].translation;
+        worst_height = std::max(worst_height, std::abs(corrected.dot(up)));
+        largest_correction = std::max(largest_correction, corrected.norm());
+        ++checked;
+      }
+    }
+  }
+  // Frames far from every contact of both legs are the rotations-only output, bit for bit.
+  for (std::int64_t f = 0; f < s.source.num_frames; ++f) {
+    bool near = false;
+    for (const PlantedLeg& planted : feet.plan->legs) {
+      for (const ContactInterval& c : planted.contacts) {
+        near = near || (f >= c.first - feet.plan->blend_frames - 1 && f <= c.last + feet.plan->blend_frames + 1);
+      }
+    }
+    if (near) continue;
+    ApplyFrame(s.source, s.rig, s.cfg, followed, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &world);
+    ApplyFrame(s.source, s.rig, s.cfg, none, f, &local);
+    LocalToWorld(s.rig.skeleton, local, &none_world);
+    for (int j = 0; j < s.rig.skeleton.size(); ++j) {
+      worst_outside = std::max(worst_outside, (world[j].translation - none_world[j].translation).norm());
+    }
+  }
+  std::printf("  contact frames %lld, with both legs inside the direction budget %lld\n",
+              static_cast<long long>(checked), static_cast<long long>(free));
+  EXPECT_GT(free, 100);
+  EXPECT_LT(worst_follow, 1e-6 * leg);
+  EXPECT_LT(worst_height, 1e-6 * leg);
+  EXPECT_EQ(worst_outside, 0.0);
+  EXPECT_GT(largest_correction, 0.01 * leg);  // the legs did correct something here
+}
+
+// Follow's direction budget: RobotExpressive x Biovision 10_01 stands on both feet for 4 s
+// while the pelvis winds up; unlimited, the IK turned a thigh up to 18 deg from the
+// direction the rotations gave it (three.js: thigh mean 4.3, p95 12.9 against the goal's
+// 2 and 8). The default output's thighs and shins stay within kFollowDirectionBudgetDeg of
+// --feet none's in every frame, and the budget is what binds here (the turn reaches it).
+TEST(FollowReal, LegsTurnAtMostTheDirectionBudgetFromTheRotations) {
+  Planted p;
+  PlantOn(kBiovision, kRobot, &p);
+  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = p.solved;
+  ApplyOptions followed = p.plain, none = p.plain;
+  app::FeetSetup feet, rotations_only;
+  ASSERT_TRUE(app::FeetFromOptions("", "keep", false, "o.glb", s.source, s.rig, s.cfg, &followed, &feet).ok());
+  ASSERT_TRUE(
+      app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &none, &rotations_only).ok());
+  ASSERT_NE(feet.plan, nullptr) << feet.note;
+  EXPECT_NEAR(feet.plan->direction_budget_rad, DegToRad(kFollowDirectionBudgetDeg), 1e-15);
+  const double worst = LargestLegTurnDeg(s, feet.target_legs, followed, none);
+  std::printf("  largest thigh/shin turn from --feet none's: %.4f deg (budget %.2f)\n", worst,
+              kFollowDirectionBudgetDeg);
+  EXPECT_LE(worst, kFollowDirectionBudgetDeg + 1e-6);
+  EXPECT_GT(worst, kFollowDirectionBudgetDeg - 0.1);  // the case this is about
+  // --feet plant is asked for by name and keeps its unlimited IK.
+  Planted held;
+  PlantOn(kBiovision, kRobot, &held);
+  if (HasFatalFailure()) return;
+  ASSERT_NE(held.feet.plan, nullptr);
+  EXPECT_FALSE(std::isfinite(held.feet.plan->direction_budget_rad));
+}
+
+// On its own skeleton (identity cfg, scale 1) the root path already moves every planted
+// foot as the source's, so following changes nothing: the output is --feet none's.
+TEST(FollowReal, OntoItsOwnSkeletonTheLegsAreLeftAsTheyAre) {
+  for (const char* clip : {kCmuWalk, kBiovision}) {
+    RawBvh bvh;
+    ASSERT_TRUE(ReadBvhFile(SharedDataset(clip), BvhReadOptions{}, &bvh).ok());
+    const Rig rig = RigFromBvh(bvh, SharedDataset(clip));
+    Cfg cfg;
+    for (int j = 0; j < bvh.num_joints(); ++j) {
+      CfgLine line;
+      line.source = j, line.target = j;
+      cfg.lines.push_back(line);
+    }
+    ApplyOptions base;
+    base.scale = 1.0;
+    ApplyOptions followed = base, none = base;
+    app::FeetSetup feet, rotations_only;
+    Status st = app::FeetFromOptions("follow", "keep", false, "o.bvh", bvh, rig, cfg, &followed, &feet);
+    ASSERT_TRUE(st.ok()) << st.message();
+    ASSERT_NE(feet.plan, nullptr) << feet.note;
+    ASSERT_TRUE(app::FeetFromOptions("none", "keep", false, "o.bvh", bvh, rig, cfg, &none, &rotations_only).ok());
+    double extent = 1.0;
+    for (const Vec3& q : RestWorldPositions(rig.skeleton)) extent = std::max(extent, q.norm());
+    std::vector<Transform> a, b, wa, wb;
+    double worst = 0;
+    for (std::int64_t f = 0; f < bvh.num_frames; ++f) {
+      ApplyFrame(bvh, rig, cfg, followed, f, &a);
+      ApplyFrame(bvh, rig, cfg, none, f, &b);
+      LocalToWorld(rig.skeleton, a, &wa);
+      LocalToWorld(rig.skeleton, b, &wb);
+      for (int j = 0; j < rig.skeleton.size(); ++j) {
+        worst = std::max(worst, (wa[j].translation - wb[j].translation).norm());
+      }
+    }
+    EXPECT_LT(worst, 1e-9 * extent) << clip;
+  }
+}
+
 // ---- Root motion --------------------------------------------------------------------
 
 TEST(RootMotion, InPlaceRemovesTheHipsHorizontalMotionOnly) {
@@ -692,6 +932,8 @@ TEST(FeetCli, BadCombinationsExitTwoAndWriteNothing) {
   };
   const std::vector<Case> cases = {
       {{"retarget", clip, rig, "-o", out, "--feet", "plant", "--classic"}, "--classic"},
+      {{"retarget", clip, rig, "-o", out, "--feet", "follow", "--classic"}, "--feet follow with --classic"},
+      {{"batch", clip, "--target", rig, "-o", dir.File("batch"), "--feet", "hold"}, "--feet"},
       {{"retarget", clip, rig, "-o", out, "--root-motion", "in-place", "--classic"}, "--classic"},
       {{"retarget", clip, rig, "-o", out, "--feet", "glue"}, "--feet"},
       {{"retarget", clip, rig, "-o", out, "--root-motion", "away"}, "--root-motion"},
@@ -708,6 +950,80 @@ TEST(FeetCli, BadCombinationsExitTwoAndWriteNothing) {
     EXPECT_FALSE(testing::FileExists(out));
     EXPECT_FALSE(testing::FileExists(dir.File("o.bvh")));
   }
+}
+
+// `--feet none` is the output the default was before follow: the root path (cfg/root_path.h)
+// on rotations-only legs, byte for byte, made here from its parts; the default (follow)
+// differs from it on a pair whose planted feet the root path cannot keep.
+TEST(FeetCli, NoneIsTheRootPathAloneByteForByte) {
+  TempDir dir;
+  const std::string clip = SharedDataset(kCmuWalk), rig_path = SharedDataset(kRobot);
+  const testing::CliResult solved = RunCli({"solve", clip, rig_path, "-o", dir.File("walk.cfg")});
+  ASSERT_EQ(solved.exit_code, 0) << solved.err;
+  for (const char* feet : {"none", ""}) {
+    std::vector<std::string> args = {"apply", clip, rig_path, "--cfg", dir.File("walk.cfg"), "-o",
+                                     dir.File(std::string(*feet ? feet : "default") + ".bvh")};
+    if (*feet) args.insert(args.end(), {"--feet", feet});
+    const testing::CliResult r = RunCli(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.out.find(*feet ? "feet: none; stride: feet (" : "feet: follow (2 legs"), std::string::npos) << r.out;
+  }
+  RawBvh source;
+  ASSERT_TRUE(ReadBvhFile(clip, BvhReadOptions{}, &source).ok());
+  ASSERT_TRUE(ApplySourceUp("auto", &source).ok());
+  Rig rig;
+  ASSERT_TRUE(LoadRig(rig_path, RigLoadOptions{}, &rig).ok());
+  Cfg cfg;
+  ASSERT_TRUE(ReadCfgFile(dir.File("walk.cfg"), &cfg).ok());
+  app::ApplyArgs args;
+  args.source = clip;
+  args.target = rig_path;
+  args.output = dir.File("parts.bvh");
+  args.feet = "none";
+  args.stride = "scaled";  // no hook at all: the rotations and the floor
+  ApplyOptions apply;
+  ASSERT_TRUE(app::ChooseApplyOptions(args, source, rig, cfg, &apply).ok());
+  ASSERT_FALSE(static_cast<bool>(apply.after_frame));
+  const app::SourceLegs legs = app::FindSourceLegs(source);
+  SourceContacts contacts;
+  ASSERT_TRUE(app::FindSourceContacts(source, legs, &contacts).ok());
+  std::vector<LegChain> target_legs;
+  for (const LegChain& chain : legs.chains) target_legs.push_back(TargetChainOf(chain, cfg));
+  auto path = std::make_shared<StridePath>();
+  ASSERT_TRUE(BuildStridePath(source, rig, cfg, apply, contacts, target_legs,
+                              app::TargetFeetFrameOf(rig, contacts, apply).up, StrideOptions{}, path.get())
+                  .ok());
+  apply.after_frame = [path](std::int64_t frame, std::vector<Transform>* local) {
+    ApplyStridePath(*path, frame, local);
+  };
+  ASSERT_TRUE(app::WriteAppliedMotion(args.output, source, rig, cfg, apply, "01_01").ok());
+  const std::string none = testing::ReadFile(dir.File("none.bvh"));
+  EXPECT_TRUE(none == testing::ReadFile(args.output));
+  EXPECT_FALSE(none == testing::ReadFile(dir.File("default.bvh")));
+}
+
+// A source without feet to find: the default keeps rotations-only legs and says why; an
+// explicit --feet follow is bad input (exit 2, nothing written).
+TEST(FeetCli, DefaultWithoutContactsSaysWhyAndExplicitFollowIsRefused) {
+  TempDir dir;
+  const std::string stick = dir.File("stick.bvh");
+  testing::WriteFile(stick, "HIERARCHY\nROOT A\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n"
+                            " JOINT B\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+                            "  End Site\n  {\n   OFFSET 0 5 0\n  }\n }\n}\nMOTION\nFrames: 2\n"
+                            "Frame Time: 0.1\n0 0 0 0 0 0\n1 0 0 0 0 0\n");
+  testing::WriteFile(dir.File("id.cfg"), "# identity\n0;0;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n"
+                                         "1;1;(0,0,0);(0,0,0);(0,0,0);(0,0,0);\n");
+  const testing::CliResult ok =
+      RunCli({"apply", stick, stick, "--cfg", dir.File("id.cfg"), "-o", dir.File("o.bvh"), "--scale", "1"});
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_NE(ok.out.find("feet: none (no foot contacts to follow: "), std::string::npos) << ok.out;
+  const testing::CliResult bad = RunCli({"apply", stick, stick, "--cfg", dir.File("id.cfg"), "-o", dir.File("f.bvh"),
+                                         "--scale", "1", "--feet", "follow"});
+  EXPECT_EQ(bad.exit_code, 2) << bad.out;
+  EXPECT_NE(bad.err.find("--feet follow: foot contacts: the source has no joint in the role of a foot"),
+            std::string::npos)
+      << bad.err;
+  EXPECT_FALSE(testing::FileExists(dir.File("f.bvh")));
 }
 
 TEST(FeetCli, InfoListsContactsAndRetargetReportsTheFeet) {

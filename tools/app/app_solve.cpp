@@ -101,7 +101,9 @@ struct PreparedInputs {
 
 // Whether FeetFromOptions will look for the source's contacts with these options.
 bool NeedsSourceFeet(const SolveArgs& args) {
-  return args.feet == "plant" || (args.stride.empty() ? !args.classic : args.stride == "feet");
+  const bool feet = args.feet.empty() ? !args.classic : args.feet != "none";  // "": follow, none with --classic
+  const bool stride = args.stride.empty() ? !args.classic : args.stride == "feet";
+  return feet || stride;
 }
 
 // Reads the inputs and chooses C and the scale; nothing is written. `prepared` (optional):
