@@ -104,7 +104,7 @@ class RenderMotionTest : public ::testing::TestWithParam<Pair> {};
 
 // The default options (`--stride feet`, the floor lift): what render draws is what apply
 // writes, within 1e-6 of the rig's size (written with 10 decimals), and what `retarget -o
-// OUT.bvh` wrote within its 6 decimals' rounding.
+// OUT.bvh` wrote within the rounding of its cfg file and 6 decimals.
 TEST_P(RenderMotionTest, RenderDrawsTheJointsTheWrittenBvhHas) {
   TempDir dir;
   const std::string source = SharedDataset(GetParam().source), rig = SharedDataset(GetParam().rig);
@@ -130,8 +130,11 @@ TEST_P(RenderMotionTest, RenderDrawsTheJointsTheWrittenBvhHas) {
   int joints = 0;
   EXPECT_LE(LargestDistanceToBvh(scene, written, &joints), 1e-6 * size) << GetParam().rig;
   EXPECT_GT(joints, 15);
+  // retarget applied its cfg as solved; render (and apply) read the cfg file's 4 decimals of
+  // degrees, which --feet follow's leg IK carries to the feet (a near-straight knee's angle
+  // moves a lot for a small change of reach): measured 7.1e-5 of the robot's size.
   ASSERT_TRUE(ReadBvhFile(out, BvhReadOptions{}, &written).ok());
-  EXPECT_LE(LargestDistanceToBvh(scene, written, &joints), 1e-5 * size) << GetParam().rig;
+  EXPECT_LE(LargestDistanceToBvh(scene, written, &joints), 2e-4 * size) << GetParam().rig;
 
   // The plain scaled root is another motion: the comparison sees the root path.
   args.stride = "scaled";
