@@ -16,6 +16,7 @@
 #include "src/rig_measure.h"
 #include "src/skinned_mesh.h"
 #include "tests/real_data.h"
+#include "tests/solved_pair.h"
 #include "tests/test_util.h"
 #include "tools/app/app.h"
 #include "tools/app/app_solve.h"
@@ -28,16 +29,7 @@ using testing::SharedDataset;
 using testing::SourcePath;
 
 namespace data = testing::data;
-
-app::SolvedPair Solve(const std::string& source, const std::string& target) {
-  app::SolveArgs args;  // retarget's defaults
-  args.source = source;
-  args.target = target;
-  app::SolvedPair solved;
-  const Status s = app::LoadAndSolve(args, &solved);
-  EXPECT_TRUE(s.ok()) << s.message();
-  return solved;
-}
+using testing::SolveWithRetargetDefaults;
 
 ApplyOptions Apply(const app::SolvedPair& solved, const std::string& floor) {
   ApplyOptions apply;
@@ -59,7 +51,7 @@ BoneMeasureStats Measure(const app::SolvedPair& solved, const ApplyOptions& appl
 
 TEST(FloorMeasure, ARigWithoutASkinSaysSoAndIsNeverZero) {
   // A BVH target has joints only: nothing to skin.
-  const app::SolvedPair solved = Solve(SharedDataset(data::kCmu), SharedDataset(data::kCmu));
+  const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(data::kCmu), SharedDataset(data::kCmu));
   const BoneMeasureStats stats = Measure(solved, ApplyOptions{}, 100);
   EXPECT_TRUE(std::isnan(stats.floor_min_leg));
   EXPECT_NE(stats.floor_how.find("no skin"), std::string::npos) << stats.floor_how;
@@ -74,7 +66,7 @@ TEST(FloorMeasure, IsTheLowestSkinnedVertexAgainstTheRestFloorInLegLengths) {
   // leg lowers the figure by exactly that, and the figure at its worst frame is the lowest
   // vertex skinned independently of the measure.
   const app::SolvedPair solved =
-      Solve(SourcePath("datasets/walk_cmu31.bvh"), SourcePath("datasets/demo_rig.gltf"));
+      SolveWithRetargetDefaults(SourcePath("datasets/walk_cmu31.bvh"), SourcePath("datasets/demo_rig.gltf"));
   ApplyOptions apply = Apply(solved, "none");
   const BoneMeasureStats plain = Measure(solved, apply);
   ASSERT_TRUE(std::isfinite(plain.floor_min_leg)) << plain.floor_how;
@@ -133,7 +125,7 @@ TEST(FootGround, LongFeetStayAboveTheFloorWhileTheSourceToesTouchIt) {
   // -0.45 and -0.29) while the source's own toes stay on its floor.
   for (const char* clip : {data::kBandaiWalk, data::kDaz}) {
     SCOPED_TRACE(clip);
-    const app::SolvedPair solved = Solve(SharedDataset(clip), SharedDataset(data::kRobot));
+    const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(clip), SharedDataset(data::kRobot));
     ApplyOptions grounded = Apply(solved, "source");
     ASSERT_TRUE(grounded.feet != nullptr);
     ApplyOptions turned = grounded;
@@ -171,7 +163,7 @@ TEST(FootGround, ToelessSourceFeetAreNotAimedAtTheirSoleMarkerAndStayOnTheFloor)
   for (const char* rig : {"gltf/khronos_cesium/CesiumMan_embedded.gltf", "gltf/khronos_cesium/RiggedFigure.glb"}) {
     SCOPED_TRACE(rig);
     const app::SolvedPair solved =
-        Solve(SharedDataset("bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh"), SharedDataset(rig));
+        SolveWithRetargetDefaults(SharedDataset("bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh"), SharedDataset(rig));
     const ApplyOptions grounded = Apply(solved, "source");
     ASSERT_TRUE(grounded.feet != nullptr) << "the toeless feet are grounded";
     EXPECT_EQ(grounded.feet->feet.size(), 2u);
@@ -193,7 +185,7 @@ TEST(FootGround, ToelessSourceFeetAreNotAimedAtTheirSoleMarkerAndStayOnTheFloor)
     EXPECT_LT(stats.max_deg, 0.01);  // every other bone still follows the source exactly
   }
   // A source with toes (CMU 01_01) still aims the same rigs' feet at its toes.
-  const app::SolvedPair cmu = Solve(SharedDataset(data::kCmu), SharedDataset("gltf/khronos_cesium/CesiumMan_embedded.gltf"));
+  const app::SolvedPair cmu = SolveWithRetargetDefaults(SharedDataset(data::kCmu), SharedDataset("gltf/khronos_cesium/CesiumMan_embedded.gltf"));
   const BoneMeasureStats stats = Measure(cmu, Apply(cmu, "source"), 10);
   for (const BoneMeasureSpec& spec : stats.specs) {
     if (spec.role == "LeftFoot" || spec.role == "RightFoot") {
@@ -214,7 +206,7 @@ TEST(LowestVertexSearch, EqualsSkinningEveryVertexOnRealRigsAndClips) {
   for (const char* rig : rigs) {
     for (const char* clip : clips) {
       SCOPED_TRACE(std::string(clip) + " -> " + rig);
-      const app::SolvedPair solved = Solve(SharedDataset(clip), SharedDataset(rig));
+      const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(clip), SharedDataset(rig));
       const ApplyOptions apply = Apply(solved, "source");
       SkinnedMesh mesh;
       ASSERT_TRUE(LoadSkinnedMesh(solved.rig, &mesh).ok());
@@ -284,7 +276,7 @@ TEST(LowestVertexSearch, EmptyAndUnskinnedVertices) {
 }
 
 TEST(FootGround, ClassicAndFloorNoneLeaveTheFeetAlone) {
-  const app::SolvedPair solved = Solve(SharedDataset(data::kBandaiWalk), SharedDataset(data::kRobot));
+  const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(data::kBandaiWalk), SharedDataset(data::kRobot));
   EXPECT_EQ(Apply(solved, "none").feet, nullptr);
   ApplyOptions classic;
   classic.classic = true;

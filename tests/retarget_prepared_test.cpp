@@ -15,6 +15,7 @@
 #include "cfg/bone_measure.h"
 #include "src/skinned_mesh.h"
 #include "tests/real_data.h"
+#include "tests/solved_pair.h"
 #include "tests/test_util.h"
 #include "tools/app/app.h"
 #include "tools/app/app_apply.h"
@@ -26,21 +27,12 @@ namespace {
 
 using testing::SharedDataset;
 namespace data = testing::data;
+using testing::SolveWithRetargetDefaults;
 
 constexpr double kTolerance = 1e-9;
 
 const char* const kRigs[] = {data::kRobot, data::kCesium, "gltf/raylib_cc0/girl.glb"};
 const char* const kClips[] = {data::kCmu, data::kBandaiWalk};
-
-app::SolvedPair Solve(const std::string& source, const std::string& target) {
-  app::SolveArgs args;  // retarget's defaults
-  args.source = source;
-  args.target = target;
-  app::SolvedPair solved;
-  const Status s = app::LoadAndSolve(args, &solved);
-  EXPECT_TRUE(s.ok()) << s.message();
-  return solved;
-}
 
 // retarget's floor and feet for `feet` (none|plant), plain or from prepared inputs.
 ApplyOptions FloorAndFeet(const app::SolvedPair& solved, const std::string& feet, const app::RigFloor* rig_floor,
@@ -96,7 +88,7 @@ TEST(RetargetPrepared, TheRigsMeshReadOnceGivesTheMeasureThePlainResults) {
   for (const char* rig : kRigs) {
     for (const char* clip : kClips) {
       const std::string pair = std::string(clip) + " onto " + rig;
-      const app::SolvedPair solved = Solve(SharedDataset(clip), SharedDataset(rig));
+      const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(clip), SharedDataset(rig));
       const app::RigFloor rig_floor = app::PrepareRigFloor(solved.rig);
       ASSERT_TRUE(rig_floor.mesh) << pair << ": every rig here has a skinned mesh";
       std::string floor_note, feet_note;
@@ -118,7 +110,7 @@ TEST(RetargetPrepared, OnePreparedMeasureServesEveryFloorAsAFreshMeasure) {
   // retarget prepares the measure before the floor is chosen: what it prepares must not
   // depend on the floor, feet or stride, so one preparation measured under two floors gives
   // what a measure made from scratch for each gives.
-  const app::SolvedPair solved = Solve(SharedDataset(data::kCmu), SharedDataset(data::kRobot));
+  const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(data::kCmu), SharedDataset(data::kRobot));
   const app::RigFloor rig_floor = app::PrepareRigFloor(solved.rig);
   const std::vector<MeasuredPair> pairs = app::MeasuredPairs(solved.mapping);
   const std::int64_t step = 9;
@@ -157,7 +149,7 @@ TEST(RetargetPrepared, FloorAndFeetFromPreparedInputsApplyAsThePlainOnes) {
     for (const char* clip : kClips) {
       for (const char* feet : {"none", "plant"}) {
         const std::string pair = std::string(clip) + " onto " + rig + " --feet " + feet;
-        const app::SolvedPair solved = Solve(SharedDataset(clip), SharedDataset(rig));
+        const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(clip), SharedDataset(rig));
         const app::RigFloor rig_floor = app::PrepareRigFloor(solved.rig);
         const app::SourceFeet source_feet = app::FindSourceFeet(solved.source);
         ASSERT_TRUE(source_feet.contacts_status.ok()) << pair << ": " << source_feet.contacts_status.message();
@@ -191,7 +183,7 @@ TEST(RetargetPrepared, FloorAndFeetFromPreparedInputsApplyAsThePlainOnes) {
 TEST(RetargetPrepared, APreparedSourceWithoutContactsKeepsTheScaledRootWithItsReason) {
   // Source feet that could not be found travel with their reason: --stride feet (retarget's
   // default) then keeps the scaled root and says why, as when FeetFromOptions finds none.
-  const app::SolvedPair solved = Solve(SharedDataset(data::kCmu), SharedDataset(data::kRobot));
+  const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(data::kCmu), SharedDataset(data::kRobot));
   app::SourceFeet prepared = app::FindSourceFeet(solved.source);
   ASSERT_TRUE(prepared.contacts_status.ok()) << prepared.contacts_status.message();
   prepared.legs.feet.clear();  // as a source with no joint in a foot role
