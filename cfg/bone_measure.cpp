@@ -632,6 +632,9 @@ double HipsChangeDeg(const BoneMeasureSpec& hips, const Mat3& c, const std::vect
 }
 
 
+// The measure samples at most this many frames of a clip for the feet (cfg/foot_measure.h).
+constexpr std::int64_t kFeetMeasureFrames = 500;
+
 struct PreparedMeasure {
   Mat3 target_from_source_axes = Mat3::Identity();
   std::vector<MeasuredPair> pairs;
@@ -644,34 +647,36 @@ struct PreparedMeasure {
   // the lowest joint or End Site of its subtree and the Hips height.
   std::vector<std::vector<Transform>> source_world;
   std::vector<double> source_lowest, source_hips;
+  // The feet measure's source half: contacts and foot paths (PrepareFeetOfPairs of pairs).
+  PreparedFeetMeasure feet;
 };
 
-std::shared_ptr<const PreparedMeasure> PrepareMeasure(const RawBvh& source, const Rig& target,
-                                                      const Mat3& target_from_source_axes,
-                                                      const std::vector<MeasuredPair>& pairs,
-                                                      std::int64_t reference_frame, std::int64_t step,
-                                                      const std::shared_ptr<const SkinnedMesh>& target_mesh) {
-  auto p = std::make_shared<PreparedMeasure>();
-  p->target_from_source_axes = target_from_source_axes;
-  p->pairs = pairs;
-  p->step = std::max<std::int64_t>(1, step);
-  p->source_skeleton = BvhSkeleton(source);
-  const Skeleton& sskel = p->source_skeleton;
+namespace {
+
+// The specs of `pairs`, judged from the source's reference pose (its zero pose when
+// reference_frame is outside the clip) against the target's rest.
+std::vector<BoneMeasureSpec> SpecsOfPairs(const RawBvh& source, const Skeleton& source_skeleton, const Rig& target,
+                                          const Mat3& target_from_source_axes, const std::vector<MeasuredPair>& pairs,
+                                          std::int64_t reference_frame) {
   BoneMeasureInput in;
-  in.source = &sskel;
+  in.source = &source_skeleton;
   in.target = &target.skeleton;
   if (reference_frame >= 0 && reference_frame < source.num_frames) {
     BvhFrameWorld(source, reference_frame, &in.source_reference_world);
   } else {
-    in.source_reference_world = RestWorld(sskel);
+    in.source_reference_world = RestWorld(source_skeleton);
   }
   in.target_rest_world = RestWorld(target.skeleton);
   in.target_from_source_axes = target_from_source_axes;
   in.pairs = pairs;
   in.source_turns = SourceJointsThatTurn(source);
-  p->specs = BuildBoneMeasures(in);
-  p->hips = HipsSpecIndex(p->specs);
-  p->floor = PrepareTargetFloor(target, p->hips >= 0 ? p->specs[p->hips].target : -1, p->specs, target_mesh);
+  return BuildBoneMeasures(in);
+}
+
+// The source's world pose at every measured frame, and with a Hips pair its lowest point
+// and Hips height there (the source's own floor figure).
+void SampleSourceFrames(const RawBvh& source, PreparedMeasure* p) {
+  const Skeleton& sskel = p->source_skeleton;
   const int hips_source = p->hips >= 0 ? p->specs[p->hips].source : -1;
   std::vector<bool> hips_subtree(sskel.size(), false);
   for (int j = 0; j < sskel.size() && hips_source >= 0; ++j) {
@@ -687,6 +692,32 @@ std::shared_ptr<const PreparedMeasure> PrepareMeasure(const RawBvh& source, cons
       p->source_hips.push_back(sw[hips_source].translation.y());
     }
   }
+}
+
+PreparedFeetMeasure FeetOfMeasuredPairs(const RawBvh& source, const std::vector<MeasuredPair>& pairs) {
+  std::vector<int> pair_source, pair_target;
+  std::vector<std::string> roles;
+  for (const MeasuredPair& p : pairs) pair_source.push_back(p.source), pair_target.push_back(p.target), roles.push_back(p.role);
+  return PrepareFeetOfPairs(source, pair_source, pair_target, roles);
+}
+
+}  // namespace
+
+std::shared_ptr<const PreparedMeasure> PrepareMeasure(const RawBvh& source, const Rig& target,
+                                                      const Mat3& target_from_source_axes,
+                                                      const std::vector<MeasuredPair>& pairs,
+                                                      std::int64_t reference_frame, std::int64_t step,
+                                                      const std::shared_ptr<const SkinnedMesh>& target_mesh) {
+  auto p = std::make_shared<PreparedMeasure>();
+  p->target_from_source_axes = target_from_source_axes;
+  p->pairs = pairs;
+  p->step = std::max<std::int64_t>(1, step);
+  p->source_skeleton = BvhSkeleton(source);
+  p->specs = SpecsOfPairs(source, p->source_skeleton, target, target_from_source_axes, pairs, reference_frame);
+  p->hips = HipsSpecIndex(p->specs);
+  p->floor = PrepareTargetFloor(target, p->hips >= 0 ? p->specs[p->hips].target : -1, p->specs, target_mesh);
+  SampleSourceFrames(source, p.get());
+  p->feet = FeetOfMeasuredPairs(source, pairs);
   return p;
 }
 
@@ -700,6 +731,115 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
   return MeasureRetarget(source, target, cfg, apply, *prepared, out);
 }
 
+namespace {
+
+// The sums of the per-frame measures, until FinishBoneStats turns them into the stats.
+struct MeasureSums {
+  std::vector<double> bone_sum;  // per spec
+  std::vector<double> all;       // every finite bone error of every frame
+  double hips_max = kNaN;
+  double floor_sum = 0, floor_min = std::numeric_limits<double>::infinity();
+  std::vector<Transform> target_first;                 // the target's world pose at frame 0
+  const std::vector<Transform>* source_first = nullptr;  // the source's (prepared)
+};
+
+// The lowest vertex at one frame (target world `tw`): the whole mesh's and the legs'.
+void MeasureFloorAtFrame(const TargetFloor& floor, const Skeleton& target, const std::vector<Transform>& tw,
+                         std::int64_t frame, MeasureSums* sums, BoneMeasureStats* out) {
+  int joint = -1;
+  const double any =
+      (LowestSkinnedHeight(*floor.mesh, floor.all_search, tw, floor.up, nullptr, &joint) - floor.rest_floor) / floor.leg;
+  if (!(out->floor_any_min_leg <= any)) {
+    out->floor_any_min_leg = any;
+    out->floor_any_worst_joint = joint >= 0 ? target.names[joint] : std::string("(no joint)");
+  }
+  if (floor.leg_vertices.empty()) return;
+  const double h =
+      (LowestSkinnedHeight(*floor.mesh, floor.leg_search, tw, floor.up, nullptr, &joint) - floor.rest_floor) / floor.leg;
+  sums->floor_sum += h;
+  if (h < sums->floor_min) {
+    sums->floor_min = h, out->floor_worst_frame = frame;
+    out->floor_worst_joint = joint >= 0 ? target.names[joint] : std::string("(no joint)");
+  }
+}
+
+// The bone directions and the hips change at one frame (source world `sw`, target `tw`).
+void MeasureBonesAtFrame(const Mat3& c, int hips, const std::vector<Transform>& sw, const std::vector<Transform>& tw,
+                         std::int64_t frame, std::vector<double>* errors, MeasureSums* sums, BoneMeasureStats* out) {
+  if (frame == 0) sums->target_first = tw, sums->source_first = &sw;
+  BoneErrorsDeg(out->specs, c, sw, tw, errors);
+  for (size_t i = 0; i < errors->size(); ++i) {
+    const double e = (*errors)[i];
+    if (!std::isfinite(e)) continue;
+    BoneMeasureStats::Bone& b = out->bones[i];
+    sums->bone_sum[i] += e;
+    ++b.frames;
+    if (!(b.max_deg >= e)) b.max_deg = e, b.worst_frame = frame;
+    sums->all.push_back(e);
+  }
+  if (hips >= 0) {
+    const double h = HipsChangeDeg(out->specs[hips], c, *sums->source_first, sums->target_first, sw, tw);
+    sums->hips_max = std::max(sums->hips_max, h);
+    out->hips_change_frames_over_5 += h > 5.0;
+  }
+}
+
+// Applies through `plan` at every measured frame and adds up the floor, bones and hips.
+void MeasureFrames(const RawBvh& source, const Rig& target, const ApplyPlan& plan, const Mat3& c,
+                   const PreparedMeasure& prepared, const TargetFloor& floor, MeasureSums* sums, BoneMeasureStats* out) {
+  ApplyScratch scratch;
+  std::vector<Transform> local(plan.target_rest_local.size()), tw;
+  std::vector<double> errors;
+  for (std::int64_t f = 0, k = 0; f < source.num_frames; f += prepared.step, ++k) {
+    ApplyPlannedFrame(plan, source, f, &scratch, local.data());
+    LocalToWorld(target.skeleton, local, &tw);
+    if (floor.ok) MeasureFloorAtFrame(floor, target.skeleton, tw, f, sums, out);
+    MeasureBonesAtFrame(c, prepared.hips, prepared.source_world[static_cast<size_t>(k)], tw, f, &errors, sums, out);
+    ++out->frames;
+  }
+}
+
+// The stats from the sums: the floor figures, per-bone means, what was not measured, the
+// worst bone, and mean / p95 / max over every bone and frame.
+void FinishBoneStats(const Skeleton& target, const PreparedMeasure& prepared, const TargetFloor& floor,
+                     MeasureSums* sums, BoneMeasureStats* out) {
+  out->hips_change_max_deg = sums->hips_max;
+  out->floor_how = floor.how;
+  if (floor.ok && floor.leg_vertices.empty()) out->floor_how = "no skinned vertex belongs to a mapped leg";
+  if (floor.ok && !floor.leg_vertices.empty() && out->frames > 0) {
+    out->floor_min_leg = sums->floor_min;
+    out->floor_mean_leg = sums->floor_sum / static_cast<double>(out->frames);
+  }
+  out->source_floor_min_leg = SourceFloorMinLeg(prepared.source_lowest, prepared.source_hips);
+  double worst = -1;
+  for (size_t i = 0; i < out->bones.size(); ++i) {
+    BoneMeasureStats::Bone& b = out->bones[i];
+    const BoneMeasureSpec& spec = out->specs[i];
+    if (b.frames > 0) b.mean_deg = sums->bone_sum[i] / static_cast<double>(b.frames);
+    if (spec.kind == BoneMeasureKind::kNotMeasured) {
+      out->not_measured.push_back(fmt::format("{}: {}", spec.target >= 0 && spec.target < target.size()
+                                                            ? target.names[spec.target]
+                                                            : std::to_string(spec.target),
+                                              spec.how));
+    }
+    if (b.frames > 0 && b.max_deg > worst) worst = b.max_deg, out->worst_bone = target.names[spec.target];
+  }
+  if (prepared.hips < 0) out->not_measured.push_back("hips rotation change: no pair has the Hips role");
+  if (!std::isfinite(out->floor_min_leg)) out->not_measured.push_back("lowest skinned vertex height: " + out->floor_how);
+}
+
+void FinishDirectionStats(std::vector<double>* all, BoneMeasureStats* out) {
+  if (all->empty()) return;
+  double total = 0;
+  for (double v : *all) total += v;
+  out->mean_deg = total / static_cast<double>(all->size());
+  std::sort(all->begin(), all->end());
+  out->p95_deg = (*all)[std::min(all->size() - 1, static_cast<size_t>(0.95 * static_cast<double>(all->size())))];
+  out->max_deg = all->back();
+}
+
+}  // namespace
+
 Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                        const PreparedMeasure& prepared, BoneMeasureStats* out) {
   *out = BoneMeasureStats{};
@@ -707,111 +847,23 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
   if (prepared.target_from_source_axes != apply.target_from_source_axes) {
     return Status::Error("the measure was prepared for another C (target_from_source_axes) than the apply's");
   }
-  const std::vector<MeasuredPair>& pairs = prepared.pairs;
-  const std::int64_t step = prepared.step;
   out->specs = prepared.specs;
-  const int hips = prepared.hips;
   out->bones.assign(out->specs.size(), BoneMeasureStats::Bone{});
-  std::vector<double> sum(out->specs.size(), 0.0), all;
-  std::vector<Transform> local, tw, tw_first;
-  const std::vector<Transform>* sw_first = nullptr;
-  std::vector<double> e;
-  double hips_max = hips >= 0 ? 0.0 : kNaN;
+  MeasureSums sums;
+  sums.bone_sum.assign(out->specs.size(), 0.0);
+  sums.hips_max = prepared.hips >= 0 ? 0.0 : kNaN;
+  TargetFloor floor = prepared.floor;  // the rest floor replaced by where the output stands (prepared is shared)
+  if (floor.ok) PlaceTargetFloor(apply.floor_height, &floor);
   const ApplyPlan plan = MakeApplyPlan(source, target, cfg, apply);
-  ApplyScratch scratch;
-  local.resize(plan.target_rest_local.size());
-  TargetFloor floor_placed;
-  const TargetFloor* floor_ptr = &prepared.floor;
-  if (prepared.floor.ok) {  // the rest floor replaced by where the output stands (a copy: prepared is shared)
-    floor_placed = prepared.floor;
-    PlaceTargetFloor(apply.floor_height, &floor_placed);
-    floor_ptr = &floor_placed;
+  MeasureFrames(source, target, plan, apply.target_from_source_axes, prepared, floor, &sums, out);
+  FinishBoneStats(target.skeleton, prepared, floor, &sums, out);
+  std::string why_not;
+  if (Status st = MeasurePreparedFeet(source, target, plan, apply, prepared.feet, kFeetMeasureFrames, &out->feet, &why_not);
+      !st) {
+    return st;
   }
-  const TargetFloor& floor = *floor_ptr;
-  double floor_sum = 0, floor_min = std::numeric_limits<double>::infinity();
-  for (std::int64_t f = 0, k = 0; f < source.num_frames; f += step, ++k) {
-    ApplyPlannedFrame(plan, source, f, &scratch, local.data());
-    LocalToWorld(target.skeleton, local, &tw);
-    const std::vector<Transform>& sw = prepared.source_world[static_cast<size_t>(k)];
-    if (floor.ok) {
-      int joint = -1;
-      const double any =
-          (LowestSkinnedHeight(*floor.mesh, floor.all_search, tw, floor.up, nullptr, &joint) - floor.rest_floor) /
-          floor.leg;
-      if (!(out->floor_any_min_leg <= any)) {
-        out->floor_any_min_leg = any;
-        out->floor_any_worst_joint = joint >= 0 ? target.skeleton.names[joint] : std::string("(no joint)");
-      }
-      if (!floor.leg_vertices.empty()) {
-        const double h =
-            (LowestSkinnedHeight(*floor.mesh, floor.leg_search, tw, floor.up, nullptr, &joint) - floor.rest_floor) /
-            floor.leg;
-        floor_sum += h;
-        if (h < floor_min) {
-          floor_min = h, out->floor_worst_frame = f;
-          out->floor_worst_joint = joint >= 0 ? target.skeleton.names[joint] : std::string("(no joint)");
-        }
-      }
-    }
-    if (f == 0) tw_first = tw, sw_first = &sw;
-    BoneErrorsDeg(out->specs, apply.target_from_source_axes, sw, tw, &e);
-    for (size_t i = 0; i < e.size(); ++i) {
-      if (!std::isfinite(e[i])) continue;
-      BoneMeasureStats::Bone& b = out->bones[i];
-      sum[i] += e[i];
-      ++b.frames;
-      if (!(b.max_deg >= e[i])) b.max_deg = e[i], b.worst_frame = f;
-      all.push_back(e[i]);
-    }
-    if (hips >= 0) {
-      const double h = HipsChangeDeg(out->specs[hips], apply.target_from_source_axes, *sw_first, tw_first, sw, tw);
-      hips_max = std::max(hips_max, h);
-      out->hips_change_frames_over_5 += h > 5.0;
-    }
-    ++out->frames;
-  }
-  out->hips_change_max_deg = hips_max;
-  out->floor_how = floor.how;
-  if (floor.ok && floor.leg_vertices.empty()) out->floor_how = "no skinned vertex belongs to a mapped leg";
-  if (floor.ok && !floor.leg_vertices.empty() && out->frames > 0) {
-    out->floor_min_leg = floor_min;
-    out->floor_mean_leg = floor_sum / static_cast<double>(out->frames);
-  }
-  out->source_floor_min_leg = SourceFloorMinLeg(prepared.source_lowest, prepared.source_hips);
-  double worst = -1;
-  for (size_t i = 0; i < out->bones.size(); ++i) {
-    BoneMeasureStats::Bone& b = out->bones[i];
-    const BoneMeasureSpec& spec = out->specs[i];
-    if (b.frames > 0) b.mean_deg = sum[i] / static_cast<double>(b.frames);
-    if (spec.kind == BoneMeasureKind::kNotMeasured) {
-      out->not_measured.push_back(fmt::format("{}: {}", spec.target >= 0 && spec.target < target.skeleton.size()
-                                                            ? target.skeleton.names[spec.target]
-                                                            : std::to_string(spec.target),
-                                              spec.how));
-    }
-    if (b.frames > 0 && b.max_deg > worst) worst = b.max_deg, out->worst_bone = target.skeleton.names[spec.target];
-  }
-  if (hips < 0) out->not_measured.push_back("hips rotation change: no pair has the Hips role");
-  if (!std::isfinite(out->floor_min_leg)) out->not_measured.push_back("lowest skinned vertex height: " + out->floor_how);
-  {
-    std::vector<int> pair_source, pair_target;
-    std::vector<std::string> roles;
-    for (const MeasuredPair& p : pairs) pair_source.push_back(p.source), pair_target.push_back(p.target), roles.push_back(p.role);
-    std::string why_not;
-    if (Status st = MeasureFeetOfPairs(source, target, cfg, apply, pair_source, pair_target, roles, 500, &out->feet, &why_not);
-        !st) {
-      return st;
-    }
-    if (out->feet.empty()) out->not_measured.push_back("planted-foot slide and floor penetration: " + why_not);
-  }
-  if (!all.empty()) {
-    double total = 0;
-    for (double v : all) total += v;
-    out->mean_deg = total / static_cast<double>(all.size());
-    std::sort(all.begin(), all.end());
-    out->p95_deg = all[std::min(all.size() - 1, static_cast<size_t>(0.95 * static_cast<double>(all.size())))];
-    out->max_deg = all.back();
-  }
+  if (out->feet.empty()) out->not_measured.push_back("planted-foot slide and floor penetration: " + why_not);
+  FinishDirectionStats(&sums.all, out);
   return Status::Ok();
 }
 

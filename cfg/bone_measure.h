@@ -184,7 +184,8 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
 // target and C before the other apply options are chosen (retarget prepares on its second
 // core while the floor, feet and stride are chosen on the first): PrepareMeasure does what
 // needs no ApplyOptions but C (the specs, which source joints turn, the source's world pose
-// at every measured frame, the target's mesh and vertex searches); the MeasureRetarget below
+// at every measured frame, the target's mesh and vertex searches, the source's foot contacts
+// and foot paths: PrepareFeetOfPairs); the MeasureRetarget below
 // does the rest. The two in a row are the MeasureRetarget above, which is made of them.
 struct PreparedMeasure;
 std::shared_ptr<const PreparedMeasure> PrepareMeasure(const RawBvh& source, const Rig& target,

@@ -46,22 +46,21 @@ struct Accumulator {
 
 Vec3 Horizontal(const Vec3& v, const Vec3& up) { return v - v.dot(up) * up; }
 
-}  // namespace
+using FootPaths = std::vector<std::vector<std::vector<Vec3>>>;
 
-Status MeasureFeet(const RawBvh& source, const SourceContacts& contacts, const Rig& target, const Cfg& cfg,
-                   const ApplyOptions& apply, const std::vector<LegChain>& legs, const TargetFeetFrame& frame,
-                   std::int64_t max_frames, std::vector<FootMeasure>* out) {
+// MeasureFeet's work once the cfg is known valid: the target applied through `plan` (made
+// once for the clip, not per frame), the source's foot points from `paths`
+// (FootPointPaths of the first num_feet feet of `contacts`).
+void MeasureFeetThroughPlan(const RawBvh& source, const SourceContacts& contacts, const FootPaths& paths,
+                            const Rig& target, const ApplyPlan& plan, const std::vector<LegChain>& legs,
+                            const TargetFeetFrame& frame, std::int64_t max_frames, std::vector<FootMeasure>* out) {
   out->clear();
-  if (Status s = ValidateCfg(cfg, source, target, "cfg"); !s) return s;
   const size_t num_feet = std::min(legs.size(), contacts.feet.size());
-  if (num_feet == 0 || source.num_frames < 1 || !(contacts.leg_length > 0)) return Status::Ok();
+  if (num_feet == 0 || source.num_frames < 1 || !(contacts.leg_length > 0)) return;
   const Skeleton& rig = target.skeleton;
   const Vec3 up = frame.up.normalized();
   const std::int64_t n = source.num_frames;
   const std::int64_t step = max_frames > 0 ? std::max<std::int64_t>(1, (n + max_frames - 1) / max_frames) : 1;
-  std::vector<SourceFoot> feet;
-  for (size_t i = 0; i < num_feet; ++i) feet.push_back(contacts.feet[i].foot);
-  const auto paths = FootPointPaths(source, feet);
   const std::vector<Transform> rest_world = RestWorld(rig);
   const double rest_floor = RestFloorHeight(target, up);
   std::vector<Accumulator> src(num_feet), tgt(num_feet);
@@ -71,17 +70,18 @@ Status MeasureFeet(const RawBvh& source, const SourceContacts& contacts, const R
     if (legs[i].toe >= 0) target_clearance_toe[i] = rest_world[legs[i].toe].translation.dot(up) - rest_floor;
   }
   const double dt = source.frame_time_s;
-  std::vector<Transform> local, world, next_world;
+  ApplyScratch scratch;
+  std::vector<Transform> local(plan.target_rest_local.size()), world, next_world;
   for (std::int64_t f = 0; f < n; f += step) {
     bool need_next = false;
     for (size_t i = 0; i < num_feet; ++i) {
       const int c = ContactOf(contacts.feet[i].planted(), f);
       need_next |= c >= 0 && f + 1 <= contacts.feet[i].planted()[c].last;
     }
-    ApplyFrame(source, target, cfg, apply, f, &local);
+    ApplyPlannedFrame(plan, source, f, &scratch, local.data());
     LocalToWorld(rig, local, &world);
     if (need_next) {
-      ApplyFrame(source, target, cfg, apply, f + 1, &local);
+      ApplyPlannedFrame(plan, source, f + 1, &scratch, local.data());
       LocalToWorld(rig, local, &next_world);
     }
     for (size_t i = 0; i < num_feet; ++i) {
@@ -116,6 +116,28 @@ Status MeasureFeet(const RawBvh& source, const SourceContacts& contacts, const R
     m.target = tgt[i].Result();
     out->push_back(m);
   }
+}
+
+// The feet whose points are followed: the first min(legs, contacts.feet) of contacts.
+std::vector<SourceFoot> MeasuredFeet(const SourceContacts& contacts, const std::vector<LegChain>& legs) {
+  std::vector<SourceFoot> feet;
+  for (size_t i = 0; i < std::min(legs.size(), contacts.feet.size()); ++i) feet.push_back(contacts.feet[i].foot);
+  return feet;
+}
+
+}  // namespace
+
+Status MeasureFeet(const RawBvh& source, const SourceContacts& contacts, const Rig& target, const Cfg& cfg,
+                   const ApplyOptions& apply, const std::vector<LegChain>& legs, const TargetFeetFrame& frame,
+                   std::int64_t max_frames, std::vector<FootMeasure>* out) {
+  out->clear();
+  if (Status s = ValidateCfg(cfg, source, target, "cfg"); !s) return s;
+  if (std::min(legs.size(), contacts.feet.size()) == 0 || source.num_frames < 1 || !(contacts.leg_length > 0)) {
+    return Status::Ok();
+  }
+  const ApplyPlan plan = MakeApplyPlan(source, target, cfg, apply);
+  MeasureFeetThroughPlan(source, contacts, FootPointPaths(source, MeasuredFeet(contacts, legs)), target, plan, legs,
+                         frame, max_frames, out);
   return Status::Ok();
 }
 
@@ -164,28 +186,55 @@ void FeetOfPairs(const Skeleton& source, const std::vector<int>& pair_source, co
   }
 }
 
+PreparedFeetMeasure PrepareFeetOfPairs(const RawBvh& source, const std::vector<int>& pair_source,
+                                       const std::vector<int>& pair_target, const std::vector<std::string>& roles) {
+  PreparedFeetMeasure p;
+  const Skeleton skeleton = BvhSkeleton(source);
+  std::vector<SourceFoot> feet;
+  std::vector<LegChain> source_legs;
+  FeetOfPairs(skeleton, pair_source, pair_target, roles, &feet, &source_legs, &p.target_legs);
+  if (feet.empty()) {
+    p.why_not = "no mapped pair has the role of a foot (LeftFoot/RightFoot)";
+    return p;
+  }
+  if (Status s = DetectSourceContacts(source, feet, EstimateLegLength(skeleton, Vec3::UnitY()), ContactThresholds{},
+                                      &p.contacts);
+      !s) {
+    p.why_not = s.message();
+    return p;
+  }
+  if (source.num_frames >= 1 && p.contacts.leg_length > 0) {
+    p.source_paths = FootPointPaths(source, MeasuredFeet(p.contacts, p.target_legs));
+  }
+  return p;
+}
+
+Status MeasurePreparedFeet(const RawBvh& source, const Rig& target, const ApplyPlan& plan, const ApplyOptions& apply,
+                           const PreparedFeetMeasure& prepared, std::int64_t max_frames, std::vector<FootMeasure>* out,
+                           std::string* why_not) {
+  out->clear();
+  if (!prepared.why_not.empty()) {
+    *why_not = prepared.why_not;
+    return Status::Ok();
+  }
+  MeasureFeetThroughPlan(source, prepared.contacts, prepared.source_paths, target, plan, prepared.target_legs,
+                         TargetFeetFrameFor(target, prepared.contacts.floor_height, apply), max_frames, out);
+  return Status::Ok();
+}
+
 Status MeasureFeetOfPairs(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                           const std::vector<int>& pair_source, const std::vector<int>& pair_target,
                           const std::vector<std::string>& roles, std::int64_t max_frames, std::vector<FootMeasure>* out,
                           std::string* why_not) {
   out->clear();
-  const Skeleton skeleton = BvhSkeleton(source);
-  std::vector<SourceFoot> feet;
-  std::vector<LegChain> source_legs, target_legs;
-  FeetOfPairs(skeleton, pair_source, pair_target, roles, &feet, &source_legs, &target_legs);
-  if (feet.empty()) {
-    *why_not = "no mapped pair has the role of a foot (LeftFoot/RightFoot)";
+  const PreparedFeetMeasure prepared = PrepareFeetOfPairs(source, pair_source, pair_target, roles);
+  if (!prepared.why_not.empty()) {
+    *why_not = prepared.why_not;
     return Status::Ok();
   }
-  SourceContacts contacts;
-  if (Status s = DetectSourceContacts(source, feet, EstimateLegLength(skeleton, Vec3::UnitY()), ContactThresholds{},
-                                      &contacts);
-      !s) {
-    *why_not = s.message();
-    return Status::Ok();
-  }
-  return MeasureFeet(source, contacts, target, cfg, apply, target_legs,
-                     TargetFeetFrameFor(target, contacts.floor_height, apply), max_frames, out);
+  if (Status s = ValidateCfg(cfg, source, target, "cfg"); !s) return s;
+  const ApplyPlan plan = MakeApplyPlan(source, target, cfg, apply);
+  return MeasurePreparedFeet(source, target, plan, apply, prepared, max_frames, out, why_not);
 }
 
 namespace {

@@ -70,6 +70,28 @@ Status MeasureFeetOfPairs(const RawBvh& source, const Rig& target, const Cfg& cf
                           const std::vector<std::string>& roles, std::int64_t max_frames, std::vector<FootMeasure>* out,
                           std::string* why_not);
 
+// MeasureFeetOfPairs in two steps (issue 16), for a caller that has the source and the
+// pairs before the cfg's apply options are chosen (retarget prepares it on its second core,
+// in PrepareMeasure, while the floor and feet are chosen): PrepareFeetOfPairs does all that
+// needs neither the cfg nor ApplyOptions (the feet and legs of the pairs, the source's
+// contacts, the paths of its foot points); MeasurePreparedFeet applies through a plan made
+// once. The two in a row are MeasureFeetOfPairs, which is made of them.
+struct PreparedFeetMeasure {
+  std::string why_not;  // non-empty: nothing is measured (no foot pair, no contacts), and why
+  SourceContacts contacts;
+  std::vector<LegChain> target_legs;  // one per contacts.feet (FeetOfPairs' target legs)
+  // FootPointPaths of the first min(target_legs, contacts.feet) feet: [foot][0 ankle, 1 toe][frame].
+  std::vector<std::vector<std::vector<Vec3>>> source_paths;
+};
+PreparedFeetMeasure PrepareFeetOfPairs(const RawBvh& source, const std::vector<int>& pair_source,
+                                       const std::vector<int>& pair_target, const std::vector<std::string>& roles);
+// `plan`: MakeApplyPlan(source, target, cfg, apply) of a cfg ValidateCfg accepted for both;
+// `prepared`: PrepareFeetOfPairs of this source. *why_not = prepared.why_not when *out stays
+// empty for that reason.
+Status MeasurePreparedFeet(const RawBvh& source, const Rig& target, const ApplyPlan& plan, const ApplyOptions& apply,
+                           const PreparedFeetMeasure& prepared, std::int64_t max_frames, std::vector<FootMeasure>* out,
+                           std::string* why_not);
+
 // "left: slide source 0.012 / target 0.034 leg/s (max ..), penetration source 0.000 / target 0.012 leg"
 std::string FormatFootMeasure(const FootMeasure& foot);
 

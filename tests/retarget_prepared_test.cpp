@@ -202,5 +202,81 @@ TEST(RetargetPrepared, APreparedSourceWithoutContactsKeepsTheScaledRootWithItsRe
   EXPECT_FALSE(static_cast<bool>(apply.after_frame)) << "no stride, no plant, root motion kept: nothing runs after the frame";
 }
 
+TEST(RetargetPrepared, PreparedFeetMeasureGivesWhatTheFeetOfPairsGiveUnderFollow) {
+  // The measure's feet (cfg/foot_measure.h) prepared from the source and the pairs alone,
+  // then measured through one apply plan, against MeasureFeetOfPairs on the options
+  // retarget writes with by default (--feet follow, --stride feet: an after_frame hook with a
+  // per-thread scratch, so one plan for every frame must still give each frame's own pose),
+  // and against the target's slide
+  // worked out frame by frame.
+  for (const char* clip : kClips) {
+    const std::string pair = std::string(clip) + " onto RobotExpressive";
+    const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(clip), SharedDataset(data::kRobot));
+    std::string floor_note, feet_note;
+    const ApplyOptions apply = FloorAndFeet(solved, "", nullptr, nullptr, &floor_note, &feet_note);
+    ASSERT_NE(feet_note.find("feet: follow"), std::string::npos) << pair << ": " << feet_note;
+    std::vector<int> ps, pt;
+    std::vector<std::string> roles;
+    for (const MeasuredPair& p : app::MeasuredPairs(solved.mapping)) ps.push_back(p.source), pt.push_back(p.target), roles.push_back(p.role);
+    const PreparedFeetMeasure prepared = PrepareFeetOfPairs(solved.source, ps, pt, roles);
+    ASSERT_TRUE(prepared.why_not.empty()) << pair << ": " << prepared.why_not;
+    ASSERT_EQ(prepared.source_paths.size(), 2u) << pair;
+    const ApplyPlan plan = MakeApplyPlan(solved.source, solved.rig, solved.cfg, apply);
+    std::vector<FootMeasure> fast, plain;
+    std::string why;
+    ASSERT_TRUE(MeasurePreparedFeet(solved.source, solved.rig, plan, apply, prepared, 100, &fast, &why).ok());
+    ASSERT_TRUE(MeasureFeetOfPairs(solved.source, solved.rig, solved.cfg, apply, ps, pt, roles, 100, &plain, &why).ok());
+    ASSERT_EQ(fast.size(), 2u) << pair;
+    ASSERT_EQ(fast.size(), plain.size()) << pair;
+    // The target's slide by hand: every frame applied on its own (ApplyFrame makes its plan).
+    const TargetFeetFrame frame = TargetFeetFrameFor(solved.rig, prepared.contacts.floor_height, apply);
+    const std::int64_t n = solved.source.num_frames, step = (n + 99) / 100;
+    for (size_t i = 0; i < fast.size(); ++i) {
+      EXPECT_EQ(FormatFootMeasure(fast[i]), FormatFootMeasure(plain[i])) << pair;
+      const int foot = prepared.target_legs[i].foot;
+      ASSERT_GE(foot, 0) << pair;
+      double sum = 0;
+      std::int64_t count = 0;
+      for (std::int64_t f = 0; f < n; f += step) {
+        for (const ContactInterval& c : prepared.contacts.feet[i].planted()) {
+          if (f < c.first || f + 1 > c.last) continue;
+          std::vector<Transform> local, a, b;
+          ApplyFrame(solved.source, solved.rig, solved.cfg, apply, f, &local);
+          LocalToWorld(solved.rig.skeleton, local, &a);
+          ApplyFrame(solved.source, solved.rig, solved.cfg, apply, f + 1, &local);
+          LocalToWorld(solved.rig.skeleton, local, &b);
+          const Vec3 up = frame.up.normalized(), move = b[foot].translation - a[foot].translation;
+          sum += (move - move.dot(up) * up).norm() / solved.source.frame_time_s / frame.leg_length;
+          ++count;
+        }
+      }
+      ASSERT_GT(count, 0) << pair;
+      EXPECT_EQ(fast[i].target.slide_frames, count) << pair;
+      EXPECT_NEAR(fast[i].target.slide_mean_leg_per_s, sum / static_cast<double>(count), 1e-12) << pair;
+    }
+  }
+}
+
+TEST(RetargetPrepared, PreparedFeetWithoutAFootPairSayWhy) {
+  const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(data::kCmu), SharedDataset(data::kRobot));
+  std::vector<int> ps, pt;
+  std::vector<std::string> roles;
+  for (const MeasuredPair& p : app::MeasuredPairs(solved.mapping)) {
+    if (p.role.find("Foot") != std::string::npos) continue;  // as a rig whose feet were not mapped
+    ps.push_back(p.source), pt.push_back(p.target), roles.push_back(p.role);
+  }
+  const PreparedFeetMeasure prepared = PrepareFeetOfPairs(solved.source, ps, pt, roles);
+  EXPECT_NE(prepared.why_not.find("no mapped pair has the role of a foot"), std::string::npos) << prepared.why_not;
+  ApplyOptions apply;
+  apply.target_from_source_axes = solved.options.target_from_source_axes;
+  apply.scale = solved.options.scale;
+  const ApplyPlan plan = MakeApplyPlan(solved.source, solved.rig, solved.cfg, apply);
+  std::vector<FootMeasure> out(1);
+  std::string why;
+  ASSERT_TRUE(MeasurePreparedFeet(solved.source, solved.rig, plan, apply, prepared, 0, &out, &why).ok());
+  EXPECT_TRUE(out.empty());
+  EXPECT_EQ(why, prepared.why_not);
+}
+
 }  // namespace
 }  // namespace bvhfit

@@ -81,15 +81,6 @@ void PrepareHeapForRetarget() {
 
 namespace {
 
-// The process ends right after a retarget: its inputs, plans and mesh are left to the exit
-// instead of being freed one allocation at a time (they are reachable, so no leak checker
-// reports them).
-template <typename T>
-void KeepUntilExit(T* value) {
-  static auto* kept = new std::vector<std::shared_ptr<void>>();
-  kept->push_back(std::make_shared<T>(std::move(*value)));
-}
-
 // What retarget needs of one input alone, made right after that input is read, on its core,
 // while the other one is still being read: the rig's floor and skinned mesh (for --floor and
 // the measure), the source's legs and contacts (for --stride feet and --feet plant).
@@ -391,8 +382,18 @@ Status Solve(const SolveArgs& args) {
   return Status::Ok();
 }
 
-Status Retarget(const SolveArgs& args) {
-  PrepareHeapForRetarget();
+}  // namespace
+
+// Everything one retarget made, in one place, so that its caller chooses when it is freed.
+struct RetargetKept {
+  SolvedPair solved;
+  PreparedInputs prepared;
+  ApplyOptions apply;
+  FeetSetup feet;
+  std::shared_ptr<const PreparedMeasure> measure_inputs;
+};
+
+Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept) {
   const std::string ext = Lower(std::filesystem::path(args.output).extension().string());
   if (Status s = CheckTorqueEngine(args.torque); !s) return s;
   if (ext == ".vrma") return RetargetToVrma({args.source}, args.asf, args.target, args.rig, args.source_up, args.output);
@@ -409,8 +410,10 @@ Status Retarget(const SolveArgs& args) {
     if (out.empty()) continue;
     if (Status s = CheckOutputNotInput(out, inputs); !s) return s;
   }
-  SolvedPair solved;
-  PreparedInputs prepared;
+  auto state = std::make_shared<RetargetKept>();
+  if (kept) *kept = state;
+  SolvedPair& solved = state->solved;
+  PreparedInputs& prepared = state->prepared;
   if (Status s = LoadAndSolveWith(args, &solved, &prepared); !s) return s;
   for (const std::string& out : {args.output, cfg_path, args.report}) {  // the rig's buffers and images too
     if (out.empty()) continue;
@@ -420,14 +423,14 @@ Status Retarget(const SolveArgs& args) {
     return Status::Error(fmt::format("{}: the BVH has no frames to retarget", args.source));
   }
   if (Status s = CheckOutputSuitsRig(args.output, args.target, solved.rig); !s) return s;
-  ApplyOptions apply;  // C and scale as solved, then what `apply` chooses after them
+  ApplyOptions& apply = state->apply;  // C and scale as solved, then what `apply` chooses after them
   apply.target_from_source_axes = solved.options.target_from_source_axes;
   apply.scale = solved.options.scale;
   std::string floor_note;
-  FeetSetup feet;
+  FeetSetup& feet = state->feet;
   // What the measure needs of the source, the rig and C alone is made on the second core
   // while the floor, feet and stride are chosen on this one.
-  std::shared_ptr<const PreparedMeasure> measure_inputs;
+  std::shared_ptr<const PreparedMeasure>& measure_inputs = state->measure_inputs;
   Status measure_prepared;
   std::thread preparer = OnSecondCore(
       args.output + ": preparing the measure",
@@ -484,15 +487,8 @@ Status Retarget(const SolveArgs& args) {
   std::printf("  %s\n", feet.note.c_str());
   std::printf("  wrote %s (animation \"%s\")\n  wrote %s\n", args.output.c_str(), animation.c_str(), cfg_path.c_str());
   if (!args.report.empty()) std::printf("  wrote %s\n", args.report.c_str());
-  KeepUntilExit(&solved);
-  KeepUntilExit(&prepared);
-  KeepUntilExit(&apply);
-  KeepUntilExit(&feet);
-  KeepUntilExit(&measure_inputs);
   return Status::Ok();
 }
-
-}  // namespace
 
 int RunSolve(const SolveArgs& args) {
   if (Status s = Solve(args); !s) return ReportError(s);
@@ -500,7 +496,12 @@ int RunSolve(const SolveArgs& args) {
 }
 
 int RunRetarget(const SolveArgs& args) {
-  if (Status s = Retarget(args); !s) return ReportError(s);
+  // The process: the heap set up for this one job, and what the retarget made left to the
+  // exit instead of being freed one allocation at a time (reachable from here, so no leak
+  // checker reports it).
+  PrepareHeapForRetarget();
+  static auto* kept = new std::shared_ptr<RetargetKept>();
+  if (Status s = Retarget(args, kept); !s) return ReportError(s);
   return kExitOk;
 }
 

@@ -2,6 +2,7 @@
 // load, map (heuristics/), solve (solver/), and for retarget apply (cfg/) and write.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -102,7 +103,15 @@ std::string CfgPathBeside(const std::string& output);
 // the command's do.
 void PrepareHeapForRetarget();
 
-// Exit codes: 0 written, 2 bad input (nothing written).
+// `bvhfit retarget` as a library call: load, map, solve, apply, write OUT and OUT.cfg (and
+// the report), print the summary. It leaves the process's heap settings alone.
+// `kept` (optional): everything it made (inputs, plans, mesh), handed to the caller instead
+// of being freed on return, even on failure.
+struct RetargetKept;
+Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept = nullptr);
+
+// Exit codes: 0 written, 2 bad input (nothing written). RunRetarget is the command's entry:
+// PrepareHeapForRetarget, then Retarget, whose results it keeps to the process's exit.
 int RunSolve(const SolveArgs& args);
 int RunRetarget(const SolveArgs& args);
 
