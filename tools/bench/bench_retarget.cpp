@@ -143,25 +143,224 @@ std::string LoadAverage() {
   return "load average " + text.substr(0, third_space) + " (1, 5, 15 min)";
 }
 
-int BenchRetarget(const Args& args) {
+namespace {
+
+const char* const kExts[2] = {".glb", ".bvh"};
+
+// What to retarget and how often; false (after the usage line) on other arguments.
+struct RetargetBench {
   std::string source = SharedDatasetsDir() + "/bvh/assimp_cmu/01_01.bvh";
   std::string target = SharedDatasetsDir() + "/gltf/quaternius_cc0/RobotExpressive_robot.glb";
   int reps = 5;
+};
+
+bool ParseRetargetBench(const Args& args, RetargetBench* bench) {
   std::vector<std::string> files;
   for (size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "--reps" && i + 1 < args.size()) {
-      reps = std::max(1, std::atoi(args[++i].c_str()));
+      bench->reps = std::max(1, std::atoi(args[++i].c_str()));
     } else {
       files.push_back(args[i]);
     }
   }
   if (files.size() == 2) {
-    source = files[0];
-    target = files[1];
+    bench->source = files[0];
+    bench->target = files[1];
   } else if (!files.empty()) {
     std::fprintf(stderr, "usage: bvhfit-bench retarget [SOURCE.bvh TARGET] [--reps 5]\n");
-    return 2;
+    return false;
   }
+  return true;
+}
+
+// The processes: start-up and exit with no work between (`bvhfit --version`: the dynamic
+// loader with every shared library the CLI links, static initialisation, CLI11, the exit),
+// then the whole command to .glb and to .bvh.
+bool TimeWholeCommands(const RetargetBench& bench, const fs::path& scratch, WholeCommand* empty, WholeCommand whole[2]) {
+  const std::string cli = SiblingBinary("bvhfit");
+  *empty = RunBest(bench.reps, {cli, "--version"});
+  if (empty->exit_code != 0) {
+    std::fprintf(stderr, "bvhfit-bench retarget: `bvhfit --version` exited %d\n", empty->exit_code);
+    return false;
+  }
+  for (int k = 0; k < 2; ++k) {
+    whole[k] = RunBest(bench.reps, {cli, "retarget", bench.source, bench.target, "-o",
+                                    (scratch / (std::string("out") + kExts[k])).string()});
+    if (whole[k].exit_code != 0) {
+      std::fprintf(stderr, "bvhfit-bench retarget: `bvhfit retarget ... -o out%s` exited %d\n", kExts[k],
+                   whole[k].exit_code);
+      return false;
+    }
+    std::printf("  whole command to %s: %.3f s wall, %.3f s CPU (goal < 0.15 s wall: %s)\n", kExts[k],
+                whole[k].best_wall_s, whole[k].best_cpu_s, whole[k].best_wall_s < 0.15 ? "met" : "MISSED");
+  }
+  return true;
+}
+
+// The phases of `retarget` in process, in its order (tools/app/app_solve.cpp Retarget), and
+// what each made for the next.
+struct RetargetPhases {
+  PhaseTime read, source_feet, rig, rig_floor, map, solve, floor, prepare, measure, apply, write[2], streamed[2],
+      summary;
+};
+struct RetargetWork {
+  app::SolvedPair solved;
+  MapOptions map_options;
+  SolveOptions options;
+  ApplyOptions apply;
+  app::SourceFeet source_feet;
+  app::RigFloor rig_floor;
+  std::shared_ptr<const PreparedMeasure> measure_inputs;
+  TargetMotion motion;
+};
+
+// Read the clip and find its feet (the clip's core), read the rig and its floor (the rig's).
+bool TimeReads(const RetargetBench& bench, RetargetWork* w, RetargetPhases* t) {
+  bool ok = BestSeconds(bench.reps, [&] {
+    w->solved.source = RawBvh();
+    if (Status s = ReadMotionSource({bench.source}, "", &w->solved.source); !s) return s;
+    return ApplySourceUp("auto", &w->solved.source);
+  }, &t->read, "read clip");
+  ok = ok && BestSeconds(bench.reps, [&] {
+    w->source_feet = app::FindSourceFeet(w->solved.source);
+    return Status::Ok();
+  }, &t->source_feet, "source feet");
+  // Once: the process keeps the parsed glTF (LoadGltfModelShared), so a second load here
+  // would time the cache, not the reading a command does.
+  ok = ok && BestSeconds(1, [&] { return LoadRig(bench.target, RigLoadOptions{}, &w->solved.rig); }, &t->rig, "read rig");
+  ok = ok && BestSeconds(1, [&] {
+    w->rig_floor = app::PrepareRigFloor(w->solved.rig);
+    return Status::Ok();
+  }, &t->rig_floor, "rig floor");
+  return ok;
+}
+
+// Map (with C and the scale), then solve.
+bool TimeMapAndSolve(const RetargetBench& bench, RetargetWork* w, RetargetPhases* t) {
+  app::SolvedPair& solved = w->solved;
+  bool ok = BestSeconds(bench.reps, [&] {
+    if (Status s = app::TargetAxesFromOption("auto", solved.rig, &w->options.target_from_source_axes); !s) return s;
+    if (Status s = app::ScaleFromOption("auto", solved.source, solved.rig, &w->options.scale); !s) return s;
+    solved.options = w->options;
+    w->map_options.target_hints = HintsFromRig(solved.rig);
+    return MapSkeletons(BvhSkeleton(solved.source), solved.rig.skeleton, w->map_options, &solved.mapping);
+  }, &t->map, "map");
+  return ok && BestSeconds(bench.reps, [&] {
+    return SolveCfg(solved.source, solved.rig, solved.mapping, w->options, &solved.cfg, &solved.report);
+  }, &t->solve, "solve");
+}
+
+// The floor and feet (ChooseFloorAndFeet with retarget's defaults: --floor source, --feet
+// follow, --root-motion keep, --stride feet), the measure's preparation (beside them in the
+// command), then the measure as written.
+bool TimeFloorAndMeasure(const RetargetBench& bench, const fs::path& scratch, RetargetWork* w, RetargetPhases* t) {
+  app::SolvedPair& solved = w->solved;
+  const std::string glb_out = (scratch / "phase.glb").string();
+  bool ok = BestSeconds(bench.reps, [&] {
+    w->apply = ApplyOptions();
+    w->apply.target_from_source_axes = w->options.target_from_source_axes;
+    w->apply.scale = w->options.scale;
+    return app::ChooseFloorAndFeet("source", false, "", "keep", "", glb_out, solved.source, solved.rig, solved.cfg,
+                                   &w->apply, nullptr, nullptr, &w->rig_floor, &w->source_feet);
+  }, &t->floor, "floor + feet");
+  const std::int64_t step =
+      std::max<std::int64_t>(1, (solved.source.num_frames + app::kMeasureFrames - 1) / app::kMeasureFrames);
+  ok = ok && BestSeconds(bench.reps, [&] {
+    w->measure_inputs = PrepareMeasure(solved.source, solved.rig, w->options.target_from_source_axes,
+                                       app::MeasuredPairs(solved.mapping), solved.report.reference_frame, step,
+                                       w->rig_floor.mesh);
+    return Status::Ok();
+  }, &t->prepare, "prepare measure");
+  return ok && BestSeconds(bench.reps, [&] {
+    return MeasureRetarget(solved.source, solved.rig, solved.cfg, w->apply, *w->measure_inputs, &solved.measure);
+  }, &t->measure, "measure");
+}
+
+// Apply alone (ApplyCfg: the writers' plan loop into a whole TargetMotion), write alone
+// (that motion), apply + write streamed as the command does, and the summary.
+bool TimeApplyAndWrite(const RetargetBench& bench, const fs::path& scratch, RetargetWork* w, RetargetPhases* t) {
+  app::SolvedPair& solved = w->solved;
+  bool ok = BestSeconds(bench.reps, [&] {
+    return ApplyCfg(solved.source, solved.rig, solved.cfg, w->apply, &w->motion);
+  }, &t->apply, "apply");
+  const std::string animation = fs::path(bench.source).stem().string();
+  for (int k = 0; k < 2 && ok; ++k) {
+    const std::string out = (scratch / (std::string("phase") + kExts[k])).string();
+    ok = BestSeconds(bench.reps, [&] { return app::WriteTargetMotion(out, solved.rig, w->motion, animation); },
+                     &t->write[k], "write") &&
+         BestSeconds(bench.reps, [&] {
+           return app::WriteAppliedMotion(out, solved.source, solved.rig, solved.cfg, w->apply, animation);
+         }, &t->streamed[k], "apply + write");
+  }
+  // The summary as retarget prints it (to a string here: the terminal is not the command's).
+  return ok && BestSeconds(bench.reps, [&] {
+    const std::string text = app::SolveSummary(solved);
+    return text.empty() ? Status::Error("empty summary") : Status::Ok();
+  }, &t->summary, "summary");
+}
+
+void PrintPhases(const RetargetWork& w, const PhaseTime& startup, const RetargetPhases& t) {
+  std::printf("  in process (%lld frames x %zu bones), best of the reps (read rig and rig floor: one cold load), "
+              "ms wall / CPU:\n",
+              static_cast<long long>(w.solved.source.num_frames), w.solved.cfg.lines.size());
+  const std::pair<const char*, const PhaseTime*> phases[] = {
+      {"start-up + exit (`bvhfit --version`, a process)", &startup},
+      {"read clip", &t.read}, {"source feet (the clip's core)", &t.source_feet}, {"read rig", &t.rig},
+      {"rig floor and mesh (the rig's core)", &t.rig_floor}, {"map", &t.map}, {"solve", &t.solve},
+      {"floor + feet (follow) + stride", &t.floor}, {"measure: prepare (beside floor + feet)", &t.prepare},
+      {"measure (beside the writer)", &t.measure}, {"apply", &t.apply},
+      {"write .glb", &t.write[0]}, {"write .bvh", &t.write[1]},
+      {"apply + write .glb (streamed, as the command)", &t.streamed[0]},
+      {"apply + write .bvh (streamed, as the command)", &t.streamed[1]}, {"summary", &t.summary}};
+  for (const auto& [name, p] : phases) std::printf("    %-48s %7.2f / %7.2f\n", name, 1e3 * p->wall_s, 1e3 * p->cpu_s);
+}
+
+// The command's schedule: the two reads side by side, then map and solve, then floor and
+// feet beside the measure's preparation, then the measure beside the writer, then the
+// summary. Wall: the longer of each side-by-side pair; CPU: everything. What the whole
+// command took beyond that is printed as outside the phases, so the split adds up.
+void PrintSchedule(const PhaseTime& startup, const RetargetPhases& t, const WholeCommand whole[2]) {
+  const double reads_wall = std::max(t.read.wall_s + t.source_feet.wall_s, t.rig.wall_s + t.rig_floor.wall_s);
+  const double serial_wall = startup.wall_s + reads_wall + t.map.wall_s + t.solve.wall_s +
+                             std::max(t.floor.wall_s, t.prepare.wall_s) + t.summary.wall_s;
+  double cpu = startup.cpu_s;
+  for (const PhaseTime* p : {&t.read, &t.source_feet, &t.rig, &t.rig_floor, &t.map, &t.solve, &t.floor, &t.prepare,
+                             &t.measure, &t.summary}) {
+    cpu += p->cpu_s;
+  }
+  for (int k = 0; k < 2; ++k) {
+    const double wall = serial_wall + std::max(t.measure.wall_s, t.streamed[k].wall_s);
+    const double sum_cpu = cpu + t.streamed[k].cpu_s;
+    std::printf("    to %s: the phases as the command runs them %.1f ms wall / %.1f ms CPU; the whole command %.1f / "
+                "%.1f; outside the phases %+.1f / %+.1f\n",
+                kExts[k], 1e3 * wall, 1e3 * sum_cpu, 1e3 * whole[k].best_wall_s, 1e3 * whole[k].best_cpu_s,
+                1e3 * (whole[k].best_wall_s - wall), 1e3 * (whole[k].best_cpu_s - sum_cpu));
+  }
+}
+
+void PrintThreePeer(const RetargetBench& bench, const app::SolvedPair& solved, const fs::path& scratch,
+                    const WholeCommand whole[2]) {
+  double three_parse = 0, three_retarget = 0;
+  std::string why;
+  if (!ThreeRetarget(bench.source, bench.target, solved, bench.reps, scratch, &three_parse, &three_retarget, &why)) {
+    std::printf("  peer three.js retargetClip: not measured: %s\n", why.c_str());
+    return;
+  }
+  const double three = three_parse + three_retarget;
+  std::printf("  peer three.js retargetClip (Node, start-up excluded): parse %.3f s + retarget %.3f s = %.3f s; "
+              "three.js / bvhfit's whole command (wall): %.2f to .glb, %.2f to .bvh (over 1: bvhfit is faster)\n",
+              three_parse, three_retarget, three, three / whole[0].best_wall_s, three / whole[1].best_wall_s);
+  // retargetClip alone against apply alone (bvhfit-bench apply measures the latter).
+  std::printf("  retargetClip alone: %.3g bone-frames/s (%lld frames x %zu mapped bones / %.3f s)\n",
+              static_cast<double>(solved.source.num_frames) * solved.mapping.pairs.size() / three_retarget,
+              static_cast<long long>(solved.source.num_frames), solved.mapping.pairs.size(), three_retarget);
+}
+
+}  // namespace
+
+int BenchRetarget(const Args& args) {
+  RetargetBench bench;
+  if (!ParseRetargetBench(args, &bench)) return 2;
   std::error_code ec;
   const fs::path scratch = fs::temp_directory_path() / fmt::format("bvhfit_bench_retarget_{}", ::getpid());
   fs::create_directories(scratch, ec);
@@ -173,157 +372,23 @@ int BenchRetarget(const Args& args) {
     }
   } cleanup{scratch};
 
-  std::printf("retarget: %s onto %s, best of %d, %s\n", source.c_str(), target.c_str(), reps, LoadAverage().c_str());
-  const std::string cli = SiblingBinary("bvhfit");
-  // Start-up and exit with no work between: the dynamic loader (every shared library the
-  // CLI links), static initialisation, CLI11, and the exit.
-  const WholeCommand empty = RunBest(reps, {cli, "--version"});
-  if (empty.exit_code != 0) {
-    std::fprintf(stderr, "bvhfit-bench retarget: `bvhfit --version` exited %d\n", empty.exit_code);
+  std::printf("retarget: %s onto %s, best of %d, %s\n", bench.source.c_str(), bench.target.c_str(), bench.reps,
+              LoadAverage().c_str());
+  WholeCommand empty, whole[2];
+  if (!TimeWholeCommands(bench, scratch, &empty, whole)) return 2;
+  // The heap as the command sets it up (RunRetarget), so that page faults cost here what
+  // they cost there.
+  app::PrepareHeapForRetarget();
+  RetargetWork work;
+  RetargetPhases t;
+  if (!TimeReads(bench, &work, &t) || !TimeMapAndSolve(bench, &work, &t) ||
+      !TimeFloorAndMeasure(bench, scratch, &work, &t) || !TimeApplyAndWrite(bench, scratch, &work, &t)) {
     return 2;
   }
-  WholeCommand whole[2];
-  const char* exts[2] = {".glb", ".bvh"};
-  for (int k = 0; k < 2; ++k) {
-    whole[k] = RunBest(reps, {cli, "retarget", source, target, "-o", (scratch / (std::string("out") + exts[k])).string()});
-    if (whole[k].exit_code != 0) {
-      std::fprintf(stderr, "bvhfit-bench retarget: `bvhfit retarget ... -o out%s` exited %d\n", exts[k],
-                   whole[k].exit_code);
-      return 2;
-    }
-    std::printf("  whole command to %s: %.3f s wall, %.3f s CPU (goal < 0.15 s wall: %s)\n", exts[k],
-                whole[k].best_wall_s, whole[k].best_cpu_s, whole[k].best_wall_s < 0.15 ? "met" : "MISSED");
-  }
-
-  // The phases of `retarget`, in process, in its order (tools/app/app_solve.cpp Retarget):
-  // read the clip and find its feet, read the rig and its floor, map (with C and the scale),
-  // solve, the floor and feet (ChooseFloorAndFeet: the --floor source offset, grounding and
-  // the --stride feet root path), measure (as written: all of that included), then apply and
-  // write, then the summary. Apply alone is ApplyCfg (the writers' plan loop into a whole
-  // TargetMotion); write alone writes that motion; the command streams the two together.
-  // The heap as the command sets it up, so that page faults cost here what they cost there.
-  app::PrepareHeapForRetarget();
-  app::SolvedPair solved;
-  MapOptions map_options;
-  SolveOptions options;
-  ApplyOptions apply;
-  app::SourceFeet source_feet;
-  app::RigFloor rig_floor;
-  PhaseTime t_read, t_source_feet, t_rig, t_rig_floor, t_map, t_solve, t_floor, t_prepare, t_measure, t_apply,
-      t_write[2], t_streamed[2], t_summary;
-  bool ok = BestSeconds(reps, [&] {
-    solved.source = RawBvh();
-    if (Status s = ReadMotionSource({source}, "", &solved.source); !s) return s;
-    return ApplySourceUp("auto", &solved.source);
-  }, &t_read, "read clip");
-  ok = ok && BestSeconds(reps, [&] {
-    source_feet = app::FindSourceFeet(solved.source);
-    return Status::Ok();
-  }, &t_source_feet, "source feet");
-  // Once: the process keeps the parsed glTF (LoadGltfModelShared), so a second load here
-  // would time the cache, not the reading a command does.
-  ok = ok && BestSeconds(1, [&] { return LoadRig(target, RigLoadOptions{}, &solved.rig); }, &t_rig, "read rig");
-  ok = ok && BestSeconds(1, [&] {
-    rig_floor = app::PrepareRigFloor(solved.rig);
-    return Status::Ok();
-  }, &t_rig_floor, "rig floor");
-  ok = ok && BestSeconds(reps, [&] {
-    if (Status s = app::TargetAxesFromOption("auto", solved.rig, &options.target_from_source_axes); !s) return s;
-    if (Status s = app::ScaleFromOption("auto", solved.source, solved.rig, &options.scale); !s) return s;
-    solved.options = options;
-    map_options.target_hints = HintsFromRig(solved.rig);
-    return MapSkeletons(BvhSkeleton(solved.source), solved.rig.skeleton, map_options, &solved.mapping);
-  }, &t_map, "map");
-  ok = ok && BestSeconds(reps, [&] {
-    return SolveCfg(solved.source, solved.rig, solved.mapping, options, &solved.cfg, &solved.report);
-  }, &t_solve, "solve");
-  const std::string glb_out = (scratch / "phase.glb").string();
-  ok = ok && BestSeconds(reps, [&] {
-    apply = ApplyOptions();
-    apply.target_from_source_axes = options.target_from_source_axes;
-    apply.scale = options.scale;
-    // retarget's defaults: --floor source, --feet none, --root-motion keep, --stride feet.
-    return app::ChooseFloorAndFeet("source", false, "none", "keep", "", glb_out, solved.source, solved.rig,
-                                   solved.cfg, &apply, nullptr, nullptr, &rig_floor, &source_feet);
-  }, &t_floor, "floor + feet");
-  const std::int64_t step =
-      std::max<std::int64_t>(1, (solved.source.num_frames + app::kMeasureFrames - 1) / app::kMeasureFrames);
-  std::shared_ptr<const PreparedMeasure> measure_inputs;
-  ok = ok && BestSeconds(reps, [&] {
-    measure_inputs = PrepareMeasure(solved.source, solved.rig, options.target_from_source_axes,
-                                    app::MeasuredPairs(solved.mapping), solved.report.reference_frame, step,
-                                    rig_floor.mesh);
-    return Status::Ok();
-  }, &t_prepare, "prepare measure");
-  ok = ok && BestSeconds(reps, [&] {
-    return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, *measure_inputs, &solved.measure);
-  }, &t_measure, "measure");
-  TargetMotion motion;
-  ok = ok && BestSeconds(reps, [&] { return ApplyCfg(solved.source, solved.rig, solved.cfg, apply, &motion); }, &t_apply,
-                         "apply");
-  const std::string animation = fs::path(source).stem().string();
-  for (int k = 0; k < 2 && ok; ++k) {
-    const std::string out = (scratch / (std::string("phase") + exts[k])).string();
-    ok = BestSeconds(reps, [&] { return app::WriteTargetMotion(out, solved.rig, motion, animation); }, &t_write[k],
-                     "write") &&
-         BestSeconds(reps, [&] {
-           return app::WriteAppliedMotion(out, solved.source, solved.rig, solved.cfg, apply, animation);
-         }, &t_streamed[k], "apply + write");
-  }
-  // The summary as retarget prints it (to a string here: the terminal is not the command's).
-  ok = ok && BestSeconds(reps, [&] {
-    const std::string text = app::SolveSummary(solved);
-    return text.empty() ? Status::Error("empty summary") : Status::Ok();
-  }, &t_summary, "summary");
-  if (!ok) return 2;
-  std::printf("  in process (%lld frames x %zu bones), best of the reps (read rig and rig floor: one cold load), "
-              "ms wall / CPU:\n",
-              static_cast<long long>(solved.source.num_frames), solved.cfg.lines.size());
   const PhaseTime startup{empty.best_wall_s, empty.best_cpu_s};
-  const std::pair<const char*, const PhaseTime*> phases[] = {
-      {"start-up + exit (`bvhfit --version`, a process)", &startup},
-      {"read clip", &t_read}, {"source feet (the clip's core)", &t_source_feet}, {"read rig", &t_rig},
-      {"rig floor and mesh (the rig's core)", &t_rig_floor}, {"map", &t_map}, {"solve", &t_solve},
-      {"floor + feet + stride", &t_floor}, {"measure: prepare (beside floor + feet)", &t_prepare},
-      {"measure (beside the writer)", &t_measure}, {"apply", &t_apply},
-      {"write .glb", &t_write[0]}, {"write .bvh", &t_write[1]},
-      {"apply + write .glb (streamed, as the command)", &t_streamed[0]},
-      {"apply + write .bvh (streamed, as the command)", &t_streamed[1]}, {"summary", &t_summary}};
-  for (const auto& [name, t] : phases) std::printf("    %-48s %7.2f / %7.2f\n", name, 1e3 * t->wall_s, 1e3 * t->cpu_s);
-  // The command's schedule: the two reads side by side, then map and solve, then floor and
-  // feet beside the measure's preparation, then the measure beside the writer, then the
-  // summary. Wall: the longer of each side-by-side pair; CPU: everything.
-  const double reads_wall = std::max(t_read.wall_s + t_source_feet.wall_s, t_rig.wall_s + t_rig_floor.wall_s);
-  const double serial_wall = startup.wall_s + reads_wall + t_map.wall_s + t_solve.wall_s +
-                             std::max(t_floor.wall_s, t_prepare.wall_s) + t_summary.wall_s;
-  double cpu = startup.cpu_s;
-  for (const PhaseTime* t : {&t_read, &t_source_feet, &t_rig, &t_rig_floor, &t_map, &t_solve, &t_floor, &t_prepare,
-                             &t_measure, &t_summary}) {
-    cpu += t->cpu_s;
-  }
-  for (int k = 0; k < 2; ++k) {
-    const double wall = serial_wall + std::max(t_measure.wall_s, t_streamed[k].wall_s);
-    const double sum_cpu = cpu + t_streamed[k].cpu_s;
-    std::printf("    to %s: the phases as the command runs them %.1f ms wall / %.1f ms CPU; the whole command %.1f / "
-                "%.1f; outside the phases %+.1f / %+.1f\n",
-                exts[k], 1e3 * wall, 1e3 * sum_cpu, 1e3 * whole[k].best_wall_s, 1e3 * whole[k].best_cpu_s,
-                1e3 * (whole[k].best_wall_s - wall), 1e3 * (whole[k].best_cpu_s - sum_cpu));
-  }
-
-  double three_parse = 0, three_retarget = 0;
-  std::string why;
-  if (ThreeRetarget(source, target, solved, reps, scratch, &three_parse, &three_retarget, &why)) {
-    const double three = three_parse + three_retarget;
-    std::printf("  peer three.js retargetClip (Node, start-up excluded): parse %.3f s + retarget %.3f s = %.3f s; "
-                "three.js / bvhfit's whole command (wall): %.2f to .glb, %.2f to .bvh (over 1: bvhfit is faster)\n",
-                three_parse, three_retarget, three, three / whole[0].best_wall_s, three / whole[1].best_wall_s);
-    // retargetClip alone against apply alone (bvhfit-bench apply measures the latter).
-    std::printf("  retargetClip alone: %.3g bone-frames/s (%lld frames x %zu mapped bones / %.3f s)\n",
-                static_cast<double>(solved.source.num_frames) * solved.mapping.pairs.size() / three_retarget,
-                static_cast<long long>(solved.source.num_frames), solved.mapping.pairs.size(), three_retarget);
-  } else {
-    std::printf("  peer three.js retargetClip: not measured: %s\n", why.c_str());
-  }
+  PrintPhases(work, startup, t);
+  PrintSchedule(startup, t, whole);
+  PrintThreePeer(bench, work.solved, scratch, whole);
   return 0;
 }
 
