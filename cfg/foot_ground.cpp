@@ -32,9 +32,43 @@ Quat Flat(const Quat& now, const Quat& rest, const Vec3& up) {
 
 }  // namespace
 
+std::vector<int> BodyMoveNodes(const Skeleton& s, int translation_node) {
+  std::vector<int> out;
+  if (translation_node < 0 || translation_node >= s.size()) return out;
+  for (int j = 0; j < s.size(); ++j) {
+    const int p = s.parents[j];
+    const bool top_level_moving = p == kNoParent && j == translation_node;
+    const bool below_still_top = p != kNoParent && s.parents[p] == kNoParent && p != translation_node;
+    if (top_level_moving || below_still_top) out.push_back(j);
+  }
+  return out;
+}
+
+namespace {
+
+// Mesh vertices whose heaviest joint is `nodes` or below one of them.
+std::vector<int> VerticesUnder(const SkinnedMesh& mesh, const Skeleton& s, const std::vector<int>& nodes) {
+  std::vector<bool> in(s.size(), false);
+  for (int n : nodes) {
+    if (n >= 0 && n < s.size()) in[n] = true;
+  }
+  for (int j = 0; j < s.size(); ++j) {
+    if (s.parents[j] != kNoParent && in[s.parents[j]]) in[j] = true;  // parents come first
+  }
+  std::vector<int> out;
+  for (size_t v = 0; v < mesh.weights.size(); ++v) {
+    const int j = HeaviestJoint(mesh, static_cast<int>(v));
+    if (j >= 0 && j < s.size() && in[j]) out.push_back(static_cast<int>(v));
+  }
+  return out;
+}
+
+}  // namespace
+
 std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, std::shared_ptr<const SkinnedMesh> mesh,
                                                     const Vec3& up, double floor, double allowance,
-                                                    const std::vector<int>& foot_nodes) {
+                                                    const std::vector<int>& foot_nodes,
+                                                    const std::vector<int>& leg_nodes, int translation_node) {
   if (!mesh || !std::isfinite(floor)) return nullptr;
   auto g = std::make_shared<FootGround>();
   g->mesh = mesh;
@@ -48,29 +82,26 @@ std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, st
     for (int j = 0; j < skeleton.size(); ++j) {
       if (InSubtree(skeleton, j, node)) foot.subtree.push_back(j);  // index order: parents first
     }
-    for (size_t v = 0; v < mesh->weights.size(); ++v) {
-      int heaviest = -1;
-      float best = 0;
-      for (int k = 0; k < 4; ++k) {
-        if (mesh->weights[v][k] > best) best = mesh->weights[v][k], heaviest = mesh->joints[v][k];
-      }
-      if (heaviest >= 0 && heaviest < skeleton.size() && InSubtree(skeleton, heaviest, node)) {
-        foot.vertices.push_back(static_cast<int>(v));
-      }
-    }
+    foot.vertices = VerticesUnder(*mesh, skeleton, {node});
     if (foot.vertices.empty()) continue;
     foot.search = PrepareLowestVertexSearch(*mesh, &foot.vertices);
     g->feet.push_back(std::move(foot));
   }
-  if (g->feet.empty()) return nullptr;
+  g->leg_vertices = VerticesUnder(*mesh, skeleton, leg_nodes);
+  if (!g->leg_vertices.empty()) g->lifted = BodyMoveNodes(skeleton, translation_node);
+  if (!g->lifted.empty()) {
+    g->parents = skeleton.parents;
+    g->legs = PrepareLowestVertexSearch(*mesh, &g->leg_vertices);
+  }
+  if (g->feet.empty() && g->lifted.empty()) return nullptr;
   return g;
 }
 
-void GroundFeet(const FootGround& g, const Skeleton& skeleton, std::vector<Transform>* local) {
+void GroundFeet(const FootGround& g, const Skeleton& skeleton, std::vector<Transform>* local, double* lift_out) {
+  if (lift_out) *lift_out = 0.0;
   std::vector<Transform> world;
-  bool have_world = false;
+  LocalToWorld(skeleton, *local, &world);
   for (const GroundedFoot& foot : g.feet) {
-    if (!have_world) LocalToWorld(skeleton, *local, &world), have_world = true;
     if (LowestOfFoot(g, foot, world) >= g.lowest_allowed) continue;
     const int parent = skeleton.parents[foot.node];
     const Quat parent_world = parent == kNoParent ? Quat::Identity() : world[parent].rotation;
@@ -99,6 +130,17 @@ void GroundFeet(const FootGround& g, const Skeleton& skeleton, std::vector<Trans
     pose(hi, &world);
     (*local)[foot.node].rotation = (parent_world.conjugate() * world[foot.node].rotation).normalized();
   }
+  if (g.lifted.empty()) return;
+  // `world` holds the turned feet: the legs' lowest vertex as the output has it.
+  const double lowest = LowestSkinnedHeight(*g.mesh, g.legs, world, g.up);
+  if (!(lowest < g.lowest_allowed)) return;  // also NaN: nothing measurable to lift
+  const double lift = g.lowest_allowed - lowest;
+  const Vec3 offset_world = lift * g.up;
+  for (int j : g.lifted) {
+    const int p = g.parents[j];
+    (*local)[j].translation += p == kNoParent ? offset_world : Vec3((*local)[p].rotation.conjugate() * offset_world);
+  }
+  if (lift_out) *lift_out = lift;
 }
 
 }  // namespace bvhfit

@@ -12,6 +12,17 @@
 // smallest amount that brings them back up; its children turn with it. The ankle, the leg
 // and every other node stay as they are, so segment directions down to the ankle and the
 // root motion are untouched. Torque has no such rule: `classic` never grounds feet.
+//
+// Turning feet is not enough when the body itself stands lower for its legs than the
+// source's: the root height is corrected once, from the two rest poses (FloorFromOption),
+// which holds only while the legs have their rest shape. Knees bent in a clip's stance or a
+// kneel put a target whose thigh, shin and foot proportions differ from the source's (or
+// whose knee and shin have skin below the joints the source's floor is judged by) under
+// the floor while the source's knee or toes touch it (assimp's boxing kneel -> girl: 0.30
+// leg lengths). So after the feet are turned, a frame whose lowest leg vertex is still
+// below the allowed height lifts the whole body straight up by the shortfall (the nodes
+// the root path moves, so detached IK feet come along). A frame that is above it is left
+// exactly as it is: airborne frames stay airborne, standing ones keep their heights.
 #pragma once
 
 #include <memory>
@@ -36,18 +47,37 @@ struct FootGround {
   double lowest_allowed = 0.0;    // height along `up` a foot's vertices may reach
   std::vector<Transform> rest_world;
   std::vector<GroundedFoot> feet;
+  // The body lift (see above): the nodes that carry it (top-level moving nodes, as the root
+  // path's) and the search over the legs' vertices; no lift when `lifted` is empty.
+  std::vector<int> lifted;
+  std::vector<int> parents;             // the skeleton's, for the lifted nodes' frames
+  std::vector<int> leg_vertices;        // weighted most to a leg node or one below it
+  LowestVertexSearch legs;              // over `leg_vertices`
 };
 
 // The feet to ground: `foot_nodes` (the targets of the toes and feet roles, in the order they
 // are turned: toes before their foot), each with the vertices weighted most to it or below
 // it. `floor` is the height the feet stand on (ApplyOptions::floor_height), `allowance` how
 // far below it a foot may go before it is turned (target units). Feet without vertices are
-// dropped; returns null when none is left.
+// dropped. `leg_nodes` (the targets of the thigh, shin, foot and toes roles) and
+// `translation_node` (the root line's target, ApplyFrame's RootTranslationNode) set up the
+// body lift: the vertices weighted most to a leg node or below it; no lift when there are
+// none or translation_node is -1. Returns null when neither a foot nor the lift is left.
 std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, std::shared_ptr<const SkinnedMesh> mesh,
                                                     const Vec3& up, double floor, double allowance,
-                                                    const std::vector<int>& foot_nodes);
+                                                    const std::vector<int>& foot_nodes,
+                                                    const std::vector<int>& leg_nodes = {}, int translation_node = -1);
 
-// Grounds the feet of one frame of parent_from_joint locals (see above).
-void GroundFeet(const FootGround& ground, const Skeleton& skeleton, std::vector<Transform>* local);
+// The nodes a world-space move of the whole body goes through: the translation node when
+// it is top-level, else every child of a top-level node that is not itself moving (the
+// container's children: the hips and detached IK nodes). Their parents are top-level, so
+// their parents' local rotations are their world rotations.
+std::vector<int> BodyMoveNodes(const Skeleton& skeleton, int translation_node);
+
+// Grounds the feet of one frame of parent_from_joint locals, then lifts the body when its
+// legs are still below the allowed height (see above). `lift_out` (optional): the lift
+// applied along `up`, target units (0 when none).
+void GroundFeet(const FootGround& ground, const Skeleton& skeleton, std::vector<Transform>* local,
+                double* lift_out = nullptr);
 
 }  // namespace bvhfit

@@ -147,8 +147,10 @@ double SourceGroundHeight(const RawBvh& source, int source_root) {
 // Biovision's toeless ankles onto CesiumMan and RiggedFigure put those toes 0.09 leg lengths
 // under the floor). A foot whose toes are driven is aimed at the source's toes through them
 // and is left alone; its toes are turned. Toes first: a toe bent into the floor is turned
-// before its foot is.
-std::vector<int> DrivenTargetFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg) {
+// before its foot is. `leg_nodes` (optional): every target node a leg role (thigh, shin,
+// foot, toes) maps, whose skin the body lift keeps above the floor (cfg/foot_ground.h).
+std::vector<int> DrivenTargetFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg,
+                                  std::vector<int>* leg_nodes = nullptr) {
   Mapping mapping;
   std::vector<int> feet;
   if (!MapSkeletons(BvhSkeleton(source), rig.skeleton, MapOptions{}, &mapping).ok()) return feet;
@@ -165,6 +167,15 @@ std::vector<int> DrivenTargetFeet(const RawBvh& source, const Rig& rig, const Cf
     for (const BonePair& pair : mapping.pairs) {
       if (pair.role != role || pair.target < 0 || pair.target >= s.size()) continue;
       if (driven[pair.target] && !driven_below[pair.target]) feet.push_back(pair.target);
+    }
+  }
+  if (leg_nodes) {
+    for (const BonePair& pair : mapping.pairs) {
+      if (pair.target < 0 || pair.target >= s.size()) continue;
+      for (const char* role : {"LeftUpperLeg", "LeftLowerLeg", "LeftFoot", "LeftToes", "RightUpperLeg",
+                               "RightLowerLeg", "RightFoot", "RightToes"}) {
+        if (pair.role == role) leg_nodes->push_back(pair.target);
+      }
     }
   }
   return feet;
@@ -197,6 +208,86 @@ RigFloor PrepareRigFloor(const Rig& rig, bool with_mesh) {
   return out;
 }
 
+namespace {
+
+// The root line: the target node the root translation goes to and the source bone driving
+// it; false when the cfg has none (nothing to correct).
+bool FindRootLine(const RawBvh& source, const Rig& rig, const Cfg& cfg, const ApplyOptions& apply, int* target_root,
+                  int* source_root) {
+  *target_root = RootTranslationNode(source, cfg, apply);
+  *source_root = -1;
+  for (const CfgLine& line : cfg.lines) {
+    if (line.target == *target_root) *source_root = line.source;
+  }
+  return *target_root >= 0 && *target_root < rig.skeleton.size() && *source_root >= 0 &&
+         *source_root < source.num_joints();
+}
+
+// The rest-pose half of `--floor source`: each side's root height above its own floor.
+struct RootHeights {
+  double source = 0.0;  // h_s, source units (SourceRootAboveFloor)
+  double target = 0.0;  // h_t, target units (RestFloorHeight)
+  std::string source_pose, target_floor_what;
+};
+RootHeights MeasureRootHeights(const RawBvh& source, const Rig& rig, const RigFloor& rig_floor, int target_root,
+                               int source_root) {
+  RootHeights h;
+  double source_floor = 0.0;
+  h.source = SourceRootAboveFloor(source, rig, source_root, &h.source_pose, &source_floor);
+  h.target = RestWorld(rig.skeleton)[target_root].translation.dot(rig_floor.up) - rig_floor.rest_floor_height;
+  h.target_floor_what = rig_floor.rest_floor_what;
+  return h;
+}
+
+// Where the output stands: apply->floor_height (the source's ground, scaled) and the root
+// correction along the target's up. The root sits h_t above that ground when the source's
+// root sits h_s above its own. Not always the rest floor: a rig whose bind pose floats above
+// its node pose (raylib's girl: bind hips 1.24, node hips 0.62) has its rest floor up there.
+// A clip whose ground lies far from its world's origin plane (its root channels put the
+// hips at the origin and the feet a leg below it: MakeHuman's and MHX's Z-up rigs,
+// Biovision's debug.bvh) does not stand on that plane, and scaling its ground would put the
+// target a leg under its own floor (three.js: RobotExpressive's feet 0.95-0.99 leg lengths
+// below the rest floor while the summary, judged against that scaled ground, said -0.02).
+// Its ground is moved onto the target's floor plane instead (`*ground_off_origin`, `*ground`
+// in source units). A clip on its origin plane (every mocap clip we have: the median lowest
+// point within a tenth of a leg, hops included) keeps its exact heights.
+double PlaceOnSourceGround(const RawBvh& source, int source_root, const RootHeights& h, const Vec3& target_up,
+                           ApplyOptions* apply, bool* ground_off_origin, double* ground) {
+  double correction = h.target - apply->scale * h.source;
+  const double source_up_along_target = (apply->target_from_source_axes * Vec3::UnitY()).dot(target_up);
+  *ground = SourceGroundHeight(source, source_root);
+  apply->floor_height = apply->scale * *ground * source_up_along_target;
+  *ground_off_origin = std::isfinite(*ground) && std::abs(*ground) > kGroundOffOriginLeg * h.source;
+  if (*ground_off_origin) {
+    correction -= apply->floor_height;
+    apply->floor_height = 0.0;
+  }
+  apply->root_offset = correction * target_up;
+  return correction;
+}
+
+// A rig with a skinned mesh gets its feet kept above the floor and its body lifted where
+// its legs would still go below it (cfg/foot_ground.h); returns what was done. The lower of
+// the two floors: the ground estimate is a median of the source's lowest points and can sit
+// a few hundredths of a leg above where the lift put the feet (CMU 01_01 -> CesiumMan);
+// turning feet that stand on their rest floor would bend aimed toes away from the source's.
+std::string GroundFeetOnFloor(const RawBvh& source, const Rig& rig, const Cfg& cfg, const RigFloor& rig_floor,
+                              int target_root, double h_target, ApplyOptions* apply) {
+  if (apply->classic) return "feet: not grounded (--classic)";
+  if (rig.format != "gltf" || rig.skin < 0 || !rig_floor.mesh) return "feet: not grounded (no skinned mesh)";
+  std::vector<int> leg_nodes;
+  const std::vector<int> feet = DrivenTargetFeet(source, rig, cfg, &leg_nodes);
+  apply->feet = PrepareFootGround(rig.skeleton, rig_floor.mesh, rig_floor.up,
+                                  std::min(apply->floor_height, rig_floor.mesh_rest_floor),
+                                  kFootGroundAllowanceLeg * h_target, feet, leg_nodes, target_root);
+  if (!apply->feet) return "feet: not grounded (no foot or leg with skinned vertices)";
+  return fmt::format("feet kept within {:.2f} leg lengths of the floor (turned toward flat about the ankle{})",
+                     kFootGroundAllowanceLeg,
+                     apply->feet->lifted.empty() ? "" : "; the body lifted in frames whose legs are still below it");
+}
+
+}  // namespace
+
 Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                        ApplyOptions* apply, std::string* note, const RigFloor* rig_floor) {
   apply->root_offset = Vec3::Zero();
@@ -207,77 +298,32 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
     return Status::Ok();
   }
   if (floor != "source") return Status::Error(fmt::format("--floor {}: expected source or none", floor));
-  const int target_root = RootTranslationNode(source, cfg, *apply);
-  int source_root = -1;
-  for (const CfgLine& line : cfg.lines) {
-    if (line.target == target_root) source_root = line.source;
-  }
-  if (target_root < 0 || target_root >= rig.skeleton.size() || source_root < 0 || source_root >= source.num_joints()) {
+  int target_root = -1, source_root = -1;
+  if (!FindRootLine(source, rig, cfg, *apply, &target_root, &source_root)) {
     if (note) *note = "--floor source: no root line, nothing to correct";
     return Status::Ok();
   }
-  std::string pose, floor_what;
-  double source_floor = 0.0;
-  const double h_source = SourceRootAboveFloor(source, rig, source_root, &pose, &source_floor);
   // Without a prepared one, the mesh only where the feet are grounded (not --classic).
   const RigFloor prepared = rig_floor ? RigFloor() : PrepareRigFloor(rig, !apply->classic);
   const RigFloor& rig_only = rig_floor ? *rig_floor : prepared;
-  const Vec3 target_up = rig_only.up;
-  floor_what = rig_only.rest_floor_what;
-  const double h_target = RestWorld(rig.skeleton)[target_root].translation.dot(target_up) - rig_only.rest_floor_height;
-  if (!std::isfinite(h_source) || !std::isfinite(h_target)) {
+  const RootHeights h = MeasureRootHeights(source, rig, rig_only, target_root, source_root);
+  if (!std::isfinite(h.source) || !std::isfinite(h.target)) {
     if (note) *note = "--floor source: a floor could not be measured; the plain scaled root";
     return Status::Ok();
   }
-  double correction = h_target - apply->scale * h_source;
-  // Where the output's feet stand: the source's ground, scaled (the root sits h_target above
-  // it when the source's root sits h_source above its ground). Not always the rest floor: a
-  // rig whose bind pose floats above its node pose (raylib's girl: bind hips 1.24, node hips
-  // 0.62) has its rest floor up there.
-  (void)source_floor;
-  const double source_up_along_target = (apply->target_from_source_axes * Vec3::UnitY()).dot(target_up);
-  const double ground = SourceGroundHeight(source, source_root);
-  apply->floor_height = apply->scale * ground * source_up_along_target;
-  // A clip whose ground lies far from its world's origin plane (its root channels put the
-  // hips at the origin and the feet a leg below it: MakeHuman's and MHX's Z-up rigs,
-  // Biovision's debug.bvh) does not stand on that plane, and scaling its ground would put
-  // the target a leg under its own floor (three.js: RobotExpressive's feet 0.95-0.99 leg
-  // lengths below the rest floor while the summary, judged against that scaled ground,
-  // said -0.02). Its ground is moved onto the target's floor plane instead. A clip on its
-  // origin plane (every mocap clip we have: the median lowest point within a tenth of a
-  // leg, hops included) keeps its exact heights.
-  const bool ground_off_origin = std::isfinite(ground) && std::abs(ground) > kGroundOffOriginLeg * h_source;
-  if (ground_off_origin) {
-    correction -= apply->floor_height;
-    apply->floor_height = 0.0;
-  }
-  apply->root_offset = correction * target_up;
-  // Feet: a rig with a skinned mesh gets its feet kept above the floor (cfg/foot_ground.h).
-  std::string feet_note = "feet: not grounded (no skinned mesh)";
-  if (rig.format == "gltf" && rig.skin >= 0 && !apply->classic) {
-    if (rig_only.mesh) {
-      // The lower of the two floors: the ground estimate is a median of the source's lowest
-      // points and can sit a few hundredths of a leg above where the lift put the feet
-      // (CMU 01_01 -> CesiumMan); turning feet that stand on their rest floor would bend
-      // aimed toes away from the source's.
-      const double rest_floor = rig_only.mesh_rest_floor;
-      apply->feet = PrepareFootGround(rig.skeleton, rig_only.mesh, target_up, std::min(apply->floor_height, rest_floor),
-                                      kFootGroundAllowanceLeg * h_target, DrivenTargetFeet(source, rig, cfg));
-      feet_note = apply->feet ? fmt::format("feet kept within {:.2f} leg lengths of the floor (turned toward flat "
-                                            "about the ankle)", kFootGroundAllowanceLeg)
-                              : "feet: not grounded (no foot with skinned vertices)";
-    }
-  } else if (apply->classic) {
-    feet_note = "feet: not grounded (--classic)";
-  }
+  bool ground_off_origin = false;
+  double ground = 0.0;
+  const double correction = PlaceOnSourceGround(source, source_root, h, rig_only.up, apply, &ground_off_origin, &ground);
+  const std::string feet_note = GroundFeetOnFloor(source, rig, cfg, rig_only, target_root, h.target, apply);
   if (note) {
     *note = fmt::format("--floor source: target '{}' {:.6g} above its floor ({}), source '{}' {:.6g} x scale {:.6g} = "
                         "{:.6g} above its floor ({}); root moved {:+.6g} along the target's up",
-                        rig.skeleton.names[target_root], h_target, floor_what, source.joints[source_root].name,
-                        h_source, apply->scale, apply->scale * h_source, pose, correction);
+                        rig.skeleton.names[target_root], h.target, h.target_floor_what,
+                        source.joints[source_root].name, h.source, apply->scale, apply->scale * h.source,
+                        h.source_pose, correction);
     if (ground_off_origin) {
       *note += fmt::format(" (with the source's ground, {:.6g} from its origin plane: {:.2f} of its leg, onto the "
-                           "target's floor)", ground, ground / h_source);
+                           "target's floor)", ground, ground / h.source);
     }
     *note += "; " + feet_note;
   }
