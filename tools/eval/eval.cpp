@@ -19,6 +19,9 @@
 // tail, hips and chest by their body frame), plus the hips rotation change against the
 // source's; the 12-pair average of the issue's anchor; bones without a tail are listed.
 // Goal: every pair mean < 2 and p95 < 8 degrees, 12-pair average < 1, hips within 5.
+// The floor column and line are of the file `retarget` writes with its defaults (what
+// three.js's check loads: source pose rest, floor, feet follow and stride), the lowest leg
+// vertex through the skin; goal: never more than 0.07 leg lengths below the floor.
 //
 // --feet: the goal benchmarks of issues 13 and 20 instead, on the same 5x5 real pairs,
 // each run three ways (floor source, the default `--stride feet`, cfg/root_path.h):
@@ -49,6 +52,7 @@
 #include "src/bvh.h"
 #include "src/rig.h"
 #include "tools/app/app.h"
+#include "tools/app/app_apply.h"
 #include "tools/app/app_feet.h"
 #include "tools/app/app_solve.h"
 
@@ -355,6 +359,49 @@ struct RealResult {
   std::string error;
 };
 
+// The floor figures of `stats` (BoneMeasureStats::floor_*, source_floor_min_leg) replaced
+// by those of the motion `retarget` writes with its defaults (source pose rest, --floor
+// source, --feet follow, --stride feet): the file three.js's check loads. The direction
+// figures stay those of the rotations as retargeted above. Judging the floor of another
+// motion (eval's --source-pose auto solve, no stride, no follow) put Bandai -> Wizard 0.24
+// leg lengths under the floor while the written file stood on it (three.js +0.00).
+void MeasureWrittenFloor(const std::string& source_path, const std::string& rig_path, std::int64_t max_frames,
+                         BoneMeasureStats* stats, std::string* error) {
+  app::SolveArgs args;  // retarget's defaults
+  args.source = source_path;
+  args.target = rig_path;
+  app::SolvedPair solved;
+  if (Status s = app::LoadAndSolve(args, &solved); !s) {
+    *error = s.message();
+    return;
+  }
+  ApplyOptions apply;
+  apply.target_from_source_axes = solved.options.target_from_source_axes;
+  apply.scale = solved.options.scale;
+  if (Status s = app::ChooseFloorAndFeet("source", false, "", "keep", "", "out.glb", solved.source, solved.rig,
+                                         solved.cfg, &apply);
+      !s) {
+    *error = s.message();
+    return;
+  }
+  const std::int64_t step = std::max<std::int64_t>(1, solved.source.num_frames / std::max<std::int64_t>(1, max_frames));
+  BoneMeasureStats written;
+  if (Status s = MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, app::MeasuredPairs(solved.mapping),
+                                 solved.report.reference_frame, step, &written);
+      !s) {
+    *error = s.message();
+    return;
+  }
+  stats->floor_min_leg = written.floor_min_leg;
+  stats->floor_mean_leg = written.floor_mean_leg;
+  stats->floor_worst_frame = written.floor_worst_frame;
+  stats->floor_worst_joint = written.floor_worst_joint;
+  stats->floor_how = written.floor_how;
+  stats->floor_any_min_leg = written.floor_any_min_leg;
+  stats->floor_any_worst_joint = written.floor_any_worst_joint;
+  stats->source_floor_min_leg = written.source_floor_min_leg;
+}
+
 RealResult RunReal(const std::string& source_path, const std::string& rig_path, std::int64_t max_frames) {
   RealResult result;
   result.clip = source_path.substr(source_path.find_last_of('/') + 1);
@@ -372,7 +419,6 @@ RealResult RunReal(const std::string& source_path, const std::string& rig_path, 
   ApplyOptions apply;
   apply.target_from_source_axes = solved.options.target_from_source_axes;
   apply.scale = solved.options.scale;
-  // The floor lift bvhfit's output gets by default, so the lowest-vertex figure is the output's.
   if (Status s = app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &apply); !s) {
     result.error = s.message();
     return result;
@@ -382,7 +428,9 @@ RealResult RunReal(const std::string& source_path, const std::string& rig_path, 
                                  solved.report.reference_frame, step, &result.stats);
       !s) {
     result.error = s.message();
+    return result;
   }
+  MeasureWrittenFloor(source_path, rig_path, max_frames, &result.stats, &result.error);
   return result;
 }
 
