@@ -162,6 +162,32 @@ TEST(FloorLift, ARootLoweredUnderTheFloorIsLiftedBackOntoIt) {
   EXPECT_LT(lifted.floor_min_leg, 0.0) << "lifted onto the allowed height, not above the floor";
 }
 
+// Two measures of one file must not disagree: three.js's check judges the lowest leg vertex
+// against the rest floor; bvhfit's figure judged it against the scaled source ground, which
+// sits above the rest floor for Daz 02_02 and Biovision 10_01 (the feet are kept on the lower
+// of the two): 10 of the 25 pairs read under the goal while three.js put every one within it.
+// It judges against the floor the feet are kept on, the same figure as against the rest floor
+// wherever the ground lies above it.
+TEST(FloorMeasure, JudgesAgainstTheFloorTheFeetAreKeptOn) {
+  for (const char* clip : {data::kDaz, "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh"}) {
+    SCOPED_TRACE(clip);
+    const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(clip), SharedDataset(data::kRobot));
+    const ApplyOptions grounded = Grounded(solved);
+    const app::RigFloor rig_floor = app::PrepareRigFloor(solved.rig);
+    ASSERT_TRUE(rig_floor.mesh != nullptr);
+    const double leg = EstimateLegLength(solved.rig.skeleton, rig_floor.up);
+    ASSERT_GT(grounded.floor_height, rig_floor.mesh_rest_floor + 0.02 * leg) << "the ground above the rest floor";
+    ApplyOptions against_rest = grounded;
+    against_rest.floor_height = std::numeric_limits<double>::quiet_NaN();
+    const BoneMeasureStats placed = Measure(solved, grounded, 4), rest = Measure(solved, against_rest, 4);
+    std::printf("  %s -> robot: ground %.3f above the rest floor; lowest leg vertex %.3f (%s)\n", clip,
+                (grounded.floor_height - rig_floor.mesh_rest_floor) / leg, placed.floor_min_leg, placed.floor_how.c_str());
+    EXPECT_EQ(placed.floor_min_leg, rest.floor_min_leg);
+    EXPECT_EQ(placed.floor_mean_leg, rest.floor_mean_leg);
+    EXPECT_GE(placed.floor_min_leg, -0.07);
+  }
+}
+
 TEST(FloorLift, FloorNoneAndClassicKeepThePlainScaledRoot) {
   const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(kBoxing), SharedDataset(kGirl));
   ApplyOptions none;
