@@ -201,6 +201,40 @@ TEST_F(ThreeClient, ToelessBiovisionFeetStayOnTheFloor) {
   }
 }
 
+// Legs whose shape differs from the rig's rest legs (issue 13): assimp's boxing clip kneels
+// (knee and toes on its floor) and stands on bent knees; a human clip stands the Fox up on
+// legs of quite other proportions. The root height corrected from the rest poses alone put
+// the legs under the floor (three.js: boxing -> girl -0.30, Daz 02_02 / boxing -> Fox -0.34 /
+// -0.48 leg lengths); the body is lifted in such frames (cfg/foot_ground.h). The floor goal,
+// and the segment goal for the girl.
+TEST_F(ThreeClient, BentAndKneelingLegsStandOnTheFloor) {
+  const std::string boxing = SharedDataset("bvh/assimp_boxing/Boxing_Toes.bvh");
+  const std::string fox = SharedDataset(testing::data::kFox);
+  const struct {
+    std::string source, rig;
+    bool humanoid;  // the Fox is not: `map` exits 1 (its pairs are guesses, still retarget's)
+  } pairs[] = {{boxing, SharedDataset(kGirl), true}, {boxing, fox, false},
+               {SharedDataset("bvh/makehuman_cmu/02_02_cmu_daz.bvh"), fox, false}};
+  for (const auto& pair : pairs) {
+    SCOPED_TRACE(pair.source + " -> " + pair.rig);
+    const std::string glb = dir_.File("bent" + std::to_string(count_++) + ".glb");
+    const testing::CliResult out = RunCli({"retarget", pair.source, pair.rig, "-o", glb});
+    ASSERT_EQ(out.exit_code, 0) << out.err;
+    const testing::CliResult map = RunCli({"map", pair.source, pair.rig, "--json"});
+    EXPECT_EQ(map.exit_code, pair.humanoid ? 0 : 1) << map.err;
+    const std::string map_file = dir_.File("bent" + std::to_string(count_++) + ".map.json");
+    testing::WriteFile(map_file, map.out);
+    const CheckResult r = Check(pair.source, glb, map_file);
+    ASSERT_TRUE(r.json.is_object() && r.json.contains("floor") && r.json["floor"].contains("legs_min_leg")) << r.log;
+    if (pair.humanoid) ExpectPairs(r, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
+    const nlohmann::json& floor = r.json["floor"];
+    std::printf("  lowest leg vertex %.3f leg lengths (%s, mean %.3f), source's own %.3f\n",
+                floor["legs_min_leg"].get<double>(), floor.value("legs_worst_node", std::string("?")).c_str(),
+                floor["mean_leg"].get<double>(), floor.value("source_min_leg", 0.0));
+    EXPECT_GE(floor["legs_min_leg"].get<double>(), kFloorGoalLeg);
+  }
+}
+
 // RobotExpressive x Biovision 10_01: both feet planted for 4 s while the pelvis winds up.
 // Following them without a limit turned the thighs up to 18 deg (segment mean 4.31 / 3.37,
 // p95 12.86 / 10.58); follow's direction budget (cfg/foot_plant.h) holds them within 2.25
