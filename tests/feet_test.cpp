@@ -11,6 +11,7 @@
 
 #include "cfg/apply.h"
 #include "cfg/foot_measure.h"
+#include "cfg/foot_ground.h"
 #include "cfg/foot_plant.h"
 #include "cfg/root_motion.h"
 #include "cfg/root_path.h"
@@ -580,6 +581,15 @@ TEST(FootPlanReal, SunkenFeetLiftTheBodyInsteadOfBendingTheLegs) {
   Planted p;
   PlantOn(kBandaiWalk, "gltf/quaternius_cc0/Wizard.glb", &p, "auto");  // as bvhfit-eval solves it
   if (HasFatalFailure()) return;
+  // --floor source's body lift (cfg/foot_ground.h) now stands this pair on the floor before
+  // plant runs; the sunken case plant must handle is made by turning that lift off.
+  ASSERT_NE(p.plain.feet, nullptr);
+  auto unlifted = std::make_shared<FootGround>(*p.plain.feet);
+  unlifted->lifted.clear();
+  p.plain.feet = unlifted;
+  p.planted = p.plain;
+  ASSERT_TRUE(app::FeetFromOptions("plant", "keep", false, "out.glb", p.solved.source, p.solved.rig, p.solved.cfg,
+                                   &p.planted, &p.feet).ok());
   const app::SolvedPair& s = p.solved;
   ApplyOptions strided = p.plain;
   app::FeetSetup feet;
