@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "cfg/foot_ground.h"
 #include "src/rig_measure.h"
 #include "src/skinned_mesh.h"
 
@@ -459,14 +460,14 @@ TargetFloor PrepareTargetFloor(const Rig& target, int hips_target, const std::ve
 
 // The floor the output stands on when --floor source placed it (ApplyOptions::floor_height):
 // the rest floor of a rig whose bind pose floats above its node pose is not the ground.
-// The lower of the two, as the feet are kept on (tools/app FloorFromOption): the scaled
-// source ground can sit 0.06-0.08 leg lengths above the rest floor (Daz 02_02, Biovision
-// 10_01), and judging against it put 10 of the 25 pairs under the goal while three.js,
-// judging the same file against the rest floor, put every one within it.
+// The floor the feet are kept on (cfg/foot_ground.h KeptFloorHeight): the scaled source
+// ground can sit 0.06-0.08 leg lengths above the rest floor (Daz 02_02, Biovision 10_01),
+// and judging against it put 10 of the 25 pairs under the goal while three.js, judging the
+// same file against the rest floor, put every one within it.
 void PlaceTargetFloor(double floor_height, TargetFloor* f) {
   if (!f->ok) return;
   const bool placed = std::isfinite(floor_height);
-  if (placed) f->rest_floor = std::min(floor_height, f->rest_floor);
+  if (placed) f->rest_floor = KeptFloorHeight(floor_height, f->rest_floor, f->leg);
   f->how = fmt::format("lowest of {} leg vertices ({} skinned in all) vs {}, in leg lengths ({} node {:.4g} above the "
                        "rest floor)",
                        f->leg_vertices.size(), f->mesh->bind_positions.size(),

@@ -32,6 +32,15 @@ Quat Flat(const Quat& now, const Quat& rest, const Vec3& up) {
 
 }  // namespace
 
+double KeptFloorHeight(double placed, double rest_floor, double leg) {
+  if (!std::isfinite(placed)) return rest_floor;
+  if (!std::isfinite(rest_floor)) return placed;
+  // Half a leg: a rest pose that stands does so within a few hundredths of a leg of the
+  // ground the output is placed on; one that floats is a whole leg off.
+  if (std::abs(placed - rest_floor) <= 0.5 * std::abs(leg)) return rest_floor;
+  return std::min(placed, rest_floor);
+}
+
 std::vector<int> BodyMoveNodes(const Skeleton& s, int translation_node) {
   std::vector<int> out;
   if (translation_node < 0 || translation_node >= s.size()) return out;

@@ -74,6 +74,18 @@ std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, st
 // their parents' local rotations are their world rotations.
 std::vector<int> BodyMoveNodes(const Skeleton& skeleton, int translation_node);
 
+// The floor a `--floor source` output's feet are kept on and its floor figure is judged
+// against (cfg/bone_measure.h), target units along up: the rest floor (the lowest skinned
+// vertex at rest, what a viewer loading the rig shows as its ground: three.js's check judges
+// against it), unless the ground the output was placed on (`placed`, ApplyOptions::
+// floor_height) lies more than half a leg from it: then the rest pose does not stand on the
+// ground (raylib's girl: a bind pose floating a whole leg above its node pose) and the lower
+// of the two is taken. `placed` NaN: the rest floor. Judged against a scaled source ground
+// that lies below the rest floor, legs standing that far under the floor a viewer shows
+// would read as standing on it; above it (Daz 02_02, Biovision 10_01: 0.08 leg lengths),
+// feet on the rest floor read as sunk.
+double KeptFloorHeight(double placed, double rest_floor, double leg);
+
 // Grounds the feet of one frame of parent_from_joint locals, then lifts the body when its
 // legs are still below the allowed height (see above). `lift_out` (optional): the lift
 // applied along `up`, target units (0 when none).

@@ -188,6 +188,26 @@ TEST(FloorMeasure, JudgesAgainstTheFloorTheFeetAreKeptOn) {
   }
 }
 
+// The floor kept and judged (KeptFloorHeight): the rest floor while the placed ground is
+// within half a leg of it, on either side; a rest pose floating a whole leg above the ground
+// (raylib's girl, bind over node pose) gives the lower of the two.
+TEST(FloorMeasure, KeptFloorIsTheRestFloorUnlessTheRestPoseFloats) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(KeptFloorHeight(0.08, 0.0, 1.0), 0.0);   // ground above the rest floor
+  EXPECT_EQ(KeptFloorHeight(-0.04, 0.0, 1.0), 0.0);  // ground below it
+  EXPECT_EQ(KeptFloorHeight(nan, 0.25, 1.0), 0.25);  // nothing placed
+  EXPECT_EQ(KeptFloorHeight(0.0, 0.62, 0.62), 0.0);  // the girl: the rest pose floats
+  // The measure judges a lowered placed ground against the rest floor as well.
+  const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(data::kDaz), SharedDataset(data::kRobot));
+  const ApplyOptions grounded = Grounded(solved);
+  const app::RigFloor rig_floor = app::PrepareRigFloor(solved.rig);
+  const double leg = EstimateLegLength(solved.rig.skeleton, rig_floor.up);
+  ApplyOptions below = grounded, against_rest = grounded;
+  below.floor_height = rig_floor.mesh_rest_floor - 0.05 * leg;
+  against_rest.floor_height = nan;
+  EXPECT_EQ(Measure(solved, below, 8).floor_min_leg, Measure(solved, against_rest, 8).floor_min_leg);
+}
+
 TEST(FloorLift, FloorNoneAndClassicKeepThePlainScaledRoot) {
   const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(kBoxing), SharedDataset(kGirl));
   ApplyOptions none;

@@ -267,10 +267,11 @@ double PlaceOnSourceGround(const RawBvh& source, int source_root, const RootHeig
 }
 
 // A rig with a skinned mesh gets its feet kept above the floor and its body lifted where
-// its legs would still go below it (cfg/foot_ground.h); returns what was done. The lower of
-// the two floors: the ground estimate is a median of the source's lowest points and can sit
-// a few hundredths of a leg above where the lift put the feet (CMU 01_01 -> CesiumMan);
-// turning feet that stand on their rest floor would bend aimed toes away from the source's.
+// its legs would still go below it (cfg/foot_ground.h); returns what was done. On the rest
+// floor (KeptFloorHeight): the ground estimate is a median of the source's lowest points and
+// can sit a few hundredths of a leg above where the lift put the feet (CMU 01_01 ->
+// CesiumMan), where turning feet that stand on their rest floor would bend aimed toes away
+// from the source's, or below it, where the legs would stand under the floor a viewer shows.
 std::string GroundFeetOnFloor(const RawBvh& source, const Rig& rig, const Cfg& cfg, const RigFloor& rig_floor,
                               int target_root, double h_target, ApplyOptions* apply) {
   if (apply->classic) return "feet: not grounded (--classic)";
@@ -278,7 +279,7 @@ std::string GroundFeetOnFloor(const RawBvh& source, const Rig& rig, const Cfg& c
   std::vector<int> leg_nodes;
   const std::vector<int> feet = DrivenTargetFeet(source, rig, cfg, &leg_nodes);
   apply->feet = PrepareFootGround(rig.skeleton, rig_floor.mesh, rig_floor.up,
-                                  std::min(apply->floor_height, rig_floor.mesh_rest_floor),
+                                  KeptFloorHeight(apply->floor_height, rig_floor.mesh_rest_floor, h_target),
                                   kFootGroundAllowanceLeg * h_target, feet, leg_nodes, target_root);
   if (!apply->feet) return "feet: not grounded (no foot or leg with skinned vertices)";
   return fmt::format("feet kept within {:.2f} leg lengths of the floor (turned toward flat about the ankle{})",
