@@ -19,6 +19,7 @@
 // Torque's C, x,y,z -> -x,z,y, back into the source's frame: -90 then 180). --upright Hips:Neck also reports
 // the angle from +Y of the target nodes the map gives those roles (lying: ~90). Prints one JSON object:
 // {"pairs":[{"source":..,"target":..,"mean":..,"p95":..,"max":..}],"skipped":[{"target":..,"why":..}],"mean":..,
+//  "pair":{"mean":..,"p95":..,"max":..,"samples":N},
 //  "upright":{"mean":..,"max":..},"floor":{"min_leg":..,"mean_leg":..,"rest_floor":..,"leg":..,"worst_time":..,
 //  "worst_node":..,"legs_min_leg":..,"legs_worst_time":..,"legs_worst_node":..,"source_min_leg":..},"times":N}
 // floor.min_leg / mean_leg: per sampled time the lowest skinned vertex minus its height
@@ -254,6 +255,11 @@ async function main() {
     sum += st.mean;
   }
   out.mean = out.pairs.length ? sum / out.pairs.length : null;
+  // Issue 13's goal is per clip x rig pair: mean and p95 over every sample of every
+  // measured segment of the run together ("pairs" above are per segment). Absent when
+  // no segment was measured.
+  const pooled = segments.filter((s) => !s.skip).flatMap((s) => s.angles);
+  if (pooled.length) out.pair = { ...stats(pooled), samples: pooled.length };
   if (upright.length) out.upright = stats(upright);
   if (floors.length) {
     out.floor = { min_leg: Math.min(...floors), mean_leg: floors.reduce((a, v) => a + v, 0) / floors.length,
