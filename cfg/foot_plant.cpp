@@ -9,6 +9,25 @@
 #include "src/rig_measure.h"
 
 namespace bvhfit {
+
+// Chosen on the 25 real pairs (5 rigs x 5 clips), three.js measuring at 40 times. The pair
+// that binds is RobotExpressive x Biovision 10_01: both feet planted for 4 s while the
+// pelvis winds up, on hips 5-6x wider (per leg length) than the scaled source's, so the
+// feet need corrections up to 0.16 leg lengths. The pelvis turn first: the goal allows the
+// hips' rotation change 5 deg from the source's, and the turn is measured from the first
+// frame, so two budgets of it must fit: 2 (slide 2.56x -> 2.21x the source's at a leg budget
+// of 2.25, 3 / 4: 2.06x / 1.94x). The legs then need ~12: leg budget 2.25 / 4 / 6 / 10 / 12 /
+// unlimited -> slide 2.21 / 1.86 / 1.61 / 1.29 / 1.15 / 1.00x (retarget's summary). Issue
+// 13's goal per pair (pooled over its segments) holds there with room (mean 0.65, p95 4.03
+// deg), but that pair's thighs are then off more than the rest (segment mean 3.18, p95
+// 10.98); every other pair's worst segment stays under 1 (mean) and 3.7 (p95), lower than
+// with the 2.25 budget alone, since the turn leaves the legs less to do. bvhfit-eval --feet
+// with both: every pair's slide 0.95-1.15x the source's (RobotExpressive x CMU 01_01 1.00,
+// x Biovision 10_01 1.15), hips change vs the source's at most 3.87 deg (girl x CMU 01_01),
+// no knee flips.
+const double kFollowDirectionBudgetDeg = 12.0;
+const double kFollowPelvisTurnBudgetDeg = 2.0;
+
 namespace {
 
 // Signed angle (radians) turning direction a into b about unit axis n (a, b perpendicular to n).
@@ -72,6 +91,8 @@ struct PlanScratch {
   std::vector<Transform> world;
   std::vector<LegState> state;
   std::vector<char> dirty;
+  std::vector<Vec3> lever, correction, ankle;  // per leg, for the pelvis turn
+  std::vector<double> weight;
 };
 
 // Per thread and kept: ApplyFootPlan runs on every frame of every writer and API call,
@@ -87,6 +108,10 @@ void ReserveScratch(int nodes, size_t legs) {
   s.world.reserve(static_cast<size_t>(nodes));
   s.dirty.reserve(static_cast<size_t>(nodes));
   s.state.reserve(legs);
+  s.lever.reserve(legs);
+  s.correction.reserve(legs);
+  s.ankle.reserve(legs);
+  s.weight.reserve(legs);
 }
 
 }  // namespace
@@ -225,6 +250,34 @@ void FollowContacts(const RawBvh& source, const Rig& target, const Cfg& cfg, con
 
 }  // namespace
 
+namespace {
+
+// The nearest node above every leg's upper node (the pelvis the legs hang from), -1 if none.
+int CommonAncestor(const Skeleton& rig, const std::vector<PlantedLeg>& legs) {
+  for (int a = rig.parents[legs.front().chain.upper]; a != kNoParent; a = rig.parents[a]) {
+    bool all = true;
+    for (const PlantedLeg& leg : legs) all = all && IsBelow(rig, leg.chain.upper, a);
+    if (all) return a;
+  }
+  return -1;
+}
+
+}  // namespace
+
+double PelvisTurnRad(const std::vector<Vec3>& lever_world, const std::vector<Vec3>& correction_world,
+                     const std::vector<double>& weight, const Vec3& up, double budget_rad) {
+  if (!(budget_rad > 0.0)) return 0.0;
+  double along = 0.0, levers = 0.0;
+  for (size_t i = 0; i < lever_world.size(); ++i) {
+    // A turn by a small angle moves the hip (and a leg keeping its direction) by angle * up x lever.
+    const Vec3 tangent = up.cross(Horizontal(lever_world[i], up));
+    along += weight[i] * correction_world[i].dot(tangent);
+    levers += tangent.squaredNorm();
+  }
+  if (!(levers > 0.0)) return 0.0;
+  return budget_rad * std::tanh(along / levers / budget_rad);
+}
+
 Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                      const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& target_up,
                      double target_floor_height, const FootPlantOptions& options, FootPlan* out) {
@@ -289,6 +342,10 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
       leg.raise.push_back(raise);
     }
     out->legs.push_back(std::move(leg));
+  }
+  if (follow && out->legs.size() >= 2 && options.pelvis_turn_budget_deg > 0.0) {
+    out->pelvis = CommonAncestor(rig, out->legs);
+    if (out->pelvis >= 0) out->pelvis_turn_budget_rad = DegToRad(options.pelvis_turn_budget_deg);
   }
   ReserveScratch(rig.size(), out->legs.size());
   return Status::Ok();
@@ -391,6 +448,51 @@ bool NoContactNear(const FootPlan& plan, std::int64_t frame) {
   return true;
 }
 
+// kFollow: turns plan.pelvis about up (PelvisTurnRad on the goals in scratch->state, made
+// before the turn), its children keeping their world rotations; a leg's goal then moves
+// with its ankle by 1 - its weight (a free leg's stays where the turn carries it, a
+// planted one's stays put), so goals stay continuous across the blends. Whether it turned.
+bool TurnPelvis(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* local,
+                std::vector<Transform>* world, PlanScratch* scratch) {
+  if (plan.pelvis < 0 || !(plan.pelvis_turn_budget_rad > 0.0)) return false;
+  const size_t legs = plan.legs.size();
+  scratch->lever.assign(legs, Vec3::Zero());
+  scratch->correction.assign(legs, Vec3::Zero());
+  scratch->weight.assign(legs, 0.0);
+  scratch->ankle.assign(legs, Vec3::Zero());
+  const Vec3 origin = (*world)[plan.pelvis].translation;
+  bool needed = false;
+  for (size_t i = 0; i < legs; ++i) {
+    const PlantedLeg& leg = plan.legs[i];
+    const LegState& s = scratch->state[i];
+    int contact = -1;
+    scratch->weight[i] = PlantWeight(leg, plan.blend_frames, frame, &contact);
+    scratch->lever[i] = (*world)[leg.chain.upper].translation - origin;
+    scratch->ankle[i] = (*world)[leg.chain.lower].Apply(s.effector_in_shin);
+    scratch->correction[i] = Horizontal(s.goal - scratch->ankle[i], plan.up);
+    needed = needed || scratch->correction[i].norm() > plan.min_correction;
+  }
+  if (!needed) return false;  // a rig that already follows is left bit for bit
+  const double angle = PelvisTurnRad(scratch->lever, scratch->correction, scratch->weight, plan.up,
+                                     plan.pelvis_turn_budget_rad);
+  if (angle == 0.0) return false;
+  const Quat turn(Eigen::AngleAxisd(angle, plan.up));
+  const int pelvis = plan.pelvis;
+  const Quat pelvis_world = (turn * (*world)[pelvis].rotation).normalized();
+  (*local)[pelvis].rotation = (ParentWorldRotation(rig, *world, pelvis).conjugate() * pelvis_world).normalized();
+  for (int j = pelvis + 1; j < rig.size(); ++j) {
+    if (rig.parents[j] != pelvis) continue;
+    (*local)[j].rotation = (pelvis_world.conjugate() * (*world)[j].rotation).normalized();
+  }
+  RefreshSubtree(rig, *local, pelvis, world, &scratch->dirty);
+  for (size_t i = 0; i < legs; ++i) {
+    LegState& s = scratch->state[i];
+    const Vec3 ankle = (*world)[plan.legs[i].chain.lower].Apply(s.effector_in_shin);
+    s.goal += (1.0 - scratch->weight[i]) * (ankle - scratch->ankle[i]);
+  }
+  return true;
+}
+
 }  // namespace
 
 void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* target_local) {
@@ -411,13 +513,16 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
   // A foot outside the leg (an IK foot under the root) may stay behind: it is placed at
   // the shin's end below, as every leg is once anything moved.
   const double lift = LiftBody(plan, rig, frame, &local, &world);
+  for (size_t i = 0; i < plan.legs.size(); ++i) {
+    state[i].goal = LegGoal(plan, plan.legs[i], frame, world[plan.legs[i].chain.lower].Apply(state[i].effector_in_shin));
+  }
+  const bool turned = TurnPelvis(plan, rig, frame, &local, &world, &scratch);
   const Vec3 left_before_drop = CharacterLeft(plan, world);
   double drop = 0.0;
   for (size_t i = 0; i < plan.legs.size(); ++i) {
     const PlantedLeg& leg = plan.legs[i];
     LegState& s = state[i];
     const Vec3 ankle = world[leg.chain.lower].Apply(s.effector_in_shin);
-    s.goal = LegGoal(plan, leg, frame, ankle);
     s.active = (s.goal - ankle).norm() > plan.min_correction;
     if (!s.active) continue;
     const Vec3 hip = world[leg.chain.upper].translation, knee = world[leg.chain.lower].translation;
@@ -429,7 +534,7 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     if (plan.goal == PlantGoal::kFollow) reach = std::max(reach, (ankle - hip).norm());
     drop = std::max(drop, DropToReach(hip, s.goal, reach, plan.up));
   }
-  bool any = drop > 0.0 || lift > 0.0;  // lifted hips leave detached feet behind: place them
+  bool any = drop > 0.0 || lift > 0.0 || turned;  // moved hips leave detached feet behind: place them
   for (const LegState& s : state) any = any || s.active;
   if (!any) return;
   std::vector<char>& dirty = scratch.dirty;

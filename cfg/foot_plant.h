@@ -29,15 +29,18 @@
 // height stays the output's, nothing is lifted or clamped to the floor. Why: the root
 // path (cfg/root_path.h) cancels only the mean of two planted feet; a pelvis that turns
 // in double support on hips wider than the scaled source's moves the two feet apart and
-// together, which only the legs can undo. A rig with the source's proportions already
-// follows, so the correction there is ~0 and below `min_correction` nothing is touched.
-// Following has a direction budget (FootPlan::direction_budget_rad): the correction of a
-// leg is scaled down (along itself, continuously) until neither thigh nor shin turns more
-// than the budget away from the direction the rotations gave it. Why: a foot that must
-// move far (RobotExpressive x Biovision 10_01: both feet planted for 4 s while the pelvis
-// winds up, corrections up to 0.16 leg lengths) would turn the thigh up to 18 deg; the
-// source's pose is what a viewer checks first, so the slide gives way there. Plant
-// (a request to hold the feet) has no budget.
+// together, which the pelvis (a little) and the legs undo. A rig with the source's
+// proportions already follows, so the correction there is ~0 and below `min_correction`
+// nothing is touched.
+// Before the legs, the pelvis the legs hang from turns about up (FootPlan::pelvis, at most
+// FootPlan::pelvis_turn_budget_rad): the hip joints swing toward where the planted feet
+// must go, every segment keeps its world direction, and what the turn did the legs need
+// not (issue 13 allows the hips' rotation change 5 deg from the source's). Then the legs,
+// within a direction budget (FootPlan::direction_budget_rad): the correction of a leg is
+// scaled down (along itself, continuously) until neither thigh nor shin turns more than
+// the budget away from the direction the rotations gave it, so a clip far from what the
+// budgets were chosen on slides rather than bends the legs without a bound. Plant (a
+// request to hold the feet) has neither: it holds them.
 #pragma once
 
 #include <cstdint>
@@ -82,14 +85,13 @@ TwoBoneIkResult SolveTwoBoneIk(const Vec3& hip, const Vec3& knee, const Vec3& an
 // source's foot moves (follow).
 enum class PlantGoal { kHold, kFollow };
 
-// Follow's direction budget, degrees. Chosen on the 25 real pairs, three.js measuring:
-// RobotExpressive x Biovision 10_01 holds a thigh at the budget for most of its 4 s of
-// double support, so its thigh's segment mean is ~0.8 B (B 2 / 2.5 / 3 / 5: 1.66 / 1.96 /
-// 2.23 / 3.01 deg) and issue 13's goal (< 2) needs B below 2.5; 2.25 keeps a margin (1.81,
-// p95 2.25; every other pair's worst segment mean <= 1.06). Slide pays where both feet
-// stand long: RobotExpressive x CMU 01_01 1.2x -> 1.26x the source's (B 2 / 2.5: 1.30 /
-// 1.24), x Biovision 10_01 2.56x (none 3.42x, unlimited follow <= 1.2x).
-constexpr double kFollowDirectionBudgetDeg = 2.25;
+// Follow's budgets, degrees: how far the IK may turn a thigh or shin from the direction
+// the rotations gave it, and how far the pelvis may turn about up. Chosen on the 25 real
+// pairs with three.js measuring; the values and the figures behind them are at their
+// definitions in cfg/foot_plant.cpp (kept out of this header, which most of the code
+// includes).
+extern const double kFollowDirectionBudgetDeg;
+extern const double kFollowPelvisTurnBudgetDeg;
 
 struct FootPlantOptions {
   PlantGoal goal = PlantGoal::kHold;
@@ -99,6 +101,8 @@ struct FootPlantOptions {
   // kFollow only: how far (degrees) the IK may turn a thigh or shin away from the
   // rotations' direction; kHold is never limited.
   double direction_budget_deg = kFollowDirectionBudgetDeg;
+  // kFollow only: how far (degrees) the pelvis may turn about up (FootPlan::pelvis); 0 = never.
+  double pelvis_turn_budget_deg = kFollowPelvisTurnBudgetDeg;
 };
 
 struct PlantedLeg {
@@ -126,6 +130,13 @@ struct FootPlan {
   double min_correction = 0.0;  // target units: a leg whose goal is closer than this is left as it is
   // kFollow: the most (radians) a thigh or shin turns from the rotations' direction; infinity = unlimited.
   double direction_budget_rad = std::numeric_limits<double>::infinity();
+  // kFollow: before the legs, the pelvis (the nearest common ancestor of the legs' upper
+  // nodes) turns about up through its origin by PelvisTurnRad, its children keeping their
+  // world rotations: the hip joints swing about the pelvis, every segment keeps its
+  // direction, and what the turn moved the planted feet toward their goals the legs need
+  // not. -1 / 0: no turn.
+  int pelvis = -1;
+  double pelvis_turn_budget_rad = 0.0;
 };
 
 // The goal on the segment from `ankle` to `goal` nearest to `goal` at which SolveTwoBoneIk
@@ -149,6 +160,15 @@ double PlantWeight(const PlantedLeg& leg, std::int64_t blend_frames, std::int64_
 // contact's raise inside a contact, linear between two contacts, the nearest contact's
 // before the first and after the last; the largest over the legs. Continuous in frame.
 double PlantLift(const FootPlan& plan, std::int64_t frame);
+
+// The pelvis turn (radians, about up, right-handed) that moves the hip joints `lever_world`
+// (each hip's horizontal offset from the pelvis origin) so that, weighted by `weight`
+// (PlantWeight), the horizontal corrections `correction_world` the legs would make shrink
+// most (least squares with every leg's lever in the denominator, so the turn fades with
+// the weights), bounded softly by `budget_rad` (budget * tanh(x / budget): smooth in the
+// inputs and never beyond the budget). 0 without levers or budget.
+double PelvisTurnRad(const std::vector<Vec3>& lever_world, const std::vector<Vec3>& correction_world,
+                     const std::vector<double>& weight, const Vec3& up, double budget_rad);
 
 // Step 2 above, on ApplyFrame's output for `frame`.
 void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* target_local);
