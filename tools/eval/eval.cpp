@@ -390,6 +390,7 @@ RealResult RunReal(const std::string& source_path, const std::string& rig_path, 
 
 struct FeetRun {
   double source_slide = std::nan(""), slide = std::nan(""), penetration = std::nan(""), legs_deg = std::nan("");
+  double hips_deg = std::nan("");  // the largest hips rotation change against the source's (issue 13: within 5)
 };
 
 // One run of a pair with `--feet MODE` on the default stride, and how it compares with
@@ -443,6 +444,7 @@ FeetRun MeasureFeetRun(const app::SolvedPair& solved, const ApplyOptions& apply,
     if (leg && std::isfinite(stats.bones[i].mean_deg)) legs.Add(stats.bones[i].mean_deg);
   }
   run.legs_deg = legs.Mean();
+  run.hips_deg = stats.hips_change_max_deg;
   return run;
 }
 
@@ -562,12 +564,13 @@ int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std
               "x src = slide / source's slide (issue 13: the default's <= 1.2); pen = deepest foot joint below its "
               "floor height, leg lengths; +legs = UpperLeg/LowerLeg bone measure against none's, deg; flips = frames "
               "whose knee changed side against none's; thru = none's apply time / this one's (plans included), "
-              "frame = the same per frame only\n");
-  std::printf("%-30s %-26s %7s %23s %17s %20s %11s %7s %11s %11s %15s\n", "clip", "rig", "src sl",
+              "frame = the same per frame only; hips = largest hips rotation change against the source's, deg "
+              "(issue 13: within 5)\n");
+  std::printf("%-30s %-26s %7s %23s %17s %20s %11s %7s %11s %11s %15s %11s\n", "clip", "rig", "src sl",
               "slide none/follow/plant", "x src none/fol/pl", "pen none/follow/plant", "+legs fo/pl", "flips",
-              "thru fo/pl", "frame fo/pl", "plan ms fo/pl");
-  Stats follow_legs, plant_legs, plant_slide, follow_ratio, none_ratio;
-  int plant_over = 0, follow_over = 0, n = 0;
+              "thru fo/pl", "frame fo/pl", "plan ms fo/pl", "hips no/fo");
+  Stats follow_legs, plant_legs, plant_slide, follow_ratio, none_ratio, follow_hips;
+  int plant_over = 0, follow_over = 0, follow_hips_over = 0, n = 0;
   std::int64_t follow_flips = 0, plant_flips = 0;
   double plant_min_frame = std::numeric_limits<double>::infinity();
   double follow_min_frame = std::numeric_limits<double>::infinity();
@@ -585,7 +588,7 @@ int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std
       const double source = none.source_slide;
       const double d_follow = follow.legs_deg - none.legs_deg, d_plant = plant.legs_deg - none.legs_deg;
       std::printf("%-30s %-26s %7s %7s/%7s/%7s %5s/%5s/%5s %6s/%6s/%6s %5s/%5s %3lld/%-3lld %5.2f/%5.2f %5.2f/%5.2f "
-                  "%7.1f/%7.1f%s\n",
+                  "%7.1f/%7.1f %5s/%5s%s\n",
                   r.clip.c_str(), r.rig.c_str(), Fixed(source, 4).c_str(), Fixed(none.slide, 4).c_str(),
                   Fixed(follow.slide, 4).c_str(), Fixed(plant.slide, 4).c_str(), Fixed(none.slide / source, 2).c_str(),
                   Fixed(follow.slide / source, 2).c_str(), Fixed(plant.slide / source, 2).c_str(),
@@ -593,13 +596,16 @@ int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std
                   Fixed(plant.penetration, 4).c_str(), Fixed(d_follow, 2).c_str(), Fixed(d_plant, 2).c_str(),
                   static_cast<long long>(r.follow.knee_flips), static_cast<long long>(r.plant.knee_flips),
                   r.follow.throughput_ratio, r.plant.throughput_ratio, r.follow.frame_ratio, r.plant.frame_ratio,
-                  r.follow.plan_ms, r.plant.plan_ms, r.error.empty() ? "" : ("  (" + r.error + ")").c_str());
+                  r.follow.plan_ms, r.plant.plan_ms, Fixed(none.hips_deg, 2).c_str(), Fixed(follow.hips_deg, 2).c_str(),
+                  r.error.empty() ? "" : ("  (" + r.error + ")").c_str());
       follow_legs.Add(d_follow);
       plant_legs.Add(d_plant);
       plant_slide.Add(plant.slide);
       none_ratio.Add(none.slide / source);
       follow_ratio.Add(follow.slide / source);
       follow_over += !(follow.slide <= 1.2 * source);
+      if (std::isfinite(follow.hips_deg)) follow_hips.Add(follow.hips_deg);
+      follow_hips_over += !(follow.hips_deg <= 5.0);
       follow_flips += r.follow.knee_flips;
       plant_flips += r.plant.knee_flips;
       plant_min_frame = std::min(plant_min_frame, r.plant.frame_ratio);
@@ -611,11 +617,13 @@ int RunFeetBenchmark(const std::vector<std::string>& rigs, const std::vector<std
   }
   std::printf("default (--feet follow): slide / source's slide %s..%s (none: %s..%s); pairs over 1.2x the source's "
               "(issue 13's goal): %d of %d; legs error raised by %s deg on average against none (max pair %s), %lld "
-              "knee flips, lowest per-frame throughput ratio %.2f\n",
+              "knee flips, lowest per-frame throughput ratio %.2f; hips change vs the source's at most %s deg, pairs "
+              "over 5 (or not measured): %d\n",
               Fixed(follow_ratio.Min(), 2).c_str(), Fixed(follow_ratio.Max(), 2).c_str(),
               Fixed(none_ratio.Min(), 2).c_str(), Fixed(none_ratio.Max(), 2).c_str(), follow_over, n,
               Fixed(follow_legs.Mean(), 2).c_str(), Fixed(follow_legs.Max(), 2).c_str(),
-              static_cast<long long>(follow_flips), follow_min_frame);
+              static_cast<long long>(follow_flips), follow_min_frame, Fixed(follow_hips.Max(), 2).c_str(),
+              follow_hips_over);
   std::printf("plant: mean slide %s leg/s (goal < 0.05), legs error raised by %s deg on average against none (goal "
               "<= 2), %lld knee flips, lowest per-frame throughput ratio %.2f (goal >= 0.5; thru counts the one-off "
               "plans too); pairs missing a per-pair goal (slide <= source's, pen <= 0.005, no flip, frame ratio >= "
