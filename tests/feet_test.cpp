@@ -221,6 +221,39 @@ TEST(TwoBoneIk, StraightLegBendsTowardTheGivenSideAndFarTargetsStretch) {
   EXPECT_NEAR((far.ankle - hip).normalized().dot((Vec3(0, -2, 0.5) - hip).normalized()), 1.0, 1e-9);
 }
 
+// Two hips 0.3 either side of the pelvis (+X left, Y up). A turn by a about +Y moves the
+// left hip by about a * (0, 0, -0.3) and the right one by a * (0, 0, 0.3).
+TEST(PelvisTurn, TurnsTowardTheCorrectionsWithinItsBudgetAndFadesWithTheWeights) {
+  const Vec3 up = Vec3::UnitY();
+  const std::vector<Vec3> levers = {Vec3(0.3, -0.1, 0), Vec3(-0.3, -0.1, 0)};
+  const double budget = DegToRad(2.0);
+  // Corrections the turn can make exactly: 1 deg.
+  const double a = DegToRad(1.0);
+  const std::vector<Vec3> exact = {a * Vec3(0, 0, -0.3), a * Vec3(0, 0, 0.3)};
+  const double turned = PelvisTurnRad(levers, exact, {1.0, 1.0}, up, budget);
+  EXPECT_NEAR(turned, budget * std::tanh(a / budget), 1e-12);
+  EXPECT_GT(turned, 0.5 * a);
+  // Far beyond the budget (and either way): never past it.
+  const std::vector<Vec3> far = {10 * exact[0], 10 * exact[1]};
+  EXPECT_LE(PelvisTurnRad(levers, far, {1.0, 1.0}, up, budget), budget);
+  EXPECT_GT(PelvisTurnRad(levers, far, {1.0, 1.0}, up, budget), 0.99 * budget);
+  EXPECT_GE(PelvisTurnRad(levers, {-far[0], -far[1]}, {1.0, 1.0}, up, budget), -budget);
+  // A correction both feet share (the root path's part), or one along the levers, gives no turn.
+  EXPECT_NEAR(PelvisTurnRad(levers, {Vec3(0, 0, 0.1), Vec3(0, 0, 0.1)}, {1.0, 1.0}, up, budget), 0.0, 1e-15);
+  EXPECT_NEAR(PelvisTurnRad(levers, {Vec3(0.1, 0, 0), Vec3(-0.1, 0, 0)}, {1.0, 1.0}, up, budget), 0.0, 1e-15);
+  // Fading weights fade the turn to 0, continuously.
+  double previous = turned;
+  for (double w = 0.9; w >= -1e-12; w -= 0.1) {
+    const double t = PelvisTurnRad(levers, exact, {w, w}, up, budget);
+    EXPECT_LE(t, previous + 1e-15);
+    EXPECT_LT(std::abs(t - previous), 0.2 * turned);
+    previous = t;
+  }
+  EXPECT_NEAR(previous, 0.0, 1e-15);
+  EXPECT_EQ(PelvisTurnRad(levers, exact, {1.0, 1.0}, up, 0.0), 0.0);  // no budget, no turn
+  EXPECT_EQ(PelvisTurnRad({Vec3(0, -1, 0)}, {Vec3(0, 0, 1)}, {1.0}, up, budget), 0.0);  // no lever
+}
+
 // ---- ApplyFootPlan on a small rig ---------------------------------------------------
 
 // Root (floor) > Hips > {LeftUpLeg > LeftLeg > LeftFoot > LeftToe, RightUpLeg > ...}, with
@@ -433,6 +466,36 @@ void PlantOn(const std::string& clip, const std::string& rig, Planted* out, cons
   ASSERT_TRUE(s.ok()) << s.message();
 }
 
+// `feet` ("" = the default, follow) on the plain options of `p`, with `root_motion` and
+// `stride` ("" = the default, feet).
+void FeetOn(const Planted& p, const std::string& feet, ApplyOptions* apply, app::FeetSetup* setup,
+            const std::string& root_motion = "keep", const std::string& stride = "") {
+  const app::SolvedPair& s = p.solved;
+  *apply = p.plain;
+  const Status st =
+      app::FeetFromOptions(feet, root_motion, false, "o.glb", s.source, s.rig, s.cfg, apply, setup, stride);
+  ASSERT_TRUE(st.ok()) << st.message();
+}
+
+// Mean over both feet of the planted-foot slide of source and target (leg lengths per second).
+void MeanSlides(const app::SolvedPair& s, const ApplyOptions& apply, double* source_slide, double* target_slide) {
+  std::vector<int> ps, pt;
+  std::vector<std::string> roles;
+  for (const MeasuredPair& m : app::MeasuredPairs(s.mapping)) {
+    ps.push_back(m.source), pt.push_back(m.target), roles.push_back(m.role);
+  }
+  std::vector<FootMeasure> measured;
+  std::string why;
+  ASSERT_TRUE(MeasureFeetOfPairs(s.source, s.rig, s.cfg, apply, ps, pt, roles, 0, &measured, &why).ok());
+  ASSERT_EQ(measured.size(), 2u) << why;
+  *source_slide = *target_slide = 0;
+  for (const FootMeasure& f : measured) {
+    ASSERT_TRUE(std::isfinite(f.target.slide_mean_leg_per_s));
+    *source_slide += f.source.slide_mean_leg_per_s / 2;
+    *target_slide += f.target.slide_mean_leg_per_s / 2;
+  }
+}
+
 TEST(FootPlanReal, PlantedFootStaysOverEachContact) {
   for (const char* rig : {kCesium, kRobot}) {
     Planted p;
@@ -496,27 +559,15 @@ TEST(StrideReal, DefaultSlideIsWithinOneAndAFifthOfTheSources) {
     Planted p;
     PlantOn(clip, rig, &p);
     if (HasFatalFailure()) return;
-    const app::SolvedPair& s = p.solved;
-    ApplyOptions strided = p.plain;
+    ApplyOptions strided;
     app::FeetSetup feet;
-    const Status st = app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &strided, &feet);
-    ASSERT_TRUE(st.ok()) << st.message();
+    FeetOn(p, "none", &strided, &feet);
+    if (HasFatalFailure()) return;
     ASSERT_NE(feet.stride, nullptr) << clip << " " << rig << ": " << feet.note;
     EXPECT_NE(feet.note.find("stride: feet ("), std::string::npos) << feet.note;
-    std::vector<FootMeasure> measured;
-    const std::vector<MeasuredPair> mp = app::MeasuredPairs(s.mapping);
-    std::vector<int> ps, pt;
-    std::vector<std::string> roles;
-    for (const MeasuredPair& m : mp) ps.push_back(m.source), pt.push_back(m.target), roles.push_back(m.role);
-    std::string why;
-    ASSERT_TRUE(MeasureFeetOfPairs(s.source, s.rig, s.cfg, strided, ps, pt, roles, 0, &measured, &why).ok());
-    ASSERT_EQ(measured.size(), 2u) << why;
     double source_slide = 0, target_slide = 0;
-    for (const FootMeasure& f : measured) {
-      ASSERT_TRUE(std::isfinite(f.target.slide_mean_leg_per_s)) << clip << " " << rig;
-      source_slide += f.source.slide_mean_leg_per_s / 2;
-      target_slide += f.target.slide_mean_leg_per_s / 2;
-    }
+    MeanSlides(p.solved, strided, &source_slide, &target_slide);
+    if (HasFatalFailure()) return;
     EXPECT_GT(source_slide, 0.0);
     EXPECT_LE(target_slide, 1.2 * source_slide) << clip << " -> " << rig;
   }
@@ -530,11 +581,11 @@ TEST(StrideReal, RotationsAreBitIdenticalAndScaledIsTheUncorrectedOutput) {
   PlantOn(kBandaiWalk, kRobot, &p);
   if (HasFatalFailure()) return;
   const app::SolvedPair& s = p.solved;
-  ApplyOptions strided = p.plain, scaled = p.plain;
+  ApplyOptions strided, scaled;
   app::FeetSetup feet, kept;
-  ASSERT_TRUE(app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &strided, &feet).ok());
-  ASSERT_TRUE(
-      app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &scaled, &kept, "scaled").ok());
+  FeetOn(p, "none", &strided, &feet);
+  FeetOn(p, "none", &scaled, &kept, "keep", "scaled");
+  if (HasFatalFailure()) return;
   EXPECT_EQ(kept.stride, nullptr);
   EXPECT_FALSE(static_cast<bool>(scaled.after_frame));
   EXPECT_NE(kept.note.find("stride: scaled"), std::string::npos) << kept.note;
@@ -552,7 +603,9 @@ TEST(StrideReal, RotationsAreBitIdenticalAndScaledIsTheUncorrectedOutput) {
       EXPECT_EQ(b[j].rotation.coeffs(), c[j].rotation.coeffs()) << rig.names[j] << " " << f;
       EXPECT_EQ(b[j].translation, c[j].translation) << rig.names[j] << " " << f;
       const bool shifted = std::count(feet.stride->shifted.begin(), feet.stride->shifted.end(), j) > 0;
-      if (!shifted) EXPECT_EQ(a[j].translation, b[j].translation) << rig.names[j] << " " << f;
+      if (!shifted) {
+        EXPECT_EQ(a[j].translation, b[j].translation) << rig.names[j] << " " << f;
+      }
     }
     // Every node moves by one horizontal offset in the world; a still container (the
     // shape's root node for Torque) keeps its translation.
@@ -581,9 +634,10 @@ TEST(FootPlanReal, SunkenFeetLiftTheBodyInsteadOfBendingTheLegs) {
   PlantOn(kBandaiWalk, "gltf/quaternius_cc0/Wizard.glb", &p, "auto");  // as bvhfit-eval solves it
   if (HasFatalFailure()) return;
   const app::SolvedPair& s = p.solved;
-  ApplyOptions strided = p.plain;
+  ApplyOptions strided;
   app::FeetSetup feet;
-  ASSERT_TRUE(app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &strided, &feet).ok());
+  FeetOn(p, "none", &strided, &feet);
+  if (HasFatalFailure()) return;
   ASSERT_NE(p.feet.plan, nullptr);
   double largest_raise = 0;
   for (const PlantedLeg& leg : p.feet.plan->legs) {
@@ -614,25 +668,6 @@ TEST(FootPlanReal, SunkenFeetLiftTheBodyInsteadOfBendingTheLegs) {
 constexpr const char* kCmuWalk = "bvh/assimp_cmu/01_01.bvh";
 constexpr const char* kBiovision = "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh";
 constexpr const char* kGirl = "gltf/raylib_cc0/girl.glb";
-
-// Mean over both feet of the planted-foot slide of source and target (leg lengths per second).
-void MeanSlides(const app::SolvedPair& s, const ApplyOptions& apply, double* source_slide, double* target_slide) {
-  std::vector<int> ps, pt;
-  std::vector<std::string> roles;
-  for (const MeasuredPair& m : app::MeasuredPairs(s.mapping)) {
-    ps.push_back(m.source), pt.push_back(m.target), roles.push_back(m.role);
-  }
-  std::vector<FootMeasure> measured;
-  std::string why;
-  ASSERT_TRUE(MeasureFeetOfPairs(s.source, s.rig, s.cfg, apply, ps, pt, roles, 0, &measured, &why).ok());
-  ASSERT_EQ(measured.size(), 2u) << why;
-  *source_slide = *target_slide = 0;
-  for (const FootMeasure& f : measured) {
-    ASSERT_TRUE(std::isfinite(f.target.slide_mean_leg_per_s));
-    *source_slide += f.source.slide_mean_leg_per_s / 2;
-    *target_slide += f.target.slide_mean_leg_per_s / 2;
-  }
-}
 
 // The largest turn (degrees) of any planted leg's thigh (hip -> knee) or shin (knee -> foot
 // node) between two outputs of the same pair, over every frame; per frame in *per_frame.
@@ -666,30 +701,24 @@ double LargestLegTurnDeg(const app::SolvedPair& s, const std::vector<LegChain>& 
 // both feet planted while the pelvis turns, on hips 5-6x wider than the scaled source's.
 // The default (no --feet: follow) moves each planted foot as the source's; --feet none is
 // the root path alone and still misses, so the pairs are the case this is about.
-// With follow's direction budget (kFollowDirectionBudgetDeg) the legs cannot move the feet
-// far enough on RobotExpressive: x Biovision 10_01 stays over (2.56x; its test is
-// LegsTurnAtMostTheDirectionBudgetFromTheRotations) and x CMU 01_01 gets `limit` (the
-// figure reached, 1.26x, plus a margin): issue 13's direction goal wins over its slide
-// goal there.
+// RobotExpressive needed the pelvis turn and follow's budgets of cfg/foot_plant.cpp: with
+// the legs' 2.25 deg alone it reached 1.26x (x CMU 01_01) and 2.56x (x Biovision 10_01);
+// measured now (this test's figures, printed): 1.0-1.15x.
 TEST(FollowReal, DefaultSlideIsWithinOneAndAFifthOnTheDoubleSupportPairs) {
-  struct Pair {
-    const char *clip, *rig;
-    double limit;  // target slide / source's
-  };
-  const std::vector<Pair> pairs = {{kCmuWalk, kRobot, 1.3}, {kCmuWalk, kGirl, 1.2}};
-  for (const auto& [clip, rig, limit] : pairs) {
+  const std::vector<std::pair<const char*, const char*>> pairs = {
+      {kCmuWalk, kRobot}, {kBiovision, kRobot}, {kCmuWalk, kGirl}};
+  for (const auto& [clip, rig] : pairs) {
     Planted p;
     PlantOn(clip, rig, &p);
     if (HasFatalFailure()) return;
     const app::SolvedPair& s = p.solved;
-    ApplyOptions followed = p.plain, none = p.plain;
+    ApplyOptions followed, none;
     app::FeetSetup feet, rotations_only;
-    Status st = app::FeetFromOptions("", "keep", false, "o.glb", s.source, s.rig, s.cfg, &followed, &feet);
-    ASSERT_TRUE(st.ok()) << st.message();
+    FeetOn(p, "", &followed, &feet);
+    FeetOn(p, "none", &none, &rotations_only);
+    if (HasFatalFailure()) return;
     EXPECT_NE(feet.note.find("feet: follow (2 legs"), std::string::npos) << feet.note;
     ASSERT_NE(feet.plan, nullptr);
-    st = app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &none, &rotations_only);
-    ASSERT_TRUE(st.ok()) << st.message();
     EXPECT_EQ(rotations_only.plan, nullptr);
     double source_slide = 0, slide = 0, none_source = 0, none_slide = 0;
     MeanSlides(s, followed, &source_slide, &slide);
@@ -698,15 +727,16 @@ TEST(FollowReal, DefaultSlideIsWithinOneAndAFifthOnTheDoubleSupportPairs) {
     std::printf("  %s -> %s: slide / source's: none %.2f, follow %.2f\n", clip, rig, none_slide / none_source,
                 slide / source_slide);
     EXPECT_GT(source_slide, 0.0);
-    EXPECT_LE(slide, limit * source_slide) << clip << " -> " << rig;
+    EXPECT_LE(slide, 1.2 * source_slide) << clip << " -> " << rig;
     EXPECT_LT(slide, none_slide) << clip << " -> " << rig;
     EXPECT_GT(none_slide, 1.2 * none_source) << clip << " -> " << rig << ": no longer a case for the legs";
   }
 }
 
 // Inside every contact the followed foot moves horizontally exactly as the source's ankle
-// (C * p * scale) from its anchor, wherever the direction budget leaves the legs free (a
-// leg at the budget, turned kFollowDirectionBudgetDeg from --feet none's, stops short):
+// (C * p * scale) from its anchor, wherever the direction budget and the leg's reach leave
+// it free (a leg at the budget, turned kFollowDirectionBudgetDeg from --feet none's, or
+// stretched to its reach, stops short: a few frames here):
 // not held still, not left where the rotations put it; its height is the rotations-only
 // output's in every contact frame, and outside contacts and their blends nothing changes.
 TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
@@ -714,11 +744,11 @@ TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
   PlantOn(kCmuWalk, kRobot, &p);
   if (HasFatalFailure()) return;
   const app::SolvedPair& s = p.solved;
-  ApplyOptions followed = p.plain, none = p.plain;
+  ApplyOptions followed, none;
   app::FeetSetup feet, rotations_only;
-  ASSERT_TRUE(app::FeetFromOptions("follow", "keep", false, "o.glb", s.source, s.rig, s.cfg, &followed, &feet).ok());
-  ASSERT_TRUE(
-      app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &none, &rotations_only).ok());
+  FeetOn(p, "follow", &followed, &feet);
+  FeetOn(p, "none", &none, &rotations_only);
+  if (HasFatalFailure()) return;
   ASSERT_NE(feet.plan, nullptr);
   const double leg = feet.frame.leg_length;
   ASSERT_GT(leg, 0);
@@ -739,9 +769,16 @@ TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
         LocalToWorld(s.rig.skeleton, local, &world);
         ApplyFrame(s.source, s.rig, s.cfg, none, f, &local);
         LocalToWorld(s.rig.skeleton, local, &none_world);
-        if (turn_deg[f] < kFollowDirectionBudgetDeg - 1e-3) {
+        // A leg stretched to its reach (the hips dropped as far as they may) stops short too.
+        const int hip = planted.chain.upper, knee = planted.chain.lower;
+        const double full = (world[knee].translation - world[hip].translation).norm() +
+                            (world[foot].translation - world[knee].translation).norm();
+        const bool stretched =
+            (world[foot].translation - world[hip].translation).norm() >= (feet.plan->reach_fraction - 1e-6) * full;
+        if (turn_deg[f] < kFollowDirectionBudgetDeg - 1e-3 && !stretched) {
           const Vec3 moved = world[foot].translation - planted.followed_world[f];
-          worst_follow = std::max(worst_follow, horizontal(moved - planted.plant_world[k]).norm());
+          const double miss = horizontal(moved - planted.plant_world[k]).norm();
+          worst_follow = std::max(worst_follow, miss);
           ++free;
         }
         const Vec3 corrected = world[foot].translation - none_world[foot].translation;
@@ -778,20 +815,20 @@ TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
 }
 
 // Follow's direction budget: RobotExpressive x Biovision 10_01 stands on both feet for 4 s
-// while the pelvis winds up; unlimited, the IK turned a thigh up to 18 deg from the
-// direction the rotations gave it (three.js: thigh mean 4.3, p95 12.9 against the goal's
-// 2 and 8). The default output's thighs and shins stay within kFollowDirectionBudgetDeg of
-// --feet none's in every frame, and the budget is what binds here (the turn reaches it).
+// while the pelvis winds up; unlimited (and without the pelvis turn), the IK turned a thigh
+// up to 18 deg from the direction the rotations gave it. The default output's thighs and
+// shins stay within kFollowDirectionBudgetDeg of --feet none's in every frame, and the
+// budget is what binds here (the turn reaches it).
 TEST(FollowReal, LegsTurnAtMostTheDirectionBudgetFromTheRotations) {
   Planted p;
   PlantOn(kBiovision, kRobot, &p);
   if (HasFatalFailure()) return;
   const app::SolvedPair& s = p.solved;
-  ApplyOptions followed = p.plain, none = p.plain;
+  ApplyOptions followed, none;
   app::FeetSetup feet, rotations_only;
-  ASSERT_TRUE(app::FeetFromOptions("", "keep", false, "o.glb", s.source, s.rig, s.cfg, &followed, &feet).ok());
-  ASSERT_TRUE(
-      app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &none, &rotations_only).ok());
+  FeetOn(p, "", &followed, &feet);
+  FeetOn(p, "none", &none, &rotations_only);
+  if (HasFatalFailure()) return;
   ASSERT_NE(feet.plan, nullptr) << feet.note;
   EXPECT_NEAR(feet.plan->direction_budget_rad, DegToRad(kFollowDirectionBudgetDeg), 1e-15);
   const double worst = LargestLegTurnDeg(s, feet.target_legs, followed, none);
@@ -805,6 +842,60 @@ TEST(FollowReal, LegsTurnAtMostTheDirectionBudgetFromTheRotations) {
   if (HasFatalFailure()) return;
   ASSERT_NE(held.feet.plan, nullptr);
   EXPECT_FALSE(std::isfinite(held.feet.plan->direction_budget_rad));
+}
+
+// Follow's pelvis turn, where it is needed (RobotExpressive x Biovision 10_01: the robot's
+// legs hang from Body, 5-6x wider than the scaled source's hips, while the source winds up
+// on both feet): the pelvis turns from --feet none's about up only, by at most
+// kFollowPelvisTurnBudgetDeg, and uses it; every node but the pelvis and the legs keeps its
+// world rotation exactly (the upper body stays the source's), the legs keep theirs within
+// the direction budget (LegsTurnAtMostTheDirectionBudgetFromTheRotations).
+TEST(FollowReal, PelvisTurnsAboutUpWithinItsBudgetAndNothingElseAboveTheLegsTurns) {
+  Planted p;
+  PlantOn(kBiovision, kRobot, &p);
+  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = p.solved;
+  ApplyOptions followed, none;
+  app::FeetSetup feet, rotations_only;
+  FeetOn(p, "", &followed, &feet);
+  FeetOn(p, "none", &none, &rotations_only);
+  if (HasFatalFailure()) return;
+  ASSERT_NE(feet.plan, nullptr) << feet.note;
+  const Skeleton& rig = s.rig.skeleton;
+  const int pelvis = feet.plan->pelvis;
+  ASSERT_GE(pelvis, 0);
+  std::vector<char> leg(rig.size(), 0);  // the legs' nodes and everything below them
+  for (const PlantedLeg& planted : feet.plan->legs) {
+    EXPECT_EQ(rig.parents[planted.chain.upper], pelvis);
+    for (int n : {planted.chain.upper, planted.chain.lower, planted.chain.foot, planted.chain.toe}) {
+      if (n >= 0) leg[n] = 1;
+    }
+  }
+  for (int j = 0; j < rig.size(); ++j) leg[j] = leg[j] || (rig.parents[j] != kNoParent && leg[rig.parents[j]]);
+  const Vec3 up = feet.plan->up;
+  const double budget_deg = kFollowPelvisTurnBudgetDeg;
+  std::vector<Transform> local, a, b;
+  double largest_deg = 0, off_up = 0, others_deg = 0;
+  for (std::int64_t f = 0; f < s.source.num_frames; ++f) {
+    ApplyFrame(s.source, s.rig, s.cfg, followed, f, &local);
+    LocalToWorld(rig, local, &a);
+    ApplyFrame(s.source, s.rig, s.cfg, none, f, &local);
+    LocalToWorld(rig, local, &b);
+    const Eigen::AngleAxisd turn((a[pelvis].rotation * b[pelvis].rotation.conjugate()).normalized());
+    const double deg = RadToDeg(turn.angle() > M_PI ? 2 * M_PI - turn.angle() : turn.angle());
+    largest_deg = std::max(largest_deg, deg);
+    if (deg > 1e-6) off_up = std::max(off_up, 1.0 - std::abs(turn.axis().dot(up)));
+    for (int j = 0; j < rig.size(); ++j) {
+      if (j == pelvis || leg[j]) continue;
+      others_deg = std::max(others_deg, RadToDeg(a[j].rotation.angularDistance(b[j].rotation)));
+    }
+  }
+  std::printf("  largest pelvis turn from --feet none's %.3f deg (budget %.2f), other nodes %.2e deg\n", largest_deg,
+              budget_deg, others_deg);
+  EXPECT_LE(largest_deg, budget_deg + 1e-9);
+  EXPECT_GT(largest_deg, 0.5 * budget_deg);  // the case this is about
+  EXPECT_LT(off_up, 1e-9);
+  EXPECT_LT(others_deg, 1e-9);
 }
 
 // On its own skeleton (identity cfg, scale 1) the root path already moves every planted
@@ -852,9 +943,10 @@ TEST(RootMotion, InPlaceRemovesTheHipsHorizontalMotionOnly) {
   PlantOn(kBandaiWalk, kCesium, &p);
   if (HasFatalFailure()) return;
   const app::SolvedPair& s = p.solved;
-  ApplyOptions in_place = p.plain;
+  ApplyOptions in_place;
   app::FeetSetup feet;
-  ASSERT_TRUE(app::FeetFromOptions("none", "in-place", false, "o.glb", s.source, s.rig, s.cfg, &in_place, &feet).ok());
+  FeetOn(p, "none", &in_place, &feet, "in-place");
+  if (HasFatalFailure()) return;
   RootMotion plan;
   ASSERT_TRUE(PlanRootMotion(RootMotionMode::kInPlace, s.source, s.rig, s.cfg, p.plain, false, &plan).ok());
   const int hips = plan.hips;
@@ -883,12 +975,12 @@ TEST(RootMotion, ExtractMovesTheFloorRootAndKeepsEveryWorldPose) {
   PlantOn(kBandaiWalk, kWizard, &p);
   if (HasFatalFailure()) return;
   const app::SolvedPair& s = p.solved;
-  ApplyOptions extract = p.plain, keep = p.plain;
+  ApplyOptions extract, keep;
   app::FeetSetup feet, kept_feet;
-  const Status st = app::FeetFromOptions("none", "extract", false, "o.glb", s.source, s.rig, s.cfg, &extract, &feet);
-  ASSERT_TRUE(st.ok()) << st.message();
+  FeetOn(p, "none", &extract, &feet, "extract");
   // The same output with the motion kept on the hips (the default stride in both).
-  ASSERT_TRUE(app::FeetFromOptions("none", "keep", false, "o.glb", s.source, s.rig, s.cfg, &keep, &kept_feet).ok());
+  FeetOn(p, "none", &keep, &kept_feet);
+  if (HasFatalFailure()) return;
   ASSERT_NE(kept_feet.stride, nullptr);
   RootMotion plan;
   ASSERT_TRUE(PlanRootMotion(RootMotionMode::kExtract, s.source, s.rig, s.cfg, p.plain, false, &plan).ok());
