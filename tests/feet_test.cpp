@@ -697,6 +697,19 @@ double LargestLegTurnDeg(const app::SolvedPair& s, const std::vector<LegChain>& 
   return worst;
 }
 
+// A pair planted (PlantOn), with `feet` ("" = the default, follow) and --feet none's output.
+struct Followed {
+  Planted p;
+  ApplyOptions followed, none;
+  app::FeetSetup feet, rotations_only;
+};
+void FollowOn(const std::string& clip, const std::string& rig, Followed* out, const std::string& feet = "") {
+  PlantOn(clip, rig, &out->p);
+  if (::testing::Test::HasFatalFailure()) return;
+  FeetOn(out->p, feet, &out->followed, &out->feet);
+  FeetOn(out->p, "none", &out->none, &out->rotations_only);
+}
+
 // Issue 13's slide goal on the pairs the root path alone missed (2.11x, 3.42x, 1.34x):
 // both feet planted while the pelvis turns, on hips 5-6x wider than the scaled source's.
 // The default (no --feet: follow) moves each planted foot as the source's; --feet none is
@@ -708,15 +721,12 @@ TEST(FollowReal, DefaultSlideIsWithinOneAndAFifthOnTheDoubleSupportPairs) {
   const std::vector<std::pair<const char*, const char*>> pairs = {
       {kCmuWalk, kRobot}, {kBiovision, kRobot}, {kCmuWalk, kGirl}};
   for (const auto& [clip, rig] : pairs) {
-    Planted p;
-    PlantOn(clip, rig, &p);
+    Followed run;
+    FollowOn(clip, rig, &run);
     if (HasFatalFailure()) return;
-    const app::SolvedPair& s = p.solved;
-    ApplyOptions followed, none;
-    app::FeetSetup feet, rotations_only;
-    FeetOn(p, "", &followed, &feet);
-    FeetOn(p, "none", &none, &rotations_only);
-    if (HasFatalFailure()) return;
+    const app::SolvedPair& s = run.p.solved;
+    const ApplyOptions &followed = run.followed, &none = run.none;
+    const app::FeetSetup &feet = run.feet, &rotations_only = run.rotations_only;
     EXPECT_NE(feet.note.find("feet: follow (2 legs"), std::string::npos) << feet.note;
     ASSERT_NE(feet.plan, nullptr);
     EXPECT_EQ(rotations_only.plan, nullptr);
@@ -740,15 +750,12 @@ TEST(FollowReal, DefaultSlideIsWithinOneAndAFifthOnTheDoubleSupportPairs) {
 // not held still, not left where the rotations put it; its height is the rotations-only
 // output's in every contact frame, and outside contacts and their blends nothing changes.
 TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
-  Planted p;
-  PlantOn(kCmuWalk, kRobot, &p);
+  Followed run;
+  FollowOn(kCmuWalk, kRobot, &run, "follow");
   if (HasFatalFailure()) return;
-  const app::SolvedPair& s = p.solved;
-  ApplyOptions followed, none;
-  app::FeetSetup feet, rotations_only;
-  FeetOn(p, "follow", &followed, &feet);
-  FeetOn(p, "none", &none, &rotations_only);
-  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = run.p.solved;
+  const ApplyOptions &followed = run.followed, &none = run.none;
+  const app::FeetSetup& feet = run.feet;
   ASSERT_NE(feet.plan, nullptr);
   const double leg = feet.frame.leg_length;
   ASSERT_GT(leg, 0);
@@ -820,15 +827,12 @@ TEST(FollowReal, PlantedFootMovesAsTheSourcesAndKeepsItsHeight) {
 // shins stay within kFollowDirectionBudgetDeg of --feet none's in every frame, and the
 // budget is what binds here (the turn reaches it).
 TEST(FollowReal, LegsTurnAtMostTheDirectionBudgetFromTheRotations) {
-  Planted p;
-  PlantOn(kBiovision, kRobot, &p);
+  Followed run;
+  FollowOn(kBiovision, kRobot, &run);
   if (HasFatalFailure()) return;
-  const app::SolvedPair& s = p.solved;
-  ApplyOptions followed, none;
-  app::FeetSetup feet, rotations_only;
-  FeetOn(p, "", &followed, &feet);
-  FeetOn(p, "none", &none, &rotations_only);
-  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = run.p.solved;
+  const ApplyOptions &followed = run.followed, &none = run.none;
+  const app::FeetSetup& feet = run.feet;
   ASSERT_NE(feet.plan, nullptr) << feet.note;
   EXPECT_NEAR(feet.plan->direction_budget_rad, DegToRad(kFollowDirectionBudgetDeg), 1e-15);
   const double worst = LargestLegTurnDeg(s, feet.target_legs, followed, none);
@@ -851,15 +855,12 @@ TEST(FollowReal, LegsTurnAtMostTheDirectionBudgetFromTheRotations) {
 // world rotation exactly (the upper body stays the source's), the legs keep theirs within
 // the direction budget (LegsTurnAtMostTheDirectionBudgetFromTheRotations).
 TEST(FollowReal, PelvisTurnsAboutUpWithinItsBudgetAndNothingElseAboveTheLegsTurns) {
-  Planted p;
-  PlantOn(kBiovision, kRobot, &p);
+  Followed run;
+  FollowOn(kBiovision, kRobot, &run);
   if (HasFatalFailure()) return;
-  const app::SolvedPair& s = p.solved;
-  ApplyOptions followed, none;
-  app::FeetSetup feet, rotations_only;
-  FeetOn(p, "", &followed, &feet);
-  FeetOn(p, "none", &none, &rotations_only);
-  if (HasFatalFailure()) return;
+  const app::SolvedPair& s = run.p.solved;
+  const ApplyOptions &followed = run.followed, &none = run.none;
+  const app::FeetSetup& feet = run.feet;
   ASSERT_NE(feet.plan, nullptr) << feet.note;
   const Skeleton& rig = s.rig.skeleton;
   const int pelvis = feet.plan->pelvis;
