@@ -858,29 +858,29 @@ TEST(FollowReal, PelvisTurnsAboutUpWithinItsBudgetAndNothingElseAboveTheLegsTurn
   Followed run;
   FollowOn(kBiovision, kRobot, &run);
   if (HasFatalFailure()) return;
-  const app::SolvedPair& s = run.p.solved;
-  const ApplyOptions &followed = run.followed, &none = run.none;
-  const app::FeetSetup& feet = run.feet;
-  ASSERT_NE(feet.plan, nullptr) << feet.note;
-  const Skeleton& rig = s.rig.skeleton;
-  const int pelvis = feet.plan->pelvis;
+  const std::shared_ptr<FootPlan>& plan = run.feet.plan;
+  ASSERT_NE(plan, nullptr) << run.feet.note;
+  const RawBvh& source = run.p.solved.source;
+  const Rig& target = run.p.solved.rig;
+  const Skeleton& rig = target.skeleton;
+  const int pelvis = plan->pelvis;
   ASSERT_GE(pelvis, 0);
   std::vector<char> leg(rig.size(), 0);  // the legs' nodes and everything below them
-  for (const PlantedLeg& planted : feet.plan->legs) {
+  for (const PlantedLeg& planted : plan->legs) {
     EXPECT_EQ(rig.parents[planted.chain.upper], pelvis);
     for (int n : {planted.chain.upper, planted.chain.lower, planted.chain.foot, planted.chain.toe}) {
       if (n >= 0) leg[n] = 1;
     }
   }
   for (int j = 0; j < rig.size(); ++j) leg[j] = leg[j] || (rig.parents[j] != kNoParent && leg[rig.parents[j]]);
-  const Vec3 up = feet.plan->up;
+  const Vec3 up = plan->up;
   const double budget_deg = kFollowPelvisTurnBudgetDeg;
   std::vector<Transform> local, a, b;
   double largest_deg = 0, off_up = 0, others_deg = 0;
-  for (std::int64_t f = 0; f < s.source.num_frames; ++f) {
-    ApplyFrame(s.source, s.rig, s.cfg, followed, f, &local);
+  for (std::int64_t f = 0; f < source.num_frames; ++f) {
+    ApplyFrame(source, target, run.p.solved.cfg, run.followed, f, &local);
     LocalToWorld(rig, local, &a);
-    ApplyFrame(s.source, s.rig, s.cfg, none, f, &local);
+    ApplyFrame(source, target, run.p.solved.cfg, run.none, f, &local);
     LocalToWorld(rig, local, &b);
     const Eigen::AngleAxisd turn((a[pelvis].rotation * b[pelvis].rotation.conjugate()).normalized());
     const double deg = RadToDeg(turn.angle() > M_PI ? 2 * M_PI - turn.angle() : turn.angle());
