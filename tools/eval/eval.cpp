@@ -636,50 +636,51 @@ void Print(CaseResult& r) {
               r.error.empty() ? "" : ("  (" + r.error + ")").c_str());
 }
 
-}  // namespace
-}  // namespace bvhfit
-
-int main(int argc, char** argv) {
-  using namespace bvhfit;
-  std::string datasets = std::getenv("BVHFIT_SHARED_DATASETS") ? std::getenv("BVHFIT_SHARED_DATASETS")
-                                                                : "../shared/datasets";
+// The command line. False (after printing the usage) when it cannot be read.
+struct EvalArgs {
+  std::string datasets;
   std::int64_t max_frames = 200;
   bool truth_mapping = false, feet = false;
   std::string only;  // --feet: pairs whose clip or rig path contains this
+};
+
+bool ParseEvalArgs(int argc, char** argv, EvalArgs* args) {
+  args->datasets = std::getenv("BVHFIT_SHARED_DATASETS") ? std::getenv("BVHFIT_SHARED_DATASETS") : "../shared/datasets";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--truth-mapping") {
-      truth_mapping = true;
+      args->truth_mapping = true;
     } else if (a == "--feet") {
-      feet = true;
+      args->feet = true;
     } else if (a == "--only" && i + 1 < argc) {
-      only = argv[++i];
+      args->only = argv[++i];
     } else if (a == "--frames" && i + 1 < argc) {
-      max_frames = std::max(1L, std::atol(argv[++i]));
+      args->max_frames = std::max(1L, std::atol(argv[++i]));
     } else if (a == "--datasets" && i + 1 < argc) {
-      datasets = argv[++i];
+      args->datasets = argv[++i];
     } else {
       std::fprintf(stderr, "usage: bvhfit-eval [--frames N] [--datasets DIR] [--truth-mapping] [--feet [--only SUBSTRING]]\n");
-      return 2;
+      return false;
     }
   }
-  const std::vector<std::string> rigs = {
-      datasets + "/gltf/quaternius_cc0/RobotExpressive_robot.glb", datasets + "/gltf/quaternius_cc0/Wizard.glb",
-      datasets + "/gltf/raylib_cc0/girl.glb", datasets + "/gltf/khronos_cesium/CesiumMan_embedded.gltf",
-      datasets + "/gltf/khronos_cesium/RiggedFigure.glb"};
-  const std::vector<std::string> clips = {datasets + "/bvh/assimp_cmu/01_01.bvh",
-                                          datasets + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh",
-                                          datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
-                                          datasets + "/bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh",
-                                          datasets + "/bvh/makehuman_cmu/12_03_cmu_mb.bvh"};
-  if (feet) return RunFeetBenchmark(rigs, clips, max_frames, only);
-  const std::vector<std::string> sources = {
-      datasets + "/bvh/assimp_cmu/01_01.bvh",
-      datasets + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh",
-      datasets + "/bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh",
-      datasets + "/bvh/assimp_boxing/Boxing_Toes.bvh",
-      datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
-  };
+  return true;
+}
+
+// The 5x5 table of issue 13: rigs, then clips; the 12-pair anchor is the first 4 rigs x
+// the first 3 clips.
+std::vector<std::string> RealRigs(const std::string& datasets) {
+  return {datasets + "/gltf/quaternius_cc0/RobotExpressive_robot.glb", datasets + "/gltf/quaternius_cc0/Wizard.glb",
+          datasets + "/gltf/raylib_cc0/girl.glb", datasets + "/gltf/khronos_cesium/CesiumMan_embedded.gltf",
+          datasets + "/gltf/khronos_cesium/RiggedFigure.glb"};
+}
+
+std::vector<std::string> RealClips(const std::string& datasets) {
+  return {datasets + "/bvh/assimp_cmu/01_01.bvh", datasets + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh",
+          datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
+          datasets + "/bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh", datasets + "/bvh/makehuman_cmu/12_03_cmu_mb.bvh"};
+}
+
+std::vector<Variant> SyntheticVariants() {
   std::vector<Variant> variants(10);
   variants[0].name = "rename", variants[0].rename = true;
   variants[1].name = "reaxes", variants[1].reaxes = true;
@@ -692,13 +693,24 @@ int main(int argc, char** argv) {
   variants[8].name = "drop", variants[8].drop = true;
   Variant& all = variants[9];
   all.name = "all", all.rename = all.reaxes = all.zup = all.helpers = all.drop = true, all.scale = 0.01, all.pose = "A";
+  return variants;
+}
 
+// Every synthetic source x variant, printed; returns how many cases miss the goal.
+int RunSyntheticTable(const std::string& datasets, std::int64_t max_frames, bool truth_mapping) {
+  const std::vector<std::string> sources = {
+      datasets + "/bvh/assimp_cmu/01_01.bvh",
+      datasets + "/bvh/makehuman_cmu/02_02_cmu_daz.bvh",
+      datasets + "/bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh",
+      datasets + "/bvh/assimp_boxing/Boxing_Toes.bvh",
+      datasets + "/bvh/bandai_namco/dataset-1_walk_normal_002.bvh",
+  };
   std::printf("%-46s %6s %4s %9s %8s %8s %8s\n", "synthetic case (source / variant)", "frames", "segs", "map ok",
               "mean°", "p95°", "max°");
   Stats overall;
   int failing = 0;
   for (const std::string& s : sources) {
-    for (const Variant& v : variants) {
+    for (const Variant& v : SyntheticVariants()) {
       CaseResult r = RunSynthetic(s, v, max_frames, truth_mapping);
       Print(r);
       overall.Add(r.stats);
@@ -708,57 +720,88 @@ int main(int argc, char** argv) {
   std::printf("%-46s %6s %4s %9s %8.3f %8.3f %8.3f\n", "synthetic overall", "", "", "", overall.Mean(),
               overall.Percentile(0.95), overall.Max());
   std::printf("synthetic cases over the goal (mean >= 0.5 or max >= 2 degrees): %d\n\n", failing);
+  return failing;
+}
 
+// Running totals of the real table against issue 13's goal.
+struct RealTotals {
+  int pairs = 0, pairs_over = 0, hips_flips = 0, twelve = 0, floors_below = 0, floors_unmeasured = 0;
+  double twelve_sum = 0.0;
+};
+
+// One row of the real table (and the lines under it); adds it to `totals`.
+void PrintRealRow(const RealResult& res, bool in_twelve, RealTotals* totals) {
+  ++totals->pairs;
+  if (!res.error.empty()) {
+    std::printf("%-32s %-28s ERROR %s\n", res.clip.c_str(), res.rig.c_str(), res.error.c_str());
+    ++totals->pairs_over;
+    return;
+  }
+  const BoneMeasureStats& st = res.stats;
+  int unmeasured = 0;
+  for (const BoneMeasureSpec& spec : st.specs) unmeasured += spec.kind == BoneMeasureKind::kNotMeasured;
+  auto figure = [](double v, const char* format) {
+    return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : std::string("n/a");
+  };
+  std::printf("%-32s %-28s %7.2f %7.2f %7.2f %7s %7s %7s  %s; %d bones not measured\n", res.clip.c_str(),
+              res.rig.c_str(), st.mean_deg, st.p95_deg, st.max_deg, figure(st.hips_change_max_deg, "{:.2f}").c_str(),
+              figure(st.floor_min_leg, "{:+.3f}").c_str(), figure(st.source_floor_min_leg, "{:+.3f}").c_str(),
+              st.worst_bone.c_str(), unmeasured);
+  std::printf("    %s\n", FormatFloorLine(st).c_str());
+  for (const BoneMeasureSpec& spec : st.specs) {
+    if (spec.kind == BoneMeasureKind::kNotMeasured) {
+      std::printf("    not measured: %s (%s): %s\n", res.target_names[spec.target].c_str(), spec.role.c_str(),
+                  spec.how.c_str());
+    }
+  }
+  const bool over = !std::isfinite(st.mean_deg) || st.mean_deg >= 2.0 || st.p95_deg >= 8.0;
+  totals->pairs_over += over;
+  totals->hips_flips += !(st.hips_change_max_deg <= 5.0);
+  if (!std::isfinite(st.floor_min_leg)) {
+    ++totals->floors_unmeasured;
+  } else {
+    totals->floors_below += st.floor_min_leg < -kFloorGoalLeg;
+  }
+  if (in_twelve && std::isfinite(st.mean_deg)) totals->twelve_sum += st.mean_deg, ++totals->twelve;
+}
+
+void PrintRealTotals(const RealTotals& t) {
+  std::printf("12-pair average ({CMU 01_01, Daz 02_02, Bandai walk} x {RobotExpressive, Wizard, girl, CesiumMan}): "
+              "%.3f deg over %d pairs (goal < 1)\n",
+              t.twelve ? t.twelve_sum / t.twelve : std::nan(""), t.twelve);
+  std::printf("pairs over the goal (mean >= 2 or p95 >= 8 deg): %d of %d; hips change over 5 deg (or not measured): "
+              "%d\n",
+              t.pairs_over, t.pairs, t.hips_flips);
+  std::printf("lowest vertex more than %.2f leg lengths below the rest floor: %d of %d pairs (%d not measured)\n",
+              kFloorGoalLeg, t.floors_below, t.pairs, t.floors_unmeasured);
+  std::printf("planted-foot slide: bvhfit-eval --feet\n");
+}
+
+// The 5x5 real table, printed with its totals.
+void RunRealTable(const std::vector<std::string>& rigs, const std::vector<std::string>& clips, std::int64_t max_frames) {
   std::printf("real rigs: every mapped bone's world direction (body frame for hips/chest) against the source's, "
               "degrees; hips = max hips rotation change vs the source's\n");
   std::printf("%-32s %-28s %7s %7s %7s %7s %7s %7s  %s\n", "clip", "rig", "mean°", "p95°", "max°", "hips°", "floor",
               "src fl", "worst bone / not measured");
-  int pairs_over = 0, hips_flips = 0, twelve = 0, floors_below = 0, floors_unmeasured = 0;
-  double twelve_sum = 0.0;
+  RealTotals totals;
   for (size_t r = 0; r < rigs.size(); ++r) {
     for (size_t c = 0; c < clips.size(); ++c) {
-      RealResult res = RunReal(clips[c], rigs[r], max_frames);
-      if (!res.error.empty()) {
-        std::printf("%-32s %-28s ERROR %s\n", res.clip.c_str(), res.rig.c_str(), res.error.c_str());
-        ++pairs_over;
-        continue;
-      }
-      const BoneMeasureStats& st = res.stats;
-      int unmeasured = 0;
-      for (const BoneMeasureSpec& spec : st.specs) unmeasured += spec.kind == BoneMeasureKind::kNotMeasured;
-      auto figure = [](double v, const char* format) {
-        return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : std::string("n/a");
-      };
-      std::printf("%-32s %-28s %7.2f %7.2f %7.2f %7s %7s %7s  %s; %d bones not measured\n", res.clip.c_str(),
-                  res.rig.c_str(), st.mean_deg, st.p95_deg, st.max_deg, figure(st.hips_change_max_deg, "{:.2f}").c_str(),
-                  figure(st.floor_min_leg, "{:+.3f}").c_str(), figure(st.source_floor_min_leg, "{:+.3f}").c_str(),
-                  st.worst_bone.c_str(), unmeasured);
-      std::printf("    %s\n", FormatFloorLine(st).c_str());
-      for (const BoneMeasureSpec& spec : st.specs) {
-        if (spec.kind == BoneMeasureKind::kNotMeasured) {
-          std::printf("    not measured: %s (%s): %s\n", res.target_names[spec.target].c_str(), spec.role.c_str(),
-                      spec.how.c_str());
-        }
-      }
-      const bool over = !std::isfinite(st.mean_deg) || st.mean_deg >= 2.0 || st.p95_deg >= 8.0;
-      pairs_over += over;
-      hips_flips += !(st.hips_change_max_deg <= 5.0);
-      if (!std::isfinite(st.floor_min_leg)) {
-        ++floors_unmeasured;
-      } else {
-        floors_below += st.floor_min_leg < -kFloorGoalLeg;
-      }
-      if (r < 4 && c < 3 && std::isfinite(st.mean_deg)) twelve_sum += st.mean_deg, ++twelve;
+      PrintRealRow(RunReal(clips[c], rigs[r], max_frames), r < 4 && c < 3, &totals);
     }
   }
-  std::printf("12-pair average ({CMU 01_01, Daz 02_02, Bandai walk} x {RobotExpressive, Wizard, girl, CesiumMan}): "
-              "%.3f deg over %d pairs (goal < 1)\n",
-              twelve ? twelve_sum / twelve : std::nan(""), twelve);
-  std::printf("pairs over the goal (mean >= 2 or p95 >= 8 deg): %d of %zu; hips change over 5 deg (or not measured): "
-              "%d\n",
-              pairs_over, rigs.size() * clips.size(), hips_flips);
-  std::printf("lowest vertex more than %.2f leg lengths below the rest floor: %d of %zu pairs (%d not measured)\n",
-              kFloorGoalLeg, floors_below, rigs.size() * clips.size(), floors_unmeasured);
-  std::printf("planted-foot slide: bvhfit-eval --feet\n");
+  PrintRealTotals(totals);
+}
+
+}  // namespace
+}  // namespace bvhfit
+
+int main(int argc, char** argv) {
+  using namespace bvhfit;
+  EvalArgs args;
+  if (!ParseEvalArgs(argc, argv, &args)) return 2;
+  const std::vector<std::string> rigs = RealRigs(args.datasets), clips = RealClips(args.datasets);
+  if (args.feet) return RunFeetBenchmark(rigs, clips, args.max_frames, args.only);
+  const int failing = RunSyntheticTable(args.datasets, args.max_frames, args.truth_mapping);
+  RunRealTable(rigs, clips, args.max_frames);
   return failing == 0 ? 0 : 1;
 }
