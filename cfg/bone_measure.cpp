@@ -318,19 +318,22 @@ void BuildSegment(const Sides& sd, BoneMeasureSpec* spec) {
     for (int c : EffectiveChildren(ts, in.target_rest_world, t, sd.target_eps)) {
       target_side_child |= c != below[0]->target && !IsDescendant(ts, below[0]->target, c);
     }
+    // Unmapped source joints between that turn (CMU's Neck1, MHX's spine03, MakeHuman's
+    // twist bones) still move the tail: the segment is measured between the same two mapped
+    // joints on both sides, as a viewer sees it; the fit aims at its mean over the clip.
+    int between = 0;
     bool turns_between = false;
     for (int a = ss.parents[below[0]->source]; a != kNoParent && a != s; a = ss.parents[a]) {
+      ++between;
       turns_between |= a < static_cast<int>(in.source_turns.size()) && in.source_turns[a];
     }
-    JointPoint source_tail{below[0]->source, Vec3::Zero()};
-    const std::vector<int> own = EffectiveChildren(ss, in.source_reference_world, s, sd.source_eps);
-    if (turns_between && !branches_below && own.size() == 1) {
-      source_tail = JointPoint{s, in.source_reference_world[s].Inverse().Apply(in.source_reference_world[own[0]].translation)};
-    }
     if (!(branches_below && target_side_child) &&
-        finish(JointPoint{below[0]->target, Vec3::Zero()}, source_tail,
+        finish(JointPoint{below[0]->target, Vec3::Zero()}, JointPoint{below[0]->source, Vec3::Zero()},
                "mapped child " + in.target->names[below[0]->target] +
-                   (source_tail.joint == s ? " (source: its own child " + ss.names[own[0]] + ", which turns)" : ""))) {
+                   (between == 0 ? ""
+                                 : fmt::format(" (source: through {} unmapped joint{}{})", between, between > 1 ? "s" : "",
+                                               turns_between ? " that turn in the clip" : "")))) {
+      spec->source_tail_through_unmapped = between > 0;
       return;
     }
   } else if (below.size() > 1) {

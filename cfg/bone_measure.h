@@ -16,10 +16,13 @@
 //         when the target's foot is a detached IK node under the root: its world position
 //         is what a viewer sees), unless the source reaches it through an unmapped joint
 //         that branches while the target has a child off the path to it (forearm -> hand
-//         -> thumb against a robot's palms beside its thumb): then case 3. When the joints
-//         between turn in the clip (CMU's Neck1 between Neck and Head), the source side is
-//         the bone itself, S to its own child joint: composed apply gives their turn to
-//         the child, so no rotation of S could follow S -> Head;
+//         -> thumb against a robot's palms beside its thumb): then case 3. Unmapped joints
+//         between that turn in the clip (CMU's Neck1 between Neck and Head, MHX's spine03)
+//         do not change the pairing: a viewer sees Neck -> Head on both sides. Composed
+//         apply gives their turn to the child, so no fixed rotation of S follows that
+//         segment exactly when they turn away from the reference pose (MakeHuman's
+//         one-frame benchmark poses bend every spine and twist joint): the fit aims at
+//         its mean direction over the clip (source_tail_through_unmapped);
 //      2. several such mapped bones: the mean of their positions, on each side;
 //      3. otherwise each side on its own: the source's next joint along a single-child
 //         chain, else the mean of its children, else its End Sites; the target's only child,
@@ -81,6 +84,9 @@ struct BoneMeasureSpec {
   // Case 2 of a segment (several mapped bones below): the directions to each, which fix
   // the twist the mean direction leaves free. Same frames as the *_dir above.
   std::vector<Vec3> target_rest_child_dirs, source_reference_child_dirs;
+  // A segment whose source tail (a mapped joint) is reached through unmapped joints: when
+  // they turn, its direction in S's frame changes from frame to frame.
+  bool source_tail_through_unmapped = false;
 };
 
 struct BoneMeasureInput {
@@ -91,7 +97,7 @@ struct BoneMeasureInput {
   Mat3 target_from_source_axes = Mat3::Identity();  // C
   std::vector<MeasuredPair> pairs;
   // Per source joint: does its local rotation change over the clip (SourceJointsThatTurn)?
-  // Empty: none does.
+  // Empty: none does. Only said in `how`.
   std::vector<bool> source_turns;
 };
 

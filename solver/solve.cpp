@@ -90,6 +90,33 @@ Status CheckFinitePoses(const SourcePose& source, const std::string& pose_name, 
   return Status::Ok();
 }
 
+// Up to 500 evenly spaced frames of the source's world pose (source axes), for the
+// directions below.
+std::vector<std::vector<Transform>> SampledSourceWorld(const RawBvh& source) {
+  const std::int64_t step = std::max<std::int64_t>(1, source.num_frames / 500);
+  std::vector<std::vector<Transform>> out;
+  for (std::int64_t f = 0; f < source.num_frames; f += step) {
+    out.emplace_back();
+    BvhFrameWorld(source, f, &out.back());
+  }
+  return out;
+}
+
+// The direction from `joint` to `tail` in joint's own frame (source axes), averaged over
+// the sampled frames (unit vectors summed). When unmapped joints between the two turn
+// (cfg/bone_measure.h source_tail_through_unmapped), no fixed rotation of `joint` keeps the
+// target's segment on the source's in every frame; the mean direction is the one that
+// stays closest on average (it minimises the summed 1 - cos of the angle), and it is the
+// clip's own direction when the clip is one pose. Zero when the two never sit apart.
+Vec3 MeanTailInJoint(const std::vector<std::vector<Transform>>& frames, int joint, int tail) {
+  Vec3 sum = Vec3::Zero();
+  for (const std::vector<Transform>& world : frames) {
+    const Vec3 local = world[joint].rotation.conjugate() * (world[tail].translation - world[joint].translation);
+    if (local.norm() > 1e-12) sum += local.normalized();
+  }
+  return sum.norm() > 1e-12 ? Vec3(sum.normalized()) : Vec3::Zero();
+}
+
 }  // namespace
 
 Status ParseSourcePose(const std::string& text, SourcePoseKind* kind, std::int64_t* frame) {
@@ -289,6 +316,7 @@ Status SolveCfg(const RawBvh& source, const Rig& target, const Mapping& mapping,
   std::vector<int> fit_index_of_source(num_source, -1);
   for (size_t i = 0; i < fit_order.size(); ++i) fit_index_of_source[source_of[mapped[fit_order[i]]]] = static_cast<int>(i);
   std::vector<AlignmentNode> nodes(mapped.size());
+  std::vector<std::vector<Transform>> sampled_world;  // SampledSourceWorld, made when needed
   for (size_t i = 0; i < fit_order.size(); ++i) {
     const int k = fit_order[i];
     const BoneMeasureSpec& spec = specs[k];
@@ -306,6 +334,15 @@ Status SolveCfg(const RawBvh& source, const Rig& target, const Mapping& mapping,
     } else if (spec.kind == BoneMeasureKind::kSegment) {
       node.target_dirs = {spec.target_rest_dir};
       node.source_dirs = {spec.source_reference_dir};
+      if (spec.source_tail_through_unmapped) {
+        if (sampled_world.empty()) sampled_world = SampledSourceWorld(source);
+        const Vec3 mean_local = MeanTailInJoint(sampled_world, spec.source, spec.source_tail.joint);
+        if (mean_local.norm() > 0.5) {
+          node.source_dirs = {(options.target_from_source_axes *
+                               (measure_input.source_reference_world[spec.source].rotation * mean_local))
+                                  .normalized()};
+        }
+      }
       node.twist_target_dirs = spec.target_rest_child_dirs;
       node.twist_source_dirs = spec.source_reference_child_dirs;
     } else {
