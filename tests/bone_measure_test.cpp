@@ -4,6 +4,7 @@
 // end is marked only by a detached IK foot, and leaves measured along the rig's local bone axis.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "cfg/apply.h"
@@ -391,6 +392,113 @@ TEST(BoneMeasureFit, RobotLayoutIsExactAndUpright) {
   const Quat expected_turn = Quat(Eigen::AngleAxisd(DegToRad(30), Vec3::UnitY())) *
                              Quat(Eigen::AngleAxisd(DegToRad(40), Vec3::UnitX()));
   EXPECT_QUAT_NEAR(world[foot].rotation * world0[foot].rotation.conjugate(), expected_turn, 1e-9);
+}
+
+// A chain whose middle joint is mapped on neither side: the source's Neck is bent 30 deg
+// about X in every frame (its zero pose is straight), the target is the same skeleton at
+// rest. Composed apply gives the Neck's turn to the Head, so Spine -> Head can only follow
+// the source's if the Spine is aimed at where the Head is in the clip, not in the zero pose
+// (MHX's skipped spine03 onto CesiumMan: 6.4 deg in three.js while bvhfit said 0.00, having
+// judged Spine -> Neck on the source against Spine -> Head on the target).
+constexpr const char* kBentNeck = R"(HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 1 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Spine
+  {
+    OFFSET 0 0.2 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    JOINT Neck
+    {
+      OFFSET 0 0.4 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      JOINT Head
+      {
+        OFFSET 0 0.4 0
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        End Site
+        {
+          OFFSET 0 0.2 0
+        }
+      }
+    }
+  }
+}
+MOTION
+Frames: 3
+Frame Time: 0.033333
+0 1 0 0 0 0  0 0 0  0 30 0  0 0 0
+0 1 0 0 0 10  0 0 5  0 30 0  0 0 0
+0 1 0.1 0 0 -10  0 5 0  0 30 0  0 -20 0
+)";
+
+struct BentNeck {
+  RawBvh source;
+  Rig target;
+  Mapping mapping;  // Hips, Spine, Head; Neck unmapped on both sides
+};
+
+void LoadBentNeck(BentNeck* p) {
+  ASSERT_TRUE(ParseBvh(kBentNeck, "bent.bvh", BvhReadOptions{}, &p->source).ok());
+  p->target = RigFromBvh(p->source, "bent.bvh");
+  const Skeleton s = BvhSkeleton(p->source);
+  for (const auto& [name, role] : std::vector<std::pair<const char*, const char*>>{
+           {"Hips", "Hips"}, {"Spine", "Spine"}, {"Head", "Head"}}) {
+    p->mapping.pairs.push_back(BonePair{s.Find(name), p->target.skeleton.Find(name), role, 1.0, "test"});
+  }
+}
+
+TEST(BoneMeasure, SegmentThroughAnUnmappedJointEndsAtTheSameMappedJointOnBothSides) {
+  BentNeck p;
+  LoadBentNeck(&p);
+  const Skeleton s = BvhSkeleton(p.source);
+  BoneMeasureInput in;
+  in.source = &s;
+  in.target = &p.target.skeleton;
+  in.source_reference_world = RestWorld(s);
+  in.target_rest_world = RestWorld(p.target.skeleton);
+  in.pairs = Pairs(p.mapping);
+  in.source_turns = SourceJointsThatTurn(p.source);
+  const std::vector<BoneMeasureSpec> specs = BuildBoneMeasures(in);
+  const BoneMeasureSpec& spine = SpecOf(specs, p.target.skeleton, "Spine");
+  ASSERT_EQ(spine.kind, BoneMeasureKind::kSegment) << spine.how;
+  EXPECT_EQ(spine.source_tail.joint, s.Find("Head")) << spine.how;
+  EXPECT_LT(spine.source_tail.local.norm(), 1e-12);
+  EXPECT_EQ(spine.target_tail.joint, p.target.skeleton.Find("Head")) << spine.how;
+  EXPECT_TRUE(spine.source_tail_through_unmapped);
+  // Hips -> Spine has nothing between: no clip mean needed.
+  EXPECT_FALSE(SpecOf(specs, p.target.skeleton, "Hips").source_tail_through_unmapped);
+}
+
+TEST(BoneMeasureFit, SegmentThroughABentUnmappedJointFollowsTheClip) {
+  BentNeck p;
+  LoadBentNeck(&p);
+  Cfg cfg;
+  SolveReport report;
+  ASSERT_TRUE(SolveCfg(p.source, p.target, p.mapping, SolveOptions{}, &cfg, &report).ok());
+  const Skeleton s = BvhSkeleton(p.source);
+  const Skeleton& t = p.target.skeleton;
+  const int ss = s.Find("Spine"), sh = s.Find("Head"), ts = t.Find("Spine"), th = t.Find("Head");
+  BoneMeasureStats stats;
+  ASSERT_TRUE(MeasureRetarget(p.source, p.target, cfg, ApplyOptions{}, Pairs(p.mapping), -1, 1, &stats).ok());
+  const BoneMeasureSpec& spine = SpecOf(stats.specs, t, "Spine");
+  const size_t spine_index = static_cast<size_t>(&spine - stats.specs.data());
+  double worst_deg = 0.0;
+  for (std::int64_t f = 0; f < p.source.num_frames; ++f) {
+    std::vector<Transform> source_world, local, target_world;
+    BvhFrameWorld(p.source, f, &source_world);
+    ApplyFrame(p.source, p.target, cfg, ApplyOptions{}, f, &local);
+    LocalToWorld(t, local, &target_world);
+    // Worked out by hand, independent of the measure: the Neck's 30 deg bend is the same in
+    // every frame, so the fitted Spine points at the Head exactly in each.
+    const double deg = RadToDeg(DirectionAngle(target_world[th].translation - target_world[ts].translation,
+                                               source_world[sh].translation - source_world[ss].translation));
+    EXPECT_LT(deg, 1e-6) << "frame " << f;
+    worst_deg = std::max(worst_deg, deg);
+  }
+  // The measure says what a viewer sees.
+  EXPECT_NEAR(stats.bones[spine_index].max_deg, worst_deg, 1e-6) << spine.how;
 }
 
 }  // namespace
