@@ -169,8 +169,18 @@ Mat3 GuessTargetFromSourceAxes(const Rig& target, const BodyParts& parts, std::s
   std::string why;
   const Vec3 up = GuessUpAxis(target.skeleton, parts, &why);
   const bool z_up = std::abs(up.z()) > 0.5;
-  if (reason) *reason = fmt::format("{}: {} -> target {}", target.path, why, z_up ? "z-up (Torque C)" : "y-up (identity C)");
-  return z_up ? TorqueZUpFromYUp() : Mat3::Identity();
+  // A BVH is read back as a source with YUpFromZUp (--source-up): writing one with its
+  // inverse keeps the facing through a round trip and in every BVH viewer.
+  const bool bvh = target.format == "bvh";
+  if (reason) {
+    *reason = fmt::format("{}: {} -> target {}", target.path, why,
+                          !z_up ? "y-up (identity C)"
+                          : bvh ? "z-up BVH (C = the inverse of --source-up z's turn, (x,y,z) -> (x,-z,y): facing "
+                                  "kept as bvhfit, Blender and three.js read Z-up BVH)"
+                                : "z-up (Torque C)");
+  }
+  if (!z_up) return Mat3::Identity();
+  return bvh ? Mat3(YUpFromZUp().transpose()) : TorqueZUpFromYUp();
 }
 
 double EstimateLegLength(const Skeleton& s, const Vec3& up) { return EstimateLegLength(s, BodyParts{}, up); }

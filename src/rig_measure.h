@@ -37,7 +37,11 @@ double EstimateLegLength(const Skeleton& skeleton, const BodyParts& parts, const
 Vec3 GuessUpAxis(const Skeleton& skeleton, std::string* reason = nullptr);
 
 // `--target-up auto`: C for a Y-up BVH source onto this rig. Identity when the rig is
-// Y-up, Torque's TorqueZUpFromYUp() when it is Z-up (only those two, as `y|z` offers).
+// Y-up. A Z-up BVH rig (MakeHuman, MHX) gets the inverse of YUpFromZUp(), the turn bvhfit
+// reads a Z-up BVH source with (--source-up) and three.js/Blender view one with (-90 about
+// X): +Z forward -> -Y. With Torque's C there, a clip walking +Z was seen walking -Z, and a
+// round trip through such a target came home turned 180 about up. Every other Z-up rig (a
+// Torque shape, an Assimp file) gets Torque's TorqueZUpFromYUp() (only those, as `y|z` offers).
 Mat3 GuessTargetFromSourceAxes(const Rig& target, std::string* reason = nullptr);
 
 // Leg length in the skeleton's units: the larger of (a) pelvis -> hip -> knee -> ankle

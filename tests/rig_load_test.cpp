@@ -233,7 +233,9 @@ TEST(RigBvh, UpAxisOfBvhSkeletons) {
     ASSERT_TRUE(LoadRig(SharedDataset(c.path), RigLoadOptions{}, &rig).ok());
     std::string reason;
     EXPECT_EQ(GuessUpAxis(rig.skeleton, &reason), c.up) << c.path << ": " << reason;
-    const Mat3 expected_c = c.up.z() > 0.5 ? TorqueZUpFromYUp() : Mat3::Identity();
+    // A Z-up BVH is no Torque shape: C is the inverse of the turn --source-up z reads such a
+    // file with (facing kept on a round trip), not Torque's.
+    const Mat3 expected_c = c.up.z() > 0.5 ? Mat3(YUpFromZUp().transpose()) : Mat3::Identity();
     EXPECT_EQ(GuessTargetFromSourceAxes(rig), expected_c) << c.path;
   }
 }

@@ -105,6 +105,8 @@ TEST(RigMeasureUp, AQuadrupedsLegsSayWhereUpIs) {
   EXPECT_EQ(GuessUpAxis(Quadruped(y_to_z), &reason), Vec3::UnitZ()) << reason;
   rig.skeleton = Quadruped(y_to_z);
   EXPECT_EQ(GuessTargetFromSourceAxes(rig), TorqueZUpFromYUp());
+  rig.format = "bvh";  // a Z-up BVH: the inverse of the turn --source-up reads it back with
+  EXPECT_EQ(GuessTargetFromSourceAxes(rig), Mat3(YUpFromZUp().transpose()));
 }
 
 TEST(RigMeasureUp, LegsSpreadApartLeaveUpToTheUpperBody) {
