@@ -283,10 +283,10 @@ TEST_F(ThreeClient, QuadrupedRetargetsWhatMapsInItsOwnUpAxis) {
 
 // BVH targets of every dialect, as three.js's BVHLoader plays the .bvh bvhfit writes: CMU
 // 01_01 onto a Bandai, Biovision, MakeHuman (Y-up and Z-up), MHX (Z-up), boxing and Daz
-// skeleton, and each output back onto CMU's. A Z-up target's output is turned back into the
-// source's frame as C wrote it (Torque's x,y,z -> -x,z,y: -90 about X, then 180 about Y); the
-// way back reads it as a Z-up source (--source-up auto). Measured: every segment mean and
-// max under 0.01 degrees both ways.
+// skeleton, and each output back onto CMU's. A Z-up target's output is viewed as three.js
+// and Blender view a Z-up file (-90 about X, the turn --source-up z reads one with): facing
+// kept, no extra turn; the way back reads it as a Z-up source (--source-up auto). Measured:
+// every segment mean and max under 0.01 degrees both ways.
 TEST_F(ThreeClient, BvhTargetsOfEveryDialectAndBack) {
   struct Case {
     const char* target;
@@ -306,7 +306,7 @@ TEST_F(ThreeClient, BvhTargetsOfEveryDialectAndBack) {
     testing::CliResult r = RunCli({"retarget", cmu, target, "-o", there});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     std::vector<std::string> turn;
-    if (c.z_up) turn = {"--target-rotate-x", "-90", "--target-rotate-y", "180"};
+    if (c.z_up) turn = {"--target-rotate-x", "-90"};
     const CheckResult out = Check(cmu, there, MapFile(cmu, target), turn);
     EXPECT_GE(out.json["pairs"].size(), 10u) << out.log;
     ExpectPairs(out, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
@@ -318,6 +318,74 @@ TEST_F(ThreeClient, BvhTargetsOfEveryDialectAndBack) {
     const CheckResult home = Check(there, back, MapFile(there, cmu), source_turn);
     EXPECT_GE(home.json["pairs"].size(), 10u) << home.log;
     ExpectPairs(home, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
+  }
+}
+
+// The round trip through a Z-up BVH target keeps the facing: CMU 01_01 (walking +Z) onto
+// MakeHuman's and MHX's Z-up skeletons, then that output back onto CMU's own skeleton, judged
+// against the ORIGINAL clip in the same world (no turn on either side). Before, Torque's C
+// (+Z forward -> +Y) wrote the Z-up output, which --source-up and three.js read back with
+// -90 about X (+Y -> -Z): the clip came home turned 180 deg about vertical (three.js: every
+// segment mean 73 deg on the way there, seen as a Z-up file). Measured: there, every segment
+// mean under 0.04 deg; home against the original, limbs under 0.1 and the average 1.4 (MakeHuman)
+// and 3.4 (MHX: no finger joints) deg, where a 180 deg turn gives tens of degrees.
+TEST_F(ThreeClient, RoundTripThroughZUpBvhTargetKeepsFacing) {
+  const std::string cmu = SharedDataset(kCmu);
+  for (const char* z_up : {"bvh/makehuman_rigs/tpose_default163.bvh", kZUpWalk}) {
+    SCOPED_TRACE(z_up);
+    const std::string target = SharedDataset(z_up), there = dir_.File("there" + std::to_string(count_++) + ".bvh");
+    testing::CliResult r = RunCli({"retarget", cmu, target, "-o", there});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const CheckResult out = Check(cmu, there, MapFile(cmu, target), {"--target-rotate-x", "-90"});
+    ExpectPairs(out, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
+    const std::string back = dir_.File("back" + std::to_string(count_++) + ".bvh");
+    r = RunCli({"retarget", there, cmu, "-o", back});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    // Against the original: what the Z-up skeleton has no joint for (CMU's LowerBack and
+    // Neck1 bends, its fingers) is lost on the way and judged only in the average; the legs,
+    // feet and arms, which a 180 deg turn points the other way, meet the goal.
+    const CheckResult home = Check(cmu, back, MapFile(cmu, cmu));
+    ASSERT_TRUE(home.json.is_object() && home.json.contains("pairs")) << home.log;
+    const std::regex limb("^(Left|Right)(UpLeg|Leg|Foot|Arm|ForeArm)->.*");
+    int limbs = 0;
+    for (const nlohmann::json& p : home.json["pairs"]) {
+      const std::string name = p["source"].get<std::string>();
+      std::printf("  home %-40s mean %7.3f  p95 %7.3f\n", name.c_str(), p["mean"].get<double>(), p["p95"].get<double>());
+      if (!std::regex_match(name, limb)) continue;
+      ++limbs;
+      EXPECT_LT(p["mean"].get<double>(), kGoal.pair_mean) << name;
+      EXPECT_LT(p["p95"].get<double>(), kGoal.pair_p95) << name;
+    }
+    EXPECT_GE(limbs, 10) << home.log;
+    EXPECT_LT(home.json["mean"].get<double>(), 5.0) << home.log;
+  }
+}
+
+// Sources whose mapped bones are joined through unmapped joints that turn: MHX's walk (a
+// skipped spine joint) and MakeHuman's 163-joint benchmark pose (every spine, upper-leg and
+// upper-arm twist joint bent in its one frame) onto rigs with fewer joints. A cfg line can
+// only turn its bone as a whole, so the fit aims it at where the next mapped joint sits over
+// the clip. Before: three.js saw the spine 6.4 deg off (MHX -> CesiumMan) and thighs 9.8 deg
+// (benchmark -> girl, robot, Wizard) while bvhfit printed 0.00 or the same 9.8 as a fit
+// residual. Measured: worst segment mean 0.74 (MHX spine), the benchmark pose 0.00.
+TEST_F(ThreeClient, SourcesWithTurningUnmappedJointsMeetTheGoal) {
+  // Both clips are Z-up in frame 0 (`info`: +Z; --source-up auto turns them): three.js turns
+  // the source itself to compare.
+  const struct {
+    const char* source;
+    const char* rig;
+  } cases[] = {
+      {kZUpWalk, kCesium},
+      {"bvh/makehuman_rigs/benchmark_default163.bvh", kGirl},
+      {"bvh/makehuman_rigs/benchmark_default163.bvh", kRobot},
+      {"bvh/makehuman_rigs/benchmark_default163.bvh", kCesium},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(std::string(c.source) + " -> " + c.rig);
+    const CheckResult r = Retarget(SharedDataset(c.source), SharedDataset(c.rig), {}, {"--source-rotate-x", "-90"});
+    ASSERT_TRUE(r.json.is_object() && r.json.contains("pairs")) << r.log;
+    EXPECT_GE(r.json["pairs"].size(), 8u) << r.log;
+    ExpectPairs(r, kGoal.pair_mean, kGoal.pair_p95, kGoal.average);
   }
 }
 
