@@ -18,6 +18,7 @@
 // judged by the one measure of cfg/bone_measure.h over every mapped bone (leaves by their
 // tail, hips and chest by their body frame), plus the hips rotation change against the
 // source's; the 12-pair average of the issue's anchor; bones without a tail are listed.
+// Each pair is applied as `retarget` writes it (floor source, the default stride and feet).
 // Goal: every pair mean < 2 and p95 < 8 degrees, 12-pair average < 1, hips within 5.
 //
 // --feet: the goal benchmarks of issues 13 and 20 instead, on the same 5x5 real pairs,
@@ -372,8 +373,16 @@ RealResult RunReal(const std::string& source_path, const std::string& rig_path, 
   ApplyOptions apply;
   apply.target_from_source_axes = solved.options.target_from_source_axes;
   apply.scale = solved.options.scale;
-  // The floor lift bvhfit's output gets by default, so the lowest-vertex figure is the output's.
+  // The floor lift, root path and feet bvhfit's output gets by default, so every figure is
+  // the output's (without the feet the table said 0.00 where three.js, playing the written
+  // file, sees follow's leg turns: Biovision 10_01 -> robot thighs 1.81 mean).
   if (Status s = app::FloorFromOption("source", solved.source, solved.rig, solved.cfg, &apply); !s) {
+    result.error = s.message();
+    return result;
+  }
+  app::FeetSetup feet;
+  if (Status s = app::FeetFromOptions("", "keep", false, "out.glb", solved.source, solved.rig, solved.cfg, &apply, &feet);
+      !s) {
     result.error = s.message();
     return result;
   }
