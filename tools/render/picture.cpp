@@ -169,7 +169,12 @@ UpAxis DetectUpAxis(const std::vector<Vec3>& world_positions) {
                                                                                              : UpAxis::kY;
 }
 
-Mat3 AxesFromTo(UpAxis from, UpAxis to) { return from == to ? Mat3::Identity() : TorqueZUpFromYUp(); }
+// Both tracks here are BVH: a Z-up one is read (--source-up) and written (a Z-up BVH target's
+// C, src/rig_measure.h) with YUpFromZUp and its inverse, so drawing uses the same pair.
+Mat3 AxesFromTo(UpAxis from, UpAxis to) {
+  if (from == to) return Mat3::Identity();
+  return to == UpAxis::kY ? YUpFromZUp() : Mat3(YUpFromZUp().transpose());
+}
 
 namespace {
 

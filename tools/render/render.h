@@ -148,7 +148,8 @@ Status ResolveFrames(const FrameSelection& selection, std::int64_t num_frames, d
 UpAxis DetectUpAxis(const std::vector<Vec3>& world_positions);
 // Joint and End Site positions of a pose (world_from_joint per joint).
 std::vector<Vec3> PosePoints(const Skeleton& skeleton, const std::vector<Transform>& world_from_joint);
-// The rotation from `from` axes to `to` axes: identity, or Torque's C (its own inverse).
+// The rotation from `from` axes to `to` axes of a BVH track: identity, YUpFromZUp (Z to Y)
+// or its inverse (Y to Z), the turns bvhfit reads and writes Z-up BVH with.
 Mat3 AxesFromTo(UpAxis from, UpAxis to);
 // Extent along `up` of a set of points (0 when empty).
 double HeightAlong(const std::vector<Vec3>& points, UpAxis up);
