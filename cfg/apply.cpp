@@ -1,4 +1,5 @@
 #include "cfg/apply.h"
+#include "cfg/apply_frames.h"
 
 #include <algorithm>
 #include "cfg/foot_ground.h"
@@ -187,14 +188,21 @@ ApplyPlan MakeApplyPlan(const RawBvh& source, const Rig& target, const Cfg& cfg,
 void ApplyPlannedFrame(const ApplyPlan& plan, const RawBvh& source, std::int64_t frame, ApplyScratch* scratch,
                        Transform* target_local) {
   const size_t num_source = plan.source_needed.size();
-  std::copy(plan.target_rest_local.begin(), plan.target_rest_local.end(), target_local);
   std::vector<Transform>& source_local = scratch->source_local;
-  std::vector<Quat>& world_rotation = scratch->source_world_rotation;
   source_local.resize(num_source);
   const double* row = source.num_frames > 0 ? source.Row(frame) : nullptr;
   for (size_t j = 0; j < num_source; ++j) {
     if (plan.source_needed[j]) source_local[j] = SourceLocal(source, static_cast<int>(j), row);
   }
+  ApplyPlannedFrameFromLocal(plan, source, frame, source_local.data(), scratch, target_local);
+}
+
+void ApplyPlannedFrameFromLocal(const ApplyPlan& plan, const RawBvh& source, std::int64_t frame,
+                                const Transform* source_local, ApplyScratch* scratch, Transform* target_local) {
+  // Only the plan's needed joints of `source_local` are read (ApplyPlannedFrame fills no others).
+  const size_t num_source = plan.source_needed.size();
+  std::copy(plan.target_rest_local.begin(), plan.target_rest_local.end(), target_local);
+  std::vector<Quat>& world_rotation = scratch->source_world_rotation;
   if (!plan.classic) {
     world_rotation.resize(num_source);
     for (size_t j = 0; j < num_source; ++j) {

@@ -504,15 +504,28 @@ double SourceFloorMinLeg(const std::vector<double>& lowest, const std::vector<do
 
 }  // namespace
 
-std::vector<bool> SourceJointsThatTurn(const RawBvh& source) {
+std::vector<bool> SourceJointsThatTurn(const RawBvh& source, const BvhLocalFrames* frames) {
   const int n = source.num_joints();
   std::vector<bool> turns(n, false);
   if (source.num_frames < 2) return turns;
-  std::vector<Transform> first, now;
-  BvhFrameLocal(source, 0, &first);
+  if (frames && !frames->Fits(source)) frames = nullptr;
+  std::vector<Transform> first_storage, now_storage;
+  const Transform* first = nullptr;
+  if (frames) {
+    first = frames->Frame(0);
+  } else {
+    BvhFrameLocal(source, 0, &first_storage);
+    first = first_storage.data();
+  }
   const std::int64_t step = std::max<std::int64_t>(1, source.num_frames / 2000);
   for (std::int64_t f = step; f < source.num_frames; f += step) {
-    BvhFrameLocal(source, f, &now);
+    const Transform* now = nullptr;
+    if (frames) {
+      now = frames->Frame(f);
+    } else {
+      BvhFrameLocal(source, f, &now_storage);
+      now = now_storage.data();
+    }
     for (int j = 0; j < n; ++j) {
       if (!turns[j] && RadToDeg(AngleBetween(now[j].rotation, first[j].rotation)) > 0.01) turns[j] = true;
     }

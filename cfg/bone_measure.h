@@ -43,6 +43,7 @@
 #include "cfg/foot_measure.h"
 #include "src/bvh.h"
 #include "src/conventions.h"
+#include "src/bvh_frames.h"
 #include "src/rig.h"
 #include "src/skeleton.h"
 
@@ -96,8 +97,9 @@ struct BoneMeasureInput {
 };
 
 // Per joint of the BVH: whether its local rotation differs (by more than 0.01 deg) from
-// frame 0 at any of up to 2000 evenly spaced frames.
-std::vector<bool> SourceJointsThatTurn(const RawBvh& source);
+// frame 0 at any of up to 2000 evenly spaced frames. `frames` (optional): the clip's
+// MakeBvhLocalFrames (src/bvh_frames.h), read instead of its channels (the same answer).
+std::vector<bool> SourceJointsThatTurn(const RawBvh& source, const BvhLocalFrames* frames = nullptr);
 
 // One spec per pair, in the order of input.pairs. Pairs out of range are kNotMeasured.
 std::vector<BoneMeasureSpec> BuildBoneMeasures(const BoneMeasureInput& input);

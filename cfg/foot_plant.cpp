@@ -189,21 +189,38 @@ namespace {
 
 Vec3 Horizontal(const Vec3& v, const Vec3& up) { return v - v.dot(up) * up; }
 
+// The output's world pose at a frame: ApplyFrame with the options, or, when the caller made
+// the output without its hook (`uncorrected`), that frame with the hook run on it (what
+// ApplyFrame does after the same rotations and grounding).
+struct OutputFrames {
+  const RawBvh& source;
+  const Rig& target;
+  const Cfg& cfg;
+  const ApplyOptions& apply;
+  const TargetMotion* uncorrected;  // null or every frame, matching source and target
+  void World(std::int64_t f, std::vector<Transform>* local, std::vector<Transform>* world) const {
+    if (uncorrected) {
+      local->assign(uncorrected->Frame(f), uncorrected->Frame(f) + uncorrected->num_nodes);
+      if (apply.after_frame) apply.after_frame(f, local);
+    } else {
+      ApplyFrame(source, target, cfg, apply, f, local);
+    }
+    LocalToWorld(target.skeleton, *local, world);
+  }
+};
+
 // kFollow's per-leg plan: the source's ankle path in the target's world, and per contact
 // the anchor that makes the correction smallest (the mean over sampled contact frames of
 // the output's foot less that path, horizontal) with the corrections at its two ends.
-void FollowContacts(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
-                    const std::vector<Vec3>& source_ankle, int samples_per_contact, const FootPlan& plan,
-                    PlantedLeg* leg) {
-  const Skeleton& rig = target.skeleton;
+void FollowContacts(const OutputFrames& output, const ApplyOptions& apply, const std::vector<Vec3>& source_ankle,
+                    int samples_per_contact, const FootPlan& plan, PlantedLeg* leg) {
   leg->followed_world.resize(source_ankle.size());
   for (size_t f = 0; f < source_ankle.size(); ++f) {
     leg->followed_world[f] = apply.target_from_source_axes * source_ankle[f] * apply.scale;
   }
   std::vector<Transform> local, world;
   auto output_foot = [&](std::int64_t f) {
-    ApplyFrame(source, target, cfg, apply, f, &local);
-    LocalToWorld(rig, local, &world);
+    output.World(f, &local, &world);
     return world[leg->chain.foot].translation;
   };
   for (const ContactInterval& c : leg->contacts) {
@@ -227,9 +244,14 @@ void FollowContacts(const RawBvh& source, const Rig& target, const Cfg& cfg, con
 
 Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                      const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& target_up,
-                     double target_floor_height, const FootPlantOptions& options, FootPlan* out) {
+                     double target_floor_height, const FootPlantOptions& options, FootPlan* out,
+                     const TargetMotion* uncorrected) {
   *out = FootPlan{};
   const Skeleton& rig = target.skeleton;
+  const bool prepared = uncorrected && uncorrected->num_frames == source.num_frames &&
+                        uncorrected->num_nodes == rig.size() &&
+                        uncorrected->local.size() >= static_cast<size_t>(source.num_frames) * static_cast<size_t>(rig.size());
+  const OutputFrames output{source, target, cfg, apply, prepared ? uncorrected : nullptr};
   out->up = target_up.normalized();
   out->floor_height = target_floor_height;
   out->hips = RootTranslationNode(source, cfg, apply);
@@ -243,12 +265,6 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
   const std::vector<Transform> rest_world = RestWorld(rig);
   const double rest_floor = RestFloorHeight(target, out->up);
   const bool follow = options.goal == PlantGoal::kFollow;
-  std::vector<SourceFoot> source_feet;
-  if (follow) {
-    for (size_t i = 0; i < legs.size() && i < contacts.feet.size(); ++i) source_feet.push_back(contacts.feet[i].foot);
-  }
-  std::vector<std::vector<std::vector<Vec3>>> source_paths;  // [leg][ankle, toe][frame]
-  if (follow) source_paths = FootPointPaths(source, source_feet);
   std::vector<Transform> local, world;
   for (size_t i = 0; i < legs.size() && i < contacts.feet.size(); ++i) {
     const LegChain& chain = legs[i];
@@ -265,7 +281,7 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
                               (rest_world[chain.foot].translation - rest_world[chain.lower].translation).norm();
       // Far below what any file's decimals carry: a rig that already follows is left bit for bit.
       out->min_correction = std::max(out->min_correction, 1e-9 * rest_leg);
-      FollowContacts(source, target, cfg, apply, source_paths[i][0], options.samples_per_contact, *out, &leg);
+      FollowContacts(output, apply, AnklePath(source, contacts.feet[i]), options.samples_per_contact, *out, &leg);
       out->legs.push_back(std::move(leg));
       continue;
     }
@@ -274,8 +290,7 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
       Vec3 sum = Vec3::Zero();
       for (int k = 0; k < n; ++k) {
         const std::int64_t f = n == 1 ? c.first : c.first + (c.last - c.first) * k / (n - 1);
-        ApplyFrame(source, target, cfg, apply, f, &local);
-        LocalToWorld(rig, local, &world);
+        output.World(f, &local, &world);
         sum += world[chain.foot].translation;
       }
       Vec3 p = sum / n;

@@ -137,9 +137,13 @@ Vec3 GoalWithinBudget(const Vec3& hip, const Vec3& knee, const Vec3& ankle, cons
 
 // `apply` must be the options the output is made with (without a plan hook). legs[i]
 // pairs with contacts.feet[i]; incomplete chains are skipped.
+// `uncorrected` (optional): every frame of ApplyCfg(source, target, cfg, apply without its
+// after_frame), made by the caller anyway; the plan then runs apply.after_frame on those
+// frames instead of applying them again. The same plan either way.
 Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                      const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& target_up,
-                     double target_floor_height, const FootPlantOptions& options, FootPlan* out);
+                     double target_floor_height, const FootPlantOptions& options, FootPlan* out,
+                     const TargetMotion* uncorrected = nullptr);
 
 // The goal weight of a leg at `frame`: 1 inside a contact, smoothstep down to 0 over
 // blend_frames outside; index of the contact in *contact (-1 when weight 0).

@@ -95,7 +95,7 @@ std::vector<Vec3> StrideOffsets(const std::vector<std::vector<Vec3>>& foot_paths
 
 Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                        const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& up,
-                       const StrideOptions& options, StridePath* out) {
+                       const StrideOptions& options, StridePath* out, const TargetMotion* uncorrected) {
   *out = StridePath{};
   const Skeleton& rig = target.skeleton;
   const int translation_node = RootTranslationNode(source, cfg, apply);
@@ -108,7 +108,7 @@ Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, 
   out->parents = rig.parents;
   std::vector<std::vector<int>> chains;
   std::vector<std::vector<ContactInterval>> intervals;
-  std::vector<SourceFoot> feet;
+  std::vector<const FootContacts*> feet;
   for (size_t i = 0; i < legs.size() && i < contacts.feet.size(); ++i) {
     if (legs[i].foot < 0) continue;
     if (legs[i].foot >= rig.size()) {
@@ -116,7 +116,7 @@ Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, 
                                        target.path));
     }
     chains.push_back(ChainFromRoot(rig, legs[i].foot));
-    feet.push_back(contacts.feet[i].foot);
+    feet.push_back(&contacts.feet[i]);
     intervals.push_back(contacts.feet[i].planted());
     out->contacts += static_cast<int>(intervals.back().size());
   }
@@ -126,27 +126,38 @@ Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, 
     out->offset_world.assign(static_cast<size_t>(std::max<std::int64_t>(0, n)), Vec3::Zero());
     return Status::Ok();
   }
-  ApplyOptions uncorrected = apply;
-  uncorrected.after_frame = nullptr;
-  const ApplyPlan plan = MakeApplyPlan(source, target, cfg, uncorrected);
+  // The output as it is before the hooks: the caller's frames when it has them, else applied here.
+  const bool prepared = uncorrected && uncorrected->num_frames == n && uncorrected->num_nodes == rig.size() &&
+                        uncorrected->local.size() >= static_cast<size_t>(n) * static_cast<size_t>(rig.size());
+  ApplyPlan plan;
+  if (!prepared) {
+    ApplyOptions without_hooks = apply;
+    without_hooks.after_frame = nullptr;
+    plan = MakeApplyPlan(source, target, cfg, without_hooks);
+  }
   ApplyScratch scratch;
   std::vector<Transform> local(rig.size());
   std::vector<std::vector<Vec3>> paths(chains.size(), std::vector<Vec3>(static_cast<size_t>(n)));
   for (std::int64_t f = 0; f < n; ++f) {
-    ApplyPlannedFrame(plan, source, f, &scratch, local.data());
+    const Transform* frame_local = local.data();
+    if (prepared) {
+      frame_local = uncorrected->Frame(f);
+    } else {
+      ApplyPlannedFrame(plan, source, f, &scratch, local.data());
+    }
     for (size_t i = 0; i < chains.size(); ++i) {
       Transform world = Transform::Identity();
-      for (int a : chains[i]) world = world * local[a];
+      for (int a : chains[i]) world = world * frame_local[a];
       paths[i][f] = world.translation;
     }
   }
   // The source's ankles where the root line puts the source: C * p * scale.
   std::vector<std::vector<Vec3>> followed(chains.size(), std::vector<Vec3>(static_cast<size_t>(n)));
-  const auto source_paths = FootPointPaths(source, feet);
   for (size_t i = 0; i < chains.size(); ++i) {
+    const std::vector<Vec3> ankle = options.hold_still ? std::vector<Vec3>() : AnklePath(source, *feet[i]);
     for (std::int64_t f = 0; f < n; ++f) {
       followed[i][f] = options.hold_still ? Vec3::Zero()
-                                          : Vec3(apply.target_from_source_axes * source_paths[i][0][f] * apply.scale);
+                                          : Vec3(apply.target_from_source_axes * ankle[f] * apply.scale);
     }
   }
   const Vec3 unit_up = up.normalized();

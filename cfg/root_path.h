@@ -75,10 +75,12 @@ struct StridePath {
 // before --feet and --root-motion, grounding included) at every frame and measures the
 // foot nodes legs[i] (TargetChainOf of contacts.feet[i]; legs without a foot node are left
 // out) against the source's ankles (contacts.feet[i].foot) carried by C and the scale.
-// `up`: the target's world up.
+// `up`: the target's world up. `uncorrected` (optional): that output already made, every
+// frame of ApplyCfg(source, target, cfg, apply without after_frame); read instead of
+// applied again (a caller that writes the clip applies it anyway). The same path either way.
 Status BuildStridePath(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
                        const SourceContacts& contacts, const std::vector<LegChain>& legs, const Vec3& up,
-                       const StrideOptions& options, StridePath* out);
+                       const StrideOptions& options, StridePath* out, const TargetMotion* uncorrected = nullptr);
 
 // On one frame's parent_from_joint (ApplyFrame's output): shifts the `shifted` nodes by
 // the frame's world offset (expressed in each one's parent frame).

@@ -1,4 +1,5 @@
 #include "src/contacts.h"
+#include "src/bvh_frames.h"
 
 #include <algorithm>
 #include <cmath>
@@ -60,14 +61,20 @@ bool InContact(const std::vector<ContactInterval>& intervals, std::int64_t frame
   return it != intervals.begin() && frame <= std::prev(it)->last;
 }
 
-std::vector<std::vector<std::vector<Vec3>>> FootPointPaths(const RawBvh& source, const std::vector<SourceFoot>& feet) {
+std::vector<std::vector<std::vector<Vec3>>> FootPointPaths(const RawBvh& source, const std::vector<SourceFoot>& feet,
+                                                           const BvhLocalFrames* frames) {
+  const bool made = frames && frames->Fits(source);
   std::vector<std::vector<std::vector<Vec3>>> paths(feet.size(), std::vector<std::vector<Vec3>>(2));
   for (auto& p : paths) {
     for (auto& q : p) q.reserve(static_cast<size_t>(source.num_frames));
   }
   std::vector<Transform> world;
   for (std::int64_t f = 0; f < source.num_frames; ++f) {
-    BvhFrameWorld(source, f, &world);
+    if (made) {
+      BvhFrameWorldFrom(source, *frames, f, &world);
+    } else {
+      BvhFrameWorld(source, f, &world);
+    }
     for (size_t i = 0; i < feet.size(); ++i) {
       const Vec3 ankle = world[feet[i].ankle.joint].Apply(feet[i].ankle.local);
       paths[i][0].push_back(ankle);
@@ -75,6 +82,11 @@ std::vector<std::vector<std::vector<Vec3>>> FootPointPaths(const RawBvh& source,
     }
   }
   return paths;
+}
+
+std::vector<Vec3> AnklePath(const RawBvh& source, const FootContacts& foot) {
+  if (static_cast<std::int64_t>(foot.ankle_path.size()) == source.num_frames) return foot.ankle_path;
+  return FootPointPaths(source, {foot.foot})[0][0];
 }
 
 namespace {
@@ -94,7 +106,7 @@ std::vector<double> Scaled(std::vector<double> v, double factor) {
 }  // namespace
 
 Status DetectSourceContacts(const RawBvh& source, const std::vector<SourceFoot>& feet, double leg_length,
-                            const ContactThresholds& thresholds, SourceContacts* out) {
+                            const ContactThresholds& thresholds, SourceContacts* out, const BvhLocalFrames* frames) {
   *out = SourceContacts{};
   if (!(leg_length > 0) || !std::isfinite(leg_length)) {
     return Status::Error("foot contacts: the source's leg length could not be measured; expected a humanoid with legs");
@@ -110,7 +122,7 @@ Status DetectSourceContacts(const RawBvh& source, const std::vector<SourceFoot>&
   out->frames = source.num_frames;
   out->thresholds = thresholds;
   if (feet.empty() || source.num_frames < 1) return Status::Ok();
-  const auto paths = FootPointPaths(source, feet);
+  const auto paths = FootPointPaths(source, feet, frames);
   std::vector<double> lowest(static_cast<size_t>(source.num_frames), std::numeric_limits<double>::infinity());
   for (const auto& foot : paths) {
     for (const auto& point : foot) {
@@ -137,6 +149,7 @@ Status DetectSourceContacts(const RawBvh& source, const std::vector<SourceFoot>&
     }
     c.ankle_clearance = clearance[0];
     c.toe_clearance = feet[i].toe.joint >= 0 ? clearance[1] : clearance[0];
+    c.ankle_path = paths[i][0];
     out->feet.push_back(std::move(c));
   }
   return Status::Ok();

@@ -28,6 +28,8 @@
 
 namespace bvhfit {
 
+struct BvhLocalFrames;  // src/bvh_frames.h
+
 // A point fixed to a source joint: world_from_joint * local (local in the joint's frame).
 struct FootPoint {
   int joint = -1;
@@ -71,6 +73,10 @@ struct FootContacts {
   std::vector<ContactInterval> ankle, toe;
   // The frames the foot is held for planting (--feet plant): the ankle's intervals.
   const std::vector<ContactInterval>& planted() const { return ankle; }
+  // The ankle point's source-world position at every frame as DetectSourceContacts found it
+  // (FootPointPaths), kept so that the root path and follow (which need the same path) do
+  // not walk the source's frames again. Empty in contacts made otherwise: see AnklePath.
+  std::vector<Vec3> ankle_path;
 };
 
 struct SourceContacts {
@@ -84,12 +90,20 @@ struct SourceContacts {
 
 // Every frame of `source` (a whole read, Y-up). Fails when leg_length is not positive or
 // a foot joint is out of range; an empty `feet` gives no feet.
+// `frames` (optional): MakeBvhLocalFrames(source), made beforehand; read instead of the
+// channels (the same contacts).
 Status DetectSourceContacts(const RawBvh& source, const std::vector<SourceFoot>& feet, double leg_length,
-                            const ContactThresholds& thresholds, SourceContacts* out);
+                            const ContactThresholds& thresholds, SourceContacts* out,
+                            const BvhLocalFrames* frames = nullptr);
 
 // World positions of the points of `feet` for every frame: out[foot][0 = ankle, 1 = toe][frame].
-// A toe without a joint repeats the ankle.
-std::vector<std::vector<std::vector<Vec3>>> FootPointPaths(const RawBvh& source, const std::vector<SourceFoot>& feet);
+// A toe without a joint repeats the ankle. `frames` as for DetectSourceContacts.
+std::vector<std::vector<std::vector<Vec3>>> FootPointPaths(const RawBvh& source, const std::vector<SourceFoot>& feet,
+                                                           const BvhLocalFrames* frames = nullptr);
+
+// The ankle path of `foot` on `source`: foot.ankle_path when it has one per frame, else
+// FootPointPaths(source, {foot.foot})[0][0]; the same numbers either way.
+std::vector<Vec3> AnklePath(const RawBvh& source, const FootContacts& foot);
 
 // Whether `frame` lies in one of `intervals` (sorted, as DetectContacts makes them).
 bool InContact(const std::vector<ContactInterval>& intervals, std::int64_t frame);

@@ -12,9 +12,12 @@
 #include <gtest/gtest.h>
 
 #include "cfg/apply.h"
+#include "cfg/apply_frames.h"
 #include "cfg/bone_measure.h"
 #include "src/bvh.h"
 #include "src/bvh_axes.h"
+#include "src/bvh_frames.h"
+#include "src/contacts.h"
 #include "src/rig.h"
 #include "tests/test_util.h"
 #include "tests/real_data.h"
@@ -213,6 +216,126 @@ TEST(PrepareRigFloor, FloorFromOptionGivesTheSameWithAndWithoutIt) {
     for (size_t i = 0; i < a.local.size(); ++i) {
       ASSERT_TRUE(a.local[i].rotation.coeffs() == b.local[i].rotation.coeffs()) << i;
       ASSERT_TRUE(a.local[i].translation == b.local[i].translation) << i;
+    }
+  }
+}
+
+// The batch's fast path of the feet: the root path and the foot plan made from frames the
+// caller applied already (FeetFromOptions's `uncorrected`), and the output made by running
+// the hooks on those frames, against FeetFromOptions and ApplyCfg applying the clip
+// themselves: the same notes, root path and output to the last bit, for follow (the
+// default) and plant, with and without in-place root motion, on real clips and two rigs.
+// The source's contacts keep their ankle paths (FootContacts::ankle_path), the ones
+// FootPointPaths gives.
+TEST(FeetFromOptions, FramesAppliedBeforehandGiveTheSameHooksAndOutput) {
+  for (const char* rig_file : {kRobot, ::bvhfit::testing::data::kCesium}) {
+    Rig rig;
+    ASSERT_TRUE(LoadRig(SharedDataset(rig_file), RigLoadOptions{}, &rig).ok());
+    const app::RigFloor rig_floor = app::PrepareRigFloor(rig);
+    for (const char* clip : {"bvh/assimp_cmu/01_01.bvh", "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh",
+                             "bvh/bandai_namco/dataset-1_walk_normal_002.bvh"}) {
+      SCOPED_TRACE(std::string(rig_file) + " " + clip);
+      RawBvh source;
+      ASSERT_TRUE(ReadBvhFile(SharedDataset(clip), BvhReadOptions{}, &source).ok());
+      ASSERT_TRUE(ApplySourceUp("auto", &source).ok());
+      Mapping mapping;
+      ASSERT_TRUE(MapSkeletons(BvhSkeleton(source), rig.skeleton, MapOptions{}, &mapping).ok());
+      SolveOptions solve;
+      ASSERT_TRUE(app::TargetAxesFromOption("auto", rig, &solve.target_from_source_axes).ok());
+      Cfg cfg;
+      SolveReport solved;
+      ASSERT_TRUE(SolveCfg(source, rig, mapping, solve, &cfg, &solved).ok());
+      ApplyOptions base;
+      base.target_from_source_axes = solve.target_from_source_axes;
+      ASSERT_TRUE(app::ScaleFromOption("auto", source, rig, &base.scale).ok());
+      ASSERT_TRUE(app::FloorFromOption("source", source, rig, cfg, &base, nullptr, &rig_floor).ok());
+      TargetMotion uncorrected;
+      ASSERT_TRUE(ApplyCfg(source, rig, cfg, base, &uncorrected).ok());
+
+      const app::SourceFeet feet = app::FindSourceFeet(source);
+      ASSERT_TRUE(feet.contacts_status.ok()) << feet.contacts_status.message();
+      const std::vector<std::vector<std::vector<Vec3>>> paths = [&]() {
+        std::vector<SourceFoot> points;
+        for (const FootContacts& c : feet.contacts.feet) points.push_back(c.foot);
+        return FootPointPaths(source, points);
+      }();
+      ASSERT_EQ(paths.size(), feet.contacts.feet.size());
+      for (size_t i = 0; i < paths.size(); ++i) {
+        EXPECT_TRUE(feet.contacts.feet[i].ankle_path == paths[i][0]) << "foot " << i;
+      }
+
+      // The clip's frames made once (src/bvh_frames.h): contacts, apply, world poses and
+      // the turning joints read from them are the ones read from the channels.
+      BvhLocalFrames frames;
+      MakeBvhLocalFrames(source, &frames);
+      ASSERT_TRUE(frames.Fits(source));
+      const app::SourceFeet from_frames = app::FindSourceFeet(source, &frames);
+      ASSERT_EQ(from_frames.contacts.feet.size(), feet.contacts.feet.size());
+      EXPECT_EQ(from_frames.contacts.floor_height, feet.contacts.floor_height);
+      for (size_t i = 0; i < feet.contacts.feet.size(); ++i) {
+        EXPECT_TRUE(from_frames.contacts.feet[i].ankle_path == feet.contacts.feet[i].ankle_path) << "foot " << i;
+      }
+      EXPECT_EQ(app::FormatContacts(from_frames.contacts), app::FormatContacts(feet.contacts));
+      EXPECT_TRUE(SourceJointsThatTurn(source, &frames) == SourceJointsThatTurn(source));
+      {
+        const ApplyPlan plan = MakeApplyPlan(source, rig, cfg, base);
+        ApplyScratch scratch;
+        std::vector<Transform> world_a, world_b, from_local(rig.skeleton.size());
+        for (std::int64_t f = 0; f < source.num_frames; f += 7) {
+          ApplyPlannedFrameFromLocal(plan, source, f, frames.Frame(f), &scratch, from_local.data());
+          for (int n = 0; n < rig.skeleton.size(); ++n) {
+            ASSERT_TRUE(from_local[n].rotation.coeffs() == uncorrected.Frame(f)[n].rotation.coeffs()) << f << " " << n;
+            ASSERT_TRUE(from_local[n].translation == uncorrected.Frame(f)[n].translation) << f << " " << n;
+          }
+          BvhFrameWorld(source, f, &world_a);
+          BvhFrameWorldFrom(source, frames, f, &world_b);
+          ASSERT_EQ(world_a.size(), world_b.size());
+          for (size_t j = 0; j < world_a.size(); ++j) {
+            ASSERT_TRUE(world_a[j].rotation.coeffs() == world_b[j].rotation.coeffs()) << f << " " << j;
+            ASSERT_TRUE(world_a[j].translation == world_b[j].translation) << f << " " << j;
+          }
+        }
+      }
+
+      for (const char* feet_mode : {"", "plant"}) {
+        for (const char* root_motion : {"keep", "in-place"}) {
+          SCOPED_TRACE(std::string("--feet '") + feet_mode + "' --root-motion " + root_motion);
+          ApplyOptions plain = base, fast = base;
+          app::FeetSetup a, b;
+          ASSERT_TRUE(app::FeetFromOptions(feet_mode, root_motion, false, "x.bvh", source, rig, cfg, &plain, &a).ok());
+          ASSERT_TRUE(
+              app::FeetFromOptions(feet_mode, root_motion, false, "x.bvh", source, rig, cfg, &fast, &b, "", nullptr,
+                                   &uncorrected)
+                  .ok());
+          EXPECT_EQ(a.note, b.note);
+          ASSERT_EQ(a.stride != nullptr, b.stride != nullptr);
+          ASSERT_TRUE(a.stride != nullptr);  // every clip here plants its feet
+          EXPECT_TRUE(a.stride->offset_world == b.stride->offset_world);
+          ASSERT_TRUE(a.plan != nullptr);
+          ASSERT_TRUE(b.plan != nullptr);
+          ASSERT_EQ(a.plan->legs.size(), b.plan->legs.size());
+          for (size_t l = 0; l < a.plan->legs.size(); ++l) {
+            EXPECT_TRUE(a.plan->legs[l].plant_world == b.plan->legs[l].plant_world) << "leg " << l;
+            EXPECT_TRUE(a.plan->legs[l].start_correction == b.plan->legs[l].start_correction) << "leg " << l;
+            EXPECT_TRUE(a.plan->legs[l].end_correction == b.plan->legs[l].end_correction) << "leg " << l;
+          }
+          ASSERT_TRUE(plain.after_frame != nullptr);
+          ASSERT_TRUE(fast.after_frame != nullptr);
+          TargetMotion expected;
+          ASSERT_TRUE(ApplyCfg(source, rig, cfg, plain, &expected).ok());
+          ASSERT_EQ(expected.local.size(), uncorrected.local.size());
+          std::vector<Transform> frame;
+          for (std::int64_t f = 0; f < expected.num_frames; ++f) {
+            frame.assign(uncorrected.Frame(f), uncorrected.Frame(f) + uncorrected.num_nodes);
+            fast.after_frame(f, &frame);
+            for (int n = 0; n < expected.num_nodes; ++n) {
+              const Transform& e = expected.Frame(f)[n];
+              ASSERT_TRUE(e.rotation.coeffs() == frame[n].rotation.coeffs()) << "frame " << f << " node " << n;
+              ASSERT_TRUE(e.translation == frame[n].translation) << "frame " << f << " node " << n;
+            }
+          }
+        }
+      }
     }
   }
 }

@@ -44,18 +44,19 @@ SourceLegs FindSourceLegs(const RawBvh& source) {
   return out;
 }
 
-Status FindSourceContacts(const RawBvh& source, const SourceLegs& legs, SourceContacts* out) {
+Status FindSourceContacts(const RawBvh& source, const SourceLegs& legs, SourceContacts* out,
+                          const BvhLocalFrames* frames) {
   if (legs.feet.empty()) {
     return Status::Error("foot contacts: the source has no joint in the role of a foot (LeftFoot/RightFoot); "
                          "expected a humanoid BVH");
   }
-  return DetectSourceContacts(source, legs.feet, legs.leg_length, ContactThresholds{}, out);
+  return DetectSourceContacts(source, legs.feet, legs.leg_length, ContactThresholds{}, out, frames);
 }
 
-SourceFeet FindSourceFeet(const RawBvh& source) {
+SourceFeet FindSourceFeet(const RawBvh& source, const BvhLocalFrames* frames) {
   SourceFeet out;
   out.legs = FindSourceLegs(source);
-  out.contacts_status = FindSourceContacts(source, out.legs, &out.contacts);
+  out.contacts_status = FindSourceContacts(source, out.legs, &out.contacts, frames);
   return out;
 }
 
@@ -115,7 +116,7 @@ Status FindFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg, const Appl
 // `note` says what was done, or why the scaled root is kept.
 Status StrideFromFeet(bool explicit_feet, bool feet_found, const std::string& why_no_feet, bool plant,
                       const RawBvh& source, const Rig& rig, const Cfg& cfg, const ApplyOptions& apply, FeetSetup* out,
-                      std::string* note) {
+                      std::string* note, const TargetMotion* uncorrected) {
   if (!feet_found) {
     if (explicit_feet) return Status::Error(fmt::format("--stride feet: {}", why_no_feet));
     *note = fmt::format("scaled (no foot contacts to keep still: {})", why_no_feet);
@@ -125,7 +126,7 @@ Status StrideFromFeet(bool explicit_feet, bool feet_found, const std::string& wh
   StrideOptions options;
   options.hold_still = plant;
   if (Status s = BuildStridePath(source, rig, cfg, apply, out->contacts, out->target_legs, out->frame.up, options,
-                                 path.get());
+                                 path.get(), uncorrected);
       !s) {
     return s;
   }
@@ -160,7 +161,7 @@ Status FeetModeFromOption(const std::string& feet, bool classic, std::string* mo
 // and leaves out->plan unset, an explicit mode is an error then.
 Status FootPlanFromFeet(const std::string& feet, bool explicit_feet, const RawBvh& source, const Rig& rig,
                         const Cfg& cfg, const ApplyOptions& apply, const std::shared_ptr<StridePath>& path,
-                        FeetSetup* out, std::string* note) {
+                        FeetSetup* out, std::string* note, const TargetMotion* uncorrected) {
   // The plan moves the feet from where the output puts them, the stride included.
   ApplyOptions strided = apply;
   if (path) strided.after_frame = [path](std::int64_t frame, std::vector<Transform>* local) {
@@ -170,7 +171,7 @@ Status FootPlanFromFeet(const std::string& feet, bool explicit_feet, const RawBv
   options.goal = feet == "follow" ? PlantGoal::kFollow : PlantGoal::kHold;
   auto plan = std::make_shared<FootPlan>();
   if (Status s = BuildFootPlan(source, rig, cfg, strided, out->contacts, out->target_legs, out->frame.up,
-                               out->frame.floor_height, options, plan.get());
+                               out->frame.floor_height, options, plan.get(), uncorrected);
       !s) {
     return s;
   }
@@ -198,7 +199,7 @@ Status FootPlanFromFeet(const std::string& feet, bool explicit_feet, const RawBv
 Status FeetFromOptions(const std::string& feet_option, const std::string& root_motion, bool classic,
                        const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                        ApplyOptions* apply, FeetSetup* out, const std::string& stride,
-                       const SourceFeet* source_feet) {
+                       const SourceFeet* source_feet, const TargetMotion* uncorrected) {
   *out = FeetSetup{};
   std::string feet;
   if (Status s = FeetModeFromOption(feet_option, classic, &feet); !s) return s;
@@ -229,7 +230,7 @@ Status FeetFromOptions(const std::string& feet_option, const std::string& root_m
   std::string stride_note = "scaled (the root as the scaled source moves it)";
   if (stride_mode == StrideMode::kFeet) {
     if (Status s = StrideFromFeet(!stride.empty(), feet_found, why_no_feet, feet == "plant", source, rig, cfg, *apply,
-                                  out, &stride_note);
+                                  out, &stride_note, uncorrected);
         !s) {
       return s;
     }
@@ -239,7 +240,10 @@ Status FeetFromOptions(const std::string& feet_option, const std::string& root_m
                               : fmt::format("none (no foot contacts to follow: {})", why_no_feet);
   const std::shared_ptr<StridePath> path = out->stride;
   if (feet != "none") {
-    if (Status s = FootPlanFromFeet(feet, explicit_feet, source, rig, cfg, *apply, path, out, &feet_note); !s) return s;
+    if (Status s = FootPlanFromFeet(feet, explicit_feet, source, rig, cfg, *apply, path, out, &feet_note, uncorrected);
+        !s) {
+      return s;
+    }
   }
   out->note = fmt::format("feet: {}; stride: {}; root motion: {}", feet_note, stride_note, root.note);
   if (!out->plan && !path && mode == RootMotionMode::kKeep) return Status::Ok();

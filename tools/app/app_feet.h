@@ -29,8 +29,9 @@ struct SourceLegs {
 SourceLegs FindSourceLegs(const RawBvh& source);
 
 // Contacts of every frame of `source` (a whole read, Y-up). An error says why there are
-// none to find (no feet, no leg length).
-Status FindSourceContacts(const RawBvh& source, const SourceLegs& legs, SourceContacts* out);
+// none to find (no feet, no leg length). `frames` (optional): MakeBvhLocalFrames(source).
+Status FindSourceContacts(const RawBvh& source, const SourceLegs& legs, SourceContacts* out,
+                          const BvhLocalFrames* frames = nullptr);
 
 // Text for `info --contacts`: per foot and point, the intervals "first-last (seconds)".
 std::string FormatContacts(const SourceContacts& contacts);
@@ -43,7 +44,8 @@ struct SourceFeet {
   Status contacts_status;  // FindSourceContacts's answer
   SourceContacts contacts;
 };
-SourceFeet FindSourceFeet(const RawBvh& source);
+// `frames` (optional): MakeBvhLocalFrames(source), made beforehand (the same result).
+SourceFeet FindSourceFeet(const RawBvh& source, const BvhLocalFrames* frames = nullptr);
 
 // The target's up, floor and leg length for the measures and the plan
 // (cfg/foot_measure.h TargetFeetFrameFor).
@@ -69,10 +71,13 @@ struct FeetSetup {
 // with --classic; `stride` empty: feet, scaled with --classic. A source without foot
 // contacts (or a rig without driven legs) keeps the scaled root and rotations-only legs
 // then (the note says why); an explicit `feet` or `follow`/`plant` is an error.
-// `source_feet` (optional): FindSourceFeet(source), made beforehand.
+// `source_feet` (optional): FindSourceFeet(source), made beforehand. `uncorrected`
+// (optional): every frame of ApplyCfg(source, rig, cfg, *apply) as *apply is on entry (no
+// after_frame), made beforehand (batch writes exactly that plus the hooks): the root path
+// and the foot plan read it instead of applying the clip again. The same result either way.
 Status FeetFromOptions(const std::string& feet, const std::string& root_motion, bool classic,
                        const std::string& out_path, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                        ApplyOptions* apply, FeetSetup* out, const std::string& stride = "",
-                       const SourceFeet* source_feet = nullptr);
+                       const SourceFeet* source_feet = nullptr, const TargetMotion* uncorrected = nullptr);
 
 }  // namespace bvhfit::app

@@ -15,6 +15,8 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <deque>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -29,6 +31,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cfg/apply.h"
+#include "cfg/apply_frames.h"
 #include "cfg/bone_measure.h"
 #include "heuristics/mapping.h"
 #include "solver/solve.h"
@@ -610,22 +613,46 @@ void PlanForClip(const ApplyPlan& shared, const ApplyOptions& apply, ApplyPlan* 
 
 // Every frame through the plan, as ApplyCfg fills it; the buffer keeps its capacity for
 // the next clip.
-void ApplyAllFrames(const ApplyPlan& plan, const RawBvh& source, ApplyScratch* scratch, TargetMotion* out) {
+// `frames` (optional): the clip's joint transforms, made once (the same numbers).
+void ApplyAllFrames(const ApplyPlan& plan, const RawBvh& source, ApplyScratch* scratch, TargetMotion* out,
+                    const BvhLocalFrames* frames = nullptr) {
   out->num_nodes = static_cast<int>(plan.target_rest_local.size());
   out->num_frames = source.num_frames;
   out->frame_time_s = source.frame_time_s;
   out->translation_node = plan.translation_node;
   out->local.resize(static_cast<size_t>(out->num_nodes) * static_cast<size_t>(source.num_frames));
   for (std::int64_t f = 0; f < source.num_frames; ++f) {
-    ApplyPlannedFrame(plan, source, f, scratch, out->local.data() + f * out->num_nodes);
+    Transform* local = out->local.data() + f * out->num_nodes;
+    if (frames) {
+      ApplyPlannedFrameFromLocal(plan, source, f, frames->Frame(f), scratch, local);
+    } else {
+      ApplyPlannedFrame(plan, source, f, scratch, local);
+    }
+  }
+}
+
+// A clip's frames are made once only up to this size (a longer clip's passes read its channels).
+constexpr size_t kMaxSourceFramesBytes = size_t{256} << 20;
+
+// The hook on every frame of `motion`, in frame order, on a copy of the frame as
+// ApplyPlannedFrame hands it over (`frame_buffer` keeps its capacity).
+void RunAfterFrame(const std::function<void(std::int64_t, std::vector<Transform>*)>& after_frame,
+                   std::vector<Transform>* frame_buffer, TargetMotion* motion) {
+  const size_t nodes = static_cast<size_t>(motion->num_nodes);
+  for (std::int64_t f = 0; f < motion->num_frames; ++f) {
+    Transform* local = motion->local.data() + f * motion->num_nodes;
+    frame_buffer->assign(local, local + nodes);
+    after_frame(f, frame_buffer);
+    std::copy(frame_buffer->begin(), frame_buffer->end(), local);
   }
 }
 
 }  // namespace
 
 ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const ClipPlan& clip_plan, const ApplyPlan& plan,
-                              const TargetMotion& motion, ClipBuffers* buffers) {
+                              const TargetMotion& motion, ClipBuffers* buffers, const BvhLocalFrames* source_frames) {
   ClipMeasure measure;
+  if (source_frames && !source_frames->Fits(source)) source_frames = nullptr;
   // The source's reference pose as the solve picks it (a standing frame when the zero pose
   // is none, as Bandai's, whose bones all lie along X at zero).
   std::string why;
@@ -641,7 +668,7 @@ ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const Cli
   in.target_rest_world = RestWorld(target.skeleton);
   in.target_from_source_axes = plan.target_from_source_axes;
   in.pairs = clip_plan.pairs;
-  in.source_turns = SourceJointsThatTurn(source);
+  in.source_turns = SourceJointsThatTurn(source, source_frames);
   const std::vector<BoneMeasureSpec> specs = BuildBoneMeasures(in);
   const std::int64_t step =
       std::max<std::int64_t>(1, (source.num_frames + kBatchMeasureFrames - 1) / kBatchMeasureFrames);
@@ -650,16 +677,16 @@ ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const Cli
   double total = 0.0, max = -std::numeric_limits<double>::infinity();
   std::int64_t count = 0;
   for (std::int64_t f = 0; f < source.num_frames; f += step) {
-    if (plan.after_frame) {
-      // --feet plant / --root-motion may keep state from frame to frame: the measure applies
-      // its frames again in this order, as MeasureRetarget does, so its numbers stay its.
-      local.resize(plan.target_rest_local.size());
-      ApplyPlannedFrame(plan, source, f, &buffers->scratch, local.data());
-    } else {
-      local.assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
-    }
+    // The frames as written, hooks included: the stride, --feet and --root-motion hooks are
+    // functions of the frame index and its pose alone (cfg/root_path.h, foot_plant.h,
+    // root_motion.h), so applying the frame again (as MeasureRetarget does) gives these bits.
+    local.assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
     LocalToWorld(target.skeleton, local, &buffers->target_world);
-    BvhFrameWorld(source, f, &buffers->source_world);
+    if (source_frames) {
+      BvhFrameWorldFrom(source, *source_frames, f, &buffers->source_world);
+    } else {
+      BvhFrameWorld(source, f, &buffers->source_world);
+    }
     BoneErrorsDeg(specs, plan.target_from_source_axes, buffers->source_world, buffers->target_world, &errors);
     for (double e : errors) {
       if (!std::isfinite(e)) continue;
@@ -693,21 +720,48 @@ Status RetargetClipToFile(const RawBvh& source, const Rig& target, const RigFloo
   apply.scale = made.scale;
   if (Status s = FloorFromOption(options.floor, source, target, cfg, &apply, nullptr, rig_floor); !s) return s;
   FeetSetup feet_setup;
-  if (Status s = FeetFromOptions(options.feet, options.root_motion, false, output_path, source, target, cfg, &apply,
-                                 &feet_setup, options.stride);
-      !s) {
-    return s;
-  }
   ApplyPlan& plan = buffers->plan;
-  if (clip_plan) {
-    PlanForClip(clip_plan->apply, apply, &plan);
-  } else {
-    plan = MakeApplyPlan(source, target, cfg, apply);
-  }
   TargetMotion& motion = buffers->motion;
-  ApplyAllFrames(plan, source, &buffers->scratch, &motion);
+  const BvhLocalFrames* source_frames = nullptr;  // this clip's, when made
+  if (clip_plan) {
+    // The rotations, detached nodes and grounding once: the root path and the foot plan are
+    // made from exactly these frames (FeetFromOptions would apply the clip again for each),
+    // and the output is these frames with the hooks run on them, as ApplyPlannedFrame runs
+    // them after the same steps.
+    // The clip's joint transforms too, once for its contacts, this apply and the measure.
+    const size_t frames_bytes = static_cast<size_t>(std::max<std::int64_t>(0, source.num_frames)) *
+                                static_cast<size_t>(source.num_joints()) * sizeof(Transform);
+    if (source.num_frames > 0 && frames_bytes <= kMaxSourceFramesBytes) {
+      MakeBvhLocalFrames(source, &buffers->source_frames);
+      source_frames = &buffers->source_frames;
+    }
+    PlanForClip(clip_plan->apply, apply, &plan);
+    ApplyAllFrames(plan, source, &buffers->scratch, &motion, source_frames);
+    // The source's side of the feet (legs, contacts) from the same frames, where the options use it.
+    SourceFeet source_feet;
+    const SourceFeet* found = nullptr;
+    if (options.feet != "none" || options.stride != "scaled") {
+      source_feet = FindSourceFeet(source, source_frames);
+      found = &source_feet;
+    }
+    if (Status s = FeetFromOptions(options.feet, options.root_motion, false, output_path, source, target, cfg, &apply,
+                                   &feet_setup, options.stride, found, &motion);
+        !s) {
+      return s;
+    }
+    if (apply.after_frame) RunAfterFrame(apply.after_frame, &buffers->scratch.after_frame_local, &motion);
+    plan.after_frame = apply.after_frame;
+  } else {
+    if (Status s = FeetFromOptions(options.feet, options.root_motion, false, output_path, source, target, cfg, &apply,
+                                   &feet_setup, options.stride);
+        !s) {
+      return s;
+    }
+    plan = MakeApplyPlan(source, target, cfg, apply);
+    ApplyAllFrames(plan, source, &buffers->scratch, &motion);
+  }
   // Measured before writing: the numbers describe exactly the motion that is written.
-  *measure = MeasureClipMotion(source, target, made, plan, motion, buffers);
+  *measure = MeasureClipMotion(source, target, made, plan, motion, buffers, source_frames);
   std::error_code ec_unused;
   fs::create_directories(fs::path(output_path).parent_path(), ec_unused);
   OutputOptions output;
@@ -962,8 +1016,12 @@ class DurableJournal {
   DurableJournal(std::FILE* journal, const std::string& out_dir, int group, double max_wait_s, std::string boot)
       : journal_(journal), group_(group), max_wait_(max_wait_s), boot_(std::move(boot)) {
     if (group_ > 1) dir_fd_ = ::open(out_dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    // The syncs run on their own thread: a syncfs takes ~0.1 s, and the workers keep the
+    // cores busy meanwhile instead of waiting for it.
+    if (dir_fd_ >= 0) syncer_ = std::thread([this]() { SyncGroups(); });
   }
   ~DurableJournal() {
+    StopSyncer();
     if (dir_fd_ >= 0) ::close(dir_fd_);
   }
   DurableJournal(const DurableJournal&) = delete;
@@ -976,7 +1034,6 @@ class DurableJournal {
   void Add(std::vector<ClipReport>* entries) {
     Append(*entries, grouped());
     if (!grouped()) return;
-    std::vector<std::vector<ClipReport>*> group;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       if (pending_.empty()) first_pending_ = std::chrono::steady_clock::now();
@@ -984,13 +1041,15 @@ class DurableJournal {
       const bool full = static_cast<int>(pending_.size()) >= group_ ||
                         std::chrono::steady_clock::now() - first_pending_ > max_wait_;
       if (!full) return;
-      group.swap(pending_);
+      groups_.emplace_back();
+      groups_.back().swap(pending_);
     }
-    SyncAndAppend(group);
+    wake_.notify_one();
   }
 
   // Every pending entry made durable and appended (before report.json is written).
   void Flush() {
+    StopSyncer();  // the groups handed over are synced first, in order
     std::vector<std::vector<ClipReport>*> group;
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -1003,6 +1062,8 @@ class DurableJournal {
   double sync_seconds() const { return sync_seconds_; }
 
  private:
+  // Lines appended while a syncfs runs are held back and written below its kJournalSynced
+  // line: their outputs may have been renamed after the syncfs began.
   void Append(const std::vector<ClipReport>& entries, bool unsynced) {
     std::lock_guard<std::mutex> lock(journal_mutex_);
     if (!journal_) return;
@@ -1011,38 +1072,75 @@ class DurableJournal {
       json j = ClipToJson(c);
       if (unsynced) j[kJournalBoot] = boot_;
       const std::string line = j.dump() + "\n";
-      std::fwrite(line.data(), 1, line.size(), journal_);
+      if (syncing_) {
+        held_ += line;
+      } else {
+        std::fwrite(line.data(), 1, line.size(), journal_);
+      }
     }
-    std::fflush(journal_);
+    if (!syncing_) std::fflush(journal_);
   }
 
-  // The journal stays locked from before the syncfs until its line is written: every clip
-  // line above that line had its output renamed before the syncfs began, so it is
-  // covered; a clip finishing meanwhile waits and is journaled below it.
+  void SyncGroups() {
+    for (;;) {
+      std::vector<std::vector<ClipReport>*> group;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [this]() { return stop_ || !groups_.empty(); });
+        if (groups_.empty()) return;  // stopped with nothing left
+        group.swap(groups_.front());
+        groups_.pop_front();
+      }
+      SyncAndAppend(group);
+    }
+  }
+
+  void StopSyncer() {
+    if (!syncer_.joinable()) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_one();
+    syncer_.join();
+  }
+
+  // Every line in the journal before the syncfs begins had its output renamed before that
+  // (a clip is journaled after its output is in place), so the syncfs covers it; lines
+  // appended meanwhile are held and written below the kJournalSynced line.
   void SyncAndAppend(const std::vector<std::vector<ClipReport>*>& group) {
-    std::unique_lock<std::mutex> lock(journal_mutex_);
+    {
+      std::lock_guard<std::mutex> lock(journal_mutex_);
+      syncing_ = true;
+    }
     const auto start = std::chrono::steady_clock::now();
     const std::string failure = ::syncfs(dir_fd_) != 0 ? std::strerror(errno) : "";
-    ++syncs_;
-    sync_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (!failure.empty()) {
-      lock.unlock();
-      for (std::vector<ClipReport>* entries : group) {
-        bool changed = false;
-        for (ClipReport& c : *entries) {
-          if (c.status != "ok") continue;
-          c.status = "failed";
-          c.error = c.output + ": written, but syncfs could not make it durable: " + failure;
-          changed = true;
+    {
+      std::lock_guard<std::mutex> lock(journal_mutex_);
+      syncing_ = false;
+      ++syncs_;
+      sync_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (journal_) {
+        if (failure.empty()) {
+          const std::string line = json{{kJournalSynced, true}}.dump() + "\n";
+          std::fwrite(line.data(), 1, line.size(), journal_);
         }
-        if (changed) Append(*entries, false);
+        std::fwrite(held_.data(), 1, held_.size(), journal_);
+        std::fflush(journal_);
       }
-      return;
+      held_.clear();
     }
-    if (!journal_) return;
-    const std::string line = json{{kJournalSynced, true}}.dump() + "\n";
-    std::fwrite(line.data(), 1, line.size(), journal_);
-    std::fflush(journal_);
+    if (failure.empty()) return;
+    for (std::vector<ClipReport>* entries : group) {
+      bool changed = false;
+      for (ClipReport& c : *entries) {
+        if (c.status != "ok") continue;
+        c.status = "failed";
+        c.error = c.output + ": written, but syncfs could not make it durable: " + failure;
+        changed = true;
+      }
+      if (changed) Append(*entries, false);
+    }
   }
 
   std::FILE* journal_;
@@ -1050,10 +1148,16 @@ class DurableJournal {
   const std::chrono::duration<double> max_wait_;
   const std::string boot_;
   int dir_fd_ = -1;
-  std::mutex mutex_;  // pending_, first_pending_
+  std::mutex mutex_;  // pending_, first_pending_, groups_, stop_
   std::vector<std::vector<ClipReport>*> pending_;
   std::chrono::steady_clock::time_point first_pending_;
-  std::mutex journal_mutex_;  // the journal file and the counters
+  std::deque<std::vector<std::vector<ClipReport>*>> groups_;  // full groups for the syncer, oldest first
+  bool stop_ = false;
+  std::condition_variable wake_;
+  std::thread syncer_;
+  std::mutex journal_mutex_;  // the journal file, syncing_, held_ and the counters
+  bool syncing_ = false;
+  std::string held_;  // lines appended during a syncfs
   int syncs_ = 0;
   double sync_seconds_ = 0.0;
 };
@@ -1711,6 +1815,9 @@ void RunClip(const BatchRun& run, int index, std::vector<ClipReport>* out) {
   // A long clip's motion is not kept for the rest of the run.
   if (buffers.motion.local.capacity() * sizeof(Transform) > kKeptMotionBytes) {
     std::vector<Transform>().swap(buffers.motion.local);
+  }
+  if (buffers.source_frames.local.capacity() * sizeof(Transform) > kKeptMotionBytes) {
+    std::vector<Transform>().swap(buffers.source_frames.local);
   }
   run.durable->Add(out);
 }

@@ -17,6 +17,7 @@
 #include "cfg/cfg.h"
 #include "heuristics/mapping.h"
 #include "src/bvh.h"
+#include "src/bvh_frames.h"
 #include "src/conventions.h"
 #include "src/rig.h"
 #include "src/status.h"
@@ -218,6 +219,9 @@ struct ClipBuffers {
   ApplyPlan plan;
   ApplyScratch scratch;
   TargetMotion motion;
+  // With a shared ClipPlan: the clip's joint transforms of every frame, made once for its
+  // contacts, apply and measure (src/bvh_frames.h); valid only while that clip is retargeted.
+  BvhLocalFrames source_frames;
   std::vector<Transform> measure_local, target_world, source_world;
   std::vector<double> errors_deg, measured_deg;
 };
@@ -235,8 +239,10 @@ struct ClipMeasure {
 // up to 1000 evenly spaced frames: MeasureRetarget's mean_deg and max_deg, bit for bit.
 // The report carries nothing else of MeasureRetarget, so its floor, feet and hips figures
 // (a skinning of the whole mesh per frame) are not computed here; `retarget` prints them.
+// `source_frames` (optional): MakeBvhLocalFrames(source), read instead of the channels.
 ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const ClipPlan& clip_plan, const ApplyPlan& plan,
-                              const TargetMotion& motion, ClipBuffers* buffers);
+                              const TargetMotion& motion, ClipBuffers* buffers,
+                              const BvhLocalFrames* source_frames = nullptr);
 
 struct ClipOptions {
   std::string scale = "auto";        // as ScaleFromOption (used without a shared ClipPlan)
