@@ -207,6 +207,27 @@ TEST(PrepareRigFloor, FloorFromOptionGivesTheSameWithAndWithoutIt) {
     EXPECT_EQ(own_note, shared_note);
     EXPECT_TRUE(own.root_offset == shared.root_offset);
     EXPECT_EQ(own.floor_height, shared.floor_height);
+    // With the hierarchy's FloorPlan too (batch's ClipPlan): the same note, lift and floor.
+    const app::FloorPlan plan = app::PrepareFloorPlan(source, rig, cfg);
+    EXPECT_TRUE(plan.mapped);
+    EXPECT_FALSE(plan.driven_feet.empty());
+    ApplyOptions planned = shared;
+    std::string planned_note;
+    ASSERT_TRUE(app::FloorFromOption("source", source, rig, cfg, &planned, &planned_note, &prepared, &plan).ok());
+    EXPECT_EQ(own_note, planned_note);
+    EXPECT_TRUE(own.root_offset == planned.root_offset);
+    EXPECT_EQ(own.floor_height, planned.floor_height);
+    ASSERT_TRUE(planned.feet != nullptr);
+    {
+      TargetMotion a, c;
+      ASSERT_TRUE(ApplyCfg(source, rig, cfg, own, &a).ok());
+      ASSERT_TRUE(ApplyCfg(source, rig, cfg, planned, &c).ok());
+      ASSERT_EQ(a.local.size(), c.local.size());
+      for (size_t i = 0; i < a.local.size(); ++i) {
+        ASSERT_TRUE(a.local[i].rotation.coeffs() == c.local[i].rotation.coeffs()) << i;
+        ASSERT_TRUE(a.local[i].translation == c.local[i].translation) << i;
+      }
+    }
     ASSERT_TRUE(own.feet != nullptr);
     ASSERT_TRUE(shared.feet != nullptr);
     TargetMotion a, b;

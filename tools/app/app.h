@@ -4,9 +4,11 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "cfg/apply.h"
 #include "cfg/cfg.h"
+#include "heuristics/mapping.h"
 #include "src/bvh.h"
 #include "src/rig.h"
 #include "src/status.h"
@@ -59,9 +61,22 @@ Status ScaleFromOption(const std::string& scale, const RawBvh& source, const Rig
 // apply->scale and target_from_source_axes already chosen; `note` says what was measured.
 // `rig_floor` (optional): PrepareRigFloor(rig) of this same rig, made once by a caller
 // that applies many clips onto one rig (batch); the result is the same as without it.
+// `floor_plan` (optional): PrepareFloorPlan(source, rig, cfg) for this hierarchy, rig and cfg,
+// made once for the clips that share them (batch's ClipPlan); the same result as without it.
 struct RigFloor;
+struct FloorPlan;
 Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                       ApplyOptions* apply, std::string* note = nullptr, const RigFloor* rig_floor = nullptr);
+                       ApplyOptions* apply, std::string* note = nullptr, const RigFloor* rig_floor = nullptr,
+                       const FloorPlan* floor_plan = nullptr);
+
+// What `--floor source` works out from the source's hierarchy, the rig and the cfg alone
+// (no frame values): the mapping its standing pose is chosen with and the feet it grounds.
+struct FloorPlan {
+  bool mapped = false;           // MapSkeletons(BvhSkeleton(source), rig.skeleton, MapOptions{}) succeeded
+  Mapping mapping;
+  std::vector<int> driven_feet;  // the target feet and toes that are grounded
+};
+FloorPlan PrepareFloorPlan(const RawBvh& source, const Rig& rig, const Cfg& cfg);
 
 // What `--floor source` reads of the rig alone, whatever the clip: the rest floor
 // (RestFloorHeight along GuessUpAxis) and, for a glTF rig with a skin, its skinned mesh

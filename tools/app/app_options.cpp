@@ -88,12 +88,16 @@ namespace {
 // lowest joint or End Site of that bone's subtree: a dummy root at the origin (Bandai's
 // joint_Root) is not a foot. `pose` names the pose used.
 double SourceRootAboveFloor(const RawBvh& source, const Rig& rig, int source_root, std::string* pose,
-                            double* floor_height) {
+                            double* floor_height, const FloorPlan* prepared) {
   const Skeleton skeleton = BvhSkeleton(source);
   Mapping mapping;
   std::int64_t frame = -1;
   std::string why;
-  if (MapSkeletons(skeleton, rig.skeleton, MapOptions{}, &mapping).ok()) frame = ChooseReferenceFrame(source, mapping, &why);
+  if (prepared) {
+    if (prepared->mapped) frame = ChooseReferenceFrame(source, prepared->mapping, &why);
+  } else if (MapSkeletons(skeleton, rig.skeleton, MapOptions{}, &mapping).ok()) {
+    frame = ChooseReferenceFrame(source, mapping, &why);
+  }
   std::vector<Transform> world;
   if (frame >= 0) {
     BvhFrameWorld(source, frame, &world);
@@ -148,10 +152,8 @@ double SourceGroundHeight(const RawBvh& source, int source_root) {
 // under the floor). A foot whose toes are driven is aimed at the source's toes through them
 // and is left alone; its toes are turned. Toes first: a toe bent into the floor is turned
 // before its foot is.
-std::vector<int> DrivenTargetFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg) {
-  Mapping mapping;
+std::vector<int> DrivenTargetFeet(const Mapping& mapping, const Rig& rig, const Cfg& cfg) {
   std::vector<int> feet;
-  if (!MapSkeletons(BvhSkeleton(source), rig.skeleton, MapOptions{}, &mapping).ok()) return feet;
   const Skeleton& s = rig.skeleton;
   std::vector<bool> driven(s.size(), false);
   for (const CfgLine& line : cfg.lines) {
@@ -197,8 +199,15 @@ RigFloor PrepareRigFloor(const Rig& rig, bool with_mesh) {
   return out;
 }
 
+FloorPlan PrepareFloorPlan(const RawBvh& source, const Rig& rig, const Cfg& cfg) {
+  FloorPlan out;
+  out.mapped = MapSkeletons(BvhSkeleton(source), rig.skeleton, MapOptions{}, &out.mapping).ok();
+  if (out.mapped) out.driven_feet = DrivenTargetFeet(out.mapping, rig, cfg);
+  return out;
+}
+
 Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                       ApplyOptions* apply, std::string* note, const RigFloor* rig_floor) {
+                       ApplyOptions* apply, std::string* note, const RigFloor* rig_floor, const FloorPlan* floor_plan) {
   apply->root_offset = Vec3::Zero();
   apply->feet = nullptr;
   apply->floor_height = std::numeric_limits<double>::quiet_NaN();
@@ -218,7 +227,7 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
   }
   std::string pose, floor_what;
   double source_floor = 0.0;
-  const double h_source = SourceRootAboveFloor(source, rig, source_root, &pose, &source_floor);
+  const double h_source = SourceRootAboveFloor(source, rig, source_root, &pose, &source_floor, floor_plan);
   // Without a prepared one, the mesh only where the feet are grounded (not --classic).
   const RigFloor prepared = rig_floor ? RigFloor() : PrepareRigFloor(rig, !apply->classic);
   const RigFloor& rig_only = rig_floor ? *rig_floor : prepared;
@@ -262,7 +271,8 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
       // aimed toes away from the source's.
       const double rest_floor = rig_only.mesh_rest_floor;
       apply->feet = PrepareFootGround(rig.skeleton, rig_only.mesh, target_up, std::min(apply->floor_height, rest_floor),
-                                      kFootGroundAllowanceLeg * h_target, DrivenTargetFeet(source, rig, cfg));
+                                      kFootGroundAllowanceLeg * h_target,
+                                      floor_plan ? floor_plan->driven_feet : PrepareFloorPlan(source, rig, cfg).driven_feet);
       feet_note = apply->feet ? fmt::format("feet kept within {:.2f} leg lengths of the floor (turned toward flat "
                                             "about the ankle)", kFootGroundAllowanceLeg)
                               : "feet: not grounded (no foot with skinned vertices)";

@@ -592,6 +592,8 @@ Status MakeClipPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, con
   apply.target_from_source_axes = target_from_source_axes;
   apply.scale = out->scale;
   out->apply = MakeApplyPlan(source, target, cfg, apply);
+  out->floor = PrepareFloorPlan(source, target, cfg);
+  out->legs = FindSourceLegs(source);
   return Status::Ok();
 }
 
@@ -718,7 +720,11 @@ Status RetargetClipToFile(const RawBvh& source, const Rig& target, const RigFloo
   ApplyOptions apply;
   apply.target_from_source_axes = target_from_source_axes;
   apply.scale = made.scale;
-  if (Status s = FloorFromOption(options.floor, source, target, cfg, &apply, nullptr, rig_floor); !s) return s;
+  if (Status s = FloorFromOption(options.floor, source, target, cfg, &apply, nullptr, rig_floor,
+                                 clip_plan ? &clip_plan->floor : nullptr);
+      !s) {
+    return s;
+  }
   FeetSetup feet_setup;
   ApplyPlan& plan = buffers->plan;
   TargetMotion& motion = buffers->motion;
@@ -741,7 +747,8 @@ Status RetargetClipToFile(const RawBvh& source, const Rig& target, const RigFloo
     SourceFeet source_feet;
     const SourceFeet* found = nullptr;
     if (options.feet != "none" || options.stride != "scaled") {
-      source_feet = FindSourceFeet(source, source_frames);
+      source_feet.legs = clip_plan->legs;  // FindSourceFeet's, from the plan's hierarchy
+      source_feet.contacts_status = FindSourceContacts(source, source_feet.legs, &source_feet.contacts, source_frames);
       found = &source_feet;
     }
     if (Status s = FeetFromOptions(options.feet, options.root_motion, false, output_path, source, target, cfg, &apply,

@@ -22,6 +22,7 @@
 #include "src/rig.h"
 #include "src/status.h"
 #include "tools/app/app.h"
+#include "tools/app/app_feet.h"
 
 namespace bvhfit::app {
 
@@ -209,6 +210,8 @@ struct ClipPlan {
   // MakeApplyPlan with C and `scale`; each clip copies it and sets its own root offset,
   // grounding and after_frame (what MakeApplyPlan copies from the options).
   ApplyPlan apply;
+  FloorPlan floor;   // PrepareFloorPlan: --floor source's mapping and grounded feet
+  SourceLegs legs;   // FindSourceLegs: the rest skeleton's legs, for the clip's contacts
 };
 // The cfg must be valid for both (ValidateCfg). `scale` as ScaleFromOption.
 Status MakeClipPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const Mat3& target_from_source_axes,

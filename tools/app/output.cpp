@@ -728,7 +728,8 @@ class BvhRowMaker {
       : skel_(skeleton), layout_(std::move(layout)), rest_world_(RestWorld(skeleton)), moved_(skeleton.size()) {}
   void Row(const std::vector<Transform>& local, double* row) {
     LocalToWorld(skel_, local, &world_);
-    for (int j = 0; j < skel_.size(); ++j) {
+    // Only the BVH's joints (each one's parent is one of them too) are read below.
+    for (const int j : layout_.node) {
       moved_[j] = (world_[j].rotation * rest_world_[j].rotation.conjugate()).normalized();
     }
     double* out = row;
