@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "cfg/apply.h"
+#include "cfg/apply_frames.h"
 #include "tools/app/app_solve.h"
 #include "tools/bench/bench.h"
 
@@ -93,8 +94,20 @@ int BenchApply(const Args& args) {
       const double whole = BoneFramesPerSecond(bone_frames, [&] {
         if (!ApplyCfg(solved.source, solved.rig, solved.cfg, apply, &motion).ok()) std::abort();
       });
-      std::printf("    %-8s frame loop %.3g bone-frames/s (%s), ApplyCfg %.3g\n", classic ? "classic" : "composed",
-                  loop, loop >= 1e7 ? "aim met" : loop >= 5e6 ? "goal met" : "goal MISSED", whole);
+      // batch's loop: the clip's joint transforms made once (src/bvh_frames.h) for its
+      // several passes, so the loop reads them instead of each channel's sine and cosine.
+      BvhLocalFrames made;
+      MakeBvhLocalFrames(solved.source, &made);
+      const double from_made = BoneFramesPerSecond(bone_frames, [&] {
+        for (std::int64_t f = 0; f < solved.source.num_frames; ++f) {
+          ApplyPlannedFrameFromLocal(plan, solved.source, f, made.Frame(f), &scratch, frame.data());
+        }
+      });
+      const double making = BoneFramesPerSecond(bone_frames, [&] { MakeBvhLocalFrames(solved.source, &made); });
+      std::printf("    %-8s frame loop %.3g bone-frames/s (%s), ApplyCfg %.3g; from frames made once %.3g (making "
+                  "them %.3g)\n",
+                  classic ? "classic" : "composed", loop, loop >= 1e7 ? "aim met" : loop >= 5e6 ? "goal met" : "goal MISSED",
+                  whole, from_made, making);
     }
   }
   return 0;
