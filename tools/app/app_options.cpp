@@ -88,12 +88,16 @@ namespace {
 // lowest joint or End Site of that bone's subtree: a dummy root at the origin (Bandai's
 // joint_Root) is not a foot. `pose` names the pose used.
 double SourceRootAboveFloor(const RawBvh& source, const Rig& rig, int source_root, std::string* pose,
-                            double* floor_height) {
+                            double* floor_height, const FloorPlan* prepared) {
   const Skeleton skeleton = BvhSkeleton(source);
   Mapping mapping;
   std::int64_t frame = -1;
   std::string why;
-  if (MapSkeletons(skeleton, rig.skeleton, MapOptions{}, &mapping).ok()) frame = ChooseReferenceFrame(source, mapping, &why);
+  if (prepared) {
+    if (prepared->mapped) frame = ChooseReferenceFrame(source, prepared->mapping, &why);
+  } else if (MapSkeletons(skeleton, rig.skeleton, MapOptions{}, &mapping).ok()) {
+    frame = ChooseReferenceFrame(source, mapping, &why);
+  }
   std::vector<Transform> world;
   if (frame >= 0) {
     BvhFrameWorld(source, frame, &world);
@@ -149,11 +153,9 @@ double SourceGroundHeight(const RawBvh& source, int source_root) {
 // and is left alone; its toes are turned. Toes first: a toe bent into the floor is turned
 // before its foot is. `leg_nodes` (optional): every target node a leg role (thigh, shin,
 // foot, toes) maps, whose skin the body lift keeps above the floor (cfg/foot_ground.h).
-std::vector<int> DrivenTargetFeet(const RawBvh& source, const Rig& rig, const Cfg& cfg,
+std::vector<int> DrivenTargetFeet(const Mapping& mapping, const Rig& rig, const Cfg& cfg,
                                   std::vector<int>* leg_nodes = nullptr) {
-  Mapping mapping;
   std::vector<int> feet;
-  if (!MapSkeletons(BvhSkeleton(source), rig.skeleton, MapOptions{}, &mapping).ok()) return feet;
   const Skeleton& s = rig.skeleton;
   std::vector<bool> driven(s.size(), false);
   for (const CfgLine& line : cfg.lines) {
@@ -208,6 +210,14 @@ RigFloor PrepareRigFloor(const Rig& rig, bool with_mesh) {
   return out;
 }
 
+FloorPlan PrepareFloorPlan(const RawBvh& source, const Rig& rig, const Cfg& cfg) {
+  FloorPlan out;
+  out.mapped = MapSkeletons(BvhSkeleton(source), rig.skeleton, MapOptions{}, &out.mapping).ok();
+  if (out.mapped) out.driven_feet = DrivenTargetFeet(out.mapping, rig, cfg, &out.leg_nodes);
+  return out;
+}
+
+
 namespace {
 
 // The root line: the target node the root translation goes to and the source bone driving
@@ -230,10 +240,10 @@ struct RootHeights {
   std::string source_pose, target_floor_what;
 };
 RootHeights MeasureRootHeights(const RawBvh& source, const Rig& rig, const RigFloor& rig_floor, int target_root,
-                               int source_root) {
+                               int source_root, const FloorPlan* floor_plan) {
   RootHeights h;
   double source_floor = 0.0;
-  h.source = SourceRootAboveFloor(source, rig, source_root, &h.source_pose, &source_floor);
+  h.source = SourceRootAboveFloor(source, rig, source_root, &h.source_pose, &source_floor, floor_plan);
   h.target = RestWorld(rig.skeleton)[target_root].translation.dot(rig_floor.up) - rig_floor.rest_floor_height;
   h.target_floor_what = rig_floor.rest_floor_what;
   return h;
@@ -272,15 +282,13 @@ double PlaceOnSourceGround(const RawBvh& source, int source_root, const RootHeig
 // can sit a few hundredths of a leg above where the lift put the feet (CMU 01_01 ->
 // CesiumMan), where turning feet that stand on their rest floor would bend aimed toes away
 // from the source's, or below it, where the legs would stand under the floor a viewer shows.
-std::string GroundFeetOnFloor(const RawBvh& source, const Rig& rig, const Cfg& cfg, const RigFloor& rig_floor,
-                              int target_root, double h_target, ApplyOptions* apply) {
+std::string GroundFeetOnFloor(const FloorPlan& plan, const Rig& rig, const RigFloor& rig_floor, int target_root,
+                              double h_target, ApplyOptions* apply) {
   if (apply->classic) return "feet: not grounded (--classic)";
   if (rig.format != "gltf" || rig.skin < 0 || !rig_floor.mesh) return "feet: not grounded (no skinned mesh)";
-  std::vector<int> leg_nodes;
-  const std::vector<int> feet = DrivenTargetFeet(source, rig, cfg, &leg_nodes);
   apply->feet = PrepareFootGround(rig.skeleton, rig_floor.mesh, rig_floor.up,
                                   KeptFloorHeight(apply->floor_height, rig_floor.mesh_rest_floor, h_target),
-                                  kFootGroundAllowanceLeg * h_target, feet, leg_nodes, target_root);
+                                  kFootGroundAllowanceLeg * h_target, plan.driven_feet, plan.leg_nodes, target_root);
   if (!apply->feet) return "feet: not grounded (no foot or leg with skinned vertices)";
   return fmt::format("feet kept within {:.2f} leg lengths of the floor (turned toward flat about the ankle{})",
                      kFootGroundAllowanceLeg,
@@ -290,7 +298,7 @@ std::string GroundFeetOnFloor(const RawBvh& source, const Rig& rig, const Cfg& c
 }  // namespace
 
 Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                       ApplyOptions* apply, std::string* note, const RigFloor* rig_floor) {
+                       ApplyOptions* apply, std::string* note, const RigFloor* rig_floor, const FloorPlan* floor_plan) {
   apply->root_offset = Vec3::Zero();
   apply->feet = nullptr;
   apply->floor_height = std::numeric_limits<double>::quiet_NaN();
@@ -307,7 +315,10 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
   // Without a prepared one, the mesh only where the feet are grounded (not --classic).
   const RigFloor prepared = rig_floor ? RigFloor() : PrepareRigFloor(rig, !apply->classic);
   const RigFloor& rig_only = rig_floor ? *rig_floor : prepared;
-  const RootHeights h = MeasureRootHeights(source, rig, rig_only, target_root, source_root);
+  // One mapping for the standing pose and the grounded feet, unless the caller made it once.
+  const FloorPlan own_plan = floor_plan ? FloorPlan() : PrepareFloorPlan(source, rig, cfg);
+  const FloorPlan& plan = floor_plan ? *floor_plan : own_plan;
+  const RootHeights h = MeasureRootHeights(source, rig, rig_only, target_root, source_root, &plan);
   if (!std::isfinite(h.source) || !std::isfinite(h.target)) {
     if (note) *note = "--floor source: a floor could not be measured; the plain scaled root";
     return Status::Ok();
@@ -315,7 +326,7 @@ Status FloorFromOption(const std::string& floor, const RawBvh& source, const Rig
   bool ground_off_origin = false;
   double ground = 0.0;
   const double correction = PlaceOnSourceGround(source, source_root, h, rig_only.up, apply, &ground_off_origin, &ground);
-  const std::string feet_note = GroundFeetOnFloor(source, rig, cfg, rig_only, target_root, h.target, apply);
+  const std::string feet_note = GroundFeetOnFloor(plan, rig, rig_only, target_root, h.target, apply);
   if (note) {
     *note = fmt::format("--floor source: target '{}' {:.6g} above its floor ({}), source '{}' {:.6g} x scale {:.6g} = "
                         "{:.6g} above its floor ({}); root moved {:+.6g} along the target's up",

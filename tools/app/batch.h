@@ -17,10 +17,12 @@
 #include "cfg/cfg.h"
 #include "heuristics/mapping.h"
 #include "src/bvh.h"
+#include "src/bvh_frames.h"
 #include "src/conventions.h"
 #include "src/rig.h"
 #include "src/status.h"
 #include "tools/app/app.h"
+#include "tools/app/app_feet.h"
 
 namespace bvhfit::app {
 
@@ -208,6 +210,8 @@ struct ClipPlan {
   // MakeApplyPlan with C and `scale`; each clip copies it and sets its own root offset,
   // grounding and after_frame (what MakeApplyPlan copies from the options).
   ApplyPlan apply;
+  FloorPlan floor;   // PrepareFloorPlan: --floor source's mapping and grounded feet
+  SourceLegs legs;   // FindSourceLegs: the rest skeleton's legs, for the clip's contacts
 };
 // The cfg must be valid for both (ValidateCfg). `scale` as ScaleFromOption.
 Status MakeClipPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, const Mat3& target_from_source_axes,
@@ -218,6 +222,9 @@ struct ClipBuffers {
   ApplyPlan plan;
   ApplyScratch scratch;
   TargetMotion motion;
+  // With a shared ClipPlan: the clip's joint transforms of every frame, made once for its
+  // contacts, apply and measure (src/bvh_frames.h); valid only while that clip is retargeted.
+  BvhLocalFrames source_frames;
   std::vector<Transform> measure_local, target_world, source_world;
   std::vector<double> errors_deg, measured_deg;
 };
@@ -235,8 +242,10 @@ struct ClipMeasure {
 // up to 1000 evenly spaced frames: MeasureRetarget's mean_deg and max_deg, bit for bit.
 // The report carries nothing else of MeasureRetarget, so its floor, feet and hips figures
 // (a skinning of the whole mesh per frame) are not computed here; `retarget` prints them.
+// `source_frames` (optional): MakeBvhLocalFrames(source), read instead of the channels.
 ClipMeasure MeasureClipMotion(const RawBvh& source, const Rig& target, const ClipPlan& clip_plan, const ApplyPlan& plan,
-                              const TargetMotion& motion, ClipBuffers* buffers);
+                              const TargetMotion& motion, ClipBuffers* buffers,
+                              const BvhLocalFrames* source_frames = nullptr);
 
 struct ClipOptions {
   std::string scale = "auto";        // as ScaleFromOption (used without a shared ClipPlan)
