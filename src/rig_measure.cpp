@@ -180,7 +180,11 @@ Mat3 GuessTargetFromSourceAxes(const Rig& target, const BodyParts& parts, std::s
                                 : "z-up (Torque C)");
   }
   if (!z_up) return Mat3::Identity();
-  return bvh ? Mat3(YUpFromZUp().transpose()) : TorqueZUpFromYUp();
+  return ZUpTargetFromSourceAxes(target);
+}
+
+Mat3 ZUpTargetFromSourceAxes(const Rig& target) {
+  return target.format == "bvh" ? Mat3(YUpFromZUp().transpose()) : TorqueZUpFromYUp();
 }
 
 double EstimateLegLength(const Skeleton& s, const Vec3& up) { return EstimateLegLength(s, BodyParts{}, up); }

@@ -43,6 +43,9 @@ Vec3 GuessUpAxis(const Skeleton& skeleton, std::string* reason = nullptr);
 // round trip through such a target came home turned 180 about up. Every other Z-up rig (a
 // Torque shape, an Assimp file) gets Torque's TorqueZUpFromYUp() (only those, as `y|z` offers).
 Mat3 GuessTargetFromSourceAxes(const Rig& target, std::string* reason = nullptr);
+// C for a rig known to be Z-up (`--target-up z`): the same choice auto makes for a Z-up
+// rig, so naming the axis never turns a Z-up BVH target 180 deg against auto's result.
+Mat3 ZUpTargetFromSourceAxes(const Rig& target);
 
 // Leg length in the skeleton's units: the larger of (a) pelvis -> hip -> knee -> ankle
 // along the longest leg (first three non-zero segments) and (b) the pelvis height above

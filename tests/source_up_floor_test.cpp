@@ -71,6 +71,24 @@ TEST(SourceUp, AutoTurnsOnlyAZUpSource) {
   EXPECT_FALSE(ApplySourceUp("x", &kept, &note).ok());
 }
 
+// `--target-up z` names what auto finds on a Z-up rig, so both must give the same C: on a
+// Z-up BVH target the inverse of --source-up z's turn (a clip walking +Z keeps walking +Z;
+// Torque's C there turned it 180 deg about up), on a Torque shape or Assimp rig Torque's C.
+TEST(TargetUp, NamingZGivesWhatAutoFindsOnAZUpBvhTarget) {
+  Rig zup_bvh;
+  ASSERT_TRUE(LoadRig(SharedDataset(data::kZUpWalk), RigLoadOptions{}, &zup_bvh).ok());
+  Mat3 named, found;
+  std::string note;
+  ASSERT_TRUE(app::TargetAxesFromOption("z", zup_bvh, &named, &note).ok());
+  ASSERT_TRUE(app::TargetAxesFromOption("auto", zup_bvh, &found, &note).ok());
+  EXPECT_TRUE(named.isApprox(found, 1e-15)) << note;
+  // Worked out by hand: forward +Z goes to -Y, up +Y to +Z (three.js and Blender view a
+  // Z-up BVH turned -90 deg about X, which takes -Y back to +Z).
+  EXPECT_TRUE((named * Vec3::UnitZ()).isApprox(-Vec3::UnitY(), 1e-15)) << named;
+  EXPECT_TRUE((named * Vec3::UnitY()).isApprox(Vec3::UnitZ(), 1e-15)) << named;
+  EXPECT_FALSE(named.isApprox(TorqueZUpFromYUp(), 1e-6));
+}
+
 // The world position of every joint of a written .bvh, per frame, by name.
 struct Played {
   RawBvh bvh;

@@ -29,8 +29,9 @@ Status TargetAxesFromOption(const std::string& target_up, const Rig& rig, Mat3* 
     *c = Mat3::Identity();
     why = "--target-up y: C = identity";
   } else if (target_up == "z") {
-    *c = TorqueZUpFromYUp();
-    why = "--target-up z: C = Torque's (x,y,z) -> (-x,z,y)";
+    *c = ZUpTargetFromSourceAxes(rig);
+    why = rig.format == "bvh" ? "--target-up z: a Z-up BVH target: C = the inverse of --source-up z's turn, (x,y,z) -> (x,-z,y)"
+                              : "--target-up z: C = Torque's (x,y,z) -> (-x,z,y)";
   } else if (target_up == "auto") {
     std::string reason;
     *c = GuessTargetFromSourceAxes(rig, RigBodyParts(rig.skeleton, HintsFromRig(rig)), &reason);
