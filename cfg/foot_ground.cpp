@@ -82,6 +82,7 @@ std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, st
   auto g = std::make_shared<FootGround>();
   g->mesh = mesh;
   g->up = up.normalized();
+  g->floor = floor;
   g->lowest_allowed = floor - std::max(0.0, allowance);
   g->rest_world = RestWorld(skeleton);
   for (int node : foot_nodes) {

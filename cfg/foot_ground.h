@@ -44,6 +44,7 @@ struct GroundedFoot {
 struct FootGround {
   std::shared_ptr<const SkinnedMesh> mesh;
   Vec3 up = Vec3::UnitY();        // target world up
+  double floor = 0.0;             // height along `up` of the floor the feet are kept on
   double lowest_allowed = 0.0;    // height along `up` a foot's vertices may reach
   std::vector<Transform> rest_world;
   std::vector<GroundedFoot> feet;

@@ -3,6 +3,8 @@
 // the floor lift, `--stride`'s root path, `--feet`, `--root-motion`; app::PictureMotion), so
 // the joints a picture draws are the joints the written .bvh holds, frame by frame.
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -14,6 +16,8 @@
 #include "src/bvh_axes.h"
 #include "src/rig.h"
 #include "src/skeleton.h"
+#include "src/skinned_mesh.h"
+#include "src/rig_measure.h"
 #include "tests/real_data.h"
 #include "tests/test_util.h"
 #include "tools/app/app_apply.h"
@@ -146,6 +150,46 @@ TEST_P(RenderMotionTest, RenderDrawsTheJointsTheWrittenBvhHas) {
 INSTANTIATE_TEST_SUITE_P(RealPairs, RenderMotionTest,
                          ::testing::Values(Pair{testing::data::kCmu, testing::data::kRobot},
                                            Pair{testing::data::kBandaiWalk, testing::data::kCesium}));
+
+// `render --mesh` draws the ground line at the floor the output keeps the feet on. raylib's
+// girl's bind pose floats a leg above her node pose, so her skinned rest floor is a leg above
+// the ground she is placed on (three.js shows her feet on it: lowest leg vertex +0.05 leg
+// lengths); a line at the rest floor drew her knee-deep under it.
+TEST(RenderMotion, MeshStandsOnTheFloorTheOutputKeepsItsFeetOn) {
+  TempDir dir;
+  const std::string source = SharedDataset(testing::data::kCmu);
+  const std::string rig = SharedDataset("gltf/raylib_cc0/girl.glb");
+  const std::string out = dir.File("walk.bvh");
+  const CliResult r = RunCli({"retarget", source, rig, "-o", out});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  app::RenderArgs args;
+  args.source = source;
+  args.second = rig;
+  args.cfg = app::CfgPathBeside(out);
+  args.output = dir.File("walk.png");
+  args.frames = EveryFrames(source);
+  args.mesh = true;
+  render::Scene scene;
+  render::RenderOptions drawing;
+  ASSERT_TRUE(app::BuildRenderScene(args, &scene, &drawing).ok());
+  const render::Track& girl = scene.tracks.back();
+  ASSERT_TRUE(girl.mesh);
+  ASSERT_TRUE(std::isfinite(girl.floor_height)) << "the ground line is not the output's floor";
+  const Vec3 drawing_up = scene.up == render::UpAxis::kZ ? Vec3(Vec3::UnitZ()) : Vec3(Vec3::UnitY());
+  const Vec3 up = (girl.drawing_from_track_axes.transpose() * drawing_up).normalized();
+  double lowest = std::numeric_limits<double>::infinity(), rest_floor = lowest;
+  std::vector<Vec3> skinned;
+  for (const std::vector<Transform>& pose : girl.world_from_joint) {
+    SkinVertices(*girl.mesh, pose, &skinned);
+    for (const Vec3& v : skinned) lowest = std::min(lowest, up.dot(v));
+  }
+  for (const Vec3& v : girl.mesh->rest_positions) rest_floor = std::min(rest_floor, up.dot(v));
+  const double leg = EstimateLegLength(girl.skeleton, up);
+  // The case this is about: the rest floor is far above where the feet go.
+  EXPECT_GT(rest_floor - lowest, 0.5 * leg);
+  // Feet on the line: the lowest vertex over the walk within 0.05 leg lengths of it.
+  EXPECT_NEAR(lowest, girl.floor_height, 0.05 * leg) << "rest floor " << rest_floor;
+}
 
 // `render` takes apply's post-rotation options with apply's values: a bad one is refused
 // before anything is written, with the message apply gives.

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "cfg/bone_measure.h"
+#include "cfg/foot_ground.h"
 #include "cfg/limb_error.h"
 #include "src/bvh_axes.h"
 #include "src/io.h"
@@ -335,6 +336,7 @@ Status BuildRetargetScene(const RawBvh& source, const Rig& target, const Cfg& cf
     auto mesh = std::make_shared<SkinnedMesh>();
     if (Status s = LoadSkinnedMesh(target, mesh.get()); !s) return s;
     tgt.mesh = std::move(mesh);
+    if (apply.feet) tgt.floor_height = apply.feet->floor;
   }
   tgt.label = fmt::format("target  {}  + {}  ({} lines)", target_name, BaseName(cfg_name), cfg.lines.size());
   const std::vector<BoneMeasureSpec> specs =

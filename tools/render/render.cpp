@@ -239,6 +239,8 @@ double TrackMeshPoints(const Track& track, const Vec3& up, PreparedTrack* pt, Up
     }
     pt->mesh_points.push_back(skinned);
   }
+  // drawing_from_track_axes turns the track's up onto `up`, so a height scales by `scale`.
+  if (std::isfinite(track.floor_height)) return track.scale * track.floor_height;
   double rest_floor = std::numeric_limits<double>::infinity();
   for (const Vec3& v : track.mesh->rest_positions) rest_floor = std::min(rest_floor, up.dot(m * v));
   return rest_floor;

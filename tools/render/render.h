@@ -18,6 +18,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -70,8 +71,13 @@ using bvhfit::SkinnedMesh;  // src/skinned_mesh.h (tools/render/mesh.h)
 struct Track {
   std::string label;                 // row / panel caption, e.g. "source 01_01.bvh"
   // When set, the track is drawn as this skinned mesh (posed from world_from_joint, flat
-  // shaded) instead of sticks, with the ground at the mesh's rest floor.
+  // shaded) instead of sticks, with the ground at `floor_height`, else the mesh's rest floor.
   std::shared_ptr<const SkinnedMesh> mesh;
+  // Height along the track's up, track units, of the floor the output keeps the feet on
+  // (`--floor source`'s, cfg/foot_ground.h). Not always the mesh's rest floor: a rig whose
+  // bind pose floats a leg above its node pose (raylib's girl) stands on the ground below,
+  // and a line at the rest floor drew her knee-deep under it. NaN: the rest floor.
+  double floor_height = std::numeric_limits<double>::quiet_NaN();
   Skeleton skeleton;
   std::vector<bool> drawn;           // per joint; empty draws all (glTF: false for Armature)
   std::vector<Side> sides;           // per joint; empty: ClassifySides(skeleton, scene.up)
