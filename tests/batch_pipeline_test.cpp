@@ -69,6 +69,20 @@ app::BatchReport RunOnRobot(const std::string& clips, const std::string& out, co
   return report;
 }
 
+// A shared clip read as the CLI reads it (--source-up auto) and solved onto `rig`: the
+// cfg and the axis change both pipeline tests start from.
+void ReadAndSolve(const char* clip, const Rig& rig, RawBvh* source, Cfg* cfg, Mat3* target_from_source_axes) {
+  ASSERT_TRUE(ReadBvhFile(SharedDataset(clip), BvhReadOptions{}, source).ok());
+  ASSERT_TRUE(ApplySourceUp("auto", source).ok());
+  Mapping mapping;
+  ASSERT_TRUE(MapSkeletons(BvhSkeleton(*source), rig.skeleton, MapOptions{}, &mapping).ok());
+  SolveOptions solve;
+  ASSERT_TRUE(app::TargetAxesFromOption("auto", rig, &solve.target_from_source_axes).ok());
+  SolveReport solved;
+  ASSERT_TRUE(SolveCfg(*source, rig, mapping, solve, cfg, &solved).ok());
+  *target_from_source_axes = solve.target_from_source_axes;
+}
+
 TEST(BatchClipPlans, SharedPlansWriteTheBytesEachClipGetsOnItsOwn) {
   TempDir dir;
   const std::string clips = SharedSkeletonClips(dir);
@@ -188,17 +202,11 @@ TEST(PrepareRigFloor, FloorFromOptionGivesTheSameWithAndWithoutIt) {
   for (const char* clip : {"bvh/bandai_namco/dataset-1_walk_normal_002.bvh", "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh"}) {
     SCOPED_TRACE(clip);
     RawBvh source;
-    ASSERT_TRUE(ReadBvhFile(SharedDataset(clip), BvhReadOptions{}, &source).ok());
-    ASSERT_TRUE(ApplySourceUp("auto", &source).ok());
-    Mapping mapping;
-    ASSERT_TRUE(MapSkeletons(BvhSkeleton(source), rig.skeleton, MapOptions{}, &mapping).ok());
-    SolveOptions solve;
-    ASSERT_TRUE(app::TargetAxesFromOption("auto", rig, &solve.target_from_source_axes).ok());
     Cfg cfg;
-    SolveReport solved;
-    ASSERT_TRUE(SolveCfg(source, rig, mapping, solve, &cfg, &solved).ok());
+    Mat3 axes;
+    ASSERT_NO_FATAL_FAILURE(ReadAndSolve(clip, rig, &source, &cfg, &axes));
     ApplyOptions own, shared;
-    own.target_from_source_axes = shared.target_from_source_axes = solve.target_from_source_axes;
+    own.target_from_source_axes = shared.target_from_source_axes = axes;
     ASSERT_TRUE(app::ScaleFromOption("auto", source, rig, &own.scale).ok());
     shared.scale = own.scale;
     std::string own_note, shared_note;
@@ -257,17 +265,11 @@ TEST(FeetFromOptions, FramesAppliedBeforehandGiveTheSameHooksAndOutput) {
                              "bvh/bandai_namco/dataset-1_walk_normal_002.bvh"}) {
       SCOPED_TRACE(std::string(rig_file) + " " + clip);
       RawBvh source;
-      ASSERT_TRUE(ReadBvhFile(SharedDataset(clip), BvhReadOptions{}, &source).ok());
-      ASSERT_TRUE(ApplySourceUp("auto", &source).ok());
-      Mapping mapping;
-      ASSERT_TRUE(MapSkeletons(BvhSkeleton(source), rig.skeleton, MapOptions{}, &mapping).ok());
-      SolveOptions solve;
-      ASSERT_TRUE(app::TargetAxesFromOption("auto", rig, &solve.target_from_source_axes).ok());
       Cfg cfg;
-      SolveReport solved;
-      ASSERT_TRUE(SolveCfg(source, rig, mapping, solve, &cfg, &solved).ok());
+      Mat3 axes;
+      ASSERT_NO_FATAL_FAILURE(ReadAndSolve(clip, rig, &source, &cfg, &axes));
       ApplyOptions base;
-      base.target_from_source_axes = solve.target_from_source_axes;
+      base.target_from_source_axes = axes;
       ASSERT_TRUE(app::ScaleFromOption("auto", source, rig, &base.scale).ok());
       ASSERT_TRUE(app::FloorFromOption("source", source, rig, cfg, &base, nullptr, &rig_floor).ok());
       TargetMotion uncorrected;
