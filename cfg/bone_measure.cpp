@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "cfg/apply_frames.h"
 #include "cfg/foot_ground.h"
 #include "src/rig_measure.h"
 #include "src/skinned_mesh.h"
@@ -678,7 +679,7 @@ namespace {
 // reference_frame is outside the clip) against the target's rest.
 std::vector<BoneMeasureSpec> SpecsOfPairs(const RawBvh& source, const Skeleton& source_skeleton, const Rig& target,
                                           const Mat3& target_from_source_axes, const std::vector<MeasuredPair>& pairs,
-                                          std::int64_t reference_frame) {
+                                          std::int64_t reference_frame, const BvhLocalFrames* frames) {
   BoneMeasureInput in;
   in.source = &source_skeleton;
   in.target = &target.skeleton;
@@ -690,13 +691,13 @@ std::vector<BoneMeasureSpec> SpecsOfPairs(const RawBvh& source, const Skeleton& 
   in.target_rest_world = RestWorld(target.skeleton);
   in.target_from_source_axes = target_from_source_axes;
   in.pairs = pairs;
-  in.source_turns = SourceJointsThatTurn(source);
+  in.source_turns = SourceJointsThatTurn(source, frames);
   return BuildBoneMeasures(in);
 }
 
 // The source's world pose at every measured frame, and with a Hips pair its lowest point
 // and Hips height there (the source's own floor figure).
-void SampleSourceFrames(const RawBvh& source, PreparedMeasure* p) {
+void SampleSourceFrames(const RawBvh& source, const BvhLocalFrames* frames, PreparedMeasure* p) {
   const Skeleton& sskel = p->source_skeleton;
   const int hips_source = p->hips >= 0 ? p->specs[p->hips].source : -1;
   std::vector<bool> hips_subtree(sskel.size(), false);
@@ -707,7 +708,11 @@ void SampleSourceFrames(const RawBvh& source, PreparedMeasure* p) {
   for (std::int64_t f = 0; f < source.num_frames; f += p->step) {
     p->source_world.emplace_back();
     std::vector<Transform>& sw = p->source_world.back();
-    BvhFrameWorld(source, f, &sw);
+    if (frames) {
+      BvhFrameWorldFrom(source, *frames, f, &sw);
+    } else {
+      BvhFrameWorld(source, f, &sw);
+    }
     if (hips_source >= 0) {
       p->source_lowest.push_back(LowestInside(sskel, sw, hips_subtree));
       p->source_hips.push_back(sw[hips_source].translation.y());
@@ -715,11 +720,12 @@ void SampleSourceFrames(const RawBvh& source, PreparedMeasure* p) {
   }
 }
 
-PreparedFeetMeasure FeetOfMeasuredPairs(const RawBvh& source, const std::vector<MeasuredPair>& pairs) {
+PreparedFeetMeasure FeetOfMeasuredPairs(const RawBvh& source, const std::vector<MeasuredPair>& pairs,
+                                        const BvhLocalFrames* frames) {
   std::vector<int> pair_source, pair_target;
   std::vector<std::string> roles;
   for (const MeasuredPair& p : pairs) pair_source.push_back(p.source), pair_target.push_back(p.target), roles.push_back(p.role);
-  return PrepareFeetOfPairs(source, pair_source, pair_target, roles);
+  return PrepareFeetOfPairs(source, pair_source, pair_target, roles, frames);
 }
 
 }  // namespace
@@ -728,17 +734,19 @@ std::shared_ptr<const PreparedMeasure> PrepareMeasure(const RawBvh& source, cons
                                                       const Mat3& target_from_source_axes,
                                                       const std::vector<MeasuredPair>& pairs,
                                                       std::int64_t reference_frame, std::int64_t step,
-                                                      const std::shared_ptr<const SkinnedMesh>& target_mesh) {
+                                                      const std::shared_ptr<const SkinnedMesh>& target_mesh,
+                                                      const BvhLocalFrames* frames) {
+  if (frames && !frames->Fits(source)) frames = nullptr;
   auto p = std::make_shared<PreparedMeasure>();
   p->target_from_source_axes = target_from_source_axes;
   p->pairs = pairs;
   p->step = std::max<std::int64_t>(1, step);
   p->source_skeleton = BvhSkeleton(source);
-  p->specs = SpecsOfPairs(source, p->source_skeleton, target, target_from_source_axes, pairs, reference_frame);
+  p->specs = SpecsOfPairs(source, p->source_skeleton, target, target_from_source_axes, pairs, reference_frame, frames);
   p->hips = HipsSpecIndex(p->specs);
   p->floor = PrepareTargetFloor(target, p->hips >= 0 ? p->specs[p->hips].target : -1, p->specs, target_mesh);
-  SampleSourceFrames(source, p.get());
-  p->feet = FeetOfMeasuredPairs(source, pairs);
+  SampleSourceFrames(source, frames, p.get());
+  p->feet = FeetOfMeasuredPairs(source, pairs, frames);
   return p;
 }
 
@@ -805,14 +813,16 @@ void MeasureBonesAtFrame(const Mat3& c, int hips, const std::vector<Transform>& 
   }
 }
 
-// Applies through `plan` at every measured frame and adds up the floor, bones and hips.
-void MeasureFrames(const RawBvh& source, const Rig& target, const ApplyPlan& plan, const Mat3& c,
-                   const PreparedMeasure& prepared, const TargetFloor& floor, MeasureSums* sums, BoneMeasureStats* out) {
+// Applies through `plan` (or reads `written`) at every measured frame and adds up the floor,
+// bones and hips.
+void MeasureFrames(const RawBvh& source, const Rig& target, const ApplyPlan& plan, const TargetMotion* written,
+                   const Mat3& c, const PreparedMeasure& prepared, const TargetFloor& floor, MeasureSums* sums,
+                   BoneMeasureStats* out) {
   ApplyScratch scratch;
   std::vector<Transform> local(plan.target_rest_local.size()), tw;
   std::vector<double> errors;
   for (std::int64_t f = 0, k = 0; f < source.num_frames; f += prepared.step, ++k) {
-    ApplyPlannedFrame(plan, source, f, &scratch, local.data());
+    PlannedOrWrittenFrame(plan, source, written, f, &scratch, local.data());
     LocalToWorld(target.skeleton, local, &tw);
     if (floor.ok) MeasureFloorAtFrame(floor, target.skeleton, tw, f, sums, out);
     MeasureBonesAtFrame(c, prepared.hips, prepared.source_world[static_cast<size_t>(k)], tw, f, &errors, sums, out);
@@ -862,7 +872,7 @@ void FinishDirectionStats(std::vector<double>* all, BoneMeasureStats* out) {
 }  // namespace
 
 Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
-                       const PreparedMeasure& prepared, BoneMeasureStats* out) {
+                       const PreparedMeasure& prepared, BoneMeasureStats* out, const TargetMotion* written) {
   *out = BoneMeasureStats{};
   if (Status st = ValidateCfg(cfg, source, target, "cfg"); !st) return st;
   if (prepared.target_from_source_axes != apply.target_from_source_axes) {
@@ -875,11 +885,15 @@ Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, 
   sums.hips_max = prepared.hips >= 0 ? 0.0 : kNaN;
   TargetFloor floor = prepared.floor;  // the rest floor replaced by where the output stands (prepared is shared)
   if (floor.ok) PlaceTargetFloor(apply.floor_height, &floor);
+  if (written && (written->num_frames != source.num_frames || written->num_nodes != target.skeleton.size())) {
+    return Status::Error("the written motion given to the measure is not this clip's on this rig");
+  }
   const ApplyPlan plan = MakeApplyPlan(source, target, cfg, apply);
-  MeasureFrames(source, target, plan, apply.target_from_source_axes, prepared, floor, &sums, out);
+  MeasureFrames(source, target, plan, written, apply.target_from_source_axes, prepared, floor, &sums, out);
   FinishBoneStats(target.skeleton, prepared, floor, &sums, out);
   std::string why_not;
-  if (Status st = MeasurePreparedFeet(source, target, plan, apply, prepared.feet, kFeetMeasureFrames, &out->feet, &why_not);
+  if (Status st = MeasurePreparedFeet(source, target, plan, apply, prepared.feet, kFeetMeasureFrames, &out->feet,
+                                      &why_not, written);
       !st) {
     return st;
   }

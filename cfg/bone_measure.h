@@ -200,11 +200,16 @@ std::shared_ptr<const PreparedMeasure> PrepareMeasure(const RawBvh& source, cons
                                                       const Mat3& target_from_source_axes,
                                                       const std::vector<MeasuredPair>& pairs,
                                                       std::int64_t reference_frame, std::int64_t step,
-                                                      const std::shared_ptr<const SkinnedMesh>& target_mesh = nullptr);
+                                                      const std::shared_ptr<const SkinnedMesh>& target_mesh = nullptr,
+                                                      const BvhLocalFrames* frames = nullptr);
 // `prepared` must be PrepareMeasure's for this source and target, with the C of `apply` (else
-// an error).
+// an error). `frames` above (optional): MakeBvhLocalFrames(source), read instead of its
+// channels. `written` (optional): every frame of ApplyCfg(source, target, cfg, apply), its
+// hooks included, as the writer has them: read instead of applying the measured frames
+// again. The results are the same either way.
 Status MeasureRetarget(const RawBvh& source, const Rig& target, const Cfg& cfg, const ApplyOptions& apply,
-                       const PreparedMeasure& prepared, BoneMeasureStats* out);
+                       const PreparedMeasure& prepared, BoneMeasureStats* out,
+                       const TargetMotion* written = nullptr);
 
 // "mean 1.23, p95 4.56, max 7.89 deg over N bones x M frames; hips change max X deg".
 // The floor has its own line (FormatFloorLine).

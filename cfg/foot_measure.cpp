@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "cfg/apply_frames.h"
 #include "src/rig_measure.h"
 
 namespace bvhfit {
@@ -53,7 +54,8 @@ using FootPaths = std::vector<std::vector<std::vector<Vec3>>>;
 // (FootPointPaths of the first num_feet feet of `contacts`).
 void MeasureFeetThroughPlan(const RawBvh& source, const SourceContacts& contacts, const FootPaths& paths,
                             const Rig& target, const ApplyPlan& plan, const std::vector<LegChain>& legs,
-                            const TargetFeetFrame& frame, std::int64_t max_frames, std::vector<FootMeasure>* out) {
+                            const TargetFeetFrame& frame, std::int64_t max_frames, std::vector<FootMeasure>* out,
+                            const TargetMotion* written = nullptr) {
   out->clear();
   const size_t num_feet = std::min(legs.size(), contacts.feet.size());
   if (num_feet == 0 || source.num_frames < 1 || !(contacts.leg_length > 0)) return;
@@ -78,10 +80,10 @@ void MeasureFeetThroughPlan(const RawBvh& source, const SourceContacts& contacts
       const int c = ContactOf(contacts.feet[i].planted(), f);
       need_next |= c >= 0 && f + 1 <= contacts.feet[i].planted()[c].last;
     }
-    ApplyPlannedFrame(plan, source, f, &scratch, local.data());
+    PlannedOrWrittenFrame(plan, source, written, f, &scratch, local.data());
     LocalToWorld(rig, local, &world);
     if (need_next) {
-      ApplyPlannedFrame(plan, source, f + 1, &scratch, local.data());
+      PlannedOrWrittenFrame(plan, source, written, f + 1, &scratch, local.data());
       LocalToWorld(rig, local, &next_world);
     }
     for (size_t i = 0; i < num_feet; ++i) {
@@ -187,7 +189,8 @@ void FeetOfPairs(const Skeleton& source, const std::vector<int>& pair_source, co
 }
 
 PreparedFeetMeasure PrepareFeetOfPairs(const RawBvh& source, const std::vector<int>& pair_source,
-                                       const std::vector<int>& pair_target, const std::vector<std::string>& roles) {
+                                       const std::vector<int>& pair_target, const std::vector<std::string>& roles,
+                                       const BvhLocalFrames* frames) {
   PreparedFeetMeasure p;
   const Skeleton skeleton = BvhSkeleton(source);
   std::vector<SourceFoot> feet;
@@ -198,27 +201,27 @@ PreparedFeetMeasure PrepareFeetOfPairs(const RawBvh& source, const std::vector<i
     return p;
   }
   if (Status s = DetectSourceContacts(source, feet, EstimateLegLength(skeleton, Vec3::UnitY()), ContactThresholds{},
-                                      &p.contacts);
+                                      &p.contacts, frames);
       !s) {
     p.why_not = s.message();
     return p;
   }
   if (source.num_frames >= 1 && p.contacts.leg_length > 0) {
-    p.source_paths = FootPointPaths(source, MeasuredFeet(p.contacts, p.target_legs));
+    p.source_paths = FootPointPaths(source, MeasuredFeet(p.contacts, p.target_legs), frames);
   }
   return p;
 }
 
 Status MeasurePreparedFeet(const RawBvh& source, const Rig& target, const ApplyPlan& plan, const ApplyOptions& apply,
                            const PreparedFeetMeasure& prepared, std::int64_t max_frames, std::vector<FootMeasure>* out,
-                           std::string* why_not) {
+                           std::string* why_not, const TargetMotion* written) {
   out->clear();
   if (!prepared.why_not.empty()) {
     *why_not = prepared.why_not;
     return Status::Ok();
   }
   MeasureFeetThroughPlan(source, prepared.contacts, prepared.source_paths, target, plan, prepared.target_legs,
-                         TargetFeetFrameFor(target, prepared.contacts.floor_height, apply), max_frames, out);
+                         TargetFeetFrameFor(target, prepared.contacts.floor_height, apply), max_frames, out, written);
   return Status::Ok();
 }
 

@@ -83,14 +83,17 @@ struct PreparedFeetMeasure {
   // FootPointPaths of the first min(target_legs, contacts.feet) feet: [foot][0 ankle, 1 toe][frame].
   std::vector<std::vector<std::vector<Vec3>>> source_paths;
 };
+// `frames` (optional): MakeBvhLocalFrames(source), read instead of its channels (the same result).
 PreparedFeetMeasure PrepareFeetOfPairs(const RawBvh& source, const std::vector<int>& pair_source,
-                                       const std::vector<int>& pair_target, const std::vector<std::string>& roles);
+                                       const std::vector<int>& pair_target, const std::vector<std::string>& roles,
+                                       const BvhLocalFrames* frames = nullptr);
 // `plan`: MakeApplyPlan(source, target, cfg, apply) of a cfg ValidateCfg accepted for both;
 // `prepared`: PrepareFeetOfPairs of this source. *why_not = prepared.why_not when *out stays
-// empty for that reason.
+// empty for that reason. `written` (optional): every frame as `plan` applies it, hooks
+// included (what the writer writes), read instead of applying the frames again.
 Status MeasurePreparedFeet(const RawBvh& source, const Rig& target, const ApplyPlan& plan, const ApplyOptions& apply,
                            const PreparedFeetMeasure& prepared, std::int64_t max_frames, std::vector<FootMeasure>* out,
-                           std::string* why_not);
+                           std::string* why_not, const TargetMotion* written = nullptr);
 
 // "left: slide source 0.012 / target 0.034 leg/s (max ..), penetration source 0.000 / target 0.012 leg"
 std::string FormatFootMeasure(const FootMeasure& foot);

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -276,6 +277,70 @@ TEST(RetargetPrepared, PreparedFeetWithoutAFootPairSayWhy) {
   ASSERT_TRUE(MeasurePreparedFeet(solved.source, solved.rig, plan, apply, prepared, 0, &out, &why).ok());
   EXPECT_TRUE(out.empty());
   EXPECT_EQ(why, prepared.why_not);
+}
+
+}  // namespace
+}  // namespace bvhfit
+
+namespace bvhfit {
+namespace {
+
+// The report without its timing (solve_ms differs from run to run).
+std::string ReportWithoutTime(const std::string& path) {
+  std::string text = testing::ReadFile(path);
+  const size_t at = text.find("\"solve_ms\"");
+  if (at == std::string::npos) return text;
+  const size_t end = text.find_first_of(",}", at);
+  return text.erase(at, end - at);
+}
+
+TEST(RetargetInMemory, AClipAppliedOnceWritesAndMeasuresWhatTheStreamedRetargetDoes) {
+  // retarget keeps a clip that fits in memory: its joint transforms made once, the clip
+  // applied once (on two threads), the stride and feet made from those frames, the hooks run
+  // on them, then the writer and the measure read them. A longer clip is streamed: each of
+  // those steps applies the channels itself. Both must write the same bytes and report the
+  // same measure, on real clips and rigs, in both output formats and with each foot mode.
+  // (Not Wizard: a detached thumb there moves by ~1e-7 of its offset in frames that the
+  // streamed .bvh writer's 8 sample frames miss, so its file gives that node no position
+  // channels where the kept one, which looks at every frame as batch does, writes them with
+  // the same printed numbers.)
+  const char* const rigs[] = {data::kRobot, data::kCesium, "gltf/raylib_cc0/girl.glb"};
+  const char* const clips[] = {data::kCmu, data::kBandaiWalk, data::kDaz};
+  int compared = 0;
+  for (const char* rig : rigs) {
+    for (const char* clip : clips) {
+      // .bvh with the default feet (follow), .glb with plant and none in turn.
+      const char* const glb_feet = compared % 4 == 0 ? "plant" : "none";
+      for (const auto& [ext, feet] : {std::pair{".bvh", ""}, std::pair{".glb", glb_feet}}) {
+        {
+          const std::string pair = std::string(clip) + " onto " + rig + " to " + ext + " feet '" + feet + "'";
+          testing::TempDir dir;
+          std::string out[2], cfg[2], report[2];
+          for (int streamed = 0; streamed < 2; ++streamed) {
+            app::SolveArgs args;
+            args.source = SharedDataset(clip);
+            args.target = SharedDataset(rig);
+            args.feet = feet;
+            const std::string stem = dir.File(streamed ? "streamed" : "kept");
+            args.output = stem + ext;
+            args.report = stem + ".json";
+            if (streamed) args.keep_frames_max_bytes = 0;
+            const Status s = app::Retarget(args);
+            ASSERT_TRUE(s.ok()) << pair << ": " << s.message();
+            out[streamed] = testing::ReadFile(args.output);
+            cfg[streamed] = testing::ReadFile(stem + ".cfg");
+            report[streamed] = ReportWithoutTime(args.report);
+          }
+          ASSERT_GT(out[0].size(), 1000u) << pair;
+          EXPECT_TRUE(out[0] == out[1]) << pair << ": the kept clip's output differs from the streamed one's";
+          EXPECT_EQ(cfg[0], cfg[1]) << pair;
+          EXPECT_EQ(report[0], report[1]) << pair << ": the measure differs";
+          ++compared;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(compared, 3 * 3 * 2);
 }
 
 }  // namespace

@@ -1,12 +1,15 @@
 #include "tools/app/app_apply.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <thread>
 #include <vector>
 
 #include <fmt/format.h>
 
 #include "cfg/apply.h"
+#include "cfg/apply_frames.h"
 #include "cfg/cfg.h"
 #include "src/asf.h"
 #include "src/bvh_axes.h"
@@ -69,13 +72,29 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
 Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::string& feet,
                           const std::string& root_motion, const std::string& stride, const std::string& out_path, const RawBvh& source,
                           const Rig& rig, const Cfg& cfg, ApplyOptions* options, std::string* floor_note,
-                          FeetSetup* feet_setup, const RigFloor* rig_floor, const SourceFeet* source_feet) {
+                          FeetSetup* feet_setup, const RigFloor* rig_floor, const SourceFeet* source_feet,
+                          TargetMotion* written, const BvhLocalFrames* frames) {
   options->classic = classic;
   if (Status s = FloorFromOption(floor, source, rig, cfg, options, floor_note, rig_floor); !s) return s;
   // After the floor: the foot plan holds feet where the lifted retarget puts them.
   FeetSetup unused;
-  return FeetFromOptions(feet, root_motion, classic, out_path, source, rig, cfg, options,
-                         feet_setup ? feet_setup : &unused, stride, source_feet);
+  FeetSetup* setup = feet_setup ? feet_setup : &unused;
+  if (!written) return FeetFromOptions(feet, root_motion, classic, out_path, source, rig, cfg, options, setup, stride,
+                                       source_feet);
+  // The clip applied once, before the hooks exist: the root path and the foot plan are made
+  // from these frames, and the hooks then run on them as ApplyPlannedFrame runs them.
+  // On two cores where there are: a retarget's other thread only prepares its measure meanwhile.
+  const int threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 2u));
+  if (Status s = ValidateCfg(cfg, source, rig, "cfg"); !s) return s;
+  ApplyScratch scratch;
+  ApplyAllFrames(MakeApplyPlan(source, rig, cfg, *options), source, &scratch, written, frames, threads);
+  if (Status s = FeetFromOptions(feet, root_motion, classic, out_path, source, rig, cfg, options, setup, stride,
+                                 source_feet, written);
+      !s) {
+    return s;
+  }
+  if (options->after_frame) RunAfterFrame(options->after_frame, &scratch.after_frame_local, written, threads);
+  return Status::Ok();
 }
 
 Status CheckOutputSuitsRig(const std::string& output, const std::string& target_path, const Rig& rig) {

@@ -6,6 +6,7 @@
 
 #include "cfg/apply.h"
 #include "cfg/cfg.h"
+#include "src/bvh_frames.h"
 #include "src/bvh.h"
 #include "src/rig.h"
 #include "src/status.h"
@@ -55,12 +56,18 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
 // option that acts after the rotation retarget belongs here, so that apply, retarget and the
 // API all get it. `rig_floor` (app.h PrepareRigFloor) and `source_feet` (app_feet.h
 // FindSourceFeet), optional: made beforehand by a caller; the results are the same.
+// `written` (optional): filled with every frame as the chosen options apply it, hooks run
+// (ApplyCfg(source, rig, cfg, *options) after the call), made by applying the clip once:
+// the stride and the feet are made from those frames, which a caller then writes and
+// measures instead of applying the clip again. The cfg must fit both (ValidateCfg).
+// `frames` (optional): MakeBvhLocalFrames(source), read instead of its channels.
 Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::string& feet,
                           const std::string& root_motion, const std::string& stride, const std::string& out_path,
                           const RawBvh& source,
                           const Rig& rig, const Cfg& cfg, ApplyOptions* options, std::string* floor_note = nullptr,
                           FeetSetup* feet_setup = nullptr, const RigFloor* rig_floor = nullptr,
-                          const SourceFeet* source_feet = nullptr);
+                          const SourceFeet* source_feet = nullptr, TargetMotion* written = nullptr,
+                          const BvhLocalFrames* frames = nullptr);
 
 // An Assimp output (.dae, .fbx) needs an Assimp rig, a glTF output a glTF rig; else an
 // error naming `output` and `target_path`.

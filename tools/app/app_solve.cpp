@@ -15,7 +15,9 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "cfg/apply.h"
 #include "src/asf.h"
+#include "src/bvh_frames.h"
 #include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
@@ -88,7 +90,15 @@ struct PreparedInputs {
   RigFloor rig_floor;
   bool source_feet_found = false;  // source_feet was made (the options need contacts)
   SourceFeet source_feet;
+  BvhLocalFrames source_frames;  // made when they fit SolveArgs::keep_frames_max_bytes
+  const BvhLocalFrames* Frames() const { return source_frames.num_frames > 0 ? &source_frames : nullptr; }
 };
+
+// Whether `count` transforms fit in `max_bytes`.
+bool TransformsFit(std::int64_t count, std::int64_t max_bytes) {
+  return count >= 0 && max_bytes > 0 &&
+         count <= max_bytes / static_cast<std::int64_t>(sizeof(Transform));
+}
 
 // Whether FeetFromOptions will look for the source's contacts with these options.
 bool NeedsSourceFeet(const SolveArgs& args) {
@@ -114,8 +124,12 @@ Status LoadInputs(const SolveArgs& args, RawBvh* source, Rig* rig, MapOptions* m
       },
       &rig_status);
   const Status source_status = LoadSolveSource(args.source, args.asf, args.source_up, source, source_up_note);
+  if (source_status && prepared && source->num_frames > 0 &&
+      TransformsFit(source->num_frames * source->num_joints(), args.keep_frames_max_bytes)) {
+    MakeBvhLocalFrames(*source, &prepared->source_frames);
+  }
   if (source_status && prepared && NeedsSourceFeet(args)) {
-    prepared->source_feet = FindSourceFeet(*source);
+    prepared->source_feet = FindSourceFeet(*source, prepared->Frames());
     prepared->source_feet_found = true;
   }
   rig_reader.join();
@@ -391,6 +405,7 @@ struct RetargetKept {
   ApplyOptions apply;
   FeetSetup feet;
   std::shared_ptr<const PreparedMeasure> measure_inputs;
+  TargetMotion written;  // every frame as written, when the clip is kept in memory
 };
 
 Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept) {
@@ -439,14 +454,20 @@ Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept) {
             solved.source, solved.rig, solved.options.target_from_source_axes, MeasuredPairs(solved.mapping),
             solved.report.reference_frame,
             std::max<std::int64_t>(1, (solved.source.num_frames + kMeasureFrames - 1) / kMeasureFrames),
-            prepared.rig_floor.mesh);
+            prepared.rig_floor.mesh, prepared.Frames());
         return Status::Ok();
       },
       &measure_prepared);
+  // A clip that fits is applied once here; the measure and the writer read those frames.
+  TargetMotion* written =
+      TransformsFit(solved.source.num_frames * solved.rig.skeleton.size(), args.keep_frames_max_bytes)
+          ? &state->written
+          : nullptr;
   const Status chosen = ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.stride,
                                            args.output, solved.source, solved.rig, solved.cfg, &apply, &floor_note,
                                            &feet, &prepared.rig_floor,
-                                           prepared.source_feet_found ? &prepared.source_feet : nullptr);
+                                           prepared.source_feet_found ? &prepared.source_feet : nullptr, written,
+                                           prepared.Frames());
   preparer.join();
   if (!chosen) return chosen;
   if (!measure_prepared) return measure_prepared;
@@ -457,15 +478,21 @@ Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept) {
   Status measured;
   std::thread measurer = OnSecondCore(
       args.output + ": measuring the retarget",
-      [&] { return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, *measure_inputs, &solved.measure); },
+      [&] {
+        return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, *measure_inputs, &solved.measure,
+                               written);
+      },
       &measured);
   // The outputs succeed or fail together: the small ones are made durable under temporary
   // names first, the animation is written, then they are renamed into place.
   AtomicFile cfg_file, report_file;
-  Status written = StageFileAtomic(cfg_path, WriteCfg(solved.cfg), &cfg_file);
-  if (written) written = WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation);
+  Status wrote = StageFileAtomic(cfg_path, WriteCfg(solved.cfg), &cfg_file);
+  if (wrote) {
+    wrote = written ? WriteTargetMotion(args.output, solved.rig, *written, animation)
+                    : WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation);
+  }
   measurer.join();
-  if (!written) return written;
+  if (!wrote) return wrote;
   // The report needs the measure; once the animation is in place, any later failure takes it
   // away again, so that nothing is left half written.
   Status published = measured;

@@ -34,6 +34,11 @@ struct SolveArgs {
   std::string root_motion = "keep";  // retarget: keep | in-place | extract (cfg/root_motion.h)
   std::string stride;                // retarget: feet | scaled; empty: feet, scaled with --classic (cfg/root_path.h)
   std::string torque = "t3d";        // retarget .dsq output: tge | t3d (app.h CheckTorqueEngine)
+  // Not a flag. retarget keeps a clip's source joint transforms, and then the written frames,
+  // in memory when each fits in this many bytes: the clip is applied once, and the stride,
+  // the feet, the measure and the writer read those frames. A longer clip is streamed (memory:
+  // the source plus a frame). The outputs are the same either way; tests set 0 to compare.
+  std::int64_t keep_frames_max_bytes = std::int64_t{64} << 20;
 };
 
 // Everything one solve produced, for the commands, the evaluator and the benchmark.

@@ -613,41 +613,8 @@ void PlanForClip(const ApplyPlan& shared, const ApplyOptions& apply, ApplyPlan* 
   }
 }
 
-// Every frame through the plan, as ApplyCfg fills it; the buffer keeps its capacity for
-// the next clip.
-// `frames` (optional): the clip's joint transforms, made once (the same numbers).
-void ApplyAllFrames(const ApplyPlan& plan, const RawBvh& source, ApplyScratch* scratch, TargetMotion* out,
-                    const BvhLocalFrames* frames = nullptr) {
-  out->num_nodes = static_cast<int>(plan.target_rest_local.size());
-  out->num_frames = source.num_frames;
-  out->frame_time_s = source.frame_time_s;
-  out->translation_node = plan.translation_node;
-  out->local.resize(static_cast<size_t>(out->num_nodes) * static_cast<size_t>(source.num_frames));
-  for (std::int64_t f = 0; f < source.num_frames; ++f) {
-    Transform* local = out->local.data() + f * out->num_nodes;
-    if (frames) {
-      ApplyPlannedFrameFromLocal(plan, source, f, frames->Frame(f), scratch, local);
-    } else {
-      ApplyPlannedFrame(plan, source, f, scratch, local);
-    }
-  }
-}
-
 // A clip's frames are made once only up to this size (a longer clip's passes read its channels).
 constexpr size_t kMaxSourceFramesBytes = size_t{256} << 20;
-
-// The hook on every frame of `motion`, in frame order, on a copy of the frame as
-// ApplyPlannedFrame hands it over (`frame_buffer` keeps its capacity).
-void RunAfterFrame(const std::function<void(std::int64_t, std::vector<Transform>*)>& after_frame,
-                   std::vector<Transform>* frame_buffer, TargetMotion* motion) {
-  const size_t nodes = static_cast<size_t>(motion->num_nodes);
-  for (std::int64_t f = 0; f < motion->num_frames; ++f) {
-    Transform* local = motion->local.data() + f * motion->num_nodes;
-    frame_buffer->assign(local, local + nodes);
-    after_frame(f, frame_buffer);
-    std::copy(frame_buffer->begin(), frame_buffer->end(), local);
-  }
-}
 
 }  // namespace
 
