@@ -66,5 +66,41 @@ TEST(BatchGlbWriter, RigJsonSerialisedOnceWritesTheBytesOfTheWholeModel) {
   EXPECT_EQ(compared, 15);
 }
 
+TEST(BatchGlbWriter, TheRigJsonPreparedAheadIsTheOneTheWriterTakes) {
+  // retarget prepares a .glb rig's JSON on its second core (PrepareGlbOutput) while the
+  // motion is made: the writer must then find it (make none of its own) and write the plain
+  // path's bytes. A rig whose skeleton has matrix nodes (RiggedFigure) is left to the writer,
+  // and so is one whose image tinygltf would write again (CesiumMan).
+  TempDir dir;
+  int prepared_rigs = 0;
+  for (const char* rig : kRigs) {
+    SCOPED_TRACE(rig);
+    app::SolveArgs args;
+    args.source = SharedDataset(testing::data::kCmu);
+    args.target = SharedDataset(rig);
+    app::SolvedPair solved;
+    ASSERT_TRUE(app::LoadAndSolve(args, &solved).ok());
+    ApplyOptions apply;
+    apply.target_from_source_axes = solved.options.target_from_source_axes;
+    apply.scale = solved.options.scale;
+    TargetMotion motion;
+    ASSERT_TRUE(ApplyCfg(solved.source, solved.rig, solved.cfg, apply, &motion).ok());
+    const std::int64_t before_prepare = app::GlbRigJsonsMade();
+    app::PrepareGlbOutput(solved.rig);
+    const std::int64_t after_prepare = app::GlbRigJsonsMade();
+    const std::string name(rig);
+    const bool left_to_writer = name.find("CesiumMan") != std::string::npos || name.find("RiggedFigure") != std::string::npos;
+    if (left_to_writer) EXPECT_EQ(after_prepare, before_prepare) << "prepared a JSON the writer cannot take";
+    prepared_rigs += !left_to_writer;
+    app::OutputOptions plain;
+    plain.reuse_rig_json = false;
+    ASSERT_TRUE(app::WriteTargetMotion(dir.File("fast.glb"), solved.rig, motion, "clip").ok());
+    if (!left_to_writer) EXPECT_EQ(app::GlbRigJsonsMade(), after_prepare) << "the writer made its own rig JSON";
+    ASSERT_TRUE(app::WriteTargetMotion(dir.File("plain.glb"), solved.rig, motion, "clip", plain).ok());
+    EXPECT_TRUE(ReadFile(dir.File("fast.glb")) == ReadFile(dir.File("plain.glb")));
+  }
+  EXPECT_EQ(prepared_rigs, 3);
+}
+
 }  // namespace
 }  // namespace bvhfit

@@ -438,6 +438,24 @@ Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept) {
     return Status::Error(fmt::format("{}: the BVH has no frames to retarget", args.source));
   }
   if (Status s = CheckOutputSuitsRig(args.output, args.target, solved.rig); !s) return s;
+  // The rig's part of a .glb is made on the second core while the motion is made here.
+  Status glb_prepared;
+  std::thread glb_preparer;
+  if (ext == ".glb") {
+    glb_preparer = OnSecondCore(
+        args.output,
+        [&] {
+          PrepareGlbOutput(solved.rig);
+          return Status::Ok();
+        },
+        &glb_prepared);
+  }
+  struct JoinAtExit {  // every return below waits for it: it reads the rig
+    std::thread* thread;
+    ~JoinAtExit() {
+      if (thread->joinable()) thread->join();
+    }
+  } glb_join{&glb_preparer};
   ApplyOptions& apply = state->apply;  // C and scale as solved, then what `apply` chooses after them
   apply.target_from_source_axes = solved.options.target_from_source_axes;
   apply.scale = solved.options.scale;
@@ -487,6 +505,7 @@ Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept) {
   // names first, the animation is written, then they are renamed into place.
   AtomicFile cfg_file, report_file;
   Status wrote = StageFileAtomic(cfg_path, WriteCfg(solved.cfg), &cfg_file);
+  if (glb_preparer.joinable()) glb_preparer.join();
   if (wrote) {
     wrote = written ? WriteTargetMotion(args.output, solved.rig, *written, animation)
                     : WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation);

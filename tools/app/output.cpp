@@ -603,6 +603,18 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
 
 std::int64_t GlbRigJsonsMade() { return glb_rig_jsons_made.load(); }
 
+void PrepareGlbOutput(const Rig& rig) {
+  if (rig.format != "gltf") return;
+  std::shared_ptr<const tinygltf::Model> rig_model;
+  if (!LoadGltfModelShared(rig.path, &rig_model) || !GlbTemplateApplies(*rig_model)) return;
+  for (int node : rig.gltf_node) {
+    if (node < 0 || node >= static_cast<int>(rig_model->nodes.size())) return;
+    if (rig_model->nodes[static_cast<size_t>(node)].matrix.size() == 16) return;
+  }
+  Status unused;
+  CachedGlbRigJson(rig_model, {}, &unused);
+}
+
 Vec3 ZxyEulerDeg(const Mat3& r) {
   // R = Rz(z) Rx(x) Ry(y): R(2,1) = sin x, R(2,0) = -cos x sin y, R(2,2) = cos x cos y,
   // R(0,1) = -sin z cos x, R(1,1) = cos z cos x.

@@ -85,6 +85,13 @@ Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, con
                           const ApplyOptions& apply, const std::string& animation_name,
                           const OutputOptions& options = OutputOptions());
 
+// Makes ahead of the write what .glb outputs onto `rig` reuse (OutputOptions::reuse_rig_json):
+// the rig's JSON, when no node of its skeleton holds a `matrix` (then every output's animated
+// nodes need none turned into TRS, so this is the JSON each one takes). For a caller with a
+// core to spare while the motion is made (retarget); the outputs are the same bytes with or
+// without it. Other rigs, and failures, leave it to the writer.
+void PrepareGlbOutput(const Rig& rig);
+
 // How many times this process serialised a rig's JSON for .glb outputs
 // (OutputOptions::reuse_rig_json), for tests that outputs onto one rig share it.
 std::int64_t GlbRigJsonsMade();
