@@ -394,8 +394,11 @@ Status SaveGlbFromRigJson(const GlbRigJson& rig_json, const GltfAdditions& add, 
 // rig's buffer 0. Nothing else holds the motion. A .glb is then written from the rig's
 // cached JSON and buffer (SaveGlbFromRigJson; `reuse_rig_json` false: from a copy of the
 // rig's model, SaveGltfWithAdditions, the same bytes), a .gltf from the copy.
+// `frames_held`: `frames` hands over frames kept in memory (a TargetMotion), so pass 2 asks
+// for them again instead of keeping a copy of pass 1's.
 Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_frames, double frame_time_s,
-                 const TargetFrames& frames, const std::string& animation_name, bool sync, bool reuse_rig_json) {
+                 const TargetFrames& frames, const std::string& animation_name, bool sync, bool reuse_rig_json,
+                 bool frames_held) {
   if (rig.format != "gltf") {
     return Status::Error(fmt::format("{}: glTF output needs a glTF target (it adds the animation to that file); the "
                                      "target {} is {}", out_path, rig.path, rig.format));
@@ -450,8 +453,8 @@ Status WriteGltf(const std::string& out_path, const Rig& rig, std::int64_t num_f
   // A clip of ordinary length keeps pass 1's frames for pass 2 (the second apply costs
   // more than this memory); a long one makes them again, so memory stays the buffer's.
   constexpr size_t kFrameCacheBytes = size_t{64} << 20;
-  const bool cache_frames =
-      static_cast<double>(num_frames) * n * sizeof(Transform) <= static_cast<double>(kFrameCacheBytes);
+  const bool cache_frames = !frames_held && static_cast<double>(num_frames) * n * sizeof(Transform) <=
+                                                static_cast<double>(kFrameCacheBytes);
   std::vector<Transform> cached;
   if (cache_frames) cached.reserve(static_cast<size_t>(num_frames) * static_cast<size_t>(n));
   for (std::int64_t f = 0; f < num_frames; ++f) {
@@ -816,7 +819,7 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
     return WriteGltf(out_path, rig, motion.num_frames, motion.frame_time_s,
                      [&](std::int64_t f, std::vector<Transform>* local) {
                        local->assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
-                     }, animation_name, options.sync, options.reuse_rig_json);
+                     }, animation_name, options.sync, options.reuse_rig_json, /*frames_held=*/true);
   }
   if (ext == ".dsq") {
     DsqOptions dsq;
@@ -845,7 +848,7 @@ Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, con
                        local->resize(plan.target_rest_local.size());
                        ApplyPlannedFrame(plan, source, f, &scratch, local->data());
                      },
-                     animation_name, options.sync, options.reuse_rig_json);
+                     animation_name, options.sync, options.reuse_rig_json, /*frames_held=*/false);
   }
   if (ext != ".bvh") {
     TargetMotion motion;

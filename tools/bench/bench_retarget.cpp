@@ -30,6 +30,7 @@
 
 #include "cfg/bone_measure.h"
 #include "src/asf.h"
+#include "src/bvh_frames.h"
 #include "src/bvh_axes.h"
 #include "src/io.h"
 #include "tools/app/app.h"
@@ -200,8 +201,8 @@ bool TimeWholeCommands(const RetargetBench& bench, const fs::path& scratch, Whol
 // The phases of `retarget` in process, in its order (tools/app/app_solve.cpp Retarget), and
 // what each made for the next.
 struct RetargetPhases {
-  PhaseTime read, source_feet, rig, rig_floor, map, solve, floor, prepare, measure, apply, write[2], streamed[2],
-      summary;
+  PhaseTime read, frames, source_feet, rig, rig_floor, map, solve, floor, prepare, glb_json, measure, write[2],
+      streamed[2], summary;
 };
 struct RetargetWork {
   app::SolvedPair solved;
@@ -210,8 +211,9 @@ struct RetargetWork {
   ApplyOptions apply;
   app::SourceFeet source_feet;
   app::RigFloor rig_floor;
+  BvhLocalFrames frames;
   std::shared_ptr<const PreparedMeasure> measure_inputs;
-  TargetMotion motion;
+  TargetMotion motion;  // every frame as written (the floor phase makes it, as the command does)
 };
 
 // Read the clip and find its feet (the clip's core), read the rig and its floor (the rig's).
@@ -222,7 +224,11 @@ bool TimeReads(const RetargetBench& bench, RetargetWork* w, RetargetPhases* t) {
     return ApplySourceUp("auto", &w->solved.source);
   }, &t->read, "read clip");
   ok = ok && BestSeconds(bench.reps, [&] {
-    w->source_feet = app::FindSourceFeet(w->solved.source);
+    MakeBvhLocalFrames(w->solved.source, &w->frames);
+    return Status::Ok();
+  }, &t->frames, "source frames");
+  ok = ok && BestSeconds(bench.reps, [&] {
+    w->source_feet = app::FindSourceFeet(w->solved.source, &w->frames);
     return Status::Ok();
   }, &t->source_feet, "source feet");
   // Once: the process keeps the parsed glTF (LoadGltfModelShared), so a second load here
@@ -251,8 +257,9 @@ bool TimeMapAndSolve(const RetargetBench& bench, RetargetWork* w, RetargetPhases
 }
 
 // The floor and feet (ChooseFloorAndFeet with retarget's defaults: --floor source, --feet
-// follow, --root-motion keep, --stride feet), the measure's preparation (beside them in the
-// command), then the measure as written.
+// follow, --root-motion keep, --stride feet) with the clip applied once into the motion that
+// is written, the measure's preparation and the .glb's rig JSON (beside them in the
+// command), then the measure of the written motion.
 bool TimeFloorAndMeasure(const RetargetBench& bench, const fs::path& scratch, RetargetWork* w, RetargetPhases* t) {
   app::SolvedPair& solved = w->solved;
   const std::string glb_out = (scratch / "phase.glb").string();
@@ -261,28 +268,33 @@ bool TimeFloorAndMeasure(const RetargetBench& bench, const fs::path& scratch, Re
     w->apply.target_from_source_axes = w->options.target_from_source_axes;
     w->apply.scale = w->options.scale;
     return app::ChooseFloorAndFeet("source", false, "", "keep", "", glb_out, solved.source, solved.rig, solved.cfg,
-                                   &w->apply, nullptr, nullptr, &w->rig_floor, &w->source_feet);
+                                   &w->apply, nullptr, nullptr, &w->rig_floor, &w->source_feet, &w->motion,
+                                   &w->frames);
   }, &t->floor, "floor + feet");
   const std::int64_t step =
       std::max<std::int64_t>(1, (solved.source.num_frames + app::kMeasureFrames - 1) / app::kMeasureFrames);
   ok = ok && BestSeconds(bench.reps, [&] {
     w->measure_inputs = PrepareMeasure(solved.source, solved.rig, w->options.target_from_source_axes,
                                        app::MeasuredPairs(solved.mapping), solved.report.reference_frame, step,
-                                       w->rig_floor.mesh);
+                                       w->rig_floor.mesh, &w->frames);
     return Status::Ok();
   }, &t->prepare, "prepare measure");
+  // Once: the process keeps the JSON it made (the writer then takes it, as in the command).
+  ok = ok && BestSeconds(1, [&] {
+    app::PrepareGlbOutput(solved.rig);
+    return Status::Ok();
+  }, &t->glb_json, "glb rig JSON");
   return ok && BestSeconds(bench.reps, [&] {
-    return MeasureRetarget(solved.source, solved.rig, solved.cfg, w->apply, *w->measure_inputs, &solved.measure);
+    return MeasureRetarget(solved.source, solved.rig, solved.cfg, w->apply, *w->measure_inputs, &solved.measure,
+                           &w->motion);
   }, &t->measure, "measure");
 }
 
-// Apply alone (ApplyCfg: the writers' plan loop into a whole TargetMotion), write alone
-// (that motion), apply + write streamed as the command does, and the summary.
+// Write the motion (as the command does with a clip that fits in memory), apply + write
+// streamed (its way with a longer clip), and the summary.
 bool TimeApplyAndWrite(const RetargetBench& bench, const fs::path& scratch, RetargetWork* w, RetargetPhases* t) {
   app::SolvedPair& solved = w->solved;
-  bool ok = BestSeconds(bench.reps, [&] {
-    return ApplyCfg(solved.source, solved.rig, solved.cfg, w->apply, &w->motion);
-  }, &t->apply, "apply");
+  bool ok = true;
   const std::string animation = fs::path(bench.source).stem().string();
   for (int k = 0; k < 2 && ok; ++k) {
     const std::string out = (scratch / (std::string("phase") + kExts[k])).string();
@@ -305,32 +317,38 @@ void PrintPhases(const RetargetWork& w, const PhaseTime& startup, const Retarget
               static_cast<long long>(w.solved.source.num_frames), w.solved.cfg.lines.size());
   const std::pair<const char*, const PhaseTime*> phases[] = {
       {"start-up + exit (`bvhfit --version`, a process)", &startup},
-      {"read clip", &t.read}, {"source feet (the clip's core)", &t.source_feet}, {"read rig", &t.rig},
+      {"read clip", &t.read}, {"source frames (the clip's core)", &t.frames},
+      {"source feet (the clip's core)", &t.source_feet}, {"read rig", &t.rig},
       {"rig floor and mesh (the rig's core)", &t.rig_floor}, {"map", &t.map}, {"solve", &t.solve},
-      {"floor + feet (follow) + stride", &t.floor}, {"measure: prepare (beside floor + feet)", &t.prepare},
-      {"measure (beside the writer)", &t.measure}, {"apply", &t.apply},
+      {"floor + apply once (2 threads) + feet + stride", &t.floor},
+      {"measure: prepare (beside floor + feet)", &t.prepare}, {".glb rig JSON (beside floor + feet)", &t.glb_json},
+      {"measure (beside the writer)", &t.measure},
       {"write .glb", &t.write[0]}, {"write .bvh", &t.write[1]},
-      {"apply + write .glb (streamed, as the command)", &t.streamed[0]},
-      {"apply + write .bvh (streamed, as the command)", &t.streamed[1]}, {"summary", &t.summary}};
-  for (const auto& [name, p] : phases) std::printf("    %-48s %7.2f / %7.2f\n", name, 1e3 * p->wall_s, 1e3 * p->cpu_s);
+      {"apply + write .glb (streamed: clips over 64 MiB)", &t.streamed[0]},
+      {"apply + write .bvh (streamed: clips over 64 MiB)", &t.streamed[1]}, {"summary", &t.summary}};
+  for (const auto& [name, p] : phases) std::printf("    %-50s %7.2f / %7.2f\n", name, 1e3 * p->wall_s, 1e3 * p->cpu_s);
 }
 
 // The command's schedule: the two reads side by side, then map and solve, then floor and
-// feet beside the measure's preparation, then the measure beside the writer, then the
-// summary. Wall: the longer of each side-by-side pair; CPU: everything. What the whole
-// command took beyond that is printed as outside the phases, so the split adds up.
+// feet (on two threads) beside the measure's preparation (and the .glb's rig JSON), then the
+// measure beside the writer, then the summary. Wall: the longer of each side-by-side pair (a
+// two-core phase: the longer of its own wall and half the CPU of all that runs beside it);
+// CPU: everything. What the whole command took beyond that is printed as outside the phases,
+// so the split adds up.
 void PrintSchedule(const PhaseTime& startup, const RetargetPhases& t, const WholeCommand whole[2]) {
-  const double reads_wall = std::max(t.read.wall_s + t.source_feet.wall_s, t.rig.wall_s + t.rig_floor.wall_s);
-  const double serial_wall = startup.wall_s + reads_wall + t.map.wall_s + t.solve.wall_s +
-                             std::max(t.floor.wall_s, t.prepare.wall_s) + t.summary.wall_s;
+  const double reads_wall =
+      std::max(t.read.wall_s + t.frames.wall_s + t.source_feet.wall_s, t.rig.wall_s + t.rig_floor.wall_s);
+  const double head_wall = startup.wall_s + reads_wall + t.map.wall_s + t.solve.wall_s + t.summary.wall_s;
   double cpu = startup.cpu_s;
-  for (const PhaseTime* p : {&t.read, &t.source_feet, &t.rig, &t.rig_floor, &t.map, &t.solve, &t.floor, &t.prepare,
-                             &t.measure, &t.summary}) {
+  for (const PhaseTime* p : {&t.read, &t.frames, &t.source_feet, &t.rig, &t.rig_floor, &t.map, &t.solve, &t.floor,
+                             &t.prepare, &t.measure, &t.summary}) {
     cpu += p->cpu_s;
   }
   for (int k = 0; k < 2; ++k) {
-    const double wall = serial_wall + std::max(t.measure.wall_s, t.streamed[k].wall_s);
-    const double sum_cpu = cpu + t.streamed[k].cpu_s;
+    const double beside_cpu = t.prepare.cpu_s + (k == 0 ? t.glb_json.cpu_s : 0.0);
+    const double floor_wall = std::max({t.floor.wall_s, t.prepare.wall_s, 0.5 * (t.floor.cpu_s + beside_cpu)});
+    const double wall = head_wall + floor_wall + std::max(t.measure.wall_s, t.write[k].wall_s);
+    const double sum_cpu = cpu + t.write[k].cpu_s + (k == 0 ? t.glb_json.cpu_s : 0.0);
     std::printf("    to %s: the phases as the command runs them %.1f ms wall / %.1f ms CPU; the whole command %.1f / "
                 "%.1f; outside the phases %+.1f / %+.1f\n",
                 kExts[k], 1e3 * wall, 1e3 * sum_cpu, 1e3 * whole[k].best_wall_s, 1e3 * whole[k].best_cpu_s,
