@@ -46,7 +46,7 @@ Status CheckApplyOutputFormat(const std::string& output) {
 
 Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                           ApplyOptions* options, std::string* up_note, std::string* scale_note,
-                          std::string* floor_note, FeetSetup* feet) {
+                          std::string* floor_note, FeetSetup* feet, TargetMotion* written) {
   CfgProvenance provenance;
   const bool recorded = ParseCfgComment(cfg.comment, &provenance);
   options->classic = args.classic;
@@ -66,7 +66,7 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
     return s;
   }
   return ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.stride, args.output, source,
-                            rig, cfg, options, floor_note, feet);
+                            rig, cfg, options, floor_note, feet, nullptr, nullptr, written);
 }
 
 Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::string& feet,
@@ -113,11 +113,11 @@ Status CheckOutputSuitsRig(const std::string& output, const std::string& target_
 }
 
 Status PrepareApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                      const std::string& cfg_name, AppliedOutput* out) {
+                      const std::string& cfg_name, AppliedOutput* out, TargetMotion* written) {
   if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
   if (Status s = ValidateCfg(cfg, source, rig, cfg_name); !s) return s;
   return ChooseApplyOptions(args, source, rig, cfg, &out->options, &out->up_note, &out->scale_note, &out->floor_note,
-                            &out->feet);
+                            &out->feet, written);
 }
 
 Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
@@ -128,11 +128,18 @@ Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig,
   if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
   if (Status s = CheckOutputNotInput(args.output, rig.files); !s) return s;  // the rig's buffers and images
   if (Status s = CheckOutputSuitsRig(args.output, args.target, rig); !s) return s;
-  if (Status s = PrepareApplied(args, source, rig, cfg, cfg_name, out); !s) return s;
+  // A clip whose frames fit in memory is applied once: the stride, the feet and the writer
+  // read those frames (retarget's rule, app_solve.h SolveArgs::keep_frames_max_bytes).
+  constexpr std::int64_t kKeptBytes = std::int64_t{64} << 20;
+  TargetMotion motion;
+  const bool kept = source.num_frames <= kKeptBytes / static_cast<std::int64_t>(sizeof(Transform)) /
+                                              std::max(1, rig.skeleton.size());
+  if (Status s = PrepareApplied(args, source, rig, cfg, cfg_name, out, kept ? &motion : nullptr); !s) return s;
   out->animation = args.animation.empty() ? fs::path(args.source).stem().string() : args.animation;
   OutputOptions output_options;
   output_options.dsq_cyclic = args.cyclic;
   output_options.dsq_blend = args.blend;
+  if (kept) return WriteTargetMotion(args.output, rig, motion, out->animation, output_options);
   return WriteAppliedMotion(args.output, source, rig, cfg, out->options, out->animation, output_options);
 }
 

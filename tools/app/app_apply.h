@@ -45,10 +45,12 @@ Status CheckApplyOutputFormat(const std::string& output);
 // The apply options of `args` for loaded inputs: C and scale (from the cfg's comment line
 // when `args` leaves them empty and the cfg records them), classic, the floor offset, and
 // `--feet` / `--root-motion` (what they did in `feet`, optional).
-// Each note (optional) says what was chosen and why.
+// Each note (optional) says what was chosen and why. `written` (optional): as for
+// ChooseFloorAndFeet, every frame as written.
 Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                           ApplyOptions* options, std::string* up_note = nullptr, std::string* scale_note = nullptr,
-                          std::string* floor_note = nullptr, FeetSetup* feet = nullptr);
+                          std::string* floor_note = nullptr, FeetSetup* feet = nullptr,
+                          TargetMotion* written = nullptr);
 
 // What every apply chooses once C and scale are set (apply, retarget, bvhfit::api): classic,
 // the floor (app.h FloorFromOption), then --feet and --root-motion (app_feet.h
@@ -83,8 +85,9 @@ struct AppliedOutput {
 // Everything `apply` checks and chooses before it writes (WriteApplied, and
 // bvhfit::api::PrepareApply for frames without a file): a source with frames, the cfg
 // against both skeletons (errors name `cfg_name`), then ChooseApplyOptions.
+// `written` (optional): as for ChooseFloorAndFeet.
 Status PrepareApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                      const std::string& cfg_name, AppliedOutput* out);
+                      const std::string& cfg_name, AppliedOutput* out, TargetMotion* written = nullptr);
 // The half of `apply` after the inputs are loaded (`source` already turned Y-up): checks
 // the output (format; not one of the rig's files; CheckOutputSuitsRig), then PrepareApplied
 // (the cfg, errors naming `cfg_name`, and the options), and writes args.output.
