@@ -408,16 +408,24 @@ struct RetargetKept {
   TargetMotion written;  // every frame as written, when the clip is kept in memory
 };
 
-Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept) {
-  const std::string ext = Lower(std::filesystem::path(args.output).extension().string());
-  if (Status s = CheckTorqueEngine(args.torque); !s) return s;
-  if (ext == ".vrma") return RetargetToVrma({args.source}, args.asf, args.target, args.rig, args.source_up, args.output);
+namespace {
+
+// A thread that every way out of its scope waits for (the work reads the scope's data).
+struct JoinedThread {
+  std::thread thread;
+  ~JoinedThread() { Join(); }
+  void Join() {
+    if (thread.joinable()) thread.join();
+  }
+};
+
+// The output's format, and that no output (animation, cfg, report) is one of the inputs.
+Status CheckRetargetOutputs(const SolveArgs& args, const std::string& ext, const std::string& cfg_path) {
   if (ext != ".bvh" && ext != ".gltf" && ext != ".glb" && ext != ".dsq" && !IsAssimpOutputPath(args.output)) {
     return Status::Error(fmt::format(
         "{}: unknown output format '{}'; expected .bvh, .gltf, .glb, .dsq or .vrma (.dae or .fbx onto an Assimp rig)",
         args.output, ext));
   }
-  const std::string cfg_path = CfgPathBeside(args.output);
   std::vector<std::string> inputs = {args.source, args.target};
   if (!args.map.empty()) inputs.push_back(args.map);
   if (!args.asf.empty()) inputs.push_back(args.asf);
@@ -425,11 +433,12 @@ Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept) {
     if (out.empty()) continue;
     if (Status s = CheckOutputNotInput(out, inputs); !s) return s;
   }
-  auto state = std::make_shared<RetargetKept>();
-  if (kept) *kept = state;
-  SolvedPair& solved = state->solved;
-  PreparedInputs& prepared = state->prepared;
-  if (Status s = LoadAndSolveWith(args, &solved, &prepared); !s) return s;
+  return Status::Ok();
+}
+
+// The checks that need the loaded inputs: no output is one of the rig's files, frames to
+// retarget, an output format the rig can take.
+Status CheckLoadedRetarget(const SolveArgs& args, const std::string& cfg_path, const SolvedPair& solved) {
   for (const std::string& out : {args.output, cfg_path, args.report}) {  // the rig's buffers and images too
     if (out.empty()) continue;
     if (Status s = CheckOutputNotInput(out, solved.rig.files); !s) return s;
@@ -437,102 +446,123 @@ Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept) {
   if (solved.source.num_frames < 1) {
     return Status::Error(fmt::format("{}: the BVH has no frames to retarget", args.source));
   }
-  if (Status s = CheckOutputSuitsRig(args.output, args.target, solved.rig); !s) return s;
-  // The rig's part of a .glb is made on the second core while the motion is made here.
-  Status glb_prepared;
-  std::thread glb_preparer;
-  if (ext == ".glb") {
-    glb_preparer = OnSecondCore(
-        args.output,
-        [&] {
-          PrepareGlbOutput(solved.rig);
-          return Status::Ok();
-        },
-        &glb_prepared);
-  }
-  struct JoinAtExit {  // every return below waits for it: it reads the rig
-    std::thread* thread;
-    ~JoinAtExit() {
-      if (thread->joinable()) thread->join();
-    }
-  } glb_join{&glb_preparer};
+  return CheckOutputSuitsRig(args.output, args.target, solved.rig);
+}
+
+// The floor, feet and stride (state->apply, state->feet), with the clip applied once into
+// state->written when it fits; meanwhile the second core prepares what the measure needs of
+// the source, the rig and C alone (state->measure_inputs).
+Status ChooseRetargetMotion(const SolveArgs& args, RetargetKept* state, TargetMotion** written,
+                            std::string* floor_note) {
+  SolvedPair& solved = state->solved;
+  PreparedInputs& prepared = state->prepared;
   ApplyOptions& apply = state->apply;  // C and scale as solved, then what `apply` chooses after them
   apply.target_from_source_axes = solved.options.target_from_source_axes;
   apply.scale = solved.options.scale;
-  std::string floor_note;
-  FeetSetup& feet = state->feet;
-  // What the measure needs of the source, the rig and C alone is made on the second core
-  // while the floor, feet and stride are chosen on this one.
-  std::shared_ptr<const PreparedMeasure>& measure_inputs = state->measure_inputs;
   Status measure_prepared;
-  std::thread preparer = OnSecondCore(
+  JoinedThread preparer{OnSecondCore(
       args.output + ": preparing the measure",
       [&] {
-        measure_inputs = PrepareMeasure(
+        state->measure_inputs = PrepareMeasure(
             solved.source, solved.rig, solved.options.target_from_source_axes, MeasuredPairs(solved.mapping),
             solved.report.reference_frame,
             std::max<std::int64_t>(1, (solved.source.num_frames + kMeasureFrames - 1) / kMeasureFrames),
             prepared.rig_floor.mesh, prepared.Frames());
         return Status::Ok();
       },
-      &measure_prepared);
-  // A clip that fits is applied once here; the measure and the writer read those frames.
-  TargetMotion* written =
-      TransformsFit(solved.source.num_frames * solved.rig.skeleton.size(), args.keep_frames_max_bytes)
-          ? &state->written
-          : nullptr;
+      &measure_prepared)};
+  *written = TransformsFit(solved.source.num_frames * solved.rig.skeleton.size(), args.keep_frames_max_bytes)
+                 ? &state->written
+                 : nullptr;
   const Status chosen = ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.stride,
-                                           args.output, solved.source, solved.rig, solved.cfg, &apply, &floor_note,
-                                           &feet, &prepared.rig_floor,
-                                           prepared.source_feet_found ? &prepared.source_feet : nullptr, written,
+                                           args.output, solved.source, solved.rig, solved.cfg, &apply, floor_note,
+                                           &state->feet, &prepared.rig_floor,
+                                           prepared.source_feet_found ? &prepared.source_feet : nullptr, *written,
                                            prepared.Frames());
-  preparer.join();
+  preparer.Join();
   if (!chosen) return chosen;
-  if (!measure_prepared) return measure_prepared;
+  return measure_prepared;
+}
+
+// The animation written (from `written` when kept, else streamed) while the second core
+// measures it: the measure reads what the writer reads and nothing writes either. Then the
+// cfg and report (staged before, durable under temporary names) are put in place: the
+// outputs succeed or fail together, and a later failure takes the animation away again.
+Status WriteRetarget(const SolveArgs& args, const std::string& cfg_path, const TargetMotion* written,
+                     JoinedThread* glb_preparer, RetargetKept* state) {
+  SolvedPair& solved = state->solved;
   const std::string animation = std::filesystem::path(args.source).stem().string();
-  // Measured as written: the floor offset, --feet and --root-motion included. The measure
-  // reads what the writer reads and nothing writes either, so it runs on a second core
-  // while the animation is written (the summary and report wait for it).
   Status measured;
-  std::thread measurer = OnSecondCore(
+  JoinedThread measurer{OnSecondCore(
       args.output + ": measuring the retarget",
       [&] {
-        return MeasureRetarget(solved.source, solved.rig, solved.cfg, apply, *measure_inputs, &solved.measure,
-                               written);
+        return MeasureRetarget(solved.source, solved.rig, solved.cfg, state->apply, *state->measure_inputs,
+                               &solved.measure, written);
       },
-      &measured);
-  // The outputs succeed or fail together: the small ones are made durable under temporary
-  // names first, the animation is written, then they are renamed into place.
+      &measured)};
   AtomicFile cfg_file, report_file;
   Status wrote = StageFileAtomic(cfg_path, WriteCfg(solved.cfg), &cfg_file);
-  if (glb_preparer.joinable()) glb_preparer.join();
+  glb_preparer->Join();
   if (wrote) {
     wrote = written ? WriteTargetMotion(args.output, solved.rig, *written, animation)
-                    : WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, apply, animation);
+                    : WriteAppliedMotion(args.output, solved.source, solved.rig, solved.cfg, state->apply, animation);
   }
-  measurer.join();
+  measurer.Join();
   if (!wrote) return wrote;
-  // The report needs the measure; once the animation is in place, any later failure takes it
-  // away again, so that nothing is left half written.
   Status published = measured;
   if (published && !args.report.empty()) {
     published = StageFileAtomic(args.report, SolveReportJson(solved), &report_file);
   }
   if (published) published = cfg_file.Publish();
   if (published && !args.report.empty()) published = report_file.Publish();
-  if (!published) {
-    std::remove(args.output.c_str());
-    return published;
-  }
+  if (!published) std::remove(args.output.c_str());
+  return published;
+}
+
+void PrintRetarget(const SolveArgs& args, const std::string& cfg_path, const std::string& floor_note,
+                   const RetargetKept& state) {
+  const SolvedPair& solved = state.solved;
   for (const std::string& w : solved.mapping.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
   for (const std::string& w : solved.rig.warnings) std::fprintf(stderr, "bvhfit: warning: %s\n", w.c_str());
   std::printf("retarget: %s (%lld frames) onto %s\n%s", args.source.c_str(),
               static_cast<long long>(solved.source.num_frames), args.target.c_str(), SolveSummary(solved).c_str());
   std::printf("  mode = %s\n", args.classic ? "classic (Torque exactly)" : "composed (skipped source bones folded in)");
   std::printf("  floor: %s\n", floor_note.c_str());
-  std::printf("  %s\n", feet.note.c_str());
-  std::printf("  wrote %s (animation \"%s\")\n  wrote %s\n", args.output.c_str(), animation.c_str(), cfg_path.c_str());
+  std::printf("  %s\n", state.feet.note.c_str());
+  std::printf("  wrote %s (animation \"%s\")\n  wrote %s\n", args.output.c_str(),
+              std::filesystem::path(args.source).stem().string().c_str(), cfg_path.c_str());
   if (!args.report.empty()) std::printf("  wrote %s\n", args.report.c_str());
+}
+
+}  // namespace
+
+Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept) {
+  const std::string ext = Lower(std::filesystem::path(args.output).extension().string());
+  if (Status s = CheckTorqueEngine(args.torque); !s) return s;
+  if (ext == ".vrma") return RetargetToVrma({args.source}, args.asf, args.target, args.rig, args.source_up, args.output);
+  const std::string cfg_path = CfgPathBeside(args.output);
+  if (Status s = CheckRetargetOutputs(args, ext, cfg_path); !s) return s;
+  auto state = std::make_shared<RetargetKept>();
+  if (kept) *kept = state;
+  if (Status s = LoadAndSolveWith(args, &state->solved, &state->prepared); !s) return s;
+  if (Status s = CheckLoadedRetarget(args, cfg_path, state->solved); !s) return s;
+  // The rig's part of a .glb is made on the second core while the motion is made here.
+  Status glb_prepared;
+  JoinedThread glb_preparer;
+  if (ext == ".glb") {
+    glb_preparer.thread = OnSecondCore(
+        args.output,
+        [&] {
+          PrepareGlbOutput(state->solved.rig);
+          return Status::Ok();
+        },
+        &glb_prepared);
+  }
+  TargetMotion* written = nullptr;
+  std::string floor_note;
+  if (Status s = ChooseRetargetMotion(args, state.get(), &written, &floor_note); !s) return s;
+  if (Status s = WriteRetarget(args, cfg_path, written, &glb_preparer, state.get()); !s) return s;
+  PrintRetarget(args, cfg_path, floor_note, *state);
   return Status::Ok();
 }
 
