@@ -1,12 +1,15 @@
 #include "tools/app/app_apply.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <thread>
 #include <vector>
 
 #include <fmt/format.h>
 
 #include "cfg/apply.h"
+#include "cfg/apply_frames.h"
 #include "cfg/cfg.h"
 #include "src/asf.h"
 #include "src/bvh_axes.h"
@@ -43,7 +46,7 @@ Status CheckApplyOutputFormat(const std::string& output) {
 
 Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                           ApplyOptions* options, std::string* up_note, std::string* scale_note,
-                          std::string* floor_note, FeetSetup* feet) {
+                          std::string* floor_note, FeetSetup* feet, TargetMotion* written) {
   CfgProvenance provenance;
   const bool recorded = ParseCfgComment(cfg.comment, &provenance);
   options->classic = args.classic;
@@ -63,19 +66,35 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
     return s;
   }
   return ChooseFloorAndFeet(args.floor, args.classic, args.feet, args.root_motion, args.stride, args.output, source,
-                            rig, cfg, options, floor_note, feet);
+                            rig, cfg, options, floor_note, feet, nullptr, nullptr, written);
 }
 
 Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::string& feet,
                           const std::string& root_motion, const std::string& stride, const std::string& out_path, const RawBvh& source,
                           const Rig& rig, const Cfg& cfg, ApplyOptions* options, std::string* floor_note,
-                          FeetSetup* feet_setup, const RigFloor* rig_floor, const SourceFeet* source_feet) {
+                          FeetSetup* feet_setup, const RigFloor* rig_floor, const SourceFeet* source_feet,
+                          TargetMotion* written, const BvhLocalFrames* frames) {
   options->classic = classic;
   if (Status s = FloorFromOption(floor, source, rig, cfg, options, floor_note, rig_floor); !s) return s;
   // After the floor: the foot plan holds feet where the lifted retarget puts them.
   FeetSetup unused;
-  return FeetFromOptions(feet, root_motion, classic, out_path, source, rig, cfg, options,
-                         feet_setup ? feet_setup : &unused, stride, source_feet);
+  FeetSetup* setup = feet_setup ? feet_setup : &unused;
+  if (!written) return FeetFromOptions(feet, root_motion, classic, out_path, source, rig, cfg, options, setup, stride,
+                                       source_feet);
+  // The clip applied once, before the hooks exist: the root path and the foot plan are made
+  // from these frames, and the hooks then run on them as ApplyPlannedFrame runs them.
+  // On two cores where there are: a retarget's other thread only prepares its measure meanwhile.
+  const int threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 2u));
+  if (Status s = ValidateCfg(cfg, source, rig, "cfg"); !s) return s;
+  ApplyScratch scratch;
+  ApplyAllFrames(MakeApplyPlan(source, rig, cfg, *options), source, &scratch, written, frames, threads);
+  if (Status s = FeetFromOptions(feet, root_motion, classic, out_path, source, rig, cfg, options, setup, stride,
+                                 source_feet, written);
+      !s) {
+    return s;
+  }
+  if (options->after_frame) RunAfterFrame(options->after_frame, &scratch.after_frame_local, written, threads);
+  return Status::Ok();
 }
 
 Status CheckOutputSuitsRig(const std::string& output, const std::string& target_path, const Rig& rig) {
@@ -94,11 +113,11 @@ Status CheckOutputSuitsRig(const std::string& output, const std::string& target_
 }
 
 Status PrepareApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                      const std::string& cfg_name, AppliedOutput* out) {
+                      const std::string& cfg_name, AppliedOutput* out, TargetMotion* written) {
   if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
   if (Status s = ValidateCfg(cfg, source, rig, cfg_name); !s) return s;
   return ChooseApplyOptions(args, source, rig, cfg, &out->options, &out->up_note, &out->scale_note, &out->floor_note,
-                            &out->feet);
+                            &out->feet, written);
 }
 
 Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
@@ -109,11 +128,18 @@ Status WriteApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig,
   if (source.num_frames < 1) return Status::Error(fmt::format("{}: the BVH has no frames to apply", args.source));
   if (Status s = CheckOutputNotInput(args.output, rig.files); !s) return s;  // the rig's buffers and images
   if (Status s = CheckOutputSuitsRig(args.output, args.target, rig); !s) return s;
-  if (Status s = PrepareApplied(args, source, rig, cfg, cfg_name, out); !s) return s;
+  // A clip whose frames fit in memory is applied once: the stride, the feet and the writer
+  // read those frames (retarget's rule, app_solve.h SolveArgs::keep_frames_max_bytes).
+  constexpr std::int64_t kKeptBytes = std::int64_t{64} << 20;
+  TargetMotion motion;
+  const bool kept = source.num_frames <= kKeptBytes / static_cast<std::int64_t>(sizeof(Transform)) /
+                                              std::max(1, rig.skeleton.size());
+  if (Status s = PrepareApplied(args, source, rig, cfg, cfg_name, out, kept ? &motion : nullptr); !s) return s;
   out->animation = args.animation.empty() ? fs::path(args.source).stem().string() : args.animation;
   OutputOptions output_options;
   output_options.dsq_cyclic = args.cyclic;
   output_options.dsq_blend = args.blend;
+  if (kept) return WriteTargetMotion(args.output, rig, motion, out->animation, output_options);
   return WriteAppliedMotion(args.output, source, rig, cfg, out->options, out->animation, output_options);
 }
 

@@ -6,6 +6,7 @@
 
 #include "cfg/apply.h"
 #include "cfg/cfg.h"
+#include "src/bvh_frames.h"
 #include "src/bvh.h"
 #include "src/rig.h"
 #include "src/status.h"
@@ -44,10 +45,12 @@ Status CheckApplyOutputFormat(const std::string& output);
 // The apply options of `args` for loaded inputs: C and scale (from the cfg's comment line
 // when `args` leaves them empty and the cfg records them), classic, the floor offset, and
 // `--feet` / `--root-motion` (what they did in `feet`, optional).
-// Each note (optional) says what was chosen and why.
+// Each note (optional) says what was chosen and why. `written` (optional): as for
+// ChooseFloorAndFeet, every frame as written.
 Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
                           ApplyOptions* options, std::string* up_note = nullptr, std::string* scale_note = nullptr,
-                          std::string* floor_note = nullptr, FeetSetup* feet = nullptr);
+                          std::string* floor_note = nullptr, FeetSetup* feet = nullptr,
+                          TargetMotion* written = nullptr);
 
 // What every apply chooses once C and scale are set (apply, retarget, bvhfit::api): classic,
 // the floor (app.h FloorFromOption), then --feet and --root-motion (app_feet.h
@@ -55,12 +58,18 @@ Status ChooseApplyOptions(const ApplyArgs& args, const RawBvh& source, const Rig
 // option that acts after the rotation retarget belongs here, so that apply, retarget and the
 // API all get it. `rig_floor` (app.h PrepareRigFloor) and `source_feet` (app_feet.h
 // FindSourceFeet), optional: made beforehand by a caller; the results are the same.
+// `written` (optional): filled with every frame as the chosen options apply it, hooks run
+// (ApplyCfg(source, rig, cfg, *options) after the call), made by applying the clip once:
+// the stride and the feet are made from those frames, which a caller then writes and
+// measures instead of applying the clip again. The cfg must fit both (ValidateCfg).
+// `frames` (optional): MakeBvhLocalFrames(source), read instead of its channels.
 Status ChooseFloorAndFeet(const std::string& floor, bool classic, const std::string& feet,
                           const std::string& root_motion, const std::string& stride, const std::string& out_path,
                           const RawBvh& source,
                           const Rig& rig, const Cfg& cfg, ApplyOptions* options, std::string* floor_note = nullptr,
                           FeetSetup* feet_setup = nullptr, const RigFloor* rig_floor = nullptr,
-                          const SourceFeet* source_feet = nullptr);
+                          const SourceFeet* source_feet = nullptr, TargetMotion* written = nullptr,
+                          const BvhLocalFrames* frames = nullptr);
 
 // An Assimp output (.dae, .fbx) needs an Assimp rig, a glTF output a glTF rig; else an
 // error naming `output` and `target_path`.
@@ -76,8 +85,9 @@ struct AppliedOutput {
 // Everything `apply` checks and chooses before it writes (WriteApplied, and
 // bvhfit::api::PrepareApply for frames without a file): a source with frames, the cfg
 // against both skeletons (errors name `cfg_name`), then ChooseApplyOptions.
+// `written` (optional): as for ChooseFloorAndFeet.
 Status PrepareApplied(const ApplyArgs& args, const RawBvh& source, const Rig& rig, const Cfg& cfg,
-                      const std::string& cfg_name, AppliedOutput* out);
+                      const std::string& cfg_name, AppliedOutput* out, TargetMotion* written = nullptr);
 // The half of `apply` after the inputs are loaded (`source` already turned Y-up): checks
 // the output (format; not one of the rig's files; CheckOutputSuitsRig), then PrepareApplied
 // (the cfg, errors naming `cfg_name`, and the options), and writes args.output.
