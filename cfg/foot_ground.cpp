@@ -14,10 +14,11 @@ bool InSubtree(const Skeleton& s, int node, int root) {
   return false;
 }
 
-// Lowest height along `up` of the foot's vertices for world poses `world` (the lowest-vertex
-// search of src/skinned_mesh.h: only the vertices that can be lowest are skinned).
-double LowestOfFoot(const FootGround& g, const GroundedFoot& foot, const std::vector<Transform>& world) {
-  return LowestSkinnedHeight(*g.mesh, foot.search, world, g.up);
+// Whether the foot's vertices reach below the allowed height for world poses `world` (the
+// threshold query of src/skinned_mesh.h: it stops at the first vertex below, and groups that
+// cannot reach below are never skinned). The grounding needs only this answer.
+bool FootBelow(const FootGround& g, const GroundedFoot& foot, const std::vector<Transform>& world) {
+  return SkinnedBelow(*g.mesh, foot.search, world, g.up, g.lowest_allowed);
 }
 
 // The foot's world rotation made flat: its rest world rotation turned about `up` by the
@@ -109,10 +110,10 @@ std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, st
 
 void GroundFeet(const FootGround& g, const Skeleton& skeleton, std::vector<Transform>* local, double* lift_out) {
   if (lift_out) *lift_out = 0.0;
-  std::vector<Transform> world;
+  thread_local std::vector<Transform> world;
   LocalToWorld(skeleton, *local, &world);
   for (const GroundedFoot& foot : g.feet) {
-    if (LowestOfFoot(g, foot, world) >= g.lowest_allowed) continue;
+    if (!FootBelow(g, foot, world)) continue;
     const int parent = skeleton.parents[foot.node];
     const Quat parent_world = parent == kNoParent ? Quat::Identity() : world[parent].rotation;
     const Quat now = world[foot.node].rotation;
@@ -127,14 +128,15 @@ void GroundFeet(const FootGround& g, const Skeleton& skeleton, std::vector<Trans
     };
     // The smallest t that lifts the foot's vertices to the allowed height (bisection; the
     // lowest point rises as the foot turns flat), else flat.
-    std::vector<Transform> trial = world;
+    thread_local std::vector<Transform> trial;  // no allocation per frame
+    trial = world;
     double lo = 0.0, hi = 1.0;
     pose(hi, &trial);
-    if (LowestOfFoot(g, foot, trial) >= g.lowest_allowed) {
+    if (!FootBelow(g, foot, trial)) {
       for (int it = 0; it < 12; ++it) {
         const double mid = 0.5 * (lo + hi);
         pose(mid, &trial);
-        (LowestOfFoot(g, foot, trial) >= g.lowest_allowed ? hi : lo) = mid;
+        (FootBelow(g, foot, trial) ? lo : hi) = mid;
       }
     }
     pose(hi, &world);
@@ -142,7 +144,8 @@ void GroundFeet(const FootGround& g, const Skeleton& skeleton, std::vector<Trans
   }
   if (g.lifted.empty()) return;
   // `world` holds the turned feet: the legs' lowest vertex as the output has it.
-  const double lowest = LowestSkinnedHeight(*g.mesh, g.legs, world, g.up);
+  // Exact only when below the allowed height, the one case it is used in.
+  const double lowest = LowestSkinnedHeightBelow(*g.mesh, g.legs, world, g.up, g.lowest_allowed);
   if (!(lowest < g.lowest_allowed)) return;  // also NaN: nothing measurable to lift
   const double lift = g.lowest_allowed - lowest;
   const Vec3 offset_world = lift * g.up;

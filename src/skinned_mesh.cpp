@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <utility>
 
 #include <fmt/format.h>
 #include <tiny_gltf.h>
@@ -357,14 +358,19 @@ double VertexHeight(const SkinnedMesh& mesh, const std::vector<Eigen::Vector4d>&
 }
 
 // Splits vertices[first, first + count) (one heaviest joint) into groups of at most
-// kLowestVertexGroupSize, halving along the box's longest side.
-void AddGroups(const SkinnedMesh& mesh, std::vector<int>* vertices, int first, int count, bool unskinned,
-               LowestVertexSearch* out) {
+// kLowestVertexGroupSize, halving along the box's longest side; returns the tree node that
+// holds them (a leaf per group, an inner node per split with both halves' box and joints).
+int AddGroups(const SkinnedMesh& mesh, std::vector<int>* vertices, int first, int count, bool unskinned,
+              LowestVertexSearch* out) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (int i = first; i < first + count; ++i) {
     const Eigen::Vector3d p = mesh.bind_positions[(*vertices)[i]].cast<double>();
     lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
   }
+  LowestVertexSearch::Node node;
+  node.box_center = 0.5 * (lo + hi);
+  node.box_half = 0.5 * (hi - lo);
+  node.unskinned = unskinned;
   if (count > kLowestVertexGroupSize) {
     int axis = 0;
     (hi - lo).maxCoeff(&axis);
@@ -373,13 +379,28 @@ void AddGroups(const SkinnedMesh& mesh, std::vector<int>* vertices, int first, i
       return mesh.bind_positions[a][axis] < mesh.bind_positions[b][axis] ||
              (mesh.bind_positions[a][axis] == mesh.bind_positions[b][axis] && a < b);
     });
-    AddGroups(mesh, vertices, first, count / 2, unskinned, out);
-    AddGroups(mesh, vertices, first + count / 2, count - count / 2, unskinned, out);
-    return;
+    node.child[0] = AddGroups(mesh, vertices, first, count / 2, unskinned, out);
+    node.child[1] = AddGroups(mesh, vertices, first + count / 2, count - count / 2, unskinned, out);
+    // The halves' joints and weight sums: every vertex below this node is one of theirs.
+    std::vector<int> joints;
+    node.weight_min = std::numeric_limits<double>::infinity(), node.weight_max = -node.weight_min;
+    for (int c : node.child) {
+      const LowestVertexSearch::Node& n = out->nodes[c];
+      joints.insert(joints.end(), out->node_joints.begin() + n.joint_first,
+                    out->node_joints.begin() + n.joint_first + n.joint_count);
+      node.weight_min = std::min(node.weight_min, n.weight_min), node.weight_max = std::max(node.weight_max, n.weight_max);
+    }
+    std::sort(joints.begin(), joints.end());
+    joints.erase(std::unique(joints.begin(), joints.end()), joints.end());
+    node.joint_first = static_cast<int>(out->node_joints.size());
+    node.joint_count = static_cast<int>(joints.size());
+    out->node_joints.insert(out->node_joints.end(), joints.begin(), joints.end());
+    out->nodes.push_back(node);
+    return static_cast<int>(out->nodes.size()) - 1;
   }
   LowestVertexSearch::Group g;
-  g.box_center = 0.5 * (lo + hi);
-  g.box_half = 0.5 * (hi - lo);
+  g.box_center = node.box_center;
+  g.box_half = node.box_half;
   g.first = first, g.count = count, g.unskinned = unskinned;
   g.joint_first = static_cast<int>(out->group_joints.size());
   if (!unskinned) {
@@ -401,7 +422,14 @@ void AddGroups(const SkinnedMesh& mesh, std::vector<int>* vertices, int first, i
     out->joints.insert(out->joints.end(), joints.begin(), joints.end());
   }
   g.joint_count = static_cast<int>(out->group_joints.size()) - g.joint_first;
+  node.group = static_cast<int>(out->groups.size());
+  node.weight_min = g.weight_min, node.weight_max = g.weight_max;
+  node.joint_first = static_cast<int>(out->node_joints.size());
+  node.joint_count = g.joint_count;
+  out->node_joints.insert(out->node_joints.end(), out->group_joints.begin() + g.joint_first, out->group_joints.end());
   out->groups.push_back(g);
+  out->nodes.push_back(node);
+  return static_cast<int>(out->nodes.size()) - 1;
 }
 
 // The lowest value of row . (p, 1) over the box, a little lower still: the bound must stay
@@ -466,7 +494,8 @@ LowestVertexSearch PrepareLowestVertexSearch(const SkinnedMesh& mesh, const std:
   for (size_t i = 0; i < out.vertices.size();) {
     size_t j = i;
     while (j < out.vertices.size() && keys[out.vertices[j]] == keys[out.vertices[i]]) ++j;
-    AddGroups(mesh, &out.vertices, static_cast<int>(i), static_cast<int>(j - i), keys[out.vertices[i]] < 0, &out);
+    out.roots.push_back(
+        AddGroups(mesh, &out.vertices, static_cast<int>(i), static_cast<int>(j - i), keys[out.vertices[i]] < 0, &out));
     i = j;
   }
   std::sort(out.joints.begin(), out.joints.end());
@@ -474,53 +503,129 @@ LowestVertexSearch PrepareLowestVertexSearch(const SkinnedMesh& mesh, const std:
   return out;
 }
 
+namespace {
+
+// Per-thread workspace of the search: the joints' height rows and the groups' bounds, kept
+// between calls so that a query per frame (the grounding asks up to 15 per foot and frame)
+// allocates nothing.
+struct SearchScratch {
+  std::vector<Eigen::Vector4d> rows;
+  std::vector<std::pair<double, int>> stack;  // (bound, node) still to look into
+};
+
+// The lowest height any vertex below `n` can have in this pose (NaN pose: -infinity, so that
+// it is visited, as the reference visits every vertex).
+double NodeBound(const LowestVertexSearch& search, const LowestVertexSearch::Node& n,
+                 const std::vector<Eigen::Vector4d>& rows, const Eigen::Vector4d& plain) {
+  double bound;
+  if (n.unskinned) {
+    bound = LowestOverBox(plain, n.box_center, n.box_half);
+  } else {
+    double m = std::numeric_limits<double>::infinity();
+    for (int k = n.joint_first; k < n.joint_first + n.joint_count; ++k) {
+      m = std::min(m, LowestOverBox(rows[search.node_joints[k]], n.box_center, n.box_half));
+    }
+    // Sum of w_k * f_k >= (sum of w_k) * min f_k, whatever the sign of the minimum.
+    bound = std::min(n.weight_min * m, n.weight_max * m);
+  }
+  return std::isnan(bound) ? -std::numeric_limits<double>::infinity() : bound;
+}
+
+// The lowest vertex of `search` as the reference finds it (height, vertex; ties to the lower
+// index), looking only into tree nodes whose bound can hold it: depth first, the child with
+// the lower bound first, so that the first group skinned is usually the answer and most of
+// the mesh is left out by the bound of a node high above it. With `has_cutoff`, a node whose
+// bound is not below `cutoff` is left out too: the height is then exact only where it lies
+// below the cutoff (else it is some height >= cutoff, or infinity). `stop_below_cutoff`:
+// return at the first vertex found below the cutoff (its height, not necessarily the lowest).
+struct SearchFound {
+  double lowest = std::numeric_limits<double>::infinity();
+  int vertex = -1;
+};
+SearchFound SearchLowest(const SkinnedMesh& mesh, const LowestVertexSearch& search,
+                         const std::vector<Transform>& world_from_joint, const Vec3& up, bool has_cutoff,
+                         double cutoff, bool stop_below_cutoff) {
+  thread_local SearchScratch scratch;
+  const Eigen::Vector4d plain(up.x(), up.y(), up.z(), 0.0);
+  std::vector<Eigen::Vector4d>& rows = scratch.rows;
+  // Only the rows of search.joints are read (every joint a searched vertex is weighted to);
+  // the size is the pose's, as the reference's, since a vertex's joints are checked against it.
+  rows.resize(world_from_joint.size());
+  for (int j : search.joints) rows[j] = HeightRow(plain, world_from_joint[j], mesh.joint_from_bind[j]);
+  SearchFound found;
+  // A node whose bound lies above the lowest vertex found (or is not below the cutoff)
+  // cannot hold the answer.
+  auto skipped = [&](double bound) { return bound > found.lowest || (has_cutoff && !(bound < cutoff)); };
+  std::vector<std::pair<double, int>>& stack = scratch.stack;
+  stack.clear();
+  auto push_lower_last = [&](size_t from) {  // the lowest bound of what was pushed is popped first
+    std::sort(stack.begin() + static_cast<std::ptrdiff_t>(from), stack.end(),
+              [](const std::pair<double, int>& a, const std::pair<double, int>& b) { return a.first > b.first; });
+  };
+  for (int r : search.roots) {
+    const double b = NodeBound(search, search.nodes[r], rows, plain);
+    if (!skipped(b)) stack.emplace_back(b, r);
+  }
+  push_lower_last(0);
+  while (!stack.empty()) {
+    const auto [bound, index] = stack.back();
+    stack.pop_back();
+    if (skipped(bound)) continue;  // the lowest found since it was pushed may lie below it
+    const LowestVertexSearch::Node& n = search.nodes[index];
+    if (n.group >= 0) {
+      const LowestVertexSearch::Group& g = search.groups[n.group];
+      for (int i = g.first; i < g.first + g.count; ++i) {
+        const int v = search.vertices[i];
+        const double h = VertexHeight(mesh, rows, plain, static_cast<size_t>(v));
+        if (h < found.lowest || (h == found.lowest && v < found.vertex)) found.lowest = h, found.vertex = v;
+        if (stop_below_cutoff && h < cutoff) return found;
+      }
+      continue;
+    }
+    const size_t from = stack.size();
+    for (int c : n.child) {
+      const double b = NodeBound(search, search.nodes[c], rows, plain);
+      if (!skipped(b)) stack.emplace_back(b, c);
+    }
+    push_lower_last(from);
+  }
+  return found;
+}
+
+bool SearchFitsPose(const SkinnedMesh& mesh, const LowestVertexSearch& search,
+                    const std::vector<Transform>& world_from_joint) {
+  return world_from_joint.size() == search.joint_rows && search.joint_rows == mesh.joint_from_bind.size();
+}
+
+}  // namespace
+
 double LowestSkinnedHeight(const SkinnedMesh& mesh, const LowestVertexSearch& search,
                            const std::vector<Transform>& world_from_joint, const Vec3& up, int* vertex,
                            int* main_joint) {
-  if (world_from_joint.size() != search.joint_rows || search.joint_rows != mesh.joint_from_bind.size()) {
+  if (!SearchFitsPose(mesh, search, world_from_joint)) {
     return LowestSkinnedHeight(mesh, world_from_joint, up, vertex, main_joint, &search.vertices);
   }
-  const Eigen::Vector4d plain(up.x(), up.y(), up.z(), 0.0);
-  std::vector<Eigen::Vector4d> rows(world_from_joint.size(), Eigen::Vector4d::Zero());
-  for (int j : search.joints) rows[j] = HeightRow(plain, world_from_joint[j], mesh.joint_from_bind[j]);
-  // Per group: the lowest height any of its vertices can have in this pose.
-  std::vector<double> bounds(search.groups.size());
-  size_t first = 0;
-  for (size_t i = 0; i < search.groups.size(); ++i) {
-    const LowestVertexSearch::Group& g = search.groups[i];
-    double bound;
-    if (g.unskinned) {
-      bound = LowestOverBox(plain, g.box_center, g.box_half);
-    } else {
-      double m = std::numeric_limits<double>::infinity();
-      for (int k = g.joint_first; k < g.joint_first + g.joint_count; ++k) {
-        m = std::min(m, LowestOverBox(rows[search.group_joints[k]], g.box_center, g.box_half));
-      }
-      // Sum of w_k * f_k >= (sum of w_k) * min f_k, whatever the sign of the minimum.
-      bound = std::min(g.weight_min * m, g.weight_max * m);
-    }
-    if (std::isnan(bound)) bound = -std::numeric_limits<double>::infinity();  // a NaN pose: visit, as the reference
-    bounds[i] = bound;
-    if (bound < bounds[first]) first = i;
+  const SearchFound found = SearchLowest(mesh, search, world_from_joint, up, false, 0.0, false);
+  if (vertex) *vertex = found.vertex;
+  if (main_joint) *main_joint = found.vertex >= 0 ? HeaviestJoint(mesh, found.vertex) : -1;
+  return found.lowest;
+}
+
+bool SkinnedBelow(const SkinnedMesh& mesh, const LowestVertexSearch& search,
+                  const std::vector<Transform>& world_from_joint, const Vec3& up, double height) {
+  if (std::isnan(height)) return true;  // !(lowest >= NaN)
+  if (!SearchFitsPose(mesh, search, world_from_joint)) {
+    return !(LowestSkinnedHeight(mesh, world_from_joint, up, nullptr, nullptr, &search.vertices) >= height);
   }
-  double lowest = std::numeric_limits<double>::infinity();
-  int best = -1;
-  auto visit = [&](const LowestVertexSearch::Group& g) {
-    for (int i = g.first; i < g.first + g.count; ++i) {
-      const int v = search.vertices[i];
-      const double h = VertexHeight(mesh, rows, plain, static_cast<size_t>(v));
-      if (h < lowest || (h == lowest && v < best)) lowest = h, best = v;
-    }
-  };
-  // The group with the lowest bound first: its lowest vertex is usually the answer, and
-  // every group whose bound lies above it is skipped unskinned.
-  if (!search.groups.empty()) visit(search.groups[first]);
-  for (size_t i = 0; i < search.groups.size(); ++i) {
-    if (i != first && !(bounds[i] > lowest)) visit(search.groups[i]);
+  return SearchLowest(mesh, search, world_from_joint, up, true, height, true).lowest < height;
+}
+
+double LowestSkinnedHeightBelow(const SkinnedMesh& mesh, const LowestVertexSearch& search,
+                                const std::vector<Transform>& world_from_joint, const Vec3& up, double cutoff) {
+  if (std::isnan(cutoff) || !SearchFitsPose(mesh, search, world_from_joint)) {
+    return LowestSkinnedHeight(mesh, search, world_from_joint, up);
   }
-  if (vertex) *vertex = best;
-  if (main_joint) *main_joint = best >= 0 ? HeaviestJoint(mesh, best) : -1;
-  return lowest;
+  return SearchLowest(mesh, search, world_from_joint, up, true, cutoff, false).lowest;
 }
 
 int HeaviestJoint(const SkinnedMesh& mesh, int v) {

@@ -54,10 +54,12 @@ double LowestSkinnedHeight(const SkinnedMesh& mesh, const std::vector<Transform>
 // longest side of their box until a group holds at most kLowestVertexGroupSize. A vertex's
 // height is a weighted sum of affine functions of its bind position, one per joint it is
 // skinned to, so per pose a group's lowest possible height is at least (sum of its weights)
-// x (the lowest of those functions over the group's box). The group with the lowest bound is
-// skinned first, then every group whose bound is not above the lowest vertex found: the result (height,
-// vertex and main joint) is the reference's, bit for bit (the same arithmetic per vertex; ties
-// go to the lower vertex index, as the reference's ascending scan gives them).
+// x (the lowest of those functions over the group's box). The same holds for every split
+// (the tree below): the search goes down it depth first, the half with the lower bound first,
+// and leaves out every node whose bound is above the lowest vertex found, so a limb high
+// above the floor costs one bound, not one per group: the result (height, vertex and main
+// joint) is the reference's, bit for bit (the same arithmetic per vertex; ties go to the
+// lower vertex index, as the reference's ascending scan gives them).
 struct LowestVertexSearch {
   struct Group {
     Vec3 box_center = Vec3::Zero(), box_half = Vec3::Zero();  // bind space, mesh units
@@ -71,6 +73,20 @@ struct LowestVertexSearch {
   std::vector<int> group_joints;  // per group, the rig joints its vertices are skinned to
   std::vector<int> joints;        // every joint some vertex is skinned to (rows to compute)
   size_t joint_rows = 0;          // mesh.joint_from_bind.size() it was made for
+  // The splits as a tree, one per heaviest joint (`roots`): an inner node bounds both halves
+  // with its box (it holds theirs), its joints (theirs together) and weight sums, so one
+  // bound leaves out a whole limb's groups when it lies above the lowest vertex found.
+  struct Node {
+    Vec3 box_center = Vec3::Zero(), box_half = Vec3::Zero();  // bind space, mesh units
+    int joint_first = 0, joint_count = 0;                     // range of `node_joints`
+    double weight_min = 1.0, weight_max = 1.0;
+    bool unskinned = false;
+    int group = -1;           // a leaf: its group
+    int child[2] = {-1, -1};  // an inner node: its halves
+  };
+  std::vector<Node> nodes;
+  std::vector<int> node_joints;
+  std::vector<int> roots;
 };
 constexpr int kLowestVertexGroupSize = 24;
 
@@ -83,6 +99,18 @@ LowestVertexSearch PrepareLowestVertexSearch(const SkinnedMesh& mesh, const std:
 double LowestSkinnedHeight(const SkinnedMesh& mesh, const LowestVertexSearch& search,
                            const std::vector<Transform>& world_from_joint, const Vec3& up, int* vertex = nullptr,
                            int* main_joint = nullptr);
+
+// Threshold queries for the per-frame grounding (cfg/foot_ground.h), which needs to know only
+// whether the vertices reach below a height, and the height only when they do.
+// SkinnedBelow: !(LowestSkinnedHeight(mesh, search, ...) >= height), stopping at the first
+// vertex found below and never skinning a group whose bound is not below `height`.
+bool SkinnedBelow(const SkinnedMesh& mesh, const LowestVertexSearch& search,
+                  const std::vector<Transform>& world_from_joint, const Vec3& up, double height);
+// LowestSkinnedHeight(mesh, search, ...) where that lies below `cutoff` (the same bits);
+// otherwise some height >= cutoff (or infinity): groups whose bound is not below the cutoff
+// are skipped.
+double LowestSkinnedHeightBelow(const SkinnedMesh& mesh, const LowestVertexSearch& search,
+                                const std::vector<Transform>& world_from_joint, const Vec3& up, double cutoff);
 
 // The rig joint with the largest weight on vertex `v` (-1 when it has none).
 int HeaviestJoint(const SkinnedMesh& mesh, int v);

@@ -618,6 +618,26 @@ Vec3 ZxyEulerDeg(const Mat3& r) {
   return Vec3(RadToDeg(z), RadToDeg(x), RadToDeg(y));
 }
 
+Vec3 ZxyEulerDegOfUnitQuat(const Quat& q) {
+  // The entries of Eigen's QuaternionBase::toRotationMatrix with its temporaries, so that
+  // every entry is the same double.
+  const double tx = 2.0 * q.x(), ty = 2.0 * q.y(), tz = 2.0 * q.z();
+  const double twx = tx * q.w(), twy = ty * q.w(), twz = tz * q.w();
+  const double txx = tx * q.x(), txy = ty * q.x(), txz = tz * q.x();
+  const double tyy = ty * q.y(), tyz = tz * q.y(), tzz = tz * q.z();
+  const double sin_x = std::clamp(tyz + twx, -1.0, 1.0);  // R(2,1)
+  const double x = std::asin(sin_x);
+  double y, z;
+  if (std::abs(sin_x) < 1.0) {
+    y = std::atan2(-(txz - twy), 1.0 - (txx + tyy));  // -R(2,0), R(2,2)
+    z = std::atan2(-(txy - twz), 1.0 - (txx + tzz));  // -R(0,1), R(1,1)
+  } else {  // gimbal lock (or NaN): as ZxyEulerDeg
+    y = 0.0;
+    z = std::atan2(txy + twz, 1.0 - (tyy + tzz));  // R(1,0), R(0,0)
+  }
+  return Vec3(RadToDeg(z), RadToDeg(x), RadToDeg(y));
+}
+
 namespace {
 
 // The BVH written for a rig (output.h): which rig node each BVH joint is, its BVH parent,
@@ -743,7 +763,7 @@ class BvhRowMaker {
         for (int k = 0; k < 3; ++k) *out++ = position[k];
       }
       const Quat channel = i == 0 ? moved_[j] : Quat(moved_[p].conjugate() * moved_[j]);
-      const Vec3 zxy = ZxyEulerDeg(channel.normalized().toRotationMatrix());
+      const Vec3 zxy = ZxyEulerDegOfUnitQuat(channel.normalized());
       for (int k = 0; k < 3; ++k) *out++ = zxy[k];
     }
   }

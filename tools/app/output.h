@@ -96,4 +96,10 @@ Status TargetMotionToBvh(const Rig& rig, const TargetMotion& motion, RawBvh* out
 // "Zrotation Xrotation Yrotation". Returns {z, x, y}.
 Vec3 ZxyEulerDeg(const Mat3& r);
 
+// ZxyEulerDeg(q.toRotationMatrix()) to the bit, for the BVH writer's hot loop: only the five
+// matrix entries the angles read are formed (Eigen's own sums for them), and the gimbal test
+// is |sin x| < 1 instead of cos(asin(sin x)) > 1e-12, the same test on doubles (below 1 the
+// angle stays at least 1.5e-8 rad from 90 deg). `q` unit length.
+Vec3 ZxyEulerDegOfUnitQuat(const Quat& q);
+
 }  // namespace bvhfit::app
