@@ -1,13 +1,20 @@
 // BVH output of a retargeted motion: the written file, read back by the project's BVH
 // reader (an independent forward implementation of the channels), must put every joint
 // where the motion puts it, and its zero pose must be the rig's rest pose.
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
 
+#include "cfg/apply.h"
+
 #include "src/io.h"
 #include "src/rig_measure.h"
 #include "tests/rig_motion.h"
+#include "tests/solved_pair.h"
 #include "tests/test_util.h"
 #include "tools/app/app.h"
 #include "tools/app/app_solve.h"
@@ -43,6 +50,76 @@ TEST(OutputBvh, ZxyEulerRoundTrip) {
   EXPECT_NEAR(z90[0], 90, 1e-9);
   EXPECT_NEAR(z90[1], 0, 1e-9);
   EXPECT_NEAR(z90[2], 0, 1e-9);
+}
+
+std::uint64_t Bits(double v) {
+  std::uint64_t b;
+  std::memcpy(&b, &v, sizeof b);
+  return b;
+}
+
+// The writer's Euler conversion straight from the quaternion (issue 16) against the plain one
+// through Eigen's matrix: the same bits, on the channel rotations the BVH writer forms
+// (G_parent^-1 * G_joint, G = world * rest_world^-1) for real clips on every shared glTF rig,
+// and at and around gimbal lock, where the fast path tests |sin x| < 1 instead of cos x.
+void ExpectSameEulerBits(const Quat& q, const std::string& what) {
+  const Vec3 plain = app::ZxyEulerDeg(q.toRotationMatrix());
+  const Vec3 fast = app::ZxyEulerDegOfUnitQuat(q);
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_EQ(Bits(plain[k]), Bits(fast[k])) << what << " angle " << k << ": " << plain[k] << " vs " << fast[k];
+  }
+}
+
+TEST(OutputBvh, ZxyEulerFromTheQuaternionHasThePlainBitsOnRealClips) {
+  const char* rigs[] = {"gltf/quaternius_cc0/RobotExpressive_robot.glb", "gltf/quaternius_cc0/Wizard.glb",
+                        "gltf/raylib_cc0/girl.glb", "gltf/khronos_cesium/CesiumMan_embedded.gltf",
+                        "gltf/khronos_cesium/RiggedFigure.glb"};
+  const char* clips[] = {"bvh/assimp_cmu/01_01.bvh", "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh",
+                         "bvh/bandai_namco/dataset-1_walk_normal_002.bvh"};
+  std::int64_t compared = 0;
+  for (const char* rig : rigs) {
+    for (const char* clip : clips) {
+      const app::SolvedPair solved = testing::SolveWithRetargetDefaults(SharedDataset(clip), SharedDataset(rig));
+      ApplyOptions apply;
+      apply.target_from_source_axes = solved.options.target_from_source_axes;
+      apply.scale = solved.options.scale;
+      const ApplyPlan plan = MakeApplyPlan(solved.source, solved.rig, solved.cfg, apply);
+      ApplyScratch scratch;
+      const Skeleton& skel = solved.rig.skeleton;
+      const std::vector<Transform> rest_world = RestWorld(skel);
+      std::vector<Transform> local(plan.target_rest_local.size()), world;
+      std::vector<Quat> moved(skel.size());
+      for (std::int64_t f = 0; f < solved.source.num_frames; f += 3) {
+        ApplyPlannedFrame(plan, solved.source, f, &scratch, local.data());
+        LocalToWorld(skel, local, &world);
+        for (int j = 0; j < skel.size(); ++j) moved[j] = (world[j].rotation * rest_world[j].rotation.conjugate()).normalized();
+        for (int j = 0; j < skel.size(); ++j) {
+          const int p = skel.parents[j];
+          const Quat channel = (p == kNoParent ? moved[j] : Quat(moved[p].conjugate() * moved[j])).normalized();
+          ExpectSameEulerBits(channel, std::string(clip) + " -> " + rig);
+          ++compared;
+        }
+      }
+    }
+  }
+  std::printf("  %lld channel rotations: the same Euler bits\n", static_cast<long long>(compared));
+  EXPECT_GT(compared, 100000);
+}
+
+TEST(OutputBvh, ZxyEulerFromTheQuaternionHasThePlainBitsAtGimbalLock) {
+  const double h = std::sqrt(0.5);
+  ExpectSameEulerBits(Quat(h, h, 0, 0), "x = +90");
+  ExpectSameEulerBits(Quat(h, -h, 0, 0), "x = -90");
+  ExpectSameEulerBits(Quat(1, 0, 0, 0), "identity");
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  ExpectSameEulerBits(Quat(nan, 0, 0, 0), "NaN");
+  std::mt19937 rng(16);
+  std::uniform_real_distribution<double> angle(-M_PI, M_PI), tiny(-1e-7, 1e-7);
+  for (int i = 0; i < 20000; ++i) {
+    const double x = (i % 2 ? 0.5 : -0.5) * M_PI + (i % 3 == 0 ? 0.0 : tiny(rng));
+    const Quat q = (RotZ(angle(rng)) * RotX(x) * RotY(angle(rng))).normalized();
+    ExpectSameEulerBits(q, "near gimbal " + std::to_string(i));
+  }
 }
 
 struct RigCase {

@@ -251,6 +251,70 @@ TEST(LowestVertexSearch, EqualsSkinningEveryVertexOnRealRigsAndClips) {
   EXPECT_EQ(pruned_groups, 15) << "every rig's mesh splits into groups (" << total_groups << " in all)";
 }
 
+// The grounding's threshold queries (SkinnedBelow, LowestSkinnedHeightBelow) against the
+// reference that skins every vertex, on every shared glTF rig posed by real clips, for the
+// legs and each grounded foot: the same answer at thresholds on, one ulp around, a little
+// around and far from the lowest vertex, at the floor the feet are kept on and at NaN.
+TEST(LowestVertexSearch, ThresholdQueriesAnswerAsTheReferenceOnRealRigsAndClips) {
+  const char* rigs[] = {data::kRobot, "gltf/quaternius_cc0/Wizard.glb", "gltf/raylib_cc0/girl.glb",
+                        "gltf/khronos_cesium/CesiumMan_embedded.gltf", "gltf/khronos_cesium/RiggedFigure.glb"};
+  const char* clips[] = {data::kCmu, "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh"};
+  std::int64_t compared = 0, below = 0;
+  for (const char* rig : rigs) {
+    for (const char* clip : clips) {
+      SCOPED_TRACE(std::string(clip) + " -> " + rig);
+      const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(clip), SharedDataset(rig));
+      const ApplyOptions apply = Apply(solved, "source");
+      ASSERT_NE(apply.feet, nullptr);
+      const FootGround& ground = *apply.feet;
+      std::vector<const LowestVertexSearch*> searches;
+      std::vector<const std::vector<int>*> subsets;
+      for (const GroundedFoot& foot : ground.feet) searches.push_back(&foot.search), subsets.push_back(&foot.vertices);
+      if (!ground.lifted.empty()) searches.push_back(&ground.legs), subsets.push_back(&ground.leg_vertices);
+      const ApplyPlan plan = MakeApplyPlan(solved.source, solved.rig, solved.cfg, apply);
+      ApplyScratch scratch;
+      std::vector<Transform> local(plan.target_rest_local.size()), world;
+      const double leg = std::abs(ground.floor - ground.lowest_allowed) + 1e-3;
+      const std::int64_t step = std::max<std::int64_t>(1, solved.source.num_frames / 300);
+      for (std::int64_t f = 0; f < solved.source.num_frames; f += step) {
+        ApplyPlannedFrame(plan, solved.source, f, &scratch, local.data());
+        LocalToWorld(solved.rig.skeleton, local, &world);
+        for (size_t i = 0; i < searches.size(); ++i) {
+          const double ref = LowestSkinnedHeight(*ground.mesh, world, ground.up, nullptr, nullptr, subsets[i]);
+          const double inf = std::numeric_limits<double>::infinity();
+          const double thresholds[] = {ref,
+                                       std::nextafter(ref, -inf),
+                                       std::nextafter(ref, inf),
+                                       ref - 0.1 * leg,
+                                       ref + 0.1 * leg,
+                                       ref + 100 * leg,
+                                       ground.lowest_allowed,
+                                       ground.floor,
+                                       -inf,
+                                       inf,
+                                       std::numeric_limits<double>::quiet_NaN()};
+          for (double t : thresholds) {
+            ASSERT_EQ(SkinnedBelow(*ground.mesh, *searches[i], world, ground.up, t), !(ref >= t))
+                << "frame " << f << " search " << i << " threshold " << t << " lowest " << ref;
+            const double cut = LowestSkinnedHeightBelow(*ground.mesh, *searches[i], world, ground.up, t);
+            if (ref < t || std::isnan(t)) {
+              ASSERT_EQ(cut, ref) << "frame " << f << " search " << i << " threshold " << t;
+              ++below;
+            } else {
+              ASSERT_GE(cut, t) << "frame " << f << " search " << i << " lowest " << ref;
+            }
+            ++compared;
+          }
+        }
+      }
+    }
+  }
+  std::printf("  %lld threshold queries answered as the reference (%lld below)\n", static_cast<long long>(compared),
+              static_cast<long long>(below));
+  EXPECT_GT(compared, 10000);
+  EXPECT_GT(below, compared / 4);
+}
+
 TEST(LowestVertexSearch, EmptyAndUnskinnedVertices) {
   // No vertex: infinity and -1, as the reference. A vertex without weights stands at its
   // bind position, as in the reference.
