@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <unordered_map>
 
 #include <fast_float/fast_float.h>
@@ -630,18 +631,19 @@ class Parser {
   double max_static_reach_ = 0.0;  // largest rest-pose bound over joints and End Sites
 };
 
-// Output buffer that flushes to a FILE* or accumulates into a string.
 // std::to_chars's fixed text for v with `decimals` digits, trailing zeros trimmed, from an
 // integer: v * 10^decimals is held exactly as p + e (fma), and when that is not within
 // 1e-7 of a rounding tie, its nearest integer is the one to_chars rounds the exact value
 // to (the error of p + e is below 1e-15 at these magnitudes). Returns false (the caller
 // takes to_chars) for ties, large magnitudes, non-finite values and other precisions.
-bool FormatFixedFast(double v, int decimals, char** out) {
+// One instance per precision, so that the divisions by 10^kDecimals are by constants (the
+// writer's default 6 decimals: a multiply instead of a 64-bit division per number).
+template <int kDecimals>
+bool FormatFixedFastAt(double v, char** out) {
   static constexpr double kPowers[] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9};
-  static constexpr std::int64_t kIntPowers[] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000,
-                                                1000000000};
-  if (decimals < 1 || decimals > 9) return false;
-  const double scale = kPowers[decimals];
+  static constexpr std::uint64_t kIntPowers[] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000,
+                                                 1000000000};
+  constexpr double scale = kPowers[kDecimals];
   const double p = v * scale;
   if (!(std::abs(p) < 0x1p52)) return false;  // NaN, infinities, |p| >= 2^52
   const double e = std::fma(v, scale, -p);      // v * scale == p + e exactly
@@ -659,11 +661,11 @@ bool FormatFixedFast(double v, int decimals, char** out) {
   }
   const std::uint64_t m = static_cast<std::uint64_t>(rounded < 0 ? -rounded : rounded);
   if (rounded < 0) *o++ = '-';
-  const std::uint64_t whole = m / static_cast<std::uint64_t>(kIntPowers[decimals]);
-  std::uint64_t part = m % static_cast<std::uint64_t>(kIntPowers[decimals]);
+  const std::uint64_t whole = m / kIntPowers[kDecimals];
+  std::uint64_t part = m % kIntPowers[kDecimals];
   o = std::to_chars(o, o + 24, whole).ptr;
   if (part != 0) {
-    int digits = decimals;
+    int digits = kDecimals;
     while (part % 10 == 0) part /= 10, --digits;
     *o++ = '.';
     char* const stop = o + digits;
@@ -672,6 +674,21 @@ bool FormatFixedFast(double v, int decimals, char** out) {
   }
   *out = o;
   return true;
+}
+
+bool FormatFixedFast(double v, int decimals, char** out) {
+  switch (decimals) {
+    case 1: return FormatFixedFastAt<1>(v, out);
+    case 2: return FormatFixedFastAt<2>(v, out);
+    case 3: return FormatFixedFastAt<3>(v, out);
+    case 4: return FormatFixedFastAt<4>(v, out);
+    case 5: return FormatFixedFastAt<5>(v, out);
+    case 6: return FormatFixedFastAt<6>(v, out);
+    case 7: return FormatFixedFastAt<7>(v, out);
+    case 8: return FormatFixedFastAt<8>(v, out);
+    case 9: return FormatFixedFastAt<9>(v, out);
+    default: return false;
+  }
 }
 
 }  // namespace
@@ -698,34 +715,46 @@ char* FormatBvhNumber(double v, int decimals, char* out) {
 
 namespace {
 
+// Output buffer that flushes to a FILE* or accumulates into a string.
 class Writer {
  public:
-  Writer(std::FILE* file, std::string* text) : file_(file), text_(text) {}
+  Writer(std::FILE* file, std::string* text) : file_(file), text_(text), buffer_(new char[kCapacity]) {}
   ~Writer() { Flush(); }
 
   void Append(std::string_view s) {
-    buffer_.append(s.data(), s.size());
-    if (buffer_.size() > (1u << 16)) Flush();
+    if (used_ + s.size() > kCapacity) Flush();
+    if (s.size() > kCapacity) {
+      Put(s.data(), s.size());
+      return;
+    }
+    std::memcpy(buffer_.get() + used_, s.data(), s.size());
+    used_ += s.size();
   }
+  // Formatted straight into the buffer: a number per channel value is the writer's hot loop.
   void Number(double v, int decimals) {
-    char tmp[kBvhNumberChars];
-    buffer_.append(tmp, static_cast<size_t>(FormatBvhNumber(v, decimals, tmp) - tmp));
+    if (used_ + kBvhNumberChars > kCapacity) Flush();
+    used_ = static_cast<size_t>(FormatBvhNumber(v, decimals, buffer_.get() + used_) - buffer_.get());
   }
   void Flush() {
-    if (buffer_.empty()) return;
-    if (file_) {
-      if (std::fwrite(buffer_.data(), 1, buffer_.size(), file_) != buffer_.size()) failed_ = true;
-    } else {
-      text_->append(buffer_);
-    }
-    buffer_.clear();
+    if (used_ == 0) return;
+    Put(buffer_.get(), used_);
+    used_ = 0;
   }
   bool failed() const { return failed_; }
 
  private:
+  static constexpr size_t kCapacity = (1u << 16) + kBvhNumberChars;
+  void Put(const char* data, size_t size) {
+    if (file_) {
+      if (std::fwrite(data, 1, size, file_) != size) failed_ = true;
+    } else {
+      text_->append(data, size);
+    }
+  }
   std::FILE* file_;
   std::string* text_;
-  std::string buffer_;
+  std::unique_ptr<char[]> buffer_;
+  size_t used_ = 0;
   bool failed_ = false;
 };
 
