@@ -73,6 +73,44 @@ std::vector<int> VerticesUnder(const SkinnedMesh& mesh, const Skeleton& s, const
   return out;
 }
 
+// FootGround::posed for `g` (every other member filled); empty when the mesh was skinned
+// for another joint count (the searches then fall back to the reference, which reads every
+// joint's row).
+std::vector<int> PosedNodes(const FootGround& g, const Skeleton& s) {
+  if (g.mesh->joint_from_bind.size() != static_cast<size_t>(s.size())) return {};
+  std::vector<bool> read(s.size(), false);
+  auto mark = [&](int j) {
+    if (j >= 0 && j < s.size()) read[j] = true;
+  };
+  for (const GroundedFoot& foot : g.feet) {
+    for (int j : foot.search.joints) mark(j);
+    mark(s.parents[foot.node]);
+    for (int j : foot.subtree) mark(j);
+  }
+  if (!g.lifted.empty()) {
+    for (int j : g.legs.joints) mark(j);
+  }
+  for (int j = s.size() - 1; j >= 0; --j) {  // children after parents: one pass from the end
+    if (read[j] && s.parents[j] != kNoParent) read[s.parents[j]] = true;
+  }
+  std::vector<int> out;
+  for (int j = 0; j < s.size(); ++j) {
+    if (read[j]) out.push_back(j);
+  }
+  return out;
+}
+
+// world_from_joint of the nodes in `posed` (index order), as LocalToWorld computes them; the
+// other entries are left as they were and never read.
+void PoseNodes(const Skeleton& s, const std::vector<Transform>& local, const std::vector<int>& posed,
+               std::vector<Transform>* world) {
+  world->resize(s.size());
+  for (int j : posed) {
+    const int p = s.parents[j];
+    (*world)[j] = p == kNoParent ? local[j] : (*world)[p] * local[j];
+  }
+}
+
 }  // namespace
 
 std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, std::shared_ptr<const SkinnedMesh> mesh,
@@ -105,13 +143,18 @@ std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, st
     g->legs = PrepareLowestVertexSearch(*mesh, &g->leg_vertices);
   }
   if (g->feet.empty() && g->lifted.empty()) return nullptr;
+  g->posed = PosedNodes(*g, skeleton);
   return g;
 }
 
 void GroundFeet(const FootGround& g, const Skeleton& skeleton, std::vector<Transform>* local, double* lift_out) {
   if (lift_out) *lift_out = 0.0;
   thread_local std::vector<Transform> world;
-  LocalToWorld(skeleton, *local, &world);
+  if (g.posed.empty()) {
+    LocalToWorld(skeleton, *local, &world);
+  } else {
+    PoseNodes(skeleton, *local, g.posed, &world);
+  }
   for (const GroundedFoot& foot : g.feet) {
     if (!FootBelow(g, foot, world)) continue;
     const int parent = skeleton.parents[foot.node];

@@ -54,6 +54,10 @@ struct FootGround {
   std::vector<int> parents;             // the skeleton's, for the lifted nodes' frames
   std::vector<int> leg_vertices;        // weighted most to a leg node or one below it
   LowestVertexSearch legs;              // over `leg_vertices`
+  // The nodes whose world transforms the grounding reads (the searches' joints, the feet,
+  // their parents and subtrees) with their ancestors, in index order (parents first): a
+  // frame poses only these, not the arms and fingers. Empty: pose every node.
+  std::vector<int> posed;
 };
 
 // The feet to ground: `foot_nodes` (the targets of the toes and feet roles, in the order they

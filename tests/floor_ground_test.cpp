@@ -315,6 +315,53 @@ TEST(LowestVertexSearch, ThresholdQueriesAnswerAsTheReferenceOnRealRigsAndClips)
   EXPECT_GT(below, compared / 4);
 }
 
+// The grounding poses only the nodes it reads (FootGround::posed): on every shared glTF rig
+// with real clips, each frame grounded so equals the frame grounded with every node posed
+// (posed cleared on a copy), to the bit, lift included; and it leaves nodes out.
+TEST(FootGround, PosingOnlyTheNodesItReadsGroundsAsPosingAll) {
+  const char* rigs[] = {data::kRobot, "gltf/quaternius_cc0/Wizard.glb", "gltf/raylib_cc0/girl.glb",
+                        "gltf/khronos_cesium/CesiumMan_embedded.gltf", "gltf/khronos_cesium/RiggedFigure.glb"};
+  const char* clips[] = {data::kCmu, "bvh/makehuman_cmu/10_01_cmu_biovision_style.bvh", data::kBandaiWalk};
+  std::int64_t frames = 0, changed = 0, left_out = 0;
+  for (const char* rig : rigs) {
+    for (const char* clip : clips) {
+      SCOPED_TRACE(std::string(clip) + " -> " + rig);
+      const app::SolvedPair solved = SolveWithRetargetDefaults(SharedDataset(clip), SharedDataset(rig));
+      ApplyOptions apply = Apply(solved, "source");
+      ASSERT_NE(apply.feet, nullptr);
+      const std::shared_ptr<const FootGround> kept = apply.feet;
+      const FootGround& fast = *kept;
+      ASSERT_FALSE(fast.posed.empty());
+      left_out += solved.rig.skeleton.size() - static_cast<int>(fast.posed.size());
+      FootGround plain = fast;
+      plain.posed.clear();
+      apply.feet = nullptr;  // the frames before grounding
+      const ApplyPlan plan = MakeApplyPlan(solved.source, solved.rig, solved.cfg, apply);
+      ApplyScratch scratch;
+      std::vector<Transform> raw(plan.target_rest_local.size());
+      for (std::int64_t f = 0; f < solved.source.num_frames; f += 2) {
+        ApplyPlannedFrame(plan, solved.source, f, &scratch, raw.data());
+        std::vector<Transform> a = raw, b = raw;
+        double lift_a = -1, lift_b = -2;
+        GroundFeet(fast, solved.rig.skeleton, &a, &lift_a);
+        GroundFeet(plain, solved.rig.skeleton, &b, &lift_b);
+        ASSERT_EQ(lift_a, lift_b) << "frame " << f;
+        for (size_t j = 0; j < a.size(); ++j) {
+          ASSERT_TRUE(a[j].rotation.coeffs() == b[j].rotation.coeffs()) << "frame " << f << " node " << j;
+          ASSERT_TRUE(a[j].translation == b[j].translation) << "frame " << f << " node " << j;
+          changed += !(a[j].rotation.coeffs() == raw[j].rotation.coeffs()) || !(a[j].translation == raw[j].translation);
+        }
+        ++frames;
+      }
+    }
+  }
+  std::printf("  %lld frames grounded alike, %lld node transforms changed by the grounding, %lld nodes left unposed\n",
+              static_cast<long long>(frames), static_cast<long long>(changed), static_cast<long long>(left_out));
+  EXPECT_GT(frames, 5000);
+  EXPECT_GT(changed, 100);  // the comparison covers turned feet and lifted bodies, not only untouched frames
+  EXPECT_GT(left_out, 0);
+}
+
 TEST(LowestVertexSearch, EmptyAndUnskinnedVertices) {
   // No vertex: infinity and -1, as the reference. A vertex without weights stands at its
   // bind position, as in the reference.
