@@ -37,17 +37,36 @@ double SignedAngleAbout(const Vec3& a, const Vec3& b, const Vec3& n) {
 
 // Recomputes world transforms of `node` and everything below it after its local changed.
 // Depth-first arrays (parent < index) make this one forward loop.
+// `posed` (FootPlan::posed; empty: every node): only these are recomputed; every ancestor
+// of a posed node is posed, so the ones below `node` are all reached.
 void RefreshSubtree(const Skeleton& rig, const std::vector<Transform>& local, int node, std::vector<Transform>* world,
-                    std::vector<char>* dirty) {
+                    std::vector<char>* dirty, const std::vector<char>& posed = {}) {
   dirty->assign(rig.size(), 0);
   (*dirty)[node] = 1;
   const int p = rig.parents[node];
   (*world)[node] = p == kNoParent ? local[node] : (*world)[p] * local[node];
+  const bool all = posed.empty();
   for (int j = node + 1; j < rig.size(); ++j) {
     const int q = rig.parents[j];
-    if (q == kNoParent || !(*dirty)[q]) continue;
+    if (q == kNoParent || !(*dirty)[q] || !(all || posed[j])) continue;
     (*dirty)[j] = 1;
     (*world)[j] = (*world)[q] * local[j];
+  }
+}
+
+// The world transforms of FootPlan::posed's nodes (every node when it is empty), as
+// LocalToWorld computes them; the others are left as they were and never read.
+void PoseWorld(const Skeleton& rig, const std::vector<Transform>& local, const std::vector<char>& posed,
+               std::vector<Transform>* world) {
+  if (posed.empty()) {
+    LocalToWorld(rig, local, world);
+    return;
+  }
+  world->resize(rig.size());
+  for (int j = 0; j < rig.size(); ++j) {
+    if (!posed[j]) continue;
+    const int p = rig.parents[j];
+    (*world)[j] = p == kNoParent ? local[j] : (*world)[p] * local[j];
   }
 }
 
@@ -101,6 +120,31 @@ struct PlanScratch {
 PlanScratch& ThreadScratch() {
   thread_local PlanScratch scratch;
   return scratch;
+}
+
+// FootPlan::posed for `plan` (legs, hips and pelvis filled): the nodes ApplyFootPlan reads
+// the world transform of, with their ancestors.
+std::vector<char> PosedNodes(const FootPlan& plan, const Skeleton& rig) {
+  std::vector<char> posed(rig.size(), 0);
+  auto mark = [&](int j) {
+    if (j < 0 || j >= rig.size()) return;
+    posed[j] = 1;
+    if (rig.parents[j] != kNoParent) posed[rig.parents[j]] = 1;  // ParentWorldRotation
+  };
+  for (const PlantedLeg& leg : plan.legs) {
+    mark(leg.chain.upper), mark(leg.chain.lower), mark(leg.chain.foot);
+  }
+  mark(plan.hips);
+  mark(plan.pelvis);
+  if (plan.pelvis >= 0) {
+    for (int j = plan.pelvis + 1; j < rig.size(); ++j) {
+      if (rig.parents[j] == plan.pelvis) posed[j] = 1;
+    }
+  }
+  for (int j = rig.size() - 1; j >= 0; --j) {  // parent < index: one pass from the end
+    if (posed[j] && rig.parents[j] != kNoParent) posed[rig.parents[j]] = 1;
+  }
+  return posed;
 }
 
 void ReserveScratch(int nodes, size_t legs) {
@@ -362,6 +406,7 @@ Status BuildFootPlan(const RawBvh& source, const Rig& target, const Cfg& cfg, co
     out->pelvis = CommonAncestor(rig, out->legs);
     if (out->pelvis >= 0) out->pelvis_turn_budget_rad = DegToRad(options.pelvis_turn_budget_deg);
   }
+  out->posed = PosedNodes(*out, rig);
   ReserveScratch(rig.size(), out->legs.size());
   return Status::Ok();
 }
@@ -397,7 +442,7 @@ double LiftBody(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, s
   const double lift = plan.hips >= 0 ? PlantLift(plan, frame) : 0.0;
   if (lift > 0.0) {
     (*local)[plan.hips].translation += ParentWorldRotation(rig, *world, plan.hips).conjugate() * (lift * plan.up);
-    LocalToWorld(rig, *local, world);
+    PoseWorld(rig, *local, plan.posed, world);
   }
   return lift;
 }
@@ -499,7 +544,7 @@ bool TurnPelvis(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, s
     if (rig.parents[j] != pelvis) continue;
     (*local)[j].rotation = (pelvis_world.conjugate() * (*world)[j].rotation).normalized();
   }
-  RefreshSubtree(rig, *local, pelvis, world, &scratch->dirty);
+  RefreshSubtree(rig, *local, pelvis, world, &scratch->dirty, plan.posed);
   for (size_t i = 0; i < legs; ++i) {
     LegState& s = scratch->state[i];
     const Vec3 ankle = (*world)[plan.legs[i].chain.lower].Apply(s.effector_in_shin);
@@ -516,7 +561,7 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
   std::vector<Transform>& local = *target_local;
   PlanScratch& scratch = ThreadScratch();
   std::vector<Transform>& world = scratch.world;
-  LocalToWorld(rig, local, &world);
+  PoseWorld(rig, local, plan.posed, &world);
   std::vector<LegState>& state = scratch.state;
   state.assign(plan.legs.size(), LegState{});
   for (size_t i = 0; i < plan.legs.size(); ++i) {
@@ -555,7 +600,7 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
   std::vector<char>& dirty = scratch.dirty;
   if (drop > 0.0 && plan.hips >= 0) {
     local[plan.hips].translation += ParentWorldRotation(rig, world, plan.hips).conjugate() * (-drop * plan.up);
-    RefreshSubtree(rig, local, plan.hips, &world, &dirty);
+    RefreshSubtree(rig, local, plan.hips, &world, &dirty, plan.posed);
   }
   const Vec3 left = CharacterLeft(plan, world);
   for (size_t i = 0; i < plan.legs.size(); ++i) {
@@ -577,11 +622,11 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     local[chain.upper].rotation =
         (ParentWorldRotation(rig, world, chain.upper).conjugate() * ik.thigh_delta * world[chain.upper].rotation)
             .normalized();
-    RefreshSubtree(rig, local, chain.upper, &world, &dirty);
+    RefreshSubtree(rig, local, chain.upper, &world, &dirty, plan.posed);
     local[chain.lower].rotation =
         (ParentWorldRotation(rig, world, chain.lower).conjugate() * ik.shin_delta * world[chain.lower].rotation)
             .normalized();
-    RefreshSubtree(rig, local, chain.lower, &world, &dirty);
+    RefreshSubtree(rig, local, chain.lower, &world, &dirty, plan.posed);
     // The foot keeps its retargeted world rotation; one outside the leg (an IK foot under
     // the root) is also carried to the shin's end.
     const int parent = rig.parents[chain.foot];
@@ -590,7 +635,7 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     if (!IsBelow(rig, chain.foot, chain.lower)) {
       local[chain.foot].translation = world_from_parent.Inverse().Apply(world[chain.lower].Apply(s.effector_in_shin));
     }
-    RefreshSubtree(rig, local, chain.foot, &world, &dirty);
+    RefreshSubtree(rig, local, chain.foot, &world, &dirty, plan.posed);
   }
 }
 

@@ -137,6 +137,10 @@ struct FootPlan {
   // not. -1 / 0: no turn.
   int pelvis = -1;
   double pelvis_turn_budget_rad = 0.0;
+  // Per rig node, 1 where ApplyFootPlan reads its world transform (the legs' nodes and their
+  // parents, the hips, the pelvis and its children) or it is an ancestor of one: a frame
+  // poses only those, not the arms and fingers (BuildFootPlan fills it). Empty: every node.
+  std::vector<char> posed;
 };
 
 // The goal on the segment from `ankle` to `goal` nearest to `goal` at which SolveTwoBoneIk

@@ -497,6 +497,53 @@ void MeanSlides(const app::SolvedPair& s, const ApplyOptions& apply, double* sou
   }
 }
 
+// ApplyFootPlan poses only the nodes it reads (FootPlan::posed): with follow and with plant,
+// on real clips and rigs, every frame equals the one made with every node posed (posed
+// cleared on a copy of the plan), to the bit; and the set leaves nodes out.
+TEST(FootPlanReal, PosingOnlyTheNodesItReadsEqualsPosingAll) {
+  std::int64_t frames = 0, changed = 0, left_out = 0;
+  for (const char* rig : {kCesium, kRobot, "gltf/quaternius_cc0/Wizard.glb"}) {
+    for (const char* clip : {kBandaiWalk, kMakeHumanWalk, "bvh/assimp_cmu/01_01.bvh"}) {
+      SCOPED_TRACE(std::string(clip) + " -> " + rig);
+      Planted p;
+      PlantOn(clip, rig, &p);
+      if (HasFatalFailure()) return;
+      for (const char* feet : {"follow", "plant"}) {
+        ApplyOptions apply;
+        app::FeetSetup setup;
+        FeetOn(p, feet, &apply, &setup);
+        if (HasFatalFailure()) return;
+        ASSERT_NE(setup.plan, nullptr) << feet;
+        const FootPlan& fast = *setup.plan;
+        ASSERT_EQ(fast.posed.size(), static_cast<size_t>(p.solved.rig.skeleton.size()));
+        for (char c : fast.posed) left_out += c == 0;
+        FootPlan plain = fast;
+        plain.posed.clear();
+        const ApplyPlan plan = MakeApplyPlan(p.solved.source, p.solved.rig, p.solved.cfg, p.plain);
+        ApplyScratch scratch;
+        std::vector<Transform> raw(plan.target_rest_local.size());
+        for (std::int64_t f = 0; f < p.solved.source.num_frames; f += 2) {
+          ApplyPlannedFrame(plan, p.solved.source, f, &scratch, raw.data());
+          std::vector<Transform> a = raw, b = raw;
+          ApplyFootPlan(fast, p.solved.rig.skeleton, f, &a);
+          ApplyFootPlan(plain, p.solved.rig.skeleton, f, &b);
+          for (size_t j = 0; j < a.size(); ++j) {
+            ASSERT_TRUE(a[j].rotation.coeffs() == b[j].rotation.coeffs()) << feet << " frame " << f << " node " << j;
+            ASSERT_TRUE(a[j].translation == b[j].translation) << feet << " frame " << f << " node " << j;
+            changed += !(a[j].rotation.coeffs() == raw[j].rotation.coeffs());
+          }
+          ++frames;
+        }
+      }
+    }
+  }
+  std::printf("  %lld frames alike, %lld node rotations changed by the feet, %lld nodes left unposed\n",
+              static_cast<long long>(frames), static_cast<long long>(changed), static_cast<long long>(left_out));
+  EXPECT_GT(frames, 5000);
+  EXPECT_GT(changed, 1000);
+  EXPECT_GT(left_out, 0);
+}
+
 TEST(FootPlanReal, PlantedFootStaysOverEachContact) {
   for (const char* rig : {kCesium, kRobot}) {
     Planted p;
