@@ -14,10 +14,11 @@ bool InSubtree(const Skeleton& s, int node, int root) {
   return false;
 }
 
-// Lowest height along `up` of the foot's vertices for world poses `world` (the lowest-vertex
-// search of src/skinned_mesh.h: only the vertices that can be lowest are skinned).
-double LowestOfFoot(const FootGround& g, const GroundedFoot& foot, const std::vector<Transform>& world) {
-  return LowestSkinnedHeight(*g.mesh, foot.search, world, g.up);
+// Whether the foot's vertices reach below the allowed height for world poses `world` (the
+// threshold query of src/skinned_mesh.h: it stops at the first vertex below, and groups that
+// cannot reach below are never skinned). The grounding needs only this answer.
+bool FootBelow(const FootGround& g, const GroundedFoot& foot, const std::vector<Transform>& world) {
+  return SkinnedBelow(*g.mesh, foot.search, world, g.up, g.lowest_allowed);
 }
 
 // The foot's world rotation made flat: its rest world rotation turned about `up` by the
@@ -72,6 +73,44 @@ std::vector<int> VerticesUnder(const SkinnedMesh& mesh, const Skeleton& s, const
   return out;
 }
 
+// FootGround::posed for `g` (every other member filled); empty when the mesh was skinned
+// for another joint count (the searches then fall back to the reference, which reads every
+// joint's row).
+std::vector<int> PosedNodes(const FootGround& g, const Skeleton& s) {
+  if (g.mesh->joint_from_bind.size() != static_cast<size_t>(s.size())) return {};
+  std::vector<bool> read(s.size(), false);
+  auto mark = [&](int j) {
+    if (j >= 0 && j < s.size()) read[j] = true;
+  };
+  for (const GroundedFoot& foot : g.feet) {
+    for (int j : foot.search.joints) mark(j);
+    mark(s.parents[foot.node]);
+    for (int j : foot.subtree) mark(j);
+  }
+  if (!g.lifted.empty()) {
+    for (int j : g.legs.joints) mark(j);
+  }
+  for (int j = s.size() - 1; j >= 0; --j) {  // children after parents: one pass from the end
+    if (read[j] && s.parents[j] != kNoParent) read[s.parents[j]] = true;
+  }
+  std::vector<int> out;
+  for (int j = 0; j < s.size(); ++j) {
+    if (read[j]) out.push_back(j);
+  }
+  return out;
+}
+
+// world_from_joint of the nodes in `posed` (index order), as LocalToWorld computes them; the
+// other entries are left as they were and never read.
+void PoseNodes(const Skeleton& s, const std::vector<Transform>& local, const std::vector<int>& posed,
+               std::vector<Transform>* world) {
+  world->resize(s.size());
+  for (int j : posed) {
+    const int p = s.parents[j];
+    (*world)[j] = p == kNoParent ? local[j] : (*world)[p] * local[j];
+  }
+}
+
 }  // namespace
 
 std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, std::shared_ptr<const SkinnedMesh> mesh,
@@ -104,15 +143,20 @@ std::shared_ptr<const FootGround> PrepareFootGround(const Skeleton& skeleton, st
     g->legs = PrepareLowestVertexSearch(*mesh, &g->leg_vertices);
   }
   if (g->feet.empty() && g->lifted.empty()) return nullptr;
+  g->posed = PosedNodes(*g, skeleton);
   return g;
 }
 
 void GroundFeet(const FootGround& g, const Skeleton& skeleton, std::vector<Transform>* local, double* lift_out) {
   if (lift_out) *lift_out = 0.0;
-  std::vector<Transform> world;
-  LocalToWorld(skeleton, *local, &world);
+  thread_local std::vector<Transform> world;
+  if (g.posed.empty()) {
+    LocalToWorld(skeleton, *local, &world);
+  } else {
+    PoseNodes(skeleton, *local, g.posed, &world);
+  }
   for (const GroundedFoot& foot : g.feet) {
-    if (LowestOfFoot(g, foot, world) >= g.lowest_allowed) continue;
+    if (!FootBelow(g, foot, world)) continue;
     const int parent = skeleton.parents[foot.node];
     const Quat parent_world = parent == kNoParent ? Quat::Identity() : world[parent].rotation;
     const Quat now = world[foot.node].rotation;
@@ -127,14 +171,15 @@ void GroundFeet(const FootGround& g, const Skeleton& skeleton, std::vector<Trans
     };
     // The smallest t that lifts the foot's vertices to the allowed height (bisection; the
     // lowest point rises as the foot turns flat), else flat.
-    std::vector<Transform> trial = world;
+    thread_local std::vector<Transform> trial;  // no allocation per frame
+    trial = world;
     double lo = 0.0, hi = 1.0;
     pose(hi, &trial);
-    if (LowestOfFoot(g, foot, trial) >= g.lowest_allowed) {
+    if (!FootBelow(g, foot, trial)) {
       for (int it = 0; it < 12; ++it) {
         const double mid = 0.5 * (lo + hi);
         pose(mid, &trial);
-        (LowestOfFoot(g, foot, trial) >= g.lowest_allowed ? hi : lo) = mid;
+        (FootBelow(g, foot, trial) ? lo : hi) = mid;
       }
     }
     pose(hi, &world);
@@ -142,7 +187,8 @@ void GroundFeet(const FootGround& g, const Skeleton& skeleton, std::vector<Trans
   }
   if (g.lifted.empty()) return;
   // `world` holds the turned feet: the legs' lowest vertex as the output has it.
-  const double lowest = LowestSkinnedHeight(*g.mesh, g.legs, world, g.up);
+  // Exact only when below the allowed height, the one case it is used in.
+  const double lowest = LowestSkinnedHeightBelow(*g.mesh, g.legs, world, g.up, g.lowest_allowed);
   if (!(lowest < g.lowest_allowed)) return;  // also NaN: nothing measurable to lift
   const double lift = g.lowest_allowed - lowest;
   const Vec3 offset_world = lift * g.up;
