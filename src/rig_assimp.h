@@ -1,6 +1,9 @@
 // Target rigs read through Assimp: .fbx (binary and ASCII), .dae, .x and the other skinned
 // formats Debian's Assimp 5.2 reads (IsAssimpRigPath). Assimp's headers stay in
-// rig_assimp.cpp (and the exporter in tools/app/output_assimp.cpp).
+// src/assimp/ and tools/app/assimp/ (the module's sources).
+//
+// Assimp itself is loaded only by a command that reads such a rig: the reader lives in the
+// module libbvhfit_assimp.so (src/assimp/, src/module.h), behind LoadAssimpRig.
 //
 // Reading: the file's bytes are read through src/io.h (regular files, bounded) and given
 // to Assimp from memory; any other file an importer asks for (an .md5anim, a texture) is
@@ -25,23 +28,29 @@
 // matrix kept in Rig::gltf_rest_world_matrix.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
+#include "src/module.h"
 #include "src/rig.h"
-
-struct aiScene;
 
 namespace bvhfit {
 
 // True for the extensions routed to Assimp (any case).
 bool IsAssimpRigPath(const std::string& path);
 
+// Loads libbvhfit_assimp.so on first use (src/module.h) and reads the rig there; a module
+// that cannot be loaded is an error naming `path`, the module paths and dlerror()'s reasons.
 Status LoadAssimpRig(const std::string& path, const RigLoadOptions& options, Rig* out);
 
-// The scene of an Assimp rig, read as LoadAssimpRig reads it (same checks, same import
-// settings, so node names and transforms match the Rig). The caller owns *scene
-// (`delete`); *world_from_file gets the unit/up-axis matrix LoadAssimpRig applied at the
-// root (column-major 4x4).
-Status ReadAssimpRigScene(const std::string& path, aiScene** scene, Eigen::Matrix4d* world_from_file);
+// The rig reader's side of libbvhfit_assimp.so (factory kAssimpRigFactory). The scene itself
+// (src/assimp/rig_assimp_import.h ReadAssimpRigScene) never leaves the module: the writer
+// that needs it (tools/app/output_assimp.h) lives there too.
+struct AssimpRigModule {
+  ModuleAbi abi;
+  Status (*load_rig)(const std::string& path, const RigLoadOptions& options, Rig* out);
+};
+constexpr const char* kAssimpModuleFile = "libbvhfit_assimp.so";
+constexpr const char* kAssimpRigFactory = "bvhfit_assimp_rig_module";
 
 }  // namespace bvhfit

@@ -30,7 +30,7 @@ foreach(source ${BVHFIT_TEST_SOURCES})
     target_link_libraries(${name} PRIVATE assimp::assimp)
     target_compile_definitions(${name} PRIVATE BVHFIT_HAVE_ASSIMP=1)
   endif()
-  add_dependencies(${name} bvhfit)
+  add_dependencies(${name} bvhfit bvhfit_modules)
   if(name MATCHES "^(client_vrma|vrma_output)_test$" AND TARGET bvhfit-gen)  # they make avatars with bvhfit-gen vrm
     add_dependencies(${name} bvhfit-gen)
   endif()

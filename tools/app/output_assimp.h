@@ -19,7 +19,9 @@
 #include <string>
 
 #include "cfg/apply.h"
+#include "src/module.h"
 #include "src/rig.h"
+#include "src/rig_assimp.h"  // kAssimpModuleFile
 #include "src/status.h"
 
 namespace bvhfit::app {
@@ -28,6 +30,8 @@ namespace bvhfit::app {
 bool IsAssimpOutputPath(const std::string& path);
 
 // Needs an Assimp rig (rig.format "assimp"). Errors name the output; nothing is written.
+// Assimp runs in libbvhfit_assimp.so (src/module.h), loaded on the first call; the
+// checks above come first, so a glTF rig's refusal never loads it.
 Status WriteAssimpMotion(const std::string& out_path, const Rig& rig, const TargetMotion& motion,
                          const std::string& animation_name);
 
@@ -35,5 +39,14 @@ Status WriteAssimpMotion(const std::string& out_path, const Rig& rig, const Targ
 // children (and the top level). Rewrites `fbx` with them, end offsets recomputed; a file
 // that has them already comes back unchanged. Errors say where the structure is broken.
 Status RepairFbxNullRecords(const std::string& fbx, std::string* out);
+
+// The writer's side of libbvhfit_assimp.so (factory kAssimpOutputFactory):
+// tools/app/assimp/output_assimp_export.h's ExportAssimpMotion.
+struct AssimpOutputModule {
+  ModuleAbi abi;
+  Status (*export_motion)(const std::string& out_path, const char* exporter_name, const Rig& rig,
+                          const TargetMotion& motion, const std::string& animation_name, std::string* bytes);
+};
+constexpr const char* kAssimpOutputFactory = "bvhfit_assimp_output_module";
 
 }  // namespace bvhfit::app

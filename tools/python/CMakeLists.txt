@@ -33,4 +33,5 @@ set(BVHFIT_PYTHON_DIR ${CMAKE_BINARY_DIR}/python CACHE INTERNAL "")
 # pybind11 only in this translation unit.
 pybind11_add_module(bvhfit_python MODULE bvhfit_module.cpp)
 target_link_libraries(bvhfit_python PRIVATE bvhfit_lib)
+add_dependencies(bvhfit_python bvhfit_modules)  # found from build/python in ../lib (src/module.h)
 set_target_properties(bvhfit_python PROPERTIES OUTPUT_NAME bvhfit LIBRARY_OUTPUT_DIRECTORY ${BVHFIT_PYTHON_DIR})

@@ -1,4 +1,5 @@
-// Shared between the PNG and GIF drawers of tools/render; not a public header.
+// Shared between the PNG and GIF drawers of libbvhfit_draw.so (tools/render/draw/); not a
+// public header, and nothing outside the module includes it (it includes Cairo).
 #pragma once
 
 #include <cairo.h>
@@ -82,5 +83,11 @@ std::vector<Eigen::Vector2d> DrawSkeletonCell(cairo_t* cr, const Prepared& prepa
                                               double x0, double y0, double x1, double y1, double scale);
 void DrawLegend(cairo_t* cr, double x_right, double baseline, double font, double grid_spacing);
 std::string ErrorText(double error_deg);
+
+// What render.h's RenderPngToBytes and RenderGifToBytes do, with Cairo linked in.
+Status DrawPngToBytes(const Scene& scene, const RenderOptions& options, std::string* png_bytes,
+                      DrawnGeometry* geometry);
+Status DrawGifToBytes(const Scene& scene, const RenderOptions& options, std::string* gif_bytes,
+                      DrawnGeometry* geometry);
 
 }  // namespace bvhfit::render::internal

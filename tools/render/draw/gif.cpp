@@ -20,7 +20,7 @@
 
 #include "tools/render/render.h"
 #include "tools/render/mesh.h"
-#include "tools/render/render_internal.h"
+#include "tools/render/draw/draw_internal.h"
 
 namespace bvhfit::render {
 namespace {
@@ -256,8 +256,8 @@ Status PutGifFrames(GifFileType* gif, cairo_t* cr, cairo_surface_t* surface, con
 
 }  // namespace
 
-Status RenderGifToBytes(const Scene& scene, const RenderOptions& options, std::string* gif_bytes,
-                        DrawnGeometry* geometry) {
+Status internal::DrawGifToBytes(const Scene& scene, const RenderOptions& options, std::string* gif_bytes,
+                                DrawnGeometry* geometry) {
   if (Status s = ValidateScene(scene); !s.ok()) return s;
   const int panels = static_cast<int>(scene.tracks.size());
   const int width = options.width_px > 0 ? options.width_px : (panels == 2 ? 720 : 400);
