@@ -15,11 +15,17 @@ constexpr size_t kMaxPath = 1024;
 
 enum SlotState : int { kFree = 0, kFilling = 1, kLive = 2, kClaimed = 3 };
 
+// Zero-initialised members make Slot's constructor constexpr, so the 256 KiB table is
+// constant-initialised into .bss: untouched until a file is registered. (With `path` left
+// uninitialised it was built by a dynamic initialiser at start-up, writing every slot's
+// state: 65 page faults, 15% of `bvhfit --version`'s, issue 16.)
 struct Slot {
   std::atomic<int> state{kFree};
-  char path[kMaxPath];
+  char path[kMaxPath] = {};
 };
 Slot g_slots[kSlots];
+// Fails to compile if Slot ever needs a dynamic initialiser again (C++17 has no constinit).
+[[maybe_unused]] constexpr Slot kConstantInitialised{};
 
 void OnFatalSignal(int signal_number) {
   RemoveRegisteredTempFiles();
