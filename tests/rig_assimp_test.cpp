@@ -181,6 +181,18 @@ void ExpectSameSkeleton(const Rig& gltf, const Rig& other, double scale, const M
   EXPECT_GE(skin_joints, gltf.skeleton.size() - 2);
 }
 
+// Assimp is in libbvhfit_assimp.so (src/module.h): the CLI maps it, and the module, only
+// for a command that reads an Assimp rig (tests/modules_test.cpp: the others never do).
+TEST_F(AssimpRig, TheCliMapsAssimpThroughItsModuleForAnAssimpRig) {
+  ::setenv("BVHFIT_DEBUG_LOADED_LIBRARIES", "1", 1);
+  const testing::CliResult r = RunCli({"info", rigs_->dae});
+  ::unsetenv("BVHFIT_DEBUG_LOADED_LIBRARIES");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("/libbvhfit_assimp.so\n"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("/libassimp.so"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("/libcairo"), std::string::npos) << r.err;
+}
+
 TEST_F(AssimpRig, ColladaGivesTheGltfSkeletonTurnedZUp) {
   const Rig gltf = Load(rigs_->gltf);
   const Rig dae = Load(rigs_->dae);

@@ -1,0 +1,193 @@
+// The optional modules (src/module.h): a command that reads and writes only BVH/glTF/GLB
+// never maps Assimp or Cairo, a command that draws loads the drawing module, and a module
+// that is missing or does not fit is a clear error (exit 2, no output), never a crash.
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "src/module.h"
+#include "src/rig_assimp.h"
+#include "tests/test_util.h"
+#include "tools/render/draw_module.h"
+
+namespace bvhfit {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Sets an environment variable for the life of the object (RunCli's child inherits it).
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, const std::string& value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old, had_ = true;
+    ::setenv(name, value.c_str(), 1);
+  }
+  ~ScopedEnv() {
+    if (had_) ::setenv(name_, old_.c_str(), 1);
+    else ::unsetenv(name_);
+  }
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  const char* name_;
+  std::string old_;
+  bool had_ = false;
+};
+
+struct LoadedRun {
+  testing::CliResult result;
+  std::vector<std::string> objects;  // the shared objects the CLI had mapped at exit
+};
+
+// Runs the CLI with BVHFIT_DEBUG_LOADED_LIBRARIES, which lists what it mapped on stderr.
+LoadedRun RunListingLibraries(const std::vector<std::string>& args) {
+  ScopedEnv debug("BVHFIT_DEBUG_LOADED_LIBRARIES", "1");
+  LoadedRun run;
+  run.result = testing::RunCli(args);
+  const std::string marker = "loaded: ";
+  size_t at = 0;
+  while ((at = run.result.err.find(marker, at)) != std::string::npos) {
+    const size_t end = run.result.err.find('\n', at);
+    run.objects.push_back(run.result.err.substr(at + marker.size(), end - at - marker.size()));
+    at = end;
+  }
+  return run;
+}
+
+bool Maps(const LoadedRun& run, const std::string& library) {
+  for (const std::string& path : run.objects) {
+    if (fs::path(path).filename().string().rfind(library, 0) == 0) return true;
+  }
+  return false;
+}
+
+// The libraries only the modules may bring in.
+const char* const kOptionalLibraries[] = {"libassimp", "libcairo", "libgif", "libX11", "libfontconfig", "libdraco",
+                                          "libbvhfit_assimp", "libbvhfit_draw"};
+
+void ExpectNoOptionalLibrary(const LoadedRun& run) {
+  // The list is real: the C++ runtime every run maps is in it.
+  ASSERT_TRUE(Maps(run, "libstdc++")) << run.result.err;
+  for (const char* library : kOptionalLibraries) EXPECT_FALSE(Maps(run, library)) << library << "\n" << run.result.err;
+}
+
+TEST(Modules, VersionMapsNeitherAssimpNorCairo) {
+  const LoadedRun run = RunListingLibraries({"--version"});
+  ASSERT_EQ(run.result.exit_code, 0) << run.result.err;
+  ExpectNoOptionalLibrary(run);
+}
+
+TEST(Modules, BvhOntoGltfRetargetToGlbBvhAndDsqMapsNeither) {
+  testing::TempDir dir;
+  const std::string walk = testing::SourcePath("datasets/walk_cmu31.bvh");
+  const std::string rig = testing::SourcePath("datasets/demo_rig.gltf");
+  for (const char* ext : {".glb", ".bvh", ".gltf", ".dsq"}) {
+    SCOPED_TRACE(ext);
+    const std::string out = dir.File(std::string("walk") + ext);
+    const LoadedRun run = RunListingLibraries({"retarget", walk, rig, "-o", out});
+    ASSERT_EQ(run.result.exit_code, 0) << run.result.err;
+    ASSERT_TRUE(testing::FileExists(out));
+    ExpectNoOptionalLibrary(run);
+  }
+}
+
+TEST(Modules, RenderLoadsTheDrawingModuleAndNotAssimp) {
+  testing::TempDir dir;
+  const std::string walk = testing::SourcePath("datasets/walk_cmu31.bvh");
+  const std::string png = dir.File("walk.png");
+  const LoadedRun run = RunListingLibraries({"render", walk, "-o", png});
+  ASSERT_EQ(run.result.exit_code, 0) << run.result.err;
+  ASSERT_TRUE(testing::FileExists(png));
+  EXPECT_TRUE(Maps(run, "libbvhfit_draw.so")) << run.result.err;
+  EXPECT_TRUE(Maps(run, "libcairo")) << run.result.err;
+  EXPECT_FALSE(Maps(run, "libassimp")) << run.result.err;
+  EXPECT_FALSE(Maps(run, "libbvhfit_assimp")) << run.result.err;
+}
+
+// BVHFIT_MODULE_DIR names the only folder searched: an empty one has no module.
+TEST(Modules, MissingDrawingModuleIsAClearErrorAndWritesNothing) {
+  testing::TempDir dir;
+  const std::string empty = dir.File("no_modules");
+  fs::create_directory(empty);
+  ScopedEnv modules("BVHFIT_MODULE_DIR", empty);
+  const std::string png = dir.File("walk.png");
+  const testing::CliResult r = testing::RunCli({"render", testing::SourcePath("datasets/walk_cmu31.bvh"), "-o", png});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find(empty + "/libbvhfit_draw.so: cannot open shared object file"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("BVHFIT_MODULE_DIR"), std::string::npos) << r.err;
+  EXPECT_FALSE(testing::FileExists(png));
+  EXPECT_TRUE(fs::is_empty(empty));
+}
+
+TEST(Modules, MissingAssimpModuleIsAClearErrorNamingTheRig) {
+  testing::TempDir dir;
+  const std::string empty = dir.File("no_modules");
+  fs::create_directory(empty);
+  const std::string dae = dir.File("rig.dae");
+  testing::WriteFile(dae, "<COLLADA/>");  // never read: the module is looked for first
+  ScopedEnv modules("BVHFIT_MODULE_DIR", empty);
+  const std::string out = dir.File("walk.bvh");
+  const testing::CliResult r =
+      testing::RunCli({"retarget", testing::SourcePath("datasets/walk_cmu31.bvh"), dae, "-o", out});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find(dae + ": reading this rig through Assimp needs the module libbvhfit_assimp.so"),
+            std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(empty + "/libbvhfit_assimp.so: cannot open shared object file"), std::string::npos) << r.err;
+  EXPECT_FALSE(testing::FileExists(out));
+}
+
+// The module folder the build puts beside build/bin (where this test runs from).
+std::string BuiltModule(const char* file) {
+  for (const std::string& d : ModuleSearchDirs()) {
+    if (testing::FileExists(d + "/" + file)) return d + "/" + file;
+  }
+  return std::string();
+}
+
+TEST(Modules, SearchStartsBesideTheExecutableAndItsLib) {
+  const std::vector<std::string> dirs = ModuleSearchDirs();
+  ASSERT_GE(dirs.size(), 2u);
+  const std::string exe = fs::read_symlink("/proc/self/exe").string();
+  EXPECT_EQ(dirs[0], fs::path(exe).parent_path().string());
+  EXPECT_EQ(dirs[1], fs::path(exe).parent_path().string() + "/../lib");
+  EXPECT_FALSE(BuiltModule(kAssimpModuleFile).empty()) << "the build puts the modules in build/lib";
+  EXPECT_FALSE(BuiltModule(render::kDrawModuleFile).empty());
+}
+
+TEST(Modules, AFileWithoutTheFactoryIsRefusedNamingIt) {
+  const std::string draw = BuiltModule(render::kDrawModuleFile);
+  ASSERT_FALSE(draw.empty());
+  testing::TempDir dir;
+  // Another module under a name of its own (the registry keeps what it loads by name).
+  fs::copy_file(draw, dir.File("libbvhfit_not_assimp.so"));
+  ScopedEnv modules("BVHFIT_MODULE_DIR", dir.path());
+  const void* table = nullptr;
+  const Status s = LoadModuleTable("libbvhfit_not_assimp.so", kAssimpRigFactory, sizeof(AssimpRigModule),
+                                   "reading x.fbx", &table);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(table, nullptr);
+  EXPECT_NE(s.message().find("reading x.fbx needs bvhfit_assimp_rig_module from the module " +
+                             dir.File("libbvhfit_not_assimp.so")),
+            std::string::npos) << s.message();
+}
+
+TEST(Modules, AModuleOfAnotherInterfaceIsRefused) {
+  const void* table = nullptr;
+  const Status s = LoadModuleTable(render::kDrawModuleFile, render::kDrawFactory, sizeof(render::DrawModule) + 8,
+                                   "drawing a PNG", &table);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(table, nullptr);
+  EXPECT_NE(s.message().find("was built for another bvhfit"), std::string::npos) << s.message();
+  // The right size loads it.
+  ASSERT_TRUE(LoadModuleTable(render::kDrawModuleFile, render::kDrawFactory, sizeof(render::DrawModule),
+                              "drawing a PNG", &table).ok());
+  EXPECT_NE(table, nullptr);
+}
+
+}  // namespace
+}  // namespace bvhfit
