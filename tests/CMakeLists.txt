@@ -26,6 +26,12 @@ foreach(source ${BVHFIT_TEST_SOURCES})
   if(name MATCHES "^(apply_gltf_output|solver_demo_rig|client_three|client_vrma|vrma_output|install)_test$")  # node modules; the build tree
     target_compile_definitions(${name} PRIVATE ${BVHFIT_TEST_PATHS})
   endif()
+  # Tests that decode pictures (tests/render_test_util.h) link Cairo and giflib themselves:
+  # bvhfit's libraries no longer do (they are in the module libbvhfit_draw.so).
+  file(READ ${source} test_text)
+  if(test_text MATCHES "render_test_util\\.h|<cairo")
+    target_link_libraries(${name} PRIVATE PkgConfig::CAIRO GIF::GIF)
+  endif()
   if(assimp_FOUND AND name MATCHES "^(apply_gltf|client_three|rig_assimp)")
     target_link_libraries(${name} PRIVATE assimp::assimp)
     target_compile_definitions(${name} PRIVATE BVHFIT_HAVE_ASSIMP=1)

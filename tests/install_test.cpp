@@ -97,6 +97,22 @@ TEST_F(InstallTest, InstallsLibrariesHeadersCliAndPackages) {
                   Quote(prefix_ + "/include") + " -"));
 }
 
+// The modules (src/module.h) are installed beside the static libraries, and the installed
+// CLI loads those, not the build tree's: it finds them from its own folder (P/bin/../lib).
+TEST_F(InstallTest, InstalledCliLoadsTheInstalledModules) {
+  for (const char* f : {"lib/libbvhfit_assimp.so", "lib/libbvhfit_draw.so"}) {
+    EXPECT_TRUE(FileExists(prefix_ + "/" + f)) << f;
+  }
+  const std::string png = dir_->File("installed.png");
+  int code = -1;
+  const std::string err = RunShell("BVHFIT_DEBUG_LOADED_LIBRARIES=1 " + Quote(prefix_ + "/bin/bvhfit") + " render " +
+                                       Quote(SourcePath("datasets/walk_cmu31.bvh")) + " -o " + Quote(png) + " 2>&1",
+                                   &code);
+  ASSERT_EQ(code, 0) << err;
+  EXPECT_TRUE(FileExists(png));
+  EXPECT_NE(err.find("loaded: " + prefix_ + "/bin/../lib/libbvhfit_draw.so\n"), std::string::npos) << err;
+}
+
 TEST_F(InstallTest, CMakeConsumerMatchesCli) {
   if (!FileExists(SharedDataset("bvh/assimp_cmu/01_01.bvh"))) GTEST_SKIP() << "no ../shared/datasets";
   const std::string build = dir_->File("consumer-cmake");
