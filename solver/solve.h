@@ -108,6 +108,12 @@ struct FitOptions {
 // parent's A on none), then refines all of them in one Ceres problem.
 Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& options, AlignmentFit* out);
 
+// Ceres runs in the module libbvhfit_ceres.so (solver/fit_ceres.h, src/module.h), loaded by
+// the first fit. This loads it now: a command that will solve calls it while it waits for
+// something else (retarget: while the rig is read on the other core), so the solve does not
+// wait for Ceres' 17 libraries. A failure is reported by the fit that needs the module.
+void PrefetchCeresModule();
+
 // Writes a rotation as two Torque Euler triples (degrees) that multiply to it:
 // M(first) * M(second) == rotation. `first_hint` (e.g. D^-1) is used as the first triple
 // when given and safe; no triple has |x| near 90 degrees (gimbal-singular). Values within

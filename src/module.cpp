@@ -6,6 +6,7 @@
 
 #include <cstdlib>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <system_error>
 
@@ -64,14 +65,34 @@ struct LoadedModule {
   void* handle = nullptr;
 };
 
-struct ModuleRegistry {
+// One per module file: its own lock, so loading one module (Ceres, prefetched on one
+// thread) never holds up another (Assimp, read on the other).
+struct ModuleSlot {
   std::mutex mutex;
-  std::map<std::string, LoadedModule> by_file;  // file name -> what dlopen gave
+  LoadedModule module;  // handle null until loaded
+};
+
+struct ModuleRegistry {
+  std::mutex mutex;  // guards the map only
+  std::map<std::string, std::unique_ptr<ModuleSlot>> by_file;
 };
 
 ModuleRegistry& Registry() {
   static ModuleRegistry registry;  // made on first use, so start-up pays nothing
   return registry;
+}
+
+ModuleSlot& SlotOf(const char* file_name) {
+  ModuleRegistry& registry = Registry();
+  std::lock_guard<std::mutex> lock(registry.mutex);
+  std::unique_ptr<ModuleSlot>& slot = registry.by_file[file_name];
+  if (!slot) slot = std::make_unique<ModuleSlot>();
+  return *slot;
+}
+
+const char* ModuleDirFromEnvironment() {
+  const char* env = std::getenv("BVHFIT_MODULE_DIR");
+  return env != nullptr && *env != '\0' ? env : nullptr;
 }
 
 // dlopen()s the first `file_name` found in the search folders; the error lists every try.
@@ -94,6 +115,19 @@ Status OpenModule(const char* file_name, const std::string& purpose, LoadedModul
     if (why.compare(0, path.size() + 2, path + ": ") == 0) why.erase(0, path.size() + 2);
     tried += fmt::format("\n  {}: {}", path, why);
   }
+  // Last, the dynamic loader's own search by file name: the RUNPATH of the program
+  // (find_package(bvhfit) and bvhfit.pc give consumers one to the installed libdir),
+  // LD_LIBRARY_PATH, the system folders. Not with BVHFIT_MODULE_DIR, which is exact.
+  if (!ModuleDirFromEnvironment()) {
+    if (void* handle = ::dlopen(file_name, RTLD_NOW | RTLD_LOCAL); handle != nullptr) {
+      out->path = file_name;
+      out->handle = handle;
+      return Status::Ok();
+    }
+    const char* error = ::dlerror();
+    tried += fmt::format("\n  {} (RUNPATH, LD_LIBRARY_PATH, system folders): {}", file_name,
+                         error != nullptr && *error != '\0' ? error : "dlopen failed");
+  }
   return Status::Error(fmt::format("{} needs the module {}, which could not be loaded (set BVHFIT_MODULE_DIR to the "
                                    "folder that holds it); tried:{}", purpose, file_name, tried));
 }
@@ -102,7 +136,7 @@ Status OpenModule(const char* file_name, const std::string& purpose, LoadedModul
 
 std::vector<std::string> ModuleSearchDirs() {
   std::vector<std::string> dirs;
-  if (const char* env = std::getenv("BVHFIT_MODULE_DIR"); env != nullptr && *env != '\0') {
+  if (const char* env = ModuleDirFromEnvironment()) {
     dirs.emplace_back(env);
     return dirs;
   }
@@ -115,15 +149,13 @@ std::vector<std::string> ModuleSearchDirs() {
 
 Status LoadModuleTable(const char* file_name, const char* factory_symbol, std::size_t expected_table_size,
                        const std::string& purpose, const void** table) {
-  ModuleRegistry& registry = Registry();
-  std::lock_guard<std::mutex> lock(registry.mutex);
-  auto it = registry.by_file.find(file_name);
-  if (it == registry.by_file.end()) {
-    LoadedModule module;
-    if (Status s = OpenModule(file_name, purpose, &module); !s) return s;
-    it = registry.by_file.emplace(file_name, module).first;
+  ModuleSlot& slot = SlotOf(file_name);
+  std::lock_guard<std::mutex> lock(slot.mutex);
+  if (slot.module.handle == nullptr) {
+    // A failure is not kept: the next call tries again (and reports it again).
+    if (Status s = OpenModule(file_name, purpose, &slot.module); !s) return s;
   }
-  const LoadedModule& module = it->second;
+  const LoadedModule& module = slot.module;
   ::dlerror();
   void* symbol = ::dlsym(module.handle, factory_symbol);
   if (symbol == nullptr) {

@@ -6,6 +6,8 @@
 //   libbvhfit_assimp.so  Assimp rigs (src/rig_assimp.h) and .dae/.fbx output
 //                        (tools/app/output_assimp.h)
 //   libbvhfit_draw.so    PNG/GIF pictures with Cairo and giflib (tools/render/render.h)
+//   libbvhfit_ceres.so   the Ceres fit (solver/fit_ceres.h) with Ceres' 17 libraries
+//                        (glog, SuiteSparse, LAPACK/BLAS, gfortran, OpenMP, ...)
 //
 // A module is a MODULE library built with the executables. It exports one extern "C"
 // factory per interface, returning a pointer to a static table of function pointers whose
@@ -19,8 +21,10 @@
 //      tree: build/bin and build/lib; an install: P/bin and P/lib, or P/<libdir>);
 //   3. the folder of the shared object this code is linked into (the Python module,
 //      build/python) and its ../lib;
-//   4. the libdir of the configured install prefix (a program linked against the
-//      installed static libraries).
+//   4. the libdir of the configured install prefix;
+//   5. the file name alone, the dynamic loader's search: the program's RUNPATH (a program
+//      linked against the installed static libraries through find_package(bvhfit) or
+//      bvhfit.pc gets one to the installed libdir), LD_LIBRARY_PATH, the system folders.
 // A module is loaded once per process and never unloaded (objects it made, such as a
 // Rig's mesh, keep pointing into it).
 #pragma once

@@ -100,7 +100,7 @@ TEST_F(InstallTest, InstallsLibrariesHeadersCliAndPackages) {
 // The modules (src/module.h) are installed beside the static libraries, and the installed
 // CLI loads those, not the build tree's: it finds them from its own folder (P/bin/../lib).
 TEST_F(InstallTest, InstalledCliLoadsTheInstalledModules) {
-  for (const char* f : {"lib/libbvhfit_assimp.so", "lib/libbvhfit_draw.so"}) {
+  for (const char* f : {"lib/libbvhfit_assimp.so", "lib/libbvhfit_draw.so", "lib/libbvhfit_ceres.so"}) {
     EXPECT_TRUE(FileExists(prefix_ + "/" + f)) << f;
   }
   const std::string png = dir_->File("installed.png");

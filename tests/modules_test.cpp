@@ -1,8 +1,10 @@
 // The optional modules (src/module.h): a command that reads and writes only BVH/glTF/GLB
-// never maps Assimp or Cairo, a command that draws loads the drawing module, and a module
-// that is missing or does not fit is a clear error (exit 2, no output), never a crash.
+// never maps Assimp or Cairo, one that does not solve never maps Ceres, a command that draws
+// loads the drawing module, and a module that is missing or does not fit is a clear error
+// (exit 2, no output), never a crash.
 #include <cstdlib>
 #include <filesystem>
+#include <iterator>
 #include <string>
 #include <utility>
 #include <vector>
@@ -66,23 +68,30 @@ bool Maps(const LoadedRun& run, const std::string& library) {
   return false;
 }
 
-// The libraries only the modules may bring in.
-const char* const kOptionalLibraries[] = {"libassimp", "libcairo", "libgif", "libX11", "libfontconfig", "libdraco",
-                                          "libbvhfit_assimp", "libbvhfit_draw"};
+// The libraries only the modules may bring in: Assimp's and Cairo's (with what they link),
+// and Ceres' (only a solve needs them).
+const char* const kAssimpAndCairo[] = {"libassimp", "libcairo", "libgif", "libX11", "libfontconfig", "libdraco",
+                                       "libbvhfit_assimp", "libbvhfit_draw"};
+const char* const kCeres[] = {"libbvhfit_ceres", "libceres", "libglog", "libcholmod", "liblapack", "libgfortran"};
 
-void ExpectNoOptionalLibrary(const LoadedRun& run) {
+void ExpectNone(const LoadedRun& run, const char* const* libraries, size_t count) {
   // The list is real: the C++ runtime every run maps is in it.
   ASSERT_TRUE(Maps(run, "libstdc++")) << run.result.err;
-  for (const char* library : kOptionalLibraries) EXPECT_FALSE(Maps(run, library)) << library << "\n" << run.result.err;
+  for (size_t i = 0; i < count; ++i) EXPECT_FALSE(Maps(run, libraries[i])) << libraries[i] << "\n" << run.result.err;
 }
+void ExpectNoOptionalLibrary(const LoadedRun& run) {
+  ExpectNone(run, kAssimpAndCairo, std::size(kAssimpAndCairo));
+}
+void ExpectNoCeres(const LoadedRun& run) { ExpectNone(run, kCeres, std::size(kCeres)); }
 
-TEST(Modules, VersionMapsNeitherAssimpNorCairo) {
+TEST(Modules, VersionMapsNoAssimpCairoOrCeres) {
   const LoadedRun run = RunListingLibraries({"--version"});
   ASSERT_EQ(run.result.exit_code, 0) << run.result.err;
   ExpectNoOptionalLibrary(run);
+  ExpectNoCeres(run);
 }
 
-TEST(Modules, BvhOntoGltfRetargetToGlbBvhAndDsqMapsNeither) {
+TEST(Modules, BvhOntoGltfRetargetMapsNoAssimpOrCairoAndSolvesInTheCeresModule) {
   testing::TempDir dir;
   const std::string walk = testing::SourcePath("datasets/walk_cmu31.bvh");
   const std::string rig = testing::SourcePath("datasets/demo_rig.gltf");
@@ -93,7 +102,42 @@ TEST(Modules, BvhOntoGltfRetargetToGlbBvhAndDsqMapsNeither) {
     ASSERT_EQ(run.result.exit_code, 0) << run.result.err;
     ASSERT_TRUE(testing::FileExists(out));
     ExpectNoOptionalLibrary(run);
+    EXPECT_TRUE(Maps(run, "libbvhfit_ceres.so")) << "the solve runs in the Ceres module\n" << run.result.err;
   }
+}
+
+// Reading, applying a cfg and writing need no solve, so no Ceres.
+TEST(Modules, InfoAndApplyMapNoCeres) {
+  testing::TempDir dir;
+  const std::string walk = testing::SourcePath("datasets/walk_cmu31.bvh");
+  const std::string rig = testing::SourcePath("datasets/demo_rig.gltf");
+  const std::string cfg = dir.File("walk.cfg");
+  ASSERT_EQ(testing::RunCli({"solve", walk, rig, "-o", cfg}).exit_code, 0);
+  LoadedRun run = RunListingLibraries({"info", rig});
+  ASSERT_EQ(run.result.exit_code, 0) << run.result.err;
+  ExpectNoCeres(run);
+  ExpectNoOptionalLibrary(run);
+  const std::string out = dir.File("walk.glb");
+  run = RunListingLibraries({"apply", walk, rig, "--cfg", cfg, "-o", out});
+  ASSERT_EQ(run.result.exit_code, 0) << run.result.err;
+  ASSERT_TRUE(testing::FileExists(out));
+  ExpectNoCeres(run);
+  ExpectNoOptionalLibrary(run);
+}
+
+TEST(Modules, MissingCeresModuleFailsTheSolveClearly) {
+  testing::TempDir dir;
+  const std::string empty = dir.File("no_modules");
+  fs::create_directory(empty);
+  ScopedEnv modules("BVHFIT_MODULE_DIR", empty);
+  const std::string out = dir.File("walk.glb");
+  const testing::CliResult r = testing::RunCli({"retarget", testing::SourcePath("datasets/walk_cmu31.bvh"),
+                                                testing::SourcePath("datasets/demo_rig.gltf"), "-o", out});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("fit: the solve needs the module libbvhfit_ceres.so"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(empty + "/libbvhfit_ceres.so: cannot open shared object file"), std::string::npos) << r.err;
+  EXPECT_FALSE(testing::FileExists(out));
+  EXPECT_FALSE(testing::FileExists(dir.File("walk.cfg")));
 }
 
 TEST(Modules, RenderLoadsTheDrawingModuleAndNotAssimp) {

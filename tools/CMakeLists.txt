@@ -5,9 +5,9 @@ file(GLOB BVHFIT_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/re
 add_library(bvhfit_render STATIC ${BVHFIT_RENDER_SOURCES})
 target_link_libraries(bvhfit_render PUBLIC bvhfit_core bvhfit_cfg PRIVATE fmt::fmt TinyGLTF::TinyGLTF)
 
-# The modules (src/module.h): Assimp (rigs and .dae/.fbx output) and Cairo/giflib (PNG/GIF)
-# live in shared objects the executables dlopen() on first use, so a command that needs
-# neither never maps them or their X11/fontconfig/draco/... dependencies. Each links its
+# The modules (src/module.h): Assimp (rigs and .dae/.fbx output), Cairo/giflib (PNG/GIF)
+# and Ceres (the solve) live in shared objects the executables dlopen() on first use, so a command that needs
+# none never maps them or their X11/fontconfig/draco/SuiteSparse/LAPACK/... dependencies. Each links its
 # own copy of the static libraries it calls, kept private (--exclude-libs), and exports
 # only its extern "C" factories. Built into build/lib, which src/module.cpp finds from
 # build/bin (executables, tests) and build/python (the Python module).
@@ -19,9 +19,12 @@ target_link_libraries(bvhfit_assimp PRIVATE bvhfit_cfg bvhfit_core assimp::assim
 add_library(bvhfit_draw MODULE ${CMAKE_CURRENT_SOURCE_DIR}/render/draw/draw.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/render/draw/gif.cpp ${CMAKE_CURRENT_SOURCE_DIR}/render/draw/draw_module.cpp)
 target_link_libraries(bvhfit_draw PRIVATE bvhfit_render bvhfit_core PkgConfig::CAIRO GIF::GIF fmt::fmt)
-set_target_properties(bvhfit_assimp bvhfit_draw PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${BVHFIT_MODULE_OUTPUT_DIR}
+add_library(bvhfit_ceres MODULE ${PROJECT_SOURCE_DIR}/solver/ceres/fit_ceres.cpp
+  ${PROJECT_SOURCE_DIR}/solver/ceres/ceres_module.cpp)
+target_link_libraries(bvhfit_ceres PRIVATE bvhfit_core Ceres::ceres)
+set_target_properties(bvhfit_assimp bvhfit_draw bvhfit_ceres PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${BVHFIT_MODULE_OUTPUT_DIR}
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
-foreach(module bvhfit_assimp bvhfit_draw)
+foreach(module bvhfit_assimp bvhfit_draw bvhfit_ceres)
   target_link_options(${module} PRIVATE -Wl,--exclude-libs,ALL -Wl,--as-needed
     -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/module_exports.map)
   set_property(TARGET ${module} APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/module_exports.map)
@@ -31,7 +34,7 @@ foreach(module bvhfit_assimp bvhfit_draw)
 endforeach()
 # Every target that runs bvhfit code depends on this, so the modules are always built.
 add_custom_target(bvhfit_modules)
-add_dependencies(bvhfit_modules bvhfit_assimp bvhfit_draw)
+add_dependencies(bvhfit_modules bvhfit_assimp bvhfit_draw bvhfit_ceres)
 
 # Everything the subcommands share (helpers for options, exit codes, JSON reports).
 file(GLOB BVHFIT_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
@@ -54,7 +57,7 @@ file(GLOB BVHFIT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ben
 find_package(assimp QUIET)
 if(assimp_FOUND AND BVHFIT_BENCH_SOURCES)
   add_executable(bvhfit-bench ${BVHFIT_BENCH_SOURCES})
-  target_link_libraries(bvhfit-bench PRIVATE bvhfit_app assimp::assimp fmt::fmt nlohmann_json::nlohmann_json)
+  target_link_libraries(bvhfit-bench PRIVATE bvhfit_app assimp::assimp Ceres::ceres fmt::fmt nlohmann_json::nlohmann_json)
   add_dependencies(bvhfit-bench bvhfit_modules)
   # `bench api` runs tools/python/bench_apply.py from the source tree.
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_api.cpp PROPERTIES

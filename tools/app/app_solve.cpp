@@ -118,6 +118,7 @@ Status LoadInputs(const SolveArgs& args, RawBvh* source, Rig* rig, MapOptions* m
     prepared->source_feet = FindSourceFeet(*source);
     prepared->source_feet_found = true;
   }
+  PrefetchCeresModule();  // while the rig is read: the solve then finds Ceres loaded (solver/solve.h)
   rig_reader.join();
   if (!source_status) return source_status;
   if (!rig_status) return rig_status;

@@ -19,7 +19,7 @@ install(TARGETS ${BVHFIT_STATIC_LIBS} bvhfit_lib EXPORT bvhfitTargets
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS bvhfit RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The modules bvhfit loads on first use (src/module.h finds them in ../<libdir> of the CLI).
-install(TARGETS bvhfit_assimp bvhfit_draw LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS bvhfit_assimp bvhfit_draw bvhfit_ceres LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/bvhfit DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
 set(BVHFIT_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/bvhfit)
