@@ -28,8 +28,10 @@ foreach(module bvhfit_assimp bvhfit_draw bvhfit_ceres)
   target_link_options(${module} PRIVATE -Wl,--exclude-libs,ALL -Wl,--as-needed
     -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/module_exports.map)
   set_property(TARGET ${module} APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/module_exports.map)
-  if(NOT BVHFIT_SANITIZE)
-    target_link_options(${module} PRIVATE -Wl,-z,defs)  # every symbol resolved when it is linked
+  # Every symbol resolved when it is linked; not with sanitizers (tools/fuzz too), whose
+  # runtime a shared object leaves to the executable.
+  if(NOT BVHFIT_SANITIZE AND NOT BVHFIT_FUZZ)
+    target_link_options(${module} PRIVATE -Wl,-z,defs)
   endif()
 endforeach()
 # Every target that runs bvhfit code depends on this, so the modules are always built.
