@@ -14,7 +14,6 @@
 #include "src/module.h"
 #include "tools/render/draw_module.h"
 
-
 namespace bvhfit::render {
 namespace {
 

@@ -1,6 +1,7 @@
 // Pictures of what a retarget did: a PNG contact sheet (one row per skeleton, N frames
 // across) and a looping GIF (the skeletons side by side), drawn with Cairo and encoded
-// with Cairo's PNG writer and giflib.
+// with Cairo's PNG writer and giflib. The drawing runs in the module libbvhfit_draw.so
+// (src/module.h, tools/render/draw/), loaded by the first picture.
 //
 // Two layers:
 //  - Drawing (Scene, RenderPng, RenderGif): skeletons plus per-frame world poses, already
