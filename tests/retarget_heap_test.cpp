@@ -1,5 +1,5 @@
 // retarget as a library call (issue 16): the heap policy that makes the command fast
-// (tools/app/app_solve.h PrepareHeapForRetarget: one arena, a 32 MiB mmap threshold, nothing
+// (tools/app/app_solve.h PrepareHeapForCommand: one arena, a 32 MiB mmap threshold, nothing
 // trimmed) belongs to the process that runs the command (RunRetarget), never to a caller of
 // app::Retarget. This binary holds only these tests, so nothing else in the process has
 // changed the heap before they look at it.
@@ -51,7 +51,7 @@ TEST(RetargetLibrary, WritesItsOutputsAndLeavesTheProcesssHeapSettingsAlone) {
   if (!kGlibcMalloc) GTEST_SKIP() << "the heap settings are glibc's; this build's allocator is the sanitizer's";
   // glibc maps a 30 MiB block on its own (its dynamic threshold rises only to the largest
   // mapped block freed, and this retarget frees none that large); after
-  // PrepareHeapForRetarget it would come from the heap.
+  // PrepareHeapForCommand it would come from the heap.
   EXPECT_TRUE(MappedOnItsOwn(size_t{30} << 20)) << "app::Retarget changed the process's mmap threshold";
 }
 

@@ -52,14 +52,15 @@ std::thread OnSecondCore(const std::string& what, std::function<Status()> work, 
 
 }  // namespace
 
-// The heap one retarget works in (issue 16). A first touch of a 4 KiB page costs about 10 us
-// on the VMs measured, and the command touched 40 MB that way: 10,000 faults, a third of its
-// CPU time. So: one heap for both cores (a second arena would fault in its own pages for what
+// The heap one retarget or batch works in (issue 16). A first touch of a 4 KiB page costs
+// about 10 us on the VMs measured, and retarget touched 40 MB that way: 10,000 faults, a
+// third of its CPU time; batch, whose clips differ in size, faulted in each clip's buffers
+// anew (18% of its CPU, measured with glibc's tunables). So: one heap for all workers (a second arena would fault in its own pages for what
 // the main one has free), big buffers from it rather than from fresh mmaps (each one faulted
 // anew), nothing given back to the kernel before exit, and the first 64 MiB of it advised
 // for transparent huge pages, one fault per 2 MiB where the kernel allows it (madvise mode;
 // with THP off it is plain 4 KiB pages). Outputs do not depend on any of it. Once per process.
-void PrepareHeapForRetarget() {
+void PrepareHeapForCommand() {
   static std::once_flag once;
   std::call_once(once, [] {
     constexpr size_t kMiB = size_t{1} << 20;
@@ -576,7 +577,7 @@ int RunRetarget(const SolveArgs& args) {
   // The process: the heap set up for this one job, and what the retarget made left to the
   // exit instead of being freed one allocation at a time (reachable from here, so no leak
   // checker reports it).
-  PrepareHeapForRetarget();
+  PrepareHeapForCommand();
   static auto* kept = new std::shared_ptr<RetargetKept>();
   if (Status s = Retarget(args, kept); !s) return ReportError(s);
   return kExitOk;

@@ -102,11 +102,11 @@ std::string SolveReportJson(const SolvedPair& solved);
 // OUT with its extension replaced by .cfg.
 std::string CfgPathBeside(const std::string& output);
 
-// The heap retarget works in (app_solve.cpp: one arena for both cores, big buffers kept for
-// reuse, the first 64 MiB advised for transparent huge pages): fewer page faults, the same
-// results. Once per process; `bvhfit-bench retarget` calls it too, so that its phases run as
-// the command's do.
-void PrepareHeapForRetarget();
+// The heap retarget and batch work in (app_solve.cpp: one arena for all threads, big buffers
+// kept for reuse, the first 64 MiB advised for transparent huge pages): fewer page faults, the
+// same results. Once per process, at a command's entry; `bvhfit-bench retarget` and `batch`
+// call it too, so that they run as the commands do.
+void PrepareHeapForCommand();
 
 // `bvhfit retarget` as a library call: load, map, solve, apply, write OUT and OUT.cfg (and
 // the report), print the summary. It leaves the process's heap settings alone.
@@ -116,7 +116,7 @@ struct RetargetKept;
 Status Retarget(const SolveArgs& args, std::shared_ptr<RetargetKept>* kept = nullptr);
 
 // Exit codes: 0 written, 2 bad input (nothing written). RunRetarget is the command's entry:
-// PrepareHeapForRetarget, then Retarget, whose results it keeps to the process's exit.
+// PrepareHeapForCommand, then Retarget, whose results it keeps to the process's exit.
 int RunSolve(const SolveArgs& args);
 int RunRetarget(const SolveArgs& args);
 

@@ -22,6 +22,7 @@
 
 #include <fmt/format.h>
 
+#include "tools/app/app_solve.h"
 #include "tools/app/batch.h"
 #include "tools/bench/bench.h"
 
@@ -81,6 +82,7 @@ double ProcessCpuSeconds() {
 }
 
 bool RunRound(app::BatchOptions options, const fs::path& out, Round* round) {
+  app::PrepareHeapForCommand();  // as the command's entry sets it (once per process)
   options.output_dir = out.string();
   app::BatchReport report;
   const auto start = std::chrono::steady_clock::now();

@@ -396,7 +396,7 @@ int BenchRetarget(const Args& args) {
   if (!TimeWholeCommands(bench, scratch, &empty, whole)) return 2;
   // The heap as the command sets it up (RunRetarget), so that page faults cost here what
   // they cost there.
-  app::PrepareHeapForRetarget();
+  app::PrepareHeapForCommand();
   RetargetWork work;
   RetargetPhases t;
   if (!TimeReads(bench, &work, &t) || !TimeMapAndSolve(bench, &work, &t) ||

@@ -109,6 +109,7 @@ int RunBatchCommand(BatchArgs& args) {
     return app::ReportError(Status::Error("--progress " + args.progress + ": expected auto, bar, lines or none"));
   }
   app::BatchReport report;
+  app::PrepareHeapForCommand();  // the command's process, not RunBatch's callers (DEVELOPERS.md)
   if (Status s = app::RunBatch(args.options, &report); !s) return app::ReportError(s);
   const std::string summary = app::FormatBatchSummary(report);
   std::fwrite(summary.data(), 1, summary.size(), stdout);
