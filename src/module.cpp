@@ -59,6 +59,30 @@ void AddBinDir(const std::string& object_path, std::vector<std::string>* dirs) {
   AddDir(dir + "/../" BVHFIT_INSTALL_LIBDIR, dirs);
 }
 
+// The folders the dynamic loader searches for the program's own libraries (its RUNPATH or
+// RPATH first, then LD_LIBRARY_PATH and the system's), asked of the loader. dlopen() by file
+// name alone uses the RUNPATH only of the object that calls it, and a sanitizer's dlopen
+// interceptor makes that call its own: so the folders are tried by full path.
+void AddProgramLibraryPath(std::vector<std::string>* dirs) {
+  void* program = ::dlopen(nullptr, RTLD_LAZY | RTLD_NOLOAD);
+  if (program == nullptr) return;
+  Dl_serinfo size{};
+  if (::dlinfo(program, RTLD_DI_SERINFOSIZE, &size) == 0 && size.dls_size >= sizeof(Dl_serinfo)) {
+    std::unique_ptr<Dl_serinfo, void (*)(void*)> info(static_cast<Dl_serinfo*>(std::malloc(size.dls_size)), std::free);
+    if (info) {
+      info->dls_size = size.dls_size;
+      info->dls_cnt = size.dls_cnt;
+      if (::dlinfo(program, RTLD_DI_SERINFO, info.get()) == 0) {
+        for (unsigned i = 0; i < info->dls_cnt; ++i) {
+          const char* dir = info->dls_serpath[i].dls_name;
+          if (dir != nullptr && dir[0] == '/') AddDir(dir, dirs);
+        }
+      }
+    }
+  }
+  ::dlclose(program);
+}
+
 struct LoadedModule {
   std::string path;
   void* handle = nullptr;
@@ -143,6 +167,7 @@ std::vector<std::string> ModuleSearchDirs() {
   AddBinDir(ThisObjectPath(), &dirs);
   // A program linked against the installed static libraries, wherever it sits.
   if (*BVHFIT_INSTALL_FULL_LIBDIR != '\0') AddDir(BVHFIT_INSTALL_FULL_LIBDIR, &dirs);
+  AddProgramLibraryPath(&dirs);
   return dirs;
 }
 

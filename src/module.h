@@ -22,9 +22,13 @@
 //   3. the folder of the shared object this code is linked into (the Python module,
 //      build/python) and its ../lib;
 //   4. the libdir of the configured install prefix;
-//   5. the file name alone, the dynamic loader's search: the program's RUNPATH (a program
-//      linked against the installed static libraries through find_package(bvhfit) or
-//      bvhfit.pc gets one to the installed libdir), LD_LIBRARY_PATH, the system folders.
+//   5. the folders the dynamic loader searches for the program's own libraries, asked of it
+//      (dlinfo): the program's RUNPATH (a program linked against the installed static
+//      libraries through find_package(bvhfit) or bvhfit.pc gets one to the installed
+//      libdir), LD_LIBRARY_PATH, the system folders; each tried by full path, because a
+//      dlopen() by file name uses the RUNPATH of its caller only, and a sanitizer's
+//      interceptor is then the caller;
+//   6. the file name alone, the dynamic loader's own search.
 // A module is loaded once per process and never unloaded (objects it made, such as a
 // Rig's mesh, keep pointing into it).
 #pragma once
