@@ -25,6 +25,19 @@ const char* const kRigs[] = {"gltf/quaternius_cc0/RobotExpressive_robot.glb", "g
                              "gltf/raylib_cc0/girl.glb", "gltf/khronos_cesium/CesiumMan_embedded.gltf",
                              "gltf/khronos_cesium/RiggedFigure.glb"};
 
+// `clip` solved onto `rig` and applied with the solve's C and scale alone.
+void SolveAndApply(const char* clip, const char* rig, const std::string& source_pose, app::SolvedPair* solved,
+                   ApplyOptions* apply, TargetMotion* motion) {
+  app::SolveArgs args;
+  args.source = SharedDataset(clip);
+  args.target = SharedDataset(rig);
+  args.source_pose = source_pose;
+  ASSERT_TRUE(app::LoadAndSolve(args, solved).ok());
+  apply->target_from_source_axes = solved->options.target_from_source_axes;
+  apply->scale = solved->options.scale;
+  ASSERT_TRUE(ApplyCfg(solved->source, solved->rig, solved->cfg, *apply, motion).ok());
+}
+
 TEST(BatchGlbWriter, RigJsonSerialisedOnceWritesTheBytesOfTheWholeModel) {
   TempDir dir;
   int compared = 0;
@@ -34,17 +47,10 @@ TEST(BatchGlbWriter, RigJsonSerialisedOnceWritesTheBytesOfTheWholeModel) {
     // with another length and maybe other animated nodes.
     for (const char* clip : {testing::data::kCmu, testing::data::kBandaiWalk, testing::data::kDaz}) {
       SCOPED_TRACE(std::string(rig) + " " + clip);
-      app::SolveArgs args;
-      args.source = SharedDataset(clip);
-      args.target = SharedDataset(rig);
-      args.source_pose = "auto";
       app::SolvedPair solved;
-      ASSERT_TRUE(app::LoadAndSolve(args, &solved).ok());
       ApplyOptions apply;
-      apply.target_from_source_axes = solved.options.target_from_source_axes;
-      apply.scale = solved.options.scale;
       TargetMotion motion;
-      ASSERT_TRUE(ApplyCfg(solved.source, solved.rig, solved.cfg, apply, &motion).ok());
+      ASSERT_NO_FATAL_FAILURE(SolveAndApply(clip, rig, "auto", &solved, &apply, &motion));
       app::OutputOptions fast, plain;
       plain.reuse_rig_json = false;
       const std::string fast_path = dir.File("fast.glb"), plain_path = dir.File("plain.glb");
@@ -75,16 +81,10 @@ TEST(BatchGlbWriter, TheRigJsonPreparedAheadIsTheOneTheWriterTakes) {
   int prepared_rigs = 0;
   for (const char* rig : kRigs) {
     SCOPED_TRACE(rig);
-    app::SolveArgs args;
-    args.source = SharedDataset(testing::data::kCmu);
-    args.target = SharedDataset(rig);
     app::SolvedPair solved;
-    ASSERT_TRUE(app::LoadAndSolve(args, &solved).ok());
     ApplyOptions apply;
-    apply.target_from_source_axes = solved.options.target_from_source_axes;
-    apply.scale = solved.options.scale;
     TargetMotion motion;
-    ASSERT_TRUE(ApplyCfg(solved.source, solved.rig, solved.cfg, apply, &motion).ok());
+    ASSERT_NO_FATAL_FAILURE(SolveAndApply(testing::data::kCmu, rig, "rest", &solved, &apply, &motion));
     const std::int64_t before_prepare = app::GlbRigJsonsMade();
     app::PrepareGlbOutput(solved.rig);
     const std::int64_t after_prepare = app::GlbRigJsonsMade();

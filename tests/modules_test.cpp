@@ -41,6 +41,18 @@ class ScopedEnv {
   bool had_ = false;
 };
 
+// A scratch folder, and BVHFIT_MODULE_DIR pointed at an empty folder inside it for the
+// object's life: the one folder searched holds no module.
+struct WithoutModules {
+  testing::TempDir dir;
+  std::string empty = MakeEmpty(dir.File("no_modules"));
+  ScopedEnv env{"BVHFIT_MODULE_DIR", empty};
+  static std::string MakeEmpty(const std::string& path) {
+    fs::create_directory(path);
+    return path;
+  }
+};
+
 struct LoadedRun {
   testing::CliResult result;
   std::vector<std::string> objects;  // the shared objects the CLI had mapped at exit
@@ -126,10 +138,9 @@ TEST(Modules, InfoAndApplyMapNoCeres) {
 }
 
 TEST(Modules, MissingCeresModuleFailsTheSolveClearly) {
-  testing::TempDir dir;
-  const std::string empty = dir.File("no_modules");
-  fs::create_directory(empty);
-  ScopedEnv modules("BVHFIT_MODULE_DIR", empty);
+  WithoutModules none;
+  testing::TempDir& dir = none.dir;
+  const std::string& empty = none.empty;
   const std::string out = dir.File("walk.glb");
   const testing::CliResult r = testing::RunCli({"retarget", testing::SourcePath("datasets/walk_cmu31.bvh"),
                                                 testing::SourcePath("datasets/demo_rig.gltf"), "-o", out});
@@ -155,10 +166,9 @@ TEST(Modules, RenderLoadsTheDrawingModuleAndNotAssimp) {
 
 // BVHFIT_MODULE_DIR names the only folder searched: an empty one has no module.
 TEST(Modules, MissingDrawingModuleIsAClearErrorAndWritesNothing) {
-  testing::TempDir dir;
-  const std::string empty = dir.File("no_modules");
-  fs::create_directory(empty);
-  ScopedEnv modules("BVHFIT_MODULE_DIR", empty);
+  WithoutModules none;
+  testing::TempDir& dir = none.dir;
+  const std::string& empty = none.empty;
   const std::string png = dir.File("walk.png");
   const testing::CliResult r = testing::RunCli({"render", testing::SourcePath("datasets/walk_cmu31.bvh"), "-o", png});
   EXPECT_EQ(r.exit_code, 2) << r.err;
@@ -169,12 +179,11 @@ TEST(Modules, MissingDrawingModuleIsAClearErrorAndWritesNothing) {
 }
 
 TEST(Modules, MissingAssimpModuleIsAClearErrorNamingTheRig) {
-  testing::TempDir dir;
-  const std::string empty = dir.File("no_modules");
-  fs::create_directory(empty);
+  WithoutModules none;
+  testing::TempDir& dir = none.dir;
+  const std::string& empty = none.empty;
   const std::string dae = dir.File("rig.dae");
   testing::WriteFile(dae, "<COLLADA/>");  // never read: the module is looked for first
-  ScopedEnv modules("BVHFIT_MODULE_DIR", empty);
   const std::string out = dir.File("walk.bvh");
   const testing::CliResult r =
       testing::RunCli({"retarget", testing::SourcePath("datasets/walk_cmu31.bvh"), dae, "-o", out});
