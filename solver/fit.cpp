@@ -64,13 +64,11 @@ bool DirectionsAreFinite(const AlignmentNode& node) {
 
 }  // namespace
 
-Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& options, AlignmentFit* out) {
+namespace {
+
+// Parents before children, and matched, finite directions; else an error naming the node.
+Status CheckAlignmentNodes(const std::vector<AlignmentNode>& nodes) {
   const int n = static_cast<int>(nodes.size());
-  out->world_alignment.assign(n, Quat::Identity());
-  out->residual_deg.assign(n, 0.0);
-  out->twist.assign(n, "");
-  out->iterations = 0;
-  out->solve_ms = 0.0;
   for (int i = 0; i < n; ++i) {
     if (nodes[i].parent >= i) return Status::Error(fmt::format("fit: node {} has parent {} (must be < index)", i, nodes[i].parent));
     if (nodes[i].target_dirs.size() != nodes[i].source_dirs.size()) {
@@ -82,13 +80,27 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
     }
   }
 
-  // Closed form, parents first, so each single-child node can start from its parent's A.
-  // For consistent data (the same limb directions up to one rotation per node) this is
-  // already the optimum; Ceres then only polishes inconsistent real rigs.
-  std::vector<bool> twist_free(n, true);
-  std::vector<Vec3> limb(n, Vec3::Zero());  // the direction a twist-free node's twist is about
-  std::vector<bool> has_twist_reference(n, false);
-  std::vector<Quat> twist_reference(n, Quat::Identity());
+  return Status::Ok();
+}
+
+// What the closed form leaves for the refinement: which nodes' twist is free, about which
+// limb direction, and the reference a twist-from-spread node keeps.
+struct ClosedFormTwist {
+  std::vector<bool> twist_free;
+  std::vector<Vec3> limb;  // the direction a twist-free node's twist is about
+  std::vector<bool> has_twist_reference;
+  std::vector<Quat> twist_reference;
+};
+
+// Closed form, parents first, so each single-child node can start from its parent's A.
+// For consistent data (the same limb directions up to one rotation per node) this is
+// already the optimum; Ceres then only polishes inconsistent real rigs.
+void ClosedFormAlignments(const std::vector<AlignmentNode>& nodes, AlignmentFit* out, ClosedFormTwist* state) {
+  const int n = static_cast<int>(nodes.size());
+  state->twist_free.assign(n, true);
+  state->limb.assign(n, Vec3::Zero());
+  state->has_twist_reference.assign(n, false);
+  state->twist_reference.assign(n, Quat::Identity());
   for (int i = 0; i < n; ++i) {
     const AlignmentNode& node = nodes[i];
     const Quat parent_alignment = node.parent >= 0 ? out->world_alignment[node.parent] : Quat::Identity();
@@ -98,7 +110,7 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
     if (node.has_frame) {
       out->world_alignment[i] = node.frame_alignment.normalized();
       out->twist[i] = "body frame (side and up, exact)";
-      twist_free[i] = false;
+      state->twist_free[i] = false;
       continue;
     }
     if (k == 1 && node.twist_target_dirs.size() >= 2 &&
@@ -107,9 +119,9 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
       const Quat base = Kabsch(node.twist_target_dirs, node.twist_source_dirs, &twist_spread);
       if (twist_spread > kMinSpread) {
         a = ShortestArcFrom(base, node.target_dirs[0], node.source_dirs[0]);
-        limb[i] = node.target_dirs[0];
-        has_twist_reference[i] = true;
-        twist_reference[i] = base;
+        state->limb[i] = node.target_dirs[0];
+        state->has_twist_reference[i] = true;
+        state->twist_reference[i] = base;
         out->twist[i] = fmt::format("mean of {} children, twist from their spread", node.twist_target_dirs.size());
         out->world_alignment[i] = a;
         continue;
@@ -118,37 +130,30 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
     if (k >= 2) a = Kabsch(node.target_dirs, node.source_dirs, &spread);
     if (k >= 2 && spread > kMinSpread) {
       out->twist[i] = fmt::format("children ({} mapped)", k);
-      twist_free[i] = false;
+      state->twist_free[i] = false;
     } else if (k >= 1) {
       // One child, or children along one line (parallel or opposite): the principal
       // axis of H = sum s t^T (H = sigma u v^T) is the one direction they fix.
       Vec3 t = node.target_dirs[0], s = node.source_dirs[0];
       if (k >= 2) PrincipalAxes(node.target_dirs, node.source_dirs, &t, &s);
       a = ShortestArcFrom(parent_alignment, t.normalized(), s.normalized());
-      limb[i] = t.normalized();
+      state->limb[i] = t.normalized();
       out->twist[i] = k == 1 ? "one child: minimal twist from parent" : "parallel children: minimal twist from parent";
       if (node.parent < 0) out->twist[i] = "one child: minimal rotation from rest (root)";
     } else if (node.has_tip) {
       a = ShortestArcFrom(parent_alignment, node.target_tip_dir, node.source_tip_dir);
-      limb[i] = node.target_tip_dir;
+      state->limb[i] = node.target_tip_dir;
       out->twist[i] = "leaf: End Site direction, minimal twist from parent";
     } else {
       out->twist[i] = "leaf: follows parent";
     }
     out->world_alignment[i] = a;
   }
+}
 
-  if (options.use_ceres && n > 0) {
-    // Ceres runs in libbvhfit_ceres.so (solver/fit_ceres.h), loaded on the first fit.
-    const void* table = nullptr;
-    if (Status s = LoadModuleTable(kCeresModuleFile, kCeresFactory, sizeof(CeresFitModule), "fit: the solve", &table);
-        !s) {
-      return s;
-    }
-    const CeresFitInput input{&nodes, &options, &twist_free, &limb, &has_twist_reference, &twist_reference};
-    if (Status s = static_cast<const CeresFitModule*>(table)->refine(input, out); !s) return s;
-  }
-
+// Each node's worst angle between its aligned target directions (or tip) and the source's.
+void ResidualsDeg(const std::vector<AlignmentNode>& nodes, AlignmentFit* out) {
+  const int n = static_cast<int>(nodes.size());
   for (int i = 0; i < n; ++i) {
     const AlignmentNode& node = nodes[i];
     double worst = 0.0;
@@ -160,6 +165,32 @@ Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& 
     }
     out->residual_deg[i] = worst;
   }
+}
+
+}  // namespace
+
+Status FitAlignments(const std::vector<AlignmentNode>& nodes, const FitOptions& options, AlignmentFit* out) {
+  const int n = static_cast<int>(nodes.size());
+  out->world_alignment.assign(n, Quat::Identity());
+  out->residual_deg.assign(n, 0.0);
+  out->twist.assign(n, "");
+  out->iterations = 0;
+  out->solve_ms = 0.0;
+  if (Status s = CheckAlignmentNodes(nodes); !s) return s;
+  ClosedFormTwist state;
+  ClosedFormAlignments(nodes, out, &state);
+  if (options.use_ceres && n > 0) {
+    // Ceres runs in libbvhfit_ceres.so (solver/fit_ceres.h), loaded on the first fit.
+    const void* table = nullptr;
+    if (Status s = LoadModuleTable(kCeresModuleFile, kCeresFactory, sizeof(CeresFitModule), "fit: the solve", &table);
+        !s) {
+      return s;
+    }
+    const CeresFitInput input{&nodes,          &options, &state.twist_free, &state.limb, &state.has_twist_reference,
+                              &state.twist_reference};
+    if (Status s = static_cast<const CeresFitModule*>(table)->refine(input, out); !s) return s;
+  }
+  ResidualsDeg(nodes, out);
   return Status::Ok();
 }
 
