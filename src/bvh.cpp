@@ -47,6 +47,34 @@ bool ParseChannelName(std::string_view token, BvhChannel* out) {
 inline bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f'; }
 inline bool IsSpace(char c) { return IsBlank(c) || c == '\n' || c == '\r'; }
 
+// The common frame value, [-]digits[.digits] without an exponent, of at most 19 digits
+// whose integer m is at most 2^53 and with at most 22 decimals: m and 10^decimals are exact
+// doubles, so m / 10^decimals is the correctly rounded value, the one fast_float's own fast
+// path computes (bit for bit), without its general scan. Returns false for anything else.
+inline bool ParsePlainDecimal(const char* p, const char* end, double* value, const char** next) {
+  static constexpr double kPowers[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                       1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+  const bool negative = p < end && *p == '-';
+  const char* d = negative ? p + 1 : p;
+  const char* const digits_start = d;
+  std::uint64_t m = 0;
+  while (d < end && static_cast<unsigned>(*d - '0') < 10) m = 10 * m + static_cast<unsigned>(*d++ - '0');
+  const std::ptrdiff_t whole_digits = d - digits_start;
+  std::ptrdiff_t decimals = 0;
+  if (d < end && *d == '.') {
+    const char* const decimals_start = ++d;
+    while (d < end && static_cast<unsigned>(*d - '0') < 10) m = 10 * m + static_cast<unsigned>(*d++ - '0');
+    decimals = d - decimals_start;
+    if (decimals == 0) return false;  // "5.": fast_float decides
+  }
+  if (whole_digits == 0 || whole_digits + decimals > 19 || m > (std::uint64_t{1} << 53)) return false;
+  if (d < end && (*d == 'e' || *d == 'E')) return false;
+  const double magnitude = static_cast<double>(m) / kPowers[decimals];
+  *value = negative ? -magnitude : magnitude;
+  *next = d;
+  return true;
+}
+
 // Parses one number at [p, end). Accepts what strtod accepts for decimal numbers, plus a
 // leading '+' (fast_float, like std::from_chars, refuses it). Rejects NaN and infinities.
 // On success *next is just past the number.
@@ -55,6 +83,7 @@ inline bool ParseNumberAt(const char* p, const char* end, double* value, const c
     ++p;
     if (p < end && *p == '-') return false;
   }
+  if (ParsePlainDecimal(p, end, value, next)) return true;
   const auto result = fast_float::from_chars(p, end, *value);
   if (result.ec != std::errc() || !std::isfinite(*value)) return false;
   *next = result.ptr;
@@ -631,46 +660,73 @@ class Parser {
   double max_static_reach_ = 0.0;  // largest rest-pose bound over joints and End Sites
 };
 
-// std::to_chars's fixed text for v with `decimals` digits, trailing zeros trimmed, from an
-// integer: v * 10^decimals is held exactly as p + e (fma), and when that is not within
-// 1e-7 of a rounding tie, its nearest integer is the one to_chars rounds the exact value
-// to (the error of p + e is below 1e-15 at these magnitudes). Returns false (the caller
-// takes to_chars) for ties, large magnitudes, non-finite values and other precisions.
-// One instance per precision, so that the divisions by 10^kDecimals are by constants (the
-// writer's default 6 decimals: a multiply instead of a 64-bit division per number).
+// "00" "01" ... "99": the writer's digits two at a time (a division by 100 per pair).
+constexpr char kDigitPairs[] =
+    "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+    "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+    "8081828384858687888990919293949596979899";
+
+// The decimal digits of x at `o`; returns the end.
+char* WriteUnsigned(std::uint64_t x, char* o) {
+  int digits = 1;
+  for (std::uint64_t bound = 10; digits < 20 && x >= bound; bound *= 10) ++digits;
+  char* const stop = o + digits;
+  char* d = stop;
+  while (x >= 100) {
+    d -= 2;
+    std::memcpy(d, kDigitPairs + 2 * (x % 100), 2);
+    x /= 100;
+  }
+  if (x >= 10) {
+    std::memcpy(d - 2, kDigitPairs + 2 * x, 2);
+  } else {
+    d[-1] = static_cast<char>('0' + x);
+  }
+  return stop;
+}
+
+// std::to_chars's fixed text for v with kDecimals digits, trailing zeros trimmed, from an
+// integer. |v| * 10^kDecimals rounds to p with an error |e| <= ulp(p) / 2 <= |p| * 2^-53,
+// so when the fraction of |p| is further than |p| * 2^-52 from one half, the nearest
+// integer to p is the one to_chars rounds the exact value to; exact ties and those within
+// the error go to to_chars (returns false), as do |p| >= 2^52 and non-finite values. One
+// instance per precision, so that the divisions by powers of ten are by constants.
 template <int kDecimals>
 bool FormatFixedFastAt(double v, char** out) {
-  static constexpr double kPowers[] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9};
   static constexpr std::uint64_t kIntPowers[] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000,
                                                  1000000000};
-  constexpr double scale = kPowers[kDecimals];
-  const double p = v * scale;
-  if (!(std::abs(p) < 0x1p52)) return false;  // NaN, infinities, |p| >= 2^52
-  const double e = std::fma(v, scale, -p);      // v * scale == p + e exactly
-  double n = std::floor(p);
-  double frac = (p - n) + e;                    // p - n is exact
-  if (frac < 0) n -= 1, frac += 1;
-  if (frac >= 1) n += 1, frac -= 1;
-  if (std::abs(frac - 0.5) < 1e-7) return false;
-  const std::int64_t rounded = static_cast<std::int64_t>(n) + (frac > 0.5 ? 1 : 0);
+  constexpr double scale = static_cast<double>(kIntPowers[kDecimals]);
   char* o = *out;
-  if (rounded == 0) {  // "-0" reads as 0 (a tiny negative value rounded away): write "0"
+  if (v == 0) {  // 0 and -0 (a third of a retargeted rig's channels): "0"
     *o++ = '0';
     *out = o;
     return true;
   }
-  const std::uint64_t m = static_cast<std::uint64_t>(rounded < 0 ? -rounded : rounded);
-  if (rounded < 0) *o++ = '-';
-  const std::uint64_t whole = m / kIntPowers[kDecimals];
+  const double a = std::abs(v * scale);
+  if (!(a < 0x1p52)) return false;  // NaN, infinities, |p| >= 2^52
+  const std::uint64_t whole_scaled = static_cast<std::uint64_t>(a);  // floor, a >= 0
+  const double frac = a - static_cast<double>(whole_scaled);         // exact
+  if (std::abs(frac - 0.5) <= a * 0x1p-52) return false;
+  const std::uint64_t m = whole_scaled + (frac > 0.5 ? 1 : 0);
+  if (m == 0) {  // "-0" reads as 0 (a tiny negative value rounded away): write "0"
+    *o++ = '0';
+    *out = o;
+    return true;
+  }
+  if (v < 0) *o++ = '-';
+  o = WriteUnsigned(m / kIntPowers[kDecimals], o);
   std::uint64_t part = m % kIntPowers[kDecimals];
-  o = std::to_chars(o, o + 24, whole).ptr;
   if (part != 0) {
-    int digits = kDecimals;
-    while (part % 10 == 0) part /= 10, --digits;
     *o++ = '.';
-    char* const stop = o + digits;
-    for (char* d = stop - 1; d >= o; --d) *d = static_cast<char>('0' + part % 10), part /= 10;
-    o = stop;
+    char* d = o + kDecimals;
+    for (int i = 0; i + 1 < kDecimals; i += 2) {  // zero-padded, then trimmed
+      d -= 2;
+      std::memcpy(d, kDigitPairs + 2 * (part % 100), 2);
+      part /= 100;
+    }
+    if (kDecimals % 2 == 1) d[-1] = static_cast<char>('0' + part);
+    o += kDecimals;
+    while (o[-1] == '0') --o;  // stops at a nonzero digit: part != 0
   }
   *out = o;
   return true;
@@ -1005,7 +1061,8 @@ Quat BvhJointRotation(const BvhJoint& joint, const double* row) {
     const BvhChannel c = joint.channels[k];
     if (!IsRotation(c)) continue;
     const double half = DegToRad(values[k]) * 0.5;
-    const double s = std::sin(half), h = std::cos(half);
+    // sin(+-0) = +-0 and cos(+-0) = 1 exactly: a zero channel (a sixth of real files') skips libm.
+    const double s = half == 0.0 ? half : std::sin(half), h = half == 0.0 ? 1.0 : std::cos(half);
     const int axis = ChannelAxis(c);
     if (first) {
       q = Quat(h, axis == 0 ? s : 0.0, axis == 1 ? s : 0.0, axis == 2 ? s : 0.0);

@@ -31,8 +31,13 @@ int Skeleton::Add(std::string name, int parent, const Transform& rest) {
 
 void LocalToWorld(const Skeleton& skeleton, const std::vector<Transform>& parent_from_joint,
                   std::vector<Transform>* world_from_joint) {
+  assert(static_cast<int>(parent_from_joint.size()) == skeleton.size());
+  LocalToWorld(skeleton, parent_from_joint.data(), world_from_joint);
+}
+
+void LocalToWorld(const Skeleton& skeleton, const Transform* parent_from_joint,
+                  std::vector<Transform>* world_from_joint) {
   const int n = skeleton.size();
-  assert(static_cast<int>(parent_from_joint.size()) == n);
   world_from_joint->resize(n);
   for (int i = 0; i < n; ++i) {
     const int p = skeleton.parents[i];

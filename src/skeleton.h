@@ -31,6 +31,9 @@ struct Skeleton {
 // world_from_joint for every joint given parent_from_joint for every joint (one loop).
 void LocalToWorld(const Skeleton& skeleton, const std::vector<Transform>& parent_from_joint,
                   std::vector<Transform>* world_from_joint);
+// The same from skeleton.size() transforms at `parent_from_joint` (a frame held elsewhere).
+void LocalToWorld(const Skeleton& skeleton, const Transform* parent_from_joint,
+                  std::vector<Transform>* world_from_joint);
 
 // The rest pose in world space.
 std::vector<Transform> RestWorld(const Skeleton& skeleton);

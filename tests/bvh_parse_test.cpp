@@ -2,10 +2,12 @@
 // position-mode detection with an independent geometric check, and one test per bad-input class.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <random>
 #include <string>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "src/bvh.h"
@@ -352,6 +354,39 @@ void ExpectErrorAt(const std::string& text, const std::string& location, const s
   ASSERT_FALSE(s.ok()) << "accepted bad input";
   EXPECT_EQ(s.message().rfind("mem.bvh:" + location, 0), 0u) << s.message();
   EXPECT_NE(s.message().find(words), std::string::npos) << s.message();
+}
+
+// Every number form a frame line may hold (signs, leading zeros, 0 to 20 decimals, long
+// mantissas past 2^53, exponents, "5." and ".5") reads as glibc's strtod reads it, bit
+// for bit: the plain-decimal fast path and fast_float must both round correctly.
+TEST(BvhParse, NumbersReadAsStrtodReadsThem) {
+  std::mt19937_64 random(53);
+  auto digits = [&](int n) {
+    std::string d;
+    for (int i = 0; i < n; ++i) d.push_back(static_cast<char>('0' + random() % 10));
+    return d;
+  };
+  int checked = 0;
+  for (int i = 0; i < 300000; ++i) {
+    std::string text = random() % 3 == 0 ? "-" : (random() % 20 == 0 ? "+" : "");
+    const int whole = static_cast<int>(random() % 8 == 0 ? random() % 20 : random() % 5);
+    text += random() % 10 == 0 ? "0" + digits(whole) : digits(whole);
+    const int decimals = static_cast<int>(random() % 4 == 0 ? random() % 24 : random() % 9);
+    if (random() % 10 != 0) text += "." + digits(decimals);
+    if (random() % 15 == 0) text += fmt::format("e{}", static_cast<int>(random() % 40) - 20);
+    char* stop = nullptr;
+    const double expected = std::strtod(text.c_str(), &stop);
+    const bool strtod_whole = stop == text.c_str() + text.size() && stop != text.c_str() && std::isfinite(expected) &&
+                              text.find_first_of("0123456789") != std::string::npos;
+    double value = 0.0;
+    const bool parsed = ParseBvhNumber(text, &value);
+    ASSERT_EQ(parsed, strtod_whole) << text;
+    if (!parsed) continue;
+    ASSERT_EQ(std::signbit(value), std::signbit(expected)) << text;
+    ASSERT_EQ(value, expected) << text;
+    ++checked;
+  }
+  EXPECT_GT(checked, 250000);
 }
 
 TEST(BvhBadInput, TruncatedInFrameLine) {

@@ -199,9 +199,25 @@ TEST(BvhWrite, FormatBvhNumberIsToCharsFixedTrimmed) {
     values.push_back(std::nextafter(tie, 1e9));
     values.push_back(-tie);
   }
+  // Ties at larger magnitudes, where p's own rounding error (up to |p| * 2^-53) is widest:
+  // whole + k / 2^s, exact in binary, with one and two ulps either side.
+  for (double whole : {1.0, 999.0, 65535.0, 4.0e6, 3.0e8}) {
+    for (int k = 1; k < 64; k += 2) {
+      const double tie = whole + k / 128.0;
+      double below = tie, above = tie;
+      values.push_back(tie);
+      values.push_back(-tie);
+      for (int step = 0; step < 2; ++step) {
+        below = std::nextafter(below, 0.0);
+        above = std::nextafter(above, 1e300);
+        values.push_back(below);
+        values.push_back(above);
+      }
+    }
+  }
   int checked = 0;
   for (double v : values) {
-    for (int decimals : {-1, 0, 1, 2, 3, 4, 5, 6, 7, 9, 12}) {
+    for (int decimals : {-1, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12}) {
       char out[kBvhNumberChars];
       const std::string text(out, FormatBvhNumber(v, decimals, out));
       ASSERT_EQ(text, ToCharsReference(v, decimals)) << "value " << v << " decimals " << decimals;

@@ -756,12 +756,20 @@ Status RigBvhHeader(const Rig& rig, const BvhLayout& layout, double frame_time_s
 // One frame of the rig (parent_from_joint per node) as that header's channel values: per
 // BVH joint its positions (root and moving joints, in the BVH parent's frame) then Z X Y
 // degrees. Rotation channels hold G_parent^-1 * G_joint, G = world_rotation(frame) *
-// rest_world_rotation^-1.
+// rest_world_rotation^-1: the identity, written 0 0 0 without an Euler extraction, when
+// the BVH parent is the rig parent and the node's local rotation is its rest rotation
+// (unmapped nodes: a third of a humanoid rig's channels).
 class BvhRowMaker {
  public:
   BvhRowMaker(const Skeleton& skeleton, BvhLayout layout)
-      : skel_(skeleton), layout_(std::move(layout)), rest_world_(RestWorld(skeleton)), moved_(skeleton.size()) {}
-  void Row(const std::vector<Transform>& local, double* row) {
+      : skel_(skeleton), layout_(std::move(layout)), rest_world_(RestWorld(skeleton)), moved_(skeleton.size()) {
+    under_rig_parent_.assign(layout_.node.size(), false);
+    for (size_t i = 1; i < layout_.node.size(); ++i) {
+      under_rig_parent_[i] = layout_.node[layout_.parent[i]] == skel_.parents[layout_.node[i]];
+    }
+  }
+  // `local`: skeleton.size() parent_from_joint transforms.
+  void Row(const Transform* local, double* row) {
     LocalToWorld(skel_, local, &world_);
     // Only the BVH's joints (each one's parent is one of them too) are read below.
     for (const int j : layout_.node) {
@@ -777,6 +785,10 @@ class BvhRowMaker {
         const Vec3 position = moved_[p].conjugate() * (world_[j].translation - world_[p].translation);
         for (int k = 0; k < 3; ++k) *out++ = position[k];
       }
+      if (under_rig_parent_[i] && local[j].rotation.coeffs() == skel_.rest_local[j].rotation.coeffs()) {
+        for (int k = 0; k < 3; ++k) *out++ = 0.0;
+        continue;
+      }
       const Quat channel = i == 0 ? moved_[j] : Quat(moved_[p].conjugate() * moved_[j]);
       const Vec3 zxy = ZxyEulerDegOfUnitQuat(channel.normalized());
       for (int k = 0; k < 3; ++k) *out++ = zxy[k];
@@ -786,6 +798,7 @@ class BvhRowMaker {
  private:
   const Skeleton& skel_;
   BvhLayout layout_;
+  std::vector<bool> under_rig_parent_;  // per BVH joint: its BVH parent is its rig parent
   std::vector<Transform> rest_world_, world_;
   std::vector<Quat> moved_;
 };
@@ -810,11 +823,10 @@ Status TargetMotionToBvh(const Rig& rig, const TargetMotion& motion, RawBvh* out
   RawBvh bvh;
   const BvhLayout layout = MakeBvhLayout(rig, MovingNodes(rig, motion));
   if (Status s = RigBvhHeader(rig, layout, motion.frame_time_s, motion.num_frames, &bvh); !s) return s;
-  const int n = rig.skeleton.size();
   bvh.values.resize(static_cast<size_t>(bvh.num_columns) * static_cast<size_t>(motion.num_frames));
   BvhRowMaker rows(rig.skeleton, layout);
   for (std::int64_t f = 0; f < motion.num_frames; ++f) {
-    rows.Row(std::vector<Transform>(motion.Frame(f), motion.Frame(f) + n), bvh.Row(f));
+    rows.Row(motion.Frame(f), bvh.Row(f));
   }
   *out = std::move(bvh);
   return Status::Ok();
@@ -829,11 +841,8 @@ Status WriteTargetMotion(const std::string& out_path, const Rig& rig, const Targ
     const BvhLayout layout = MakeBvhLayout(rig, MovingNodes(rig, motion));
     if (Status s = RigBvhHeader(rig, layout, motion.frame_time_s, motion.num_frames, &header); !s) return s;
     BvhRowMaker rows(rig.skeleton, layout);
-    std::vector<Transform> local;
-    return WriteBvhFile(out_path, header, motion.num_frames, [&](std::int64_t f, double* values) {
-      local.assign(motion.Frame(f), motion.Frame(f) + motion.num_nodes);
-      rows.Row(local, values);
-    }, options);
+    return WriteBvhFile(out_path, header, motion.num_frames,
+                        [&](std::int64_t f, double* values) { rows.Row(motion.Frame(f), values); }, options);
   }
   if (ext == ".gltf" || ext == ".glb") {
     return WriteGltf(out_path, rig, motion.num_frames, motion.frame_time_s,
@@ -899,7 +908,7 @@ Status WriteAppliedMotion(const std::string& out_path, const RawBvh& source, con
   BvhRowMaker rows(skel, layout);
   return WriteBvhFile(out_path, header, source.num_frames, [&](std::int64_t f, double* values) {
     ApplyPlannedFrame(plan, source, f, &scratch, local.data());
-    rows.Row(local, values);
+    rows.Row(local.data(), values);
   }, options);
 }
 
