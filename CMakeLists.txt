@@ -35,6 +35,8 @@ find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(FastFloat REQUIRED)
+# xxHash (libxxhash-dev) for batch's content hashes, header only (XXH_INLINE_ALL): nothing to link.
+find_path(XXHASH_INCLUDE_DIR xxhash.h REQUIRED)
 find_package(TinyGLTF REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)

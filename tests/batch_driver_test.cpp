@@ -28,6 +28,16 @@ TEST(StableHash64, IsFnv1a64) {
   EXPECT_EQ(StableHash64("foobar"), 0x85944171f73967e8ull);
 }
 
+TEST(ContentHashHex, IsXxh3_64AsXxhsumPrintsIt) {
+  // `xxhsum -H3` (xxHash 0.8.1) of the same bytes; 100 and 1000 bytes take XXH3's
+  // medium and long paths.
+  EXPECT_EQ(ContentHashHex(""), "2d06800538d394c2");
+  EXPECT_EQ(ContentHashHex("a"), "e6c632b61e964e1f");
+  EXPECT_EQ(ContentHashHex("foobar"), "d78fda63144c5c84");
+  EXPECT_EQ(ContentHashHex(std::string(100, 'x')), "c90984ffdf50ce42");
+  EXPECT_EQ(ContentHashHex(std::string(1000, 'x')), "c0a4877b962cba82");
+}
+
 TEST(ParseShard, AcceptsIOfNAndRejectsTheRest) {
   Shard s;
   ASSERT_TRUE(ParseShard("0/1", &s).ok());

@@ -17,6 +17,7 @@
 #include <set>
 #include <thread>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -302,6 +303,33 @@ TEST_F(BatchReliabilityTest, ResumeRedoesWhatChangedAndOnlyThat) {
   WriteFile(cfg, ReadFile(cfg) + "# edited\n");
   ASSERT_EQ(RunCli(Batch({"--resume", "--scale", "2"})).exit_code, 0);
   for (const auto& [name, c] : ClipsByInput(ReadJson(out_ + "/report.json"))) EXPECT_EQ(c["status"], "ok") << name;
+}
+
+// Entries whose content hashes are of another algorithm (an older bvhfit's FNV-1a, which
+// wrote no "hash") cannot vouch for an output: resume redoes those clips, says so, and
+// still skips the rest.
+TEST_F(BatchReliabilityTest, ResumeRedoesEntriesHashedByAnotherAlgorithm) {
+  ASSERT_EQ(RunCli(Batch()).exit_code, 0);
+  json report = ReadJson(out_ + "/report.json");
+  ASSERT_GE(report["clips"].size(), 2u);
+  for (json& c : report["clips"]) {
+    EXPECT_EQ(c["hash"], "xxh3-64") << c.dump();
+    EXPECT_EQ(c["input_hash"], app::ContentHashHex(ReadFile(c["input_path"].get<std::string>()))) << c.dump();
+    EXPECT_EQ(c["rig_hash"], app::ContentHashHex(ReadFile(rig_))) << c.dump();
+  }
+  json& older = report["clips"][0];
+  const std::string redone = older["input"];
+  older.erase("hash");
+  older["input_hash"] = fmt::format("{:016x}", app::StableHash64(ReadFile(older["input_path"].get<std::string>())));
+  WriteFile(out_ + "/report.json", report.dump(2));
+  const auto run = RunCli(Batch({"--resume"}));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.err.find("1 earlier entry holds content hashes of another algorithm (fnv1a-64, not xxh3-64)"),
+            std::string::npos) << run.err;
+  for (const auto& [name, c] : ClipsByInput(ReadJson(out_ + "/report.json"))) {
+    EXPECT_EQ(c["status"], name == redone ? "ok" : "skipped") << name;
+    EXPECT_EQ(c["hash"], "xxh3-64") << name;
+  }
 }
 
 // Holds a POSIX record lock in a child process until killed: another run in progress.

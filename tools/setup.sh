@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 PACKAGES=(
   build-essential cmake pkg-config ccache
   libeigen3-dev libceres-dev libglm-dev libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev libfmt-dev nlohmann-json3-dev libtinygltf-dev libfast-float-dev
+  libcli11-dev libfmt-dev nlohmann-json3-dev libtinygltf-dev libfast-float-dev libxxhash-dev
   libassimp-dev assimp-utils libcairo2-dev libgif-dev
   python3-dev python3-pybind11 pybind11-dev python3-numpy python3-pytest
 )

@@ -29,6 +29,8 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#define XXH_INLINE_ALL
+#include <xxhash.h>
 
 #include "cfg/apply.h"
 #include "cfg/apply_frames.h"
@@ -149,7 +151,9 @@ std::uint64_t StableHash64(std::string_view bytes) {
   return h;
 }
 
-std::string HashHex(std::string_view bytes) { return fmt::format("{:016x}", StableHash64(bytes)); }
+std::string ContentHashHex(std::string_view bytes) {
+  return fmt::format("{:016x}", static_cast<std::uint64_t>(XXH3_64bits(bytes.data(), bytes.size())));
+}
 
 bool InShard(const std::string& relative, const Shard& shard) {
   return shard.count <= 1 || StableHash64(relative) % static_cast<std::uint64_t>(shard.count) ==
@@ -196,6 +200,7 @@ json ClipToJson(const ClipReport& c) {
   j["cfg"] = c.cfg;
   j["cfg_source"] = c.cfg_source;
   j["skeleton"] = c.skeleton;
+  j["hash"] = c.hash;
   j["input_hash"] = c.input_hash;
   j["cfg_hash"] = c.cfg_hash;
   j["rig_hash"] = c.rig_hash;
@@ -222,6 +227,7 @@ ClipReport ClipFromJson(const json& j) {
   c.cfg = j.value("cfg", "");
   c.cfg_source = j.value("cfg_source", "");
   c.skeleton = j.value("skeleton", "");
+  c.hash = j.value("hash", "fnv1a-64");
   c.input_hash = j.value("input_hash", "");
   c.cfg_hash = j.value("cfg_hash", "");
   c.rig_hash = j.value("rig_hash", "");
@@ -795,7 +801,7 @@ struct Target {
   Mat3 target_from_source_axes = Mat3::Identity();
   std::string extension;  // ".glb" or ".bvh"
   std::string subdir;     // "" or "<rig stem>/" with several targets
-  std::string hash;       // HashHex of the rig file
+  std::string hash;       // ContentHashHex of the rig file
   std::string options;    // BatchOptionsKey
   RigFloor floor;         // PrepareRigFloor: the rig's mesh and rest floors, read once for every clip
 };
@@ -806,7 +812,7 @@ struct SolvedCfg {
   Status status;
   Cfg cfg;
   std::string file;  // relative to the output folder
-  std::string hash;  // HashHex of the cfg file as written (or found and reused)
+  std::string hash;  // ContentHashHex of the cfg file as written (or found and reused)
 };
 
 // The files a run reads, to refuse any output that would land on one of them: by device
@@ -1178,6 +1184,8 @@ Status WriteFinalReport(std::vector<std::vector<ClipReport>>* results, const std
 struct PreviousRun {
   std::map<std::pair<std::string, std::string>, ClipReport> clips;  // by (input, target)
   std::string journal_text;
+  int other_hash = 0;            // entries dropped: hashed by another algorithm
+  std::string other_hash_name;   // the first such algorithm ("fnv1a-64": bvhfit before xxh3-64)
 };
 
 Status ReadPreviousRun(const std::string& report_path, const std::string& journal_path, const std::string& boot,
@@ -1220,6 +1228,17 @@ Status ReadPreviousRun(const std::string& report_path, const std::string& journa
     // nothing the kernel holds).
     for (auto& [line_boot, c] : unsynced) {
       if (!boot.empty() && line_boot == boot) out->clips[{c.input, c.target}] = std::move(c);
+    }
+  }
+  // Hashes of another algorithm can never match this run's: such an entry proves nothing,
+  // and its clip (and solved cfg) are made again.
+  for (auto it = out->clips.begin(); it != out->clips.end();) {
+    if (it->second.hash == kContentHash) {
+      ++it;
+    } else {
+      ++out->other_hash;
+      if (out->other_hash_name.empty()) out->other_hash_name = it->second.hash;
+      it = out->clips.erase(it);
     }
   }
   return Status::Ok();
@@ -1303,7 +1322,7 @@ Status PlanCorpus(const BatchOptions& options, BatchCorpus* corpus, std::vector<
     if (targets.size() > 1) target.subdir = fs::path(target.path).stem().string() + "/";
     std::string bytes;
     if (Status s = ReadFileToString(target.path, &bytes); !s) return s;
-    target.hash = HashHex(bytes);
+    target.hash = ContentHashHex(bytes);
     target.options = BatchOptionsKey(options, target.extension);
     target.floor = PrepareRigFloor(target.rig);
   }
@@ -1501,7 +1520,7 @@ class SolvedCfgs {
     if (options_.resume && made != provenance_.end() && made->second->rig_hash == target.hash &&
         made->second->options == target.options) {
       std::string text;
-      if (ReadFileToString(cfg_path, &text).ok() && HashHex(text) == made->second->cfg_hash &&
+      if (ReadFileToString(cfg_path, &text).ok() && ContentHashHex(text) == made->second->cfg_hash &&
           ParseCfg(text, cfg_path, &entry->cfg).ok()) {
         entry->hash = made->second->cfg_hash;
         return;
@@ -1530,7 +1549,7 @@ class SolvedCfgs {
     std::error_code dir_ec;
     fs::create_directories(fs::path(cfg_path).parent_path(), dir_ec);
     const std::string text = WriteCfg(entry->cfg);
-    entry->hash = HashHex(text);
+    entry->hash = ContentHashHex(text);
     entry->status = WriteFileAtomic(cfg_path, text);
   }
 
@@ -1570,7 +1589,7 @@ class SolvedCfgs {
   std::map<std::pair<size_t, std::string>, std::unique_ptr<SolvedCfg>> solved_;
 };
 
-// HashHex of files in OUTDIR (a solved cfg as it is now, for --resume), each read once.
+// ContentHashHex of files in OUTDIR (a solved cfg as it is now, for --resume), each read once.
 class OutdirHashes {
  public:
   explicit OutdirHashes(fs::path out_dir) : out_dir_(std::move(out_dir)) {}
@@ -1581,7 +1600,7 @@ class OutdirHashes {
       if (it != hashes_.end()) return it->second;
     }
     std::string bytes, hash;
-    if (ReadFileToString((out_dir_ / relative).string(), &bytes).ok()) hash = HashHex(bytes);
+    if (ReadFileToString((out_dir_ / relative).string(), &bytes).ok()) hash = ContentHashHex(bytes);
     std::lock_guard<std::mutex> lock(mutex_);
     hashes_[relative] = hash;
     return hash;
@@ -1590,7 +1609,7 @@ class OutdirHashes {
  private:
   const fs::path out_dir_;
   std::mutex mutex_;
-  std::map<std::string, std::string> hashes_;  // relative path -> HashHex ("" unreadable)
+  std::map<std::string, std::string> hashes_;  // relative path -> ContentHashHex ("" unreadable)
 };
 
 // A clip's bytes and its own cfg's (<motion>.cfg or default.cfg; none: empty path), read
@@ -1611,9 +1630,9 @@ ClipBytes ReadClipBytes(const BatchInput& input, const std::string& clip_cfg) {
   b.cfg_path = clip_cfg;
   b.cfg_mtime_ns = clip_cfg.empty() ? -1 : MtimeNs(clip_cfg);
   b.read = ReadFileToString(input.path, &b.text);
-  if (b.read) b.hash = HashHex(b.text);
+  if (b.read) b.hash = ContentHashHex(b.text);
   b.cfg_read = clip_cfg.empty() ? Status::Ok() : ReadFileToString(clip_cfg, &b.cfg_text);
-  if (!clip_cfg.empty() && b.cfg_read) b.cfg_hash = HashHex(b.cfg_text);
+  if (!clip_cfg.empty() && b.cfg_read) b.cfg_hash = ContentHashHex(b.cfg_text);
   return b;
 }
 
@@ -1815,6 +1834,13 @@ Status RunBatch(const BatchOptions& options, BatchReport* report) {
   PreviousRun previous;
   if (options.resume) {
     if (Status s = ReadPreviousRun(corpus.report_path, corpus.journal_path, boot, &previous); !s) return s;
+    if (previous.other_hash > 0) {
+      std::fprintf(stderr,
+                   "batch: --resume: %d earlier entr%s content hashes of another algorithm (%s, not %s) that "
+                   "cannot be compared: redone\n",
+                   previous.other_hash, previous.other_hash == 1 ? "y holds" : "ies hold",
+                   PrintableForMessage(previous.other_hash_name).c_str(), kContentHash);
+    }
   }
   std::FILE* journal = std::fopen(corpus.journal_path.c_str(), options.resume ? "ab" : "wb");
   // A torn last line gets its own line, so what this run appends parses.

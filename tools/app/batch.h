@@ -60,8 +60,12 @@ Status ParseShard(const std::string& text, Shard* out);
 // FNV-1a, 64 bit: fixed by its definition, the same on every platform and run.
 std::uint64_t StableHash64(std::string_view bytes);
 bool InShard(const std::string& relative, const Shard& shard);
-// StableHash64 as 16 lowercase hex digits.
-std::string HashHex(std::string_view bytes);
+// The content hash of a file's bytes in report.json (input_hash, cfg_hash, rig_hash): XXH3
+// 64 bit, seed 0 (xxHash 0.8; `xxhsum -H3 FILE` prints it), as 16 lowercase hex digits.
+// Tens of times faster than FNV-1a, which read one byte per multiply and took 5% of a
+// batch's CPU; kContentHash names it in each entry ("hash").
+std::string ContentHashHex(std::string_view bytes);
+inline constexpr const char* kContentHash = "xxh3-64";
 
 // One (clip, target) result. Times in seconds, angles in degrees.
 struct ClipReport {
@@ -80,9 +84,11 @@ struct ClipReport {
   std::string cfg_source;   // "clip" (<motion>.cfg), "default" (default.cfg) or "solved"
   std::string skeleton;     // the source skeleton key (16 hex digits)
   // What the output was made from, for --resume (it redoes an output when any differs):
-  // content hashes (HashHex: FNV-1a 64 of the bytes) of the clip, of the cfg used (the
-  // clip's own / default.cfg, or the solved cfg as written) and of the target rig file, and
-  // the options that change the output (BatchOptionsKey). "" = unknown (always redone).
+  // content hashes (ContentHashHex, of the algorithm `hash` names) of the clip, of the cfg
+  // used (the clip's own / default.cfg, or the solved cfg as written) and of the target rig
+  // file, and the options that change the output (BatchOptionsKey). "" = unknown (always
+  // redone). Entries written before `hash` existed hold FNV-1a 64 ("fnv1a-64").
+  std::string hash = kContentHash;
   std::string input_hash;
   std::string cfg_hash;
   std::string rig_hash;
