@@ -553,6 +553,76 @@ bool TurnPelvis(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, s
   return true;
 }
 
+// Each leg's ankle in its shin's frame and its foot's world rotation, as the rotations put them.
+void StartLegStates(const FootPlan& plan, const std::vector<Transform>& world, std::vector<LegState>* state) {
+  state->assign(plan.legs.size(), LegState{});
+  for (size_t i = 0; i < plan.legs.size(); ++i) {
+    const LegChain& chain = plan.legs[i].chain;
+    (*state)[i].effector_in_shin = world[chain.lower].Inverse().Apply(world[chain.foot].translation);
+    (*state)[i].foot_world_rotation = world[chain.foot].rotation;
+  }
+}
+
+// Marks the legs whose goal is worth a correction, bounds each goal by the direction budget,
+// and returns how far the hips must drop (along up) for every such goal to be in reach.
+double BudgetGoalsAndDrop(const FootPlan& plan, const std::vector<Transform>& world, const Vec3& left,
+                          std::vector<LegState>* state) {
+  double drop = 0.0;
+  for (size_t i = 0; i < plan.legs.size(); ++i) {
+    const PlantedLeg& leg = plan.legs[i];
+    LegState& s = (*state)[i];
+    const Vec3 ankle = world[leg.chain.lower].Apply(s.effector_in_shin);
+    s.active = (s.goal - ankle).norm() > plan.min_correction;
+    if (!s.active) continue;
+    const Vec3 hip = world[leg.chain.upper].translation, knee = world[leg.chain.lower].translation;
+    // The budget first, so the hips drop only for a goal the leg is allowed to reach.
+    s.goal = GoalWithinBudget(hip, knee, ankle, s.goal, left, plan.direction_budget_rad);
+    double reach = plan.reach_fraction * ((knee - hip).norm() + (ankle - knee).norm());
+    // A followed foot is never pulled in for being as far as the rotations already put it
+    // (a straight source leg): only a goal beyond that drops the hips.
+    if (plan.goal == PlantGoal::kFollow) reach = std::max(reach, (ankle - hip).norm());
+    drop = std::max(drop, DropToReach(hip, s.goal, reach, plan.up));
+  }
+  return drop;
+}
+
+// Two-bone IK of leg i toward its goal (or where it is, when inactive); the foot keeps its
+// retargeted world rotation, and one outside the leg is carried to the shin's end.
+void SolveLeg(const FootPlan& plan, const Skeleton& rig, size_t i, const LegState& s, const Vec3& left,
+              std::vector<Transform>* local_frame, std::vector<Transform>* world_frame, std::vector<char>* dirty) {
+  std::vector<Transform>& local = *local_frame;
+  std::vector<Transform>& world = *world_frame;
+  const LegChain& chain = plan.legs[i].chain;
+  const Vec3 ankle = world[chain.lower].Apply(s.effector_in_shin);
+  Vec3 goal = s.active ? s.goal : ankle;
+  // The drop may have lowered a free foot into the floor (a held one; following keeps heights).
+  const double lowest = plan.floor_height + plan.legs[i].clearance;
+  if (plan.goal == PlantGoal::kHold && goal.dot(plan.up) < lowest) goal += (lowest - goal.dot(plan.up)) * plan.up;
+  // Again after the drop (which moved hip, knee and ankle but turned nothing): the bound
+  // holds for the legs as they are solved. Without a drop this is the goal as it was.
+  if (s.active) {
+    goal = GoalWithinBudget(world[chain.upper].translation, world[chain.lower].translation, ankle, goal, left,
+                            plan.direction_budget_rad);
+  }
+  const TwoBoneIkResult ik =
+      SolveTwoBoneIk(world[chain.upper].translation, world[chain.lower].translation, ankle, goal, left);
+  local[chain.upper].rotation =
+      (ParentWorldRotation(rig, world, chain.upper).conjugate() * ik.thigh_delta * world[chain.upper].rotation)
+          .normalized();
+  RefreshSubtree(rig, local, chain.upper, &world, dirty, plan.posed);
+  local[chain.lower].rotation =
+      (ParentWorldRotation(rig, world, chain.lower).conjugate() * ik.shin_delta * world[chain.lower].rotation)
+          .normalized();
+  RefreshSubtree(rig, local, chain.lower, &world, dirty, plan.posed);
+  const int parent = rig.parents[chain.foot];
+  const Transform world_from_parent = parent == kNoParent ? Transform::Identity() : world[parent];
+  local[chain.foot].rotation = (world_from_parent.rotation.conjugate() * s.foot_world_rotation).normalized();
+  if (!IsBelow(rig, chain.foot, chain.lower)) {
+    local[chain.foot].translation = world_from_parent.Inverse().Apply(world[chain.lower].Apply(s.effector_in_shin));
+  }
+  RefreshSubtree(rig, local, chain.foot, &world, dirty, plan.posed);
+}
+
 }  // namespace
 
 void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame, std::vector<Transform>* target_local) {
@@ -563,12 +633,7 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
   std::vector<Transform>& world = scratch.world;
   PoseWorld(rig, local, plan.posed, &world);
   std::vector<LegState>& state = scratch.state;
-  state.assign(plan.legs.size(), LegState{});
-  for (size_t i = 0; i < plan.legs.size(); ++i) {
-    const LegChain& chain = plan.legs[i].chain;
-    state[i].effector_in_shin = world[chain.lower].Inverse().Apply(world[chain.foot].translation);
-    state[i].foot_world_rotation = world[chain.foot].rotation;
-  }
+  StartLegStates(plan, world, &state);
   // The body first (a rigid lift keeps every leg's direction), then the legs for the rest.
   // A foot outside the leg (an IK foot under the root) may stay behind: it is placed at
   // the shin's end below, as every leg is once anything moved.
@@ -577,66 +642,16 @@ void ApplyFootPlan(const FootPlan& plan, const Skeleton& rig, std::int64_t frame
     state[i].goal = LegGoal(plan, plan.legs[i], frame, world[plan.legs[i].chain.lower].Apply(state[i].effector_in_shin));
   }
   const bool turned = TurnPelvis(plan, rig, frame, &local, &world, &scratch);
-  const Vec3 left_before_drop = CharacterLeft(plan, world);
-  double drop = 0.0;
-  for (size_t i = 0; i < plan.legs.size(); ++i) {
-    const PlantedLeg& leg = plan.legs[i];
-    LegState& s = state[i];
-    const Vec3 ankle = world[leg.chain.lower].Apply(s.effector_in_shin);
-    s.active = (s.goal - ankle).norm() > plan.min_correction;
-    if (!s.active) continue;
-    const Vec3 hip = world[leg.chain.upper].translation, knee = world[leg.chain.lower].translation;
-    // The budget first, so the hips drop only for a goal the leg is allowed to reach.
-    s.goal = GoalWithinBudget(hip, knee, ankle, s.goal, left_before_drop, plan.direction_budget_rad);
-    double reach = plan.reach_fraction * ((knee - hip).norm() + (ankle - knee).norm());
-    // A followed foot is never pulled in for being as far as the rotations already put it
-    // (a straight source leg): only a goal beyond that drops the hips.
-    if (plan.goal == PlantGoal::kFollow) reach = std::max(reach, (ankle - hip).norm());
-    drop = std::max(drop, DropToReach(hip, s.goal, reach, plan.up));
-  }
+  const double drop = BudgetGoalsAndDrop(plan, world, CharacterLeft(plan, world), &state);
   bool any = drop > 0.0 || lift > 0.0 || turned;  // moved hips leave detached feet behind: place them
   for (const LegState& s : state) any = any || s.active;
   if (!any) return;
-  std::vector<char>& dirty = scratch.dirty;
   if (drop > 0.0 && plan.hips >= 0) {
     local[plan.hips].translation += ParentWorldRotation(rig, world, plan.hips).conjugate() * (-drop * plan.up);
-    RefreshSubtree(rig, local, plan.hips, &world, &dirty, plan.posed);
+    RefreshSubtree(rig, local, plan.hips, &world, &scratch.dirty, plan.posed);
   }
   const Vec3 left = CharacterLeft(plan, world);
-  for (size_t i = 0; i < plan.legs.size(); ++i) {
-    const LegChain& chain = plan.legs[i].chain;
-    const LegState& s = state[i];
-    const Vec3 ankle = world[chain.lower].Apply(s.effector_in_shin);
-    Vec3 goal = s.active ? s.goal : ankle;
-    // The drop may have lowered a free foot into the floor (a held one; following keeps heights).
-    const double lowest = plan.floor_height + plan.legs[i].clearance;
-    if (plan.goal == PlantGoal::kHold && goal.dot(plan.up) < lowest) goal += (lowest - goal.dot(plan.up)) * plan.up;
-    // Again after the drop (which moved hip, knee and ankle but turned nothing): the bound
-    // holds for the legs as they are solved. Without a drop this is the goal as it was.
-    if (s.active) {
-      goal = GoalWithinBudget(world[chain.upper].translation, world[chain.lower].translation, ankle, goal, left,
-                              plan.direction_budget_rad);
-    }
-    const TwoBoneIkResult ik = SolveTwoBoneIk(world[chain.upper].translation, world[chain.lower].translation, ankle,
-                                              goal, left);
-    local[chain.upper].rotation =
-        (ParentWorldRotation(rig, world, chain.upper).conjugate() * ik.thigh_delta * world[chain.upper].rotation)
-            .normalized();
-    RefreshSubtree(rig, local, chain.upper, &world, &dirty, plan.posed);
-    local[chain.lower].rotation =
-        (ParentWorldRotation(rig, world, chain.lower).conjugate() * ik.shin_delta * world[chain.lower].rotation)
-            .normalized();
-    RefreshSubtree(rig, local, chain.lower, &world, &dirty, plan.posed);
-    // The foot keeps its retargeted world rotation; one outside the leg (an IK foot under
-    // the root) is also carried to the shin's end.
-    const int parent = rig.parents[chain.foot];
-    const Transform world_from_parent = parent == kNoParent ? Transform::Identity() : world[parent];
-    local[chain.foot].rotation = (world_from_parent.rotation.conjugate() * s.foot_world_rotation).normalized();
-    if (!IsBelow(rig, chain.foot, chain.lower)) {
-      local[chain.foot].translation = world_from_parent.Inverse().Apply(world[chain.lower].Apply(s.effector_in_shin));
-    }
-    RefreshSubtree(rig, local, chain.foot, &world, &dirty, plan.posed);
-  }
+  for (size_t i = 0; i < plan.legs.size(); ++i) SolveLeg(plan, rig, i, state[i], left, &local, &world, &scratch.dirty);
 }
 
 }  // namespace bvhfit
