@@ -112,39 +112,63 @@ bool RunRound(app::BatchOptions options, const fs::path& out, Round* round) {
   return true;
 }
 
-}  // namespace
-
-int BenchBatch(const Args& args) {
+struct BatchBenchArgs {
   int corpus_size = 2500, jobs = 2, group = 64;
   std::string target, format, datasets;
+};
+
+bool ParseBatchBenchArgs(const Args& args, BatchBenchArgs* out) {
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     const bool has_value = i + 1 < args.size();
     if (a == "--corpus" && has_value) {
-      corpus_size = std::max(1, std::atoi(args[++i].c_str()));
+      out->corpus_size = std::max(1, std::atoi(args[++i].c_str()));
     } else if (a == "--jobs" && has_value) {
-      jobs = std::atoi(args[++i].c_str());
+      out->jobs = std::atoi(args[++i].c_str());
     } else if (a == "--group" && has_value) {
-      group = std::max(1, std::atoi(args[++i].c_str()));
+      out->group = std::max(1, std::atoi(args[++i].c_str()));
     } else if (a == "--target" && has_value) {
-      target = args[++i];
+      out->target = args[++i];
     } else if (a == "--format" && has_value) {
-      format = args[++i];
+      out->format = args[++i];
     } else if (a == "--datasets" && has_value) {
-      datasets = args[++i];
+      out->datasets = args[++i];
     } else {
       std::fprintf(stderr,
                    "usage: bvhfit-bench batch [--corpus N] [--jobs N] [--target RIG] [--format glb|bvh] [--group G] "
                    "[--datasets DIR]\n");
-      return 2;
+      return false;
     }
   }
-  if (datasets.empty()) datasets = FindDatasets();
-  if (datasets.empty()) {
+  return true;
+}
+
+// One grouped-durability round against its goal, in wall and in CPU time: on a shared
+// machine the wall clock measures the other loads too, and bone-frames per CPU second x
+// jobs is what the jobs would do with their cores to themselves.
+void PrintGroupedRound(const std::string& format, int group, int jobs, const Round& r) {
+  const double goal = format == "glb" ? 1e6 : 2e6;
+  const double rate = r.bone_frames / r.wall_s;
+  const double per_cpu = r.bone_frames / r.cpu_s;
+  std::printf("  .%s, one syncfs per %d outputs: %.1f s wall, %.1f clips/s, %.3g bone-frames/s (goal >= %.0e: %s); "
+              "%.1f s CPU (%.1f ms per clip), %.3g bone-frames per CPU second (x %d jobs = %.3g/s with the cores "
+              "free); %d shared clip plans; %d syncs took %.2f s; %d of %d clips failed; at the end %s\n",
+              format.c_str(), group, r.wall_s, r.clips / r.wall_s, rate, goal, rate >= goal ? "met" : "MISSED", r.cpu_s,
+              1e3 * r.cpu_s / std::max(1, r.clips), per_cpu, jobs, per_cpu * jobs, r.clip_plans, r.syncs, r.sync_s,
+              r.failed, r.clips, r.load.c_str());
+}
+
+}  // namespace
+
+int BenchBatch(const Args& args) {
+  BatchBenchArgs a;
+  if (!ParseBatchBenchArgs(args, &a)) return 2;
+  if (a.datasets.empty()) a.datasets = FindDatasets();
+  if (a.datasets.empty()) {
     std::fprintf(stderr, "bvhfit-bench batch: ../shared/datasets not found (use --datasets DIR)\n");
     return 2;
   }
-  if (target.empty()) target = datasets + "/gltf/quaternius_cc0/RobotExpressive_robot.glb";
+  if (a.target.empty()) a.target = a.datasets + "/gltf/quaternius_cc0/RobotExpressive_robot.glb";
   const fs::path scratch = fs::temp_directory_path() / fmt::format("bvhfit_bench_batch_{}", ::getpid());
   struct Cleanup {
     fs::path dir;
@@ -154,37 +178,28 @@ int BenchBatch(const Args& args) {
     }
   } cleanup{scratch};
   double corpus_bytes = 0.0;
-  if (!MakeCorpus(datasets + "/bvh", corpus_size, scratch / "corpus", &corpus_bytes)) {
-    std::fprintf(stderr, "bvhfit-bench batch: cannot build the corpus from %s/bvh in %s\n", datasets.c_str(),
+  if (!MakeCorpus(a.datasets + "/bvh", a.corpus_size, scratch / "corpus", &corpus_bytes)) {
+    std::fprintf(stderr, "bvhfit-bench batch: cannot build the corpus from %s/bvh in %s\n", a.datasets.c_str(),
                  scratch.c_str());
     return 2;
   }
-  std::printf("batch: %d clips (%s/bvh copied round-robin, %.0f MB) onto %s, jobs %d of %u cores, %s\n", corpus_size,
-              datasets.c_str(), corpus_bytes / 1e6, fs::path(target).filename().c_str(), jobs,
+  std::printf("batch: %d clips (%s/bvh copied round-robin, %.0f MB) onto %s, jobs %d of %u cores, %s\n", a.corpus_size,
+              a.datasets.c_str(), corpus_bytes / 1e6, fs::path(a.target).filename().c_str(), a.jobs,
               std::thread::hardware_concurrency(), LoadAverage().c_str());
   app::BatchOptions options;
   options.inputs = {(scratch / "corpus").string()};
-  options.targets = {target};
-  options.driver.jobs = jobs;
+  options.targets = {a.target};
+  options.driver.jobs = a.jobs;
   options.driver.progress = app::ProgressStyle::kQuiet;
-  std::vector<std::string> formats = format.empty() ? std::vector<std::string>{"bvh", "glb"} : std::vector<std::string>{format};
+  const std::vector<std::string> formats =
+      a.format.empty() ? std::vector<std::string>{"bvh", "glb"} : std::vector<std::string>{a.format};
   double grouped_bvh_s = 0.0;
   for (const std::string& f : formats) {
     options.format = f;
-    options.durable_group = group;
+    options.durable_group = a.group;
     Round r;
     if (!RunRound(options, scratch / ("out_" + f), &r)) return 2;
-    const double goal = f == "glb" ? 1e6 : 2e6;
-    const double rate = r.bone_frames / r.wall_s;
-    // CPU time as well: on a shared machine the wall clock measures the other loads too.
-    // bone-frames per CPU second x jobs is what the jobs would do with their cores to themselves.
-    const double per_cpu = r.bone_frames / r.cpu_s;
-    std::printf("  .%s, one syncfs per %d outputs: %.1f s wall, %.1f clips/s, %.3g bone-frames/s (goal >= %.0e: %s); "
-                "%.1f s CPU (%.1f ms per clip), %.3g bone-frames per CPU second (x %d jobs = %.3g/s with the cores "
-                "free); %d shared clip plans; %d syncs took %.2f s; %d of %d clips failed; at the end %s\n",
-                f.c_str(), group, r.wall_s, r.clips / r.wall_s, rate, goal, rate >= goal ? "met" : "MISSED", r.cpu_s,
-                1e3 * r.cpu_s / std::max(1, r.clips), per_cpu, jobs, per_cpu * jobs, r.clip_plans, r.syncs, r.sync_s,
-                r.failed, r.clips, r.load.c_str());
+    PrintGroupedRound(f, a.group, a.jobs, r);
     if (f == "bvh") grouped_bvh_s = r.wall_s;
   }
   if (grouped_bvh_s > 0) {
