@@ -2,8 +2,13 @@
 // reported as ratios against a peer measured in the same run where a peer exists.
 #pragma once
 
+#include <filesystem>
 #include <string>
 #include <vector>
+
+namespace bvhfit::app {
+struct SolvedPair;
+}
 
 namespace bvhfit::bench {
 
@@ -38,5 +43,13 @@ ProcessRun BestOf(int reps, const std::vector<std::string>& argv);
 std::string SiblingBinary(const std::string& name);
 // NAME when it is on PATH, else "".
 std::string FindOnPath(const std::string& name);
+
+// The peer of retarget and batch: three.js in Node (tools/bench/three_retarget.mjs:
+// BVHLoader + GLTFLoader parse `source` and `target`, then SkeletonUtils.retargetClip over
+// the clip with the mapping bvhfit found in `solved`), Node's start-up excluded, best of
+// `reps` (bench_retarget.cpp). False with the reason when it cannot run here (no node, no
+// build/node_modules-three).
+bool ThreeRetarget(const std::string& source, const std::string& target, const app::SolvedPair& solved, int reps,
+                   const std::filesystem::path& scratch, double* parse_s, double* retarget_s, std::string* why);
 
 }  // namespace bvhfit::bench

@@ -7,7 +7,9 @@
 // project. Runs each format (default both: .bvh, goal >= 2e6 bone-frames/s; .glb, goal
 // >= 1e6) with 2 jobs, durability grouped (one syncfs per G outputs, default 64), then
 // .bvh again with an fsync per output, so the cost of durability is measured, not
-// guessed. Bone-frames: frames x cfg lines, summed over the clips that succeeded.
+// guessed. Bone-frames: frames x cfg lines, summed over the clips that succeeded. The peer:
+// three.js parsing CMU 01_01 and the rig and running retargetClip over it (no floor, feet,
+// measure or writing), as bone-frames per second of one core times the jobs.
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -18,6 +20,7 @@
 #include <filesystem>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -30,20 +33,6 @@ namespace bvhfit::bench {
 namespace fs = std::filesystem;
 
 namespace {
-
-// ../shared/datasets seen from the working directory, else from the executable
-// (build*/bin/bvhfit-bench -> the project root's sibling).
-std::string FindDatasets() {
-  if (const char* env = std::getenv("BVHFIT_SHARED_DATASETS")) return env;
-  std::vector<fs::path> candidates = {"../shared/datasets", "../../shared/datasets"};
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) candidates.push_back(exe.parent_path() / "../../../shared/datasets");
-  for (const fs::path& p : candidates) {
-    if (fs::is_directory(p / "bvh", ec)) return fs::weakly_canonical(p, ec).string();
-  }
-  return "";
-}
 
 // The clips copied round-robin to `count` files, 100 per folder; the bytes copied.
 bool MakeCorpus(const std::string& clips_dir, int count, const fs::path& corpus, double* bytes) {
@@ -158,13 +147,44 @@ void PrintGroupedRound(const std::string& format, int group, int jobs, const Rou
               r.failed, r.clips, r.load.c_str());
 }
 
+// three.js's parse + retargetClip of 01_01 onto `target` as bone-frames/s of one core, and
+// batch's rates over it; "not measured" with the reason when Node or three.js is missing.
+void PrintThreePeer(const BatchBenchArgs& a, const fs::path& scratch, const std::vector<std::pair<std::string, double>>& rates) {
+  app::SolveArgs solve_args;
+  solve_args.source = a.datasets + "/bvh/assimp_cmu/01_01.bvh";
+  solve_args.target = a.target;
+  solve_args.source_pose = "auto";
+  app::SolvedPair solved;
+  double parse_s = 0.0, retarget_s = 0.0;
+  std::string why;
+  if (Status s = app::LoadAndSolve(solve_args, &solved); !s) {
+    why = s.message();
+  } else {
+    ThreeRetarget(solve_args.source, a.target, solved, 3, scratch, &parse_s, &retarget_s, &why);
+  }
+  if (!why.empty()) {
+    std::printf("  peer three.js (parse + retargetClip): not measured: %s\n", why.c_str());
+    return;
+  }
+  const double per_core =
+      static_cast<double>(solved.source.num_frames) * static_cast<double>(solved.mapping.pairs.size()) / (parse_s + retarget_s);
+  std::string ratios;
+  for (const auto& [format, rate] : rates) ratios += fmt::format(", .{} {:.1f}x", format, rate / (per_core * a.jobs));
+  std::printf("  peer three.js (Node, start-up excluded): parse + retargetClip of 01_01 (%lld frames x %zu bones, no floor, "
+              "feet, measure or writing) %.3g bone-frames/s on one core, x %d jobs = %.3g/s; batch end to end over "
+              "that%s (over 1: batch is faster)\n",
+              static_cast<long long>(solved.source.num_frames), solved.mapping.pairs.size(), per_core, a.jobs,
+              per_core * a.jobs, ratios.c_str());
+}
+
 }  // namespace
 
 int BenchBatch(const Args& args) {
   BatchBenchArgs a;
   if (!ParseBatchBenchArgs(args, &a)) return 2;
-  if (a.datasets.empty()) a.datasets = FindDatasets();
-  if (a.datasets.empty()) {
+  if (a.datasets.empty()) a.datasets = SharedDatasetsDir();
+  std::error_code dir_ec;
+  if (!fs::is_directory(fs::path(a.datasets) / "bvh", dir_ec)) {
     std::fprintf(stderr, "bvhfit-bench batch: ../shared/datasets not found (use --datasets DIR)\n");
     return 2;
   }
@@ -194,12 +214,14 @@ int BenchBatch(const Args& args) {
   const std::vector<std::string> formats =
       a.format.empty() ? std::vector<std::string>{"bvh", "glb"} : std::vector<std::string>{a.format};
   double grouped_bvh_s = 0.0;
+  std::vector<std::pair<std::string, double>> rates;  // format, bone-frames per wall second
   for (const std::string& f : formats) {
     options.format = f;
     options.durable_group = a.group;
     Round r;
     if (!RunRound(options, scratch / ("out_" + f), &r)) return 2;
     PrintGroupedRound(f, a.group, a.jobs, r);
+    rates.emplace_back(f, r.bone_frames / r.wall_s);
     if (f == "bvh") grouped_bvh_s = r.wall_s;
   }
   if (grouped_bvh_s > 0) {
@@ -212,6 +234,7 @@ int BenchBatch(const Args& args) {
                 r.wall_s, r.cpu_s, r.bone_frames / r.wall_s, r.wall_s - grouped_bvh_s,
                 100.0 * (r.wall_s - grouped_bvh_s) / grouped_bvh_s, r.load.c_str());
   }
+  PrintThreePeer(a, scratch, rates);
   return 0;
 }
 

@@ -97,8 +97,8 @@ WholeCommand RunBest(int reps, const std::vector<std::string>& argv) {
   return w;
 }
 
-// three.js's time for the same clip and rig, from three_retarget.mjs's JSON; false with
-// the reason when it cannot be measured here.
+}  // namespace
+
 bool ThreeRetarget(const std::string& source, const std::string& target, const app::SolvedPair& solved, int reps,
                    const fs::path& scratch, double* parse_s, double* retarget_s, std::string* why) {
   const std::string node = FindOnPath("node");
@@ -132,8 +132,6 @@ bool ThreeRetarget(const std::string& source, const std::string& target, const a
   *retarget_s = j["retarget_s"].get<double>();
   return true;
 }
-
-}  // namespace
 
 std::string LoadAverage() {
   // /proc files report size 0, so ReadFileToString (bounded by the size) reads nothing.
