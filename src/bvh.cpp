@@ -48,12 +48,12 @@ inline bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == 
 inline bool IsSpace(char c) { return IsBlank(c) || c == '\n' || c == '\r'; }
 
 // The common frame value, [-]digits[.digits] without an exponent, of at most 19 digits
-// whose integer m is at most 2^53 and with at most 22 decimals: m and 10^decimals are exact
+// (so at most 18 decimals) whose integer m is at most 2^53: m and 10^decimals are exact
 // doubles, so m / 10^decimals is the correctly rounded value, the one fast_float's own fast
 // path computes (bit for bit), without its general scan. Returns false for anything else.
 inline bool ParsePlainDecimal(const char* p, const char* end, double* value, const char** next) {
-  static constexpr double kPowers[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
-                                       1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+  static constexpr double kPowers[] = {1e0, 1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8, 1e9,
+                                       1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18};
   const bool negative = p < end && *p == '-';
   const char* d = negative ? p + 1 : p;
   const char* const digits_start = d;
